@@ -1,0 +1,27 @@
+//! One module per subcommand.
+
+pub mod plan;
+pub mod scenario;
+
+use std::path::Path;
+
+use anyhow::Context;
+use redplan_core::Scenario;
+
+/// The scenario in `file`, or the embedded default.
+pub fn load_scenario(file: Option<&Path>) -> anyhow::Result<Scenario> {
+    match file {
+        Some(f) => Ok(Scenario::from_file(f)?),
+        None => Ok(Scenario::paper()),
+    }
+}
+
+/// Writes `text` to `path`, naming the file in the error.
+pub fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text)
+        .map_err(|e| redplan_core::Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })
+        .with_context(|| format!("writing {}", path.display()))
+}

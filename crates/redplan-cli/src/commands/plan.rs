@@ -1,0 +1,108 @@
+//! `redplan plan`: the main job.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use redplan_core::planner::{PlannerKind, evaluate_speed};
+use redplan_core::{Plan, plan};
+
+use super::{load_scenario, write_file};
+use crate::Outcome;
+use crate::progress::Bar;
+
+/// Arguments of `redplan plan`.
+#[derive(Debug, Args, Default)]
+pub struct PlanArgs {
+    /// Scenario file (TOML, or JSON by its .json extension); the embedded default (the paper's
+    /// arm and 5 mm circle) when omitted.
+    pub scenario: Option<PathBuf>,
+    /// Planner: `paper` (the seed's greedy search), `global` (resolution-complete), `pinv`
+    /// (pseudo-inverse controller), `fixed` (constant hand orientation).
+    #[arg(long, default_value = "paper", value_parser = parse_planner)]
+    pub planner: Option<PlannerKind>,
+    /// Write the plan as JSON (speed, planner, scenario, certificate, samples).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Write the samples as CSV (t,s,x,y,eta,rv,ra,ra_min,ra_max,q..,qd..,qdd..,tau..).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Evaluate this one hand speed (m/s) instead of searching for the fastest: feasible or not,
+    /// and where it fails.
+    #[arg(long, value_name = "V")]
+    pub speed: Option<f64>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_planner(s: &str) -> Result<PlannerKind, String> {
+    s.parse::<PlannerKind>().map_err(|e| e.to_string())
+}
+
+/// Runs the subcommand.
+pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
+    let scenario = load_scenario(args.scenario.as_deref())?;
+    let kind = args.planner.unwrap_or(PlannerKind::Paper);
+    let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
+    let started = Instant::now();
+    let result = match args.speed {
+        Some(v) => {
+            evaluate_speed(&scenario, kind, v, &bar).map(|verdict| (verdict.plan, verdict.failure))
+        }
+        None => plan(&scenario, kind, &bar).map(|p| (Some(p), None)),
+    };
+    bar.finish();
+    let (plan, failure) = result?;
+    let wall = started.elapsed().as_secs_f64();
+    let Some(plan) = plan else {
+        let reason = failure.map_or_else(|| "no motion found".to_string(), |f| f.reason);
+        println!(
+            "speed      {:.4} m/s: NOT feasible with the {} planner",
+            args.speed.unwrap_or(0.0),
+            kind
+        );
+        println!(
+            "time       {wall:.3} s on {} threads",
+            rayon::current_num_threads()
+        );
+        return Ok(Outcome::Failed(reason));
+    };
+    print_summary(&plan, args.speed.is_some(), wall);
+    if let Some(out) = &args.out {
+        write_file(out, &plan.to_json_string())?;
+    }
+    if let Some(csv) = &args.csv {
+        write_file(csv, &plan.to_csv_string())?;
+    }
+    Ok(Outcome::Success)
+}
+
+/// The short summary on stdout.
+pub fn print_summary(plan: &Plan, asked: bool, wall: f64) {
+    let cert = &plan.certificate;
+    let what = if asked { "feasible" } else { "fastest" };
+    println!("scenario   {}", plan.scenario.name);
+    println!("planner    {} ({:?} elbow)", plan.planner, plan.elbow);
+    println!("speed      {:.4} m/s ({what}, certified)", plan.speed);
+    let ratios: Vec<String> = cert
+        .max_torque_ratio
+        .iter()
+        .enumerate()
+        .map(|(i, r)| format!("joint {} {:.4}", i + 1, r))
+        .collect();
+    println!(
+        "torque     {} of limit (worst at t = {:.6} s)",
+        ratios.join(", "),
+        cert.worst_t
+    );
+    println!(
+        "checked    {} points; path error {:.1e} m; samples {}",
+        cert.points_checked,
+        cert.max_path_error,
+        plan.samples.len()
+    );
+    println!("rollouts   {}", plan.stats.rollouts);
+    println!("time       {wall:.3} s on {} threads", plan.stats.threads);
+}

@@ -1,0 +1,330 @@
+//! The certificate (DESIGN.md sect. 4): an independent check of the motion actually written.
+//!
+//! It shares no code with the bounds or the planners: it takes the written samples, joins them by
+//! quintic Hermite interpolation of (q, qd, qdd) per joint, checks the motion at every sample and
+//! at points inside every interval, and computes the torques by RNEA of that motion.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::inverse_dynamics;
+use crate::kinematics::{forward_kinematics, jacobian, jdot_qd};
+use crate::motion::Sample;
+use crate::scenario::Scenario;
+
+/// The verdict on a written plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Certificate {
+    /// True when every check passed and no torque exceeds its limit by more than the tolerance.
+    pub ok: bool,
+    /// Worst |tau_i| / limit_i per joint over the samples and the interpolated points.
+    pub max_torque_ratio: Vec<f64>,
+    /// Worst |qd_i| / velocity_max_i per joint (1 of no limit is 0).
+    pub max_velocity_ratio: Vec<f64>,
+    /// Allowed excess over 1.
+    pub tolerance: f64,
+    /// Time of the worst torque ratio (s).
+    pub worst_t: f64,
+    /// Joint (1-based) of the worst torque ratio.
+    pub worst_joint: usize,
+    /// Points at which torques were computed.
+    pub points_checked: usize,
+    /// Largest distance between the hand and the path point at s = v t (m).
+    pub max_path_error: f64,
+    /// Largest |hand velocity - f' v| / v and |hand acceleration - f'' v^2| / (v^2 / L).
+    pub max_rate_error: f64,
+    /// Largest difference between the written torques and RNEA of the written motion (N m).
+    pub max_torque_residual: f64,
+    /// Largest relative error of integrating qd to q and qdd to qd between samples.
+    pub max_integration_residual: f64,
+    /// For a periodic scenario: the largest mismatch of (q, qd) between the end and the start.
+    pub periodic_gap: Option<f64>,
+    /// Why `ok` is false; empty when it is true.
+    pub failures: Vec<String>,
+}
+
+/// Hand within this distance of the path (m).
+const PATH_TOLERANCE: f64 = 1e-7;
+/// Relative tolerance on hand velocity and acceleration.
+const RATE_TOLERANCE: f64 = 1e-6;
+/// Written torque equals RNEA to this fraction of the limit.
+const TORQUE_RESIDUAL_TOLERANCE: f64 = 1e-9;
+/// Integrating qd and qdd between samples reproduces q and qd to this relative error.
+const INTEGRATION_TOLERANCE: f64 = 1e-3;
+/// End and start of a periodic motion agree to this (rad, rad/s relative).
+const PERIODIC_TOLERANCE: f64 = 1e-6;
+
+/// Checks the samples of a plan at hand speed `speed`.
+pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
+    let arm = &scenario.arm;
+    let settings = &scenario.planner.certificate;
+    let n = arm.dof();
+    let mut cert = Certificate {
+        ok: false,
+        max_torque_ratio: vec![0.0; n],
+        max_velocity_ratio: vec![0.0; n],
+        tolerance: settings.tolerance,
+        worst_t: 0.0,
+        worst_joint: 1,
+        points_checked: 0,
+        max_path_error: 0.0,
+        max_rate_error: 0.0,
+        max_torque_residual: 0.0,
+        max_integration_residual: 0.0,
+        periodic_gap: None,
+        failures: Vec::new(),
+    };
+    let path = match scenario.build_path() {
+        Ok(p) => p,
+        Err(e) => {
+            cert.failures.push(format!("scenario: {e}"));
+            return cert;
+        }
+    };
+    if samples.len() < 2 || !(speed.is_finite() && speed > 0.0) {
+        cert.failures.push(format!(
+            "a plan needs a positive speed and 2 or more samples (speed {speed}, {} samples)",
+            samples.len()
+        ));
+        return cert;
+    }
+    let length = path.length();
+    let mut tau = vec![0.0; n];
+    let mut worst = 0.0;
+    let mut check_point =
+        |cert: &mut Certificate, t: f64, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]| {
+            inverse_dynamics(arm, q, qd, qdd, tau);
+            for (i, link) in arm.links.iter().enumerate() {
+                let r = link.torque_ratio(tau[i]);
+                if !r.is_finite() || r > cert.max_torque_ratio[i] {
+                    cert.max_torque_ratio[i] = if r.is_finite() { r } else { f64::INFINITY };
+                }
+                if r > worst || !r.is_finite() {
+                    worst = if r.is_finite() { r } else { f64::INFINITY };
+                    cert.worst_t = t;
+                    cert.worst_joint = i + 1;
+                }
+                if let Some(vmax) = link.velocity_max {
+                    cert.max_velocity_ratio[i] = cert.max_velocity_ratio[i].max(qd[i].abs() / vmax);
+                }
+            }
+            let s = speed * t;
+            let point = path.at(s);
+            let hand = forward_kinematics(arm, q);
+            let err = ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2))
+                .sqrt();
+            cert.max_path_error =
+                cert.max_path_error
+                    .max(if err.is_finite() { err } else { f64::INFINITY });
+            cert.points_checked += 1;
+        };
+
+    for (k, sample) in samples.iter().enumerate() {
+        let values = [&sample.q, &sample.qd, &sample.qdd, &sample.tau];
+        if values.iter().any(|c| c.len() != n)
+            || values.iter().any(|c| c.iter().any(|x| !x.is_finite()))
+        {
+            cert.failures.push(format!(
+                "samples[{k}]: needs {n} finite values in q, qd, qdd and tau"
+            ));
+            return cert;
+        }
+        if (sample.s - speed * sample.t).abs() > 1e-9 * (1.0 + length) {
+            cert.failures.push(format!(
+                "samples[{k}]: s = {} m is not v t = {} m: the hand speed is not constant",
+                sample.s,
+                speed * sample.t
+            ));
+        }
+        check_point(
+            &mut cert,
+            sample.t,
+            &sample.q,
+            &sample.qd,
+            &sample.qdd,
+            &mut tau,
+        );
+        for i in 0..n {
+            let limit = arm.links[i].torque_max - arm.links[i].torque_min;
+            cert.max_torque_residual = cert.max_torque_residual.max((tau[i] - sample.tau[i]).abs());
+            if (tau[i] - sample.tau[i]).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
+                cert.failures.push(format!(
+                    "samples[{k}].tau[{i}]: written {} N m but RNEA of the written motion gives {} N m",
+                    sample.tau[i], tau[i]
+                ));
+            }
+        }
+        // Hand velocity and acceleration of the written rates against the path's; the first of two
+        // rows at one time is the left limit.
+        let left_limit = samples.get(k + 1).is_some_and(|next| next.t == sample.t);
+        let point = if left_limit {
+            path.at_left(sample.s)
+        } else {
+            path.at(sample.s)
+        };
+        let (jx, jy) = jacobian(arm, &sample.q);
+        let vel = [dot(&jx, &sample.qd), dot(&jy, &sample.qd)];
+        let jdqd = jdot_qd(arm, &sample.q, &sample.qd);
+        let acc = [
+            dot(&jx, &sample.qdd) + jdqd[0],
+            dot(&jy, &sample.qdd) + jdqd[1],
+        ];
+        let vel_err = ((vel[0] - point.tangent.x * speed).powi(2)
+            + (vel[1] - point.tangent.y * speed).powi(2))
+        .sqrt()
+            / speed;
+        let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
+        let acc_err = ((acc[0] - point.curvature.x * speed * speed).powi(2)
+            + (acc[1] - point.curvature.y * speed * speed).powi(2))
+        .sqrt()
+            / acc_scale;
+        cert.max_rate_error = cert.max_rate_error.max(vel_err).max(acc_err);
+    }
+
+    let first = &samples[0];
+    let last = &samples[samples.len() - 1];
+    if first.s.abs() > 1e-9 * (1.0 + length) || (last.s - length).abs() > 1e-9 * (1.0 + length) {
+        cert.failures.push(format!(
+            "the samples cover s = {} to {} m, not the whole path 0 to {length} m",
+            first.s, last.s
+        ));
+    }
+
+    // Inside every interval: the quintic Hermite interpolant of the written samples.
+    let qd_scale = samples
+        .iter()
+        .flat_map(|s| s.qd.iter())
+        .fold(0.0_f64, |m, x| m.max(x.abs()))
+        .max(1e-9);
+    let qdd_scale = samples
+        .iter()
+        .flat_map(|s| s.qdd.iter())
+        .fold(0.0_f64, |m, x| m.max(x.abs()))
+        .max(1e-9);
+    let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    for (k, pair) in samples.windows(2).enumerate() {
+        let (a, b) = (&pair[0], &pair[1]);
+        let h = b.t - a.t;
+        if h < 0.0 {
+            cert.failures
+                .push(format!("samples[{}]: time goes backwards", k + 1));
+            continue;
+        }
+        if h == 0.0 {
+            // A knot: the acceleration may jump, the configuration and rates may not.
+            let gap = (0..n)
+                .map(|i| {
+                    (a.q[i] - b.q[i])
+                        .abs()
+                        .max((a.qd[i] - b.qd[i]).abs() / qd_scale)
+                })
+                .fold(0.0, f64::max);
+            if gap > 1e-9 {
+                cert.failures.push(format!(
+                    "samples[{k}..{}]: two rows at t = {} with different q or qd",
+                    k + 2,
+                    a.t
+                ));
+            }
+            continue;
+        }
+        for i in 0..n {
+            // Trapezoid rules with their end corrections; exact for quintics up to O(h^5).
+            let dq = a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i])
+                - b.q[i];
+            let dqd = a.qd[i] + h / 2.0 * (a.qdd[i] + b.qdd[i]) - b.qd[i];
+            let residual = (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale));
+            cert.max_integration_residual = cert.max_integration_residual.max(residual);
+        }
+        for m in 1..=settings.subsamples {
+            let u = m as f64 / (settings.subsamples + 1) as f64;
+            for i in 0..n {
+                let (p, v, acc) = quintic_hermite(
+                    h,
+                    u,
+                    [a.q[i], a.qd[i], a.qdd[i]],
+                    [b.q[i], b.qd[i], b.qdd[i]],
+                );
+                q[i] = p;
+                qd[i] = v;
+                qdd[i] = acc;
+            }
+            check_point(&mut cert, a.t + u * h, &q, &qd, &qdd, &mut tau);
+        }
+    }
+    if cert.max_integration_residual > INTEGRATION_TOLERANCE {
+        cert.failures.push(format!(
+            "integrating qd and qdd between samples misses q and qd by {:.3e} (relative): the samples are too coarse or inconsistent",
+            cert.max_integration_residual
+        ));
+    }
+    if cert.max_path_error > PATH_TOLERANCE {
+        cert.failures.push(format!(
+            "the hand leaves the path by {:.3e} m",
+            cert.max_path_error
+        ));
+    }
+    if cert.max_rate_error > RATE_TOLERANCE {
+        cert.failures.push(format!(
+            "the hand velocity or acceleration departs from the path's by {:.3e} (relative)",
+            cert.max_rate_error
+        ));
+    }
+    if scenario.planner.periodic {
+        let gap = (0..n)
+            .map(|i| {
+                let turns = ((last.q[i] - first.q[i]) / std::f64::consts::TAU).round();
+                let dq = (last.q[i] - first.q[i] - turns * std::f64::consts::TAU).abs();
+                dq.max((last.qd[i] - first.qd[i]).abs() / qd_scale)
+            })
+            .fold(0.0, f64::max);
+        cert.periodic_gap = Some(gap);
+        if gap > PERIODIC_TOLERANCE {
+            cert.failures.push(format!(
+                "periodic: the end state misses the start state by {gap:.3e}"
+            ));
+        }
+    }
+    for (i, r) in cert.max_velocity_ratio.iter().enumerate() {
+        if *r > 1.0 + settings.tolerance {
+            cert.failures.push(format!(
+                "joint {}: speed reaches {:.4} of its limit",
+                i + 1,
+                r
+            ));
+        }
+    }
+    for (i, r) in cert.max_torque_ratio.iter().enumerate() {
+        if !(*r <= 1.0 + settings.tolerance) {
+            cert.failures.push(format!(
+                "joint {}: torque reaches {:.4} of its limit",
+                i + 1,
+                r
+            ));
+        }
+    }
+    cert.ok = cert.failures.is_empty();
+    cert
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Value, rate and acceleration at fraction `u` of an interval of length `h` of the quintic that
+/// matches (position, rate, acceleration) at both ends.
+pub fn quintic_hermite(h: f64, u: f64, start: [f64; 3], end: [f64; 3]) -> (f64, f64, f64) {
+    let [p0, v0, a0] = start;
+    let [p1, v1, a1] = end;
+    let (hv0, hv1, ha0, ha1) = (h * v0, h * v1, h * h * a0, h * h * a1);
+    let d = p1 - p0;
+    let c1 = hv0;
+    let c2 = ha0 / 2.0;
+    let c3 = 10.0 * d - 6.0 * hv0 - 4.0 * hv1 - 1.5 * ha0 + 0.5 * ha1;
+    let c4 = -15.0 * d + 8.0 * hv0 + 7.0 * hv1 + 1.5 * ha0 - ha1;
+    let c5 = 6.0 * d - 3.0 * hv0 - 3.0 * hv1 - 0.5 * ha0 + 0.5 * ha1;
+    let p = p0 + u * (c1 + u * (c2 + u * (c3 + u * (c4 + u * c5))));
+    let v = (c1 + u * (2.0 * c2 + u * (3.0 * c3 + u * (4.0 * c4 + u * 5.0 * c5)))) / h;
+    let a = (2.0 * c2 + u * (6.0 * c3 + u * (12.0 * c4 + u * 20.0 * c5))) / (h * h);
+    (p, v, a)
+}

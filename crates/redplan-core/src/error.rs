@@ -1,0 +1,89 @@
+//! The one error type of the library. Every variant names what was wrong and why, so the CLI and
+//! the Python package can pass the message on unchanged.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in redplan.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum Error {
+    /// A parameter has a value the model cannot use (negative mass, NaN, min >= max, ...).
+    #[error("{field}: {reason} (got {value})")]
+    InvalidParameter {
+        /// Dotted path of the field, e.g. `arm.links[1].mass`.
+        field: String,
+        /// The offending value as written.
+        value: String,
+        /// Why it is refused.
+        reason: String,
+    },
+    /// A scenario or plan file that does not parse (syntax, unknown field, wrong type).
+    #[error("{source_name}: {message}")]
+    Parse {
+        /// File name or `<string>`.
+        source_name: String,
+        /// The parser's message, which names the field and the line.
+        message: String,
+    },
+    /// A point of the path that no configuration of the arm reaches.
+    #[error(
+        "path: the point ({x:.6}, {y:.6}) m at s = {s:.6} m is out of the arm's reach \
+         (distance {distance:.6} m from the base, reachable {min_reach:.6} to {max_reach:.6} m)"
+    )]
+    Unreachable {
+        /// Arc length of the first unreachable point.
+        s: f64,
+        /// Its x coordinate.
+        x: f64,
+        /// Its y coordinate.
+        y: f64,
+        /// Its distance from the base.
+        distance: f64,
+        /// Inner radius of the reachable annulus.
+        min_reach: f64,
+        /// Outer radius of the reachable annulus.
+        max_reach: f64,
+    },
+    /// Reading or writing a file failed.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the operating system said.
+        message: String,
+    },
+    /// A request the chosen planner or model does not support (e.g. a planner for n != 3).
+    #[error("unsupported: {what}")]
+    Unsupported {
+        /// What was asked.
+        what: String,
+    },
+    /// The search ended without any motion that keeps the torques within their limits.
+    #[error("no motion found: {reason}")]
+    NoMotionFound {
+        /// Where and why the search gave up.
+        reason: String,
+    },
+}
+
+impl Error {
+    /// True when the error is the caller's input (exit code 2 in the CLI, `ScenarioError` in Python).
+    pub fn is_bad_input(&self) -> bool {
+        !matches!(self, Error::NoMotionFound { .. })
+    }
+
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl ToString,
+        reason: impl Into<String>,
+    ) -> Self {
+        Error::InvalidParameter {
+            field: field.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Result with the library's error.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,193 @@
+//! Kinematics of the planar chain: forward kinematics and Jacobians for any n, and the
+//! three-link specifics the planners use (closed-form IK, the null-space vector U, the
+//! pseudo-inverse and the geometric derivatives along a path).
+
+use nalgebra::{Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::arm::Arm;
+
+/// Position of the hand (tip of the last link).
+pub fn forward_kinematics(arm: &Arm, q: &[f64]) -> [f64; 2] {
+    let mut theta = 0.0;
+    let mut p = [0.0, 0.0];
+    for (link, qi) in arm.links.iter().zip(q) {
+        theta += qi;
+        p[0] += link.length * theta.cos();
+        p[1] += link.length * theta.sin();
+    }
+    p
+}
+
+/// Joint positions from the base (0, 0) to the hand: n + 1 points.
+pub fn joint_positions(arm: &Arm, q: &[f64]) -> Vec<[f64; 2]> {
+    let mut theta = 0.0;
+    let mut p = [0.0, 0.0];
+    let mut out = vec![p];
+    for (link, qi) in arm.links.iter().zip(q) {
+        theta += qi;
+        p[0] += link.length * theta.cos();
+        p[1] += link.length * theta.sin();
+        out.push(p);
+    }
+    out
+}
+
+/// The 2 x n hand Jacobian, returned as (row x, row y).
+pub fn jacobian(arm: &Arm, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = arm.dof();
+    let mut jx = vec![0.0; n];
+    let mut jy = vec![0.0; n];
+    let mut theta = 0.0;
+    for (i, (link, qi)) in arm.links.iter().zip(q).enumerate() {
+        theta += qi;
+        let (s, c) = theta.sin_cos();
+        // Link i moves with every joint j <= i.
+        for j in 0..=i {
+            jx[j] -= link.length * s;
+            jy[j] += link.length * c;
+        }
+    }
+    (jx, jy)
+}
+
+/// `Jdot(q, qd) * qd = -sum_i l_i w_i^2 (cos th_i, sin th_i)`, w_i the absolute link rate.
+pub fn jdot_qd(arm: &Arm, q: &[f64], qd: &[f64]) -> [f64; 2] {
+    let (mut theta, mut omega) = (0.0, 0.0);
+    let mut a = [0.0, 0.0];
+    for ((link, qi), qdi) in arm.links.iter().zip(q).zip(qd) {
+        theta += qi;
+        omega += qdi;
+        a[0] -= link.length * omega * omega * theta.cos();
+        a[1] -= link.length * omega * omega * theta.sin();
+    }
+    a
+}
+
+/// Which of the two closed-form IK solutions of the first two links is used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+pub enum Elbow {
+    /// q2 >= 0.
+    Positive,
+    /// q2 <= 0.
+    Negative,
+}
+
+impl Elbow {
+    /// +1 or -1.
+    pub fn sign(self) -> f64 {
+        match self {
+            Elbow::Positive => 1.0,
+            Elbow::Negative => -1.0,
+        }
+    }
+
+    /// Both branches, positive first.
+    pub const BOTH: [Elbow; 2] = [Elbow::Positive, Elbow::Negative];
+}
+
+/// A three-link arm seen as fixed-size geometry, for the planners' hot loops.
+#[derive(Debug, Clone, Copy)]
+pub struct Arm3 {
+    /// Link lengths.
+    pub l: [f64; 3],
+}
+
+impl Arm3 {
+    /// The geometry of a three-link arm; `None` for any other n.
+    pub fn new(arm: &Arm) -> Option<Self> {
+        (arm.dof() == 3).then(|| Arm3 {
+            l: [
+                arm.links[0].length,
+                arm.links[1].length,
+                arm.links[2].length,
+            ],
+        })
+    }
+
+    /// Closed-form IK from the hand position, the hand orientation eta = q1 + q2 + q3 and the
+    /// elbow branch. `None` when the wrist is out of the first two links' reach.
+    pub fn inverse_kinematics(
+        &self,
+        hand: Vector2<f64>,
+        eta: f64,
+        elbow: Elbow,
+    ) -> Option<Vector3<f64>> {
+        let [l1, l2, l3] = self.l;
+        let wx = hand.x - l3 * eta.cos();
+        let wy = hand.y - l3 * eta.sin();
+        let d = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        if !(-1.0..=1.0).contains(&d) {
+            return None;
+        }
+        let q2 = elbow.sign() * d.acos();
+        let q1 = wy.atan2(wx) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos());
+        Some(Vector3::new(q1, q2, eta - q1 - q2))
+    }
+
+    /// Absolute link angles and their sines and cosines.
+    fn trig(&self, q: &Vector3<f64>) -> [(f64, f64); 3] {
+        let t1 = q[0];
+        let t2 = t1 + q[1];
+        let t3 = t2 + q[2];
+        [t1.sin_cos(), t2.sin_cos(), t3.sin_cos()]
+    }
+
+    /// The 2 x 3 hand Jacobian.
+    pub fn jacobian(&self, q: &Vector3<f64>) -> Matrix2x3<f64> {
+        let [(s1, c1), (s2, c2), (s3, c3)] = self.trig(q);
+        let [l1, l2, l3] = self.l;
+        let (x3, y3) = (l3 * c3, l3 * s3);
+        let (x2, y2) = (l2 * c2 + x3, l2 * s2 + y3);
+        let (x1, y1) = (l1 * c1 + x2, l1 * s1 + y2);
+        Matrix2x3::new(-y1, -y2, -y3, x1, x2, x3)
+    }
+
+    /// Jdot(qd) * qd.
+    pub fn jdot_qd(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector2<f64> {
+        let [(s1, c1), (s2, c2), (s3, c3)] = self.trig(q);
+        let w1 = qd[0];
+        let w2 = w1 + qd[1];
+        let w3 = w2 + qd[2];
+        let [l1, l2, l3] = self.l;
+        let (a1, a2, a3) = (l1 * w1 * w1, l2 * w2 * w2, l3 * w3 * w3);
+        -Vector2::new(a1 * c1 + a2 * c2 + a3 * c3, a1 * s1 + a2 * s2 + a3 * s3)
+    }
+
+    /// The hand position.
+    pub fn forward(&self, q: &Vector3<f64>) -> Vector2<f64> {
+        let [(s1, c1), (s2, c2), (s3, c3)] = self.trig(q);
+        let [l1, l2, l3] = self.l;
+        Vector2::new(l1 * c1 + l2 * c2 + l3 * c3, l1 * s1 + l2 * s2 + l3 * s3)
+    }
+}
+
+/// The unit vector spanning ker J, as the cross product of J's rows: a smooth function of q, so
+/// its sign never flips along a motion (an SVD's would).
+pub fn null_vector(j: &Matrix2x3<f64>) -> Vector3<f64> {
+    let r0 = Vector3::new(j[(0, 0)], j[(0, 1)], j[(0, 2)]);
+    let r1 = Vector3::new(j[(1, 0)], j[(1, 1)], j[(1, 2)]);
+    r0.cross(&r1).normalize()
+}
+
+/// The Moore-Penrose pseudo-inverse J^T (J J^T)^-1 of a full-rank 2 x 3 Jacobian.
+pub fn pseudo_inverse(j: &Matrix2x3<f64>) -> Option<Matrix3x2<f64>> {
+    let jjt = j * j.transpose();
+    jjt.try_inverse().map(|inv| j.transpose() * inv)
+}
+
+/// The augmented Jacobian A = [J; 1 1 1] that maps qd to (hand velocity, eta rate).
+pub fn augmented_jacobian(j: &Matrix2x3<f64>) -> Matrix3<f64> {
+    Matrix3::new(
+        j[(0, 0)],
+        j[(0, 1)],
+        j[(0, 2)],
+        j[(1, 0)],
+        j[(1, 1)],
+        j[(1, 2)],
+        1.0,
+        1.0,
+        1.0,
+    )
+}

@@ -1,0 +1,28 @@
+//! redplan-core: plan the motion of a redundant planar arm so that its hand follows a path at the
+//! fastest constant speed that keeps every joint torque within its limits.
+//!
+//! The pieces, from the bottom up: [`arm`] (the model), [`kinematics`] and [`dynamics`] (RNEA),
+//! [`path`] (arc-length parametrised seams), [`scenario`] (what a user writes).
+
+pub mod arm;
+pub mod dynamics;
+pub mod error;
+pub mod kinematics;
+pub mod path;
+pub mod scenario;
+
+pub use arm::{Arm, ArmBuilder, Link};
+pub use error::{Error, Result};
+pub use kinematics::Elbow;
+pub use path::{Direction, Path, PathPoint, PathSpec, Segment};
+pub use scenario::{PlannerSettings, Scenario};
+pub mod bounds;
+pub mod certificate;
+pub mod motion;
+pub mod redundancy;
+
+pub use certificate::{Certificate, certify};
+pub use motion::{Motion, Plan, PlanStats, RedundancyState, Sample};
+pub mod planner;
+
+pub use planner::{NoProgress, PlannerKind, Progress, plan};

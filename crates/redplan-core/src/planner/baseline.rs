@@ -1,0 +1,253 @@
+//! The baselines a user compares against: the pseudo-inverse controller (the seed's k1 = 0) and a
+//! constant hand orientation. Both are geometric (the joint path does not depend on the speed),
+//! so their fastest speed follows from time scaling.
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::kinematics::Elbow;
+use crate::motion::{Motion, RedundancyState};
+use crate::path::Path;
+use crate::planner::profile::{Orientation, Profile, TorqueModel, stage_knots};
+use crate::planner::{Found, Progress};
+use crate::redundancy::Pose;
+use crate::scenario::{Scenario, orientation_grid};
+
+/// Golden-section iterations that refine the best grid orientation.
+const REFINE_ITERATIONS: usize = 40;
+
+/// Best (speed, orientation) over the grid, refined by golden-section search in the neighbouring
+/// cells. Ties keep the first grid point, so the result does not depend on thread count.
+fn best_orientation(
+    count: usize,
+    speed_of: impl Fn(f64) -> f64 + Sync,
+    progress: &dyn Progress,
+) -> (f64, f64) {
+    let grid: Vec<f64> = orientation_grid(count).collect();
+    let speeds: Vec<f64> = grid
+        .par_iter()
+        .map(|&eta| {
+            let v = speed_of(eta);
+            progress.advance(1);
+            v
+        })
+        .collect();
+    let (best, _) = speeds
+        .iter()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &v)| {
+            if v > bv { (i, v) } else { (bi, bv) }
+        });
+    let cell = std::f64::consts::TAU / count as f64;
+    let (mut a, mut b) = (grid[best] - cell, grid[best] + cell);
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
+    let (mut fc, mut fd) = (speed_of(c), speed_of(d));
+    for _ in 0..REFINE_ITERATIONS {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - phi * (b - a);
+            fc = speed_of(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + phi * (b - a);
+            fd = speed_of(d);
+        }
+    }
+    [(speeds[best], grid[best]), (fc, c), (fd, d)]
+        .into_iter()
+        .fold(
+            (f64::NEG_INFINITY, 0.0),
+            |acc, x| if x.0 > acc.0 { x } else { acc },
+        )
+}
+
+fn model<'a>(scenario: &'a Scenario, path: &'a Path) -> Result<TorqueModel<'a>> {
+    TorqueModel::new(&scenario.arm, path).ok_or_else(|| Error::Unsupported {
+        what: "the baselines need a 3-link arm".to_string(),
+    })
+}
+
+/// The best constant hand orientation over both elbow branches.
+pub fn fixed_orientation(
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<Found> {
+    let model = model(scenario, path)?;
+    let settings = &scenario.planner.baseline;
+    let knots = stage_knots(path, settings.samples);
+    let branches = scenario.planner.elbow.branches();
+    progress.phase(
+        "fixed orientation",
+        (settings.eta_count * branches.len()) as u64,
+    );
+    let mut best: Option<(f64, Profile)> = None;
+    let mut rollouts = 0;
+    for &elbow in branches {
+        let speed_of =
+            |eta: f64| model.profile_speed(&Profile::constant(elbow, knots.clone(), eta), 1);
+        let (v, eta) = best_orientation(settings.eta_count, speed_of, progress);
+        rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2) as u64;
+        if v > 0.0 && best.as_ref().is_none_or(|(bv, _)| v > *bv) {
+            best = Some((v, Profile::constant(elbow, knots.clone(), eta)));
+        }
+    }
+    let (v, profile) = best.ok_or_else(|| Error::NoMotionFound {
+        reason: "no constant hand orientation keeps the arm within reach and the torques within limits at any speed".to_string(),
+    })?;
+    Ok(Found {
+        candidates: vec![profile.to_motion(v, 3)],
+        rollouts,
+    })
+}
+
+/// The pseudo-inverse motion from one initial orientation: q' = J+ f', so
+/// eta' = sum(J+ f'), integrated along s; `None` where it leaves the arm's reach.
+/// At a path joint the curvature jumps, and the state appears twice: left and right limits.
+pub fn pseudo_inverse_states(
+    model: &TorqueModel,
+    knots: &[f64],
+    elbow: Elbow,
+    eta0: f64,
+) -> Option<Vec<(f64, Orientation)>> {
+    let rate = |s: f64, eta: f64| -> Option<f64> {
+        let point = model.path.at(s);
+        let pose = Pose::new(&model.arm3, &point, eta, elbow)?;
+        let jp = pose.pseudo_inverse()?;
+        Some((jp * point.tangent).sum())
+    };
+    let (es, ee) = (1e-7 * model.path.length(), 1e-6);
+    // eta'' = d/ds eta'(s, eta(s)) along the solution, by differences over [s + lo, s + hi].
+    let ddeta = |s: f64, eta: f64, deta: f64, lo: f64, hi: f64| -> Option<f64> {
+        let d_ds = (rate(s + hi, eta)? - rate(s + lo, eta)?) / (hi - lo);
+        let d_deta = (rate(s, eta + ee)? - rate(s, eta - ee)?) / (2.0 * ee);
+        Some(d_ds + d_deta * deta)
+    };
+    let joints = model.path.joints();
+    let mut out = Vec::with_capacity(knots.len() + joints.len());
+    let mut eta = eta0;
+    for (k, &s) in knots.iter().enumerate() {
+        let deta = rate(s, eta)?;
+        let (lo, hi) = match k {
+            0 => (0.0, es),
+            _ if k == knots.len() - 1 => (-es, 0.0),
+            _ => (-es, es),
+        };
+        if joints
+            .iter()
+            .any(|j| (j - s).abs() < 1e-12 * model.path.length())
+        {
+            out.push((
+                s,
+                Orientation {
+                    eta,
+                    deta,
+                    ddeta: ddeta(s, eta, deta, -es, -es / 2.0)?,
+                },
+            ));
+            out.push((
+                s,
+                Orientation {
+                    eta,
+                    deta,
+                    ddeta: ddeta(s, eta, deta, es / 2.0, es)?,
+                },
+            ));
+        } else {
+            out.push((
+                s,
+                Orientation {
+                    eta,
+                    deta,
+                    ddeta: ddeta(s, eta, deta, lo, hi)?,
+                },
+            ));
+        }
+        if let Some(&next) = knots.get(k + 1) {
+            // Classical Runge-Kutta over the stage.
+            let h = next - s;
+            let k1 = deta;
+            let k2 = rate(s + h / 2.0, eta + h / 2.0 * k1)?;
+            let k3 = rate(s + h / 2.0, eta + h / 2.0 * k2)?;
+            let k4 = rate(next, eta + h * k3)?;
+            eta += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+    }
+    Some(out)
+}
+
+fn states_speed(model: &TorqueModel, states: &[(f64, Orientation)], elbow: Elbow) -> f64 {
+    let geometric: Option<Vec<_>> = states
+        .iter()
+        .map(|(s, o)| model.geometric_state(*s, o, elbow))
+        .collect();
+    match geometric {
+        Some(g) => model.fastest_speed(|v| g.iter().map(|x| model.ratio(x, v)).fold(0.0, f64::max)),
+        None => 0.0,
+    }
+}
+
+/// The pseudo-inverse controller from the best initial orientation over both elbow branches.
+pub fn pseudo_inverse(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
+    let model = model(scenario, path)?;
+    let settings = &scenario.planner.baseline;
+    let knots = stage_knots(path, settings.samples);
+    let branches = scenario.planner.elbow.branches();
+    progress.phase(
+        "pseudo-inverse",
+        (settings.eta_count * branches.len()) as u64,
+    );
+    let mut best: Option<(f64, Elbow, Vec<(f64, Orientation)>)> = None;
+    let mut rollouts = 0;
+    for &elbow in branches {
+        let speed_of = |eta0: f64| {
+            pseudo_inverse_states(&model, &knots, elbow, eta0)
+                .map_or(0.0, |st| states_speed(&model, &st, elbow))
+        };
+        let (v, eta0) = best_orientation(settings.eta_count, speed_of, progress);
+        rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2) as u64;
+        if v > 0.0 && best.as_ref().is_none_or(|(bv, _, _)| v > *bv) {
+            if let Some(states) = pseudo_inverse_states(&model, &knots, elbow, eta0) {
+                best = Some((v, elbow, states));
+            }
+        }
+    }
+    let (v, elbow, states) = best.ok_or_else(|| Error::NoMotionFound {
+        reason: "the pseudo-inverse motion leaves the arm's reach or exceeds the torque limits from every initial orientation".to_string(),
+    })?;
+    Ok(Found {
+        candidates: vec![states_motion(&states, elbow, v)],
+        rollouts,
+    })
+}
+
+/// A motion through geometric states, split into smooth pieces at the path's joints.
+/// A repeated s starts a new piece.
+pub fn states_motion(states: &[(f64, Orientation)], elbow: Elbow, v: f64) -> Motion {
+    let mut pieces: Vec<Vec<RedundancyState>> = vec![Vec::new()];
+    for (s, o) in states {
+        let state = RedundancyState {
+            t: s / v,
+            s: *s,
+            eta: o.eta,
+            eta_dot: v * o.deta,
+            eta_ddot: v * v * o.ddeta,
+        };
+        let current = pieces.len() - 1;
+        if pieces[current].last().is_some_and(|prev| prev.s == *s) {
+            pieces.push(vec![state]);
+        } else {
+            pieces[current].push(state);
+        }
+    }
+    Motion {
+        speed: v,
+        elbow,
+        pieces,
+    }
+}

@@ -1,0 +1,648 @@
+//! The seed paper's planner: greedy path finding in the configuration space (sect. III-D) inside
+//! a search over hand speeds (sect. III-E), with exact propagation of the redundancy.
+//!
+//! A rollout starts from (s = 0, eta0, Rv0) and holds Ra for dt at a time, choosing among the
+//! five candidates of eq. (23) the one whose state after dt has the widest admissible interval
+//! E = G - F; torques are checked at every integration substep of the step, not only at its end.
+
+use std::collections::BTreeSet;
+
+use nalgebra::{Vector2, Vector3};
+use rayon::prelude::*;
+
+use crate::arm::Arm;
+use crate::bounds::{RaBounds, ra_bounds};
+use crate::error::{Error, Result};
+use crate::kinematics::{Arm3, Elbow, augmented_jacobian, null_vector, pseudo_inverse};
+use crate::motion::{Motion, RedundancyState};
+use crate::path::Path;
+use crate::planner::{Found, Progress};
+use crate::scenario::{PaperSettings, Propagation, Scenario};
+
+/// The redundancy state a rollout carries: eta and, by propagation model, eta_dot (exact) or Rv
+/// (the paper's simplification).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutState {
+    /// Time since the start (s).
+    pub t: f64,
+    /// Hand orientation (rad).
+    pub eta: f64,
+    /// eta_dot (rad/s) with exact propagation, Rv (rad/s) with the paper's.
+    pub rate: f64,
+}
+
+/// What the bounds and the equations of motion say at one state.
+#[derive(Debug, Clone, Copy)]
+struct Evaluation {
+    bounds: RaBounds,
+    /// d eta / dt.
+    eta_rate: f64,
+    /// d rate / dt = rate_base + rate_gain * Ra.
+    rate_base: f64,
+    rate_gain: f64,
+    /// Joint rates and null vector (for Rv and the certificate's view).
+    qd: Vector3<f64>,
+    null: Vector3<f64>,
+}
+
+impl Evaluation {
+    fn derivative(&self, ra: f64) -> (f64, f64) {
+        (self.eta_rate, self.rate_base + self.rate_gain * ra)
+    }
+}
+
+/// One rollout's fixed data: arm, path, speed and step.
+#[derive(Debug, Clone)]
+pub struct Roller<'a> {
+    arm: &'a Arm,
+    arm3: Arm3,
+    path: &'a Path,
+    speed: f64,
+    dt: f64,
+    substeps: usize,
+    propagation: Propagation,
+    elbow: Elbow,
+}
+
+/// How a rollout ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RolloutEnd {
+    /// Reached the end of the path with these Ra, one per step.
+    Reached {
+        /// Ra held on each step.
+        controls: Vec<f64>,
+        /// Smallest E = G - F met at a step end.
+        min_margin: f64,
+    },
+    /// Entered the prohibited area at arc length `s`.
+    Failed {
+        /// Where.
+        s: f64,
+        /// The two joints whose limits left no admissible Ra (0-based; equal when one joint's
+        /// torque is out of reach of Ra).
+        joints: (usize, usize),
+    },
+}
+
+/// Ra candidates of eq. (23), in the paper's order.
+fn candidates(b: &RaBounds) -> [f64; 5] {
+    let mid = 0.5 * (b.upper + b.lower);
+    let quarter = 0.25 * (b.upper - b.lower);
+    [mid, mid + quarter, mid - quarter, b.upper, b.lower]
+}
+
+impl<'a> Roller<'a> {
+    /// A rollout at hand speed `speed` on branch `elbow`.
+    pub fn new(
+        arm: &'a Arm,
+        path: &'a Path,
+        settings: &PaperSettings,
+        speed: f64,
+        elbow: Elbow,
+    ) -> Option<Self> {
+        Some(Roller {
+            arm,
+            arm3: Arm3::new(arm)?,
+            path,
+            speed,
+            dt: settings.dt,
+            substeps: settings.substeps,
+            propagation: settings.propagation,
+            elbow,
+        })
+    }
+
+    fn evaluate(&self, st: &RolloutState, left_limit: bool) -> Option<Evaluation> {
+        let v = self.speed;
+        let s = (v * st.t).min(self.path.length());
+        let point = if left_limit {
+            self.path.at_left(s)
+        } else {
+            self.path.at(s)
+        };
+        let q = self
+            .arm3
+            .inverse_kinematics(point.position, st.eta, self.elbow)?;
+        let j = self.arm3.jacobian(&q);
+        let jp = pseudo_inverse(&j)?;
+        let null = null_vector(&j);
+        let hand_velocity = point.tangent * v;
+        let qd = match self.propagation {
+            Propagation::Exact => {
+                let a_inv = augmented_jacobian(&j).try_inverse()?;
+                a_inv * Vector3::new(hand_velocity.x, hand_velocity.y, st.rate)
+            }
+            Propagation::Paper => jp * hand_velocity + null * st.rate,
+        };
+        let drift: Vector2<f64> = point.curvature * (v * v) - self.arm3.jdot_qd(&q, &qd);
+        let qdd_free = jp * drift;
+        let bounds = ra_bounds(self.arm, &q, &qd, &qdd_free, &null);
+        let (eta_rate, rate_base, rate_gain) = match self.propagation {
+            Propagation::Exact => (st.rate, qdd_free.sum(), null.sum()),
+            Propagation::Paper => (qd.sum(), 0.0, 1.0),
+        };
+        Some(Evaluation {
+            bounds,
+            eta_rate,
+            rate_base,
+            rate_gain,
+            qd,
+            null,
+        })
+    }
+
+    /// The rollout state for initial orientation eta0 and redundant velocity Rv0.
+    pub fn initial_state(&self, eta0: f64, rv0: f64) -> Option<RolloutState> {
+        let rate = match self.propagation {
+            Propagation::Paper => rv0,
+            Propagation::Exact => {
+                let point = self.path.at(0.0);
+                let q = self
+                    .arm3
+                    .inverse_kinematics(point.position, eta0, self.elbow)?;
+                let j = self.arm3.jacobian(&q);
+                let qd = pseudo_inverse(&j)? * (point.tangent * self.speed) + null_vector(&j) * rv0;
+                qd.sum()
+            }
+        };
+        Some(RolloutState {
+            t: 0.0,
+            eta: eta0,
+            rate,
+        })
+    }
+
+    /// Holds `ra` from `start` for `h` seconds in `substeps` classical Runge-Kutta substeps. With
+    /// `check`, fails (None) as soon as a substep end lies outside F <= ra <= G. Returns the end
+    /// state and its evaluation, and calls `visit` at every substep end.
+    fn advance(
+        &self,
+        start: &RolloutState,
+        first: &Evaluation,
+        ra: f64,
+        h: f64,
+        substeps: usize,
+        check: bool,
+        mut visit: impl FnMut(&RolloutState, &Evaluation),
+    ) -> Option<(RolloutState, Evaluation)> {
+        let mut st = *start;
+        let mut ev = *first;
+        let dh = h / substeps as f64;
+        for k in 0..substeps {
+            let step = |s: &RolloutState, d: (f64, f64), f: f64| RolloutState {
+                t: s.t + f * dh,
+                eta: s.eta + f * dh * d.0,
+                rate: s.rate + f * dh * d.1,
+            };
+            let k1 = ev.derivative(ra);
+            let k2 = self.evaluate(&step(&st, k1, 0.5), false)?.derivative(ra);
+            let k3 = self.evaluate(&step(&st, k2, 0.5), false)?.derivative(ra);
+            let k4 = self.evaluate(&step(&st, k3, 1.0), true)?.derivative(ra);
+            st = RolloutState {
+                t: start.t + (k + 1) as f64 * dh,
+                eta: st.eta + dh / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
+                rate: st.rate + dh / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
+            };
+            // The end of this substep is evaluated from its own side of a path joint.
+            ev = self.evaluate(&st, true)?;
+            if check && !ev.bounds.admits(ra) {
+                return None;
+            }
+            visit(&st, &ev);
+        }
+        Some((st, ev))
+    }
+
+    /// Step lengths covering the path: dt each, the last one shortened to end at L.
+    fn steps(&self) -> Vec<f64> {
+        let total = self.path.length() / self.speed;
+        let full = (total / self.dt * (1.0 - 1e-12)).floor() as usize;
+        let mut steps = vec![self.dt; full];
+        let rest = total - full as f64 * self.dt;
+        if rest > 1e-12 * total {
+            steps.push(rest);
+        }
+        steps
+    }
+
+    /// Greedy path finding from one initial state.
+    pub fn rollout(&self, start: RolloutState) -> RolloutEnd {
+        let failed = |s: f64, b: &RaBounds| RolloutEnd::Failed {
+            s,
+            joints: (b.lower_joint, b.upper_joint),
+        };
+        let Some(mut ev) = self.evaluate(&start, false) else {
+            return RolloutEnd::Failed {
+                s: 0.0,
+                joints: (0, 0),
+            };
+        };
+        if ev.bounds.is_prohibited() {
+            return failed(0.0, &ev.bounds);
+        }
+        let mut st = start;
+        let steps = self.steps();
+        let mut controls = Vec::with_capacity(steps.len());
+        let mut min_margin = f64::INFINITY;
+        for h in steps {
+            let mut best: Option<(f64, RolloutState, Evaluation)> = None;
+            for ra in candidates(&ev.bounds) {
+                if let Some((next, next_ev)) =
+                    self.advance(&st, &ev, ra, h, self.substeps, true, |_, _| {})
+                    && best
+                        .as_ref()
+                        .is_none_or(|(_, _, b)| next_ev.bounds.margin() > b.bounds.margin())
+                {
+                    best = Some((ra, next, next_ev));
+                }
+            }
+            let Some((ra, next, next_ev)) = best else {
+                return failed(self.speed * st.t, &ev.bounds);
+            };
+            controls.push(ra);
+            min_margin = min_margin.min(next_ev.bounds.margin());
+            st = next;
+            // A new step starts on the right side of a path joint.
+            ev = match self.evaluate(&st, false) {
+                Some(e) => e,
+                None => return failed(self.speed * st.t, &next_ev.bounds),
+            };
+        }
+        RolloutEnd::Reached {
+            controls,
+            min_margin,
+        }
+    }
+
+    /// The motion a successful rollout describes, integrated again with `points` substeps per
+    /// step and split at the path's joints; each step is one smooth piece.
+    pub fn motion(&self, start: RolloutState, controls: &[f64], points: usize) -> Option<Motion> {
+        let mut pieces = Vec::with_capacity(controls.len());
+        let mut st = start;
+        let mut ev = self.evaluate(&st, false)?;
+        let joints = self.path.joints();
+        for (h, &ra) in self.steps().into_iter().zip(controls) {
+            // Split the step where it crosses a path joint, so no piece straddles a curvature jump.
+            let (t0, t1) = (st.t, st.t + h);
+            let mut cuts: Vec<f64> = joints
+                .iter()
+                .map(|j| j / self.speed)
+                .filter(|&tj| tj > t0 + 1e-12 && tj < t1 - 1e-12)
+                .collect();
+            cuts.push(t1);
+            let mut from = t0;
+            for cut in cuts {
+                let mut piece = vec![self.record(&st, &ev, ra)];
+                let (end, end_ev) =
+                    self.advance(&st, &ev, ra, cut - from, points, false, |s, e| {
+                        piece.push(self.record(s, e, ra));
+                    })?;
+                pieces.push(piece);
+                st = end;
+                ev = self.evaluate(&st, false)?;
+                from = cut;
+                let _ = end_ev;
+            }
+        }
+        Some(Motion {
+            speed: self.speed,
+            elbow: self.elbow,
+            pieces,
+        })
+    }
+
+    /// The redundancy state with the orientation acceleration of the motion actually produced.
+    fn record(&self, st: &RolloutState, ev: &Evaluation, ra: f64) -> RedundancyState {
+        let eta_ddot = match self.propagation {
+            Propagation::Exact => ev.rate_base + ev.rate_gain * ra,
+            // With d(Rv)/dt = Ra imposed, eta_dot = sum(qd(t, eta, Rv)) and its true derivative
+            // follows by differences along the motion.
+            Propagation::Paper => self.paper_eta_ddot(st, ev, ra),
+        };
+        RedundancyState {
+            t: st.t,
+            s: self.speed * st.t,
+            eta: st.eta,
+            eta_dot: ev.eta_rate,
+            eta_ddot,
+        }
+    }
+
+    fn paper_eta_ddot(&self, st: &RolloutState, ev: &Evaluation, ra: f64) -> f64 {
+        let eps = 1e-7 * self.dt;
+        let (d_eta, d_rate) = ev.derivative(ra);
+        let shifted = |f: f64| RolloutState {
+            t: st.t + f * eps,
+            eta: st.eta + f * eps * d_eta,
+            rate: st.rate + f * eps * d_rate,
+        };
+        let forward = self.evaluate(&shifted(1.0), false).map(|e| e.eta_rate);
+        let backward = self.evaluate(&shifted(-1.0), true).map(|e| e.eta_rate);
+        match (backward, forward) {
+            (Some(b), Some(f)) => (f - b) / (2.0 * eps),
+            (None, Some(f)) => (f - ev.eta_rate) / eps,
+            (Some(b), None) => (ev.eta_rate - b) / eps,
+            (None, None) => f64::NAN,
+        }
+    }
+
+    /// Rv = U^T qd at a state (for reporting initial states).
+    pub fn rv(&self, st: &RolloutState) -> Option<f64> {
+        let ev = self.evaluate(st, false)?;
+        Some(ev.null.dot(&ev.qd))
+    }
+}
+
+/// A point of the initial-state lattice: indices at the finest spacing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+struct Seed {
+    elbow: Elbow,
+    eta: i64,
+    rv: i64,
+}
+
+/// The lattice of initial states: the sparse grid and its refinements down to the finest spacing.
+#[derive(Debug, Clone)]
+struct Lattice {
+    eta_step: f64,
+    rv_lo: f64,
+    rv_step: f64,
+    /// Points of the finest lattice per cell of the sparse grid.
+    stride: i64,
+    eta_period: i64,
+    rv_max: i64,
+}
+
+impl Lattice {
+    fn new(settings: &PaperSettings) -> Self {
+        let stride = 1i64 << settings.densify_levels;
+        let eta_cell = std::f64::consts::TAU / settings.eta_count as f64;
+        let rv_cell = if settings.rv_count > 1 {
+            (settings.rv_range[1] - settings.rv_range[0]) / (settings.rv_count - 1) as f64
+        } else {
+            0.0
+        };
+        Lattice {
+            eta_step: eta_cell / stride as f64,
+            rv_lo: if settings.rv_count > 1 {
+                settings.rv_range[0]
+            } else {
+                0.5 * (settings.rv_range[0] + settings.rv_range[1])
+            },
+            rv_step: rv_cell / stride as f64,
+            stride,
+            eta_period: settings.eta_count as i64 * stride,
+            rv_max: (settings.rv_count as i64 - 1) * stride,
+        }
+    }
+
+    fn sparse(&self, elbow: Elbow, settings: &PaperSettings) -> Vec<Seed> {
+        let mut out = Vec::new();
+        for i in 0..settings.eta_count as i64 {
+            for j in 0..settings.rv_count as i64 {
+                out.push(Seed {
+                    elbow,
+                    eta: i * self.stride,
+                    rv: j * self.stride,
+                });
+            }
+        }
+        out
+    }
+
+    fn values(&self, seed: &Seed) -> (f64, f64) {
+        (
+            -std::f64::consts::PI + seed.eta as f64 * self.eta_step,
+            self.rv_lo + seed.rv as f64 * self.rv_step,
+        )
+    }
+
+    /// The 8 neighbours at `spacing` lattice units, eta wrapping around, Rv kept in range.
+    fn neighbours(&self, seed: &Seed, spacing: i64) -> impl Iterator<Item = Seed> + '_ {
+        let seed = *seed;
+        (-1..=1)
+            .flat_map(move |di| (-1..=1).map(move |dj| (di, dj)))
+            .filter_map(move |(di, dj)| {
+                if di == 0 && dj == 0 {
+                    return None;
+                }
+                let rv = seed.rv + dj * spacing;
+                (0..=self.rv_max).contains(&rv).then(|| Seed {
+                    elbow: seed.elbow,
+                    eta: (seed.eta + di * spacing).rem_euclid(self.eta_period),
+                    rv,
+                })
+            })
+    }
+}
+
+/// Result of trying one set of initial states at one speed.
+#[derive(Debug, Clone)]
+pub struct SpeedTrial {
+    /// Hand speed (m/s).
+    pub speed: f64,
+    /// Initial states that reached the end, with their controls and smallest margin.
+    successes: Vec<(Seed, Vec<f64>, f64)>,
+    /// The failure that got farthest along the path: (s, joints).
+    pub farthest_failure: Option<(f64, (usize, usize))>,
+    /// Rollouts run.
+    pub rollouts: u64,
+}
+
+impl SpeedTrial {
+    /// Number of initial states that reached the end.
+    pub fn success_count(&self) -> usize {
+        self.successes.len()
+    }
+}
+
+/// The search over one speed: roll out `seeds`, densify around the successes while they are few.
+fn try_speed(
+    scenario: &Scenario,
+    path: &Path,
+    lattice: &Lattice,
+    seeds: Vec<Seed>,
+    speed: f64,
+    progress: &dyn Progress,
+) -> SpeedTrial {
+    let settings = &scenario.planner.paper;
+    let roll = |seed: &Seed| -> RolloutEnd {
+        let (eta0, rv0) = lattice.values(seed);
+        let end = Roller::new(&scenario.arm, path, settings, speed, seed.elbow)
+            .and_then(|r| r.initial_state(eta0, rv0).map(|st| r.rollout(st)))
+            .unwrap_or(RolloutEnd::Failed {
+                s: 0.0,
+                joints: (0, 0),
+            });
+        progress.advance(1);
+        end
+    };
+    let mut tried: BTreeSet<Seed> = seeds.iter().copied().collect();
+    let mut trial = SpeedTrial {
+        speed,
+        successes: Vec::new(),
+        farthest_failure: None,
+        rollouts: 0,
+    };
+    let mut batch = seeds;
+    let mut level = 0;
+    loop {
+        let ends: Vec<RolloutEnd> = batch.par_iter().map(roll).collect();
+        trial.rollouts += batch.len() as u64;
+        for (seed, end) in batch.iter().zip(ends) {
+            match end {
+                RolloutEnd::Reached {
+                    controls,
+                    min_margin,
+                } => trial.successes.push((*seed, controls, min_margin)),
+                RolloutEnd::Failed { s, joints } => {
+                    if trial.farthest_failure.is_none_or(|(fs, _)| s > fs) {
+                        trial.farthest_failure = Some((s, joints));
+                    }
+                }
+            }
+        }
+        if trial.successes.is_empty()
+            || trial.successes.len() >= settings.min_successes
+            || level >= settings.densify_levels
+        {
+            break;
+        }
+        // Few successes: add their 8-neighbours on a grid twice as fine.
+        level += 1;
+        let spacing = lattice.stride >> level;
+        let mut next = BTreeSet::new();
+        for (seed, _, _) in &trial.successes {
+            for nb in lattice.neighbours(seed, spacing) {
+                if !tried.contains(&nb) {
+                    next.insert(nb);
+                }
+            }
+        }
+        tried.extend(next.iter().copied());
+        batch = next.into_iter().collect();
+        if batch.is_empty() {
+            break;
+        }
+    }
+    trial.successes.sort_by_key(|(seed, _, _)| *seed);
+    trial
+}
+
+/// Successful speed levels kept as fall-back candidates for the certificate.
+const KEPT_LEVELS: usize = 3;
+/// Output substeps per path-finding step.
+const OUTPUT_POINTS: usize = 8;
+/// Times the start speed is halved when nothing succeeds there.
+const START_HALVINGS: usize = 8;
+
+/// The paper's speed search (sect. III-E, Fig. 3).
+pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
+    let settings = &scenario.planner.paper;
+    let lattice = Lattice::new(settings);
+    let sparse: Vec<Seed> = scenario
+        .planner
+        .elbow
+        .branches()
+        .iter()
+        .flat_map(|&e| lattice.sparse(e, settings))
+        .collect();
+    progress.phase("paper: speed search", 0);
+    let mut rollouts = 0;
+    // The start speed: halved until some initial state finds a path.
+    let mut speed = settings.speed_start;
+    let mut trial = try_speed(scenario, path, &lattice, sparse.clone(), speed, progress);
+    rollouts += trial.rollouts;
+    for _ in 0..START_HALVINGS {
+        if trial.success_count() > 0 {
+            break;
+        }
+        speed /= 2.0;
+        trial = try_speed(scenario, path, &lattice, sparse.clone(), speed, progress);
+        rollouts += trial.rollouts;
+    }
+    if trial.success_count() == 0 {
+        let (s, (a, b)) = trial.farthest_failure.unwrap_or((0.0, (0, 0)));
+        return Err(Error::NoMotionFound {
+            reason: format!(
+                "the paper planner found no path even at {speed:.4} m/s; the farthest rollout entered the prohibited area at s = {s:.6} m, where the limits of joints {} and {} admit no Ra",
+                a + 1,
+                b + 1
+            ),
+        });
+    }
+    let mut kept: Vec<SpeedTrial> = vec![trial];
+    let mut step = settings.speed_step;
+    loop {
+        let last = &kept[kept.len() - 1];
+        let seeds: Vec<Seed> = last.successes.iter().map(|(s, _, _)| *s).collect();
+        let next = try_speed(scenario, path, &lattice, seeds, last.speed + step, progress);
+        rollouts += next.rollouts;
+        if next.success_count() > 0 {
+            kept.push(next);
+            if kept.len() > KEPT_LEVELS {
+                kept.remove(0);
+            }
+        } else if step / 2.0 >= settings.speed_resolution * (1.0 - 1e-9) {
+            step /= 2.0;
+        } else {
+            break;
+        }
+    }
+    let candidates = kept
+        .iter()
+        .rev()
+        .filter_map(|trial| best_motion(scenario, path, &lattice, trial))
+        .collect();
+    Ok(Found {
+        candidates,
+        rollouts,
+    })
+}
+
+/// The success with the widest smallest margin (ties: the first seed), written as a motion.
+fn best_motion(
+    scenario: &Scenario,
+    path: &Path,
+    lattice: &Lattice,
+    trial: &SpeedTrial,
+) -> Option<Motion> {
+    let (seed, controls, _) =
+        trial
+            .successes
+            .iter()
+            .fold(None::<&(Seed, Vec<f64>, f64)>, |best, x| match best {
+                Some(b) if b.2 >= x.2 => Some(b),
+                _ => Some(x),
+            })?;
+    let roller = Roller::new(
+        &scenario.arm,
+        path,
+        &scenario.planner.paper,
+        trial.speed,
+        seed.elbow,
+    )?;
+    let (eta0, rv0) = lattice.values(seed);
+    roller.motion(roller.initial_state(eta0, rv0)?, controls, OUTPUT_POINTS)
+}
+
+/// Tries one hand speed with the paper's initial grid and densification.
+pub fn trial_at_speed(
+    scenario: &Scenario,
+    path: &Path,
+    speed: f64,
+    progress: &dyn Progress,
+) -> (SpeedTrial, Option<Motion>) {
+    let settings = &scenario.planner.paper;
+    let lattice = Lattice::new(settings);
+    let sparse: Vec<Seed> = scenario
+        .planner
+        .elbow
+        .branches()
+        .iter()
+        .flat_map(|&e| lattice.sparse(e, settings))
+        .collect();
+    let trial = try_speed(scenario, path, &lattice, sparse, speed, progress);
+    let motion = best_motion(scenario, path, &lattice, &trial);
+    (trial, motion)
+}

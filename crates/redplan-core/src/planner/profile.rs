@@ -1,0 +1,267 @@
+//! Geometric redundancy profiles eta(s) and time scaling (DESIGN.md sect. 3).
+//!
+//! A profile fixes the hand orientation along the path, independently of time. At constant hand
+//! speed v, qd = v q' and qdd = v^2 q'', so without gravity the torque is v^2 b(s) with b the
+//! torque at unit speed, and the fastest speed of the profile is read off b directly.
+
+use nalgebra::Vector3;
+
+use crate::arm::Arm;
+use crate::dynamics::{gravity_torques_into, inverse_dynamics_no_gravity};
+use crate::kinematics::{Arm3, Elbow};
+use crate::motion::{Motion, RedundancyState};
+use crate::path::Path;
+use crate::redundancy::Pose;
+
+/// eta(s) as a C1 curve with constant eta'' on each stage.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    /// Elbow branch.
+    pub elbow: Elbow,
+    /// Stage boundaries s_0 = 0 < s_1 < ... < s_N = L.
+    pub knots: Vec<f64>,
+    /// eta at s = 0 (rad).
+    pub eta0: f64,
+    /// eta' at s = 0 (rad/m).
+    pub deta0: f64,
+    /// eta'' on each stage (rad/m^2); one fewer than knots.
+    pub ddeta: Vec<f64>,
+}
+
+/// Orientation and its first two s-derivatives at one arc length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Orientation {
+    /// eta (rad).
+    pub eta: f64,
+    /// d eta / ds (rad/m).
+    pub deta: f64,
+    /// d2 eta / ds2 (rad/m^2).
+    pub ddeta: f64,
+}
+
+impl Profile {
+    /// A profile of constant orientation.
+    pub fn constant(elbow: Elbow, knots: Vec<f64>, eta: f64) -> Self {
+        let stages = knots.len() - 1;
+        Profile {
+            elbow,
+            knots,
+            eta0: eta,
+            deta0: 0.0,
+            ddeta: vec![0.0; stages],
+        }
+    }
+
+    /// (eta, eta') at every knot.
+    pub fn knot_states(&self) -> Vec<(f64, f64)> {
+        let mut out = Vec::with_capacity(self.knots.len());
+        let (mut eta, mut deta) = (self.eta0, self.deta0);
+        out.push((eta, deta));
+        for (k, a) in self.ddeta.iter().enumerate() {
+            let h = self.knots[k + 1] - self.knots[k];
+            eta += deta * h + 0.5 * a * h * h;
+            deta += a * h;
+            out.push((eta, deta));
+        }
+        out
+    }
+
+    /// Orientation at fraction `u` in [0, 1] of stage `k`, from that stage's start state.
+    pub fn within(&self, k: usize, start: (f64, f64), u: f64) -> (f64, Orientation) {
+        let h = self.knots[k + 1] - self.knots[k];
+        let ds = u * h;
+        let a = self.ddeta[k];
+        (
+            self.knots[k] + ds,
+            Orientation {
+                eta: start.0 + start.1 * ds + 0.5 * a * ds * ds,
+                deta: start.1 + a * ds,
+                ddeta: a,
+            },
+        )
+    }
+
+    /// The motion at hand speed `v`, with `points` states per stage (ends included).
+    pub fn to_motion(&self, v: f64, points: usize) -> Motion {
+        let points = points.max(2);
+        let starts = self.knot_states();
+        let pieces = (0..self.ddeta.len())
+            .map(|k| {
+                (0..points)
+                    .map(|m| {
+                        let (s, o) = self.within(k, starts[k], m as f64 / (points - 1) as f64);
+                        RedundancyState {
+                            t: s / v,
+                            s,
+                            eta: o.eta,
+                            eta_dot: v * o.deta,
+                            eta_ddot: v * v * o.ddeta,
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Motion {
+            speed: v,
+            elbow: self.elbow,
+            pieces,
+        }
+    }
+}
+
+/// Stage boundaries: `stages` equal stages, with the path's own joints (where its curvature jumps)
+/// added so that no stage straddles one.
+pub fn stage_knots(path: &Path, stages: usize) -> Vec<f64> {
+    let l = path.length();
+    let mut knots: Vec<f64> = (0..=stages).map(|k| l * k as f64 / stages as f64).collect();
+    for &j in path.joints() {
+        if knots.iter().all(|&k| (k - j).abs() > 1e-12 * l) {
+            knots.push(j);
+        }
+    }
+    knots.sort_by(f64::total_cmp);
+    knots
+}
+
+/// Joint motion at unit speed: q, q' = dq/ds and q'' = d2q/ds2.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeometricState {
+    /// Joint angles.
+    pub q: Vector3<f64>,
+    /// dq/ds.
+    pub dq: Vector3<f64>,
+    /// d2q/ds2.
+    pub ddq: Vector3<f64>,
+}
+
+/// The torque model of a scenario along a path: torque ratios of a geometric state at any speed.
+#[derive(Debug, Clone)]
+pub struct TorqueModel<'a> {
+    /// The arm.
+    pub arm: &'a Arm,
+    /// Its three-link geometry.
+    pub arm3: Arm3,
+    /// The path.
+    pub path: &'a Path,
+    /// No gravity and no velocity limits: ratios scale with v^2.
+    pub homogeneous: bool,
+}
+
+impl<'a> TorqueModel<'a> {
+    /// The model; `None` unless the arm has three links.
+    pub fn new(arm: &'a Arm, path: &'a Path) -> Option<Self> {
+        Some(TorqueModel {
+            arm,
+            arm3: Arm3::new(arm)?,
+            path,
+            homogeneous: arm.gravity == 0.0 && !arm.has_velocity_limits(),
+        })
+    }
+
+    /// q, q', q'' at arc length s with orientation `o`; `None` out of reach or singular.
+    pub fn geometric_state(&self, s: f64, o: &Orientation, elbow: Elbow) -> Option<GeometricState> {
+        let point = self.path.at(s);
+        let pose = Pose::new(&self.arm3, &point, o.eta, elbow)?;
+        let js = pose.joint_state(&self.arm3, &point, 1.0, o.deta, o.ddeta);
+        Some(GeometricState {
+            q: js.q,
+            dq: js.qd,
+            ddq: js.qdd,
+        })
+    }
+
+    /// The worst torque (or joint speed) ratio at hand speed `v`; with a homogeneous model,
+    /// `ratio(v) = v^2 ratio(1)`.
+    pub fn ratio(&self, g: &GeometricState, v: f64) -> f64 {
+        let mut b = [0.0; 3];
+        inverse_dynamics_no_gravity(
+            self.arm,
+            g.q.as_slice(),
+            g.dq.as_slice(),
+            g.ddq.as_slice(),
+            &mut b,
+        );
+        let mut grav = [0.0; 3];
+        if self.arm.gravity != 0.0 {
+            gravity_torques_into(self.arm, g.q.as_slice(), &mut grav);
+        }
+        let v2 = v * v;
+        let mut worst: f64 = 0.0;
+        for (i, link) in self.arm.links.iter().enumerate() {
+            worst = worst.max(link.torque_ratio(v2 * b[i] + grav[i]));
+            if let Some(vmax) = link.velocity_max {
+                worst = worst.max(v * g.dq[i].abs() / vmax);
+            }
+        }
+        worst
+    }
+
+    /// Worst ratio of a profile at speed `v`, checking `checks` points per stage (ends included);
+    /// infinite where the profile leaves the arm's reach.
+    pub fn profile_ratio(&self, profile: &Profile, v: f64, checks: usize) -> f64 {
+        let starts = profile.knot_states();
+        let mut worst: f64 = 0.0;
+        for k in 0..profile.ddeta.len() {
+            for m in 0..=checks {
+                let (s, o) = profile.within(k, starts[k], m as f64 / checks as f64);
+                match self.geometric_state(s, &o, profile.elbow) {
+                    Some(g) => worst = worst.max(self.ratio(&g, v)),
+                    None => return f64::INFINITY,
+                }
+            }
+        }
+        worst
+    }
+
+    /// The fastest speed at which `profile` keeps every ratio within 1 (bisection where the model
+    /// is not homogeneous); 0 when it is infeasible at any speed.
+    pub fn profile_speed(&self, profile: &Profile, checks: usize) -> f64 {
+        self.fastest_speed(|v| self.profile_ratio(profile, v, checks))
+    }
+
+    /// Largest v with `ratio(v) <= 1`: exact when homogeneous, else by bisection on v.
+    pub fn fastest_speed(&self, ratio: impl Fn(f64) -> f64) -> f64 {
+        if self.homogeneous {
+            let r = ratio(1.0);
+            return if r.is_finite() && r > 0.0 {
+                1.0 / r.sqrt()
+            } else {
+                0.0
+            };
+        }
+        fastest_by_bisection(ratio)
+    }
+}
+
+/// Speeds tried by bisection (m/s): the search brackets the answer in [0, SPEED_CEILING].
+const SPEED_CEILING: f64 = 100.0;
+
+/// Largest v in (0, SPEED_CEILING] with `ratio(v) <= 1`, assuming feasibility is monotone in v.
+pub fn fastest_by_bisection(ratio: impl Fn(f64) -> f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, SPEED_CEILING);
+    if ratio(1e-6) > 1.0 {
+        return 0.0;
+    }
+    // Expand from a small speed to find the first infeasible one, then bisect.
+    let mut v = 1e-3;
+    while v < SPEED_CEILING {
+        if ratio(v) > 1.0 {
+            hi = v;
+            break;
+        }
+        lo = v;
+        v *= 2.0;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if ratio(mid) <= 1.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo < 1e-9 * hi {
+            break;
+        }
+    }
+    lo
+}
