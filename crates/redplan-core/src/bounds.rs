@@ -102,3 +102,73 @@ pub fn ra_bounds(
     }
     bounds
 }
+
+/// F and G over a grid of (eta, Rv) at one point of the path: the configuration space of the
+/// seed's Fig. 4 at hand speed `speed`. Row-major `eta x rv`; NaN where the arm does not reach.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigurationSlice {
+    /// Arc length of the slice (m).
+    pub s: f64,
+    /// Hand speed (m/s).
+    pub speed: f64,
+    /// Orientations (rad).
+    pub eta: Vec<f64>,
+    /// Redundant velocities (rad/s).
+    pub rv: Vec<f64>,
+    /// F per grid point, `eta.len() * rv.len()` values, eta-major.
+    pub lower: Vec<f64>,
+    /// G per grid point.
+    pub upper: Vec<f64>,
+    /// True where the state is prohibited (F > G, or out of reach).
+    pub prohibited: Vec<bool>,
+}
+
+/// Evaluates [`ra_bounds`] on a grid of (eta, Rv) at arc length `s` for a three-link arm.
+pub fn configuration_slice(
+    arm: &Arm,
+    path: &crate::path::Path,
+    elbow: crate::kinematics::Elbow,
+    s: f64,
+    speed: f64,
+    eta: &[f64],
+    rv: &[f64],
+) -> Option<ConfigurationSlice> {
+    use crate::kinematics::{Arm3, null_vector, pseudo_inverse};
+    let arm3 = Arm3::new(arm)?;
+    let point = path.at(s);
+    let mut slice = ConfigurationSlice {
+        s,
+        speed,
+        eta: eta.to_vec(),
+        rv: rv.to_vec(),
+        lower: Vec::with_capacity(eta.len() * rv.len()),
+        upper: Vec::with_capacity(eta.len() * rv.len()),
+        prohibited: Vec::with_capacity(eta.len() * rv.len()),
+    };
+    for &e in eta {
+        let pose = arm3
+            .inverse_kinematics(point.position, e, elbow)
+            .and_then(|q| {
+                let j = arm3.jacobian(&q);
+                pseudo_inverse(&j).map(|jp| (q, jp, null_vector(&j)))
+            });
+        for &r in rv {
+            match pose {
+                Some((q, jp, null)) => {
+                    let qd = jp * (point.tangent * speed) + null * r;
+                    let qdd_free = jp * (point.curvature * (speed * speed) - arm3.jdot_qd(&q, &qd));
+                    let b = ra_bounds(arm, &q, &qd, &qdd_free, &null);
+                    slice.lower.push(b.lower);
+                    slice.upper.push(b.upper);
+                    slice.prohibited.push(b.is_prohibited());
+                }
+                None => {
+                    slice.lower.push(f64::NAN);
+                    slice.upper.push(f64::NAN);
+                    slice.prohibited.push(true);
+                }
+            }
+        }
+    }
+    Some(slice)
+}

@@ -191,6 +191,9 @@ pub struct SpeedVerdict {
     pub plan: Option<Plan>,
     /// Where it fails otherwise.
     pub failure: Option<SpeedFailure>,
+    /// The planner's motion at that speed, written out whether or not it keeps the limits (for
+    /// comparisons such as the seed's Fig. 8); `None` when the planner found no motion at all.
+    pub samples: Option<Vec<crate::motion::Sample>>,
 }
 
 /// Plans at one given hand speed: the paper planner runs its path finding at that speed; the
@@ -252,6 +255,7 @@ pub fn evaluate_speed(
     let certificate = certify(scenario, speed, &samples);
     if certificate.ok {
         let plan = Plan {
+            samples: samples.clone(),
             speed,
             planner: kind.name().to_string(),
             elbow: motion.elbow,
@@ -287,5 +291,6 @@ pub fn evaluate_speed(
                 certificate.failures.join("; ")
             ),
         }),
+        samples: Some(samples),
     })
 }
