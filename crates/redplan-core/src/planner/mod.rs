@@ -249,6 +249,7 @@ pub fn evaluate_speed(
             speed,
             plan: None,
             failure,
+            samples: None,
         });
     };
     let samples = motion.samples(scenario, &path)?;
@@ -266,12 +267,12 @@ pub fn evaluate_speed(
                 wall_time_s: start.elapsed().as_secs_f64(),
                 threads: rayon::current_num_threads(),
             },
-            samples,
         };
         return Ok(SpeedVerdict {
             speed,
             plan: Some(plan),
             failure: None,
+            samples: Some(samples),
         });
     }
     let joint = certificate.worst_joint;
