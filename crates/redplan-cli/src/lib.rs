@@ -82,16 +82,10 @@ where
 fn execute(cli: Cli) -> anyhow::Result<Outcome> {
     if let Some(n) = cli.threads {
         if n == 0 {
-            anyhow::bail!(redplan_core::Error::invalid(
-                "--threads",
-                n,
-                "must be at least 1"
-            ));
+            anyhow::bail!(redplan_core::Error::invalid("--threads", n, "must be at least 1"));
         }
         // A second initialisation in the same process (tests) keeps the first pool.
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global();
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
     }
     match cli.command {
         Some(Command::Plan(args)) => commands::plan::run(&args),

@@ -123,10 +123,7 @@ impl Arm {
                 return Err(Error::invalid(
                     f("com"),
                     link.com,
-                    format!(
-                        "must lie on the link, between 0 and its length {}",
-                        link.length
-                    ),
+                    format!("must lie on the link, between 0 and its length {}", link.length),
                 ));
             }
             finite(&f("torque_min"), link.torque_min)?;

@@ -5,7 +5,7 @@
 use nalgebra::Vector3;
 
 use crate::arm::Arm;
-use crate::dynamics::{inverse_dynamics, inverse_dynamics_no_gravity};
+use crate::dynamics::{inverse_dynamics_from_directions, link_directions};
 
 /// The admissible interval of Ra at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,17 +55,25 @@ pub fn ra_bounds(
     qdd_free: &Vector3<f64>,
     null: &Vector3<f64>,
 ) -> RaBounds {
+    let mut dirs = [[0.0; 2]; 3];
+    link_directions(q.as_slice(), &mut dirs);
+    ra_bounds_from_directions(arm, &dirs, qd, qdd_free, null)
+}
+
+/// [`ra_bounds`] from the link directions of [`link_directions`].
+pub fn ra_bounds_from_directions(
+    arm: &Arm,
+    dirs: &[[f64; 2]; 3],
+    qd: &Vector3<f64>,
+    qdd_free: &Vector3<f64>,
+    null: &Vector3<f64>,
+) -> RaBounds {
     let mut c1 = [0.0; 3];
     let mut c2 = [0.0; 3];
     // M U is the torque of qdd = U at rest without gravity.
-    inverse_dynamics_no_gravity(arm, q.as_slice(), &[0.0; 3], null.as_slice(), &mut c1);
-    inverse_dynamics(
-        arm,
-        q.as_slice(),
-        qd.as_slice(),
-        qdd_free.as_slice(),
-        &mut c2,
-    );
+    inverse_dynamics_from_directions(arm, 0.0, dirs, &[0.0; 3], null.as_slice(), &mut c1);
+    let (qd, qdd_free) = (qd.as_slice(), qdd_free.as_slice());
+    inverse_dynamics_from_directions(arm, arm.gravity, dirs, qd, qdd_free, &mut c2);
     let mut bounds = RaBounds {
         lower: f64::NEG_INFINITY,
         upper: f64::INFINITY,
@@ -146,12 +154,10 @@ pub fn configuration_slice(
         prohibited: Vec::with_capacity(eta.len() * rv.len()),
     };
     for &e in eta {
-        let pose = arm3
-            .inverse_kinematics(point.position, e, elbow)
-            .and_then(|q| {
-                let j = arm3.jacobian(&q);
-                pseudo_inverse(&j).map(|jp| (q, jp, null_vector(&j)))
-            });
+        let pose = arm3.inverse_kinematics(point.position, e, elbow).and_then(|q| {
+            let j = arm3.jacobian(&q);
+            pseudo_inverse(&j).map(|jp| (q, jp, null_vector(&j)))
+        });
         for &r in rv {
             match pose {
                 Some((q, jp, null)) => {

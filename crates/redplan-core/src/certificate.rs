@@ -111,19 +111,16 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
             let s = speed * t;
             let point = path.at(s);
             let hand = forward_kinematics(arm, q);
-            let err = ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2))
-                .sqrt();
-            cert.max_path_error =
-                cert.max_path_error
-                    .max(if err.is_finite() { err } else { f64::INFINITY });
+            let err = ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2)).sqrt();
+            cert.max_path_error = cert
+                .max_path_error
+                .max(if err.is_finite() { err } else { f64::INFINITY });
             cert.points_checked += 1;
         };
 
     for (k, sample) in samples.iter().enumerate() {
         let values = [&sample.q, &sample.qd, &sample.qdd, &sample.tau];
-        if values.iter().any(|c| c.len() != n)
-            || values.iter().any(|c| c.iter().any(|x| !x.is_finite()))
-        {
+        if values.iter().any(|c| c.len() != n) || values.iter().any(|c| c.iter().any(|x| !x.is_finite())) {
             cert.failures.push(format!(
                 "samples[{k}]: needs {n} finite values in q, qd, qdd and tau"
             ));
@@ -136,14 +133,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
                 speed * sample.t
             ));
         }
-        check_point(
-            &mut cert,
-            sample.t,
-            &sample.q,
-            &sample.qd,
-            &sample.qdd,
-            &mut tau,
-        );
+        check_point(&mut cert, sample.t, &sample.q, &sample.qd, &sample.qdd, &mut tau);
         for i in 0..n {
             let limit = arm.links[i].torque_max - arm.links[i].torque_min;
             cert.max_torque_residual = cert.max_torque_residual.max((tau[i] - sample.tau[i]).abs());
@@ -165,14 +155,10 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         let (jx, jy) = jacobian(arm, &sample.q);
         let vel = [dot(&jx, &sample.qd), dot(&jy, &sample.qd)];
         let jdqd = jdot_qd(arm, &sample.q, &sample.qd);
-        let acc = [
-            dot(&jx, &sample.qdd) + jdqd[0],
-            dot(&jy, &sample.qdd) + jdqd[1],
-        ];
-        let vel_err = ((vel[0] - point.tangent.x * speed).powi(2)
-            + (vel[1] - point.tangent.y * speed).powi(2))
-        .sqrt()
-            / speed;
+        let acc = [dot(&jx, &sample.qdd) + jdqd[0], dot(&jy, &sample.qdd) + jdqd[1]];
+        let vel_err =
+            ((vel[0] - point.tangent.x * speed).powi(2) + (vel[1] - point.tangent.y * speed).powi(2)).sqrt()
+                / speed;
         let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
         let acc_err = ((acc[0] - point.curvature.x * speed * speed).powi(2)
             + (acc[1] - point.curvature.y * speed * speed).powi(2))
@@ -213,11 +199,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         if h == 0.0 {
             // A knot: the acceleration may jump, the configuration and rates may not.
             let gap = (0..n)
-                .map(|i| {
-                    (a.q[i] - b.q[i])
-                        .abs()
-                        .max((a.qd[i] - b.qd[i]).abs() / qd_scale)
-                })
+                .map(|i| (a.q[i] - b.q[i]).abs().max((a.qd[i] - b.qd[i]).abs() / qd_scale))
                 .fold(0.0, f64::max);
             if gap > 1e-9 {
                 cert.failures.push(format!(
@@ -230,8 +212,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         }
         for i in 0..n {
             // Trapezoid rules with their end corrections; exact for quintics up to O(h^5).
-            let dq = a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i])
-                - b.q[i];
+            let dq = a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i]) - b.q[i];
             let dqd = a.qd[i] + h / 2.0 * (a.qdd[i] + b.qdd[i]) - b.qd[i];
             let residual = (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale));
             cert.max_integration_residual = cert.max_integration_residual.max(residual);
@@ -239,12 +220,8 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         for m in 1..=settings.subsamples {
             let u = m as f64 / (settings.subsamples + 1) as f64;
             for i in 0..n {
-                let (p, v, acc) = quintic_hermite(
-                    h,
-                    u,
-                    [a.q[i], a.qd[i], a.qdd[i]],
-                    [b.q[i], b.qd[i], b.qdd[i]],
-                );
+                let (p, v, acc) =
+                    quintic_hermite(h, u, [a.q[i], a.qd[i], a.qdd[i]], [b.q[i], b.qd[i], b.qdd[i]]);
                 q[i] = p;
                 qd[i] = v;
                 qdd[i] = acc;
@@ -287,20 +264,14 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     }
     for (i, r) in cert.max_velocity_ratio.iter().enumerate() {
         if *r > 1.0 + settings.tolerance {
-            cert.failures.push(format!(
-                "joint {}: speed reaches {:.4} of its limit",
-                i + 1,
-                r
-            ));
+            cert.failures
+                .push(format!("joint {}: speed reaches {:.4} of its limit", i + 1, r));
         }
     }
     for (i, r) in cert.max_torque_ratio.iter().enumerate() {
         if !(*r <= 1.0 + settings.tolerance) {
-            cert.failures.push(format!(
-                "joint {}: torque reaches {:.4} of its limit",
-                i + 1,
-                r
-            ));
+            cert.failures
+                .push(format!("joint {}: torque reaches {:.4} of its limit", i + 1, r));
         }
     }
     cert.ok = cert.failures.is_empty();

@@ -21,54 +21,88 @@ pub fn inverse_dynamics_no_gravity(arm: &Arm, q: &[f64], qd: &[f64], qdd: &[f64]
 /// Largest chain the stack buffers hold; longer chains fall back to the heap.
 const STACK_LINKS: usize = 8;
 
+/// Unit directions (cos theta_i, sin theta_i) of the links, theta_i = q_1 + ... + q_i.
+pub fn link_directions(q: &[f64], dirs: &mut [[f64; 2]]) {
+    let mut theta = 0.0;
+    for (qi, d) in q.iter().zip(dirs.iter_mut()) {
+        theta += qi;
+        let (sin, cos) = theta.sin_cos();
+        *d = [cos, sin];
+    }
+}
+
 fn rnea(arm: &Arm, gravity: f64, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) {
     let n = arm.links.len();
     if n <= STACK_LINKS {
-        let mut buf = [[0.0; 2]; STACK_LINKS * 2];
-        let mut scal = [0.0; STACK_LINKS * 2];
-        rnea_into(arm, gravity, q, qd, qdd, tau, &mut buf, &mut scal);
+        let mut dirs = [[0.0; 2]; STACK_LINKS];
+        link_directions(q, &mut dirs[..n]);
+        inverse_dynamics_from_directions(arm, gravity, &dirs[..n], qd, qdd, tau);
     } else {
-        let mut buf = vec![[0.0; 2]; n * 2];
-        let mut scal = vec![0.0; n * 2];
-        rnea_into(arm, gravity, q, qd, qdd, tau, &mut buf, &mut scal);
+        let mut dirs = vec![[0.0; 2]; n];
+        link_directions(q, &mut dirs);
+        inverse_dynamics_from_directions(arm, gravity, &dirs, qd, qdd, tau);
+    }
+}
+
+/// RNEA from the link directions of [`link_directions`], for callers that already have them
+/// (the planners evaluate several torques at one configuration). `gravity` acts along -y.
+pub fn inverse_dynamics_from_directions(
+    arm: &Arm,
+    gravity: f64,
+    dirs: &[[f64; 2]],
+    qd: &[f64],
+    qdd: &[f64],
+    tau: &mut [f64],
+) {
+    let n = arm.links.len();
+    if n <= STACK_LINKS {
+        let mut com_acc = [[0.0; 2]; STACK_LINKS];
+        let mut alphas = [0.0; STACK_LINKS];
+        rnea_passes(
+            arm,
+            gravity,
+            dirs,
+            qd,
+            qdd,
+            tau,
+            &mut com_acc[..n],
+            &mut alphas[..n],
+        );
+    } else {
+        let mut com_acc = vec![[0.0; 2]; n];
+        let mut alphas = vec![0.0; n];
+        rnea_passes(arm, gravity, dirs, qd, qdd, tau, &mut com_acc, &mut alphas);
     }
 }
 
 #[allow(clippy::too_many_arguments)]
-fn rnea_into(
+fn rnea_passes(
     arm: &Arm,
     gravity: f64,
-    q: &[f64],
+    dirs: &[[f64; 2]],
     qd: &[f64],
     qdd: &[f64],
     tau: &mut [f64],
-    vecs: &mut [[f64; 2]],
-    scalars: &mut [f64],
+    com_acc: &mut [[f64; 2]],
+    alphas: &mut [f64],
 ) {
     let n = arm.links.len();
-    let (dirs, com_acc) = vecs.split_at_mut(n);
-    let (alphas, _) = scalars.split_at_mut(n);
-    // Forward pass: link directions, angular accelerations and centre-of-mass accelerations.
-    let (mut theta, mut omega, mut alpha) = (0.0, 0.0, 0.0);
+    // Forward pass: angular accelerations and centre-of-mass accelerations.
+    let (mut omega, mut alpha) = (0.0, 0.0);
     let mut joint_acc = [0.0, gravity];
     for i in 0..n {
-        theta += q[i];
         omega += qd[i];
         alpha += qdd[i];
-        let (sin, cos) = theta.sin_cos();
-        let e = [cos, sin];
-        let perp = [-sin, cos];
+        let e = dirs[i];
+        let perp = [-e[1], e[0]];
         let link = &arm.links[i];
         let w2 = omega * omega;
-        com_acc[i] = [
-            joint_acc[0] + link.com * (alpha * perp[0] - w2 * e[0]),
-            joint_acc[1] + link.com * (alpha * perp[1] - w2 * e[1]),
-        ];
+        let rel = [alpha * perp[0] - w2 * e[0], alpha * perp[1] - w2 * e[1]];
+        com_acc[i] = [joint_acc[0] + link.com * rel[0], joint_acc[1] + link.com * rel[1]];
         joint_acc = [
-            joint_acc[0] + link.length * (alpha * perp[0] - w2 * e[0]),
-            joint_acc[1] + link.length * (alpha * perp[1] - w2 * e[1]),
+            joint_acc[0] + link.length * rel[0],
+            joint_acc[1] + link.length * rel[1],
         ];
-        dirs[i] = e;
         alphas[i] = alpha;
     }
     // Backward pass: force f from the previous link and the joint torque, from the hand inwards.
@@ -80,9 +114,7 @@ fn rnea_into(
         let inertial = [link.mass * com_acc[i][0], link.mass * com_acc[i][1]];
         // Moments about joint i: the link's own inertia, its inertial force at the centre of mass,
         // and the force the outer link exerts at joint i+1.
-        torque += link.inertia * alphas[i]
-            + link.com * cross(e, inertial)
-            + link.length * cross(e, force);
+        torque += link.inertia * alphas[i] + link.com * cross(e, inertial) + link.length * cross(e, force);
         force = [force[0] + inertial[0], force[1] + inertial[1]];
         tau[i] = torque;
     }

@@ -72,11 +72,7 @@ impl Error {
     }
 
     /// Shorthand for [`Error::InvalidParameter`].
-    pub fn invalid(
-        field: impl Into<String>,
-        value: impl ToString,
-        reason: impl Into<String>,
-    ) -> Self {
+    pub fn invalid(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Error::InvalidParameter {
             field: field.into(),
             value: value.to_string(),

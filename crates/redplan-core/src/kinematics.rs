@@ -98,68 +98,94 @@ impl Arm3 {
     /// The geometry of a three-link arm; `None` for any other n.
     pub fn new(arm: &Arm) -> Option<Self> {
         (arm.dof() == 3).then(|| Arm3 {
-            l: [
-                arm.links[0].length,
-                arm.links[1].length,
-                arm.links[2].length,
-            ],
+            l: [arm.links[0].length, arm.links[1].length, arm.links[2].length],
         })
     }
 
     /// Closed-form IK from the hand position, the hand orientation eta = q1 + q2 + q3 and the
     /// elbow branch. `None` when the wrist is out of the first two links' reach.
-    pub fn inverse_kinematics(
+    pub fn inverse_kinematics(&self, hand: Vector2<f64>, eta: f64, elbow: Elbow) -> Option<Vector3<f64>> {
+        let (dirs, (sin_q2, cos_q2)) = self.inverse_kinematics_directions(hand, eta, elbow)?;
+        let q1 = dirs[0][1].atan2(dirs[0][0]);
+        let q2 = sin_q2.atan2(cos_q2);
+        Some(Vector3::new(q1, q2, eta - q1 - q2))
+    }
+
+    /// The IK as link directions (cos theta_i, sin theta_i) and (sin q2, cos q2), without
+    /// inverse trigonometric functions: the planners' inner loops need only these.
+    ///
+    /// With w the wrist, w = (l1 I + l2 R(q2)) e1, a scaled rotation of e1 by the angle whose
+    /// cosine and sine are proportional to (l1 + l2 cos q2, l2 sin q2), so e1 follows by rotating
+    /// w back.
+    pub fn inverse_kinematics_directions(
         &self,
         hand: Vector2<f64>,
         eta: f64,
         elbow: Elbow,
-    ) -> Option<Vector3<f64>> {
+    ) -> Option<([[f64; 2]; 3], (f64, f64))> {
         let [l1, l2, l3] = self.l;
-        let wx = hand.x - l3 * eta.cos();
-        let wy = hand.y - l3 * eta.sin();
-        let d = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-        if !(-1.0..=1.0).contains(&d) {
+        let (sin_eta, cos_eta) = eta.sin_cos();
+        let wx = hand.x - l3 * cos_eta;
+        let wy = hand.y - l3 * sin_eta;
+        let w2 = wx * wx + wy * wy;
+        let cos_q2 = (w2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+        if !(-1.0..=1.0).contains(&cos_q2) || w2 == 0.0 {
             return None;
         }
-        let q2 = elbow.sign() * d.acos();
-        let q1 = wy.atan2(wx) - (l2 * q2.sin()).atan2(l1 + l2 * q2.cos());
-        Some(Vector3::new(q1, q2, eta - q1 - q2))
+        let sin_q2 = elbow.sign() * (1.0 - cos_q2 * cos_q2).sqrt();
+        let (a, b) = (l1 + l2 * cos_q2, l2 * sin_q2);
+        let e1 = [(a * wx + b * wy) / w2, (a * wy - b * wx) / w2];
+        let e2 = [cos_q2 * e1[0] - sin_q2 * e1[1], sin_q2 * e1[0] + cos_q2 * e1[1]];
+        Some(([e1, e2, [cos_eta, sin_eta]], (sin_q2, cos_q2)))
     }
 
-    /// Absolute link angles and their sines and cosines.
-    fn trig(&self, q: &Vector3<f64>) -> [(f64, f64); 3] {
-        let t1 = q[0];
-        let t2 = t1 + q[1];
-        let t3 = t2 + q[2];
-        [t1.sin_cos(), t2.sin_cos(), t3.sin_cos()]
+    /// Unit directions (cos theta_i, sin theta_i) of the three links.
+    pub fn directions(&self, q: &Vector3<f64>) -> [[f64; 2]; 3] {
+        let mut dirs = [[0.0; 2]; 3];
+        crate::dynamics::link_directions(q.as_slice(), &mut dirs);
+        dirs
     }
 
     /// The 2 x 3 hand Jacobian.
     pub fn jacobian(&self, q: &Vector3<f64>) -> Matrix2x3<f64> {
-        let [(s1, c1), (s2, c2), (s3, c3)] = self.trig(q);
+        self.jacobian_from_directions(&self.directions(q))
+    }
+
+    /// The Jacobian from the link directions.
+    pub fn jacobian_from_directions(&self, d: &[[f64; 2]; 3]) -> Matrix2x3<f64> {
         let [l1, l2, l3] = self.l;
-        let (x3, y3) = (l3 * c3, l3 * s3);
-        let (x2, y2) = (l2 * c2 + x3, l2 * s2 + y3);
-        let (x1, y1) = (l1 * c1 + x2, l1 * s1 + y2);
+        let (x3, y3) = (l3 * d[2][0], l3 * d[2][1]);
+        let (x2, y2) = (l2 * d[1][0] + x3, l2 * d[1][1] + y3);
+        let (x1, y1) = (l1 * d[0][0] + x2, l1 * d[0][1] + y2);
         Matrix2x3::new(-y1, -y2, -y3, x1, x2, x3)
     }
 
     /// Jdot(qd) * qd.
     pub fn jdot_qd(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Vector2<f64> {
-        let [(s1, c1), (s2, c2), (s3, c3)] = self.trig(q);
+        self.jdot_qd_from_directions(&self.directions(q), qd)
+    }
+
+    /// Jdot(qd) * qd from the link directions.
+    pub fn jdot_qd_from_directions(&self, d: &[[f64; 2]; 3], qd: &Vector3<f64>) -> Vector2<f64> {
         let w1 = qd[0];
         let w2 = w1 + qd[1];
         let w3 = w2 + qd[2];
         let [l1, l2, l3] = self.l;
         let (a1, a2, a3) = (l1 * w1 * w1, l2 * w2 * w2, l3 * w3 * w3);
-        -Vector2::new(a1 * c1 + a2 * c2 + a3 * c3, a1 * s1 + a2 * s2 + a3 * s3)
+        -Vector2::new(
+            a1 * d[0][0] + a2 * d[1][0] + a3 * d[2][0],
+            a1 * d[0][1] + a2 * d[1][1] + a3 * d[2][1],
+        )
     }
 
     /// The hand position.
     pub fn forward(&self, q: &Vector3<f64>) -> Vector2<f64> {
-        let [(s1, c1), (s2, c2), (s3, c3)] = self.trig(q);
+        let d = self.directions(q);
         let [l1, l2, l3] = self.l;
-        Vector2::new(l1 * c1 + l2 * c2 + l3 * c3, l1 * s1 + l2 * s2 + l3 * s3)
+        Vector2::new(
+            l1 * d[0][0] + l2 * d[1][0] + l3 * d[2][0],
+            l1 * d[0][1] + l2 * d[1][1] + l3 * d[2][1],
+        )
     }
 }
 

@@ -162,14 +162,13 @@ impl Motion {
             } else {
                 path.at(state.s)
             };
-            let pose = Pose::new(&arm3, &point, state.eta, self.elbow).ok_or_else(|| {
-                Error::NoMotionFound {
+            let pose =
+                Pose::new(&arm3, &point, state.eta, self.elbow).ok_or_else(|| Error::NoMotionFound {
                     reason: format!(
                         "the planned orientation {:.6} rad at s = {:.6} m is out of reach",
                         state.eta, state.s
                     ),
-                }
-            })?;
+                })?;
             let mut js = pose.joint_state(&arm3, &point, v, state.eta_dot, state.eta_ddot);
             // IK returns wrapped angles; the written motion must be continuous.
             match out.last() {

@@ -374,11 +374,7 @@ impl Segment {
                 finite(&format!("{field}.start_angle"), start_angle)?;
                 finite(&format!("{field}.sweep"), sweep)?;
                 if sweep == 0.0 {
-                    return Err(Error::invalid(
-                        format!("{field}.sweep"),
-                        sweep,
-                        "must not be 0",
-                    ));
+                    return Err(Error::invalid(format!("{field}.sweep"), sweep, "must not be 0"));
                 }
                 Ok((
                     Piece::Arc {

@@ -132,7 +132,7 @@ impl Default for PaperSettings {
             dt: 2.5e-4,
             substeps: 2,
             propagation: Propagation::Exact,
-            speed_start: 0.5,
+            speed_start: 0.8,
             speed_step: 0.1,
             speed_resolution: 0.002,
             eta_count: 48,
@@ -258,10 +258,7 @@ impl Scenario {
             path: name.clone(),
             message: e.to_string(),
         })?;
-        if path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
-        {
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
             Self::from_json_str(&text, &name)
         } else {
             Self::from_toml_str(&text, &name)
@@ -373,11 +370,7 @@ fn at_least(field: &str, value: usize, min: usize) -> Result<()> {
     if value >= min {
         Ok(())
     } else {
-        Err(Error::invalid(
-            field,
-            value,
-            format!("must be at least {min}"),
-        ))
+        Err(Error::invalid(field, value, format!("must be at least {min}")))
     }
 }
 

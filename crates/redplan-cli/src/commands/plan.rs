@@ -48,9 +48,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
     let started = Instant::now();
     let result = match args.speed {
-        Some(v) => {
-            evaluate_speed(&scenario, kind, v, &bar).map(|verdict| (verdict.plan, verdict.failure))
-        }
+        Some(v) => evaluate_speed(&scenario, kind, v, &bar).map(|verdict| (verdict.plan, verdict.failure)),
         None => plan(&scenario, kind, &bar).map(|p| (Some(p), None)),
     };
     bar.finish();

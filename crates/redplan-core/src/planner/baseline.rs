@@ -32,12 +32,13 @@ fn best_orientation(
             v
         })
         .collect();
-    let (best, _) = speeds
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &v)| {
-            if v > bv { (i, v) } else { (bi, bv) }
-        });
+    let (best, _) =
+        speeds.iter().enumerate().fold(
+            (0, f64::NEG_INFINITY),
+            |(bi, bv), (i, &v)| {
+                if v > bv { (i, v) } else { (bi, bv) }
+            },
+        );
     let cell = std::f64::consts::TAU / count as f64;
     let (mut a, mut b) = (grid[best] - cell, grid[best] + cell);
     let phi = 0.5 * (5f64.sqrt() - 1.0);
@@ -73,24 +74,16 @@ fn model<'a>(scenario: &'a Scenario, path: &'a Path) -> Result<TorqueModel<'a>> 
 }
 
 /// The best constant hand orientation over both elbow branches.
-pub fn fixed_orientation(
-    scenario: &Scenario,
-    path: &Path,
-    progress: &dyn Progress,
-) -> Result<Found> {
+pub fn fixed_orientation(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
     let model = model(scenario, path)?;
     let settings = &scenario.planner.baseline;
     let knots = stage_knots(path, settings.samples);
     let branches = scenario.planner.elbow.branches();
-    progress.phase(
-        "fixed orientation",
-        (settings.eta_count * branches.len()) as u64,
-    );
+    progress.phase("fixed orientation", (settings.eta_count * branches.len()) as u64);
     let mut best: Option<(f64, Profile)> = None;
     let mut rollouts = 0;
     for &elbow in branches {
-        let speed_of =
-            |eta: f64| model.profile_speed(&Profile::constant(elbow, knots.clone(), eta), 1);
+        let speed_of = |eta: f64| model.profile_speed(&Profile::constant(elbow, knots.clone(), eta), 1);
         let (v, eta) = best_orientation(settings.eta_count, speed_of, progress);
         rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2) as u64;
         if v > 0.0 && best.as_ref().is_none_or(|(bv, _)| v > *bv) {
@@ -138,10 +131,7 @@ pub fn pseudo_inverse_states(
             _ if k == knots.len() - 1 => (-es, 0.0),
             _ => (-es, es),
         };
-        if joints
-            .iter()
-            .any(|j| (j - s).abs() < 1e-12 * model.path.length())
-        {
+        if joints.iter().any(|j| (j - s).abs() < 1e-12 * model.path.length()) {
             out.push((
                 s,
                 Orientation {
@@ -198,10 +188,7 @@ pub fn pseudo_inverse(scenario: &Scenario, path: &Path, progress: &dyn Progress)
     let settings = &scenario.planner.baseline;
     let knots = stage_knots(path, settings.samples);
     let branches = scenario.planner.elbow.branches();
-    progress.phase(
-        "pseudo-inverse",
-        (settings.eta_count * branches.len()) as u64,
-    );
+    progress.phase("pseudo-inverse", (settings.eta_count * branches.len()) as u64);
     let mut best: Option<(f64, Elbow, Vec<(f64, Orientation)>)> = None;
     let mut rollouts = 0;
     for &elbow in branches {

@@ -63,9 +63,7 @@ impl FromStr for PlannerKind {
         PlannerKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                Error::invalid("planner", s, "must be one of paper, global, pinv, fixed")
-            })
+            .ok_or_else(|| Error::invalid("planner", s, "must be one of paper, global, pinv, fixed"))
     }
 }
 
@@ -164,9 +162,7 @@ pub(crate) fn certified_plan(
             );
         }
     }
-    Err(Error::NoMotionFound {
-        reason: last_failure,
-    })
+    Err(Error::NoMotionFound { reason: last_failure })
 }
 
 /// Where a motion at a given speed breaks its limits.
@@ -205,11 +201,7 @@ pub fn evaluate_speed(
     progress: &dyn Progress,
 ) -> Result<SpeedVerdict> {
     if !(speed.is_finite() && speed > 0.0) {
-        return Err(Error::invalid(
-            "speed",
-            speed,
-            "must be a finite number above 0",
-        ));
+        return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
     }
     let start = Instant::now();
     let path = prepare(scenario)?;

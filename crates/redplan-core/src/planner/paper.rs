@@ -11,7 +11,7 @@ use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;
 
 use crate::arm::Arm;
-use crate::bounds::{RaBounds, ra_bounds};
+use crate::bounds::{RaBounds, ra_bounds_from_directions};
 use crate::error::{Error, Result};
 use crate::kinematics::{Arm3, Elbow, augmented_jacobian, null_vector, pseudo_inverse};
 use crate::motion::{Motion, RedundancyState};
@@ -112,7 +112,9 @@ impl<'a> Roller<'a> {
         })
     }
 
-    fn evaluate(&self, st: &RolloutState, left_limit: bool) -> Option<Evaluation> {
+    /// The equations of motion at a state, and (with `with_bounds`) F and G there; the bounds
+    /// cost two RNEA passes, which the inner Runge-Kutta stages do not need.
+    fn evaluate_with(&self, st: &RolloutState, left_limit: bool, with_bounds: bool) -> Option<Evaluation> {
         let v = self.speed;
         let s = (v * st.t).min(self.path.length());
         let point = if left_limit {
@@ -120,10 +122,10 @@ impl<'a> Roller<'a> {
         } else {
             self.path.at(s)
         };
-        let q = self
+        let (dirs, _) = self
             .arm3
-            .inverse_kinematics(point.position, st.eta, self.elbow)?;
-        let j = self.arm3.jacobian(&q);
+            .inverse_kinematics_directions(point.position, st.eta, self.elbow)?;
+        let j = self.arm3.jacobian_from_directions(&dirs);
         let jp = pseudo_inverse(&j)?;
         let null = null_vector(&j);
         let hand_velocity = point.tangent * v;
@@ -134,9 +136,19 @@ impl<'a> Roller<'a> {
             }
             Propagation::Paper => jp * hand_velocity + null * st.rate,
         };
-        let drift: Vector2<f64> = point.curvature * (v * v) - self.arm3.jdot_qd(&q, &qd);
+        let drift: Vector2<f64> = point.curvature * (v * v) - self.arm3.jdot_qd_from_directions(&dirs, &qd);
         let qdd_free = jp * drift;
-        let bounds = ra_bounds(self.arm, &q, &qd, &qdd_free, &null);
+        let bounds = if with_bounds {
+            ra_bounds_from_directions(self.arm, &dirs, &qd, &qdd_free, &null)
+        } else {
+            RaBounds {
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                reachable: true,
+                lower_joint: 0,
+                upper_joint: 0,
+            }
+        };
         let (eta_rate, rate_base, rate_gain) = match self.propagation {
             Propagation::Exact => (st.rate, qdd_free.sum(), null.sum()),
             Propagation::Paper => (qd.sum(), 0.0, 1.0),
@@ -151,15 +163,17 @@ impl<'a> Roller<'a> {
         })
     }
 
+    fn evaluate(&self, st: &RolloutState, left_limit: bool) -> Option<Evaluation> {
+        self.evaluate_with(st, left_limit, true)
+    }
+
     /// The rollout state for initial orientation eta0 and redundant velocity Rv0.
     pub fn initial_state(&self, eta0: f64, rv0: f64) -> Option<RolloutState> {
         let rate = match self.propagation {
             Propagation::Paper => rv0,
             Propagation::Exact => {
                 let point = self.path.at(0.0);
-                let q = self
-                    .arm3
-                    .inverse_kinematics(point.position, eta0, self.elbow)?;
+                let q = self.arm3.inverse_kinematics(point.position, eta0, self.elbow)?;
                 let j = self.arm3.jacobian(&q);
                 let qd = pseudo_inverse(&j)? * (point.tangent * self.speed) + null_vector(&j) * rv0;
                 qd.sum()
@@ -195,9 +209,15 @@ impl<'a> Roller<'a> {
                 rate: s.rate + f * dh * d.1,
             };
             let k1 = ev.derivative(ra);
-            let k2 = self.evaluate(&step(&st, k1, 0.5), false)?.derivative(ra);
-            let k3 = self.evaluate(&step(&st, k2, 0.5), false)?.derivative(ra);
-            let k4 = self.evaluate(&step(&st, k3, 1.0), true)?.derivative(ra);
+            let k2 = self
+                .evaluate_with(&step(&st, k1, 0.5), false, false)?
+                .derivative(ra);
+            let k3 = self
+                .evaluate_with(&step(&st, k2, 0.5), false, false)?
+                .derivative(ra);
+            let k4 = self
+                .evaluate_with(&step(&st, k3, 1.0), true, false)?
+                .derivative(ra);
             st = RolloutState {
                 t: start.t + (k + 1) as f64 * dh,
                 eta: st.eta + dh / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
@@ -247,8 +267,7 @@ impl<'a> Roller<'a> {
         for h in steps {
             let mut best: Option<(f64, RolloutState, Evaluation)> = None;
             for ra in candidates(&ev.bounds) {
-                if let Some((next, next_ev)) =
-                    self.advance(&st, &ev, ra, h, self.substeps, true, |_, _| {})
+                if let Some((next, next_ev)) = self.advance(&st, &ev, ra, h, self.substeps, true, |_, _| {})
                     && best
                         .as_ref()
                         .is_none_or(|(_, _, b)| next_ev.bounds.margin() > b.bounds.margin())
@@ -268,10 +287,7 @@ impl<'a> Roller<'a> {
                 None => return failed(self.speed * st.t, &next_ev.bounds),
             };
         }
-        RolloutEnd::Reached {
-            controls,
-            min_margin,
-        }
+        RolloutEnd::Reached { controls, min_margin }
     }
 
     /// The motion a successful rollout describes, integrated again with `points` substeps per
@@ -293,10 +309,9 @@ impl<'a> Roller<'a> {
             let mut from = t0;
             for cut in cuts {
                 let mut piece = vec![self.record(&st, &ev, ra)];
-                let (end, end_ev) =
-                    self.advance(&st, &ev, ra, cut - from, points, false, |s, e| {
-                        piece.push(self.record(s, e, ra));
-                    })?;
+                let (end, end_ev) = self.advance(&st, &ev, ra, cut - from, points, false, |s, e| {
+                    piece.push(self.record(s, e, ra));
+                })?;
                 pieces.push(piece);
                 st = end;
                 ev = self.evaluate(&st, false)?;
@@ -491,10 +506,9 @@ fn try_speed(
         trial.rollouts += batch.len() as u64;
         for (seed, end) in batch.iter().zip(ends) {
             match end {
-                RolloutEnd::Reached {
-                    controls,
-                    min_margin,
-                } => trial.successes.push((*seed, controls, min_margin)),
+                RolloutEnd::Reached { controls, min_margin } => {
+                    trial.successes.push((*seed, controls, min_margin))
+                }
                 RolloutEnd::Failed { s, joints } => {
                     if trial.farthest_failure.is_none_or(|(fs, _)| s > fs) {
                         trial.farthest_failure = Some((s, joints));
@@ -594,27 +608,18 @@ pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Resu
         .rev()
         .filter_map(|trial| best_motion(scenario, path, &lattice, trial))
         .collect();
-    Ok(Found {
-        candidates,
-        rollouts,
-    })
+    Ok(Found { candidates, rollouts })
 }
 
 /// The success with the widest smallest margin (ties: the first seed), written as a motion.
-fn best_motion(
-    scenario: &Scenario,
-    path: &Path,
-    lattice: &Lattice,
-    trial: &SpeedTrial,
-) -> Option<Motion> {
-    let (seed, controls, _) =
-        trial
-            .successes
-            .iter()
-            .fold(None::<&(Seed, Vec<f64>, f64)>, |best, x| match best {
-                Some(b) if b.2 >= x.2 => Some(b),
-                _ => Some(x),
-            })?;
+fn best_motion(scenario: &Scenario, path: &Path, lattice: &Lattice, trial: &SpeedTrial) -> Option<Motion> {
+    let (seed, controls, _) = trial
+        .successes
+        .iter()
+        .fold(None::<&(Seed, Vec<f64>, f64)>, |best, x| match best {
+            Some(b) if b.2 >= x.2 => Some(b),
+            _ => Some(x),
+        })?;
     let roller = Roller::new(
         &scenario.arm,
         path,
