@@ -54,19 +54,28 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
+    ExitCode::from(run_with_code(args))
+}
+
+/// [`run`], returning the exit code as a number (for tests that drive the CLI in-process).
+pub fn run_with_code<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
             let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
             let _ = e.print();
-            return ExitCode::from(code);
+            return code;
         }
     };
     match execute(cli) {
-        Ok(Outcome::Success) => ExitCode::SUCCESS,
+        Ok(Outcome::Success) => 0,
         Ok(Outcome::Failed(message)) => {
             let _ = writeln!(std::io::stderr(), "redplan: {message}");
-            ExitCode::from(1)
+            1
         }
         Err(e) => {
             let code = match e.downcast_ref::<redplan_core::Error>() {
@@ -74,7 +83,7 @@ where
                 _ => EXIT_BAD_INPUT,
             };
             let _ = writeln!(std::io::stderr(), "redplan: error: {e:#}");
-            ExitCode::from(code)
+            code
         }
     }
 }
