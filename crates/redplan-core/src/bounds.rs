@@ -172,3 +172,157 @@ pub fn configuration_slice(
     }
     Some(slice)
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::dynamics::inverse_dynamics;
+    use crate::kinematics::{Arm3, Elbow, null_vector, pseudo_inverse};
+    use crate::path::{Path, PathSpec};
+
+    /// A state on the paper's circle: (q, qd, qdd at Ra = 0, U).
+    type State = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+    fn state(arm: &Arm, s: f64, eta: f64, rv: f64, speed: f64, elbow: Elbow) -> Option<State> {
+        let arm3 = Arm3::new(arm)?;
+        let path = Path::from_spec(&PathSpec::paper_circle(), "path").ok()?;
+        let point = path.at(s);
+        let q = arm3.inverse_kinematics(point.position, eta, elbow)?;
+        let j = arm3.jacobian(&q);
+        let jp = pseudo_inverse(&j)?;
+        let null = null_vector(&j);
+        let qd = jp * (point.tangent * speed) + null * rv;
+        let qdd_free = jp * (point.curvature * (speed * speed) - arm3.jdot_qd(&q, &qd));
+        Some((q, qd, qdd_free, null))
+    }
+
+    /// Torques by RNEA of the full acceleration qdd = qdd_free + U Ra.
+    fn torques(arm: &Arm, st: &State, ra: f64) -> [f64; 3] {
+        let (q, qd, qdd_free, null) = st;
+        let qdd = qdd_free + null * ra;
+        let mut tau = [0.0; 3];
+        inverse_dynamics(arm, q.as_slice(), qd.as_slice(), qdd.as_slice(), &mut tau);
+        tau
+    }
+
+    /// How far the worst joint is beyond its limit, as a fraction of the limit (<= 0 within).
+    fn excess(arm: &Arm, tau: &[f64; 3]) -> f64 {
+        arm.links
+            .iter()
+            .zip(tau)
+            .map(|(l, &t)| l.torque_ratio(t) - 1.0)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The joint torque `tau` sits on one of the joint's limits.
+    fn on_limit(arm: &Arm, joint: usize, tau: f64) -> bool {
+        let link = &arm.links[joint];
+        let tol = 1e-9 * (link.torque_max - link.torque_min);
+        (tau - link.torque_max).abs() < tol || (tau - link.torque_min).abs() < tol
+    }
+
+    fn check_states(arm: &Arm) -> (usize, usize) {
+        let (mut open, mut prohibited) = (0, 0);
+        let length = 2.0 * std::f64::consts::PI * 0.005;
+        for elbow in Elbow::BOTH {
+            for i in 0..12 {
+                for j in 0..9 {
+                    for speed in [0.05, 0.4, 1.2] {
+                        let s = length * (i as f64 + 0.3) / 12.0;
+                        let eta = -3.0 + 6.0 * (i as f64 * 0.37 + j as f64 / 9.0).fract();
+                        let rv = -60.0 + 15.0 * j as f64;
+                        let Some(st) = state(arm, s, eta, rv, speed, elbow) else {
+                            continue;
+                        };
+                        let b = ra_bounds(arm, &st.0, &st.1, &st.2, &st.3);
+                        assert!(b.reachable, "every joint of the paper arm is bound by Ra");
+                        let what = format!("{elbow:?} s = {s} eta = {eta} rv = {rv} v = {speed}");
+                        if b.is_prohibited() {
+                            prohibited += 1;
+                            // No Ra keeps every torque within its limits.
+                            let mid = 0.5 * (b.lower + b.upper);
+                            for ra in [
+                                b.lower,
+                                b.upper,
+                                mid,
+                                2.0 * b.lower - mid,
+                                2.0 * b.upper - mid,
+                            ] {
+                                assert!(
+                                    excess(arm, &torques(arm, &st, ra)) > 0.0,
+                                    "{what}: Ra = {ra} is admissible inside the prohibited area"
+                                );
+                            }
+                            continue;
+                        }
+                        open += 1;
+                        let delta = 1e-6
+                            * (b.upper - b.lower)
+                                .max(b.upper.abs().max(b.lower.abs()))
+                                .max(1.0);
+                        for (ra, joint, beyond) in [
+                            (b.upper, b.upper_joint, b.upper + delta),
+                            (b.lower, b.lower_joint, b.lower - delta),
+                        ] {
+                            let tau = torques(arm, &st, ra);
+                            assert!(
+                                on_limit(arm, joint, tau[joint]),
+                                "{what}: at Ra = {ra} joint {joint} has tau = {} (limits {} {})",
+                                tau[joint],
+                                arm.links[joint].torque_min,
+                                arm.links[joint].torque_max
+                            );
+                            assert!(
+                                excess(arm, &tau) < 1e-9,
+                                "{what}: at Ra = {ra} a limit is exceeded: {tau:?}"
+                            );
+                            let tau = torques(arm, &st, beyond);
+                            assert!(
+                                excess(arm, &tau) > 0.0,
+                                "{what}: at Ra = {beyond}, beyond the bound {ra}, no limit is exceeded: {tau:?}"
+                            );
+                        }
+                        assert!(b.admits(0.5 * (b.lower + b.upper)));
+                        assert!(!b.admits(b.upper + delta) && !b.admits(b.lower - delta));
+                        assert!(b.margin() >= 0.0);
+                    }
+                }
+            }
+        }
+        (open, prohibited)
+    }
+
+    #[test]
+    fn at_f_and_g_the_binding_joint_is_on_its_limit_and_beyond_them_a_limit_is_exceeded() {
+        let (open, prohibited) = check_states(&Arm::paper());
+        assert!(open > 100, "only {open} open states");
+        assert!(prohibited > 10, "only {prohibited} prohibited states");
+    }
+
+    #[test]
+    fn bounds_account_for_gravity() {
+        let mut arm = Arm::paper();
+        arm.gravity = 9.81;
+        let (open, _) = check_states(&arm);
+        assert!(open > 100, "only {open} open states");
+        // Gravity moves the bounds of a state at rest.
+        let st = state(&Arm::paper(), 0.01, 0.5, 0.0, 0.05, Elbow::Positive).expect("state");
+        let flat = ra_bounds(&Arm::paper(), &st.0, &st.1, &st.2, &st.3);
+        let heavy = ra_bounds(&arm, &st.0, &st.1, &st.2, &st.3);
+        assert!((flat.upper - heavy.upper).abs() > 1e-3 * flat.upper.abs());
+    }
+
+    #[test]
+    fn a_joint_speed_beyond_its_limit_makes_the_state_prohibited() {
+        let mut arm = Arm::paper();
+        let st = state(&arm, 0.01, 0.5, 30.0, 0.4, Elbow::Positive).expect("state");
+        assert!(ra_bounds(&arm, &st.0, &st.1, &st.2, &st.3).reachable);
+        let fastest = st.1.amax();
+        for link in &mut arm.links {
+            link.velocity_max = Some(0.99 * fastest);
+        }
+        let b = ra_bounds(&arm, &st.0, &st.1, &st.2, &st.3);
+        assert!(!b.reachable && b.is_prohibited() && b.margin() == f64::NEG_INFINITY);
+    }
+}

@@ -328,3 +328,52 @@ pub fn quintic_hermite(h: f64, u: f64, start: [f64; 3], end: [f64; 3]) -> (f64, 
     let a = (2.0 * c2 + u * (6.0 * c3 + u * (12.0 * c4 + u * 20.0 * c5))) / (h * h);
     (p, v, a)
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quintic_hermite_reproduces_a_quintic_exactly() {
+        // p(t) = sum c_k t^k on [t0, t0 + h].
+        let cases: [([f64; 6], f64, f64); 3] = [
+            ([0.3, -1.2, 4.0, 2.5, -7.0, 3.3], 0.0, 1.0),
+            ([-2.0, 0.5, 30.0, -400.0, 1.0e3, 2.0e4], 0.37, 0.02),
+            ([1.0, 0.0, 0.0, 0.0, 0.0, 0.0], -1.0, 0.5),
+        ];
+        for (c, t0, h) in cases {
+            let p = |t: f64| c.iter().rev().fold(0.0, |acc, ck| acc * t + ck);
+            let v = |t: f64| (1..6).rev().fold(0.0, |acc, k| acc * t + k as f64 * c[k]);
+            let a = |t: f64| {
+                (2..6)
+                    .rev()
+                    .fold(0.0, |acc, k| acc * t + (k * (k - 1)) as f64 * c[k])
+            };
+            let t1 = t0 + h;
+            let start = [p(t0), v(t0), a(t0)];
+            let end = [p(t1), v(t1), a(t1)];
+            for m in 0..=20 {
+                let u = m as f64 / 20.0;
+                let t = t0 + u * h;
+                let (pi, vi, ai) = quintic_hermite(h, u, start, end);
+                let scale = |x: f64| 1e-11 * (1.0 + x.abs());
+                assert!(
+                    (pi - p(t)).abs() < scale(p(t)),
+                    "p({t}) = {} but {pi}",
+                    p(t)
+                );
+                assert!(
+                    (vi - v(t)).abs() < scale(v(t)) / h,
+                    "v({t}) = {} but {vi}",
+                    v(t)
+                );
+                assert!(
+                    (ai - a(t)).abs() < scale(a(t)) / (h * h),
+                    "a({t}) = {} but {ai}",
+                    a(t)
+                );
+            }
+        }
+    }
+}

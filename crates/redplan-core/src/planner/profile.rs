@@ -265,3 +265,77 @@ pub fn fastest_by_bisection(ratio: impl Fn(f64) -> f64) -> f64 {
     }
     lo
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+
+    fn profile() -> Profile {
+        Profile {
+            elbow: Elbow::Negative,
+            knots: vec![0.0, 0.004, 0.005, 0.0125, 0.02, 0.031],
+            eta0: 0.7,
+            deta0: -40.0,
+            ddeta: vec![2.0e4, -1.5e5, 3.0e3, 0.0, -8.0e4],
+        }
+    }
+
+    #[test]
+    fn knot_states_are_the_ends_of_the_stages() {
+        let p = profile();
+        let starts = p.knot_states();
+        assert_eq!(starts.len(), p.knots.len());
+        assert_eq!(starts[0], (p.eta0, p.deta0));
+        for k in 0..p.ddeta.len() {
+            let (s0, o0) = p.within(k, starts[k], 0.0);
+            assert_eq!(s0, p.knots[k]);
+            assert_eq!((o0.eta, o0.deta), starts[k]);
+            let (s1, o1) = p.within(k, starts[k], 1.0);
+            assert!((s1 - p.knots[k + 1]).abs() < 1e-15);
+            let (eta, deta) = starts[k + 1];
+            assert!(
+                (o1.eta - eta).abs() < 1e-12,
+                "stage {k}: eta {} vs {eta}",
+                o1.eta
+            );
+            assert!(
+                (o1.deta - deta).abs() < 1e-9,
+                "stage {k}: eta' {} vs {deta}",
+                o1.deta
+            );
+        }
+    }
+
+    #[test]
+    fn within_gives_the_derivatives_of_its_own_orientation() {
+        let p = profile();
+        let starts = p.knot_states();
+        for (k, start) in starts.iter().enumerate().take(p.ddeta.len()) {
+            let h = p.knots[k + 1] - p.knots[k];
+            let at = |u: f64| p.within(k, *start, u).1;
+            for u in [0.2, 0.5, 0.8] {
+                let du = 1e-3;
+                let o = at(u);
+                let deta = (at(u + du).eta - at(u - du).eta) / (2.0 * du * h);
+                let ddeta = (at(u + du).deta - at(u - du).deta) / (2.0 * du * h);
+                assert!(
+                    (deta - o.deta).abs() < 1e-6 * (1.0 + o.deta.abs()),
+                    "stage {k}"
+                );
+                assert!(
+                    (ddeta - o.ddeta).abs() < 1e-6 * (1.0 + o.ddeta.abs()),
+                    "stage {k}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_constant_profile_keeps_its_orientation() {
+        let p = Profile::constant(Elbow::Positive, vec![0.0, 0.01, 0.03], -1.1);
+        for (eta, deta) in p.knot_states() {
+            assert_eq!((eta, deta), (-1.1, 0.0));
+        }
+    }
+}
