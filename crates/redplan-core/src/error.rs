@@ -30,7 +30,7 @@ pub enum Error {
          (distance {distance:.6} m from the base, reachable {min_reach:.6} to {max_reach:.6} m)"
     )]
     Unreachable {
-        /// Arc length of the first unreachable point.
+        /// Arc length of the unreachable point nearest to or farthest from the base.
         s: f64,
         /// Its x coordinate.
         x: f64,

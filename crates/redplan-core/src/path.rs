@@ -171,6 +171,35 @@ impl Piece {
     }
 }
 
+impl Piece {
+    /// Arc lengths in [0, length] where the distance from the origin may be extreme: the ends,
+    /// the foot of the perpendicular on a line, the points of a circle on the line through its
+    /// centre and the origin when the arc sweeps over them.
+    fn distance_candidates(&self, length: f64) -> Vec<f64> {
+        let mut out = vec![0.0, length];
+        match *self {
+            Piece::Line { start, direction } => {
+                out.push((-start.dot(&direction)).clamp(0.0, length));
+            }
+            Piece::Arc {
+                center,
+                radius,
+                start_angle,
+                sense,
+            } => {
+                let farthest = center.y.atan2(center.x);
+                for angle in [farthest, farthest + PI] {
+                    let u = radius * (sense * (angle - start_angle)).rem_euclid(2.0 * PI);
+                    if u <= length {
+                        out.push(u);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
 /// A path ready to evaluate: pieces with their cumulative arc lengths.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {
@@ -261,6 +290,26 @@ impl Path {
     /// Arc lengths where the curvature may jump (the joints of a chain), without 0 and L.
     pub fn joints(&self) -> &[f64] {
         &self.breaks[1..self.breaks.len() - 1]
+    }
+
+    /// The points nearest to and farthest from the origin (the arm's base) as (s, position):
+    /// exact, so that no stretch of the path between samples escapes a reach check.
+    pub(crate) fn nearest_and_farthest_from_origin(&self) -> [(f64, Vector2<f64>); 2] {
+        let start = (0.0, self.at(0.0).position);
+        let (mut nearest, mut farthest) = (start, start);
+        for (k, piece) in self.pieces.iter().enumerate() {
+            let length = self.breaks[k + 1] - self.breaks[k];
+            for u in piece.distance_candidates(length) {
+                let p = piece.at(u).position;
+                if p.norm() < nearest.1.norm() {
+                    nearest = (self.breaks[k] + u, p);
+                }
+                if p.norm() > farthest.1.norm() {
+                    farthest = (self.breaks[k] + u, p);
+                }
+            }
+        }
+        [nearest, farthest]
     }
 
     /// True when the end point and tangent equal the start's (a loop).
@@ -490,4 +539,435 @@ fn rounded_rectangle(
             })
             .collect(),
     })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use std::f64::consts::TAU;
+
+    fn path(spec: &PathSpec) -> Path {
+        match Path::from_spec(spec, "path") {
+            Ok(p) => p,
+            Err(e) => panic!("{spec:?} refused: {e}"),
+        }
+    }
+
+    /// Derivative at s of `f` by the fourth-order central difference with step `h`.
+    fn derivative(h: f64, s: f64, f: impl Fn(f64) -> Vector2<f64>) -> Vector2<f64> {
+        (-f(s + 2.0 * h) + f(s + h) * 8.0 - f(s - h) * 8.0 + f(s - 2.0 * h)) / (12.0 * h)
+    }
+
+    fn second_derivative(h: f64, s: f64, f: impl Fn(f64) -> Vector2<f64>) -> Vector2<f64> {
+        (-f(s + 2.0 * h) + f(s + h) * 16.0 - f(s) * 30.0 + f(s - h) * 16.0 - f(s - 2.0 * h))
+            / (12.0 * h * h)
+    }
+
+    /// |f'| = 1, f' = FD of f, f'' = FD of f' and second FD of f, at points `3 h` away from the
+    /// ends and the joints (where f'' jumps).
+    fn check_derivatives(name: &str, p: &Path, h: f64) {
+        let length = p.length();
+        let samples = 400;
+        let mut checked = 0;
+        for k in 0..=samples {
+            let s = length * k as f64 / samples as f64;
+            let near_joint = p.joints().iter().any(|&j| (s - j).abs() < 3.0 * h);
+            if s < 3.0 * h || s > length - 3.0 * h || near_joint {
+                continue;
+            }
+            checked += 1;
+            let point = p.at(s);
+            let scale = point.curvature.norm().max(1.0 / length);
+            assert!(
+                (point.tangent.norm() - 1.0).abs() < 1e-14,
+                "{name}: |f'({s})| = {}",
+                point.tangent.norm()
+            );
+            let df = derivative(h, s, |s| p.at(s).position);
+            assert!(
+                (df - point.tangent).norm() < 1e-8,
+                "{name}: f'({s}) = {} but FD of f gives {df}",
+                point.tangent
+            );
+            let ddf = derivative(h, s, |s| p.at(s).tangent);
+            assert!(
+                (ddf - point.curvature).norm() < 1e-7 * scale,
+                "{name}: f''({s}) = {} but FD of f' gives {ddf}",
+                point.curvature
+            );
+            let ddf2 = second_derivative(h, s, |s| p.at(s).position);
+            assert!(
+                (ddf2 - point.curvature).norm() < 1e-5 * scale,
+                "{name}: f''({s}) = {} but the second FD of f gives {ddf2}",
+                point.curvature
+            );
+            assert!(point.curvature.dot(&point.tangent).abs() < 1e-12 * scale);
+        }
+        assert!(
+            checked > samples / 2,
+            "{name}: only {checked} points checked"
+        );
+    }
+
+    /// Position and tangent are continuous at every joint.
+    fn check_joints(name: &str, p: &Path) {
+        for &s in p.joints() {
+            let (left, right) = (p.at_left(s), p.at(s));
+            assert!(
+                (left.position - right.position).norm() < 1e-12,
+                "{name}: f jumps at s = {s}"
+            );
+            assert!(
+                (left.tangent - right.tangent).norm() < 1e-9,
+                "{name}: f' jumps at s = {s}"
+            );
+        }
+    }
+
+    fn rectangle(direction: Direction) -> PathSpec {
+        PathSpec::RoundedRectangle {
+            center: [0.25, 0.05],
+            width: 0.08,
+            height: 0.05,
+            corner_radius: 0.01,
+            direction,
+        }
+    }
+
+    fn tangent_chain() -> PathSpec {
+        PathSpec::Chain {
+            segments: vec![
+                Segment::Line {
+                    start: [0.2, 0.0],
+                    end: [0.3, 0.0],
+                },
+                Segment::Arc {
+                    center: [0.3, 0.05],
+                    radius: 0.05,
+                    start_angle: -PI / 2.0,
+                    sweep: PI,
+                },
+                Segment::Line {
+                    start: [0.3, 0.1],
+                    end: [0.2, 0.1],
+                },
+                Segment::Arc {
+                    center: [0.2, 0.13],
+                    radius: 0.03,
+                    start_angle: -PI / 2.0,
+                    sweep: -PI / 2.0,
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn circles_have_unit_tangents_and_curvature_matching_finite_differences() {
+        let paper = path(&PathSpec::paper_circle());
+        check_derivatives("paper circle", &paper, 5e-5);
+        assert!((paper.length() - TAU * 0.005).abs() < 1e-15);
+        let start = paper.at(0.0);
+        assert!((start.position - Vector2::new(0.255, 0.0)).norm() < 1e-15);
+        assert!(
+            (start.tangent - Vector2::new(0.0, 1.0)).norm() < 1e-15,
+            "ccw starts upwards"
+        );
+        assert!(paper.is_closed());
+
+        let cw = path(&PathSpec::Circle {
+            center: [0.1, -0.2],
+            radius: 0.04,
+            start_angle: 1.0,
+            direction: Direction::Cw,
+            turns: 2.5,
+        });
+        check_derivatives("clockwise circle, 2.5 turns", &cw, 4e-4);
+        assert!((cw.length() - 2.5 * TAU * 0.04).abs() < 1e-14);
+        let start = cw.at(0.0);
+        assert!((start.tangent - Vector2::new(1.0_f64.sin(), -(1.0_f64.cos()))).norm() < 1e-15);
+        // Half a turn more than two: the end is opposite the start.
+        let end = cw.at(cw.length());
+        let opposite = Vector2::new(0.1, -0.2) * 2.0 - start.position;
+        assert!((end.position - opposite).norm() < 1e-12);
+        assert!(!cw.is_closed());
+        let three = path(&PathSpec::Circle {
+            center: [0.1, -0.2],
+            radius: 0.04,
+            start_angle: 1.0,
+            direction: Direction::Ccw,
+            turns: 3.0,
+        });
+        check_derivatives("three turns", &three, 4e-4);
+        assert!(three.is_closed());
+    }
+
+    #[test]
+    fn arcs_and_lines_have_unit_tangents_and_curvature_matching_finite_differences() {
+        for sweep in [2.0, -4.0] {
+            let arc = path(&PathSpec::Arc {
+                center: [0.2, 0.1],
+                radius: 0.03,
+                start_angle: -0.5,
+                sweep,
+            });
+            check_derivatives(&format!("arc sweep {sweep}"), &arc, 3e-4);
+            assert!((arc.length() - 0.03 * sweep.abs()).abs() < 1e-15);
+            let end = arc.at(arc.length()).position;
+            let want = Vector2::new(0.2, 0.1)
+                + Vector2::new((sweep - 0.5).cos(), (sweep - 0.5).sin()) * 0.03;
+            assert!((end - want).norm() < 1e-15);
+        }
+        let line = path(&PathSpec::Line {
+            start: [0.1, 0.2],
+            end: [0.3, -0.1],
+        });
+        check_derivatives("line", &line, 1e-3);
+        assert!((line.length() - 0.2_f64.hypot(0.3)).abs() < 1e-15);
+        assert!((line.at(line.length()).position - Vector2::new(0.3, -0.1)).norm() < 1e-15);
+        assert_eq!(line.at(0.1).curvature, Vector2::zeros());
+        // Outside [0, L] the ends are held.
+        assert_eq!(line.at(-1.0), line.at(0.0));
+        assert_eq!(line.at(10.0), line.at(line.length()));
+    }
+
+    #[test]
+    fn chains_have_unit_tangents_and_curvature_matching_finite_differences() {
+        let chain = path(&tangent_chain());
+        check_derivatives("chain", &chain, 1e-4);
+        check_joints("chain", &chain);
+        assert_eq!(chain.joints().len(), 3);
+        let want = 0.1 + PI * 0.05 + 0.1 + PI / 2.0 * 0.03;
+        assert!((chain.length() - want).abs() < 1e-14);
+        // The end of the last arc: a quarter turn clockwise from the bottom of its circle.
+        let end = chain.at(chain.length());
+        assert!((end.position - Vector2::new(0.17, 0.13)).norm() < 1e-14);
+        assert!((end.tangent - Vector2::new(0.0, 1.0)).norm() < 1e-14);
+    }
+
+    #[test]
+    fn rounded_rectangles_have_unit_tangents_and_curvature_matching_finite_differences() {
+        for direction in [Direction::Ccw, Direction::Cw] {
+            let name = format!("rounded rectangle {direction:?}");
+            let p = path(&rectangle(direction));
+            check_derivatives(&name, &p, 1e-4);
+            check_joints(&name, &p);
+            assert!(p.is_closed(), "{name} is not closed");
+            let want = 2.0 * (0.08 + 0.05) - 8.0 * 0.01 + TAU * 0.01;
+            assert!(
+                (p.length() - want).abs() < 1e-14,
+                "{name}: length {}",
+                p.length()
+            );
+            let start = p.at(0.0);
+            assert!((start.position - Vector2::new(0.25, 0.025)).norm() < 1e-15);
+            let sense = direction.sign();
+            assert!((start.tangent - Vector2::new(sense, 0.0)).norm() < 1e-15);
+            // The enclosed area by the shoelace formula has the sign of the sense of travel.
+            let n = 4000;
+            let area: f64 = (0..n)
+                .map(|k| {
+                    let a = p.at(p.length() * k as f64 / n as f64).position;
+                    let b = p.at(p.length() * (k + 1) as f64 / n as f64).position;
+                    a.perp(&b) / 2.0
+                })
+                .sum();
+            let want_area = 0.08 * 0.05 - (4.0 - PI) * 0.01 * 0.01;
+            assert!(
+                (area - sense * want_area).abs() < 1e-3 * want_area,
+                "{name}: area {area}, want {}",
+                sense * want_area
+            );
+        }
+    }
+
+    #[test]
+    fn a_chain_with_a_corner_is_refused() {
+        let spec = PathSpec::Chain {
+            segments: vec![
+                Segment::Line {
+                    start: [0.2, 0.0],
+                    end: [0.3, 0.0],
+                },
+                Segment::Line {
+                    start: [0.3, 0.0],
+                    end: [0.3, 0.1],
+                },
+            ],
+        };
+        let err = Path::from_spec(&spec, "path").expect_err("a corner");
+        let message = err.to_string();
+        assert!(message.contains("path.segments[1]"), "{message}");
+        assert!(message.contains("tangent"), "{message}");
+        // An arc that meets the line but turns the wrong way is a corner too.
+        let spec = PathSpec::Chain {
+            segments: vec![
+                Segment::Line {
+                    start: [0.2, 0.0],
+                    end: [0.3, 0.0],
+                },
+                Segment::Arc {
+                    center: [0.3, 0.05],
+                    radius: 0.05,
+                    start_angle: -PI / 2.0,
+                    sweep: -PI,
+                },
+            ],
+        };
+        let message = Path::from_spec(&spec, "path")
+            .expect_err("reversed")
+            .to_string();
+        assert!(message.contains("path.segments[1]"), "{message}");
+    }
+
+    #[test]
+    fn a_chain_with_a_gap_is_refused() {
+        let spec = PathSpec::Chain {
+            segments: vec![
+                Segment::Line {
+                    start: [0.2, 0.0],
+                    end: [0.3, 0.0],
+                },
+                Segment::Line {
+                    start: [0.3001, 0.0],
+                    end: [0.4, 0.0],
+                },
+            ],
+        };
+        let message = Path::from_spec(&spec, "path")
+            .expect_err("a gap")
+            .to_string();
+        assert!(message.contains("path.segments[1].start"), "{message}");
+        assert!(message.contains("gap"), "{message}");
+        let empty = PathSpec::Chain { segments: vec![] };
+        let message = Path::from_spec(&empty, "path")
+            .expect_err("empty")
+            .to_string();
+        assert!(message.contains("path.segments"), "{message}");
+    }
+
+    #[test]
+    fn degenerate_pieces_are_refused_naming_the_field() {
+        let cases = [
+            (
+                PathSpec::Circle {
+                    center: [0.25, 0.0],
+                    radius: 0.0,
+                    start_angle: 0.0,
+                    direction: Direction::Ccw,
+                    turns: 1.0,
+                },
+                "path.radius",
+            ),
+            (
+                PathSpec::Circle {
+                    center: [0.25, 0.0],
+                    radius: 0.01,
+                    start_angle: 0.0,
+                    direction: Direction::Ccw,
+                    turns: 0.0,
+                },
+                "path.turns",
+            ),
+            (
+                PathSpec::Arc {
+                    center: [0.25, 0.0],
+                    radius: 0.01,
+                    start_angle: f64::NAN,
+                    sweep: 1.0,
+                },
+                "path.start_angle",
+            ),
+            (
+                PathSpec::Arc {
+                    center: [0.25, 0.0],
+                    radius: 0.01,
+                    start_angle: 0.0,
+                    sweep: 0.0,
+                },
+                "path.sweep",
+            ),
+            (
+                PathSpec::Line {
+                    start: [0.2, 0.0],
+                    end: [0.2, 0.0],
+                },
+                "path.end",
+            ),
+            (
+                PathSpec::Line {
+                    start: [0.2, f64::INFINITY],
+                    end: [0.2, 0.0],
+                },
+                "path.start[1]",
+            ),
+            (
+                PathSpec::RoundedRectangle {
+                    center: [0.25, 0.0],
+                    width: 0.04,
+                    height: 0.02,
+                    corner_radius: 0.011,
+                    direction: Direction::Ccw,
+                },
+                "path.corner_radius",
+            ),
+        ];
+        for (spec, field) in cases {
+            let message = Path::from_spec(&spec, "path").expect_err(field).to_string();
+            assert!(message.starts_with(field), "{field}: {message}");
+        }
+    }
+
+    #[test]
+    fn nearest_and_farthest_points_bound_every_point_of_the_path() {
+        let specs = [
+            PathSpec::paper_circle(),
+            PathSpec::Circle {
+                center: [-0.1, 0.2],
+                radius: 0.05,
+                start_angle: 2.0,
+                direction: Direction::Cw,
+                turns: 0.3,
+            },
+            PathSpec::Arc {
+                center: [0.2, 0.1],
+                radius: 0.03,
+                start_angle: -0.5,
+                sweep: 2.0,
+            },
+            PathSpec::Line {
+                start: [-0.3, 0.05],
+                end: [0.3, 0.07],
+            },
+            PathSpec::Line {
+                start: [0.1, 0.05],
+                end: [0.3, 0.07],
+            },
+            tangent_chain(),
+            rectangle(Direction::Ccw),
+            rectangle(Direction::Cw),
+        ];
+        for spec in specs {
+            let p = path(&spec);
+            let [(s_near, near), (s_far, far)] = p.nearest_and_farthest_from_origin();
+            assert!((p.at(s_near).position - near).norm() < 1e-15);
+            assert!((p.at(s_far).position - far).norm() < 1e-15);
+            let n = 20_000;
+            let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+            for k in 0..=n {
+                let d = p.at(p.length() * k as f64 / n as f64).position.norm();
+                assert!(
+                    d >= near.norm() - 1e-15 && d <= far.norm() + 1e-15,
+                    "{spec:?}"
+                );
+                lo = lo.min(d);
+                hi = hi.max(d);
+            }
+            // The sampled extremes are close to the exact ones.
+            assert!(
+                lo - near.norm() < 1e-6 && far.norm() - hi < 1e-6,
+                "{spec:?}"
+            );
+        }
+    }
 }
