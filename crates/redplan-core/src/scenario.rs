@@ -304,9 +304,17 @@ fn check_reach(arm: &Arm, path: &Path) -> Result<()> {
     let (min_reach, max_reach) = arm.reach();
     // A margin keeps the path off the workspace boundary, where the arm is singular.
     let margin = 1e-6;
-    for (s, p) in path.nearest_and_farthest_from_origin() {
-        let distance = p.norm();
-        if distance > max_reach - margin || distance < min_reach + margin {
+    let [nearest, farthest] = path.nearest_and_farthest_from_origin();
+    for (s, p, out) in [
+        (
+            farthest.0,
+            farthest.1,
+            farthest.1.norm() > max_reach - margin,
+        ),
+        (nearest.0, nearest.1, nearest.1.norm() < min_reach + margin),
+    ] {
+        if out {
+            let distance = p.norm();
             return Err(Error::Unreachable {
                 s,
                 x: p.x,
