@@ -1,5 +1,6 @@
 //! `redplan scenario`: print the default scenario, or check a file.
 
+use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
@@ -35,10 +36,18 @@ pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
         }
         None => Scenario::paper(),
     };
-    if args.json {
-        println!("{}", scenario.to_json_string());
+    let text = if args.json {
+        scenario.to_json_string() + "\n"
     } else {
-        print!("{}", scenario.to_toml_string());
+        scenario.to_toml_string()
+    };
+    // A reader that stops early (`redplan scenario | head`) is not an error; print! would panic.
+    match std::io::stdout().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(redplan_core::Error::Io {
+            path: "<stdout>".to_string(),
+            message: e.to_string(),
+        }
+        .into()),
+        _ => Ok(Outcome::Success),
     }
-    Ok(Outcome::Success)
 }

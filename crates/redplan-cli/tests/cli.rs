@@ -1,0 +1,250 @@
+//! The `redplan` binary: the default scenario, `scenario --check`, and exit code 2 with a message
+//! naming the field for bad scenario files.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// How a run of the binary ended.
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn redplan(args: &[&str]) -> Run {
+    let out = Command::new(env!("CARGO_BIN_EXE_redplan"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    Run {
+        code: out.status.code().expect("an exit code, not a signal"),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+/// A file in the temp directory, removed when dropped.
+struct TempFile(PathBuf);
+
+impl TempFile {
+    fn new(name: &str, text: &str) -> Self {
+        static COUNT: AtomicUsize = AtomicUsize::new(0);
+        let unique = format!(
+            "redplan-cli-test-{}-{}-{name}",
+            std::process::id(),
+            COUNT.fetch_add(1, Ordering::Relaxed)
+        );
+        let path = std::env::temp_dir().join(unique);
+        std::fs::write(&path, text).expect("write a temp file");
+        TempFile(path)
+    }
+
+    fn arg(&self) -> &str {
+        self.0.to_str().expect("a UTF-8 temp path")
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+fn default_toml() -> String {
+    let run = redplan(&["scenario"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    run.stdout
+}
+
+/// The default scenario with `from` (which must occur once) replaced by `to`.
+fn edited(from: &str, to: &str) -> String {
+    let text = default_toml();
+    assert_eq!(
+        text.matches(from).count(),
+        1,
+        "`{from}` is not unique in\n{text}"
+    );
+    text.replacen(from, to, 1)
+}
+
+/// `redplan scenario --check` on `text` exits 2 and names every word of `words`.
+fn assert_refused(name: &str, text: &str, words: &[&str]) {
+    let file = TempFile::new(name, text);
+    let run = redplan(&["scenario", "--check", file.arg()]);
+    assert_eq!(
+        run.code, 2,
+        "{name}: exit code {}; stderr:\n{}",
+        run.code, run.stderr
+    );
+    for w in words {
+        assert!(
+            run.stderr.contains(w),
+            "{name}: `{w}` missing from:\n{}",
+            run.stderr
+        );
+    }
+    assert!(!run.stderr.contains("panicked"), "{name}: {}", run.stderr);
+}
+
+#[test]
+fn scenario_prints_a_default_that_check_accepts() {
+    let text = default_toml();
+    assert!(
+        text.contains("[arm]") && text.contains("[path]") && text.contains("kind = \"circle\"")
+    );
+    let file = TempFile::new("default.toml", &text);
+    let run = redplan(&["scenario", "--check", file.arg()]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stderr.contains("valid"), "{}", run.stderr);
+
+    let json = redplan(&["scenario", "--json"]);
+    assert_eq!(json.code, 0, "{}", json.stderr);
+    let file = TempFile::new("default.json", &json.stdout);
+    let run = redplan(&["scenario", "--check", file.arg()]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+}
+
+#[test]
+fn a_good_hand_written_scenario_passes_the_check() {
+    let text = r#"
+        name = "two links on a line"
+
+        [arm]
+        gravity = 9.81
+
+        [[arm.links]]
+        length = 0.3
+        mass = 1.0
+        com = 0.15
+        inertia = 0.01
+        torque_min = -20.0
+        torque_max = 25.0
+
+        [[arm.links]]
+        length = 0.25
+        mass = 0.5
+        com = 0.1
+        inertia = 0.004
+        torque_min = -8.0
+        torque_max = 8.0
+        velocity_max = 6.0
+
+        [path]
+        kind = "line"
+        start = [0.3, -0.1]
+        end = [0.4, 0.1]
+    "#;
+    let file = TempFile::new("good.toml", text);
+    let run = redplan(&["scenario", "--check", file.arg()]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+}
+
+#[test]
+fn an_unknown_field_exits_2_naming_it() {
+    assert_refused(
+        "unknown.toml",
+        &edited("radius = 0.005\n", "radius = 0.005\nradiuss = 0.004\n"),
+        &["unknown field", "radiuss"],
+    );
+    assert_refused(
+        "unknown-top.toml",
+        &format!("speed = 1.0\n{}", default_toml()),
+        &["unknown field", "speed"],
+    );
+}
+
+#[test]
+fn a_negative_mass_exits_2_naming_the_field() {
+    assert_refused(
+        "mass.toml",
+        &edited("mass = 0.15\n", "mass = -0.15\n"),
+        &["arm.links[1].mass", "-0.15"],
+    );
+}
+
+#[test]
+fn a_torque_minimum_not_below_the_maximum_exits_2_naming_the_field() {
+    assert_refused(
+        "torque-equal.toml",
+        &edited("torque_min = -2.7\n", "torque_min = 2.7\n"),
+        &["arm.links[1].torque_min", "torque_max"],
+    );
+    assert_refused(
+        "torque-above.toml",
+        &edited("torque_min = -6.4\n", "torque_min = 7.0\n"),
+        &["arm.links[0].torque_min", "torque_max"],
+    );
+}
+
+#[test]
+fn a_zero_radius_exits_2_naming_the_field() {
+    assert_refused(
+        "radius.toml",
+        &edited("radius = 0.005\n", "radius = 0.0\n"),
+        &["path.radius"],
+    );
+}
+
+#[test]
+fn nan_exits_2_naming_the_field() {
+    assert_refused(
+        "nan-inertia.toml",
+        &edited("inertia = 0.000281\n", "inertia = nan\n"),
+        &["arm.links[1].inertia", "NaN"],
+    );
+    assert_refused(
+        "nan-center.toml",
+        &edited("    0.25,\n", "    nan,\n"),
+        &["path.center[0]"],
+    );
+}
+
+#[test]
+fn a_path_out_of_reach_exits_2() {
+    assert_refused(
+        "reach.toml",
+        &edited("    0.25,\n", "    0.45,\n"),
+        &["path", "out of the arm's reach"],
+    );
+}
+
+#[test]
+fn a_malformed_file_exits_2_naming_the_file() {
+    let text = edited("[path]\n", "[path\n");
+    let file = TempFile::new("broken.toml", &text);
+    let run = redplan(&["scenario", "--check", file.arg()]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains(file.arg()), "{}", run.stderr);
+    assert!(run.stderr.contains("line"), "{}", run.stderr);
+    assert_refused(
+        "wrong-type.toml",
+        &edited("mass = 0.2\n", "mass = \"heavy\"\n"),
+        &["mass"],
+    );
+    assert_refused("broken.json", "{\"arm\": ", &["broken.json"]);
+}
+
+#[test]
+fn a_missing_file_exits_2_naming_it() {
+    let missing = std::env::temp_dir().join(format!(
+        "redplan-cli-test-{}-does-not-exist.toml",
+        std::process::id()
+    ));
+    let missing = missing.to_str().expect("UTF-8");
+    let run = redplan(&["scenario", "--check", missing]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains(missing), "{}", run.stderr);
+}
+
+#[test]
+fn bad_arguments_exit_2_and_help_exits_0() {
+    assert_eq!(redplan(&["scenario", "--no-such-option"]).code, 2);
+    assert_eq!(redplan(&["no-such-command"]).code, 2);
+    assert_eq!(redplan(&["--threads", "0", "scenario"]).code, 2);
+    let help = redplan(&["scenario", "--help"]);
+    assert_eq!(help.code, 0);
+    assert!(help.stdout.contains("--check"), "{}", help.stdout);
+}
