@@ -212,6 +212,8 @@ pub struct Path {
 const JOIN_TOLERANCE: f64 = 1e-9;
 /// Largest angle (rad) between the tangents of two joined segments.
 const TANGENT_TOLERANCE: f64 = 1e-6;
+/// Shortest line segment (m); anything shorter is a point.
+const MIN_LINE_LENGTH: f64 = 1e-12;
 
 impl Path {
     /// Builds the path of a spec, refusing degenerate or disjoint geometry. `field` names the spec
@@ -396,7 +398,7 @@ impl Segment {
                 }
                 let (a, b) = (Vector2::from(start), Vector2::from(end));
                 let length = (b - a).norm();
-                if length <= 1e-12 {
+                if length <= MIN_LINE_LENGTH {
                     return Err(Error::invalid(
                         format!("{field}.end"),
                         format!("{end:?}"),
@@ -516,10 +518,16 @@ fn rounded_rectangle(
             end: [cx, cy - hh],
         },
     ];
+    // With the corner radius at half a side, that side's straight pieces shrink to points.
+    let ccw = ccw.into_iter().filter(|seg| match seg {
+        Segment::Line { start, end } => {
+            (Vector2::from(*end) - Vector2::from(*start)).norm() > MIN_LINE_LENGTH
+        }
+        Segment::Arc { .. } => true,
+    });
     Ok(match direction {
-        Direction::Ccw => ccw,
+        Direction::Ccw => ccw.collect(),
         Direction::Cw => ccw
-            .into_iter()
             .map(|seg| match seg {
                 Segment::Line { start, end } => Segment::Line {
                     start: [2.0 * cx - start[0], start[1]],
@@ -968,6 +976,33 @@ mod tests {
                 lo - near.norm() < 1e-6 && far.norm() - hi < 1e-6,
                 "{spec:?}"
             );
+        }
+    }
+
+    #[test]
+    fn a_corner_radius_of_half_the_shorter_side_is_accepted() {
+        // A stadium (straight sides only along x) and a circle made of four quarter arcs.
+        for (width, height, r) in [(0.08, 0.02, 0.01), (0.02, 0.06, 0.01), (0.04, 0.04, 0.02)] {
+            for direction in [Direction::Ccw, Direction::Cw] {
+                let spec = PathSpec::RoundedRectangle {
+                    center: [0.25, 0.0],
+                    width,
+                    height,
+                    corner_radius: r,
+                    direction,
+                };
+                let name = format!("{width} x {height}, r = {r}, {direction:?}");
+                let p = Path::from_spec(&spec, "path").unwrap_or_else(|e| panic!("{name}: {e}"));
+                check_derivatives(&name, &p, 1e-4);
+                check_joints(&name, &p);
+                assert!(p.is_closed(), "{name}");
+                let want = 2.0 * (width + height) - 8.0 * r + TAU * r;
+                assert!(
+                    (p.length() - want).abs() < 1e-14,
+                    "{name}: length {}",
+                    p.length()
+                );
+            }
         }
     }
 }
