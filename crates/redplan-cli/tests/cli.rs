@@ -248,3 +248,11 @@ fn bad_arguments_exit_2_and_help_exits_0() {
     assert_eq!(help.code, 0);
     assert!(help.stdout.contains("--check"), "{}", help.stdout);
 }
+
+#[test]
+fn plan_refuses_a_bad_scenario_with_exit_2_before_planning() {
+    let file = TempFile::new("plan-bad.toml", &edited("mass = 0.15\n", "mass = -0.15\n"));
+    let run = redplan(&["plan", "--quiet", "--planner", "pinv", file.arg()]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains("arm.links[1].mass"), "{}", run.stderr);
+}

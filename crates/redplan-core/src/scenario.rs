@@ -816,4 +816,20 @@ mod tests {
             );
         }
     }
+
+    #[test]
+    fn chain_segments_are_checked_field_by_field() {
+        let text = elaborate().to_toml_string();
+        assert_eq!(text.matches("sweep = ").count(), 1, "{text}");
+        let unknown = text.replacen("sweep = ", "bulge = 1.0\nsweep = ", 1);
+        assert_names(&refusal(&unknown), &["unknown field", "bulge"]);
+        let flat = text.replacen("radius = 0.01\n", "radius = 0.0\n", 1);
+        assert_names(&refusal(&flat), &["path.segments[1].radius"]);
+        let moved = text.replacen("    0.25,\n    0.01,\n", "    0.25,\n    0.02,\n", 1);
+        assert_ne!(moved, text);
+        assert_names(
+            &refusal(&moved),
+            &["path.segments[1].start", "does not meet"],
+        );
+    }
 }
