@@ -18,7 +18,8 @@ fn bound_evaluation(c: &mut Criterion) {
     let v = 1.1;
     c.bench_function("bounds: F and G at one state (IK, J+, U, two RNEA)", |b| {
         b.iter(|| {
-            let pose = Pose::new(&arm3, &point, black_box(0.3), Elbow::Positive).unwrap_or_else(|| panic!("reach"));
+            let pose =
+                Pose::new(&arm3, &point, black_box(0.3), Elbow::Positive).unwrap_or_else(|| panic!("reach"));
             let js = pose.joint_state(&arm3, &point, v, black_box(2.0), 0.0);
             let qdd_free = js.qdd - js.null * js.ra();
             black_box(ra_bounds(&scenario.arm, &js.q, &js.qd, &qdd_free, &js.null))
@@ -29,8 +30,14 @@ fn bound_evaluation(c: &mut Criterion) {
 fn one_rollout(c: &mut Criterion) {
     let scenario = Scenario::paper();
     let path = scenario.build_path().unwrap_or_else(|e| panic!("{e}"));
-    let roller = Roller::new(&scenario.arm, &path, &scenario.planner.paper, 1.1, Elbow::Positive)
-        .unwrap_or_else(|| panic!("3 links"));
+    let roller = Roller::new(
+        &scenario.arm,
+        &path,
+        &scenario.planner.paper,
+        1.1,
+        Elbow::Positive,
+    )
+    .unwrap_or_else(|| panic!("3 links"));
     // An initial state that reaches the end of the circle at 1.1 m/s.
     let seeds = (0..48).flat_map(|i| (0..41).map(move |j| (i, j)));
     let start = seeds
@@ -39,9 +46,16 @@ fn one_rollout(c: &mut Criterion) {
             let rv0 = -100.0 + 5.0 * j as f64;
             roller.initial_state(eta0, rv0)
         })
-        .find(|st| matches!(roller.rollout(*st), redplan_core::planner::paper::RolloutEnd::Reached { .. }))
+        .find(|st| {
+            matches!(
+                roller.rollout(*st),
+                redplan_core::planner::paper::RolloutEnd::Reached { .. }
+            )
+        })
         .unwrap_or_else(|| panic!("some seed reaches the end at 1.1 m/s"));
-    c.bench_function("paper: one full rollout at 1.1 m/s", |b| b.iter(|| black_box(roller.rollout(black_box(start)))));
+    c.bench_function("paper: one full rollout at 1.1 m/s", |b| {
+        b.iter(|| black_box(roller.rollout(black_box(start))))
+    });
 }
 
 fn whole_search(c: &mut Criterion) {

@@ -62,11 +62,7 @@ fn default_toml() -> String {
 /// The default scenario with `from` (which must occur once) replaced by `to`.
 fn edited(from: &str, to: &str) -> String {
     let text = default_toml();
-    assert_eq!(
-        text.matches(from).count(),
-        1,
-        "`{from}` is not unique in\n{text}"
-    );
+    assert_eq!(text.matches(from).count(), 1, "`{from}` is not unique in\n{text}");
     text.replacen(from, to, 1)
 }
 
@@ -92,9 +88,7 @@ fn assert_refused(name: &str, text: &str, words: &[&str]) {
 #[test]
 fn scenario_prints_a_default_that_check_accepts() {
     let text = default_toml();
-    assert!(
-        text.contains("[arm]") && text.contains("[path]") && text.contains("kind = \"circle\"")
-    );
+    assert!(text.contains("[arm]") && text.contains("[path]") && text.contains("kind = \"circle\""));
     let file = TempFile::new("default.toml", &text);
     let run = redplan(&["scenario", "--check", file.arg()]);
     assert_eq!(run.code, 0, "{}", run.stderr);

@@ -248,13 +248,7 @@ mod tests {
                             prohibited += 1;
                             // No Ra keeps every torque within its limits.
                             let mid = 0.5 * (b.lower + b.upper);
-                            for ra in [
-                                b.lower,
-                                b.upper,
-                                mid,
-                                2.0 * b.lower - mid,
-                                2.0 * b.upper - mid,
-                            ] {
+                            for ra in [b.lower, b.upper, mid, 2.0 * b.lower - mid, 2.0 * b.upper - mid] {
                                 assert!(
                                     excess(arm, &torques(arm, &st, ra)) > 0.0,
                                     "{what}: Ra = {ra} is admissible inside the prohibited area"
@@ -263,10 +257,7 @@ mod tests {
                             continue;
                         }
                         open += 1;
-                        let delta = 1e-6
-                            * (b.upper - b.lower)
-                                .max(b.upper.abs().max(b.lower.abs()))
-                                .max(1.0);
+                        let delta = 1e-6 * (b.upper - b.lower).max(b.upper.abs().max(b.lower.abs())).max(1.0);
                         for (ra, joint, beyond) in [
                             (b.upper, b.upper_joint, b.upper + delta),
                             (b.lower, b.lower_joint, b.lower - delta),

@@ -329,16 +329,8 @@ mod tests {
                 let t = t0 + u * h;
                 let (pi, vi, ai) = quintic_hermite(h, u, start, end);
                 let scale = |x: f64| 1e-11 * (1.0 + x.abs());
-                assert!(
-                    (pi - p(t)).abs() < scale(p(t)),
-                    "p({t}) = {} but {pi}",
-                    p(t)
-                );
-                assert!(
-                    (vi - v(t)).abs() < scale(v(t)) / h,
-                    "v({t}) = {} but {vi}",
-                    v(t)
-                );
+                assert!((pi - p(t)).abs() < scale(p(t)), "p({t}) = {} but {pi}", p(t));
+                assert!((vi - v(t)).abs() < scale(v(t)) / h, "v({t}) = {} but {vi}", v(t));
                 assert!(
                     (ai - a(t)).abs() < scale(a(t)) / (h * h),
                     "a({t}) = {} but {ai}",

@@ -564,8 +564,7 @@ mod tests {
     }
 
     fn second_derivative(h: f64, s: f64, f: impl Fn(f64) -> Vector2<f64>) -> Vector2<f64> {
-        (-f(s + 2.0 * h) + f(s + h) * 16.0 - f(s) * 30.0 + f(s - h) * 16.0 - f(s - 2.0 * h))
-            / (12.0 * h * h)
+        (-f(s + 2.0 * h) + f(s + h) * 16.0 - f(s) * 30.0 + f(s - h) * 16.0 - f(s - 2.0 * h)) / (12.0 * h * h)
     }
 
     /// |f'| = 1, f' = FD of f, f'' = FD of f' and second FD of f, at points `3 h` away from the
@@ -608,10 +607,7 @@ mod tests {
             );
             assert!(point.curvature.dot(&point.tangent).abs() < 1e-12 * scale);
         }
-        assert!(
-            checked > samples / 2,
-            "{name}: only {checked} points checked"
-        );
+        assert!(checked > samples / 2, "{name}: only {checked} points checked");
     }
 
     /// Position and tangent are continuous at every joint.
@@ -718,8 +714,7 @@ mod tests {
             check_derivatives(&format!("arc sweep {sweep}"), &arc, 3e-4);
             assert!((arc.length() - 0.03 * sweep.abs()).abs() < 1e-15);
             let end = arc.at(arc.length()).position;
-            let want = Vector2::new(0.2, 0.1)
-                + Vector2::new((sweep - 0.5).cos(), (sweep - 0.5).sin()) * 0.03;
+            let want = Vector2::new(0.2, 0.1) + Vector2::new((sweep - 0.5).cos(), (sweep - 0.5).sin()) * 0.03;
             assert!((end - want).norm() < 1e-15);
         }
         let line = path(&PathSpec::Line {
@@ -758,11 +753,7 @@ mod tests {
             check_joints(&name, &p);
             assert!(p.is_closed(), "{name} is not closed");
             let want = 2.0 * (0.08 + 0.05) - 8.0 * 0.01 + TAU * 0.01;
-            assert!(
-                (p.length() - want).abs() < 1e-14,
-                "{name}: length {}",
-                p.length()
-            );
+            assert!((p.length() - want).abs() < 1e-14, "{name}: length {}", p.length());
             let start = p.at(0.0);
             assert!((start.position - Vector2::new(0.25, 0.025)).norm() < 1e-15);
             let sense = direction.sign();
@@ -818,9 +809,7 @@ mod tests {
                 },
             ],
         };
-        let message = Path::from_spec(&spec, "path")
-            .expect_err("reversed")
-            .to_string();
+        let message = Path::from_spec(&spec, "path").expect_err("reversed").to_string();
         assert!(message.contains("path.segments[1]"), "{message}");
     }
 
@@ -838,15 +827,11 @@ mod tests {
                 },
             ],
         };
-        let message = Path::from_spec(&spec, "path")
-            .expect_err("a gap")
-            .to_string();
+        let message = Path::from_spec(&spec, "path").expect_err("a gap").to_string();
         assert!(message.contains("path.segments[1].start"), "{message}");
         assert!(message.contains("gap"), "{message}");
         let empty = PathSpec::Chain { segments: vec![] };
-        let message = Path::from_spec(&empty, "path")
-            .expect_err("empty")
-            .to_string();
+        let message = Path::from_spec(&empty, "path").expect_err("empty").to_string();
         assert!(message.contains("path.segments"), "{message}");
     }
 
@@ -960,18 +945,12 @@ mod tests {
             let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
             for k in 0..=n {
                 let d = p.at(p.length() * k as f64 / n as f64).position.norm();
-                assert!(
-                    d >= near.norm() - 1e-15 && d <= far.norm() + 1e-15,
-                    "{spec:?}"
-                );
+                assert!(d >= near.norm() - 1e-15 && d <= far.norm() + 1e-15, "{spec:?}");
                 lo = lo.min(d);
                 hi = hi.max(d);
             }
             // The sampled extremes are close to the exact ones.
-            assert!(
-                lo - near.norm() < 1e-6 && far.norm() - hi < 1e-6,
-                "{spec:?}"
-            );
+            assert!(lo - near.norm() < 1e-6 && far.norm() - hi < 1e-6, "{spec:?}");
         }
     }
 
@@ -993,11 +972,7 @@ mod tests {
                 check_joints(&name, &p);
                 assert!(p.is_closed(), "{name}");
                 let want = 2.0 * (width + height) - 8.0 * r + TAU * r;
-                assert!(
-                    (p.length() - want).abs() < 1e-14,
-                    "{name}: length {}",
-                    p.length()
-                );
+                assert!((p.length() - want).abs() < 1e-14, "{name}: length {}", p.length());
             }
         }
     }

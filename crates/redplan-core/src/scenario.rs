@@ -303,11 +303,7 @@ fn check_reach(arm: &Arm, path: &Path) -> Result<()> {
     let margin = 1e-6;
     let [nearest, farthest] = path.nearest_and_farthest_from_origin();
     for (s, p, out) in [
-        (
-            farthest.0,
-            farthest.1,
-            farthest.1.norm() > max_reach - margin,
-        ),
+        (farthest.0, farthest.1, farthest.1.norm() > max_reach - margin),
         (nearest.0, nearest.1, nearest.1.norm() < min_reach + margin),
     ] {
         if out {
@@ -404,11 +400,7 @@ mod tests {
     /// The default scenario's TOML with `from` replaced by `to` (which must occur exactly once).
     fn edited(from: &str, to: &str) -> String {
         let text = Scenario::paper().to_toml_string();
-        assert_eq!(
-            text.matches(from).count(),
-            1,
-            "`{from}` is not unique in\n{text}"
-        );
+        assert_eq!(text.matches(from).count(), 1, "`{from}` is not unique in\n{text}");
         text.replacen(from, to, 1)
     }
 
@@ -473,8 +465,7 @@ mod tests {
     fn scenarios_round_trip_through_toml() {
         for scenario in [Scenario::paper(), elaborate(), rectangle()] {
             let text = scenario.to_toml_string();
-            let back = Scenario::from_toml_str(&text, "round trip")
-                .unwrap_or_else(|e| panic!("{e}\n{text}"));
+            let back = Scenario::from_toml_str(&text, "round trip").unwrap_or_else(|e| panic!("{e}\n{text}"));
             assert_eq!(back, scenario);
             assert_eq!(back.to_toml_string(), text);
         }
@@ -484,8 +475,7 @@ mod tests {
     fn scenarios_round_trip_through_json() {
         for scenario in [Scenario::paper(), elaborate(), rectangle()] {
             let text = scenario.to_json_string();
-            let back = Scenario::from_json_str(&text, "round trip")
-                .unwrap_or_else(|e| panic!("{e}\n{text}"));
+            let back = Scenario::from_json_str(&text, "round trip").unwrap_or_else(|e| panic!("{e}\n{text}"));
             assert_eq!(back, scenario);
             assert_eq!(back.to_json_string(), text);
             // And across the formats.
@@ -574,11 +564,7 @@ mod tests {
                 &["arm.links[1].mass", "greater than 0"],
             ),
             ("mass = 0.2\n", "mass = 0.0\n", &["arm.links[0].mass"]),
-            (
-                "length = 0.05\n",
-                "length = -0.05\n",
-                &["arm.links[2].length"],
-            ),
+            ("length = 0.05\n", "length = -0.05\n", &["arm.links[2].length"]),
             (
                 "inertia = 0.00001\n",
                 "inertia = nan\n",
@@ -626,11 +612,7 @@ mod tests {
             ),
             ("dt = 0.00025\n", "dt = 0.0\n", &["planner.paper.dt"]),
             ("dt = 0.00025\n", "dt = nan\n", &["planner.paper.dt"]),
-            (
-                "substeps = 2\n",
-                "substeps = 0\n",
-                &["planner.paper.substeps"],
-            ),
+            ("substeps = 2\n", "substeps = 0\n", &["planner.paper.substeps"]),
             (
                 "speed_resolution = 0.002\n",
                 "speed_resolution = 0.5\n",
@@ -691,14 +673,9 @@ mod tests {
             turns: 20.0,
         };
         holed.path = circle(0.2501);
-        holed
-            .validate()
-            .expect("0.1001 m from the base at the closest");
+        holed.validate().expect("0.1001 m from the base at the closest");
         holed.path = circle(0.2499);
-        let message = holed
-            .validate()
-            .expect_err("dips into the hole")
-            .to_string();
+        let message = holed.validate().expect_err("dips into the hole").to_string();
         assert_names(&message, &["path", "out of the arm's reach"]);
     }
 
@@ -740,10 +717,9 @@ mod tests {
 
     #[test]
     fn json_is_validated_like_toml() {
-        let text =
-            Scenario::paper()
-                .to_json_string()
-                .replacen("\"mass\": 0.15", "\"mass\": -0.15", 1);
+        let text = Scenario::paper()
+            .to_json_string()
+            .replacen("\"mass\": 0.15", "\"mass\": -0.15", 1);
         let message = Scenario::from_json_str(&text, "bad.json")
             .expect_err("negative mass")
             .to_string();
@@ -761,8 +737,7 @@ mod tests {
 
     #[test]
     fn files_are_read_by_extension() {
-        let dir =
-            std::env::temp_dir().join(format!("redplan-scenario-test-{}", std::process::id()));
+        let dir = std::env::temp_dir().join(format!("redplan-scenario-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("temp dir");
         let toml = dir.join("s.toml");
         let json = dir.join("s.json");
@@ -820,9 +795,6 @@ mod tests {
         assert_names(&refusal(&flat), &["path.segments[1].radius"]);
         let moved = text.replacen("    0.25,\n    0.01,\n", "    0.25,\n    0.02,\n", 1);
         assert_ne!(moved, text);
-        assert_names(
-            &refusal(&moved),
-            &["path.segments[1].start", "does not meet"],
-        );
+        assert_names(&refusal(&moved), &["path.segments[1].start", "does not meet"]);
     }
 }

@@ -27,8 +27,8 @@ fn energies(arm: &Arm, gravity: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
             joint_vel[0] - link.com * omega * s,
             joint_vel[1] + link.com * omega * c,
         ];
-        kinetic += 0.5 * link.mass * (com_vel[0].powi(2) + com_vel[1].powi(2))
-            + 0.5 * link.inertia * omega * omega;
+        kinetic +=
+            0.5 * link.mass * (com_vel[0].powi(2) + com_vel[1].powi(2)) + 0.5 * link.inertia * omega * omega;
         potential += link.mass * gravity * com[1];
         joint = [joint[0] + link.length * c, joint[1] + link.length * s];
         joint_vel = [
@@ -51,8 +51,7 @@ fn shifted(x: &[f64], i: usize, h: f64) -> Vec<f64> {
 fn euler_lagrange(arm: &Arm, gravity: f64, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
     let kinetic = |q: &[f64], qd: &[f64]| energies(arm, gravity, q, qd).0;
     let potential = |q: &[f64]| energies(arm, gravity, q, qd).1;
-    let momentum =
-        |i: usize, q: &[f64], qd: &[f64]| derivative(0.5, |h| kinetic(q, &shifted(qd, i, h)));
+    let momentum = |i: usize, q: &[f64], qd: &[f64]| derivative(0.5, |h| kinetic(q, &shifted(qd, i, h)));
     (0..arm.dof())
         .map(|i| {
             let along = |e: f64| -> (Vec<f64>, Vec<f64>) {
@@ -190,8 +189,7 @@ fn mass_matrix_is_symmetric_positive_definite_and_the_hessian_of_kinetic_energy(
             let step = 0.5;
             let hessian = DMatrix::from_fn(n, n, |i, j| {
                 let t = |a: f64, b: f64| kinetic(&shifted(&shifted(&qd, i, a), j, b));
-                (t(step, step) - t(step, -step) - t(-step, step) + t(-step, -step))
-                    / (4.0 * step * step)
+                (t(step, step) - t(step, -step) - t(-step, step) + t(-step, -step)) / (4.0 * step * step)
             });
             let err = (&hessian - &m).amax();
             assert!(

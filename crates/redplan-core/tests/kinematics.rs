@@ -38,9 +38,8 @@ fn forward_kinematics_is_the_last_joint_position() {
         assert_eq!(joints[0], [0.0, 0.0]);
         assert_eq!(joints[n], forward_kinematics(&arm, &q));
         for (i, link) in arm.links.iter().enumerate() {
-            let d = ((joints[i + 1][0] - joints[i][0]).powi(2)
-                + (joints[i + 1][1] - joints[i][1]).powi(2))
-            .sqrt();
+            let d = ((joints[i + 1][0] - joints[i][0]).powi(2) + (joints[i + 1][1] - joints[i][1]).powi(2))
+                .sqrt();
             assert!((d - link.length).abs() < 1e-12, "link {i} has length {d}");
         }
     }
@@ -71,8 +70,7 @@ fn jacobian_and_jdot_qd_agree_with_finite_differences_of_forward_kinematics() {
             let second = |axis: usize| {
                 let h = 2e-3;
                 let f = |t: f64| hand_along(&arm, &q, &qd, t)[axis];
-                (-f(2.0 * h) + 16.0 * f(h) - 30.0 * f(0.0) + 16.0 * f(-h) - f(-2.0 * h))
-                    / (12.0 * h * h)
+                (-f(2.0 * h) + 16.0 * f(h) - 30.0 * f(0.0) + 16.0 * f(-h) - f(-2.0 * h)) / (12.0 * h * h)
             };
             let want = [second(0), second(1)];
             let got = jdot_qd(&arm, &q, &qd);
@@ -120,12 +118,7 @@ fn inverse_kinematics_round_trips_through_forward_kinematics_on_both_elbows() {
         let arm3 = Arm3::new(arm).expect("three links");
         for _ in 0..50 {
             // A reachable (hand, eta): the FK of random joint angles away from the straight elbow.
-            let q2 = rng.uniform(0.05, PI - 0.05)
-                * if rng.uniform(0.0, 1.0) < 0.5 {
-                    -1.0
-                } else {
-                    1.0
-                };
+            let q2 = rng.uniform(0.05, PI - 0.05) * if rng.uniform(0.0, 1.0) < 0.5 { -1.0 } else { 1.0 };
             let original = Vector3::new(rng.uniform(-PI, PI), q2, rng.uniform(-PI, PI));
             let hand = arm3.forward(&original);
             let eta = original.sum();

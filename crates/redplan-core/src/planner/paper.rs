@@ -351,8 +351,14 @@ impl<'a> Roller<'a> {
             eta: st.eta + f * eps * d_eta,
             rate: st.rate + f * eps * d_rate,
         };
-        let forward = self.evaluate(&shifted(1.0), false).map(|e| e.eta_rate);
-        let backward = self.evaluate(&shifted(-1.0), true).map(|e| e.eta_rate);
+        // One-sided at the ends of the path, where s would leave [0, L].
+        let end = self.path.length() / self.speed;
+        let forward = (st.t + eps <= end)
+            .then(|| self.evaluate(&shifted(1.0), false).map(|e| e.eta_rate))
+            .flatten();
+        let backward = (st.t - eps >= 0.0)
+            .then(|| self.evaluate(&shifted(-1.0), true).map(|e| e.eta_rate))
+            .flatten();
         match (backward, forward) {
             (Some(b), Some(f)) => (f - b) / (2.0 * eps),
             (None, Some(f)) => (f - ev.eta_rate) / eps,

@@ -294,11 +294,7 @@ mod tests {
             let (s1, o1) = p.within(k, starts[k], 1.0);
             assert!((s1 - p.knots[k + 1]).abs() < 1e-15);
             let (eta, deta) = starts[k + 1];
-            assert!(
-                (o1.eta - eta).abs() < 1e-12,
-                "stage {k}: eta {} vs {eta}",
-                o1.eta
-            );
+            assert!((o1.eta - eta).abs() < 1e-12, "stage {k}: eta {} vs {eta}", o1.eta);
             assert!(
                 (o1.deta - deta).abs() < 1e-9,
                 "stage {k}: eta' {} vs {deta}",
@@ -319,10 +315,7 @@ mod tests {
                 let o = at(u);
                 let deta = (at(u + du).eta - at(u - du).eta) / (2.0 * du * h);
                 let ddeta = (at(u + du).deta - at(u - du).deta) / (2.0 * du * h);
-                assert!(
-                    (deta - o.deta).abs() < 1e-6 * (1.0 + o.deta.abs()),
-                    "stage {k}"
-                );
+                assert!((deta - o.deta).abs() < 1e-6 * (1.0 + o.deta.abs()), "stage {k}");
                 assert!(
                     (ddeta - o.ddeta).abs() < 1e-6 * (1.0 + o.ddeta.abs()),
                     "stage {k}"
