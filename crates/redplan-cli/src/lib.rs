@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 1 no motion found or a failed check, 2 bad input.
 
 mod commands;
+pub mod figures;
 mod progress;
 
 use std::ffi::OsString;
@@ -12,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub use commands::plan::PlanArgs;
+pub use commands::plot::PlotArgs;
 pub use commands::scenario::ScenarioArgs;
 
 /// Plan the fastest constant-speed motion of a redundant planar arm along a path, within its
@@ -32,6 +34,8 @@ pub struct Cli {
 pub enum Command {
     /// Plan a motion and write it out (the main job).
     Plan(PlanArgs),
+    /// Draw the paper's figures of a plan file as SVG.
+    Plot(PlotArgs),
     /// Print the embedded default scenario as TOML, or check a scenario file.
     Scenario(ScenarioArgs),
 }
@@ -95,6 +99,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
     }
     match cli.command {
         Some(Command::Plan(args)) => commands::plan::run(&args),
+        Some(Command::Plot(args)) => commands::plot::run(&args),
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }

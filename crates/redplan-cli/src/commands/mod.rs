@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod plan;
+pub mod plot;
 pub mod scenario;
 
 use std::path::Path;

@@ -28,6 +28,9 @@ pub struct PlanArgs {
     /// Write the samples as CSV (t,s,x,y,eta,rv,ra,ra_min,ra_max,q..,qd..,qdd..,tau..).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Draw the plan's figures (SVG) into this directory, as `redplan plot` does.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
     /// Evaluate this one hand speed (m/s) instead of searching for the fastest: feasible or not,
     /// and where it fails.
     #[arg(long, value_name = "V")]
@@ -75,6 +78,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     }
     if let Some(csv) = &args.csv {
         write_file(csv, &plan.to_csv_string())?;
+    }
+    if let Some(dir) = &args.plot {
+        super::plot::print_written(&crate::figures::write_all(&plan, dir)?);
     }
     Ok(Outcome::Success)
 }
