@@ -1,6 +1,9 @@
 //! `redplan plot` and `redplan plan --plot`: the figures are written, are well-formed XML and
 //! hold the series they promise; a plan without samples, or a malformed one, is bad input.
 
+// A test that cannot set up fails loudly.
+#![allow(clippy::unwrap_used, clippy::panic)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 

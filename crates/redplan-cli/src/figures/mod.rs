@@ -329,7 +329,7 @@ fn dashed_level(
     y: f64,
     colour: RGBColor,
 ) -> DashedLineSeries<std::vec::IntoIter<(f64, f64)>, i32> {
-    DashedLineSeries::new(vec![(x0, y), (x1, y)], 8, 5, colour.stroke_width(2))
+    DashedLineSeries::new(vec![(x0, y), (x1, y)], 10, 6, colour.stroke_width(2))
 }
 
 /// Axes with their descriptions (with units), readable ticks and a light grid.
@@ -352,7 +352,8 @@ fn draw_mesh(
         .y_label_formatter(&y_format)
         .label_style((FONT, LABEL_SIZE))
         .axis_desc_style((FONT, DESC_SIZE))
-        .light_line_style(BLACK.mix(0.04))
+        // No minor grid: it costs more bytes than it helps reading.
+        .max_light_lines(0)
         .bold_line_style(BLACK.mix(0.12))
         .draw()?;
     Ok(())

@@ -171,12 +171,10 @@ fn clip_segment(a: (f64, f64), b: (f64, f64), w: Window) -> Option<((f64, f64), 
             }
         }
     }
-    (t0 <= t1).then(|| {
-        (
-            (a.0 + t0 * dx, a.1 + t0 * dy),
-            (a.0 + t1 * dx, a.1 + t1 * dy),
-        )
-    })
+    (t0 <= t1).then_some((
+        (a.0 + t0 * dx, a.1 + t0 * dy),
+        (a.0 + t1 * dx, a.1 + t1 * dy),
+    ))
 }
 
 /// Every k-th point of a 2-D curve (its shape, not its extremes, is what is drawn).
