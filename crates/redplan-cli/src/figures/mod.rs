@@ -69,10 +69,10 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
     Ok((figures, skipped))
 }
 
-// HOOK(replay): Fig. 11 needs `redplan_core::replay` (branch `replay`). Once it is merged, build a
-// `TorqueSeries::new`-style series from the replayed torques (`TorqueSeries { label, t, tau }`,
-// one row of n torques per time) and push `named("engine_torques.svg", engine_torques(plan,
-// &series))` in `render_all`.
+// HOOK(replay): Fig. 11 needs `redplan_core::replay` (branch `replay`, not merged here). Once it
+// is, build a `TorqueSeries { label, t, tau }` from the replayed torques (one row of n torques
+// per time, N m) and push `named("engine_torques.svg", engine_torques(plan, &series))` in
+// `render_all`; `engine_torques` is drawn and tested already.
 
 /// Renders every figure of `plan` into `dir` (created when missing); returns the files written.
 pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
