@@ -1,5 +1,6 @@
 //! Criterion benchmarks of the paper planner's pieces on the embedded default scenario: one
 //! prohibited-area bound evaluation, one greedy rollout, and the whole speed search.
+#![allow(clippy::panic)] // a broken setup aborts loudly here
 
 use std::hint::black_box;
 

@@ -1,4 +1,5 @@
 //! End to end: the paper planner on the embedded default scenario, its outputs and its baselines.
+#![allow(clippy::panic)] // a broken setup aborts loudly here
 
 use std::sync::OnceLock;
 

@@ -15,10 +15,7 @@ const FIGURES: [&str; 4] = [
 ];
 
 fn redplan(args: &[&str]) -> Output {
-    match Command::new(env!("CARGO_BIN_EXE_redplan"))
-        .args(args)
-        .output()
-    {
+    match Command::new(env!("CARGO_BIN_EXE_redplan")).args(args).output() {
         Ok(out) => out,
         Err(e) => panic!("running redplan {args:?}: {e}"),
     }
@@ -42,11 +39,7 @@ fn quick_plan(dir: &Path) -> PathBuf {
         "--out",
         file.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     file
 }
 
@@ -106,11 +99,7 @@ fn parse_xml(doc: &str) -> Result<(Vec<String>, Vec<String>), String> {
         }
         let self_closing = tag.ends_with('/');
         let tag = tag.trim_end_matches('/');
-        let name = tag
-            .split_whitespace()
-            .next()
-            .ok_or("empty tag")?
-            .to_string();
+        let name = tag.split_whitespace().next().ok_or("empty tag")?.to_string();
         check_attributes(&tag[name.len()..])?;
         elements.push(name.clone());
         if !self_closing {
@@ -162,15 +151,9 @@ struct Svg {
 impl Svg {
     fn read(file: &Path) -> Self {
         let doc = std::fs::read_to_string(file).unwrap();
-        let (elements, texts) =
-            parse_xml(&doc).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        let (elements, texts) = parse_xml(&doc).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         assert_eq!(elements.first().map(String::as_str), Some("svg"));
-        assert!(
-            doc.len() < 400_000,
-            "{} is {} bytes",
-            file.display(),
-            doc.len()
-        );
+        assert!(doc.len() < 400_000, "{} is {} bytes", file.display(), doc.len());
         Self { elements, texts }
     }
 
@@ -219,11 +202,7 @@ fn quick_paper_plan(dir: &Path) -> PathBuf {
         "--out",
         file.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     file
 }
 
@@ -238,11 +217,7 @@ fn plot_writes_the_figures_with_their_series() {
         "--out-dir",
         figs.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     for name in FIGURES {
         assert!(stdout.contains(name), "{stdout}");
@@ -281,13 +256,7 @@ fn plot_writes_the_figures_with_their_series() {
     let motion = Svg::read(&figs.join("motion.svg"));
     motion.assert_texts(
         "motion",
-        &[
-            "hand path",
-            "x (mm)",
-            "y (mm)",
-            "whole arm",
-            "near the hand",
-        ],
+        &["hand path", "x (mm)", "y (mm)", "whole arm", "near the hand"],
     );
     // The hand path in both panels, and many link segments (a stroboscope).
     assert!(motion.count("polyline") >= 2);
@@ -323,21 +292,14 @@ fn plan_with_plot_draws_right_after_planning() {
         "--plot",
         figs.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     for name in FIGURES {
         Svg::read(&figs.join(name));
     }
     // At the fixed orientation's (low) speed the prohibited area lies far from the plan, and
     // the figure says so instead of showing an empty slice.
     let config = Svg::read(&figs.join("configuration_space.svg"));
-    config.assert_texts(
-        "configuration_space",
-        &["fixed planner", "no prohibited state"],
-    );
+    config.assert_texts("configuration_space", &["fixed planner", "no prohibited state"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -351,8 +313,7 @@ fn assert_bad_input(out: &Output, needle: &str) {
 fn a_plan_without_samples_is_bad_input() {
     let dir = scratch("no-samples");
     let plan = quick_plan(&dir);
-    let mut json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
     json["samples"] = serde_json::json!([]);
     let empty = dir.join("empty.json");
     std::fs::write(&empty, json.to_string()).unwrap();

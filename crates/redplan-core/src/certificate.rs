@@ -134,13 +134,13 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
             ));
         }
         check_point(&mut cert, sample.t, &sample.q, &sample.qd, &sample.qdd, &mut tau);
-        for i in 0..n {
-            let limit = arm.links[i].torque_max - arm.links[i].torque_min;
-            cert.max_torque_residual = cert.max_torque_residual.max((tau[i] - sample.tau[i]).abs());
-            if (tau[i] - sample.tau[i]).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
+        for (i, (link, (computed, written))) in arm.links.iter().zip(tau.iter().zip(&sample.tau)).enumerate()
+        {
+            let limit = link.torque_max - link.torque_min;
+            cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
+            if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
                 cert.failures.push(format!(
-                    "samples[{k}].tau[{i}]: written {} N m but RNEA of the written motion gives {} N m",
-                    sample.tau[i], tau[i]
+                    "samples[{k}].tau[{i}]: written {written} N m but RNEA of the written motion gives {computed} N m"
                 ));
             }
         }
@@ -269,7 +269,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         }
     }
     for (i, r) in cert.max_torque_ratio.iter().enumerate() {
-        if !(*r <= 1.0 + settings.tolerance) {
+        if r.is_nan() || *r > 1.0 + settings.tolerance {
             cert.failures
                 .push(format!("joint {}: torque reaches {:.4} of its limit", i + 1, r));
         }

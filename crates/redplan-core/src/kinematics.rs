@@ -87,6 +87,9 @@ impl Elbow {
     pub const BOTH: [Elbow; 2] = [Elbow::Positive, Elbow::Negative];
 }
 
+/// Unit directions (cos theta_i, sin theta_i) of three links.
+pub type LinkDirections = [[f64; 2]; 3];
+
 /// A three-link arm seen as fixed-size geometry, for the planners' hot loops.
 #[derive(Debug, Clone, Copy)]
 pub struct Arm3 {
@@ -122,7 +125,7 @@ impl Arm3 {
         hand: Vector2<f64>,
         eta: f64,
         elbow: Elbow,
-    ) -> Option<([[f64; 2]; 3], (f64, f64))> {
+    ) -> Option<(LinkDirections, (f64, f64))> {
         let [l1, l2, l3] = self.l;
         let (sin_eta, cos_eta) = eta.sin_cos();
         let wx = hand.x - l3 * cos_eta;

@@ -9,8 +9,7 @@ use redplan_core::bounds::configuration_slice;
 use redplan_core::{Error, Plan, Sample};
 
 use super::{
-    Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range,
-    thin,
+    Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range, thin,
 };
 
 /// Grid of the shading: columns along s and rows along eta or Rv. About 50 000 bound
@@ -68,27 +67,11 @@ pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
     };
     for &s in &s_grid {
         let (eta, rv) = state_at(&plan.samples, s);
-        let at_rv = configuration_slice(
-            &scenario.arm,
-            &path,
-            plan.elbow,
-            s,
-            plan.speed,
-            &eta_rows,
-            &[rv],
-        )
-        .ok_or_else(unsupported)?;
+        let at_rv = configuration_slice(&scenario.arm, &path, plan.elbow, s, plan.speed, &eta_rows, &[rv])
+            .ok_or_else(unsupported)?;
         eta_slice.prohibited.push(at_rv.prohibited);
-        let at_eta = configuration_slice(
-            &scenario.arm,
-            &path,
-            plan.elbow,
-            s,
-            plan.speed,
-            &[eta],
-            &rv_rows,
-        )
-        .ok_or_else(unsupported)?;
+        let at_eta = configuration_slice(&scenario.arm, &path, plan.elbow, s, plan.speed, &[eta], &rv_rows)
+            .ok_or_else(unsupported)?;
         rv_slice.prohibited.push(at_eta.prohibited);
     }
 
@@ -105,10 +88,7 @@ pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
             &root,
             &title,
             &[
-                (
-                    "prohibited area (F > G)",
-                    Mark::Box(PROHIBITED_COLOUR.to_rgba()),
-                ),
+                ("prohibited area (F > G)", Mark::Box(PROHIBITED_COLOUR.to_rgba())),
                 ("planned path", Mark::Line(PLAN_COLOUR, 3)),
             ],
         )?;
@@ -181,8 +161,7 @@ fn draw_slice(
     chart.draw_series(cells)?;
     if nothing_prohibited {
         // Say so, rather than leave the reader looking for a shading that is not there.
-        let style =
-            TextStyle::from((FONT, LABEL_SIZE).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+        let style = TextStyle::from((FONT, LABEL_SIZE).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
         chart.draw_series(std::iter::once(Text::new(
             "no prohibited state in this range at this speed",
             (
@@ -203,9 +182,7 @@ fn draw_slice(
 /// The plan's (eta, Rv) at arc length `s`, linear between samples (the samples are in order of s
 /// at constant speed).
 fn state_at(samples: &[Sample], s: f64) -> (f64, f64) {
-    let k = samples
-        .partition_point(|x| x.s < s)
-        .clamp(1, samples.len() - 1);
+    let k = samples.partition_point(|x| x.s < s).clamp(1, samples.len() - 1);
     let (a, b) = (&samples[k - 1], &samples[k]);
     let w = if b.s > a.s {
         ((s - a.s) / (b.s - a.s)).clamp(0.0, 1.0)

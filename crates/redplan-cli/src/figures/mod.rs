@@ -61,9 +61,7 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
     figures.push(named("motion.svg", motion(plan))?);
     let baseline = pinv_baseline(plan);
     if let Err(reason) = &baseline {
-        skipped.push(format!(
-            "torques.svg: no pseudo-inverse baseline ({reason})"
-        ));
+        skipped.push(format!("torques.svg: no pseudo-inverse baseline ({reason})"));
     }
     figures.push(named("torques.svg", torques(plan, baseline.ok().as_ref()))?);
     Ok((figures, skipped))
@@ -235,11 +233,7 @@ fn tick_label(v: f64, span: f64) -> String {
     };
     let text = format!("{v:.decimals$}");
     // "-0" reads as a bug.
-    if text
-        .trim_start_matches('-')
-        .chars()
-        .all(|c| c == '0' || c == '.')
-    {
+    if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
         text.trim_start_matches('-').to_string()
     } else {
         text
@@ -287,8 +281,7 @@ fn header<'a>(
     let (w, h) = strip.dim_in_pixel();
     let mut x = ((w as i32 - total) / 2).max(4);
     let y = h as i32 / 2;
-    let text_style =
-        TextStyle::from((FONT, LABEL_SIZE).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    let text_style = TextStyle::from((FONT, LABEL_SIZE).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
     for ((label, mark), width) in entries.iter().zip(&widths) {
         match *mark {
             Mark::Line(colour, stroke) => strip.draw(&PathElement::new(
@@ -308,9 +301,7 @@ fn header<'a>(
                 [(x, y - 7), (x + MARK_WIDTH, y + 7)],
                 colour.filled(),
             ))?,
-            Mark::Dot(colour) => {
-                strip.draw(&Circle::new((x + MARK_WIDTH / 2, y), 5, colour.filled()))?
-            }
+            Mark::Dot(colour) => strip.draw(&Circle::new((x + MARK_WIDTH / 2, y), 5, colour.filled()))?,
         }
         strip.draw(&Text::new(
             (*label).to_string(),

@@ -7,9 +7,7 @@ use plotters::prelude::*;
 use redplan_core::Plan;
 use redplan_core::kinematics::joint_positions;
 
-use super::{
-    Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range,
-};
+use super::{Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range};
 
 /// The arm is drawn at this many instants.
 const STROBE_COUNT: usize = 30;
@@ -33,17 +31,12 @@ pub fn motion(plan: &Plan) -> anyhow::Result<String> {
                 .collect()
         })
         .collect();
-    let hand: Vec<(f64, f64)> = plan
-        .samples
-        .iter()
-        .map(|s| (s.x * 1e3, s.y * 1e3))
-        .collect();
+    let hand: Vec<(f64, f64)> = plan.samples.iter().map(|s| (s.x * 1e3, s.y * 1e3)).collect();
     let whole = bounding_window(frames.iter().flatten().chain(&hand), 0.06);
     // Around the hand: the hand path and the joint before the hand (the last link sweeping).
     let wrist = arm.dof().saturating_sub(1);
     let near = bounding_window(
-        hand.iter()
-            .chain(frames.iter().filter_map(|f| f.get(wrist))),
+        hand.iter().chain(frames.iter().filter_map(|f| f.get(wrist))),
         0.08,
     );
     let title = format!(
@@ -117,11 +110,7 @@ fn draw_panel(
     let path: Vec<(f64, f64)> = thin_points(hand, MAX_DRAWN_POINTS);
     chart.draw_series(LineSeries::new(path, PLAN_COLOUR.stroke_width(3)))?;
     if let Some(start) = hand.first() {
-        chart.draw_series(std::iter::once(Circle::new(
-            *start,
-            5,
-            START_COLOUR.filled(),
-        )))?;
+        chart.draw_series(std::iter::once(Circle::new(*start, 5, START_COLOUR.filled())))?;
     }
     Ok(())
 }
@@ -171,10 +160,7 @@ fn clip_segment(a: (f64, f64), b: (f64, f64), w: Window) -> Option<((f64, f64), 
             }
         }
     }
-    (t0 <= t1).then_some((
-        (a.0 + t0 * dx, a.1 + t0 * dy),
-        (a.0 + t1 * dx, a.1 + t1 * dy),
-    ))
+    (t0 <= t1).then_some(((a.0 + t0 * dx, a.1 + t0 * dy), (a.0 + t1 * dx, a.1 + t1 * dy)))
 }
 
 /// Every k-th point of a 2-D curve (its shape, not its extremes, is what is drawn).

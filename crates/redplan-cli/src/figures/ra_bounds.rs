@@ -5,8 +5,7 @@ use plotters::prelude::*;
 use redplan_core::Plan;
 
 use super::{
-    Chart, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, SIZE, against_time_ms, draw_mesh, header,
-    padded_range, thin,
+    Chart, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, SIZE, against_time_ms, draw_mesh, header, padded_range, thin,
 };
 
 /// Red of F.
@@ -21,10 +20,7 @@ pub fn ra_bounds(plan: &Plan) -> anyhow::Result<String> {
     let lower = against_time_ms(plan, |s| s.ra_min);
     let upper = against_time_ms(plan, |s| s.ra_max);
     let x_range = padded_range(ra.iter().map(|p| p.0), 0.0);
-    let y_range = padded_range(
-        [&ra, &lower, &upper].into_iter().flatten().map(|p| p.1),
-        0.06,
-    );
+    let y_range = padded_range([&ra, &lower, &upper].into_iter().flatten().map(|p| p.1), 0.06);
     let title = format!(
         "Redundant acceleration Ra and its bounds F, G (v = {:.3} m/s, {} planner)",
         plan.speed, plan.planner
@@ -60,8 +56,7 @@ pub fn ra_bounds(plan: &Plan) -> anyhow::Result<String> {
             .collect();
         chart.draw_series(std::iter::once(Polygon::new(band, band_colour.filled())))?;
         for (curve, colour) in [(&lower, LOWER_COLOUR), (&upper, UPPER_COLOUR)] {
-            let finite: Vec<(f64, f64)> =
-                curve.iter().copied().filter(|p| p.1.is_finite()).collect();
+            let finite: Vec<(f64, f64)> = curve.iter().copied().filter(|p| p.1.is_finite()).collect();
             chart.draw_series(LineSeries::new(
                 thin(&finite, MAX_DRAWN_POINTS),
                 colour.stroke_width(2),

@@ -5,8 +5,8 @@ use plotters::prelude::*;
 use redplan_core::{Arm, Plan, Sample};
 
 use super::{
-    Chart, FONT, LABEL_SIZE, LIMIT_COLOUR, MAX_DRAWN_POINTS, Mark, OTHER_COLOUR, PLAN_COLOUR,
-    dashed_level, draw_mesh, header, padded_range, thin,
+    Chart, FONT, LABEL_SIZE, LIMIT_COLOUR, MAX_DRAWN_POINTS, Mark, OTHER_COLOUR, PLAN_COLOUR, dashed_level,
+    draw_mesh, header, padded_range, thin,
 };
 
 /// Joint torques against time, one row per instant: the input of the torque figures.
@@ -109,11 +109,7 @@ pub fn engine_torques(plan: &Plan, replayed: &TorqueSeries) -> anyhow::Result<St
 }
 
 /// One panel per joint, the series in their colours, the limits dashed.
-fn torque_panels(
-    arm: &Arm,
-    title: &str,
-    series: &[(&TorqueSeries, RGBColor)],
-) -> anyhow::Result<String> {
+fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -> anyhow::Result<String> {
     let joints = arm.dof();
     for (s, _) in series {
         s.check(joints)?;
@@ -136,8 +132,7 @@ fn torque_panels(
         let x_range = (0.0, if t_end > 0.0 { t_end } else { 1.0 });
         for (joint, panel) in body.split_evenly((joints, 1)).iter().enumerate() {
             let link = &arm.links[joint];
-            let curves: Vec<Vec<(f64, f64)>> =
-                series.iter().map(|(s, _)| s.joint_ms(joint)).collect();
+            let curves: Vec<Vec<(f64, f64)>> = series.iter().map(|(s, _)| s.joint_ms(joint)).collect();
             let y_range = padded_range(
                 curves
                     .iter()
@@ -206,11 +201,7 @@ mod tests {
             t: vec![0.0, 1.0],
             tau: vec![vec![0.0; 3], vec![0.0; 2]],
         };
-        let err = series
-            .check(3)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default();
+        let err = series.check(3).err().map(|e| e.to_string()).unwrap_or_default();
         assert!(err.contains("engine.tau[1]"), "{err}");
     }
 
@@ -226,11 +217,7 @@ mod tests {
         .unwrap();
         // A stand-in for the engine: the planned torques, 3 % larger.
         let mut replayed = TorqueSeries::from_samples("rapier2d replay", &plan.samples);
-        replayed
-            .tau
-            .iter_mut()
-            .flatten()
-            .for_each(|tau| *tau *= 1.03);
+        replayed.tau.iter_mut().flatten().for_each(|tau| *tau *= 1.03);
         let svg = engine_torques(&plan, &replayed).unwrap();
         assert!(svg.contains("rapier2d replay"));
         assert!(svg.contains("fixed planner"));

@@ -13,6 +13,9 @@ use crate::planner::{Found, Progress};
 use crate::redundancy::Pose;
 use crate::scenario::{Scenario, orientation_grid};
 
+/// Orientations along the path: (s, eta, eta', eta'').
+type GeometricStates = Vec<(f64, Orientation)>;
+
 /// Golden-section iterations that refine the best grid orientation.
 const REFINE_ITERATIONS: usize = 40;
 
@@ -189,7 +192,7 @@ pub fn pseudo_inverse(scenario: &Scenario, path: &Path, progress: &dyn Progress)
     let knots = stage_knots(path, settings.samples);
     let branches = scenario.planner.elbow.branches();
     progress.phase("pseudo-inverse", (settings.eta_count * branches.len()) as u64);
-    let mut best: Option<(f64, Elbow, Vec<(f64, Orientation)>)> = None;
+    let mut best: Option<(f64, Elbow, GeometricStates)> = None;
     let mut rollouts = 0;
     for &elbow in branches {
         let speed_of = |eta0: f64| {

@@ -189,6 +189,7 @@ impl<'a> Roller<'a> {
     /// Holds `ra` from `start` for `h` seconds in `substeps` classical Runge-Kutta substeps. With
     /// `check`, fails (None) as soon as a substep end lies outside F <= ra <= G. Returns the end
     /// state and its evaluation, and calls `visit` at every substep end.
+    #[allow(clippy::too_many_arguments)]
     fn advance(
         &self,
         start: &RolloutState,

@@ -201,9 +201,9 @@ impl<'a> TorqueModel<'a> {
     pub fn profile_ratio(&self, profile: &Profile, v: f64, checks: usize) -> f64 {
         let starts = profile.knot_states();
         let mut worst: f64 = 0.0;
-        for k in 0..profile.ddeta.len() {
+        for (k, start) in starts.iter().take(profile.ddeta.len()).enumerate() {
             for m in 0..=checks {
-                let (s, o) = profile.within(k, starts[k], m as f64 / checks as f64);
+                let (s, o) = profile.within(k, *start, m as f64 / checks as f64);
                 match self.geometric_state(s, &o, profile.elbow) {
                     Some(g) => worst = worst.max(self.ratio(&g, v)),
                     None => return f64::INFINITY,
