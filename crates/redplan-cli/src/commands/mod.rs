@@ -17,6 +17,20 @@ pub fn load_scenario(file: Option<&Path>) -> anyhow::Result<Scenario> {
     }
 }
 
+/// Writes `text` to stdout. A reader that stops early (`redplan ... | head`) is not an error;
+/// `print!` would panic there.
+pub fn print_stdout(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    match std::io::stdout().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(redplan_core::Error::Io {
+            path: "<stdout>".to_string(),
+            message: e.to_string(),
+        }
+        .into()),
+        _ => Ok(()),
+    }
+}
+
 /// Writes `text` to `path`, naming the file in the error.
 pub fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
     std::fs::write(path, text)

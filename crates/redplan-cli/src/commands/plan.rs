@@ -8,7 +8,7 @@ use clap::Args;
 use redplan_core::planner::{PlannerKind, evaluate_speed};
 use redplan_core::{Plan, plan};
 
-use super::{load_scenario, write_file};
+use super::{load_scenario, print_stdout, write_file};
 use crate::Outcome;
 use crate::progress::Bar;
 
@@ -59,15 +59,11 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let wall = started.elapsed().as_secs_f64();
     let Some(plan) = plan else {
         let reason = failure.map_or_else(|| "no motion found".to_string(), |f| f.reason);
-        println!(
-            "speed      {:.4} m/s: NOT feasible with the {} planner",
+        print_stdout(&format!(
+            "speed      {:.4} m/s: NOT feasible with the {kind} planner\ntime       {wall:.3} s on {} threads\n",
             args.speed.unwrap_or(0.0),
-            kind
-        );
-        println!(
-            "time       {wall:.3} s on {} threads",
             rayon::current_num_threads()
-        );
+        ))?;
         return Ok(Outcome::Failed(reason));
     };
     print_summary(&plan, args.speed.is_some(), wall);
@@ -87,26 +83,29 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
 pub fn print_summary(plan: &Plan, asked: bool, wall: f64) {
     let cert = &plan.certificate;
     let what = if asked { "feasible" } else { "fastest" };
-    println!("scenario   {}", plan.scenario.name);
-    println!("planner    {} ({:?} elbow)", plan.planner, plan.elbow);
-    println!("speed      {:.4} m/s ({what}, certified)", plan.speed);
     let ratios: Vec<String> = cert
         .max_torque_ratio
         .iter()
         .enumerate()
         .map(|(i, r)| format!("joint {} {:.4}", i + 1, r))
         .collect();
-    println!(
-        "torque     {} of limit (worst at t = {:.6} s)",
+    let text = format!(
+        "scenario   {}\nplanner    {} ({:?} elbow)\nspeed      {:.4} m/s ({what}, certified)\n\
+         torque     {} of limit (worst at t = {:.6} s)\n\
+         checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
+         time       {wall:.3} s on {} threads\n",
+        plan.scenario.name,
+        plan.planner,
+        plan.elbow,
+        plan.speed,
         ratios.join(", "),
-        cert.worst_t
-    );
-    println!(
-        "checked    {} points; path error {:.1e} m; samples {}",
+        cert.worst_t,
         cert.points_checked,
         cert.max_path_error,
-        plan.samples.len()
+        plan.samples.len(),
+        plan.stats.rollouts,
+        plan.stats.threads,
     );
-    println!("rollouts   {}", plan.stats.rollouts);
-    println!("time       {wall:.3} s on {} threads", plan.stats.threads);
+    // Only a closed stdout can fail here, and then nobody reads the summary.
+    let _ = print_stdout(&text);
 }

@@ -28,7 +28,10 @@ pub fn run(args: &PlotArgs) -> anyhow::Result<Outcome> {
 
 /// Lists the figures written, one a line.
 pub fn print_written(files: &[PathBuf]) {
-    for file in files {
-        println!("figure     {}", file.display());
-    }
+    let text: String = files
+        .iter()
+        .map(|f| format!("figure     {}\n", f.display()))
+        .collect();
+    // Only a closed stdout can fail here, and then nobody reads the list.
+    let _ = super::print_stdout(&text);
 }

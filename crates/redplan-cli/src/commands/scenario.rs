@@ -1,11 +1,11 @@
 //! `redplan scenario`: print the default scenario, or check a file.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
 use redplan_core::Scenario;
 
+use super::print_stdout;
 use crate::Outcome;
 
 /// Arguments of `redplan scenario`.
@@ -41,13 +41,6 @@ pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
     } else {
         scenario.to_toml_string()
     };
-    // A reader that stops early (`redplan scenario | head`) is not an error; print! would panic.
-    match std::io::stdout().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(redplan_core::Error::Io {
-            path: "<stdout>".to_string(),
-            message: e.to_string(),
-        }
-        .into()),
-        _ => Ok(Outcome::Success),
-    }
+    print_stdout(&text)?;
+    Ok(Outcome::Success)
 }
