@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 
 pub use commands::plan::PlanArgs;
 pub use commands::scenario::ScenarioArgs;
+pub use commands::verify::VerifyArgs;
 
 /// Plan the fastest constant-speed motion of a redundant planar arm along a path, within its
 /// joint torque limits.
@@ -34,6 +35,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// Print the embedded default scenario as TOML, or check a scenario file.
     Scenario(ScenarioArgs),
+    /// Replay a plan file in rapier2d (an independent engine) and check its torques and drift.
+    Verify(VerifyArgs),
 }
 
 /// How a command ended.
@@ -96,6 +99,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Some(Command::Plan(args)) => commands::plan::run(&args),
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
+        Some(Command::Verify(args)) => commands::verify::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }
 }

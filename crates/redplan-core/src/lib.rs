@@ -20,6 +20,7 @@ pub mod bounds;
 pub mod certificate;
 pub mod motion;
 pub mod redundancy;
+pub mod replay;
 
 pub use certificate::{Certificate, certify};
 pub use motion::{Motion, Plan, PlanStats, RedundancyState, Sample};

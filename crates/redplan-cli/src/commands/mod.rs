@@ -2,6 +2,7 @@
 
 pub mod plan;
 pub mod scenario;
+pub mod verify;
 
 use std::path::Path;
 

@@ -8,6 +8,7 @@ use clap::Args;
 use redplan_core::planner::{PlannerKind, evaluate_speed};
 use redplan_core::{Plan, plan};
 
+use super::verify::{EngineArgs, verify_plan};
 use super::{load_scenario, write_file};
 use crate::Outcome;
 use crate::progress::Bar;
@@ -35,6 +36,14 @@ pub struct PlanArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Replay the plan in rapier2d as `redplan verify` does; exit 1 when that check fails.
+    #[arg(long)]
+    pub verify: bool,
+    /// Where `--verify` writes the replay per sample as CSV.
+    #[arg(long, value_name = "FILE", requires = "verify")]
+    pub verify_csv: Option<PathBuf>,
+    #[command(flatten)]
+    pub engine: EngineArgs,
 }
 
 fn parse_planner(s: &str) -> Result<PlannerKind, String> {
@@ -75,6 +84,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     }
     if let Some(csv) = &args.csv {
         write_file(csv, &plan.to_csv_string())?;
+    }
+    if args.verify {
+        return verify_plan(&plan, &args.engine, args.verify_csv.as_ref());
     }
     Ok(Outcome::Success)
 }

@@ -1,0 +1,141 @@
+//! `redplan verify`: replay a plan in rapier2d, an engine independent of our dynamics.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use redplan_core::Plan;
+use redplan_core::replay::{
+    HAND_DRIFT_LIMIT, ReplayReport, ReplaySettings, TORQUE_AGREEMENT, replay,
+};
+
+use super::write_file;
+use crate::Outcome;
+
+/// Arguments of `redplan verify`.
+#[derive(Debug, Args)]
+pub struct VerifyArgs {
+    /// Plan file written by `redplan plan --out`.
+    pub plan: PathBuf,
+    /// Write the replay per sample as CSV (t,tau_engine..,q_replay..,hand_x,hand_y).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+}
+
+/// How finely rapier integrates (shared with `redplan plan --verify`).
+#[derive(Debug, Args, Clone, Copy)]
+pub struct EngineArgs {
+    /// Longest rapier pipeline step of the open-loop replay (s).
+    #[arg(long, value_name = "DT", default_value_t = ReplaySettings::default().step)]
+    pub replay_step: f64,
+    /// rapier substeps per pipeline step.
+    #[arg(long, value_name = "N", default_value_t = ReplaySettings::default().substeps)]
+    pub replay_substeps: usize,
+}
+
+impl Default for EngineArgs {
+    fn default() -> Self {
+        let d = ReplaySettings::default();
+        EngineArgs {
+            replay_step: d.step,
+            replay_substeps: d.substeps,
+        }
+    }
+}
+
+impl EngineArgs {
+    /// The replay settings these arguments ask for.
+    pub fn settings(&self) -> ReplaySettings {
+        ReplaySettings {
+            step: self.replay_step,
+            substeps: self.replay_substeps,
+            ..ReplaySettings::default()
+        }
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
+    let plan = Plan::from_file(&args.plan)?;
+    println!(
+        "plan       {} ({} planner, {:.4} m/s, {} samples)",
+        args.plan.display(),
+        plan.planner,
+        plan.speed,
+        plan.samples.len()
+    );
+    verify_plan(&plan, &args.engine, args.csv.as_ref())
+}
+
+/// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
+pub fn verify_plan(
+    plan: &Plan,
+    engine: &EngineArgs,
+    csv: Option<&PathBuf>,
+) -> anyhow::Result<Outcome> {
+    let started = Instant::now();
+    let report = replay(plan, &engine.settings())?;
+    print_report(&report, started.elapsed().as_secs_f64());
+    if let Some(csv) = csv {
+        write_file(csv, &report.to_csv_string())?;
+    }
+    let failures = report.failures();
+    if failures.is_empty() {
+        Ok(Outcome::Success)
+    } else {
+        Ok(Outcome::Failed(format!(
+            "the rapier replay rejects the plan: {}",
+            failures.join("; ")
+        )))
+    }
+}
+
+fn per_joint(values: &[f64], fmt: impl Fn(f64) -> String) -> String {
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| format!("joint {} {}", i + 1, fmt(*v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The replay's result on stdout.
+pub fn print_report(report: &ReplayReport, wall: f64) {
+    let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
+    let agree = report
+        .torque_difference
+        .iter()
+        .all(|d| *d <= TORQUE_AGREEMENT);
+    println!("rapier2d replay (independent multibody engine)");
+    println!(
+        "  torque difference  {} of limit [{}, allowed {:.1} %]",
+        per_joint(&report.torque_difference, |d| format!("{:.2e}", d)),
+        verdict(agree),
+        100.0 * TORQUE_AGREEMENT
+    );
+    println!(
+        "  engine torque      {} of limit [{}, allowed {:.4}]",
+        per_joint(&report.engine_torque_ratio, |r| format!("{r:.4}")),
+        verdict(report.within_limits),
+        1.0 + report.tolerance
+    );
+    println!(
+        "  open-loop drift    hand {:.3e} m from plan (worst at t = {:.6} s), {:.3e} m from path [{}, allowed {:.1e} m]",
+        report.hand_drift,
+        report.worst_drift_t,
+        report.path_drift,
+        verdict(report.hand_drift <= HAND_DRIFT_LIMIT),
+        HAND_DRIFT_LIMIT
+    );
+    println!(
+        "  joint drift        {} rad",
+        per_joint(&report.joint_drift, |d| format!("{d:.3e}"))
+    );
+    println!(
+        "  integration        {} steps of <= {:.1e} s, {} substeps each; {wall:.3} s",
+        report.steps, report.settings.step, report.settings.substeps
+    );
+    println!("  verdict            {}", verdict(report.ok()));
+}

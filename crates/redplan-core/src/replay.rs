@@ -1,0 +1,740 @@
+//! An independent check of a plan in another engine (DESIGN.md sect. 4): the arm is rebuilt in
+//! rapier2d as a reduced-coordinates multibody, and rapier's dynamics, which share no code with
+//! ours, judge the plan twice.
+//!
+//! 1. **Engine inverse dynamics.** At every sample the multibody is put in the planned (q, qd) and
+//!    stepped once with zero torque and once with a unit torque on each joint. rapier's
+//!    generalized accelerations are linear in the joint torques, `qdd = a0 + B tau`, so the
+//!    torques it needs for the planned qdd solve `B tau = qdd - a0`. They are compared with the
+//!    plan's torques and with the limits (the paper's Fig. 11 check, done there in ODE).
+//! 2. **Open-loop forward replay.** From the first planned state the plan's torques alone drive
+//!    the multibody (linear in time between samples, jumping where two samples share a time);
+//!    the joints and the hand are compared with the plan over the whole path.
+//!
+//! rapier's multibody joints get a default damping of 0.1 per angular degree of freedom: it is
+//! zeroed here, or the engine would brake the arm. Joint torques are applied as equal and opposite
+//! torques on the two links a joint connects (rapier reports no motor torques for multibodies).
+
+use nalgebra::{DMatrix, DVector, Vector2};
+use rapier2d_f64::prelude::{
+    MassProperties, MultibodyJointHandle, PhysicsWorld, RevoluteJointBuilder, RigidBodyBuilder,
+    RigidBodyHandle, Vector,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::arm::Arm;
+use crate::error::{Error, Result};
+use crate::motion::{Plan, Sample};
+use crate::path::Path;
+
+/// Largest torque disagreement accepted, as a fraction of the joint's limit (1 %).
+pub const TORQUE_AGREEMENT: f64 = 0.01;
+/// Largest hand drift accepted in the open-loop replay (m): 0.1 mm.
+pub const HAND_DRIFT_LIMIT: f64 = 1e-4;
+
+/// How finely rapier integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReplaySettings {
+    /// Longest pipeline step of the forward replay (s); every interval between samples is cut
+    /// into equal steps no longer than this.
+    pub step: f64,
+    /// rapier substeps per pipeline step (`IntegrationParameters::num_solver_iterations`).
+    pub substeps: usize,
+    /// Step of the inverse-dynamics probes (s). rapier treats the Coriolis terms semi-implicitly,
+    /// which adds O(dt) to its accelerations; a tiny probe step makes them the exact ones.
+    pub probe_step: f64,
+}
+
+impl Default for ReplaySettings {
+    fn default() -> Self {
+        ReplaySettings {
+            step: 1e-5,
+            substeps: 10,
+            probe_step: 1e-9,
+        }
+    }
+}
+
+impl ReplaySettings {
+    fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("replay.step", self.step),
+            ("replay.probe_step", self.probe_step),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::invalid(field, value, "must be a positive number"));
+            }
+        }
+        if self.substeps == 0 {
+            return Err(Error::invalid(
+                "replay.substeps",
+                self.substeps,
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One plan sample as rapier sees it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReplaySample {
+    /// Time (s).
+    pub t: f64,
+    /// Joint torques rapier needs for the planned (q, qd, qdd) (N m).
+    pub tau_engine: Vec<f64>,
+    /// Joint angles of the open-loop replay (rad).
+    pub q_replay: Vec<f64>,
+    /// Hand position of the open-loop replay, from rapier's link poses (m).
+    pub hand_replay: [f64; 2],
+}
+
+/// The verdict of the rapier replay on a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReplayReport {
+    /// Worst |tau_engine - tau_plan| per joint, as a fraction of the joint's smaller limit
+    /// magnitude.
+    pub torque_difference: Vec<f64>,
+    /// Worst |tau_engine| / limit per joint (on the side of the limit the torque is on).
+    pub engine_torque_ratio: Vec<f64>,
+    /// Allowed excess of the engine's torque ratios over 1 (the certificate's tolerance).
+    pub tolerance: f64,
+    /// True when every engine torque ratio is at most 1 + tolerance.
+    pub within_limits: bool,
+    /// Worst |q_replay - q_plan| per joint over the open-loop replay (rad).
+    pub joint_drift: Vec<f64>,
+    /// Worst distance of the replayed hand from the planned hand at the same time (m).
+    pub hand_drift: f64,
+    /// Worst distance of the replayed hand from the path (m).
+    pub path_drift: f64,
+    /// Time of the worst hand drift (s).
+    pub worst_drift_t: f64,
+    /// Pipeline steps taken by the forward replay.
+    pub steps: usize,
+    /// The integration settings used.
+    pub settings: ReplaySettings,
+    /// One row per plan sample.
+    pub series: Vec<ReplaySample>,
+}
+
+impl ReplayReport {
+    /// True when the engine's torques agree with the plan's within [`TORQUE_AGREEMENT`] of each
+    /// limit, stay within the limits, and the open-loop hand stays within [`HAND_DRIFT_LIMIT`] of
+    /// the planned hand.
+    pub fn ok(&self) -> bool {
+        self.failures().is_empty()
+    }
+
+    /// Why [`ReplayReport::ok`] is false; empty when it is true.
+    pub fn failures(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (i, d) in self.torque_difference.iter().enumerate() {
+            if !(*d <= TORQUE_AGREEMENT) {
+                out.push(format!(
+                    "joint {}: the engine's torque differs from the plan's by {:.3} % of its limit (allowed {:.1} %)",
+                    i + 1,
+                    100.0 * d,
+                    100.0 * TORQUE_AGREEMENT
+                ));
+            }
+        }
+        if !self.within_limits {
+            for (i, r) in self.engine_torque_ratio.iter().enumerate() {
+                if !(*r <= 1.0 + self.tolerance) {
+                    out.push(format!(
+                        "joint {}: the engine needs {:.4} of the torque limit (allowed {:.4})",
+                        i + 1,
+                        r,
+                        1.0 + self.tolerance
+                    ));
+                }
+            }
+        }
+        if !(self.hand_drift <= HAND_DRIFT_LIMIT) {
+            out.push(format!(
+                "the open-loop hand drifts {:.3e} m from the plan at t = {:.6} s (allowed {:.1e} m)",
+                self.hand_drift, self.worst_drift_t, HAND_DRIFT_LIMIT
+            ));
+        }
+        out
+    }
+
+    /// The per-sample series as CSV: `t,tau_engine1..n,q_replay1..n,hand_x,hand_y`.
+    pub fn to_csv_string(&self) -> String {
+        let n = self.torque_difference.len();
+        let mut header = vec!["t".to_string()];
+        header.extend((1..=n).map(|i| format!("tau_engine{i}")));
+        header.extend((1..=n).map(|i| format!("q_replay{i}")));
+        header.extend(["hand_x".to_string(), "hand_y".to_string()]);
+        let mut text = header.join(",");
+        text.push('\n');
+        for row in &self.series {
+            let mut fields = vec![format!("{:e}", row.t)];
+            fields.extend(row.tau_engine.iter().map(|x| format!("{x:e}")));
+            fields.extend(row.q_replay.iter().map(|x| format!("{x:e}")));
+            fields.extend(row.hand_replay.iter().map(|x| format!("{x:e}")));
+            text.push_str(&fields.join(","));
+            text.push('\n');
+        }
+        text
+    }
+}
+
+/// Replays `plan` in rapier2d with the arm of its scenario.
+pub fn replay(plan: &Plan, settings: &ReplaySettings) -> Result<ReplayReport> {
+    replay_with_arm(plan, &plan.scenario.arm, settings)
+}
+
+/// Replays `plan` in rapier2d with another arm model (same number of links), e.g. to show that a
+/// wrong model is caught.
+pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Result<ReplayReport> {
+    settings.validate()?;
+    arm.validate("arm")?;
+    let samples = &plan.samples;
+    let n = arm.dof();
+    if samples.len() < 2 {
+        return Err(Error::invalid(
+            "samples",
+            samples.len(),
+            "a replay needs at least 2 samples",
+        ));
+    }
+    if plan.scenario.arm.dof() != n {
+        return Err(Error::invalid(
+            "arm.links",
+            n,
+            format!(
+                "the replayed arm must have as many links as the plan's ({})",
+                plan.scenario.arm.dof()
+            ),
+        ));
+    }
+    check_samples(samples, n)?;
+    let path = plan.scenario.build_path()?;
+
+    let mut engine = EngineArm::new(arm)?;
+    let mut torque_difference = vec![0.0; n];
+    let mut engine_torque_ratio = vec![0.0; n];
+    let mut tau_engine = Vec::with_capacity(samples.len());
+    for sample in samples {
+        let tau =
+            engine.inverse_dynamics(&sample.q, &sample.qd, &sample.qdd, settings.probe_step)?;
+        for (i, link) in arm.links.iter().enumerate() {
+            let scale = link.torque_max.min(-link.torque_min);
+            let d = (tau[i] - sample.tau[i]).abs() / scale;
+            torque_difference[i] = worse(torque_difference[i], d);
+            engine_torque_ratio[i] = worse(engine_torque_ratio[i], link.torque_ratio(tau[i]));
+        }
+        tau_engine.push(tau);
+    }
+    let tolerance = plan.scenario.planner.certificate.tolerance;
+    let within_limits = engine_torque_ratio.iter().all(|r| *r <= 1.0 + tolerance);
+
+    let forward = engine.forward_replay(samples, settings)?;
+    let mut joint_drift = vec![0.0; n];
+    let mut hand_drift = 0.0;
+    let mut path_drift = 0.0;
+    let mut worst_drift_t = samples[0].t;
+    let mut series = Vec::with_capacity(samples.len());
+    for ((sample, (q, hand)), tau) in samples.iter().zip(forward.states).zip(tau_engine) {
+        for i in 0..n {
+            joint_drift[i] = worse(joint_drift[i], (q[i] - sample.q[i]).abs());
+        }
+        let d = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
+        if !(d <= hand_drift) {
+            hand_drift = if d.is_finite() { d } else { f64::INFINITY };
+            worst_drift_t = sample.t;
+        }
+        path_drift = worse(path_drift, distance_to_path(&path, sample.s, hand));
+        series.push(ReplaySample {
+            t: sample.t,
+            tau_engine: tau,
+            q_replay: q,
+            hand_replay: hand,
+        });
+    }
+    Ok(ReplayReport {
+        torque_difference,
+        engine_torque_ratio,
+        tolerance,
+        within_limits,
+        joint_drift,
+        hand_drift,
+        path_drift,
+        worst_drift_t,
+        steps: forward.steps,
+        settings: *settings,
+        series,
+    })
+}
+
+/// The larger of two errors; NaN counts as infinitely bad.
+fn worse(current: f64, candidate: f64) -> f64 {
+    if candidate.is_nan() {
+        f64::INFINITY
+    } else {
+        current.max(candidate)
+    }
+}
+
+fn check_samples(samples: &[Sample], n: usize) -> Result<()> {
+    let mut previous_t = f64::NEG_INFINITY;
+    for (k, s) in samples.iter().enumerate() {
+        for (name, col) in [("q", &s.q), ("qd", &s.qd), ("qdd", &s.qdd), ("tau", &s.tau)] {
+            if col.len() != n {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    col.len(),
+                    format!("must have one value per joint ({n})"),
+                ));
+            }
+            if let Some(bad) = col.iter().find(|x| !x.is_finite()) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    bad,
+                    "must be finite",
+                ));
+            }
+        }
+        if !(s.t.is_finite() && s.t >= previous_t) {
+            return Err(Error::invalid(
+                format!("samples[{k}].t"),
+                s.t,
+                format!("times must be finite and never decrease (previous {previous_t})"),
+            ));
+        }
+        previous_t = s.t;
+    }
+    Ok(())
+}
+
+/// Distance from `point` to the path, by Newton's method on the foot of the perpendicular,
+/// started from the planned arc length `s`.
+fn distance_to_path(path: &Path, s: f64, point: [f64; 2]) -> f64 {
+    let p = Vector2::new(point[0], point[1]);
+    let mut s = s;
+    for _ in 0..8 {
+        let f = path.at(s);
+        let r = f.position - p;
+        let slope = 1.0 + r.dot(&f.curvature);
+        if slope <= 0.0 {
+            break;
+        }
+        let next = (s - r.dot(&f.tangent) / slope).clamp(0.0, path.length());
+        let done = (next - s).abs() < 1e-15;
+        s = next;
+        if done {
+            break;
+        }
+    }
+    let d = (path.at(s).position - p).norm();
+    if d.is_finite() { d } else { f64::INFINITY }
+}
+
+fn lost_multibody() -> Error {
+    Error::Unsupported {
+        what: "rapier lost the arm's multibody".to_string(),
+    }
+}
+
+/// The open-loop trajectory: joint angles and hand at every plan sample.
+struct ForwardReplay {
+    states: Vec<(Vec<f64>, [f64; 2])>,
+    steps: usize,
+}
+
+/// The arm as a rapier2d multibody: a fixed base body and one dynamic body per link, chained by
+/// revolute multibody joints. Each body's frame has its origin on the link's joint and x along
+/// the link.
+struct EngineArm {
+    world: PhysicsWorld,
+    /// Base first, then the links.
+    bodies: Vec<RigidBodyHandle>,
+    /// The joint of the last link (it names the multibody).
+    handle: MultibodyJointHandle,
+    lengths: Vec<f64>,
+}
+
+impl EngineArm {
+    fn new(arm: &Arm) -> Result<EngineArm> {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, -arm.gravity);
+        let mut bodies = vec![world.insert_body(RigidBodyBuilder::fixed())];
+        let mut handle = None;
+        let mut anchor = 0.0;
+        for link in &arm.links {
+            let body = world.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .additional_mass_properties(MassProperties::new(
+                        Vector::new(link.com, 0.0),
+                        link.mass,
+                        link.inertia,
+                    ))
+                    .can_sleep(false),
+            );
+            let joint = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(anchor, 0.0))
+                .local_anchor2(Vector::new(0.0, 0.0))
+                .contacts_enabled(false);
+            let parent = bodies[bodies.len() - 1];
+            handle = world.insert_multibody_joint(parent, body, joint);
+            if handle.is_none() {
+                return Err(Error::Unsupported {
+                    what: "rapier refused a joint of the arm's chain".to_string(),
+                });
+            }
+            bodies.push(body);
+            anchor = link.length;
+        }
+        let handle = handle.ok_or_else(|| Error::invalid("arm.links", 0, "the arm has no link"))?;
+        let mut engine = EngineArm {
+            world,
+            bodies,
+            handle,
+            lengths: arm.links.iter().map(|l| l.length).collect(),
+        };
+        let world = &mut engine.world;
+        let multibody = world
+            .multibody_joints
+            .get_mut(engine.handle)
+            .map(|(mb, _)| mb)
+            .ok_or_else(lost_multibody)?;
+        // The root becomes a fixed (0-DOF) joint once rapier sees that its body is fixed.
+        multibody.forward_kinematics(&world.bodies, true);
+        if multibody.ndofs() != arm.dof() {
+            return Err(Error::Unsupported {
+                what: format!(
+                    "rapier built a multibody with {} degrees of freedom for a {}-link arm",
+                    multibody.ndofs(),
+                    arm.dof()
+                ),
+            });
+        }
+        // rapier damps every angular multibody DOF by 0.1 N m s/rad by default.
+        multibody.damping_mut().fill(0.0);
+        Ok(engine)
+    }
+
+    fn multibody(&mut self) -> Result<&mut rapier2d_f64::prelude::Multibody> {
+        self.world
+            .multibody_joints
+            .get_mut(self.handle)
+            .map(|(mb, _)| mb)
+            .ok_or_else(lost_multibody)
+    }
+
+    fn dof(&self) -> usize {
+        self.lengths.len()
+    }
+
+    /// Puts the multibody in the state (q, qd) and updates the link bodies.
+    fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
+        let current = self.joint_angles()?;
+        let displacement: Vec<f64> = q.iter().zip(&current).map(|(a, b)| a - b).collect();
+        let world = &mut self.world;
+        let multibody = world
+            .multibody_joints
+            .get_mut(self.handle)
+            .map(|(mb, _)| mb)
+            .ok_or_else(lost_multibody)?;
+        multibody.apply_displacements(&displacement);
+        multibody.generalized_velocity_mut().copy_from_slice(qd);
+        multibody.forward_kinematics(&world.bodies, false);
+        multibody.update_rigid_bodies(&mut world.bodies, true);
+        Ok(())
+    }
+
+    /// Joint torques as equal and opposite torques on the two bodies each joint connects.
+    fn set_torques(&mut self, tau: &[f64]) {
+        for (k, &body) in self.bodies.iter().enumerate() {
+            // Body k is driven by joint k (1-based) and reacts to joint k + 1.
+            let own = if k >= 1 { tau[k - 1] } else { 0.0 };
+            let reaction = tau.get(k).copied().unwrap_or(0.0);
+            if let Some(rb) = self.world.bodies.get_mut(body) {
+                rb.reset_torques(false);
+                rb.add_torque(own - reaction, false);
+            }
+        }
+    }
+
+    fn step(&mut self, dt: f64, substeps: usize) {
+        self.world.integration_parameters.dt = dt;
+        self.world.integration_parameters.num_solver_iterations = substeps;
+        self.world.step();
+    }
+
+    fn joint_angles(&mut self) -> Result<Vec<f64>> {
+        let multibody = self.multibody()?;
+        // Link 0 is the fixed base; a revolute joint's angle is its third spatial coordinate.
+        Ok(multibody
+            .links()
+            .skip(1)
+            .map(|link| link.joint().coords()[2])
+            .collect())
+    }
+
+    /// The accelerations rapier computed at the start of the last step (before any substep moved
+    /// the state).
+    fn accelerations(&mut self) -> Result<DVector<f64>> {
+        Ok(self.multibody()?.generalized_acceleration().into_owned())
+    }
+
+    /// The hand: the tip of the last link, from rapier's own link pose.
+    fn hand(&mut self) -> Result<[f64; 2]> {
+        let tip = self.lengths[self.lengths.len() - 1];
+        let multibody = self.multibody()?;
+        let last = multibody.num_links() - 1;
+        let link = multibody.link(last).ok_or_else(|| Error::Unsupported {
+            what: "rapier lost the arm's last link".to_string(),
+        })?;
+        let p = link.local_to_world().transform_point(Vector::new(tip, 0.0));
+        Ok([p.x, p.y])
+    }
+
+    /// rapier's accelerations at (q, qd) under the torques `tau`, from one tiny step.
+    fn probe(&mut self, q: &[f64], qd: &[f64], tau: &[f64], dt: f64) -> Result<DVector<f64>> {
+        self.set_state(q, qd)?;
+        self.set_torques(tau);
+        self.step(dt, 1);
+        self.accelerations()
+    }
+
+    /// The joint torques rapier needs for accelerations `qdd` at (q, qd).
+    fn inverse_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        dt: f64,
+    ) -> Result<Vec<f64>> {
+        let n = self.dof();
+        let mut unit = vec![0.0; n];
+        let free = self.probe(q, qd, &unit, dt)?;
+        let mut response = DMatrix::zeros(n, n);
+        for j in 0..n {
+            unit.fill(0.0);
+            unit[j] = 1.0;
+            let a = self.probe(q, qd, &unit, dt)?;
+            response.set_column(j, &(a - &free));
+        }
+        let rhs = DVector::from_column_slice(qdd) - free;
+        let tau = response
+            .lu()
+            .solve(&rhs)
+            .ok_or_else(|| Error::NoMotionFound {
+                reason: "rapier's response to unit joint torques is singular".to_string(),
+            })?;
+        Ok(tau.iter().copied().collect())
+    }
+
+    /// Drives the multibody open loop with the plan's torques from its first state.
+    fn forward_replay(
+        &mut self,
+        samples: &[Sample],
+        settings: &ReplaySettings,
+    ) -> Result<ForwardReplay> {
+        let first = &samples[0];
+        self.set_state(&first.q, &first.qd)?;
+        let n = self.dof();
+        let mut states = Vec::with_capacity(samples.len());
+        states.push((self.joint_angles()?, self.hand()?));
+        let mut steps = 0;
+        let mut tau = vec![0.0; n];
+        for pair in samples.windows(2) {
+            let (a, b) = (&pair[0], &pair[1]);
+            let span = b.t - a.t;
+            if span > 0.0 {
+                let count = (span / settings.step).ceil().max(1.0) as usize;
+                let dt = span / count as f64;
+                for k in 0..count {
+                    // The torque is linear over the interval: its mean over a step is its value
+                    // at the step's midpoint.
+                    let u = (k as f64 + 0.5) / count as f64;
+                    for i in 0..n {
+                        tau[i] = a.tau[i] + u * (b.tau[i] - a.tau[i]);
+                    }
+                    self.set_torques(&tau);
+                    self.step(dt, settings.substeps);
+                    steps += 1;
+                }
+            }
+            states.push((self.joint_angles()?, self.hand()?));
+        }
+        Ok(ForwardReplay { states, steps })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::gravity_torques;
+    use crate::kinematics::Elbow;
+    use crate::planner::{NoProgress, PlannerKind, plan};
+    use crate::scenario::{ElbowChoice, Scenario};
+
+    /// Coarser than the default so the tests stay fast in debug builds; the drift this leaves is
+    /// rapier's first-order integration error, still well inside the 0.1 mm budget.
+    fn test_settings() -> ReplaySettings {
+        ReplaySettings {
+            step: 1e-5,
+            substeps: 1,
+            ..ReplaySettings::default()
+        }
+    }
+
+    fn fixed_plan(scenario: &Scenario) -> Plan {
+        plan(scenario, PlannerKind::Fixed, &NoProgress).unwrap()
+    }
+
+    /// The paper planner on a coarse search grid: its plans have the same structure (pieces of
+    /// constant Ra, torques on the limits) as the default's, and it runs in a few seconds.
+    fn paper_plan() -> Plan {
+        let mut scenario = Scenario::paper();
+        scenario.planner.elbow = ElbowChoice::Positive;
+        let paper = &mut scenario.planner.paper;
+        paper.speed_start = 0.8;
+        paper.speed_step = 0.2;
+        paper.speed_resolution = 0.05;
+        paper.eta_count = 16;
+        paper.rv_count = 9;
+        paper.densify_levels = 1;
+        plan(&scenario, PlannerKind::Paper, &NoProgress).unwrap()
+    }
+
+    fn summary(report: &ReplayReport) -> String {
+        format!(
+            "torque difference {:?}, engine ratio {:?}, joint drift {:?}, hand drift {:.3e} m, path drift {:.3e} m",
+            report.torque_difference,
+            report.engine_torque_ratio,
+            report.joint_drift,
+            report.hand_drift,
+            report.path_drift
+        )
+    }
+
+    /// What an engine that agrees with our dynamics must show.
+    fn assert_agrees(plan: &Plan, report: &ReplayReport) {
+        assert!(report.ok(), "{:?}; {}", report.failures(), summary(report));
+        // The probes are exact up to the probe step's O(dt) Coriolis term: far below 1 %.
+        for d in &report.torque_difference {
+            assert!(*d < 1e-6, "{}", summary(report));
+        }
+        // The engine's torques are within limits where the certificate says the plan's are.
+        for (r, c) in report
+            .engine_torque_ratio
+            .iter()
+            .zip(&plan.certificate.max_torque_ratio)
+        {
+            assert!((r - c).abs() < 1e-3, "{}", summary(report));
+        }
+        assert_eq!(report.series.len(), plan.samples.len());
+    }
+
+    #[test]
+    fn engine_holds_the_arm_at_rest_with_our_gravity_torques() {
+        let mut arm = Arm::paper();
+        arm.gravity = 9.81;
+        let mut engine = EngineArm::new(&arm).unwrap();
+        for q in [[0.3, -0.7, 1.1], [-1.2, 2.0, -0.4], [0.0, 0.0, 0.0]] {
+            let tau = engine
+                .inverse_dynamics(&q, &[0.0; 3], &[0.0; 3], 1e-9)
+                .unwrap();
+            let ours = gravity_torques(&arm, &q);
+            for i in 0..3 {
+                assert!(
+                    (tau[i] - ours[i]).abs() < 1e-9 * (1.0 + ours[i].abs()),
+                    "q = {q:?}, joint {}: rapier {} vs ours {}",
+                    i + 1,
+                    tau[i],
+                    ours[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn engine_agrees_with_a_fixed_orientation_plan() {
+        let plan = fixed_plan(&Scenario::paper());
+        let report = replay(&plan, &test_settings()).unwrap();
+        assert_agrees(&plan, &report);
+    }
+
+    #[test]
+    fn engine_agrees_with_a_plan_in_a_vertical_plane() {
+        let mut scenario = Scenario::paper();
+        scenario.arm.gravity = 9.81;
+        let plan = fixed_plan(&scenario);
+        let report = replay(&plan, &test_settings()).unwrap();
+        assert_agrees(&plan, &report);
+    }
+
+    #[test]
+    fn engine_agrees_with_a_paper_planner_plan() {
+        let plan = paper_plan();
+        assert_eq!(plan.elbow, Elbow::Positive);
+        let report = replay(&plan, &test_settings()).unwrap();
+        assert_agrees(&plan, &report);
+    }
+
+    #[test]
+    fn replay_rejects_torques_five_percent_too_high() {
+        let mut plan = fixed_plan(&Scenario::paper());
+        for s in &mut plan.samples {
+            for t in &mut s.tau {
+                *t *= 1.05;
+            }
+        }
+        let report = replay(&plan, &test_settings()).unwrap();
+        assert!(!report.ok());
+        // The worst joint runs at its limit, so its disagreement is about 5 % of the limit.
+        let worst = report
+            .torque_difference
+            .iter()
+            .fold(0.0, |a: f64, b| a.max(*b));
+        assert!(worst > 0.04, "{}", summary(&report));
+        assert!(report.hand_drift > HAND_DRIFT_LIMIT, "{}", summary(&report));
+    }
+
+    #[test]
+    fn replay_rejects_a_wrong_link_mass() {
+        let plan = fixed_plan(&Scenario::paper());
+        let mut arm = plan.scenario.arm.clone();
+        arm.links[2].mass *= 1.05;
+        let report = replay_with_arm(&plan, &arm, &test_settings()).unwrap();
+        assert!(!report.ok());
+        assert!(
+            report.torque_difference[2] > TORQUE_AGREEMENT,
+            "{}",
+            summary(&report)
+        );
+    }
+
+    #[test]
+    fn replay_refuses_malformed_plans() {
+        let plan = fixed_plan(&Scenario::paper());
+        let mut short = plan.clone();
+        short.samples.truncate(1);
+        assert!(matches!(
+            replay(&short, &test_settings()),
+            Err(Error::InvalidParameter { field, .. }) if field == "samples"
+        ));
+        let mut ragged = plan.clone();
+        ragged.samples[3].qd.pop();
+        assert!(matches!(
+            replay(&ragged, &test_settings()),
+            Err(Error::InvalidParameter { field, .. }) if field == "samples[3].qd"
+        ));
+        let mut two_links = plan.scenario.arm.clone();
+        two_links.links.pop();
+        assert!(matches!(
+            replay_with_arm(&plan, &two_links, &test_settings()),
+            Err(Error::InvalidParameter { field, .. }) if field == "arm.links"
+        ));
+        let bad = ReplaySettings {
+            substeps: 0,
+            ..ReplaySettings::default()
+        };
+        assert!(replay(&plan, &bad).is_err());
+    }
+}
