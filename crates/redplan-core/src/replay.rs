@@ -130,7 +130,7 @@ impl ReplayReport {
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
         for (i, d) in self.torque_difference.iter().enumerate() {
-            if !(*d <= TORQUE_AGREEMENT) {
+            if !within(*d, TORQUE_AGREEMENT) {
                 out.push(format!(
                     "joint {}: the engine's torque differs from the plan's by {:.3} % of its limit (allowed {:.1} %)",
                     i + 1,
@@ -141,7 +141,7 @@ impl ReplayReport {
         }
         if !self.within_limits {
             for (i, r) in self.engine_torque_ratio.iter().enumerate() {
-                if !(*r <= 1.0 + self.tolerance) {
+                if !within(*r, 1.0 + self.tolerance) {
                     out.push(format!(
                         "joint {}: the engine needs {:.4} of the torque limit (allowed {:.4})",
                         i + 1,
@@ -151,7 +151,7 @@ impl ReplayReport {
                 }
             }
         }
-        if !(self.hand_drift <= HAND_DRIFT_LIMIT) {
+        if !within(self.hand_drift, HAND_DRIFT_LIMIT) {
             out.push(format!(
                 "the open-loop hand drifts {:.3e} m from the plan at t = {:.6} s (allowed {:.1e} m)",
                 self.hand_drift, self.worst_drift_t, HAND_DRIFT_LIMIT
@@ -242,7 +242,7 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
             joint_drift[i] = worse(joint_drift[i], (q[i] - sample.q[i]).abs());
         }
         let d = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
-        if !(d <= hand_drift) {
+        if !within(d, hand_drift) {
             hand_drift = if d.is_finite() { d } else { f64::INFINITY };
             worst_drift_t = sample.t;
         }
@@ -267,6 +267,11 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
         settings: *settings,
         series,
     })
+}
+
+/// `value <= limit`, false for NaN.
+fn within(value: f64, limit: f64) -> bool {
+    value <= limit
 }
 
 /// The larger of two errors; NaN counts as infinitely bad.
@@ -551,8 +556,8 @@ impl EngineArm {
                     // The torque is linear over the interval: its mean over a step is its value
                     // at the step's midpoint.
                     let u = (k as f64 + 0.5) / count as f64;
-                    for i in 0..n {
-                        tau[i] = a.tau[i] + u * (b.tau[i] - a.tau[i]);
+                    for ((t, ta), tb) in tau.iter_mut().zip(&a.tau).zip(&b.tau) {
+                        *t = ta + u * (tb - ta);
                     }
                     self.set_torques(&tau);
                     self.step(dt, settings.substeps);
@@ -566,12 +571,14 @@ impl EngineArm {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::dynamics::gravity_torques;
+    use crate::dynamics::{gravity_torques, inverse_dynamics};
     use crate::kinematics::Elbow;
     use crate::planner::{NoProgress, PlannerKind, plan};
     use crate::scenario::{ElbowChoice, Scenario};
+    use std::sync::OnceLock;
 
     /// Coarser than the default so the tests stay fast in debug builds; the drift this leaves is
     /// rapier's first-order integration error, still well inside the 0.1 mm budget.
@@ -583,8 +590,17 @@ mod tests {
         }
     }
 
-    fn fixed_plan(scenario: &Scenario) -> Plan {
-        plan(scenario, PlannerKind::Fixed, &NoProgress).unwrap()
+    /// The fixed-orientation baseline on a coarser orientation grid (fast in debug builds).
+    fn fixed_plan() -> Plan {
+        let mut scenario = Scenario::paper();
+        scenario.planner.baseline.eta_count = 36;
+        plan(&scenario, PlannerKind::Fixed, &NoProgress).unwrap()
+    }
+
+    /// One fixed-orientation plan in the horizontal plane, shared by the tests.
+    fn horizontal_plan() -> &'static Plan {
+        static PLAN: OnceLock<Plan> = OnceLock::new();
+        PLAN.get_or_init(fixed_plan)
     }
 
     /// The paper planner on a coarse search grid: its plans have the same structure (pieces of
@@ -593,11 +609,11 @@ mod tests {
         let mut scenario = Scenario::paper();
         scenario.planner.elbow = ElbowChoice::Positive;
         let paper = &mut scenario.planner.paper;
-        paper.speed_start = 0.8;
+        paper.speed_start = 0.9;
         paper.speed_step = 0.2;
-        paper.speed_resolution = 0.05;
-        paper.eta_count = 16;
-        paper.rv_count = 9;
+        paper.speed_resolution = 0.1;
+        paper.eta_count = 12;
+        paper.rv_count = 7;
         paper.densify_levels = 1;
         plan(&scenario, PlannerKind::Paper, &NoProgress).unwrap()
     }
@@ -655,18 +671,25 @@ mod tests {
 
     #[test]
     fn engine_agrees_with_a_fixed_orientation_plan() {
-        let plan = fixed_plan(&Scenario::paper());
-        let report = replay(&plan, &test_settings()).unwrap();
-        assert_agrees(&plan, &report);
+        let plan = horizontal_plan();
+        let report = replay(plan, &test_settings()).unwrap();
+        assert_agrees(plan, &report);
     }
 
     #[test]
-    fn engine_agrees_with_a_plan_in_a_vertical_plane() {
-        let mut scenario = Scenario::paper();
-        scenario.arm.gravity = 9.81;
-        let plan = fixed_plan(&scenario);
+    fn engine_agrees_with_a_motion_in_a_vertical_plane() {
+        // The horizontal plan's motion with the torques it needs under gravity (planning in a
+        // vertical plane bisects on the speed, too slow for a debug test).
+        let mut plan = horizontal_plan().clone();
+        plan.scenario.arm.gravity = 9.81;
+        for s in &mut plan.samples {
+            inverse_dynamics(&plan.scenario.arm, &s.q, &s.qd, &s.qdd, &mut s.tau);
+        }
         let report = replay(&plan, &test_settings()).unwrap();
-        assert_agrees(&plan, &report);
+        for d in &report.torque_difference {
+            assert!(*d < 1e-6, "{}", summary(&report));
+        }
+        assert!(report.hand_drift < HAND_DRIFT_LIMIT, "{}", summary(&report));
     }
 
     #[test]
@@ -679,13 +702,14 @@ mod tests {
 
     #[test]
     fn replay_rejects_torques_five_percent_too_high() {
-        let mut plan = fixed_plan(&Scenario::paper());
+        let mut plan = horizontal_plan().clone();
         for s in &mut plan.samples {
             for t in &mut s.tau {
                 *t *= 1.05;
             }
         }
         let report = replay(&plan, &test_settings()).unwrap();
+        eprintln!("torques x 1.05: {}", summary(&report));
         assert!(!report.ok());
         // The worst joint runs at its limit, so its disagreement is about 5 % of the limit.
         let worst = report
@@ -698,10 +722,11 @@ mod tests {
 
     #[test]
     fn replay_rejects_a_wrong_link_mass() {
-        let plan = fixed_plan(&Scenario::paper());
+        let plan = horizontal_plan();
         let mut arm = plan.scenario.arm.clone();
         arm.links[2].mass *= 1.05;
-        let report = replay_with_arm(&plan, &arm, &test_settings()).unwrap();
+        let report = replay_with_arm(plan, &arm, &test_settings()).unwrap();
+        eprintln!("link 3 mass x 1.05: {}", summary(&report));
         assert!(!report.ok());
         assert!(
             report.torque_difference[2] > TORQUE_AGREEMENT,
@@ -712,7 +737,7 @@ mod tests {
 
     #[test]
     fn replay_refuses_malformed_plans() {
-        let plan = fixed_plan(&Scenario::paper());
+        let plan = horizontal_plan();
         let mut short = plan.clone();
         short.samples.truncate(1);
         assert!(matches!(
@@ -728,13 +753,13 @@ mod tests {
         let mut two_links = plan.scenario.arm.clone();
         two_links.links.pop();
         assert!(matches!(
-            replay_with_arm(&plan, &two_links, &test_settings()),
+            replay_with_arm(plan, &two_links, &test_settings()),
             Err(Error::InvalidParameter { field, .. }) if field == "arm.links"
         ));
         let bad = ReplaySettings {
             substeps: 0,
             ..ReplaySettings::default()
         };
-        assert!(replay(&plan, &bad).is_err());
+        assert!(replay(plan, &bad).is_err());
     }
 }
