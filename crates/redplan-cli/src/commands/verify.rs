@@ -117,7 +117,7 @@ pub fn print_report(report: &ReplayReport, wall: f64) {
     );
     println!(
         "  engine torque      {} of limit [{}, allowed {:.4}]",
-        per_joint(&report.engine_torque_ratio, |r| format!("{r:.4}")),
+        per_joint(&report.engine_torque_ratio, |r| format!("{r:.6}")),
         verdict(report.within_limits),
         1.0 + report.tolerance
     );
