@@ -3,6 +3,7 @@
 pub mod plan;
 pub mod plot;
 pub mod scenario;
+pub mod verify;
 
 use std::path::Path;
 

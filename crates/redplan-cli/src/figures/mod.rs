@@ -42,7 +42,7 @@ pub struct Figure {
     pub svg: String,
 }
 
-/// The figures of `plan` (Figs. 4-8 of the seed). The configuration space is drawn only for a
+/// The figures of `plan` (Figs. 4-8 and 11 of the seed). The configuration space is drawn only for a
 /// three-link arm, where the seed's (s, eta, Rv) space is defined; it is skipped otherwise, with
 /// a note in `skipped`.
 pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
@@ -64,13 +64,23 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
         skipped.push(format!("torques.svg: no pseudo-inverse baseline ({reason})"));
     }
     figures.push(named("torques.svg", torques(plan, baseline.ok().as_ref()))?);
+    match engine_series(plan) {
+        Ok(series) => figures.push(named("engine_torques.svg", engine_torques(plan, &series))?),
+        Err(reason) => skipped.push(format!("engine_torques.svg: no rapier2d replay ({reason})")),
+    }
     Ok((figures, skipped))
 }
 
-// HOOK(replay): Fig. 11 needs `redplan_core::replay` (branch `replay`, not merged here). Once it
-// is, build a `TorqueSeries { label, t, tau }` from the replayed torques (one row of n torques
-// per time, N m) and push `named("engine_torques.svg", engine_torques(plan, &series))` in
-// `render_all`; `engine_torques` is drawn and tested already.
+/// The torques rapier2d needs for the planned motion (the seed's Fig. 11, where ODE played the
+/// part), as a series for [`engine_torques`].
+fn engine_series(plan: &Plan) -> redplan_core::Result<TorqueSeries> {
+    let report = redplan_core::replay::replay(plan, &redplan_core::replay::ReplaySettings::default())?;
+    Ok(TorqueSeries {
+        label: "rapier2d (engine inverse dynamics)".to_string(),
+        t: report.series.iter().map(|r| r.t).collect(),
+        tau: report.series.iter().map(|r| r.tau_engine.clone()).collect(),
+    })
+}
 
 /// Renders every figure of `plan` into `dir` (created when missing); returns the files written.
 pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {

@@ -108,6 +108,9 @@ pub fn engine_torques(plan: &Plan, replayed: &TorqueSeries) -> anyhow::Result<St
     )
 }
 
+/// Line width of the first series, under the others.
+const FIRST_WIDTH: u32 = 5;
+
 /// One panel per joint, the series in their colours, the limits dashed.
 fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -> anyhow::Result<String> {
     let joints = arm.dof();
@@ -120,7 +123,13 @@ fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -
         let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
         let mut entries: Vec<(&str, Mark)> = series
             .iter()
-            .map(|(s, colour)| (s.label.as_str(), Mark::Line(*colour, 2)))
+            .enumerate()
+            .map(|(k, (s, colour))| {
+                (
+                    s.label.as_str(),
+                    Mark::Line(*colour, if k == 0 { FIRST_WIDTH } else { 2 }),
+                )
+            })
             .collect();
         entries.push(("limits tau_min, tau_max", Mark::Dashed(LIMIT_COLOUR)));
         let body = header(&root, title, &entries)?;
@@ -171,11 +180,13 @@ fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -
             for level in [link.torque_min, link.torque_max] {
                 chart.draw_series(dashed_level(x_range.0, x_range.1, level, LIMIT_COLOUR))?;
             }
-            // The first series (the plan) is drawn last, on top.
-            for (curve, (_, colour)) in curves.iter().zip(series).rev() {
+            // The first series (the plan) is drawn first and wider, so a series that coincides
+            // with it (the engine's replay) stays visible on top.
+            for (k, (curve, (_, colour))) in curves.iter().zip(series).enumerate() {
+                let width = if k == 0 { FIRST_WIDTH } else { 2 };
                 chart.draw_series(LineSeries::new(
                     thin(curve, MAX_DRAWN_POINTS),
-                    colour.stroke_width(2),
+                    colour.stroke_width(width),
                 ))?;
             }
         }
