@@ -7,11 +7,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const FIGURES: [&str; 4] = [
+const FIGURES: [&str; 5] = [
     "configuration_space.svg",
     "ra_bounds.svg",
     "motion.svg",
     "torques.svg",
+    "engine_torques.svg",
 ];
 
 fn redplan(args: &[&str]) -> Output {
@@ -277,6 +278,11 @@ fn plot_writes_the_figures_with_their_series() {
     );
     // Per joint: the plan and the baseline, plus the dashed limits.
     assert!(torques.count("polyline") >= 6);
+
+    // Fig. 11: the torques rapier2d needs for the planned motion, over the plan's.
+    let engine = Svg::read(&figs.join("engine_torques.svg"));
+    engine.assert_texts("engine_torques", &["rapier2d (engine inverse dynamics)", "paper planner", "tau_min"]);
+    assert!(engine.count("polyline") >= 6);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
