@@ -1,1 +1,33 @@
+//! Python bindings of redplan: the native module `redplan._redplan`, under the pure-Python package
+//! `redplan` (see `python/redplan`). Thin wrappers over redplan-core; heavy work runs with the GIL
+//! released.
 
+mod bounds;
+mod convert;
+mod errors;
+mod plan;
+mod scenario;
+
+/// Native core of the redplan package: scenarios, planners, plans and configuration-space bounds.
+#[pyo3::pymodule]
+mod _redplan {
+    use pyo3::prelude::*;
+
+    #[pymodule_export]
+    use crate::bounds::{PyBounds, bounds};
+    #[pymodule_export]
+    use crate::plan::{PyPlan, PyVerdict, evaluate, plan};
+    #[pymodule_export]
+    use crate::scenario::PyScenario;
+
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        let py = m.py();
+        m.add("RedplanError", crate::errors::redplan_error(py)?)?;
+        m.add("ScenarioError", crate::errors::scenario_error(py)?)?;
+        m.add("InfeasibleError", crate::errors::infeasible_error(py)?)?;
+        m.add("PLANNERS", ["paper", "global", "pinv", "fixed"])?;
+        m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        Ok(())
+    }
+}
