@@ -1,0 +1,177 @@
+"""Bad input raises ScenarioError naming the field; no motion raises InfeasibleError."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import pytest
+
+import redplan
+
+
+def default_dict() -> dict[str, Any]:
+    return redplan.Scenario.default().to_dict()
+
+
+def with_change(change: Callable[[dict[str, Any]], None]) -> dict[str, Any]:
+    data = default_dict()
+    change(data)
+    return data
+
+
+def test_exception_tree() -> None:
+    assert issubclass(redplan.ScenarioError, redplan.RedplanError)
+    assert issubclass(redplan.ScenarioError, ValueError)
+    assert issubclass(redplan.InfeasibleError, redplan.RedplanError)
+    assert not issubclass(redplan.InfeasibleError, ValueError)
+    assert redplan.ScenarioError.__module__ == "redplan"
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "reason"),
+    [
+        (
+            lambda d: d["arm"]["links"][0].update(mass=-0.2),
+            "arm.links[0].mass",
+            "greater than 0",
+        ),
+        (
+            lambda d: d["arm"]["links"][1].update(inertia=math.nan),
+            "arm.links[1].inertia",
+            "finite",
+        ),
+        (
+            lambda d: d["arm"]["links"][2].update(torque_min=0.2, torque_max=0.1),
+            "arm.links[2].torque_min",
+            "below torque_max",
+        ),
+        (
+            lambda d: d["planner"]["paper"].update(rv_range=[5.0, -5.0]),
+            "planner.paper.rv_range",
+            "below the second",
+        ),
+        (
+            lambda d: d["arm"]["links"][0].update(massx=1.0),
+            "arm.links",
+            "unknown field `massx`",
+        ),
+        (lambda d: d.update(colour="red"), "scenario", "unknown field `colour`"),
+        (
+            lambda d: d["arm"]["links"][0].update(mass="heavy"),
+            "arm.links.mass",
+            "invalid type",
+        ),
+        (
+            lambda d: d["path"].update(center=[1.0, 0.0]),
+            "path",
+            "out of the arm's reach",
+        ),
+        (lambda d: d["path"].update(radius=-0.01), "path.radius", "greater than 0"),
+        (lambda d: d["arm"].update(gravity=math.inf), "arm.gravity", "finite"),
+        (
+            lambda d: d["planner"]["baseline"].update(samples=1),
+            "planner.baseline.samples",
+            "at least 2",
+        ),
+    ],
+)
+def test_bad_dict_names_the_field(
+    change: Callable[[dict[str, Any]], None], field: str, reason: str
+) -> None:
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.Scenario.from_dict(with_change(change))
+    message = str(caught.value)
+    assert message.startswith(field), message
+    assert reason in message, message
+
+
+def test_bad_toml_names_the_field() -> None:
+    text = redplan.Scenario.default().to_toml().replace("mass = 0.2", "mass = -0.2", 1)
+    with pytest.raises(redplan.ScenarioError, match=r"arm\.links\[0\]\.mass"):
+        redplan.Scenario.from_toml(text)
+
+
+def test_missing_file_is_a_scenario_error(tmp_path: Any) -> None:
+    with pytest.raises(redplan.ScenarioError, match="nowhere.toml"):
+        redplan.Scenario.from_file(tmp_path / "nowhere.toml")
+
+
+def test_refused_edit_leaves_the_scenario_unchanged() -> None:
+    scenario = redplan.Scenario.default()
+    before = scenario.to_dict()
+    with pytest.raises(redplan.ScenarioError, match=r"arm\.links\[1\]\.torque_min"):
+        scenario.set_torque_limits([6.4, (3.0, 2.7), 0.1])
+    with pytest.raises(redplan.ScenarioError, match="one limit per joint"):
+        scenario.set_torque_limits([1.0, 2.0])
+    with pytest.raises(redplan.ScenarioError, match=r"arm\.links\[0\]\.com"):
+        scenario.set_link(0, com=0.5)
+    with pytest.raises(redplan.ScenarioError, match="out of the arm's reach"):
+        scenario.path = {"kind": "line", "start": [0.25, 0.0], "end": [0.6, 0.0]}
+    with pytest.raises(redplan.ScenarioError, match=r"arm\.gravity"):
+        scenario.update({"arm": {"gravity": -9.81}})
+    assert scenario.to_dict() == before
+
+
+def test_unknown_planner_and_setting() -> None:
+    scenario = redplan.Scenario.default()
+    with pytest.raises(redplan.ScenarioError, match="planner.*must be one of"):
+        redplan.plan(scenario, "fastest")  # type: ignore[arg-type]
+    with pytest.raises(redplan.ScenarioError, match=r"planner\.paper\.step_size: unknown setting"):
+        redplan.plan(scenario, "paper", step_size=1e-3)
+    with pytest.raises(redplan.ScenarioError, match=r"planner\.baseline\.dt: unknown setting"):
+        redplan.plan(scenario, "pinv", dt=1e-3)
+    with pytest.raises(redplan.ScenarioError, match=r"planner\.paper\.dt"):
+        redplan.plan(scenario, "paper", dt=-1.0)
+    with pytest.raises(redplan.ScenarioError, match=r"speed"):
+        redplan.plan(scenario, "pinv", speed=-1.0)
+
+
+def test_global_planner_is_reported_cleanly() -> None:
+    with pytest.raises(redplan.RedplanError, match="global"):
+        redplan.plan(redplan.Scenario.default(), "global")
+
+
+def test_bounds_input_is_checked(default_scenario: redplan.Scenario) -> None:
+    with pytest.raises(redplan.ScenarioError, match=r"^s: must lie on the path"):
+        redplan.bounds(default_scenario, 1.0, 0.5, [0.0], [0.0])
+    with pytest.raises(redplan.ScenarioError, match=r"^elbow"):
+        redplan.bounds(default_scenario, 0.0, 0.5, [0.0], [0.0], elbow="up")  # type: ignore[arg-type]
+    with pytest.raises(redplan.ScenarioError, match=r"^eta: every value must be a finite"):
+        redplan.bounds(default_scenario, 0.0, 0.5, [math.nan], [0.0])
+    with pytest.raises(redplan.ScenarioError, match=r"^rv: must not be empty"):
+        redplan.bounds(default_scenario, 0.0, 0.5, [0.0], [])
+
+
+def infeasible_scenario() -> redplan.Scenario:
+    """A vertical arm too weak to hold itself up: no speed, however slow, keeps the limits."""
+    scenario = redplan.Scenario.default()
+    scenario.update({"arm": {"gravity": 9.81}})
+    scenario.set_torque_limits([0.01, 0.01, 0.001])
+    return scenario
+
+
+@pytest.mark.parametrize("planner", ["pinv", "fixed"])
+def test_too_weak_an_arm_is_infeasible(planner: str) -> None:
+    with pytest.raises(redplan.InfeasibleError, match="no motion found"):
+        redplan.plan(infeasible_scenario(), planner)  # type: ignore[arg-type]
+
+
+def test_infeasible_speed_raises_and_the_verdict_keeps_the_motion(
+    pinv_plan: redplan.Plan,
+) -> None:
+    scenario = redplan.Scenario.default()
+    speed = 1.5 * pinv_plan.speed
+    with pytest.raises(redplan.InfeasibleError, match="joint"):
+        redplan.plan(scenario, "pinv", speed=speed)
+    verdict = redplan.evaluate(scenario, "pinv", speed)
+    assert not verdict.feasible
+    assert verdict.plan is None
+    failure = verdict.failure
+    assert failure is not None and failure["ratio"] > 1.0
+    motion = verdict.motion
+    assert motion is not None and not motion.feasible
+    assert motion.speed == speed
+    # The motion is the pseudo-inverse profile run faster: torques beyond the limits.
+    assert max(motion.certificate["max_torque_ratio"]) == pytest.approx(failure["ratio"])
+    assert motion.torque_ratio.max() > 1.0
