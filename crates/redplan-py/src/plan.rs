@@ -73,6 +73,20 @@ impl PyPlan {
             .map(|p| PyPlan { inner: Arc::new(p) })
     }
 
+    /// A plan from JSON text as `to_json_string` gives.
+    #[staticmethod]
+    fn from_json_string(py: Python<'_>, text: &str) -> PyResult<Self> {
+        Plan::from_json_str(text, "<string>")
+            .py_err(py)
+            .map(|p| PyPlan { inner: Arc::new(p) })
+    }
+
+    /// Pickles as its JSON text.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let rebuild = py.get_type::<PyPlan>().getattr("from_json_string")?;
+        Ok((rebuild, (self.inner.to_json_string(),)))
+    }
+
     /// A plan from a dict as `to_dict` gives.
     #[staticmethod]
     fn from_dict(py: Python<'_>, data: &Bound<'_, PyAny>) -> PyResult<Self> {

@@ -219,6 +219,12 @@ impl PyScenario {
         self.clone()
     }
 
+    /// Pickles as its JSON text.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let rebuild = py.get_type::<PyScenario>().getattr("from_json")?;
+        Ok((rebuild, (self.inner.to_json_string(),)))
+    }
+
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         other
             .cast::<PyScenario>()

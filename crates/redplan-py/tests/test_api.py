@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import csv
 import json
+import pickle
 import threading
 import time
 from pathlib import Path
@@ -202,3 +203,10 @@ def test_reprs(pinv_plan: redplan.Plan, default_scenario: redplan.Scenario) -> N
     assert "pinv" in repr(pinv_plan) and "feasible=True" in repr(pinv_plan)
     assert "circle" in repr(default_scenario)
     assert redplan.PLANNERS == ["paper", "global", "pinv", "fixed"]
+
+
+def test_pickle(pinv_plan: redplan.Plan, default_scenario: redplan.Scenario) -> None:
+    assert pickle.loads(pickle.dumps(default_scenario)) == default_scenario
+    back = pickle.loads(pickle.dumps(pinv_plan))
+    assert back.to_dict() == pinv_plan.to_dict()
+    assert redplan.Plan.from_json_string(pinv_plan.to_json_string()).speed == pinv_plan.speed
