@@ -1,5 +1,6 @@
 """Plans the default scenario (the paper's arm and 5 mm circle) with every planner, prints a
-comparison, and saves the paper's figures for the fastest plan.
+comparison, replays the fastest plan in the rapier2d physics engine, and saves the paper's figures
+for it (Figs. 4-9 and 11).
 
     python examples/plan_default.py --out figures          # full settings (the paper planner
                                                             # takes a few seconds)
@@ -70,7 +71,20 @@ def main() -> None:
             f"pseudo-inverse at {best.speed:.4f} m/s {state} the limits "
             f"(worst |tau|/limit {worst:.3f})"
         )
-    files = redplan.plot.paper_figures(best, args.out, compare=verdict.motion)
+
+    # The paper's Fig. 11 check: an independent engine replays the fastest plan.
+    started = time.perf_counter()
+    replay = redplan.verify(best)
+    wall = time.perf_counter() - started
+    differences = ", ".join(f"{100 * d:.3f} %" for d in replay.torque_difference)
+    print(
+        f"rapier2d replay of {best.planner}: {'ok' if replay.ok else 'FAILED'} "
+        f"({wall:.2f} s); torque difference {differences} of the limits, "
+        f"open-loop hand drift {replay.hand_drift:.2e} m"
+    )
+    for failure in replay.failures:
+        print(f"  {failure}")
+    files = redplan.plot.paper_figures(best, args.out, compare=verdict.motion, replay=replay)
     for name, plan in plans.items():
         if plan is not best:
             redplan.plot.joint_torques(plan, file=args.out / f"{name}_joint_torques.png")

@@ -6,9 +6,11 @@ mod bounds;
 mod convert;
 mod errors;
 mod plan;
+mod replay;
 mod scenario;
 
-/// Native core of the redplan package: scenarios, planners, plans and configuration-space bounds.
+/// Native core of the redplan package: scenarios, planners, plans, configuration-space bounds and
+/// the rapier2d replay.
 #[pyo3::pymodule]
 mod _redplan {
     use pyo3::prelude::*;
@@ -17,6 +19,8 @@ mod _redplan {
     use crate::bounds::{PyBounds, bounds};
     #[pymodule_export]
     use crate::plan::{PyPlan, PyVerdict, evaluate, plan};
+    #[pymodule_export]
+    use crate::replay::{PyReplay, verify};
     #[pymodule_export]
     use crate::scenario::PyScenario;
 

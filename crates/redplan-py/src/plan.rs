@@ -20,7 +20,7 @@ use crate::scenario::{PyScenario, with_planner_settings};
 #[pyclass(module = "redplan", name = "Plan", frozen)]
 #[derive(Debug, Clone)]
 pub struct PyPlan {
-    inner: Arc<Plan>,
+    pub(crate) inner: Arc<Plan>,
 }
 
 impl PyPlan {

@@ -194,11 +194,6 @@ def test_planning_releases_the_gil(default_scenario: redplan.Scenario) -> None:
     assert ticks >= 20, (ticks, elapsed)
 
 
-def test_verify_is_not_in_this_build(pinv_plan: redplan.Plan) -> None:
-    with pytest.raises(NotImplementedError, match="replay"):
-        redplan.verify(pinv_plan)
-
-
 def test_reprs(pinv_plan: redplan.Plan, default_scenario: redplan.Scenario) -> None:
     assert "pinv" in repr(pinv_plan) and "feasible=True" in repr(pinv_plan)
     assert "circle" in repr(default_scenario)

@@ -25,4 +25,6 @@ def test_plan_default_example(tmp_path: Path) -> None:
     for planner in ("paper", "pinv", "fixed"):
         assert planner in result.stdout
     assert "fastest:" in result.stdout
-    assert len(list(tmp_path.glob("*.png"))) >= 6
+    assert "rapier2d replay of" in result.stdout and ": ok" in result.stdout
+    assert len(list(tmp_path.glob("*.png"))) >= 7
+    assert (tmp_path / "fig11_engine_torques.png").is_file()

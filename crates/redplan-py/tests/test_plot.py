@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import redplan
@@ -56,6 +57,7 @@ def test_paper_figures_with_the_infeasible_pinv_motion(
         "redundancy_acceleration",
         "stroboscope",
         "joint_torques",
+        "engine_torques",
         "compared_torques",
         "compared_stroboscope",
     }
@@ -63,6 +65,27 @@ def test_paper_figures_with_the_infeasible_pinv_motion(
         assert path.name.startswith("x_")
         assert is_png(path), path
     assert os.environ.get("DISPLAY") is None
+
+
+def test_engine_torques_renders(tmp_path: Path, fixed_plan: redplan.Plan) -> None:
+    """Fig. 11 from a given replay and from its own."""
+    replay = redplan.verify(fixed_plan)
+    target = tmp_path / "fig11.png"
+    fig = plot.engine_torques(fixed_plan, replay, file=target)
+    assert isinstance(fig, matplotlib.figure.Figure)
+    assert is_png(target)
+    axes = fig.get_axes()
+    assert len(axes) == fixed_plan.scenario.n_links
+    # Per joint: the plan's curve (wide, underneath) and the engine's on top, both drawn.
+    for i, ax in enumerate(axes):
+        curves = {line.get_label(): line for line in ax.get_lines()}
+        plan_line, engine_line = curves["plan"], curves["rapier2d"]
+        assert plan_line.get_linewidth() > engine_line.get_linewidth()
+        assert plan_line.get_zorder() <= engine_line.get_zorder()
+        np.testing.assert_array_equal(engine_line.get_ydata(), replay.tau_engine[:, i])
+    again = tmp_path / "fig11_own_replay.png"
+    plot.engine_torques(fixed_plan, file=again)
+    assert is_png(again)
 
 
 def test_joint_positions_end_at_the_hand(fixed_plan: redplan.Plan) -> None:

@@ -9,9 +9,15 @@ Plan the paper's default problem and compare it with the pseudo-inverse controll
     verdict = redplan.evaluate(scenario, "pinv", best.speed)
     print(best.speed, verdict.feasible, verdict.motion.certificate["max_torque_ratio"])
 
+    replay = redplan.verify(best)                   # second check in the rapier2d engine
+    print(replay.ok, replay.torque_difference, replay.hand_drift)
+
 Errors form a small tree: :class:`RedplanError` is the base, :class:`ScenarioError` (also a
 ``ValueError``) means bad input and names the field, :class:`InfeasibleError` means no motion keeps
-the torques within their limits. Figures are in :mod:`redplan.plot` (needs ``redplan[plot]``).
+the torques within their limits. :func:`verify` replays a plan in the rapier2d physics engine
+(dynamics that share no code with redplan's) and returns a :class:`Replay`; a plan it rejects is
+not an error, ``replay.ok`` is False and ``replay.failures`` says why. Figures are in
+:mod:`redplan.plot` (needs ``redplan[plot]``).
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ from ._redplan import (
     InfeasibleError,
     Plan,
     RedplanError,
+    Replay,
     Scenario,
     ScenarioError,
     Verdict,
@@ -29,6 +36,7 @@ from ._redplan import (
     bounds,
     evaluate,
     plan,
+    verify,
 )
 
 __all__ = [
@@ -37,6 +45,7 @@ __all__ = [
     "InfeasibleError",
     "Plan",
     "RedplanError",
+    "Replay",
     "Scenario",
     "ScenarioError",
     "Verdict",
@@ -47,13 +56,3 @@ __all__ = [
     "verify",
 ]
 
-
-def verify(plan: Plan) -> None:
-    """Replays a plan in the rapier2d physics engine as a second, independent check.
-
-    Not available in this build: the replay is being added to the core and will be wired here.
-    """
-    raise NotImplementedError(
-        "redplan.verify: the rapier2d replay is not part of this build yet; "
-        "the plan's certificate (plan.certificate) is the independent RNEA check available now"
-    )

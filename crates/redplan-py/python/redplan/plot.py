@@ -8,9 +8,9 @@ display (PNG output goes through the Agg renderer), returns it, and saves it whe
 - :func:`stroboscope` - Figs. 6 and 9: the arm's motion with the hand path.
 - :func:`joint_torques` - Figs. 7 and 8: joint torques against their limits, optionally
   compared with another motion (the pseudo-inverse one at the same speed).
+- :func:`engine_torques` - Fig. 11: the torques the rapier2d physics engine needs for the plan
+  (from :func:`redplan.verify`) next to the plan's and the limits.
 - :func:`paper_figures` - all of them for one plan, saved to a directory.
-
-The replayed torques of Fig. 11 come with ``redplan.verify``, which this build does not have yet.
 """
 
 from __future__ import annotations
@@ -29,10 +29,11 @@ except ImportError as error:  # pragma: no cover - depends on the environment
         "redplan.plot needs matplotlib: pip install 'redplan[plot]'"
     ) from error
 
-from ._redplan import Plan, bounds, evaluate
+from ._redplan import Plan, Replay, bounds, evaluate, verify
 
 __all__ = [
     "configuration_space",
+    "engine_torques",
     "joint_positions",
     "joint_torques",
     "paper_figures",
@@ -258,16 +259,75 @@ def joint_torques(
     return _finish(fig, file, dpi)
 
 
+def engine_torques(
+    plan: Plan,
+    replay: Optional[Replay] = None,
+    *,
+    file: Optional[StrPath] = None,
+    dpi: int = 120,
+) -> Figure:
+    """Fig. 11: per joint, the torque the rapier2d engine needs for the planned motion next to
+    the plan's torque and the limits (dashed). The plan is drawn wide and light underneath, so
+    the engine's curve stays visible where the two coincide. ``replay`` defaults to
+    ``verify(plan)``."""
+    if replay is None:
+        replay = verify(plan)
+    limits = plan.scenario.torque_limits
+    n = len(limits)
+    fig = Figure(figsize=(8.0, 2.2 * n + 0.8))
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
+    t_plan, tau_plan = 1e3 * plan.t, plan.tau
+    t_engine, tau_engine = 1e3 * replay.t, replay.tau_engine
+    difference = replay.torque_difference
+    for i, ax in enumerate(axes):
+        lo, hi = limits[i]
+        ax.axhline(hi, color="k", ls="--", lw=1.0)
+        ax.axhline(lo, color="k", ls="--", lw=1.0, label="limits" if i == 0 else None)
+        ax.plot(
+            t_plan, tau_plan[:, i], color=_PLAN_COLOUR, lw=4.0, alpha=0.35, label="plan"
+        )
+        ax.plot(
+            t_engine,
+            tau_engine[:, i],
+            color=_COMPARE_COLOUR,
+            lw=1.2,
+            label="rapier2d",
+        )
+        ax.set_ylabel(f"tau{i + 1} [N m]")
+        ax.text(
+            0.01,
+            0.03,
+            f"max |rapier2d - plan| = {difference[i]:.1e} of the limit",
+            transform=ax.transAxes,
+            fontsize=8,
+            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8},
+        )
+        peak = max(abs(lo), abs(hi), float(np.max(np.abs(tau_engine[:, i]), initial=0.0)))
+        # Room inside the frame for the legend above the upper limit and the note below the lower.
+        ax.set_ylim(-1.4 * peak, 1.4 * peak)
+    axes[-1].set_xlabel("time t [ms]")
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    verdict = "replay ok" if replay.ok else "replay FAILED"
+    axes[0].set_title(
+        f"Joint torques needed by the rapier2d engine ({verdict}, hand drift "
+        f"{replay.hand_drift:.2e} m)\n{_title(plan)}",
+        fontsize=10,
+    )
+    return _finish(fig, file, dpi)
+
+
 def paper_figures(
     plan: Plan,
     directory: StrPath,
     *,
     compare: Optional[Plan] = None,
+    replay: Optional[Replay] = None,
     prefix: str = "",
     dpi: int = 120,
 ) -> dict[str, Path]:
-    """Saves Figs. 4-9 for ``plan`` as PNG files in ``directory`` (created if needed) and returns
-    their paths by name. ``compare`` defaults to the pseudo-inverse motion at the plan's speed."""
+    """Saves Figs. 4-9 and 11 for ``plan`` as PNG files in ``directory`` (created if needed) and
+    returns their paths by name. ``compare`` defaults to the pseudo-inverse motion at the plan's
+    speed, ``replay`` to ``verify(plan)``."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     if compare is None:
@@ -277,11 +337,13 @@ def paper_figures(
         "redundancy_acceleration": out / f"{prefix}fig5_redundancy_acceleration.png",
         "stroboscope": out / f"{prefix}fig6_stroboscope.png",
         "joint_torques": out / f"{prefix}fig7_joint_torques.png",
+        "engine_torques": out / f"{prefix}fig11_engine_torques.png",
     }
     configuration_space(plan, file=files["configuration_space"], dpi=dpi)
     redundancy_acceleration(plan, file=files["redundancy_acceleration"], dpi=dpi)
     stroboscope(plan, file=files["stroboscope"], dpi=dpi)
     joint_torques(plan, file=files["joint_torques"], dpi=dpi)
+    engine_torques(plan, replay, file=files["engine_torques"], dpi=dpi)
     if compare is not None:
         files["compared_torques"] = out / f"{prefix}fig8_compared_torques.png"
         files["compared_stroboscope"] = out / f"{prefix}fig9_compared_stroboscope.png"
