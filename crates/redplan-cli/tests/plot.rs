@@ -281,7 +281,10 @@ fn plot_writes_the_figures_with_their_series() {
 
     // Fig. 11: the torques rapier2d needs for the planned motion, over the plan's.
     let engine = Svg::read(&figs.join("engine_torques.svg"));
-    engine.assert_texts("engine_torques", &["rapier2d (engine inverse dynamics)", "paper planner", "tau_min"]);
+    engine.assert_texts(
+        "engine_torques",
+        &["rapier2d (engine inverse dynamics)", "paper planner", "tau_min"],
+    );
     assert!(engine.count("polyline") >= 6);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -36,9 +36,8 @@ impl PyBounds {
         values: &[T],
     ) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
         let (ne, nr) = (self.eta.len(), self.rv.len());
-        let shape_err = |e: numpy::ndarray::ShapeError| {
-            pyo3::exceptions::PyRuntimeError::new_err(e.to_string())
-        };
+        let shape_err =
+            |e: numpy::ndarray::ShapeError| pyo3::exceptions::PyRuntimeError::new_err(e.to_string());
         Ok(if self.scalar_s {
             Array2::from_shape_vec((ne, nr), values.to_vec())
                 .map_err(shape_err)?
@@ -137,10 +136,7 @@ fn grid(py: Python<'_>, field: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<
     })?;
     let v = array.as_array().to_vec();
     if v.is_empty() {
-        return Err(to_py_err(
-            py,
-            &Error::invalid(field, "[]", "must not be empty"),
-        ));
+        return Err(to_py_err(py, &Error::invalid(field, "[]", "must not be empty")));
     }
     if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
         return Err(to_py_err(
@@ -195,11 +191,7 @@ pub fn bounds(
     {
         return Err(to_py_err(
             py,
-            &Error::invalid(
-                "s",
-                bad,
-                format!("must lie on the path, in [0, {length}] m"),
-            ),
+            &Error::invalid("s", bad, format!("must lie on the path, in [0, {length}] m")),
         ));
     }
     let slices = py.detach(|| {

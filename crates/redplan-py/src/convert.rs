@@ -37,9 +37,9 @@ pub fn to_toml(value: &Bound<'_, PyAny>, field: &str) -> PyResult<Option<toml::V
     if let Ok(d) = value.cast::<PyDict>() {
         let mut table = toml::Table::new();
         for (k, v) in d.iter() {
-            let key: String = k.extract().map_err(|_| {
-                scenario_err(py, format!("{field}: keys must be strings, not {k:?}"))
-            })?;
+            let key: String = k
+                .extract()
+                .map_err(|_| scenario_err(py, format!("{field}: keys must be strings, not {k:?}")))?;
             let name = if field.is_empty() {
                 key.clone()
             } else {
@@ -74,9 +74,7 @@ pub fn to_toml(value: &Bound<'_, PyAny>, field: &str) -> PyResult<Option<toml::V
     let type_name = value.get_type().name()?;
     Err(scenario_err(
         py,
-        format!(
-            "{field}: a {type_name} cannot be read (use numbers, strings, booleans, lists and dicts)"
-        ),
+        format!("{field}: a {type_name} cannot be read (use numbers, strings, booleans, lists and dicts)"),
     ))
 }
 
@@ -144,7 +142,7 @@ pub fn py_to_json(value: &Bound<'_, PyAny>) -> PyResult<String> {
 
 /// `serde_json` value of a serializable core type, as Python objects.
 pub fn to_py<'py, T: Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value)
-        .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+    let text =
+        serde_json::to_string(value).map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
     json_to_py(py, &text)
 }

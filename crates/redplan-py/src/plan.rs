@@ -24,11 +24,7 @@ pub struct PyPlan {
 }
 
 impl PyPlan {
-    fn column<'py>(
-        &self,
-        py: Python<'py>,
-        f: impl Fn(&Sample) -> f64,
-    ) -> Bound<'py, PyArray1<f64>> {
+    fn column<'py>(&self, py: Python<'py>, f: impl Fn(&Sample) -> f64) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.inner.samples.iter().map(f).collect())
     }
 
@@ -364,11 +360,7 @@ impl PyVerdict {
 /// The elbow branch a written motion uses, read off the sign of q2 (the IK puts
 /// q2 = elbow * acos(..), so sin(q2) has the elbow's sign wherever the arm is not stretched).
 fn elbow_of(samples: &[Sample]) -> Elbow {
-    let sum: f64 = samples
-        .iter()
-        .filter_map(|s| s.q.get(1))
-        .map(|q2| q2.sin())
-        .sum();
+    let sum: f64 = samples.iter().filter_map(|s| s.q.get(1)).map(|q2| q2.sin()).sum();
     if sum >= 0.0 {
         Elbow::Positive
     } else {
@@ -376,12 +368,7 @@ fn elbow_of(samples: &[Sample]) -> Elbow {
     }
 }
 
-fn to_verdict(
-    scenario: &Scenario,
-    kind: PlannerKind,
-    verdict: SpeedVerdict,
-    started: Instant,
-) -> PyVerdict {
+fn to_verdict(scenario: &Scenario, kind: PlannerKind, verdict: SpeedVerdict, started: Instant) -> PyVerdict {
     let plan = verdict.plan.map(|p| PyPlan { inner: Arc::new(p) });
     let motion = match (&plan, verdict.samples) {
         (Some(p), _) => Some(p.clone()),
@@ -415,12 +402,7 @@ fn to_verdict(
 }
 
 /// Runs `evaluate_speed` with the GIL released.
-fn run_evaluate(
-    py: Python<'_>,
-    scenario: Scenario,
-    kind: PlannerKind,
-    speed: f64,
-) -> PyResult<PyVerdict> {
+fn run_evaluate(py: Python<'_>, scenario: Scenario, kind: PlannerKind, speed: f64) -> PyResult<PyVerdict> {
     let started = Instant::now();
     let verdict = py
         .detach(|| evaluate_speed(&scenario, kind, speed, &NoProgress))
@@ -464,9 +446,7 @@ pub fn plan(
                     );
                     Err(PyErr::from_type(
                         infeasible_error(py)?,
-                        format!(
-                            "no motion found: {v} m/s is not feasible with the {kind} planner: {reason}"
-                        ),
+                        format!("no motion found: {v} m/s is not feasible with the {kind} planner: {reason}"),
                     ))
                 }
             }

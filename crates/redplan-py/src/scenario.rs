@@ -7,9 +7,7 @@ use pyo3::types::PyDict;
 use redplan_core::planner::PlannerKind;
 use redplan_core::{Error, Scenario};
 
-use crate::convert::{
-    json_to_py, scenario_from_dict, scenario_from_toml_value, serialize_toml, to_toml,
-};
+use crate::convert::{json_to_py, scenario_from_dict, scenario_from_toml_value, serialize_toml, to_toml};
 use crate::errors::{IntoPyResult, scenario_err};
 
 /// A planning problem: the arm, the hand path and the planner settings.
@@ -194,9 +192,7 @@ impl PyScenario {
 
     /// Writes the scenario to a file: `.json` as JSON, anything else as TOML.
     fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
-        let json = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
         let text = if json {
             self.inner.to_json_string()
         } else {
@@ -356,12 +352,7 @@ impl PyScenario {
     /// Changes fields of link `index` (0-based): length, mass, com, inertia, torque_min,
     /// torque_max, velocity_max (None removes the velocity limit).
     #[pyo3(signature = (index, **fields))]
-    fn set_link(
-        &mut self,
-        py: Python<'_>,
-        index: usize,
-        fields: Option<&Bound<'_, PyDict>>,
-    ) -> PyResult<()> {
+    fn set_link(&mut self, py: Python<'_>, index: usize, fields: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         let n = self.inner.arm.dof();
         if index >= n {
             return Err(to_err(
@@ -369,10 +360,7 @@ impl PyScenario {
                 Error::invalid(
                     "arm.links",
                     index,
-                    format!(
-                        "link index out of range (the arm has {n} links, 0 to {})",
-                        n - 1
-                    ),
+                    format!("link index out of range (the arm has {n} links, 0 to {})", n - 1),
                 ),
             ));
         }
@@ -435,14 +423,9 @@ impl PyScenario {
 
 impl PyScenario {
     /// Replaces a top-level section with a dict and validates.
-    fn replace_section(
-        &mut self,
-        py: Python<'_>,
-        section: &str,
-        data: &Bound<'_, PyAny>,
-    ) -> PyResult<()> {
-        let value = to_toml(data, section)?
-            .ok_or_else(|| scenario_err(py, format!("{section}: cannot be None")))?;
+    fn replace_section(&mut self, py: Python<'_>, section: &str, data: &Bound<'_, PyAny>) -> PyResult<()> {
+        let value =
+            to_toml(data, section)?.ok_or_else(|| scenario_err(py, format!("{section}: cannot be None")))?;
         self.inner = edited(py, &self.inner, |root| {
             root.insert(section.to_string(), value);
             Ok(())
