@@ -20,7 +20,7 @@ pub use commands::verify::VerifyArgs;
 /// Plan the fastest constant-speed motion of a redundant planar arm along a path, within its
 /// joint torque limits.
 #[derive(Debug, Parser)]
-#[command(name = "redplan", version, about, long_about = None)]
+#[command(name = "redplan", version)]
 pub struct Cli {
     /// Worker threads for the searches (default: one per core). The plan does not depend on it.
     #[arg(long, global = true, value_name = "N")]
