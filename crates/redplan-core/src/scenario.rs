@@ -164,19 +164,22 @@ pub struct GlobalSettings {
     pub checks_per_stage: usize,
     /// Iterations of the local refinement (0 switches it off).
     pub refine_iterations: usize,
+    /// The refinement splits every stage into this many, each with its own eta''.
+    pub refine_subdivisions: usize,
 }
 
 impl Default for GlobalSettings {
     fn default() -> Self {
         GlobalSettings {
-            stages: 64,
-            eta_cells: 72,
+            stages: 24,
+            eta_cells: 64,
             deta_cells: 41,
-            deta_range: [-600.0, 600.0],
-            controls: 15,
-            ddeta_max: 4.0e5,
-            checks_per_stage: 4,
+            deta_range: [-100.0, 100.0],
+            controls: 7,
+            ddeta_max: 2.0e4,
+            checks_per_stage: 3,
             refine_iterations: 40,
+            refine_subdivisions: 4,
         }
     }
 }
@@ -353,6 +356,7 @@ impl PlannerSettings {
         at_least("planner.global.controls", g.controls, 1)?;
         positive("planner.global.ddeta_max", g.ddeta_max)?;
         at_least("planner.global.checks_per_stage", g.checks_per_stage, 1)?;
+        at_least("planner.global.refine_subdivisions", g.refine_subdivisions, 1)?;
         let b = &self.baseline;
         at_least("planner.baseline.eta_count", b.eta_count, 1)?;
         at_least("planner.baseline.samples", b.samples, 2)?;

@@ -2,6 +2,7 @@
 //! every plan (write the samples, certify them, report only a certified speed).
 
 pub mod baseline;
+pub mod global;
 pub mod paper;
 pub mod profile;
 
@@ -101,11 +102,7 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
         PlannerKind::Paper => paper::search(scenario, &path, progress)?,
         PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress)?,
         PlannerKind::Fixed => baseline::fixed_orientation(scenario, &path, progress)?,
-        PlannerKind::Global => {
-            return Err(Error::Unsupported {
-                what: "the global planner is not built yet".to_string(),
-            });
-        }
+        PlannerKind::Global => global::search(scenario, &path, progress)?,
     };
     certified_plan(scenario, &path, kind, found, start)
 }

@@ -10,7 +10,7 @@ use crate::arm::Arm;
 use crate::dynamics::{gravity_torques_into, inverse_dynamics_no_gravity};
 use crate::kinematics::{Arm3, Elbow};
 use crate::motion::{Motion, RedundancyState};
-use crate::path::Path;
+use crate::path::{Path, PathPoint};
 use crate::redundancy::Pose;
 
 /// eta(s) as a C1 curve with constant eta'' on each stage.
@@ -160,9 +160,19 @@ impl<'a> TorqueModel<'a> {
 
     /// q, q', q'' at arc length s with orientation `o`; `None` out of reach or singular.
     pub fn geometric_state(&self, s: f64, o: &Orientation, elbow: Elbow) -> Option<GeometricState> {
-        let point = self.path.at(s);
-        let pose = Pose::new(&self.arm3, &point, o.eta, elbow)?;
-        let js = pose.joint_state(&self.arm3, &point, 1.0, o.deta, o.ddeta);
+        self.geometric_state_at(&self.path.at(s), o, elbow)
+    }
+
+    /// [`TorqueModel::geometric_state`] at a path point already evaluated (for example the left
+    /// limit at a path joint).
+    pub fn geometric_state_at(
+        &self,
+        point: &PathPoint,
+        o: &Orientation,
+        elbow: Elbow,
+    ) -> Option<GeometricState> {
+        let pose = Pose::new(&self.arm3, point, o.eta, elbow)?;
+        let js = pose.joint_state(&self.arm3, point, 1.0, o.deta, o.ddeta);
         Some(GeometricState {
             q: js.q,
             dq: js.qd,
@@ -173,6 +183,19 @@ impl<'a> TorqueModel<'a> {
     /// The worst torque (or joint speed) ratio at hand speed `v`; with a homogeneous model,
     /// `ratio(v) = v^2 ratio(1)`.
     pub fn ratio(&self, g: &GeometricState, v: f64) -> f64 {
+        let tau = self.torques(g, v);
+        let mut worst: f64 = 0.0;
+        for (i, link) in self.arm.links.iter().enumerate() {
+            worst = worst.max(link.torque_ratio(tau[i]));
+            if let Some(vmax) = link.velocity_max {
+                worst = worst.max(v * g.dq[i].abs() / vmax);
+            }
+        }
+        worst
+    }
+
+    /// Joint torques of a geometric state run at hand speed `v`: `v^2 b + gravity`.
+    pub fn torques(&self, g: &GeometricState, v: f64) -> [f64; 3] {
         let mut b = [0.0; 3];
         inverse_dynamics_no_gravity(
             self.arm,
@@ -186,14 +209,7 @@ impl<'a> TorqueModel<'a> {
             gravity_torques_into(self.arm, g.q.as_slice(), &mut grav);
         }
         let v2 = v * v;
-        let mut worst: f64 = 0.0;
-        for (i, link) in self.arm.links.iter().enumerate() {
-            worst = worst.max(link.torque_ratio(v2 * b[i] + grav[i]));
-            if let Some(vmax) = link.velocity_max {
-                worst = worst.max(v * g.dq[i].abs() / vmax);
-            }
-        }
-        worst
+        [0, 1, 2].map(|i| v2 * b[i] + grav[i])
     }
 
     /// Worst ratio of a profile at speed `v`, checking `checks` points per stage (ends included);

@@ -1,0 +1,82 @@
+//! Paper planner against the global planner on a sweep of paths: circle centres across the
+//! workspace, a rounded-rectangle seam and the vertical plane with gravity.
+//!
+//! `cargo run --release -p redplan-core --example sweep [-- --global-only]`
+
+use std::time::Instant;
+
+use redplan_core::path::{Direction, PathSpec};
+use redplan_core::planner::PlannerKind;
+use redplan_core::{NoProgress, Scenario, plan};
+
+fn circle(x: f64, y: f64) -> PathSpec {
+    PathSpec::Circle {
+        center: [x, y],
+        radius: 0.005,
+        start_angle: 0.0,
+        direction: Direction::Ccw,
+        turns: 1.0,
+    }
+}
+
+fn main() {
+    let global_only = std::env::args().any(|a| a == "--global-only");
+    let mut cases: Vec<(String, Scenario)> = Vec::new();
+    let base = Scenario::paper();
+    cases.push(("default".into(), base.clone()));
+    let mut periodic = base.clone();
+    periodic.planner.periodic = true;
+    cases.push(("default, periodic".into(), periodic));
+    for (x, y) in [
+        (0.15, 0.0),
+        (0.2, 0.1),
+        (0.3, 0.05),
+        (0.35, 0.0),
+        (0.1, 0.2),
+        (0.2, -0.15),
+        (0.3, -0.1),
+    ] {
+        let mut s = base.clone();
+        s.path = circle(x, y);
+        cases.push((format!("circle at ({x}, {y})"), s));
+    }
+    let mut rect = base.clone();
+    rect.path = PathSpec::RoundedRectangle {
+        center: [0.25, 0.0],
+        width: 0.04,
+        height: 0.02,
+        corner_radius: 0.005,
+        direction: Direction::Ccw,
+    };
+    cases.push(("rounded rectangle 40 x 20 mm".into(), rect));
+    let mut gravity = base.clone();
+    gravity.arm.gravity = 9.81;
+    cases.push(("default, gravity 9.81".into(), gravity));
+    println!("{:<34} {:>10} {:>8} {:>10} {:>8} {:>8}", "case", "paper m/s", "time s", "global m/s", "time s", "gain %");
+    for (name, scenario) in cases {
+        let run = |kind| {
+            let t = Instant::now();
+            let r = plan(&scenario, kind, &NoProgress);
+            (r.map(|p| p.speed), t.elapsed().as_secs_f64())
+        };
+        let (g, gt) = run(PlannerKind::Global);
+        let (p, pt) = if global_only || scenario.planner.periodic {
+            (Err(redplan_core::Error::Unsupported { what: "skipped".into() }), 0.0)
+        } else {
+            run(PlannerKind::Paper)
+        };
+        let show = |r: &redplan_core::Result<f64>| match r {
+            Ok(v) => format!("{v:.4}"),
+            Err(redplan_core::Error::Unsupported { .. }) => "-".to_string(),
+            Err(_) => "none".to_string(),
+        };
+        let gain = match (&p, &g) {
+            (Ok(p), Ok(g)) => format!("{:+.1}", 100.0 * (g / p - 1.0)),
+            _ => "-".to_string(),
+        };
+        if let Err(e) = &g {
+            eprintln!("{name}: global: {e}");
+        }
+        println!("{name:<34} {:>10} {pt:>8.2} {:>10} {gt:>8.2} {gain:>8}", show(&p), show(&g));
+    }
+}
