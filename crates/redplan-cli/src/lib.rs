@@ -11,6 +11,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub use commands::compare::CompareArgs;
 pub use commands::plan::PlanArgs;
 pub use commands::scenario::ScenarioArgs;
 
@@ -34,6 +35,9 @@ pub enum Command {
     Plan(PlanArgs),
     /// Print the embedded default scenario as TOML, or check a scenario file.
     Scenario(ScenarioArgs),
+    /// Run every planner (pinv, fixed, paper, global) on one scenario and tabulate certified
+    /// speed, worst torque ratios, wall time and the global planner's gain over the paper's.
+    Compare(CompareArgs),
 }
 
 /// How a command ended.
@@ -96,6 +100,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Some(Command::Plan(args)) => commands::plan::run(&args),
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
+        Some(Command::Compare(args)) => commands::compare::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }
 }

@@ -20,6 +20,11 @@ fn main() {
             "sub" => g.refine_subdivisions = v.parse().unwrap(),
             "periodic" => s.planner.periodic = v == "1",
             "gravity" => s.arm.gravity = v.parse().unwrap(),
+            "cx" | "cy" => {
+                if let redplan_core::PathSpec::Circle { center, .. } = &mut s.path {
+                    center[if k == "cx" { 0 } else { 1 }] = v.parse().unwrap();
+                }
+            }
             _ => panic!("{k}"),
         }
     }

@@ -179,7 +179,7 @@ impl Default for GlobalSettings {
             ddeta_max: 2.0e4,
             checks_per_stage: 3,
             refine_iterations: 40,
-            refine_subdivisions: 4,
+            refine_subdivisions: 8,
         }
     }
 }

@@ -31,9 +31,8 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::path::{Path, PathPoint};
-use crate::planner::baseline;
 use crate::planner::profile::{Orientation, Profile, TorqueModel, stage_knots};
-use crate::planner::{Found, NoProgress, Progress};
+use crate::planner::{Found, Progress};
 use crate::scenario::{GlobalSettings, Scenario};
 
 /// Output states per stage of the written motion (ends included).
@@ -84,22 +83,37 @@ pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Re
         stage_knots(path, settings.stages),
         settings.checks_per_stage,
     );
-    let fine = Checks::new(
-        path,
-        stage_knots(path, settings.stages * settings.refine_subdivisions),
-        settings.checks_per_stage,
-    );
+    // Refinement levels: stages split in two at each level, up to `refine_subdivisions` per stage;
+    // each level starts from the previous one's optimum.
+    let mut factors = Vec::new();
+    let mut factor = 1;
+    while factor * 2 < settings.refine_subdivisions {
+        factor *= 2;
+        factors.push(factor);
+    }
+    factors.push(settings.refine_subdivisions);
+    let levels: Vec<Checks> = factors
+        .iter()
+        .map(|f| Checks::new(path, stage_knots(path, settings.stages * f), settings.checks_per_stage))
+        .collect();
+    let fine = &levels[levels.len() - 1];
     let branches = scenario.planner.elbow.branches();
     let mut work = 0;
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
     let mut v = if model.homogeneous {
         1.0
     } else {
-        let fixed = baseline::fixed_orientation(scenario, path, &NoProgress)
-            .ok()
-            .and_then(|f| f.candidates.first().map(|m| m.speed))
-            .unwrap_or(0.1);
-        fixed.max(1e-3)
+        // Start near the best constant orientation's speed.
+        let grid = Grid::new(settings, Pass::Full);
+        let mut fastest: f64 = 1e-3;
+        for &elbow in branches {
+            for i in 0..grid.eta_cells {
+                let eta = -PI + (i as f64 + 0.5) * grid.eta_cell;
+                let constant = Profile::constant(elbow, coarse.knots.clone(), eta);
+                fastest = fastest.max(coarse.speed(&model, &constant));
+            }
+        }
+        fastest
     };
     let mut best: Option<(f64, f64, Profile)> = None;
     for round in 0..SPEED_ROUNDS {
@@ -127,17 +141,33 @@ pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Re
             let Some((_, coarse_profile)) = winner else {
                 continue;
             };
-            if std::env::var("RP_DEBUG").is_ok() { eprintln!("dp pass {pass:?} done"); }
-            let mut profile = subdivide(&coarse_profile, &fine.knots);
+            if std::env::var("RP_DEBUG").is_ok() { eprintln!("dp pass {pass:?} done v {v}"); }
+            let mut unrefined = subdivide(&coarse_profile, &fine.knots);
             if periodic {
-                close_loop(&mut profile);
+                close_loop(&mut unrefined);
             }
-            let start_speed = model.fastest_speed(|u| fine.ratio(&model, &profile, u));
-            dp_speed = dp_speed.max(start_speed);
-            progress.phase("global: refinement", settings.refine_iterations as u64);
-            let (profile, speed, lps) =
-                refine_speed(&model, &fine, profile, start_speed, v, periodic, settings, progress);
-            work += lps;
+            let unrefined_speed = fine.speed(&model, &unrefined);
+            dp_speed = dp_speed.max(unrefined_speed);
+            progress.phase("global: refinement", (settings.refine_iterations * levels.len()) as u64);
+            let mut profile = coarse_profile;
+            let mut speed = 0.0;
+            for level in &levels {
+                profile = subdivide(&profile, &level.knots);
+                if periodic {
+                    close_loop(&mut profile);
+                }
+                let start_speed = level.speed(&model, &profile);
+                let (refined, refined_speed, lps) =
+                    refine_speed(&model, level, profile, start_speed, v, periodic, settings, progress);
+                work += lps;
+                profile = refined;
+                speed = refined_speed;
+            }
+            // Levels check ever more points: keep the unrefined profile should it come out ahead.
+            if speed < unrefined_speed {
+                profile = unrefined;
+                speed = unrefined_speed;
+            }
             if incumbent.as_ref().is_none_or(|(s, _)| speed > *s) {
                 incumbent = Some((speed, profile));
             }
@@ -204,7 +234,7 @@ fn refine_speed(
         let at = if model.homogeneous { 1.0 } else { speed.max(v) };
         let (refined, solved) = refine(model, fine, profile.clone(), at, periodic, settings, progress);
         lps += solved;
-        let refined_speed = model.fastest_speed(|u| fine.ratio(model, &refined, u));
+        let refined_speed = fine.speed(model, &refined);
         if refined_speed <= speed {
             break;
         }
@@ -271,6 +301,40 @@ impl Checks {
 
     fn step(&self, k: usize) -> f64 {
         self.knots[k + 1] - self.knots[k]
+    }
+
+    /// The fastest hand speed of a profile on these check points, exactly: a geometric state run
+    /// at speed v needs torques v^2 b + gravity and joint rates v q', so each limit bounds v^2
+    /// (assuming, as a speed search does, that slower is never harder). 0 when infeasible.
+    fn speed(&self, model: &TorqueModel, profile: &Profile) -> f64 {
+        let starts = profile.knot_states();
+        let mut v2_max = f64::INFINITY;
+        for k in 0..self.stages() {
+            let h = self.step(k);
+            for (u, point) in self.fractions.iter().zip(&self.points[k]) {
+                let o = advance(starts[k], profile.ddeta[k], u * h);
+                let Some(g) = model.geometric_state_at(point, &o, profile.elbow) else {
+                    return 0.0;
+                };
+                let rest = model.torques(&g, 0.0);
+                let unit = model.torques(&g, 1.0);
+                for (i, link) in model.arm.links.iter().enumerate() {
+                    let b = unit[i] - rest[i];
+                    if rest[i] > link.torque_max || rest[i] < link.torque_min {
+                        return 0.0;
+                    }
+                    if b > 0.0 {
+                        v2_max = v2_max.min((link.torque_max - rest[i]) / b);
+                    } else if b < 0.0 {
+                        v2_max = v2_max.min((link.torque_min - rest[i]) / b);
+                    }
+                    if let Some(vmax) = link.velocity_max {
+                        v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
+                    }
+                }
+            }
+        }
+        if v2_max.is_finite() { v2_max.sqrt() } else { 0.0 }
     }
 
     /// Worst ratio of a profile on these knots at hand speed `v`; infinite out of reach.
@@ -820,4 +884,127 @@ fn refine(
         }
     }
     (profile, solved)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::Link;
+    use crate::planner::{NoProgress, PlannerKind, evaluate_speed, plan};
+
+    /// A lighter grid than the default, for the tests that only compare runs with each other.
+    fn light(mut s: Scenario) -> Scenario {
+        let g = &mut s.planner.global;
+        g.stages = 12;
+        g.eta_cells = 32;
+        g.deta_cells = 21;
+        g.controls = 5;
+        g.refine_subdivisions = 2;
+        g.refine_iterations = 15;
+        s
+    }
+
+    #[test]
+    fn default_scenario_beats_the_paper_figure_and_certifies() {
+        let p = plan(&Scenario::paper(), PlannerKind::Global, &NoProgress).expect("global plan");
+        assert!(p.certificate.ok);
+        assert!(p.speed >= 1.12, "global speed {}", p.speed);
+    }
+
+    #[test]
+    fn periodic_motion_certifies_and_loops() {
+        let mut s = Scenario::paper();
+        s.planner.periodic = true;
+        let p = plan(&s, PlannerKind::Global, &NoProgress).expect("periodic plan");
+        assert!(p.certificate.ok, "{:?}", p.certificate.failures);
+        let gap = p.certificate.periodic_gap.expect("periodic gap reported");
+        assert!(gap <= 1e-6, "gap {gap}");
+        assert!(p.speed > 0.8, "periodic speed {}", p.speed);
+    }
+
+    #[test]
+    fn same_result_with_one_and_two_threads() {
+        let s = light(Scenario::paper());
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            pool.install(|| plan(&s, PlannerKind::Global, &NoProgress).expect("plan"))
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.speed.to_bits(), two.speed.to_bits());
+        assert_eq!(one.samples, two.samples);
+    }
+
+    #[test]
+    fn refining_never_lowers_the_speed() {
+        for s in [light(Scenario::paper()), {
+            let mut s = light(Scenario::paper());
+            s.path = crate::path::PathSpec::Circle {
+                center: [0.2, 0.1],
+                radius: 0.005,
+                start_angle: 0.0,
+                direction: crate::path::Direction::Ccw,
+                turns: 1.0,
+            };
+            s
+        }] {
+            let path = s.build_path().expect("path");
+            let refined = optimise(&s, &path, &NoProgress).expect("refined");
+            let mut dp_only = s.clone();
+            dp_only.planner.global.refine_iterations = 0;
+            let unrefined = optimise(&dp_only, &path, &NoProgress).expect("dp only");
+            assert!(refined.speed >= refined.dp_speed);
+            assert!(
+                refined.speed >= unrefined.speed,
+                "refined {} < DP only {}",
+                refined.speed,
+                unrefined.speed
+            );
+            // The refinement matters: the grid alone does not reach the top of its basin.
+            assert!(refined.speed > 1.05 * unrefined.speed);
+        }
+    }
+
+    #[test]
+    fn finds_a_motion_where_the_greedy_fails() {
+        let mut s = Scenario::paper();
+        // A small initial grid keeps the greedy search quick.
+        s.planner.paper.eta_count = 12;
+        s.planner.paper.rv_count = 9;
+        let v = 1.12;
+        let greedy = evaluate_speed(&s, PlannerKind::Paper, v, &NoProgress).expect("verdict");
+        assert!(greedy.plan.is_none(), "the greedy search succeeds at {v} m/s");
+        let global = plan(&s, PlannerKind::Global, &NoProgress).expect("global plan");
+        assert!(global.certificate.ok && global.speed > v, "global {}", global.speed);
+    }
+
+    #[test]
+    fn infeasible_scenario_ends_with_a_clear_message() {
+        let mut s = light(Scenario::paper());
+        // Gravity the first joint cannot hold even at rest.
+        s.arm.gravity = 9.81;
+        s.arm.links[0] = Link::new(0.2, 0.2, 0.1, 66.6e-5, 1e-3);
+        let err = plan(&s, PlannerKind::Global, &NoProgress).expect_err("infeasible");
+        assert!(matches!(err, Error::NoMotionFound { .. }), "{err}");
+        assert!(!err.is_bad_input());
+        assert!(err.to_string().contains("no redundancy profile"), "{err}");
+    }
+
+    #[test]
+    fn closing_the_loop_zeroes_the_gap() {
+        let path = Scenario::paper().build_path().expect("path");
+        let knots = stage_knots(&path, 10);
+        let mut p = Profile {
+            elbow: Elbow::Positive,
+            knots,
+            eta0: 0.3,
+            deta0: 5.0,
+            ddeta: (0..10).map(|k| 100.0 * k as f64).collect(),
+        };
+        close_loop(&mut p);
+        let (ge, gd) = closure_gap(&p);
+        assert!(ge.abs() < 1e-9 && gd.abs() < 1e-9, "{ge} {gd}");
+    }
 }
