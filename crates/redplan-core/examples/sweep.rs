@@ -52,7 +52,10 @@ fn main() {
     let mut gravity = base.clone();
     gravity.arm.gravity = 9.81;
     cases.push(("default, gravity 9.81".into(), gravity));
-    println!("{:<34} {:>10} {:>8} {:>10} {:>8} {:>8}", "case", "paper m/s", "time s", "global m/s", "time s", "gain %");
+    println!(
+        "{:<34} {:>10} {:>8} {:>10} {:>8} {:>8}",
+        "case", "paper m/s", "time s", "global m/s", "time s", "gain %"
+    );
     for (name, scenario) in cases {
         let run = |kind| {
             let t = Instant::now();
@@ -61,7 +64,12 @@ fn main() {
         };
         let (g, gt) = run(PlannerKind::Global);
         let (p, pt) = if global_only || scenario.planner.periodic {
-            (Err(redplan_core::Error::Unsupported { what: "skipped".into() }), 0.0)
+            (
+                Err(redplan_core::Error::Unsupported {
+                    what: "skipped".into(),
+                }),
+                0.0,
+            )
         } else {
             run(PlannerKind::Paper)
         };
@@ -77,6 +85,10 @@ fn main() {
         if let Err(e) = &g {
             eprintln!("{name}: global: {e}");
         }
-        println!("{name:<34} {:>10} {pt:>8.2} {:>10} {gt:>8.2} {gain:>8}", show(&p), show(&g));
+        println!(
+            "{name:<34} {:>10} {pt:>8.2} {:>10} {gt:>8.2} {gain:>8}",
+            show(&p),
+            show(&g)
+        );
     }
 }

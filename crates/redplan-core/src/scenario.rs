@@ -356,7 +356,11 @@ impl PlannerSettings {
         at_least("planner.global.controls", g.controls, 1)?;
         positive("planner.global.ddeta_max", g.ddeta_max)?;
         at_least("planner.global.checks_per_stage", g.checks_per_stage, 1)?;
-        at_least("planner.global.refine_subdivisions", g.refine_subdivisions, 1)?;
+        at_least(
+            "planner.global.refine_subdivisions",
+            g.refine_subdivisions,
+            1,
+        )?;
         let b = &self.baseline;
         at_least("planner.baseline.eta_count", b.eta_count, 1)?;
         at_least("planner.baseline.samples", b.samples, 2)?;

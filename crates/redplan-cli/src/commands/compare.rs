@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use redplan_core::planner::PlannerKind;
 use redplan_core::plan;
+use redplan_core::planner::PlannerKind;
 use serde::Serialize;
 
 use super::{load_scenario, write_file};
@@ -117,7 +117,9 @@ fn print_table(c: &Comparison) {
         "planner", "speed m/s", "torque ratio j1/j2/j3", "time s"
     );
     for r in &c.rows {
-        let speed = r.speed.map_or_else(|| "none".to_string(), |v| format!("{v:.4}"));
+        let speed = r
+            .speed
+            .map_or_else(|| "none".to_string(), |v| format!("{v:.4}"));
         let ratios = r.max_torque_ratio.as_ref().map_or_else(
             || "-".to_string(),
             |rs| {

@@ -72,7 +72,11 @@ pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Resu
 }
 
 /// Runs the search and the refinement (as many refinement iterations as the settings ask).
-pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<GlobalOutcome> {
+pub fn optimise(
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<GlobalOutcome> {
     let model = TorqueModel::new(&scenario.arm, path).ok_or_else(|| Error::Unsupported {
         what: "the global planner needs a 3-link arm".to_string(),
     })?;
@@ -94,9 +98,14 @@ pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Re
     factors.push(settings.refine_subdivisions);
     let levels: Vec<Checks> = factors
         .iter()
-        .map(|f| Checks::new(path, stage_knots(path, settings.stages * f), settings.checks_per_stage))
+        .map(|f| {
+            Checks::new(
+                path,
+                stage_knots(path, settings.stages * f),
+                settings.checks_per_stage,
+            )
+        })
         .collect();
-    let fine = &levels[levels.len() - 1];
     let branches = scenario.planner.elbow.branches();
     let mut work = 0;
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
@@ -126,50 +135,25 @@ pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Re
             let cutoff = incumbent
                 .as_ref()
                 .map_or(f64::INFINITY, |(s, _)| ratio_at_speed(&model, *s, v));
-            progress.phase("global: dynamic programme", (settings.stages * branches.len()) as u64);
-            let mut winner: Option<(f64, Profile)> = None;
+            progress.phase(
+                "global: dynamic programme",
+                (settings.stages * branches.len()) as u64,
+            );
+            let mut winners = Vec::new();
             for &elbow in branches {
                 let (found, expansions) =
                     dynamic_programme(&model, &grid, &coarse, elbow, v, cutoff, periodic, progress);
                 work += expansions;
-                if let Some((cost, profile)) = found
-                    && winner.as_ref().is_none_or(|(c, _)| cost < *c)
-                {
-                    winner = Some((cost, profile));
+                winners.extend(found.map(|(_, profile)| profile));
+            }
+            // Each branch's winner is refined: the branches' basins differ.
+            for winner in winners {
+                let polished = polish(&model, &levels, winner, v, periodic, settings, progress);
+                work += polished.lps;
+                dp_speed = dp_speed.max(polished.unrefined_speed);
+                if incumbent.as_ref().is_none_or(|(s, _)| polished.speed > *s) {
+                    incumbent = Some((polished.speed, polished.profile));
                 }
-            }
-            let Some((_, coarse_profile)) = winner else {
-                continue;
-            };
-            if std::env::var("RP_DEBUG").is_ok() { eprintln!("dp pass {pass:?} done v {v}"); }
-            let mut unrefined = subdivide(&coarse_profile, &fine.knots);
-            if periodic {
-                close_loop(&mut unrefined);
-            }
-            let unrefined_speed = fine.speed(&model, &unrefined);
-            dp_speed = dp_speed.max(unrefined_speed);
-            progress.phase("global: refinement", (settings.refine_iterations * levels.len()) as u64);
-            let mut profile = coarse_profile;
-            let mut speed = 0.0;
-            for level in &levels {
-                profile = subdivide(&profile, &level.knots);
-                if periodic {
-                    close_loop(&mut profile);
-                }
-                let start_speed = level.speed(&model, &profile);
-                let (refined, refined_speed, lps) =
-                    refine_speed(&model, level, profile, start_speed, v, periodic, settings, progress);
-                work += lps;
-                profile = refined;
-                speed = refined_speed;
-            }
-            // Levels check ever more points: keep the unrefined profile should it come out ahead.
-            if speed < unrefined_speed {
-                profile = unrefined;
-                speed = unrefined_speed;
-            }
-            if incumbent.as_ref().is_none_or(|(s, _)| speed > *s) {
-                incumbent = Some((speed, profile));
             }
         }
         if let Some((speed, profile)) = incumbent
@@ -180,7 +164,8 @@ pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Re
         }
         // Torques that scale with v^2 need one round; otherwise search again near the new speed.
         let reached = best.as_ref().map_or(0.0, |(s, _, _)| *s);
-        if model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
+        if model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached
+        {
             break;
         }
         v = reached;
@@ -199,6 +184,72 @@ pub fn optimise(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Re
                 branches.len()
             ),
         }),
+    }
+}
+
+/// A dynamic programme's winner after refinement.
+#[derive(Debug, Clone)]
+struct Polished {
+    profile: Profile,
+    speed: f64,
+    /// The winner's own speed on the finest check points.
+    unrefined_speed: f64,
+    lps: u64,
+}
+
+/// Refines a winner level by level; never slower than the winner itself on the finest checks.
+fn polish(
+    model: &TorqueModel,
+    levels: &[Checks],
+    winner: Profile,
+    v: f64,
+    periodic: bool,
+    settings: &GlobalSettings,
+    progress: &dyn Progress,
+) -> Polished {
+    let fine = &levels[levels.len() - 1];
+    let mut unrefined = subdivide(&winner, &fine.knots);
+    if periodic {
+        close_loop(&mut unrefined);
+    }
+    let unrefined_speed = fine.speed(model, &unrefined);
+    progress.phase(
+        "global: refinement",
+        (settings.refine_iterations * levels.len()) as u64,
+    );
+    let mut profile = winner;
+    let mut speed = 0.0;
+    let mut lps = 0;
+    for level in levels {
+        profile = subdivide(&profile, &level.knots);
+        if periodic {
+            close_loop(&mut profile);
+        }
+        let start_speed = level.speed(model, &profile);
+        let (refined, refined_speed, solved) = refine_speed(
+            model,
+            level,
+            profile,
+            start_speed,
+            v,
+            periodic,
+            settings,
+            progress,
+        );
+        lps += solved;
+        profile = refined;
+        speed = refined_speed;
+    }
+    // Levels check ever more points: keep the unrefined profile should it come out ahead.
+    if speed < unrefined_speed {
+        profile = unrefined;
+        speed = unrefined_speed;
+    }
+    Polished {
+        profile,
+        speed,
+        unrefined_speed,
+        lps,
     }
 }
 
@@ -232,7 +283,15 @@ fn refine_speed(
     let mut lps = 0;
     for _ in 0..SPEED_ROUNDS {
         let at = if model.homogeneous { 1.0 } else { speed.max(v) };
-        let (refined, solved) = refine(model, fine, profile.clone(), at, periodic, settings, progress);
+        let (refined, solved) = refine(
+            model,
+            fine,
+            profile.clone(),
+            at,
+            periodic,
+            settings,
+            progress,
+        );
         lps += solved;
         let refined_speed = fine.speed(model, &refined);
         if refined_speed <= speed {
@@ -307,48 +366,55 @@ impl Checks {
     /// at speed v needs torques v^2 b + gravity and joint rates v q', so each limit bounds v^2
     /// (assuming, as a speed search does, that slower is never harder). 0 when infeasible.
     fn speed(&self, model: &TorqueModel, profile: &Profile) -> f64 {
-        let starts = profile.knot_states();
         let mut v2_max = f64::INFINITY;
-        for k in 0..self.stages() {
-            let h = self.step(k);
-            for (u, point) in self.fractions.iter().zip(&self.points[k]) {
-                let o = advance(starts[k], profile.ddeta[k], u * h);
-                let Some(g) = model.geometric_state_at(point, &o, profile.elbow) else {
+        for (point, o) in self.orientations(profile) {
+            let Some(g) = model.geometric_state_at(point, &o, profile.elbow) else {
+                return 0.0;
+            };
+            let rest = model.torques(&g, 0.0);
+            let unit = model.torques(&g, 1.0);
+            for (i, link) in model.arm.links.iter().enumerate() {
+                let b = unit[i] - rest[i];
+                if rest[i] > link.torque_max || rest[i] < link.torque_min {
                     return 0.0;
-                };
-                let rest = model.torques(&g, 0.0);
-                let unit = model.torques(&g, 1.0);
-                for (i, link) in model.arm.links.iter().enumerate() {
-                    let b = unit[i] - rest[i];
-                    if rest[i] > link.torque_max || rest[i] < link.torque_min {
-                        return 0.0;
-                    }
-                    if b > 0.0 {
-                        v2_max = v2_max.min((link.torque_max - rest[i]) / b);
-                    } else if b < 0.0 {
-                        v2_max = v2_max.min((link.torque_min - rest[i]) / b);
-                    }
-                    if let Some(vmax) = link.velocity_max {
-                        v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
-                    }
+                }
+                if b > 0.0 {
+                    v2_max = v2_max.min((link.torque_max - rest[i]) / b);
+                } else if b < 0.0 {
+                    v2_max = v2_max.min((link.torque_min - rest[i]) / b);
+                }
+                if let Some(vmax) = link.velocity_max {
+                    v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
                 }
             }
         }
-        if v2_max.is_finite() { v2_max.sqrt() } else { 0.0 }
+        if v2_max.is_finite() {
+            v2_max.sqrt()
+        } else {
+            0.0
+        }
     }
 
     /// Worst ratio of a profile on these knots at hand speed `v`; infinite out of reach.
     fn ratio(&self, model: &TorqueModel, profile: &Profile, v: f64) -> f64 {
+        self.orientations(profile)
+            .map(|(point, o)| point_ratio(model, point, &o, profile.elbow, v))
+            .fold(0.0, f64::max)
+    }
+
+    /// Every check point of a profile on these knots with its orientation.
+    fn orientations<'c>(
+        &'c self,
+        profile: &'c Profile,
+    ) -> impl Iterator<Item = (&'c PathPoint, Orientation)> + 'c {
         let starts = profile.knot_states();
-        let mut worst: f64 = 0.0;
-        for k in 0..self.stages() {
-            let h = self.step(k);
-            for (u, point) in self.fractions.iter().zip(&self.points[k]) {
-                let o = advance(starts[k], profile.ddeta[k], u * h);
-                worst = worst.max(point_ratio(model, point, &o, profile.elbow, v));
-            }
-        }
-        worst
+        self.points.iter().enumerate().flat_map(move |(k, points)| {
+            let (start, a, h) = (starts[k], profile.ddeta[k], self.step(k));
+            self.fractions
+                .iter()
+                .zip(points)
+                .map(move |(u, point)| (point, advance(start, a, u * h)))
+        })
     }
 }
 
@@ -361,7 +427,13 @@ fn advance(start: (f64, f64), a: f64, ds: f64) -> Orientation {
     }
 }
 
-fn point_ratio(model: &TorqueModel, point: &PathPoint, o: &Orientation, elbow: Elbow, v: f64) -> f64 {
+fn point_ratio(
+    model: &TorqueModel,
+    point: &PathPoint,
+    o: &Orientation,
+    elbow: Elbow,
+    v: f64,
+) -> f64 {
     model
         .geometric_state_at(point, o, elbow)
         .map_or(f64::INFINITY, |g| model.ratio(&g, v))
@@ -662,13 +734,25 @@ struct Linearisation {
     drate: [[f64; 2]; 3],
 }
 
-fn loads(model: &TorqueModel, point: &PathPoint, o: &Orientation, elbow: Elbow, v: f64) -> Option<([f64; 3], [f64; 3])> {
+fn loads(
+    model: &TorqueModel,
+    point: &PathPoint,
+    o: &Orientation,
+    elbow: Elbow,
+    v: f64,
+) -> Option<([f64; 3], [f64; 3])> {
     let g = model.geometric_state_at(point, o, elbow)?;
     let tau = model.torques(&g, v);
     Some((tau, [0, 1, 2].map(|i| v * g.dq[i])))
 }
 
-fn linearise(model: &TorqueModel, point: &PathPoint, o: &Orientation, elbow: Elbow, v: f64) -> Option<Linearisation> {
+fn linearise(
+    model: &TorqueModel,
+    point: &PathPoint,
+    o: &Orientation,
+    elbow: Elbow,
+    v: f64,
+) -> Option<Linearisation> {
     let (tau, rate) = loads(model, point, o, elbow, v)?;
     let g = model.geometric_state_at(point, o, elbow)?;
     let ratio = model.ratio(&g, v);
@@ -702,7 +786,10 @@ fn linearise(model: &TorqueModel, point: &PathPoint, o: &Orientation, elbow: Elb
             (tdp[i] - tdm[i]) / (2.0 * dd),
             (tap[i] - tau[i]) / da,
         ];
-        drate[i] = [(rep[i] - rem[i]) / (2.0 * de), (rdp[i] - rdm[i]) / (2.0 * dd)];
+        drate[i] = [
+            (rep[i] - rem[i]) / (2.0 * de),
+            (rdp[i] - rdm[i]) / (2.0 * dd),
+        ];
     }
     Some(Linearisation {
         ratio,
@@ -750,7 +837,11 @@ fn refine(
         let lin: Option<Vec<Linearisation>> = sites
             .par_iter()
             .map(|&(k, m)| {
-                let o = advance(states[k], profile.ddeta[k], checks.fractions[m] * checks.step(k));
+                let o = advance(
+                    states[k],
+                    profile.ddeta[k],
+                    checks.fractions[m] * checks.step(k),
+                );
                 linearise(model, &checks.points[k][m], &o, profile.elbow, v)
             })
             .collect();
@@ -760,7 +851,8 @@ fn refine(
         let worst = lin.iter().fold(0.0_f64, |w, l| w.max(l.ratio));
         let threshold = ACTIVE_FRACTION * worst;
         // Triplets of A, right-hand side b: A x + s = b, s in the cones.
-        let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let (mut rows, mut cols, mut vals, mut b) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut row = 0;
         let mut push = |entries: &[(usize, f64)], rhs: f64, row: &mut usize| {
             for &(c, x) in entries {
@@ -787,7 +879,11 @@ fn refine(
                 &mut row,
             );
             push(
-                &[(id + k + 1, scale_d), (id + k, -scale_d), (ia + k, -h * scale_a)],
+                &[
+                    (id + k + 1, scale_d),
+                    (id + k, -scale_d),
+                    (ia + k, -h * scale_a),
+                ],
                 0.0,
                 &mut row,
             );
@@ -811,10 +907,18 @@ fn refine(
             };
             for (i, link) in model.arm.links.iter().enumerate() {
                 if link.torque_ratio(l.tau[i]) >= threshold {
-                    let limit = if l.tau[i] >= 0.0 { link.torque_max } else { -link.torque_min };
+                    let limit = if l.tau[i] >= 0.0 {
+                        link.torque_max
+                    } else {
+                        -link.torque_min
+                    };
                     let sign = if l.tau[i] >= 0.0 { 1.0 } else { -1.0 };
                     let e = chain(l.dtau[i]).map(|(c, x)| (c, sign * x / limit));
-                    push(&[e[0], e[1], e[2], (ir, -1.0)], -sign * l.tau[i] / limit, &mut row);
+                    push(
+                        &[e[0], e[1], e[2], (ir, -1.0)],
+                        -sign * l.tau[i] / limit,
+                        &mut row,
+                    );
                 }
                 if let Some(vmax) = link.velocity_max
                     && l.rate[i].abs() / vmax >= threshold
@@ -822,7 +926,11 @@ fn refine(
                     let sign = if l.rate[i] >= 0.0 { 1.0 } else { -1.0 };
                     let g = [l.drate[i][0], l.drate[i][1], 0.0];
                     let e = chain(g).map(|(c, x)| (c, sign * x / vmax));
-                    push(&[e[0], e[1], e[2], (ir, -1.0)], -sign * l.rate[i] / vmax, &mut row);
+                    push(
+                        &[e[0], e[1], e[2], (ir, -1.0)],
+                        -sign * l.rate[i] / vmax,
+                        &mut row,
+                    );
                 }
             }
         }
@@ -838,19 +946,25 @@ fn refine(
         let p = CscMatrix::<f64>::zeros((vars, vars));
         let mut q = vec![0.0; vars];
         q[ir] = 1.0;
-        let cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(zero_rows), NonnegativeConeT(nonneg_rows)];
-        let Ok(lp_settings) = DefaultSettingsBuilder::default().verbose(false).max_iter(100).build() else {
+        let cones: Vec<SupportedConeT<f64>> =
+            vec![ZeroConeT(zero_rows), NonnegativeConeT(nonneg_rows)];
+        let Ok(lp_settings) = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(100)
+            .build()
+        else {
             break;
         };
         let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, lp_settings) else {
             break;
         };
-        let t0 = std::time::Instant::now();
         solver.solve();
-        if std::env::var("RP_DEBUG").is_ok() { eprintln!("lp rows {row} iters {} time {:.2}ms status {:?} trust {trust:.2e} current {current:.5}", solver.solution.iterations, t0.elapsed().as_secs_f64()*1e3, solver.solution.status); }
         solved += 1;
         progress.advance(1);
-        if !matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        if !matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
             trust *= 0.25;
             continue;
         }
@@ -887,6 +1001,7 @@ fn refine(
 }
 
 #[cfg(test)]
+#[allow(clippy::expect_used)]
 mod tests {
     use super::*;
     use crate::arm::Link;
@@ -975,9 +1090,16 @@ mod tests {
         s.planner.paper.rv_count = 9;
         let v = 1.12;
         let greedy = evaluate_speed(&s, PlannerKind::Paper, v, &NoProgress).expect("verdict");
-        assert!(greedy.plan.is_none(), "the greedy search succeeds at {v} m/s");
+        assert!(
+            greedy.plan.is_none(),
+            "the greedy search succeeds at {v} m/s"
+        );
         let global = plan(&s, PlannerKind::Global, &NoProgress).expect("global plan");
-        assert!(global.certificate.ok && global.speed > v, "global {}", global.speed);
+        assert!(
+            global.certificate.ok && global.speed > v,
+            "global {}",
+            global.speed
+        );
     }
 
     #[test]

@@ -1,0 +1,36 @@
+//! The global planner on the default scenario (the paper's arm and 5 mm circle): search,
+//! refinement and certificate, as `redplan plan --planner global` runs them.
+//!
+//! `cargo bench --bench global`; `RAYON_NUM_THREADS=2` for the 2-core figure.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use redplan_core::planner::PlannerKind;
+use redplan_core::{NoProgress, Scenario, plan};
+
+fn global_default(c: &mut Criterion) {
+    let scenario = Scenario::paper();
+    let mut group = c.benchmark_group("global");
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(8));
+    group.bench_function("default scenario", |b| {
+        b.iter(|| {
+            let plan = plan(black_box(&scenario), PlannerKind::Global, &NoProgress);
+            black_box(plan.map(|p| p.speed).unwrap_or(0.0))
+        })
+    });
+    let mut periodic = scenario.clone();
+    periodic.planner.periodic = true;
+    group.bench_function("default scenario, periodic", |b| {
+        b.iter(|| {
+            let plan = plan(black_box(&periodic), PlannerKind::Global, &NoProgress);
+            black_box(plan.map(|p| p.speed).unwrap_or(0.0))
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, global_default);
+criterion_main!(benches);
