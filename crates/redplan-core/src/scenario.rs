@@ -166,6 +166,8 @@ pub struct GlobalSettings {
     pub refine_iterations: usize,
     /// The refinement splits every stage into this many, each with its own eta''.
     pub refine_subdivisions: usize,
+    /// Paths per elbow branch refined from the screening search, from distinct start orientations.
+    pub candidates: usize,
 }
 
 impl Default for GlobalSettings {
@@ -180,6 +182,7 @@ impl Default for GlobalSettings {
             checks_per_stage: 3,
             refine_iterations: 40,
             refine_subdivisions: 8,
+            candidates: 2,
         }
     }
 }

@@ -45,6 +45,8 @@ const TRUST_MAX: f64 = 1.0;
 const TRUST_MIN: f64 = 1e-7;
 /// The refinement stops when the LP promises less than this relative decrease of the worst ratio.
 const CONVERGED: f64 = 1e-7;
+/// Further candidates of a branch start at least this far (rad) in orientation from the others.
+const DISTINCT_START: f64 = 0.5;
 /// Speed rounds (DP at one speed, refinement, new speed) when the torques do not scale with v^2.
 const SPEED_ROUNDS: usize = 6;
 
@@ -141,14 +143,20 @@ pub fn optimise(
             );
             let mut winners = Vec::new();
             for &elbow in branches {
-                let (found, expansions) =
-                    dynamic_programme(&model, &grid, &coarse, elbow, v, cutoff, periodic, progress);
+                let count = match pass {
+                    Pass::Screen => settings.candidates,
+                    Pass::Full => 1,
+                };
+                let (found, expansions) = dynamic_programme(
+                    &model, &grid, &coarse, elbow, v, cutoff, periodic, count, progress,
+                );
                 work += expansions;
-                winners.extend(found.map(|(_, profile)| profile));
+                winners.extend(found.into_iter().map(|(_, profile)| profile));
             }
-            // Each branch's winner is refined: the branches' basins differ.
-            for winner in winners {
-                let polished = polish(&model, &levels, winner, v, periodic, settings, progress);
+            // The winners race through the first refinement level; the fastest goes on.
+            if let Some(polished) =
+                polish(&model, &levels, winners, v, periodic, settings, progress)
+            {
                 work += polished.lps;
                 dp_speed = dp_speed.max(polished.unrefined_speed);
                 if incumbent.as_ref().is_none_or(|(s, _)| polished.speed > *s) {
@@ -197,60 +205,75 @@ struct Polished {
     lps: u64,
 }
 
-/// Refines a winner level by level; never slower than the winner itself on the finest checks.
+/// Refines the winners on the first level, then the fastest of them on the finer levels; never
+/// slower than the fastest winner itself on the finest checks. `None` without winners.
 fn polish(
     model: &TorqueModel,
     levels: &[Checks],
-    winner: Profile,
+    winners: Vec<Profile>,
     v: f64,
     periodic: bool,
     settings: &GlobalSettings,
     progress: &dyn Progress,
-) -> Polished {
+) -> Option<Polished> {
     let fine = &levels[levels.len() - 1];
-    let mut unrefined = subdivide(&winner, &fine.knots);
-    if periodic {
-        close_loop(&mut unrefined);
-    }
-    let unrefined_speed = fine.speed(model, &unrefined);
     progress.phase(
         "global: refinement",
-        (settings.refine_iterations * levels.len()) as u64,
+        (settings.refine_iterations * (levels.len() + winners.len() - 1)) as u64,
     );
-    let mut profile = winner;
-    let mut speed = 0.0;
     let mut lps = 0;
-    for level in levels {
-        profile = subdivide(&profile, &level.knots);
-        if periodic {
-            close_loop(&mut profile);
+    let mut unrefined_best: Option<(f64, Profile)> = None;
+    let mut leader: Option<(f64, Profile)> = None;
+    for (i, level) in levels.iter().enumerate() {
+        let entrants = match leader.take() {
+            Some((_, profile)) if i > 0 => vec![profile],
+            _ => winners.clone(),
+        };
+        for entrant in entrants {
+            if i == 0 {
+                let mut unrefined = subdivide(&entrant, &fine.knots);
+                if periodic {
+                    close_loop(&mut unrefined);
+                }
+                let speed = fine.speed(model, &unrefined);
+                if unrefined_best.as_ref().is_none_or(|(s, _)| speed > *s) {
+                    unrefined_best = Some((speed, unrefined));
+                }
+            }
+            let mut profile = subdivide(&entrant, &level.knots);
+            if periodic {
+                close_loop(&mut profile);
+            }
+            let start_speed = level.speed(model, &profile);
+            let (refined, speed, solved) = refine_speed(
+                model,
+                level,
+                profile,
+                start_speed,
+                v,
+                periodic,
+                settings,
+                progress,
+            );
+            lps += solved;
+            if leader.as_ref().is_none_or(|(s, _)| speed > *s) {
+                leader = Some((speed, refined));
+            }
         }
-        let start_speed = level.speed(model, &profile);
-        let (refined, refined_speed, solved) = refine_speed(
-            model,
-            level,
-            profile,
-            start_speed,
-            v,
-            periodic,
-            settings,
-            progress,
-        );
-        lps += solved;
-        profile = refined;
-        speed = refined_speed;
     }
+    let (mut speed, mut profile) = leader?;
+    let (unrefined_speed, unrefined) = unrefined_best?;
     // Levels check ever more points: keep the unrefined profile should it come out ahead.
     if speed < unrefined_speed {
         profile = unrefined;
         speed = unrefined_speed;
     }
-    Polished {
+    Some(Polished {
         profile,
         speed,
         unrefined_speed,
         lps,
-    }
+    })
 }
 
 /// The worst ratio at hand speed `v` of a profile whose fastest speed is `speed`: with v^2 scaling
@@ -528,8 +551,9 @@ impl Grid {
 }
 
 /// The bottleneck dynamic programme on one elbow branch at hand speed `v`: paths whose worst ratio
-/// reaches `cutoff` are dropped. Returns the best profile with its worst ratio (when any path
-/// crosses the grid) and the edges expanded.
+/// reaches `cutoff` are dropped. Returns up to `count` profiles with their worst ratios, the best
+/// first (for a periodic motion, the best whose end lies near its start), then the best from
+/// starts in other orientations; and the edges expanded.
 #[allow(clippy::too_many_arguments)]
 fn dynamic_programme(
     model: &TorqueModel,
@@ -539,8 +563,9 @@ fn dynamic_programme(
     v: f64,
     cutoff: f64,
     periodic: bool,
+    count: usize,
     progress: &dyn Progress,
-) -> (Option<(f64, Profile)>, u64) {
+) -> (Vec<(f64, Profile)>, u64) {
     let stages = checks.stages();
     let mut layers: Vec<Vec<Node>> = Vec::with_capacity(stages + 1);
     layers.push(
@@ -630,34 +655,57 @@ fn dynamic_programme(
                 _ => Some((b, n.cost)),
             })
     };
-    let chosen = if periodic {
+    let first = if periodic {
         pick(&closes).or_else(|| pick(&|_| true))
     } else {
         pick(&|_| true)
     };
-    let Some((mut bin, cost)) = chosen else {
-        return (None, expansions);
+    let Some((first, _)) = first else {
+        return (Vec::new(), expansions);
     };
-    let mut ddeta = vec![0.0; stages];
-    for k in (1..=stages).rev() {
-        let node = layers[k][bin];
-        ddeta[k - 1] = grid.controls[node.control as usize];
-        bin = node.parent as usize;
+    // Then the best paths from starts in other orientations, cheapest first (ties: lower bin).
+    let mut order: Vec<usize> = (0..last.len())
+        .filter(|&b| last[b].cost.is_finite())
+        .collect();
+    order.sort_by(|&a, &b| last[a].cost.total_cmp(&last[b].cost).then(a.cmp(&b)));
+    let start_eta = |b: usize| layers[0][last[b].origin as usize].eta;
+    let mut chosen = vec![first];
+    for b in order {
+        if chosen.len() >= count {
+            break;
+        }
+        let distinct = chosen.iter().all(|&c| {
+            let d = start_eta(b) - start_eta(c);
+            (d - TAU * (d / TAU).round()).abs() >= DISTINCT_START
+        });
+        if distinct {
+            chosen.push(b);
+        }
     }
-    let start = layers[0][bin];
-    (
-        Some((
-            cost,
-            Profile {
-                elbow,
-                knots: checks.knots.clone(),
-                eta0: start.eta,
-                deta0: start.deta,
-                ddeta,
-            },
-        )),
-        expansions,
-    )
+    let profiles = chosen
+        .into_iter()
+        .map(|end| {
+            let mut bin = end;
+            let mut ddeta = vec![0.0; stages];
+            for k in (1..=stages).rev() {
+                let node = layers[k][bin];
+                ddeta[k - 1] = grid.controls[node.control as usize];
+                bin = node.parent as usize;
+            }
+            let start = layers[0][bin];
+            (
+                last[end].cost,
+                Profile {
+                    elbow,
+                    knots: checks.knots.clone(),
+                    eta0: start.eta,
+                    deta0: start.deta,
+                    ddeta,
+                },
+            )
+        })
+        .collect();
+    (profiles, expansions)
 }
 
 /// The same profile on finer knots (which include the profile's own).
