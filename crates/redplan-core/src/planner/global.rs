@@ -108,6 +108,7 @@ pub fn optimise(
             )
         })
         .collect();
+    let fine = &levels[levels.len() - 1];
     let branches = scenario.planner.elbow.branches();
     let mut work = 0;
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
@@ -134,9 +135,10 @@ pub fn optimise(
         let mut dp_speed: f64 = 0.0;
         for pass in [Pass::Screen, Pass::Full] {
             let grid = Grid::new(settings, pass);
+            // Paths no better than the incumbent at this speed are not worth finishing.
             let cutoff = incumbent
                 .as_ref()
-                .map_or(f64::INFINITY, |(s, _)| ratio_at_speed(&model, *s, v));
+                .map_or(f64::INFINITY, |(_, p)| fine.ratio(&model, p, v));
             progress.phase(
                 "global: dynamic programme",
                 (settings.stages * branches.len()) as u64,
@@ -274,19 +276,6 @@ fn polish(
         unrefined_speed,
         lps,
     })
-}
-
-/// The worst ratio at hand speed `v` of a profile whose fastest speed is `speed`: with v^2 scaling
-/// (where `v` = 1) it is 1 / speed^2; otherwise 1 at that speed, used only as a pruning bound.
-fn ratio_at_speed(model: &TorqueModel, speed: f64, v: f64) -> f64 {
-    if speed <= 0.0 {
-        f64::INFINITY
-    } else if model.homogeneous {
-        v * v / (speed * speed)
-    } else {
-        // Feasible at `speed` means ratio <= 1 there; at another v only an estimate.
-        (v / speed).powi(2)
-    }
 }
 
 /// Refines a profile of fastest speed `speed`; without v^2 scaling, moves the speed at which it
@@ -1160,6 +1149,22 @@ mod tests {
         assert!(matches!(err, Error::NoMotionFound { .. }), "{err}");
         assert!(!err.is_bad_input());
         assert!(err.to_string().contains("no redundancy profile"), "{err}");
+    }
+
+    #[test]
+    fn joint_speed_limits_hold() {
+        let free = plan(&light(Scenario::paper()), PlannerKind::Global, &NoProgress).expect("plan");
+        let fastest_q3 = free
+            .samples
+            .iter()
+            .map(|s| s.qd[2].abs())
+            .fold(0.0, f64::max);
+        let mut s = light(Scenario::paper());
+        s.arm.links[2].velocity_max = Some(0.8 * fastest_q3);
+        let limited = plan(&s, PlannerKind::Global, &NoProgress).expect("limited plan");
+        assert!(limited.certificate.ok, "{:?}", limited.certificate.failures);
+        assert!(limited.certificate.max_velocity_ratio[2] <= 1.0 + 1e-3);
+        assert!(limited.speed > 0.0);
     }
 
     #[test]
