@@ -1,20 +1,28 @@
 //! The resolution-complete planner (DESIGN.md sect. 3): a bottleneck dynamic programme over
-//! geometric redundancy profiles, then a continuous local refinement of its winner.
+//! geometric redundancy profiles, then a continuous local refinement of its winners.
 //!
 //! A profile eta(s) has constant eta'' on each path stage (the geometric form of the seed's
 //! constant Ra per step), so the motion is continuous and its torques are checked inside every
 //! stage, not only at knots. At one hand speed v (v = 1 without gravity and velocity limits, where
-//! torques scale with v^2) the cost of a profile is its worst torque (or joint speed) ratio.
+//! torques scale with v^2) the cost of a profile is its worst torque (or joint speed) ratio; its
+//! fastest speed follows exactly from the bounds each limit puts on v^2.
 //!
 //! 1. **Dynamic programme**, per elbow branch: the states (eta, eta') at every knot are binned on a
 //!    grid; eta'' takes values from a symmetric set on each stage; every bin keeps the continuous
 //!    state with the smallest worst ratio so far that reached it. The search is complete at the
 //!    resolution of the grid and the control set. Each stage is expanded in parallel and merged in
-//!    a fixed order, so the result does not depend on the thread count.
-//! 2. **Sequential linear programming** on (eta_0, eta'_0, eta''_1..N) over finer stages: the
-//!    torques are linearised at every check point, an LP (clarabel) minimises the worst ratio inside
-//!    a trust region, and a step is kept only when the true worst ratio falls, so refining never
-//!    makes the profile slower.
+//!    a fixed order, so the result does not depend on the thread count. A screening pass on a grid
+//!    half as fine gives candidates (the best path, and the best from other start orientations);
+//!    once refined, the best of them prunes the full-resolution pass, which then only looks for
+//!    a better path.
+//! 2. **Sequential linear programming** on (eta_0, eta'_0, eta''_1..N) over finer stages (split
+//!    in two level by level, up to `refine_subdivisions` per stage): the torques are linearised at
+//!    every check point, an LP (clarabel) minimises the worst ratio inside a trust region, and a
+//!    step is kept only when the true worst ratio falls, so refining never makes a profile slower.
+//!    All candidates are refined on the first level; the fastest goes on to the finer ones.
+//! 3. Without v^2 scaling (gravity, joint speed limits) the search runs at a fixed speed, the
+//!    refinement follows the profile's fastest speed, and the search is repeated near the speed
+//!    reached until it stops moving.
 //!
 //! Periodic motions close the loop: eta(L) = eta(0) + 2 pi n and eta'(L) = eta'(0), imposed by a
 //! least-norm correction of the winner and then as equality constraints of every LP.
@@ -1137,6 +1145,11 @@ mod tests {
             "global {}",
             global.speed
         );
+        let at_v = evaluate_speed(&s, PlannerKind::Global, v, &NoProgress).expect("verdict");
+        assert!(at_v.plan.is_some_and(|p| p.certificate.ok && p.speed == v));
+        let beyond = evaluate_speed(&s, PlannerKind::Global, 1.01 * global.speed, &NoProgress)
+            .expect("verdict");
+        assert!(beyond.plan.is_none() && beyond.failure.is_some());
     }
 
     #[test]

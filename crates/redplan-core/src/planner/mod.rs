@@ -229,10 +229,8 @@ pub fn evaluate_speed(
             let found = match kind {
                 PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress),
                 PlannerKind::Fixed => baseline::fixed_orientation(scenario, &path, progress),
-                _ => plan(scenario, kind, progress).map(|p| Found {
-                    candidates: Vec::new(),
-                    rollouts: p.stats.rollouts,
-                }),
+                // The best geometric profile, run at the speed asked.
+                _ => global::search(scenario, &path, progress),
             }?;
             (
                 found.candidates.first().map(|m| m.at_speed(speed)),
