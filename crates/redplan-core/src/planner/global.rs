@@ -1065,6 +1065,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "over 10 s unoptimised: run with --release")]
     fn default_scenario_beats_the_paper_figure_and_certifies() {
         let p = plan(&Scenario::paper(), PlannerKind::Global, &NoProgress).expect("global plan");
         assert!(p.certificate.ok);
@@ -1072,6 +1073,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "over 10 s unoptimised: run with --release")]
     fn periodic_motion_certifies_and_loops() {
         let mut s = Scenario::paper();
         s.planner.periodic = true;
@@ -1128,6 +1130,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg_attr(debug_assertions, ignore = "over 10 s unoptimised: run with --release")]
     fn finds_a_motion_where_the_greedy_fails() {
         let mut s = Scenario::paper();
         // A small initial grid keeps the greedy search quick.
