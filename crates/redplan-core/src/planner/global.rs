@@ -239,32 +239,41 @@ fn polish(
             Some((_, profile)) if i > 0 => vec![profile],
             _ => winners.clone(),
         };
-        for entrant in entrants {
-            if i == 0 {
-                let mut unrefined = subdivide(&entrant, &fine.knots);
+        // Entrants are refined in parallel and compared in their order.
+        let results: Vec<_> = entrants
+            .into_par_iter()
+            .map(|entrant| {
+                let unrefined = (i == 0).then(|| {
+                    let mut unrefined = subdivide(&entrant, &fine.knots);
+                    if periodic {
+                        close_loop(&mut unrefined);
+                    }
+                    (fine.speed(model, &unrefined), unrefined)
+                });
+                let mut profile = subdivide(&entrant, &level.knots);
                 if periodic {
-                    close_loop(&mut unrefined);
+                    close_loop(&mut profile);
                 }
-                let speed = fine.speed(model, &unrefined);
-                if unrefined_best.as_ref().is_none_or(|(s, _)| speed > *s) {
-                    unrefined_best = Some((speed, unrefined));
-                }
+                let start_speed = level.speed(model, &profile);
+                let refined = refine_speed(
+                    model,
+                    level,
+                    profile,
+                    start_speed,
+                    v,
+                    periodic,
+                    settings,
+                    progress,
+                );
+                (unrefined, refined)
+            })
+            .collect();
+        for (unrefined, (refined, speed, solved)) in results {
+            if let Some((s, p)) = unrefined
+                && unrefined_best.as_ref().is_none_or(|(b, _)| s > *b)
+            {
+                unrefined_best = Some((s, p));
             }
-            let mut profile = subdivide(&entrant, &level.knots);
-            if periodic {
-                close_loop(&mut profile);
-            }
-            let start_speed = level.speed(model, &profile);
-            let (refined, speed, solved) = refine_speed(
-                model,
-                level,
-                profile,
-                start_speed,
-                v,
-                periodic,
-                settings,
-                progress,
-            );
             lps += solved;
             if leader.as_ref().is_none_or(|(s, _)| speed > *s) {
                 leader = Some((speed, refined));
