@@ -1,7 +1,7 @@
 //! Paper planner against the global planner on a sweep of paths: circle centres across the
 //! workspace, a rounded-rectangle seam and the vertical plane with gravity.
 //!
-//! `cargo run --release -p redplan-core --example sweep [-- --global-only]`
+//! `cargo run --release -p redplan-core --example sweep [-- --global-only] [--subdivisions N]`
 
 use std::time::Instant;
 
@@ -20,9 +20,18 @@ fn circle(x: f64, y: f64) -> PathSpec {
 }
 
 fn main() {
-    let global_only = std::env::args().any(|a| a == "--global-only");
+    let args: Vec<String> = std::env::args().collect();
+    let global_only = args.iter().any(|a| a == "--global-only");
+    let mut base = Scenario::paper();
+    if let Some(n) = args
+        .iter()
+        .position(|a| a == "--subdivisions")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|n| n.parse().ok())
+    {
+        base.planner.global.refine_subdivisions = n;
+    }
     let mut cases: Vec<(String, Scenario)> = Vec::new();
-    let base = Scenario::paper();
     cases.push(("default".into(), base.clone()));
     let mut periodic = base.clone();
     periodic.planner.periodic = true;
