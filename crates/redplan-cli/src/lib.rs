@@ -12,6 +12,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub use commands::compare::CompareArgs;
 pub use commands::plan::PlanArgs;
 pub use commands::plot::PlotArgs;
 pub use commands::scenario::ScenarioArgs;
@@ -41,6 +42,9 @@ pub enum Command {
     Scenario(ScenarioArgs),
     /// Replay a plan file in rapier2d (an independent engine) and check its torques and drift.
     Verify(VerifyArgs),
+    /// Run every planner (pinv, fixed, paper, global) on one scenario and tabulate certified
+    /// speed, worst torque ratios, wall time and the global planner's gain over the paper's.
+    Compare(CompareArgs),
 }
 
 /// How a command ended.
@@ -108,6 +112,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
         Some(Command::Plot(args)) => commands::plot::run(&args),
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
         Some(Command::Verify(args)) => commands::verify::run(&args),
+        Some(Command::Compare(args)) => commands::compare::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }
 }

@@ -2,6 +2,7 @@
 //! every plan (write the samples, certify them, report only a certified speed).
 
 pub mod baseline;
+pub mod global;
 pub mod paper;
 pub mod profile;
 
@@ -99,11 +100,7 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
         PlannerKind::Paper => paper::search(scenario, &path, progress)?,
         PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress)?,
         PlannerKind::Fixed => baseline::fixed_orientation(scenario, &path, progress)?,
-        PlannerKind::Global => {
-            return Err(Error::Unsupported {
-                what: "the global planner is not built yet".to_string(),
-            });
-        }
+        PlannerKind::Global => global::search(scenario, &path, progress)?,
     };
     certified_plan(scenario, &path, kind, found, start)
 }
@@ -224,10 +221,8 @@ pub fn evaluate_speed(
             let found = match kind {
                 PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress),
                 PlannerKind::Fixed => baseline::fixed_orientation(scenario, &path, progress),
-                _ => plan(scenario, kind, progress).map(|p| Found {
-                    candidates: Vec::new(),
-                    rollouts: p.stats.rollouts,
-                }),
+                // The best geometric profile, run at the speed asked.
+                _ => global::search(scenario, &path, progress),
             }?;
             (
                 found.candidates.first().map(|m| m.at_speed(speed)),
