@@ -237,3 +237,39 @@ fn the_cli_exits_1_when_no_motion_is_found_and_2_on_a_bad_file() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A seam with straight sides and rounded corners: the curvature jumps at eight joints, which the
+/// path finding must check on both sides and the written motion must show as repeated instants.
+#[test]
+fn paper_planner_certifies_on_a_rounded_rectangle_with_curvature_jumps() {
+    let mut scenario = Scenario::paper();
+    scenario.path = redplan_core::PathSpec::RoundedRectangle {
+        center: [0.25, 0.0],
+        width: 0.04,
+        height: 0.02,
+        corner_radius: 0.005,
+        direction: redplan_core::Direction::Ccw,
+    };
+    scenario.planner.paper.eta_count = 16;
+    scenario.planner.paper.rv_count = 11;
+    let verdict = match evaluate_speed(&scenario, PlannerKind::Paper, 0.6, &NoProgress) {
+        Ok(v) => v,
+        Err(e) => panic!("{e}"),
+    };
+    let Some(plan) = verdict.plan else {
+        panic!("no certified plan at 0.6 m/s: {:?}", verdict.failure);
+    };
+    assert!(plan.certificate.ok, "{:?}", plan.certificate.failures);
+    let path = match scenario.build_path() {
+        Ok(p) => p,
+        Err(e) => panic!("{e}"),
+    };
+    for joint in path.joints() {
+        let rows = plan
+            .samples
+            .iter()
+            .filter(|s| (s.s - joint).abs() < 1e-12)
+            .count();
+        assert!(rows >= 2, "the joint at s = {joint} m appears {rows} times");
+    }
+}

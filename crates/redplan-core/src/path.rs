@@ -208,6 +208,9 @@ pub struct Path {
     breaks: Vec<f64>,
 }
 
+/// Distance from a joint, as a fraction of the path length, within which an arc length counts as
+/// at the joint (rounding of s = v t).
+const JOINT_SNAP: f64 = 1e-12;
 /// Largest gap (m) between the end of one chain segment and the start of the next.
 const JOIN_TOLERANCE: f64 = 1e-9;
 /// Largest angle (rad) between the tangents of two joined segments.
@@ -270,8 +273,11 @@ impl Path {
     /// starts there.
     pub fn at(&self, s: f64) -> PathPoint {
         let s = s.clamp(0.0, self.length());
-        // The piece whose interval holds s; the last piece owns the end point.
-        let k = match self.breaks[1..].iter().position(|&b| s < b) {
+        // The piece whose interval holds s; the last piece owns the end point. A time step that
+        // lands on a joint computes its s with rounding, so within JOINT_SNAP of a joint counts as
+        // at it.
+        let snap = JOINT_SNAP * self.length();
+        let k = match self.breaks[1..].iter().position(|&b| s < b - snap) {
             Some(k) => k,
             None => self.pieces.len() - 1,
         };
@@ -282,7 +288,8 @@ impl Path {
     /// where the curvature jumps).
     pub fn at_left(&self, s: f64) -> PathPoint {
         let s = s.clamp(0.0, self.length());
-        let k = match self.breaks[1..].iter().position(|&b| s <= b) {
+        let snap = JOINT_SNAP * self.length();
+        let k = match self.breaks[1..].iter().position(|&b| s <= b + snap) {
             Some(k) => k,
             None => self.pieces.len() - 1,
         };

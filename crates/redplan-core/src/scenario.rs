@@ -625,7 +625,11 @@ mod tests {
                 "speed_resolution = 0.5\n",
                 &["planner.paper.speed_resolution"],
             ),
-            ("    -100.0,\n", "    200.0,\n", &["planner.paper.rv_range"]),
+            (
+                "rv_range = [\n    -100.0,\n",
+                "rv_range = [\n    200.0,\n",
+                &["planner.paper.rv_range"],
+            ),
             (
                 "tolerance = 0.001\n",
                 "tolerance = -0.001\n",

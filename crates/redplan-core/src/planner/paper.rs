@@ -51,6 +51,17 @@ impl Evaluation {
     }
 }
 
+/// Where a point reached by [`Roller::advance`] lies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    /// Inside a smooth stretch (or at the end of a step).
+    Inside,
+    /// At a path joint, coming from before it.
+    JointLeft,
+    /// At a path joint, continuing past it.
+    JointRight,
+}
+
 /// One rollout's fixed data: arm, path, speed and step.
 #[derive(Debug, Clone)]
 pub struct Roller<'a> {
@@ -186,9 +197,11 @@ impl<'a> Roller<'a> {
         })
     }
 
-    /// Holds `ra` from `start` for `h` seconds in `substeps` classical Runge-Kutta substeps. With
-    /// `check`, fails (None) as soon as a substep end lies outside F <= ra <= G. Returns the end
-    /// state and its evaluation, and calls `visit` at every substep end.
+    /// Holds `ra` from `start` for `h` seconds in `substeps` classical Runge-Kutta substeps, cut
+    /// also at the path's joints inside the step (where the curvature jumps), so that no substep
+    /// straddles one. With `check`, fails (None) as soon as a substep end, or either side of a
+    /// joint, lies outside F <= ra <= G. Calls `visit` at every point reached and returns the end
+    /// state and its (left-limit) evaluation.
     #[allow(clippy::too_many_arguments)]
     fn advance(
         &self,
@@ -198,38 +211,60 @@ impl<'a> Roller<'a> {
         h: f64,
         substeps: usize,
         check: bool,
-        mut visit: impl FnMut(&RolloutState, &Evaluation),
+        mut visit: impl FnMut(&RolloutState, &Evaluation, Side),
     ) -> Option<(RolloutState, Evaluation)> {
+        let (t0, t1) = (start.t, start.t + h);
+        let tol = 1e-9 * h;
+        let mut marks: Vec<(f64, bool)> = (1..=substeps)
+            .map(|k| (t0 + h * k as f64 / substeps as f64, false))
+            .collect();
+        for &j in self.path.joints() {
+            let tj = j / self.speed;
+            if tj > t0 + tol && tj < t1 - tol {
+                // A joint replaces a substep end that falls on it.
+                marks.retain(|(t, _)| (t - tj).abs() > tol);
+                marks.push((tj, true));
+            }
+        }
+        marks.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut st = *start;
         let mut ev = *first;
-        let dh = h / substeps as f64;
-        for k in 0..substeps {
-            let step = |s: &RolloutState, d: (f64, f64), f: f64| RolloutState {
+        for (t_end, at_joint) in marks {
+            let dh = t_end - st.t;
+            let stage = |s: &RolloutState, d: (f64, f64), f: f64| RolloutState {
                 t: s.t + f * dh,
                 eta: s.eta + f * dh * d.0,
                 rate: s.rate + f * dh * d.1,
             };
             let k1 = ev.derivative(ra);
             let k2 = self
-                .evaluate_with(&step(&st, k1, 0.5), false, false)?
+                .evaluate_with(&stage(&st, k1, 0.5), false, false)?
                 .derivative(ra);
             let k3 = self
-                .evaluate_with(&step(&st, k2, 0.5), false, false)?
+                .evaluate_with(&stage(&st, k2, 0.5), false, false)?
                 .derivative(ra);
             let k4 = self
-                .evaluate_with(&step(&st, k3, 1.0), true, false)?
+                .evaluate_with(&stage(&st, k3, 1.0), true, false)?
                 .derivative(ra);
             st = RolloutState {
-                t: start.t + (k + 1) as f64 * dh,
+                t: t_end,
                 eta: st.eta + dh / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
                 rate: st.rate + dh / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
             };
-            // The end of this substep is evaluated from its own side of a path joint.
+            // The substep ends on the side it came from; past a joint the next one starts on the
+            // other side, and both must admit ra.
             ev = self.evaluate(&st, true)?;
             if check && !ev.bounds.admits(ra) {
                 return None;
             }
-            visit(&st, &ev);
+            visit(&st, &ev, if at_joint { Side::JointLeft } else { Side::Inside });
+            if at_joint {
+                ev = self.evaluate(&st, false)?;
+                if check && !ev.bounds.admits(ra) {
+                    return None;
+                }
+                visit(&st, &ev, Side::JointRight);
+            }
         }
         Some((st, ev))
     }
@@ -268,7 +303,8 @@ impl<'a> Roller<'a> {
         for h in steps {
             let mut best: Option<(f64, RolloutState, Evaluation)> = None;
             for ra in candidates(&ev.bounds) {
-                if let Some((next, next_ev)) = self.advance(&st, &ev, ra, h, self.substeps, true, |_, _| {})
+                if let Some((next, next_ev)) =
+                    self.advance(&st, &ev, ra, h, self.substeps, true, |_, _, _| {})
                     && best
                         .as_ref()
                         .is_none_or(|(_, _, b)| next_ev.bounds.margin() > b.bounds.margin())
@@ -292,33 +328,22 @@ impl<'a> Roller<'a> {
     }
 
     /// The motion a successful rollout describes, integrated again with `points` substeps per
-    /// step and split at the path's joints; each step is one smooth piece.
+    /// step; each step, and each part of a step between path joints, is one smooth piece.
     pub fn motion(&self, start: RolloutState, controls: &[f64], points: usize) -> Option<Motion> {
         let mut pieces = Vec::with_capacity(controls.len());
         let mut st = start;
         let mut ev = self.evaluate(&st, false)?;
-        let joints = self.path.joints();
         for (h, &ra) in self.steps().into_iter().zip(controls) {
-            // Split the step where it crosses a path joint, so no piece straddles a curvature jump.
-            let (t0, t1) = (st.t, st.t + h);
-            let mut cuts: Vec<f64> = joints
-                .iter()
-                .map(|j| j / self.speed)
-                .filter(|&tj| tj > t0 + 1e-12 && tj < t1 - 1e-12)
-                .collect();
-            cuts.push(t1);
-            let mut from = t0;
-            for cut in cuts {
-                let mut piece = vec![self.record(&st, &ev, ra)];
-                let (end, end_ev) = self.advance(&st, &ev, ra, cut - from, points, false, |s, e| {
-                    piece.push(self.record(s, e, ra));
-                })?;
-                pieces.push(piece);
-                st = end;
-                ev = self.evaluate(&st, false)?;
-                from = cut;
-                let _ = end_ev;
-            }
+            let mut piece = vec![self.record(&st, &ev, ra, Side::Inside)];
+            let (end, _) = self.advance(&st, &ev, ra, h, points, false, |s, e, side| {
+                if side == Side::JointRight {
+                    pieces.push(std::mem::take(&mut piece));
+                }
+                piece.push(self.record(s, e, ra, side));
+            })?;
+            pieces.push(piece);
+            st = end;
+            ev = self.evaluate(&st, false)?;
         }
         Some(Motion {
             speed: self.speed,
@@ -328,12 +353,12 @@ impl<'a> Roller<'a> {
     }
 
     /// The redundancy state with the orientation acceleration of the motion actually produced.
-    fn record(&self, st: &RolloutState, ev: &Evaluation, ra: f64) -> RedundancyState {
+    fn record(&self, st: &RolloutState, ev: &Evaluation, ra: f64, side: Side) -> RedundancyState {
         let eta_ddot = match self.propagation {
             Propagation::Exact => ev.rate_base + ev.rate_gain * ra,
             // With d(Rv)/dt = Ra imposed, eta_dot = sum(qd(t, eta, Rv)) and its true derivative
             // follows by differences along the motion.
-            Propagation::Paper => self.paper_eta_ddot(st, ev, ra),
+            Propagation::Paper => self.paper_eta_ddot(st, ev, ra, side),
         };
         RedundancyState {
             t: st.t,
@@ -344,7 +369,7 @@ impl<'a> Roller<'a> {
         }
     }
 
-    fn paper_eta_ddot(&self, st: &RolloutState, ev: &Evaluation, ra: f64) -> f64 {
+    fn paper_eta_ddot(&self, st: &RolloutState, ev: &Evaluation, ra: f64, side: Side) -> f64 {
         let eps = 1e-7 * self.dt;
         let (d_eta, d_rate) = ev.derivative(ra);
         let shifted = |f: f64| RolloutState {
@@ -354,10 +379,10 @@ impl<'a> Roller<'a> {
         };
         // One-sided at the ends of the path, where s would leave [0, L].
         let end = self.path.length() / self.speed;
-        let forward = (st.t + eps <= end)
+        let forward = (st.t + eps <= end && side != Side::JointLeft)
             .then(|| self.evaluate(&shifted(1.0), false).map(|e| e.eta_rate))
             .flatten();
-        let backward = (st.t - eps >= 0.0)
+        let backward = (st.t - eps >= 0.0 && side != Side::JointRight)
             .then(|| self.evaluate(&shifted(-1.0), true).map(|e| e.eta_rate))
             .flatten();
         match (backward, forward) {
