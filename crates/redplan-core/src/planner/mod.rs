@@ -95,7 +95,7 @@ pub struct Found {
 /// Plans the scenario with the chosen planner and certifies the result.
 pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> Result<Plan> {
     let start = Instant::now();
-    let path = prepare(scenario)?;
+    let path = prepare(scenario, kind)?;
     let found = match kind {
         PlannerKind::Paper => paper::search(scenario, &path, progress)?,
         PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress)?,
@@ -106,8 +106,18 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
 }
 
 /// Validates the scenario and checks that the planners support it.
-pub(crate) fn prepare(scenario: &Scenario) -> Result<Path> {
+pub(crate) fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<Path> {
     scenario.validate()?;
+    // The greedy path finding and the pseudo-inverse controller run forward from a start state
+    // with no say over where they end, so they cannot promise a loop; a constant orientation on a
+    // closed path always loops, and the global planner imposes the loop.
+    if scenario.planner.periodic && matches!(kind, PlannerKind::Paper | PlannerKind::Pinv) {
+        return Err(Error::Unsupported {
+            what: format!(
+                "planner.periodic with the {kind} planner: it cannot make the end state equal the start state; use the global (or fixed) planner for a looping motion"
+            ),
+        });
+    }
     if scenario.arm.dof() != 3 {
         return Err(Error::Unsupported {
             what: format!(
@@ -201,7 +211,7 @@ pub fn evaluate_speed(
         return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
     }
     let start = Instant::now();
-    let path = prepare(scenario)?;
+    let path = prepare(scenario, kind)?;
     let (motion, rollouts, failure) = match kind {
         PlannerKind::Paper => {
             let (trial, motion) = paper::trial_at_speed(scenario, &path, speed, progress);
