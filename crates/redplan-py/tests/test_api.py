@@ -205,3 +205,18 @@ def test_pickle(pinv_plan: redplan.Plan, default_scenario: redplan.Scenario) -> 
     back = pickle.loads(pickle.dumps(pinv_plan))
     assert back.to_dict() == pinv_plan.to_dict()
     assert redplan.Plan.from_json_string(pinv_plan.to_json_string()).speed == pinv_plan.speed
+
+
+def test_global_planner_beats_the_paper_figure_and_loops_when_asked() -> None:
+    scenario = redplan.Scenario.default()
+    best = redplan.plan(scenario, "global")
+    assert best.planner == "global"
+    assert best.certificate["ok"]
+    assert best.speed >= 1.12
+    looping = redplan.plan(scenario, "global", periodic=True)
+    assert looping.certificate["ok"]
+    assert looping.certificate["periodic_gap"] <= 1e-6
+    # The loop closes: the end configuration is the start's, up to whole turns of each joint.
+    turns = (looping.q[-1] - looping.q[0]) / (2 * np.pi)
+    assert np.allclose(turns, np.round(turns), atol=1e-6)
+    assert np.allclose(looping.qd[-1], looping.qd[0], rtol=1e-6, atol=1e-6)

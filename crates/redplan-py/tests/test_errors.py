@@ -127,9 +127,11 @@ def test_unknown_planner_and_setting() -> None:
         redplan.plan(scenario, "pinv", speed=-1.0)
 
 
-def test_global_planner_is_reported_cleanly() -> None:
-    with pytest.raises(redplan.RedplanError, match="global"):
-        redplan.plan(redplan.Scenario.default(), "global")
+def test_a_periodic_motion_is_refused_by_planners_that_cannot_loop() -> None:
+    scenario = redplan.Scenario.default()
+    for planner in ("paper", "pinv"):
+        with pytest.raises(redplan.ScenarioError, match=r"planner\.periodic with the " + planner):
+            redplan.plan(scenario, planner, periodic=True)
 
 
 def test_bounds_input_is_checked(default_scenario: redplan.Scenario) -> None:
