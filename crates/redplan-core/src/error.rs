@@ -81,5 +81,13 @@ impl Error {
     }
 }
 
+/// Reads a text file, naming it in the error.
+pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
 /// Result with the library's error.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

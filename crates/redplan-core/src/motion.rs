@@ -278,29 +278,47 @@ impl Plan {
                 "a plan needs at least 2 samples",
             ));
         }
-        let n = plan.scenario.arm.dof();
-        for (k, s) in plan.samples.iter().enumerate() {
-            for (name, col) in [("q", &s.q), ("qd", &s.qd), ("qdd", &s.qdd), ("tau", &s.tau)] {
-                if col.len() != n {
-                    return Err(Error::invalid(
-                        format!("samples[{k}].{name}"),
-                        col.len(),
-                        format!("must have one value per joint ({n})"),
-                    ));
-                }
-            }
-        }
+        check_samples(&plan.samples, plan.scenario.arm.dof())?;
         Ok(plan)
     }
 
     /// Reads a plan file.
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Plan> {
         let path = path.as_ref();
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
-            path: name.clone(),
-            message: e.to_string(),
-        })?;
-        Self::from_json_str(&text, &name)
+        let text = crate::error::read_text_file(path)?;
+        Self::from_json_str(&text, &path.display().to_string())
     }
+}
+
+/// Checks written samples: one finite value per joint in q, qd, qdd and tau, and finite times
+/// that never decrease.
+pub(crate) fn check_samples(samples: &[Sample], n: usize) -> Result<()> {
+    let mut previous_t = f64::NEG_INFINITY;
+    for (k, s) in samples.iter().enumerate() {
+        for (name, col) in [("q", &s.q), ("qd", &s.qd), ("qdd", &s.qdd), ("tau", &s.tau)] {
+            if col.len() != n {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    col.len(),
+                    format!("must have one value per joint ({n})"),
+                ));
+            }
+            if let Some(bad) = col.iter().find(|x| !x.is_finite()) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    bad,
+                    "must be finite",
+                ));
+            }
+        }
+        if !(s.t.is_finite() && s.t >= previous_t) {
+            return Err(Error::invalid(
+                format!("samples[{k}].t"),
+                s.t,
+                format!("times must be finite and never decrease (previous {previous_t})"),
+            ));
+        }
+        previous_t = s.t;
+    }
+    Ok(())
 }

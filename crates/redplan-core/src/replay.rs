@@ -207,7 +207,7 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
             ),
         ));
     }
-    check_samples(samples, n)?;
+    crate::motion::check_samples(samples, n)?;
     let path = plan.scenario.build_path()?;
 
     let mut engine = EngineArm::new(arm)?;
@@ -277,37 +277,6 @@ fn worse(current: f64, candidate: f64) -> f64 {
     } else {
         current.max(candidate)
     }
-}
-
-fn check_samples(samples: &[Sample], n: usize) -> Result<()> {
-    let mut previous_t = f64::NEG_INFINITY;
-    for (k, s) in samples.iter().enumerate() {
-        for (name, col) in [("q", &s.q), ("qd", &s.qd), ("qdd", &s.qdd), ("tau", &s.tau)] {
-            if col.len() != n {
-                return Err(Error::invalid(
-                    format!("samples[{k}].{name}"),
-                    col.len(),
-                    format!("must have one value per joint ({n})"),
-                ));
-            }
-            if let Some(bad) = col.iter().find(|x| !x.is_finite()) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].{name}"),
-                    bad,
-                    "must be finite",
-                ));
-            }
-        }
-        if !(s.t.is_finite() && s.t >= previous_t) {
-            return Err(Error::invalid(
-                format!("samples[{k}].t"),
-                s.t,
-                format!("times must be finite and never decrease (previous {previous_t})"),
-            ));
-        }
-        previous_t = s.t;
-    }
-    Ok(())
 }
 
 /// Distance from `point` to the path, by Newton's method on the foot of the perpendicular,

@@ -457,6 +457,13 @@ impl Lattice {
         out
     }
 
+    /// The sparse grid over every elbow branch the scenario allows.
+    fn sparse_all(&self, scenario: &Scenario) -> Vec<Seed> {
+        let settings = &scenario.planner.paper;
+        let branches = scenario.planner.elbow.branches();
+        branches.iter().flat_map(|&e| self.sparse(e, settings)).collect()
+    }
+
     fn values(&self, seed: &Seed) -> (f64, f64) {
         (
             -std::f64::consts::PI + seed.eta as f64 * self.eta_step,
@@ -586,13 +593,7 @@ const START_HALVINGS: usize = 8;
 pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
     let settings = &scenario.planner.paper;
     let lattice = Lattice::new(settings);
-    let sparse: Vec<Seed> = scenario
-        .planner
-        .elbow
-        .branches()
-        .iter()
-        .flat_map(|&e| lattice.sparse(e, settings))
-        .collect();
+    let sparse = lattice.sparse_all(scenario);
     progress.phase("paper: speed search", 0);
     let mut rollouts = 0;
     // The start speed: halved until some initial state finds a path.
@@ -672,13 +673,7 @@ pub fn trial_at_speed(
 ) -> (SpeedTrial, Option<Motion>) {
     let settings = &scenario.planner.paper;
     let lattice = Lattice::new(settings);
-    let sparse: Vec<Seed> = scenario
-        .planner
-        .elbow
-        .branches()
-        .iter()
-        .flat_map(|&e| lattice.sparse(e, settings))
-        .collect();
+    let sparse = lattice.sparse_all(scenario);
     let trial = try_speed(scenario, path, &lattice, sparse, speed, progress);
     let motion = best_motion(scenario, path, &lattice, &trial);
     (trial, motion)
