@@ -34,7 +34,7 @@ pub struct PlanArgs {
     pub plot: Option<PathBuf>,
     /// Evaluate this one hand speed (m/s) instead of searching for the fastest: feasible or not,
     /// and where it fails.
-    #[arg(long, value_name = "V")]
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// No progress bar.
     #[arg(long, short)]
