@@ -1,0 +1,47 @@
+//! The global planner against the paper's greedy on paths other than the default: it is never
+//! slower, and both certify. (The full sweep with timings is `examples/sweep.rs` in redplan-core.)
+
+#![allow(clippy::panic)] // a broken setup aborts loudly here
+
+use redplan_core::path::{Direction, PathSpec};
+use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
+
+fn speeds(scenario: &Scenario) -> (f64, f64) {
+    let run = |kind| match plan(scenario, kind, &NoProgress) {
+        Ok(p) => {
+            assert!(p.certificate.ok, "{kind}: {:?}", p.certificate.failures);
+            p.speed
+        }
+        Err(e) => panic!("{kind} on {}: {e}", scenario.name),
+    };
+    (run(PlannerKind::Paper), run(PlannerKind::Global))
+}
+
+fn circle_at(x: f64, y: f64) -> Scenario {
+    let mut s = Scenario::paper();
+    s.name = format!("5 mm circle at ({x}, {y})");
+    s.path = PathSpec::Circle {
+        center: [x, y],
+        radius: 0.005,
+        start_angle: 0.0,
+        direction: Direction::Ccw,
+        turns: 1.0,
+    };
+    s
+}
+
+#[test]
+fn global_is_never_slower_than_the_paper_planner_off_the_default() {
+    let mut vertical = Scenario::paper();
+    vertical.name = "default circle in a vertical plane".to_string();
+    vertical.arm.gravity = 9.81;
+    // (0.35, 0) is where the greedy comes closest; (0.2, 0.1) where it falls well short.
+    for scenario in [circle_at(0.35, 0.0), circle_at(0.2, 0.1), vertical] {
+        let (paper, global) = speeds(&scenario);
+        assert!(
+            global >= paper,
+            "{}: global {global} < paper {paper}",
+            scenario.name
+        );
+    }
+}
