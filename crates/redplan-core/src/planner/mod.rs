@@ -129,6 +129,31 @@ pub(crate) fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<Path> {
     scenario.build_path()
 }
 
+/// A certified motion as the plan written out.
+fn assemble_plan(
+    scenario: &Scenario,
+    kind: PlannerKind,
+    motion: &Motion,
+    samples: Vec<crate::motion::Sample>,
+    certificate: crate::certificate::Certificate,
+    rollouts: u64,
+    start: Instant,
+) -> Plan {
+    Plan {
+        speed: motion.speed,
+        planner: kind.name().to_string(),
+        elbow: motion.elbow,
+        scenario: scenario.clone(),
+        certificate,
+        stats: PlanStats {
+            rollouts,
+            wall_time_s: start.elapsed().as_secs_f64(),
+            threads: rayon::current_num_threads(),
+        },
+        samples,
+    }
+}
+
 /// Speeds tried below a candidate's, as fractions of it, when its certificate fails at full speed.
 const BACKOFF: [f64; 7] = [1.0, 0.9995, 0.999, 0.995, 0.99, 0.98, 0.95];
 
@@ -148,19 +173,15 @@ pub(crate) fn certified_plan(
             let samples = retimed.samples(scenario, path)?;
             let certificate = certify(scenario, retimed.speed, &samples);
             if certificate.ok {
-                return Ok(Plan {
-                    speed: retimed.speed,
-                    planner: kind.name().to_string(),
-                    elbow: retimed.elbow,
-                    scenario: scenario.clone(),
-                    certificate,
-                    stats: PlanStats {
-                        rollouts: found.rollouts,
-                        wall_time_s: start.elapsed().as_secs_f64(),
-                        threads: rayon::current_num_threads(),
-                    },
+                return Ok(assemble_plan(
+                    scenario,
+                    kind,
+                    &retimed,
                     samples,
-                });
+                    certificate,
+                    found.rollouts,
+                    start,
+                ));
             }
             last_failure = format!(
                 "the motion at {:.4} m/s fails its certificate: {}",
@@ -252,19 +273,15 @@ pub fn evaluate_speed(
     let samples = motion.samples(scenario, &path)?;
     let certificate = certify(scenario, speed, &samples);
     if certificate.ok {
-        let plan = Plan {
-            samples: samples.clone(),
-            speed,
-            planner: kind.name().to_string(),
-            elbow: motion.elbow,
-            scenario: scenario.clone(),
+        let plan = assemble_plan(
+            scenario,
+            kind,
+            &motion,
+            samples.clone(),
             certificate,
-            stats: PlanStats {
-                rollouts,
-                wall_time_s: start.elapsed().as_secs_f64(),
-                threads: rayon::current_num_threads(),
-            },
-        };
+            rollouts,
+            start,
+        );
         return Ok(SpeedVerdict {
             speed,
             plan: Some(plan),
