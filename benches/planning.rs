@@ -6,39 +6,41 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use redplan_core::bounds::ra_bounds;
-use redplan_core::kinematics::{Arm3, Elbow};
+use redplan_core::kinematics::Elbow;
 use redplan_core::planner::paper::Roller;
-use redplan_core::redundancy::Pose;
+use redplan_core::task::{ArmTask, PlanarTask, PreparedTask, prepare};
 use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
 
-fn bound_evaluation(c: &mut Criterion) {
+/// The default scenario's 3-link task and path.
+fn paper_task() -> (Scenario, PlanarTask<3>, redplan_core::Path) {
     let scenario = Scenario::paper();
-    let path = scenario.build_path().unwrap_or_else(|e| panic!("{e}"));
-    let arm3 = Arm3::new(&scenario.arm).unwrap_or_else(|| panic!("3 links"));
-    let point = path.at(0.01);
+    let (task, path) = prepare(&scenario).unwrap_or_else(|e| panic!("{e}"));
+    let PreparedTask::Planar3(task) = task else {
+        panic!("the paper's arm has 3 links")
+    };
+    (scenario, task, path)
+}
+
+fn bound_evaluation(c: &mut Criterion) {
+    let (_, task, path) = paper_task();
+    let s = 0.01;
+    let point = path.at(s);
     let v = 1.1;
-    c.bench_function("bounds: F and G at one state (IK, J+, U, two RNEA)", |b| {
+    c.bench_function("bounds: F and G at one state (IK, A^-1, U, two RNEA)", |b| {
         b.iter(|| {
-            let pose =
-                Pose::new(&arm3, &point, black_box(0.3), Elbow::Positive).unwrap_or_else(|| panic!("reach"));
-            let js = pose.joint_state(&arm3, &point, v, black_box(2.0), 0.0);
+            let pose = task
+                .pose(s, &point, black_box(0.3), Elbow::Positive)
+                .unwrap_or_else(|| panic!("reach"));
+            let js = task.joint_state(&pose, &point, v, black_box(2.0), 0.0);
             let qdd_free = js.qdd - js.null * js.ra();
-            black_box(ra_bounds(&scenario.arm, &js.q, &js.qd, &qdd_free, &js.null))
+            black_box(ra_bounds(&task, &pose, &js.qd, &qdd_free))
         })
     });
 }
 
 fn one_rollout(c: &mut Criterion) {
-    let scenario = Scenario::paper();
-    let path = scenario.build_path().unwrap_or_else(|e| panic!("{e}"));
-    let roller = Roller::new(
-        &scenario.arm,
-        &path,
-        &scenario.planner.paper,
-        1.1,
-        Elbow::Positive,
-    )
-    .unwrap_or_else(|| panic!("3 links"));
+    let (scenario, task, path) = paper_task();
+    let roller = Roller::new(&task, &path, &scenario.planner.paper, 1.1, Elbow::Positive);
     // An initial state that reaches the end of the circle at 1.1 m/s.
     let seeds = (0..48).flat_map(|i| (0..41).map(move |j| (i, j)));
     let start = seeds

@@ -42,7 +42,7 @@ fn pseudo_inverse_exceeds_a_limit_at_the_paper_speed_and_is_far_slower() {
         "the pseudo-inverse should not keep the limits at {} m/s",
         plan.speed
     );
-    let samples = verdict.samples.unwrap_or_default();
+    let samples = verdict.motion.map(|m| m.samples).unwrap_or_default();
     let worst = samples
         .iter()
         .flat_map(|s| {

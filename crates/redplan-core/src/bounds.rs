@@ -2,10 +2,10 @@
 //! redundant acceleration Ra to an interval [F, G]. The searches see only this interval, never the
 //! torques, so a new limit plugs in here without touching them.
 
-use nalgebra::Vector3;
-
-use crate::arm::Arm;
-use crate::dynamics::{inverse_dynamics_from_directions, link_directions};
+use crate::error::{Error, Result};
+use crate::kinematics::Elbow;
+use crate::path::{Path, PathPoint};
+use crate::task::{ArmTask, Joints, Pose, PreparedTask};
 
 /// The admissible interval of Ra at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,34 +46,17 @@ impl RaBounds {
 /// Below this |c1_i| (N m per rad/s^2, relative to the joint's limit) joint i does not bound Ra.
 const C1_NEGLIGIBLE: f64 = 1e-12;
 
-/// F and G at joint state (q, qd) with `qdd_free` the joint acceleration at Ra = 0 and `null` the
-/// unit null-space vector U: tau = c1 Ra + c2, c1 = M U, c2 = M qdd_free + H (+ gravity).
-pub fn ra_bounds(
-    arm: &Arm,
-    q: &Vector3<f64>,
-    qd: &Vector3<f64>,
-    qdd_free: &Vector3<f64>,
-    null: &Vector3<f64>,
+/// F and G at joint rates `qd` with `qdd_free` the joint acceleration at Ra = 0 and U the pose's
+/// unit null vector: tau = c1 Ra + c2, c1 = M U, c2 = M qdd_free + H (+ gravity).
+pub fn ra_bounds<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    pose: &Pose<N, T::Cache>,
+    qd: &Joints<N>,
+    qdd_free: &Joints<N>,
 ) -> RaBounds {
-    let mut dirs = [[0.0; 2]; 3];
-    link_directions(q.as_slice(), &mut dirs);
-    ra_bounds_from_directions(arm, &dirs, qd, qdd_free, null)
-}
-
-/// [`ra_bounds`] from the link directions of [`link_directions`].
-pub fn ra_bounds_from_directions(
-    arm: &Arm,
-    dirs: &[[f64; 2]; 3],
-    qd: &Vector3<f64>,
-    qdd_free: &Vector3<f64>,
-    null: &Vector3<f64>,
-) -> RaBounds {
-    let mut c1 = [0.0; 3];
-    let mut c2 = [0.0; 3];
     // M U is the torque of qdd = U at rest without gravity.
-    inverse_dynamics_from_directions(arm, 0.0, dirs, &[0.0; 3], null.as_slice(), &mut c1);
-    let (qd, qdd_free) = (qd.as_slice(), qdd_free.as_slice());
-    inverse_dynamics_from_directions(arm, arm.gravity, dirs, qd, qdd_free, &mut c2);
+    let c1 = task.torques(pose, &Joints::<N>::zeros(), &pose.null, false);
+    let c2 = task.torques(pose, qd, qdd_free, true);
     let mut bounds = RaBounds {
         lower: f64::NEG_INFINITY,
         upper: f64::INFINITY,
@@ -81,23 +64,23 @@ pub fn ra_bounds_from_directions(
         lower_joint: 0,
         upper_joint: 0,
     };
-    for (i, link) in arm.links.iter().enumerate() {
-        if let Some(vmax) = link.velocity_max
+    for (i, limit) in task.limits().iter().enumerate() {
+        if let Some(vmax) = limit.velocity_max
             && qd[i].abs() > vmax
         {
             bounds.reachable = false;
         }
-        let scale = link.torque_max - link.torque_min;
+        let scale = limit.torque_max - limit.torque_min;
         if c1[i].abs() <= C1_NEGLIGIBLE * scale {
-            if c2[i] < link.torque_min || c2[i] > link.torque_max {
+            if c2[i] < limit.torque_min || c2[i] > limit.torque_max {
                 bounds.reachable = false;
                 bounds.lower_joint = i;
                 bounds.upper_joint = i;
             }
             continue;
         }
-        let a = (link.torque_min - c2[i]) / c1[i];
-        let b = (link.torque_max - c2[i]) / c1[i];
+        let a = (limit.torque_min - c2[i]) / c1[i];
+        let b = (limit.torque_max - c2[i]) / c1[i];
         let (lo, hi) = if c1[i] > 0.0 { (a, b) } else { (b, a) };
         if lo > bounds.lower {
             bounds.lower = lo;
@@ -109,6 +92,23 @@ pub fn ra_bounds_from_directions(
         }
     }
     bounds
+}
+
+/// The paper's decomposition at a pose (eq. 10-11): joint rates `J+ f' v + U Rv` and the
+/// joint acceleration at Ra = 0, `J+ (f'' v^2 - Jdot qd)`, both from the task's own rates (the
+/// minimum-norm part of any solution is its component orthogonal to U).
+pub fn paper_decomposition<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    pose: &Pose<N, T::Cache>,
+    point: &PathPoint,
+    speed: f64,
+    rv: f64,
+) -> (Joints<N>, Joints<N>) {
+    let u = pose.null;
+    let any = task.joint_rates(pose, point, speed, 0.0);
+    let qd = any - u * u.dot(&any) + u * rv;
+    let qdd = task.joint_accelerations(pose, point, speed, &qd, 0.0);
+    (qd, qdd - u * u.dot(&qdd))
 }
 
 /// F and G over a grid of (eta, Rv) at one point of the path: the configuration space of the
@@ -131,18 +131,34 @@ pub struct ConfigurationSlice {
     pub prohibited: Vec<bool>,
 }
 
-/// Evaluates [`ra_bounds`] on a grid of (eta, Rv) at arc length `s` for a three-link arm.
+/// Evaluates [`ra_bounds`] on a grid of (eta, Rv) at arc length `s` of a task with one redundant
+/// degree of freedom.
 pub fn configuration_slice(
-    arm: &Arm,
-    path: &crate::path::Path,
-    elbow: crate::kinematics::Elbow,
+    task: &PreparedTask,
+    path: &Path,
+    elbow: Elbow,
     s: f64,
     speed: f64,
     eta: &[f64],
     rv: &[f64],
-) -> Option<ConfigurationSlice> {
-    use crate::kinematics::{Arm3, null_vector, pseudo_inverse};
-    let arm3 = Arm3::new(arm)?;
+) -> Result<ConfigurationSlice> {
+    if task.redundancy() == 0 {
+        return Err(Error::Unsupported {
+            what: "the configuration space of a task without redundancy (there is no eta or Rv)".to_string(),
+        });
+    }
+    Ok(crate::with_task!(task, t => slice_of(t, path, elbow, s, speed, eta, rv)))
+}
+
+fn slice_of<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    path: &Path,
+    elbow: Elbow,
+    s: f64,
+    speed: f64,
+    eta: &[f64],
+    rv: &[f64],
+) -> ConfigurationSlice {
     let point = path.at(s);
     let mut slice = ConfigurationSlice {
         s,
@@ -154,16 +170,12 @@ pub fn configuration_slice(
         prohibited: Vec::with_capacity(eta.len() * rv.len()),
     };
     for &e in eta {
-        let pose = arm3.inverse_kinematics(point.position, e, elbow).and_then(|q| {
-            let j = arm3.jacobian(&q);
-            pseudo_inverse(&j).map(|jp| (q, jp, null_vector(&j)))
-        });
+        let pose = task.pose(s, &point, e, elbow);
         for &r in rv {
-            match pose {
-                Some((q, jp, null)) => {
-                    let qd = jp * (point.tangent * speed) + null * r;
-                    let qdd_free = jp * (point.curvature * (speed * speed) - arm3.jdot_qd(&q, &qd));
-                    let b = ra_bounds(arm, &q, &qd, &qdd_free, &null);
+            match &pose {
+                Some(pose) => {
+                    let (qd, qdd_free) = paper_decomposition(task, pose, &point, speed, r);
+                    let b = ra_bounds(task, pose, &qd, &qdd_free);
                     slice.lower.push(b.lower);
                     slice.upper.push(b.upper);
                     slice.prohibited.push(b.is_prohibited());
@@ -176,16 +188,21 @@ pub fn configuration_slice(
             }
         }
     }
-    Some(slice)
+    slice
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
+    use nalgebra::Vector3;
+
     use super::*;
+    use crate::arm::Arm;
     use crate::dynamics::inverse_dynamics;
-    use crate::kinematics::{Arm3, Elbow, null_vector, pseudo_inverse};
-    use crate::path::{Path, PathSpec};
+    use crate::kinematics::{Arm3, null_vector, pseudo_inverse};
+    use crate::path::PathSpec;
+    use crate::scenario::TaskSpec;
+    use crate::task::PlanarTask;
 
     /// A state on the paper's circle: (q, qd, qdd at Ra = 0, U).
     type State = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
@@ -201,6 +218,20 @@ mod tests {
         let qd = jp * (point.tangent * speed) + null * rv;
         let qdd_free = jp * (point.curvature * (speed * speed) - arm3.jdot_qd(&q, &qd));
         Some((q, qd, qdd_free, null))
+    }
+
+    /// F and G through the task seam at the state `st` (computed independently above) of arc
+    /// length `s`, orientation `eta`.
+    fn ra_bounds_at(arm: &Arm, s: f64, eta: f64, elbow: Elbow, st: &State) -> RaBounds {
+        let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("path");
+        let task = PlanarTask::<3>::new(arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
+        let point = path.at(s);
+        let pose = task.pose(s, &point, eta, elbow).expect("pose");
+        assert!(
+            (pose.null - st.3).norm() < 1e-12,
+            "the seam's U is the cross product of J's rows"
+        );
+        ra_bounds(&task, &pose, &st.1, &st.2)
     }
 
     /// Torques by RNEA of the full acceleration qdd = qdd_free + U Ra.
@@ -241,7 +272,7 @@ mod tests {
                         let Some(st) = state(arm, s, eta, rv, speed, elbow) else {
                             continue;
                         };
-                        let b = ra_bounds(arm, &st.0, &st.1, &st.2, &st.3);
+                        let b = ra_bounds_at(arm, s, eta, elbow, &st);
                         assert!(b.reachable, "every joint of the paper arm is bound by Ra");
                         let what = format!("{elbow:?} s = {s} eta = {eta} rv = {rv} v = {speed}");
                         if b.is_prohibited() {
@@ -305,8 +336,8 @@ mod tests {
         assert!(open > 100, "only {open} open states");
         // Gravity moves the bounds of a state at rest.
         let st = state(&Arm::paper(), 0.01, 0.5, 0.0, 0.05, Elbow::Positive).expect("state");
-        let flat = ra_bounds(&Arm::paper(), &st.0, &st.1, &st.2, &st.3);
-        let heavy = ra_bounds(&arm, &st.0, &st.1, &st.2, &st.3);
+        let flat = ra_bounds_at(&Arm::paper(), 0.01, 0.5, Elbow::Positive, &st);
+        let heavy = ra_bounds_at(&arm, 0.01, 0.5, Elbow::Positive, &st);
         assert!((flat.upper - heavy.upper).abs() > 1e-3 * flat.upper.abs());
     }
 
@@ -314,12 +345,12 @@ mod tests {
     fn a_joint_speed_beyond_its_limit_makes_the_state_prohibited() {
         let mut arm = Arm::paper();
         let st = state(&arm, 0.01, 0.5, 30.0, 0.4, Elbow::Positive).expect("state");
-        assert!(ra_bounds(&arm, &st.0, &st.1, &st.2, &st.3).reachable);
+        assert!(ra_bounds_at(&arm, 0.01, 0.5, Elbow::Positive, &st).reachable);
         let fastest = st.1.amax();
         for link in &mut arm.links {
             link.velocity_max = Some(0.99 * fastest);
         }
-        let b = ra_bounds(&arm, &st.0, &st.1, &st.2, &st.3);
+        let b = ra_bounds_at(&arm, 0.01, 0.5, Elbow::Positive, &st);
         assert!(!b.reachable && b.is_prohibited() && b.margin() == f64::NEG_INFINITY);
     }
 }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::inverse_dynamics;
 use crate::kinematics::{forward_kinematics, jacobian, jdot_qd};
-use crate::motion::Sample;
+use crate::sample::Sample;
 use crate::scenario::Scenario;
 
 /// The verdict on a written plan.

@@ -19,11 +19,15 @@ pub use scenario::{PlannerSettings, Scenario};
 pub mod bounds;
 pub mod certificate;
 pub mod motion;
-pub mod redundancy;
 pub mod replay;
+pub mod sample;
+pub mod task;
 
 pub use certificate::{Certificate, certify};
-pub use motion::{Motion, Plan, PlanStats, RedundancyState, Sample};
+pub use motion::{Motion, Plan, PlanStats, RedundancyState};
+pub use sample::Sample;
+pub use scenario::{AngleReference, TaskSpec};
+pub use task::{ArmTask, PreparedTask};
 pub mod planner;
 
 pub use planner::{NoProgress, PlannerKind, Progress, plan};

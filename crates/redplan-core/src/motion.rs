@@ -2,17 +2,16 @@
 
 use std::f64::consts::{PI, TAU};
 
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::bounds::ra_bounds;
 use crate::certificate::Certificate;
-use crate::dynamics::inverse_dynamics;
 use crate::error::{Error, Result};
-use crate::kinematics::{Arm3, Elbow};
+use crate::kinematics::Elbow;
 use crate::path::Path;
-use crate::redundancy::Pose;
+pub use crate::sample::Sample;
 use crate::scenario::Scenario;
+use crate::task::{ArmTask, Joints};
 
 /// The redundancy at one instant: where the hand is on the path and the orientation's rates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -41,38 +40,6 @@ pub struct Motion {
     pub pieces: Vec<Vec<RedundancyState>>,
 }
 
-/// One row of the written trajectory (DESIGN.md sect. 5).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Sample {
-    /// Time (s).
-    pub t: f64,
-    /// Arc length (m).
-    pub s: f64,
-    /// Hand x (m).
-    pub x: f64,
-    /// Hand y (m).
-    pub y: f64,
-    /// Hand orientation (rad).
-    pub eta: f64,
-    /// Redundant velocity U^T qd (rad/s).
-    pub rv: f64,
-    /// Redundant acceleration U^T qdd (rad/s^2).
-    pub ra: f64,
-    /// F: the largest lower bound on Ra from the torque limits (rad/s^2).
-    pub ra_min: f64,
-    /// G: the smallest upper bound on Ra from the torque limits (rad/s^2).
-    pub ra_max: f64,
-    /// Joint angles (rad).
-    pub q: Vec<f64>,
-    /// Joint rates (rad/s).
-    pub qd: Vec<f64>,
-    /// Joint accelerations (rad/s^2).
-    pub qdd: Vec<f64>,
-    /// Joint torques RNEA(q, qd, qdd) (N m).
-    pub tau: Vec<f64>,
-}
-
 /// How a plan was found.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -83,6 +50,10 @@ pub struct PlanStats {
     pub wall_time_s: f64,
     /// Worker threads used.
     pub threads: usize,
+    /// How the speed was found when it is not the planner's own search (a task without
+    /// redundancy is planned by time scaling alone); empty otherwise.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub method: String,
 }
 
 /// A certified plan: the output contract of DESIGN.md sect. 5.
@@ -135,16 +106,10 @@ impl Motion {
         }
     }
 
-    /// Writes the motion out as samples: joint states by IK and A^-1, torques by RNEA, and the
-    /// prohibited-area bounds F and G at each sample.
-    pub fn samples(&self, scenario: &Scenario, path: &Path) -> Result<Vec<Sample>> {
-        let arm = &scenario.arm;
-        let arm3 = Arm3::new(arm).ok_or_else(|| Error::Unsupported {
-            what: format!(
-                "writing a plan for an arm with {} links (the planners need 3)",
-                arm.dof()
-            ),
-        })?;
+    /// Writes the motion out as samples: joint states from the task, torques by its inverse
+    /// dynamics, and the prohibited-area bounds F and G at each sample (both 0 for a task without
+    /// redundancy, where Ra is identically 0).
+    pub fn samples<const N: usize, T: ArmTask<N>>(&self, task: &T, path: &Path) -> Result<Vec<Sample>> {
         let v = self.speed;
         let mut out: Vec<Sample> = Vec::with_capacity(self.pieces.iter().map(Vec::len).sum());
         let last_piece = self.pieces.len().saturating_sub(1);
@@ -163,30 +128,30 @@ impl Motion {
                 path.at(state.s)
             };
             let pose =
-                Pose::new(&arm3, &point, state.eta, self.elbow).ok_or_else(|| Error::NoMotionFound {
-                    reason: format!(
-                        "the planned orientation {:.6} rad at s = {:.6} m is out of reach",
-                        state.eta, state.s
-                    ),
-                })?;
-            let mut js = pose.joint_state(&arm3, &point, v, state.eta_dot, state.eta_ddot);
+                task.pose(state.s, &point, state.eta, self.elbow)
+                    .ok_or_else(|| Error::NoMotionFound {
+                        reason: format!(
+                            "the planned orientation {:.6} rad at s = {:.6} m is out of reach",
+                            state.eta, state.s
+                        ),
+                    })?;
+            let js = task.joint_state(&pose, &point, v, state.eta_dot, state.eta_ddot);
+            let tau = task.torques(&pose, &js.qd, &js.qdd, true);
+            let mut q = js.q;
             // IK returns wrapped angles; the written motion must be continuous.
             match out.last() {
-                Some(prev) => unwrap_towards(&mut js.q, &prev.q),
-                None => js.q[0] = wrap_angle(js.q[0]),
+                Some(prev) => unwrap_towards(&mut q, &prev.q),
+                None => q[0] = wrap_angle(q[0]),
             }
-            let mut tau = [0.0; 3];
-            inverse_dynamics(
-                arm,
-                js.q.as_slice(),
-                js.qd.as_slice(),
-                js.qdd.as_slice(),
-                &mut tau,
-            );
             let ra = js.ra();
-            // F and G from the same state with Ra removed from qdd.
-            let qdd_free = js.qdd - js.null * ra;
-            let bounds = ra_bounds(arm, &js.q, &js.qd, &qdd_free, &js.null);
+            let (ra_min, ra_max) = if task.redundancy() == 0 {
+                (0.0, 0.0)
+            } else {
+                // F and G from the same state with Ra removed from qdd.
+                let qdd_free = js.qdd - js.null * ra;
+                let bounds = ra_bounds(task, &pose, &js.qd, &qdd_free);
+                (bounds.lower, bounds.upper)
+            };
             out.push(Sample {
                 t: state.t,
                 s: state.s,
@@ -195,12 +160,12 @@ impl Motion {
                 eta: state.eta,
                 rv: js.rv(),
                 ra,
-                ra_min: bounds.lower,
-                ra_max: bounds.upper,
-                q: to_vec(&js.q),
-                qd: to_vec(&js.qd),
-                qdd: to_vec(&js.qdd),
-                tau: tau.to_vec(),
+                ra_min,
+                ra_max,
+                q: q.iter().copied().collect(),
+                qd: js.qd.iter().copied().collect(),
+                qdd: js.qdd.iter().copied().collect(),
+                tau: tau.iter().copied().collect(),
             });
         }
         Ok(out)
@@ -214,14 +179,10 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 /// Shifts each angle by a multiple of 2 pi to lie within pi of `reference`.
-fn unwrap_towards(q: &mut Vector3<f64>, reference: &[f64]) {
+fn unwrap_towards<const N: usize>(q: &mut Joints<N>, reference: &[f64]) {
     for (qi, ri) in q.iter_mut().zip(reference) {
         *qi = ri + wrap_angle(*qi - ri);
     }
-}
-
-fn to_vec(v: &Vector3<f64>) -> Vec<f64> {
-    v.iter().copied().collect()
 }
 
 /// The CSV header for an n-link plan.

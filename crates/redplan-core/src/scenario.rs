@@ -20,6 +20,10 @@ pub struct Scenario {
     pub arm: Arm,
     /// The hand path.
     pub path: PathSpec,
+    /// What the arm must do on the path: hold its hand point on it (the default), or the hand
+    /// point and the hand's angle.
+    #[serde(default)]
+    pub task: TaskSpec,
     /// Planner settings; every field has a default.
     #[serde(default)]
     pub planner: PlannerSettings,
@@ -27,6 +31,53 @@ pub struct Scenario {
 
 fn default_name() -> String {
     "unnamed".to_string()
+}
+
+/// What the task prescribes along the path; the joints left over are the redundancy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TaskSpec {
+    /// The hand point follows the path (dimension 2); the hand's angle is free.
+    #[default]
+    Position,
+    /// The hand point follows the path and the hand (the last link) keeps an angle (dimension
+    /// 3): a nozzle that must keep its angle to the seam.
+    PositionAndAngle {
+        /// The angle (rad) of the last link relative to `relative_to`.
+        angle: f64,
+        /// What the angle is measured from.
+        #[serde(default)]
+        relative_to: AngleReference,
+    },
+}
+
+/// What a held hand angle is measured from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AngleReference {
+    /// The path's tangent direction at the hand (the angle turns with the seam).
+    #[default]
+    Tangent,
+    /// The world's x axis (a constant angle).
+    World,
+}
+
+impl TaskSpec {
+    /// How many coordinates the task prescribes (2 or 3).
+    pub fn dimension(&self) -> usize {
+        match self {
+            TaskSpec::Position => 2,
+            TaskSpec::PositionAndAngle { .. } => 3,
+        }
+    }
+
+    /// The name used in files and messages.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TaskSpec::Position => "position",
+            TaskSpec::PositionAndAngle { .. } => "position_and_angle",
+        }
+    }
 }
 
 /// Which elbow branches a planner may use.
@@ -232,7 +283,68 @@ impl Scenario {
             name: "paper: Table I arm, 5 mm circle at (0.25, 0) m".to_string(),
             arm: Arm::paper(),
             path: PathSpec::paper_circle(),
+            task: TaskSpec::Position,
             planner: PlannerSettings::default(),
+        }
+    }
+
+    /// The names of the embedded examples, with one line on each.
+    pub const EXAMPLES: [(&'static str, &'static str); 3] = [
+        (
+            "paper",
+            "the default: the paper's Table I arm and its 5 mm circle",
+        ),
+        (
+            "planar4-nozzle",
+            "a 4-link arm whose nozzle stays perpendicular to a 10 mm circular seam",
+        ),
+        (
+            "planar3-held-angle",
+            "the paper's arm with its hand angle held to the tangent: no redundancy, time scaling alone",
+        ),
+    ];
+
+    /// An embedded example by name (see [`Scenario::EXAMPLES`]).
+    pub fn example(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Scenario::paper()),
+            "planar4-nozzle" => {
+                let mut s = Scenario::paper();
+                s.name = "planar4-nozzle: 4-link arm, nozzle perpendicular to a 10 mm circle".to_string();
+                s.arm.links[2] = crate::arm::Link::new(0.05, 0.05, 0.025, 1.0e-5, 0.4);
+                s.arm
+                    .links
+                    .push(crate::arm::Link::new(0.04, 0.03, 0.02, 4.0e-6, 0.1));
+                s.path = PathSpec::Circle {
+                    center: [0.25, 0.0],
+                    radius: 0.01,
+                    start_angle: 0.0,
+                    direction: crate::path::Direction::Ccw,
+                    turns: 1.0,
+                };
+                // Perpendicular to the seam, pointing at the centre of the circle (inward normal
+                // of a counter-clockwise circle is +90 degrees from the tangent): the nozzle sits
+                // outside the circle and points at it.
+                s.task = TaskSpec::PositionAndAngle {
+                    angle: std::f64::consts::FRAC_PI_2,
+                    relative_to: AngleReference::Tangent,
+                };
+                Ok(s)
+            }
+            "planar3-held-angle" => {
+                let mut s = Scenario::paper();
+                s.name = "planar3-held-angle: the paper's arm, hand angle held to the tangent".to_string();
+                s.task = TaskSpec::PositionAndAngle {
+                    angle: std::f64::consts::FRAC_PI_2,
+                    relative_to: AngleReference::Tangent,
+                };
+                Ok(s)
+            }
+            _ => Err(Error::invalid(
+                "example",
+                name,
+                format!("must be one of {}", Self::EXAMPLES.map(|(n, _)| n).join(", ")),
+            )),
         }
     }
 
@@ -287,6 +399,9 @@ impl Scenario {
     /// Checks every field, the path's geometry and that the arm reaches every point of the path.
     pub fn validate(&self) -> Result<()> {
         self.arm.validate("arm")?;
+        if let TaskSpec::PositionAndAngle { angle, .. } = self.task {
+            finite("task.angle", angle)?;
+        }
         let path = self.build_path()?;
         check_reach(&self.arm, &path)?;
         if self.planner.periodic && !path.is_closed() {

@@ -13,8 +13,8 @@ use redplan_core::kinematics::{
     Arm3, augmented_jacobian, forward_kinematics, jacobian, jdot_qd, joint_positions, null_vector,
     pseudo_inverse,
 };
-use redplan_core::redundancy::Pose;
-use redplan_core::{Arm, Elbow, Path, PathSpec};
+use redplan_core::task::{ArmTask, PlanarTask};
+use redplan_core::{Arm, Elbow, Path, PathSpec, TaskSpec};
 
 /// Hand position along q + t dq.
 fn hand_along(arm: &Arm, q: &[f64], dq: &[f64], t: f64) -> [f64; 2] {
@@ -192,6 +192,7 @@ fn null_vector_keeps_its_sign_along_the_default_circle() {
     let arm = Arm::paper();
     let arm3 = Arm3::new(&arm).expect("three links");
     let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("default path");
+    let task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
     let length = path.length();
     // A smooth orientation that swings by +-2.5 rad and turns once more over the circle.
     let eta = |s: f64| 0.3 + 2.5 * (TAU * s / length).sin() + TAU * s / length;
@@ -201,10 +202,11 @@ fn null_vector_keeps_its_sign_along_the_default_circle() {
         for k in 0..=steps {
             let s = length * k as f64 / steps as f64;
             let point = path.at(s);
-            let pose = Pose::new(&arm3, &point, eta(s), elbow)
+            let pose = task
+                .pose(s, &point, eta(s), elbow)
                 .unwrap_or_else(|| panic!("{elbow:?}: no pose at s = {s}"));
             let u = pose.null;
-            assert!((pose.jacobian * u).norm() < 1e-14);
+            assert!((arm3.jacobian(&pose.q) * u).norm() < 1e-14);
             if let Some(p) = previous {
                 assert!(
                     p.dot(&u) > 0.99,
@@ -222,9 +224,11 @@ fn pose_rates_keep_the_hand_on_the_path_with_the_chosen_orientation_rates() {
     let arm = Arm::paper();
     let arm3 = Arm3::new(&arm).expect("three links");
     let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("default path");
+    let task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
     let mut rng = Rng::new(16);
     for _ in 0..50 {
-        let point = path.at(rng.uniform(0.0, path.length()));
+        let s = rng.uniform(0.0, path.length());
+        let point = path.at(s);
         let (v, eta_dot, eta_ddot) = (
             rng.uniform(0.1, 2.0),
             rng.uniform(-50.0, 50.0),
@@ -235,9 +239,11 @@ fn pose_rates_keep_the_hand_on_the_path_with_the_chosen_orientation_rates() {
         } else {
             Elbow::Negative
         };
-        let pose = Pose::new(&arm3, &point, rng.uniform(-PI, PI), elbow).expect("reachable");
-        let state = pose.joint_state(&arm3, &point, v, eta_dot, eta_ddot);
-        let j = state.jacobian;
+        let pose = task
+            .pose(s, &point, rng.uniform(-PI, PI), elbow)
+            .expect("reachable");
+        let state = task.joint_state(&pose, &point, v, eta_dot, eta_ddot);
+        let j = arm3.jacobian(&state.q);
         assert!((j * state.qd - point.tangent * v).norm() < 1e-12 * v);
         assert!((state.qd.sum() - eta_dot).abs() < 1e-9);
         let acc = j * state.qdd + arm3.jdot_qd(&state.q, &state.qd);

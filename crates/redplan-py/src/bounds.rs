@@ -182,7 +182,7 @@ pub fn bounds(
     };
     let eta = grid(py, "eta", eta)?;
     let rv = grid(py, "rv", rv)?;
-    let path = scenario.build_path().py_err(py)?;
+    let (task, path) = redplan_core::task::prepare(&scenario).py_err(py)?;
     let length = path.length();
     let tolerance = 1e-9 * (1.0 + length);
     if let Some(bad) = s_values
@@ -197,30 +197,10 @@ pub fn bounds(
     let slices = py.detach(|| {
         s_values
             .iter()
-            .map(|&sk| {
-                configuration_slice(
-                    &scenario.arm,
-                    &path,
-                    elbow,
-                    sk.clamp(0.0, length),
-                    speed,
-                    &eta,
-                    &rv,
-                )
-            })
-            .collect::<Option<Vec<_>>>()
+            .map(|&sk| configuration_slice(&task, &path, elbow, sk.clamp(0.0, length), speed, &eta, &rv))
+            .collect::<redplan_core::Result<Vec<_>>>()
     });
-    let slices = slices.ok_or_else(|| {
-        to_py_err(
-            py,
-            &Error::Unsupported {
-                what: format!(
-                    "configuration-space bounds for an arm with {} links (they need 3)",
-                    scenario.arm.dof()
-                ),
-            },
-        )
-    })?;
+    let slices = slices.py_err(py)?;
     let mut out = PyBounds {
         s: s_values,
         scalar_s,

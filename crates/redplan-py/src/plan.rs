@@ -1,14 +1,13 @@
 //! `redplan.plan`, `redplan.evaluate`, and the `Plan` and `Verdict` they return.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use redplan_core::planner::{PlannerKind, SpeedFailure, SpeedVerdict, evaluate_speed};
-use redplan_core::{Elbow, NoProgress, Plan, PlanStats, Sample, Scenario, certify};
+use redplan_core::{Elbow, NoProgress, Plan, Sample, Scenario};
 
 use crate::convert::{json_to_py, py_to_json, to_py};
 use crate::errors::{IntoPyResult, infeasible_error};
@@ -357,40 +356,11 @@ impl PyVerdict {
     }
 }
 
-/// The elbow branch a written motion uses, read off the sign of q2 (the IK puts
-/// q2 = elbow * acos(..), so sin(q2) has the elbow's sign wherever the arm is not stretched).
-fn elbow_of(samples: &[Sample]) -> Elbow {
-    let sum: f64 = samples.iter().filter_map(|s| s.q.get(1)).map(|q2| q2.sin()).sum();
-    if sum >= 0.0 {
-        Elbow::Positive
-    } else {
-        Elbow::Negative
-    }
-}
-
-fn to_verdict(scenario: &Scenario, kind: PlannerKind, verdict: SpeedVerdict, started: Instant) -> PyVerdict {
+fn to_verdict(kind: PlannerKind, verdict: SpeedVerdict) -> PyVerdict {
     let plan = verdict.plan.map(|p| PyPlan { inner: Arc::new(p) });
-    let motion = match (&plan, verdict.samples) {
+    let motion = match (&plan, verdict.motion) {
         (Some(p), _) => Some(p.clone()),
-        (None, Some(samples)) => {
-            let certificate = certify(scenario, verdict.speed, &samples);
-            Some(PyPlan {
-                inner: Arc::new(Plan {
-                    speed: verdict.speed,
-                    planner: kind.name().to_string(),
-                    elbow: elbow_of(&samples),
-                    scenario: scenario.clone(),
-                    certificate,
-                    stats: PlanStats {
-                        rollouts: 0,
-                        wall_time_s: started.elapsed().as_secs_f64(),
-                        threads: 1,
-                    },
-                    samples,
-                }),
-            })
-        }
-        (None, None) => None,
+        (None, m) => m.map(|m| PyPlan { inner: Arc::new(m) }),
     };
     PyVerdict {
         speed: verdict.speed,
@@ -403,11 +373,10 @@ fn to_verdict(scenario: &Scenario, kind: PlannerKind, verdict: SpeedVerdict, sta
 
 /// Runs `evaluate_speed` with the GIL released.
 fn run_evaluate(py: Python<'_>, scenario: Scenario, kind: PlannerKind, speed: f64) -> PyResult<PyVerdict> {
-    let started = Instant::now();
     let verdict = py
         .detach(|| evaluate_speed(&scenario, kind, speed, &NoProgress))
         .py_err(py)?;
-    Ok(to_verdict(&scenario, kind, verdict, started))
+    Ok(to_verdict(kind, verdict))
 }
 
 /// Plans the scenario: the fastest certified constant hand speed with `planner` ("paper",

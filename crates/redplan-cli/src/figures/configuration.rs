@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use redplan_core::bounds::configuration_slice;
-use redplan_core::{Error, Plan, Sample};
+use redplan_core::{Plan, Sample};
 
 use super::{
     Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range, thin,
@@ -30,7 +30,7 @@ struct Slice {
 pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
     super::check_samples(plan)?;
     let scenario = &plan.scenario;
-    let path = scenario.build_path()?;
+    let (task, path) = redplan_core::task::prepare(scenario)?;
     let length = path.length();
     let s_grid: Vec<f64> = (0..S_CELLS)
         .map(|k| (k as f64 + 0.5) * length / S_CELLS as f64)
@@ -52,9 +52,6 @@ pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
     let rv_margin = (0.5 * (rv_hi - rv_lo)).max(2.0 * plan.speed / last_link);
     let rv_rows = linspace(rv_lo - rv_margin, rv_hi + rv_margin, ROW_CELLS);
 
-    let unsupported = || Error::Unsupported {
-        what: "the configuration-space figure for an arm without 3 links".to_string(),
-    };
     let mut eta_slice = Slice {
         s_mm: s_grid.iter().map(|s| s * 1e3).collect(),
         rows: eta_rows.clone(),
@@ -67,11 +64,9 @@ pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
     };
     for &s in &s_grid {
         let (eta, rv) = state_at(&plan.samples, s);
-        let at_rv = configuration_slice(&scenario.arm, &path, plan.elbow, s, plan.speed, &eta_rows, &[rv])
-            .ok_or_else(unsupported)?;
+        let at_rv = configuration_slice(&task, &path, plan.elbow, s, plan.speed, &eta_rows, &[rv])?;
         eta_slice.prohibited.push(at_rv.prohibited);
-        let at_eta = configuration_slice(&scenario.arm, &path, plan.elbow, s, plan.speed, &[eta], &rv_rows)
-            .ok_or_else(unsupported)?;
+        let at_eta = configuration_slice(&task, &path, plan.elbow, s, plan.speed, &[eta], &rv_rows)?;
         rv_slice.prohibited.push(at_eta.prohibited);
     }
 

@@ -49,13 +49,13 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
     check_samples(plan)?;
     let mut figures = Vec::new();
     let mut skipped = Vec::new();
-    if plan.scenario.arm.dof() == 3 {
+    if redplan_core::task::prepare(&plan.scenario)?.0.redundancy() == 1 {
         figures.push(named("configuration_space.svg", configuration_space(plan))?);
     } else {
-        skipped.push(format!(
-            "configuration_space.svg: the (s, eta, Rv) space needs a 3-link arm (this one has {})",
-            plan.scenario.arm.dof()
-        ));
+        skipped.push(
+            "configuration_space.svg: the task leaves no redundancy, so there is no (s, eta, Rv) space"
+                .to_string(),
+        );
     }
     figures.push(named("ra_bounds.svg", ra_bounds(plan))?);
     figures.push(named("motion.svg", motion(plan))?);
@@ -142,7 +142,8 @@ fn pinv_baseline(plan: &Plan) -> Result<TorqueSeries, String> {
     let verdict = evaluate_speed(&plan.scenario, PlannerKind::Pinv, plan.speed, &NoProgress)
         .map_err(|e| e.to_string())?;
     let samples = verdict
-        .samples
+        .motion
+        .map(|m| m.samples)
         .ok_or_else(|| "the controller found no motion".to_string())?;
     let label = match verdict.plan {
         Some(_) => "pseudo-inverse (within limits)",

@@ -10,8 +10,8 @@ use crate::motion::{Motion, RedundancyState};
 use crate::path::Path;
 use crate::planner::profile::{Orientation, Profile, TorqueModel, stage_knots};
 use crate::planner::{Found, Progress};
-use crate::redundancy::Pose;
 use crate::scenario::{Scenario, orientation_grid};
+use crate::task::ArmTask;
 
 /// Orientations along the path: (s, eta, eta', eta'').
 type GeometricStates = Vec<(f64, Orientation)>;
@@ -70,25 +70,35 @@ fn best_orientation(
         )
 }
 
-fn model<'a>(scenario: &'a Scenario, path: &'a Path) -> Result<TorqueModel<'a>> {
-    TorqueModel::new(&scenario.arm, path).ok_or_else(|| Error::Unsupported {
-        what: "the baselines need a 3-link arm".to_string(),
-    })
-}
-
-/// The best constant hand orientation over both elbow branches.
-pub fn fixed_orientation(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
-    let model = model(scenario, path)?;
+/// The best constant hand orientation over the task's branches. A task without redundancy has
+/// one joint path per branch, whose fastest speed is time scaling alone.
+pub fn fixed_orientation<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<Found> {
+    let model = TorqueModel::new(task, path);
     let settings = &scenario.planner.baseline;
     let knots = stage_knots(path, settings.samples);
-    let branches = scenario.planner.elbow.branches();
-    progress.phase("fixed orientation", (settings.eta_count * branches.len()) as u64);
+    let branches = task.branches();
+    let eta_count = if task.redundancy() == 0 {
+        1
+    } else {
+        settings.eta_count
+    };
+    progress.phase("fixed orientation", (eta_count * branches.len()) as u64);
     let mut best: Option<(f64, Profile)> = None;
     let mut rollouts = 0;
     for &elbow in branches {
         let speed_of = |eta: f64| model.profile_speed(&Profile::constant(elbow, knots.clone(), eta), 1);
-        let (v, eta) = best_orientation(settings.eta_count, speed_of, progress);
-        rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2) as u64;
+        let (v, eta) = if task.redundancy() == 0 {
+            (speed_of(0.0), 0.0)
+        } else {
+            rollouts += (2 * REFINE_ITERATIONS + 2) as u64;
+            best_orientation(eta_count, speed_of, progress)
+        };
+        rollouts += eta_count as u64;
         if v > 0.0 && best.as_ref().is_none_or(|(bv, _)| v > *bv) {
             best = Some((v, Profile::constant(elbow, knots.clone(), eta)));
         }
@@ -105,17 +115,21 @@ pub fn fixed_orientation(scenario: &Scenario, path: &Path, progress: &dyn Progre
 /// The pseudo-inverse motion from one initial orientation: q' = J+ f', so
 /// eta' = sum(J+ f'), integrated along s; `None` where it leaves the arm's reach.
 /// At a path joint the curvature jumps, and the state appears twice: left and right limits.
-pub fn pseudo_inverse_states(
-    model: &TorqueModel,
+pub fn pseudo_inverse_states<const N: usize, T: ArmTask<N>>(
+    model: &TorqueModel<N, T>,
     knots: &[f64],
     elbow: Elbow,
     eta0: f64,
 ) -> Option<Vec<(f64, Orientation)>> {
+    // The pseudo-inverse joint rates J+ f' are the component of any solution orthogonal to U;
+    // eta' is what they do to eta, read off the eta column (qd = qd_0 + eta_column eta').
+    let task = model.task;
     let rate = |s: f64, eta: f64| -> Option<f64> {
         let point = model.path.at(s);
-        let pose = Pose::new(&model.arm3, &point, eta, elbow)?;
-        let jp = pose.pseudo_inverse()?;
-        Some((jp * point.tangent).sum())
+        let pose = task.pose(s, &point, eta, elbow)?;
+        let any = task.joint_rates(&pose, &point, 1.0, 0.0);
+        let u = pose.null;
+        Some(-u.dot(&any) / u.dot(&pose.eta_column))
     };
     let (es, ee) = (1e-7 * model.path.length(), 1e-6);
     // eta'' = d/ds eta'(s, eta(s)) along the solution, by differences over [s + lo, s + hi].
@@ -174,7 +188,11 @@ pub fn pseudo_inverse_states(
     Some(out)
 }
 
-fn states_speed(model: &TorqueModel, states: &[(f64, Orientation)], elbow: Elbow) -> f64 {
+fn states_speed<const N: usize, T: ArmTask<N>>(
+    model: &TorqueModel<N, T>,
+    states: &[(f64, Orientation)],
+    elbow: Elbow,
+) -> f64 {
     let geometric: Option<Vec<_>> = states
         .iter()
         .map(|(s, o)| model.geometric_state(*s, o, elbow))
@@ -185,12 +203,21 @@ fn states_speed(model: &TorqueModel, states: &[(f64, Orientation)], elbow: Elbow
     }
 }
 
-/// The pseudo-inverse controller from the best initial orientation over both elbow branches.
-pub fn pseudo_inverse(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
-    let model = model(scenario, path)?;
+/// The pseudo-inverse controller from the best initial orientation over the task's branches.
+pub fn pseudo_inverse<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<Found> {
+    if task.redundancy() == 0 {
+        // No null space: the pseudo-inverse motion is the task's only motion.
+        return fixed_orientation(task, scenario, path, progress);
+    }
+    let model = TorqueModel::new(task, path);
     let settings = &scenario.planner.baseline;
     let knots = stage_knots(path, settings.samples);
-    let branches = scenario.planner.elbow.branches();
+    let branches = task.branches();
     progress.phase("pseudo-inverse", (settings.eta_count * branches.len()) as u64);
     let mut best: Option<(f64, Elbow, GeometricStates)> = None;
     let mut rollouts = 0;

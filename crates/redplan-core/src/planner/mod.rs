@@ -17,6 +17,8 @@ use crate::error::{Error, Result};
 use crate::motion::{Motion, Plan, PlanStats};
 use crate::path::Path;
 use crate::scenario::Scenario;
+use crate::task::{ArmTask, PreparedTask};
+use crate::with_task;
 
 /// Which planner to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -95,44 +97,61 @@ pub struct Found {
 /// Plans the scenario with the chosen planner and certifies the result.
 pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> Result<Plan> {
     let start = Instant::now();
-    let path = prepare(scenario, kind)?;
-    let found = match kind {
-        PlannerKind::Paper => paper::search(scenario, &path, progress)?,
-        PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress)?,
-        PlannerKind::Fixed => baseline::fixed_orientation(scenario, &path, progress)?,
-        PlannerKind::Global => global::search(scenario, &path, progress)?,
-    };
-    certified_plan(scenario, &path, kind, found, start)
+    let (task, path) = prepare(scenario, kind)?;
+    with_task!(&task, t => {
+        let found = run(t, scenario, &path, kind, progress)?;
+        certified_plan(t, scenario, &path, kind, found, start)
+    })
 }
 
-/// Validates the scenario and checks that the planners support it.
-pub(crate) fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<Path> {
-    scenario.validate()?;
+/// How a task without redundancy is planned, whatever planner was asked.
+const TIME_SCALING: &str = "time scaling of the joint path the task fixes (it leaves no redundancy)";
+
+/// Runs the chosen planner's search on a task. A task without redundancy has one joint path per
+/// branch: every planner reduces to its time scaling.
+fn run<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    kind: PlannerKind,
+    progress: &dyn Progress,
+) -> Result<Found> {
+    if task.redundancy() == 0 {
+        return baseline::fixed_orientation(task, scenario, path, progress);
+    }
+    match kind {
+        PlannerKind::Paper => paper::search(task, scenario, path, progress),
+        PlannerKind::Pinv => baseline::pseudo_inverse(task, scenario, path, progress),
+        PlannerKind::Fixed => baseline::fixed_orientation(task, scenario, path, progress),
+        PlannerKind::Global => global::search(task, scenario, path, progress),
+    }
+}
+
+/// Validates the scenario, builds its task and checks that the planner supports it: the one
+/// question "can this be planned?", asked by `plan` and `scenario --check` alike.
+pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, Path)> {
+    let (task, path) = crate::task::prepare(scenario)?;
     // The greedy path finding and the pseudo-inverse controller run forward from a start state
     // with no say over where they end, so they cannot promise a loop; a constant orientation on a
     // closed path always loops, and the global planner imposes the loop.
-    if scenario.planner.periodic && matches!(kind, PlannerKind::Paper | PlannerKind::Pinv) {
+    if scenario.planner.periodic
+        && task.redundancy() == 1
+        && matches!(kind, PlannerKind::Paper | PlannerKind::Pinv)
+    {
         return Err(Error::Unsupported {
             what: format!(
                 "planner.periodic with the {kind} planner: it cannot make the end state equal the start state; use the global (or fixed) planner for a looping motion"
             ),
         });
     }
-    if scenario.arm.dof() != 3 {
-        return Err(Error::Unsupported {
-            what: format!(
-                "planning for an arm with {} links: the planners handle the 3-link redundant arm (one degree of redundancy on a planar path)",
-                scenario.arm.dof()
-            ),
-        });
-    }
-    scenario.build_path()
+    Ok((task, path))
 }
 
 /// A certified motion as the plan written out.
 fn assemble_plan(
     scenario: &Scenario,
     kind: PlannerKind,
+    redundancy: usize,
     motion: &Motion,
     samples: Vec<crate::motion::Sample>,
     certificate: crate::certificate::Certificate,
@@ -149,6 +168,11 @@ fn assemble_plan(
             rollouts,
             wall_time_s: start.elapsed().as_secs_f64(),
             threads: rayon::current_num_threads(),
+            method: if redundancy == 0 {
+                TIME_SCALING.to_string()
+            } else {
+                String::new()
+            },
         },
         samples,
     }
@@ -159,7 +183,8 @@ const BACKOFF: [f64; 7] = [1.0, 0.9995, 0.999, 0.995, 0.99, 0.98, 0.95];
 
 /// Writes and certifies the candidates in order, slowing each a little when needed; the first
 /// motion that certifies becomes the plan.
-pub(crate) fn certified_plan(
+pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
+    task: &T,
     scenario: &Scenario,
     path: &Path,
     kind: PlannerKind,
@@ -170,12 +195,13 @@ pub(crate) fn certified_plan(
     for motion in &found.candidates {
         for factor in BACKOFF {
             let retimed = motion.at_speed(motion.speed * factor);
-            let samples = retimed.samples(scenario, path)?;
+            let samples = retimed.samples(task, path)?;
             let certificate = certify(scenario, retimed.speed, &samples);
             if certificate.ok {
                 return Ok(assemble_plan(
                     scenario,
                     kind,
+                    task.redundancy(),
                     &retimed,
                     samples,
                     certificate,
@@ -215,9 +241,10 @@ pub struct SpeedVerdict {
     pub plan: Option<Plan>,
     /// Where it fails otherwise.
     pub failure: Option<SpeedFailure>,
-    /// The planner's motion at that speed, written out whether or not it keeps the limits (for
-    /// comparisons such as the seed's Fig. 8); `None` when the planner found no motion at all.
-    pub samples: Option<Vec<crate::motion::Sample>>,
+    /// The planner's motion at that speed, written out and judged by the certificate whether or
+    /// not it keeps the limits (for comparisons such as the seed's Fig. 8; equal to `plan` when
+    /// it does); `None` when the planner found no motion at all.
+    pub motion: Option<Plan>,
 }
 
 /// Plans at one given hand speed: the paper planner runs its path finding at that speed; the
@@ -232,10 +259,23 @@ pub fn evaluate_speed(
         return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
     }
     let start = Instant::now();
-    let path = prepare(scenario, kind)?;
+    let (task, path) = prepare(scenario, kind)?;
+    with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))
+}
+
+/// [`evaluate_speed`] on a prepared task.
+fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    kind: PlannerKind,
+    speed: f64,
+    start: Instant,
+    progress: &dyn Progress,
+) -> Result<SpeedVerdict> {
     let (motion, rollouts, failure) = match kind {
-        PlannerKind::Paper => {
-            let (trial, motion) = paper::trial_at_speed(scenario, &path, speed, progress);
+        PlannerKind::Paper if task.redundancy() == 1 => {
+            let (trial, motion) = paper::trial_at_speed(task, scenario, path, speed, progress);
             let failure = trial.farthest_failure.filter(|_| motion.is_none()).map(|(s, (a, b))| SpeedFailure {
                 s,
                 joints: if a == b { vec![a + 1] } else { vec![a + 1, b + 1] },
@@ -249,12 +289,8 @@ pub fn evaluate_speed(
             (motion, trial.rollouts, failure)
         }
         _ => {
-            let found = match kind {
-                PlannerKind::Pinv => baseline::pseudo_inverse(scenario, &path, progress),
-                PlannerKind::Fixed => baseline::fixed_orientation(scenario, &path, progress),
-                // The best geometric profile, run at the speed asked.
-                _ => global::search(scenario, &path, progress),
-            }?;
+            // The best geometric profile, run at the speed asked.
+            let found = run(task, scenario, path, kind, progress)?;
             (
                 found.candidates.first().map(|m| m.at_speed(speed)),
                 found.rollouts,
@@ -267,45 +303,48 @@ pub fn evaluate_speed(
             speed,
             plan: None,
             failure,
-            samples: None,
+            motion: None,
         });
     };
-    let samples = motion.samples(scenario, &path)?;
+    let samples = motion.samples(task, path)?;
     let certificate = certify(scenario, speed, &samples);
-    if certificate.ok {
-        let plan = assemble_plan(
-            scenario,
-            kind,
-            &motion,
-            samples.clone(),
-            certificate,
-            rollouts,
-            start,
-        );
+    let written = assemble_plan(
+        scenario,
+        kind,
+        task.redundancy(),
+        &motion,
+        samples,
+        certificate,
+        rollouts,
+        start,
+    );
+    if written.certificate.ok {
         return Ok(SpeedVerdict {
             speed,
-            plan: Some(plan),
+            plan: Some(written.clone()),
             failure: None,
-            samples: Some(samples),
+            motion: Some(written),
         });
     }
+    let certificate = &written.certificate;
     let joint = certificate.worst_joint;
     let ratio = certificate.max_torque_ratio[joint - 1];
     let s = speed * certificate.worst_t;
+    let failure = SpeedFailure {
+        s,
+        joints: vec![joint],
+        ratio: Some(ratio),
+        reason: format!(
+            "the best {} motion at this speed needs {:.1} % of joint {joint}'s torque limit at s = {s:.6} m ({})",
+            kind.name(),
+            100.0 * ratio,
+            certificate.failures.join("; ")
+        ),
+    };
     Ok(SpeedVerdict {
         speed,
         plan: None,
-        failure: Some(SpeedFailure {
-            s,
-            joints: vec![joint],
-            ratio: Some(ratio),
-            reason: format!(
-                "the best {} motion at this speed needs {:.1} % of joint {joint}'s torque limit at s = {s:.6} m ({})",
-                kind.name(),
-                100.0 * ratio,
-                certificate.failures.join("; ")
-            ),
-        }),
-        samples: Some(samples),
+        failure: Some(failure),
+        motion: Some(written),
     })
 }

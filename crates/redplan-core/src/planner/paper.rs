@@ -7,17 +7,16 @@
 
 use std::collections::BTreeSet;
 
-use nalgebra::{Vector2, Vector3};
 use rayon::prelude::*;
 
-use crate::arm::Arm;
-use crate::bounds::{RaBounds, ra_bounds_from_directions};
+use crate::bounds::{RaBounds, ra_bounds};
 use crate::error::{Error, Result};
-use crate::kinematics::{Arm3, Elbow, augmented_jacobian, null_vector, pseudo_inverse};
+use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
 use crate::path::Path;
 use crate::planner::{Found, Progress};
 use crate::scenario::{PaperSettings, Propagation, Scenario};
+use crate::task::{ArmTask, Joints};
 
 /// The redundancy state a rollout carries: eta and, by propagation model, eta_dot (exact) or Rv
 /// (the paper's simplification).
@@ -33,7 +32,7 @@ pub struct RolloutState {
 
 /// What the bounds and the equations of motion say at one state.
 #[derive(Debug, Clone, Copy)]
-struct Evaluation {
+struct Evaluation<const N: usize> {
     bounds: RaBounds,
     /// d eta / dt.
     eta_rate: f64,
@@ -41,11 +40,11 @@ struct Evaluation {
     rate_base: f64,
     rate_gain: f64,
     /// Joint rates and null vector (for Rv and the certificate's view).
-    qd: Vector3<f64>,
-    null: Vector3<f64>,
+    qd: Joints<N>,
+    null: Joints<N>,
 }
 
-impl Evaluation {
+impl<const N: usize> Evaluation<N> {
     fn derivative(&self, ra: f64) -> (f64, f64) {
         (self.eta_rate, self.rate_base + self.rate_gain * ra)
     }
@@ -62,11 +61,10 @@ enum Side {
     JointRight,
 }
 
-/// One rollout's fixed data: arm, path, speed and step.
+/// One rollout's fixed data: task, path, speed and step.
 #[derive(Debug, Clone)]
-pub struct Roller<'a> {
-    arm: &'a Arm,
-    arm3: Arm3,
+pub struct Roller<'a, const N: usize, T: ArmTask<N>> {
+    task: &'a T,
     path: &'a Path,
     speed: f64,
     dt: f64,
@@ -102,30 +100,23 @@ fn candidates(b: &RaBounds) -> [f64; 5] {
     [mid, mid + quarter, mid - quarter, b.upper, b.lower]
 }
 
-impl<'a> Roller<'a> {
+impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
     /// A rollout at hand speed `speed` on branch `elbow`.
-    pub fn new(
-        arm: &'a Arm,
-        path: &'a Path,
-        settings: &PaperSettings,
-        speed: f64,
-        elbow: Elbow,
-    ) -> Option<Self> {
-        Some(Roller {
-            arm,
-            arm3: Arm3::new(arm)?,
+    pub fn new(task: &'a T, path: &'a Path, settings: &PaperSettings, speed: f64, elbow: Elbow) -> Self {
+        Roller {
+            task,
             path,
             speed,
             dt: settings.dt,
             substeps: settings.substeps,
             propagation: settings.propagation,
             elbow,
-        })
+        }
     }
 
     /// The equations of motion at a state, and (with `with_bounds`) F and G there; the bounds
     /// cost two RNEA passes, which the inner Runge-Kutta stages do not need.
-    fn evaluate_with(&self, st: &RolloutState, left_limit: bool, with_bounds: bool) -> Option<Evaluation> {
+    fn evaluate_with(&self, st: &RolloutState, left_limit: bool, with_bounds: bool) -> Option<Evaluation<N>> {
         let v = self.speed;
         let s = (v * st.t).min(self.path.length());
         let point = if left_limit {
@@ -133,24 +124,24 @@ impl<'a> Roller<'a> {
         } else {
             self.path.at(s)
         };
-        let (dirs, _) = self
-            .arm3
-            .inverse_kinematics_directions(point.position, st.eta, self.elbow)?;
-        let j = self.arm3.jacobian_from_directions(&dirs);
-        let jp = pseudo_inverse(&j)?;
-        let null = null_vector(&j);
-        let hand_velocity = point.tangent * v;
+        let task = self.task;
+        let pose = task.pose(s, &point, st.eta, self.elbow)?;
+        let null = pose.null;
+        // qd = qd_eta0 + g eta_dot with g = pose.eta_column; U^T g converts between Rv and eta_dot.
+        let u_g = null.dot(&pose.eta_column);
         let qd = match self.propagation {
-            Propagation::Exact => {
-                let a_inv = augmented_jacobian(&j).try_inverse()?;
-                a_inv * Vector3::new(hand_velocity.x, hand_velocity.y, st.rate)
+            Propagation::Exact => task.joint_rates(&pose, &point, v, st.rate),
+            Propagation::Paper => {
+                let any = task.joint_rates(&pose, &point, v, 0.0);
+                any - null * null.dot(&any) + null * st.rate
             }
-            Propagation::Paper => jp * hand_velocity + null * st.rate,
         };
-        let drift: Vector2<f64> = point.curvature * (v * v) - self.arm3.jdot_qd_from_directions(&dirs, &qd);
-        let qdd_free = jp * drift;
+        // qdd at eta_ddot = 0, and at Ra = 0 (its part along U removed).
+        let qdd_eta0 = task.joint_accelerations(&pose, &point, v, &qd, 0.0);
+        let along = null.dot(&qdd_eta0);
+        let qdd_free = qdd_eta0 - null * along;
         let bounds = if with_bounds {
-            ra_bounds_from_directions(self.arm, &dirs, &qd, &qdd_free, &null)
+            ra_bounds(task, &pose, &qd, &qdd_free)
         } else {
             RaBounds {
                 lower: f64::NEG_INFINITY,
@@ -161,8 +152,12 @@ impl<'a> Roller<'a> {
             }
         };
         let (eta_rate, rate_base, rate_gain) = match self.propagation {
-            Propagation::Exact => (st.rate, qdd_free.sum(), null.sum()),
-            Propagation::Paper => (qd.sum(), 0.0, 1.0),
+            // Ra = U^T qdd = along + u_g eta_ddot.
+            Propagation::Exact => (st.rate, -along / u_g, 1.0 / u_g),
+            Propagation::Paper => {
+                let any = task.joint_rates(&pose, &point, v, 0.0);
+                ((null.dot(&qd) - null.dot(&any)) / u_g, 0.0, 1.0)
+            }
         };
         Some(Evaluation {
             bounds,
@@ -174,7 +169,7 @@ impl<'a> Roller<'a> {
         })
     }
 
-    fn evaluate(&self, st: &RolloutState, left_limit: bool) -> Option<Evaluation> {
+    fn evaluate(&self, st: &RolloutState, left_limit: bool) -> Option<Evaluation<N>> {
         self.evaluate_with(st, left_limit, true)
     }
 
@@ -183,11 +178,11 @@ impl<'a> Roller<'a> {
         let rate = match self.propagation {
             Propagation::Paper => rv0,
             Propagation::Exact => {
+                // The eta rate of qd = J+ f' v + U Rv0.
                 let point = self.path.at(0.0);
-                let q = self.arm3.inverse_kinematics(point.position, eta0, self.elbow)?;
-                let j = self.arm3.jacobian(&q);
-                let qd = pseudo_inverse(&j)? * (point.tangent * self.speed) + null_vector(&j) * rv0;
-                qd.sum()
+                let pose = self.task.pose(0.0, &point, eta0, self.elbow)?;
+                let any = self.task.joint_rates(&pose, &point, self.speed, 0.0);
+                (rv0 - pose.null.dot(&any)) / pose.null.dot(&pose.eta_column)
             }
         };
         Some(RolloutState {
@@ -206,13 +201,13 @@ impl<'a> Roller<'a> {
     fn advance(
         &self,
         start: &RolloutState,
-        first: &Evaluation,
+        first: &Evaluation<N>,
         ra: f64,
         h: f64,
         substeps: usize,
         check: bool,
-        mut visit: impl FnMut(&RolloutState, &Evaluation, Side),
-    ) -> Option<(RolloutState, Evaluation)> {
+        mut visit: impl FnMut(&RolloutState, &Evaluation<N>, Side),
+    ) -> Option<(RolloutState, Evaluation<N>)> {
         let (t0, t1) = (start.t, start.t + h);
         let tol = 1e-9 * h;
         let mut marks: Vec<(f64, bool)> = (1..=substeps)
@@ -301,7 +296,7 @@ impl<'a> Roller<'a> {
         let mut controls = Vec::with_capacity(steps.len());
         let mut min_margin = f64::INFINITY;
         for h in steps {
-            let mut best: Option<(f64, RolloutState, Evaluation)> = None;
+            let mut best: Option<(f64, RolloutState, Evaluation<N>)> = None;
             for ra in candidates(&ev.bounds) {
                 if let Some((next, next_ev)) =
                     self.advance(&st, &ev, ra, h, self.substeps, true, |_, _, _| {})
@@ -353,7 +348,7 @@ impl<'a> Roller<'a> {
     }
 
     /// The redundancy state with the orientation acceleration of the motion actually produced.
-    fn record(&self, st: &RolloutState, ev: &Evaluation, ra: f64, side: Side) -> RedundancyState {
+    fn record(&self, st: &RolloutState, ev: &Evaluation<N>, ra: f64, side: Side) -> RedundancyState {
         let eta_ddot = match self.propagation {
             Propagation::Exact => ev.rate_base + ev.rate_gain * ra,
             // With d(Rv)/dt = Ra imposed, eta_dot = sum(qd(t, eta, Rv)) and its true derivative
@@ -369,7 +364,7 @@ impl<'a> Roller<'a> {
         }
     }
 
-    fn paper_eta_ddot(&self, st: &RolloutState, ev: &Evaluation, ra: f64, side: Side) -> f64 {
+    fn paper_eta_ddot(&self, st: &RolloutState, ev: &Evaluation<N>, ra: f64, side: Side) -> f64 {
         let eps = 1e-7 * self.dt;
         let (d_eta, d_rate) = ev.derivative(ra);
         let shifted = |f: f64| RolloutState {
@@ -457,11 +452,12 @@ impl Lattice {
         out
     }
 
-    /// The sparse grid over every elbow branch the scenario allows.
-    fn sparse_all(&self, scenario: &Scenario) -> Vec<Seed> {
-        let settings = &scenario.planner.paper;
-        let branches = scenario.planner.elbow.branches();
-        branches.iter().flat_map(|&e| self.sparse(e, settings)).collect()
+    /// The sparse grid over every branch of the task.
+    fn sparse_all<const N: usize, T: ArmTask<N>>(&self, task: &T, settings: &PaperSettings) -> Vec<Seed> {
+        task.branches()
+            .iter()
+            .flat_map(|&e| self.sparse(e, settings))
+            .collect()
     }
 
     fn values(&self, seed: &Seed) -> (f64, f64) {
@@ -511,7 +507,8 @@ impl SpeedTrial {
 }
 
 /// The search over one speed: roll out `seeds`, densify around the successes while they are few.
-fn try_speed(
+fn try_speed<const N: usize, T: ArmTask<N>>(
+    task: &T,
     scenario: &Scenario,
     path: &Path,
     lattice: &Lattice,
@@ -522,8 +519,10 @@ fn try_speed(
     let settings = &scenario.planner.paper;
     let roll = |seed: &Seed| -> RolloutEnd {
         let (eta0, rv0) = lattice.values(seed);
-        let end = Roller::new(&scenario.arm, path, settings, speed, seed.elbow)
-            .and_then(|r| r.initial_state(eta0, rv0).map(|st| r.rollout(st)))
+        let roller = Roller::new(task, path, settings, speed, seed.elbow);
+        let end = roller
+            .initial_state(eta0, rv0)
+            .map(|st| roller.rollout(st))
             .unwrap_or(RolloutEnd::Failed {
                 s: 0.0,
                 joints: (0, 0),
@@ -590,22 +589,27 @@ const OUTPUT_POINTS: usize = 8;
 const START_HALVINGS: usize = 8;
 
 /// The paper's speed search (sect. III-E, Fig. 3).
-pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Result<Found> {
+pub fn search<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<Found> {
     let settings = &scenario.planner.paper;
     let lattice = Lattice::new(settings);
-    let sparse = lattice.sparse_all(scenario);
+    let sparse = lattice.sparse_all(task, settings);
     progress.phase("paper: speed search", 0);
     let mut rollouts = 0;
     // The start speed: halved until some initial state finds a path.
     let mut speed = settings.speed_start;
-    let mut trial = try_speed(scenario, path, &lattice, sparse.clone(), speed, progress);
+    let mut trial = try_speed(task, scenario, path, &lattice, sparse.clone(), speed, progress);
     rollouts += trial.rollouts;
     for _ in 0..START_HALVINGS {
         if trial.success_count() > 0 {
             break;
         }
         speed /= 2.0;
-        trial = try_speed(scenario, path, &lattice, sparse.clone(), speed, progress);
+        trial = try_speed(task, scenario, path, &lattice, sparse.clone(), speed, progress);
         rollouts += trial.rollouts;
     }
     if trial.success_count() == 0 {
@@ -623,7 +627,7 @@ pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Resu
     loop {
         let last = &kept[kept.len() - 1];
         let seeds: Vec<Seed> = last.successes.iter().map(|(s, _, _)| *s).collect();
-        let next = try_speed(scenario, path, &lattice, seeds, last.speed + step, progress);
+        let next = try_speed(task, scenario, path, &lattice, seeds, last.speed + step, progress);
         rollouts += next.rollouts;
         if next.success_count() > 0 {
             kept.push(next);
@@ -639,13 +643,19 @@ pub fn search(scenario: &Scenario, path: &Path, progress: &dyn Progress) -> Resu
     let candidates = kept
         .iter()
         .rev()
-        .filter_map(|trial| best_motion(scenario, path, &lattice, trial))
+        .filter_map(|trial| best_motion(task, scenario, path, &lattice, trial))
         .collect();
     Ok(Found { candidates, rollouts })
 }
 
 /// The success with the widest smallest margin (ties: the first seed), written as a motion.
-fn best_motion(scenario: &Scenario, path: &Path, lattice: &Lattice, trial: &SpeedTrial) -> Option<Motion> {
+fn best_motion<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    lattice: &Lattice,
+    trial: &SpeedTrial,
+) -> Option<Motion> {
     let (seed, controls, _) = trial
         .successes
         .iter()
@@ -653,19 +663,14 @@ fn best_motion(scenario: &Scenario, path: &Path, lattice: &Lattice, trial: &Spee
             Some(b) if b.2 >= x.2 => Some(b),
             _ => Some(x),
         })?;
-    let roller = Roller::new(
-        &scenario.arm,
-        path,
-        &scenario.planner.paper,
-        trial.speed,
-        seed.elbow,
-    )?;
+    let roller = Roller::new(task, path, &scenario.planner.paper, trial.speed, seed.elbow);
     let (eta0, rv0) = lattice.values(seed);
     roller.motion(roller.initial_state(eta0, rv0)?, controls, OUTPUT_POINTS)
 }
 
 /// Tries one hand speed with the paper's initial grid and densification.
-pub fn trial_at_speed(
+pub fn trial_at_speed<const N: usize, T: ArmTask<N>>(
+    task: &T,
     scenario: &Scenario,
     path: &Path,
     speed: f64,
@@ -673,8 +678,8 @@ pub fn trial_at_speed(
 ) -> (SpeedTrial, Option<Motion>) {
     let settings = &scenario.planner.paper;
     let lattice = Lattice::new(settings);
-    let sparse = lattice.sparse_all(scenario);
-    let trial = try_speed(scenario, path, &lattice, sparse, speed, progress);
-    let motion = best_motion(scenario, path, &lattice, &trial);
+    let sparse = lattice.sparse_all(task, settings);
+    let trial = try_speed(task, scenario, path, &lattice, sparse, speed, progress);
+    let motion = best_motion(task, scenario, path, &lattice, &trial);
     (trial, motion)
 }

@@ -4,14 +4,12 @@
 //! speed v, qd = v q' and qdd = v^2 q'', so without gravity the torque is v^2 b(s) with b the
 //! torque at unit speed, and the fastest speed of the profile is read off b directly.
 
-use nalgebra::Vector3;
+use std::f64::consts::TAU;
 
-use crate::arm::Arm;
-use crate::dynamics::{gravity_torques_into, inverse_dynamics_no_gravity};
-use crate::kinematics::{Arm3, Elbow};
+use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
 use crate::path::{Path, PathPoint};
-use crate::redundancy::Pose;
+use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
 /// eta(s) as a C1 curve with constant eta'' on each stage.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,58 +121,81 @@ pub fn stage_knots(path: &Path, stages: usize) -> Vec<f64> {
     knots
 }
 
-/// Joint motion at unit speed: q, q' = dq/ds and q'' = d2q/ds2.
+/// Joint motion at unit speed: q (with its pose), q' = dq/ds and q'' = d2q/ds2.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GeometricState {
-    /// Joint angles.
-    pub q: Vector3<f64>,
+pub struct GeometricState<const N: usize, C> {
+    /// The configuration.
+    pub pose: Pose<N, C>,
     /// dq/ds.
-    pub dq: Vector3<f64>,
+    pub dq: Joints<N>,
     /// d2q/ds2.
-    pub ddq: Vector3<f64>,
+    pub ddq: Joints<N>,
 }
 
-/// The torque model of a scenario along a path: torque ratios of a geometric state at any speed.
-#[derive(Debug, Clone)]
-pub struct TorqueModel<'a> {
-    /// The arm.
-    pub arm: &'a Arm,
-    /// Its three-link geometry.
-    pub arm3: Arm3,
+impl<const N: usize, C> GeometricState<N, C> {
+    /// Joint angles.
+    pub fn q(&self) -> &Joints<N> {
+        &self.pose.q
+    }
+}
+
+/// The torque model of a task along its path: torque ratios of a geometric state at any speed.
+#[derive(Debug)]
+pub struct TorqueModel<'a, const N: usize, T: ArmTask<N>> {
+    /// The arm and its task.
+    pub task: &'a T,
     /// The path.
     pub path: &'a Path,
     /// No gravity and no velocity limits: ratios scale with v^2.
     pub homogeneous: bool,
 }
 
-impl<'a> TorqueModel<'a> {
-    /// The model; `None` unless the arm has three links.
-    pub fn new(arm: &'a Arm, path: &'a Path) -> Option<Self> {
-        Some(TorqueModel {
-            arm,
-            arm3: Arm3::new(arm)?,
+impl<const N: usize, T: ArmTask<N>> Clone for TorqueModel<'_, N, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<const N: usize, T: ArmTask<N>> Copy for TorqueModel<'_, N, T> {}
+
+impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
+    /// The model of a task on its path.
+    pub fn new(task: &'a T, path: &'a Path) -> Self {
+        TorqueModel {
+            task,
             path,
-            homogeneous: arm.gravity == 0.0 && !arm.has_velocity_limits(),
-        })
+            homogeneous: task.homogeneous(),
+        }
+    }
+
+    /// The joint limits.
+    pub fn limits(&self) -> &[JointLimits] {
+        self.task.limits()
     }
 
     /// q, q', q'' at arc length s with orientation `o`; `None` out of reach or singular.
-    pub fn geometric_state(&self, s: f64, o: &Orientation, elbow: Elbow) -> Option<GeometricState> {
-        self.geometric_state_at(&self.path.at(s), o, elbow)
+    pub fn geometric_state(
+        &self,
+        s: f64,
+        o: &Orientation,
+        elbow: Elbow,
+    ) -> Option<GeometricState<N, T::Cache>> {
+        self.geometric_state_at(s, &self.path.at(s), o, elbow)
     }
 
     /// [`TorqueModel::geometric_state`] at a path point already evaluated (for example the left
     /// limit at a path joint).
     pub fn geometric_state_at(
         &self,
+        s: f64,
         point: &PathPoint,
         o: &Orientation,
         elbow: Elbow,
-    ) -> Option<GeometricState> {
-        let pose = Pose::new(&self.arm3, point, o.eta, elbow)?;
-        let js = pose.joint_state(&self.arm3, point, 1.0, o.deta, o.ddeta);
+    ) -> Option<GeometricState<N, T::Cache>> {
+        let pose = self.task.pose(s, point, o.eta, elbow)?;
+        let js = self.task.joint_state(&pose, point, 1.0, o.deta, o.ddeta);
         Some(GeometricState {
-            q: js.q,
+            pose,
             dq: js.qd,
             ddq: js.qdd,
         })
@@ -182,12 +203,12 @@ impl<'a> TorqueModel<'a> {
 
     /// The worst torque (or joint speed) ratio at hand speed `v`; with a homogeneous model,
     /// `ratio(v) = v^2 ratio(1)`.
-    pub fn ratio(&self, g: &GeometricState, v: f64) -> f64 {
+    pub fn ratio(&self, g: &GeometricState<N, T::Cache>, v: f64) -> f64 {
         let tau = self.torques(g, v);
         let mut worst: f64 = 0.0;
-        for (i, link) in self.arm.links.iter().enumerate() {
-            worst = worst.max(link.torque_ratio(tau[i]));
-            if let Some(vmax) = link.velocity_max {
+        for (i, limit) in self.limits().iter().enumerate() {
+            worst = worst.max(limit.torque_ratio(tau[i]));
+            if let Some(vmax) = limit.velocity_max {
                 worst = worst.max(v * g.dq[i].abs() / vmax);
             }
         }
@@ -195,21 +216,16 @@ impl<'a> TorqueModel<'a> {
     }
 
     /// Joint torques of a geometric state run at hand speed `v`: `v^2 b + gravity`.
-    pub fn torques(&self, g: &GeometricState, v: f64) -> [f64; 3] {
-        let mut b = [0.0; 3];
-        inverse_dynamics_no_gravity(
-            self.arm,
-            g.q.as_slice(),
-            g.dq.as_slice(),
-            g.ddq.as_slice(),
-            &mut b,
-        );
-        let mut grav = [0.0; 3];
-        if self.arm.gravity != 0.0 {
-            gravity_torques_into(self.arm, g.q.as_slice(), &mut grav);
-        }
+    pub fn torques(&self, g: &GeometricState<N, T::Cache>, v: f64) -> Joints<N> {
+        let b = self.task.torques(&g.pose, &g.dq, &g.ddq, false);
         let v2 = v * v;
-        [0, 1, 2].map(|i| v2 * b[i] + grav[i])
+        if self.task.has_gravity() {
+            let zero = Joints::<N>::zeros();
+            let grav = self.task.torques(&g.pose, &zero, &zero, true);
+            b * v2 + grav
+        } else {
+            b * v2
+        }
     }
 
     /// Worst ratio of a profile at speed `v`, checking `checks` points per stage (ends included);
@@ -246,6 +262,197 @@ impl<'a> TorqueModel<'a> {
             };
         }
         fastest_by_bisection(ratio)
+    }
+}
+
+/// Where the torques of every stage are checked (the constraints of a profile): fractions u = m / checks of the stage, ends
+/// included, with their path points (the end of a stage takes the left limit at a path joint).
+#[derive(Debug, Clone)]
+pub struct Checks {
+    /// Stage boundaries.
+    pub knots: Vec<f64>,
+    /// Fractions u of a stage where torques are checked, 0 and 1 included.
+    pub fractions: Vec<f64>,
+    /// Arc length and path point of every check, per stage.
+    pub points: Vec<Vec<(f64, PathPoint)>>,
+}
+
+impl Checks {
+    /// Checks at `per_stage + 1` points of every stage between `knots`.
+    pub fn new(path: &Path, knots: Vec<f64>, per_stage: usize) -> Self {
+        let fractions: Vec<f64> = (0..=per_stage).map(|m| m as f64 / per_stage as f64).collect();
+        let points = knots
+            .windows(2)
+            .map(|w| {
+                fractions
+                    .iter()
+                    .enumerate()
+                    .map(|(m, u)| {
+                        let s = w[0] + u * (w[1] - w[0]);
+                        if m == per_stage {
+                            (s, path.at_left(s))
+                        } else {
+                            (s, path.at(s))
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Checks {
+            knots,
+            fractions,
+            points,
+        }
+    }
+
+    /// Number of stages.
+    pub fn stages(&self) -> usize {
+        self.knots.len() - 1
+    }
+
+    /// Length of stage `k`.
+    pub fn step(&self, k: usize) -> f64 {
+        self.knots[k + 1] - self.knots[k]
+    }
+
+    /// The fastest hand speed of a profile on these check points, exactly: a geometric state run
+    /// at speed v needs torques v^2 b + gravity and joint rates v q', so each limit bounds v^2
+    /// (assuming, as a speed search does, that slower is never harder). 0 when infeasible.
+    pub fn speed<const N: usize, T: ArmTask<N>>(&self, model: &TorqueModel<N, T>, profile: &Profile) -> f64 {
+        let mut v2_max = f64::INFINITY;
+        for ((s, point), o) in self.orientations(profile) {
+            let Some(g) = model.geometric_state_at(*s, point, &o, profile.elbow) else {
+                return 0.0;
+            };
+            let rest = model.torques(&g, 0.0);
+            let unit = model.torques(&g, 1.0);
+            for (i, link) in model.limits().iter().enumerate() {
+                let b = unit[i] - rest[i];
+                if rest[i] > link.torque_max || rest[i] < link.torque_min {
+                    return 0.0;
+                }
+                if b > 0.0 {
+                    v2_max = v2_max.min((link.torque_max - rest[i]) / b);
+                } else if b < 0.0 {
+                    v2_max = v2_max.min((link.torque_min - rest[i]) / b);
+                }
+                if let Some(vmax) = link.velocity_max {
+                    v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
+                }
+            }
+        }
+        if v2_max.is_finite() { v2_max.sqrt() } else { 0.0 }
+    }
+
+    /// Worst ratio of a profile on these knots at hand speed `v`; infinite out of reach.
+    pub fn ratio<const N: usize, T: ArmTask<N>>(
+        &self,
+        model: &TorqueModel<N, T>,
+        profile: &Profile,
+        v: f64,
+    ) -> f64 {
+        self.orientations(profile)
+            .map(|((s, point), o)| point_ratio(model, *s, point, &o, profile.elbow, v))
+            .fold(0.0, f64::max)
+    }
+
+    /// Every check point of a profile on these knots with its orientation.
+    pub fn orientations<'c>(
+        &'c self,
+        profile: &'c Profile,
+    ) -> impl Iterator<Item = (&'c (f64, PathPoint), Orientation)> + 'c {
+        let starts = profile.knot_states();
+        self.points.iter().enumerate().flat_map(move |(k, points)| {
+            let (start, a, h) = (starts[k], profile.ddeta[k], self.step(k));
+            self.fractions
+                .iter()
+                .zip(points)
+                .map(move |(u, point)| (point, advance(start, a, u * h)))
+        })
+    }
+}
+
+/// The orientation `ds` past a state (eta, eta') under constant eta'' = `a`.
+pub fn advance(start: (f64, f64), a: f64, ds: f64) -> Orientation {
+    Orientation {
+        eta: start.0 + start.1 * ds + 0.5 * a * ds * ds,
+        deta: start.1 + a * ds,
+        ddeta: a,
+    }
+}
+
+/// The worst ratio at one check point; infinite out of reach.
+pub fn point_ratio<const N: usize, T: ArmTask<N>>(
+    model: &TorqueModel<N, T>,
+    s: f64,
+    point: &PathPoint,
+    o: &Orientation,
+    elbow: Elbow,
+    v: f64,
+) -> f64 {
+    model
+        .geometric_state_at(s, point, o, elbow)
+        .map_or(f64::INFINITY, |g| model.ratio(&g, v))
+}
+
+/// The same profile on finer knots (which include the profile's own).
+pub fn subdivide(profile: &Profile, knots: &[f64]) -> Profile {
+    let ddeta = knots
+        .windows(2)
+        .map(|w| {
+            let mid = 0.5 * (w[0] + w[1]);
+            let k = profile.knots[1..]
+                .iter()
+                .position(|&b| mid < b)
+                .unwrap_or(profile.ddeta.len() - 1);
+            profile.ddeta[k]
+        })
+        .collect();
+    Profile {
+        elbow: profile.elbow,
+        knots: knots.to_vec(),
+        eta0: profile.eta0,
+        deta0: profile.deta0,
+        ddeta,
+    }
+}
+
+/// Effect of each stage's eta'' on eta(L) and eta'(L), the start state held.
+fn closure_weights(profile: &Profile) -> (Vec<f64>, Vec<f64>) {
+    let l = profile.knots[profile.knots.len() - 1];
+    let on_eta = profile
+        .knots
+        .windows(2)
+        .map(|w| (w[1] - w[0]) * (l - 0.5 * (w[0] + w[1])))
+        .collect();
+    let on_deta = profile.knots.windows(2).map(|w| w[1] - w[0]).collect();
+    (on_eta, on_deta)
+}
+
+/// The loop's gaps: eta(L) - eta(0) - 2 pi n (n the nearest number of turns) and
+/// eta'(L) - eta'(0).
+pub fn closure_gap(profile: &Profile) -> (f64, f64) {
+    let states = profile.knot_states();
+    let (start, end) = (states[0], states[states.len() - 1]);
+    let turn = end.0 - start.0;
+    (turn - TAU * (turn / TAU).round(), end.1 - start.1)
+}
+
+/// Closes the loop with the least-norm change of the stages' eta''.
+pub fn close_loop(profile: &mut Profile) {
+    let (we, wd) = closure_weights(profile);
+    let (ge, gd) = closure_gap(profile);
+    // (W W^T) lambda = -gap with W = [we; wd]; delta = W^T lambda.
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let (m11, m12, m22) = (dot(&we, &we), dot(&we, &wd), dot(&wd, &wd));
+    let det = m11 * m22 - m12 * m12;
+    if det.abs() < 1e-300 {
+        return;
+    }
+    let l1 = (-ge * m22 + gd * m12) / det;
+    let l2 = (-gd * m11 + ge * m12) / det;
+    for (k, a) in profile.ddeta.iter_mut().enumerate() {
+        *a += l1 * we[k] + l2 * wd[k];
     }
 }
 

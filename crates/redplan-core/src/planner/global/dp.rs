@@ -1,0 +1,263 @@
+//! The bottleneck dynamic programme over binned (eta, eta') per stage, with eta'' from a
+//! symmetric control set: complete at the resolution of its grid.
+
+use std::f64::consts::{PI, TAU};
+
+use rayon::prelude::*;
+
+use super::{DISTINCT_START, Search};
+use crate::kinematics::Elbow;
+use crate::planner::profile::{Checks, Profile, advance, point_ratio};
+use crate::scenario::GlobalSettings;
+use crate::task::ArmTask;
+
+/// The two passes of the dynamic programme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Pass {
+    /// Half the cells in eta and eta'.
+    Screen,
+    /// The grid of the settings.
+    Full,
+}
+
+/// One bin of the dynamic programme: the best continuous state that reached it.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    /// Worst ratio from the start to here.
+    cost: f64,
+    eta: f64,
+    deta: f64,
+    /// Bin at the previous knot (at the first knot: the bin itself).
+    parent: u32,
+    /// Index of eta'' on the stage that ends here.
+    control: u32,
+    /// Bin at the first knot the path started from (for closing a periodic loop).
+    origin: u32,
+}
+
+const EMPTY: Node = Node {
+    cost: f64::INFINITY,
+    eta: 0.0,
+    deta: 0.0,
+    parent: 0,
+    control: 0,
+    origin: 0,
+};
+
+/// The state grid and the control set.
+#[derive(Debug, Clone)]
+pub(super) struct Grid {
+    /// Orientation cells over [-pi, pi).
+    pub(super) eta_cells: usize,
+    /// Width of an orientation cell (rad).
+    pub(super) eta_cell: f64,
+    deta_cells: usize,
+    deta_lo: f64,
+    deta_cell: f64,
+    controls: Vec<f64>,
+}
+
+impl Grid {
+    pub(super) fn new(settings: &GlobalSettings, pass: Pass) -> Self {
+        let [lo, hi] = settings.deta_range;
+        let (eta_cells, deta_cells) = match pass {
+            Pass::Screen => (
+                settings.eta_cells.div_ceil(2).max(2),
+                settings.deta_cells.div_ceil(2),
+            ),
+            Pass::Full => (settings.eta_cells, settings.deta_cells),
+        };
+        let controls = if settings.controls == 1 {
+            vec![0.0]
+        } else {
+            (0..settings.controls)
+                .map(|c| settings.ddeta_max * (2.0 * c as f64 / (settings.controls - 1) as f64 - 1.0))
+                .collect()
+        };
+        Grid {
+            eta_cells,
+            eta_cell: TAU / eta_cells as f64,
+            deta_cells,
+            deta_lo: lo,
+            deta_cell: (hi - lo) / deta_cells as f64,
+            controls,
+        }
+    }
+
+    fn bins(&self) -> usize {
+        self.eta_cells * self.deta_cells
+    }
+
+    /// The bin of a state; `None` when eta' is out of range. eta wraps around.
+    fn bin(&self, eta: f64, deta: f64) -> Option<usize> {
+        let j = ((deta - self.deta_lo) / self.deta_cell).floor();
+        if !(j >= 0.0 && j < self.deta_cells as f64) {
+            return None;
+        }
+        let i = (((eta + PI) / self.eta_cell).floor() as i64).rem_euclid(self.eta_cells as i64);
+        Some(i as usize * self.deta_cells + j as usize)
+    }
+
+    /// The centre of a bin.
+    fn centre(&self, bin: usize) -> (f64, f64) {
+        let (i, j) = (bin / self.deta_cells, bin % self.deta_cells);
+        (
+            -PI + (i as f64 + 0.5) * self.eta_cell,
+            self.deta_lo + (j as f64 + 0.5) * self.deta_cell,
+        )
+    }
+}
+
+/// The bottleneck dynamic programme on one elbow branch at hand speed `v`: paths whose worst ratio
+/// reaches `cutoff` are dropped. Returns up to `count` profiles with their worst ratios, the best
+/// first (for a periodic motion, the best whose end lies near its start), then the best from
+/// starts in other orientations; and the edges expanded.
+pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
+    search: &Search<N, T>,
+    grid: &Grid,
+    checks: &Checks,
+    elbow: Elbow,
+    v: f64,
+    cutoff: f64,
+    count: usize,
+) -> (Vec<(f64, Profile)>, u64) {
+    let (model, periodic, progress) = (&search.model, search.periodic, search.progress);
+    let stages = checks.stages();
+    let mut layers: Vec<Vec<Node>> = Vec::with_capacity(stages + 1);
+    layers.push(
+        (0..grid.bins())
+            .map(|b| {
+                let (eta, deta) = grid.centre(b);
+                Node {
+                    cost: 0.0,
+                    eta,
+                    deta,
+                    parent: b as u32,
+                    control: 0,
+                    origin: b as u32,
+                }
+            })
+            .collect(),
+    );
+    let mut expansions = 0;
+    for k in 0..stages {
+        let h = checks.step(k);
+        let current = &layers[k];
+        let live: Vec<u32> = (0..current.len() as u32)
+            .filter(|&b| current[b as usize].cost.is_finite())
+            .collect();
+        expansions += (live.len() * grid.controls.len()) as u64;
+        // Candidates per source bin in parallel; merged below in source order.
+        let candidates: Vec<Vec<(u32, Node)>> = live
+            .par_iter()
+            .map(|&src| {
+                let node = current[src as usize];
+                let mut out = Vec::with_capacity(grid.controls.len());
+                for (c, &a) in grid.controls.iter().enumerate() {
+                    let end = advance((node.eta, node.deta), a, h);
+                    let Some(target) = grid.bin(end.eta, end.deta) else {
+                        continue;
+                    };
+                    let mut worst = node.cost;
+                    // The stage end first: where the state has moved most.
+                    for (u, (s, point)) in checks.fractions.iter().zip(&checks.points[k]).rev() {
+                        let o = advance((node.eta, node.deta), a, u * h);
+                        worst = worst.max(point_ratio(model, *s, point, &o, elbow, v));
+                        if worst >= cutoff {
+                            break;
+                        }
+                    }
+                    if worst < cutoff {
+                        out.push((
+                            target as u32,
+                            Node {
+                                cost: worst,
+                                eta: end.eta,
+                                deta: end.deta,
+                                parent: src,
+                                control: c as u32,
+                                origin: node.origin,
+                            },
+                        ));
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut next = vec![EMPTY; grid.bins()];
+        for list in candidates {
+            for (target, node) in list {
+                // Strictly better only: ties keep the earlier source, whatever the thread count.
+                if node.cost < next[target as usize].cost {
+                    next[target as usize] = node;
+                }
+            }
+        }
+        layers.push(next);
+        progress.advance(1);
+    }
+    let last = &layers[stages];
+    let closes = |n: &Node| {
+        let start = &layers[0][n.origin as usize];
+        let gap_eta = (n.eta - start.eta) - TAU * ((n.eta - start.eta) / TAU).round();
+        gap_eta.abs() <= 2.0 * grid.eta_cell && (n.deta - start.deta).abs() <= 2.0 * grid.deta_cell
+    };
+    let pick = |filter: &dyn Fn(&Node) -> bool| {
+        last.iter()
+            .enumerate()
+            .filter(|(_, n)| n.cost.is_finite() && filter(n))
+            .fold(None::<(usize, f64)>, |best, (b, n)| match best {
+                Some((_, c)) if c <= n.cost => best,
+                _ => Some((b, n.cost)),
+            })
+    };
+    let first = if periodic {
+        pick(&closes).or_else(|| pick(&|_| true))
+    } else {
+        pick(&|_| true)
+    };
+    let Some((first, _)) = first else {
+        return (Vec::new(), expansions);
+    };
+    // Then the best paths from starts in other orientations, cheapest first (ties: lower bin).
+    let mut order: Vec<usize> = (0..last.len()).filter(|&b| last[b].cost.is_finite()).collect();
+    order.sort_by(|&a, &b| last[a].cost.total_cmp(&last[b].cost).then(a.cmp(&b)));
+    let start_eta = |b: usize| layers[0][last[b].origin as usize].eta;
+    let mut chosen = vec![first];
+    for b in order {
+        if chosen.len() >= count {
+            break;
+        }
+        let distinct = chosen.iter().all(|&c| {
+            let d = start_eta(b) - start_eta(c);
+            (d - TAU * (d / TAU).round()).abs() >= DISTINCT_START
+        });
+        if distinct {
+            chosen.push(b);
+        }
+    }
+    let profiles = chosen
+        .into_iter()
+        .map(|end| {
+            let mut bin = end;
+            let mut ddeta = vec![0.0; stages];
+            for k in (1..=stages).rev() {
+                let node = layers[k][bin];
+                ddeta[k - 1] = grid.controls[node.control as usize];
+                bin = node.parent as usize;
+            }
+            let start = layers[0][bin];
+            (
+                last[end].cost,
+                Profile {
+                    elbow,
+                    knots: checks.knots.clone(),
+                    eta0: start.eta,
+                    deta0: start.deta,
+                    ddeta,
+                },
+            )
+        })
+        .collect();
+    (profiles, expansions)
+}

@@ -1,0 +1,481 @@
+//! The resolution-complete planner (DESIGN.md sect. 3): a bottleneck dynamic programme over
+//! geometric redundancy profiles, then a continuous local refinement of its winners.
+//!
+//! A profile eta(s) has constant eta'' on each path stage (the geometric form of the seed's
+//! constant Ra per step), so the motion is continuous and its torques are checked inside every
+//! stage, not only at knots. At one hand speed v (v = 1 without gravity and velocity limits, where
+//! torques scale with v^2) the cost of a profile is its worst torque (or joint speed) ratio; its
+//! fastest speed follows exactly from the bounds each limit puts on v^2.
+//!
+//! The pieces: [`dp`] (the dynamic programme), [`slp`] (the LP refinement) and, here, the speed
+//! rounds that tie them together.
+//!
+//! 1. **Dynamic programme**, per elbow branch: the states (eta, eta') at every knot are binned on a
+//!    grid; eta'' takes values from a symmetric set on each stage; every bin keeps the continuous
+//!    state with the smallest worst ratio so far that reached it. The search is complete at the
+//!    resolution of the grid and the control set. Each stage is expanded in parallel and merged in
+//!    a fixed order, so the result does not depend on the thread count. A screening pass on a grid
+//!    half as fine gives candidates (the best path, and the best from other start orientations);
+//!    once refined, the best of them prunes the full-resolution pass, which then only looks for
+//!    a better path.
+//! 2. **Sequential linear programming** on (eta_0, eta'_0, eta''_1..N) over finer stages (split
+//!    in two level by level, up to `refine_subdivisions` per stage): the torques are linearised at
+//!    every check point, an LP (clarabel) minimises the worst ratio inside a trust region, and a
+//!    step is kept only when the true worst ratio falls, so refining never makes a profile slower.
+//!    All candidates are refined on the first level; the fastest goes on to the finer ones.
+//! 3. Without v^2 scaling (gravity, joint speed limits) the search runs at a fixed speed, the
+//!    refinement follows the profile's fastest speed, and the search is repeated near the speed
+//!    reached until it stops moving.
+//!
+//! Periodic motions close the loop: eta(L) = eta(0) + 2 pi n and eta'(L) = eta'(0), imposed by a
+//! least-norm correction of the winner and then as equality constraints of every LP.
+
+mod dp;
+mod slp;
+
+use std::f64::consts::PI;
+
+use rayon::prelude::*;
+
+use self::dp::{Grid, Pass, dynamic_programme};
+use self::slp::refine;
+use crate::error::{Error, Result};
+use crate::path::Path;
+use crate::planner::profile::{Checks, Profile, TorqueModel, close_loop, stage_knots, subdivide};
+use crate::planner::{Found, Progress};
+use crate::scenario::{GlobalSettings, Scenario};
+use crate::task::ArmTask;
+
+/// Output states per stage of the written motion (ends included).
+const OUTPUT_POINTS: usize = 8;
+/// Further candidates of a branch start at least this far (rad) in orientation from the others.
+const DISTINCT_START: f64 = 0.5;
+/// Speed rounds (DP at one speed, refinement, new speed) when the torques do not scale with v^2.
+const SPEED_ROUNDS: usize = 6;
+
+/// What every part of one global search shares: the torque model, the settings, whether the
+/// motion must loop, and where progress goes.
+pub(crate) struct Search<'a, const N: usize, T: ArmTask<N>> {
+    /// Torques of geometric states along the path.
+    pub model: TorqueModel<'a, N, T>,
+    /// The planner's settings.
+    pub settings: &'a GlobalSettings,
+    /// The end state must equal the start state.
+    pub periodic: bool,
+    /// Progress reporting.
+    pub progress: &'a dyn Progress,
+}
+
+/// What the global search found: its best profile and what it took.
+#[derive(Debug, Clone)]
+pub struct GlobalOutcome {
+    /// The refined profile.
+    pub profile: Profile,
+    /// Its fastest speed over the refinement's check points (m/s).
+    pub speed: f64,
+    /// The speed of the dynamic programme's winner alone, on the same check points (m/s).
+    pub dp_speed: f64,
+    /// Stage expansions of the dynamic programme plus linear programmes solved.
+    pub work: u64,
+}
+
+/// The global planner: the dynamic programme and its refinement, as a candidate for the
+/// certificate.
+pub fn search<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<Found> {
+    let outcome = optimise(task, scenario, path, progress)?;
+    Ok(Found {
+        candidates: vec![outcome.profile.to_motion(outcome.speed, OUTPUT_POINTS)],
+        rollouts: outcome.work,
+    })
+}
+
+/// Runs the search and the refinement (as many refinement iterations as the settings ask).
+pub fn optimise<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    progress: &dyn Progress,
+) -> Result<GlobalOutcome> {
+    let search = Search {
+        model: TorqueModel::new(task, path),
+        settings: &scenario.planner.global,
+        periodic: scenario.planner.periodic,
+        progress,
+    };
+    let (model, settings) = (&search.model, search.settings);
+    let coarse = Checks::new(
+        path,
+        stage_knots(path, settings.stages),
+        settings.checks_per_stage,
+    );
+    // Refinement levels: stages split in two at each level, up to `refine_subdivisions` per stage;
+    // each level starts from the previous one's optimum.
+    let mut factors = Vec::new();
+    let mut factor = 1;
+    while factor * 2 < settings.refine_subdivisions {
+        factor *= 2;
+        factors.push(factor);
+    }
+    factors.push(settings.refine_subdivisions);
+    let levels: Vec<Checks> = factors
+        .iter()
+        .map(|f| {
+            Checks::new(
+                path,
+                stage_knots(path, settings.stages * f),
+                settings.checks_per_stage,
+            )
+        })
+        .collect();
+    let fine = &levels[levels.len() - 1];
+    let branches = task.branches();
+    let mut work = 0;
+    // The hand speed at which ratios are compared: any speed when torques scale with v^2.
+    let mut v = if model.homogeneous {
+        1.0
+    } else {
+        // Start near the best constant orientation's speed.
+        let grid = Grid::new(settings, Pass::Full);
+        let mut fastest: f64 = 1e-3;
+        for &elbow in branches {
+            for i in 0..grid.eta_cells {
+                let eta = -PI + (i as f64 + 0.5) * grid.eta_cell;
+                let constant = Profile::constant(elbow, coarse.knots.clone(), eta);
+                fastest = fastest.max(coarse.speed(model, &constant));
+            }
+        }
+        fastest
+    };
+    let mut best: Option<(f64, f64, Profile)> = None;
+    for round in 0..SPEED_ROUNDS {
+        // A screening pass on a grid half as fine finds a basin and, refined, an incumbent; the
+        // full grid then searches for anything better, pruned by the incumbent's worst ratio.
+        let mut incumbent: Option<(f64, Profile)> = None;
+        let mut dp_speed: f64 = 0.0;
+        for pass in [Pass::Screen, Pass::Full] {
+            let grid = Grid::new(settings, pass);
+            // Paths no better than the incumbent at this speed are not worth finishing.
+            let cutoff = incumbent
+                .as_ref()
+                .map_or(f64::INFINITY, |(_, p)| fine.ratio(model, p, v));
+            progress.phase(
+                "global: dynamic programme",
+                (settings.stages * branches.len()) as u64,
+            );
+            let mut winners = Vec::new();
+            for &elbow in branches {
+                let count = match pass {
+                    Pass::Screen => settings.candidates,
+                    Pass::Full => 1,
+                };
+                let (found, expansions) = dynamic_programme(&search, &grid, &coarse, elbow, v, cutoff, count);
+                work += expansions;
+                winners.extend(found.into_iter().map(|(_, profile)| profile));
+            }
+            // The winners race through the first refinement level; the fastest goes on.
+            if let Some(polished) = polish(&search, &levels, winners, v) {
+                work += polished.lps;
+                dp_speed = dp_speed.max(polished.unrefined_speed);
+                if incumbent.as_ref().is_none_or(|(s, _)| polished.speed > *s) {
+                    incumbent = Some((polished.speed, polished.profile));
+                }
+            }
+        }
+        if let Some((speed, profile)) = incumbent
+            && best.as_ref().is_none_or(|(s, _, _)| speed > *s)
+        {
+            let dp = best.as_ref().map_or(dp_speed, |(_, d, _)| d.max(dp_speed));
+            best = Some((speed, dp, profile));
+        }
+        // Torques that scale with v^2 need one round; otherwise search again near the new speed.
+        let reached = best.as_ref().map_or(0.0, |(s, _, _)| *s);
+        if model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
+            break;
+        }
+        v = reached;
+    }
+    match best {
+        Some((speed, dp_speed, profile)) if speed > 0.0 => Ok(GlobalOutcome {
+            profile,
+            speed,
+            dp_speed,
+            work,
+        }),
+        _ => Err(Error::NoMotionFound {
+            reason: format!(
+                "the global search over {} stages finds no redundancy profile that keeps every joint torque within its limits at any speed on the {} elbow branch(es)",
+                settings.stages,
+                branches.len()
+            ),
+        }),
+    }
+}
+
+/// A dynamic programme's winner after refinement.
+#[derive(Debug, Clone)]
+struct Polished {
+    profile: Profile,
+    speed: f64,
+    /// The winner's own speed on the finest check points.
+    unrefined_speed: f64,
+    lps: u64,
+}
+
+/// Refines the winners on the first level, then the fastest of them on the finer levels; never
+/// slower than the fastest winner itself on the finest checks. `None` without winners.
+fn polish<const N: usize, T: ArmTask<N>>(
+    search: &Search<N, T>,
+    levels: &[Checks],
+    winners: Vec<Profile>,
+    v: f64,
+) -> Option<Polished> {
+    let (model, periodic, settings, progress) =
+        (&search.model, search.periodic, search.settings, search.progress);
+    let fine = &levels[levels.len() - 1];
+    progress.phase(
+        "global: refinement",
+        (settings.refine_iterations * (levels.len() + winners.len() - 1)) as u64,
+    );
+    let mut lps = 0;
+    let mut unrefined_best: Option<(f64, Profile)> = None;
+    let mut leader: Option<(f64, Profile)> = None;
+    for (i, level) in levels.iter().enumerate() {
+        let entrants = match leader.take() {
+            Some((_, profile)) if i > 0 => vec![profile],
+            _ => winners.clone(),
+        };
+        // Entrants are refined in parallel and compared in their order.
+        let results: Vec<_> = entrants
+            .into_par_iter()
+            .map(|entrant| {
+                let unrefined = (i == 0).then(|| {
+                    let mut unrefined = subdivide(&entrant, &fine.knots);
+                    if periodic {
+                        close_loop(&mut unrefined);
+                    }
+                    (fine.speed(model, &unrefined), unrefined)
+                });
+                let mut profile = subdivide(&entrant, &level.knots);
+                if periodic {
+                    close_loop(&mut profile);
+                }
+                let start_speed = level.speed(model, &profile);
+                let refined = refine_speed(search, level, profile, start_speed, v);
+                (unrefined, refined)
+            })
+            .collect();
+        for (unrefined, (refined, speed, solved)) in results {
+            if let Some((s, p)) = unrefined
+                && unrefined_best.as_ref().is_none_or(|(b, _)| s > *b)
+            {
+                unrefined_best = Some((s, p));
+            }
+            lps += solved;
+            if leader.as_ref().is_none_or(|(s, _)| speed > *s) {
+                leader = Some((speed, refined));
+            }
+        }
+    }
+    let (mut speed, mut profile) = leader?;
+    let (unrefined_speed, unrefined) = unrefined_best?;
+    // Levels check ever more points: keep the unrefined profile should it come out ahead.
+    if speed < unrefined_speed {
+        profile = unrefined;
+        speed = unrefined_speed;
+    }
+    Some(Polished {
+        profile,
+        speed,
+        unrefined_speed,
+        lps,
+    })
+}
+
+/// Refines a profile of fastest speed `speed`; without v^2 scaling, moves the speed at which it
+/// is refined to the new profile's fastest speed until that stops gaining. Never returns a slower
+/// profile.
+fn refine_speed<const N: usize, T: ArmTask<N>>(
+    search: &Search<N, T>,
+    fine: &Checks,
+    mut profile: Profile,
+    mut speed: f64,
+    v: f64,
+) -> (Profile, f64, u64) {
+    let model = &search.model;
+    let mut lps = 0;
+    for _ in 0..SPEED_ROUNDS {
+        let at = if model.homogeneous { 1.0 } else { speed.max(v) };
+        let (refined, solved) = refine(search, fine, profile.clone(), at);
+        lps += solved;
+        let refined_speed = fine.speed(model, &refined);
+        if refined_speed <= speed {
+            break;
+        }
+        let gain = refined_speed / speed.max(1e-300) - 1.0;
+        profile = refined;
+        speed = refined_speed;
+        if model.homogeneous || gain < 1e-4 {
+            break;
+        }
+    }
+    (profile, speed, lps)
+}
+
+#[cfg(test)]
+#[allow(clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::arm::Link;
+    use crate::kinematics::Elbow;
+    use crate::planner::profile::closure_gap;
+    use crate::planner::{NoProgress, PlannerKind, evaluate_speed, plan};
+    use crate::task::PreparedTask;
+
+    /// A lighter grid than the default, for the tests that only compare runs with each other.
+    fn light(mut s: Scenario) -> Scenario {
+        let g = &mut s.planner.global;
+        g.stages = 12;
+        g.eta_cells = 32;
+        g.deta_cells = 21;
+        g.controls = 5;
+        g.refine_subdivisions = 2;
+        g.refine_iterations = 15;
+        s
+    }
+
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "over 10 s unoptimised: run with --release")]
+    fn default_scenario_beats_the_paper_figure_and_certifies() {
+        let p = plan(&Scenario::paper(), PlannerKind::Global, &NoProgress).expect("global plan");
+        assert!(p.certificate.ok);
+        assert!(p.speed >= 1.12, "global speed {}", p.speed);
+    }
+
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "over 10 s unoptimised: run with --release")]
+    fn periodic_motion_certifies_and_loops() {
+        let mut s = Scenario::paper();
+        s.planner.periodic = true;
+        let p = plan(&s, PlannerKind::Global, &NoProgress).expect("periodic plan");
+        assert!(p.certificate.ok, "{:?}", p.certificate.failures);
+        let gap = p.certificate.periodic_gap.expect("periodic gap reported");
+        assert!(gap <= 1e-6, "gap {gap}");
+        assert!(p.speed > 0.8, "periodic speed {}", p.speed);
+    }
+
+    #[test]
+    fn same_result_with_one_and_two_threads() {
+        let s = light(Scenario::paper());
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            pool.install(|| plan(&s, PlannerKind::Global, &NoProgress).expect("plan"))
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.speed.to_bits(), two.speed.to_bits());
+        assert_eq!(one.samples, two.samples);
+    }
+
+    #[test]
+    fn refining_never_lowers_the_speed() {
+        for s in [light(Scenario::paper()), {
+            let mut s = light(Scenario::paper());
+            s.path = crate::path::PathSpec::Circle {
+                center: [0.2, 0.1],
+                radius: 0.005,
+                start_angle: 0.0,
+                direction: crate::path::Direction::Ccw,
+                turns: 1.0,
+            };
+            s
+        }] {
+            let (task, path) = crate::task::prepare(&s).expect("task");
+            let PreparedTask::Planar3(task) = task else {
+                panic!("the paper's arm is a 3-link task")
+            };
+            let refined = optimise(&task, &s, &path, &NoProgress).expect("refined");
+            let mut dp_only = s.clone();
+            dp_only.planner.global.refine_iterations = 0;
+            let unrefined = optimise(&task, &dp_only, &path, &NoProgress).expect("dp only");
+            assert!(refined.speed >= refined.dp_speed);
+            assert!(
+                refined.speed >= unrefined.speed,
+                "refined {} < DP only {}",
+                refined.speed,
+                unrefined.speed
+            );
+            // The refinement matters: the grid alone does not reach the top of its basin.
+            assert!(refined.speed > 1.05 * unrefined.speed);
+        }
+    }
+
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "over 10 s unoptimised: run with --release")]
+    fn finds_a_motion_where_the_greedy_fails() {
+        let mut s = Scenario::paper();
+        // A small initial grid keeps the greedy search quick.
+        s.planner.paper.eta_count = 12;
+        s.planner.paper.rv_count = 9;
+        let v = 1.12;
+        let greedy = evaluate_speed(&s, PlannerKind::Paper, v, &NoProgress).expect("verdict");
+        assert!(greedy.plan.is_none(), "the greedy search succeeds at {v} m/s");
+        let global = plan(&s, PlannerKind::Global, &NoProgress).expect("global plan");
+        assert!(
+            global.certificate.ok && global.speed > v,
+            "global {}",
+            global.speed
+        );
+        let at_v = evaluate_speed(&s, PlannerKind::Global, v, &NoProgress).expect("verdict");
+        assert!(at_v.plan.is_some_and(|p| p.certificate.ok && p.speed == v));
+        let beyond =
+            evaluate_speed(&s, PlannerKind::Global, 1.01 * global.speed, &NoProgress).expect("verdict");
+        assert!(beyond.plan.is_none() && beyond.failure.is_some());
+    }
+
+    #[test]
+    fn infeasible_scenario_ends_with_a_clear_message() {
+        let mut s = light(Scenario::paper());
+        // Gravity the first joint cannot hold even at rest.
+        s.arm.gravity = 9.81;
+        s.arm.links[0] = Link::new(0.2, 0.2, 0.1, 66.6e-5, 1e-3);
+        let err = plan(&s, PlannerKind::Global, &NoProgress).expect_err("infeasible");
+        assert!(matches!(err, Error::NoMotionFound { .. }), "{err}");
+        assert!(!err.is_bad_input());
+        assert!(err.to_string().contains("no redundancy profile"), "{err}");
+    }
+
+    #[test]
+    fn joint_speed_limits_hold() {
+        let free = plan(&light(Scenario::paper()), PlannerKind::Global, &NoProgress).expect("plan");
+        let fastest_q3 = free.samples.iter().map(|s| s.qd[2].abs()).fold(0.0, f64::max);
+        let mut s = light(Scenario::paper());
+        s.arm.links[2].velocity_max = Some(0.8 * fastest_q3);
+        let limited = plan(&s, PlannerKind::Global, &NoProgress).expect("limited plan");
+        assert!(limited.certificate.ok, "{:?}", limited.certificate.failures);
+        assert!(limited.certificate.max_velocity_ratio[2] <= 1.0 + 1e-3);
+        assert!(limited.speed > 0.0);
+    }
+
+    #[test]
+    fn closing_the_loop_zeroes_the_gap() {
+        let path = Scenario::paper().build_path().expect("path");
+        let knots = stage_knots(&path, 10);
+        let mut p = Profile {
+            elbow: Elbow::Positive,
+            knots,
+            eta0: 0.3,
+            deta0: 5.0,
+            ddeta: (0..10).map(|k| 100.0 * k as f64).collect(),
+        };
+        close_loop(&mut p);
+        let (ge, gd) = closure_gap(&p);
+        assert!(ge.abs() < 1e-9 && gd.abs() < 1e-9, "{ge} {gd}");
+    }
+}

@@ -1,0 +1,301 @@
+//! Sequential linear programming on a profile's (eta_0, eta'_0, eta''_1..N): the torques are
+//! linearised at every check point, an LP (clarabel) minimises the worst ratio inside a trust
+//! region, and a step is kept only when the true worst ratio falls.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
+};
+use rayon::prelude::*;
+
+use super::Search;
+use crate::kinematics::Elbow;
+use crate::path::PathPoint;
+use crate::planner::profile::{Checks, Orientation, Profile, TorqueModel, advance, close_loop, closure_gap};
+use crate::task::{ArmTask, Joints};
+
+/// Rows whose ratio is below this fraction of the worst stay out of the LP.
+const ACTIVE_FRACTION: f64 = 0.5;
+/// Trust-region radius (in units of the variable scales) at the start, its bounds and factors.
+const TRUST_START: f64 = 0.05;
+const TRUST_MAX: f64 = 1.0;
+const TRUST_MIN: f64 = 1e-7;
+/// The refinement stops when the LP promises less than this relative decrease of the worst ratio.
+const CONVERGED: f64 = 1e-7;
+
+/// Torques and joint rates at one check point, with their derivatives with respect to the
+/// orientation state (eta, eta', eta'').
+#[derive(Debug, Clone, Copy)]
+struct Linearisation<const N: usize> {
+    ratio: f64,
+    tau: Joints<N>,
+    /// d tau_i / d (eta, eta', eta'').
+    dtau: [[f64; 3]; N],
+    rate: Joints<N>,
+    /// d qd_i / d (eta, eta').
+    drate: [[f64; 2]; N],
+}
+
+/// A check point of a profile: where on the path, and with which orientation.
+#[derive(Debug, Clone, Copy)]
+struct Site<'p> {
+    s: f64,
+    point: &'p PathPoint,
+    orientation: Orientation,
+    elbow: Elbow,
+}
+
+fn loads<const N: usize, T: ArmTask<N>>(
+    model: &TorqueModel<N, T>,
+    site: &Site,
+    v: f64,
+) -> Option<(Joints<N>, Joints<N>)> {
+    let g = model.geometric_state_at(site.s, site.point, &site.orientation, site.elbow)?;
+    let tau = model.torques(&g, v);
+    Some((tau, g.dq * v))
+}
+
+fn linearise<const N: usize, T: ArmTask<N>>(
+    model: &TorqueModel<N, T>,
+    site: &Site,
+    v: f64,
+) -> Option<Linearisation<N>> {
+    let (tau, rate) = loads(model, site, v)?;
+    let o = &site.orientation;
+    let g = model.geometric_state_at(site.s, site.point, o, site.elbow)?;
+    let ratio = model.ratio(&g, v);
+    let de = 1e-6;
+    let dd = 1e-3 * (1.0 + o.deta.abs());
+    let da = 1.0 + 1e-3 * o.ddeta.abs();
+    let shifted = |e: f64, d: f64, a: f64| {
+        let moved = Site {
+            orientation: Orientation {
+                eta: o.eta + e,
+                deta: o.deta + d,
+                ddeta: o.ddeta + a,
+            },
+            ..*site
+        };
+        loads(model, &moved, v)
+    };
+    let (tep, rep) = shifted(de, 0.0, 0.0)?;
+    let (tem, rem) = shifted(-de, 0.0, 0.0)?;
+    // Torques are quadratic in eta' and linear in eta'': these differences are exact.
+    let (tdp, rdp) = shifted(0.0, dd, 0.0)?;
+    let (tdm, rdm) = shifted(0.0, -dd, 0.0)?;
+    let (tap, _) = shifted(0.0, 0.0, da)?;
+    let mut dtau = [[0.0; 3]; N];
+    let mut drate = [[0.0; 2]; N];
+    for i in 0..N {
+        dtau[i] = [
+            (tep[i] - tem[i]) / (2.0 * de),
+            (tdp[i] - tdm[i]) / (2.0 * dd),
+            (tap[i] - tau[i]) / da,
+        ];
+        drate[i] = [(rep[i] - rem[i]) / (2.0 * de), (rdp[i] - rdm[i]) / (2.0 * dd)];
+    }
+    Some(Linearisation {
+        ratio,
+        tau,
+        dtau,
+        rate,
+        drate,
+    })
+}
+
+/// Sequential linear programming on the profile at hand speed `v`: minimise the worst ratio over
+/// the check points. Returns the best profile met (never worse than the start) and the LPs solved.
+pub(super) fn refine<const N: usize, T: ArmTask<N>>(
+    search: &Search<N, T>,
+    checks: &Checks,
+    start: Profile,
+    v: f64,
+) -> (Profile, u64) {
+    let (model, periodic, settings, progress) =
+        (&search.model, search.periodic, search.settings, search.progress);
+    let n = checks.stages();
+    let mut profile = start;
+    let mut current = checks.ratio(model, &profile, v);
+    if !current.is_finite() || settings.refine_iterations == 0 {
+        return (profile, 0);
+    }
+    // Variable scales: eta'' (rad/m^2), knot eta (rad), knot eta' (rad/m).
+    let length = checks.knots[n];
+    let scale_a = settings.ddeta_max;
+    let scale_e = 1.0;
+    let scale_d = 1.0 / length;
+    let (ia, ie, id, ir) = (0, n, 2 * n + 1, 3 * n + 2);
+    let vars = 3 * n + 3;
+    let mut trust = TRUST_START;
+    let mut solved = 0;
+    for _ in 0..settings.refine_iterations {
+        if trust < TRUST_MIN {
+            break;
+        }
+        let states = profile.knot_states();
+        let sites: Vec<(usize, usize)> = (0..n)
+            .flat_map(|k| (0..checks.fractions.len()).map(move |m| (k, m)))
+            .collect();
+        let lin: Option<Vec<Linearisation<N>>> = sites
+            .par_iter()
+            .map(|&(k, m)| {
+                let o = advance(states[k], profile.ddeta[k], checks.fractions[m] * checks.step(k));
+                let (s, point) = &checks.points[k][m];
+                let site = Site {
+                    s: *s,
+                    point,
+                    orientation: o,
+                    elbow: profile.elbow,
+                };
+                linearise(model, &site, v)
+            })
+            .collect();
+        let Some(lin) = lin else {
+            break;
+        };
+        let worst = lin.iter().fold(0.0_f64, |w, l| w.max(l.ratio));
+        let threshold = ACTIVE_FRACTION * worst;
+        // Triplets of A, right-hand side b: A x + s = b, s in the cones.
+        let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut row = 0;
+        let mut push = |entries: &[(usize, f64)], rhs: f64, row: &mut usize| {
+            for &(c, x) in entries {
+                if x != 0.0 {
+                    rows.push(*row);
+                    cols.push(c);
+                    vals.push(x);
+                }
+            }
+            b.push(rhs);
+            *row += 1;
+        };
+        // Continuity of (eta, eta') at every knot.
+        for k in 0..n {
+            let h = checks.step(k);
+            push(
+                &[
+                    (ie + k + 1, scale_e),
+                    (ie + k, -scale_e),
+                    (id + k, -h * scale_d),
+                    (ia + k, -0.5 * h * h * scale_a),
+                ],
+                0.0,
+                &mut row,
+            );
+            push(
+                &[(id + k + 1, scale_d), (id + k, -scale_d), (ia + k, -h * scale_a)],
+                0.0,
+                &mut row,
+            );
+        }
+        let mut zero_rows = 2 * n;
+        if periodic {
+            let (ge, gd) = closure_gap(&profile);
+            push(&[(ie + n, scale_e), (ie, -scale_e)], -ge, &mut row);
+            push(&[(id + n, scale_d), (id, -scale_d)], -gd, &mut row);
+            zero_rows += 2;
+        }
+        // Torque and joint-speed rows near the worst, on the side of the limit each is on.
+        for (&(k, m), l) in sites.iter().zip(&lin) {
+            let ds = checks.fractions[m] * checks.step(k);
+            let chain = |g: [f64; 3]| -> [(usize, f64); 3] {
+                [
+                    (ia + k, (g[0] * 0.5 * ds * ds + g[1] * ds + g[2]) * scale_a),
+                    (ie + k, g[0] * scale_e),
+                    (id + k, (g[0] * ds + g[1]) * scale_d),
+                ]
+            };
+            for (i, link) in model.limits().iter().enumerate() {
+                if link.torque_ratio(l.tau[i]) >= threshold {
+                    let limit = if l.tau[i] >= 0.0 {
+                        link.torque_max
+                    } else {
+                        -link.torque_min
+                    };
+                    let sign = if l.tau[i] >= 0.0 { 1.0 } else { -1.0 };
+                    let e = chain(l.dtau[i]).map(|(c, x)| (c, sign * x / limit));
+                    push(
+                        &[e[0], e[1], e[2], (ir, -1.0)],
+                        -sign * l.tau[i] / limit,
+                        &mut row,
+                    );
+                }
+                if let Some(vmax) = link.velocity_max
+                    && l.rate[i].abs() / vmax >= threshold
+                {
+                    let sign = if l.rate[i] >= 0.0 { 1.0 } else { -1.0 };
+                    let g = [l.drate[i][0], l.drate[i][1], 0.0];
+                    let e = chain(g).map(|(c, x)| (c, sign * x / vmax));
+                    push(
+                        &[e[0], e[1], e[2], (ir, -1.0)],
+                        -sign * l.rate[i] / vmax,
+                        &mut row,
+                    );
+                }
+            }
+        }
+        // The trust region on the free variables.
+        let mut free: Vec<usize> = (0..n).map(|k| ia + k).collect();
+        free.extend([ie, id]);
+        for &c in &free {
+            push(&[(c, 1.0)], trust, &mut row);
+            push(&[(c, -1.0)], trust, &mut row);
+        }
+        let nonneg_rows = row - zero_rows;
+        let a = CscMatrix::new_from_triplets(row, vars, rows, cols, vals);
+        let p = CscMatrix::<f64>::zeros((vars, vars));
+        let mut q = vec![0.0; vars];
+        q[ir] = 1.0;
+        let cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(zero_rows), NonnegativeConeT(nonneg_rows)];
+        let Ok(lp_settings) = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(100)
+            .build()
+        else {
+            break;
+        };
+        let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, lp_settings) else {
+            break;
+        };
+        solver.solve();
+        solved += 1;
+        progress.advance(1);
+        if !matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            trust *= 0.25;
+            continue;
+        }
+        let x = &solver.solution.x;
+        let predicted = x[ir];
+        // A linear model that promises nothing more: a local optimum at this resolution.
+        if current - predicted <= CONVERGED * current {
+            break;
+        }
+        let mut trial = profile.clone();
+        trial.eta0 += x[ie] * scale_e;
+        trial.deta0 += x[id] * scale_d;
+        for k in 0..n {
+            trial.ddeta[k] += x[ia + k] * scale_a;
+        }
+        if periodic {
+            // Remove the linearisation's rounding from the loop's closure.
+            close_loop(&mut trial);
+        }
+        let ratio = checks.ratio(model, &trial, v);
+        if ratio < current {
+            let achieved = current - ratio;
+            let expected = (current - predicted).max(1e-300);
+            profile = trial;
+            current = ratio;
+            if achieved > 0.5 * expected {
+                trust = (trust * 2.0).min(TRUST_MAX);
+            }
+        } else {
+            trust *= 0.25;
+        }
+    }
+    (profile, solved)
+}

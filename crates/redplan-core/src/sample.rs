@@ -1,0 +1,37 @@
+//! The written samples of a motion: the only thing the certificate sees of a plan
+//! (docs/design.md, "Certificate"), so that the independent check shares nothing with the writer
+//! but these rows.
+
+use serde::{Deserialize, Serialize};
+
+/// One row of the written trajectory (docs/design.md, "Output contract").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// Arc length (m).
+    pub s: f64,
+    /// Hand x (m).
+    pub x: f64,
+    /// Hand y (m).
+    pub y: f64,
+    /// Hand orientation (rad).
+    pub eta: f64,
+    /// Redundant velocity U^T qd (rad/s).
+    pub rv: f64,
+    /// Redundant acceleration U^T qdd (rad/s^2).
+    pub ra: f64,
+    /// F: the largest lower bound on Ra from the torque limits (rad/s^2).
+    pub ra_min: f64,
+    /// G: the smallest upper bound on Ra from the torque limits (rad/s^2).
+    pub ra_max: f64,
+    /// Joint angles (rad).
+    pub q: Vec<f64>,
+    /// Joint rates (rad/s).
+    pub qd: Vec<f64>,
+    /// Joint accelerations (rad/s^2).
+    pub qdd: Vec<f64>,
+    /// Joint torques RNEA(q, qd, qdd) (N m).
+    pub tau: Vec<f64>,
+}

@@ -1,0 +1,253 @@
+//! The seam between arms and planners (docs/design.md, "The seam"): an arm whose hand follows a
+//! path with a task that leaves at most one redundant degree of freedom, seen through a scalar
+//! redundancy eta.
+//!
+//! Every planner, the prohibited-area bounds, the profiles and the motion writer see an arm only
+//! through [`ArmTask`]: inverse kinematics at (path point, eta, branch), the joint rates and
+//! accelerations that a hand speed v and eta's rates imply, the unit null vector U of the task
+//! Jacobian, inverse dynamics and the joint limits. Whatever the arm, the paper's quantities carry
+//! over: Ra = U^T qdd, tau = c1 Ra + c2, F <= Ra <= G, and without gravity tau = v^2 b(s).
+//!
+//! A task is built once, where a scenario is prepared ([`prepare`]); that is also the one place
+//! that answers "can this arm and task be planned?".
+
+pub mod planar;
+
+use nalgebra::SVector;
+
+use crate::arm::Arm;
+use crate::error::{Error, Result};
+use crate::kinematics::Elbow;
+use crate::path::{Path, PathPoint};
+use crate::scenario::Scenario;
+
+pub use planar::{PlanarCache, PlanarTask};
+
+/// A vector with one entry per joint.
+pub type Joints<const N: usize> = SVector<f64, N>;
+
+/// The limits of one joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lowest torque (N m), below zero.
+    pub torque_min: f64,
+    /// Highest torque (N m), above zero.
+    pub torque_max: f64,
+    /// |qd| <= velocity_max (rad/s), when set.
+    pub velocity_max: Option<f64>,
+}
+
+impl JointLimits {
+    /// The limits of every joint of a planar arm.
+    pub fn of_arm(arm: &Arm) -> Vec<JointLimits> {
+        arm.links
+            .iter()
+            .map(|l| JointLimits {
+                torque_min: l.torque_min,
+                torque_max: l.torque_max,
+                velocity_max: l.velocity_max,
+            })
+            .collect()
+    }
+
+    /// `|tau| / limit` on the side of the limit that `tau` is on (1 means at the limit).
+    pub fn torque_ratio(&self, tau: f64) -> f64 {
+        if tau >= 0.0 {
+            tau / self.torque_max
+        } else {
+            tau / self.torque_min
+        }
+    }
+}
+
+/// The configuration at one path point and redundancy, with what a task keeps to evaluate rates
+/// and torques there quickly (`cache`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose<const N: usize, C> {
+    /// Joint angles.
+    pub q: Joints<N>,
+    /// Unit vector spanning the null space of the task Jacobian (zero when the task leaves no
+    /// redundancy). A smooth function of q, so its sign never flips along a motion.
+    pub null: Joints<N>,
+    /// The joint motion one unit of eta buys at a fixed path point: d qd / d eta_dot =
+    /// d qdd / d eta_ddot, parallel to `null` (zero without redundancy).
+    pub eta_column: Joints<N>,
+    /// Task-specific data (link directions, factorised Jacobians).
+    pub cache: C,
+}
+
+/// Joint position, velocity and acceleration, with the null vector they were computed with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointState<const N: usize> {
+    /// Joint angles.
+    pub q: Joints<N>,
+    /// Joint rates.
+    pub qd: Joints<N>,
+    /// Joint accelerations.
+    pub qdd: Joints<N>,
+    /// Unit null-space vector U at q.
+    pub null: Joints<N>,
+}
+
+impl<const N: usize> JointState<N> {
+    /// The redundant velocity Rv = U^T qd.
+    pub fn rv(&self) -> f64 {
+        self.null.dot(&self.qd)
+    }
+
+    /// The redundant acceleration Ra = U^T qdd.
+    pub fn ra(&self) -> f64 {
+        self.null.dot(&self.qdd)
+    }
+}
+
+/// An arm on a path whose task leaves `redundancy()` (0 or 1) degrees of freedom, the remaining
+/// one (if any) parametrised by eta.
+pub trait ArmTask<const N: usize>: Sync {
+    /// What [`Pose::cache`] holds.
+    type Cache: Copy + Send + Sync + std::fmt::Debug;
+
+    /// The limits of the N joints.
+    fn limits(&self) -> &[JointLimits];
+
+    /// The inverse-kinematics branches a plan may stay on.
+    fn branches(&self) -> &[Elbow];
+
+    /// True when gravity acts on the arm (torques then do not scale with v^2).
+    fn has_gravity(&self) -> bool;
+
+    /// Degrees of freedom the task leaves: 1, or 0 when the joint path is fixed by the task.
+    fn redundancy(&self) -> usize;
+
+    /// The configuration at arc length `s` (whose path point, left or right limit at a path
+    /// joint, is `point`) with redundancy eta on a branch; `None` out of reach, at a singularity
+    /// or off the branch.
+    fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, Self::Cache>>;
+
+    /// Joint rates at hand speed `v` (along the path) and redundancy rate `eta_dot`.
+    fn joint_rates(&self, pose: &Pose<N, Self::Cache>, point: &PathPoint, v: f64, eta_dot: f64) -> Joints<N>;
+
+    /// Joint accelerations at hand speed `v` (constant), joint rates `qd` and redundancy
+    /// acceleration `eta_ddot`.
+    fn joint_accelerations(
+        &self,
+        pose: &Pose<N, Self::Cache>,
+        point: &PathPoint,
+        v: f64,
+        qd: &Joints<N>,
+        eta_ddot: f64,
+    ) -> Joints<N>;
+
+    /// Inverse dynamics M(q) qdd + H(q, qd), plus gravity when `with_gravity`.
+    fn torques(
+        &self,
+        pose: &Pose<N, Self::Cache>,
+        qd: &Joints<N>,
+        qdd: &Joints<N>,
+        with_gravity: bool,
+    ) -> Joints<N>;
+
+    /// The full joint state at hand speed `v`.
+    fn joint_state(
+        &self,
+        pose: &Pose<N, Self::Cache>,
+        point: &PathPoint,
+        v: f64,
+        eta_dot: f64,
+        eta_ddot: f64,
+    ) -> JointState<N> {
+        let qd = self.joint_rates(pose, point, v, eta_dot);
+        let qdd = self.joint_accelerations(pose, point, v, &qd, eta_ddot);
+        JointState {
+            q: pose.q,
+            qd,
+            qdd,
+            null: pose.null,
+        }
+    }
+
+    /// True when torques scale with v^2 along a geometric path (no gravity, no joint speed
+    /// limits), so a profile's fastest speed follows from its torques at unit speed.
+    fn homogeneous(&self) -> bool {
+        !self.has_gravity() && self.limits().iter().all(|l| l.velocity_max.is_none())
+    }
+}
+
+/// The task a scenario's arm has on its path, built and checked once: the only place that
+/// decides whether a scenario can be planned.
+#[derive(Debug, Clone)]
+pub enum PreparedTask {
+    /// A planar 2-joint task (the hand point alone leaves no redundancy).
+    Planar2(PlanarTask<2>),
+    /// A planar 3-joint task (the paper's arm; or the hand angle held too, with no redundancy).
+    Planar3(PlanarTask<3>),
+    /// A planar 4-joint task with the hand angle held.
+    Planar4(PlanarTask<4>),
+}
+
+/// Runs `$body` with `$t` bound to the concrete task inside a [`PreparedTask`] (each arm size is
+/// its own monomorphised code, so the planar 3-link arm runs on fixed-size vectors).
+#[macro_export]
+macro_rules! with_task {
+    ($prepared:expr, $t:ident => $body:expr) => {
+        match $prepared {
+            $crate::task::PreparedTask::Planar2($t) => $body,
+            $crate::task::PreparedTask::Planar3($t) => $body,
+            $crate::task::PreparedTask::Planar4($t) => $body,
+        }
+    };
+}
+
+impl PreparedTask {
+    /// Degrees of freedom the task leaves (0 or 1).
+    pub fn redundancy(&self) -> usize {
+        with_task!(self, t => t.redundancy())
+    }
+
+    /// The joint count n.
+    pub fn dof(&self) -> usize {
+        with_task!(self, t => t.limits().len())
+    }
+}
+
+/// Validates the scenario and builds its task: the arm, the path and the task section must fit
+/// together, leaving 0 or 1 redundant degrees of freedom.
+pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, Path)> {
+    scenario.validate()?;
+    let path = scenario.build_path()?;
+    let task = build(scenario, &path)?;
+    Ok((task, path))
+}
+
+/// Builds the task of an already validated scenario.
+fn build(scenario: &Scenario, path: &Path) -> Result<PreparedTask> {
+    let n = scenario.arm.dof();
+    let dimension = scenario.task.dimension();
+    if n < dimension || n - dimension > 1 {
+        return Err(Error::invalid(
+            "task",
+            scenario.task.name(),
+            format!(
+                "an arm with {n} joints and a task of dimension {dimension} leaves {} redundant degrees of freedom; the planners need 0 or 1 (use {} or {} joints, or another task)",
+                n as i64 - dimension as i64,
+                dimension,
+                dimension + 1
+            ),
+        ));
+    }
+    let branches = scenario.planner.elbow.branches();
+    Ok(match n {
+        2 => PreparedTask::Planar2(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
+        3 => PreparedTask::Planar3(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
+        4 => PreparedTask::Planar4(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
+        _ => unreachable_arm(n)?,
+    })
+}
+
+fn unreachable_arm(n: usize) -> Result<PreparedTask> {
+    Err(Error::invalid(
+        "arm.links",
+        n,
+        "a planar task has dimension 2 (hand point) or 3 (hand point and angle), so the arm needs 2 to 4 links",
+    ))
+}

@@ -1,0 +1,606 @@
+//! Planar serial arms on planar paths: the task holds the hand point on the path, and optionally
+//! the hand's angle (relative to the path tangent or to the world).
+//!
+//! The redundancy coordinate eta is the absolute angle of link 3 (theta_3 = q1 + q2 + q3): the hand
+//! orientation of the paper's 3-link arm, and for a 4-link arm holding its hand angle the angle of
+//! the link before the last. With C(q) = [task(q) - x(s); theta_3(q) - eta] = 0 the augmented
+//! Jacobian A = [J_task; w^T] (w = 1 1 1 0 ...) gives the joint motion exactly:
+//! `qd = A^-1 [x' v; eta_dot]`, `qdd = A^-1 [x'' v^2 - Jdot qd; eta_ddot]` (docs/design.md,
+//! "General arms"). Without redundancy A = J_task is square and eta plays no part.
+//!
+//! Inverse kinematics: the paper's 3-link arm has a closed form ([`Arm3`]); every other task uses
+//! Newton's method from the nearest node of an atlas of solutions built once per branch by
+//! continuation along s and eta. A branch is the sign of q2 (the elbow of the first two links).
+
+use std::f64::consts::{PI, TAU};
+
+use nalgebra::SMatrix;
+
+use crate::arm::Arm;
+use crate::dynamics::inverse_dynamics_from_directions;
+use crate::error::{Error, Result};
+use crate::kinematics::{Arm3, Elbow};
+use crate::path::{Path, PathPoint};
+use crate::scenario::{AngleReference, TaskSpec};
+use crate::task::{ArmTask, JointLimits, Joints, Pose};
+
+/// What a planar pose keeps: the link directions (cos theta_i, sin theta_i) for the RNEA and the
+/// Jacobian terms, and A^-1.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarCache<const N: usize> {
+    /// Unit directions of the links.
+    pub directions: [[f64; 2]; N],
+    /// Inverse of the augmented Jacobian.
+    pub a_inv: SMatrix<f64, N, N>,
+}
+
+/// The hand angle a task holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HeldAngle {
+    /// Angle (rad) relative to the reference.
+    angle: f64,
+    reference: AngleReference,
+}
+
+impl HeldAngle {
+    /// The hand's absolute angle at a path point and its derivative d/ds (the signed curvature
+    /// when held to the tangent; the paths' curvature is constant on every piece, so the second
+    /// derivative is zero).
+    fn at(&self, point: &PathPoint) -> (f64, f64) {
+        match self.reference {
+            AngleReference::World => (self.angle, 0.0),
+            AngleReference::Tangent => {
+                let t = point.tangent;
+                let kappa = t.x * point.curvature.y - t.y * point.curvature.x;
+                (t.y.atan2(t.x) + self.angle, kappa)
+            }
+        }
+    }
+}
+
+/// How a planar task solves its inverse kinematics.
+#[derive(Debug, Clone)]
+enum Ik<const N: usize> {
+    /// The paper's 3-link arm with the hand point held: closed form.
+    ClosedForm(Arm3),
+    /// Newton's method from an atlas of solutions.
+    Newton(Atlas<N>),
+}
+
+/// A planar arm with its task on one path.
+#[derive(Debug, Clone)]
+pub struct PlanarTask<const N: usize> {
+    arm: Arm,
+    limits: Vec<JointLimits>,
+    branches: Vec<Elbow>,
+    held: Option<HeldAngle>,
+    /// Rows of A: 2 hand rows, the angle row when held, the eta row when redundant.
+    redundant: bool,
+    ik: Ik<N>,
+}
+
+/// Link whose absolute angle is eta (0-based).
+const ETA_LINK: usize = 2;
+
+impl<const N: usize> PlanarTask<N> {
+    /// The task of `arm` following `path` under `spec`, on the given branches. The paper's
+    /// 3-link arm with the hand point held gets the closed-form IK.
+    pub fn new(arm: &Arm, spec: &TaskSpec, path: &Path, branches: &[Elbow]) -> Result<Self> {
+        Self::build(arm, spec, path, branches, true)
+    }
+
+    /// Like [`PlanarTask::new`] but always with Newton's IK (to check it against the closed form).
+    pub fn with_newton_ik(arm: &Arm, spec: &TaskSpec, path: &Path, branches: &[Elbow]) -> Result<Self> {
+        Self::build(arm, spec, path, branches, false)
+    }
+
+    fn build(arm: &Arm, spec: &TaskSpec, path: &Path, branches: &[Elbow], closed_form: bool) -> Result<Self> {
+        if arm.dof() != N {
+            return Err(Error::invalid(
+                "arm.links",
+                arm.dof(),
+                format!("this task needs {N} links"),
+            ));
+        }
+        let held = match spec {
+            TaskSpec::Position => None,
+            TaskSpec::PositionAndAngle { angle, relative_to } => Some(HeldAngle {
+                angle: *angle,
+                reference: *relative_to,
+            }),
+        };
+        let redundant = N == spec.dimension() + 1;
+        if !(redundant || N == spec.dimension()) {
+            return Err(Error::invalid(
+                "task",
+                spec.name(),
+                format!(
+                    "leaves {} redundant degrees of freedom with {N} joints",
+                    N as i64 - spec.dimension() as i64
+                ),
+            ));
+        }
+        if let Some(h) = held {
+            check_held_angle(arm, path, &h)?;
+        }
+        let mut task = PlanarTask {
+            arm: arm.clone(),
+            limits: JointLimits::of_arm(arm),
+            branches: branches.to_vec(),
+            held,
+            redundant,
+            ik: Ik::Newton(Atlas::empty()),
+        };
+        task.ik = match Arm3::new(arm) {
+            Some(arm3) if closed_form && held.is_none() && N == 3 => Ik::ClosedForm(arm3),
+            _ => Ik::Newton(Atlas::build(&task, path)),
+        };
+        Ok(task)
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// True when the inverse kinematics is the closed form of the paper's arm.
+    pub fn closed_form(&self) -> bool {
+        matches!(self.ik, Ik::ClosedForm(_))
+    }
+
+    /// Rows of the task targets at a path point: (value, d/ds, d2/ds2) for x, y and the held angle.
+    fn targets(&self, point: &PathPoint) -> ([f64; 3], [f64; 3], [f64; 3], usize) {
+        let p = point.position;
+        let (t, c) = (point.tangent, point.curvature);
+        match self.held {
+            None => ([p.x, p.y, 0.0], [t.x, t.y, 0.0], [c.x, c.y, 0.0], 2),
+            Some(h) => {
+                let (angle, rate) = h.at(point);
+                ([p.x, p.y, angle], [t.x, t.y, rate], [c.x, c.y, 0.0], 3)
+            }
+        }
+    }
+
+    /// The augmented Jacobian at the link directions.
+    fn augmented(&self, d: &[[f64; 2]; N]) -> SMatrix<f64, N, N> {
+        let mut a = SMatrix::<f64, N, N>::zeros();
+        // Hand rows: d hand / d q_j = sum over links i >= j of l_i (-sin, cos).
+        let (mut x, mut y) = (0.0, 0.0);
+        for j in (0..N).rev() {
+            let l = self.arm.links[j].length;
+            x += l * d[j][0];
+            y += l * d[j][1];
+            a[(0, j)] = -y;
+            a[(1, j)] = x;
+        }
+        let mut row = 2;
+        if self.held.is_some() {
+            for j in 0..N {
+                a[(row, j)] = 1.0;
+            }
+            row += 1;
+        }
+        if self.redundant {
+            for j in 0..=ETA_LINK.min(N - 1) {
+                a[(row, j)] = 1.0;
+            }
+        }
+        a
+    }
+
+    /// The pose from the link directions (and the angles they came from).
+    fn pose_from(&self, q: Joints<N>, directions: [[f64; 2]; N]) -> Option<Pose<N, PlanarCache<N>>> {
+        let a = self.augmented(&directions);
+        let a_inv = a.try_inverse()?;
+        let (null, eta_column) = if self.redundant {
+            let g: Joints<N> = a_inv.column(N - 1).into_owned();
+            // U = the generalised cross product of the task Jacobian's rows, normalised:
+            // (-1)^(N-1) sign(det A) g / |g| (A g = e_N, so g spans the null space).
+            let sign = determinant_sign(a);
+            let parity = if (N - 1) % 2 == 0 { 1.0 } else { -1.0 };
+            (g * (sign * parity / g.norm()), g)
+        } else {
+            (Joints::<N>::zeros(), Joints::<N>::zeros())
+        };
+        Some(Pose {
+            q,
+            null,
+            eta_column,
+            cache: PlanarCache { directions, a_inv },
+        })
+    }
+
+    /// The constraint residual C(q) at a path point and eta (angles wrapped).
+    fn residual(&self, q: &Joints<N>, d: &[[f64; 2]; N], point: &PathPoint, eta: f64) -> Joints<N> {
+        let (target, _, _, rows) = self.targets(point);
+        let mut r = Joints::<N>::zeros();
+        let (mut x, mut y) = (0.0, 0.0);
+        for (link, dir) in self.arm.links.iter().zip(d) {
+            x += link.length * dir[0];
+            y += link.length * dir[1];
+        }
+        r[0] = x - target[0];
+        r[1] = y - target[1];
+        if rows == 3 {
+            r[2] = wrap(q.sum() - target[2]);
+        }
+        if self.redundant {
+            let theta: f64 = q.iter().take(ETA_LINK + 1).sum();
+            r[N - 1] = wrap(theta - eta);
+        }
+        r
+    }
+
+    /// Newton's method from `seed`; the solution when it converges on `branch`.
+    fn newton(
+        &self,
+        point: &PathPoint,
+        eta: f64,
+        branch: Elbow,
+        seed: &Joints<N>,
+    ) -> Option<Pose<N, PlanarCache<N>>> {
+        let scale = self.arm.links.iter().map(|l| l.length).sum::<f64>();
+        let mut q = *seed;
+        for _ in 0..NEWTON_ITERATIONS {
+            let d = directions(&q);
+            let r = self.residual(&q, &d, point, eta);
+            let size = (r[0].hypot(r[1]) / scale).max(r.rows(2, N - 2).amax());
+            if size < NEWTON_TOLERANCE {
+                let q = q.map(wrap);
+                if q[1].sin() * branch.sign() <= 0.0 {
+                    return None;
+                }
+                return self.pose_from(q, directions(&q));
+            }
+            let step = self.augmented(&d).try_inverse()? * r;
+            // Damped: no joint moves more than MAX_STEP rad per iteration.
+            let largest = step.amax();
+            let factor = if largest > MAX_STEP {
+                MAX_STEP / largest
+            } else {
+                1.0
+            };
+            q -= step * factor;
+        }
+        None
+    }
+}
+
+/// Newton iterations before giving up, the converged residual (relative to the arm's size for
+/// positions, rad for angles) and the largest step per iteration (rad).
+const NEWTON_ITERATIONS: usize = 40;
+const NEWTON_TOLERANCE: f64 = 1e-14;
+const MAX_STEP: f64 = 0.5;
+
+/// The sign of det A by Gaussian elimination with partial pivoting (+1 for a zero determinant).
+fn determinant_sign<const N: usize>(mut a: SMatrix<f64, N, N>) -> f64 {
+    let mut sign = 1.0;
+    for col in 0..N {
+        let pivot = (col..N)
+            .max_by(|&i, &j| a[(i, col)].abs().total_cmp(&a[(j, col)].abs()))
+            .unwrap_or(col);
+        if a[(pivot, col)] == 0.0 {
+            return 1.0;
+        }
+        if pivot != col {
+            a.swap_rows(pivot, col);
+            sign = -sign;
+        }
+        if a[(col, col)] < 0.0 {
+            sign = -sign;
+        }
+        for row in col + 1..N {
+            let f = a[(row, col)] / a[(col, col)];
+            for k in col..N {
+                let x = a[(col, k)];
+                a[(row, k)] -= f * x;
+            }
+        }
+    }
+    sign
+}
+
+fn directions<const N: usize>(q: &Joints<N>) -> [[f64; 2]; N] {
+    let mut d = [[0.0; 2]; N];
+    crate::dynamics::link_directions(q.as_slice(), &mut d);
+    d
+}
+
+/// The angle plus a multiple of 2 pi that lies in (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    let w = a - TAU * (a / TAU).round();
+    if w <= -PI { w + TAU } else { w }
+}
+
+/// Path points of the atlas: at least this many, and no farther apart than ATLAS_SPACING (m).
+const ATLAS_MIN_NODES: usize = 17;
+const ATLAS_SPACING: f64 = 2e-3;
+const ATLAS_MAX_NODES: usize = 1025;
+/// Redundancy values of the atlas over [-pi, pi).
+const ATLAS_ETA_NODES: usize = 256;
+
+/// Solutions on a grid of (s, eta) per branch, each found by Newton from its neighbour's
+/// (continuation), so that a query starts Newton close to the branch it asks for.
+#[derive(Debug, Clone)]
+struct Atlas<const N: usize> {
+    length: f64,
+    s_nodes: usize,
+    eta_nodes: usize,
+    /// Per branch (in `Elbow::BOTH` order), row-major s x eta.
+    solutions: [Vec<Option<Joints<N>>>; 2],
+}
+
+impl<const N: usize> Atlas<N> {
+    fn empty() -> Self {
+        Atlas {
+            length: 0.0,
+            s_nodes: 0,
+            eta_nodes: 0,
+            solutions: [Vec::new(), Vec::new()],
+        }
+    }
+
+    fn build(task: &PlanarTask<N>, path: &Path) -> Self {
+        let length = path.length();
+        let s_nodes = ((length / ATLAS_SPACING).ceil() as usize + 1).clamp(ATLAS_MIN_NODES, ATLAS_MAX_NODES);
+        let eta_nodes = if task.redundant { ATLAS_ETA_NODES } else { 1 };
+        let mut atlas = Atlas {
+            length,
+            s_nodes,
+            eta_nodes,
+            solutions: [vec![None; s_nodes * eta_nodes], vec![None; s_nodes * eta_nodes]],
+        };
+        for (b, branch) in Elbow::BOTH.into_iter().enumerate() {
+            if !task.branches.contains(&branch) {
+                continue;
+            }
+            for i in 0..s_nodes {
+                let point = path.at(atlas.s_of(i));
+                for j in 0..eta_nodes {
+                    let eta = atlas.eta_of(j);
+                    // Continuation: from the same eta one node back along s, else from the
+                    // previous eta at this s, else from scratch.
+                    let mut seeds: Vec<Joints<N>> = Vec::new();
+                    if i > 0 {
+                        seeds.extend(atlas.solutions[b][(i - 1) * eta_nodes + j]);
+                    }
+                    if j > 0 {
+                        seeds.extend(atlas.solutions[b][i * eta_nodes + j - 1]);
+                    }
+                    let found = seeds
+                        .iter()
+                        .find_map(|seed| task.newton(&point, eta, branch, seed))
+                        .or_else(|| cold_start(task, &point, eta, branch));
+                    atlas.solutions[b][i * eta_nodes + j] = found.map(|p| p.q);
+                }
+            }
+        }
+        atlas
+    }
+
+    fn s_of(&self, i: usize) -> f64 {
+        self.length * i as f64 / (self.s_nodes - 1) as f64
+    }
+
+    fn eta_of(&self, j: usize) -> f64 {
+        -PI + TAU * j as f64 / self.eta_nodes as f64
+    }
+
+    /// Seeds near (s, eta) on a branch, nearest node first.
+    fn seeds(&self, s: f64, eta: f64, branch: Elbow) -> impl Iterator<Item = Joints<N>> + '_ {
+        let b = usize::from(branch == Elbow::Negative);
+        let i = ((s / self.length.max(f64::MIN_POSITIVE)) * (self.s_nodes - 1) as f64)
+            .round()
+            .clamp(0.0, (self.s_nodes - 1) as f64) as i64;
+        let j = (((eta + PI) / TAU) * self.eta_nodes as f64).round() as i64;
+        let (s_nodes, eta_nodes) = (self.s_nodes as i64, self.eta_nodes as i64);
+        [
+            (0, 0),
+            (0, 1),
+            (0, -1),
+            (1, 0),
+            (-1, 0),
+            (1, 1),
+            (-1, -1),
+            (1, -1),
+            (-1, 1),
+        ]
+        .into_iter()
+        .filter_map(move |(di, dj)| {
+            let ii = i + di;
+            if !(0..s_nodes).contains(&ii) {
+                return None;
+            }
+            let jj = (j + dj).rem_euclid(eta_nodes);
+            self.solutions[b][(ii * eta_nodes + jj) as usize]
+        })
+    }
+}
+
+/// Newton from a spread of starting configurations on the branch.
+fn cold_start<const N: usize>(
+    task: &PlanarTask<N>,
+    point: &PathPoint,
+    eta: f64,
+    branch: Elbow,
+) -> Option<Pose<N, PlanarCache<N>>> {
+    for k in 0..16 {
+        let mut seed = Joints::<N>::zeros();
+        seed[0] = -PI + TAU * k as f64 / 16.0;
+        seed[1] = branch.sign() * (0.4 + 0.5 * (k % 5) as f64);
+        if N > 2 {
+            let theta: f64 = seed[0] + seed[1];
+            seed[2] = wrap(eta - theta);
+        }
+        if let Some(p) = task.newton(point, eta, branch, &seed) {
+            return Some(p);
+        }
+    }
+    None
+}
+
+/// With the hand angle held, the base of the last link follows a path of its own: the other links
+/// must reach all of it, and a held tangent angle needs a curvature that never jumps.
+fn check_held_angle(arm: &Arm, path: &Path, held: &HeldAngle) -> Result<()> {
+    if held.reference == AngleReference::Tangent {
+        for &j in path.joints() {
+            let (before, after) = (path.at_left(j), path.at(j));
+            let k = |p: &PathPoint| p.tangent.x * p.curvature.y - p.tangent.y * p.curvature.x;
+            if (k(&before) - k(&after)).abs() > 1e-9 * (1.0 + k(&before).abs()) {
+                return Err(Error::invalid(
+                    "task.relative_to",
+                    "tangent",
+                    format!(
+                        "the path's curvature jumps at s = {j:.6} m, so a hand angle held to the tangent would turn at a jumping rate (an infinite joint acceleration); hold it relative to the world, or use a circle or an arc"
+                    ),
+                ));
+            }
+        }
+    }
+    let n = arm.dof();
+    let last = arm.links[n - 1].length;
+    let inner_links = Arm {
+        gravity: arm.gravity,
+        links: arm.links[..n - 1].to_vec(),
+    };
+    let (min_reach, max_reach) = inner_links.reach();
+    // Sampled finely: the wrist path is an offset of the path, not one of its kinds.
+    const SAMPLES: usize = 4096;
+    let margin = 1e-6;
+    let mut stations: Vec<f64> = (0..=SAMPLES)
+        .map(|k| path.length() * k as f64 / SAMPLES as f64)
+        .collect();
+    stations.extend_from_slice(path.joints());
+    for s in stations {
+        let point = path.at(s);
+        let (angle, _) = held.at(&point);
+        let wrist = point.position - nalgebra::Vector2::new(angle.cos(), angle.sin()) * last;
+        let d = wrist.norm();
+        if d > max_reach - margin || d < min_reach + margin {
+            return Err(Error::invalid(
+                "path",
+                format!("s = {s:.6} m"),
+                format!(
+                    "with the hand angle held, the base of the last link must be at ({:.6}, {:.6}) m, {d:.6} m from the base, outside the reach {min_reach:.6} to {max_reach:.6} m of the other links",
+                    wrist.x, wrist.y
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl<const N: usize> ArmTask<N> for PlanarTask<N> {
+    type Cache = PlanarCache<N>;
+
+    fn limits(&self) -> &[JointLimits] {
+        &self.limits
+    }
+
+    fn branches(&self) -> &[Elbow] {
+        &self.branches
+    }
+
+    fn has_gravity(&self) -> bool {
+        self.arm.gravity != 0.0
+    }
+
+    fn redundancy(&self) -> usize {
+        usize::from(self.redundant)
+    }
+
+    fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, PlanarCache<N>>> {
+        match &self.ik {
+            Ik::ClosedForm(arm3) => {
+                let (dirs, (sin_q2, cos_q2)) =
+                    arm3.inverse_kinematics_directions(point.position, eta, branch)?;
+                let q1 = dirs[0][1].atan2(dirs[0][0]);
+                let q2 = sin_q2.atan2(cos_q2);
+                let mut q = Joints::<N>::zeros();
+                let mut d = [[0.0; 2]; N];
+                let angles = [q1, q2, eta - q1 - q2];
+                for k in 0..N.min(3) {
+                    q[k] = angles[k];
+                    d[k] = dirs[k];
+                }
+                self.pose_from(q, d)
+            }
+            Ik::Newton(atlas) => {
+                if !self.branches.contains(&branch) {
+                    return None;
+                }
+                atlas
+                    .seeds(s, eta, branch)
+                    .find_map(|seed| self.newton(point, eta, branch, &seed))
+            }
+        }
+    }
+
+    fn joint_rates(
+        &self,
+        pose: &Pose<N, PlanarCache<N>>,
+        point: &PathPoint,
+        v: f64,
+        eta_dot: f64,
+    ) -> Joints<N> {
+        let (_, rate, _, rows) = self.targets(point);
+        let mut rhs = Joints::<N>::zeros();
+        for k in 0..rows {
+            rhs[k] = rate[k] * v;
+        }
+        if self.redundant {
+            rhs[N - 1] = eta_dot;
+        }
+        pose.cache.a_inv * rhs
+    }
+
+    fn joint_accelerations(
+        &self,
+        pose: &Pose<N, PlanarCache<N>>,
+        point: &PathPoint,
+        v: f64,
+        qd: &Joints<N>,
+        eta_ddot: f64,
+    ) -> Joints<N> {
+        let (_, _, accel, rows) = self.targets(point);
+        // Jdot qd of the hand: -sum_i l_i w_i^2 (cos, sin), w_i the absolute link rate; the angle
+        // rows are linear in q and have none.
+        let (mut w, mut bx, mut by) = (0.0, 0.0, 0.0);
+        for (i, link) in self.arm.links.iter().enumerate() {
+            w += qd[i];
+            let a = link.length * w * w;
+            bx += a * pose.cache.directions[i][0];
+            by += a * pose.cache.directions[i][1];
+        }
+        let mut rhs = Joints::<N>::zeros();
+        rhs[0] = accel[0] * (v * v) + bx;
+        rhs[1] = accel[1] * (v * v) + by;
+        for k in 2..rows {
+            rhs[k] = accel[k] * (v * v);
+        }
+        if self.redundant {
+            rhs[N - 1] = eta_ddot;
+        }
+        pose.cache.a_inv * rhs
+    }
+
+    fn torques(
+        &self,
+        pose: &Pose<N, PlanarCache<N>>,
+        qd: &Joints<N>,
+        qdd: &Joints<N>,
+        with_gravity: bool,
+    ) -> Joints<N> {
+        let mut tau = Joints::<N>::zeros();
+        let gravity = if with_gravity { self.arm.gravity } else { 0.0 };
+        inverse_dynamics_from_directions(
+            &self.arm,
+            gravity,
+            &pose.cache.directions,
+            qd.as_slice(),
+            qdd.as_slice(),
+            tau.as_mut_slice(),
+        );
+        tau
+    }
+}
