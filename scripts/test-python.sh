@@ -24,7 +24,7 @@ py="$venv/bin/python"
 step "installing the build and test tools"
 "$py" -m pip install --quiet --disable-pip-version-check --upgrade pip
 "$py" -m pip install --quiet --disable-pip-version-check \
-    "maturin>=1.16,<2" "numpy>=1.21" "matplotlib>=3.5" "pytest>=7" "mypy>=1.10"
+    "maturin>=1.16,<2" "numpy>=1.21" "matplotlib>=3.5" "pytest>=7" "mypy>=1.10" "ruff>=0.6"
 
 if [ -z "${REDPLAN_BIN:-}" ]; then
     step "building the redplan CLI for the parity tests"
@@ -37,6 +37,9 @@ step "building and installing the wheel"
 # even when the version number has not changed.
 "$py" -m pip install --quiet --disable-pip-version-check --no-build-isolation \
     --force-reinstall --no-deps "$root/crates/redplan-py"
+
+step "ruff (lint of the Python package, its tests and the examples)"
+"$venv/bin/ruff" check "$root/crates/redplan-py/python" "$root/crates/redplan-py/tests" "$root/examples"
 
 step "running pytest"
 cd "$root/crates/redplan-py"

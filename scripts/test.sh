@@ -5,6 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+echo "== Rust: formatting and lints =="
+cargo fmt --all --check
+cargo clippy --release --all-targets --quiet -- -D warnings
+
 echo "== Rust: cargo test (release) =="
 cargo test --release --all-targets --no-fail-fast
 

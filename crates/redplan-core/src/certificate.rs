@@ -8,8 +8,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::dynamics::inverse_dynamics;
 use crate::kinematics::{forward_kinematics, jacobian, jdot_qd};
+use crate::path::PathPoint;
 use crate::sample::Sample;
-use crate::scenario::Scenario;
+use crate::scenario::{AngleReference, Scenario, TaskSpec};
 
 /// The verdict on a written plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,7 +30,8 @@ pub struct Certificate {
     pub worst_joint: usize,
     /// Points at which torques were computed.
     pub points_checked: usize,
-    /// Largest distance between the hand and the path point at s = v t (m).
+    /// Largest distance between the hand and the path point at s = v t (m), and for a task that
+    /// holds the hand angle, the largest angle error times the last link's length.
     pub max_path_error: f64,
     /// Largest |hand velocity - f' v| / v and |hand acceleration - f'' v^2| / (v^2 / L).
     pub max_rate_error: f64,
@@ -89,6 +91,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         return cert;
     }
     let length = path.length();
+    let last_link = arm.links.last().map_or(0.0, |l| l.length);
     let mut tau = vec![0.0; n];
     let mut worst = 0.0;
     let mut check_point =
@@ -111,7 +114,13 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
             let s = speed * t;
             let point = path.at(s);
             let hand = forward_kinematics(arm, q);
-            let err = ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2)).sqrt();
+            let mut err =
+                ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2)).sqrt();
+            if let Some((angle, _)) = held_angle(&scenario.task, &point) {
+                let gap = q.iter().sum::<f64>() - angle;
+                let gap = gap - std::f64::consts::TAU * (gap / std::f64::consts::TAU).round();
+                err = err.max(gap.abs() * last_link);
+            }
             cert.max_path_error = cert
                 .max_path_error
                 .max(if err.is_finite() { err } else { f64::INFINITY });
@@ -156,9 +165,17 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         let vel = [dot(&jx, &sample.qd), dot(&jy, &sample.qd)];
         let jdqd = jdot_qd(arm, &sample.q, &sample.qd);
         let acc = [dot(&jx, &sample.qdd) + jdqd[0], dot(&jy, &sample.qdd) + jdqd[1]];
-        let vel_err =
+        let mut vel_err =
             ((vel[0] - point.tangent.x * speed).powi(2) + (vel[1] - point.tangent.y * speed).powi(2)).sqrt()
                 / speed;
+        if let Some((_, rate)) = held_angle(&scenario.task, &point) {
+            // The hand angle turns at its target's rate, and has no angular acceleration.
+            let turn = sample.qd.iter().sum::<f64>();
+            vel_err = vel_err.max((turn - rate * speed).abs() * last_link / speed);
+            let spin = sample.qdd.iter().sum::<f64>();
+            vel_err = vel_err
+                .max(spin.abs() * last_link / (speed * speed * (1.0 / length).max(point.curvature.norm())));
+        }
         let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
         let acc_err = ((acc[0] - point.curvature.x * speed * speed).powi(2)
             + (acc[1] - point.curvature.y * speed * speed).powi(2))
@@ -276,6 +293,21 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     }
     cert.ok = cert.failures.is_empty();
     cert
+}
+
+/// The hand angle a task holds at a path point and its rate d/ds, written out here from the
+/// scenario so that the check shares nothing with the planners' task code.
+fn held_angle(task: &TaskSpec, point: &PathPoint) -> Option<(f64, f64)> {
+    match *task {
+        TaskSpec::Position => None,
+        TaskSpec::PositionAndAngle { angle, relative_to } => Some(match relative_to {
+            AngleReference::World => (angle, 0.0),
+            AngleReference::Tangent => {
+                let (t, c) = (point.tangent, point.curvature);
+                (t.y.atan2(t.x) + angle, t.x * c.y - t.y * c.x)
+            }
+        }),
+    }
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {

@@ -109,8 +109,14 @@ pub struct ReplayReport {
     pub worst_drift_t: f64,
     /// Pipeline steps taken by the forward replay.
     pub steps: usize,
-    /// The integration settings used.
+    /// The integration settings of the replay reported (the step may be shorter than asked: see
+    /// `drift_by_step`).
     pub settings: ReplaySettings,
+    /// (step, hand drift) of every open-loop replay run, the asked step first: when the drift
+    /// exceeds its limit the replay is repeated with shorter steps, and a drift that shrinks with
+    /// the step is the engine's integration error, not the plan's.
+    #[serde(default)]
+    pub drift_by_step: Vec<[f64; 2]>,
     /// One row per plan sample.
     pub series: Vec<ReplaySample>,
 }
@@ -227,42 +233,79 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
     let tolerance = plan.scenario.planner.certificate.tolerance;
     let within_limits = engine_torque_ratio.iter().all(|r| *r <= 1.0 + tolerance);
 
-    let forward = engine.forward_replay(samples, settings)?;
-    let mut joint_drift = vec![0.0; n];
-    let mut hand_drift = 0.0;
-    let mut path_drift = 0.0;
-    let mut worst_drift_t = samples[0].t;
-    let mut series = Vec::with_capacity(samples.len());
-    for ((sample, (q, hand)), tau) in samples.iter().zip(forward.states).zip(tau_engine) {
-        for i in 0..n {
-            joint_drift[i] = worse(joint_drift[i], (q[i] - sample.q[i]).abs());
+    // The open-loop drift is the engine's integration error (first order in its step) plus
+    // anything wrong in the plan, which no step removes. When it exceeds its limit the replay is
+    // repeated with steps DRIFT_REFINEMENT times shorter, up to DRIFT_REFINEMENTS times: a light
+    // link (a nozzle) needs finer steps than the engine's default, a wrong plan fails at all.
+    let mut used = *settings;
+    let mut drift_by_step = Vec::new();
+    let (forward, drift) = loop {
+        let forward = engine.forward_replay(samples, &used)?;
+        let drift = open_loop_drift(samples, &forward.states, &path, n);
+        drift_by_step.push([used.step, drift.hand]);
+        if within(drift.hand, HAND_DRIFT_LIMIT) || drift_by_step.len() > DRIFT_REFINEMENTS {
+            break (forward, drift);
         }
-        let d = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
-        if !within(d, hand_drift) {
-            hand_drift = if d.is_finite() { d } else { f64::INFINITY };
-            worst_drift_t = sample.t;
-        }
-        path_drift = worse(path_drift, distance_to_path(&path, sample.s, hand));
-        series.push(ReplaySample {
+        used.step /= DRIFT_REFINEMENT;
+    };
+    let series = samples
+        .iter()
+        .zip(forward.states)
+        .zip(tau_engine)
+        .map(|((sample, (q, hand)), tau)| ReplaySample {
             t: sample.t,
             tau_engine: tau,
             q_replay: q,
             hand_replay: hand,
-        });
-    }
+        })
+        .collect();
     Ok(ReplayReport {
         torque_difference,
         engine_torque_ratio,
         tolerance,
         within_limits,
-        joint_drift,
-        hand_drift,
-        path_drift,
-        worst_drift_t,
+        joint_drift: drift.joints,
+        hand_drift: drift.hand,
+        path_drift: drift.path,
+        worst_drift_t: drift.worst_t,
         steps: forward.steps,
-        settings: *settings,
+        settings: used,
+        drift_by_step,
         series,
     })
+}
+
+/// Times the open-loop replay is repeated with shorter steps when it drifts, and the factor.
+const DRIFT_REFINEMENTS: usize = 2;
+const DRIFT_REFINEMENT: f64 = 5.0;
+
+/// How far an open-loop replay strays from the plan.
+struct Drift {
+    joints: Vec<f64>,
+    hand: f64,
+    path: f64,
+    worst_t: f64,
+}
+
+fn open_loop_drift(samples: &[Sample], states: &[(Vec<f64>, [f64; 2])], path: &Path, n: usize) -> Drift {
+    let mut drift = Drift {
+        joints: vec![0.0; n],
+        hand: 0.0,
+        path: 0.0,
+        worst_t: samples[0].t,
+    };
+    for (sample, (q, hand)) in samples.iter().zip(states) {
+        for i in 0..n {
+            drift.joints[i] = worse(drift.joints[i], (q[i] - sample.q[i]).abs());
+        }
+        let d = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
+        if !within(d, drift.hand) {
+            drift.hand = if d.is_finite() { d } else { f64::INFINITY };
+            drift.worst_t = sample.t;
+        }
+        drift.path = worse(drift.path, distance_to_path(path, sample.s, *hand));
+    }
+    drift
 }
 
 /// `value <= limit`, false for NaN.

@@ -145,6 +145,21 @@ impl PyScenario {
         }
     }
 
+    /// An embedded example by name: "paper" (the default), "planar4-nozzle",
+    /// "planar3-held-angle" (see `Scenario.examples()`).
+    #[staticmethod]
+    fn example(py: Python<'_>, name: &str) -> PyResult<Self> {
+        Scenario::example(name)
+            .py_err(py)
+            .map(|inner| PyScenario { inner })
+    }
+
+    /// The names of the embedded examples, each with one line on what it is.
+    #[staticmethod]
+    fn examples() -> Vec<(&'static str, &'static str)> {
+        Scenario::EXAMPLES.to_vec()
+    }
+
     /// Reads a scenario file: `.json` as JSON, anything else as TOML.
     #[staticmethod]
     fn from_file(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {

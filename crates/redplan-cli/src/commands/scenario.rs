@@ -1,4 +1,4 @@
-//! `redplan scenario`: print the default scenario, or check a file.
+//! `redplan scenario`: print the default scenario or a named example, or check a file.
 
 use std::path::PathBuf;
 
@@ -15,6 +15,12 @@ pub struct ScenarioArgs {
     /// default; exit code 2 and a message naming the field when it is wrong.
     #[arg(long, value_name = "FILE")]
     pub check: Option<PathBuf>,
+    /// Print the named example instead of the default (see --list-examples).
+    #[arg(long, value_name = "NAME", conflicts_with = "check")]
+    pub example: Option<String>,
+    /// List the embedded examples.
+    #[arg(long, conflicts_with_all = ["check", "example"])]
+    pub list_examples: bool,
     /// Print JSON instead of TOML.
     #[arg(long)]
     pub json: bool,
@@ -22,19 +28,31 @@ pub struct ScenarioArgs {
 
 /// Runs the subcommand.
 pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
-    let scenario = match &args.check {
-        Some(file) => {
+    if args.list_examples {
+        let text: String = Scenario::EXAMPLES
+            .iter()
+            .map(|(name, what)| format!("{name:<20} {what}\n"))
+            .collect();
+        print_stdout(&text)?;
+        return Ok(Outcome::Success);
+    }
+    let scenario = match (&args.check, &args.example) {
+        (Some(file), _) => {
             let s = Scenario::from_file(file)?;
-            let path = s.build_path()?;
+            // The same question `plan` asks: can this arm and task be planned at all?
+            let (task, path) = redplan_core::task::prepare(&s)?;
             eprintln!(
-                "{}: valid ({} links, path of {:.6} m)",
+                "{}: valid ({} links, {} task with {} redundant degree(s) of freedom, path of {:.6} m)",
                 file.display(),
                 s.arm.dof(),
+                s.task.name(),
+                task.redundancy(),
                 path.length()
             );
             return Ok(Outcome::Success);
         }
-        None => Scenario::paper(),
+        (None, Some(name)) => Scenario::example(name)?,
+        (None, None) => Scenario::paper(),
     };
     let text = if args.json {
         scenario.to_json_string() + "\n"

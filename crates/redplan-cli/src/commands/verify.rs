@@ -128,5 +128,16 @@ pub fn print_report(report: &ReplayReport, wall: f64) {
         "  integration        {} steps of <= {:.1e} s, {} substeps each; {wall:.3} s",
         report.steps, report.settings.step, report.settings.substeps
     );
+    if report.drift_by_step.len() > 1 {
+        let runs: Vec<String> = report
+            .drift_by_step
+            .iter()
+            .map(|[step, drift]| format!("{drift:.2e} m at {step:.1e} s"))
+            .collect();
+        println!(
+            "  drift vs step      {} (engine integration error shrinks with the step)",
+            runs.join(", ")
+        );
+    }
     println!("  verdict            {}", verdict(report.ok()));
 }
