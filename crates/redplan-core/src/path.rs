@@ -200,6 +200,30 @@ impl Piece {
     }
 }
 
+impl Piece {
+    /// Arc lengths in [0, length] where x or y may be extreme: the ends and, on an arc, the
+    /// points at polar angles 0, pi/2, pi and 3 pi/2 that the arc sweeps over.
+    fn extent_candidates(&self, length: f64) -> Vec<f64> {
+        let mut out = vec![0.0, length];
+        if let Piece::Arc {
+            radius,
+            start_angle,
+            sense,
+            ..
+        } = *self
+        {
+            for k in 0..4 {
+                let angle = f64::from(k) * PI / 2.0;
+                let u = radius * (sense * (angle - start_angle)).rem_euclid(2.0 * PI);
+                if u <= length {
+                    out.push(u);
+                }
+            }
+        }
+        out
+    }
+}
+
 /// A path ready to evaluate: pieces with their cumulative arc lengths.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {
@@ -321,6 +345,23 @@ impl Path {
         [nearest, farthest]
     }
 
+    /// The axis-aligned bounding box of the path as (`[x_min, y_min]`, `[x_max, y_max]`), exact
+    /// (arcs contribute their extreme points, not samples).
+    pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for (k, piece) in self.pieces.iter().enumerate() {
+            let length = self.breaks[k + 1] - self.breaks[k];
+            for u in piece.extent_candidates(length) {
+                let p = piece.at(u).position;
+                for (axis, value) in [p.x, p.y].into_iter().enumerate() {
+                    lo[axis] = lo[axis].min(value);
+                    hi[axis] = hi[axis].max(value);
+                }
+            }
+        }
+        (lo, hi)
+    }
+
     /// True when the end point and tangent equal the start's (a loop).
     pub fn is_closed(&self) -> bool {
         let a = self.at(0.0);
@@ -340,6 +381,98 @@ impl PathSpec {
             direction: Direction::Ccw,
             turns: 1.0,
         }
+    }
+
+    /// The reference point of a placement: the centre of the path's axis-aligned bounding box
+    /// as written (for a full circle, its centre; for a line, its midpoint). `field` names the
+    /// spec in error messages.
+    pub fn reference_point(&self, field: &str) -> Result<[f64; 2]> {
+        let (lo, hi) = Path::from_spec(self, field)?.bounding_box();
+        Ok([(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0])
+    }
+
+    /// The path placed in the workspace: rotated by `angle` (rad, counter-clockwise) about its
+    /// [`reference point`](PathSpec::reference_point), then moved so that the reference point lands
+    /// at `at` (m). The sense of travel and the length are kept; a circle keeps its start point
+    /// relative to the path (its start angle turns with it). A rounded rectangle stays one when
+    /// `angle` is 0 and becomes the equivalent chain otherwise (its sides are axis-aligned by
+    /// definition). Refuses a non-finite `at` or `angle` and an invalid spec.
+    pub fn placed(&self, at: [f64; 2], angle: f64) -> Result<PathSpec> {
+        finite("placement.x", at[0])?;
+        finite("placement.y", at[1])?;
+        finite("placement.angle", angle)?;
+        let reference = self.reference_point("path")?;
+        let (sin, cos) = angle.sin_cos();
+        let map = |p: [f64; 2]| {
+            let (dx, dy) = (p[0] - reference[0], p[1] - reference[1]);
+            [at[0] + cos * dx - sin * dy, at[1] + sin * dx + cos * dy]
+        };
+        let place_segment = |seg: &Segment| match *seg {
+            Segment::Line { start, end } => Segment::Line {
+                start: map(start),
+                end: map(end),
+            },
+            Segment::Arc {
+                center,
+                radius,
+                start_angle,
+                sweep,
+            } => Segment::Arc {
+                center: map(center),
+                radius,
+                start_angle: start_angle + angle,
+                sweep,
+            },
+        };
+        Ok(match self {
+            PathSpec::Circle {
+                center,
+                radius,
+                start_angle,
+                direction,
+                turns,
+            } => PathSpec::Circle {
+                center: map(*center),
+                radius: *radius,
+                start_angle: start_angle + angle,
+                direction: *direction,
+                turns: *turns,
+            },
+            PathSpec::Arc {
+                center,
+                radius,
+                start_angle,
+                sweep,
+            } => PathSpec::Arc {
+                center: map(*center),
+                radius: *radius,
+                start_angle: start_angle + angle,
+                sweep: *sweep,
+            },
+            PathSpec::Line { start, end } => PathSpec::Line {
+                start: map(*start),
+                end: map(*end),
+            },
+            PathSpec::Chain { segments } => PathSpec::Chain {
+                segments: segments.iter().map(place_segment).collect(),
+            },
+            PathSpec::RoundedRectangle {
+                center,
+                width,
+                height,
+                corner_radius,
+                direction,
+            } if angle == 0.0 => PathSpec::RoundedRectangle {
+                center: map(*center),
+                width: *width,
+                height: *height,
+                corner_radius: *corner_radius,
+                direction: *direction,
+            },
+            PathSpec::RoundedRectangle { .. } => PathSpec::Chain {
+                segments: self.segments("path")?.iter().map(place_segment).collect(),
+            },
+        })
     }
 
     fn segments(&self, field: &str) -> Result<Vec<Segment>> {
@@ -958,6 +1091,134 @@ mod tests {
             }
             // The sampled extremes are close to the exact ones.
             assert!(lo - near.norm() < 1e-6 && far.norm() - hi < 1e-6, "{spec:?}");
+        }
+    }
+
+    #[test]
+    fn a_placed_path_has_its_reference_point_at_the_placement_and_its_length() {
+        // A moved circle is centred at the placement, whatever the rotation.
+        let circle = PathSpec::paper_circle();
+        for angle in [0.0, 0.7, -2.0] {
+            let placed = circle.placed([-0.1, 0.3], angle).unwrap();
+            let PathSpec::Circle { center, radius, .. } = placed else {
+                panic!("a circle stays a circle: {placed:?}");
+            };
+            assert!((center[0] + 0.1).abs() < 1e-15 && (center[1] - 0.3).abs() < 1e-15);
+            assert_eq!(radius, 0.005);
+            let p = path(&placed);
+            assert!((p.length() - path(&circle).length()).abs() < 1e-15);
+            // The start point turned with the path: at `angle` from the centre.
+            let start = p.at(0.0).position;
+            let want = Vector2::new(-0.1 + 0.005 * angle.cos(), 0.3 + 0.005 * angle.sin());
+            assert!((start - want).norm() < 1e-15, "{start} vs {want}");
+        }
+        // Every kind: the bounding box of the unrotated placement is centred at the placement,
+        // the length is kept, every point is the rotated and moved point of the original.
+        let specs = [
+            PathSpec::Arc {
+                center: [0.2, 0.1],
+                radius: 0.03,
+                start_angle: -0.5,
+                sweep: 2.0,
+            },
+            PathSpec::Line {
+                start: [0.1, 0.05],
+                end: [0.3, 0.07],
+            },
+            tangent_chain(),
+            rectangle(Direction::Cw),
+        ];
+        for spec in specs {
+            let original = path(&spec);
+            let reference = Vector2::from(spec.reference_point("path").unwrap());
+            let moved = spec.placed([0.05, -0.12], 0.0).unwrap();
+            let centre = Vector2::from(moved.reference_point("path").unwrap());
+            assert!(
+                (centre - Vector2::new(0.05, -0.12)).norm() < 1e-15,
+                "{spec:?}: {centre}"
+            );
+            for angle in [0.0, 0.4, 3.0] {
+                let placed = path(&spec.placed([0.05, -0.12], angle).unwrap());
+                assert!((placed.length() - original.length()).abs() < 1e-14, "{spec:?}");
+                let rotation = nalgebra::Rotation2::new(angle);
+                for k in 0..=50 {
+                    let s = original.length() * k as f64 / 50.0;
+                    let want = Vector2::new(0.05, -0.12) + rotation * (original.at(s).position - reference);
+                    let got = placed.at(s);
+                    assert!((got.position - want).norm() < 1e-14, "{spec:?} at s = {s}");
+                    assert!((got.tangent - rotation * original.at(s).tangent).norm() < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_placement_by_a_full_turn_about_the_reference_point_is_the_identity() {
+        for spec in [
+            PathSpec::paper_circle(),
+            tangent_chain(),
+            rectangle(Direction::Ccw),
+        ] {
+            let reference = spec.reference_point("path").unwrap();
+            let original = path(&spec);
+            let turned = path(&spec.placed(reference, TAU).unwrap());
+            assert!((turned.length() - original.length()).abs() < 1e-14);
+            for k in 0..=100 {
+                let s = original.length() * k as f64 / 100.0;
+                let (a, b) = (original.at(s), turned.at(s));
+                assert!((a.position - b.position).norm() < 1e-14, "{spec:?} at s = {s}");
+                assert!((a.tangent - b.tangent).norm() < 1e-12, "{spec:?} at s = {s}");
+                assert!((a.curvature - b.curvature).norm() < 1e-9 * a.curvature.norm().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn the_bounding_box_holds_every_point_and_touches_the_extremes() {
+        for spec in [
+            PathSpec::paper_circle(),
+            PathSpec::Arc {
+                center: [0.2, 0.1],
+                radius: 0.03,
+                start_angle: -0.5,
+                sweep: 2.0,
+            },
+            tangent_chain(),
+            rectangle(Direction::Cw),
+        ] {
+            let p = path(&spec);
+            let (lo, hi) = p.bounding_box();
+            let n = 20_000;
+            let (mut slo, mut shi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for k in 0..=n {
+                let q = p.at(p.length() * k as f64 / n as f64).position;
+                for (axis, v) in [q.x, q.y].into_iter().enumerate() {
+                    assert!(v >= lo[axis] - 1e-15 && v <= hi[axis] + 1e-15, "{spec:?}");
+                    slo[axis] = slo[axis].min(v);
+                    shi[axis] = shi[axis].max(v);
+                }
+            }
+            for axis in 0..2 {
+                assert!(
+                    slo[axis] - lo[axis] < 1e-6 && hi[axis] - shi[axis] < 1e-6,
+                    "{spec:?}"
+                );
+            }
+        }
+        let (lo, hi) = path(&PathSpec::paper_circle()).bounding_box();
+        assert!((lo[0] - 0.245).abs() < 1e-15 && (hi[1] - 0.005).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_placement_that_is_not_finite_is_refused_naming_the_field() {
+        let circle = PathSpec::paper_circle();
+        for (at, angle, field) in [
+            ([f64::NAN, 0.0], 0.0, "placement.x"),
+            ([0.0, f64::INFINITY], 0.0, "placement.y"),
+            ([0.0, 0.0], f64::NAN, "placement.angle"),
+        ] {
+            let message = circle.placed(at, angle).expect_err(field).to_string();
+            assert!(message.starts_with(field), "{field}: {message}");
         }
     }
 
