@@ -13,6 +13,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub use commands::compare::CompareArgs;
+pub use commands::map::MapArgs;
 pub use commands::plan::PlanArgs;
 pub use commands::plot::PlotArgs;
 pub use commands::scenario::ScenarioArgs;
@@ -45,6 +46,9 @@ pub enum Command {
     /// Run every planner (pinv, fixed, paper, global) on one scenario and tabulate certified
     /// speed, worst torque ratios, wall time and the global planner's gain over the paper's.
     Compare(CompareArgs),
+    /// Where to put the seam: the path placed over a grid of the workspace, each placement
+    /// planned (global planner by default), a CSV of the certified speeds and an SVG heat map.
+    Map(MapArgs),
 }
 
 /// How a command ended.
@@ -113,6 +117,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
         Some(Command::Verify(args)) => commands::verify::run(&args),
         Some(Command::Compare(args)) => commands::compare::run(&args),
+        Some(Command::Map(args)) => commands::map::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }
 }

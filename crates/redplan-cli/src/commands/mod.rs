@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod compare;
+pub mod map;
 pub mod plan;
 pub mod plot;
 pub mod scenario;

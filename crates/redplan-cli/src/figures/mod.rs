@@ -14,6 +14,7 @@
 //! nothing is computed from the thinned points.
 
 mod configuration;
+mod heat_map;
 mod motion;
 mod ra_bounds;
 mod torques;
@@ -29,6 +30,7 @@ use redplan_core::Plan;
 use redplan_core::planner::{NoProgress, PlannerKind, evaluate_speed};
 
 pub use configuration::configuration_space;
+pub use heat_map::{HeatMap, HeatMapCell, heat_map};
 pub use motion::motion;
 pub use ra_bounds::ra_bounds;
 pub use torques::{TorqueSeries, engine_torques, torques};
