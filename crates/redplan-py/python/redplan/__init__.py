@@ -17,7 +17,8 @@ Errors form a small tree: :class:`RedplanError` is the base, :class:`ScenarioErr
 the torques within their limits. :func:`verify` replays a plan in the rapier2d physics engine
 (dynamics that share no code with redplan's) and returns a :class:`Replay`; a plan it rejects is
 not an error, ``replay.ok`` is False and ``replay.failures`` says why. Figures are in
-:mod:`redplan.plot` (needs ``redplan[plot]``).
+:mod:`redplan.plot` (needs ``redplan[plot]``). :func:`sweep` plans many scenarios in parallel and
+returns a table of records (``examples/dask_sweep.py`` runs the same on a Dask cluster).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from ._redplan import (
     plan,
     verify,
 )
+from ._sweep import sweep
 
 __all__ = [
     "PLANNERS",
@@ -53,6 +55,7 @@ __all__ = [
     "bounds",
     "evaluate",
     "plan",
+    "sweep",
     "verify",
 ]
 

@@ -17,6 +17,7 @@ __all__ = [
     "evaluate",
     "verify",
     "plan",
+    "sweep",
     "Scenario",
     "RedplanError",
     "ScenarioError",
@@ -263,3 +264,10 @@ def verify(
     step: float | None = None,
     substeps: int | None = None,
 ) -> Replay: ...
+def sweep(
+    scenarios: Sequence[Scenario],
+    planner: _PlannerName = "global",
+    workers: int | None = None,
+    keep_plans: bool = False,
+    **settings: Any,
+) -> list[dict[str, Any]]: ...
