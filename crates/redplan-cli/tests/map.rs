@@ -59,18 +59,32 @@ impl Drop for TempDir {
 fn light_scenario(dir: &TempDir) -> String {
     let run = redplan(&["scenario"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
-    let text = run
-        .stdout
-        .replace("eta_count = 360", "eta_count = 72")
-        .replace("samples = 400", "samples = 200");
-    assert!(text.contains("eta_count = 72") && text.contains("samples = 200"));
+    let mut text = run.stdout;
+    // The global planner on a coarse grid with a short refinement, for the same reason.
+    for (from, to) in [
+        ("eta_count = 360", "eta_count = 72"),
+        ("samples = 400", "samples = 200"),
+        ("stages = 24", "stages = 12"),
+        ("eta_cells = 64", "eta_cells = 24"),
+        ("deta_cells = 41", "deta_cells = 15"),
+        ("controls = 7", "controls = 5"),
+        ("refine_iterations = 40", "refine_iterations = 5"),
+        ("candidates = 2", "candidates = 1"),
+    ] {
+        assert!(text.contains(from), "{from}");
+        text = text.replace(from, to);
+    }
     let file = dir.join("light.toml");
     std::fs::write(&file, text).unwrap();
     file
 }
 
 fn map(scenario: &str, out: &str, grid: &[&str], extra: &[&str]) -> Run {
-    let mut args = vec!["map", scenario, "--planner", "fixed", "--out-dir", out, "-q"];
+    map_with("fixed", scenario, out, grid, extra)
+}
+
+fn map_with(planner: &str, scenario: &str, out: &str, grid: &[&str], extra: &[&str]) -> Run {
+    let mut args = vec!["map", scenario, "--planner", planner, "--out-dir", out, "-q"];
     args.extend_from_slice(grid);
     args.extend_from_slice(extra);
     redplan(&args)
@@ -146,11 +160,19 @@ fn a_tiny_map_plans_the_reachable_placements_and_records_the_others() {
             assert!(speed.unwrap() > 0.1, "{speed:?}");
         }
     }
-    // A horizontal plane has mirror symmetry: the ccw circle at (x, y) mirrors into the cw circle
-    // at (x, -y), the same circle run backwards, which needs the same torques (no gravity, the
-    // velocity terms are quadratic in the rates).
+    // At a constant orientation the last link only translates with the hand, so its joint's
+    // torque is m3 c3 times the hand's acceleration across the link, which on a circle turns
+    // through every direction at v^2 / r: wherever the circle is, v = sqrt(limit3 r / (m3 c3))
+    // (0.1 N m, 5 mm, 0.05 kg, 0.025 m), to the certificate's tolerance.
+    let want = (0.1_f64 * 0.005 / (0.05 * 0.025)).sqrt();
+    for iy in 0..3 {
+        let v = rows[&(0, iy, 0)].3.unwrap();
+        assert!(
+            v > want * (1.0 - 1e-3) && v < want * (1.0 + 1e-3),
+            "{v} vs {want}"
+        );
+    }
     let speed = |iy| rows[&(0, iy, 0)].3.unwrap();
-    assert!(close(speed(0), speed(2)), "{} vs {}", speed(0), speed(2));
     // Each placement's speed is the plan of the moved scenario.
     let moved = dir.join("moved.toml");
     std::fs::write(
@@ -239,10 +261,13 @@ fn the_csv_is_the_same_for_one_thread_and_two() {
     let dir = TempDir::new("threads");
     let scenario = light_scenario(&dir);
     let (one, two) = (dir.join("one"), dir.join("two"));
-    let run = map(&scenario, &one, &TINY, &["--threads", "1"]);
+    // The global planner, itself parallel inside each placement.
+    let grid = ["--x=-0.2:0.2:3", "--y", "0.1:0.2:2"];
+    let run = map_with("global", &scenario, &one, &grid, &["--threads", "1"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("on 1 threads"), "{}", run.stdout);
-    let run = map(&scenario, &two, &TINY, &["--threads", "2"]);
+    assert!(run.stdout.contains("certified  6;"), "{}", run.stdout);
+    let run = map_with("global", &scenario, &two, &grid, &["--threads", "2"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert_eq!(read(&format!("{one}/map.csv")), read(&format!("{two}/map.csv")));
     assert_eq!(read(&format!("{one}/map.svg")), read(&format!("{two}/map.svg")));
