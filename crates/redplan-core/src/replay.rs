@@ -295,8 +295,8 @@ fn open_loop_drift(samples: &[Sample], states: &[(Vec<f64>, [f64; 2])], path: &P
         worst_t: samples[0].t,
     };
     for (sample, (q, hand)) in samples.iter().zip(states) {
-        for i in 0..n {
-            drift.joints[i] = worse(drift.joints[i], (q[i] - sample.q[i]).abs());
+        for ((worst, qi), planned) in drift.joints.iter_mut().zip(q).zip(&sample.q) {
+            *worst = worse(*worst, (qi - planned).abs());
         }
         let d = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
         if !within(d, drift.hand) {

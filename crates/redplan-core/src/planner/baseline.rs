@@ -228,10 +228,11 @@ pub fn pseudo_inverse<const N: usize, T: ArmTask<N>>(
         };
         let (v, eta0) = best_orientation(settings.eta_count, speed_of, progress);
         rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2) as u64;
-        if v > 0.0 && best.as_ref().is_none_or(|(bv, _, _)| v > *bv) {
-            if let Some(states) = pseudo_inverse_states(&model, &knots, elbow, eta0) {
-                best = Some((v, elbow, states));
-            }
+        if v > 0.0
+            && best.as_ref().is_none_or(|(bv, _, _)| v > *bv)
+            && let Some(states) = pseudo_inverse_states(&model, &knots, elbow, eta0)
+        {
+            best = Some((v, elbow, states));
         }
     }
     let (v, elbow, states) = best.ok_or_else(|| Error::NoMotionFound {

@@ -147,17 +147,29 @@ pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, 
     Ok((task, path))
 }
 
-/// A certified motion as the plan written out.
-fn assemble_plan(
-    scenario: &Scenario,
+/// Where a plan came from: the planner, the task's redundancy, the search's work and start.
+#[derive(Debug, Clone, Copy)]
+struct Provenance {
     kind: PlannerKind,
     redundancy: usize,
+    rollouts: u64,
+    start: Instant,
+}
+
+/// A motion, its samples and their certificate as the plan written out.
+fn assemble_plan(
+    scenario: &Scenario,
+    from: Provenance,
     motion: &Motion,
     samples: Vec<crate::motion::Sample>,
     certificate: crate::certificate::Certificate,
-    rollouts: u64,
-    start: Instant,
 ) -> Plan {
+    let Provenance {
+        kind,
+        redundancy,
+        rollouts,
+        start,
+    } = from;
     Plan {
         speed: motion.speed,
         planner: kind.name().to_string(),
@@ -198,16 +210,13 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
             let samples = retimed.samples(task, path)?;
             let certificate = certify(scenario, retimed.speed, &samples);
             if certificate.ok {
-                return Ok(assemble_plan(
-                    scenario,
+                let from = Provenance {
                     kind,
-                    task.redundancy(),
-                    &retimed,
-                    samples,
-                    certificate,
-                    found.rollouts,
+                    redundancy: task.redundancy(),
+                    rollouts: found.rollouts,
                     start,
-                ));
+                };
+                return Ok(assemble_plan(scenario, from, &retimed, samples, certificate));
             }
             last_failure = format!(
                 "the motion at {:.4} m/s fails its certificate: {}",
@@ -308,16 +317,13 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
     };
     let samples = motion.samples(task, path)?;
     let certificate = certify(scenario, speed, &samples);
-    let written = assemble_plan(
-        scenario,
+    let from = Provenance {
         kind,
-        task.redundancy(),
-        &motion,
-        samples,
-        certificate,
+        redundancy: task.redundancy(),
         rollouts,
         start,
-    );
+    };
+    let written = assemble_plan(scenario, from, &motion, samples, certificate);
     if written.certificate.ok {
         return Ok(SpeedVerdict {
             speed,

@@ -197,7 +197,7 @@ impl<const N: usize> PlanarTask<N> {
             // U = the generalised cross product of the task Jacobian's rows, normalised:
             // (-1)^(N-1) sign(det A) g / |g| (A g = e_N, so g spans the null space).
             let sign = determinant_sign(a);
-            let parity = if (N - 1) % 2 == 0 { 1.0 } else { -1.0 };
+            let parity = if (N - 1).is_multiple_of(2) { 1.0 } else { -1.0 };
             (g * (sign * parity / g.norm()), g)
         } else {
             (Joints::<N>::zeros(), Joints::<N>::zeros())
