@@ -54,6 +54,26 @@ pub struct PlanStats {
     /// redundancy is planned by time scaling alone); empty otherwise.
     #[serde(skip_serializing_if = "String::is_empty")]
     pub method: String,
+    /// The global planner: the certified speed of its own search (dynamic programme and
+    /// refinement), before the other planners' motions compete with it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub own_speed: Option<f64>,
+    /// The global planner: the planner whose motion won, when not its own search.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub source: String,
+    /// The global planner: every candidate's certified speed.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contenders: Vec<Contender>,
+}
+
+/// One planner's certified speed in the global planner's competition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Contender {
+    /// Planner name.
+    pub planner: String,
+    /// Its certified speed (m/s).
+    pub speed: f64,
 }
 
 /// A certified plan: the output contract of DESIGN.md sect. 5.

@@ -219,6 +219,9 @@ pub struct GlobalSettings {
     pub refine_subdivisions: usize,
     /// Paths per elbow branch refined from the screening search, from distinct start orientations.
     pub candidates: usize,
+    /// Let the other planners' certified motions compete, so that the global planner's answer is
+    /// never below theirs (its own search's speed stays in the plan's stats).
+    pub include_other_planners: bool,
 }
 
 impl Default for GlobalSettings {
@@ -231,9 +234,10 @@ impl Default for GlobalSettings {
             controls: 7,
             ddeta_max: 2.0e4,
             checks_per_stage: 3,
-            refine_iterations: 40,
-            refine_subdivisions: 8,
+            refine_iterations: 80,
+            refine_subdivisions: 32,
             candidates: 2,
+            include_other_planners: true,
         }
     }
 }

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::certificate::certify;
 use crate::error::{Error, Result};
-use crate::motion::{Motion, Plan, PlanStats};
+use crate::motion::{Contender, Motion, Plan, PlanStats};
 use crate::path::Path;
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, PreparedTask};
@@ -99,9 +99,76 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
     with_task!(&task, t => {
-        let found = run(t, scenario, &path, kind, progress)?;
-        certified_plan(t, scenario, &path, kind, found, start)
+        let own = run(t, scenario, &path, kind, progress)
+            .and_then(|found| certified_plan(t, scenario, &path, kind, found, start));
+        if kind == PlannerKind::Global && t.redundancy() == 1 && scenario.planner.global.include_other_planners {
+            best_of_all(t, scenario, &path, own, start, progress)
+        } else {
+            own
+        }
     })
+}
+
+/// The global planner's answer: the fastest certified motion among its own and the other
+/// planners', so that it is never below any of them; its own speed and every contender's stay in
+/// the plan's stats.
+fn best_of_all<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    own: Result<Plan>,
+    start: Instant,
+    progress: &dyn Progress,
+) -> Result<Plan> {
+    let mut contenders = Vec::new();
+    let (mut best, own_failure) = match own {
+        Ok(p) => (Some(p), None),
+        Err(e) if e.is_bad_input() => return Err(e),
+        Err(e) => (None, Some(e)),
+    };
+    let own_speed = best.as_ref().map(|p| p.speed);
+    if let Some(speed) = own_speed {
+        contenders.push(Contender {
+            planner: PlannerKind::Global.name().to_string(),
+            speed,
+        });
+    }
+    for other in [PlannerKind::Paper, PlannerKind::Pinv, PlannerKind::Fixed] {
+        // The greedy and the pseudo-inverse controller cannot promise a loop.
+        if scenario.planner.periodic && other != PlannerKind::Fixed {
+            continue;
+        }
+        let certified = run(task, scenario, path, other, progress)
+            .and_then(|found| certified_plan(task, scenario, path, other, found, start));
+        match certified {
+            Ok(p) => {
+                contenders.push(Contender {
+                    planner: other.name().to_string(),
+                    speed: p.speed,
+                });
+                if best.as_ref().is_none_or(|b| p.speed > b.speed) {
+                    best = Some(p);
+                }
+            }
+            Err(e) if e.is_bad_input() => return Err(e),
+            Err(_) => {}
+        }
+    }
+    let Some(mut plan) = best else {
+        return Err(own_failure.unwrap_or_else(|| Error::NoMotionFound {
+            reason: "no planner found a certified motion".to_string(),
+        }));
+    };
+    plan.stats.source = if plan.planner == PlannerKind::Global.name() {
+        String::new()
+    } else {
+        plan.planner.clone()
+    };
+    plan.planner = PlannerKind::Global.name().to_string();
+    plan.stats.own_speed = own_speed;
+    plan.stats.contenders = contenders;
+    plan.stats.wall_time_s = start.elapsed().as_secs_f64();
+    Ok(plan)
 }
 
 /// How a task without redundancy is planned, whatever planner was asked.
@@ -185,6 +252,7 @@ fn assemble_plan(
             } else {
                 String::new()
             },
+            ..PlanStats::default()
         },
         samples,
     }
