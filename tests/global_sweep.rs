@@ -41,7 +41,11 @@ fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
                 center: centre(rng, r),
                 radius: r,
                 start_angle: rng.uniform(-PI, PI),
-                direction: if k % 2 == 0 { Direction::Ccw } else { Direction::Cw },
+                direction: if k.is_multiple_of(2) {
+                    Direction::Ccw
+                } else {
+                    Direction::Cw
+                },
                 turns: 1.0,
             }
         }
@@ -59,7 +63,7 @@ fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
                 center: centre(rng, r),
                 radius: r,
                 start_angle: rng.uniform(-PI, PI),
-                sweep: rng.uniform(1.0, 5.0) * if k % 2 == 0 { 1.0 } else { -1.0 },
+                sweep: rng.uniform(1.0, 5.0) * if k.is_multiple_of(2) { 1.0 } else { -1.0 },
             }
         }
         _ => {
