@@ -54,6 +54,9 @@ pub struct PlanStats {
     /// redundancy is planned by time scaling alone); empty otherwise.
     #[serde(skip_serializing_if = "String::is_empty")]
     pub method: String,
+    /// The resolution the search ended at (the global planner's stages), in words.
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub resolution: String,
     /// The global planner: the certified speed of its own search (dynamic programme and
     /// refinement), before the other planners' motions compete with it.
     #[serde(skip_serializing_if = "Option::is_none")]

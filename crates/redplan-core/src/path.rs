@@ -320,6 +320,21 @@ impl Path {
         self.pieces[k].at(s - self.breaks[k])
     }
 
+    /// The pieces as (start s, end s, radius): radius `None` on a line.
+    pub fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        self.pieces
+            .iter()
+            .enumerate()
+            .map(|(k, piece)| {
+                let radius = match piece {
+                    Piece::Line { .. } => None,
+                    Piece::Arc { radius, .. } => Some(*radius),
+                };
+                (self.breaks[k], self.breaks[k + 1], radius)
+            })
+            .collect()
+    }
+
     /// Arc lengths where the curvature may jump (the joints of a chain), without 0 and L.
     pub fn joints(&self) -> &[f64] {
         &self.breaks[1..self.breaks.len() - 1]

@@ -109,6 +109,7 @@ pub fn fixed_orientation<const N: usize, T: ArmTask<N>>(
     Ok(Found {
         candidates: vec![profile.to_motion(v, 3)],
         rollouts,
+        resolution: String::new(),
     })
 }
 
@@ -241,6 +242,7 @@ pub fn pseudo_inverse<const N: usize, T: ArmTask<N>>(
     Ok(Found {
         candidates: vec![states_motion(&states, elbow, v)],
         rollouts,
+        resolution: String::new(),
     })
 }
 

@@ -92,6 +92,8 @@ pub struct Found {
     pub candidates: Vec<Motion>,
     /// Rollouts run.
     pub rollouts: u64,
+    /// The resolution the search ended at, in words (empty where it has no choice of one).
+    pub resolution: String,
 }
 
 /// Plans the scenario with the chosen planner and certifies the result.
@@ -216,10 +218,11 @@ pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, 
 
 /// Where a plan came from: the planner, the task's redundancy, the search's work and start.
 #[derive(Debug, Clone, Copy)]
-struct Provenance {
+struct Provenance<'a> {
     kind: PlannerKind,
     redundancy: usize,
     rollouts: u64,
+    resolution: &'a str,
     start: Instant,
 }
 
@@ -235,6 +238,7 @@ fn assemble_plan(
         kind,
         redundancy,
         rollouts,
+        resolution,
         start,
     } = from;
     Plan {
@@ -252,6 +256,7 @@ fn assemble_plan(
             } else {
                 String::new()
             },
+            resolution: resolution.to_string(),
             ..PlanStats::default()
         },
         samples,
@@ -282,6 +287,7 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
                     kind,
                     redundancy: task.redundancy(),
                     rollouts: found.rollouts,
+                    resolution: &found.resolution,
                     start,
                 };
                 return Ok(assemble_plan(scenario, from, &retimed, samples, certificate));
@@ -350,7 +356,7 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
     start: Instant,
     progress: &dyn Progress,
 ) -> Result<SpeedVerdict> {
-    let (motion, rollouts, failure) = match kind {
+    let (motion, rollouts, resolution, failure) = match kind {
         PlannerKind::Paper if task.redundancy() == 1 => {
             let (trial, motion) = paper::trial_at_speed(task, scenario, path, speed, progress);
             let failure = trial.farthest_failure.filter(|_| motion.is_none()).map(|(s, (a, b))| SpeedFailure {
@@ -363,7 +369,7 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
                     b + 1
                 ),
             });
-            (motion, trial.rollouts, failure)
+            (motion, trial.rollouts, String::new(), failure)
         }
         _ => {
             // The best geometric profile, run at the speed asked.
@@ -371,6 +377,7 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
             (
                 found.candidates.first().map(|m| m.at_speed(speed)),
                 found.rollouts,
+                found.resolution,
                 None,
             )
         }
@@ -389,6 +396,7 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         kind,
         redundancy: task.redundancy(),
         rollouts,
+        resolution: &resolution,
         start,
     };
     let written = assemble_plan(scenario, from, &motion, samples, certificate);

@@ -585,6 +585,8 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
 const KEPT_LEVELS: usize = 3;
 /// Output substeps per path-finding step.
 const OUTPUT_POINTS: usize = 8;
+/// Successful speed levels in a row after which the speed increment doubles.
+const GROWTH_STREAK: usize = 4;
 /// Times the start speed is halved when nothing succeeds there.
 const START_HALVINGS: usize = 8;
 
@@ -624,6 +626,10 @@ pub fn search<const N: usize, T: ArmTask<N>>(
     }
     let mut kept: Vec<SpeedTrial> = vec![trial];
     let mut step = settings.speed_step;
+    // Successes in a row at the current increment: a long run of them means the answer is far
+    // above (a straight seam runs tens of m/s), so the increment doubles, keeping the number of
+    // levels logarithmic in the speed rather than linear.
+    let mut streak = 0;
     loop {
         let last = &kept[kept.len() - 1];
         let seeds: Vec<Seed> = last.successes.iter().map(|(s, _, _)| *s).collect();
@@ -634,8 +640,14 @@ pub fn search<const N: usize, T: ArmTask<N>>(
             if kept.len() > KEPT_LEVELS {
                 kept.remove(0);
             }
+            streak += 1;
+            if streak == GROWTH_STREAK {
+                step *= 2.0;
+                streak = 0;
+            }
         } else if step / 2.0 >= settings.speed_resolution * (1.0 - 1e-9) {
             step /= 2.0;
+            streak = 0;
         } else {
             break;
         }
@@ -645,7 +657,11 @@ pub fn search<const N: usize, T: ArmTask<N>>(
         .rev()
         .filter_map(|trial| best_motion(task, scenario, path, &lattice, trial))
         .collect();
-    Ok(Found { candidates, rollouts })
+    Ok(Found {
+        candidates,
+        rollouts,
+        resolution: String::new(),
+    })
 }
 
 /// The success with the widest smallest margin (ties: the first seed), written as a motion.

@@ -121,6 +121,63 @@ pub fn stage_knots(path: &Path, stages: usize) -> Vec<f64> {
     knots
 }
 
+/// Largest turn of the tangent (rad) and largest length of a straight piece (m) within one stage
+/// of a path-following resolution.
+pub const STAGE_TURN: f64 = std::f64::consts::TAU / 24.0;
+/// See [`STAGE_TURN`].
+pub const STAGE_LINE: f64 = 0.01;
+
+/// Stage boundaries that follow the path: each piece gets stages of equal length, as many as its
+/// tangent turn needs (at most [`STAGE_TURN`] per stage) or its length (at most [`STAGE_LINE`]
+/// on a line), and the whole path at least `min_stages`. A piece never shares a stage with
+/// another, so no stage straddles a curvature jump.
+pub fn path_knots(path: &Path, min_stages: usize) -> Vec<f64> {
+    let pieces = path.pieces();
+    let need = |(a, b, radius): &(f64, f64, Option<f64>)| -> usize {
+        let length = b - a;
+        let by_shape = match radius {
+            Some(r) => length / r / STAGE_TURN,
+            None => length / STAGE_LINE,
+        };
+        (by_shape.ceil() as usize).max(1)
+    };
+    let mut counts: Vec<usize> = pieces.iter().map(need).collect();
+    // Spread the floor over the pieces in proportion to their length.
+    let total: usize = counts.iter().sum();
+    if total < min_stages {
+        let length = path.length();
+        for (count, (a, b, _)) in counts.iter_mut().zip(&pieces) {
+            *count = (*count).max((min_stages as f64 * (b - a) / length).ceil() as usize);
+        }
+    }
+    let mut knots = vec![0.0];
+    for (count, (a, b, _)) in counts.iter().zip(&pieces) {
+        for k in 1..=*count {
+            knots.push(if k == *count {
+                *b
+            } else {
+                a + (b - a) * k as f64 / *count as f64
+            });
+        }
+    }
+    knots
+}
+
+/// Every stage between `knots` split into `factor` equal stages.
+pub fn subdivide_knots(knots: &[f64], factor: usize) -> Vec<f64> {
+    let mut out = vec![knots[0]];
+    for w in knots.windows(2) {
+        for j in 1..=factor {
+            out.push(if j == factor {
+                w[1]
+            } else {
+                w[0] + (w[1] - w[0]) * j as f64 / factor as f64
+            });
+        }
+    }
+    out
+}
+
 /// Joint motion at unit speed: q (with its pose), q' = dq/ds and q'' = d2q/ds2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GeometricState<const N: usize, C> {

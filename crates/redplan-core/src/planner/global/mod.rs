@@ -41,7 +41,9 @@ use self::dp::{Grid, Pass, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
 use crate::path::Path;
-use crate::planner::profile::{Checks, Profile, TorqueModel, close_loop, stage_knots, subdivide};
+use crate::planner::profile::{
+    Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
+};
 use crate::planner::{Found, Progress};
 use crate::scenario::{GlobalSettings, Scenario};
 use crate::task::ArmTask;
@@ -52,6 +54,8 @@ const OUTPUT_POINTS: usize = 8;
 const DISTINCT_START: f64 = 0.5;
 /// Speed rounds (DP at one speed, refinement, new speed) when the torques do not scale with v^2.
 const SPEED_ROUNDS: usize = 6;
+/// Most stages the refinement works on (its LP has three variables per stage).
+const REFINED_STAGES: usize = 1024;
 
 /// What every part of one global search shares: the torque model, the settings, whether the
 /// motion must loop, and where progress goes.
@@ -77,6 +81,8 @@ pub struct GlobalOutcome {
     pub dp_speed: f64,
     /// Stage expansions of the dynamic programme plus linear programmes solved.
     pub work: u64,
+    /// The resolution the search and its refinement worked at, in words.
+    pub resolution: String,
 }
 
 /// The global planner: the dynamic programme and its refinement, as a candidate for the
@@ -91,6 +97,7 @@ pub fn search<const N: usize, T: ArmTask<N>>(
     Ok(Found {
         candidates: vec![outcome.profile.to_motion(outcome.speed, OUTPUT_POINTS)],
         rollouts: outcome.work,
+        resolution: outcome.resolution,
     })
 }
 
@@ -108,30 +115,31 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         progress,
     };
     let (model, settings) = (&search.model, search.settings);
-    let coarse = Checks::new(
-        path,
-        stage_knots(path, settings.stages),
-        settings.checks_per_stage,
-    );
-    // Refinement levels: stages split in two at each level, up to `refine_subdivisions` per stage;
-    // each level starts from the previous one's optimum.
+    // Stages that follow the path (its turns and lengths), at least `stages` of them.
+    let coarse_knots = path_knots(path, settings.stages);
+    let coarse = Checks::new(path, coarse_knots.clone(), settings.checks_per_stage);
+    // Refinement levels: stages split in two at each level, up to `refine_subdivisions` per stage
+    // and REFINED_STAGES in all (the LP grows with them); each level starts from the previous
+    // one's optimum.
+    let stages = coarse.stages();
+    let finest = settings.refine_subdivisions.min((REFINED_STAGES / stages).max(1));
     let mut factors = Vec::new();
     let mut factor = 1;
-    while factor * 2 < settings.refine_subdivisions {
+    while factor * 2 < finest {
         factor *= 2;
         factors.push(factor);
     }
-    factors.push(settings.refine_subdivisions);
+    factors.push(finest);
     let levels: Vec<Checks> = factors
         .iter()
-        .map(|f| {
-            Checks::new(
-                path,
-                stage_knots(path, settings.stages * f),
-                settings.checks_per_stage,
-            )
-        })
+        .map(|&f| Checks::new(path, subdivide_knots(&coarse_knots, f), settings.checks_per_stage))
         .collect();
+    let resolution = format!(
+        "{stages} stages (at most {:.1} mm, {:.0} deg of tangent turn each), refined to {}",
+        1e3 * coarse_knots.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max),
+        STAGE_TURN.to_degrees(),
+        stages * finest
+    );
     let fine = &levels[levels.len() - 1];
     let branches = task.branches();
     let mut work = 0;
@@ -205,11 +213,12 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
             speed,
             dp_speed,
             work,
+            resolution,
         }),
         _ => Err(Error::NoMotionFound {
             reason: format!(
                 "the global search over {} stages finds no redundancy profile that keeps every joint torque within its limits at any speed on the {} elbow branch(es)",
-                settings.stages,
+                stages,
                 branches.len()
             ),
         }),
@@ -332,7 +341,7 @@ mod tests {
     use super::*;
     use crate::arm::Link;
     use crate::kinematics::Elbow;
-    use crate::planner::profile::closure_gap;
+    use crate::planner::profile::{closure_gap, stage_knots};
     use crate::planner::{NoProgress, PlannerKind, evaluate_speed, plan};
     use crate::task::PreparedTask;
 
