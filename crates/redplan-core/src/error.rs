@@ -43,6 +43,16 @@ pub enum Error {
         /// Outer radius of the reachable annulus.
         max_reach: f64,
     },
+    /// A URDF description redplan cannot turn into an arm: the element (link or joint) and why.
+    #[error("{source_name}: {element}: {reason}")]
+    Urdf {
+        /// File name or `<string>`.
+        source_name: String,
+        /// The element, e.g. `joint 'panda_finger_joint1'`.
+        element: String,
+        /// Why it is refused.
+        reason: String,
+    },
     /// Reading or writing a file failed.
     #[error("{path}: {message}")]
     Io {

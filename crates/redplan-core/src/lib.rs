@@ -10,6 +10,7 @@ pub mod error;
 pub mod kinematics;
 pub mod path;
 pub mod scenario;
+pub mod spatial;
 
 pub use arm::{Arm, ArmBuilder, Link};
 pub use error::{Error, Result};

@@ -1,0 +1,477 @@
+//! Loading a [`SpatialArm`] from URDF (urdf-rs).
+//!
+//! The chain runs from `base_link` down the URDF tree to `tool_link`. Its revolute and continuous
+//! joints become the arm's joints; its fixed joints are merged (the transforms compose and the
+//! links' inertias join the body before them). Every link that is not on the chain but hangs from
+//! one of its links (a gripper, the Panda's fingers) is lumped rigidly onto that link, its joints
+//! locked at the positions given in [`ChainSpec::locked`] (0 when not given). Whatever hangs from
+//! the base link, or sits above it, is fixed in the world and plays no part.
+//!
+//! Refused, naming the element: a missing or unreadable file ([`Error::Io`]), a file that does not
+//! parse ([`Error::Parse`]), and ([`Error::Urdf`]) links that do not exist, no chain from the base
+//! to the tool, a joint on the chain of another type than revolute, continuous or fixed (or a
+//! mimic joint), a body moved by a joint whose links carry no mass (no `<inertial>` or mass <= 0),
+//! a negative mass anywhere, a zero axis, non-finite numbers, and a joint without positive effort
+//! and velocity limits.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
+use crate::error::{Error, Result, read_text_file};
+
+/// Which part of a URDF is the arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainSpec {
+    /// The link fixed in the world (its frame is the world frame).
+    pub base_link: String,
+    /// The link that carries the tool.
+    pub tool_link: String,
+    /// The tool frame (TCP) in the tool link's frame; identity when absent.
+    #[serde(default)]
+    pub tool_offset: Option<ToolOffset>,
+    /// Positions (rad or m) of joints off the chain, by name; 0 for the others.
+    #[serde(default)]
+    pub locked: BTreeMap<String, f64>,
+}
+
+impl ChainSpec {
+    /// The chain from `base_link` to `tool_link`, no tool offset, everything off the chain at 0.
+    pub fn new(base_link: impl Into<String>, tool_link: impl Into<String>) -> Self {
+        ChainSpec {
+            base_link: base_link.into(),
+            tool_link: tool_link.into(),
+            tool_offset: None,
+            locked: BTreeMap::new(),
+        }
+    }
+}
+
+/// A fixed transform, URDF style: translation `xyz` (m), then rotation `rpy` (rad; roll about x,
+/// pitch about y, yaw about z, fixed axes, R = Rz(yaw) Ry(pitch) Rx(roll)).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ToolOffset {
+    /// Translation (m).
+    #[serde(default)]
+    pub xyz: [f64; 3],
+    /// Roll, pitch, yaw (rad).
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// The URDF transform of `xyz` and `rpy`.
+pub fn urdf_transform(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(xyz[0], xyz[1], xyz[2]),
+        UnitQuaternion::from_euler_angles(rpy[0], rpy[1], rpy[2]),
+    )
+}
+
+struct Loader<'a> {
+    source: &'a str,
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
+    child_joints: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    locked: &'a BTreeMap<String, f64>,
+}
+
+fn joint_type_name(kind: &urdf_rs::JointType) -> &'static str {
+    match kind {
+        urdf_rs::JointType::Revolute => "revolute",
+        urdf_rs::JointType::Continuous => "continuous",
+        urdf_rs::JointType::Prismatic => "prismatic",
+        urdf_rs::JointType::Fixed => "fixed",
+        urdf_rs::JointType::Floating => "floating",
+        urdf_rs::JointType::Planar => "planar",
+        urdf_rs::JointType::Spherical => "spherical",
+    }
+}
+
+impl<'a> Loader<'a> {
+    fn err(&self, element: impl Into<String>, reason: impl Into<String>) -> Error {
+        Error::Urdf {
+            source_name: self.source.to_string(),
+            element: element.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn finite(&self, element: &str, what: &str, values: &[f64]) -> Result<()> {
+        match values.iter().find(|v| !v.is_finite()) {
+            Some(v) => Err(self.err(element, format!("{what} must be finite numbers (got {v})"))),
+            None => Ok(()),
+        }
+    }
+
+    fn pose(&self, element: &str, pose: &urdf_rs::Pose) -> Result<Isometry3<f64>> {
+        self.finite(element, "<origin xyz>", &pose.xyz.0)?;
+        self.finite(element, "<origin rpy>", &pose.rpy.0)?;
+        Ok(urdf_transform(pose.xyz.0, pose.rpy.0))
+    }
+
+    fn axis(&self, element: &str, joint: &urdf_rs::Joint) -> Result<Unit<Vector3<f64>>> {
+        self.finite(element, "<axis xyz>", &joint.axis.xyz.0)?;
+        let [x, y, z] = joint.axis.xyz.0;
+        Unit::try_new(Vector3::new(x, y, z), 1e-12)
+            .ok_or_else(|| self.err(element, format!("<axis xyz=\"{x} {y} {z}\"> is the zero vector")))
+    }
+
+    /// The link's own inertia in its frame (zero mass when it has no `<inertial>`).
+    fn link_inertia(&self, link: &urdf_rs::Link) -> Result<BodyInertia> {
+        let element = format!("link '{}'", link.name);
+        let inertial = &link.inertial;
+        let i = &inertial.inertia;
+        let mass = inertial.mass.value;
+        self.finite(&element, "<mass value>", &[mass])?;
+        self.finite(&element, "<inertia>", &[i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz])?;
+        if mass < 0.0 {
+            return Err(self.err(&element, format!("<mass value=\"{mass}\"> must not be negative")));
+        }
+        let frame = self.pose(&element, &inertial.origin)?;
+        let tensor = Matrix3::new(
+            i.ixx, i.ixy, i.ixz, //
+            i.ixy, i.iyy, i.iyz, //
+            i.ixz, i.iyz, i.izz,
+        );
+        Ok(BodyInertia {
+            mass,
+            com: Vector3::zeros(),
+            inertia: tensor,
+        }
+        .transformed(&frame))
+    }
+
+    /// The locked position of an off-chain joint as a transform of its child in its frame.
+    fn locked_motion(&self, joint: &urdf_rs::Joint) -> Result<Isometry3<f64>> {
+        let element = format!("joint '{}'", joint.name);
+        let value = self.locked.get(&joint.name).copied();
+        let position = value.unwrap_or(0.0);
+        match joint.joint_type {
+            urdf_rs::JointType::Fixed => Ok(Isometry3::identity()),
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                let axis = self.axis(&element, joint)?;
+                Ok(Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::from_axis_angle(&axis, position),
+                ))
+            }
+            urdf_rs::JointType::Prismatic => {
+                let axis = self.axis(&element, joint)?;
+                Ok(Isometry3::from_parts(
+                    Translation3::from(axis.into_inner() * position),
+                    UnitQuaternion::identity(),
+                ))
+            }
+            ref other => match value {
+                None => Ok(Isometry3::identity()),
+                Some(v) => Err(self.err(
+                    &element,
+                    format!(
+                        "a {} joint cannot be locked at one position (locked.{} = {v}); leave it out \
+                         to lock it at its origin",
+                        joint_type_name(other),
+                        joint.name
+                    ),
+                )),
+            },
+        }
+    }
+
+    /// Adds `link` and everything below it (except the chain joint `skip`) to `body`, with
+    /// `body_from_link` the link's frame in the body's frame.
+    fn lump(
+        &self,
+        link: &'a urdf_rs::Link,
+        body_from_link: Isometry3<f64>,
+        skip: Option<&str>,
+        body: &mut BodyInertia,
+        lumped: &mut Vec<String>,
+    ) -> Result<()> {
+        *body = body.combined(&self.link_inertia(link)?.transformed(&body_from_link));
+        let children = self.child_joints.get(link.name.as_str());
+        for joint in children.into_iter().flatten() {
+            if Some(joint.name.as_str()) == skip {
+                continue;
+            }
+            let element = format!("joint '{}'", joint.name);
+            let child = self.link(&element, &joint.child.link)?;
+            let frame = body_from_link * self.pose(&element, &joint.origin)? * self.locked_motion(joint)?;
+            lumped.push(child.name.clone());
+            self.lump(child, frame, None, body, lumped)?;
+        }
+        Ok(())
+    }
+
+    fn link(&self, element: &str, name: &str) -> Result<&'a urdf_rs::Link> {
+        self.links.get(name).copied().ok_or_else(|| {
+            self.err(
+                element,
+                format!("names the link '{name}', which the URDF does not have"),
+            )
+        })
+    }
+}
+
+impl SpatialArm {
+    /// Loads the chain `spec` from a URDF file.
+    pub fn from_urdf_file(path: &Path, spec: &ChainSpec) -> Result<SpatialArm> {
+        let text = read_text_file(path)?;
+        SpatialArm::from_urdf_str(&text, &path.display().to_string(), spec)
+    }
+
+    /// Loads the chain `spec` from URDF text; `source_name` names it in errors.
+    pub fn from_urdf_str(text: &str, source_name: &str, spec: &ChainSpec) -> Result<SpatialArm> {
+        let robot = urdf_rs::read_from_string(text).map_err(|e| Error::Parse {
+            source_name: source_name.to_string(),
+            message: format!("not a URDF robot description: {e}"),
+        })?;
+        build(&robot, source_name, spec)
+    }
+}
+
+/// A link of the chain: its body (None: the base), its frame in the body's frame and the chain
+/// joint leaving it.
+type Placement<'a> = (&'a urdf_rs::Link, Option<usize>, Isometry3<f64>, Option<&'a str>);
+
+fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<SpatialArm> {
+    let mut loader = Loader {
+        source,
+        links: HashMap::new(),
+        parent_joint: HashMap::new(),
+        child_joints: HashMap::new(),
+        locked: &spec.locked,
+    };
+    for link in &robot.links {
+        if loader.links.insert(link.name.as_str(), link).is_some() {
+            return Err(loader.err(format!("link '{}'", link.name), "is defined twice"));
+        }
+    }
+    let mut joint_names = HashMap::new();
+    for joint in &robot.joints {
+        let element = format!("joint '{}'", joint.name);
+        if joint_names.insert(joint.name.as_str(), joint).is_some() {
+            return Err(loader.err(element, "is defined twice"));
+        }
+        loader.link(&element, &joint.parent.link)?;
+        loader.link(&element, &joint.child.link)?;
+        if let Some(other) = loader.parent_joint.insert(joint.child.link.as_str(), joint) {
+            return Err(loader.err(
+                element,
+                format!(
+                    "its child link '{}' already has the parent joint '{}' (a URDF is a tree)",
+                    joint.child.link, other.name
+                ),
+            ));
+        }
+        loader
+            .child_joints
+            .entry(joint.parent.link.as_str())
+            .or_default()
+            .push(joint);
+    }
+
+    let missing =
+        |field: &str, name: &str| Error::invalid(field, name, format!("{source} has no link of that name"));
+    let base = *loader
+        .links
+        .get(spec.base_link.as_str())
+        .ok_or_else(|| missing("chain.base_link", &spec.base_link))?;
+    let tool = *loader
+        .links
+        .get(spec.tool_link.as_str())
+        .ok_or_else(|| missing("chain.tool_link", &spec.tool_link))?;
+
+    // The chain: walk up from the tool to the base.
+    let mut chain: Vec<&urdf_rs::Joint> = Vec::new();
+    let mut at = tool.name.as_str();
+    while at != base.name {
+        match loader.parent_joint.get(at) {
+            Some(joint) => {
+                chain.push(joint);
+                at = joint.parent.link.as_str();
+            }
+            None => {
+                return Err(loader.err(
+                    format!("link '{}'", spec.tool_link),
+                    format!(
+                        "no chain of joints leads from the base link '{}' down to it (walking up \
+                         from it ends at the root link '{at}')",
+                        spec.base_link
+                    ),
+                ));
+            }
+        }
+    }
+    chain.reverse();
+
+    for (name, value) in &spec.locked {
+        let field = format!("chain.locked.{name}");
+        if !joint_names.contains_key(name.as_str()) {
+            return Err(Error::invalid(
+                field,
+                value,
+                format!("{source} has no joint of that name"),
+            ));
+        }
+        if chain.iter().any(|j| &j.name == name) {
+            return Err(Error::invalid(
+                field,
+                value,
+                "is a joint of the chain; only joints off the chain are locked",
+            ));
+        }
+        if !value.is_finite() {
+            return Err(Error::invalid(field, value, "must be a finite number"));
+        }
+    }
+
+    // Each chain link's body (None: the base) and its frame in that body's frame.
+    let mut joints: Vec<SpatialJoint> = Vec::new();
+    let mut placement: Vec<Placement<'_>> = Vec::new();
+    let mut body_from_link = Isometry3::identity();
+    let mut current: Option<usize> = None;
+    let mut link = base;
+    for joint in &chain {
+        placement.push((link, current, body_from_link, Some(joint.name.as_str())));
+        let element = format!("joint '{}'", joint.name);
+        let origin = loader.pose(&element, &joint.origin)?;
+        let kind = match joint.joint_type {
+            urdf_rs::JointType::Fixed => None,
+            urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
+            urdf_rs::JointType::Continuous => Some(JointKind::Continuous),
+            ref other => {
+                return Err(loader.err(
+                    element,
+                    format!(
+                        "is a {} joint on the chain from '{}' to '{}'; only revolute, continuous \
+                         and fixed joints are supported there",
+                        joint_type_name(other),
+                        spec.base_link,
+                        spec.tool_link
+                    ),
+                ));
+            }
+        };
+        link = loader.link(&element, &joint.child.link)?;
+        match kind {
+            None => body_from_link *= origin,
+            Some(kind) => {
+                if let Some(mimic) = &joint.mimic {
+                    return Err(loader.err(
+                        element,
+                        format!(
+                            "mimics the joint '{}'; coupled joints on the chain are not supported",
+                            mimic.joint
+                        ),
+                    ));
+                }
+                let axis = loader.axis(&element, joint)?;
+                let limit = &joint.limit;
+                for (what, value) in [("effort", limit.effort), ("velocity", limit.velocity)] {
+                    if value.is_nan() || value <= 0.0 {
+                        return Err(loader.err(
+                            element,
+                            format!(
+                                "needs a <limit {what}=\"...\"> greater than 0 (got {value}); the \
+                                 planner keeps the torques and speeds within them"
+                            ),
+                        ));
+                    }
+                }
+                let (lower, upper) = match kind {
+                    JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+                    JointKind::Revolute => {
+                        if limit.lower.is_nan() || limit.upper.is_nan() || limit.lower > limit.upper {
+                            return Err(loader.err(
+                                element,
+                                format!(
+                                    "<limit lower=\"{}\" upper=\"{}\"> must have lower <= upper",
+                                    limit.lower, limit.upper
+                                ),
+                            ));
+                        }
+                        (limit.lower, limit.upper)
+                    }
+                };
+                joints.push(SpatialJoint {
+                    name: joint.name.clone(),
+                    child_link: link.name.clone(),
+                    kind,
+                    origin: body_from_link * origin,
+                    axis,
+                    lower,
+                    upper,
+                    effort: limit.effort,
+                    velocity: limit.velocity,
+                    body: BodyInertia::zero(),
+                });
+                current = Some(joints.len() - 1);
+                body_from_link = Isometry3::identity();
+            }
+        }
+    }
+    placement.push((link, current, body_from_link, None));
+    if joints.is_empty() {
+        return Err(loader.err(
+            format!("link '{}'", spec.tool_link),
+            format!(
+                "the chain from '{}' has no revolute or continuous joint",
+                spec.base_link
+            ),
+        ));
+    }
+
+    let mut lumped = Vec::new();
+    for (link, body, frame, skip) in placement {
+        match body {
+            Some(k) => {
+                let mut inertia = joints[k].body;
+                loader.lump(link, frame, skip, &mut inertia, &mut lumped)?;
+                joints[k].body = inertia;
+            }
+            None => {
+                // Fixed in the world: only checked, not used.
+                let mut ignored = BodyInertia::zero();
+                loader.lump(link, frame, skip, &mut ignored, &mut Vec::new())?;
+            }
+        }
+    }
+    for joint in &joints {
+        if joint.body.mass <= 0.0 {
+            return Err(loader.err(
+                format!("link '{}'", joint.child_link),
+                format!(
+                    "moved by joint '{}', has no inertial data (mass 0), nor has anything fixed \
+                     to it; every moving body needs a mass greater than 0",
+                    joint.name
+                ),
+            ));
+        }
+    }
+
+    let mut tool = body_from_link;
+    if let Some(offset) = &spec.tool_offset {
+        for (field, values) in [
+            ("chain.tool_offset.xyz", offset.xyz),
+            ("chain.tool_offset.rpy", offset.rpy),
+        ] {
+            if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+                return Err(Error::invalid(field, v, "must be finite numbers"));
+            }
+        }
+        tool *= urdf_transform(offset.xyz, offset.rpy);
+    }
+    Ok(SpatialArm {
+        name: robot.name.clone(),
+        base_link: spec.base_link.clone(),
+        tool_link: spec.tool_link.clone(),
+        joints,
+        tool,
+        lumped,
+    })
+}
