@@ -6,10 +6,14 @@
 //!   hang off the chain lumped onto the link they hang from.
 //! - [`dynamics`]: RNEA with any gravity vector, the mass matrix, the tool pose, the geometric
 //!   Jacobian and Jdot*qd.
+//! - [`seam`]: arc-length parametrised lines, arcs and circles in any plane, and tangent-continuous
+//!   chains of them.
 
 pub mod dynamics;
 pub mod model;
+pub mod seam;
 pub mod urdf;
 
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
+pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
 pub use urdf::{ChainSpec, ToolOffset};

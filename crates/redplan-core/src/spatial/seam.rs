@@ -1,0 +1,362 @@
+//! 3D seams parametrised by arc length s in [0, L]: the point f(s), the unit tangent f'(s) and
+//! the curvature vector f''(s). Lines, arcs and full circles in any plane, and tangent-continuous
+//! chains of them.
+
+use std::f64::consts::PI;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// How far two pieces of a chain may be apart where they meet (m).
+pub const JOINT_GAP_TOLERANCE: f64 = 1e-9;
+/// How much the tangents of two pieces may differ where they meet (rad).
+pub const TANGENT_TOLERANCE: f64 = 1e-9;
+/// How far a direction may be from unit length.
+pub const UNIT_TOLERANCE: f64 = 1e-9;
+
+/// One piece of a 3D seam.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SeamPiece3 {
+    /// A straight segment from `start` to `end` (m).
+    Line {
+        /// First point.
+        start: [f64; 3],
+        /// Last point.
+        end: [f64; 3],
+    },
+    /// A circular arc in the plane through `center` with unit `normal`: the first point is
+    /// center + radius * start_direction, and it turns by `sweep` (rad, positive counter-clockwise
+    /// seen from the tip of the normal, i.e. right-handed about it).
+    Arc {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Unit normal of the plane.
+        normal: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Unit vector from the centre to the first point, perpendicular to the normal.
+        start_direction: [f64; 3],
+        /// Signed angle swept (rad), not zero.
+        sweep: f64,
+    },
+}
+
+/// A seam as a user writes it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SeamSpec3 {
+    /// A straight seam.
+    Line {
+        /// First point (m).
+        start: [f64; 3],
+        /// Last point (m).
+        end: [f64; 3],
+    },
+    /// An arc (see [`SeamPiece3::Arc`]).
+    Arc {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Unit normal of the plane.
+        normal: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Unit vector from the centre to the first point.
+        start_direction: [f64; 3],
+        /// Signed angle swept (rad).
+        sweep: f64,
+    },
+    /// A full circle, once round counter-clockwise about the normal.
+    Circle {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Unit normal of the plane.
+        normal: [f64; 3],
+        /// Radius (m).
+        radius: f64,
+        /// Unit vector from the centre to the first point.
+        start_direction: [f64; 3],
+    },
+    /// Pieces end to end, each starting where the previous one ends with the same tangent.
+    Chain {
+        /// The pieces in order of travel.
+        pieces: Vec<SeamPiece3>,
+    },
+}
+
+/// The seam at one arc length.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeamPoint3 {
+    /// f(s) (m).
+    pub position: Vector3<f64>,
+    /// f'(s), unit length.
+    pub tangent: Vector3<f64>,
+    /// f''(s) (1/m): towards the centre of curvature, length 1/radius; zero on lines.
+    pub curvature: Vector3<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Piece {
+    Line {
+        start: Vector3<f64>,
+        direction: Vector3<f64>,
+    },
+    Arc {
+        center: Vector3<f64>,
+        radius: f64,
+        /// Unit vector to the first point.
+        u: Vector3<f64>,
+        /// sense * normal x u: the tangent at the first point.
+        w: Vector3<f64>,
+    },
+}
+
+impl Piece {
+    fn at(&self, t: f64) -> SeamPoint3 {
+        match *self {
+            Piece::Line { start, direction } => SeamPoint3 {
+                position: start + direction * t,
+                tangent: direction,
+                curvature: Vector3::zeros(),
+            },
+            Piece::Arc { center, radius, u, w } => {
+                let (s, c) = (t / radius).sin_cos();
+                let radial = u * c + w * s;
+                SeamPoint3 {
+                    position: center + radial * radius,
+                    tangent: w * c - u * s,
+                    curvature: -radial / radius,
+                }
+            }
+        }
+    }
+}
+
+/// An arc-length parametrised 3D seam.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Seam3 {
+    pieces: Vec<Piece>,
+    /// Arc length at the start of each piece, then the total length.
+    starts: Vec<f64>,
+}
+
+fn vector(field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(Error::invalid(
+            format!("{field}[{i}]"),
+            v[i],
+            "must be a finite number",
+        )),
+        None => Ok(Vector3::new(v[0], v[1], v[2])),
+    }
+}
+
+fn unit(field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
+    let x = vector(field, v)?;
+    let norm = x.norm();
+    if norm == 0.0 {
+        return Err(Error::invalid(
+            field,
+            format!("{v:?}"),
+            "must not be the zero vector",
+        ));
+    }
+    if (norm - 1.0).abs() > UNIT_TOLERANCE {
+        return Err(Error::invalid(
+            field,
+            format!("{v:?}"),
+            format!("must be a unit vector (its length is {norm:.12})"),
+        ));
+    }
+    Ok(x)
+}
+
+fn line(field: &str, start: [f64; 3], end: [f64; 3]) -> Result<(Piece, f64)> {
+    let a = vector(&format!("{field}.start"), start)?;
+    let b = vector(&format!("{field}.end"), end)?;
+    let length = (b - a).norm();
+    if length <= 0.0 {
+        return Err(Error::invalid(
+            format!("{field}.end"),
+            format!("{end:?}"),
+            "must differ from start (a line of zero length)",
+        ));
+    }
+    Ok((
+        Piece::Line {
+            start: a,
+            direction: (b - a) / length,
+        },
+        length,
+    ))
+}
+
+fn arc(
+    field: &str,
+    center: [f64; 3],
+    normal: [f64; 3],
+    radius: f64,
+    start_direction: [f64; 3],
+    sweep: f64,
+) -> Result<(Piece, f64)> {
+    let c = vector(&format!("{field}.center"), center)?;
+    let n = unit(&format!("{field}.normal"), normal)?;
+    if !radius.is_finite() || radius <= 0.0 {
+        return Err(Error::invalid(
+            format!("{field}.radius"),
+            radius,
+            "must be a finite number greater than 0",
+        ));
+    }
+    let u = unit(&format!("{field}.start_direction"), start_direction)?;
+    let off = u.dot(&n);
+    if off.abs() > UNIT_TOLERANCE {
+        return Err(Error::invalid(
+            format!("{field}.start_direction"),
+            format!("{start_direction:?}"),
+            format!("must be perpendicular to the normal (their dot product is {off:.3e})"),
+        ));
+    }
+    if !sweep.is_finite() || sweep == 0.0 {
+        return Err(Error::invalid(
+            format!("{field}.sweep"),
+            sweep,
+            "must be a finite non-zero angle",
+        ));
+    }
+    let w = n.cross(&u) * sweep.signum();
+    Ok((
+        Piece::Arc {
+            center: c,
+            radius,
+            u,
+            w,
+        },
+        radius * sweep.abs(),
+    ))
+}
+
+fn piece(field: &str, p: &SeamPiece3) -> Result<(Piece, f64)> {
+    match *p {
+        SeamPiece3::Line { start, end } => line(field, start, end),
+        SeamPiece3::Arc {
+            center,
+            normal,
+            radius,
+            start_direction,
+            sweep,
+        } => arc(field, center, normal, radius, start_direction, sweep),
+    }
+}
+
+impl Seam3 {
+    /// Builds the seam, naming the field under `field` (e.g. `seam`) when something is wrong.
+    pub fn from_spec(spec: &SeamSpec3, field: &str) -> Result<Seam3> {
+        let parts = match spec {
+            SeamSpec3::Line { start, end } => vec![line(field, *start, *end)?],
+            SeamSpec3::Arc {
+                center,
+                normal,
+                radius,
+                start_direction,
+                sweep,
+            } => vec![arc(field, *center, *normal, *radius, *start_direction, *sweep)?],
+            SeamSpec3::Circle {
+                center,
+                normal,
+                radius,
+                start_direction,
+            } => vec![arc(field, *center, *normal, *radius, *start_direction, 2.0 * PI)?],
+            SeamSpec3::Chain { pieces } => {
+                if pieces.is_empty() {
+                    return Err(Error::invalid(
+                        format!("{field}.pieces"),
+                        "[]",
+                        "must have at least one piece",
+                    ));
+                }
+                let mut out: Vec<(Piece, f64)> = Vec::with_capacity(pieces.len());
+                for (k, p) in pieces.iter().enumerate() {
+                    let name = format!("{field}.pieces[{k}]");
+                    let (next, length) = piece(&name, p)?;
+                    if let Some(&(prev, prev_length)) = out.last() {
+                        let end = prev.at(prev_length);
+                        let start = next.at(0.0);
+                        let gap = (start.position - end.position).norm();
+                        if gap > JOINT_GAP_TOLERANCE {
+                            let at = end.position;
+                            return Err(Error::invalid(
+                                name,
+                                format!("{p:?}"),
+                                format!(
+                                    "does not start where piece {} ends, at ({:.9}, {:.9}, {:.9}) \
+                                     (gap {gap:.3e} m)",
+                                    k - 1,
+                                    at.x,
+                                    at.y,
+                                    at.z
+                                ),
+                            ));
+                        }
+                        let angle = end.tangent.angle(&start.tangent);
+                        if angle > TANGENT_TOLERANCE {
+                            return Err(Error::invalid(
+                                name,
+                                format!("{p:?}"),
+                                format!(
+                                    "its tangent jumps by {angle:.3e} rad from the end of piece {} \
+                                     (the seam must be tangent-continuous)",
+                                    k - 1
+                                ),
+                            ));
+                        }
+                    }
+                    out.push((next, length));
+                }
+                out
+            }
+        };
+        let mut starts = Vec::with_capacity(parts.len() + 1);
+        let mut total = 0.0;
+        for (_, length) in &parts {
+            starts.push(total);
+            total += length;
+        }
+        starts.push(total);
+        Ok(Seam3 {
+            pieces: parts.into_iter().map(|(p, _)| p).collect(),
+            starts,
+        })
+    }
+
+    /// Total arc length L (m).
+    pub fn length(&self) -> f64 {
+        self.starts.last().copied().unwrap_or(0.0)
+    }
+
+    /// Arc lengths where pieces meet (interior joints only).
+    pub fn joints(&self) -> &[f64] {
+        let n = self.starts.len();
+        if n > 2 { &self.starts[1..n - 1] } else { &[] }
+    }
+
+    /// The seam at s, clamped to [0, L]; at a joint the later piece.
+    pub fn at(&self, s: f64) -> SeamPoint3 {
+        let s = s.clamp(0.0, self.length());
+        let k = self
+            .starts
+            .partition_point(|&start| start <= s)
+            .saturating_sub(1)
+            .min(self.pieces.len() - 1);
+        self.pieces[k].at(s - self.starts[k])
+    }
+
+    /// True when the last point is the first.
+    pub fn is_closed(&self) -> bool {
+        let a = self.at(0.0).position;
+        let b = self.at(self.length()).position;
+        (a - b).norm() <= JOINT_GAP_TOLERANCE
+    }
+}
