@@ -8,6 +8,7 @@ mod errors;
 mod plan;
 mod replay;
 mod scenario;
+mod spatial;
 
 /// Native core of the redplan package: scenarios, planners, plans, configuration-space bounds and
 /// the rapier2d replay.
@@ -23,6 +24,8 @@ mod _redplan {
     use crate::replay::{PyReplay, verify};
     #[pymodule_export]
     use crate::scenario::PyScenario;
+    #[pymodule_export]
+    use crate::spatial::PySpatialArm;
 
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {

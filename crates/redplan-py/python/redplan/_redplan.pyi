@@ -18,6 +18,7 @@ __all__ = [
     "verify",
     "plan",
     "Scenario",
+    "SpatialArm",
     "RedplanError",
     "ScenarioError",
     "InfeasibleError",
@@ -96,6 +97,64 @@ class Scenario:
     def set_link(self, index: int, **fields: float | None) -> None: ...
     def update(self, changes: dict[str, Any]) -> None: ...
     def with_settings(self, planner: _PlannerName, **settings: Any) -> Scenario: ...
+
+@final
+class SpatialArm:
+    """A serial arm of revolute joints from a base link to a tool frame, read from URDF."""
+
+    @staticmethod
+    def from_urdf(
+        path: _StrPath,
+        base_link: str,
+        tool_link: str,
+        *,
+        tool_xyz: _ArrayLike1 | None = None,
+        tool_rpy: _ArrayLike1 | None = None,
+        locked: dict[str, float] | None = None,
+    ) -> SpatialArm: ...
+    @staticmethod
+    def from_urdf_string(
+        text: str,
+        base_link: str,
+        tool_link: str,
+        *,
+        tool_xyz: _ArrayLike1 | None = None,
+        tool_rpy: _ArrayLike1 | None = None,
+        locked: dict[str, float] | None = None,
+    ) -> SpatialArm: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def base_link(self) -> str: ...
+    @property
+    def tool_link(self) -> str: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def lumped_links(self) -> list[str]: ...
+    @property
+    def effort_limits(self) -> _FloatArray: ...
+    @property
+    def velocity_limits(self) -> _FloatArray: ...
+    @property
+    def lower_limits(self) -> _FloatArray: ...
+    @property
+    def upper_limits(self) -> _FloatArray: ...
+    @property
+    def body_masses(self) -> _FloatArray: ...
+    def rnea(
+        self,
+        q: _ArrayLike1,
+        qd: _ArrayLike1,
+        qdd: _ArrayLike1,
+        gravity: _ArrayLike1 | None = None,
+    ) -> _FloatArray: ...
+    def mass_matrix(self, q: _ArrayLike1) -> _FloatArray: ...
+    def tool_pose(self, q: _ArrayLike1) -> _FloatArray: ...
+    def jacobian(self, q: _ArrayLike1) -> _FloatArray: ...
+    def jdot_qd(self, q: _ArrayLike1, qd: _ArrayLike1) -> _FloatArray: ...
 
 @final
 class Plan:
