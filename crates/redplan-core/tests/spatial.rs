@@ -450,3 +450,18 @@ fn loader_refuses_what_it_cannot_handle_naming_the_element() {
     // Every refusal is bad input.
     assert!(missing.unwrap_err().is_bad_input());
 }
+
+#[test]
+fn ur5_fixture_has_the_published_limits_and_masses() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/ur5.urdf");
+    let arm = SpatialArm::from_urdf_file(&path, &ChainSpec::new("world", "tool0")).unwrap();
+    assert_eq!(arm.effort_limits(), [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]);
+    let masses: Vec<f64> = arm.joints().iter().map(|j| j.body.mass).collect();
+    assert_eq!(masses, [3.7, 8.393, 2.275, 1.219, 1.219, 0.1879]);
+    // Stretched up (q2 = -pi/2, q4 = -pi/2) the tool is at the published heights and offsets.
+    let q = [0.0, -std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0];
+    let p = arm.tool_pose(&q).unwrap().translation.vector;
+    let height = 0.089159 + 0.425 + 0.39225 + 0.09465;
+    assert!((p.z - height).abs() < 1e-9, "{p}");
+    assert!((p.y - (0.13585 - 0.1197 + 0.093 + 0.0823)).abs() < 1e-9, "{p}");
+}

@@ -1,8 +1,8 @@
 """redplan.SpatialArm against Pinocchio on the same URDF files.
 
-The Franka Panda and the UR5 come from the ``example-robot-data`` package, the made-up 7-axis arm
-of the Rust tests (oblique axes, fixed joints on the chain, fingers and a camera off it) from the
-repository. Torques (RNEA, any gravity), the mass matrix (CRBA), the tool pose, the Jacobian of
+The Franka Panda and the UR5 come from the ``example-robot-data`` package; the repository's UR5
+fixture and made-up 7-axis arm (oblique axes, rotated inertial frames, fixed joints with mass on
+the chain, fingers and a camera off it) are those of the Rust tests. Torques (RNEA, any gravity), the mass matrix (CRBA), the tool pose, the Jacobian of
 the tool frame and its classical acceleration at qdd = 0 (Jdot qd) agree to 1e-9. Pinocchio keeps
 the joints off the chain (the fingers) as joints; held at their locked position with zero velocity
 and acceleration, they are the rigid lumps redplan makes of them.
@@ -22,7 +22,8 @@ import redplan
 pin: Any = pytest.importorskip("pinocchio")
 
 TOL = 1e-9
-REPO_ARM7 = Path(__file__).resolve().parents[2] / "redplan-core" / "tests" / "data" / "arm7.urdf"
+REPO_DATA = Path(__file__).resolve().parents[2] / "redplan-core" / "tests" / "data"
+REPO_ARM7 = REPO_DATA / "arm7.urdf"
 
 
 def robot_file(suffix: str) -> Path:
@@ -113,6 +114,7 @@ class Reference:
 
 CASES = {
     "panda": dict(
+        repo=None,
         file="panda_description/urdf/panda.urdf",
         base="panda_link0",
         tool="panda_hand_tcp",
@@ -121,6 +123,7 @@ CASES = {
         lumped={"panda_leftfinger", "panda_rightfinger"},
     ),
     "ur5": dict(
+        repo=None,
         file="ur_description/urdf/ur5_robot.urdf",
         base="world",
         tool="tool0",
@@ -128,8 +131,16 @@ CASES = {
         locked={},
         lumped={"ee_link"},
     ),
+    "ur5_fixture": dict(
+        repo="ur5.urdf",
+        base="base_link",
+        tool="tool0",
+        efforts=[150, 150, 150, 28, 28, 28],
+        locked={},
+        lumped={"ee_link"},
+    ),
     "arm7": dict(
-        file=None,
+        repo="arm7.urdf",
         base="world",
         tool="tcp",
         efforts=[90, 90, 80, 80, 15, 12, 12],
@@ -145,7 +156,7 @@ OFFSET_RPY = [0.3, -0.2, 0.1]
 @pytest.fixture(params=sorted(CASES))
 def pair(request: pytest.FixtureRequest) -> tuple[redplan.SpatialArm, Reference, dict[str, Any]]:
     case = CASES[request.param]
-    path = REPO_ARM7 if case["file"] is None else robot_file(case["file"])
+    path = REPO_DATA / case["repo"] if case["repo"] else robot_file(case["file"])
     arm = redplan.SpatialArm.from_urdf(
         path,
         case["base"],

@@ -12,8 +12,10 @@
 pub mod dynamics;
 pub mod model;
 pub mod seam;
+pub mod task;
 pub mod urdf;
 
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
+pub use task::ToolAxisTask;
 pub use urdf::{ChainSpec, ToolOffset};
