@@ -8,7 +8,11 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 
 use nalgebra::{DVector, Vector3};
-use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolAxisTask, ToolOffset};
+use redplan_core::spatial::{
+    ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolAxisSeamTask, ToolAxisTask, ToolOffset,
+};
+use redplan_core::task::ArmTask;
+use redplan_core::{Elbow, PathPoint};
 
 const Q0: [f64; 6] = [0.3, -1.2, 1.5, -1.9, -1.57, 0.2];
 const RADIUS: f64 = 0.04;
@@ -187,4 +191,131 @@ fn refusals() {
     let task_far = ToolAxisTask::new(task.arm().clone(), far, [0.0, 0.0, -1.0], "tool_axis").unwrap();
     assert!(task_far.track(&[(0.0, eta0)], &Q0, 0.3).is_err());
     assert!(task.solve(0.0, eta0, &Q0).unwrap().is_some());
+}
+
+fn seam_task() -> ToolAxisSeamTask {
+    let (task, _) = task();
+    ToolAxisSeamTask::new(task, &Q0, Vector3::new(0.0, 0.0, -9.81), true).unwrap()
+}
+
+/// The planar point the seam passes; the spatial task takes its own 3D seam point at s.
+fn planar_point() -> PathPoint {
+    PathPoint {
+        position: nalgebra::Vector2::zeros(),
+        tangent: nalgebra::Vector2::x(),
+        curvature: nalgebra::Vector2::zeros(),
+    }
+}
+
+#[test]
+fn seam_task_poses_cover_the_seam_and_every_roll_on_one_branch() {
+    let t = seam_task();
+    let (task, _) = task();
+    let point = planar_point();
+    let l = task.seam().length();
+    let mut worst = 0.0f64;
+    let mut count = 0;
+    for i in 0..=20 {
+        let s = l * i as f64 / 20.0;
+        let mut prev: Option<DVector<f64>> = None;
+        // Over (-pi, pi): at +-pi one joint has turned a whole turn more on one side (the cut).
+        for k in 0..48 {
+            let eta = -PI + 2.0 * PI * k as f64 / 48.0 + 0.013;
+            let pose = t
+                .pose(s, &point, eta, Elbow::Positive)
+                .unwrap_or_else(|| panic!("no pose at s = {s}, eta = {eta}"));
+            count += 1;
+            worst = worst.max(pose_error(&task, pose.q.as_slice(), s, eta));
+            let q = DVector::from_column_slice(pose.q.as_slice());
+            if let Some(p) = &prev {
+                // Neighbouring rolls, neighbouring configurations: one branch.
+                assert!((&q - p).amax() < 0.5, "jump at s = {s}, eta = {eta}");
+            }
+            prev = Some(q);
+            // U is unit, spans the task's null space, and is parallel to eta_column.
+            assert!((pose.null.norm() - 1.0).abs() < 1e-12);
+            assert!(pose.null.dot(&pose.eta_column) > 0.0);
+        }
+    }
+    eprintln!("{count} poses, worst pose error {worst:.2e}");
+    assert!(worst < 1e-11);
+    assert!(t.pose(0.1, &point, 0.0, Elbow::Negative).is_none());
+    assert_eq!(t.redundancy(), 1);
+    assert!(t.has_gravity());
+    assert_eq!(t.limits()[0].torque_max, 150.0);
+    assert_eq!(t.limits()[5].torque_min, -28.0);
+}
+
+#[test]
+fn seam_task_rates_accelerations_and_torques_are_exact() {
+    let t = seam_task();
+    let (task, _) = task();
+    let point = planar_point();
+    let l = task.seam().length();
+    let (v, eta_dot, eta_ddot) = (0.05, -0.7, 1.9);
+    let mut worst_qd = 0.0f64;
+    let mut worst_qdd = 0.0f64;
+    for k in 0..10 {
+        let s = l * (k as f64 + 0.5) / 10.0;
+        let eta = -2.0 + 0.4 * k as f64;
+        let pose = t.pose(s, &point, eta, Elbow::Positive).unwrap();
+        let at = |h: f64| {
+            DVector::from_column_slice(
+                t.pose(
+                    s + v * h,
+                    &point,
+                    eta + eta_dot * h + 0.5 * eta_ddot * h * h,
+                    Elbow::Positive,
+                )
+                .unwrap()
+                .q
+                .as_slice(),
+            )
+        };
+        let h = 1e-3;
+        let q = DVector::from_column_slice(pose.q.as_slice());
+        let (qp, qm) = (at(h), at(-h));
+        let fd_qd = (&qp - &qm) / (2.0 * h);
+        let fd_qdd = (&qp - &q * 2.0 + &qm) / (h * h);
+        let state = t.joint_state(&pose, &point, v, eta_dot, eta_ddot);
+        let qd = DVector::from_column_slice(state.qd.as_slice());
+        let qdd = DVector::from_column_slice(state.qdd.as_slice());
+        worst_qd = worst_qd.max((&fd_qd - &qd).amax() / (1.0 + qd.amax()));
+        worst_qdd = worst_qdd.max((&fd_qdd - &qdd).amax() / (1.0 + qdd.amax()));
+        // Ra = U^T qdd moves only the roll: the redundant part of qdd is U Ra.
+        let tau = t.torques(&pose, &state.qd, &state.qdd, true);
+        let reference = task
+            .arm()
+            .rnea(
+                pose.q.as_slice(),
+                state.qd.as_slice(),
+                state.qdd.as_slice(),
+                &Vector3::new(0.0, 0.0, -9.81),
+            )
+            .unwrap();
+        for j in 0..6 {
+            assert!((tau[j] - reference[j]).abs() < 1e-12);
+        }
+    }
+    eprintln!("seam task: qd vs FD {worst_qd:.2e}, qdd vs FD {worst_qdd:.2e}");
+    assert!(
+        worst_qd < 1e-6,
+        "qd and finite differences differ by {worst_qd:.3e}"
+    );
+    assert!(
+        worst_qdd < 1e-4,
+        "qdd and finite differences differ by {worst_qdd:.3e}"
+    );
+}
+
+#[test]
+fn seam_task_is_deterministic() {
+    let (a, b) = (seam_task(), seam_task());
+    let point = planar_point();
+    for k in 0..10 {
+        let s = 0.02 * k as f64;
+        let pa = a.pose(s, &point, 0.3 * k as f64 - 1.0, Elbow::Positive).unwrap();
+        let pb = b.pose(s, &point, 0.3 * k as f64 - 1.0, Elbow::Positive).unwrap();
+        assert_eq!(pa.q, pb.q);
+    }
 }

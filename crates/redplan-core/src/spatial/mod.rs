@@ -17,5 +17,5 @@ pub mod urdf;
 
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
-pub use task::ToolAxisTask;
+pub use task::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};
 pub use urdf::{ChainSpec, ToolOffset};
