@@ -459,7 +459,14 @@ fn ur5_fixture_has_the_published_limits_and_masses() {
     let masses: Vec<f64> = arm.joints().iter().map(|j| j.body.mass).collect();
     assert_eq!(masses, [3.7, 8.393, 2.275, 1.219, 1.219, 0.1879]);
     // Stretched up (q2 = -pi/2, q4 = -pi/2) the tool is at the published heights and offsets.
-    let q = [0.0, -std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2, 0.0, 0.0];
+    let q = [
+        0.0,
+        -std::f64::consts::FRAC_PI_2,
+        0.0,
+        -std::f64::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+    ];
     let p = arm.tool_pose(&q).unwrap().translation.vector;
     let height = 0.089159 + 0.425 + 0.39225 + 0.09465;
     assert!((p.z - height).abs() < 1e-9, "{p}");
