@@ -447,6 +447,29 @@ fn loader_refuses_what_it_cannot_handle_naming_the_element() {
         arm.rnea(&[0.0; 7], &[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0], &[0.0; 7], &gravity()),
         Err(Error::InvalidParameter { ref field, .. }) if field == "qd[2]"
     ));
+    // A moving link with no <inertial> element at all.
+    let start = text.find("<link name=\"link4\">").unwrap();
+    let end = start + text[start..].find("</link>").unwrap() + "</link>".len();
+    let bare = format!("{}<link name=\"link4\"/>{}", &text[..start], &text[end..]);
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&bare, "a.urdf", &spec));
+    assert_eq!(element, "link 'link4'");
+    assert!(
+        reason.contains("j4") && reason.contains("no inertial data"),
+        "{reason}"
+    );
+    // Malformed text is refused, never a panic.
+    for junk in [
+        "",
+        "<robot/>",
+        "not xml at all",
+        "<robot name='r'><link name='a'/><joint name='j' type='revolute'></joint></robot>",
+        "<robot name='r'><link name='a'><inertial><mass value='x'/></inertial></link></robot>",
+        "\u{0}\u{1}<<<>>>",
+    ] {
+        let result = SpatialArm::from_urdf_str(junk, "junk.urdf", &spec);
+        assert!(result.is_err(), "{junk:?} was accepted");
+        assert!(result.unwrap_err().is_bad_input());
+    }
     // Every refusal is bad input.
     assert!(missing.unwrap_err().is_bad_input());
 }
