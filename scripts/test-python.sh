@@ -24,8 +24,8 @@ py="$venv/bin/python"
 step "installing the build and test tools"
 "$py" -m pip install --quiet --disable-pip-version-check --upgrade pip
 "$py" -m pip install --quiet --disable-pip-version-check \
-    "maturin>=1.16,<2" "numpy>=1.21" "matplotlib>=3.5" "pytest>=7" "mypy>=1.10" \
-    "pin>=4,<5" "example-robot-data>=4"
+    "maturin>=1.16,<2" "numpy>=1.21" "matplotlib>=3.5" "pytest>=7" "mypy>=1.10" "ruff>=0.6" \
+    "dask[distributed]>=2024.1" "pandas>=1.5" "pin>=4,<5" "example-robot-data>=4"
 
 if [ -z "${REDPLAN_BIN:-}" ]; then
     step "building the redplan CLI for the parity tests"
@@ -38,6 +38,9 @@ step "building and installing the wheel"
 # even when the version number has not changed.
 "$py" -m pip install --quiet --disable-pip-version-check --no-build-isolation \
     --force-reinstall --no-deps "$root/crates/redplan-py"
+
+step "ruff (lint of the Python package, its tests and the examples)"
+"$venv/bin/ruff" check "$root/crates/redplan-py/python" "$root/crates/redplan-py/tests" "$root/examples"
 
 step "running pytest"
 cd "$root/crates/redplan-py"

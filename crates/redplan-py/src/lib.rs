@@ -9,6 +9,7 @@ mod plan;
 mod replay;
 mod scenario;
 mod spatial;
+mod sweep;
 
 /// Native core of the redplan package: scenarios, planners, plans, configuration-space bounds and
 /// the rapier2d replay.
@@ -26,6 +27,8 @@ mod _redplan {
     use crate::scenario::PyScenario;
     #[pymodule_export]
     use crate::spatial::PySpatialArm;
+    #[pymodule_export]
+    use crate::sweep::sweep;
 
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -17,6 +17,7 @@ __all__ = [
     "evaluate",
     "verify",
     "plan",
+    "sweep",
     "Scenario",
     "SpatialArm",
     "RedplanError",
@@ -52,6 +53,10 @@ class Scenario:
     def __new__(cls, data: dict[str, Any] | None = None) -> Scenario: ...
     @staticmethod
     def default() -> Scenario: ...
+    @staticmethod
+    def example(name: str) -> Scenario: ...
+    @staticmethod
+    def examples() -> list[tuple[str, str]]: ...
     @staticmethod
     def from_file(path: _StrPath) -> Scenario: ...
     @staticmethod
@@ -322,3 +327,10 @@ def verify(
     step: float | None = None,
     substeps: int | None = None,
 ) -> Replay: ...
+def sweep(
+    scenarios: Sequence[Scenario],
+    planner: _PlannerName = "global",
+    workers: int | None = None,
+    keep_plans: bool = False,
+    **settings: Any,
+) -> list[dict[str, Any]]: ...
