@@ -418,11 +418,12 @@ impl ToolAxisSeamTask {
                     let from = DVector::from_column_slice(q.as_slice());
                     found = self.continue_to((s_prev, eta), &from, (s, eta))?;
                 }
-                if found.is_none() && j > 0 {
-                    if let Some(q) = self.atlas[i * ne + j - 1] {
-                        let from = DVector::from_column_slice(q.as_slice());
-                        found = self.continue_to((s, Self::eta_of(j - 1)), &from, (s, eta))?;
-                    }
+                if found.is_none()
+                    && j > 0
+                    && let Some(q) = self.atlas[i * ne + j - 1]
+                {
+                    let from = DVector::from_column_slice(q.as_slice());
+                    found = self.continue_to((s, Self::eta_of(j - 1)), &from, (s, eta))?;
                 }
                 self.atlas[i * ne + j] = found.map(|q| joints6(&q));
             }
