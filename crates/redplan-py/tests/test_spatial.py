@@ -2,8 +2,9 @@
 
 The Franka Panda and the UR5 come from the ``example-robot-data`` package; the repository's UR5
 fixture and made-up 7-axis arm (oblique axes, rotated inertial frames, fixed joints with mass on
-the chain, fingers and a camera off it) are those of the Rust tests. Torques (RNEA, any gravity), the mass matrix (CRBA), the tool pose, the Jacobian of
-the tool frame and its classical acceleration at qdd = 0 (Jdot qd) agree to 1e-9. Pinocchio keeps
+the chain, fingers and a camera off it) are those of the Rust tests. Torques (RNEA, any gravity),
+the mass matrix (CRBA), the tool pose, the Jacobian of the tool frame and its classical
+acceleration at qdd = 0 (Jdot qd) agree to 1e-9. Pinocchio keeps
 the joints off the chain (the fingers) as joints; held at their locked position with zero velocity
 and acceleration, they are the rigid lumps redplan makes of them.
 """
@@ -220,7 +221,7 @@ def test_refusals_are_scenario_errors(tmp_path: Path) -> None:
         redplan.SpatialArm.from_urdf(tmp_path / "nonexistent.urdf", "a", "b")
     with pytest.raises(redplan.ScenarioError, match="prismatic"):
         redplan.SpatialArm.from_urdf(REPO_ARM7, "base", "left_finger")
-    with pytest.raises(redplan.ScenarioError, match="chain.tool_link"):
+    with pytest.raises(redplan.ScenarioError, match=r"chain\.tool_link"):
         redplan.SpatialArm.from_urdf(REPO_ARM7, "base", "nope")
     with pytest.raises(redplan.ScenarioError, match="tool_xyz"):
         redplan.SpatialArm.from_urdf(REPO_ARM7, "base", "tcp", tool_xyz=[1.0, 2.0])
