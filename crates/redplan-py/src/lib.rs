@@ -8,6 +8,7 @@ mod errors;
 mod plan;
 mod replay;
 mod scenario;
+mod spatial;
 mod sweep;
 
 /// Native core of the redplan package: scenarios, planners, plans, configuration-space bounds and
@@ -24,6 +25,8 @@ mod _redplan {
     use crate::replay::{PyReplay, verify};
     #[pymodule_export]
     use crate::scenario::PyScenario;
+    #[pymodule_export]
+    use crate::spatial::PySpatialArm;
     #[pymodule_export]
     use crate::sweep::sweep;
 

@@ -1,0 +1,21 @@
+//! Spatial serial arms (6 or 7 revolute axes) described in URDF, their rigid-body dynamics and
+//! 3D seams for the tool point (docs/design.md, "General arms with one redundant degree of
+//! freedom").
+//!
+//! - [`urdf`]: the serial chain from a base link to a tool link, fixed joints merged, bodies that
+//!   hang off the chain lumped onto the link they hang from.
+//! - [`dynamics`]: RNEA with any gravity vector, the mass matrix, the tool pose, the geometric
+//!   Jacobian and Jdot*qd.
+//! - [`seam`]: arc-length parametrised lines, arcs and circles in any plane, and tangent-continuous
+//!   chains of them.
+
+pub mod dynamics;
+pub mod model;
+pub mod seam;
+pub mod task;
+pub mod urdf;
+
+pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
+pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
+pub use task::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};
+pub use urdf::{ChainSpec, ToolOffset};
