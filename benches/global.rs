@@ -29,6 +29,14 @@ fn global_default(c: &mut Criterion) {
             black_box(plan.map(|p| p.speed).unwrap_or(0.0))
         })
     });
+    let mut own = scenario.clone();
+    own.planner.global.include_other_planners = false;
+    group.bench_function("default scenario, its own search alone", |b| {
+        b.iter(|| {
+            let plan = plan(black_box(&own), PlannerKind::Global, &NoProgress);
+            black_box(plan.map(|p| p.speed).unwrap_or(0.0))
+        })
+    });
     group.finish();
 }
 

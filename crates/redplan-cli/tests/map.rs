@@ -68,7 +68,9 @@ fn light_scenario(dir: &TempDir) -> String {
         ("eta_cells = 64", "eta_cells = 24"),
         ("deta_cells = 41", "deta_cells = 15"),
         ("controls = 7", "controls = 5"),
-        ("refine_iterations = 40", "refine_iterations = 5"),
+        ("refine_iterations = 80", "refine_iterations = 5"),
+        ("refine_subdivisions = 32", "refine_subdivisions = 4"),
+        ("include_other_planners = true", "include_other_planners = false"),
         ("candidates = 2", "candidates = 1"),
     ] {
         assert!(text.contains(from), "{from}");

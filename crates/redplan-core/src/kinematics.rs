@@ -85,6 +85,30 @@ impl Elbow {
 
     /// Both branches, positive first.
     pub const BOTH: [Elbow; 2] = [Elbow::Positive, Elbow::Negative];
+
+    /// The name used in files and outputs: `positive` or `negative`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Elbow::Positive => "positive",
+            Elbow::Negative => "negative",
+        }
+    }
+}
+
+impl std::fmt::Display for Elbow {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Elbow {
+    type Err = crate::error::Error;
+    fn from_str(s: &str) -> crate::error::Result<Self> {
+        Elbow::BOTH
+            .into_iter()
+            .find(|e| e.name() == s)
+            .ok_or_else(|| crate::error::Error::invalid("elbow", s, "must be positive or negative"))
+    }
 }
 
 /// Unit directions (cos theta_i, sin theta_i) of three links.

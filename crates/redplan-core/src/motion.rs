@@ -79,7 +79,7 @@ pub struct Contender {
     pub speed: f64,
 }
 
-/// A certified plan: the output contract of DESIGN.md sect. 5.
+/// A certified plan: the output contract of docs/design.md, sect. 7.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Plan {
@@ -223,7 +223,7 @@ pub fn csv_header(n: usize) -> Vec<String> {
 }
 
 impl Plan {
-    /// The samples as CSV text with the header of DESIGN.md sect. 5.
+    /// The samples as CSV text with the header of docs/design.md, sect. 7.
     pub fn to_csv_string(&self) -> String {
         let n = self.scenario.arm.dof();
         let mut text = csv_header(n).join(",");

@@ -1,4 +1,4 @@
-//! An independent check of a plan in another engine (DESIGN.md sect. 4): the arm is rebuilt in
+//! An independent check of a plan in another engine (docs/design.md, sect. 6): the arm is rebuilt in
 //! rapier2d as a reduced-coordinates multibody, and rapier's dynamics, which share no code with
 //! ours, judge the plan twice.
 //!

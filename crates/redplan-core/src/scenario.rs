@@ -261,7 +261,7 @@ impl Default for BaselineSettings {
     }
 }
 
-/// Settings of the certificate (DESIGN.md sect. 4).
+/// Settings of the certificate (docs/design.md, sect. 6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CertificateSettings {

@@ -51,13 +51,6 @@ fn write(path: &std::path::Path, text: &str) -> PyResult<()> {
         .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))
 }
 
-fn elbow_name(elbow: Elbow) -> &'static str {
-    match elbow {
-        Elbow::Positive => "positive",
-        Elbow::Negative => "negative",
-    }
-}
-
 #[pymethods]
 impl PyPlan {
     /// Reads a plan file written by `to_json` or by `redplan plan --out`.
@@ -107,7 +100,7 @@ impl PyPlan {
     /// Elbow branch: "positive" (q2 >= 0) or "negative".
     #[getter]
     fn elbow(&self) -> &'static str {
-        elbow_name(self.inner.elbow)
+        self.inner.elbow.name()
     }
 
     /// True when the certificate passed: every torque within its limit (to its tolerance).
@@ -279,7 +272,7 @@ impl PyPlan {
             "Plan(planner={:?}, speed={:.6} m/s, elbow={:?}, feasible={}, samples={}, max_torque_ratio=[{}])",
             self.inner.planner,
             self.inner.speed,
-            elbow_name(self.inner.elbow),
+            self.inner.elbow.name(),
             if self.inner.certificate.ok {
                 "True"
             } else {

@@ -31,13 +31,6 @@ struct Record {
     reason: Option<String>,
 }
 
-fn elbow_name(elbow: Elbow) -> &'static str {
-    match elbow {
-        Elbow::Positive => "positive",
-        Elbow::Negative => "negative",
-    }
-}
-
 /// Plans one scenario: a record, the plan when there is one, or the bad-input error.
 fn plan_one(index: usize, scenario: &Scenario, kind: PlannerKind) -> Result<(Record, Option<Plan>), Error> {
     let started = Instant::now();
@@ -59,7 +52,7 @@ fn plan_one(index: usize, scenario: &Scenario, kind: PlannerKind) -> Result<(Rec
         Ok(plan) => {
             record.feasible = true;
             record.speed = Some(plan.speed);
-            record.elbow = Some(elbow_name(plan.elbow));
+            record.elbow = Some(plan.elbow.name());
             record.max_torque_ratio = Some(plan.certificate.max_torque_ratio.clone());
             record.rollouts = Some(plan.stats.rollouts);
             Ok((record, Some(plan)))

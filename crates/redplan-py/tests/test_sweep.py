@@ -25,7 +25,9 @@ GLOBAL_LIGHT: dict[str, Any] = {
     "deta_cells": 15,
     "controls": 5,
     "refine_iterations": 5,
+    "refine_subdivisions": 4,
     "candidates": 1,
+    "include_other_planners": False,
 }
 
 

@@ -301,13 +301,6 @@ fn header_text(scenario: &Scenario, kind: PlannerKind, grid: &Grid) -> String {
     text
 }
 
-fn elbow_name(elbow: Elbow) -> &'static str {
-    match elbow {
-        Elbow::Positive => "positive",
-        Elbow::Negative => "negative",
-    }
-}
-
 /// Quotes a CSV field when it needs it.
 fn csv_field(text: &str) -> String {
     if text.contains([',', '"', '\n', '\r']) {
@@ -321,7 +314,7 @@ fn csv_field(text: &str) -> String {
 fn row_line(row: &Row) -> String {
     let p = &row.placement;
     let (status, speed, elbow, reason) = match &row.status {
-        Status::Certified { speed, elbow } => ("certified", speed.to_string(), elbow_name(*elbow), ""),
+        Status::Certified { speed, elbow } => ("certified", speed.to_string(), elbow.name(), ""),
         Status::Unreachable(r) => ("unreachable", String::new(), "", r.as_str()),
         Status::NoMotion(r) => ("no_motion", String::new(), "", r.as_str()),
     };

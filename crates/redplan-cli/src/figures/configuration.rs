@@ -74,7 +74,7 @@ pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
         "Configuration space at v = {:.3} m/s ({} planner, {} elbow)",
         plan.speed,
         plan.planner,
-        super::elbow_name(plan.elbow)
+        plan.elbow.name()
     );
     let mut svg = String::new();
     {

@@ -363,14 +363,6 @@ fn draw_mesh(
     Ok(())
 }
 
-/// The elbow branch in words.
-fn elbow_name(elbow: redplan_core::Elbow) -> &'static str {
-    match elbow {
-        redplan_core::Elbow::Positive => "positive",
-        redplan_core::Elbow::Negative => "negative",
-    }
-}
-
 /// Samples of one column against time in milliseconds.
 fn against_time_ms(plan: &Plan, value: impl Fn(&redplan_core::Sample) -> f64) -> Vec<(f64, f64)> {
     plan.samples.iter().map(|s| (s.t * 1e3, value(s))).collect()
