@@ -1,7 +1,10 @@
 //! The `redplan` command line: argument parsing and one module per subcommand.
 //!
-//! Exit codes: 0 success, 1 no motion found or a failed check, 2 bad input.
-
+//! Exit codes ([`ExitStatus`]): 0 success; 1 no motion found, or a check failed (a speed that is
+//! not feasible, a replay that rejects the plan, a plan file whose certificate fails); 2 bad input
+//! (arguments, scenario or plan files that are wrong, missing or unreadable, settings over their
+//! ranges or over the work budget); 3 an output could not be written (stdout, `--out`, `--csv`,
+//! figure directories: a full disk, a missing or read-only directory).
 mod commands;
 pub mod figures;
 mod progress;
@@ -23,9 +26,6 @@ pub use commands::verify::VerifyArgs;
 #[derive(Debug, Parser)]
 #[command(name = "redplan", version)]
 pub struct Cli {
-    /// Worker threads for the searches (default: one per core). The plan does not depend on it.
-    #[arg(long, global = true, value_name = "N")]
-    pub threads: Option<usize>,
     /// What to do; with none, `plan` on the embedded default scenario.
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -56,8 +56,74 @@ pub enum Outcome {
     Failed(String),
 }
 
+/// The exit status of `redplan`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum ExitStatus {
+    /// Done.
+    Ok = 0,
+    /// No motion found, or a check failed.
+    Failed = 1,
+    /// Bad input: arguments, files or settings.
+    BadInput = 2,
+    /// An output could not be written.
+    Io = 3,
+}
+
+impl ExitStatus {
+    /// The number the process exits with.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// The status of an error: writes that failed, infeasible searches, and bad input.
+    pub fn of_error(e: &anyhow::Error) -> ExitStatus {
+        if e.downcast_ref::<OutputError>().is_some() {
+            return ExitStatus::Io;
+        }
+        match e.downcast_ref::<redplan_core::Error>() {
+            Some(core) if !core.is_bad_input() => ExitStatus::Failed,
+            _ => ExitStatus::BadInput,
+        }
+    }
+}
+
 /// The exit code for bad input.
-pub const EXIT_BAD_INPUT: u8 = 2;
+pub const EXIT_BAD_INPUT: u8 = ExitStatus::BadInput as u8;
+
+/// Writing an output failed (exit 3): the file (or `<stdout>`) and what the system said.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {path}: {message}")]
+pub struct OutputError {
+    /// The file, directory or `<stdout>`.
+    pub path: String,
+    /// What the operating system said.
+    pub message: String,
+}
+
+/// Most worker threads `--threads` accepts.
+pub const MAX_THREADS: usize = 256;
+
+/// `--threads`, shared by the subcommands that search (the others do not use threads).
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct ThreadArgs {
+    /// Worker threads for the search (default: one per core; at most 256). The plan does not
+    /// depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=MAX_THREADS as i64))]
+    pub threads: Option<u16>,
+}
+
+impl ThreadArgs {
+    /// Sets up the global thread pool. A second initialisation in the same process (tests) keeps
+    /// the first pool.
+    pub fn apply(&self) {
+        if let Some(n) = self.threads {
+            let _ = rayon::ThreadPoolBuilder::new()
+                .num_threads(usize::from(n))
+                .build_global();
+        }
+    }
+}
 
 /// Parses the arguments and runs the command, printing errors to stderr.
 pub fn run<I, T>(args: I) -> ExitCode
@@ -77,36 +143,32 @@ where
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
-            let code = if e.use_stderr() { EXIT_BAD_INPUT } else { 0 };
-            let _ = e.print();
-            return code;
+            let code = if e.use_stderr() {
+                ExitStatus::BadInput
+            } else {
+                ExitStatus::Ok
+            };
+            // Help or version text to a stdout that cannot take it is an output failure.
+            return match e.print() {
+                Err(_) if code == ExitStatus::Ok => ExitStatus::Io.code(),
+                _ => code.code(),
+            };
         }
     };
     match execute(cli) {
-        Ok(Outcome::Success) => 0,
+        Ok(Outcome::Success) => ExitStatus::Ok.code(),
         Ok(Outcome::Failed(message)) => {
             let _ = writeln!(std::io::stderr(), "redplan: {message}");
-            1
+            ExitStatus::Failed.code()
         }
         Err(e) => {
-            let code = match e.downcast_ref::<redplan_core::Error>() {
-                Some(core) if !core.is_bad_input() => 1,
-                _ => EXIT_BAD_INPUT,
-            };
             let _ = writeln!(std::io::stderr(), "redplan: error: {e:#}");
-            code
+            ExitStatus::of_error(&e).code()
         }
     }
 }
 
 fn execute(cli: Cli) -> anyhow::Result<Outcome> {
-    if let Some(n) = cli.threads {
-        if n == 0 {
-            anyhow::bail!(redplan_core::Error::invalid("--threads", n, "must be at least 1"));
-        }
-        // A second initialisation in the same process (tests) keeps the first pool.
-        let _ = rayon::ThreadPoolBuilder::new().num_threads(n).build_global();
-    }
     match cli.command {
         Some(Command::Plan(args)) => commands::plan::run(&args),
         Some(Command::Plot(args)) => commands::plot::run(&args),

@@ -81,12 +81,46 @@ impl Error {
     }
 }
 
-/// Reads a text file, naming it in the error.
+/// Largest scenario or plan file read (bytes): 256 MiB, far above any plan the planners write
+/// within their default budget.
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Reads a text file, naming it in the error. Only regular files (or links to them) are read, and
+/// at most [`MAX_FILE_BYTES`] of them: `/dev/zero`, a directory or a FIFO is refused without
+/// reading it.
 pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::Io {
+    use std::io::Read;
+    let io = |message: String| Error::Io {
         path: path.display().to_string(),
-        message: e.to_string(),
-    })
+        message,
+    };
+    let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
+    let meta = file.metadata().map_err(|e| io(e.to_string()))?;
+    if !meta.is_file() {
+        let kind = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a device, FIFO or socket)"
+        };
+        return Err(io(format!("{kind}: give the path of a scenario or plan file")));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(io(format!(
+            "{} bytes, larger than the {MAX_FILE_BYTES} bytes a scenario or plan file may have",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    // The length may change while reading: never read more than the cap.
+    file.take(MAX_FILE_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| io(e.to_string()))?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(io(format!(
+            "larger than the {MAX_FILE_BYTES} bytes a scenario or plan file may have"
+        )));
+    }
+    Ok(text)
 }
 
 /// Result with the library's error.

@@ -17,8 +17,10 @@ pub use kinematics::Elbow;
 pub use path::{Direction, Path, PathPoint, PathSpec, Segment};
 pub use scenario::{PlannerSettings, Scenario};
 pub mod bounds;
+pub mod budget;
 pub mod certificate;
 pub mod motion;
+pub mod plan_file;
 pub mod redundancy;
 pub mod replay;
 

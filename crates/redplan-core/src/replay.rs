@@ -32,6 +32,15 @@ pub const TORQUE_AGREEMENT: f64 = 0.01;
 /// Largest hand drift accepted in the open-loop replay (m): 0.1 mm.
 pub const HAND_DRIFT_LIMIT: f64 = 1e-4;
 
+/// Shortest replay step (s).
+pub const MIN_STEP: f64 = 1e-8;
+/// Most rapier substeps per pipeline step.
+pub const MAX_SUBSTEPS: usize = 1_000;
+/// Most engine substeps one replay may take (about a minute of rapier on one core).
+pub const MAX_REPLAY_STEPS: f64 = 2e8;
+/// Largest open-loop joint drift accepted (rad): 1 mrad.
+pub const JOINT_DRIFT_LIMIT: f64 = 1e-3;
+
 /// How finely rapier integrates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -57,17 +66,46 @@ impl Default for ReplaySettings {
 }
 
 impl ReplaySettings {
-    fn validate(&self) -> Result<()> {
-        for (field, value) in [("replay.step", self.step), ("replay.probe_step", self.probe_step)] {
+    /// Refuses steps and substeps outside their ranges.
+    pub fn validate(&self) -> Result<()> {
+        for (field, value, min, max) in [
+            ("replay.step", self.step, MIN_STEP, 1e-2),
+            ("replay.probe_step", self.probe_step, 1e-12, 1e-3),
+        ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(Error::invalid(field, value, "must be a positive number"));
             }
+            if !(min..=max).contains(&value) {
+                return Err(Error::invalid(
+                    field,
+                    value,
+                    format!("must be in {min:e} to {max:e} s"),
+                ));
+            }
         }
-        if self.substeps == 0 {
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
             return Err(Error::invalid(
                 "replay.substeps",
                 self.substeps,
-                "must be at least 1",
+                format!("must be in 1 to {MAX_SUBSTEPS}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Refuses a replay of `duration` seconds that would take more than [`MAX_REPLAY_STEPS`]
+    /// engine substeps.
+    fn check_work(&self, duration: f64, intervals: usize) -> Result<()> {
+        let steps = (duration / self.step).ceil() + intervals as f64;
+        let work = steps * self.substeps as f64;
+        if !(work <= MAX_REPLAY_STEPS) {
+            return Err(Error::invalid(
+                "replay.step",
+                self.step,
+                format!(
+                    "a replay of {duration:.6} s in steps of {:e} s with {} substeps would take about {work:.3e} engine substeps, over the cap of {MAX_REPLAY_STEPS:e}; use a longer step or fewer substeps",
+                    self.step, self.substeps
+                ),
             ));
         }
         Ok(())
@@ -148,6 +186,16 @@ impl ReplayReport {
                 }
             }
         }
+        for (i, d) in self.joint_drift.iter().enumerate() {
+            if !within(*d, JOINT_DRIFT_LIMIT) {
+                out.push(format!(
+                    "joint {}: the open-loop angle drifts {:.3e} rad from the plan (allowed {:.1e} rad)",
+                    i + 1,
+                    d,
+                    JOINT_DRIFT_LIMIT
+                ));
+            }
+        }
         if !within(self.hand_drift, HAND_DRIFT_LIMIT) {
             out.push(format!(
                 "the open-loop hand drifts {:.3e} m from the plan at t = {:.6} s (allowed {:.1e} m)",
@@ -207,7 +255,8 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
             ),
         ));
     }
-    crate::motion::check_samples(samples, n)?;
+    crate::plan_file::check_samples(samples, n)?;
+    settings.check_work(samples[samples.len() - 1].t - samples[0].t, samples.len())?;
     let path = plan.scenario.build_path()?;
 
     let mut engine = EngineArm::new(arm)?;

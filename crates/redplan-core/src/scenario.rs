@@ -5,6 +5,7 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 use crate::arm::{Arm, finite, positive};
+pub use crate::budget::BudgetSettings;
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::path::{Path, PathSpec};
@@ -82,6 +83,8 @@ pub struct PlannerSettings {
     pub baseline: BaselineSettings,
     /// The certificate every plan passes before its speed is reported.
     pub certificate: CertificateSettings,
+    /// Caps on the work and memory a search is estimated to need (checked before it starts).
+    pub budget: BudgetSettings,
 }
 
 impl Default for PlannerSettings {
@@ -93,6 +96,7 @@ impl Default for PlannerSettings {
             global: GlobalSettings::default(),
             baseline: BaselineSettings::default(),
             certificate: CertificateSettings::default(),
+            budget: BudgetSettings::default(),
         }
     }
 }
@@ -248,10 +252,7 @@ impl Scenario {
 
     /// Parses JSON and validates.
     pub fn from_json_str(text: &str, source_name: &str) -> Result<Self> {
-        let scenario: Scenario = serde_json::from_str(text).map_err(|e| Error::Parse {
-            source_name: source_name.to_string(),
-            message: e.to_string(),
-        })?;
+        let scenario: Scenario = parse_json(text, source_name)?;
         scenario.validate()?;
         Ok(scenario)
     }
@@ -296,7 +297,8 @@ impl Scenario {
                 "a periodic motion needs a closed path (its end must meet its start with the same tangent)",
             ));
         }
-        self.planner.validate()
+        self.planner.validate()?;
+        crate::budget::check_all(self, path.length())
     }
 }
 
@@ -325,13 +327,16 @@ fn check_reach(arm: &Arm, path: &Path) -> Result<()> {
 }
 
 impl PlannerSettings {
+    /// Every setting within its stated range (the README lists them), and the step ratios that
+    /// set the speed search's length bounded. Counts are bounded so that no arithmetic on them
+    /// wraps; the work and memory they add up to are checked by [`crate::budget`].
     fn validate(&self) -> Result<()> {
         let p = &self.paper;
-        positive("planner.paper.dt", p.dt)?;
-        at_least("planner.paper.substeps", p.substeps, 1)?;
-        positive("planner.paper.speed_start", p.speed_start)?;
-        positive("planner.paper.speed_step", p.speed_step)?;
-        positive("planner.paper.speed_resolution", p.speed_resolution)?;
+        within("planner.paper.dt", p.dt, 1e-9, 1.0)?;
+        count("planner.paper.substeps", p.substeps, 1, 1_000)?;
+        within("planner.paper.speed_start", p.speed_start, 1e-6, 1e3)?;
+        within("planner.paper.speed_step", p.speed_step, 1e-9, 1e3)?;
+        within("planner.paper.speed_resolution", p.speed_resolution, 1e-9, 1e3)?;
         if p.speed_resolution > p.speed_step {
             return Err(Error::invalid(
                 "planner.paper.speed_resolution",
@@ -339,22 +344,58 @@ impl PlannerSettings {
                 format!("must not exceed speed_step = {}", p.speed_step),
             ));
         }
-        at_least("planner.paper.eta_count", p.eta_count, 1)?;
-        at_least("planner.paper.rv_count", p.rv_count, 1)?;
+        if p.speed_step / p.speed_resolution > MAX_STEP_RATIO {
+            return Err(Error::invalid(
+                "planner.paper.speed_resolution",
+                p.speed_resolution,
+                format!(
+                    "must be at least speed_step / {MAX_STEP_RATIO:e} = {:e} (the increment is halved at most {} times)",
+                    p.speed_step / MAX_STEP_RATIO,
+                    MAX_STEP_RATIO.log2()
+                ),
+            ));
+        }
+        count("planner.paper.eta_count", p.eta_count, 1, MAX_GRID)?;
+        count("planner.paper.rv_count", p.rv_count, 1, MAX_GRID)?;
         range("planner.paper.rv_range", p.rv_range)?;
-        at_least("planner.paper.min_successes", p.min_successes, 1)?;
+        count("planner.paper.min_successes", p.min_successes, 1, MAX_GRID)?;
+        // The finest lattice has 2^densify_levels points per cell, in 64-bit integers.
+        count("planner.paper.densify_levels", p.densify_levels, 0, 20)?;
         let g = &self.global;
-        at_least("planner.global.stages", g.stages, 2)?;
-        at_least("planner.global.eta_cells", g.eta_cells, 2)?;
-        at_least("planner.global.deta_cells", g.deta_cells, 1)?;
+        count("planner.global.stages", g.stages, 2, MAX_GRID)?;
+        count("planner.global.eta_cells", g.eta_cells, 2, MAX_GRID)?;
+        count("planner.global.deta_cells", g.deta_cells, 1, MAX_GRID)?;
+        // Grid cells are numbered in 32 bits.
+        if g.eta_cells.saturating_mul(g.deta_cells) > MAX_CELLS {
+            return Err(Error::invalid(
+                "planner.global.deta_cells",
+                g.deta_cells,
+                format!(
+                    "eta_cells x deta_cells = {} x {} must be at most {MAX_CELLS}",
+                    g.eta_cells, g.deta_cells
+                ),
+            ));
+        }
         range("planner.global.deta_range", g.deta_range)?;
-        at_least("planner.global.controls", g.controls, 1)?;
+        count("planner.global.controls", g.controls, 1, 1_001)?;
         positive("planner.global.ddeta_max", g.ddeta_max)?;
-        at_least("planner.global.checks_per_stage", g.checks_per_stage, 1)?;
-        at_least("planner.global.refine_subdivisions", g.refine_subdivisions, 1)?;
+        count("planner.global.checks_per_stage", g.checks_per_stage, 1, 1_000)?;
+        count(
+            "planner.global.refine_iterations",
+            g.refine_iterations,
+            0,
+            100_000,
+        )?;
+        count(
+            "planner.global.refine_subdivisions",
+            g.refine_subdivisions,
+            1,
+            1_024,
+        )?;
+        count("planner.global.candidates", g.candidates, 0, 1_000)?;
         let b = &self.baseline;
-        at_least("planner.baseline.eta_count", b.eta_count, 1)?;
-        at_least("planner.baseline.samples", b.samples, 2)?;
+        count("planner.baseline.eta_count", b.eta_count, 1, MAX_GRID)?;
+        count("planner.baseline.samples", b.samples, 2, 10_000_000)?;
         let c = &self.certificate;
         finite("planner.certificate.tolerance", c.tolerance)?;
         if !(0.0..0.1).contains(&c.tolerance) {
@@ -364,16 +405,63 @@ impl PlannerSettings {
                 "must be in [0, 0.1)",
             ));
         }
-        Ok(())
+        count("planner.certificate.subsamples", c.subsamples, 0, 1_000)?;
+        self.budget.validate()
     }
 }
 
-fn at_least(field: &str, value: usize, min: usize) -> Result<()> {
-    if value >= min {
+/// Largest count of a grid axis, a stage count or a number of successes.
+const MAX_GRID: usize = 1_000_000;
+/// Largest number of cells of the global planner's grid.
+const MAX_CELLS: usize = 1 << 31;
+/// Largest speed_step / speed_resolution.
+const MAX_STEP_RATIO: f64 = 1_048_576.0;
+
+/// A count in [min, max].
+fn count(field: &str, value: usize, min: usize, max: usize) -> Result<()> {
+    if (min..=max).contains(&value) {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, format!("must be at least {min}")))
+        Err(Error::invalid(field, value, format!("must be in {min} to {max}")))
     }
+}
+
+/// A finite number in [min, max].
+fn within(field: &str, value: f64, min: f64, max: f64) -> Result<()> {
+    finite(field, value)?;
+    if value > 0.0 && (min..=max).contains(&value) {
+        Ok(())
+    } else if value <= 0.0 {
+        Err(Error::invalid(field, value, "must be greater than 0"))
+    } else {
+        Err(Error::invalid(
+            field,
+            value,
+            format!("must be in {min:e} to {max:e}"),
+        ))
+    }
+}
+
+/// Parses JSON, naming the field path of a type error (`arm.links[1].mass: invalid type ...`).
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source_name: &str) -> Result<T> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        Error::Parse {
+            source_name: source_name.to_string(),
+            message: if path.is_empty() || path == "." {
+                inner.to_string()
+            } else {
+                format!("{path}: {inner}")
+            },
+        }
+    })?;
+    de.end().map_err(|e| Error::Parse {
+        source_name: source_name.to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(value)
 }
 
 fn range(field: &str, r: [f64; 2]) -> Result<()> {
@@ -680,6 +768,9 @@ mod tests {
             direction: Direction::Ccw,
             turns: 20.0,
         };
+        // 20 turns of 0.94 m: the paper planner's default grid would keep 9 GB of controls, over
+        // the default memory cap; this test is about reach.
+        holed.planner.budget.max_memory_mb = 1e5;
         holed.path = circle(0.2501);
         holed.validate().expect("0.1001 m from the base at the closest");
         holed.path = circle(0.2499);

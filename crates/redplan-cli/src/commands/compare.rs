@@ -9,7 +9,7 @@ use redplan_core::plan;
 use redplan_core::planner::PlannerKind;
 use serde::Serialize;
 
-use super::{load_scenario, write_file};
+use super::{check_output_file, load_scenario, print_stdout, write_file};
 use crate::Outcome;
 use crate::progress::Bar;
 
@@ -24,6 +24,8 @@ pub struct CompareArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub threads: crate::ThreadArgs,
 }
 
 /// One planner's row.
@@ -56,7 +58,11 @@ pub struct Comparison {
 
 /// Runs the subcommand.
 pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
+    args.threads.apply();
     let scenario = load_scenario(args.scenario.as_deref())?;
+    if let Some(file) = &args.json {
+        check_output_file(file)?;
+    }
     let mut rows = Vec::new();
     for kind in PlannerKind::ALL {
         let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
@@ -98,7 +104,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
         rows,
         global_gain_over_paper_percent: gain,
     };
-    print_table(&comparison);
+    print_stdout(&table(&comparison))?;
     if let Some(file) = &args.json {
         write_file(file, &serde_json::to_string_pretty(&comparison)?)?;
     }
@@ -110,31 +116,48 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
-fn print_table(c: &Comparison) {
-    println!("scenario   {}", c.scenario);
-    println!(
-        "{:<8} {:>12} {:>26} {:>10}",
-        "planner", "speed m/s", "torque ratio j1/j2/j3", "time s"
-    );
+/// The comparison as the README's Markdown table (certified speeds, the certificate's worst torque
+/// ratios, wall times), then the gain and why any planner found no motion.
+fn table(c: &Comparison) -> String {
+    let n = c
+        .rows
+        .iter()
+        .find_map(|r| r.max_torque_ratio.as_ref().map(Vec::len))
+        .unwrap_or(3);
+    let joints: Vec<String> = (1..=n).map(|i| format!("j{i}")).collect();
+    let mut t = format!("scenario: {}\n\n", c.scenario);
+    t.push_str(&format!(
+        "| planner | certified speed | worst torque ratio {} | wall time |\n| --- | --- | --- | --- |\n",
+        joints.join(" / ")
+    ));
     for r in &c.rows {
-        let speed = r.speed.map_or_else(|| "none".to_string(), |v| format!("{v:.4}"));
+        let speed = r
+            .speed
+            .map_or_else(|| "none".to_string(), |v| format!("{v:.4} m/s"));
         let ratios = r.max_torque_ratio.as_ref().map_or_else(
             || "-".to_string(),
-            |rs| rs.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join("/"),
+            |rs| {
+                rs.iter()
+                    .map(|x| format!("{x:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            },
         );
-        println!(
-            "{:<8} {speed:>12} {ratios:>26} {:>10.3}",
+        t.push_str(&format!(
+            "| `{}` | {speed} | {ratios} | {:.2} s |\n",
             r.planner, r.wall_time_s
-        );
+        ));
     }
+    t.push('\n');
     match c.global_gain_over_paper_percent {
-        Some(g) => println!("global over paper: {g:+.2} %"),
-        None => println!("global over paper: - (one of them found no motion)"),
+        Some(g) => t.push_str(&format!("global over paper: {g:+.1} %\n")),
+        None => t.push_str("global over paper: - (one of them found no motion)\n"),
     }
     for r in &c.rows {
         if let Some(e) = &r.error {
-            println!("{}: {e}", r.planner);
+            t.push_str(&format!("{}: {e}\n", r.planner));
         }
     }
-    println!("threads    {}", c.threads);
+    t.push_str(&format!("threads: {}\n", c.threads));
+    t
 }

@@ -6,10 +6,10 @@ use std::time::Instant;
 
 use clap::Args;
 use redplan_core::planner::{PlannerKind, evaluate_speed};
-use redplan_core::{Plan, plan};
+use redplan_core::{Elbow, Plan, plan};
 
 use super::verify::{EngineArgs, verify_plan};
-use super::{load_scenario, print_stdout, write_file};
+use super::{check_output_dir, check_output_file, load_scenario, print_stdout, write_file};
 use crate::Outcome;
 use crate::progress::Bar;
 
@@ -47,6 +47,8 @@ pub struct PlanArgs {
     pub verify_csv: Option<PathBuf>,
     #[command(flatten)]
     pub engine: EngineArgs,
+    #[command(flatten)]
+    pub threads: crate::ThreadArgs,
 }
 
 fn parse_planner(s: &str) -> Result<PlannerKind, String> {
@@ -55,8 +57,19 @@ fn parse_planner(s: &str) -> Result<PlannerKind, String> {
 
 /// Runs the subcommand.
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
+    args.threads.apply();
     let scenario = load_scenario(args.scenario.as_deref())?;
     let kind = args.planner.unwrap_or(PlannerKind::Paper);
+    // Outputs that cannot be written are found now, not after the search.
+    for file in [&args.out, &args.csv, &args.verify_csv].into_iter().flatten() {
+        check_output_file(file)?;
+    }
+    if let Some(dir) = &args.plot {
+        check_output_dir(dir)?;
+    }
+    if args.verify {
+        args.engine.settings().validate()?;
+    }
     let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
     let started = Instant::now();
     let result = match args.speed {
@@ -67,15 +80,30 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let (plan, failure) = result?;
     let wall = started.elapsed().as_secs_f64();
     let Some(plan) = plan else {
-        let reason = failure.map_or_else(|| "no motion found".to_string(), |f| f.reason);
-        print_stdout(&format!(
-            "speed      {:.4} m/s: NOT feasible with the {kind} planner\ntime       {wall:.3} s on {} threads\n",
-            args.speed.unwrap_or(0.0),
+        let mut text = format!(
+            "speed      {:.4} m/s: NOT feasible with the {kind} planner\n",
+            args.speed.unwrap_or(0.0)
+        );
+        if let Some(f) = &failure {
+            let mut joints = f.joints.clone();
+            joints.sort_unstable();
+            joints.dedup();
+            let joints: Vec<String> = joints.iter().map(ToString::to_string).collect();
+            text.push_str(&format!(
+                "fails at   s = {:.6} m (joints {} at their torque limits)\n",
+                f.s,
+                joints.join(" and ")
+            ));
+        }
+        text.push_str(&format!(
+            "time       {wall:.3} s on {} threads\n",
             rayon::current_num_threads()
-        ))?;
+        ));
+        print_stdout(&text)?;
+        let reason = failure.map_or_else(|| "no motion found".to_string(), |f| f.reason);
         return Ok(Outcome::Failed(reason));
     };
-    print_summary(&plan, args.speed.is_some(), wall);
+    print_summary(&plan, args.speed.is_some(), wall)?;
     if let Some(out) = &args.out {
         write_file(out, &plan.to_json_string())?;
     }
@@ -83,7 +111,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         write_file(csv, &plan.to_csv_string())?;
     }
     if let Some(dir) = &args.plot {
-        super::plot::print_written(&crate::figures::write_all(&plan, dir)?);
+        super::plot::print_written(&crate::figures::write_all(&plan, dir)?)?;
     }
     if args.verify {
         return verify_plan(&plan, &args.engine, args.verify_csv.as_ref());
@@ -91,8 +119,16 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     Ok(Outcome::Success)
 }
 
+/// The elbow branch in words.
+pub fn elbow_words(elbow: Elbow) -> &'static str {
+    match elbow {
+        Elbow::Positive => "positive elbow (q2 >= 0)",
+        Elbow::Negative => "negative elbow (q2 <= 0)",
+    }
+}
+
 /// The short summary on stdout.
-pub fn print_summary(plan: &Plan, asked: bool, wall: f64) {
+pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> {
     let cert = &plan.certificate;
     let what = if asked { "feasible" } else { "fastest" };
     let ratios: Vec<String> = cert
@@ -101,16 +137,34 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) {
         .enumerate()
         .map(|(i, r)| format!("joint {} {:.4}", i + 1, r))
         .collect();
+    // A joint without a speed limit has no velocity ratio to show (the certificate writes 0).
+    let limited: Vec<String> = plan
+        .scenario
+        .arm
+        .links
+        .iter()
+        .zip(&cert.max_velocity_ratio)
+        .enumerate()
+        .filter(|(_, (link, _))| link.velocity_max.is_some())
+        .map(|(i, (_, r))| format!("joint {} {:.4}", i + 1, r))
+        .collect();
+    let velocity = if limited.is_empty() {
+        "no joint speed limits".to_string()
+    } else {
+        format!("{} of limit", limited.join(", "))
+    };
     let text = format!(
-        "scenario   {}\nplanner    {} ({:?} elbow)\nspeed      {:.4} m/s ({what}, certified)\n\
-         torque     {} of limit (worst at t = {:.6} s)\n\
+        "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
+         torque     {} of limit (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
+         velocity   {velocity}\n\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,
         plan.planner,
-        plan.elbow,
+        elbow_words(plan.elbow),
         plan.speed,
         ratios.join(", "),
+        cert.worst_joint,
         cert.worst_t,
         cert.points_checked,
         cert.max_path_error,
@@ -118,6 +172,5 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) {
         plan.stats.rollouts,
         plan.stats.threads,
     );
-    // Only a closed stdout can fail here, and then nobody reads the summary.
-    let _ = print_stdout(&text);
+    print_stdout(&text)
 }

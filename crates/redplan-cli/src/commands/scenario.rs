@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use std::io::Write;
+
 use clap::Args;
 use redplan_core::Scenario;
 
@@ -24,9 +26,11 @@ pub struct ScenarioArgs {
 pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
     let scenario = match &args.check {
         Some(file) => {
+            // The validation every planner runs first (reading validates), budget included.
             let s = Scenario::from_file(file)?;
             let path = s.build_path()?;
-            eprintln!(
+            let _ = writeln!(
+                std::io::stderr(),
                 "{}: valid ({} links, path of {:.6} m)",
                 file.display(),
                 s.arm.dof(),

@@ -5,9 +5,11 @@ use std::time::Instant;
 
 use clap::Args;
 use redplan_core::Plan;
-use redplan_core::replay::{HAND_DRIFT_LIMIT, ReplayReport, ReplaySettings, TORQUE_AGREEMENT, replay};
+use redplan_core::replay::{
+    HAND_DRIFT_LIMIT, JOINT_DRIFT_LIMIT, ReplayReport, ReplaySettings, TORQUE_AGREEMENT, replay,
+};
 
-use super::write_file;
+use super::{check_output_file, print_stdout, write_file};
 use crate::Outcome;
 
 /// Arguments of `redplan verify`.
@@ -54,24 +56,37 @@ impl EngineArgs {
     }
 }
 
-/// Runs the subcommand.
+/// Runs the subcommand. Reading the plan re-checks it and recomputes its certificate
+/// ([`Plan::from_file`]): an edited file is refused (exit 2) before any replay.
 pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
+    let settings = args.engine.settings();
+    settings.validate()?;
+    if let Some(csv) = &args.csv {
+        check_output_file(csv)?;
+    }
     let plan = Plan::from_file(&args.plan)?;
-    println!(
-        "plan       {} ({} planner, {:.4} m/s, {} samples)",
+    print_stdout(&format!(
+        "plan       {} ({} planner, {:.4} m/s, {} samples)\n",
         args.plan.display(),
         plan.planner,
         plan.speed,
         plan.samples.len()
-    );
-    verify_plan(&plan, &args.engine, args.csv.as_ref())
+    ))?;
+    let outcome = verify_plan(&plan, &args.engine, args.csv.as_ref())?;
+    if !plan.certificate.ok {
+        return Ok(Outcome::Failed(format!(
+            "the plan is not certified (recomputed from its samples): {}",
+            plan.certificate.failures.join("; ")
+        )));
+    }
+    Ok(outcome)
 }
 
 /// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
 pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> anyhow::Result<Outcome> {
     let started = Instant::now();
     let report = replay(plan, &engine.settings())?;
-    print_report(&report, started.elapsed().as_secs_f64());
+    print_stdout(&report_text(&report, started.elapsed().as_secs_f64()))?;
     if let Some(csv) = csv {
         write_file(csv, &report.to_csv_string())?;
     }
@@ -95,38 +110,43 @@ fn per_joint(values: &[f64], fmt: impl Fn(f64) -> String) -> String {
         .join(", ")
 }
 
-/// The replay's result on stdout.
-pub fn print_report(report: &ReplayReport, wall: f64) {
+/// The replay's result as printed on stdout.
+pub fn report_text(report: &ReplayReport, wall: f64) -> String {
     let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
     let agree = report.torque_difference.iter().all(|d| *d <= TORQUE_AGREEMENT);
-    println!("rapier2d replay (independent multibody engine)");
-    println!(
-        "  torque difference  {} of limit [{}, allowed {:.1} %]",
+    let joints_ok = report.joint_drift.iter().all(|d| *d <= JOINT_DRIFT_LIMIT);
+    let mut t = String::new();
+    t.push_str("rapier2d replay (independent multibody engine)\n");
+    t.push_str(&format!(
+        "  torque difference  {} of limit [{}, allowed {:.1} %]\n",
         per_joint(&report.torque_difference, |d| format!("{:.2e}", d)),
         verdict(agree),
         100.0 * TORQUE_AGREEMENT
-    );
-    println!(
-        "  engine torque      {} of limit [{}, allowed {:.4}]",
+    ));
+    t.push_str(&format!(
+        "  engine torque      {} of limit [{}, allowed {:.4}]\n",
         per_joint(&report.engine_torque_ratio, |r| format!("{r:.6}")),
         verdict(report.within_limits),
         1.0 + report.tolerance
-    );
-    println!(
-        "  open-loop drift    hand {:.3e} m from plan (worst at t = {:.6} s), {:.3e} m from path [{}, allowed {:.1e} m]",
+    ));
+    t.push_str(&format!(
+        "  open-loop drift    hand {:.3e} m from plan (worst at t = {:.6} s), {:.3e} m from path [{}, allowed {:.1e} m]\n",
         report.hand_drift,
         report.worst_drift_t,
         report.path_drift,
         verdict(report.hand_drift <= HAND_DRIFT_LIMIT),
         HAND_DRIFT_LIMIT
-    );
-    println!(
-        "  joint drift        {} rad",
-        per_joint(&report.joint_drift, |d| format!("{d:.3e}"))
-    );
-    println!(
-        "  integration        {} steps of <= {:.1e} s, {} substeps each; {wall:.3} s",
+    ));
+    t.push_str(&format!(
+        "  joint drift        {} rad [{}, allowed {:.1e} rad]\n",
+        per_joint(&report.joint_drift, |d| format!("{d:.3e}")),
+        verdict(joints_ok),
+        JOINT_DRIFT_LIMIT
+    ));
+    t.push_str(&format!(
+        "  integration        {} steps of <= {:.1e} s, {} substeps each; {wall:.3} s\n",
         report.steps, report.settings.step, report.settings.substeps
-    );
-    println!("  verdict            {}", verdict(report.ok()));
+    ));
+    t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
+    t
 }

@@ -84,12 +84,7 @@ fn engine_series(plan: &Plan) -> redplan_core::Result<TorqueSeries> {
 
 /// Renders every figure of `plan` into `dir` (created when missing); returns the files written.
 pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| redplan_core::Error::Io {
-            path: dir.display().to_string(),
-            message: e.to_string(),
-        })
-        .with_context(|| format!("creating the figure directory {}", dir.display()))?;
+    crate::commands::check_output_dir(dir)?;
     let (figures, skipped) = render_all(plan)?;
     for note in skipped {
         eprintln!("redplan: note: skipped {note}");

@@ -233,6 +233,7 @@ pub fn evaluate_speed(
     }
     let start = Instant::now();
     let path = prepare(scenario, kind)?;
+    crate::budget::check_speed(scenario, kind, speed)?;
     let (motion, rollouts, failure) = match kind {
         PlannerKind::Paper => {
             let (trial, motion) = paper::trial_at_speed(scenario, &path, speed, progress);

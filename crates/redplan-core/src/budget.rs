@@ -1,0 +1,326 @@
+//! The work and memory a search will need, estimated from the settings before it starts, and
+//! refused over the caps in `planner.budget`.
+//!
+//! The unit of work is one *torque evaluation*: the inverse dynamics (or the prohibited-area
+//! bounds) of the arm in one state. The estimate is an order of magnitude, not a promise: it counts
+//! what the settings ask for (grid sizes, steps along the path, speed levels, refinement rounds)
+//! with the planners' fixed factors, so that settings asking for years of work or terabytes of
+//! memory are refused in milliseconds with the setting to change, rather than discovered by an
+//! abort or a search that never ends. It is the same whatever the thread count.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::planner::PlannerKind;
+use crate::scenario::Scenario;
+
+/// The caps on the estimated work and memory of a search.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BudgetSettings {
+    /// Largest estimated number of torque evaluations one search may need.
+    pub max_evaluations: f64,
+    /// Largest estimated memory one search may need (MB).
+    pub max_memory_mb: f64,
+}
+
+impl Default for BudgetSettings {
+    fn default() -> Self {
+        BudgetSettings {
+            max_evaluations: 1.0e10,
+            max_memory_mb: 1000.0,
+        }
+    }
+}
+
+impl BudgetSettings {
+    pub(crate) fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("planner.budget.max_evaluations", self.max_evaluations),
+            ("planner.budget.max_memory_mb", self.max_memory_mb),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::invalid(field, value, "must be a finite number above 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What one planner's search is estimated to need.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// Which search (`paper`, `paper at 0.5 m/s`, `global`, `baselines`).
+    pub search: String,
+    /// Torque evaluations.
+    pub evaluations: f64,
+    /// Peak memory (bytes).
+    pub memory_bytes: f64,
+    /// The setting that drives the estimate most, named in a refusal.
+    pub driver: &'static str,
+    /// Its value.
+    pub value: String,
+}
+
+/// Bytes of one written sample of a 3-link arm (9 numbers, 4 vectors of 3 and their headers).
+const SAMPLE_BYTES: f64 = 9.0 * 8.0 + 4.0 * (24.0 + 3.0 * 8.0);
+/// Output points per path-finding step or per stage (the planners write 8).
+const OUTPUT_POINTS: f64 = 8.0;
+/// RK4 stages per paper-planner substep.
+const RK4_STAGES: f64 = 4.0;
+/// Successful speed levels the paper planner keeps.
+const KEPT_LEVELS: f64 = 3.0;
+/// Speed rounds of the global planner (gravity or velocity limits need several).
+const GLOBAL_ROUNDS: f64 = 6.0;
+/// Bytes of one node of the global planner's dynamic programme (plus its candidate entry).
+const NODE_BYTES: f64 = 96.0;
+/// Interior-point iterations per linear programme of the refinement, and rows per check point.
+const LP_ITERATIONS: f64 = 30.0;
+/// Refinement rounds of the baselines' orientation search.
+const BASELINE_REFINE: f64 = 82.0;
+/// Retimings the certification may try per candidate, and candidates it may try.
+const CERTIFY_TRIES: f64 = 7.0 * 3.0;
+
+/// Steps the paper planner takes over the path at `speed`.
+fn paper_steps(scenario: &Scenario, length: f64, speed: f64) -> f64 {
+    (length / (speed * scenario.planner.paper.dt)).ceil().max(1.0)
+}
+
+/// The certification of a motion of `samples` written samples.
+fn certify_work(scenario: &Scenario, samples: f64) -> f64 {
+    CERTIFY_TRIES * samples * (scenario.planner.certificate.subsamples as f64 + 1.0)
+}
+
+/// The paper planner at one speed (its speed search tries several).
+fn paper_level(scenario: &Scenario, length: f64, speed: f64) -> (f64, f64, f64) {
+    let p = &scenario.planner.paper;
+    let branches = scenario.planner.elbow.branches().len() as f64;
+    let seeds = p.eta_count as f64 * p.rv_count as f64 * branches;
+    // Densification adds the 8 neighbours of fewer than `min_successes` successes per level.
+    let rollouts = seeds + 8.0 * p.min_successes as f64 * p.densify_levels as f64;
+    let steps = paper_steps(scenario, length, speed);
+    let evaluations = rollouts * steps * p.substeps as f64 * RK4_STAGES;
+    // Every success keeps its controls; the written motion has OUTPUT_POINTS samples per step.
+    let memory = KEPT_LEVELS * rollouts * steps * 8.0 + steps * OUTPUT_POINTS * SAMPLE_BYTES;
+    (evaluations, memory, steps)
+}
+
+/// The paper planner's search from `speed_start`.
+fn paper_search(scenario: &Scenario, length: f64) -> Estimate {
+    let p = &scenario.planner.paper;
+    let (level, memory, steps) = paper_level(scenario, length, p.speed_start);
+    // Levels: the start, the halvings of the increment down to the resolution, and the increments
+    // up to twice the start speed. (A start speed at which nothing succeeds is halved, up to 8
+    // times, at up to 2^8 times the steps: not counted, since it only happens when the start
+    // speed is far too fast for the arm.)
+    let halvings = (p.speed_step / p.speed_resolution).log2().max(0.0).ceil();
+    let upward = (p.speed_start / p.speed_step).ceil();
+    let evaluations = level * (1.0 + halvings + upward) + certify_work(scenario, steps * OUTPUT_POINTS);
+    let driver = if halvings + upward > 1e4 {
+        "planner.paper.speed_step"
+    } else if steps * (p.substeps as f64) > p.eta_count as f64 * p.rv_count as f64 {
+        "planner.paper.dt"
+    } else {
+        "planner.paper.eta_count"
+    };
+    let value = match driver {
+        "planner.paper.speed_step" => p.speed_step.to_string(),
+        "planner.paper.dt" => p.dt.to_string(),
+        _ => p.eta_count.to_string(),
+    };
+    Estimate {
+        search: "paper".to_string(),
+        evaluations,
+        memory_bytes: memory,
+        driver,
+        value,
+    }
+}
+
+/// The global planner's dynamic programme and refinement.
+fn global_search(scenario: &Scenario) -> Estimate {
+    let g = &scenario.planner.global;
+    let branches = scenario.planner.elbow.branches().len() as f64;
+    let bins = g.eta_cells as f64 * g.deta_cells as f64;
+    let stages = g.stages as f64;
+    let checks = g.checks_per_stage as f64;
+    // A screening pass on a grid half as fine, then the full grid, per round and branch.
+    let dp = GLOBAL_ROUNDS * 1.25 * branches * stages * bins * g.controls as f64 * checks;
+    let fine = stages * g.refine_subdivisions as f64;
+    let levels = (g.refine_subdivisions as f64).log2().ceil() + 1.0;
+    let entrants = levels + g.candidates as f64 * branches;
+    let lp =
+        GLOBAL_ROUNDS * 2.0 * g.refine_iterations as f64 * entrants * fine * checks * 3.0 * LP_ITERATIONS;
+    let samples = fine * OUTPUT_POINTS;
+    let evaluations = dp + lp + certify_work(scenario, samples);
+    // The programme keeps every layer; the refinement's matrices grow with the finest stages.
+    let memory =
+        (stages + 1.0) * bins * NODE_BYTES + fine * checks * 3.0 * 64.0 * 4.0 + samples * SAMPLE_BYTES;
+    let (driver, value) = if dp >= lp {
+        if bins > stages {
+            ("planner.global.eta_cells", g.eta_cells)
+        } else {
+            ("planner.global.stages", g.stages)
+        }
+    } else {
+        ("planner.global.refine_subdivisions", g.refine_subdivisions)
+    };
+    Estimate {
+        search: "global".to_string(),
+        evaluations,
+        memory_bytes: memory,
+        driver,
+        value: value.to_string(),
+    }
+}
+
+/// The pseudo-inverse and fixed-orientation baselines.
+fn baseline_search(scenario: &Scenario) -> Estimate {
+    let b = &scenario.planner.baseline;
+    let branches = scenario.planner.elbow.branches().len() as f64;
+    let samples = b.samples as f64;
+    let evaluations = 2.0 * branches * (b.eta_count as f64 + BASELINE_REFINE) * samples
+        + certify_work(scenario, samples * OUTPUT_POINTS);
+    Estimate {
+        search: "baselines".to_string(),
+        evaluations,
+        memory_bytes: samples * OUTPUT_POINTS * SAMPLE_BYTES * 2.0,
+        driver: if b.eta_count > b.samples {
+            "planner.baseline.eta_count"
+        } else {
+            "planner.baseline.samples"
+        },
+        value: b.eta_count.max(b.samples).to_string(),
+    }
+}
+
+/// The estimates of every planner's search on the scenario (path of length `length`).
+pub fn estimates(scenario: &Scenario, length: f64) -> Vec<Estimate> {
+    vec![
+        paper_search(scenario, length),
+        global_search(scenario),
+        baseline_search(scenario),
+    ]
+}
+
+/// The paper planner's path finding at one given speed (`plan --speed V`).
+pub fn paper_at_speed(scenario: &Scenario, length: f64, speed: f64) -> Estimate {
+    let (evaluations, memory_bytes, steps) = paper_level(scenario, length, speed);
+    Estimate {
+        search: format!("paper planner's path finding at {speed} m/s"),
+        evaluations: evaluations + certify_work(scenario, steps * OUTPUT_POINTS),
+        memory_bytes,
+        driver: "speed",
+        value: speed.to_string(),
+    }
+}
+
+/// Refuses an estimate over the scenario's caps, naming the setting that drives it, the estimate
+/// and the cap.
+pub fn check(scenario: &Scenario, estimate: &Estimate) -> Result<()> {
+    let caps = &scenario.planner.budget;
+    let mb = estimate.memory_bytes / 1e6;
+    let over = |what: &str, cap_field: &str, value: f64, cap: f64| {
+        let advice = if estimate.driver == "speed" {
+            "ask for a faster speed, a longer planner.paper.dt, or raise the cap".to_string()
+        } else {
+            format!("coarsen {} (or raise the cap)", estimate.driver)
+        };
+        Error::invalid(
+            estimate.driver,
+            &estimate.value,
+            format!(
+                "the {} search would need about {value:.3e} {what}, over the cap {cap_field} = {cap:e}; {advice}",
+                estimate.search
+            ),
+        )
+    };
+    // NaN counts as over.
+    if !(mb <= caps.max_memory_mb) {
+        return Err(over(
+            "MB of memory",
+            "planner.budget.max_memory_mb",
+            mb,
+            caps.max_memory_mb,
+        ));
+    }
+    if !(estimate.evaluations <= caps.max_evaluations) {
+        return Err(over(
+            "torque evaluations",
+            "planner.budget.max_evaluations",
+            estimate.evaluations,
+            caps.max_evaluations,
+        ));
+    }
+    Ok(())
+}
+
+/// Checks every planner's estimate (the scenario validation calls this).
+pub(crate) fn check_all(scenario: &Scenario, length: f64) -> Result<()> {
+    scenario.planner.budget.validate()?;
+    for estimate in estimates(scenario, length) {
+        check(scenario, &estimate)?;
+    }
+    Ok(())
+}
+
+/// Checks the speed of a one-speed check and, for the paper planner (whose path finding takes
+/// more steps the slower it goes), its estimate; the other planners' work does not depend on it.
+pub fn check_speed(scenario: &Scenario, kind: PlannerKind, speed: f64) -> Result<()> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
+    }
+    if kind != PlannerKind::Paper {
+        return Ok(());
+    }
+    let length = scenario.build_path()?.length();
+    check(scenario, &paper_at_speed(scenario, length, speed))
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+
+    fn length(s: &Scenario) -> f64 {
+        s.build_path().expect("path").length()
+    }
+
+    #[test]
+    fn the_defaults_fit_well_within_the_caps() {
+        let s = Scenario::paper();
+        for e in estimates(&s, length(&s)) {
+            eprintln!("{e:?}");
+            assert!(e.evaluations < s.planner.budget.max_evaluations / 10.0, "{e:?}");
+            assert!(
+                e.memory_bytes / 1e6 < s.planner.budget.max_memory_mb / 10.0,
+                "{e:?}"
+            );
+        }
+        check_speed(&s, PlannerKind::Paper, 0.5).expect("an ordinary speed");
+    }
+
+    #[test]
+    fn the_estimate_grows_with_what_the_settings_ask() {
+        let s = Scenario::paper();
+        let base = paper_search(&s, length(&s)).evaluations;
+        let mut finer = s.clone();
+        finer.planner.paper.dt /= 10.0;
+        let e = paper_search(&finer, length(&finer)).evaluations;
+        assert!(e > 9.0 * base && e < 11.0 * base, "{e} vs {base}");
+        let mut wider = s.clone();
+        wider.planner.global.eta_cells *= 4;
+        assert!(global_search(&wider).memory_bytes > 3.0 * global_search(&s).memory_bytes);
+    }
+
+    #[test]
+    fn a_tiny_speed_is_refused_naming_the_cap() {
+        let s = Scenario::paper();
+        let message = check_speed(&s, PlannerKind::Paper, 1e-6)
+            .expect_err("1e-6 m/s")
+            .to_string();
+        for w in ["speed", "planner.budget.max_", "at 0.000001 m/s", "got 0.000001"] {
+            assert!(message.contains(w), "`{w}` missing from {message}");
+        }
+    }
+}

@@ -1,0 +1,187 @@
+//! Reading plan files: nothing a file claims is trusted.
+//!
+//! A plan file says which speed it runs at, which samples it has and what its certificate found.
+//! The reader re-checks all of it against the file's own scenario: the scenario is validated, the
+//! samples must be finite, of the arm's size and in time order, run at s = v t at the stated speed,
+//! cover the whole path from s = 0 to its length, and put the hand on the path (both the written
+//! x, y and the forward kinematics of the written q). The certificate is then recomputed with
+//! [`certify`] and replaces the one in the file; a file that claims a certified plan whose samples
+//! fail the recomputed certificate is refused, naming the first failure.
+//!
+//! A file whose certificate says `ok = false` (a motion written at a speed it cannot keep, as
+//! `evaluate_speed` returns for comparisons) is read with its recomputed, failing certificate; the
+//! structural checks above still apply to it.
+
+use crate::certificate::certify;
+use crate::error::{Error, Result};
+use crate::kinematics::forward_kinematics;
+use crate::motion::{Plan, Sample};
+
+/// Relative tolerance of s = v t and of the path's ends (as the certificate's).
+const ARC_TOLERANCE: f64 = 1e-9;
+/// Largest distance of the written hand from the path, and of the forward kinematics of q from the
+/// written hand (m); the certificate's path tolerance.
+const HAND_TOLERANCE: f64 = 1e-7;
+
+impl Plan {
+    /// Reads a plan written by [`Plan::to_json_string`], re-checks it (see the module
+    /// documentation) and recomputes its certificate.
+    pub fn from_json_str(text: &str, source_name: &str) -> Result<Plan> {
+        let plan: Plan = crate::scenario::parse_json(text, source_name)?;
+        plan.recheck()
+    }
+
+    /// Reads a plan file.
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Plan> {
+        let path = path.as_ref();
+        let text = crate::error::read_text_file(path)?;
+        Self::from_json_str(&text, &path.display().to_string())
+    }
+
+    /// The plan with its claims re-checked and its certificate recomputed.
+    fn recheck(mut self) -> Result<Plan> {
+        self.scenario.validate()?;
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(Error::invalid(
+                "speed",
+                self.speed,
+                "must be a finite number above 0",
+            ));
+        }
+        if self.samples.len() < 2 {
+            return Err(Error::invalid(
+                "samples",
+                self.samples.len(),
+                "a plan needs at least 2 samples",
+            ));
+        }
+        if !["paper", "global", "pinv", "fixed"].contains(&self.planner.as_str()) {
+            return Err(Error::invalid(
+                "planner",
+                &self.planner,
+                "must be one of paper, global, pinv, fixed",
+            ));
+        }
+        check_samples(&self.samples, self.scenario.arm.dof())?;
+        self.check_motion()?;
+        let claimed_ok = self.certificate.ok;
+        let recomputed = certify(&self.scenario, self.speed, &self.samples);
+        if claimed_ok && !recomputed.ok {
+            return Err(Error::invalid(
+                "certificate",
+                "ok = true",
+                format!(
+                    "the file claims a certified plan, but its samples fail the certificate recomputed from them: {}",
+                    recomputed.failures.join("; ")
+                ),
+            ));
+        }
+        self.certificate = recomputed;
+        Ok(self)
+    }
+
+    /// s = v t, the whole path covered, and the hand on the path.
+    fn check_motion(&self) -> Result<()> {
+        let path = self.scenario.build_path()?;
+        let length = path.length();
+        let v = self.speed;
+        let slack = ARC_TOLERANCE * (1.0 + length);
+        for (k, sample) in self.samples.iter().enumerate() {
+            if !((sample.s - v * sample.t).abs() <= slack) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].s"),
+                    sample.s,
+                    format!(
+                        "must be v t = {} x {} = {} m at the plan's speed (the hand speed is constant)",
+                        v,
+                        sample.t,
+                        v * sample.t
+                    ),
+                ));
+            }
+            let point = path.at(sample.s).position;
+            let written = ((sample.x - point.x).powi(2) + (sample.y - point.y).powi(2)).sqrt();
+            if !(written <= HAND_TOLERANCE) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].x"),
+                    format!("({}, {})", sample.x, sample.y),
+                    format!(
+                        "the hand must be on the path at s = {} m, at ({}, {}) (off by {written:.3e} m)",
+                        sample.s, point.x, point.y
+                    ),
+                ));
+            }
+            let hand = forward_kinematics(&self.scenario.arm, &sample.q);
+            let reached = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
+            if !(reached <= HAND_TOLERANCE) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].q"),
+                    format!("{:?}", sample.q),
+                    format!(
+                        "these joint angles put the hand at ({}, {}), {reached:.3e} m from the written hand",
+                        hand[0], hand[1]
+                    ),
+                ));
+            }
+        }
+        let (first, last) = (&self.samples[0], &self.samples[self.samples.len() - 1]);
+        if !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
+            return Err(Error::invalid(
+                "samples",
+                format!("s = {} to {} m", first.s, last.s),
+                format!("the samples must cover the whole path, s = 0 to {length} m"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Checks written samples: finite scalars, one finite value per joint in q, qd, qdd and tau, and
+/// times that never decrease.
+pub(crate) fn check_samples(samples: &[Sample], n: usize) -> Result<()> {
+    let mut previous_t = f64::NEG_INFINITY;
+    for (k, s) in samples.iter().enumerate() {
+        for (name, value) in [
+            ("t", s.t),
+            ("s", s.s),
+            ("x", s.x),
+            ("y", s.y),
+            ("eta", s.eta),
+            ("rv", s.rv),
+            ("ra", s.ra),
+        ] {
+            if !value.is_finite() {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    value,
+                    "must be finite",
+                ));
+            }
+        }
+        for (name, col) in [("q", &s.q), ("qd", &s.qd), ("qdd", &s.qdd), ("tau", &s.tau)] {
+            if col.len() != n {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    col.len(),
+                    format!("must have one value per joint ({n})"),
+                ));
+            }
+            if let Some(bad) = col.iter().find(|x| !x.is_finite()) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].{name}"),
+                    bad,
+                    "must be finite",
+                ));
+            }
+        }
+        if !(s.t >= previous_t) {
+            return Err(Error::invalid(
+                format!("samples[{k}].t"),
+                s.t,
+                format!("times must never decrease (previous {previous_t})"),
+            ));
+        }
+        previous_t = s.t;
+    }
+    Ok(())
+}
