@@ -2,9 +2,9 @@
 comparison, replays the fastest plan in the rapier2d physics engine, and saves the paper's figures
 for it (Figs. 4-9 and 11).
 
-    python examples/plan_default.py --out figures          # full settings (the paper planner
+    python examples/plan_default.py --out figures-py          # full settings (the paper planner
                                                             # takes a few seconds)
-    python examples/plan_default.py --out figures --quick  # coarse paper search, for a smoke test
+    python examples/plan_default.py --out figures-py --quick  # coarse paper search, for a smoke test
 
 Needs `pip install ./crates/redplan-py[plot]`.
 """
@@ -30,7 +30,7 @@ QUICK_PAPER_SETTINGS: dict[str, Any] = {
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("figures"), help="figure directory")
+    parser.add_argument("--out", type=Path, default=Path("figures-py"), help="figure directory")
     parser.add_argument("--scenario", type=Path, help="scenario file (default: the paper's)")
     parser.add_argument("--quick", action="store_true", help="coarse paper-planner search")
     args = parser.parse_args()

@@ -10,7 +10,6 @@ pub mod figures;
 mod progress;
 
 use std::ffi::OsString;
-use std::io::Write;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -158,14 +157,21 @@ where
     match execute(cli) {
         Ok(Outcome::Success) => ExitStatus::Ok.code(),
         Ok(Outcome::Failed(message)) => {
-            let _ = writeln!(std::io::stderr(), "redplan: {message}");
+            to_stderr(&format!("redplan: {message}\n"));
             ExitStatus::Failed.code()
         }
         Err(e) => {
-            let _ = writeln!(std::io::stderr(), "redplan: error: {e:#}");
+            to_stderr(&format!("redplan: error: {e:#}\n"));
             ExitStatus::of_error(&e).code()
         }
     }
+}
+
+/// Writes a message to stderr. Through `eprint!`, so that tests running the CLI in-process capture
+/// it (a direct write to `std::io::stderr()` would bypass the test harness); a stderr that cannot
+/// take it (a full disk) is ignored rather than a panic.
+pub fn to_stderr(text: &str) {
+    let _ = std::panic::catch_unwind(|| eprint!("{text}"));
 }
 
 fn execute(cli: Cli) -> anyhow::Result<Outcome> {

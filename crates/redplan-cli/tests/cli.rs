@@ -237,7 +237,7 @@ fn a_missing_file_exits_2_naming_it() {
 fn bad_arguments_exit_2_and_help_exits_0() {
     assert_eq!(redplan(&["scenario", "--no-such-option"]).code, 2);
     assert_eq!(redplan(&["no-such-command"]).code, 2);
-    assert_eq!(redplan(&["--threads", "0", "scenario"]).code, 2);
+    assert_eq!(redplan(&["plan", "--threads", "0"]).code, 2);
     let help = redplan(&["scenario", "--help"]);
     assert_eq!(help.code, 0);
     assert!(help.stdout.contains("--check"), "{}", help.stdout);

@@ -84,8 +84,10 @@ fn verify_accepts_a_plan_and_writes_the_replay_csv() {
     let _ = std::fs::remove_file(csv);
 }
 
+/// Torques that RNEA of the written motion does not give: the reader's recomputed certificate
+/// refuses the file (bad input, exit 2) before any replay.
 #[test]
-fn verify_fails_a_plan_with_wrong_torques() {
+fn verify_refuses_a_plan_with_wrong_torques() {
     let plan = plan_file("scaled.json");
     let mut json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&plan).expect("plan")).expect("json");
@@ -98,9 +100,12 @@ fn verify_fails_a_plan_with_wrong_torques() {
     let mut args = vec!["verify", plan.to_str().expect("utf-8")];
     args.extend(FAST);
     let o = redplan(&args);
-    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
-    assert!(stdout(&o).contains("FAILED"));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("rapier replay rejects the plan"));
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("certificate") && stderr.contains("RNEA"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_file(plan);
 }
 

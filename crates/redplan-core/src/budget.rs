@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::planner::PlannerKind;
-use crate::scenario::Scenario;
+use crate::scenario::{GlobalSettings, PaperSettings, Scenario};
 
 /// The caps on the estimated work and memory of a search.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,7 +50,7 @@ impl BudgetSettings {
 /// What one planner's search is estimated to need.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
-    /// Which search (`paper`, `paper at 0.5 m/s`, `global`, `baselines`).
+    /// Which search, in words (`paper search`, `global search`, ...).
     pub search: String,
     /// Torque evaluations.
     pub evaluations: f64,
@@ -80,6 +80,25 @@ const LP_ITERATIONS: f64 = 30.0;
 const BASELINE_REFINE: f64 = 82.0;
 /// Retimings the certification may try per candidate, and candidates it may try.
 const CERTIFY_TRIES: f64 = 7.0 * 3.0;
+
+/// Length of the default path (m), the reference of the path's share of an estimate.
+const DEFAULT_LENGTH: f64 = 0.01 * std::f64::consts::PI;
+
+/// `value / default`, with 0 of either counted as 1.
+fn ratio(value: usize, default: usize) -> f64 {
+    value.max(1) as f64 / default.max(1) as f64
+}
+
+/// The setting furthest above its default (as a ratio), named in a refusal with its value.
+fn furthest_above_default(candidates: &[(&'static str, f64, String)]) -> (&'static str, String) {
+    candidates
+        .iter()
+        .fold(None::<&(&'static str, f64, String)>, |best, c| match best {
+            Some(b) if b.1 >= c.1 => Some(b),
+            _ => Some(c),
+        })
+        .map_or(("planner", String::new()), |c| (c.0, c.2.clone()))
+}
 
 /// Steps the paper planner takes over the path at `speed`.
 fn paper_steps(scenario: &Scenario, length: f64, speed: f64) -> f64 {
@@ -116,20 +135,43 @@ fn paper_search(scenario: &Scenario, length: f64) -> Estimate {
     let halvings = (p.speed_step / p.speed_resolution).log2().max(0.0).ceil();
     let upward = (p.speed_start / p.speed_step).ceil();
     let evaluations = level * (1.0 + halvings + upward) + certify_work(scenario, steps * OUTPUT_POINTS);
-    let driver = if halvings + upward > 1e4 {
-        "planner.paper.speed_step"
-    } else if steps * (p.substeps as f64) > p.eta_count as f64 * p.rv_count as f64 {
-        "planner.paper.dt"
-    } else {
-        "planner.paper.eta_count"
-    };
-    let value = match driver {
-        "planner.paper.speed_step" => p.speed_step.to_string(),
-        "planner.paper.dt" => p.dt.to_string(),
-        _ => p.eta_count.to_string(),
-    };
+    let d = PaperSettings::default();
+    let (driver, value) = furthest_above_default(&[
+        ("planner.paper.dt", d.dt / p.dt, p.dt.to_string()),
+        (
+            "planner.paper.substeps",
+            ratio(p.substeps, d.substeps),
+            p.substeps.to_string(),
+        ),
+        (
+            "planner.paper.eta_count",
+            ratio(p.eta_count, d.eta_count),
+            p.eta_count.to_string(),
+        ),
+        (
+            "planner.paper.rv_count",
+            ratio(p.rv_count, d.rv_count),
+            p.rv_count.to_string(),
+        ),
+        (
+            "planner.paper.speed_step",
+            d.speed_step / p.speed_step,
+            p.speed_step.to_string(),
+        ),
+        (
+            "planner.paper.speed_resolution",
+            d.speed_resolution / p.speed_resolution,
+            p.speed_resolution.to_string(),
+        ),
+        (
+            "planner.paper.speed_start",
+            d.speed_start / p.speed_start,
+            p.speed_start.to_string(),
+        ),
+        ("path", length / DEFAULT_LENGTH, format!("a path of {length} m")),
+    ]);
     Estimate {
-        search: "paper".to_string(),
+        search: "paper search".to_string(),
         evaluations,
         memory_bytes: memory,
         driver,
@@ -156,21 +198,55 @@ fn global_search(scenario: &Scenario) -> Estimate {
     // The programme keeps every layer; the refinement's matrices grow with the finest stages.
     let memory =
         (stages + 1.0) * bins * NODE_BYTES + fine * checks * 3.0 * 64.0 * 4.0 + samples * SAMPLE_BYTES;
-    let (driver, value) = if dp >= lp {
-        if bins > stages {
-            ("planner.global.eta_cells", g.eta_cells)
-        } else {
-            ("planner.global.stages", g.stages)
-        }
-    } else {
-        ("planner.global.refine_subdivisions", g.refine_subdivisions)
-    };
+    let d = GlobalSettings::default();
+    let (driver, value) = furthest_above_default(&[
+        (
+            "planner.global.stages",
+            ratio(g.stages, d.stages),
+            g.stages.to_string(),
+        ),
+        (
+            "planner.global.eta_cells",
+            ratio(g.eta_cells, d.eta_cells),
+            g.eta_cells.to_string(),
+        ),
+        (
+            "planner.global.deta_cells",
+            ratio(g.deta_cells, d.deta_cells),
+            g.deta_cells.to_string(),
+        ),
+        (
+            "planner.global.controls",
+            ratio(g.controls, d.controls),
+            g.controls.to_string(),
+        ),
+        (
+            "planner.global.checks_per_stage",
+            ratio(g.checks_per_stage, d.checks_per_stage),
+            g.checks_per_stage.to_string(),
+        ),
+        (
+            "planner.global.refine_iterations",
+            ratio(g.refine_iterations, d.refine_iterations),
+            g.refine_iterations.to_string(),
+        ),
+        (
+            "planner.global.refine_subdivisions",
+            ratio(g.refine_subdivisions, d.refine_subdivisions),
+            g.refine_subdivisions.to_string(),
+        ),
+        (
+            "planner.global.candidates",
+            ratio(g.candidates, d.candidates),
+            g.candidates.to_string(),
+        ),
+    ]);
     Estimate {
-        search: "global".to_string(),
+        search: "global search".to_string(),
         evaluations,
         memory_bytes: memory,
         driver,
-        value: value.to_string(),
+        value,
     }
 }
 
@@ -182,7 +258,7 @@ fn baseline_search(scenario: &Scenario) -> Estimate {
     let evaluations = 2.0 * branches * (b.eta_count as f64 + BASELINE_REFINE) * samples
         + certify_work(scenario, samples * OUTPUT_POINTS);
     Estimate {
-        search: "baselines".to_string(),
+        search: "baselines' search".to_string(),
         evaluations,
         memory_bytes: samples * OUTPUT_POINTS * SAMPLE_BYTES * 2.0,
         driver: if b.eta_count > b.samples {
@@ -221,16 +297,16 @@ pub fn check(scenario: &Scenario, estimate: &Estimate) -> Result<()> {
     let caps = &scenario.planner.budget;
     let mb = estimate.memory_bytes / 1e6;
     let over = |what: &str, cap_field: &str, value: f64, cap: f64| {
-        let advice = if estimate.driver == "speed" {
-            "ask for a faster speed, a longer planner.paper.dt, or raise the cap".to_string()
-        } else {
-            format!("coarsen {} (or raise the cap)", estimate.driver)
+        let advice = match estimate.driver {
+            "speed" => "ask for a faster speed, a longer planner.paper.dt, or raise the cap".to_string(),
+            "path" => "plan a shorter path, use a longer planner.paper.dt, or raise the cap".to_string(),
+            field => format!("change {field} towards its default (or raise the cap)"),
         };
         Error::invalid(
             estimate.driver,
             &estimate.value,
             format!(
-                "the {} search would need about {value:.3e} {what}, over the cap {cap_field} = {cap:e}; {advice}",
+                "the {} would need about {value:.3e} {what}, over the cap {cap_field} = {cap:e}; {advice}",
                 estimate.search
             ),
         )
@@ -290,7 +366,6 @@ mod tests {
     fn the_defaults_fit_well_within_the_caps() {
         let s = Scenario::paper();
         for e in estimates(&s, length(&s)) {
-            eprintln!("{e:?}");
             assert!(e.evaluations < s.planner.budget.max_evaluations / 10.0, "{e:?}");
             assert!(
                 e.memory_bytes / 1e6 < s.planner.budget.max_memory_mb / 10.0,

@@ -94,8 +94,8 @@ pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
         path: path.display().to_string(),
         message,
     };
-    let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
-    let meta = file.metadata().map_err(|e| io(e.to_string()))?;
+    // Looked at before opening: opening a FIFO would wait for a writer.
+    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
     if !meta.is_file() {
         let kind = if meta.is_dir() {
             "a directory"
@@ -110,6 +110,7 @@ pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
             meta.len()
         )));
     }
+    let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
     let mut text = String::new();
     // The length may change while reading: never read more than the cap.
     file.take(MAX_FILE_BYTES + 1)

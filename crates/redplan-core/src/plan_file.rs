@@ -4,8 +4,9 @@
 //! The reader re-checks all of it against the file's own scenario: the scenario is validated, the
 //! samples must be finite, of the arm's size and in time order, run at s = v t at the stated speed,
 //! cover the whole path from s = 0 to its length, and put the hand on the path (both the written
-//! x, y and the forward kinematics of the written q). The certificate is then recomputed with
-//! [`certify`] and replaces the one in the file; a file that claims a certified plan whose samples
+//! x, y and the forward kinematics of the written q, whose orientation must be the written eta).
+//! The columns rv, ra, ra_min and ra_max are derived for plotting and are not re-checked. The
+//! certificate is then recomputed with [`certify`] and replaces the one in the file; a file that claims a certified plan whose samples
 //! fail the recomputed certificate is refused, naming the first failure.
 //!
 //! A file whose certificate says `ok = false` (a motion written at a speed it cannot keep, as
@@ -22,6 +23,8 @@ const ARC_TOLERANCE: f64 = 1e-9;
 /// Largest distance of the written hand from the path, and of the forward kinematics of q from the
 /// written hand (m); the certificate's path tolerance.
 const HAND_TOLERANCE: f64 = 1e-7;
+/// Largest difference between the written hand orientation and the sum of the joint angles (rad).
+const ANGLE_TOLERANCE: f64 = 1e-9;
 
 impl Plan {
     /// Reads a plan written by [`Plan::to_json_string`], re-checks it (see the module
@@ -72,7 +75,7 @@ impl Plan {
                 "ok = true",
                 format!(
                     "the file claims a certified plan, but its samples fail the certificate recomputed from them: {}",
-                    recomputed.failures.join("; ")
+                    first_failures(&recomputed.failures)
                 ),
             ));
         }
@@ -111,6 +114,19 @@ impl Plan {
                     ),
                 ));
             }
+            // The hand's orientation is the sum of the joint angles (up to whole turns).
+            let orientation: f64 = sample.q.iter().sum();
+            let turn = std::f64::consts::TAU;
+            let off = (sample.eta - orientation) - turn * ((sample.eta - orientation) / turn).round();
+            if !(off.abs() <= ANGLE_TOLERANCE) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].eta"),
+                    sample.eta,
+                    format!(
+                        "must be the hand orientation of q, their sum {orientation} rad (up to whole turns)"
+                    ),
+                ));
+            }
             let hand = forward_kinematics(&self.scenario.arm, &sample.q);
             let reached = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
             if !(reached <= HAND_TOLERANCE) {
@@ -134,6 +150,21 @@ impl Plan {
         }
         Ok(())
     }
+}
+
+/// The first few failures, and how many more there are.
+pub fn first_failures(failures: &[String]) -> String {
+    const SHOWN: usize = 3;
+    let mut text = failures
+        .iter()
+        .take(SHOWN)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join("; ");
+    if failures.len() > SHOWN {
+        text.push_str(&format!("; and {} more", failures.len() - SHOWN));
+    }
+    text
 }
 
 /// Checks written samples: finite scalars, one finite value per joint in q, qd, qdd and tau, and

@@ -33,11 +33,12 @@ pub const TORQUE_AGREEMENT: f64 = 0.01;
 pub const HAND_DRIFT_LIMIT: f64 = 1e-4;
 
 /// Shortest replay step (s).
-pub const MIN_STEP: f64 = 1e-8;
+pub const MIN_STEP: f64 = 1e-7;
 /// Most rapier substeps per pipeline step.
 pub const MAX_SUBSTEPS: usize = 1_000;
-/// Most engine substeps one replay may take (about a minute of rapier on one core).
-pub const MAX_REPLAY_STEPS: f64 = 2e8;
+/// Most engine substeps one replay may take (about half a minute of rapier on one core, at some
+/// 3 us a substep for a 3-link arm).
+pub const MAX_REPLAY_STEPS: f64 = 1e7;
 /// Largest open-loop joint drift accepted (rad): 1 mrad.
 pub const JOINT_DRIFT_LIMIT: f64 = 1e-3;
 

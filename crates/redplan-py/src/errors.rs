@@ -1,5 +1,7 @@
 //! The exception tree: `RedplanError` at the root, `ScenarioError` (also a `ValueError`) for bad
-//! input and `InfeasibleError` when no motion keeps the torques within their limits.
+//! input and `InfeasibleError` when no motion keeps the torques within their limits. A file that
+//! does not exist raises Python's own `FileNotFoundError` (an `OSError`, outside the tree); any
+//! other file that cannot be read (a directory, a device, too large) is a `ScenarioError`.
 //!
 //! The types are made at run time with Python's `type()`, because `ScenarioError` has two bases,
 //! which `create_exception!` cannot express.
@@ -107,5 +109,18 @@ pub trait IntoPyResult<T> {
 impl<T> IntoPyResult<T> for Result<T, Error> {
     fn py_err(self, py: Python<'_>) -> PyResult<T> {
         self.map_err(|e| to_py_err(py, &e))
+    }
+}
+
+/// `FileNotFoundError` naming `path` when nothing is there.
+pub fn file_must_exist(path: &std::path::Path) -> PyResult<()> {
+    if path.exists() {
+        Ok(())
+    } else {
+        Err(pyo3::exceptions::PyFileNotFoundError::new_err((
+            2,
+            "No such file or directory",
+            path.display().to_string(),
+        )))
     }
 }

@@ -64,6 +64,7 @@ impl PyPlan {
     /// Reads a plan file written by `to_json` or by `redplan plan --out`.
     #[staticmethod]
     fn from_json(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
+        crate::errors::file_must_exist(&path)?;
         Plan::from_file(&path)
             .py_err(py)
             .map(|p| PyPlan { inner: Arc::new(p) })

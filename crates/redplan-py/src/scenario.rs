@@ -148,6 +148,7 @@ impl PyScenario {
     /// Reads a scenario file: `.json` as JSON, anything else as TOML.
     #[staticmethod]
     fn from_file(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
+        crate::errors::file_must_exist(&path)?;
         Scenario::from_file(&path)
             .py_err(py)
             .map(|inner| PyScenario { inner })
@@ -326,17 +327,36 @@ impl PyScenario {
         }
         let mut pairs = Vec::with_capacity(n);
         for (i, limit) in limits.iter().enumerate() {
+            // Errors quote what the caller wrote, not the pair a number stands for.
+            let written = limit.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
             let pair = match limit.extract::<f64>() {
-                Ok(x) => (-x, x),
+                Ok(x) if x.is_finite() && x > 0.0 => (-x, x),
+                Ok(_) => {
+                    return Err(scenario_err(
+                        py,
+                        format!(
+                            "arm.links[{i}]: a single torque limit means |tau| <= limit and must be a finite number above 0 (got {written})"
+                        ),
+                    ));
+                }
                 Err(_) => limit.extract::<(f64, f64)>().map_err(|_| {
                     scenario_err(
                         py,
                         format!(
-                            "arm.links[{i}]: a torque limit is a number or a (torque_min, torque_max) pair, not {limit}"
+                            "arm.links[{i}]: a torque limit is a number or a (torque_min, torque_max) pair (got {written})"
                         ),
                     )
                 })?,
             };
+            let (lo, hi) = pair;
+            if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0) {
+                return Err(scenario_err(
+                    py,
+                    format!(
+                        "arm.links[{i}]: (torque_min, torque_max) must be finite with torque_min < 0 < torque_max (got {written})"
+                    ),
+                ));
+            }
             pairs.push(pair);
         }
         let mut candidate = self.inner.clone();
@@ -352,9 +372,9 @@ impl PyScenario {
     /// Changes fields of link `index` (0-based): length, mass, com, inertia, torque_min,
     /// torque_max, velocity_max (None removes the velocity limit).
     #[pyo3(signature = (index, **fields))]
-    fn set_link(&mut self, py: Python<'_>, index: usize, fields: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    fn set_link(&mut self, py: Python<'_>, index: i64, fields: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
         let n = self.inner.arm.dof();
-        if index >= n {
+        let Some(index) = usize::try_from(index).ok().filter(|i| *i < n) else {
             return Err(to_err(
                 py,
                 Error::invalid(
@@ -363,7 +383,7 @@ impl PyScenario {
                     format!("link index out of range (the arm has {n} links, 0 to {})", n - 1),
                 ),
             ));
-        }
+        };
         let Some(fields) = fields else {
             return Ok(());
         };
@@ -377,6 +397,16 @@ impl PyScenario {
             for (key, value) in fields.iter() {
                 let key: String = key.extract()?;
                 let field = format!("arm.links[{index}].{key}");
+                // Every field of a link is a number (velocity_max may be None).
+                let numeric = value.is_none()
+                    || value.extract::<f64>().is_ok() && !value.is_instance_of::<pyo3::types::PyBool>();
+                if !numeric {
+                    let written = value.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
+                    return Err(scenario_err(
+                        py,
+                        format!("{field}: must be a number (got {written})"),
+                    ));
+                }
                 match to_toml(&value, &field)? {
                     Some(v) => {
                         link.insert(key, v);

@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 
-use std::io::Write;
-
 use clap::Args;
 use redplan_core::Scenario;
 
@@ -29,13 +27,12 @@ pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
             // The validation every planner runs first (reading validates), budget included.
             let s = Scenario::from_file(file)?;
             let path = s.build_path()?;
-            let _ = writeln!(
-                std::io::stderr(),
-                "{}: valid ({} links, path of {:.6} m)",
+            crate::to_stderr(&format!(
+                "{}: valid ({} links, path of {:.6} m)\n",
                 file.display(),
                 s.arm.dof(),
                 path.length()
-            );
+            ));
             return Ok(Outcome::Success);
         }
         None => Scenario::paper(),

@@ -87,7 +87,7 @@ pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     crate::commands::check_output_dir(dir)?;
     let (figures, skipped) = render_all(plan)?;
     for note in skipped {
-        eprintln!("redplan: note: skipped {note}");
+        crate::to_stderr(&format!("redplan: note: skipped {note}\n"));
     }
     let mut written = Vec::with_capacity(figures.len());
     for figure in figures {

@@ -22,6 +22,9 @@ not an error, ``replay.ok`` is False and ``replay.failures`` says why. Figures a
 
 from __future__ import annotations
 
+from typing import Any, Literal
+
+from . import _redplan
 from ._redplan import (
     PLANNERS,
     Bounds,
@@ -34,10 +37,33 @@ from ._redplan import (
     Verdict,
     __version__,
     bounds,
-    evaluate,
-    plan,
     verify,
 )
+
+_PlannerName = Literal["paper", "global", "pinv", "fixed"]
+
+
+def plan(
+    scenario: Scenario,
+    planner: _PlannerName = "paper",
+    speed: float | None = None,
+    **settings: Any,
+) -> Plan:
+    return _redplan.plan(scenario, planner, speed, **settings)
+
+
+def evaluate(
+    scenario: Scenario,
+    planner: _PlannerName,
+    speed: float,
+    **settings: Any,
+) -> Verdict:
+    return _redplan.evaluate(scenario, planner, speed, **settings)
+
+
+# The native functions' documentation, under typed signatures that `help()` shows.
+plan.__doc__ = _redplan.plan.__doc__
+evaluate.__doc__ = _redplan.evaluate.__doc__
 
 __all__ = [
     "PLANNERS",

@@ -1,0 +1,576 @@
+//! Every class of bad or extreme input found by hand (issue 14), end to end through the binary:
+//! each is refused with a message naming the field (or handled), with the documented exit code,
+//! no panic, and under a 500 MB address-space limit and a watchdog.
+//!
+//! Exit codes: 1 infeasible or a failed check, 2 bad input (including plan files edited so they no
+//! longer describe a valid plan, and input files that cannot be read), 3 an output that cannot be
+//! written.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// Address space the binary may use (the issue's 500 MB).
+const MEMORY_KB: u64 = 500 * 1024;
+/// A run that has not ended by then is killed and fails its test (the refusals take milliseconds;
+/// the issue's bound is 2 s, left to the timing run in the report, not asserted here).
+const WATCHDOG: Duration = Duration::from_secs(20);
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+/// Runs the binary under the memory limit with stdout redirected to `stdout` (a file path, e.g.
+/// /dev/full) or captured.
+fn run_with(args: &[&str], stdout: Option<&str>) -> Run {
+    let mut script = format!("ulimit -v {MEMORY_KB}; exec \"$0\" \"$@\"");
+    if let Some(target) = stdout {
+        script = format!("ulimit -v {MEMORY_KB}; exec \"$0\" \"$@\" > {target}");
+    }
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(env!("CARGO_BIN_EXE_redplan"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh runs");
+    // Drained while the child runs, so a long message cannot fill a pipe and stall it.
+    let mut child_out = child.stdout.take().unwrap();
+    let mut child_err = child.stderr.take().unwrap();
+    let out_reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = child_out.read_to_string(&mut text);
+        text
+    });
+    let err_reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = child_err.read_to_string(&mut text);
+        text
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            break status;
+        }
+        if started.elapsed() > WATCHDOG {
+            let _ = child.kill();
+            panic!("redplan {args:?} did not end within {WATCHDOG:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let out = out_reader.join().unwrap();
+    let err = err_reader.join().unwrap();
+    let code = status
+        .code()
+        .unwrap_or_else(|| panic!("redplan {args:?} was killed by a signal: {err}"));
+    assert!(!err.contains("panicked"), "redplan {args:?} panicked: {err}");
+    Run {
+        code,
+        stdout: out,
+        stderr: err,
+    }
+}
+
+fn run(args: &[&str]) -> Run {
+    run_with(args, None)
+}
+
+/// Asserts the exit code and that stderr names every word.
+fn assert_exit(r: &Run, code: i32, words: &[&str], what: &str) {
+    assert_eq!(
+        r.code, code,
+        "{what}: exit {} with\n{}\n{}",
+        r.code, r.stdout, r.stderr
+    );
+    for w in words {
+        assert!(r.stderr.contains(w), "{what}: `{w}` missing from: {}", r.stderr);
+    }
+}
+
+fn scratch() -> &'static PathBuf {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("redplan-hardening-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    })
+}
+
+fn write(name: &str, text: &str) -> String {
+    let path = scratch().join(name);
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+/// The default scenario as JSON.
+fn default_json() -> serde_json::Value {
+    let r = run(&["scenario", "--json"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    serde_json::from_str(&r.stdout).unwrap()
+}
+
+/// The default scenario with one JSON field set (`pointer` as in RFC 6901).
+fn with(pointer: &str, value: serde_json::Value) -> serde_json::Value {
+    let mut json = default_json();
+    *json.pointer_mut(pointer).unwrap_or_else(|| panic!("{pointer}")) = value;
+    json
+}
+
+#[test]
+fn huge_and_tiny_planner_settings_are_refused_naming_the_setting() {
+    use serde_json::json;
+    let cases: Vec<(&str, serde_json::Value, &str)> = vec![
+        (
+            "/planner/paper/eta_count",
+            json!(u64::MAX),
+            "planner.paper.eta_count",
+        ),
+        (
+            "/planner/paper/rv_count",
+            json!(1_000_000_000u64),
+            "planner.paper.rv_count",
+        ),
+        (
+            "/planner/paper/substeps",
+            json!(1u64 << 63),
+            "planner.paper.substeps",
+        ),
+        (
+            "/planner/paper/densify_levels",
+            json!(64),
+            "planner.paper.densify_levels",
+        ),
+        (
+            "/planner/paper/min_successes",
+            json!(u64::MAX),
+            "planner.paper.min_successes",
+        ),
+        ("/planner/paper/dt", json!(1e-300), "planner.paper.dt"),
+        ("/planner/paper/dt", json!(1e-8), "planner.paper.dt"),
+        (
+            "/planner/paper/speed_resolution",
+            json!(1e-300),
+            "planner.paper.speed_resolution",
+        ),
+        (
+            "/planner/paper/speed_resolution",
+            json!(1e-8),
+            "planner.paper.speed_resolution",
+        ),
+        (
+            "/planner/paper/speed_step",
+            json!(1e-10),
+            "planner.paper.speed_step",
+        ),
+        ("/planner/global/stages", json!(u64::MAX), "planner.global.stages"),
+        ("/planner/global/stages", json!(100_000), "planner.global.stages"),
+        (
+            "/planner/global/eta_cells",
+            json!(1u64 << 32),
+            "planner.global.eta_cells",
+        ),
+        (
+            "/planner/global/eta_cells",
+            json!(100_000),
+            "planner.global.eta_cells",
+        ),
+        (
+            "/planner/global/controls",
+            json!(1_000_000_000u64),
+            "planner.global.controls",
+        ),
+        (
+            "/planner/global/refine_subdivisions",
+            json!(1u64 << 62),
+            "planner.global.refine_subdivisions",
+        ),
+        (
+            "/planner/global/refine_iterations",
+            json!(u64::MAX),
+            "planner.global.refine_iterations",
+        ),
+        (
+            "/planner/global/checks_per_stage",
+            json!(1_000_000_000u64),
+            "planner.global.checks_per_stage",
+        ),
+        (
+            "/planner/global/candidates",
+            json!(u64::MAX),
+            "planner.global.candidates",
+        ),
+        (
+            "/planner/baseline/eta_count",
+            json!(1_000_000_000u64),
+            "planner.baseline.eta_count",
+        ),
+        (
+            "/planner/baseline/samples",
+            json!(1_000_000_000u64),
+            "planner.baseline.samples",
+        ),
+        (
+            "/planner/certificate/subsamples",
+            json!(1_000_000_000_000u64),
+            "planner.certificate.subsamples",
+        ),
+        (
+            "/planner/budget/max_evaluations",
+            json!(-1.0),
+            "planner.budget.max_evaluations",
+        ),
+    ];
+    for (pointer, value, field) in cases {
+        let file = write("settings.json", &with(pointer, value.clone()).to_string());
+        let what = format!("{pointer} = {value}");
+        // `scenario --check` refuses exactly what `plan` refuses.
+        assert_exit(&run(&["scenario", "--check", &file]), 2, &[field], &what);
+        assert_exit(
+            &run(&["plan", "-q", "--planner", "pinv", &file]),
+            2,
+            &[field],
+            &what,
+        );
+    }
+}
+
+#[test]
+fn settings_over_the_budget_name_the_estimate_and_the_cap() {
+    use serde_json::json;
+    // A grid each of whose counts is in range but whose product is not.
+    let mut s = default_json();
+    s["planner"]["global"]["eta_cells"] = json!(20_000);
+    s["planner"]["global"]["deta_cells"] = json!(20_000);
+    let file = write("budget.json", &s.to_string());
+    let r = run(&["scenario", "--check", &file]);
+    assert_exit(
+        &r,
+        2,
+        &["planner.global", "MB of memory", "planner.budget.max_memory_mb"],
+        "grid",
+    );
+    // Raising the cap is the way out the message gives; the work cap then speaks.
+    s["planner"]["budget"]["max_memory_mb"] = json!(1e9);
+    let file = write("budget2.json", &s.to_string());
+    let r = run(&["scenario", "--check", &file]);
+    assert_exit(
+        &r,
+        2,
+        &["torque evaluations", "planner.budget.max_evaluations"],
+        "work",
+    );
+    // Increments so fine the speed search would take a billion levels.
+    let mut s = default_json();
+    s["planner"]["paper"]["speed_step"] = json!(1e-9);
+    s["planner"]["paper"]["speed_resolution"] = json!(1e-9);
+    let file = write("levels.json", &s.to_string());
+    let r = run(&["scenario", "--check", &file]);
+    assert_exit(
+        &r,
+        2,
+        &["planner.paper.speed_step", "planner.budget.max_evaluations"],
+        "levels",
+    );
+    // A path a billion turns long.
+    let file = write("turns.json", &with("/path/turns", json!(1e9)).to_string());
+    assert_exit(
+        &run(&["scenario", "--check", &file]),
+        2,
+        &["planner.budget.max_"],
+        "turns",
+    );
+}
+
+#[test]
+fn a_tiny_speed_for_the_paper_planner_is_refused_by_the_budget() {
+    let r = run(&["plan", "-q", "--speed", "1e-6"]);
+    assert_exit(
+        &r,
+        2,
+        &["speed", "planner.budget.max_memory_mb", "0.000001 m/s"],
+        "--speed 1e-6",
+    );
+    for bad in ["0", "-1", "nan", "inf"] {
+        assert_exit(&run(&["plan", "-q", "--speed", bad]), 2, &["speed"], bad);
+    }
+}
+
+#[test]
+fn threads_are_capped_and_only_offered_where_they_work() {
+    assert_exit(
+        &run(&["plan", "-q", "--threads", "100000"]),
+        2,
+        &["--threads"],
+        "100000",
+    );
+    assert_exit(&run(&["plan", "-q", "--threads", "0"]), 2, &["--threads"], "0");
+    // `scenario` and `verify` run no search.
+    assert_exit(
+        &run(&["scenario", "--threads", "2"]),
+        2,
+        &["--threads"],
+        "scenario",
+    );
+    let help = run(&["verify", "--help"]);
+    assert!(!help.stdout.contains("--threads"), "{}", help.stdout);
+    assert!(run(&["plan", "--help"]).stdout.contains("--threads"));
+}
+
+#[test]
+fn the_replay_step_and_substeps_are_bounded() {
+    let plan = quick_plan();
+    for args in [
+        &["--replay-step", "1e-12"][..],
+        &["--replay-step", "0"],
+        &["--replay-step", "nan"],
+        &["--replay-step", "1e-8"],
+        &["--replay-substeps", "0"],
+        &["--replay-substeps", "1000000000"],
+        // Each in range, together over the engine's work cap.
+        &["--replay-step", "1e-6", "--replay-substeps", "1000"],
+    ] {
+        let mut all = vec!["verify", &plan];
+        all.extend_from_slice(args);
+        assert_exit(&run(&all), 2, &["replay."], &format!("{args:?}"));
+    }
+}
+
+#[test]
+fn files_that_are_not_regular_or_too_large_are_not_read() {
+    assert_exit(
+        &run(&["scenario", "--check", "/dev/zero"]),
+        2,
+        &["/dev/zero", "not a regular file"],
+        "/dev/zero",
+    );
+    let dir = scratch().to_str().unwrap().to_string();
+    assert_exit(&run(&["scenario", "--check", &dir]), 2, &["a directory"], "dir");
+    assert_exit(
+        &run(&["verify", "/dev/zero"]),
+        2,
+        &["not a regular file"],
+        "verify /dev/zero",
+    );
+    // A FIFO nobody writes to: opening it would wait for ever.
+    let fifo = scratch().join("fifo.toml");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let r = run(&["scenario", "--check", fifo.to_str().unwrap()]);
+        assert_exit(&r, 2, &["not a regular file"], "fifo");
+    }
+    // A sparse file of 300 MB.
+    let big = scratch().join("big.toml");
+    std::fs::File::create(&big).unwrap().set_len(300 << 20).unwrap();
+    let r = run(&["scenario", "--check", big.to_str().unwrap()]);
+    assert_exit(&r, 2, &["larger than"], "big");
+    let _ = std::fs::remove_file(big);
+}
+
+#[test]
+fn geometry_too_small_to_plan_is_refused_naming_the_field() {
+    use serde_json::json;
+    for (pointer, value, field) in [
+        ("/path/radius", json!(1e-300), "path.radius"),
+        ("/path/radius", json!(1e-7), "path.radius"),
+        ("/path/turns", json!(1e-300), "path"),
+    ] {
+        let file = write("small.json", &with(pointer, value.clone()).to_string());
+        let what = format!("{pointer} = {value}");
+        assert_exit(
+            &run(&["scenario", "--check", &file]),
+            2,
+            &[field, "too small to plan"],
+            &what,
+        );
+        assert_exit(
+            &run(&["plan", "-q", &file]),
+            2,
+            &[field, "too small to plan"],
+            &what,
+        );
+    }
+}
+
+#[test]
+fn json_type_errors_name_the_field_path() {
+    let mut s = default_json();
+    s["arm"]["links"][1]["mass"] = serde_json::json!("heavy");
+    let file = write("type.json", &s.to_string());
+    assert_exit(
+        &run(&["scenario", "--check", &file]),
+        2,
+        &["arm.links[1].mass", "invalid type"],
+        "type",
+    );
+    let mut s = default_json();
+    s["planner"]["paper"]["eta_count"] = serde_json::json!(-3);
+    let file = write("negative.json", &s.to_string());
+    assert_exit(
+        &run(&["scenario", "--check", &file]),
+        2,
+        &["planner.paper.eta_count"],
+        "negative",
+    );
+}
+
+/// A quick certified plan (fixed orientation, coarse baseline grid), written once.
+fn quick_plan() -> String {
+    static PLAN: OnceLock<String> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        let mut s = default_json();
+        s["planner"]["baseline"]["eta_count"] = serde_json::json!(36);
+        let scenario = write("quick.json", &s.to_string());
+        let out = scratch().join("quick-plan.json");
+        let r = run(&[
+            "plan",
+            &scenario,
+            "--planner",
+            "fixed",
+            "-q",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        out.to_str().unwrap().to_string()
+    })
+    .clone()
+}
+
+fn edited_plan(name: &str, edit: impl Fn(&mut serde_json::Value)) -> String {
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(quick_plan()).unwrap()).unwrap();
+    edit(&mut json);
+    write(name, &json.to_string())
+}
+
+#[test]
+fn edited_plan_files_are_refused_by_verify_and_plot() {
+    let speed = edited_plan("speed.json", |p| {
+        p["speed"] = serde_json::json!(p["speed"].as_f64().unwrap() * 1.05);
+    });
+    let cut = edited_plan("cut.json", |p| {
+        let samples = p["samples"].as_array_mut().unwrap();
+        let keep = samples.len() * 3 / 10;
+        samples.truncate(keep);
+    });
+    let shifted = edited_plan("shifted.json", |p| {
+        let samples = p["samples"].as_array_mut().unwrap();
+        let k = samples.len() / 2;
+        let q = samples[k]["q"][1].as_f64().unwrap();
+        samples[k]["q"][1] = serde_json::json!(q + 0.01);
+    });
+    let same = edited_plan("same.json", |p| {
+        let samples = p["samples"].as_array_mut().unwrap();
+        let first = samples[0].clone();
+        for s in samples.iter_mut() {
+            *s = first.clone();
+        }
+    });
+    let torques = edited_plan("torques.json", |p| {
+        for s in p["samples"].as_array_mut().unwrap() {
+            for tau in s["tau"].as_array_mut().unwrap() {
+                *tau = serde_json::json!(tau.as_f64().unwrap() * 1.05);
+            }
+        }
+    });
+    let figs = scratch().join("edited-figs");
+    let figs = figs.to_str().unwrap();
+    for (file, words) in [
+        (&speed, &["samples[1].s", "v t"][..]),
+        (&cut, &["samples", "cover the whole path"][..]),
+        (&shifted, &["samples[", "hand orientation of q"][..]),
+        (&same, &["cover the whole path"][..]),
+        (&torques, &["certificate", "RNEA"][..]),
+    ] {
+        let r = run(&["verify", file]);
+        assert_exit(&r, 2, words, file);
+        // The first failures, not one per sample.
+        assert!(r.stderr.len() < 2000, "{}", r.stderr);
+        assert_exit(&run(&["plot", file, "--out-dir", figs]), 2, words, file);
+    }
+    assert!(!Path::new(figs).join("torques.svg").exists());
+    // The untouched plan passes.
+    let r = run(&["verify", &quick_plan(), "--replay-substeps", "1"]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+}
+
+#[test]
+fn stdout_to_a_full_disk_exits_3() {
+    let r = run_with(&["scenario"], Some("/dev/full"));
+    assert_exit(&r, 3, &["<stdout>"], "scenario > /dev/full");
+    let r = run_with(
+        &["verify", &quick_plan(), "--replay-substeps", "1"],
+        Some("/dev/full"),
+    );
+    assert_exit(&r, 3, &["<stdout>"], "verify > /dev/full");
+    let mut s = default_json();
+    s["planner"]["baseline"]["eta_count"] = serde_json::json!(36);
+    let scenario = write("full.json", &s.to_string());
+    let r = run_with(
+        &["plan", &scenario, "-q", "--planner", "fixed"],
+        Some("/dev/full"),
+    );
+    assert_exit(&r, 3, &["<stdout>"], "plan > /dev/full");
+    // A reader that stops early is not an error.
+    let r = run_with(&["scenario"], Some("/dev/null"));
+    assert_eq!(r.code, 0, "{}", r.stderr);
+}
+
+#[test]
+fn unwritable_outputs_are_found_before_planning() {
+    let missing_dir = scratch().join("no-such-dir").join("plan.json");
+    let missing_dir = missing_dir.to_str().unwrap();
+    let file = write("a-file", "");
+    let under_file = format!("{file}/figs");
+    let dir = scratch().to_str().unwrap().to_string();
+    // The default paper search takes seconds; these end at once, before it.
+    for args in [
+        vec!["plan", "-q", "--out", missing_dir],
+        vec!["plan", "-q", "--csv", missing_dir],
+        vec!["plan", "-q", "--out", &dir],
+        vec!["plan", "-q", "--plot", &under_file],
+        vec!["compare", "-q", "--json", missing_dir],
+    ] {
+        let started = Instant::now();
+        let r = run(&args);
+        assert_exit(&r, 3, &["cannot write"], &format!("{args:?}"));
+        assert!(r.stdout.is_empty(), "{args:?} planned first: {}", r.stdout);
+        assert!(started.elapsed() < WATCHDOG);
+    }
+    let plan = quick_plan();
+    let r = run(&["verify", &plan, "--csv", missing_dir]);
+    assert_exit(&r, 3, &["cannot write"], "verify --csv");
+    assert!(r.stdout.is_empty(), "{}", r.stdout);
+}
+
+#[test]
+fn the_infeasible_speed_summary_lists_the_joints_in_order() {
+    let r = run(&["plan", "-q", "--speed", "3.0"]);
+    assert_eq!(r.code, 1, "{}\n{}", r.stdout, r.stderr);
+    let line = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("fails at"))
+        .unwrap_or_else(|| panic!("{}", r.stdout));
+    let joints: Vec<usize> = line
+        .split("joints ")
+        .nth(1)
+        .unwrap()
+        .split(|c: char| !c.is_ascii_digit())
+        .filter(|w| !w.is_empty())
+        .map(|w| w.parse().unwrap())
+        .collect();
+    assert!(
+        !joints.is_empty() && joints.windows(2).all(|w| w[0] < w[1]),
+        "{line}"
+    );
+}

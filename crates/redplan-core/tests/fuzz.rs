@@ -1,0 +1,386 @@
+//! A fuzz harness on stable Rust (proptest): scenario parsing and validation, and the plan reader,
+//! must never panic, must refuse rather than accept what they cannot use, and must answer fast
+//! (validation never starts a search; its budget check refuses settings that would need too much).
+//!
+//! The test command runs a bounded number of cases per property (`PROPTEST_CASES`, default 64).
+//! `REDPLAN_FUZZ_SECONDS=600` runs every property again and again with fresh random inputs until
+//! that many seconds have passed in all:
+//!
+//! ```sh
+//! REDPLAN_FUZZ_SECONDS=600 cargo test --release -p redplan-core --test fuzz -- --nocapture
+//! ```
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use proptest::prelude::*;
+use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use redplan_core::planner::{NoProgress, PlannerKind};
+use redplan_core::{Plan, Scenario, certify};
+
+/// Longest a single parse-and-validate may take: validation is arithmetic on the settings and a
+/// walk over the path's pieces, never a search.
+const VALIDATION_LIMIT: Duration = Duration::from_secs(2);
+
+/// Runs `test` on `strategy`: the bounded case count, or for REDPLAN_FUZZ_SECONDS / `share` seconds.
+fn fuzz<S: Strategy>(
+    name: &str,
+    share: u32,
+    strategy: S,
+    test: impl Fn(S::Value) -> Result<(), TestCaseError>,
+) where
+    S::Value: std::fmt::Debug,
+{
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(64);
+    let seconds: Option<u64> = std::env::var("REDPLAN_FUZZ_SECONDS")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    let deadline = seconds.map(|s| Instant::now() + Duration::from_secs(s) / share);
+    let mut rounds = 0u64;
+    loop {
+        let mut runner = TestRunner::new(Config {
+            cases,
+            failure_persistence: None,
+            ..Config::default()
+        });
+        if let Err(e) = runner.run(&strategy, &test) {
+            panic!("{name}: {e}");
+        }
+        rounds += 1;
+        match deadline {
+            Some(d) if Instant::now() < d => continue,
+            _ => break,
+        }
+    }
+    if seconds.is_some() {
+        println!("{name}: {} cases, no failure", rounds * u64::from(cases));
+    }
+}
+
+/// Parses and validates, timing it.
+fn parse_timed(text: &str, json: bool) -> Result<redplan_core::Result<Scenario>, TestCaseError> {
+    let started = Instant::now();
+    let result = if json {
+        Scenario::from_json_str(text, "fuzz.json")
+    } else {
+        Scenario::from_toml_str(text, "fuzz.toml")
+    };
+    let took = started.elapsed();
+    prop_assert!(took < VALIDATION_LIMIT, "validation took {took:?}");
+    Ok(result)
+}
+
+/// Every error names something: a field, a file, a reason.
+fn check_error(e: &redplan_core::Error) -> Result<(), TestCaseError> {
+    prop_assert!(e.is_bad_input(), "not bad input: {e}");
+    prop_assert!(!e.to_string().trim().is_empty());
+    Ok(())
+}
+
+/// Values that break careless arithmetic.
+fn extreme_number() -> impl Strategy<Value = String> {
+    prop_oneof![
+        Just("0".to_string()),
+        Just("-1".to_string()),
+        Just("1e-300".to_string()),
+        Just("1e300".to_string()),
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("9223372036854775807".to_string()),
+        Just("4294967296".to_string()),
+        Just("64".to_string()),
+        Just("1e-12".to_string()),
+        any::<i64>().prop_map(|x| x.to_string()),
+        any::<f64>().prop_map(|x| format!("{x:e}")),
+        (0u32..40).prop_map(|k| format!("{}", 1u64 << k)),
+    ]
+}
+
+fn default_toml() -> &'static str {
+    static TEXT: OnceLock<String> = OnceLock::new();
+    TEXT.get_or_init(|| Scenario::paper().to_toml_string())
+}
+
+/// The byte offsets of the numbers in a text.
+fn number_spans(text: &str) -> Vec<(usize, usize)> {
+    let bytes = text.as_bytes();
+    let mut spans = Vec::new();
+    let mut k = 0;
+    while k < bytes.len() {
+        let starts = bytes[k].is_ascii_digit()
+            || (bytes[k] == b'-' && bytes.get(k + 1).is_some_and(u8::is_ascii_digit));
+        if starts && (k == 0 || !(bytes[k - 1].is_ascii_alphanumeric() || bytes[k - 1] == b'_')) {
+            let mut end = k + 1;
+            while end < bytes.len() && (bytes[end].is_ascii_alphanumeric() || b".-+_".contains(&bytes[end])) {
+                end += 1;
+            }
+            spans.push((k, end));
+            k = end;
+        } else {
+            k += 1;
+        }
+    }
+    spans
+}
+
+#[test]
+fn arbitrary_text_never_panics() {
+    fuzz(
+        "arbitrary text",
+        8,
+        (any::<String>(), any::<bool>()),
+        |(text, json)| {
+            if let Err(e) = parse_timed(&text, json)? {
+                check_error(&e)?;
+            }
+            Ok(())
+        },
+    );
+}
+
+#[test]
+fn the_default_with_numbers_replaced_is_refused_or_valid_never_a_panic() {
+    let spans = number_spans(default_toml());
+    assert!(spans.len() > 30, "{}", spans.len());
+    let strategy = proptest::collection::vec((0..spans.len(), extreme_number()), 1..4);
+    fuzz("toml numbers", 8, strategy, |edits| {
+        let mut edits = edits;
+        edits.sort_by_key(|(i, _)| std::cmp::Reverse(*i));
+        edits.dedup_by_key(|(i, _)| *i);
+        let mut text = default_toml().to_string();
+        for (i, value) in &edits {
+            let (a, b) = spans[*i];
+            text.replace_range(a..b, value);
+        }
+        match parse_timed(&text, false)? {
+            Err(e) => check_error(&e)?,
+            // What is accepted is usable: it validates again and round-trips.
+            Ok(s) => {
+                prop_assert!(s.validate().is_ok());
+                let back = Scenario::from_toml_str(&s.to_toml_string(), "again")
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert_eq!(back, s);
+            }
+        }
+        Ok(())
+    });
+}
+
+/// JSON pointers of every number in the default scenario.
+fn json_number_pointers() -> &'static Vec<String> {
+    static POINTERS: OnceLock<Vec<String>> = OnceLock::new();
+    POINTERS.get_or_init(|| {
+        fn walk(v: &serde_json::Value, at: String, out: &mut Vec<String>) {
+            match v {
+                serde_json::Value::Number(_) => out.push(at),
+                serde_json::Value::Array(a) => a
+                    .iter()
+                    .enumerate()
+                    .for_each(|(i, x)| walk(x, format!("{at}/{i}"), out)),
+                serde_json::Value::Object(o) => o.iter().for_each(|(k, x)| walk(x, format!("{at}/{k}"), out)),
+                _ => {}
+            }
+        }
+        let json: serde_json::Value = serde_json::from_str(&Scenario::paper().to_json_string()).unwrap();
+        let mut out = Vec::new();
+        walk(&json, String::new(), &mut out);
+        out
+    })
+}
+
+fn json_value() -> impl Strategy<Value = serde_json::Value> {
+    prop_oneof![
+        any::<u64>().prop_map(serde_json::Value::from),
+        any::<i64>().prop_map(serde_json::Value::from),
+        any::<f64>()
+            .prop_filter("finite", |x| x.is_finite())
+            .prop_map(serde_json::Value::from),
+        (0u32..64).prop_map(|k| serde_json::Value::from(1u64 << k)),
+        (-320i32..320).prop_map(|e| serde_json::Value::from(10f64.powi(e))),
+        Just(serde_json::Value::from("text")),
+        Just(serde_json::Value::Null),
+        Just(serde_json::json!([1, 2])),
+    ]
+}
+
+#[test]
+fn json_settings_set_to_anything_are_refused_or_valid_never_a_panic() {
+    let pointers = json_number_pointers();
+    let strategy = proptest::collection::vec((0..pointers.len(), json_value()), 1..4);
+    fuzz("json fields", 8, strategy, |edits| {
+        let mut json: serde_json::Value = serde_json::from_str(&Scenario::paper().to_json_string()).unwrap();
+        for (i, value) in &edits {
+            *json.pointer_mut(&pointers[*i]).unwrap() = value.clone();
+        }
+        match parse_timed(&json.to_string(), true)? {
+            Err(e) => check_error(&e)?,
+            Ok(s) => prop_assert!(s.validate().is_ok()),
+        }
+        Ok(())
+    });
+}
+
+/// A certified plan of the default scenario by the fixed-orientation baseline (fast), as JSON.
+fn plan_json() -> &'static serde_json::Value {
+    static PLAN: OnceLock<serde_json::Value> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        let mut s = Scenario::paper();
+        s.planner.baseline.eta_count = 36;
+        s.planner.baseline.samples = 60;
+        let plan = redplan_core::plan(&s, PlannerKind::Fixed, &NoProgress).expect("a fixed plan");
+        serde_json::from_str(&plan.to_json_string()).unwrap()
+    })
+}
+
+#[test]
+fn the_plan_reader_accepts_its_own_plans() {
+    let text = plan_json().to_string();
+    let plan = Plan::from_json_str(&text, "plan.json").expect("a plan it wrote");
+    assert!(plan.certificate.ok);
+    assert_eq!(
+        plan.certificate,
+        certify(&plan.scenario, plan.speed, &plan.samples)
+    );
+}
+
+/// One edit of a plan file.
+#[derive(Debug, Clone)]
+enum PlanEdit {
+    /// A number of one sample set to a value.
+    Field {
+        sample: usize,
+        field: usize,
+        value: serde_json::Value,
+    },
+    /// A joint value of one sample moved by a relative amount.
+    Joint {
+        sample: usize,
+        column: usize,
+        joint: usize,
+        delta: f64,
+    },
+    /// The speed scaled.
+    Speed(f64),
+    /// Samples kept from `from` to `to` (fractions).
+    Cut(f64, f64),
+    /// Two samples swapped.
+    Swap(usize, usize),
+    /// A scenario number set to a value.
+    Scenario {
+        pointer: usize,
+        value: serde_json::Value,
+    },
+}
+
+const SAMPLE_FIELDS: [&str; 9] = ["t", "s", "x", "y", "eta", "rv", "ra", "ra_min", "ra_max"];
+const JOINT_COLUMNS: [&str; 4] = ["q", "qd", "qdd", "tau"];
+
+fn plan_edit(samples: usize) -> impl Strategy<Value = PlanEdit> {
+    let pointers = json_number_pointers().len();
+    prop_oneof![
+        (0..samples, 0..SAMPLE_FIELDS.len(), json_value())
+            .prop_map(|(sample, field, value)| PlanEdit::Field { sample, field, value }),
+        (
+            0..samples,
+            0..JOINT_COLUMNS.len(),
+            0..3usize,
+            prop_oneof![-1.0..-1e-3, 1e-3..1.0]
+        )
+            .prop_map(|(sample, column, joint, delta)| PlanEdit::Joint {
+                sample,
+                column,
+                joint,
+                delta
+            }),
+        prop_oneof![0.0..0.99, 1.01..10.0].prop_map(PlanEdit::Speed),
+        (0.0..1.0f64, 0.0..1.0f64).prop_map(|(a, b)| PlanEdit::Cut(a.min(b), a.max(b))),
+        (0..samples, 0..samples).prop_map(|(a, b)| PlanEdit::Swap(a, b)),
+        (0..pointers, json_value()).prop_map(|(pointer, value)| PlanEdit::Scenario { pointer, value }),
+    ]
+}
+
+fn apply(plan: &mut serde_json::Value, edit: &PlanEdit) {
+    match edit {
+        PlanEdit::Field { sample, field, value } => {
+            plan["samples"][*sample][SAMPLE_FIELDS[*field]] = value.clone();
+        }
+        PlanEdit::Joint {
+            sample,
+            column,
+            joint,
+            delta,
+        } => {
+            let cell = &mut plan["samples"][*sample][JOINT_COLUMNS[*column]][*joint];
+            let x = cell.as_f64().unwrap();
+            // Relative to the value, and at least `delta` of the column's unit.
+            *cell = serde_json::Value::from(x + delta * x.abs().max(1.0));
+        }
+        PlanEdit::Speed(f) => {
+            let v = plan["speed"].as_f64().unwrap();
+            plan["speed"] = serde_json::Value::from(v * f);
+        }
+        PlanEdit::Cut(a, b) => {
+            let samples = plan["samples"].as_array_mut().unwrap();
+            let n = samples.len() as f64;
+            let (from, to) = ((a * n) as usize, ((b * n) as usize).max(1));
+            *samples = samples[from.min(to - 1)..to].to_vec();
+        }
+        PlanEdit::Swap(a, b) => {
+            plan["samples"].as_array_mut().unwrap().swap(*a, *b);
+        }
+        PlanEdit::Scenario { pointer, value } => {
+            let pointer = &json_number_pointers()[*pointer];
+            *plan["scenario"].pointer_mut(pointer).unwrap() = value.clone();
+        }
+    }
+}
+
+/// What the certificate judges: the speed and every sample's t, s, x, y, eta and joint columns.
+fn motion_of(plan: &serde_json::Value) -> String {
+    let mut out = plan["speed"].to_string();
+    for sample in plan["samples"].as_array().into_iter().flatten() {
+        for key in ["t", "s", "x", "y", "eta", "q", "qd", "qdd", "tau"] {
+            out.push_str(&sample[key].to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn edited_plans_never_pass_as_certified() {
+    let original = plan_json();
+    let samples = original["samples"].as_array().unwrap().len();
+    let strategy = proptest::collection::vec(plan_edit(samples), 1..3);
+    fuzz("plan reader", 2, strategy, |edits| {
+        let mut plan = original.clone();
+        for e in &edits {
+            apply(&mut plan, e);
+        }
+        let changed = motion_of(&plan) != motion_of(original);
+        let started = Instant::now();
+        let result = Plan::from_json_str(&plan.to_string(), "edited.json");
+        prop_assert!(started.elapsed() < VALIDATION_LIMIT);
+        match result {
+            Err(e) => check_error(&e)?,
+            Ok(read) => {
+                // Whatever is read carries the certificate recomputed from what it holds.
+                prop_assert_eq!(
+                    &read.certificate,
+                    &certify(&read.scenario, read.speed, &read.samples)
+                );
+                // An edit of the motion itself (speed, times, arc lengths, hand, joints,
+                // torques) cannot pass as certified.
+                if changed {
+                    prop_assert!(!read.certificate.ok, "accepted as certified after {edits:?}");
+                }
+            }
+        }
+        Ok(())
+    });
+}
