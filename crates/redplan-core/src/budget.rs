@@ -312,7 +312,7 @@ pub fn check(scenario: &Scenario, estimate: &Estimate) -> Result<()> {
         )
     };
     // NaN counts as over.
-    if !(mb <= caps.max_memory_mb) {
+    if !at_most(mb, caps.max_memory_mb) {
         return Err(over(
             "MB of memory",
             "planner.budget.max_memory_mb",
@@ -320,7 +320,7 @@ pub fn check(scenario: &Scenario, estimate: &Estimate) -> Result<()> {
             caps.max_memory_mb,
         ));
     }
-    if !(estimate.evaluations <= caps.max_evaluations) {
+    if !at_most(estimate.evaluations, caps.max_evaluations) {
         return Err(over(
             "torque evaluations",
             "planner.budget.max_evaluations",
@@ -351,6 +351,11 @@ pub fn check_speed(scenario: &Scenario, kind: PlannerKind, speed: f64) -> Result
     }
     let length = scenario.build_path()?.length();
     check(scenario, &paper_at_speed(scenario, length, speed))
+}
+
+/// `value <= limit`, false for NaN.
+fn at_most(value: f64, limit: f64) -> bool {
+    value <= limit
 }
 
 #[cfg(test)]

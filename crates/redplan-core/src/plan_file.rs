@@ -90,7 +90,7 @@ impl Plan {
         let v = self.speed;
         let slack = ARC_TOLERANCE * (1.0 + length);
         for (k, sample) in self.samples.iter().enumerate() {
-            if !((sample.s - v * sample.t).abs() <= slack) {
+            if !at_most((sample.s - v * sample.t).abs(), slack) {
                 return Err(Error::invalid(
                     format!("samples[{k}].s"),
                     sample.s,
@@ -104,7 +104,7 @@ impl Plan {
             }
             let point = path.at(sample.s).position;
             let written = ((sample.x - point.x).powi(2) + (sample.y - point.y).powi(2)).sqrt();
-            if !(written <= HAND_TOLERANCE) {
+            if !at_most(written, HAND_TOLERANCE) {
                 return Err(Error::invalid(
                     format!("samples[{k}].x"),
                     format!("({}, {})", sample.x, sample.y),
@@ -118,7 +118,7 @@ impl Plan {
             let orientation: f64 = sample.q.iter().sum();
             let turn = std::f64::consts::TAU;
             let off = (sample.eta - orientation) - turn * ((sample.eta - orientation) / turn).round();
-            if !(off.abs() <= ANGLE_TOLERANCE) {
+            if !at_most(off.abs(), ANGLE_TOLERANCE) {
                 return Err(Error::invalid(
                     format!("samples[{k}].eta"),
                     sample.eta,
@@ -129,7 +129,7 @@ impl Plan {
             }
             let hand = forward_kinematics(&self.scenario.arm, &sample.q);
             let reached = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
-            if !(reached <= HAND_TOLERANCE) {
+            if !at_most(reached, HAND_TOLERANCE) {
                 return Err(Error::invalid(
                     format!("samples[{k}].q"),
                     format!("{:?}", sample.q),
@@ -205,7 +205,7 @@ pub(crate) fn check_samples(samples: &[Sample], n: usize) -> Result<()> {
                 ));
             }
         }
-        if !(s.t >= previous_t) {
+        if !at_most(previous_t, s.t) {
             return Err(Error::invalid(
                 format!("samples[{k}].t"),
                 s.t,
@@ -215,4 +215,9 @@ pub(crate) fn check_samples(samples: &[Sample], n: usize) -> Result<()> {
         previous_t = s.t;
     }
     Ok(())
+}
+
+/// `value <= limit`, false for NaN.
+fn at_most(value: f64, limit: f64) -> bool {
+    value <= limit
 }

@@ -99,7 +99,7 @@ impl ReplaySettings {
     fn check_work(&self, duration: f64, intervals: usize) -> Result<()> {
         let steps = (duration / self.step).ceil() + intervals as f64;
         let work = steps * self.substeps as f64;
-        if !(work <= MAX_REPLAY_STEPS) {
+        if !within(work, MAX_REPLAY_STEPS) {
             return Err(Error::invalid(
                 "replay.step",
                 self.step,

@@ -768,9 +768,10 @@ mod tests {
             direction: Direction::Ccw,
             turns: 20.0,
         };
-        // 20 turns of 0.94 m: the paper planner's default grid would keep 9 GB of controls, over
-        // the default memory cap; this test is about reach.
+        // 20 turns of 0.94 m: the paper planner's default grid would keep 9 GB of controls and
+        // need 5e10 torque evaluations, over the default caps; this test is about reach.
         holed.planner.budget.max_memory_mb = 1e5;
+        holed.planner.budget.max_evaluations = 1e12;
         holed.path = circle(0.2501);
         holed.validate().expect("0.1001 m from the base at the closest");
         holed.path = circle(0.2499);

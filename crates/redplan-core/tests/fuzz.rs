@@ -4,7 +4,8 @@
 //!
 //! The test command runs a bounded number of cases per property (`PROPTEST_CASES`, default 64).
 //! `REDPLAN_FUZZ_SECONDS=600` runs every property again and again with fresh random inputs until
-//! that many seconds have passed in all:
+//! that many seconds have passed (the properties run side by side, as the test harness runs
+//! tests, so the whole run takes about that long):
 //!
 //! ```sh
 //! REDPLAN_FUZZ_SECONDS=600 cargo test --release -p redplan-core --test fuzz -- --nocapture
@@ -24,13 +25,9 @@ use redplan_core::{Plan, Scenario, certify};
 /// walk over the path's pieces, never a search.
 const VALIDATION_LIMIT: Duration = Duration::from_secs(2);
 
-/// Runs `test` on `strategy`: the bounded case count, or for REDPLAN_FUZZ_SECONDS / `share` seconds.
-fn fuzz<S: Strategy>(
-    name: &str,
-    share: u32,
-    strategy: S,
-    test: impl Fn(S::Value) -> Result<(), TestCaseError>,
-) where
+/// Runs `test` on `strategy`: the bounded case count, or for REDPLAN_FUZZ_SECONDS seconds.
+fn fuzz<S: Strategy>(name: &str, strategy: S, test: impl Fn(S::Value) -> Result<(), TestCaseError>)
+where
     S::Value: std::fmt::Debug,
 {
     let cases = std::env::var("PROPTEST_CASES")
@@ -40,7 +37,7 @@ fn fuzz<S: Strategy>(
     let seconds: Option<u64> = std::env::var("REDPLAN_FUZZ_SECONDS")
         .ok()
         .and_then(|v| v.parse().ok());
-    let deadline = seconds.map(|s| Instant::now() + Duration::from_secs(s) / share);
+    let deadline = seconds.map(|s| Instant::now() + Duration::from_secs(s));
     let mut rounds = 0u64;
     loop {
         let mut runner = TestRunner::new(Config {
@@ -133,7 +130,6 @@ fn number_spans(text: &str) -> Vec<(usize, usize)> {
 fn arbitrary_text_never_panics() {
     fuzz(
         "arbitrary text",
-        8,
         (any::<String>(), any::<bool>()),
         |(text, json)| {
             if let Err(e) = parse_timed(&text, json)? {
@@ -149,7 +145,7 @@ fn the_default_with_numbers_replaced_is_refused_or_valid_never_a_panic() {
     let spans = number_spans(default_toml());
     assert!(spans.len() > 30, "{}", spans.len());
     let strategy = proptest::collection::vec((0..spans.len(), extreme_number()), 1..4);
-    fuzz("toml numbers", 8, strategy, |edits| {
+    fuzz("toml numbers", strategy, |edits| {
         let mut edits = edits;
         edits.sort_by_key(|(i, _)| std::cmp::Reverse(*i));
         edits.dedup_by_key(|(i, _)| *i);
@@ -213,7 +209,7 @@ fn json_value() -> impl Strategy<Value = serde_json::Value> {
 fn json_settings_set_to_anything_are_refused_or_valid_never_a_panic() {
     let pointers = json_number_pointers();
     let strategy = proptest::collection::vec((0..pointers.len(), json_value()), 1..4);
-    fuzz("json fields", 8, strategy, |edits| {
+    fuzz("json fields", strategy, |edits| {
         let mut json: serde_json::Value = serde_json::from_str(&Scenario::paper().to_json_string()).unwrap();
         for (i, value) in &edits {
             *json.pointer_mut(&pointers[*i]).unwrap() = value.clone();
@@ -305,9 +301,11 @@ fn plan_edit(samples: usize) -> impl Strategy<Value = PlanEdit> {
     ]
 }
 
+/// Applies an edit; one that refers to a sample a previous edit cut away does nothing.
 fn apply(plan: &mut serde_json::Value, edit: &PlanEdit) {
+    let count = plan["samples"].as_array().map_or(0, Vec::len);
     match edit {
-        PlanEdit::Field { sample, field, value } => {
+        PlanEdit::Field { sample, field, value } if *sample < count => {
             plan["samples"][*sample][SAMPLE_FIELDS[*field]] = value.clone();
         }
         PlanEdit::Joint {
@@ -315,29 +313,34 @@ fn apply(plan: &mut serde_json::Value, edit: &PlanEdit) {
             column,
             joint,
             delta,
-        } => {
+        } if *sample < count => {
             let cell = &mut plan["samples"][*sample][JOINT_COLUMNS[*column]][*joint];
-            let x = cell.as_f64().unwrap();
-            // Relative to the value, and at least `delta` of the column's unit.
-            *cell = serde_json::Value::from(x + delta * x.abs().max(1.0));
+            if let Some(x) = cell.as_f64() {
+                // Relative to the value, and at least `delta` of the column's unit.
+                *cell = serde_json::Value::from(x + delta * x.abs().max(1.0));
+            }
         }
         PlanEdit::Speed(f) => {
-            let v = plan["speed"].as_f64().unwrap();
-            plan["speed"] = serde_json::Value::from(v * f);
+            if let Some(v) = plan["speed"].as_f64() {
+                plan["speed"] = serde_json::Value::from(v * f);
+            }
         }
-        PlanEdit::Cut(a, b) => {
+        PlanEdit::Cut(a, b) if count > 0 => {
             let samples = plan["samples"].as_array_mut().unwrap();
-            let n = samples.len() as f64;
-            let (from, to) = ((a * n) as usize, ((b * n) as usize).max(1));
+            let n = count as f64;
+            let (from, to) = ((a * n) as usize, ((b * n) as usize).clamp(1, count));
             *samples = samples[from.min(to - 1)..to].to_vec();
         }
-        PlanEdit::Swap(a, b) => {
+        PlanEdit::Swap(a, b) if *a < count && *b < count => {
             plan["samples"].as_array_mut().unwrap().swap(*a, *b);
         }
         PlanEdit::Scenario { pointer, value } => {
             let pointer = &json_number_pointers()[*pointer];
-            *plan["scenario"].pointer_mut(pointer).unwrap() = value.clone();
+            if let Some(cell) = plan["scenario"].pointer_mut(pointer) {
+                *cell = value.clone();
+            }
         }
+        _ => {}
     }
 }
 
@@ -357,7 +360,7 @@ fn edited_plans_never_pass_as_certified() {
     let original = plan_json();
     let samples = original["samples"].as_array().unwrap().len();
     let strategy = proptest::collection::vec(plan_edit(samples), 1..3);
-    fuzz("plan reader", 2, strategy, |edits| {
+    fuzz("plan reader", strategy, |edits| {
         let mut plan = original.clone();
         for e in &edits {
             apply(&mut plan, e);
