@@ -142,15 +142,15 @@ where
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
-            let code = if e.use_stderr() {
-                ExitStatus::BadInput
-            } else {
-                ExitStatus::Ok
-            };
-            // Help or version text to a stdout that cannot take it is an output failure.
-            return match e.print() {
-                Err(_) if code == ExitStatus::Ok => ExitStatus::Io.code(),
-                _ => code.code(),
+            // Errors to stderr (captured by tests that run in-process), help and version text to
+            // stdout, where a failed write is an output failure.
+            if e.use_stderr() {
+                to_stderr(&e.render().to_string());
+                return ExitStatus::BadInput.code();
+            }
+            return match commands::print_stdout(&e.render().to_string()) {
+                Ok(()) => ExitStatus::Ok.code(),
+                Err(_) => ExitStatus::Io.code(),
             };
         }
     };
