@@ -443,7 +443,7 @@ impl Segment {
                 if radius < MIN_FEATURE {
                     return Err(Error::invalid(
                         format!("{field}.radius"),
-                        radius,
+                        format!("{radius:e}"),
                         format!("too small to plan: an arc's radius must be at least {MIN_FEATURE:e} m"),
                     ));
                 }
@@ -482,7 +482,7 @@ fn rounded_rectangle(
     if r < MIN_FEATURE {
         return Err(Error::invalid(
             format!("{field}.corner_radius"),
-            r,
+            format!("{r:e}"),
             format!("too small to plan: must be at least {MIN_FEATURE:e} m"),
         ));
     }

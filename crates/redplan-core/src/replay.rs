@@ -79,7 +79,7 @@ impl ReplaySettings {
             if !(min..=max).contains(&value) {
                 return Err(Error::invalid(
                     field,
-                    value,
+                    format!("{value:e}"),
                     format!("must be in {min:e} to {max:e} s"),
                 ));
             }

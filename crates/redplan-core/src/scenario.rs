@@ -436,7 +436,7 @@ fn within(field: &str, value: f64, min: f64, max: f64) -> Result<()> {
     } else {
         Err(Error::invalid(
             field,
-            value,
+            format!("{value:e}"),
             format!("must be in {min:e} to {max:e}"),
         ))
     }
