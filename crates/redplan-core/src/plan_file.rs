@@ -25,6 +25,8 @@ const ARC_TOLERANCE: f64 = 1e-9;
 const HAND_TOLERANCE: f64 = 1e-7;
 /// Largest difference between the written hand orientation and the sum of the joint angles (rad).
 const ANGLE_TOLERANCE: f64 = 1e-9;
+/// Most whole turns between the written eta and the sum of the joint angles.
+const MAX_TURNS: f64 = 1e4;
 
 impl Plan {
     /// Reads a plan written by [`Plan::to_json_string`], re-checks it (see the module
@@ -117,8 +119,10 @@ impl Plan {
             // The hand's orientation is the sum of the joint angles (up to whole turns).
             let orientation: f64 = sample.q.iter().sum();
             let turn = std::f64::consts::TAU;
-            let off = (sample.eta - orientation) - turn * ((sample.eta - orientation) / turn).round();
-            if !at_most(off.abs(), ANGLE_TOLERANCE) {
+            let gap = sample.eta - orientation;
+            let off = gap - turn * (gap / turn).round();
+            // Beyond MAX_TURNS the whole turns cannot be told apart at ANGLE_TOLERANCE in f64.
+            if !at_most(off.abs(), ANGLE_TOLERANCE) || !at_most(gap.abs(), MAX_TURNS * turn) {
                 return Err(Error::invalid(
                     format!("samples[{k}].eta"),
                     sample.eta,

@@ -4,11 +4,11 @@
 //!
 //! The test command runs a bounded number of cases per property (`PROPTEST_CASES`, default 64).
 //! `REDPLAN_FUZZ_SECONDS=600` runs every property again and again with fresh random inputs until
-//! that many seconds have passed (the properties run side by side, as the test harness runs
-//! tests, so the whole run takes about that long):
+//! that many seconds have passed (with `--test-threads 5` the five properties run side by side,
+//! so the whole run takes about that long):
 //!
 //! ```sh
-//! REDPLAN_FUZZ_SECONDS=600 cargo test --release -p redplan-core --test fuzz -- --nocapture
+//! REDPLAN_FUZZ_SECONDS=600 cargo test --release -p redplan-core --test fuzz -- --nocapture --test-threads 5
 //! ```
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -386,4 +386,14 @@ fn edited_plans_never_pass_as_certified() {
         }
         Ok(())
     });
+}
+
+/// Found by the first 10-minute run: an eta of -2.4e16 rad passed the whole-turns check, since at
+/// that size every f64 is a multiple of 2 pi to within rounding.
+#[test]
+fn a_huge_eta_is_refused() {
+    let mut plan = plan_json().clone();
+    plan["samples"][0]["eta"] = serde_json::json!(-24259476757253534i64);
+    let e = Plan::from_json_str(&plan.to_string(), "huge-eta.json").expect_err("a huge eta");
+    assert!(e.to_string().contains("samples[0].eta"), "{e}");
 }
