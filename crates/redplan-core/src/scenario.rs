@@ -422,7 +422,12 @@ fn count(field: &str, value: usize, min: usize, max: usize) -> Result<()> {
     if (min..=max).contains(&value) {
         Ok(())
     } else {
-        Err(Error::invalid(field, value, format!("must be in {min} to {max}")))
+        let reason = if value < min {
+            format!("must be at least {min} (and at most {max})")
+        } else {
+            format!("must be at most {max} (and at least {min})")
+        };
+        Err(Error::invalid(field, value, reason))
     }
 }
 

@@ -349,11 +349,18 @@ impl PyScenario {
                 })?,
             };
             let (lo, hi) = pair;
-            if !(lo.is_finite() && hi.is_finite() && lo < 0.0 && hi > 0.0) {
+            let bad = if !(lo.is_finite() && lo < 0.0) {
+                Some("torque_min")
+            } else if !(hi.is_finite() && hi > 0.0) {
+                Some("torque_max")
+            } else {
+                None
+            };
+            if let Some(name) = bad {
                 return Err(scenario_err(
                     py,
                     format!(
-                        "arm.links[{i}]: (torque_min, torque_max) must be finite with torque_min < 0 < torque_max (got {written})"
+                        "arm.links[{i}].{name}: a (torque_min, torque_max) pair needs finite limits with torque_min < 0 < torque_max (got {written})"
                     ),
                 ));
             }
@@ -372,14 +379,27 @@ impl PyScenario {
     /// Changes fields of link `index` (0-based): length, mass, com, inertia, torque_min,
     /// torque_max, velocity_max (None removes the velocity limit).
     #[pyo3(signature = (index, **fields))]
-    fn set_link(&mut self, py: Python<'_>, index: i64, fields: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+    fn set_link(
+        &mut self,
+        py: Python<'_>,
+        index: &Bound<'_, PyAny>,
+        fields: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<()> {
         let n = self.inner.arm.dof();
-        let Some(index) = usize::try_from(index).ok().filter(|i| *i < n) else {
+        let written = index.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
+        // Any int (negative, huge) or anything else is refused by value, not by an OverflowError.
+        let position = index
+            .extract::<i64>()
+            .ok()
+            .filter(|_| !index.is_instance_of::<pyo3::types::PyBool>())
+            .and_then(|i| usize::try_from(i).ok())
+            .filter(|i| *i < n);
+        let Some(index) = position else {
             return Err(to_err(
                 py,
                 Error::invalid(
                     "arm.links",
-                    index,
+                    written,
                     format!("link index out of range (the arm has {n} links, 0 to {})", n - 1),
                 ),
             ));

@@ -92,8 +92,8 @@ def test_bad_toml_names_the_field() -> None:
         redplan.Scenario.from_toml(text)
 
 
-def test_missing_file_is_a_scenario_error(tmp_path: Any) -> None:
-    with pytest.raises(redplan.ScenarioError, match="nowhere.toml"):
+def test_missing_file_is_file_not_found(tmp_path: Any) -> None:
+    with pytest.raises(FileNotFoundError, match="nowhere.toml"):
         redplan.Scenario.from_file(tmp_path / "nowhere.toml")
 
 

@@ -72,7 +72,13 @@ def test_a_wrong_plan_is_caught(pinv_plan: redplan.Plan) -> None:
     data = pinv_plan.to_dict()
     for sample in data["samples"]:
         sample["tau"] = [1.05 * x for x in sample["tau"]]
+    # Reading recomputes the certificate: a plan that claims to be certified is refused...
+    with pytest.raises(redplan.ScenarioError, match="certificate"):
+        redplan.Plan.from_dict(data)
+    # ... and one that does not claim it is read as a motion, which rapier then judges.
+    data["certificate"]["ok"] = False
     wrong = redplan.Plan.from_dict(data)
+    assert not wrong.feasible
     replay = redplan.verify(wrong)
     assert not replay.ok
     assert float(np.max(replay.torque_difference)) > 0.01
