@@ -38,6 +38,9 @@ fn run_with(args: &[&str], stdout: Option<&str>) -> Run {
         .arg(script)
         .arg(env!("CARGO_BIN_EXE_redplan"))
         .args(args)
+        // The limit is on address space: keep glibc from reserving 64 MB of it per thread on
+        // machines with many cores (it changes nothing else).
+        .env("MALLOC_ARENA_MAX", "2")
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
