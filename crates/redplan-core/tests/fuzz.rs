@@ -345,10 +345,11 @@ fn apply(plan: &mut serde_json::Value, edit: &PlanEdit) {
 }
 
 /// Whether an edit changed what the certificate judges (the speed and every sample's t, s, x, y,
-/// eta and joint columns) by more than 1e-4 (1 + |value|): far beyond the reader's tolerances, so
-/// such an edit must not pass as certified. (Smaller edits may legitimately pass: a t of
-/// -5e-187 s instead of 0 is within every tolerance, as the first run after the huge-eta fix
-/// showed.)
+/// eta and joint columns) by more than 1e-4 (1 + |value|), and torques also by more than 1e-6 of
+/// the joint's limit span: far beyond the reader's tolerances, so such an edit must not pass as
+/// certified. (Smaller edits may legitimately pass: a t of -5e-187 s instead of 0 is within every
+/// tolerance, and so is a torque moved by 1e-3 N m in a file whose scenario's limit was raised to
+/// 2.6e6 N m; long runs found both.)
 fn motion_changed(edited: &serde_json::Value, original: &serde_json::Value) -> bool {
     fn differ(a: &serde_json::Value, b: &serde_json::Value) -> bool {
         match (a, b) {
@@ -365,11 +366,35 @@ fn motion_changed(edited: &serde_json::Value, original: &serde_json::Value) -> b
     if differ(&edited["speed"], &original["speed"]) {
         return true;
     }
+    // The certificate compares written torques with RNEA to 1e-9 of each joint's limit span, in
+    // the file's own (possibly edited) scenario: a torque edit counts when it exceeds that too.
+    let spans: Vec<f64> = edited["scenario"]["arm"]["links"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|l| l["torque_max"].as_f64().unwrap_or(0.0) - l["torque_min"].as_f64().unwrap_or(0.0))
+        .collect();
+    let tau_differs = |a: &serde_json::Value, b: &serde_json::Value| match (a.as_array(), b.as_array()) {
+        (Some(x), Some(y)) if x.len() == y.len() => {
+            x.iter()
+                .zip(y)
+                .enumerate()
+                .any(|(i, (p, q))| match (p.as_f64(), q.as_f64()) {
+                    (Some(p), Some(q)) => {
+                        let span = spans.get(i).copied().unwrap_or(f64::INFINITY);
+                        (p - q).abs() > (1e-4 * (1.0 + q.abs())).max(1e-6 * span.abs())
+                    }
+                    _ => p != q,
+                })
+        }
+        _ => a != b,
+    };
     match (es.as_array(), os.as_array()) {
         (Some(e), Some(o)) if e.len() == o.len() => e.iter().zip(o).any(|(x, y)| {
-            ["t", "s", "x", "y", "eta", "q", "qd", "qdd", "tau"]
+            ["t", "s", "x", "y", "eta", "q", "qd", "qdd"]
                 .iter()
                 .any(|k| differ(&x[*k], &y[*k]))
+                || tau_differs(&x["tau"], &y["tau"])
         }),
         _ => true,
     }
