@@ -41,14 +41,14 @@ pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
             let s = Scenario::from_file(file)?;
             // The same question `plan` asks: can this arm and task be planned at all?
             let (task, path) = redplan_core::task::prepare(&s)?;
-            eprintln!(
-                "{}: valid ({} links, {} task with {} redundant degree(s) of freedom, path of {:.6} m)",
+            crate::to_stderr(&format!(
+                "{}: valid ({} links, {} task with {} redundant degree(s) of freedom, path of {:.6} m)\n",
                 file.display(),
                 s.arm.dof(),
                 s.task.name(),
                 task.redundancy(),
                 path.length()
-            );
+            ));
             return Ok(Outcome::Success);
         }
         (None, Some(name)) => Scenario::example(name)?,

@@ -343,6 +343,7 @@ pub fn evaluate_speed(
     }
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
+    crate::budget::check_speed(scenario, kind, speed)?;
     with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))
 }
 
