@@ -24,6 +24,7 @@ pub mod replay;
 
 pub use certificate::{Certificate, certify};
 pub use motion::{Motion, Plan, PlanStats, RedundancyState, Sample};
+pub mod bound;
 pub mod planner;
 
 pub use planner::{NoProgress, PlannerKind, Progress, plan};

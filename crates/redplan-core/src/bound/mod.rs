@@ -1,0 +1,777 @@
+//! A proven upper bound on the constant hand speed of any motion (docs/bound.md, DESIGN.md
+//! sect. 9).
+//!
+//! A motion here is what every planner produces: one elbow branch and a C^1 redundancy profile
+//! eta(s) (hand orientation against arc length) with piecewise-continuous eta''. At hand speed v
+//! the torques are `v^2 (a(s, eta, eta') + c(s, eta) eta'') + g(s, eta)`; a speed is proven
+//! infeasible when an over-approximation of the (eta, eta') reachable along the path under the
+//! torque limits becomes empty before the end of the path. The over-approximation uses interval
+//! enclosures of the torque model ([`model`]) over grid cells and path stages ([`reach`]), so a
+//! "no" is a proof, not a sample. The smallest proven-infeasible speed is the bound; it holds for
+//! every speed above it as well, since each proof covers all speeds v >= V at once (the torque
+//! limits enter as (T - g) / v^2 with 1 / v^2 in [0, 1 / V^2]).
+
+pub mod interval;
+pub mod model;
+pub mod reach;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::kinematics::Elbow;
+use crate::path::Path;
+use crate::planner::Progress;
+use crate::scenario::Scenario;
+use interval::Interval;
+use model::{ArmModel, Enclosure, PathBox};
+
+/// Settings of the bound (DESIGN.md sect. 9).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoundSettings {
+    /// Wall-clock budget (s); the bound reached when it runs out is reported.
+    pub time_budget_s: f64,
+    /// Orientation cells over [-pi, pi) at the first level.
+    pub eta_cells: usize,
+    /// Cells of eta' over the proven range at the first level.
+    pub deta_cells: usize,
+    /// Path stages at the first level.
+    pub stages: usize,
+    /// Refinement levels at most; each doubles the cells in eta and eta' and the stages.
+    pub levels: usize,
+    /// The bisection on the speed stops at this relative width.
+    pub tolerance: f64,
+}
+
+impl Default for BoundSettings {
+    fn default() -> Self {
+        BoundSettings {
+            time_budget_s: 10.0,
+            eta_cells: 128,
+            deta_cells: 64,
+            stages: 16,
+            levels: 6,
+            tolerance: 2e-3,
+        }
+    }
+}
+
+impl BoundSettings {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.time_budget_s.is_finite() && self.time_budget_s > 0.0) {
+            return Err(Error::invalid(
+                "bound.time_budget_s",
+                self.time_budget_s,
+                "must be a finite number of seconds above 0",
+            ));
+        }
+        for (name, value, min) in [
+            ("bound.eta_cells", self.eta_cells, 4),
+            ("bound.deta_cells", self.deta_cells, 2),
+            ("bound.stages", self.stages, 1),
+            ("bound.levels", self.levels, 1),
+        ] {
+            if value < min || value > 1 << 16 {
+                return Err(Error::invalid(
+                    name,
+                    value,
+                    format!("must be between {min} and 65536"),
+                ));
+            }
+        }
+        if !(self.tolerance.is_finite() && self.tolerance > 1e-6 && self.tolerance < 0.5) {
+            return Err(Error::invalid(
+                "bound.tolerance",
+                self.tolerance,
+                "must be a relative width between 1e-6 and 0.5",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The grid of one refinement level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Resolution {
+    /// Orientation cells over [-pi, pi).
+    pub eta_cells: usize,
+    /// eta' cells over [-eta_rate_range, eta_rate_range].
+    pub deta_cells: usize,
+    /// Path stages (the path's own joints are added).
+    pub stages: usize,
+}
+
+/// One point of the anytime curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BoundPoint {
+    /// Seconds since the start.
+    pub time_s: f64,
+    /// The bound proven by then (m/s).
+    pub bound: f64,
+}
+
+/// What the bound computation proved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoundReport {
+    /// No constant hand speed at or above this (m/s) keeps every torque (and joint speed) within
+    /// its limits; `None` when nothing was proven within the budget.
+    pub upper_bound: Option<f64>,
+    /// The largest speed the finest completed level could not rule out (m/s): the bound cannot
+    /// go below it at that resolution. `None` before any level brackets the bound.
+    pub unresolved_below: Option<f64>,
+    /// |eta'| (rad/m) proven out of reach of any motion at a speed >= the lowest speed tested.
+    pub eta_rate_range: f64,
+    /// The lowest speed the eta' range is proven for (m/s).
+    pub eta_rate_range_speed: f64,
+    /// The resolution of the proof that gave the bound.
+    pub resolution: Option<Resolution>,
+    /// Refinement levels completed (bisection finished).
+    pub levels_completed: usize,
+    /// Wall-clock time (s).
+    pub time_s: f64,
+    /// The bound as it tightened.
+    pub history: Vec<BoundPoint>,
+    /// True when the scenario asks for a periodic motion: the bound ignores the loop condition
+    /// (a relaxation, so it is still a valid bound, possibly a looser one).
+    pub periodic_relaxed: bool,
+    /// The elbow branches covered.
+    pub elbows: Vec<Elbow>,
+}
+
+/// Torque and joint-speed limits.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Lowest torques (N m).
+    pub lo: [f64; 3],
+    /// Highest torques (N m).
+    pub hi: [f64; 3],
+    /// Joint speed limits (rad/s).
+    pub vmax: [Option<f64>; 3],
+}
+
+/// Everything a proof needs about the scenario.
+#[derive(Debug, Clone)]
+pub struct Problem<'a> {
+    /// The arm.
+    pub arm: ArmModel,
+    /// Its limits.
+    pub limits: Limits,
+    /// The path.
+    pub path: &'a Path,
+}
+
+/// The speeds one proof covers: every v >= `speed`.
+#[derive(Debug, Clone, Copy)]
+pub struct SpeedRange {
+    /// 1 / v^2 over the range: [0, 1 / V^2] rounded outwards.
+    pub kappa: Interval,
+    /// 1 / V rounded up (for joint speed limits).
+    pub inv_speed: f64,
+}
+
+impl SpeedRange {
+    /// Every speed from `speed` (m/s) up.
+    pub fn from(speed: f64) -> Self {
+        let inv = interval::next_up(1.0 / speed);
+        SpeedRange {
+            kappa: Interval::new(0.0, interval::next_up(inv * inv)),
+            inv_speed: inv,
+        }
+    }
+}
+
+/// Enclosure of f, f', f'' over [s0, s1], a stretch inside one piece of the path (a line or an
+/// arc): |f'| = 1, |f''| = kappa and |f'''| = kappa^2 there, so each lies within its value at the
+/// midpoint plus the half-length times that rate. A margin of 1e-12 (relative to 1 + |value|)
+/// covers the rounding of the path's own evaluation.
+pub fn path_box(path: &Path, s0: f64, s1: f64) -> PathBox {
+    let mid = 0.5 * (s0 + s1);
+    let half = 0.5 * (s1 - s0).abs();
+    let p = path.at(mid);
+    let kappa = p.curvature.norm();
+    let around = |x: f64, r: f64| Interval::around(x, r + 1e-12 * (1.0 + x.abs()));
+    PathBox {
+        position: [around(p.position.x, half), around(p.position.y, half)],
+        tangent: [
+            around(p.tangent.x, kappa * half),
+            around(p.tangent.y, kappa * half),
+        ],
+        curvature: [
+            around(p.curvature.x, kappa * kappa * half),
+            around(p.curvature.y, kappa * kappa * half),
+        ],
+    }
+}
+
+/// Stage boundaries: `stages` equal ones plus the path's joints (a stage never straddles a
+/// joint, so [`path_box`] applies).
+pub fn knots(path: &Path, stages: usize) -> Vec<f64> {
+    let l = path.length();
+    let mut k: Vec<f64> = (0..=stages).map(|i| l * i as f64 / stages as f64).collect();
+    for &j in path.joints() {
+        k.retain(|&x| (x - j).abs() > 1e-9 * l);
+        k.push(j);
+    }
+    k.sort_by(f64::total_cmp);
+    k
+}
+
+/// The eta'' (or, scaled, eta'' / eta'^2) that some point of an enclosed box could use while
+/// every torque stays within its limit at some speed of `speed`; `None` when none can. `sigma` is
+/// the hand-speed scale of the evaluation (1, or 1 / eta' for the eta' range proof).
+pub fn admissible(enc: &Enclosure, limits: &Limits, speed: &SpeedRange, sigma: Interval) -> Option<Interval> {
+    let sig_abs = sigma.lo.abs().max(sigma.hi.abs());
+    for i in 0..3 {
+        if let Some(vmax) = limits.vmax[i] {
+            let b = interval::next_up(vmax * speed.inv_speed * sig_abs);
+            enc.qd[i].intersect(Interval::new(-b, b))?;
+        }
+    }
+    let s2 = sigma.sqr();
+    let mut u = Interval::ENTIRE;
+    for i in 0..3 {
+        let target = (Interval::new(limits.lo[i], limits.hi[i]) - enc.g[i]) * speed.kappa * s2;
+        let d = target - enc.a[i];
+        let c = enc.c[i];
+        let ui = if c.lo > 0.0 || c.hi < 0.0 {
+            d / c
+        } else if d.contains(0.0) || !d.is_bounded() {
+            Interval::ENTIRE
+        } else {
+            // c u must reach d with c of either sign (or 0): two rays at most, whose hull is the
+            // whole line.
+            Interval::ENTIRE
+        };
+        u = u.intersect(ui)?;
+    }
+    // Joints whose coefficient straddles 0 give no interval of their own, but with eta'' now
+    // bounded by the others each must still reach its target.
+    if u.is_bounded() {
+        for i in 0..3 {
+            let target = (Interval::new(limits.lo[i], limits.hi[i]) - enc.g[i]) * speed.kappa * s2;
+            (enc.a[i] + enc.c[i] * u).intersect(target)?;
+        }
+    }
+    Some(u)
+}
+
+/// Proves that no motion at a speed of `speed` ever has |eta'| >= `y` on `elbow`: for every path
+/// stretch, orientation and eta'' the torques (divided by eta'^2, with w = 1 / eta' in
+/// [-1/y, 1/y]) leave their limits. Boxes of (stretch, eta, w) are split until refuted or until
+/// `budget` evaluations are spent (then `false`).
+pub fn prove_rate_range(
+    problem: &Problem,
+    elbow: Elbow,
+    y: f64,
+    speed: &SpeedRange,
+    budget: &mut u64,
+) -> bool {
+    let stretches = knots(problem.path, 16);
+    let w = 1.0 / y * (1.0 + 1e-12);
+    let cells = 64;
+    let d = std::f64::consts::TAU / cells as f64;
+    for k in 0..stretches.len() - 1 {
+        for i in 0..cells {
+            let eta = Interval::new(
+                -std::f64::consts::PI + i as f64 * d,
+                -std::f64::consts::PI + (i + 1) as f64 * d,
+            )
+            .inflate(1e-12);
+            for wbox in [Interval::new(-w, 0.0), Interval::new(0.0, w)] {
+                if !refute(
+                    problem,
+                    elbow,
+                    (stretches[k], stretches[k + 1]),
+                    eta,
+                    wbox,
+                    speed,
+                    0,
+                    budget,
+                ) {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
+#[allow(clippy::too_many_arguments)]
+fn refute(
+    problem: &Problem,
+    elbow: Elbow,
+    s: (f64, f64),
+    eta: Interval,
+    w: Interval,
+    speed: &SpeedRange,
+    depth: usize,
+    budget: &mut u64,
+) -> bool {
+    if *budget == 0 {
+        return false;
+    }
+    *budget -= 1;
+    let pb = path_box(problem.path, s.0, s.1);
+    let Some(enc) = model::enclose(&problem.arm, elbow.sign(), &pb, eta, w, Interval::point(1.0)) else {
+        return true;
+    };
+    if admissible(&enc, &problem.limits, speed, w).is_none() {
+        return true;
+    }
+    if depth >= 24 {
+        return false;
+    }
+    // Split eta, w and s in turn.
+    match depth % 3 {
+        0 => {
+            let m = eta.mid();
+            refute(
+                problem,
+                elbow,
+                s,
+                Interval::new(eta.lo, m),
+                w,
+                speed,
+                depth + 1,
+                budget,
+            ) && refute(
+                problem,
+                elbow,
+                s,
+                Interval::new(m, eta.hi),
+                w,
+                speed,
+                depth + 1,
+                budget,
+            )
+        }
+        1 => {
+            let m = w.mid();
+            refute(
+                problem,
+                elbow,
+                s,
+                eta,
+                Interval::new(w.lo, m),
+                speed,
+                depth + 1,
+                budget,
+            ) && refute(
+                problem,
+                elbow,
+                s,
+                eta,
+                Interval::new(m, w.hi),
+                speed,
+                depth + 1,
+                budget,
+            )
+        }
+        _ => {
+            let m = 0.5 * (s.0 + s.1);
+            refute(problem, elbow, (s.0, m), eta, w, speed, depth + 1, budget)
+                && refute(problem, elbow, (m, s.1), eta, w, speed, depth + 1, budget)
+        }
+    }
+}
+
+/// Candidate eta' ranges (rad/m), tried from the smallest.
+const RATE_RANGES: [f64; 10] = [
+    200.0, 300.0, 400.0, 600.0, 800.0, 1600.0, 3200.0, 6400.0, 12800.0, 25600.0,
+];
+/// Evaluations a range proof may spend before the next range is tried.
+const RATE_BUDGET: u64 = 60_000;
+
+/// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`.
+pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64) -> Option<f64> {
+    let range = SpeedRange::from(speed);
+    RATE_RANGES.into_iter().find(|&y| {
+        elbows.iter().all(|&e| {
+            let mut budget = RATE_BUDGET;
+            prove_rate_range(problem, e, y, &range, &mut budget)
+        })
+    })
+}
+
+/// A quick guess of a feasible speed (not a claim): the best constant orientation, sampled.
+pub fn speed_guess(problem: &Problem, elbows: &[Elbow]) -> f64 {
+    let l = problem.path.length();
+    let mut best: f64 = 0.0;
+    for &elbow in elbows {
+        for i in 0..64 {
+            let eta =
+                Interval::point(-std::f64::consts::PI + (i as f64 + 0.5) * std::f64::consts::TAU / 64.0);
+            // Largest v with every sampled torque within limits, by bisection on v.
+            let ok = |v: f64| {
+                (0..=64).all(|k| {
+                    let s = l * k as f64 / 64.0;
+                    let pb = path_box(problem.path, s, s);
+                    model::enclose(
+                        &problem.arm,
+                        elbow.sign(),
+                        &pb,
+                        eta,
+                        Interval::point(1.0),
+                        Interval::point(0.0),
+                    )
+                    .is_some_and(|enc| {
+                        (0..3).all(|j| {
+                            let t = enc.a[j].mid() * v * v + enc.g[j].mid();
+                            let q = enc.qd[j].mid().abs() * v;
+                            t >= problem.limits.lo[j]
+                                && t <= problem.limits.hi[j]
+                                && problem.limits.vmax[j].is_none_or(|m| q <= m)
+                        })
+                    })
+                })
+            };
+            if !ok(1e-4) {
+                continue;
+            }
+            let (mut lo, mut hi) = (1e-4, 1e-4);
+            while ok(hi) && hi < 1e3 {
+                lo = hi;
+                hi *= 2.0;
+            }
+            for _ in 0..30 {
+                let m = 0.5 * (lo + hi);
+                if ok(m) { lo = m } else { hi = m }
+            }
+            best = best.max(lo);
+        }
+    }
+    best
+}
+
+/// The proven upper bound on the constant hand speed of any motion of the scenario (within the
+/// scenario's elbow branches), refined until `settings.time_budget_s` or `settings.levels`.
+pub fn upper_bound(
+    scenario: &Scenario,
+    settings: &BoundSettings,
+    progress: &dyn Progress,
+) -> Result<BoundReport> {
+    upper_bound_with(scenario, settings, progress, false)
+}
+
+/// [`upper_bound`]; `broken` shrinks the torque enclosure (a test-only fault, to show that the
+/// tests catch a wrong one).
+pub(crate) fn upper_bound_with(
+    scenario: &Scenario,
+    settings: &BoundSettings,
+    progress: &dyn Progress,
+    broken: bool,
+) -> Result<BoundReport> {
+    let start = Instant::now();
+    settings.validate()?;
+    scenario.validate()?;
+    let mut arm = ArmModel::new(&scenario.arm).ok_or_else(|| Error::Unsupported {
+        what: format!(
+            "a bound for an arm with {} links: the bound handles the 3-link redundant arm",
+            scenario.arm.dof()
+        ),
+    })?;
+    arm.broken = broken;
+    let path = scenario.build_path()?;
+    let links = &scenario.arm.links;
+    let problem = Problem {
+        arm,
+        limits: Limits {
+            lo: [links[0].torque_min, links[1].torque_min, links[2].torque_min],
+            hi: [links[0].torque_max, links[1].torque_max, links[2].torque_max],
+            vmax: [
+                links[0].velocity_max,
+                links[1].velocity_max,
+                links[2].velocity_max,
+            ],
+        },
+        path: &path,
+    };
+    let elbows: Vec<Elbow> = scenario.planner.elbow.branches().to_vec();
+    let deadline = start + std::time::Duration::from_secs_f64(settings.time_budget_s);
+    progress.phase("bound: eta' range", 0);
+    let guess = speed_guess(&problem, &elbows);
+    // The eta' range is proven for every speed from half the guess up; the bisection never
+    // looks lower unless a proof reaches down there, and then the range is proven again.
+    let mut floor = if guess > 0.0 { 0.5 * guess } else { 0.05 };
+    let ymax = rate_range(&problem, &elbows, floor).ok_or_else(|| Error::Unsupported {
+        what: format!(
+            "a bound on this scenario: no eta' range up to {} rad/m is proven out of reach (the path may come too near an elbow singularity)",
+            RATE_RANGES[RATE_RANGES.len() - 1]
+        ),
+    })?;
+    let mut report = BoundReport {
+        upper_bound: None,
+        unresolved_below: None,
+        eta_rate_range: ymax,
+        eta_rate_range_speed: floor,
+        resolution: None,
+        levels_completed: 0,
+        time_s: 0.0,
+        history: Vec::new(),
+        periodic_relaxed: scenario.planner.periodic,
+        elbows: elbows.clone(),
+    };
+    // Bracket [lo, hi]: hi proven infeasible (when Some), lo not proven at the current level.
+    let mut hi: Option<f64> = None;
+    let mut lo = if guess > 0.0 { guess } else { floor };
+    'levels: for level in 0..settings.levels {
+        let resolution = Resolution {
+            eta_cells: settings.eta_cells << level,
+            deta_cells: settings.deta_cells << level,
+            stages: settings.stages << level,
+        };
+        let grid = reach::Grid::new(&problem, resolution, ymax);
+        progress.phase(
+            &format!(
+                "bound: level {level} ({} x {} cells, {} stages)",
+                resolution.eta_cells, resolution.deta_cells, resolution.stages
+            ),
+            0,
+        );
+        // Some(true): every speed >= v proven infeasible; Some(false): not proven; None: out of
+        // time.
+        let test = |v: f64| -> Option<bool> {
+            let range = SpeedRange::from(v);
+            for &e in &elbows {
+                match reach::run(&problem, &grid, e, &range, deadline, progress) {
+                    reach::Outcome::Dies { .. } => {}
+                    reach::Outcome::Survives => return Some(false),
+                    reach::Outcome::OutOfTime => return None,
+                }
+            }
+            Some(true)
+        };
+        let proven = |v: f64, report: &mut BoundReport| {
+            if report.upper_bound.is_none_or(|b| v < b) {
+                report.upper_bound = Some(v);
+                report.resolution = Some(resolution);
+                report.history.push(BoundPoint {
+                    time_s: start.elapsed().as_secs_f64(),
+                    bound: v,
+                });
+            }
+        };
+        // Find a proven-infeasible speed when there is none yet, doubling from the guess.
+        if hi.is_none() {
+            let mut v = 2.0 * lo.max(floor);
+            while v < MAX_SPEED {
+                match test(v) {
+                    Some(true) => {
+                        hi = Some(v);
+                        proven(v, &mut report);
+                        break;
+                    }
+                    Some(false) => {
+                        lo = v;
+                        v *= 2.0;
+                    }
+                    None => break 'levels,
+                }
+            }
+        }
+        let Some(mut h) = hi else { continue };
+        // The low end must be unproven at this level: step down until it is (proving the eta'
+        // range again for the lower speeds).
+        loop {
+            if lo < floor {
+                floor = 0.5 * lo;
+                match rate_range(&problem, &elbows, floor) {
+                    Some(y) if y <= ymax => report.eta_rate_range_speed = floor,
+                    _ => break 'levels,
+                }
+            }
+            match test(lo) {
+                Some(true) => {
+                    h = lo;
+                    proven(h, &mut report);
+                    lo *= 0.8;
+                }
+                Some(false) => break,
+                None => break 'levels,
+            }
+        }
+        while h - lo > settings.tolerance * h {
+            let m = 0.5 * (lo + h);
+            match test(m) {
+                Some(true) => {
+                    h = m;
+                    proven(h, &mut report);
+                }
+                Some(false) => lo = m,
+                None => break 'levels,
+            }
+        }
+        hi = Some(h);
+        report.unresolved_below = Some(lo);
+        report.levels_completed = level + 1;
+    }
+    report.time_s = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// Speeds above this (m/s) are not tried.
+const MAX_SPEED: f64 = 1e3;
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::path::PathSpec;
+    use crate::planner::{NoProgress, PlannerKind};
+
+    /// The default arm and circle with a joint speed limit on every joint (which makes high
+    /// speeds infeasible point by point, so coarse grids already prove a bound).
+    fn speed_limited(vmax: f64) -> Scenario {
+        let mut s = Scenario::paper();
+        for link in &mut s.arm.links {
+            link.velocity_max = Some(vmax);
+        }
+        s.name = format!("paper arm, 5 mm circle, |qd| <= {vmax} rad/s");
+        s
+    }
+
+    fn coarse(levels: usize) -> BoundSettings {
+        BoundSettings {
+            time_budget_s: 600.0,
+            eta_cells: 64,
+            deta_cells: 32,
+            stages: 8,
+            levels,
+            tolerance: 0.01,
+        }
+    }
+
+    fn certified(scenario: &Scenario) -> f64 {
+        crate::plan(scenario, PlannerKind::Global, &NoProgress)
+            .unwrap()
+            .speed
+    }
+
+    #[test]
+    fn the_bound_is_above_the_global_planners_certified_speed_with_joint_speed_limits() {
+        let scenario = speed_limited(12.0);
+        let speed = certified(&scenario);
+        let report = upper_bound(&scenario, &coarse(1), &NoProgress).unwrap();
+        let bound = report.upper_bound.expect("a bound at the coarse level");
+        println!("certified {speed:.4} m/s, bound {bound:.4} m/s ({report:?})");
+        assert!(bound >= speed, "bound {bound} below the certified speed {speed}");
+        // The history only goes down and ends at the bound.
+        assert!(report.history.windows(2).all(|w| w[1].bound <= w[0].bound));
+        assert_eq!(report.history.last().map(|p| p.bound), Some(bound));
+    }
+
+    #[test]
+    fn a_broken_enclosure_gives_a_bound_below_a_certified_motion() {
+        // The same check as above with the enclosure deliberately shrunk: the "bound" it gives
+        // falls below a speed the global planner certifies, so the check above would catch it.
+        let scenario = speed_limited(12.0);
+        let speed = certified(&scenario);
+        let broken = upper_bound_with(&scenario, &coarse(1), &NoProgress, true).unwrap();
+        let bound = broken.upper_bound.expect("the broken enclosure proves something");
+        println!("certified {speed:.4} m/s, broken bound {bound:.4} m/s");
+        assert!(
+            bound < speed,
+            "the broken bound {bound} is not caught by the certified {speed}"
+        );
+    }
+
+    #[test]
+    fn refining_the_resolution_never_raises_the_bound() {
+        let scenario = speed_limited(12.0);
+        let one = upper_bound(&scenario, &coarse(1), &NoProgress).unwrap();
+        let two = upper_bound(&scenario, &coarse(2), &NoProgress).unwrap();
+        // An independent run on the finer grid alone.
+        let fine = BoundSettings {
+            eta_cells: 128,
+            deta_cells: 64,
+            stages: 16,
+            ..coarse(1)
+        };
+        let finer = upper_bound(&scenario, &fine, &NoProgress).unwrap();
+        let (a, b, c) = (
+            one.upper_bound.unwrap(),
+            two.upper_bound.unwrap(),
+            finer.upper_bound.unwrap(),
+        );
+        println!("coarse {a:.4}, coarse then fine {b:.4}, fine alone {c:.4}");
+        assert!(b <= a);
+        // Bisection stops at a relative width of `tolerance`, so allow that much.
+        assert!(c <= a * (1.0 + coarse(1).tolerance), "fine {c} above coarse {a}");
+    }
+
+    #[test]
+    fn the_default_bound_is_above_every_certified_speed() {
+        // The finer refinement of the global planner certifies 1.1368 m/s on the default.
+        let settings = BoundSettings {
+            time_budget_s: 5.0,
+            ..BoundSettings::default()
+        };
+        let report = upper_bound(&Scenario::paper(), &settings, &NoProgress).unwrap();
+        println!("{report:?}");
+        if let Some(b) = report.upper_bound {
+            assert!(b >= 1.1368, "bound {b} below a certified speed");
+        }
+        assert!(report.eta_rate_range > 0.0 && report.eta_rate_range <= RATE_RANGES[RATE_RANGES.len() - 1]);
+    }
+
+    #[test]
+    #[ignore = "slow (minutes in release): the global planner and the bound on six scenarios"]
+    fn the_bound_is_above_the_certified_speed_off_default() {
+        let mut cases = Vec::new();
+        for (center, radius) in [([0.22, 0.05], 0.004), ([0.28, -0.03], 0.008), ([0.2, 0.1], 0.01)] {
+            let mut s = Scenario::paper();
+            s.path = PathSpec::Circle {
+                center,
+                radius,
+                start_angle: 0.3,
+                direction: crate::path::Direction::Ccw,
+                turns: 1.0,
+            };
+            cases.push(s);
+        }
+        let mut line = Scenario::paper();
+        line.path = PathSpec::Line {
+            start: [0.22, -0.01],
+            end: [0.27, 0.02],
+        };
+        cases.push(line);
+        let mut arc = Scenario::paper();
+        arc.path = PathSpec::Arc {
+            center: [0.25, 0.0],
+            radius: 0.01,
+            start_angle: -0.5,
+            sweep: 2.0,
+        };
+        cases.push(arc);
+        let mut vertical = Scenario::paper();
+        vertical.arm.gravity = 9.81;
+        for link in &mut vertical.arm.links {
+            link.torque_min *= 2.0;
+            link.torque_max *= 2.0;
+        }
+        cases.push(vertical);
+        cases.push(speed_limited(8.0));
+        let settings = BoundSettings {
+            time_budget_s: 30.0,
+            ..BoundSettings::default()
+        };
+        for scenario in cases {
+            let speed = certified(&scenario);
+            let report = upper_bound(&scenario, &settings, &NoProgress).unwrap();
+            println!(
+                "{:?}: certified {speed:.4}, bound {:?}",
+                scenario.path, report.upper_bound
+            );
+            if let Some(b) = report.upper_bound {
+                assert!(
+                    b >= speed,
+                    "bound {b} below the certified {speed} on {:?}",
+                    scenario.path
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,318 @@
+//! Interval enclosures of the torque model over a box of (path stretch, eta, eta').
+//!
+//! The chain of the planners' torque model (DESIGN.md sect. 3: eta = q1 + q2 + q3, closed-form
+//! IK, q' from A = [J; 1 1 1], q'' from the hand acceleration, torques by RNEA) written in
+//! absolute link angles theta_i and rates w_i = theta_i', which makes every step an explicit
+//! formula that interval arithmetic can follow:
+//!
+//! - IK: the wrist w = f - l3 e3 with e3 = (cos eta, sin eta); cos q2 = (|w|^2 - l1^2 - l2^2) /
+//!   (2 l1 l2); sin q2 = +-sqrt(1 - cos^2 q2) by the elbow branch; e1 = R(-beta) w / |w| written
+//!   without trigonometry, e2 = R(q2) e1.
+//! - Rates: the hand velocity is sum_i l_i n_i w_i with n_i = perp(e_i) and w3 = eta', so the first
+//!   two solve the 2 x 2 system [l1 n1, l2 n2] (w1, w2) = f' - l3 n3 eta', whose solution is
+//!   w1 = (r . e2) / (l1 sin q2), w2 = -(r . e1) / (l2 sin q2) (the same system as A q' =
+//!   [f'; eta'], written in absolute rates).
+//! - Accelerations: differentiating once more, [l1 n1, l2 n2] (w1', w2') = f'' + sum_i l_i e_i
+//!   w_i^2 - l3 n3 eta'', affine in eta'' = u: w' = alpha0 + beta u with beta3 = 1.
+//! - Torques by RNEA, linear in the accelerations: b = a + c u with a = RNEA(w, alpha0) and
+//!   c = RNEA(0, beta) (the inertia along the one free direction), and gravity g = RNEA(0, 0; g).
+//!
+//! The same evaluation also serves the proof of the eta' range: with a scale (sigma, rho) the
+//! rates are those of hand speed sigma and eta' = rho, so (sigma, rho) = (1, eta') gives the torque
+//! at unit hand speed and (sigma, rho) = (1 / eta', 1) gives it divided by eta'^2.
+
+use super::interval::{I2, Interval, cross2, dot2};
+use crate::arm::Arm;
+
+/// The arm's parameters as the interval evaluation needs them (3 links).
+#[derive(Debug, Clone, Copy)]
+pub struct ArmModel {
+    /// Link lengths.
+    pub l: [f64; 3],
+    /// Masses.
+    pub m: [f64; 3],
+    /// Centre-of-mass distances.
+    pub c: [f64; 3],
+    /// Inertias about the centres of mass.
+    pub inertia: [f64; 3],
+    /// Gravity along -y.
+    pub gravity: f64,
+    /// A deliberate fault for the tests: the enclosures are shrunk (never set outside tests).
+    pub(crate) broken: bool,
+}
+
+impl ArmModel {
+    /// The model of a 3-link arm; `None` for any other.
+    pub fn new(arm: &Arm) -> Option<Self> {
+        if arm.dof() != 3 {
+            return None;
+        }
+        let f = |g: fn(&crate::arm::Link) -> f64| [g(&arm.links[0]), g(&arm.links[1]), g(&arm.links[2])];
+        Some(ArmModel {
+            l: f(|k| k.length),
+            m: f(|k| k.mass),
+            c: f(|k| k.com),
+            inertia: f(|k| k.inertia),
+            gravity: arm.gravity,
+            broken: false,
+        })
+    }
+}
+
+/// Where the hand is over a stretch of path: enclosures of f, f' and f''.
+#[derive(Debug, Clone, Copy)]
+pub struct PathBox {
+    /// f(s).
+    pub position: I2,
+    /// f'(s).
+    pub tangent: I2,
+    /// f''(s).
+    pub curvature: I2,
+}
+
+/// Enclosures over one box of the torque-model pieces.
+#[derive(Debug, Clone, Copy)]
+pub struct Enclosure {
+    /// Torque at unit hand speed with eta'' = 0 and no gravity (scaled by 1/rho^2... see module).
+    pub a: [Interval; 3],
+    /// Torque per unit eta'' (the inertia along the free direction).
+    pub c: [Interval; 3],
+    /// Gravity torque.
+    pub g: [Interval; 3],
+    /// Joint rates q' at unit hand speed (scaled like `a`'s rates).
+    pub qd: [Interval; 3],
+}
+
+fn perp(e: I2) -> I2 {
+    [-e[1], e[0]]
+}
+
+fn unit_box() -> Interval {
+    Interval::new(-1.0, 1.0)
+}
+
+fn clamp_unit(x: Interval) -> Option<Interval> {
+    x.intersect(unit_box())
+}
+
+/// The enclosures over the box. `eta` is the orientation interval, `sigma` scales the hand's
+/// velocity and `rho` is eta' (see the module text). `None` only when no configuration of the box
+/// exists (the wrist is out of reach of the first two links for every point of it).
+pub fn enclose(
+    arm: &ArmModel,
+    elbow_sign: f64,
+    path: &PathBox,
+    eta: Interval,
+    sigma: Interval,
+    rho: Interval,
+) -> Option<Enclosure> {
+    let [l1, l2, l3] = arm.l;
+    let (se, ce) = eta.sin_cos();
+    let e3 = [ce, se];
+    let wx = path.position[0] - ce * l3;
+    let wy = path.position[1] - se * l3;
+    let w2 = wx.sqr() + wy.sqr();
+    let cos_q2 = (w2 - (l1 * l1 + l2 * l2)) / Interval::point(2.0 * l1 * l2);
+    // (l1^2 + l2^2 and 2 l1 l2 are rounded once; the exact values are within an ulp, covered by
+    // widening the quotient by a relative 4 ulps.)
+    let cos_q2 = cos_q2.inflate(4.0 * f64::EPSILON * (1.0 + cos_q2.lo.abs().max(cos_q2.hi.abs())));
+    let cos_q2 = clamp_unit(cos_q2)?;
+    let sin_abs = (Interval::point(1.0) - cos_q2.sqr()).sqrt()?;
+    let sin_q2 = if elbow_sign > 0.0 { sin_abs } else { -sin_abs };
+    let a = Interval::point(l1) + cos_q2 * l2;
+    let b = sin_q2 * l2;
+    let e1 = [
+        clamp_unit((a * wx + b * wy) / w2).unwrap_or(unit_box()),
+        clamp_unit((a * wy - b * wx) / w2).unwrap_or(unit_box()),
+    ];
+    let e2 = [
+        clamp_unit(cos_q2 * e1[0] - sin_q2 * e1[1]).unwrap_or(unit_box()),
+        clamp_unit(sin_q2 * e1[0] + cos_q2 * e1[1]).unwrap_or(unit_box()),
+    ];
+    let dirs = [e1, e2, e3];
+    let n3 = perp(e3);
+    // 1 / sin q2 appears in every solve.
+    let inv_l1s = (sin_q2 * l1).recip();
+    let inv_l2s = (sin_q2 * l2).recip();
+    let solve = |r: I2| -> (Interval, Interval) { (dot2(r, e2) * inv_l1s, -(dot2(r, e1) * inv_l2s)) };
+    // Rates.
+    let r = [
+        path.tangent[0] * sigma - n3[0] * rho * l3,
+        path.tangent[1] * sigma - n3[1] * rho * l3,
+    ];
+    let (w1, w2r) = solve(r);
+    let omega = [w1, w2r, rho];
+    // Accelerations at u = 0.
+    let sigma2 = sigma.sqr();
+    let mut rhs = [path.curvature[0] * sigma2, path.curvature[1] * sigma2];
+    for i in 0..3 {
+        let k = omega[i].sqr() * arm.l[i];
+        rhs[0] = rhs[0] + dirs[i][0] * k;
+        rhs[1] = rhs[1] + dirs[i][1] * k;
+    }
+    let (a1, a2) = solve(rhs);
+    let alpha0 = [a1, a2, Interval::point(0.0)];
+    // Per unit u.
+    let (b1, b2) = solve([-(n3[0] * l3), -(n3[1] * l3)]);
+    let beta = [b1, b2, Interval::point(1.0)];
+    let zero = [Interval::point(0.0); 3];
+    let a_torque = rnea(arm, &dirs, &omega, &alpha0, 0.0);
+    let c_torque = rnea(arm, &dirs, &zero, &beta, 0.0);
+    let g_torque = if arm.gravity != 0.0 {
+        rnea(arm, &dirs, &zero, &zero, arm.gravity)
+    } else {
+        zero
+    };
+    let mut enc = Enclosure {
+        a: a_torque,
+        c: c_torque,
+        g: g_torque,
+        qd: [omega[0], omega[1] - omega[0], omega[2] - omega[1]],
+    };
+    if arm.broken {
+        // A deliberately wrong enclosure: the torque and joint-rate intervals shrunk to a tenth
+        // of their width about midpoints moved 50 % further from zero.
+        for x in enc.a.iter_mut().chain(enc.qd.iter_mut()) {
+            if x.is_bounded() {
+                let (m, r) = (1.5 * x.mid(), 0.05 * x.width());
+                *x = Interval::new(m - r, m + r);
+            }
+        }
+    }
+    Some(enc)
+}
+
+/// Recursive Newton-Euler in absolute link angles (the same passes as `dynamics::rnea`).
+fn rnea(
+    arm: &ArmModel,
+    dirs: &[I2; 3],
+    omega: &[Interval; 3],
+    alpha: &[Interval; 3],
+    gravity: f64,
+) -> [Interval; 3] {
+    let zero = Interval::point(0.0);
+    let mut joint_acc = [zero, Interval::point(gravity)];
+    let mut com_acc = [[zero; 2]; 3];
+    for i in 0..3 {
+        let e = dirs[i];
+        let p = perp(e);
+        let w2 = omega[i].sqr();
+        let rel = [alpha[i] * p[0] - w2 * e[0], alpha[i] * p[1] - w2 * e[1]];
+        com_acc[i] = [joint_acc[0] + rel[0] * arm.c[i], joint_acc[1] + rel[1] * arm.c[i]];
+        joint_acc = [joint_acc[0] + rel[0] * arm.l[i], joint_acc[1] + rel[1] * arm.l[i]];
+    }
+    let mut force = [zero, zero];
+    let mut torque = zero;
+    let mut tau = [zero; 3];
+    for i in (0..3).rev() {
+        let e = dirs[i];
+        let inertial = [com_acc[i][0] * arm.m[i], com_acc[i][1] * arm.m[i]];
+        torque =
+            torque + alpha[i] * arm.inertia[i] + cross2(e, inertial) * arm.c[i] + cross2(e, force) * arm.l[i];
+        force = [force[0] + inertial[0], force[1] + inertial[1]];
+        tau[i] = torque;
+    }
+    tau
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::kinematics::Elbow;
+    use crate::path::Path;
+    use crate::planner::profile::{Orientation, TorqueModel};
+    use crate::scenario::Scenario;
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    /// The enclosure over a box contains the planners' own torque model (redundancy.rs, RNEA in
+    /// dynamics.rs) at random points of the box, with and without gravity.
+    #[test]
+    fn the_enclosure_holds_the_planners_torque_model() {
+        for gravity in [0.0, 9.81] {
+            let mut scenario = Scenario::paper();
+            scenario.arm.gravity = gravity;
+            let path: Path = scenario.build_path().unwrap();
+            let tm = TorqueModel::new(&scenario.arm, &path).unwrap();
+            let arm = ArmModel::new(&scenario.arm).unwrap();
+            let mut st = 11;
+            for trial in 0..400 {
+                let elbow = if trial % 2 == 0 {
+                    Elbow::Positive
+                } else {
+                    Elbow::Negative
+                };
+                let s0 = lcg(&mut st) * path.length() * 0.9;
+                let h = 1e-4 * (1.0 + lcg(&mut st));
+                let pb = super::super::path_box(&path, s0, s0 + h);
+                let eta = Interval::new(-3.0 + 6.0 * lcg(&mut st), 0.0);
+                let eta = Interval::new(eta.lo, eta.lo + 0.02 * lcg(&mut st));
+                let y0 = -150.0 + 300.0 * lcg(&mut st);
+                let y = Interval::new(y0, y0 + 5.0 * lcg(&mut st));
+                let enc = enclose(&arm, elbow.sign(), &pb, eta, Interval::point(1.0), y).unwrap();
+                for _ in 0..10 {
+                    let s = s0 + h * lcg(&mut st);
+                    let o = Orientation {
+                        eta: eta.lo + eta.width() * lcg(&mut st),
+                        deta: y.lo + y.width() * lcg(&mut st),
+                        ddeta: -1e5 + 2e5 * lcg(&mut st),
+                    };
+                    let g = tm.geometric_state(s, &o, elbow).unwrap();
+                    let v = 0.3 + 2.0 * lcg(&mut st);
+                    let tau = tm.torques(&g, v);
+                    for i in 0..3 {
+                        let b = (enc.a[i] + enc.c[i] * o.ddeta) * (v * v) + enc.g[i];
+                        assert!(b.contains(tau[i]), "joint {i}: {tau:?} outside {b:?}");
+                        assert!(enc.qd[i].contains(g.dq[i]));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The scaled evaluation is the torque divided by eta'^2 (checked through the point model).
+    #[test]
+    fn the_scaled_evaluation_is_the_torque_over_eta_rate_squared() {
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let tm = TorqueModel::new(&scenario.arm, &path).unwrap();
+        let arm = ArmModel::new(&scenario.arm).unwrap();
+        let s = 0.01;
+        let pb = super::super::path_box(&path, s, s);
+        for y in [300.0, -800.0, 5000.0] {
+            let eta = 0.4;
+            let enc = enclose(
+                &arm,
+                1.0,
+                &pb,
+                Interval::point(eta),
+                Interval::point(1.0 / y),
+                Interval::point(1.0),
+            )
+            .unwrap();
+            let u = 3e4;
+            let g = tm
+                .geometric_state(
+                    s,
+                    &Orientation {
+                        eta,
+                        deta: y,
+                        ddeta: u,
+                    },
+                    Elbow::Positive,
+                )
+                .unwrap();
+            let tau = tm.torques(&g, 1.0);
+            for (i, t) in tau.iter().enumerate() {
+                let scaled = (enc.a[i] + enc.c[i] * (u / (y * y))) * (y * y);
+                assert!(scaled.inflate(1e-9 * t.abs()).contains(*t), "{scaled:?} vs {t}");
+            }
+        }
+    }
+}
