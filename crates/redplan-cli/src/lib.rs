@@ -12,6 +12,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub use commands::bound::BoundArgs;
 pub use commands::compare::CompareArgs;
 pub use commands::plan::PlanArgs;
 pub use commands::plot::PlotArgs;
@@ -45,6 +46,8 @@ pub enum Command {
     /// Run every planner (pinv, fixed, paper, global) on one scenario and tabulate certified
     /// speed, worst torque ratios, wall time and the global planner's gain over the paper's.
     Compare(CompareArgs),
+    /// Prove an upper bound on the constant hand speed of any motion (and the gap to a plan).
+    Bound(BoundArgs),
 }
 
 /// How a command ended.
@@ -113,6 +116,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
         Some(Command::Verify(args)) => commands::verify::run(&args),
         Some(Command::Compare(args)) => commands::compare::run(&args),
+        Some(Command::Bound(args)) => commands::bound::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }
 }

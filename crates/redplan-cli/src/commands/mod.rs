@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod bound;
 pub mod compare;
 pub mod plan;
 pub mod plot;

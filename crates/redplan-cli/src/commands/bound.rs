@@ -1,0 +1,115 @@
+//! `redplan bound`: a proven upper bound on the constant hand speed of any motion.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use redplan_core::Plan;
+use redplan_core::bound::{BoundReport, BoundSettings, upper_bound};
+
+use super::{load_scenario, print_stdout, write_file};
+use crate::Outcome;
+use crate::progress::Bar;
+
+/// Arguments of `redplan bound`.
+#[derive(Debug, Args)]
+pub struct BoundArgs {
+    /// Scenario file (TOML, or JSON by extension); the embedded default when omitted.
+    pub scenario: Option<PathBuf>,
+    /// A plan file (`redplan plan --out`): print the gap 1 - speed / bound.
+    #[arg(long, value_name = "FILE")]
+    pub plan: Option<PathBuf>,
+    /// Wall-clock budget (s).
+    #[arg(long, value_name = "S", default_value_t = BoundSettings::default().time_budget_s)]
+    pub time_budget: f64,
+    /// Orientation cells of the first level.
+    #[arg(long, value_name = "N", default_value_t = BoundSettings::default().eta_cells)]
+    pub eta_cells: usize,
+    /// eta' cells of the first level.
+    #[arg(long, value_name = "N", default_value_t = BoundSettings::default().deta_cells)]
+    pub deta_cells: usize,
+    /// Path stages of the first level.
+    #[arg(long, value_name = "N", default_value_t = BoundSettings::default().stages)]
+    pub stages: usize,
+    /// Refinement levels at most.
+    #[arg(long, value_name = "N", default_value_t = BoundSettings::default().levels)]
+    pub levels: usize,
+    /// Write the report as JSON.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: &BoundArgs) -> anyhow::Result<Outcome> {
+    let scenario = load_scenario(args.scenario.as_deref())?;
+    let plan = match &args.plan {
+        Some(p) => Some(Plan::from_file(p)?),
+        None => None,
+    };
+    let settings = BoundSettings {
+        time_budget_s: args.time_budget,
+        eta_cells: args.eta_cells,
+        deta_cells: args.deta_cells,
+        stages: args.stages,
+        levels: args.levels,
+        ..BoundSettings::default()
+    };
+    let bar = Bar::new(!args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()));
+    let report = upper_bound(&scenario, &settings, &bar);
+    bar.finish();
+    let report = report?;
+    print_stdout(&summary(&scenario.name, &report, plan.as_ref()))?;
+    if let Some(path) = &args.json {
+        write_file(path, &serde_json::to_string_pretty(&report)?)?;
+    }
+    Ok(Outcome::Success)
+}
+
+fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
+    let mut out = format!("scenario   {name}\n");
+    match report.upper_bound {
+        Some(b) => {
+            out +=
+                &format!("bound      {b:.4} m/s (no constant hand speed at or above it keeps the limits)\n")
+        }
+        None => out += "bound      none proven within the budget\n",
+    }
+    if let Some(lo) = report.unresolved_below {
+        out += &format!("unresolved {lo:.4} m/s (not ruled out at the finest level completed)\n");
+    }
+    if let Some(r) = report.resolution {
+        out += &format!(
+            "resolution {} x {} cells, {} stages; {} level(s) completed\n",
+            r.eta_cells, r.deta_cells, r.stages, report.levels_completed
+        );
+    }
+    out += &format!(
+        "eta' range |eta'| < {} rad/m (proven for speeds >= {:.4} m/s)\n",
+        report.eta_rate_range, report.eta_rate_range_speed
+    );
+    if report.periodic_relaxed {
+        out += "periodic   the loop condition is relaxed (the bound covers open motions too)\n";
+    }
+    if let Some(plan) = plan {
+        match report.upper_bound {
+            Some(b) => {
+                out += &format!(
+                    "plan       {:.4} m/s ({} planner): gap 1 - speed/bound = {:.2} %\n",
+                    plan.speed,
+                    plan.planner,
+                    100.0 * (1.0 - plan.speed / b)
+                )
+            }
+            None => {
+                out += &format!(
+                    "plan       {:.4} m/s ({} planner): no gap without a bound\n",
+                    plan.speed, plan.planner
+                )
+            }
+        }
+    }
+    out += &format!("time       {:.2} s\n", report.time_s);
+    out
+}
