@@ -2,6 +2,7 @@
 //! `redplan` (see `python/redplan`). Thin wrappers over redplan-core; heavy work runs with the GIL
 //! released.
 
+mod bound;
 mod bounds;
 mod convert;
 mod errors;
@@ -15,6 +16,8 @@ mod scenario;
 mod _redplan {
     use pyo3::prelude::*;
 
+    #[pymodule_export]
+    use crate::bound::bound;
     #[pymodule_export]
     use crate::bounds::{PyBounds, bounds};
     #[pymodule_export]

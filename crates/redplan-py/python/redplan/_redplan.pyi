@@ -258,6 +258,17 @@ def bounds(
     rv: _ArrayLike1,
     elbow: _ElbowName = "positive",
 ) -> Bounds: ...
+def bound(
+    scenario: Scenario,
+    time_budget: float | None = None,
+    eta_cells: int | None = None,
+    deta_cells: int | None = None,
+    stages: int | None = None,
+    levels: int | None = None,
+) -> dict[str, Any]:
+    """Proven upper bound on the constant hand speed of any motion (see docs/bound.md)."""
+    ...
+
 def verify(
     plan: Plan,
     step: float | None = None,

@@ -1,0 +1,50 @@
+//! `redplan.bound`: the proven upper bound on the constant hand speed of any motion.
+
+use pyo3::prelude::*;
+use redplan_core::NoProgress;
+use redplan_core::bound::{BoundSettings, upper_bound};
+
+use crate::convert::to_py;
+use crate::errors::{IntoPyResult, scenario_err};
+use crate::scenario::PyScenario;
+
+fn count(py: Python<'_>, name: &str, value: Option<i64>, default: usize) -> PyResult<usize> {
+    match value {
+        None => Ok(default),
+        Some(n) => {
+            usize::try_from(n).map_err(|_| scenario_err(py, format!("{name}: {n} must be a positive count")))
+        }
+    }
+}
+
+/// The proven upper bound (a dict): `upper_bound` (m/s, or None when nothing was proven within
+/// the budget), `unresolved_below`, `eta_rate_range`, `eta_rate_range_speed`, `resolution`,
+/// `levels_completed`, `time_s`, `history` (list of {time_s, bound}), `periodic_relaxed`,
+/// `elbows`. No constant hand speed at or above `upper_bound` keeps every torque within its
+/// limit, whatever the redundancy profile.
+#[pyfunction]
+#[pyo3(signature = (scenario, time_budget = None, eta_cells = None, deta_cells = None, stages = None, levels = None))]
+pub fn bound<'py>(
+    py: Python<'py>,
+    scenario: PyRef<'_, PyScenario>,
+    time_budget: Option<f64>,
+    eta_cells: Option<i64>,
+    deta_cells: Option<i64>,
+    stages: Option<i64>,
+    levels: Option<i64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let d = BoundSettings::default();
+    let settings = BoundSettings {
+        time_budget_s: time_budget.unwrap_or(d.time_budget_s),
+        eta_cells: count(py, "eta_cells", eta_cells, d.eta_cells)?,
+        deta_cells: count(py, "deta_cells", deta_cells, d.deta_cells)?,
+        stages: count(py, "stages", stages, d.stages)?,
+        levels: count(py, "levels", levels, d.levels)?,
+        ..d
+    };
+    let scenario = scenario.inner.clone();
+    let report = py
+        .detach(|| upper_bound(&scenario, &settings, &NoProgress))
+        .py_err(py)?;
+    to_py(py, &report)
+}
