@@ -119,8 +119,9 @@ pub struct BoundReport {
     /// No constant hand speed at or above this (m/s) keeps every torque (and joint speed) within
     /// its limits; `None` when nothing was proven within the budget.
     pub upper_bound: Option<f64>,
-    /// The largest speed the finest completed level could not rule out (m/s): the bound cannot
-    /// go below it at that resolution. `None` before any level brackets the bound.
+    /// The largest speed the last completed level could not rule out (m/s): at that resolution
+    /// the bound cannot go below it. `None` before any level brackets the bound, or when a finer
+    /// (unfinished) level has already proven a bound below it.
     pub unresolved_below: Option<f64>,
     /// |eta'| (rad/m) proven out of reach of any motion at a speed >= the lowest speed tested.
     pub eta_rate_range: f64,
@@ -546,6 +547,10 @@ pub(crate) fn upper_bound_with(
         };
         let proven = |v: f64, report: &mut BoundReport| {
             if report.upper_bound.is_none_or(|b| v < b) {
+                // A finer level may prove speeds the last completed one left open.
+                if report.unresolved_below.is_some_and(|u| v <= u) {
+                    report.unresolved_below = None;
+                }
                 report.upper_bound = Some(v);
                 report.resolution = Some(resolution);
                 report.history.push(BoundPoint {

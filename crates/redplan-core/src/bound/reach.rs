@@ -365,17 +365,23 @@ pub fn run_traced(
         if Instant::now() > deadline {
             return Outcome::OutOfTime;
         }
-        let reached: Vec<Vec<u32>> = live
+        let reached: Vec<Option<Vec<u32>>> = live
             .par_chunks(64)
             .map(|chunk| {
                 let mut out = Vec::new();
+                if Instant::now() > deadline {
+                    return None;
+                }
                 for &c in chunk {
                     let (i, j) = (c as usize % grid.nx, c as usize / grid.nx);
                     stage.advance(k, i, j, &mut out);
                 }
-                out
+                Some(out)
             })
             .collect();
+        let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<u32>>>>() else {
+            return Outcome::OutOfTime;
+        };
         let mut next = vec![false; n];
         for list in &reached {
             for &c in list {
