@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 __all__ = [
     "Bounds",
+    "bound",
     "bounds",
     "Plan",
     "Verdict",
