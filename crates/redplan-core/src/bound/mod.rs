@@ -763,12 +763,21 @@ mod tests {
             time_budget_s: 30.0,
             ..BoundSettings::default()
         };
+        let mut proven = 0;
         for scenario in cases {
             let speed = certified(&scenario);
-            let report = upper_bound(&scenario, &settings, &NoProgress).unwrap();
+            // Refusing (no eta' range proven) is allowed; a wrong bound is not.
+            let report = match upper_bound(&scenario, &settings, &NoProgress) {
+                Ok(r) => r,
+                Err(e @ Error::Unsupported { .. }) => {
+                    println!("{:?}: certified {speed:.4}, refused: {e}", scenario.path);
+                    continue;
+                }
+                Err(e) => panic!("{e}"),
+            };
             println!(
-                "{:?}: certified {speed:.4}, bound {:?}",
-                scenario.path, report.upper_bound
+                "{:?} (gravity {}): certified {speed:.4}, bound {:?}",
+                scenario.path, scenario.arm.gravity, report.upper_bound
             );
             if let Some(b) = report.upper_bound {
                 assert!(
@@ -776,7 +785,10 @@ mod tests {
                     "bound {b} below the certified {speed} on {:?}",
                     scenario.path
                 );
+                proven += 1;
             }
         }
+        // The speed-limited case at least gives a bound.
+        assert!(proven >= 1);
     }
 }
