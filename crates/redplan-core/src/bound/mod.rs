@@ -379,22 +379,29 @@ fn refute(
     }
 }
 
-/// Candidate eta' ranges (rad/m), tried from the smallest.
+/// Candidate eta' ranges (rad/m), tried from the largest down.
 const RATE_RANGES: [f64; 10] = [
     200.0, 300.0, 400.0, 600.0, 800.0, 1600.0, 3200.0, 6400.0, 12800.0, 25600.0,
 ];
-/// Evaluations a range proof may spend before the next range is tried.
-const RATE_BUDGET: u64 = 60_000;
+/// Evaluations a range proof may spend before it gives up.
+const RATE_BUDGET: u64 = 300_000;
 
-/// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`.
+/// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`: the
+/// candidates are tried from the largest (the easiest to prove) down, until one fails.
 pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64) -> Option<f64> {
     let range = SpeedRange::from(speed);
-    RATE_RANGES.into_iter().find(|&y| {
-        elbows.iter().all(|&e| {
+    let mut best = None;
+    for &y in RATE_RANGES.iter().rev() {
+        let proven = elbows.iter().all(|&e| {
             let mut budget = RATE_BUDGET;
             prove_rate_range(problem, e, y, &range, &mut budget)
-        })
-    })
+        });
+        if !proven {
+            break;
+        }
+        best = Some(y);
+    }
+    best
 }
 
 /// A quick guess of a feasible speed (not a claim): the best constant orientation, sampled.
