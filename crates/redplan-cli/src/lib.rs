@@ -14,6 +14,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub use commands::bound::BoundArgs;
 pub use commands::compare::CompareArgs;
 pub use commands::map::MapArgs;
 pub use commands::plan::PlanArgs;
@@ -48,6 +49,8 @@ pub enum Command {
     /// Where to put the seam: the path placed over a grid of the workspace, each placement
     /// planned (global planner by default), a CSV of the certified speeds and an SVG heat map.
     Map(MapArgs),
+    /// Prove an upper bound on the constant hand speed of any motion (and the gap to a plan).
+    Bound(BoundArgs),
 }
 
 /// How a command ended.
@@ -186,6 +189,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
         Some(Command::Verify(args)) => commands::verify::run(&args),
         Some(Command::Compare(args)) => commands::compare::run(&args),
         Some(Command::Map(args)) => commands::map::run(&args),
+        Some(Command::Bound(args)) => commands::bound::run(&args),
         None => commands::plan::run(&PlanArgs::default()),
     }
 }

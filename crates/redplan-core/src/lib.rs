@@ -31,6 +31,7 @@ pub use motion::{Motion, Plan, PlanStats, RedundancyState};
 pub use sample::Sample;
 pub use scenario::{AngleReference, TaskSpec};
 pub use task::{ArmTask, PreparedTask};
+pub mod bound;
 pub mod planner;
 
 pub use planner::{NoProgress, PlannerKind, Progress, plan};

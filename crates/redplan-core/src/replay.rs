@@ -293,7 +293,8 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
         let forward = engine.forward_replay(samples, &used)?;
         let drift = open_loop_drift(samples, &forward.states, &path, n);
         drift_by_step.push([used.step, drift.hand]);
-        let settled = within(drift.hand, HAND_DRIFT_LIMIT) && drift.joints.iter().all(|d| within(*d, JOINT_DRIFT_LIMIT));
+        let settled = within(drift.hand, HAND_DRIFT_LIMIT)
+            && drift.joints.iter().all(|d| within(*d, JOINT_DRIFT_LIMIT));
         if settled || drift_by_step.len() > DRIFT_REFINEMENTS {
             break (forward, drift);
         }

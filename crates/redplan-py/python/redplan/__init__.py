@@ -38,6 +38,7 @@ from ._redplan import (
     SpatialArm,
     Verdict,
     __version__,
+    bound,
     bounds,
     verify,
 )
@@ -80,6 +81,7 @@ __all__ = [
     "SpatialArm",
     "Verdict",
     "__version__",
+    "bound",
     "bounds",
     "evaluate",
     "plan",
