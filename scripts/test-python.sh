@@ -24,7 +24,7 @@ py="$venv/bin/python"
 step "installing the build and test tools"
 "$py" -m pip install --quiet --disable-pip-version-check --upgrade pip
 "$py" -m pip install --quiet --disable-pip-version-check \
-    "maturin>=1.16,<2" "numpy>=1.21" "matplotlib>=3.5" "pytest>=7" "mypy>=1.10" "ruff>=0.6" \
+    "maturin>=1.16,<2" "numpy>=1.21" "matplotlib>=3.5" "pytest>=7" "mypy>=1.10" "ruff==0.17.7" \
     "dask[distributed]>=2024.1" "pandas>=1.5" "pin>=4,<5" "example-robot-data>=4"
 
 if [ -z "${REDPLAN_BIN:-}" ]; then

@@ -7,7 +7,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use redplan_core::planner::{PlannerKind, SpeedFailure, SpeedVerdict, evaluate_speed};
-use redplan_core::{Elbow, NoProgress, Plan, Sample, Scenario};
+use redplan_core::{NoProgress, Plan, Sample, Scenario};
 
 use crate::convert::{json_to_py, py_to_json, to_py};
 use crate::errors::{IntoPyResult, infeasible_error};

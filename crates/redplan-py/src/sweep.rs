@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 use redplan_core::planner::PlannerKind;
-use redplan_core::{Elbow, Error, NoProgress, Plan, Scenario};
+use redplan_core::{Error, NoProgress, Plan, Scenario};
 use serde::Serialize;
 
 use crate::convert::to_py;

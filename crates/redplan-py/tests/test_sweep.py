@@ -12,9 +12,9 @@ from types import ModuleType
 from typing import Any
 
 import pytest
+from conftest import REPO_ROOT
 
 import redplan
-from conftest import REPO_ROOT
 
 # The fixed-orientation planner with a light grid: a few hundredths of a second a scenario.
 LIGHT: dict[str, Any] = {"eta_count": 72, "samples": 200}
