@@ -1,6 +1,6 @@
 //! Both planners on long seams: a 300 mm rounded rectangle and a 50 mm-radius circle, and the
 //! global planner's own search on circles from 30 mm to 300 mm of path (its time per metre should
-//! stay about flat). Minutes per run: not part of the test command (`test = false`).
+//! stay about flat). Minutes per run: skipped by the test command's smoke run of the benches.
 //!
 //! `cargo bench --bench long_seams`; `RAYON_NUM_THREADS=2` for the 2-core figure.
 #![allow(clippy::panic)]
@@ -44,6 +44,11 @@ fn circle(radius: f64) -> Scenario {
 }
 
 fn long_seams(c: &mut Criterion) {
+    // `cargo test --all-targets` runs every bench once as a smoke test; these take minutes, so
+    // they run only under `cargo bench` (which passes --bench).
+    if !std::env::args().any(|a| a == "--bench") {
+        return;
+    }
     let mut group = c.benchmark_group("long seams");
     group.sample_size(10);
     for (name, s) in [

@@ -490,7 +490,7 @@ fn edited_plan_files_are_refused_by_verify_and_plot() {
     for (file, words) in [
         (&speed, &["samples[1].s", "v t"][..]),
         (&cut, &["samples", "cover the whole path"][..]),
-        (&shifted, &["samples[", "hand orientation of q"][..]),
+        (&shifted, &["samples[", "redundancy of q"][..]),
         (&same, &["cover the whole path"][..]),
         (&torques, &["certificate", "RNEA"][..]),
     ] {

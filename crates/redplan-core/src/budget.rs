@@ -186,13 +186,16 @@ fn global_search(scenario: &Scenario) -> Estimate {
     let bins = g.eta_cells as f64 * g.deta_cells as f64;
     let stages = g.stages as f64;
     let checks = g.checks_per_stage as f64;
+    // Torques that scale with v^2 need one speed round; gravity or speed limits up to six.
+    let homogeneous = scenario.arm.gravity == 0.0 && !scenario.arm.has_velocity_limits();
+    let rounds = if homogeneous { 1.0 } else { GLOBAL_ROUNDS };
     // A screening pass on a grid half as fine, then the full grid, per round and branch.
-    let dp = GLOBAL_ROUNDS * 1.25 * branches * stages * bins * g.controls as f64 * checks;
-    let fine = stages * g.refine_subdivisions as f64;
+    let dp = rounds * 1.25 * branches * stages * bins * g.controls as f64 * checks;
+    // The refinement works on at most 1024 stages (planner::global).
+    let fine = (stages * g.refine_subdivisions as f64).min(1024.0_f64.max(stages));
     let levels = (g.refine_subdivisions as f64).log2().ceil() + 1.0;
     let entrants = levels + g.candidates as f64 * branches;
-    let lp =
-        GLOBAL_ROUNDS * 2.0 * g.refine_iterations as f64 * entrants * fine * checks * 3.0 * LP_ITERATIONS;
+    let lp = rounds * 2.0 * g.refine_iterations as f64 * entrants * fine * checks * 3.0 * LP_ITERATIONS;
     let samples = fine * OUTPUT_POINTS;
     let evaluations = dp + lp + certify_work(scenario, samples);
     // The programme keeps every layer; the refinement's matrices grow with the finest stages.
@@ -390,7 +393,8 @@ mod tests {
         assert!(e > 9.0 * base && e < 11.0 * base, "{e} vs {base}");
         let mut wider = s.clone();
         wider.planner.global.eta_cells *= 4;
-        assert!(global_search(&wider).memory_bytes > 3.0 * global_search(&s).memory_bytes);
+        // The programme's layers grow with the bins; the refinement's and the samples' part does not.
+        assert!(global_search(&wider).memory_bytes > 2.5 * global_search(&s).memory_bytes);
     }
 
     #[test]

@@ -20,8 +20,9 @@ pub struct Certificate {
     pub ok: bool,
     /// Worst |tau_i| / limit_i per joint over the samples and the interpolated points.
     pub max_torque_ratio: Vec<f64>,
-    /// Worst |qd_i| / velocity_max_i per joint (1 of no limit is 0).
-    pub max_velocity_ratio: Vec<f64>,
+    /// Worst |qd_i| / velocity_max_i per joint; `None` (JSON null) for a joint without a speed
+    /// limit.
+    pub max_velocity_ratio: Vec<Option<f64>>,
     /// Allowed excess over 1.
     pub tolerance: f64,
     /// Time of the worst torque ratio (s).
@@ -64,7 +65,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     let mut cert = Certificate {
         ok: false,
         max_torque_ratio: vec![0.0; n],
-        max_velocity_ratio: vec![0.0; n],
+        max_velocity_ratio: arm.links.iter().map(|l| l.velocity_max.map(|_| 0.0)).collect(),
         tolerance: settings.tolerance,
         worst_t: 0.0,
         worst_joint: 1,
@@ -107,8 +108,8 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
                     cert.worst_t = t;
                     cert.worst_joint = i + 1;
                 }
-                if let Some(vmax) = link.velocity_max {
-                    cert.max_velocity_ratio[i] = cert.max_velocity_ratio[i].max(qd[i].abs() / vmax);
+                if let (Some(vmax), Some(ratio)) = (link.velocity_max, cert.max_velocity_ratio[i].as_mut()) {
+                    *ratio = ratio.max(qd[i].abs() / vmax);
                 }
             }
             let s = speed * t;
@@ -279,8 +280,13 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
             ));
         }
     }
-    for (i, r) in cert.max_velocity_ratio.iter().enumerate() {
-        if *r > 1.0 + settings.tolerance {
+    for (i, r) in cert
+        .max_velocity_ratio
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.map(|r| (i, r)))
+    {
+        if r > 1.0 + settings.tolerance {
             cert.failures
                 .push(format!("joint {}: speed reaches {:.4} of its limit", i + 1, r));
         }

@@ -298,7 +298,14 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
         if settled || drift_by_step.len() > DRIFT_REFINEMENTS {
             break (forward, drift);
         }
-        used.step /= DRIFT_REFINEMENT;
+        // A finer replay past the work cap is not run: the coarser verdict stands.
+        let mut finer = used;
+        finer.step /= DRIFT_REFINEMENT;
+        let duration = samples[samples.len() - 1].t - samples[0].t;
+        if finer.check_work(duration, samples.len()).is_err() {
+            break (forward, drift);
+        }
+        used = finer;
     };
     let series = samples
         .iter()

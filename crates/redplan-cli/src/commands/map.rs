@@ -67,6 +67,8 @@ pub struct MapArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub threads: crate::ThreadArgs,
 }
 
 /// One axis of the grid: `n` points from `min` to `max`.
@@ -511,6 +513,7 @@ fn write_sorted(file: &Path, header: &str, rows: &BTreeMap<usize, Row>) -> anyho
 
 /// Runs the subcommand.
 pub fn run(args: &MapArgs) -> anyhow::Result<Outcome> {
+    args.threads.apply();
     let scenario = load_scenario(args.scenario.as_deref())?;
     let grid = Grid {
         x: args.x,

@@ -137,16 +137,12 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         .enumerate()
         .map(|(i, r)| format!("joint {} {:.4}", i + 1, r))
         .collect();
-    // A joint without a speed limit has no velocity ratio to show (the certificate writes 0).
-    let limited: Vec<String> = plan
-        .scenario
-        .arm
-        .links
+    // A joint without a speed limit has no velocity ratio (null in the certificate).
+    let limited: Vec<String> = cert
+        .max_velocity_ratio
         .iter()
-        .zip(&cert.max_velocity_ratio)
         .enumerate()
-        .filter(|(_, (link, _))| link.velocity_max.is_some())
-        .map(|(i, (_, r))| format!("joint {} {:.4}", i + 1, r))
+        .filter_map(|(i, r)| r.map(|r| format!("joint {} {:.4}", i + 1, r)))
         .collect();
     let velocity = if limited.is_empty() {
         "no joint speed limits".to_string()

@@ -360,15 +360,18 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
     let (motion, rollouts, resolution, failure) = match kind {
         PlannerKind::Paper if task.redundancy() == 1 => {
             let (trial, motion) = paper::trial_at_speed(task, scenario, path, speed, progress);
-            let failure = trial.farthest_failure.filter(|_| motion.is_none()).map(|(s, (a, b))| SpeedFailure {
-                s,
-                joints: if a == b { vec![a + 1] } else { vec![a + 1, b + 1] },
-                ratio: None,
-                reason: format!(
-                    "no initial state finds a path; the farthest rollout enters the prohibited area at s = {s:.6} m (limits of joints {} and {})",
-                    a + 1,
-                    b + 1
-                ),
+            let failure = trial.farthest_failure.filter(|_| motion.is_none()).map(|(s, (a, b))| {
+                let (a, b) = (a.min(b), a.max(b));
+                SpeedFailure {
+                    s,
+                    joints: if a == b { vec![a + 1] } else { vec![a + 1, b + 1] },
+                    ratio: None,
+                    reason: format!(
+                        "no initial state finds a path; the farthest rollout enters the prohibited area at s = {s:.6} m (limits of joints {} and {})",
+                        a + 1,
+                        b + 1
+                    ),
+                }
             });
             (motion, trial.rollouts, String::new(), failure)
         }

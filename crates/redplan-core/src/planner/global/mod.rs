@@ -468,7 +468,11 @@ mod tests {
         s.arm.links[2].velocity_max = Some(0.8 * fastest_q3);
         let limited = plan(&s, PlannerKind::Global, &NoProgress).expect("limited plan");
         assert!(limited.certificate.ok, "{:?}", limited.certificate.failures);
-        assert!(limited.certificate.max_velocity_ratio[2] <= 1.0 + 1e-3);
+        assert!(limited.certificate.max_velocity_ratio[2].is_some_and(|r| r <= 1.0 + 1e-3));
+        assert_eq!(
+            limited.certificate.max_velocity_ratio[0], None,
+            "joint 1 has no speed limit"
+        );
         assert!(limited.speed > 0.0);
     }
 
