@@ -274,6 +274,13 @@ const MAX_STEP: f64 = 0.5;
 
 /// The sign of det A by Gaussian elimination with partial pivoting (+1 for a zero determinant).
 fn determinant_sign<const N: usize>(mut a: SMatrix<f64, N, N>) -> f64 {
+    if N == 3 {
+        // The paper's arm, in its planners' hot loops: the closed form.
+        let det = a[(0, 0)] * (a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)])
+            - a[(0, 1)] * (a[(1, 0)] * a[(2, 2)] - a[(1, 2)] * a[(2, 0)])
+            + a[(0, 2)] * (a[(1, 0)] * a[(2, 1)] - a[(1, 1)] * a[(2, 0)]);
+        return if det >= 0.0 { 1.0 } else { -1.0 };
+    }
     let mut sign = 1.0;
     for col in 0..N {
         let pivot = (col..N)
