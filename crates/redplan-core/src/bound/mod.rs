@@ -1,5 +1,4 @@
-//! A proven upper bound on the constant hand speed of any motion (docs/bound.md, DESIGN.md
-//! sect. 9).
+//! A proven upper bound on the constant hand speed of any motion (docs/bound.md).
 //!
 //! A motion here is what every planner produces: one elbow branch and a C^1 redundancy profile
 //! eta(s) (hand orientation against arc length) with piecewise-continuous eta''. At hand speed v
@@ -27,7 +26,7 @@ use crate::scenario::Scenario;
 use interval::Interval;
 use model::{ArmModel, Enclosure, PathBox};
 
-/// Settings of the bound (DESIGN.md sect. 9).
+/// Settings of the bound (docs/bound.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BoundSettings {

@@ -1,6 +1,6 @@
 //! Interval enclosures of the torque model over a box of (path stretch, eta, eta').
 //!
-//! The chain of the planners' torque model (DESIGN.md sect. 3: eta = q1 + q2 + q3, closed-form
+//! The chain of the planners' torque model (docs/design.md, sect. 2: eta = q1 + q2 + q3, closed-form
 //! IK, q' from A = [J; 1 1 1], q'' from the hand acceleration, torques by RNEA) written in
 //! absolute link angles theta_i and rates w_i = theta_i', which makes every step an explicit
 //! formula that interval arithmetic can follow:
