@@ -125,7 +125,7 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             self.path.at(s)
         };
         let task = self.task;
-        let pose = task.pose(s, &point, st.eta, self.elbow)?;
+        let pose = task.pose_for_rates(s, &point, st.eta, self.elbow)?;
         let null = pose.null;
         // qd = qd_eta0 + g eta_dot with g = pose.eta_column; U^T g converts between Rv and eta_dot.
         let u_g = null.dot(&pose.eta_column);
@@ -180,7 +180,7 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             Propagation::Exact => {
                 // The eta rate of qd = J+ f' v + U Rv0.
                 let point = self.path.at(0.0);
-                let pose = self.task.pose(0.0, &point, eta0, self.elbow)?;
+                let pose = self.task.pose_for_rates(0.0, &point, eta0, self.elbow)?;
                 let any = self.task.joint_rates(&pose, &point, self.speed, 0.0);
                 (rv0 - pose.null.dot(&any)) / pose.null.dot(&pose.eta_column)
             }

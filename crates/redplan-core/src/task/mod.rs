@@ -124,6 +124,19 @@ pub trait ArmTask<const N: usize>: Sync {
     /// or off the branch.
     fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, Self::Cache>>;
 
+    /// [`ArmTask::pose`] for callers that never read `q` (the paper planner's inner loop: rates,
+    /// accelerations and torques come from the cache): a task may skip computing the angles
+    /// and leave `q` as NaN.
+    fn pose_for_rates(
+        &self,
+        s: f64,
+        point: &PathPoint,
+        eta: f64,
+        branch: Elbow,
+    ) -> Option<Pose<N, Self::Cache>> {
+        self.pose(s, point, eta, branch)
+    }
+
     /// Joint rates at hand speed `v` (along the path) and redundancy rate `eta_dot`.
     fn joint_rates(&self, pose: &Pose<N, Self::Cache>, point: &PathPoint, v: f64, eta_dot: f64) -> Joints<N>;
 

@@ -188,6 +188,33 @@ impl<const N: usize> PlanarTask<N> {
         a
     }
 
+    /// The closed-form pose of the paper's arm; without `angles`, q is left NaN (two atan2 saved
+    /// where only the link directions are used).
+    fn closed_form_pose(
+        &self,
+        arm3: &Arm3,
+        point: &PathPoint,
+        eta: f64,
+        branch: Elbow,
+        angles: bool,
+    ) -> Option<Pose<N, PlanarCache<N>>> {
+        let (dirs, (sin_q2, cos_q2)) = arm3.inverse_kinematics_directions(point.position, eta, branch)?;
+        let mut q = Joints::<N>::from_element(f64::NAN);
+        if angles {
+            let q1 = dirs[0][1].atan2(dirs[0][0]);
+            let q2 = sin_q2.atan2(cos_q2);
+            let values = [q1, q2, eta - q1 - q2];
+            for k in 0..N.min(3) {
+                q[k] = values[k];
+            }
+        }
+        let mut d = [[0.0; 2]; N];
+        for k in 0..N.min(3) {
+            d[k] = dirs[k];
+        }
+        self.pose_from(q, d)
+    }
+
     /// The pose from the link directions (and the angles they came from).
     fn pose_from(&self, q: Joints<N>, directions: [[f64; 2]; N]) -> Option<Pose<N, PlanarCache<N>>> {
         let a = self.augmented(&directions);
@@ -518,20 +545,7 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
 
     fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, PlanarCache<N>>> {
         match &self.ik {
-            Ik::ClosedForm(arm3) => {
-                let (dirs, (sin_q2, cos_q2)) =
-                    arm3.inverse_kinematics_directions(point.position, eta, branch)?;
-                let q1 = dirs[0][1].atan2(dirs[0][0]);
-                let q2 = sin_q2.atan2(cos_q2);
-                let mut q = Joints::<N>::zeros();
-                let mut d = [[0.0; 2]; N];
-                let angles = [q1, q2, eta - q1 - q2];
-                for k in 0..N.min(3) {
-                    q[k] = angles[k];
-                    d[k] = dirs[k];
-                }
-                self.pose_from(q, d)
-            }
+            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, true),
             Ik::Newton(atlas) => {
                 if !self.branches.contains(&branch) {
                     return None;
@@ -540,6 +554,19 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
                     .seeds(s, eta, branch)
                     .find_map(|seed| self.newton(point, eta, branch, &seed))
             }
+        }
+    }
+
+    fn pose_for_rates(
+        &self,
+        s: f64,
+        point: &PathPoint,
+        eta: f64,
+        branch: Elbow,
+    ) -> Option<Pose<N, PlanarCache<N>>> {
+        match &self.ik {
+            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, false),
+            Ik::Newton(_) => self.pose(s, point, eta, branch),
         }
     }
 
