@@ -209,9 +209,8 @@ impl<const N: usize> PlanarTask<N> {
             }
         }
         let mut d = [[0.0; 2]; N];
-        for k in 0..N.min(3) {
-            d[k] = dirs[k];
-        }
+        let k = N.min(3);
+        d[..k].copy_from_slice(&dirs[..k]);
         self.pose_from(q, d)
     }
 
