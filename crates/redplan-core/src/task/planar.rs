@@ -20,6 +20,7 @@ use crate::arm::Arm;
 use crate::dynamics::inverse_dynamics_from_directions;
 use crate::error::{Error, Result};
 use crate::kinematics::{Arm3, Elbow};
+use crate::motion::wrap_angle;
 use crate::path::{Path, PathPoint};
 use crate::scenario::{AngleReference, TaskSpec};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
@@ -248,11 +249,11 @@ impl<const N: usize> PlanarTask<N> {
         r[0] = x - target[0];
         r[1] = y - target[1];
         if rows == 3 {
-            r[2] = wrap(q.sum() - target[2]);
+            r[2] = wrap_angle(q.sum() - target[2]);
         }
         if self.redundant {
             let theta: f64 = q.iter().take(ETA_LINK + 1).sum();
-            r[N - 1] = wrap(theta - eta);
+            r[N - 1] = wrap_angle(theta - eta);
         }
         r
     }
@@ -272,7 +273,7 @@ impl<const N: usize> PlanarTask<N> {
             let r = self.residual(&q, &d, point, eta);
             let size = (r[0].hypot(r[1]) / scale).max(r.rows(2, N - 2).amax());
             if size < NEWTON_TOLERANCE {
-                let q = q.map(wrap);
+                let q = q.map(wrap_angle);
                 if q[1].sin() * branch.sign() <= 0.0 {
                     return None;
                 }
@@ -337,12 +338,6 @@ fn directions<const N: usize>(q: &Joints<N>) -> [[f64; 2]; N] {
     let mut d = [[0.0; 2]; N];
     crate::dynamics::link_directions(q.as_slice(), &mut d);
     d
-}
-
-/// The angle plus a multiple of 2 pi that lies in (-pi, pi].
-fn wrap(a: f64) -> f64 {
-    let w = a - TAU * (a / TAU).round();
-    if w <= -PI { w + TAU } else { w }
 }
 
 /// Path points of the atlas: at least this many, and no farther apart than ATLAS_SPACING (m).
@@ -463,7 +458,7 @@ fn cold_start<const N: usize>(
         seed[1] = branch.sign() * (0.4 + 0.5 * (k % 5) as f64);
         if N > 2 {
             let theta: f64 = seed[0] + seed[1];
-            seed[2] = wrap(eta - theta);
+            seed[2] = wrap_angle(eta - theta);
         }
         if let Some(p) = task.newton(point, eta, branch, &seed) {
             return Some(p);
