@@ -331,6 +331,13 @@ impl Path {
         self.pieces[k].at(s - self.breaks[k])
     }
 
+    /// True when [`Path::at`] and [`Path::at_left`] may differ at `s`: within the snapping
+    /// distance of a joint.
+    pub fn at_joint(&self, s: f64) -> bool {
+        let snap = JOINT_SNAP * self.length();
+        self.joints().iter().any(|&b| (s - b).abs() <= snap)
+    }
+
     /// The pieces as (start s, end s, radius): radius `None` on a line.
     pub fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
         self.pieces

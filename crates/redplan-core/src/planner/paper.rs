@@ -13,7 +13,7 @@ use crate::bounds::{RaBounds, ra_bounds};
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::Path;
+use crate::path::{Path, PathPoint};
 use crate::planner::{Found, Progress};
 use crate::scenario::{PaperSettings, Propagation, Scenario};
 use crate::task::{ArmTask, Joints};
@@ -59,6 +59,29 @@ enum Side {
     JointLeft,
     /// At a path joint, continuing past it.
     JointRight,
+}
+
+/// An arc length and its path point.
+#[derive(Debug, Clone)]
+struct PointAt {
+    s: f64,
+    point: PathPoint,
+}
+
+/// One integration substep of a step: where it ends and the path points it visits.
+#[derive(Debug, Clone)]
+struct Substep {
+    t_end: f64,
+    /// True when it ends at a path joint.
+    at_joint: bool,
+    /// Runge-Kutta's stages 2 and 3.
+    middle: PointAt,
+    /// Stage 4 (the left limit at a joint).
+    stage4: PointAt,
+    /// The end, from before a joint there.
+    end_left: PointAt,
+    /// The end past the joint, when it ends at one.
+    end_right: Option<PointAt>,
 }
 
 /// One rollout's fixed data: task, path, speed and step.
@@ -117,27 +140,41 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
     /// The equations of motion at a state, and (with `with_bounds`) F and G there; the bounds
     /// cost two RNEA passes, which the inner Runge-Kutta stages do not need.
     fn evaluate_with(&self, st: &RolloutState, left_limit: bool, with_bounds: bool) -> Option<Evaluation<N>> {
-        let v = self.speed;
-        let s = (v * st.t).min(self.path.length());
+        let at = self.point_at(st.t, left_limit);
+        self.evaluate_at(st, &at, with_bounds)
+    }
+
+    /// The arc length at time `t` and its path point (the left limit at a joint when asked).
+    fn point_at(&self, t: f64, left_limit: bool) -> PointAt {
+        let s = (self.speed * t).min(self.path.length());
         let point = if left_limit {
             self.path.at_left(s)
         } else {
             self.path.at(s)
         };
+        PointAt { s, point }
+    }
+
+    /// [`Roller::evaluate_with`] at a path point already computed (the five candidates of a step
+    /// visit the same points).
+    #[inline]
+    fn evaluate_at(&self, st: &RolloutState, at: &PointAt, with_bounds: bool) -> Option<Evaluation<N>> {
+        let v = self.speed;
+        let (s, point) = (at.s, &at.point);
         let task = self.task;
-        let pose = task.pose_for_rates(s, &point, st.eta, self.elbow)?;
+        let pose = task.pose_for_rates(s, point, st.eta, self.elbow)?;
         let null = pose.null;
         // qd = qd_eta0 + g eta_dot with g = pose.eta_column; U^T g converts between Rv and eta_dot.
         let u_g = null.dot(&pose.eta_column);
         let qd = match self.propagation {
-            Propagation::Exact => task.joint_rates(&pose, &point, v, st.rate),
+            Propagation::Exact => task.joint_rates(&pose, point, v, st.rate),
             Propagation::Paper => {
-                let any = task.joint_rates(&pose, &point, v, 0.0);
+                let any = task.joint_rates(&pose, point, v, 0.0);
                 any - null * null.dot(&any) + null * st.rate
             }
         };
         // qdd at eta_ddot = 0, and at Ra = 0 (its part along U removed).
-        let qdd_eta0 = task.joint_accelerations(&pose, &point, v, &qd, 0.0);
+        let qdd_eta0 = task.joint_accelerations(&pose, point, v, &qd, 0.0);
         let along = null.dot(&qdd_eta0);
         let qdd_free = qdd_eta0 - null * along;
         let bounds = if with_bounds {
@@ -155,7 +192,7 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             // Ra = U^T qdd = along + u_g eta_ddot.
             Propagation::Exact => (st.rate, -along / u_g, 1.0 / u_g),
             Propagation::Paper => {
-                let any = task.joint_rates(&pose, &point, v, 0.0);
+                let any = task.joint_rates(&pose, point, v, 0.0);
                 ((null.dot(&qd) - null.dot(&any)) / u_g, 0.0, 1.0)
             }
         };
@@ -192,23 +229,11 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         })
     }
 
-    /// Holds `ra` from `start` for `h` seconds in `substeps` classical Runge-Kutta substeps, cut
-    /// also at the path's joints inside the step (where the curvature jumps), so that no substep
-    /// straddles one. With `check`, fails (None) as soon as a substep end, or either side of a
-    /// joint, lies outside F <= ra <= G. Calls `visit` at every point reached and returns the end
-    /// state and its (left-limit) evaluation.
-    #[allow(clippy::too_many_arguments)]
-    fn advance(
-        &self,
-        start: &RolloutState,
-        first: &Evaluation<N>,
-        ra: f64,
-        h: f64,
-        substeps: usize,
-        check: bool,
-        mut visit: impl FnMut(&RolloutState, &Evaluation<N>, Side),
-    ) -> Option<(RolloutState, Evaluation<N>)> {
-        let (t0, t1) = (start.t, start.t + h);
+    /// The substeps of a step of `h` seconds from `t0`: `substeps` classical Runge-Kutta
+    /// substeps, cut also at the path's joints inside the step (where the curvature jumps), so
+    /// that no substep straddles one; with the path points each visits.
+    fn substeps_of(&self, t0: f64, h: f64, substeps: usize) -> Vec<Substep> {
+        let t1 = t0 + h;
         let tol = 1e-9 * h;
         let mut marks: Vec<(f64, bool)> = (1..=substeps)
             .map(|k| (t0 + h * k as f64 / substeps as f64, false))
@@ -222,10 +247,48 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             }
         }
         marks.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut t = t0;
+        marks
+            .into_iter()
+            .map(|(t_end, at_joint)| {
+                let dh = t_end - t;
+                let stage4 = t + dh;
+                let end_left = self.point_at(t_end, true);
+                let substep = Substep {
+                    t_end,
+                    at_joint,
+                    middle: self.point_at(t + 0.5 * dh, false),
+                    stage4: if stage4 == t_end {
+                        end_left.clone()
+                    } else {
+                        self.point_at(stage4, true)
+                    },
+                    end_right: at_joint.then(|| self.point_at(t_end, false)),
+                    end_left,
+                };
+                t = t_end;
+                substep
+            })
+            .collect()
+    }
+
+    /// Holds `ra` from `start` through `substeps` (of one step, from [`Roller::substeps_of`]).
+    /// With `check`, fails (None) as soon as a substep end, or either side of a joint, lies
+    /// outside F <= ra <= G. Calls `visit` at every point reached and returns the end state and
+    /// its evaluation (past the joint when the step ends at one).
+    fn advance(
+        &self,
+        start: &RolloutState,
+        first: &Evaluation<N>,
+        ra: f64,
+        substeps: &[Substep],
+        check: bool,
+        mut visit: impl FnMut(&RolloutState, &Evaluation<N>, Side),
+    ) -> Option<(RolloutState, Evaluation<N>)> {
         let mut st = *start;
         let mut ev = *first;
-        for (t_end, at_joint) in marks {
-            let dh = t_end - st.t;
+        for sub in substeps {
+            let dh = sub.t_end - st.t;
             let stage = |s: &RolloutState, d: (f64, f64), f: f64| RolloutState {
                 t: s.t + f * dh,
                 eta: s.eta + f * dh * d.0,
@@ -233,28 +296,33 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             };
             let k1 = ev.derivative(ra);
             let k2 = self
-                .evaluate_with(&stage(&st, k1, 0.5), false, false)?
+                .evaluate_at(&stage(&st, k1, 0.5), &sub.middle, false)?
                 .derivative(ra);
             let k3 = self
-                .evaluate_with(&stage(&st, k2, 0.5), false, false)?
+                .evaluate_at(&stage(&st, k2, 0.5), &sub.middle, false)?
                 .derivative(ra);
             let k4 = self
-                .evaluate_with(&stage(&st, k3, 1.0), true, false)?
+                .evaluate_at(&stage(&st, k3, 1.0), &sub.stage4, false)?
                 .derivative(ra);
             st = RolloutState {
-                t: t_end,
+                t: sub.t_end,
                 eta: st.eta + dh / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
                 rate: st.rate + dh / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
             };
             // The substep ends on the side it came from; past a joint the next one starts on the
             // other side, and both must admit ra.
-            ev = self.evaluate(&st, true)?;
+            ev = self.evaluate_at(&st, &sub.end_left, true)?;
             if check && !ev.bounds.admits(ra) {
                 return None;
             }
-            visit(&st, &ev, if at_joint { Side::JointLeft } else { Side::Inside });
-            if at_joint {
-                ev = self.evaluate(&st, false)?;
+            let side = if sub.at_joint {
+                Side::JointLeft
+            } else {
+                Side::Inside
+            };
+            visit(&st, &ev, side);
+            if let Some(right) = &sub.end_right {
+                ev = self.evaluate_at(&st, right, true)?;
                 if check && !ev.bounds.admits(ra) {
                     return None;
                 }
@@ -296,10 +364,10 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         let mut controls = Vec::with_capacity(steps.len());
         let mut min_margin = f64::INFINITY;
         for h in steps {
+            let substeps = self.substeps_of(st.t, h, self.substeps);
             let mut best: Option<(f64, RolloutState, Evaluation<N>)> = None;
             for ra in candidates(&ev.bounds) {
-                if let Some((next, next_ev)) =
-                    self.advance(&st, &ev, ra, h, self.substeps, true, |_, _, _| {})
+                if let Some((next, next_ev)) = self.advance(&st, &ev, ra, &substeps, true, |_, _, _| {})
                     && best
                         .as_ref()
                         .is_none_or(|(_, _, b)| next_ev.bounds.margin() > b.bounds.margin())
@@ -313,10 +381,15 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             controls.push(ra);
             min_margin = min_margin.min(next_ev.bounds.margin());
             st = next;
-            // A new step starts on the right side of a path joint.
-            ev = match self.evaluate(&st, false) {
-                Some(e) => e,
-                None => return failed(self.speed * st.t, &next_ev.bounds),
+            // A new step starts on the right side of a path joint: the evaluation at the step's
+            // end is that side's unless the end lies at a joint without being cut there.
+            ev = if self.path.at_joint(self.speed * st.t) {
+                match self.evaluate(&st, false) {
+                    Some(e) => e,
+                    None => return failed(self.speed * st.t, &next_ev.bounds),
+                }
+            } else {
+                next_ev
             };
         }
         RolloutEnd::Reached { controls, min_margin }
@@ -330,7 +403,8 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         let mut ev = self.evaluate(&st, false)?;
         for (h, &ra) in self.steps().into_iter().zip(controls) {
             let mut piece = vec![self.record(&st, &ev, ra, Side::Inside)];
-            let (end, _) = self.advance(&st, &ev, ra, h, points, false, |s, e, side| {
+            let substeps = self.substeps_of(st.t, h, points);
+            let (end, _) = self.advance(&st, &ev, ra, &substeps, false, |s, e, side| {
                 if side == Side::JointRight {
                     pieces.push(std::mem::take(&mut piece));
                 }

@@ -72,6 +72,8 @@ enum Ik<const N: usize> {
 #[derive(Debug, Clone)]
 pub struct PlanarTask<const N: usize> {
     arm: Arm,
+    /// Link lengths, as a fixed-size array for the hot loops.
+    lengths: [f64; N],
     limits: Vec<JointLimits>,
     branches: Vec<Elbow>,
     held: Option<HeldAngle>,
@@ -124,8 +126,13 @@ impl<const N: usize> PlanarTask<N> {
         if let Some(h) = held {
             check_held_angle(arm, path, &h)?;
         }
+        let mut lengths = [0.0; N];
+        for (l, link) in lengths.iter_mut().zip(&arm.links) {
+            *l = link.length;
+        }
         let mut task = PlanarTask {
             arm: arm.clone(),
+            lengths,
             limits: JointLimits::of_arm(arm),
             branches: branches.to_vec(),
             held,
@@ -150,6 +157,7 @@ impl<const N: usize> PlanarTask<N> {
     }
 
     /// Rows of the task targets at a path point: (value, d/ds, d2/ds2) for x, y and the held angle.
+    #[inline]
     fn targets(&self, point: &PathPoint) -> ([f64; 3], [f64; 3], [f64; 3], usize) {
         let p = point.position;
         let (t, c) = (point.tangent, point.curvature);
@@ -163,12 +171,13 @@ impl<const N: usize> PlanarTask<N> {
     }
 
     /// The augmented Jacobian at the link directions.
+    #[inline]
     fn augmented(&self, d: &[[f64; 2]; N]) -> SMatrix<f64, N, N> {
         let mut a = SMatrix::<f64, N, N>::zeros();
         // Hand rows: d hand / d q_j = sum over links i >= j of l_i (-sin, cos).
         let (mut x, mut y) = (0.0, 0.0);
         for j in (0..N).rev() {
-            let l = self.arm.links[j].length;
+            let l = self.lengths[j];
             x += l * d[j][0];
             y += l * d[j][1];
             a[(0, j)] = -y;
@@ -191,6 +200,7 @@ impl<const N: usize> PlanarTask<N> {
 
     /// The closed-form pose of the paper's arm; without `angles`, q is left NaN (two atan2 saved
     /// where only the link directions are used).
+    #[inline]
     fn closed_form_pose(
         &self,
         arm3: &Arm3,
@@ -216,8 +226,12 @@ impl<const N: usize> PlanarTask<N> {
     }
 
     /// The pose from the link directions (and the angles they came from).
+    #[inline]
     fn pose_from(&self, q: Joints<N>, directions: [[f64; 2]; N]) -> Option<Pose<N, PlanarCache<N>>> {
         let a = self.augmented(&directions);
+        if N == 3 {
+            return self.pose_from_rows(q, directions, &a);
+        }
         let a_inv = a.try_inverse()?;
         let (null, eta_column) = if self.redundant {
             let g: Joints<N> = a_inv.column(N - 1).into_owned();
@@ -229,6 +243,48 @@ impl<const N: usize> PlanarTask<N> {
         } else {
             (Joints::<N>::zeros(), Joints::<N>::zeros())
         };
+        Some(Pose {
+            q,
+            null,
+            eta_column,
+            cache: PlanarCache { directions, a_inv },
+        })
+    }
+
+    /// [`PlanarTask::pose_from`] for three joints (the paper's arm, in the planners' hot loops):
+    /// with rows r0, r1, r2 of A, A^-1 = [r1 x r2, r2 x r0, r0 x r1] / det A and det A =
+    /// r2 . (r0 x r1); the general U = sign(det A) g / |g| with g = (r0 x r1) / det A is then
+    /// the normalised cross product of the task Jacobian's rows, r0 x r1 / |r0 x r1|.
+    #[inline]
+    fn pose_from_rows(
+        &self,
+        q: Joints<N>,
+        directions: [[f64; 2]; N],
+        a: &SMatrix<f64, N, N>,
+    ) -> Option<Pose<N, PlanarCache<N>>> {
+        let row = |i: usize| nalgebra::Vector3::new(a[(i, 0)], a[(i, 1)], a[(i, 2)]);
+        let (r0, r1, r2) = (row(0), row(1), row(2));
+        let c01 = r0.cross(&r1);
+        let det = r2.dot(&c01);
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let inv_det = 1.0 / det;
+        let columns = [r1.cross(&r2) * inv_det, r2.cross(&r0) * inv_det, c01 * inv_det];
+        let mut a_inv = SMatrix::<f64, N, N>::zeros();
+        for (j, column) in columns.iter().enumerate() {
+            for i in 0..3 {
+                a_inv[(i, j)] = column[i];
+            }
+        }
+        let (mut null, mut eta_column) = (Joints::<N>::zeros(), Joints::<N>::zeros());
+        if self.redundant {
+            let unit = c01 / c01.norm();
+            for i in 0..3 {
+                null[i] = unit[i];
+                eta_column[i] = columns[2][i];
+            }
+        }
         Some(Pose {
             q,
             null,
@@ -301,13 +357,6 @@ const MAX_STEP: f64 = 0.5;
 
 /// The sign of det A by Gaussian elimination with partial pivoting (+1 for a zero determinant).
 fn determinant_sign<const N: usize>(mut a: SMatrix<f64, N, N>) -> f64 {
-    if N == 3 {
-        // The paper's arm, in its planners' hot loops: the closed form.
-        let det = a[(0, 0)] * (a[(1, 1)] * a[(2, 2)] - a[(1, 2)] * a[(2, 1)])
-            - a[(0, 1)] * (a[(1, 0)] * a[(2, 2)] - a[(1, 2)] * a[(2, 0)])
-            + a[(0, 2)] * (a[(1, 0)] * a[(2, 1)] - a[(1, 1)] * a[(2, 0)]);
-        return if det >= 0.0 { 1.0 } else { -1.0 };
-    }
     let mut sign = 1.0;
     for col in 0..N {
         let pivot = (col..N)
@@ -551,6 +600,7 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         }
     }
 
+    #[inline]
     fn pose_for_rates(
         &self,
         s: f64,
@@ -564,6 +614,7 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         }
     }
 
+    #[inline]
     fn joint_rates(
         &self,
         pose: &Pose<N, PlanarCache<N>>,
@@ -582,6 +633,7 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         pose.cache.a_inv * rhs
     }
 
+    #[inline]
     fn joint_accelerations(
         &self,
         pose: &Pose<N, PlanarCache<N>>,
@@ -594,9 +646,9 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         // Jdot qd of the hand: -sum_i l_i w_i^2 (cos, sin), w_i the absolute link rate; the angle
         // rows are linear in q and have none.
         let (mut w, mut bx, mut by) = (0.0, 0.0, 0.0);
-        for (i, link) in self.arm.links.iter().enumerate() {
+        for (i, length) in self.lengths.iter().enumerate() {
             w += qd[i];
-            let a = link.length * w * w;
+            let a = length * w * w;
             bx += a * pose.cache.directions[i][0];
             by += a * pose.cache.directions[i][1];
         }
@@ -612,6 +664,7 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         pose.cache.a_inv * rhs
     }
 
+    #[inline]
     fn torques(
         &self,
         pose: &Pose<N, PlanarCache<N>>,
