@@ -652,6 +652,13 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
         }
     }
     trial.successes.sort_by_key(|(seed, _, _)| *seed);
+    if std::env::var("REDPLAN_DEBUG_LEVELS").is_ok() {
+        eprintln!(
+            "level {speed:.5}: {} rollouts, {} successes",
+            trial.rollouts,
+            trial.successes.len()
+        );
+    }
     trial
 }
 
