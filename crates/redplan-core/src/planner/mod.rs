@@ -101,27 +101,49 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
     with_task!(&task, t => {
-        let own = run(t, scenario, &path, kind, progress)
-            .and_then(|found| certified_plan(t, scenario, &path, kind, found, start));
+        let own = || {
+            run(t, scenario, &path, kind, progress)
+                .and_then(|found| certified_plan(t, scenario, &path, kind, found, start))
+        };
         if kind == PlannerKind::Global && t.redundancy() == 1 && scenario.planner.global.include_other_planners {
-            best_of_all(t, scenario, &path, own, start, progress)
+            // The global search's refinement is serial: the other planners (parallel rollouts)
+            // run beside it on the cores it leaves idle. Each result depends only on the
+            // scenario, so the winner is the same whatever the scheduling.
+            let (own, others) = rayon::join(own, || other_planners(t, scenario, &path, start, progress));
+            best_of_all(own, others, start)
         } else {
-            own
+            own()
         }
     })
+}
+
+/// The planners whose certified motions compete with the global search's own, and their
+/// results in a fixed order.
+const OTHER_PLANNERS: [PlannerKind; 3] = [PlannerKind::Paper, PlannerKind::Pinv, PlannerKind::Fixed];
+
+fn other_planners<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    start: Instant,
+    progress: &dyn Progress,
+) -> Vec<(PlannerKind, Result<Plan>)> {
+    OTHER_PLANNERS
+        .into_iter()
+        // The greedy and the pseudo-inverse controller cannot promise a loop.
+        .filter(|&other| !scenario.planner.periodic || other == PlannerKind::Fixed)
+        .map(|other| {
+            let certified = run(task, scenario, path, other, progress)
+                .and_then(|found| certified_plan(task, scenario, path, other, found, start));
+            (other, certified)
+        })
+        .collect()
 }
 
 /// The global planner's answer: the fastest certified motion among its own and the other
 /// planners', so that it is never below any of them; its own speed and every contender's stay in
 /// the plan's stats.
-fn best_of_all<const N: usize, T: ArmTask<N>>(
-    task: &T,
-    scenario: &Scenario,
-    path: &Path,
-    own: Result<Plan>,
-    start: Instant,
-    progress: &dyn Progress,
-) -> Result<Plan> {
+fn best_of_all(own: Result<Plan>, others: Vec<(PlannerKind, Result<Plan>)>, start: Instant) -> Result<Plan> {
     let mut contenders = Vec::new();
     let (mut best, own_failure) = match own {
         Ok(p) => (Some(p), None),
@@ -135,13 +157,7 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
             speed,
         });
     }
-    for other in [PlannerKind::Paper, PlannerKind::Pinv, PlannerKind::Fixed] {
-        // The greedy and the pseudo-inverse controller cannot promise a loop.
-        if scenario.planner.periodic && other != PlannerKind::Fixed {
-            continue;
-        }
-        let certified = run(task, scenario, path, other, progress)
-            .and_then(|found| certified_plan(task, scenario, path, other, found, start));
+    for (other, certified) in others {
         match certified {
             Ok(p) => {
                 contenders.push(Contender {
