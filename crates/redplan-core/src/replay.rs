@@ -156,6 +156,9 @@ pub struct ReplayReport {
     /// the step is the engine's integration error, not the plan's.
     #[serde(default)]
     pub drift_by_step: Vec<[f64; 2]>,
+    /// The worst drift of each joint (rad) in each run of `drift_by_step`.
+    #[serde(default)]
+    pub joint_drift_by_step: Vec<Vec<f64>>,
     /// One row per plan sample.
     pub series: Vec<ReplaySample>,
 }
@@ -166,6 +169,25 @@ impl ReplayReport {
     /// the planned hand.
     pub fn ok(&self) -> bool {
         self.failures().is_empty()
+    }
+
+    /// True when the open-loop hand drift is within [`HAND_DRIFT_LIMIT`], at the finest step
+    /// run or once the engine's first-order integration error is taken out ([`plan_drift`]).
+    pub fn hand_drift_ok(&self) -> bool {
+        let runs: Vec<f64> = self.drift_by_step.iter().map(|r| r[1]).collect();
+        within(self.hand_drift, HAND_DRIFT_LIMIT) || within(plan_drift(&runs), HAND_DRIFT_LIMIT)
+    }
+
+    /// [`ReplayReport::hand_drift_ok`] for joint `i`'s drift and [`JOINT_DRIFT_LIMIT`].
+    pub fn joint_drift_ok(&self, i: usize) -> bool {
+        let runs: Vec<f64> = self
+            .joint_drift_by_step
+            .iter()
+            .filter_map(|r| r.get(i).copied())
+            .collect();
+        self.joint_drift
+            .get(i)
+            .is_some_and(|d| within(*d, JOINT_DRIFT_LIMIT) || within(plan_drift(&runs), JOINT_DRIFT_LIMIT))
     }
 
     /// Why [`ReplayReport::ok`] is false; empty when it is true.
@@ -194,7 +216,7 @@ impl ReplayReport {
             }
         }
         for (i, d) in self.joint_drift.iter().enumerate() {
-            if !within(*d, JOINT_DRIFT_LIMIT) {
+            if !self.joint_drift_ok(i) {
                 out.push(format!(
                     "joint {}: the open-loop angle drifts {:.3e} rad from the plan (allowed {:.1e} rad)",
                     i + 1,
@@ -203,7 +225,7 @@ impl ReplayReport {
                 ));
             }
         }
-        if !within(self.hand_drift, HAND_DRIFT_LIMIT) {
+        if !self.hand_drift_ok() {
             out.push(format!(
                 "the open-loop hand drifts {:.3e} m from the plan at t = {:.6} s (allowed {:.1e} m)",
                 self.hand_drift, self.worst_drift_t, HAND_DRIFT_LIMIT
@@ -289,10 +311,12 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
     // link (a nozzle) needs finer steps than the engine's default, a wrong plan fails at all.
     let mut used = *settings;
     let mut drift_by_step = Vec::new();
+    let mut joint_drift_by_step = Vec::new();
     let (forward, drift) = loop {
         let forward = engine.forward_replay(samples, &used)?;
         let drift = open_loop_drift(samples, &forward.states, &path, n);
         drift_by_step.push([used.step, drift.hand]);
+        joint_drift_by_step.push(drift.joints.clone());
         let settled = within(drift.hand, HAND_DRIFT_LIMIT)
             && drift.joints.iter().all(|d| within(*d, JOINT_DRIFT_LIMIT));
         if settled || drift_by_step.len() > DRIFT_REFINEMENTS {
@@ -330,8 +354,26 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
         steps: forward.steps,
         settings: used,
         drift_by_step,
+        joint_drift_by_step,
         series,
     })
+}
+
+/// The part of an open-loop drift that no shorter step removes, from the drifts of the runs
+/// with steps DRIFT_REFINEMENT times shorter each: rapier's integration error is first order in
+/// its step, d(h) = d0 + c h, so the last two runs give d0 = (r d(h / r) - d(h)) / (r - 1). Only
+/// when the last refinement shrank the drift by at least half of the first-order factor r
+/// (otherwise the drift is not the engine's error and the finest run's drift stands). A joint
+/// that carries no torque, such as a hand held at an angle on a circle, drifts slowly and
+/// converges at the expected rate.
+fn plan_drift(runs: &[f64]) -> f64 {
+    match runs {
+        [.., coarse, fine] if *fine <= coarse / (0.5 * DRIFT_REFINEMENT) => {
+            ((DRIFT_REFINEMENT * fine - coarse) / (DRIFT_REFINEMENT - 1.0)).max(0.0)
+        }
+        [.., fine] => *fine,
+        [] => f64::INFINITY,
+    }
 }
 
 /// Times the open-loop replay is repeated with shorter steps when it drifts, and the factor.
@@ -782,6 +824,19 @@ mod tests {
             "{}",
             summary(&report)
         );
+    }
+
+    #[test]
+    fn only_a_drift_that_shrinks_at_the_first_order_rate_is_put_down_to_the_engine() {
+        // The held-angle example's torque-free hand link: 5x shorter steps, 6.9x and 5.2x less.
+        let converging = [6.44e-2, 9.37e-3, 1.81e-3];
+        assert!(plan_drift(&converging) < 1e-4, "{}", plan_drift(&converging));
+        // A wrong plan drifts whatever the step: its finest drift stands.
+        assert_eq!(plan_drift(&[2.0e-3, 1.9e-3]), 1.9e-3);
+        assert_eq!(plan_drift(&[5.0e-3, 2.1e-3]), 2.1e-3);
+        // One run (or none) cannot show convergence.
+        assert_eq!(plan_drift(&[3.0e-3]), 3.0e-3);
+        assert!(plan_drift(&[]).is_infinite());
     }
 
     #[test]

@@ -114,7 +114,7 @@ fn per_joint(values: &[f64], fmt: impl Fn(f64) -> String) -> String {
 pub fn report_text(report: &ReplayReport, wall: f64) -> String {
     let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
     let agree = report.torque_difference.iter().all(|d| *d <= TORQUE_AGREEMENT);
-    let joints_ok = report.joint_drift.iter().all(|d| *d <= JOINT_DRIFT_LIMIT);
+    let joints_ok = (0..report.joint_drift.len()).all(|i| report.joint_drift_ok(i));
     let mut t = String::new();
     t.push_str("rapier2d replay (independent multibody engine)\n");
     t.push_str(&format!(
@@ -134,7 +134,7 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
         report.hand_drift,
         report.worst_drift_t,
         report.path_drift,
-        verdict(report.hand_drift <= HAND_DRIFT_LIMIT),
+        verdict(report.hand_drift_ok()),
         HAND_DRIFT_LIMIT
     ));
     t.push_str(&format!(
@@ -156,6 +156,18 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
         t.push_str(&format!(
             "  drift vs step      {} (engine integration error shrinks with the step)\n",
             runs.join(", ")
+        ));
+        let joints: Vec<String> = report
+            .joint_drift_by_step
+            .iter()
+            .map(|d| {
+                let per_joint: Vec<String> = d.iter().map(|x| format!("{x:.2e}")).collect();
+                per_joint.join(" / ")
+            })
+            .collect();
+        t.push_str(&format!(
+            "  joints vs step     {} rad (a drift that shrinks at the first-order rate is judged by its extrapolation to step 0)\n",
+            joints.join(", ")
         ));
     }
     t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
