@@ -96,6 +96,10 @@ pub struct Plan {
     /// Search statistics.
     #[serde(default)]
     pub stats: PlanStats,
+    /// The proven upper bound on any motion's speed and the plan's gap to it (docs/bound.md);
+    /// skipped unless the caller computes it (its time is not in `stats`).
+    #[serde(default)]
+    pub bound: crate::bound::PlanBound,
     /// The motion, one row per time sample; a knot where the acceleration jumps appears as two
     /// rows with the same t (left and right limits).
     pub samples: Vec<Sample>,

@@ -67,6 +67,7 @@ impl Plan {
                 "must be one of paper, global, pinv, fixed",
             ));
         }
+        self.bound.recheck(self.speed)?;
         check_samples(&self.samples, self.scenario.arm.dof())?;
         self.check_motion()?;
         let claimed_ok = self.certificate.ok;

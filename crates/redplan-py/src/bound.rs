@@ -2,7 +2,8 @@
 
 use pyo3::prelude::*;
 use redplan_core::NoProgress;
-use redplan_core::bound::{BoundSettings, upper_bound};
+use redplan_core::Plan;
+use redplan_core::bound::{BoundSettings, PlanBound, upper_bound};
 
 use crate::convert::to_py;
 use crate::errors::{IntoPyResult, scenario_err};
@@ -47,4 +48,22 @@ pub fn bound<'py>(
         .detach(|| upper_bound(&scenario, &settings, &NoProgress))
         .py_err(py)?;
     to_py(py, &report)
+}
+
+/// `plan` with its bound block computed within `time_budget` seconds (0 skips it).
+pub fn plan_with_bound(py: Python<'_>, plan: &Plan, time_budget: f64) -> PyResult<Plan> {
+    if !(time_budget.is_finite() && (0.0..=3600.0).contains(&time_budget)) {
+        return Err(scenario_err(
+            py,
+            format!("time_budget: {time_budget} must be a number of seconds from 0 (skip the bound) to 3600"),
+        ));
+    }
+    let settings = BoundSettings {
+        time_budget_s: time_budget,
+        ..BoundSettings::default()
+    };
+    let mut plan = plan.clone();
+    let block = py.detach(|| PlanBound::compute(&plan.scenario, plan.speed, &settings, &NoProgress));
+    plan.bound = block;
+    Ok(plan)
 }

@@ -123,6 +123,21 @@ impl PyPlan {
         to_py(py, &self.inner.stats)
     }
 
+    /// The plan's bound block as a dict: upper_bound (m/s or None), gap (1 - speed / bound),
+    /// resolution, time_s, time_budget_s, status ("proven", "not_proven", "unsupported",
+    /// "skipped") and why. Skipped unless computed (`with_bound`, or `redplan plan`).
+    #[getter]
+    fn bound<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.inner.bound)
+    }
+
+    /// The same plan with its bound block computed within `time_budget` seconds (0 to 3600; 0
+    /// skips it). Raises `ScenarioError` for a budget outside that range.
+    #[pyo3(signature = (time_budget = 1.0))]
+    fn with_bound(&self, py: Python<'_>, time_budget: f64) -> PyResult<Self> {
+        crate::bound::plan_with_bound(py, &self.inner, time_budget).map(|p| PyPlan { inner: Arc::new(p) })
+    }
+
     /// The scenario planned (a copy).
     #[getter]
     fn scenario(&self) -> PyScenario {

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use redplan_core::Plan;
-use redplan_core::bound::{BoundReport, BoundSettings, upper_bound};
+use redplan_core::bound::{BoundReport, BoundSettings, BoundStatus, PlanBound, upper_bound};
 
 use super::{load_scenario, print_stdout, write_file};
 use crate::Outcome;
@@ -85,10 +85,15 @@ fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
             r.eta_cells, r.deta_cells, r.stages, report.levels_completed
         );
     }
-    out += &format!(
-        "eta' range |eta'| < {} rad/m (proven for speeds >= {:.4} m/s)\n",
-        report.eta_rate_range, report.eta_rate_range_speed
-    );
+    match report.eta_rate_range {
+        Some(y) => {
+            out += &format!(
+                "eta' range |eta'| < {y} rad/m (proven for speeds >= {:.4} m/s)\n",
+                report.eta_rate_range_speed
+            )
+        }
+        None => out += "eta' range not proven within the budget (no bound without it)\n",
+    }
     if report.periodic_relaxed {
         out += "periodic   the loop condition is relaxed (the bound covers open motions too)\n";
     }
@@ -112,4 +117,64 @@ fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
     }
     out += &format!("time       {:.2} s\n", report.time_s);
     out
+}
+
+/// The bound a plan carries (`plan` and `compare`): its own budget, separate from the planner's
+/// time so that planner timings stay comparable.
+#[derive(Debug, Args, Default, Clone)]
+pub struct PlanBoundArgs {
+    /// Seconds for the proven upper bound on any motion's speed that the plan's `bound` block
+    /// and its gap come from (0 = skip; at most 3600). Not counted in the plan's own time.
+    #[arg(long, value_name = "S", default_value_t = PLAN_BOUND_BUDGET_S, allow_negative_numbers = true)]
+    pub bound_budget: f64,
+}
+
+/// The default `--bound-budget` (s): cheap next to a plan, enough for the scenarios with joint
+/// speed limits (docs/bound.md).
+pub const PLAN_BOUND_BUDGET_S: f64 = 1.0;
+
+impl PlanBoundArgs {
+    /// The budget, checked (exit 2 naming the flag when it is not a number of seconds in
+    /// [0, 3600]).
+    pub fn settings(&self) -> Result<BoundSettings, redplan_core::Error> {
+        if !(self.bound_budget.is_finite() && (0.0..=3600.0).contains(&self.bound_budget)) {
+            return Err(redplan_core::Error::invalid(
+                "--bound-budget",
+                self.bound_budget,
+                "must be a number of seconds from 0 (skip the bound) to 3600",
+            ));
+        }
+        Ok(BoundSettings {
+            time_budget_s: self.bound_budget,
+            ..BoundSettings::default()
+        })
+    }
+}
+
+/// The bound block for a plan at `speed` (with a progress bar unless `quiet`).
+pub fn plan_bound(
+    scenario: &redplan_core::Scenario,
+    speed: f64,
+    settings: &BoundSettings,
+    quiet: bool,
+) -> PlanBound {
+    let bar = Bar::new(
+        !quiet && settings.time_budget_s > 0.0 && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    );
+    let block = PlanBound::compute(scenario, speed, settings, &bar);
+    bar.finish();
+    block
+}
+
+/// The summary line of a plan's bound block.
+pub fn bound_line(block: &PlanBound) -> String {
+    match (block.status, block.upper_bound, block.gap) {
+        (BoundStatus::Proven, Some(b), Some(g)) => format!(
+            "bound      {b:.4} m/s proven (no motion is faster): gap 1 - speed/bound = {:.2} % ({:.2} s)\n",
+            100.0 * g,
+            block.time_s
+        ),
+        (BoundStatus::Skipped, ..) => "bound      not computed (--bound-budget 0)\n".to_string(),
+        _ => format!("bound      none: {} ({:.2} s)\n", block.why, block.time_s),
+    }
 }

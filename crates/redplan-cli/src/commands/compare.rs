@@ -26,6 +26,8 @@ pub struct CompareArgs {
     pub quiet: bool,
     #[command(flatten)]
     pub threads: crate::ThreadArgs,
+    #[command(flatten)]
+    pub bound: super::bound::PlanBoundArgs,
 }
 
 /// One planner's row.
@@ -41,6 +43,8 @@ pub struct CompareRow {
     pub wall_time_s: f64,
     /// Why there is no plan.
     pub error: Option<String>,
+    /// 1 - speed / bound, when a bound is proven.
+    pub gap: Option<f64>,
 }
 
 /// The whole comparison.
@@ -54,6 +58,9 @@ pub struct Comparison {
     pub rows: Vec<CompareRow>,
     /// The global planner's speed over the paper planner's, in percent.
     pub global_gain_over_paper_percent: Option<f64>,
+    /// The proven upper bound on any motion's speed (computed once, after every planner, with
+    /// its own budget; its gap is the fastest row's).
+    pub bound: redplan_core::bound::PlanBound,
 }
 
 /// Runs the subcommand.
@@ -63,6 +70,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
     if let Some(file) = &args.json {
         check_output_file(file)?;
     }
+    let bound_settings = args.bound.settings()?;
     let mut rows = Vec::new();
     for kind in PlannerKind::ALL {
         let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
@@ -77,6 +85,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 max_torque_ratio: Some(p.certificate.max_torque_ratio.clone()),
                 wall_time_s,
                 error: None,
+                gap: None,
             },
             // Bad input stops the whole comparison; an infeasible planner is one row.
             Err(e) if e.is_bad_input() => return Err(e.into()),
@@ -86,6 +95,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 max_torque_ratio: None,
                 wall_time_s,
                 error: Some(e.to_string()),
+                gap: None,
             },
         });
     }
@@ -98,11 +108,17 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
         (Some(p), Some(g)) => Some(100.0 * (g / p - 1.0)),
         _ => None,
     };
+    let fastest = rows.iter().filter_map(|r| r.speed).fold(0.0, f64::max);
+    let bound = super::bound::plan_bound(&scenario, fastest, &bound_settings, args.quiet);
+    for row in &mut rows {
+        row.gap = bound.upper_bound.zip(row.speed).map(|(b, v)| 1.0 - v / b);
+    }
     let comparison = Comparison {
         scenario: scenario.name.clone(),
         threads: rayon::current_num_threads(),
         rows,
         global_gain_over_paper_percent: gain,
+        bound,
     };
     print_stdout(&table(&comparison))?;
     if let Some(file) = &args.json {
@@ -153,6 +169,7 @@ fn table(c: &Comparison) -> String {
         Some(g) => t.push_str(&format!("global over paper: {g:+.1} %\n")),
         None => t.push_str("global over paper: - (one of them found no motion)\n"),
     }
+    t.push_str(&bound_summary(c));
     for r in &c.rows {
         if let Some(e) = &r.error {
             t.push_str(&format!("{}: {e}\n", r.planner));
@@ -160,4 +177,23 @@ fn table(c: &Comparison) -> String {
     }
     t.push_str(&format!("threads: {}\n", c.threads));
     t
+}
+
+/// The bound and every planner's gap to it, one line.
+fn bound_summary(c: &Comparison) -> String {
+    match c.bound.upper_bound {
+        Some(b) => {
+            let gaps: Vec<String> = c
+                .rows
+                .iter()
+                .filter_map(|r| r.gap.map(|g| format!("{} {:.2} %", r.planner, 100.0 * g)))
+                .collect();
+            format!(
+                "proven bound: {b:.4} m/s ({:.2} s); gap 1 - speed/bound: {}\n",
+                c.bound.time_s,
+                gaps.join(", ")
+            )
+        }
+        None => format!("proven bound: none ({})\n", c.bound.why),
+    }
 }

@@ -49,6 +49,8 @@ pub struct PlanArgs {
     pub engine: EngineArgs,
     #[command(flatten)]
     pub threads: crate::ThreadArgs,
+    #[command(flatten)]
+    pub bound: super::bound::PlanBoundArgs,
 }
 
 fn parse_planner(s: &str) -> Result<PlannerKind, String> {
@@ -70,6 +72,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     if args.verify {
         args.engine.settings().validate()?;
     }
+    let bound_settings = args.bound.settings()?;
     let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
     let started = Instant::now();
     let result = match args.speed {
@@ -103,6 +106,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         let reason = failure.map_or_else(|| "no motion found".to_string(), |f| f.reason);
         return Ok(Outcome::Failed(reason));
     };
+    // The bound runs after the plan's own timing, with its own budget and time.
+    let mut plan = plan;
+    plan.bound = super::bound::plan_bound(&scenario, plan.speed, &bound_settings, args.quiet);
     print_summary(&plan, args.speed.is_some(), wall)?;
     if let Some(out) = &args.out {
         write_file(out, &plan.to_json_string())?;
@@ -152,7 +158,7 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
          torque     {} of limit (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
-         velocity   {velocity}\n\
+         velocity   {velocity}\n{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,
@@ -162,6 +168,7 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         ratios.join(", "),
         cert.worst_joint,
         cert.worst_t,
+        super::bound::bound_line(&plan.bound),
         cert.points_checked,
         cert.max_path_error,
         plan.samples.len(),

@@ -122,8 +122,9 @@ pub struct BoundReport {
     /// the bound cannot go below it. `None` before any level brackets the bound, or when a finer
     /// (unfinished) level has already proven a bound below it.
     pub unresolved_below: Option<f64>,
-    /// |eta'| (rad/m) proven out of reach of any motion at a speed >= the lowest speed tested.
-    pub eta_rate_range: f64,
+    /// |eta'| (rad/m) proven out of reach of any motion at a speed >= the lowest speed tested;
+    /// `None` when the budget ran out before this proof ended (then nothing else is proven).
+    pub eta_rate_range: Option<f64>,
     /// The lowest speed the eta' range is proven for (m/s).
     pub eta_rate_range_speed: f64,
     /// The resolution of the proof that gave the bound.
@@ -139,6 +140,131 @@ pub struct BoundReport {
     pub periodic_relaxed: bool,
     /// The elbow branches covered.
     pub elbows: Vec<Elbow>,
+}
+
+/// Whether a plan's bound block holds a proven bound, and if not why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundStatus {
+    /// `upper_bound` is proven: no constant hand speed at or above it keeps the limits.
+    Proven,
+    /// The budget ran out (or the levels were exhausted) before any speed was proven infeasible.
+    NotProven,
+    /// The scenario is outside what the bound handles (`why` says what).
+    Unsupported,
+    /// Not computed (a budget of 0, or a plan made without the bound).
+    #[default]
+    Skipped,
+}
+
+/// The `bound` block of a plan: how far the plan's certified speed can be from the best possible
+/// motion. Its time is the bound's own and is not part of the plan's `stats.wall_time_s`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanBound {
+    /// The proven upper bound (m/s), `None` unless `status` is `proven`.
+    pub upper_bound: Option<f64>,
+    /// `1 - speed / upper_bound`: the plan is within this fraction of the best possible speed.
+    pub gap: Option<f64>,
+    /// The resolution of the proof that gave the bound.
+    pub resolution: Option<Resolution>,
+    /// Seconds the bound computation took.
+    pub time_s: f64,
+    /// The budget it was given (s); 0 when skipped.
+    pub time_budget_s: f64,
+    /// What the block holds.
+    pub status: BoundStatus,
+    /// Why there is no bound (empty when proven).
+    #[serde(default)]
+    pub why: String,
+}
+
+impl PlanBound {
+    /// The block of a plan certified at `speed` (m/s) on `scenario`, computed with `settings`
+    /// (its `time_budget_s` is the bound's budget; 0 skips the computation).
+    pub fn compute(
+        scenario: &Scenario,
+        speed: f64,
+        settings: &BoundSettings,
+        progress: &dyn Progress,
+    ) -> Self {
+        if settings.time_budget_s == 0.0 {
+            return PlanBound {
+                why: "not computed (bound time budget 0)".to_string(),
+                ..PlanBound::default()
+            };
+        }
+        let mut block = PlanBound {
+            time_budget_s: settings.time_budget_s,
+            ..PlanBound::default()
+        };
+        match upper_bound(scenario, settings, progress) {
+            Ok(report) => {
+                block.time_s = report.time_s;
+                block.resolution = report.resolution;
+                match report.upper_bound {
+                    Some(b) => {
+                        block.status = BoundStatus::Proven;
+                        block.upper_bound = Some(b);
+                        block.gap = Some(1.0 - speed / b);
+                    }
+                    None => {
+                        block.status = BoundStatus::NotProven;
+                        block.why = format!(
+                            "no speed proven infeasible within {} s ({} refinement level(s) completed; docs/bound.md says why the over-approximation can survive)",
+                            settings.time_budget_s, report.levels_completed
+                        );
+                    }
+                }
+            }
+            Err(e) => {
+                block.status = BoundStatus::Unsupported;
+                block.why = e.to_string();
+            }
+        }
+        block
+    }
+
+    /// Re-checks a block read from a plan file at `speed`: a proven bound must be a finite
+    /// positive speed, and the gap is recomputed from it (nothing else in it can be checked
+    /// without redoing the proof, which the reader does not do).
+    pub fn recheck(&mut self, speed: f64) -> Result<()> {
+        match (self.status, self.upper_bound) {
+            (BoundStatus::Proven, Some(b)) if b.is_finite() && b > 0.0 => {
+                self.gap = Some(1.0 - speed / b);
+            }
+            (BoundStatus::Proven, b) => {
+                return Err(Error::invalid(
+                    "bound.upper_bound",
+                    format!("{b:?}"),
+                    "a proven bound must be a finite speed above 0",
+                ));
+            }
+            (_, None) => self.gap = None,
+            (status, Some(_)) => {
+                return Err(Error::invalid(
+                    "bound.upper_bound",
+                    format!("{status:?}"),
+                    "only a block whose status is proven holds a bound",
+                ));
+            }
+        }
+        if !(self.time_s.is_finite() && self.time_s >= 0.0) {
+            return Err(Error::invalid(
+                "bound.time_s",
+                self.time_s,
+                "must be a finite number of seconds, at least 0",
+            ));
+        }
+        if !(self.time_budget_s.is_finite() && self.time_budget_s >= 0.0) {
+            return Err(Error::invalid(
+                "bound.time_budget_s",
+                self.time_budget_s,
+                "must be a finite number of seconds, at least 0",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Torque and joint-speed limits.
@@ -267,7 +393,7 @@ pub fn prove_rate_range(
     elbow: Elbow,
     y: f64,
     speed: &SpeedRange,
-    budget: &mut u64,
+    budget: &mut Spend,
 ) -> bool {
     let stretches = knots(problem.path, 16);
     let w = 1.0 / y * (1.0 + 1e-12);
@@ -308,12 +434,11 @@ fn refute(
     w: Interval,
     speed: &SpeedRange,
     depth: usize,
-    budget: &mut u64,
+    budget: &mut Spend,
 ) -> bool {
-    if *budget == 0 {
+    if !budget.take() {
         return false;
     }
-    *budget -= 1;
     let pb = path_box(problem.path, s.0, s.1);
     let Some(enc) = model::enclose(&problem.arm, elbow.sign(), &pb, eta, w, Interval::point(1.0)) else {
         return true;
@@ -385,20 +510,75 @@ const RATE_RANGES: [f64; 10] = [
 /// Evaluations a range proof may spend before it gives up.
 const RATE_BUDGET: u64 = 300_000;
 
+/// What a range proof may still spend: evaluations, and time until the bound's deadline.
+#[derive(Debug)]
+pub struct Spend {
+    left: u64,
+    deadline: Instant,
+    out_of_time: bool,
+}
+
+impl Spend {
+    /// `evaluations` at most, until `deadline`.
+    pub fn new(evaluations: u64, deadline: Instant) -> Self {
+        Spend {
+            left: evaluations,
+            deadline,
+            out_of_time: false,
+        }
+    }
+
+    /// Takes one evaluation; false when none is left or the deadline has passed (looked at every
+    /// 256 evaluations: a clock read costs a fair part of one).
+    fn take(&mut self) -> bool {
+        if self.left == 0 || self.out_of_time {
+            return false;
+        }
+        if self.left.is_multiple_of(256) && Instant::now() > self.deadline {
+            self.out_of_time = true;
+            return false;
+        }
+        self.left -= 1;
+        true
+    }
+}
+
+/// The outcome of [`rate_range`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RateRange {
+    /// |eta'| at or above this (rad/m) is proven out of reach.
+    Proven(f64),
+    /// Not even the largest candidate was proven.
+    Unproven,
+    /// The deadline passed before a range was proven.
+    OutOfTime,
+}
+
 /// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`: the
 /// candidates are tried from the largest (the easiest to prove) down, until one fails.
-pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64) -> Option<f64> {
+pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Instant) -> RateRange {
     let range = SpeedRange::from(speed);
-    let mut best = None;
+    let mut best = RateRange::Unproven;
     for &y in RATE_RANGES.iter().rev() {
+        let mut out_of_time = false;
         let proven = elbows.iter().all(|&e| {
-            let mut budget = RATE_BUDGET;
-            prove_rate_range(problem, e, y, &range, &mut budget)
+            let mut budget = Spend::new(RATE_BUDGET, deadline);
+            let ok = prove_rate_range(problem, e, y, &range, &mut budget);
+            out_of_time |= budget.out_of_time;
+            ok
         });
+        if out_of_time {
+            // A smaller range already proven still holds; none proven yet means no bound at all.
+            return if best == RateRange::Unproven {
+                RateRange::OutOfTime
+            } else {
+                best
+            };
+        }
         if !proven {
             break;
         }
-        best = Some(y);
+        best = RateRange::Proven(y);
     }
     best
 }
@@ -503,16 +683,10 @@ pub(crate) fn upper_bound_with(
     // The eta' range is proven for every speed from half the guess up; the bisection never
     // looks lower unless a proof reaches down there, and then the range is proven again.
     let mut floor = if guess > 0.0 { 0.5 * guess } else { 0.05 };
-    let ymax = rate_range(&problem, &elbows, floor).ok_or_else(|| Error::Unsupported {
-        what: format!(
-            "a bound on this scenario: no eta' range up to {} rad/m is proven out of reach (the path may come too near an elbow singularity)",
-            RATE_RANGES[RATE_RANGES.len() - 1]
-        ),
-    })?;
     let mut report = BoundReport {
         upper_bound: None,
         unresolved_below: None,
-        eta_rate_range: ymax,
+        eta_rate_range: None,
         eta_rate_range_speed: floor,
         resolution: None,
         levels_completed: 0,
@@ -521,6 +695,22 @@ pub(crate) fn upper_bound_with(
         periodic_relaxed: scenario.planner.periodic,
         elbows: elbows.clone(),
     };
+    let ymax = match rate_range(&problem, &elbows, floor, deadline) {
+        RateRange::Proven(y) => y,
+        RateRange::Unproven => {
+            return Err(Error::Unsupported {
+                what: format!(
+                    "a bound on this scenario: no eta' range up to {} rad/m is proven out of reach (the path may come too near an elbow singularity)",
+                    RATE_RANGES[RATE_RANGES.len() - 1]
+                ),
+            });
+        }
+        RateRange::OutOfTime => {
+            report.time_s = start.elapsed().as_secs_f64();
+            return Ok(report);
+        }
+    };
+    report.eta_rate_range = Some(ymax);
     // Bracket [lo, hi]: hi proven infeasible (when Some), lo not proven at the current level.
     let mut hi: Option<f64> = None;
     let mut lo = if guess > 0.0 { guess } else { floor };
@@ -589,8 +779,8 @@ pub(crate) fn upper_bound_with(
         loop {
             if lo < floor {
                 floor = 0.5 * lo;
-                match rate_range(&problem, &elbows, floor) {
-                    Some(y) if y <= ymax => report.eta_rate_range_speed = floor,
+                match rate_range(&problem, &elbows, floor, deadline) {
+                    RateRange::Proven(y) if y <= ymax => report.eta_rate_range_speed = floor,
                     _ => break 'levels,
                 }
             }
@@ -725,7 +915,11 @@ mod tests {
         if let Some(b) = report.upper_bound {
             assert!(b >= 1.1368, "bound {b} below a certified speed");
         }
-        assert!(report.eta_rate_range > 0.0 && report.eta_rate_range <= RATE_RANGES[RATE_RANGES.len() - 1]);
+        assert!(
+            report
+                .eta_rate_range
+                .is_some_and(|y| y > 0.0 && y <= RATE_RANGES[RATE_RANGES.len() - 1])
+        );
     }
 
     #[test]

@@ -259,6 +259,7 @@ fn assemble_plan(
             resolution: resolution.to_string(),
             ..PlanStats::default()
         },
+        bound: crate::bound::PlanBound::default(),
         samples,
     }
 }
