@@ -33,3 +33,20 @@ def test_bad_settings_raise_scenario_error() -> None:
         redplan.bound(default, eta_cells=-3)
     with pytest.raises(redplan.ScenarioError, match="time_budget"):
         redplan.bound(default, time_budget=-1.0)
+
+
+def test_a_plan_carries_its_bound_and_gap() -> None:
+    scenario = speed_limited()
+    plan = redplan.plan(scenario, "fixed")
+    assert plan.bound["status"] == "skipped" and plan.bound["upper_bound"] is None
+    bounded = plan.with_bound(time_budget=60.0)
+    block = bounded.bound
+    assert block["status"] == "proven", block
+    assert block["upper_bound"] >= plan.speed
+    assert block["gap"] == pytest.approx(1.0 - plan.speed / block["upper_bound"], abs=1e-12)
+    # The plan itself is unchanged, its own timing included.
+    assert bounded.speed == plan.speed and bounded.stats == plan.stats
+    with pytest.raises(redplan.ScenarioError, match="time_budget"):
+        plan.with_bound(time_budget=-1.0)
+    with pytest.raises(redplan.ScenarioError, match="time_budget"):
+        plan.with_bound(time_budget=float("nan"))

@@ -1,0 +1,114 @@
+//! The bound a plan carries: `--bound-budget` is validated (exit 2 naming it), a proven bound is
+//! in the plan's JSON with its gap, a skipped one says so, and a plan file whose bound block is
+//! edited into nonsense is refused.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn redplan(args: &[&str]) -> Run {
+    let out = Command::new(env!("CARGO_BIN_EXE_redplan"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    Run {
+        code: out.status.code().expect("an exit code, not a signal"),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    }
+}
+
+fn temp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("redplan-bound-test-{}-{name}", std::process::id()))
+}
+
+#[test]
+fn a_bad_bound_budget_is_refused_naming_the_flag() {
+    for bad in ["-1", "NaN", "4000", "inf"] {
+        for command in ["plan", "compare"] {
+            let run = redplan(&[command, "-q", "--bound-budget", bad]);
+            assert_eq!(run.code, 2, "{command} --bound-budget {bad}: {}", run.stderr);
+            assert!(run.stderr.contains("--bound-budget"), "{}", run.stderr);
+        }
+    }
+}
+
+#[test]
+fn a_plan_carries_its_proven_bound_and_gap() {
+    // The default arm and circle with every joint limited to 12 rad/s: a bound is proven within
+    // seconds there (docs/bound.md; the run takes the whole 20 s budget, refining).
+    let scenario = redplan(&["scenario"])
+        .stdout
+        .replace("torque_max = ", "velocity_max = 12.0\ntorque_max = ");
+    let file = temp("limited.toml");
+    std::fs::write(&file, scenario).unwrap();
+    let out = temp("limited-plan.json");
+    let f = file.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    let run = redplan(&[
+        "plan",
+        f,
+        "-q",
+        "--planner",
+        "fixed",
+        "--bound-budget",
+        "20",
+        "--out",
+        o,
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let speed = plan["speed"].as_f64().unwrap();
+    let block = &plan["bound"];
+    assert_eq!(block["status"], "proven", "{block}");
+    let bound = block["upper_bound"].as_f64().unwrap();
+    assert!(bound >= speed, "bound {bound} below the certified {speed}");
+    let gap = block["gap"].as_f64().unwrap();
+    assert!((gap - (1.0 - speed / bound)).abs() < 1e-12);
+    assert!(run.stdout.contains("gap 1 - speed/bound"), "{}", run.stdout);
+    // The plan's own time excludes the bound's.
+    assert!(block["time_s"].as_f64().unwrap() > 0.0);
+
+    // A file whose proven bound is edited into a negative speed is refused, naming the field.
+    let mut edited = plan.clone();
+    edited["bound"]["upper_bound"] = serde_json::json!(-1.0);
+    let bad = temp("edited-plan.json");
+    std::fs::write(&bad, serde_json::to_string(&edited).unwrap()).unwrap();
+    let dir = temp("figures");
+    let run = redplan(&["plot", bad.to_str().unwrap(), "--out-dir", dir.to_str().unwrap()]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains("bound.upper_bound"), "{}", run.stderr);
+    for p in [&file, &out, &bad] {
+        let _ = std::fs::remove_file(p);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_zero_budget_skips_the_bound() {
+    let out = temp("skipped-plan.json");
+    let o = out.to_str().unwrap();
+    let run = redplan(&[
+        "plan",
+        "-q",
+        "--planner",
+        "fixed",
+        "--bound-budget",
+        "0",
+        "--out",
+        o,
+    ]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("bound      not computed"), "{}", run.stdout);
+    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(plan["bound"]["status"], "skipped");
+    assert!(plan["bound"]["upper_bound"].is_null());
+    let _ = std::fs::remove_file(&out);
+}
