@@ -47,11 +47,15 @@ def assert_same_plan(plan: redplan.Plan, cli: dict[str, Any]) -> None:
     assert ours["ok"] == theirs["ok"]
     np.testing.assert_allclose(ours["max_torque_ratio"], theirs["max_torque_ratio"], rtol=1e-9)
     assert plan.scenario.to_dict() == cli["scenario"]
-    # The same code on the same numbers: the JSON is identical but for the search statistics.
+    # The same code on the same numbers: the JSON is identical but for the search statistics and
+    # the bound block (the CLI computes the bound within a time budget; a Python plan skips it
+    # unless asked, `Plan.with_bound`).
     ours_all = plan.to_dict()
     ours_all.pop("stats")
+    ours_all.pop("bound")
     theirs_all = dict(cli)
     theirs_all.pop("stats")
+    theirs_all.pop("bound")
     assert ours_all == theirs_all
 
 
