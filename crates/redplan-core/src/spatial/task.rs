@@ -20,17 +20,26 @@ use nalgebra::{
     DVector, Isometry3, Matrix3, Matrix6, Rotation3, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
 };
 
-use std::f64::consts::{PI, TAU};
-
 use super::model::SpatialArm;
 use super::seam::Seam3;
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::path::PathPoint;
+use crate::task::atlas::{Atlas, AtlasGrid, NewtonSettings, Solve, continue_to, damped_newton};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
-/// Newton stops when the position error (m) plus the rotation error (rad) is below this.
+/// Newton stops when the norm of the position error (m) and the rotation error (rad) is below
+/// this.
 pub const IK_TOLERANCE: f64 = 1e-12;
+
+/// The tool-pose Newton iteration: to [`IK_TOLERANCE`], accepted when it stalls within a
+/// thousand times that (rounding in the pose), steps of at most 0.5 rad.
+pub(crate) const IK_NEWTON: NewtonSettings = NewtonSettings {
+    tolerance: IK_TOLERANCE,
+    accept: IK_TOLERANCE * 1e3,
+    iterations: 100,
+    max_step: 0.5,
+};
 
 /// The task: arm, seam and tool-axis direction.
 #[derive(Debug, Clone)]
@@ -44,6 +53,48 @@ pub struct ToolAxisTask {
 
 fn to6(m: &nalgebra::Matrix6xX<f64>) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| m[(i, j)])
+}
+
+/// A frame R0 whose z column is the unit vector `axis` (base frame) and whose x column is the
+/// base x axis (or y when `axis` is nearly along x) made perpendicular to it: the reference for
+/// rolls about a tool axis. `field` names the axis in errors.
+pub fn axis_frame(axis: [f64; 3], field: &str) -> Result<Rotation3<f64>> {
+    if let Some(v) = axis.iter().find(|v| !v.is_finite()) {
+        return Err(Error::invalid(field, v, "must be finite numbers"));
+    }
+    let d = Vector3::from(axis);
+    let norm = d.norm();
+    if (norm - 1.0).abs() > 1e-9 {
+        return Err(Error::invalid(
+            field,
+            format!("{axis:?}"),
+            format!("must be a unit vector (its length is {norm:.12})"),
+        ));
+    }
+    let d = d / norm;
+    let pick = if d.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = (pick - d * pick.dot(&d)).normalize();
+    let e2 = d.cross(&e1);
+    Ok(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+        e1, e2, d,
+    ])))
+}
+
+/// The torque limits (+-effort) of a spatial arm's joints and, when `velocity_limits`, their
+/// speed limits.
+pub(crate) fn spatial_limits(arm: &SpatialArm, velocity_limits: bool) -> Vec<JointLimits> {
+    arm.joints()
+        .iter()
+        .map(|j| JointLimits {
+            torque_min: -j.effort,
+            torque_max: j.effort,
+            velocity_max: (velocity_limits && j.velocity.is_finite()).then_some(j.velocity),
+        })
+        .collect()
 }
 
 impl ToolAxisTask {
@@ -61,28 +112,8 @@ impl ToolAxisTask {
                 ),
             });
         }
-        if let Some(v) = axis.iter().find(|v| !v.is_finite()) {
-            return Err(Error::invalid(field, v, "must be finite numbers"));
-        }
-        let d = Vector3::from(axis);
-        let norm = d.norm();
-        if (norm - 1.0).abs() > 1e-9 {
-            return Err(Error::invalid(
-                field,
-                format!("{axis:?}"),
-                format!("must be a unit vector (its length is {norm:.12})"),
-            ));
-        }
-        let d = Unit::new_normalize(d);
-        // e1: the base x axis (or y when d is nearly along x) made perpendicular to d.
-        let pick = if d.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let e1 = (pick - d.into_inner() * pick.dot(&d)).normalize();
-        let e2 = d.cross(&e1);
-        let reference = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[e1, e2, d.into_inner()]));
+        let reference = axis_frame(axis, field)?;
+        let d = Unit::new_unchecked(reference * Vector3::z());
         Ok(ToolAxisTask {
             arm,
             seam,
@@ -125,96 +156,46 @@ impl ToolAxisTask {
         Ok(Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z))
     }
 
-    /// Damped Newton from `guess` to a q with tool_pose(q) = T(s, eta); `None` when it does not
-    /// converge (out of reach, singular, or too far from the guess).
+    /// Damped Newton ([`damped_newton`]) from `guess` to a q with tool_pose(q) = T(s, eta);
+    /// `None` when it does not converge (out of reach, singular, or too far from the guess).
     pub fn solve(&self, s: f64, eta: f64, guess: &[f64]) -> Result<Option<DVector<f64>>> {
-        let target = self.target(s, eta);
-        let mut q = DVector::from_column_slice(guess);
-        let mut e = self.residual(q.as_slice(), &target)?;
-        for _ in 0..100 {
-            let err = e.fixed_rows::<3>(0).norm() + e.fixed_rows::<3>(3).norm();
-            if err < IK_TOLERANCE {
-                return Ok(Some(q));
-            }
-            let j = to6(&self.arm.jacobian(q.as_slice())?);
-            // Levenberg-Marquardt damping that vanishes near the solution.
-            let lambda2 = (1e-3 * err).powi(2);
-            let jt = j.transpose();
-            let Some(step) = (j * jt + Matrix6::identity() * lambda2)
-                .lu()
-                .solve(&e)
-                .map(|y| jt * y)
-            else {
-                return Ok(None);
-            };
-            let mut scale = 1.0f64.min(0.5 / step.amax().max(1e-300));
-            let mut improved = false;
-            for _ in 0..30 {
-                let trial = &q + DVector::from_iterator(6, step.iter().map(|x| x * scale));
-                let e_trial = self.residual(trial.as_slice(), &target)?;
-                let err_trial = e_trial.fixed_rows::<3>(0).norm() + e_trial.fixed_rows::<3>(3).norm();
-                if err_trial < err {
-                    q = trial;
-                    e = e_trial;
-                    improved = true;
-                    break;
-                }
-                scale *= 0.5;
-            }
-            if !improved {
-                break;
-            }
-        }
-        let err = e.fixed_rows::<3>(0).norm() + e.fixed_rows::<3>(3).norm();
-        Ok((err < IK_TOLERANCE * 1e3).then_some(q))
+        self.arm.tool_pose(guess)?;
+        let q = Solve::solve(self, s, eta, &joints6(guess));
+        Ok(q.map(|q| DVector::from_column_slice(q.as_slice())))
     }
 
-    /// Continuation along the points (s_k, eta_k) from a configuration `seed` near the first:
-    /// each solution starts from the previous one, and a step that fails or jumps (a joint moves
-    /// more than `max_jump` rad) is halved until it succeeds, so the branch of the seed is kept.
+    fn error_to(&self, s: f64, eta: f64, q: &Joints<6>) -> Option<Vector6<f64>> {
+        self.residual(q.as_slice(), &self.target(s, eta)).ok()
+    }
+
+    /// Continuation along the points (s_k, eta_k) from a configuration `seed` near the first
+    /// ([`continue_to`] between consecutive points): the branch of the seed is kept.
     pub fn track(&self, points: &[(f64, f64)], seed: &[f64], max_jump: f64) -> Result<Vec<DVector<f64>>> {
         let mut out: Vec<DVector<f64>> = Vec::with_capacity(points.len());
         let Some(&(s0, eta0)) = points.first() else {
             return Ok(out);
         };
-        let first = self.solve(s0, eta0, seed)?.ok_or_else(|| {
-            Error::invalid(
-                "seed",
-                format!("{seed:?}"),
-                format!("Newton does not reach the seam at s = {s0} m, eta = {eta0} rad from it"),
-            )
-        })?;
-        out.push(first);
-        let mut prev = (s0, eta0);
-        for &(s, eta) in &points[1..] {
-            let mut q = out[out.len() - 1].clone();
-            let mut at = prev;
-            let mut step = 1.0f64;
-            while at != (s, eta) {
-                let t = step.min(1.0);
-                let next = (at.0 + (s - at.0) * t, at.1 + (eta - at.1) * t);
-                let solved = self.solve(next.0, next.1, q.as_slice())?;
-                match solved {
-                    Some(qn) if (&qn - &q).amax() <= max_jump => {
-                        q = qn;
-                        at = if t >= 1.0 { (s, eta) } else { next };
-                        step = (step * 2.0).min(1.0);
-                    }
-                    _ => {
-                        step *= 0.5;
-                        if step < 1e-6 {
-                            return Err(Error::invalid(
-                                "seam",
-                                format!("s = {}, eta = {}", next.0, next.1),
-                                "the arm cannot follow the seam here on the branch it started on \
-                                 (out of reach or at a singularity)",
-                            ));
-                        }
-                    }
-                }
-            }
-            out.push(q);
-            prev = (s, eta);
+        let mut q = self
+            .solve(s0, eta0, seed)?
+            .map(|q| joints6(q.as_slice()))
+            .ok_or_else(|| {
+                Error::invalid(
+                    "seed",
+                    format!("{seed:?}"),
+                    format!("Newton does not reach the seam at s = {s0} m, eta = {eta0} rad from it"),
+                )
+            })?;
+        out.push(DVector::from_column_slice(q.as_slice()));
+        for pair in points.windows(2) {
+            q = continue_to(self, pair[0], &q, pair[1], max_jump).ok_or_else(|| {
+                Error::invalid(
+                    "seam",
+                    format!("s = {}, eta = {}", pair[1].0, pair[1].1),
+                    "the arm cannot follow the seam here on the branch it started on \
+                     (out of reach or at a singularity)",
+                )
+            })?;
+            out.push(DVector::from_column_slice(q.as_slice()));
         }
         Ok(out)
     }
@@ -298,8 +279,8 @@ const ATLAS_ETA_NODES: usize = 96;
 const MAX_JUMP: f64 = 0.5;
 
 /// The tool-axis task on the planners' seam ([`ArmTask`]): one branch, the one of the seed
-/// configuration, found for every (s, eta) by Newton from the nearest node of an atlas built once
-/// by continuation along s and eta from the seed.
+/// configuration, found for every (s, eta) by Newton from the nearest node of an atlas
+/// ([`Atlas::from_seed`]) built once by continuation along s and eta from the seed.
 ///
 /// The task ignores the planar `PathPoint` the seam passes: its own 3D seam gives the point,
 /// tangent and curvature at s (on a tangent-continuous seam only the curvature differs between
@@ -309,13 +290,22 @@ pub struct ToolAxisSeamTask {
     task: ToolAxisTask,
     gravity: Vector3<f64>,
     limits: Vec<JointLimits>,
-    s_nodes: usize,
-    /// Row-major s x eta.
-    atlas: Vec<Option<Joints<6>>>,
+    atlas: Atlas<6>,
 }
 
-fn joints6(q: &DVector<f64>) -> Joints<6> {
+fn joints6(q: &[f64]) -> Joints<6> {
     Joints::<6>::from_iterator(q.iter().copied())
+}
+
+impl Solve<6> for ToolAxisTask {
+    fn solve(&self, s: f64, eta: f64, guess: &Joints<6>) -> Option<Joints<6>> {
+        damped_newton(
+            guess,
+            &IK_NEWTON,
+            |q| self.error_to(s, eta, q),
+            |q| Some(to6(&self.arm.jacobian(q.as_slice()).ok()?)),
+        )
+    }
 }
 
 impl ToolAxisSeamTask {
@@ -331,104 +321,38 @@ impl ToolAxisSeamTask {
         if let Some(v) = gravity.iter().find(|v| !v.is_finite()) {
             return Err(Error::invalid("gravity", v, "must be finite numbers"));
         }
-        let limits = task
-            .arm
-            .joints()
-            .iter()
-            .map(|j| JointLimits {
-                torque_min: -j.effort,
-                torque_max: j.effort,
-                velocity_max: (velocity_limits && j.velocity.is_finite()).then_some(j.velocity),
-            })
-            .collect();
-        let length = task.seam.length();
-        let s_nodes = ((length / ATLAS_SPACING).ceil() as usize + 1).clamp(ATLAS_MIN_NODES, ATLAS_MAX_NODES);
-        let mut out = ToolAxisSeamTask {
-            task,
-            gravity,
-            limits,
-            s_nodes,
-            atlas: vec![None; s_nodes * ATLAS_ETA_NODES],
-        };
-        out.build_atlas(seed)?;
-        Ok(out)
-    }
-
-    /// The underlying task.
-    pub fn task(&self) -> &ToolAxisTask {
-        &self.task
-    }
-
-    fn s_of(&self, i: usize) -> f64 {
-        self.task.seam.length() * i as f64 / (self.s_nodes - 1) as f64
-    }
-
-    fn eta_of(j: usize) -> f64 {
-        -PI + TAU * j as f64 / ATLAS_ETA_NODES as f64
-    }
-
-    /// Newton from `from` to (s, eta), through intermediate targets when a direct step fails or
-    /// jumps (continuation); `None` when no path of small steps gets there.
-    fn continue_to(
-        &self,
-        from: (f64, f64),
-        q: &DVector<f64>,
-        to: (f64, f64),
-    ) -> Result<Option<DVector<f64>>> {
-        Ok(self
-            .task
-            .track(&[from, to], q.as_slice(), MAX_JUMP)
-            .ok()
-            .and_then(|mut qs| qs.pop()))
-    }
-
-    fn build_atlas(&mut self, seed: &[f64]) -> Result<()> {
-        let eta_seed = self.task.roll(seed)?;
-        let first = self.task.solve(0.0, eta_seed, seed)?.ok_or_else(|| {
+        let limits = spatial_limits(&task.arm, velocity_limits);
+        let eta_seed = task.roll(seed)?;
+        let no_start = || {
             Error::invalid(
                 "seed",
                 format!("{seed:?}"),
                 "Newton does not reach the seam's start with the tool axis along the commanded direction from this configuration",
             )
-        })?;
-        let ne = ATLAS_ETA_NODES;
-        // Row s = 0: from the seed's roll up to pi and down to -pi. The cut, where one joint has
-        // turned a whole turn more on one side than on the other, is at eta = +-pi.
-        let j0 = ((((eta_seed + PI) / TAU) * ne as f64).round() as usize).min(ne - 1);
-        self.atlas[j0] = self
-            .continue_to((0.0, eta_seed), &first, (0.0, Self::eta_of(j0)))?
-            .map(|q| joints6(&q));
-        let upward: Vec<(usize, usize)> = (j0 + 1..ne).map(|j| (j - 1, j)).collect();
-        let downward: Vec<(usize, usize)> = (0..j0).rev().map(|j| (j + 1, j)).collect();
-        for sweep in [upward, downward] {
-            for (prev, j) in sweep {
-                let Some(q) = self.atlas[prev] else { break };
-                let from = DVector::from_column_slice(q.as_slice());
-                let found = self.continue_to((0.0, Self::eta_of(prev)), &from, (0.0, Self::eta_of(j)))?;
-                self.atlas[j] = found.map(|q| joints6(&q));
-            }
-        }
-        // Along s for every eta.
-        for i in 1..self.s_nodes {
-            let (s_prev, s) = (self.s_of(i - 1), self.s_of(i));
-            for j in 0..ne {
-                let eta = Self::eta_of(j);
-                let mut found = None;
-                if let Some(q) = self.atlas[(i - 1) * ne + j] {
-                    let from = DVector::from_column_slice(q.as_slice());
-                    found = self.continue_to((s_prev, eta), &from, (s, eta))?;
-                }
-                if found.is_none()
-                    && j > 0
-                    && let Some(q) = self.atlas[i * ne + j - 1]
-                {
-                    let from = DVector::from_column_slice(q.as_slice());
-                    found = self.continue_to((s, Self::eta_of(j - 1)), &from, (s, eta))?;
-                }
-                self.atlas[i * ne + j] = found.map(|q| joints6(&q));
-            }
-        }
-        Ok(())
+        };
+        let first = task.solve(0.0, eta_seed, seed)?.ok_or_else(no_start)?;
+        let grid = AtlasGrid::along(
+            task.seam.length(),
+            ATLAS_SPACING,
+            ATLAS_MIN_NODES,
+            ATLAS_MAX_NODES,
+            ATLAS_ETA_NODES,
+        );
+        // eta is periodic over [-pi, pi); at the cut one joint has turned a whole turn more on
+        // one side than on the other (the same physical configuration).
+        let atlas = Atlas::from_seed(&task, grid, eta_seed, &joints6(first.as_slice()), MAX_JUMP)
+            .ok_or_else(no_start)?;
+        Ok(ToolAxisSeamTask {
+            task,
+            gravity,
+            limits,
+            atlas,
+        })
+    }
+
+    /// The underlying task.
+    pub fn task(&self) -> &ToolAxisTask {
+        &self.task
     }
 
     fn pose_from(&self, s: f64, q: Joints<6>) -> Option<Pose<6, SpatialCache>> {
@@ -445,37 +369,6 @@ impl ToolAxisSeamTask {
             null: column / norm,
             eta_column: column,
             cache: SpatialCache { j_inv, s },
-        })
-    }
-
-    /// The atlas nodes near (s, eta), nearest first.
-    fn seeds(&self, s: f64, eta: f64) -> impl Iterator<Item = Joints<6>> + '_ {
-        let ne = ATLAS_ETA_NODES as i64;
-        let length = self.task.seam.length().max(f64::MIN_POSITIVE);
-        let i = ((s / length) * (self.s_nodes - 1) as f64)
-            .round()
-            .clamp(0.0, (self.s_nodes - 1) as f64) as i64;
-        let j = (((eta + PI) / TAU) * ne as f64).round() as i64;
-        let s_nodes = self.s_nodes as i64;
-        [
-            (0, 0),
-            (0, 1),
-            (0, -1),
-            (1, 0),
-            (-1, 0),
-            (1, 1),
-            (-1, -1),
-            (1, -1),
-            (-1, 1),
-        ]
-        .into_iter()
-        .filter_map(move |(di, dj)| {
-            let ii = i + di;
-            if !(0..s_nodes).contains(&ii) {
-                return None;
-            }
-            let jj = (j + dj).rem_euclid(ne);
-            self.atlas[(ii * ne + jj) as usize]
         })
     }
 }
@@ -503,17 +396,8 @@ impl ArmTask<6> for ToolAxisSeamTask {
         if branch != Elbow::Positive {
             return None;
         }
-        // The atlas's eta is periodic; a node's roll may differ from eta by whole turns, so the
-        // query is wrapped to the node's.
-        let wrapped = eta - TAU * ((eta + PI) / TAU).floor();
-        self.seeds(s, wrapped).find_map(|seed| {
-            let q = self.task.solve(s, wrapped, seed.as_slice()).ok().flatten()?;
-            let q = joints6(&q);
-            if (q - seed).amax() > MAX_JUMP {
-                return None;
-            }
-            self.pose_from(s, q)
-        })
+        let q = self.atlas.solve(&self.task, s, eta)?;
+        self.pose_from(s, q)
     }
 
     fn joint_rates(

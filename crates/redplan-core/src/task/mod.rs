@@ -11,6 +11,7 @@
 //! A task is built once, where a scenario is prepared ([`prepare`]); that is also the one place
 //! that answers "can this arm and task be planned?".
 
+pub mod atlas;
 pub mod planar;
 
 use nalgebra::SVector;
