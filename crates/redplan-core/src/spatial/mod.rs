@@ -8,13 +8,17 @@
 //!   Jacobian and Jdot*qd.
 //! - [`seam`]: arc-length parametrised lines, arcs and circles in any plane, and tangent-continuous
 //!   chains of them.
+//! - [`task`]: a 6-axis arm holding the tool point and tool axis (the roll about it free).
+//! - [`full_pose`]: a 7-axis arm holding the full tool pose (eta a chosen joint's angle).
 
 pub mod dynamics;
+pub mod full_pose;
 pub mod model;
 pub mod seam;
 pub mod task;
 pub mod urdf;
 
+pub use full_pose::{FullPoseCache, FullPoseSeamTask, FullPoseTask};
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
 pub use task::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};

@@ -1,0 +1,398 @@
+//! A 7-axis arm holding its tool's full pose on a 3D seam: the tool point on the seam and the
+//! tool frame at a fixed orientation (docs/design.md sect. 8, task (a)); the one joint left over
+//! is the self-motion, parametrised by eta.
+//!
+//! **eta is the angle of a chosen joint** (`eta_joint`, e.g. the Panda's joint 3, the upper-arm
+//! rotation that swings the elbow round the shoulder-wrist line). A joint angle is linear in q, so
+//! its row of the augmented Jacobian is a constant unit row e_k^T and has no second-order term:
+//! q'' stays exact with nothing but the tool's Jdot*qd. The arm angle (the angle of the
+//! shoulder-elbow-wrist plane) is the other common choice; it is a nonlinear function of q whose
+//! gradient and second derivative would have to be derived for every arm, and it is only defined
+//! for arms with a spherical shoulder and wrist, which a URDF from a user need not have. The price
+//! of a joint angle: where the self-motion does not move that joint (the null vector's k-th
+//! component is 0), eta stops parametrising it and A below is singular; such poses are refused.
+//!
+//! With the constraint C(q, s, eta) = [p(q) - f(s); log(R* R(q)^T); q_k - eta] = 0 (R* the fixed
+//! tool orientation) and A = [J; e_k^T] (J the 6 x 7 geometric Jacobian), exactly:
+//!
+//! - qd  = A^-1 [f'(s) v; 0; eta_dot]
+//! - qdd = A^-1 ([f''(s) v^2; 0; eta_ddot] - [Jdot qd; 0])   (v constant, orientation fixed)
+//!
+//! and U = sign(det A) A^-1 e_7 / |A^-1 e_7|: the generalised cross product of J's rows,
+//! normalised (docs/design.md, "The seam"), so it never flips while J keeps full rank.
+//!
+//! The pose is found by damped Newton on C = 0 from the nearest node of an [`Atlas`] built once
+//! by continuation along s and eta from a seed configuration: one branch, the seed's.
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6};
+
+use super::model::{JointKind, SpatialArm};
+use super::seam::Seam3;
+use super::task::{IK_NEWTON, axis_frame, spatial_limits};
+use crate::error::{Error, Result};
+use crate::kinematics::Elbow;
+use crate::motion::wrap_angle;
+use crate::path::PathPoint;
+use crate::task::atlas::{Atlas, AtlasGrid, Solve, damped_newton};
+use crate::task::{ArmTask, JointLimits, Joints, Pose};
+
+/// The 7 x 7 augmented Jacobian and its inverse.
+type Matrix7 = SMatrix<f64, 7, 7>;
+
+/// The full-pose task: arm, seam, tool orientation and the joint whose angle is eta.
+#[derive(Debug, Clone)]
+pub struct FullPoseTask {
+    arm: SpatialArm,
+    seam: Seam3,
+    orientation: UnitQuaternion<f64>,
+    eta_joint: usize,
+}
+
+impl FullPoseTask {
+    /// The arm (7 joints), the seam, the tool frame's fixed orientation in the base frame, and
+    /// the index (0-based) of the joint whose angle is eta.
+    pub fn new(arm: SpatialArm, seam: Seam3, orientation: Rotation3<f64>, eta_joint: usize) -> Result<Self> {
+        if arm.dof() != 7 {
+            return Err(Error::Unsupported {
+                what: format!(
+                    "the full-pose task needs an arm with 7 joints; '{}' from '{}' to '{}' has {}",
+                    arm.name(),
+                    arm.base_link(),
+                    arm.tool_link(),
+                    arm.dof()
+                ),
+            });
+        }
+        if eta_joint >= 7 {
+            return Err(Error::invalid(
+                "task.eta_joint",
+                eta_joint,
+                "must name one of the arm's 7 joints (0 to 6)",
+            ));
+        }
+        let m = orientation.matrix();
+        if m.iter().any(|v| !v.is_finite()) || (m.transpose() * m - Matrix3::identity()).amax() > 1e-9 {
+            return Err(Error::invalid(
+                "task.orientation",
+                format!("{m:?}"),
+                "must be a rotation matrix",
+            ));
+        }
+        Ok(FullPoseTask {
+            arm,
+            seam,
+            orientation: UnitQuaternion::from_rotation_matrix(&orientation),
+            eta_joint,
+        })
+    }
+
+    /// The tool axis (the tool frame's z axis) along the unit vector `axis`, turned by `roll`
+    /// (rad) about it from the reference frame the tool-axis task uses ([`axis_frame`]); `field`
+    /// names the axis in errors.
+    pub fn with_tool_axis(
+        arm: SpatialArm,
+        seam: Seam3,
+        axis: [f64; 3],
+        roll: f64,
+        eta_joint: usize,
+        field: &str,
+    ) -> Result<Self> {
+        if !roll.is_finite() {
+            return Err(Error::invalid("task.roll", roll, "must be a finite number"));
+        }
+        let frame = axis_frame(axis, field)? * Rotation3::from_axis_angle(&Vector3::z_axis(), roll);
+        FullPoseTask::new(arm, seam, frame, eta_joint)
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &SpatialArm {
+        &self.arm
+    }
+
+    /// The seam.
+    pub fn seam(&self) -> &Seam3 {
+        &self.seam
+    }
+
+    /// The joint whose angle is eta (0-based).
+    pub fn eta_joint(&self) -> usize {
+        self.eta_joint
+    }
+
+    /// The target tool frame at arc length s.
+    pub fn target(&self, s: f64) -> Isometry3<f64> {
+        Isometry3::from_parts(Translation3::from(self.seam.at(s).position), self.orientation)
+    }
+
+    /// psi(q) - eta, as an angle difference when the joint turns without limits (its angle is
+    /// then only defined up to whole turns).
+    fn eta_error(&self, q: &Joints<7>, eta: f64) -> f64 {
+        let d = eta - q[self.eta_joint];
+        match self.arm.joints()[self.eta_joint].kind {
+            JointKind::Continuous => wrap_angle(d),
+            JointKind::Revolute => d,
+        }
+    }
+
+    /// C with the sign "target minus current": position error, rotation vector (base frame),
+    /// eta error.
+    fn error(&self, s: f64, eta: f64, q: &Joints<7>) -> Option<Joints<7>> {
+        let pose = self.arm.tool_pose(q.as_slice()).ok()?;
+        let dp = self.seam.at(s).position - pose.translation.vector;
+        let dr = (self.orientation * pose.rotation.inverse()).scaled_axis();
+        Some(Joints::<7>::from_column_slice(&[
+            dp.x,
+            dp.y,
+            dp.z,
+            dr.x,
+            dr.y,
+            dr.z,
+            self.eta_error(q, eta),
+        ]))
+    }
+
+    /// A = [J; e_k^T] at q.
+    pub fn augmented_jacobian(&self, q: &Joints<7>) -> Result<Matrix7> {
+        let j = self.arm.jacobian(q.as_slice())?;
+        let mut a = Matrix7::zeros();
+        a.fixed_view_mut::<6, 7>(0, 0).copy_from(&j);
+        a[(6, self.eta_joint)] = 1.0;
+        Ok(a)
+    }
+
+    /// How far the tool at q is from the target at s (position in m plus rotation in rad), and
+    /// q_k - eta.
+    pub fn pose_error(&self, q: &Joints<7>, s: f64, eta: f64) -> Result<(f64, f64)> {
+        let e = self
+            .error(s, eta, q)
+            .ok_or_else(|| Error::invalid("q", format!("{q:?}"), "must be finite numbers"))?;
+        Ok((
+            e.fixed_rows::<3>(0).norm() + e.fixed_rows::<3>(3).norm(),
+            e[6].abs(),
+        ))
+    }
+}
+
+impl Solve<7> for FullPoseTask {
+    fn solve(&self, s: f64, eta: f64, guess: &Joints<7>) -> Option<Joints<7>> {
+        damped_newton(
+            guess,
+            &IK_NEWTON,
+            |q| self.error(s, eta, q),
+            |q| self.augmented_jacobian(q).ok(),
+        )
+    }
+}
+
+/// What a [`FullPoseSeamTask`] pose keeps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FullPoseCache {
+    /// A^-1, A = [J; e_k^T].
+    pub a_inv: Matrix7,
+    /// The arc length the pose was solved at (the seam's tangent and curvature are taken there).
+    pub s: f64,
+}
+
+/// Arc-length spacing (m) and bounds of the atlas's path nodes, and its eta nodes over the eta
+/// joint's range.
+const ATLAS_SPACING: f64 = 2e-3;
+const ATLAS_MIN_NODES: usize = 17;
+const ATLAS_MAX_NODES: usize = 513;
+const ATLAS_ETA_NODES: usize = 96;
+/// Largest joint motion (rad) between neighbouring atlas nodes or from a node to a query: more
+/// means Newton left the branch.
+const MAX_JUMP: f64 = 0.5;
+
+/// The full-pose task on the planners' seam ([`ArmTask`]): one branch, the seed's, each pose by
+/// Newton from the nearest node of an atlas over (s, eta). A pose outside a joint's position
+/// limits is refused (the atlas itself is built without them, so that continuation can pass
+/// round a region beyond a limit).
+///
+/// As for the tool-axis task, the planar `PathPoint` the seam passes is ignored: the task's own
+/// 3D seam gives the point, tangent and curvature at s.
+#[derive(Debug, Clone)]
+pub struct FullPoseSeamTask {
+    task: FullPoseTask,
+    gravity: Vector3<f64>,
+    limits: Vec<JointLimits>,
+    atlas: Atlas<7>,
+}
+
+impl FullPoseSeamTask {
+    /// The task with gravity `gravity` (base frame, m/s^2), the arm's torque limits (+-effort)
+    /// and, when `velocity_limits`, its speed limits; the branch is that of `seed`, a
+    /// configuration whose tool is near the seam's start at the task's orientation.
+    pub fn new(
+        task: FullPoseTask,
+        seed: &[f64],
+        gravity: Vector3<f64>,
+        velocity_limits: bool,
+    ) -> Result<Self> {
+        if let Some(v) = gravity.iter().find(|v| !v.is_finite()) {
+            return Err(Error::invalid("gravity", v, "must be finite numbers"));
+        }
+        task.arm.tool_pose(seed)?;
+        let seed = Joints::<7>::from_column_slice(seed);
+        let limits = spatial_limits(&task.arm, velocity_limits);
+        let eta_seed = seed[task.eta_joint];
+        let no_start = || {
+            Error::invalid(
+                "seed",
+                format!("{:?}", seed.as_slice()),
+                "Newton does not reach the seam's start at the task's tool orientation from this configuration",
+            )
+        };
+        let first = task.solve(0.0, eta_seed, &seed).ok_or_else(no_start)?;
+        let joint = &task.arm.joints()[task.eta_joint];
+        let grid = AtlasGrid::along(
+            task.seam.length(),
+            ATLAS_SPACING,
+            ATLAS_MIN_NODES,
+            ATLAS_MAX_NODES,
+            ATLAS_ETA_NODES,
+        );
+        // A joint with limits: eta over its range (within one turn); a continuous joint: eta
+        // periodic over [-pi, pi).
+        let grid = match joint.kind {
+            JointKind::Revolute => grid.with_eta_range(
+                joint.lower.max(-std::f64::consts::PI),
+                joint.upper.min(std::f64::consts::PI),
+            ),
+            JointKind::Continuous => grid,
+        };
+        let atlas = Atlas::from_seed(&task, grid, eta_seed, &first, MAX_JUMP).ok_or_else(no_start)?;
+        Ok(FullPoseSeamTask {
+            task,
+            gravity,
+            limits,
+            atlas,
+        })
+    }
+
+    /// The underlying task.
+    pub fn task(&self) -> &FullPoseTask {
+        &self.task
+    }
+
+    /// The atlas (for tests and diagnostics).
+    pub fn atlas(&self) -> &Atlas<7> {
+        &self.atlas
+    }
+
+    fn within_position_limits(&self, q: &Joints<7>) -> bool {
+        self.task
+            .arm
+            .joints()
+            .iter()
+            .zip(q.iter())
+            .all(|(j, &qi)| j.lower <= qi && qi <= j.upper)
+    }
+
+    fn pose_from(&self, s: f64, q: Joints<7>) -> Option<Pose<7, FullPoseCache>> {
+        let a = self.task.augmented_jacobian(&q).ok()?;
+        let lu = a.lu();
+        let det = lu.determinant();
+        let a_inv = lu.try_inverse()?;
+        let column = a_inv.column(6).into_owned();
+        let norm = column.norm();
+        if !(norm.is_finite() && norm > 0.0 && det != 0.0) {
+            return None;
+        }
+        Some(Pose {
+            q,
+            null: column * (det.signum() / norm),
+            eta_column: column,
+            cache: FullPoseCache { a_inv, s },
+        })
+    }
+}
+
+fn task_rhs(linear: Vector3<f64>, jdot_qd: &Vector6<f64>, eta_term: f64) -> Joints<7> {
+    Joints::<7>::from_column_slice(&[
+        linear.x - jdot_qd[0],
+        linear.y - jdot_qd[1],
+        linear.z - jdot_qd[2],
+        -jdot_qd[3],
+        -jdot_qd[4],
+        -jdot_qd[5],
+        eta_term,
+    ])
+}
+
+impl ArmTask<7> for FullPoseSeamTask {
+    type Cache = FullPoseCache;
+
+    fn limits(&self) -> &[JointLimits] {
+        &self.limits
+    }
+
+    fn branches(&self) -> &[Elbow] {
+        &[Elbow::Positive]
+    }
+
+    fn has_gravity(&self) -> bool {
+        self.gravity != Vector3::zeros()
+    }
+
+    fn redundancy(&self) -> usize {
+        1
+    }
+
+    fn pose(&self, s: f64, _point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<7, FullPoseCache>> {
+        if branch != Elbow::Positive {
+            return None;
+        }
+        let q = self.atlas.solve(&self.task, s, eta)?;
+        if !self.within_position_limits(&q) {
+            return None;
+        }
+        self.pose_from(s, q)
+    }
+
+    fn joint_rates(
+        &self,
+        pose: &Pose<7, FullPoseCache>,
+        _point: &PathPoint,
+        v: f64,
+        eta_dot: f64,
+    ) -> Joints<7> {
+        let t = self.task.seam.at(pose.cache.s).tangent * v;
+        pose.cache.a_inv * task_rhs(t, &Vector6::zeros(), eta_dot)
+    }
+
+    fn joint_accelerations(
+        &self,
+        pose: &Pose<7, FullPoseCache>,
+        _point: &PathPoint,
+        v: f64,
+        qd: &Joints<7>,
+        eta_ddot: f64,
+    ) -> Joints<7> {
+        let k = self.task.seam.at(pose.cache.s).curvature * (v * v);
+        let jdot_qd = self
+            .task
+            .arm
+            .jdot_qd(pose.q.as_slice(), qd.as_slice())
+            .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
+        pose.cache.a_inv * task_rhs(k, &jdot_qd, eta_ddot)
+    }
+
+    fn torques(
+        &self,
+        pose: &Pose<7, FullPoseCache>,
+        qd: &Joints<7>,
+        qdd: &Joints<7>,
+        with_gravity: bool,
+    ) -> Joints<7> {
+        let g = if with_gravity {
+            self.gravity
+        } else {
+            Vector3::zeros()
+        };
+        let tau = self
+            .task
+            .arm
+            .rnea_unchecked(pose.q.as_slice(), qd.as_slice(), qdd.as_slice(), &g);
+        Joints::<7>::from_iterator(tau.iter().copied())
+    }
+}
