@@ -23,6 +23,7 @@ pub mod certificate;
 pub mod motion;
 pub mod plan_file;
 pub mod replay;
+pub mod replay3d;
 pub mod sample;
 pub mod task;
 

@@ -1,0 +1,272 @@
+//! The rapier3d-f64 replay of spatial plans (replay3d): on a smooth motion of the UR5 and of the
+//! Panda (fingers locked and, in rapier, separate bodies on fixed joints) the torques the engine
+//! needs agree with our RNEA's to 1e-6 of the limits and the open-loop replay of those torques
+//! keeps the tool on the planned one; a wrong plan (torques 5 % high, or a link 5 % heavier in
+//! the planner's model) is caught.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::PathBuf;
+
+use nalgebra::Vector3;
+use redplan_core::replay3d::{
+    SpatialReplayReport, SpatialReplaySettings, SpatialSample, TORQUE_AGREEMENT, UrdfSource, replay_spatial,
+};
+use redplan_core::spatial::{ChainSpec, SpatialArm};
+
+const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
+
+/// A model of the repository's `models/`, or the 7-axis test fixture (oblique axes, rotated
+/// inertials, combined rpy, fixed joints with mass on the chain, bodies off the chain).
+fn model(name: &str) -> PathBuf {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    if name == "arm7.urdf" {
+        root.join("tests/data/arm7.urdf")
+    } else {
+        root.join("../../models").join(name)
+    }
+}
+
+fn fixture_spec() -> ChainSpec {
+    let mut spec = ChainSpec::new("base", "tcp");
+    spec.tool_offset = Some(redplan_core::spatial::ToolOffset {
+        xyz: [0.01, -0.02, 0.03],
+        rpy: [0.1, 0.2, -0.3],
+    });
+    spec.locked.insert("left_finger_joint".into(), 0.02);
+    spec.locked.insert("camera_joint".into(), 0.3);
+    spec
+}
+
+fn ur5_spec() -> ChainSpec {
+    ChainSpec::new("base_link", "tool0")
+}
+
+fn panda_spec() -> ChainSpec {
+    let mut spec = ChainSpec::new("panda_link0", "panda_hand_tcp");
+    spec.locked.insert("panda_finger_joint1".into(), 0.03);
+    spec.locked.insert("panda_finger_joint2".into(), 0.02);
+    spec
+}
+
+/// q_i(t) = q0_i + a_i sin(w_i t + phi_i) over 0.4 s, with its exact rates and accelerations,
+/// and the torques of `arm` (our RNEA) for it.
+fn smooth_motion(arm: &SpatialArm, q0: &[f64]) -> Vec<SpatialSample> {
+    let n = q0.len();
+    let samples = 81;
+    let duration = 0.4;
+    (0..samples)
+        .map(|k| {
+            let t = duration * k as f64 / (samples - 1) as f64;
+            let mut q = vec![0.0; n];
+            let mut qd = vec![0.0; n];
+            let mut qdd = vec![0.0; n];
+            for i in 0..n {
+                let (a, w, phi) = (0.3 - 0.02 * i as f64, 2.0 + 0.7 * i as f64, 0.4 * i as f64);
+                q[i] = q0[i] + a * (w * t + phi).sin();
+                qd[i] = a * w * (w * t + phi).cos();
+                qdd[i] = -a * w * w * (w * t + phi).sin();
+            }
+            let tau = arm.rnea(&q, &qd, &qdd, &Vector3::from(GRAVITY)).unwrap();
+            SpatialSample {
+                t,
+                q,
+                qd,
+                qdd,
+                tau: tau.iter().copied().collect(),
+            }
+        })
+        .collect()
+}
+
+const UR5_Q0: [f64; 6] = [0.3, -1.2, 1.5, -1.9, -1.57, 0.2];
+const PANDA_Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+const FIXTURE_Q0: [f64; 7] = [0.98, -0.19, -1.84, 1.33, -1.28, 1.88, 0.75];
+
+fn replay(file: &str, spec: &ChainSpec, samples: &[SpatialSample]) -> SpatialReplayReport {
+    replay_spatial(
+        &UrdfSource::Path(model(file)),
+        spec,
+        GRAVITY,
+        samples,
+        &SpatialReplaySettings::default(),
+    )
+    .unwrap()
+}
+
+/// Links of the fixture whose made-up inertia tensors are not positive semi-definite: the
+/// products of inertia are those of the other links, too large for these small moments.
+const UNPHYSICAL: [&str; 4] = ["hand", "left_finger", "right_finger", "camera"];
+
+/// The URDF text, with the fixture's unphysical tensors made diagonal (rapier refuses them).
+fn physical(file: &str) -> String {
+    let mut text = std::fs::read_to_string(model(file)).unwrap();
+    if file != "arm7.urdf" {
+        return text;
+    }
+    for link in UNPHYSICAL {
+        let start = text.find(&format!("<link name=\"{link}\"")).unwrap();
+        let end = start + text[start..].find("</link>").unwrap();
+        let section = text[start..end]
+            .replace("ixy=\"0.0011\"", "ixy=\"0\"")
+            .replace("ixz=\"-0.0007\"", "ixz=\"0\"")
+            .replace("iyz=\"0.0005\"", "iyz=\"0\"");
+        assert_ne!(
+            section,
+            text[start..end],
+            "{link}'s products of inertia are in the file"
+        );
+        text.replace_range(start..end, &section);
+    }
+    text
+}
+
+fn worst(values: &[f64]) -> f64 {
+    values.iter().copied().fold(0.0, f64::max)
+}
+
+#[test]
+fn engine_agrees_with_the_plan_on_a_smooth_motion_of_the_ur5_the_panda_and_the_fixture() {
+    for (file, spec, q0) in [
+        ("ur5.urdf", ur5_spec(), UR5_Q0.to_vec()),
+        ("panda.urdf", panda_spec(), PANDA_Q0.to_vec()),
+        ("arm7.urdf", fixture_spec(), FIXTURE_Q0.to_vec()),
+    ] {
+        let text = physical(file);
+        let arm = SpatialArm::from_urdf_str(&text, file, &spec).unwrap();
+        let samples = smooth_motion(&arm, &q0);
+        let source = UrdfSource::Text {
+            text,
+            name: file.to_string(),
+        };
+        let report = replay_spatial(
+            &source,
+            &spec,
+            GRAVITY,
+            &samples,
+            &SpatialReplaySettings::default(),
+        )
+        .unwrap();
+        println!(
+            "{file}: torque difference {:?} of the limits, engine ratio {:.4}, tool drift {:.3e} m / {:.3e} rad, joint drift {:.3e} rad, {} steps",
+            report.torque_difference,
+            report.worst_engine_ratio,
+            report.tool_drift,
+            report.tool_rotation_drift,
+            worst(&report.joint_drift),
+            report.steps
+        );
+        assert!(
+            worst(&report.torque_difference) < TORQUE_AGREEMENT,
+            "{file}: the engine's torques differ from RNEA's by {:?} of the limits",
+            report.torque_difference
+        );
+        assert!(
+            report.tool_drift < 1e-4,
+            "{file}: the tool drifts {:e} m",
+            report.tool_drift
+        );
+        assert!(report.ok(), "{file}: {:?}", report.failures());
+        // The engine needs real torques: not everything is zero.
+        assert!(
+            report.worst_engine_ratio > 0.05,
+            "{file}: {}",
+            report.worst_engine_ratio
+        );
+    }
+}
+
+#[test]
+fn a_wrong_plan_is_caught() {
+    let spec = ur5_spec();
+    let arm = SpatialArm::from_urdf_file(&model("ur5.urdf"), &spec).unwrap();
+    // Torques 5 % high.
+    let mut samples = smooth_motion(&arm, &UR5_Q0);
+    for s in &mut samples {
+        for t in &mut s.tau {
+            *t *= 1.05;
+        }
+    }
+    let report = replay("ur5.urdf", &spec, &samples);
+    assert!(!report.ok(), "torques 5 % high pass");
+    assert!(
+        worst(&report.torque_difference) > 1e-3,
+        "{:?}",
+        report.torque_difference
+    );
+    assert!(
+        report.tool_drift > 1e-4,
+        "the open-loop tool should leave the plan: {:e}",
+        report.tool_drift
+    );
+
+    // The planner's model has the forearm 5 % heavier than the URDF the engine reads.
+    let text = std::fs::read_to_string(model("ur5.urdf")).unwrap();
+    let heavier = text.replacen("<mass value=\"2.275\"/>", "<mass value=\"2.38875\"/>", 1);
+    assert_ne!(text, heavier, "the forearm's mass is in the file");
+    let wrong = SpatialArm::from_urdf_str(&heavier, "heavier.urdf", &spec).unwrap();
+    let samples = smooth_motion(&wrong, &UR5_Q0);
+    let report = replay("ur5.urdf", &spec, &samples);
+    assert!(!report.ok(), "a 5 % heavier forearm passes");
+    assert!(
+        worst(&report.torque_difference) > 1e-3,
+        "{:?}",
+        report.torque_difference
+    );
+}
+
+#[test]
+fn bad_samples_are_refused_naming_the_field() {
+    let spec = ur5_spec();
+    let arm = SpatialArm::from_urdf_file(&model("ur5.urdf"), &spec).unwrap();
+    let mut samples = smooth_motion(&arm, &UR5_Q0);
+    samples[3].qd.pop();
+    let err = replay_spatial(
+        &UrdfSource::Path(model("ur5.urdf")),
+        &spec,
+        GRAVITY,
+        &samples,
+        &SpatialReplaySettings::default(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("samples[3].qd"), "{err}");
+    let err = replay_spatial(
+        &UrdfSource::Path(model("nope.urdf")),
+        &spec,
+        GRAVITY,
+        &samples,
+        &SpatialReplaySettings::default(),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("nope.urdf"), "{err}");
+    let settings = SpatialReplaySettings {
+        step: 0.0,
+        ..SpatialReplaySettings::default()
+    };
+    let err = replay_spatial(
+        &UrdfSource::Path(model("ur5.urdf")),
+        &spec,
+        GRAVITY,
+        &samples,
+        &settings,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("replay.step"), "{err}");
+    // The fixture as it is: tensors no rigid body has.
+    let fixture = SpatialArm::from_urdf_file(&model("arm7.urdf"), &fixture_spec()).unwrap();
+    let samples = smooth_motion(&fixture, &FIXTURE_Q0);
+    let err = replay_spatial(
+        &UrdfSource::Path(model("arm7.urdf")),
+        &fixture_spec(),
+        GRAVITY,
+        &samples,
+        &SpatialReplaySettings::default(),
+    )
+    .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.contains("not positive semi-definite")
+            && UNPHYSICAL.iter().any(|l| text.contains(&format!("link '{l}'"))),
+        "{text}"
+    );
+}
