@@ -159,8 +159,13 @@ pub struct SpatialReplayReport {
     pub worst_drift_t: f64,
     /// Pipeline steps of the forward replay.
     pub steps: usize,
-    /// The integration settings used.
+    /// The integration settings of the replay reported (the step may be shorter than asked: see
+    /// `drift_by_step`).
     pub settings: SpatialReplaySettings,
+    /// (step, tool drift) of every open-loop replay run, the asked step first: when the drift
+    /// exceeds its limit the replay is repeated with shorter steps, and a drift that shrinks
+    /// with the step is the engine's integration error, not the plan's.
+    pub drift_by_step: Vec<[f64; 2]>,
     /// The torques rapier needs at every sample (N m).
     pub tau_engine: Vec<Vec<f64>>,
 }
@@ -176,13 +181,13 @@ impl SpatialReplayReport {
     pub fn failures(&self) -> Vec<String> {
         let mut out = Vec::new();
         for (name, d) in self.joint_names.iter().zip(&self.torque_difference) {
-            if !(*d <= TORQUE_AGREEMENT) {
+            if !within(*d, TORQUE_AGREEMENT) {
                 out.push(format!(
                     "joint '{name}': the engine's torque differs from the plan's by {d:.3e} of its limit (allowed {TORQUE_AGREEMENT:.0e})"
                 ));
             }
         }
-        if !(self.tool_drift <= TOOL_DRIFT_LIMIT) {
+        if !within(self.tool_drift, TOOL_DRIFT_LIMIT) {
             out.push(format!(
                 "the open-loop tool drifts {:.3e} m from the plan at t = {:.6} s (allowed {TOOL_DRIFT_LIMIT:.0e} m)",
                 self.tool_drift, self.worst_drift_t
@@ -212,13 +217,13 @@ pub fn replay_spatial(
     let n = arm.dof();
     check_samples(samples, n)?;
     let duration = samples[samples.len() - 1].t - samples[0].t;
-    let work = ((duration / settings.step).ceil() + samples.len() as f64) * settings.substeps as f64;
-    if !(work <= MAX_REPLAY_STEPS) {
+    let needed = work(settings, duration, samples.len());
+    if !within(needed, MAX_REPLAY_STEPS) {
         return Err(Error::invalid(
             "replay.step",
             settings.step,
             format!(
-                "a replay of {duration:.6} s would take about {work:.3e} engine substeps, over the cap of {MAX_REPLAY_STEPS:e}; use a longer step"
+                "a replay of {duration:.6} s would take about {needed:.3e} engine substeps, over the cap of {MAX_REPLAY_STEPS:e}; use a longer step"
             ),
         ));
     }
@@ -246,33 +251,85 @@ pub fn replay_spatial(
         .iter()
         .map(|s| engine.tool_pose_at(&s.q))
         .collect::<Result<_>>()?;
-    let (replayed, steps) = engine.forward_replay(samples, settings)?;
-    let mut joint_drift = vec![0.0; n];
-    let (mut tool_drift, mut tool_rotation_drift, mut worst_drift_t) = (0.0, 0.0, samples[0].t);
-    for ((sample, plan), (q, tool)) in samples.iter().zip(&planned).zip(&replayed) {
-        for ((worst, a), b) in joint_drift.iter_mut().zip(q).zip(&sample.q) {
-            *worst = worse(*worst, (a - b).abs());
+    // The open-loop drift is rapier's integration error (first order in its step) plus anything
+    // wrong in the plan, which no step removes. When it exceeds its limit the replay is repeated
+    // with steps DRIFT_REFINEMENT times shorter, up to DRIFT_REFINEMENTS times (within the work
+    // cap), and `drift_by_step` shows whether it shrinks.
+    let mut used = *settings;
+    let mut drift_by_step = Vec::new();
+    let drift = loop {
+        let (replayed, steps) = engine.forward_replay(samples, &used)?;
+        let drift = open_loop_drift(samples, &planned, &replayed, steps);
+        drift_by_step.push([used.step, drift.tool]);
+        let finer = SpatialReplaySettings {
+            step: used.step / DRIFT_REFINEMENT,
+            ..used
+        };
+        let affordable = within(work(&finer, duration, samples.len()), MAX_REPLAY_STEPS);
+        if within(drift.tool, TOOL_DRIFT_LIMIT) || drift_by_step.len() > DRIFT_REFINEMENTS || !affordable {
+            break drift;
         }
-        let d = (tool.translation.vector - plan.translation.vector).norm();
-        if !(d <= tool_drift) {
-            tool_drift = if d.is_finite() { d } else { f64::INFINITY };
-            worst_drift_t = sample.t;
-        }
-        tool_rotation_drift = worse(tool_rotation_drift, tool.rotation.angle_to(&plan.rotation));
-    }
+        used = finer;
+    };
     Ok(SpatialReplayReport {
         joint_names: arm.joint_names(),
         torque_difference,
         engine_torque_ratio,
         worst_engine_ratio,
-        joint_drift,
-        tool_drift,
-        tool_rotation_drift,
-        worst_drift_t,
-        steps,
-        settings: *settings,
+        joint_drift: drift.joints,
+        tool_drift: drift.tool,
+        tool_rotation_drift: drift.rotation,
+        worst_drift_t: drift.worst_t,
+        steps: drift.steps,
+        settings: used,
+        drift_by_step,
         tau_engine,
     })
+}
+
+/// Times the open-loop replay is repeated with shorter steps when it drifts, and the factor.
+const DRIFT_REFINEMENTS: usize = 2;
+const DRIFT_REFINEMENT: f64 = 5.0;
+
+/// Engine substeps of a replay of `duration` seconds over `samples` samples.
+fn work(settings: &SpatialReplaySettings, duration: f64, samples: usize) -> f64 {
+    ((duration / settings.step).ceil() + samples as f64) * settings.substeps as f64
+}
+
+/// How far an open-loop replay strays from the plan.
+struct Drift {
+    joints: Vec<f64>,
+    tool: f64,
+    rotation: f64,
+    worst_t: f64,
+    steps: usize,
+}
+
+fn open_loop_drift(
+    samples: &[SpatialSample],
+    planned: &[Isometry3<f64>],
+    replayed: &[ReplayedState],
+    steps: usize,
+) -> Drift {
+    let mut drift = Drift {
+        joints: vec![0.0; samples[0].q.len()],
+        tool: 0.0,
+        rotation: 0.0,
+        worst_t: samples[0].t,
+        steps,
+    };
+    for ((sample, plan), (q, tool)) in samples.iter().zip(planned).zip(replayed) {
+        for ((worst, a), b) in drift.joints.iter_mut().zip(q).zip(&sample.q) {
+            *worst = worse(*worst, (a - b).abs());
+        }
+        let d = (tool.translation.vector - plan.translation.vector).norm();
+        if !within(d, drift.tool) {
+            drift.tool = if d.is_finite() { d } else { f64::INFINITY };
+            drift.worst_t = sample.t;
+        }
+        drift.rotation = worse(drift.rotation, tool.rotation.angle_to(&plan.rotation));
+    }
+    drift
 }
 
 fn check_samples(samples: &[SpatialSample], n: usize) -> Result<()> {
@@ -309,6 +366,11 @@ fn check_samples(samples: &[SpatialSample], n: usize) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `value <= limit`, false for NaN.
+fn within(value: f64, limit: f64) -> bool {
+    value <= limit
 }
 
 /// The larger of two errors; NaN counts as infinitely bad.
@@ -369,6 +431,9 @@ fn from_pose(pose: &Pose) -> Isometry3<f64> {
         UnitQuaternion::new_normalize(nalgebra::Quaternion::new(r.w, r.x, r.y, r.z)),
     )
 }
+
+/// Joint angles and tool frame of the open-loop replay at one sample.
+type ReplayedState = (Vec<f64>, Isometry3<f64>);
 
 /// One chain joint in the engine.
 struct EngineJoint {
@@ -699,7 +764,7 @@ impl EngineArm {
         &mut self,
         samples: &[SpatialSample],
         settings: &SpatialReplaySettings,
-    ) -> Result<(Vec<(Vec<f64>, Isometry3<f64>)>, usize)> {
+    ) -> Result<(Vec<ReplayedState>, usize)> {
         let first = &samples[0];
         self.set_state(&first.q, &first.qd)?;
         let mut states = Vec::with_capacity(samples.len());

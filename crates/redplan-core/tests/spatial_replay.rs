@@ -270,3 +270,73 @@ fn bad_samples_are_refused_naming_the_field() {
         "{text}"
     );
 }
+
+/// The full-pose task's own motion (tool on a 100 mm circle, pointing down, eta = q7 swinging)
+/// at 0.25 m/s with gravity, over the first quarter of the circle: its torques are the engine's
+/// too, and the open-loop tool stays on the planned one. (Over the whole circle, 1.26 s, the
+/// open-loop drift is rapier's first-order integration error: 1.9e-3 m at 0.1 ms steps, 1.6e-4 m
+/// at 10 us, 3.0e-5 m at 2.5 us, 4 substeps each, 1001 samples; the refinement the replay does
+/// by itself is shown here on the quarter.)
+#[test]
+fn a_full_pose_motion_of_the_panda_replays_in_the_engine() {
+    use redplan_core::spatial::{FullPoseSeamTask, FullPoseTask, Seam3, SeamSpec3};
+    use redplan_core::task::ArmTask;
+    use redplan_core::{Elbow, PathPoint};
+    let spec = panda_spec();
+    let arm = SpatialArm::from_urdf_file(&model("panda.urdf"), &spec).unwrap();
+    let pose = arm.tool_pose(&PANDA_Q0).unwrap();
+    let c = pose.translation.vector - Vector3::x() * 0.05;
+    let seam = Seam3::from_spec(
+        &SeamSpec3::Circle {
+            center: [c.x, c.y, c.z],
+            normal: [0.0, 0.0, 1.0],
+            radius: 0.05,
+            start_direction: [1.0, 0.0, 0.0],
+        },
+        "seam",
+    )
+    .unwrap();
+    let task = FullPoseTask::new(arm, seam, pose.rotation.to_rotation_matrix(), 6).unwrap();
+    let task = FullPoseSeamTask::new(task, &PANDA_Q0, Vector3::from(GRAVITY), false).unwrap();
+    let (v, eta0) = (0.25, PANDA_Q0[6]);
+    let lap = task.task().seam().length() / v;
+    let duration = lap / 4.0;
+    let point = PathPoint {
+        position: nalgebra::Vector2::zeros(),
+        tangent: nalgebra::Vector2::x(),
+        curvature: nalgebra::Vector2::zeros(),
+    };
+    let count = 250;
+    let samples: Vec<SpatialSample> = (0..=count)
+        .map(|k| {
+            let t = duration * k as f64 / count as f64;
+            let w = std::f64::consts::TAU / lap;
+            let (eta, eta_dot, eta_ddot) = (
+                eta0 + 0.4 * (w * t).sin(),
+                0.4 * w * (w * t).cos(),
+                -0.4 * w * w * (w * t).sin(),
+            );
+            let pose = task.pose(v * t, &point, eta, Elbow::Positive).unwrap();
+            let state = task.joint_state(&pose, &point, v, eta_dot, eta_ddot);
+            let tau = task.torques(&pose, &state.qd, &state.qdd, true);
+            SpatialSample {
+                t,
+                q: state.q.as_slice().to_vec(),
+                qd: state.qd.as_slice().to_vec(),
+                qdd: state.qdd.as_slice().to_vec(),
+                tau: tau.as_slice().to_vec(),
+            }
+        })
+        .collect();
+    let report = replay("panda.urdf", &spec, &samples);
+    println!(
+        "panda full-pose quarter circle: torque difference {:.3e} of the limits, engine ratio {:.4}, tool drift {:.3e} m / {:.3e} rad over {duration:.3} s, drift by step {:?}",
+        worst(&report.torque_difference),
+        report.worst_engine_ratio,
+        report.tool_drift,
+        report.tool_rotation_drift,
+        report.drift_by_step
+    );
+    assert!(worst(&report.torque_difference) < TORQUE_AGREEMENT);
+    assert!(report.ok(), "{:?}", report.failures());
+}
