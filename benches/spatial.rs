@@ -1,5 +1,6 @@
 //! Cost of the spatial arm's dynamics on the UR5 and 7-axis fixtures (RNEA, mass matrix,
-//! Jacobian, Jdot*qd) and of building the tool-axis task's IK atlas on a 4 cm circle.
+//! Jacobian, Jdot*qd), of building the tool-axis task's IK atlas on a 4 cm circle and the Panda's
+//! full-pose atlas on a 10 cm circle, and of the rapier3d replay of a Panda motion.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -7,8 +8,10 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
+use redplan_core::replay3d::{SpatialReplaySettings, SpatialSample, UrdfSource, replay_spatial};
 use redplan_core::spatial::{
-    ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolAxisSeamTask, ToolAxisTask, ToolOffset,
+    ChainSpec, FullPoseSeamTask, FullPoseTask, Seam3, SeamSpec3, SpatialArm, ToolAxisSeamTask, ToolAxisTask,
+    ToolOffset,
 };
 
 fn fixture(name: &str) -> PathBuf {
@@ -91,5 +94,102 @@ fn atlas(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, dynamics, atlas);
+fn panda_spec() -> ChainSpec {
+    let mut spec = ChainSpec::new("panda_link0", "panda_hand_tcp");
+    spec.locked.insert("panda_finger_joint1".into(), 0.03);
+    spec.locked.insert("panda_finger_joint2".into(), 0.03);
+    spec
+}
+
+fn panda_model() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/panda.urdf")
+}
+
+const PANDA_READY: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+
+/// The full-pose atlas of the Panda on a 100 mm circle in a horizontal plane through the tool
+/// point at its ready pose, the tool pointing down, eta = joint 7.
+fn full_pose_atlas(c: &mut Criterion) {
+    let Ok(arm) = SpatialArm::from_urdf_file(&panda_model(), &panda_spec()) else {
+        eprintln!("models/panda.urdf does not load; skipped");
+        return;
+    };
+    let Ok(pose) = arm.tool_pose(&PANDA_READY) else {
+        return;
+    };
+    let c0 = pose.translation.vector - Vector3::x() * 0.05;
+    let Ok(seam) = Seam3::from_spec(
+        &SeamSpec3::Circle {
+            center: [c0.x, c0.y, c0.z],
+            normal: [0.0, 0.0, 1.0],
+            radius: 0.05,
+            start_direction: [1.0, 0.0, 0.0],
+        },
+        "seam",
+    ) else {
+        return;
+    };
+    let Ok(task) = FullPoseTask::new(arm, seam, pose.rotation.to_rotation_matrix(), 6) else {
+        return;
+    };
+    let mut group = c.benchmark_group("spatial_task");
+    group.sample_size(10).measurement_time(Duration::from_secs(20));
+    group.bench_function("panda_circle_100mm/full_pose_atlas", |b| {
+        b.iter(|| {
+            FullPoseSeamTask::new(
+                black_box(task.clone()),
+                &PANDA_READY,
+                Vector3::new(0.0, 0.0, -9.81),
+                true,
+            )
+        })
+    });
+    group.finish();
+}
+
+/// The rapier3d replay (engine torques at every sample, then the open-loop replay at the default
+/// 0.1 ms step) of a 1 s smooth Panda motion sampled every 5 ms (201 samples).
+fn replay(c: &mut Criterion) {
+    let spec = panda_spec();
+    let Ok(arm) = SpatialArm::from_urdf_file(&panda_model(), &spec) else {
+        eprintln!("models/panda.urdf does not load; skipped");
+        return;
+    };
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let samples: Vec<SpatialSample> = (0..=200)
+        .filter_map(|k| {
+            let t = k as f64 * 0.005;
+            let q: Vec<f64> = (0..7)
+                .map(|i| PANDA_READY[i] + 0.3 * (2.0 * t + 0.4 * i as f64).sin())
+                .collect();
+            let qd: Vec<f64> = (0..7).map(|i| 0.6 * (2.0 * t + 0.4 * i as f64).cos()).collect();
+            let qdd: Vec<f64> = (0..7).map(|i| -1.2 * (2.0 * t + 0.4 * i as f64).sin()).collect();
+            let tau = arm.rnea(&q, &qd, &qdd, &g).ok()?;
+            Some(SpatialSample {
+                t,
+                q,
+                qd,
+                qdd,
+                tau: tau.iter().copied().collect(),
+            })
+        })
+        .collect();
+    let source = UrdfSource::Path(panda_model());
+    let mut group = c.benchmark_group("spatial_replay");
+    group.sample_size(10).measurement_time(Duration::from_secs(20));
+    group.bench_function("panda_1s_201_samples", |b| {
+        b.iter(|| {
+            replay_spatial(
+                &source,
+                &spec,
+                [0.0, 0.0, -9.81],
+                black_box(&samples),
+                &SpatialReplaySettings::default(),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, dynamics, atlas, full_pose_atlas, replay);
 criterion_main!(benches);
