@@ -22,7 +22,7 @@
 //! the inertial's rotation (rpy) is applied to the inertia tensor (rapier3d-urdf uses only the
 //! inertial origin's translation), origins are composed with nalgebra as URDF defines rpy
 //! (R = Rz(yaw) Ry(pitch) Rx(roll)) rather than through glam's Euler angles, the principal axes
-//! come from nalgebra's eigensolver (see [`mass_properties`]), joints off the chain are
+//! come from nalgebra's eigensolver (see `mass_properties` below), joints off the chain are
 //! locked (fixed joints at the chain spec's `locked` positions, as our loader locks them), and the
 //! chain's revolute joints get no position limits (a plan within the limits never touches them;
 //! a limit constraint would only add solver noise). The multibody's damping and friction are
