@@ -9,8 +9,9 @@
 //! "General arms"). Without redundancy A = J_task is square and eta plays no part.
 //!
 //! Inverse kinematics: the paper's 3-link arm has a closed form ([`Arm3`]); every other task uses
-//! Newton's method from the nearest node of an atlas of solutions built once per branch by
-//! continuation along s and eta. A branch is the sign of q2 (the elbow of the first two links).
+//! Newton's method from the nearest node of an atlas of solutions ([`crate::task::atlas`]) built
+//! once per branch by continuation along s and eta. A branch is the sign of q2 (the elbow of the
+//! first two links).
 
 use std::f64::consts::{PI, TAU};
 
@@ -23,6 +24,7 @@ use crate::kinematics::{Arm3, Elbow};
 use crate::motion::wrap_angle;
 use crate::path::{Path, PathPoint};
 use crate::scenario::{AngleReference, TaskSpec};
+use crate::task::atlas::{Atlas, AtlasGrid, Solve};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
 /// What a planar pose keeps: the link directions (cos theta_i, sin theta_i) for the RNEA and the
@@ -64,8 +66,9 @@ impl HeldAngle {
 enum Ik<const N: usize> {
     /// The paper's 3-link arm with the hand point held: closed form.
     ClosedForm(Arm3),
-    /// Newton's method from an atlas of solutions.
-    Newton(Atlas<N>),
+    /// Newton's method from an atlas of solutions per branch (in `Elbow::BOTH` order; `None` for
+    /// a branch the task does not plan on).
+    Newton([Option<Atlas<N>>; 2]),
 }
 
 /// A planar arm with its task on one path.
@@ -130,11 +133,11 @@ impl<const N: usize> PlanarTask<N> {
             branches: branches.to_vec(),
             held,
             redundant,
-            ik: Ik::Newton(Atlas::empty()),
+            ik: Ik::Newton([None, None]),
         };
         task.ik = match Arm3::new(arm) {
             Some(arm3) if closed_form && held.is_none() && N == 3 => Ik::ClosedForm(arm3),
-            _ => Ik::Newton(Atlas::build(&task, path)),
+            _ => Ik::Newton(newton_atlases(&task, path)),
         };
         Ok(task)
     }
@@ -347,102 +350,41 @@ const ATLAS_MAX_NODES: usize = 1025;
 /// Redundancy values of the atlas over [-pi, pi).
 const ATLAS_ETA_NODES: usize = 256;
 
-/// Solutions on a grid of (s, eta) per branch, each found by Newton from its neighbour's
-/// (continuation), so that a query starts Newton close to the branch it asks for.
-#[derive(Debug, Clone)]
-struct Atlas<const N: usize> {
-    length: f64,
-    s_nodes: usize,
-    eta_nodes: usize,
-    /// Per branch (in `Elbow::BOTH` order), row-major s x eta.
-    solutions: [Vec<Option<Joints<N>>>; 2],
+/// Newton's method on one branch, for the atlas.
+struct OnBranch<'a, const N: usize> {
+    task: &'a PlanarTask<N>,
+    path: &'a Path,
+    branch: Elbow,
 }
 
-impl<const N: usize> Atlas<N> {
-    fn empty() -> Self {
-        Atlas {
-            length: 0.0,
-            s_nodes: 0,
-            eta_nodes: 0,
-            solutions: [Vec::new(), Vec::new()],
-        }
+impl<const N: usize> Solve<N> for OnBranch<'_, N> {
+    fn solve(&self, s: f64, eta: f64, guess: &Joints<N>) -> Option<Joints<N>> {
+        self.task
+            .newton(&self.path.at(s), eta, self.branch, guess)
+            .map(|p| p.q)
     }
+}
 
-    fn build(task: &PlanarTask<N>, path: &Path) -> Self {
-        let length = path.length();
-        let s_nodes = ((length / ATLAS_SPACING).ceil() as usize + 1).clamp(ATLAS_MIN_NODES, ATLAS_MAX_NODES);
-        let eta_nodes = if task.redundant { ATLAS_ETA_NODES } else { 1 };
-        let mut atlas = Atlas {
-            length,
-            s_nodes,
-            eta_nodes,
-            solutions: [vec![None; s_nodes * eta_nodes], vec![None; s_nodes * eta_nodes]],
-        };
-        for (b, branch) in Elbow::BOTH.into_iter().enumerate() {
-            if !task.branches.contains(&branch) {
-                continue;
-            }
-            for i in 0..s_nodes {
-                let point = path.at(atlas.s_of(i));
-                for j in 0..eta_nodes {
-                    let eta = atlas.eta_of(j);
-                    // Continuation: from the same eta one node back along s, else from the
-                    // previous eta at this s, else from scratch.
-                    let mut seeds: Vec<Joints<N>> = Vec::new();
-                    if i > 0 {
-                        seeds.extend(atlas.solutions[b][(i - 1) * eta_nodes + j]);
-                    }
-                    if j > 0 {
-                        seeds.extend(atlas.solutions[b][i * eta_nodes + j - 1]);
-                    }
-                    let found = seeds
-                        .iter()
-                        .find_map(|seed| task.newton(&point, eta, branch, seed))
-                        .or_else(|| cold_start(task, &point, eta, branch));
-                    atlas.solutions[b][i * eta_nodes + j] = found.map(|p| p.q);
-                }
-            }
-        }
-        atlas
-    }
-
-    fn s_of(&self, i: usize) -> f64 {
-        self.length * i as f64 / (self.s_nodes - 1) as f64
-    }
-
-    fn eta_of(&self, j: usize) -> f64 {
-        -PI + TAU * j as f64 / self.eta_nodes as f64
-    }
-
-    /// Seeds near (s, eta) on a branch, nearest node first.
-    fn seeds(&self, s: f64, eta: f64, branch: Elbow) -> impl Iterator<Item = Joints<N>> + '_ {
-        let b = usize::from(branch == Elbow::Negative);
-        let i = ((s / self.length.max(f64::MIN_POSITIVE)) * (self.s_nodes - 1) as f64)
-            .round()
-            .clamp(0.0, (self.s_nodes - 1) as f64) as i64;
-        let j = (((eta + PI) / TAU) * self.eta_nodes as f64).round() as i64;
-        let (s_nodes, eta_nodes) = (self.s_nodes as i64, self.eta_nodes as i64);
-        [
-            (0, 0),
-            (0, 1),
-            (0, -1),
-            (1, 0),
-            (-1, 0),
-            (1, 1),
-            (-1, -1),
-            (1, -1),
-            (-1, 1),
-        ]
-        .into_iter()
-        .filter_map(move |(di, dj)| {
-            let ii = i + di;
-            if !(0..s_nodes).contains(&ii) {
-                return None;
-            }
-            let jj = (j + dj).rem_euclid(eta_nodes);
-            self.solutions[b][(ii * eta_nodes + jj) as usize]
+/// The atlas of every branch the task plans on: each node by Newton from the same eta one node
+/// back along s, else from the previous eta at this s, else from a cold start
+/// ([`Atlas::by_sweep`]; Newton itself refuses a solution off the branch).
+fn newton_atlases<const N: usize>(task: &PlanarTask<N>, path: &Path) -> [Option<Atlas<N>>; 2] {
+    let eta_nodes = if task.redundant { ATLAS_ETA_NODES } else { 1 };
+    let grid = AtlasGrid::along(
+        path.length(),
+        ATLAS_SPACING,
+        ATLAS_MIN_NODES,
+        ATLAS_MAX_NODES,
+        eta_nodes,
+    );
+    Elbow::BOTH.map(|branch| {
+        task.branches.contains(&branch).then(|| {
+            let solver = OnBranch { task, path, branch };
+            Atlas::by_sweep(&solver, grid, |s, eta| {
+                cold_start(task, &path.at(s), eta, branch).map(|p| p.q)
+            })
         })
-    }
+    })
 }
 
 /// Newton from a spread of starting configurations on the branch.
@@ -540,14 +482,10 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
     fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, PlanarCache<N>>> {
         match &self.ik {
             Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, true),
-            Ik::Newton(atlas) => {
-                if !self.branches.contains(&branch) {
-                    return None;
-                }
-                atlas
-                    .seeds(s, eta, branch)
-                    .find_map(|seed| self.newton(point, eta, branch, &seed))
-            }
+            Ik::Newton(atlases) => atlases[usize::from(branch == Elbow::Negative)]
+                .as_ref()?
+                .seeds(s, eta)
+                .find_map(|seed| self.newton(point, eta, branch, &seed)),
         }
     }
 
