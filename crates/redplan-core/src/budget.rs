@@ -72,6 +72,8 @@ const RK4_STAGES: f64 = 4.0;
 const KEPT_LEVELS: f64 = 3.0;
 /// Speed rounds of the global planner (gravity or velocity limits need several).
 const GLOBAL_ROUNDS: f64 = 6.0;
+/// Rounds the global planner may add with wider rate ranges (planner::global's WIDENINGS).
+const GLOBAL_WIDENINGS: f64 = 2.0;
 /// Bytes of one node of the global planner's dynamic programme (plus its candidate entry).
 const NODE_BYTES: f64 = 96.0;
 /// Interior-point iterations per linear programme of the refinement, and rows per check point.
@@ -188,13 +190,14 @@ fn global_search(scenario: &Scenario) -> Estimate {
     let checks = g.checks_per_stage as f64;
     // Torques that scale with v^2 need one speed round; gravity or speed limits up to six.
     let homogeneous = scenario.arm.gravity == 0.0 && !scenario.arm.has_velocity_limits();
-    let rounds = if homogeneous { 1.0 } else { GLOBAL_ROUNDS };
+    let rounds = if homogeneous { 1.0 } else { GLOBAL_ROUNDS } + GLOBAL_WIDENINGS;
     // A screening pass on a grid half as fine, then the full grid, per round and branch.
     let dp = rounds * 1.25 * branches * stages * bins * g.controls as f64 * checks;
     // The refinement works on at most 1024 stages (planner::global).
     let fine = (stages * g.refine_subdivisions as f64).min(1024.0_f64.max(stages));
     let levels = (g.refine_subdivisions as f64).log2().ceil() + 1.0;
-    let entrants = levels + g.candidates as f64 * branches;
+    // Both passes hand up to `candidates` winners per branch to the first level.
+    let entrants = levels + 2.0 * g.candidates.max(1) as f64 * branches;
     let lp = rounds * 2.0 * g.refine_iterations as f64 * entrants * fine * checks * 3.0 * LP_ITERATIONS;
     let samples = fine * OUTPUT_POINTS;
     let evaluations = dp + lp + certify_work(scenario, samples);

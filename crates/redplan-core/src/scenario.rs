@@ -221,8 +221,15 @@ pub struct GlobalSettings {
     pub refine_iterations: usize,
     /// The refinement splits every stage into this many, each with its own eta''.
     pub refine_subdivisions: usize,
-    /// Paths per elbow branch refined from the screening search, from distinct start orientations.
+    /// Paths per elbow branch refined from each pass of the search, distinct in start orientation
+    /// or in the net rotation of eta over the path.
     pub candidates: usize,
+    /// The refinement goes on to finer stages while a level raises the speed by more than this
+    /// fraction (deterministic); `refine_subdivisions` caps it.
+    pub refine_tolerance: f64,
+    /// Wall-clock cap on the search (s): past it, the best profile so far is the answer. A cap
+    /// that is reached makes the result depend on the machine; the default is rarely reached.
+    pub time_budget_s: f64,
     /// Let the other planners' certified motions compete, so that the global planner's answer is
     /// never below theirs (its own search's speed stays in the plan's stats).
     pub include_other_planners: bool,
@@ -241,6 +248,8 @@ impl Default for GlobalSettings {
             refine_iterations: 80,
             refine_subdivisions: 32,
             candidates: 2,
+            refine_tolerance: 1e-4,
+            time_budget_s: 60.0,
             include_other_planners: true,
         }
     }
@@ -512,6 +521,8 @@ impl PlannerSettings {
             1_024,
         )?;
         count("planner.global.candidates", g.candidates, 0, 1_000)?;
+        within("planner.global.refine_tolerance", g.refine_tolerance, 1e-12, 1.0)?;
+        within("planner.global.time_budget_s", g.time_budget_s, 1e-3, 1e6)?;
         let b = &self.baseline;
         count("planner.baseline.eta_count", b.eta_count, 1, MAX_GRID)?;
         count("planner.baseline.samples", b.samples, 2, 10_000_000)?;

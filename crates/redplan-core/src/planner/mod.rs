@@ -129,6 +129,11 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
         Err(e) => (None, Some(e)),
     };
     let own_speed = best.as_ref().map(|p| p.speed);
+    // The resolution the own search reached stays in the stats whoever wins.
+    let own_resolution = best
+        .as_ref()
+        .map(|p| p.stats.resolution.clone())
+        .unwrap_or_default();
     if let Some(speed) = own_speed {
         contenders.push(Contender {
             planner: PlannerKind::Global.name().to_string(),
@@ -168,6 +173,7 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
     };
     plan.planner = PlannerKind::Global.name().to_string();
     plan.stats.own_speed = own_speed;
+    plan.stats.resolution = own_resolution;
     plan.stats.contenders = contenders;
     plan.stats.wall_time_s = start.elapsed().as_secs_f64();
     Ok(plan)

@@ -5,7 +5,7 @@ use std::f64::consts::{PI, TAU};
 
 use rayon::prelude::*;
 
-use super::{DISTINCT_START, Search};
+use super::{DISTINCT_START, DISTINCT_TURN, Search};
 use crate::kinematics::Elbow;
 use crate::planner::profile::{Checks, Profile, advance, point_ratio};
 use crate::scenario::GlobalSettings;
@@ -44,6 +44,50 @@ const EMPTY: Node = Node {
     origin: 0,
 };
 
+/// The ranges of the rates the grid covers: eta' (rad/m) and |eta''| (rad/m^2). They start at the
+/// settings' and widen when a winner runs into their edge.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Ranges {
+    pub(super) deta: [f64; 2],
+    pub(super) ddeta_max: f64,
+}
+
+impl Ranges {
+    pub(super) fn new(settings: &GlobalSettings) -> Self {
+        Ranges {
+            deta: settings.deta_range,
+            ddeta_max: settings.ddeta_max,
+        }
+    }
+
+    /// The eta' range twice as wide about its centre.
+    pub(super) fn wider_deta(self) -> Self {
+        let [lo, hi] = self.deta;
+        let (centre, half) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        Ranges {
+            deta: [centre - 2.0 * half, centre + 2.0 * half],
+            ..self
+        }
+    }
+
+    /// The eta'' range twice as wide.
+    pub(super) fn wider_ddeta(self) -> Self {
+        Ranges {
+            ddeta_max: 2.0 * self.ddeta_max,
+            ..self
+        }
+    }
+}
+
+/// Which edges of the rate ranges a profile runs into.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(super) struct Edges {
+    /// eta' reaches the outermost cell at some knot.
+    pub(super) deta: bool,
+    /// eta'' sits at +- its largest value on at least a quarter of the stages (saturated).
+    pub(super) ddeta: bool,
+}
+
 /// The state grid and the control set.
 #[derive(Debug, Clone)]
 pub(super) struct Grid {
@@ -58,8 +102,8 @@ pub(super) struct Grid {
 }
 
 impl Grid {
-    pub(super) fn new(settings: &GlobalSettings, pass: Pass) -> Self {
-        let [lo, hi] = settings.deta_range;
+    pub(super) fn new(settings: &GlobalSettings, ranges: Ranges, pass: Pass) -> Self {
+        let [lo, hi] = ranges.deta;
         let (eta_cells, deta_cells) = match pass {
             Pass::Screen => (
                 settings.eta_cells.div_ceil(2).max(2),
@@ -71,7 +115,7 @@ impl Grid {
             vec![0.0]
         } else {
             (0..settings.controls)
-                .map(|c| settings.ddeta_max * (2.0 * c as f64 / (settings.controls - 1) as f64 - 1.0))
+                .map(|c| ranges.ddeta_max * (2.0 * c as f64 / (settings.controls - 1) as f64 - 1.0))
                 .collect()
         };
         Grid {
@@ -81,6 +125,25 @@ impl Grid {
             deta_lo: lo,
             deta_cell: (hi - lo) / deta_cells as f64,
             controls,
+        }
+    }
+
+    /// The edges of the grid's rate ranges a profile of this grid's controls runs into.
+    pub(super) fn edges(&self, profile: &Profile) -> Edges {
+        let hi = self.deta_lo + self.deta_cells as f64 * self.deta_cell;
+        let deta = profile
+            .knot_states()
+            .iter()
+            .any(|&(_, d)| d < self.deta_lo + self.deta_cell || d >= hi - self.deta_cell);
+        let largest = self.controls.iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        let saturated = profile
+            .ddeta
+            .iter()
+            .filter(|a| largest > 0.0 && a.abs() >= largest)
+            .count();
+        Edges {
+            deta,
+            ddeta: 4 * saturated >= profile.ddeta.len(),
         }
     }
 
@@ -110,8 +173,10 @@ impl Grid {
 
 /// The bottleneck dynamic programme on one elbow branch at hand speed `v`: paths whose worst ratio
 /// reaches `cutoff` are dropped. Returns up to `count` profiles with their worst ratios, the best
-/// first (for a periodic motion, the best whose end lies near its start), then the best from
-/// starts in other orientations; and the edges expanded.
+/// first (for a periodic motion, the best whose end lies near its start), then the best of other
+/// basins: each starts at least DISTINCT_START from every one chosen or turns eta by at least
+/// DISTINCT_TURN more or less over the path (another homotopy class: bins wrap eta, so the
+/// programme itself merges such paths only where they meet in a bin); and the edges expanded.
 pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
     search: &Search<N, T>,
     grid: &Grid,
@@ -219,10 +284,12 @@ pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
     let Some((first, _)) = first else {
         return (Vec::new(), expansions);
     };
-    // Then the best paths from starts in other orientations, cheapest first (ties: lower bin).
+    // Then the best paths of other basins, cheapest first (ties: lower bin).
     let mut order: Vec<usize> = (0..last.len()).filter(|&b| last[b].cost.is_finite()).collect();
     order.sort_by(|&a, &b| last[a].cost.total_cmp(&last[b].cost).then(a.cmp(&b)));
     let start_eta = |b: usize| layers[0][last[b].origin as usize].eta;
+    // Node orientations are never wrapped, so this is the net rotation over the path.
+    let turn = |b: usize| last[b].eta - start_eta(b);
     let mut chosen = vec![first];
     for b in order {
         if chosen.len() >= count {
@@ -231,6 +298,7 @@ pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
         let distinct = chosen.iter().all(|&c| {
             let d = start_eta(b) - start_eta(c);
             (d - TAU * (d / TAU).round()).abs() >= DISTINCT_START
+                || (turn(b) - turn(c)).abs() >= DISTINCT_TURN
         });
         if distinct {
             chosen.push(b);

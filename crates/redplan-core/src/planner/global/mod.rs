@@ -34,10 +34,11 @@ mod dp;
 mod slp;
 
 use std::f64::consts::PI;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use self::dp::{Grid, Pass, dynamic_programme};
+use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
 use crate::path::Path;
@@ -50,15 +51,19 @@ use crate::task::ArmTask;
 
 /// Output states per stage of the written motion (ends included).
 const OUTPUT_POINTS: usize = 8;
-/// Further candidates of a branch start at least this far (rad) in orientation from the others.
+/// Further candidates of a branch start at least this far (rad) in orientation from the others...
 const DISTINCT_START: f64 = 0.5;
+/// ... or turn eta over the path by at least this much (rad) more or less than each of them.
+const DISTINCT_TURN: f64 = PI;
 /// Speed rounds (DP at one speed, refinement, new speed) when the torques do not scale with v^2.
 const SPEED_ROUNDS: usize = 6;
 /// Most stages the refinement works on (its LP has three variables per stage).
 const REFINED_STAGES: usize = 1024;
+/// Times the rate ranges of the grid may double when the winner runs into their edge.
+const WIDENINGS: usize = 2;
 
 /// What every part of one global search shares: the torque model, the settings, whether the
-/// motion must loop, and where progress goes.
+/// motion must loop, where progress goes, and when the time budget runs out.
 pub(crate) struct Search<'a, const N: usize, T: ArmTask<N>> {
     /// Torques of geometric states along the path.
     pub model: TorqueModel<'a, N, T>,
@@ -68,6 +73,16 @@ pub(crate) struct Search<'a, const N: usize, T: ArmTask<N>> {
     pub periodic: bool,
     /// Progress reporting.
     pub progress: &'a dyn Progress,
+    /// Past this instant (`planner.global.time_budget_s` after the start) the search stops
+    /// refining and answers with the best profile so far.
+    pub deadline: Instant,
+}
+
+impl<const N: usize, T: ArmTask<N>> Search<'_, N, T> {
+    /// The time budget has run out.
+    pub fn out_of_time(&self) -> bool {
+        Instant::now() >= self.deadline
+    }
 }
 
 /// What the global search found: its best profile and what it took.
@@ -77,12 +92,23 @@ pub struct GlobalOutcome {
     pub profile: Profile,
     /// Its fastest speed over the refinement's check points (m/s).
     pub speed: f64,
-    /// The speed of the dynamic programme's winner alone, on the same check points (m/s).
+    /// The speed of the dynamic programme's winner alone, on the finest check points (m/s).
     pub dp_speed: f64,
     /// Stage expansions of the dynamic programme plus linear programmes solved.
     pub work: u64,
-    /// The resolution the search and its refinement worked at, in words.
+    /// The resolution the search and its refinement reached and why it stopped, in words.
     pub resolution: String,
+}
+
+/// Why the refinement of a winner stopped going to finer stages.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stop {
+    /// The last level raised the speed by this fraction, less than `refine_tolerance`.
+    Converged(f64),
+    /// The finest level the settings allow (`refine_subdivisions`, REFINED_STAGES) is done.
+    Finest,
+    /// `time_budget_s` ran out.
+    TimeBudget,
 }
 
 /// The global planner: the dynamic programme and its refinement, as a candidate for the
@@ -101,20 +127,35 @@ pub fn search<const N: usize, T: ArmTask<N>>(
     })
 }
 
-/// Runs the search and the refinement (as many refinement iterations as the settings ask).
+/// The best profile of the search so far.
+#[derive(Debug, Clone)]
+struct Best {
+    speed: f64,
+    dp_speed: f64,
+    profile: Profile,
+    /// Stages of the level it was refined on, and why its refinement stopped there.
+    stages: usize,
+    stop: Stop,
+}
+
+/// Runs the search and the refinement: the dynamic programme per speed round (and again with
+/// wider rate ranges when its winner runs into their edge), its winners refined level by level
+/// until the speed converges, the finest level or the time budget.
 pub fn optimise<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
     path: &Path,
     progress: &dyn Progress,
 ) -> Result<GlobalOutcome> {
+    let settings = &scenario.planner.global;
     let search = Search {
         model: TorqueModel::new(task, path),
-        settings: &scenario.planner.global,
+        settings,
         periodic: scenario.planner.periodic,
         progress,
+        deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
     };
-    let (model, settings) = (&search.model, search.settings);
+    let model = &search.model;
     // Stages that follow the path (its turns and lengths), at least `stages` of them.
     let coarse_knots = path_knots(path, settings.stages);
     let coarse = Checks::new(path, coarse_knots.clone(), settings.checks_per_stage);
@@ -134,21 +175,16 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         .iter()
         .map(|&f| Checks::new(path, subdivide_knots(&coarse_knots, f), settings.checks_per_stage))
         .collect();
-    let resolution = format!(
-        "{stages} stages (at most {:.1} mm, {:.0} deg of tangent turn each), refined to {}",
-        1e3 * coarse_knots.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max),
-        STAGE_TURN.to_degrees(),
-        stages * finest
-    );
     let fine = &levels[levels.len() - 1];
     let branches = task.branches();
     let mut work = 0;
+    let mut ranges = Ranges::new(settings);
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
     let mut v = if model.homogeneous {
         1.0
     } else {
         // Start near the best constant orientation's speed.
-        let grid = Grid::new(settings, Pass::Full);
+        let grid = Grid::new(settings, ranges, Pass::Full);
         let mut fastest: f64 = 1e-3;
         for &elbow in branches {
             for i in 0..grid.eta_cells {
@@ -159,70 +195,132 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         }
         fastest
     };
-    let mut best: Option<(f64, f64, Profile)> = None;
-    for round in 0..SPEED_ROUNDS {
-        // A screening pass on a grid half as fine finds a basin and, refined, an incumbent; the
+    let mut best: Option<Best> = None;
+    let mut widened: Vec<&str> = Vec::new();
+    let (mut round, mut widenings) = (0, 0);
+    while round < SPEED_ROUNDS {
+        // A screening pass on a grid half as fine finds basins and, refined, an incumbent; the
         // full grid then searches for anything better, pruned by the incumbent's worst ratio.
-        let mut incumbent: Option<(f64, Profile)> = None;
+        let mut incumbent: Option<Polished> = None;
         let mut dp_speed: f64 = 0.0;
+        let mut edges = Edges::default();
         for pass in [Pass::Screen, Pass::Full] {
-            let grid = Grid::new(settings, pass);
+            let grid = Grid::new(settings, ranges, pass);
             // Paths no better than the incumbent at this speed are not worth finishing.
             let cutoff = incumbent
                 .as_ref()
-                .map_or(f64::INFINITY, |(_, p)| fine.ratio(model, p, v));
-            progress.phase(
-                "global: dynamic programme",
-                (settings.stages * branches.len()) as u64,
-            );
-            let mut winners = Vec::new();
+                .map_or(f64::INFINITY, |p| levels[p.level].ratio(model, &p.profile, v));
+            progress.phase("global: dynamic programme", (stages * branches.len()) as u64);
+            let mut winners: Vec<(f64, Profile)> = Vec::new();
             for &elbow in branches {
-                let count = match pass {
-                    Pass::Screen => settings.candidates,
-                    Pass::Full => 1,
-                };
+                let count = settings.candidates.max(1);
                 let (found, expansions) = dynamic_programme(&search, &grid, &coarse, elbow, v, cutoff, count);
                 work += expansions;
-                winners.extend(found.into_iter().map(|(_, profile)| profile));
+                winners.extend(found);
             }
+            // The cheapest winner tells whether the grid's rate ranges held it in.
+            if let Some((_, cheapest)) = winners.iter().fold(None::<&(f64, Profile)>, |m, w| match m {
+                Some(b) if b.0 <= w.0 => m,
+                _ => Some(w),
+            }) {
+                let e = grid.edges(cheapest);
+                edges.deta |= e.deta;
+                edges.ddeta |= e.ddeta;
+            }
+            let winners: Vec<Profile> = winners.into_iter().map(|(_, p)| p).collect();
             // The winners race through the first refinement level; the fastest goes on.
             if let Some(polished) = polish(&search, &levels, winners, v) {
                 work += polished.lps;
                 dp_speed = dp_speed.max(polished.unrefined_speed);
-                if incumbent.as_ref().is_none_or(|(s, _)| polished.speed > *s) {
-                    incumbent = Some((polished.speed, polished.profile));
+                if incumbent.as_ref().is_none_or(|p| polished.speed > p.speed) {
+                    incumbent = Some(polished);
                 }
             }
+            if search.out_of_time() {
+                break;
+            }
         }
-        if let Some((speed, profile)) = incumbent
-            && best.as_ref().is_none_or(|(s, _, _)| speed > *s)
+        if let Some(polished) = incumbent
+            && best.as_ref().is_none_or(|b| polished.speed > b.speed)
         {
-            let dp = best.as_ref().map_or(dp_speed, |(_, d, _)| d.max(dp_speed));
-            best = Some((speed, dp, profile));
+            let dp = best.as_ref().map_or(dp_speed, |b| b.dp_speed.max(dp_speed));
+            best = Some(Best {
+                speed: polished.speed,
+                dp_speed: dp,
+                profile: polished.profile,
+                stages: polished.stages,
+                stop: polished.stop,
+            });
+        }
+        if search.out_of_time() {
+            break;
+        }
+        // A winner against the edge of the rates the grid allows may be held back by it: search
+        // again (at the same speed) with that range twice as wide, the same number of cells.
+        if (edges.deta || edges.ddeta) && widenings < WIDENINGS {
+            widenings += 1;
+            if edges.deta {
+                ranges = ranges.wider_deta();
+                widened.push("eta'");
+            }
+            if edges.ddeta {
+                ranges = ranges.wider_ddeta();
+                widened.push("eta''");
+            }
+            continue;
         }
         // Torques that scale with v^2 need one round; otherwise search again near the new speed.
-        let reached = best.as_ref().map_or(0.0, |(s, _, _)| *s);
+        let reached = best.as_ref().map_or(0.0, |b| b.speed);
         if model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
             break;
         }
         v = reached;
+        round += 1;
     }
-    match best {
-        Some((speed, dp_speed, profile)) if speed > 0.0 => Ok(GlobalOutcome {
-            profile,
-            speed,
-            dp_speed,
-            work,
-            resolution,
-        }),
-        _ => Err(Error::NoMotionFound {
+    let Some(best) = best.filter(|b| b.speed > 0.0) else {
+        return Err(Error::NoMotionFound {
             reason: format!(
                 "the global search over {} stages finds no redundancy profile that keeps every joint torque within its limits at any speed on the {} elbow branch(es)",
                 stages,
                 branches.len()
             ),
-        }),
+        });
+    };
+    let stop = match best.stop {
+        Stop::Converged(gain) => format!(
+            "converged: {:+.3} % < {} %",
+            100.0 * gain,
+            100.0 * settings.refine_tolerance
+        ),
+        Stop::Finest if finest < settings.refine_subdivisions => {
+            format!("finest level ({REFINED_STAGES} stages at most)")
+        }
+        Stop::Finest => format!("finest level ({finest} subdivisions per stage)"),
+        Stop::TimeBudget => format!("time budget {} s", settings.time_budget_s),
+    };
+    let mut resolution = format!(
+        "{stages} stages (at most {:.1} mm, {:.0} deg of tangent turn each), refined to {} of {}: {stop}",
+        1e3 * coarse_knots.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max),
+        STAGE_TURN.to_degrees(),
+        best.stages,
+        fine.stages(),
+    );
+    if !widened.is_empty() {
+        resolution.push_str(&format!(
+            "; ranges widened ({}) to eta' in [{}, {}] rad/m, |eta''| <= {} rad/m^2",
+            widened.join(", "),
+            ranges.deta[0],
+            ranges.deta[1],
+            ranges.ddeta_max
+        ));
     }
+    Ok(GlobalOutcome {
+        profile: best.profile,
+        speed: best.speed,
+        dp_speed: best.dp_speed,
+        work,
+        resolution,
+    })
 }
 
 /// A dynamic programme's winner after refinement.
@@ -233,10 +331,16 @@ struct Polished {
     /// The winner's own speed on the finest check points.
     unrefined_speed: f64,
     lps: u64,
+    /// The level whose knots the profile is on (the last one for an unrefined winner).
+    level: usize,
+    /// Its stages.
+    stages: usize,
+    stop: Stop,
 }
 
-/// Refines the winners on the first level, then the fastest of them on the finer levels; never
-/// slower than the fastest winner itself on the finest checks. `None` without winners.
+/// Refines the winners on the first level, then the fastest of them level by level while a level
+/// gains more than `refine_tolerance` (and the time budget lasts); never slower than the fastest
+/// winner itself on the finest checks. `None` without winners.
 fn polish<const N: usize, T: ArmTask<N>>(
     search: &Search<N, T>,
     levels: &[Checks],
@@ -245,17 +349,24 @@ fn polish<const N: usize, T: ArmTask<N>>(
 ) -> Option<Polished> {
     let (model, periodic, settings, progress) =
         (&search.model, search.periodic, search.settings, search.progress);
-    let fine = &levels[levels.len() - 1];
+    let last = levels.len() - 1;
+    let fine = &levels[last];
     progress.phase(
         "global: refinement",
         (settings.refine_iterations * (levels.len() + winners.len() - 1)) as u64,
     );
     let mut lps = 0;
     let mut unrefined_best: Option<(f64, Profile)> = None;
-    let mut leader: Option<(f64, Profile)> = None;
+    let mut leader: Option<(f64, Profile, usize)> = None;
+    let mut stop = Stop::Finest;
     for (i, level) in levels.iter().enumerate() {
-        let entrants = match leader.take() {
-            Some((_, profile)) if i > 0 => vec![profile],
+        if i > 0 && search.out_of_time() {
+            stop = Stop::TimeBudget;
+            break;
+        }
+        let before = leader.as_ref().map(|(s, _, _)| *s);
+        let entrants = match leader.as_ref() {
+            Some((_, profile, _)) if i > 0 => vec![profile.clone()],
             _ => winners.clone(),
         };
         // Entrants are refined in parallel and compared in their order.
@@ -278,6 +389,7 @@ fn polish<const N: usize, T: ArmTask<N>>(
                 (unrefined, refined)
             })
             .collect();
+        let mut level_leader: Option<(f64, Profile)> = None;
         for (unrefined, (refined, speed, solved)) in results {
             if let Some((s, p)) = unrefined
                 && unrefined_best.as_ref().is_none_or(|(b, _)| s > *b)
@@ -285,23 +397,41 @@ fn polish<const N: usize, T: ArmTask<N>>(
                 unrefined_best = Some((s, p));
             }
             lps += solved;
-            if leader.as_ref().is_none_or(|(s, _)| speed > *s) {
-                leader = Some((speed, refined));
+            if level_leader.as_ref().is_none_or(|(s, _)| speed > *s) {
+                level_leader = Some((speed, refined));
+            }
+        }
+        let Some((speed, profile)) = level_leader else {
+            break;
+        };
+        // A finer level checks more points, so it may come out slower: keep the faster.
+        if leader.as_ref().is_none_or(|(s, _, _)| speed >= *s) {
+            leader = Some((speed, profile, i));
+        }
+        if let Some(before) = before {
+            let gain = speed / before.max(1e-300) - 1.0;
+            if gain < settings.refine_tolerance && i < last {
+                stop = Stop::Converged(gain);
+                break;
             }
         }
     }
-    let (mut speed, mut profile) = leader?;
+    let (mut speed, mut profile, mut level) = leader?;
     let (unrefined_speed, unrefined) = unrefined_best?;
     // Levels check ever more points: keep the unrefined profile should it come out ahead.
     if speed < unrefined_speed {
         profile = unrefined;
         speed = unrefined_speed;
+        level = last;
     }
     Some(Polished {
+        stages: levels[level].stages(),
         profile,
         speed,
         unrefined_speed,
         lps,
+        level,
+        stop,
     })
 }
 

@@ -130,7 +130,7 @@ pub(super) fn refine<const N: usize, T: ArmTask<N>>(
     let mut trust = TRUST_START;
     let mut solved = 0;
     for _ in 0..settings.refine_iterations {
-        if trust < TRUST_MIN {
+        if trust < TRUST_MIN || search.out_of_time() {
             break;
         }
         let states = profile.knot_states();
