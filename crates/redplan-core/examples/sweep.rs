@@ -1,5 +1,7 @@
 //! Paper planner against the global planner on a sweep of paths: circle centres across the
-//! workspace, a rounded-rectangle seam and the vertical plane with gravity.
+//! workspace, a rounded-rectangle seam and the vertical plane with gravity. For the global planner
+//! it shows its own search's certified speed, the final one (the fastest of its own and the other
+//! planners' motions) and the resolution its own search reached.
 //!
 //! `cargo run --release -p redplan-core --example sweep [-- --global-only] [--subdivisions N]`
 
@@ -62,14 +64,14 @@ fn main() {
     gravity.arm.gravity = 9.81;
     cases.push(("default, gravity 9.81".into(), gravity));
     println!(
-        "{:<34} {:>10} {:>8} {:>10} {:>8} {:>8}",
-        "case", "paper m/s", "time s", "global m/s", "time s", "gain %"
+        "{:<34} {:>10} {:>8} {:>10} {:>10} {:>8} {:>8}  resolution of the own search",
+        "case", "paper m/s", "time s", "own m/s", "global m/s", "time s", "gain %"
     );
     for (name, scenario) in cases {
         let run = |kind| {
             let t = Instant::now();
             let r = plan(&scenario, kind, &NoProgress);
-            (r.map(|p| p.speed), t.elapsed().as_secs_f64())
+            (r, t.elapsed().as_secs_f64())
         };
         let (g, gt) = run(PlannerKind::Global);
         let (p, pt) = if global_only || scenario.planner.periodic {
@@ -82,22 +84,33 @@ fn main() {
         } else {
             run(PlannerKind::Paper)
         };
-        let show = |r: &redplan_core::Result<f64>| match r {
-            Ok(v) => format!("{v:.4}"),
-            Err(redplan_core::Error::Unsupported { .. }) => "-".to_string(),
-            Err(_) => "none".to_string(),
-        };
-        let gain = match (&p, &g) {
+        fn show(r: Result<f64, &redplan_core::Error>) -> String {
+            match r {
+                Ok(v) => format!("{v:.4}"),
+                Err(redplan_core::Error::Unsupported { .. }) => "-".to_string(),
+                Err(_) => "none".to_string(),
+            }
+        }
+        fn speed(r: &redplan_core::Result<redplan_core::Plan>) -> Result<f64, &redplan_core::Error> {
+            r.as_ref().map(|p| p.speed)
+        }
+        let gain = match (speed(&p), speed(&g)) {
             (Ok(p), Ok(g)) => format!("{:+.1}", 100.0 * (g / p - 1.0)),
             _ => "-".to_string(),
         };
         if let Err(e) = &g {
             eprintln!("{name}: global: {e}");
         }
+        let own = g
+            .as_ref()
+            .ok()
+            .and_then(|p| p.stats.own_speed)
+            .map_or_else(|| "none".to_string(), |v| format!("{v:.4}"));
+        let resolution = g.as_ref().map_or("", |p| p.stats.resolution.as_str());
         println!(
-            "{name:<34} {:>10} {pt:>8.2} {:>10} {gt:>8.2} {gain:>8}",
-            show(&p),
-            show(&g)
+            "{name:<34} {:>10} {pt:>8.2} {own:>10} {:>10} {gt:>8.2} {gain:>8}  {resolution}",
+            show(speed(&p)),
+            show(speed(&g))
         );
     }
 }

@@ -41,6 +41,12 @@ pub struct CompareRow {
     pub wall_time_s: f64,
     /// Why there is no plan.
     pub error: Option<String>,
+    /// The global planner: the certified speed of its own search before the others compete.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub own_speed: Option<f64>,
+    /// The global planner: the resolution its own search reached and why it stopped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<String>,
 }
 
 /// The whole comparison.
@@ -77,6 +83,8 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 max_torque_ratio: Some(p.certificate.max_torque_ratio.clone()),
                 wall_time_s,
                 error: None,
+                own_speed: p.stats.own_speed,
+                resolution: (!p.stats.resolution.is_empty()).then(|| p.stats.resolution.clone()),
             },
             // Bad input stops the whole comparison; an infeasible planner is one row.
             Err(e) if e.is_bad_input() => return Err(e.into()),
@@ -86,6 +94,8 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 max_torque_ratio: None,
                 wall_time_s,
                 error: Some(e.to_string()),
+                own_speed: None,
+                resolution: None,
             },
         });
     }
@@ -152,6 +162,22 @@ fn table(c: &Comparison) -> String {
     match c.global_gain_over_paper_percent {
         Some(g) => t.push_str(&format!("global over paper: {g:+.1} %\n")),
         None => t.push_str("global over paper: - (one of them found no motion)\n"),
+    }
+    for r in &c.rows {
+        if let Some(own) = r.own_speed {
+            let source = if r.speed == Some(own) {
+                "its own motion wins".to_string()
+            } else {
+                format!(
+                    "another planner's motion wins at {:.4} m/s",
+                    r.speed.unwrap_or(0.0)
+                )
+            };
+            t.push_str(&format!("{}: own search {own:.4} m/s ({source})\n", r.planner));
+        }
+        if let Some(resolution) = &r.resolution {
+            t.push_str(&format!("{} resolution: {resolution}\n", r.planner));
+        }
     }
     for r in &c.rows {
         if let Some(e) = &r.error {
