@@ -61,7 +61,8 @@ pub struct PlanStats {
     /// refinement), before the other planners' motions compete with it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub own_speed: Option<f64>,
-    /// The global planner: the planner whose motion won, when not its own search.
+    /// The global planner: the planner whose motion won, when not its own search (`paper,
+    /// refined`: that planner's motion refined by the global planner).
     #[serde(skip_serializing_if = "String::is_empty")]
     pub source: String,
     /// The global planner: every candidate's certified speed.

@@ -140,19 +140,28 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
             speed,
         });
     }
+    // The fastest other planner's certified plan and its motion.
+    let mut fastest_other: Option<(f64, PlannerKind, Motion)> = None;
     for other in [PlannerKind::Paper, PlannerKind::Pinv, PlannerKind::Fixed] {
         // The greedy and the pseudo-inverse controller cannot promise a loop.
         if scenario.planner.periodic && other != PlannerKind::Fixed {
             continue;
         }
-        let certified = run(task, scenario, path, other, progress)
-            .and_then(|found| certified_plan(task, scenario, path, other, found, start));
+        let certified = run(task, scenario, path, other, progress).and_then(|found| {
+            let motion = found.candidates.first().cloned();
+            certified_plan(task, scenario, path, other, found, start).map(|p| (p, motion))
+        });
         match certified {
-            Ok(p) => {
+            Ok((p, motion)) => {
                 contenders.push(Contender {
                     planner: other.name().to_string(),
                     speed: p.speed,
                 });
+                if let Some(motion) = motion
+                    && fastest_other.as_ref().is_none_or(|(s, _, _)| p.speed > *s)
+                {
+                    fastest_other = Some((p.speed, other, motion));
+                }
                 if best.as_ref().is_none_or(|b| p.speed > b.speed) {
                     best = Some(p);
                 }
@@ -161,15 +170,38 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
             Err(_) => {}
         }
     }
+    // The fastest other motion as a profile, refined by the global planner: that planner's basin
+    // climbed to its top.
+    let mut refined_winner = None;
+    if let Some((_, other, motion)) = fastest_other
+        && let Some(refined) = global::refine_motion(task, scenario, path, &motion, progress)
+    {
+        let found = Found {
+            candidates: vec![refined],
+            rollouts: 0,
+            resolution: String::new(),
+        };
+        if let Ok(p) = certified_plan(task, scenario, path, PlannerKind::Global, found, start) {
+            let name = format!("{other}, refined");
+            contenders.push(Contender {
+                planner: name.clone(),
+                speed: p.speed,
+            });
+            if best.as_ref().is_none_or(|b| p.speed > b.speed) {
+                best = Some(p);
+                refined_winner = Some(name);
+            }
+        }
+    }
     let Some(mut plan) = best else {
         return Err(own_failure.unwrap_or_else(|| Error::NoMotionFound {
             reason: "no planner found a certified motion".to_string(),
         }));
     };
-    plan.stats.source = if plan.planner == PlannerKind::Global.name() {
-        String::new()
-    } else {
-        plan.planner.clone()
+    plan.stats.source = match refined_winner {
+        Some(name) => name,
+        None if plan.planner == PlannerKind::Global.name() => String::new(),
+        None => plan.planner.clone(),
     };
     plan.planner = PlannerKind::Global.name().to_string();
     plan.stats.own_speed = own_speed;

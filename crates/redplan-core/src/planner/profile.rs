@@ -79,6 +79,42 @@ impl Profile {
         )
     }
 
+    /// Another planner's motion as a profile on `knots`: eta' at every knot from the motion's
+    /// states (between two states, the mean of the extrapolations from each by its own eta''),
+    /// eta'' on each stage the constant that joins the knots' eta'. `None` for an empty motion.
+    pub fn from_motion(motion: &Motion, knots: Vec<f64>) -> Option<Self> {
+        let v = motion.speed;
+        let mut states: Vec<&RedundancyState> = motion.pieces.iter().flatten().collect();
+        states.sort_by(|a, b| a.s.total_cmp(&b.s));
+        let (first, last) = (*states.first()?, *states.last()?);
+        let rate = |r: &RedundancyState| (r.eta_dot / v, r.eta_ddot / (v * v));
+        let deta_at = |s: f64| {
+            let i = states.partition_point(|r| r.s <= s);
+            if i == 0 {
+                return rate(first).0;
+            }
+            if i == states.len() {
+                return rate(last).0;
+            }
+            let (a, b) = (states[i - 1], states[i]);
+            let ((da, aa), (db, ab)) = (rate(a), rate(b));
+            0.5 * (da + aa * (s - a.s) + db - ab * (b.s - s))
+        };
+        let deta: Vec<f64> = knots.iter().map(|&s| deta_at(s)).collect();
+        let ddeta = knots
+            .windows(2)
+            .zip(deta.windows(2))
+            .map(|(k, d)| (d[1] - d[0]) / (k[1] - k[0]))
+            .collect();
+        Some(Profile {
+            elbow: motion.elbow,
+            eta0: first.eta,
+            deta0: deta[0],
+            knots,
+            ddeta,
+        })
+    }
+
     /// The motion at hand speed `v`, with `points` states per stage (ends included).
     pub fn to_motion(&self, v: f64, points: usize) -> Motion {
         let points = points.max(2);
@@ -602,6 +638,30 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_profile_comes_back_from_its_own_motion() {
+        let p = profile();
+        let v = 1.7;
+        let back = Profile::from_motion(&p.to_motion(v, 8), p.knots.clone()).expect("profile");
+        assert_eq!(back.elbow, p.elbow);
+        assert!((back.eta0 - p.eta0).abs() < 1e-12);
+        for ((e, d), (eb, db)) in p.knot_states().into_iter().zip(back.knot_states()) {
+            assert!((e - eb).abs() < 1e-9, "eta {e} vs {eb}");
+            assert!((d - db).abs() < 1e-6 * (1.0 + d.abs()), "eta' {d} vs {db}");
+        }
+        // On other knots it follows the same curve to second order in their spacing (each stage
+        // across a jump of eta'' moves eta by at most the jump x spacing^2 / 8: 3e-4 rad in all).
+        let other: Vec<f64> = (0..=400).map(|k| 0.031 * k as f64 / 400.0).collect();
+        let resampled = Profile::from_motion(&p.to_motion(v, 8), other).expect("profile");
+        let end = |q: &Profile| q.knot_states()[q.knots.len() - 1];
+        assert!(
+            (end(&resampled).0 - end(&p).0).abs() < 1e-3,
+            "{:?} vs {:?}",
+            end(&resampled),
+            end(&p)
+        );
     }
 
     #[test]

@@ -41,6 +41,7 @@ use rayon::prelude::*;
 use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
+use crate::motion::Motion;
 use crate::path::Path;
 use crate::planner::profile::{
     Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
@@ -127,6 +128,58 @@ pub fn search<const N: usize, T: ArmTask<N>>(
     })
 }
 
+/// Another planner's motion converted into a profile and refined like the search's own winners
+/// (the top of that planner's basin), as a candidate motion; `None` when nothing faster than
+/// standing still comes out.
+pub fn refine_motion<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    motion: &Motion,
+    progress: &dyn Progress,
+) -> Option<Motion> {
+    let settings = &scenario.planner.global;
+    let search = Search {
+        model: TorqueModel::new(task, path),
+        settings,
+        periodic: scenario.planner.periodic,
+        progress,
+        deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
+    };
+    let (_, levels) = refinement_levels(path, settings);
+    // Level by level like the search's own winners: the first level's few stages move far
+    // cheaply, the finer ones polish.
+    let profile = Profile::from_motion(motion, levels.first()?.knots.clone())?;
+    let v = if search.model.homogeneous {
+        1.0
+    } else {
+        motion.speed
+    };
+    let polished = polish(&search, &levels, vec![profile], v)?;
+    (polished.speed > 0.0).then(|| polished.profile.to_motion(polished.speed, OUTPUT_POINTS))
+}
+
+/// The coarse stage knots that follow the path, and the refinement levels on them: stages split
+/// in two at each level, up to `refine_subdivisions` per stage and REFINED_STAGES in all (the LP
+/// grows with them); the last level is the finest.
+fn refinement_levels(path: &Path, settings: &GlobalSettings) -> (Vec<f64>, Vec<Checks>) {
+    let coarse_knots = path_knots(path, settings.stages);
+    let stages = coarse_knots.len() - 1;
+    let finest = settings.refine_subdivisions.min((REFINED_STAGES / stages).max(1));
+    let mut factors = Vec::new();
+    let mut factor = 1;
+    while factor * 2 < finest {
+        factor *= 2;
+        factors.push(factor);
+    }
+    factors.push(finest);
+    let levels = factors
+        .iter()
+        .map(|&f| Checks::new(path, subdivide_knots(&coarse_knots, f), settings.checks_per_stage))
+        .collect();
+    (coarse_knots, levels)
+}
+
 /// The best profile of the search so far.
 #[derive(Debug, Clone)]
 struct Best {
@@ -156,25 +209,12 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
     };
     let model = &search.model;
-    // Stages that follow the path (its turns and lengths), at least `stages` of them.
-    let coarse_knots = path_knots(path, settings.stages);
+    // Stages that follow the path (its turns and lengths), at least `stages` of them, and the
+    // refinement levels on them; each level starts from the previous one's optimum.
+    let (coarse_knots, levels) = refinement_levels(path, settings);
     let coarse = Checks::new(path, coarse_knots.clone(), settings.checks_per_stage);
-    // Refinement levels: stages split in two at each level, up to `refine_subdivisions` per stage
-    // and REFINED_STAGES in all (the LP grows with them); each level starts from the previous
-    // one's optimum.
     let stages = coarse.stages();
-    let finest = settings.refine_subdivisions.min((REFINED_STAGES / stages).max(1));
-    let mut factors = Vec::new();
-    let mut factor = 1;
-    while factor * 2 < finest {
-        factor *= 2;
-        factors.push(factor);
-    }
-    factors.push(finest);
-    let levels: Vec<Checks> = factors
-        .iter()
-        .map(|&f| Checks::new(path, subdivide_knots(&coarse_knots, f), settings.checks_per_stage))
-        .collect();
+    let finest = levels[levels.len() - 1].stages() / stages;
     let fine = &levels[levels.len() - 1];
     let branches = task.branches();
     let mut work = 0;
@@ -470,6 +510,8 @@ fn refine_speed<const N: usize, T: ArmTask<N>>(
 mod tests {
     use super::*;
     use crate::arm::Link;
+    use std::f64::consts::TAU;
+
     use crate::kinematics::Elbow;
     use crate::planner::profile::{closure_gap, stage_knots};
     use crate::planner::{NoProgress, PlannerKind, evaluate_speed, plan};
@@ -604,6 +646,99 @@ mod tests {
             "joint 1 has no speed limit"
         );
         assert!(limited.speed > 0.0);
+    }
+
+    /// The refinement goes finer only while a level gains more than the tolerance, and says why it
+    /// stopped; a spent time budget stops it at once, still with a motion.
+    #[test]
+    fn the_refinement_stops_by_its_tolerance_or_its_time_budget() {
+        let s = light(Scenario::paper());
+        let (task, path) = crate::task::prepare(&s).expect("task");
+        let PreparedTask::Planar3(task) = task else {
+            panic!("the paper's arm is a 3-link task")
+        };
+        let mut fine = s.clone();
+        fine.planner.global.refine_subdivisions = 8;
+        fine.planner.global.refine_tolerance = 1e-12;
+        let full = optimise(&task, &fine, &path, &NoProgress).expect("to the finest level");
+        assert!(
+            full.resolution.contains("refined to 192 of 192: finest level"),
+            "{}",
+            full.resolution
+        );
+        let mut loose = fine.clone();
+        // Any gain below 100 % ends the refinement after its second level.
+        loose.planner.global.refine_tolerance = 1.0;
+        let early = optimise(&task, &loose, &path, &NoProgress).expect("converged early");
+        assert!(
+            early.resolution.contains("of 192: converged: "),
+            "{}",
+            early.resolution
+        );
+        assert!(early.speed <= full.speed && early.speed > 0.9 * full.speed);
+        let mut hurried = fine;
+        hurried.planner.global.time_budget_s = 1e-3;
+        let cut = optimise(&task, &hurried, &path, &NoProgress).expect("cut short");
+        assert!(
+            cut.resolution.contains("time budget 0.001 s"),
+            "{}",
+            cut.resolution
+        );
+        assert!(cut.speed > 0.0);
+    }
+
+    #[test]
+    fn refinement_settings_out_of_range_are_refused_by_name() {
+        for (field, bad) in [
+            ("planner.global.refine_tolerance", 0.0),
+            ("planner.global.refine_tolerance", f64::NAN),
+            ("planner.global.time_budget_s", -1.0),
+            ("planner.global.time_budget_s", 1e9),
+        ] {
+            let mut s = Scenario::paper();
+            if field.ends_with("refine_tolerance") {
+                s.planner.global.refine_tolerance = bad;
+            } else {
+                s.planner.global.time_budget_s = bad;
+            }
+            let err = s.validate().expect_err("refused");
+            assert!(err.is_bad_input());
+            assert!(err.to_string().starts_with(field), "{err}");
+        }
+    }
+
+    /// Another planner's motion refined as a profile is at least as fast as that motion was on
+    /// the same check points: here the constant orientation of the fixed planner.
+    #[test]
+    fn a_converted_motion_is_refined_upwards() {
+        let s = light(Scenario::paper());
+        let (task, path) = crate::task::prepare(&s).expect("task");
+        let PreparedTask::Planar3(task) = task else {
+            panic!("the paper's arm is a 3-link task")
+        };
+        let model = TorqueModel::new(&task, &path);
+        let (_, levels) = refinement_levels(&path, &s.planner.global);
+        let fine = &levels[levels.len() - 1];
+        // The best constant orientation on a grid, as the fixed planner finds it.
+        let (before, constant) = (0..64)
+            .map(|i| {
+                let eta = -PI + TAU * i as f64 / 64.0;
+                let p = Profile::constant(Elbow::Positive, fine.knots.clone(), eta);
+                (fine.speed(&model, &p), p)
+            })
+            .fold(None::<(f64, Profile)>, |best, (v, p)| match best {
+                Some((b, _)) if b >= v => best,
+                _ => Some((v, p)),
+            })
+            .expect("orientations");
+        assert!(before > 0.0);
+        let motion = constant.to_motion(before, OUTPUT_POINTS);
+        let refined = refine_motion(&task, &s, &path, &motion, &NoProgress).expect("refined");
+        assert!(
+            refined.speed > 1.05 * before,
+            "refined {} from {before}",
+            refined.speed
+        );
     }
 
     #[test]
