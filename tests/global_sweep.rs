@@ -36,7 +36,12 @@ fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
     s.name = format!("sweep {k}");
     s.path = match k % 5 {
         0 | 1 => {
-            let r = rng.uniform(0.002, max_radius);
+            // Log-uniform from 2 mm up, the first circle at the largest radius.
+            let r = if k == 0 {
+                max_radius
+            } else {
+                (rng.uniform(0.002_f64.ln(), max_radius.ln())).exp()
+            };
             PathSpec::Circle {
                 center: centre(rng, r),
                 radius: r,
@@ -151,7 +156,7 @@ fn sweep(count: usize, max_radius: f64, settings: impl Fn(Scenario) -> Scenario)
 #[test]
 #[cfg_attr(debug_assertions, ignore = "minutes unoptimised: run with --release")]
 fn global_is_never_below_another_planner_on_a_randomised_sweep() {
-    sweep(30, 0.012, light);
+    sweep(30, 0.05, light);
 }
 
 #[test]
