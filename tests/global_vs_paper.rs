@@ -45,3 +45,28 @@ fn global_is_never_slower_than_the_paper_planner_off_the_default() {
         );
     }
 }
+
+/// The two paths on which the global planner once reported less than the greedy (issue 11): a
+/// 10 mm circle at (0.25, 0) and a 100 mm line from (0.2, -0.05) to (0.3, 0.05).
+#[test]
+fn global_is_never_slower_than_the_paper_planner_on_a_larger_circle_and_a_line() {
+    let mut circle = circle_at(0.25, 0.0);
+    circle.name = "10 mm circle at (0.25, 0)".to_string();
+    if let PathSpec::Circle { radius, .. } = &mut circle.path {
+        *radius = 0.01;
+    }
+    let mut line = Scenario::paper();
+    line.name = "100 mm line from (0.2, -0.05) to (0.3, 0.05)".to_string();
+    line.path = PathSpec::Line {
+        start: [0.2, -0.05],
+        end: [0.3, 0.05],
+    };
+    for scenario in [circle, line] {
+        let (paper, global) = speeds(&scenario);
+        assert!(
+            global >= paper,
+            "{}: global {global} < paper {paper}",
+            scenario.name
+        );
+    }
+}
