@@ -195,10 +195,14 @@ fn global_search(scenario: &Scenario) -> Estimate {
     let dp = rounds * 1.25 * branches * stages * bins * g.controls as f64 * checks;
     // The refinement works on at most 1024 stages (planner::global).
     let fine = (stages * g.refine_subdivisions as f64).min(1024.0_f64.max(stages));
-    let levels = (g.refine_subdivisions as f64).log2().ceil() + 1.0;
-    // Both passes hand up to `candidates` winners per branch to the first level.
-    let entrants = levels + 2.0 * g.candidates.max(1) as f64 * branches;
-    let lp = rounds * 2.0 * g.refine_iterations as f64 * entrants * fine * checks * 3.0 * LP_ITERATIONS;
+    // Each of the two passes refines up to `candidates` winners per branch on the first level
+    // (twice the coarse stages), then its leader on the finer levels, whose stages add up to
+    // about twice the finest; the refined other planners' motion is one more such leader.
+    let first = (2.0 * stages).min(fine);
+    let entrants = g.candidates.max(1) as f64 * branches;
+    let per_pass = entrants * first + 2.0 * fine;
+    let passes = 2.0 * rounds + 1.0;
+    let lp = passes * g.refine_iterations as f64 * per_pass * checks * 3.0 * LP_ITERATIONS;
     let samples = fine * OUTPUT_POINTS;
     let evaluations = dp + lp + certify_work(scenario, samples);
     // The programme keeps every layer; the refinement's matrices grow with the finest stages.
