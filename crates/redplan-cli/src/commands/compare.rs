@@ -26,6 +26,8 @@ pub struct CompareArgs {
     pub quiet: bool,
     #[command(flatten)]
     pub threads: crate::ThreadArgs,
+    #[command(flatten)]
+    pub bound: super::bound::PlanBoundArgs,
 }
 
 /// One planner's row.
@@ -47,6 +49,8 @@ pub struct CompareRow {
     /// The global planner: the resolution its own search reached and why it stopped.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub resolution: Option<String>,
+    /// 1 - speed / bound, when a bound is proven.
+    pub gap: Option<f64>,
 }
 
 /// The whole comparison.
@@ -60,6 +64,9 @@ pub struct Comparison {
     pub rows: Vec<CompareRow>,
     /// The global planner's speed over the paper planner's, in percent.
     pub global_gain_over_paper_percent: Option<f64>,
+    /// The proven upper bound on any motion's speed (computed once, after every planner, with
+    /// its own budget; its gap is the fastest row's).
+    pub bound: redplan_core::bound::PlanBound,
 }
 
 /// Runs the subcommand.
@@ -69,6 +76,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
     if let Some(file) = &args.json {
         check_output_file(file)?;
     }
+    let bound_settings = args.bound.settings()?;
     let mut rows = Vec::new();
     for kind in PlannerKind::ALL {
         let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
@@ -85,6 +93,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 error: None,
                 own_speed: p.stats.own_speed,
                 resolution: (!p.stats.resolution.is_empty()).then(|| p.stats.resolution.clone()),
+                gap: None,
             },
             // Bad input stops the whole comparison; an infeasible planner is one row.
             Err(e) if e.is_bad_input() => return Err(e.into()),
@@ -96,6 +105,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 error: Some(e.to_string()),
                 own_speed: None,
                 resolution: None,
+                gap: None,
             },
         });
     }
@@ -108,11 +118,17 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
         (Some(p), Some(g)) => Some(100.0 * (g / p - 1.0)),
         _ => None,
     };
+    let fastest = rows.iter().filter_map(|r| r.speed).fold(0.0, f64::max);
+    let bound = super::bound::plan_bound(&scenario, fastest, &bound_settings, args.quiet);
+    for row in &mut rows {
+        row.gap = bound.upper_bound.zip(row.speed).map(|(b, v)| 1.0 - v / b);
+    }
     let comparison = Comparison {
         scenario: scenario.name.clone(),
         threads: rayon::current_num_threads(),
         rows,
         global_gain_over_paper_percent: gain,
+        bound,
     };
     print_stdout(&table(&comparison))?;
     if let Some(file) = &args.json {
@@ -163,6 +179,7 @@ fn table(c: &Comparison) -> String {
         Some(g) => t.push_str(&format!("global over paper: {g:+.1} %\n")),
         None => t.push_str("global over paper: - (one of them found no motion)\n"),
     }
+    t.push_str(&bound_summary(c));
     for r in &c.rows {
         if let Some(own) = r.own_speed {
             let source = if r.speed == Some(own) {
@@ -186,4 +203,23 @@ fn table(c: &Comparison) -> String {
     }
     t.push_str(&format!("threads: {}\n", c.threads));
     t
+}
+
+/// The bound and every planner's gap to it, one line.
+fn bound_summary(c: &Comparison) -> String {
+    match c.bound.upper_bound {
+        Some(b) => {
+            let gaps: Vec<String> = c
+                .rows
+                .iter()
+                .filter_map(|r| r.gap.map(|g| format!("{} {:.2} %", r.planner, 100.0 * g)))
+                .collect();
+            format!(
+                "proven bound: {b:.4} m/s ({:.2} s); gap 1 - speed/bound: {}\n",
+                c.bound.time_s,
+                gaps.join(", ")
+            )
+        }
+        None => format!("proven bound: none ({})\n", c.bound.why),
+    }
 }

@@ -101,24 +101,60 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
     with_task!(&task, t => {
-        let own = run(t, scenario, &path, kind, progress)
-            .and_then(|found| certified_plan(t, scenario, &path, kind, found, start));
+        let own = || {
+            run(t, scenario, &path, kind, progress)
+                .and_then(|found| certified_plan(t, scenario, &path, kind, found, start))
+        };
         if kind == PlannerKind::Global && t.redundancy() == 1 && scenario.planner.global.include_other_planners {
-            best_of_all(t, scenario, &path, own, start, progress)
+            // The global search's refinement is serial: the other planners (parallel rollouts)
+            // run beside it on the cores it leaves idle. Each result depends only on the
+            // scenario, so the winner is the same whatever the scheduling.
+            let (own, others) = rayon::join(own, || other_planners(t, scenario, &path, start, progress));
+            best_of_all(t, scenario, &path, own, others, start, progress)
         } else {
-            own
+            own()
         }
     })
 }
 
+/// A competing planner's certified plan and the motion it came from.
+type Certified = Result<(Plan, Option<Motion>)>;
+
+/// The planners whose certified motions compete with the global search's own, and their
+/// results in a fixed order.
+const OTHER_PLANNERS: [PlannerKind; 3] = [PlannerKind::Paper, PlannerKind::Pinv, PlannerKind::Fixed];
+
+fn other_planners<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    start: Instant,
+    progress: &dyn Progress,
+) -> Vec<(PlannerKind, Certified)> {
+    OTHER_PLANNERS
+        .into_iter()
+        // The greedy and the pseudo-inverse controller cannot promise a loop.
+        .filter(|&other| !scenario.planner.periodic || other == PlannerKind::Fixed)
+        .map(|other| {
+            let certified = run(task, scenario, path, other, progress).and_then(|found| {
+                let motion = found.candidates.first().cloned();
+                certified_plan(task, scenario, path, other, found, start).map(|p| (p, motion))
+            });
+            (other, certified)
+        })
+        .collect()
+}
+
 /// The global planner's answer: the fastest certified motion among its own and the other
 /// planners', so that it is never below any of them; its own speed and every contender's stay in
-/// the plan's stats.
+/// the plan's stats. The fastest other motion, converted into a profile, is refined by the global
+/// planner and competes too.
 fn best_of_all<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
     path: &Path,
     own: Result<Plan>,
+    others: Vec<(PlannerKind, Certified)>,
     start: Instant,
     progress: &dyn Progress,
 ) -> Result<Plan> {
@@ -142,15 +178,7 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
     }
     // The fastest other planner's certified plan and its motion.
     let mut fastest_other: Option<(f64, PlannerKind, Motion)> = None;
-    for other in [PlannerKind::Paper, PlannerKind::Pinv, PlannerKind::Fixed] {
-        // The greedy and the pseudo-inverse controller cannot promise a loop.
-        if scenario.planner.periodic && other != PlannerKind::Fixed {
-            continue;
-        }
-        let certified = run(task, scenario, path, other, progress).and_then(|found| {
-            let motion = found.candidates.first().cloned();
-            certified_plan(task, scenario, path, other, found, start).map(|p| (p, motion))
-        });
+    for (other, certified) in others {
         match certified {
             Ok((p, motion)) => {
                 contenders.push(Contender {
@@ -297,6 +325,7 @@ fn assemble_plan(
             resolution: resolution.to_string(),
             ..PlanStats::default()
         },
+        bound: crate::bound::PlanBound::default(),
         samples,
     }
 }
