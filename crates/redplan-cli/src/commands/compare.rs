@@ -43,6 +43,12 @@ pub struct CompareRow {
     pub wall_time_s: f64,
     /// Why there is no plan.
     pub error: Option<String>,
+    /// The global planner: the certified speed of its own search before the others compete.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub own_speed: Option<f64>,
+    /// The global planner: the resolution its own search reached and why it stopped.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<String>,
     /// 1 - speed / bound, when a bound is proven.
     pub gap: Option<f64>,
 }
@@ -85,6 +91,8 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 max_torque_ratio: Some(p.certificate.max_torque_ratio.clone()),
                 wall_time_s,
                 error: None,
+                own_speed: p.stats.own_speed,
+                resolution: (!p.stats.resolution.is_empty()).then(|| p.stats.resolution.clone()),
                 gap: None,
             },
             // Bad input stops the whole comparison; an infeasible planner is one row.
@@ -95,6 +103,8 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
                 max_torque_ratio: None,
                 wall_time_s,
                 error: Some(e.to_string()),
+                own_speed: None,
+                resolution: None,
                 gap: None,
             },
         });
@@ -170,6 +180,22 @@ fn table(c: &Comparison) -> String {
         None => t.push_str("global over paper: - (one of them found no motion)\n"),
     }
     t.push_str(&bound_summary(c));
+    for r in &c.rows {
+        if let Some(own) = r.own_speed {
+            let source = if r.speed == Some(own) {
+                "its own motion wins".to_string()
+            } else {
+                format!(
+                    "another planner's motion wins at {:.4} m/s",
+                    r.speed.unwrap_or(0.0)
+                )
+            };
+            t.push_str(&format!("{}: own search {own:.4} m/s ({source})\n", r.planner));
+        }
+        if let Some(resolution) = &r.resolution {
+            t.push_str(&format!("{} resolution: {resolution}\n", r.planner));
+        }
+    }
     for r in &c.rows {
         if let Some(e) = &r.error {
             t.push_str(&format!("{}: {e}\n", r.planner));

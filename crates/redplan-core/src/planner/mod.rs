@@ -110,12 +110,15 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
             // run beside it on the cores it leaves idle. Each result depends only on the
             // scenario, so the winner is the same whatever the scheduling.
             let (own, others) = rayon::join(own, || other_planners(t, scenario, &path, start, progress));
-            best_of_all(own, others, start)
+            best_of_all(t, scenario, &path, own, others, start, progress)
         } else {
             own()
         }
     })
 }
+
+/// A competing planner's certified plan and the motion it came from.
+type Certified = Result<(Plan, Option<Motion>)>;
 
 /// The planners whose certified motions compete with the global search's own, and their
 /// results in a fixed order.
@@ -127,14 +130,16 @@ fn other_planners<const N: usize, T: ArmTask<N>>(
     path: &Path,
     start: Instant,
     progress: &dyn Progress,
-) -> Vec<(PlannerKind, Result<Plan>)> {
+) -> Vec<(PlannerKind, Certified)> {
     OTHER_PLANNERS
         .into_iter()
         // The greedy and the pseudo-inverse controller cannot promise a loop.
         .filter(|&other| !scenario.planner.periodic || other == PlannerKind::Fixed)
         .map(|other| {
-            let certified = run(task, scenario, path, other, progress)
-                .and_then(|found| certified_plan(task, scenario, path, other, found, start));
+            let certified = run(task, scenario, path, other, progress).and_then(|found| {
+                let motion = found.candidates.first().cloned();
+                certified_plan(task, scenario, path, other, found, start).map(|p| (p, motion))
+            });
             (other, certified)
         })
         .collect()
@@ -142,8 +147,17 @@ fn other_planners<const N: usize, T: ArmTask<N>>(
 
 /// The global planner's answer: the fastest certified motion among its own and the other
 /// planners', so that it is never below any of them; its own speed and every contender's stay in
-/// the plan's stats.
-fn best_of_all(own: Result<Plan>, others: Vec<(PlannerKind, Result<Plan>)>, start: Instant) -> Result<Plan> {
+/// the plan's stats. The fastest other motion, converted into a profile, is refined by the global
+/// planner and competes too.
+fn best_of_all<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &Path,
+    own: Result<Plan>,
+    others: Vec<(PlannerKind, Certified)>,
+    start: Instant,
+    progress: &dyn Progress,
+) -> Result<Plan> {
     let mut contenders = Vec::new();
     let (mut best, own_failure) = match own {
         Ok(p) => (Some(p), None),
@@ -151,19 +165,31 @@ fn best_of_all(own: Result<Plan>, others: Vec<(PlannerKind, Result<Plan>)>, star
         Err(e) => (None, Some(e)),
     };
     let own_speed = best.as_ref().map(|p| p.speed);
+    // The resolution the own search reached stays in the stats whoever wins.
+    let own_resolution = best
+        .as_ref()
+        .map(|p| p.stats.resolution.clone())
+        .unwrap_or_default();
     if let Some(speed) = own_speed {
         contenders.push(Contender {
             planner: PlannerKind::Global.name().to_string(),
             speed,
         });
     }
+    // The fastest other planner's certified plan and its motion.
+    let mut fastest_other: Option<(f64, PlannerKind, Motion)> = None;
     for (other, certified) in others {
         match certified {
-            Ok(p) => {
+            Ok((p, motion)) => {
                 contenders.push(Contender {
                     planner: other.name().to_string(),
                     speed: p.speed,
                 });
+                if let Some(motion) = motion
+                    && fastest_other.as_ref().is_none_or(|(s, _, _)| p.speed > *s)
+                {
+                    fastest_other = Some((p.speed, other, motion));
+                }
                 if best.as_ref().is_none_or(|b| p.speed > b.speed) {
                     best = Some(p);
                 }
@@ -172,18 +198,42 @@ fn best_of_all(own: Result<Plan>, others: Vec<(PlannerKind, Result<Plan>)>, star
             Err(_) => {}
         }
     }
+    // The fastest other motion as a profile, refined by the global planner: that planner's basin
+    // climbed to its top.
+    let mut refined_winner = None;
+    if let Some((_, other, motion)) = fastest_other
+        && let Some(refined) = global::refine_motion(task, scenario, path, &motion, progress)
+    {
+        let found = Found {
+            candidates: vec![refined],
+            rollouts: 0,
+            resolution: String::new(),
+        };
+        if let Ok(p) = certified_plan(task, scenario, path, PlannerKind::Global, found, start) {
+            let name = format!("{other}, refined");
+            contenders.push(Contender {
+                planner: name.clone(),
+                speed: p.speed,
+            });
+            if best.as_ref().is_none_or(|b| p.speed > b.speed) {
+                best = Some(p);
+                refined_winner = Some(name);
+            }
+        }
+    }
     let Some(mut plan) = best else {
         return Err(own_failure.unwrap_or_else(|| Error::NoMotionFound {
             reason: "no planner found a certified motion".to_string(),
         }));
     };
-    plan.stats.source = if plan.planner == PlannerKind::Global.name() {
-        String::new()
-    } else {
-        plan.planner.clone()
+    plan.stats.source = match refined_winner {
+        Some(name) => name,
+        None if plan.planner == PlannerKind::Global.name() => String::new(),
+        None => plan.planner.clone(),
     };
     plan.planner = PlannerKind::Global.name().to_string();
     plan.stats.own_speed = own_speed;
+    plan.stats.resolution = own_resolution;
     plan.stats.contenders = contenders;
     plan.stats.wall_time_s = start.elapsed().as_secs_f64();
     Ok(plan)
