@@ -165,6 +165,7 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
         Err(e) => (None, Some(e)),
     };
     let own_speed = best.as_ref().map(|p| p.speed);
+    let mut rollouts = best.as_ref().map_or(0, |p| p.stats.rollouts);
     // The resolution the own search reached stays in the stats whoever wins.
     let own_resolution = best
         .as_ref()
@@ -190,7 +191,8 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
                 {
                     fastest_other = Some((p.speed, other, motion));
                 }
-                if best.as_ref().is_none_or(|b| p.speed > b.speed) {
+                rollouts += p.stats.rollouts;
+                if beats(&p, best.as_ref()) {
                     best = Some(p);
                 }
             }
@@ -215,7 +217,7 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
                 planner: name.clone(),
                 speed: p.speed,
             });
-            if best.as_ref().is_none_or(|b| p.speed > b.speed) {
+            if beats(&p, best.as_ref()) {
                 best = Some(p);
                 refined_winner = Some(name);
             }
@@ -235,9 +237,19 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
     plan.stats.own_speed = own_speed;
     plan.stats.resolution = own_resolution;
     plan.stats.contenders = contenders;
+    plan.stats.rollouts = rollouts;
     plan.stats.wall_time_s = start.elapsed().as_secs_f64();
     Ok(plan)
 }
+
+/// True when `plan` is faster than the best so far by more than rounding: a tie (the refined
+/// greedy climbing to the own search's optimum, say) keeps the earlier contender.
+fn beats(plan: &Plan, best: Option<&Plan>) -> bool {
+    best.is_none_or(|b| plan.speed > b.speed * (1.0 + SPEED_TIE))
+}
+
+/// Relative speed difference below which two contenders tie.
+const SPEED_TIE: f64 = 1e-9;
 
 /// How a task without redundancy is planned, whatever planner was asked.
 const TIME_SCALING: &str = "time scaling of the joint path the task fixes (it leaves no redundancy)";
