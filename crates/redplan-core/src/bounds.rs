@@ -4,7 +4,7 @@
 
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
-use crate::path::{Path, PathPoint};
+use crate::path::{ArcLengthPath, PathPoint};
 use crate::task::{ArmTask, Joints, Pose, PreparedTask};
 
 /// The admissible interval of Ra at one state.
@@ -135,7 +135,7 @@ pub struct ConfigurationSlice {
 /// degree of freedom.
 pub fn configuration_slice(
     task: &PreparedTask,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     elbow: Elbow,
     s: f64,
     speed: f64,
@@ -152,7 +152,7 @@ pub fn configuration_slice(
 
 fn slice_of<const N: usize, T: ArmTask<N>>(
     task: &T,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     elbow: Elbow,
     s: f64,
     speed: f64,
@@ -200,7 +200,7 @@ mod tests {
     use crate::arm::Arm;
     use crate::dynamics::inverse_dynamics;
     use crate::kinematics::{Arm3, null_vector, pseudo_inverse};
-    use crate::path::PathSpec;
+    use crate::path::{Path, PathSpec};
     use crate::scenario::TaskSpec;
     use crate::task::PlanarTask;
 

@@ -8,7 +8,7 @@ use crate::bounds::ra_bounds;
 use crate::certificate::Certificate;
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
-use crate::path::Path;
+use crate::path::ArcLengthPath;
 pub use crate::sample::Sample;
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, Joints};
@@ -132,7 +132,11 @@ impl Motion {
     /// Writes the motion out as samples: joint states from the task, torques by its inverse
     /// dynamics, and the prohibited-area bounds F and G at each sample (both 0 for a task without
     /// redundancy, where Ra is identically 0).
-    pub fn samples<const N: usize, T: ArmTask<N>>(&self, task: &T, path: &Path) -> Result<Vec<Sample>> {
+    pub fn samples<const N: usize, T: ArmTask<N>>(
+        &self,
+        task: &T,
+        path: &dyn ArcLengthPath,
+    ) -> Result<Vec<Sample>> {
         let v = self.speed;
         let mut out: Vec<Sample> = Vec::with_capacity(self.pieces.iter().map(Vec::len).sum());
         let last_piece = self.pieces.len().saturating_sub(1);

@@ -224,6 +224,41 @@ impl Piece {
     }
 }
 
+/// What the planners need of the path the hand follows (docs/design.md sect. 2): its arc length,
+/// the point handed to the task at s (from either side of a joint), the joints where the
+/// curvature may jump, and its pieces for the stage knots. The planar [`Path`] and the 3D
+/// [`crate::spatial::Seam3`] both satisfy it, so every planner runs on either.
+pub trait ArcLengthPath: Sync + std::fmt::Debug {
+    /// Total arc length L (m).
+    fn length(&self) -> f64;
+    /// The point handed to the task at arc length s; at a joint, the piece that starts there.
+    fn at(&self, s: f64) -> PathPoint;
+    /// Like [`ArcLengthPath::at`], but at a joint the piece that ends there.
+    fn at_left(&self, s: f64) -> PathPoint;
+    /// Arc lengths where the curvature may jump, without 0 and L.
+    fn joints(&self) -> &[f64];
+    /// The pieces as (start s, end s, radius): radius `None` on a line.
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)>;
+}
+
+impl ArcLengthPath for Path {
+    fn length(&self) -> f64 {
+        Path::length(self)
+    }
+    fn at(&self, s: f64) -> PathPoint {
+        Path::at(self, s)
+    }
+    fn at_left(&self, s: f64) -> PathPoint {
+        Path::at_left(self, s)
+    }
+    fn joints(&self) -> &[f64] {
+        Path::joints(self)
+    }
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        Path::pieces(self)
+    }
+}
+
 /// A path ready to evaluate: pieces with their cumulative arc lengths.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {

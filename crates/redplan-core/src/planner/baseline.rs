@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::Path;
+use crate::path::ArcLengthPath;
 use crate::planner::profile::{Orientation, Profile, TorqueModel, stage_knots};
 use crate::planner::{Found, Progress};
 use crate::scenario::{Scenario, orientation_grid};
@@ -75,7 +75,7 @@ fn best_orientation(
 pub fn fixed_orientation<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<Found> {
     let model = TorqueModel::new(task, path);
@@ -208,7 +208,7 @@ fn states_speed<const N: usize, T: ArmTask<N>>(
 pub fn pseudo_inverse<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<Found> {
     if task.redundancy() == 0 {

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::certificate::certify;
 use crate::error::{Error, Result};
 use crate::motion::{Contender, Motion, Plan, PlanStats};
-use crate::path::Path;
+use crate::path::{ArcLengthPath, Path};
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, PreparedTask};
 use crate::with_task;
@@ -117,7 +117,7 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
 fn best_of_all<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     own: Result<Plan>,
     start: Instant,
     progress: &dyn Progress,
@@ -181,7 +181,7 @@ const TIME_SCALING: &str = "time scaling of the joint path the task fixes (it le
 fn run<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     kind: PlannerKind,
     progress: &dyn Progress,
 ) -> Result<Found> {
@@ -271,7 +271,7 @@ const BACKOFF: [f64; 7] = [1.0, 0.9995, 0.999, 0.995, 0.99, 0.98, 0.95];
 pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     kind: PlannerKind,
     found: Found,
     start: Instant,
@@ -351,7 +351,7 @@ pub fn evaluate_speed(
 fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     kind: PlannerKind,
     speed: f64,
     start: Instant,

@@ -13,7 +13,7 @@ use crate::bounds::{RaBounds, ra_bounds};
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::Path;
+use crate::path::ArcLengthPath;
 use crate::planner::{Found, Progress};
 use crate::scenario::{PaperSettings, Propagation, Scenario};
 use crate::task::{ArmTask, Joints};
@@ -65,7 +65,7 @@ enum Side {
 #[derive(Debug, Clone)]
 pub struct Roller<'a, const N: usize, T: ArmTask<N>> {
     task: &'a T,
-    path: &'a Path,
+    path: &'a dyn ArcLengthPath,
     speed: f64,
     dt: f64,
     substeps: usize,
@@ -102,7 +102,13 @@ fn candidates(b: &RaBounds) -> [f64; 5] {
 
 impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
     /// A rollout at hand speed `speed` on branch `elbow`.
-    pub fn new(task: &'a T, path: &'a Path, settings: &PaperSettings, speed: f64, elbow: Elbow) -> Self {
+    pub fn new(
+        task: &'a T,
+        path: &'a dyn ArcLengthPath,
+        settings: &PaperSettings,
+        speed: f64,
+        elbow: Elbow,
+    ) -> Self {
         Roller {
             task,
             path,
@@ -510,7 +516,7 @@ impl SpeedTrial {
 fn try_speed<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     lattice: &Lattice,
     seeds: Vec<Seed>,
     speed: f64,
@@ -594,7 +600,7 @@ const START_HALVINGS: usize = 8;
 pub fn search<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<Found> {
     let settings = &scenario.planner.paper;
@@ -669,7 +675,7 @@ pub fn search<const N: usize, T: ArmTask<N>>(
 fn best_motion<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     lattice: &Lattice,
     trial: &SpeedTrial,
 ) -> Option<Motion> {
@@ -689,7 +695,7 @@ fn best_motion<const N: usize, T: ArmTask<N>>(
 pub fn trial_at_speed<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     speed: f64,
     progress: &dyn Progress,
 ) -> (SpeedTrial, Option<Motion>) {

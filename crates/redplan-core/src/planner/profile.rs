@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 
 use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::{Path, PathPoint};
+use crate::path::{ArcLengthPath, PathPoint};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
 /// eta(s) as a C1 curve with constant eta'' on each stage.
@@ -109,7 +109,7 @@ impl Profile {
 
 /// Stage boundaries: `stages` equal stages, with the path's own joints (where its curvature jumps)
 /// added so that no stage straddles one.
-pub fn stage_knots(path: &Path, stages: usize) -> Vec<f64> {
+pub fn stage_knots(path: &dyn ArcLengthPath, stages: usize) -> Vec<f64> {
     let l = path.length();
     let mut knots: Vec<f64> = (0..=stages).map(|k| l * k as f64 / stages as f64).collect();
     for &j in path.joints() {
@@ -131,7 +131,7 @@ pub const STAGE_LINE: f64 = 0.01;
 /// tangent turn needs (at most [`STAGE_TURN`] per stage) or its length (at most [`STAGE_LINE`]
 /// on a line), and the whole path at least `min_stages`. A piece never shares a stage with
 /// another, so no stage straddles a curvature jump.
-pub fn path_knots(path: &Path, min_stages: usize) -> Vec<f64> {
+pub fn path_knots(path: &dyn ArcLengthPath, min_stages: usize) -> Vec<f64> {
     let pieces = path.pieces();
     let need = |(a, b, radius): &(f64, f64, Option<f64>)| -> usize {
         let length = b - a;
@@ -202,7 +202,7 @@ pub struct TorqueModel<'a, const N: usize, T: ArmTask<N>> {
     /// The arm and its task.
     pub task: &'a T,
     /// The path.
-    pub path: &'a Path,
+    pub path: &'a dyn ArcLengthPath,
     /// No gravity and no velocity limits: ratios scale with v^2.
     pub homogeneous: bool,
 }
@@ -217,7 +217,7 @@ impl<const N: usize, T: ArmTask<N>> Copy for TorqueModel<'_, N, T> {}
 
 impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
     /// The model of a task on its path.
-    pub fn new(task: &'a T, path: &'a Path) -> Self {
+    pub fn new(task: &'a T, path: &'a dyn ArcLengthPath) -> Self {
         TorqueModel {
             task,
             path,
@@ -336,7 +336,7 @@ pub struct Checks {
 
 impl Checks {
     /// Checks at `per_stage + 1` points of every stage between `knots`.
-    pub fn new(path: &Path, knots: Vec<f64>, per_stage: usize) -> Self {
+    pub fn new(path: &dyn ArcLengthPath, knots: Vec<f64>, per_stage: usize) -> Self {
         let fractions: Vec<f64> = (0..=per_stage).map(|m| m as f64 / per_stage as f64).collect();
         let points = knots
             .windows(2)

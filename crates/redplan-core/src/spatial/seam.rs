@@ -353,10 +353,55 @@ impl Seam3 {
         self.pieces[k].at(s - self.starts[k])
     }
 
+    /// The pieces as (start s, end s, radius): radius `None` on a line.
+    pub fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        self.pieces
+            .iter()
+            .enumerate()
+            .map(|(k, piece)| {
+                let radius = match piece {
+                    Piece::Line { .. } => None,
+                    Piece::Arc { radius, .. } => Some(*radius),
+                };
+                (self.starts[k], self.starts[k + 1], radius)
+            })
+            .collect()
+    }
+
     /// True when the last point is the first.
     pub fn is_closed(&self) -> bool {
         let a = self.at(0.0).position;
         let b = self.at(self.length()).position;
         (a - b).norm() <= JOINT_GAP_TOLERANCE
+    }
+}
+
+/// The planners see a 3D seam through its arc length, joints and pieces; the point they hand to
+/// the task is planar and means nothing here (NaN), since a spatial task evaluates its own seam
+/// at the pose's s.
+impl crate::path::ArcLengthPath for Seam3 {
+    fn length(&self) -> f64 {
+        Seam3::length(self)
+    }
+    fn at(&self, _s: f64) -> crate::path::PathPoint {
+        no_planar_point()
+    }
+    fn at_left(&self, _s: f64) -> crate::path::PathPoint {
+        no_planar_point()
+    }
+    fn joints(&self) -> &[f64] {
+        Seam3::joints(self)
+    }
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        Seam3::pieces(self)
+    }
+}
+
+fn no_planar_point() -> crate::path::PathPoint {
+    let nan = nalgebra::Vector2::repeat(f64::NAN);
+    crate::path::PathPoint {
+        position: nan,
+        tangent: nan,
+        curvature: nan,
     }
 }

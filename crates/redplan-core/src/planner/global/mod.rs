@@ -40,7 +40,7 @@ use rayon::prelude::*;
 use self::dp::{Grid, Pass, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
-use crate::path::Path;
+use crate::path::ArcLengthPath;
 use crate::planner::profile::{
     Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
 };
@@ -90,7 +90,7 @@ pub struct GlobalOutcome {
 pub fn search<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<Found> {
     let outcome = optimise(task, scenario, path, progress)?;
@@ -105,7 +105,7 @@ pub fn search<const N: usize, T: ArmTask<N>>(
 pub fn optimise<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<GlobalOutcome> {
     let search = Search {
