@@ -352,7 +352,7 @@ pub fn check_speed(scenario: &Scenario, kind: PlannerKind, speed: f64) -> Result
     if kind != PlannerKind::Paper {
         return Ok(());
     }
-    let length = scenario.build_path()?.length();
+    let length = scenario.path_length()?;
     check(scenario, &paper_at_speed(scenario, length, speed))
 }
 

@@ -57,15 +57,197 @@ const INTEGRATION_TOLERANCE: f64 = 1e-3;
 /// End and start of a periodic motion agree to this (rad, rad/s relative).
 const PERIODIC_TOLERANCE: f64 = 1e-6;
 
+/// The arm as the certificate models it, written from the scenario alone: the planar chain and
+/// its path, or the spatial chain from URDF and its 3D seam with the held tool axis.
+enum CheckedArm {
+    Planar {
+        arm: crate::arm::Arm,
+        path: crate::path::Path,
+    },
+    Spatial {
+        arm: crate::spatial::SpatialArm,
+        seam: crate::spatial::Seam3,
+        axis: nalgebra::Vector3<f64>,
+        gravity: nalgebra::Vector3<f64>,
+    },
+}
+
+impl CheckedArm {
+    fn of(scenario: &Scenario) -> crate::error::Result<CheckedArm> {
+        let Some(urdf) = &scenario.arm.urdf else {
+            return Ok(CheckedArm::Planar {
+                arm: scenario.arm.clone(),
+                path: scenario.build_path()?,
+            });
+        };
+        let TaskSpec::ToolAxis { axis } = scenario.task else {
+            return Err(crate::error::Error::invalid(
+                "task.kind",
+                scenario.task.name(),
+                "a spatial arm holds kind = \"tool_axis\"",
+            ));
+        };
+        Ok(CheckedArm::Spatial {
+            arm: urdf.load()?,
+            seam: scenario.build_seam()?,
+            axis: nalgebra::Vector3::from(axis),
+            gravity: nalgebra::Vector3::from(urdf.gravity),
+        })
+    }
+
+    /// (torque_min, torque_max, velocity_max) per joint.
+    fn limits(&self, scenario: &Scenario) -> Vec<(f64, f64, Option<f64>)> {
+        match self {
+            CheckedArm::Planar { arm, .. } => arm
+                .links
+                .iter()
+                .map(|l| (l.torque_min, l.torque_max, l.velocity_max))
+                .collect(),
+            CheckedArm::Spatial { arm, .. } => {
+                let with_speed = scenario.arm.urdf.as_ref().is_some_and(|u| u.velocity_limits);
+                arm.joints()
+                    .iter()
+                    .map(|j| {
+                        (
+                            -j.effort,
+                            j.effort,
+                            (with_speed && j.velocity.is_finite()).then_some(j.velocity),
+                        )
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    fn length(&self) -> f64 {
+        match self {
+            CheckedArm::Planar { path, .. } => path.length(),
+            CheckedArm::Spatial { seam, .. } => seam.length(),
+        }
+    }
+
+    fn torques(&self, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]) {
+        match self {
+            CheckedArm::Planar { arm, .. } => inverse_dynamics(arm, q, qd, qdd, tau),
+            CheckedArm::Spatial { arm, gravity, .. } => match arm.rnea(q, qd, qdd, gravity) {
+                Ok(t) => tau.copy_from_slice(t.as_slice()),
+                Err(_) => tau.fill(f64::NAN),
+            },
+        }
+    }
+
+    /// How far the hand is from where the task puts it at arc length s: the distance to the
+    /// path point (m), and for a held angle or tool axis the angle error (rad) times a length
+    /// (the last link; 1 m for a tool axis).
+    fn pose_error(&self, task: &TaskSpec, s: f64, q: &[f64]) -> f64 {
+        match self {
+            CheckedArm::Planar { arm, path } => {
+                let point = path.at(s);
+                let hand = forward_kinematics(arm, q);
+                let mut err =
+                    ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2)).sqrt();
+                if let Some((angle, _)) = held_angle(task, &point) {
+                    let gap = q.iter().sum::<f64>() - angle;
+                    let gap = gap - std::f64::consts::TAU * (gap / std::f64::consts::TAU).round();
+                    err = err.max(gap.abs() * arm.links.last().map_or(0.0, |l| l.length));
+                }
+                err
+            }
+            CheckedArm::Spatial { arm, seam, axis, .. } => match arm.tool_pose(q) {
+                Ok(pose) => {
+                    let point = seam.at(s).position;
+                    let tool_axis = pose.rotation * nalgebra::Vector3::z();
+                    (pose.translation.vector - point)
+                        .norm()
+                        .max(tool_axis.cross(axis).norm())
+                }
+                Err(_) => f64::INFINITY,
+            },
+        }
+    }
+
+    /// The relative errors of the hand's velocity and acceleration against the path's at a
+    /// sample (the left limit at a path joint when `left_limit`).
+    fn rate_error(&self, task: &TaskSpec, sample: &Sample, left_limit: bool, speed: f64) -> f64 {
+        let length = self.length();
+        match self {
+            CheckedArm::Planar { arm, path } => {
+                let point = if left_limit {
+                    path.at_left(sample.s)
+                } else {
+                    path.at(sample.s)
+                };
+                let last_link = arm.links.last().map_or(0.0, |l| l.length);
+                let (jx, jy) = jacobian(arm, &sample.q);
+                let vel = [dot(&jx, &sample.qd), dot(&jy, &sample.qd)];
+                let jdqd = jdot_qd(arm, &sample.q, &sample.qd);
+                let acc = [dot(&jx, &sample.qdd) + jdqd[0], dot(&jy, &sample.qdd) + jdqd[1]];
+                let mut vel_err = ((vel[0] - point.tangent.x * speed).powi(2)
+                    + (vel[1] - point.tangent.y * speed).powi(2))
+                .sqrt()
+                    / speed;
+                if let Some((_, rate)) = held_angle(task, &point) {
+                    // The hand angle turns at its target's rate, and has no angular acceleration.
+                    let turn = sample.qd.iter().sum::<f64>();
+                    vel_err = vel_err.max((turn - rate * speed).abs() * last_link / speed);
+                    let spin = sample.qdd.iter().sum::<f64>();
+                    vel_err = vel_err.max(
+                        spin.abs() * last_link / (speed * speed * (1.0 / length).max(point.curvature.norm())),
+                    );
+                }
+                let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
+                let acc_err = ((acc[0] - point.curvature.x * speed * speed).powi(2)
+                    + (acc[1] - point.curvature.y * speed * speed).powi(2))
+                .sqrt()
+                    / acc_scale;
+                vel_err.max(acc_err)
+            }
+            CheckedArm::Spatial { arm, seam, axis, .. } => {
+                // A 3D seam is tangent-continuous, so only the curvature can differ at a joint:
+                // the left limit is the previous piece's end.
+                let point = if left_limit {
+                    seam.at((sample.s - 1e-12 * length).max(0.0))
+                } else {
+                    seam.at(sample.s)
+                };
+                let (Ok(j), Ok(jdqd)) = (arm.jacobian(&sample.q), arm.jdot_qd(&sample.q, &sample.qd)) else {
+                    return f64::INFINITY;
+                };
+                let qd = nalgebra::DVector::from_column_slice(&sample.qd);
+                let qdd = nalgebra::DVector::from_column_slice(&sample.qdd);
+                let twist = &j * qd;
+                let accel = &j * qdd + jdqd;
+                let v = twist.fixed_rows::<3>(0).into_owned();
+                let w = twist.fixed_rows::<3>(3).into_owned();
+                let a = accel.fixed_rows::<3>(0).into_owned();
+                let wd = accel.fixed_rows::<3>(3).into_owned();
+                // The tool axis stays along d: the angular velocity and acceleration are along it
+                // (a 1 m lever turns an angular error into a hand error).
+                let vel_err = (v - point.tangent * speed).norm().max(w.cross(axis).norm()) / speed;
+                let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
+                let acc_err = (a - point.curvature * (speed * speed))
+                    .norm()
+                    .max(wd.cross(axis).norm())
+                    / acc_scale;
+                vel_err.max(acc_err)
+            }
+        }
+    }
+}
+
 /// Checks the samples of a plan at hand speed `speed`.
 pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
-    let arm = &scenario.arm;
     let settings = &scenario.planner.certificate;
-    let n = arm.dof();
+    let model = CheckedArm::of(scenario);
+    let limits = match &model {
+        Ok(m) => m.limits(scenario),
+        Err(_) => Vec::new(),
+    };
+    let n = limits.len();
     let mut cert = Certificate {
         ok: false,
         max_torque_ratio: vec![0.0; n],
-        max_velocity_ratio: arm.links.iter().map(|l| l.velocity_max.map(|_| 0.0)).collect(),
+        max_velocity_ratio: limits.iter().map(|l| l.2.map(|_| 0.0)).collect(),
         tolerance: settings.tolerance,
         worst_t: 0.0,
         worst_joint: 1,
@@ -77,8 +259,8 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         periodic_gap: None,
         failures: Vec::new(),
     };
-    let path = match scenario.build_path() {
-        Ok(p) => p,
+    let model = match model {
+        Ok(m) => m,
         Err(e) => {
             cert.failures.push(format!("scenario: {e}"));
             return cert;
@@ -91,15 +273,18 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         ));
         return cert;
     }
-    let length = path.length();
-    let last_link = arm.links.last().map_or(0.0, |l| l.length);
+    let length = model.length();
     let mut tau = vec![0.0; n];
     let mut worst = 0.0;
     let mut check_point =
         |cert: &mut Certificate, t: f64, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]| {
-            inverse_dynamics(arm, q, qd, qdd, tau);
-            for (i, link) in arm.links.iter().enumerate() {
-                let r = link.torque_ratio(tau[i]);
+            model.torques(q, qd, qdd, tau);
+            for (i, &(torque_min, torque_max, velocity_max)) in limits.iter().enumerate() {
+                let r = if tau[i] >= 0.0 {
+                    tau[i] / torque_max
+                } else {
+                    tau[i] / torque_min
+                };
                 if !r.is_finite() || r > cert.max_torque_ratio[i] {
                     cert.max_torque_ratio[i] = if r.is_finite() { r } else { f64::INFINITY };
                 }
@@ -108,20 +293,11 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
                     cert.worst_t = t;
                     cert.worst_joint = i + 1;
                 }
-                if let (Some(vmax), Some(ratio)) = (link.velocity_max, cert.max_velocity_ratio[i].as_mut()) {
+                if let (Some(vmax), Some(ratio)) = (velocity_max, cert.max_velocity_ratio[i].as_mut()) {
                     *ratio = ratio.max(qd[i].abs() / vmax);
                 }
             }
-            let s = speed * t;
-            let point = path.at(s);
-            let hand = forward_kinematics(arm, q);
-            let mut err =
-                ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2)).sqrt();
-            if let Some((angle, _)) = held_angle(&scenario.task, &point) {
-                let gap = q.iter().sum::<f64>() - angle;
-                let gap = gap - std::f64::consts::TAU * (gap / std::f64::consts::TAU).round();
-                err = err.max(gap.abs() * last_link);
-            }
+            let err = model.pose_error(&scenario.task, speed * t, q);
             cert.max_path_error = cert
                 .max_path_error
                 .max(if err.is_finite() { err } else { f64::INFINITY });
@@ -144,9 +320,10 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
             ));
         }
         check_point(&mut cert, sample.t, &sample.q, &sample.qd, &sample.qdd, &mut tau);
-        for (i, (link, (computed, written))) in arm.links.iter().zip(tau.iter().zip(&sample.tau)).enumerate()
+        for (i, (&(torque_min, torque_max, _), (computed, written))) in
+            limits.iter().zip(tau.iter().zip(&sample.tau)).enumerate()
         {
-            let limit = link.torque_max - link.torque_min;
+            let limit = torque_max - torque_min;
             cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
             if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
                 cert.failures.push(format!(
@@ -157,32 +334,12 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         // Hand velocity and acceleration of the written rates against the path's; the first of two
         // rows at one time is the left limit.
         let left_limit = samples.get(k + 1).is_some_and(|next| next.t == sample.t);
-        let point = if left_limit {
-            path.at_left(sample.s)
+        let rate_err = model.rate_error(&scenario.task, sample, left_limit, speed);
+        cert.max_rate_error = cert.max_rate_error.max(if rate_err.is_nan() {
+            f64::INFINITY
         } else {
-            path.at(sample.s)
-        };
-        let (jx, jy) = jacobian(arm, &sample.q);
-        let vel = [dot(&jx, &sample.qd), dot(&jy, &sample.qd)];
-        let jdqd = jdot_qd(arm, &sample.q, &sample.qd);
-        let acc = [dot(&jx, &sample.qdd) + jdqd[0], dot(&jy, &sample.qdd) + jdqd[1]];
-        let mut vel_err =
-            ((vel[0] - point.tangent.x * speed).powi(2) + (vel[1] - point.tangent.y * speed).powi(2)).sqrt()
-                / speed;
-        if let Some((_, rate)) = held_angle(&scenario.task, &point) {
-            // The hand angle turns at its target's rate, and has no angular acceleration.
-            let turn = sample.qd.iter().sum::<f64>();
-            vel_err = vel_err.max((turn - rate * speed).abs() * last_link / speed);
-            let spin = sample.qdd.iter().sum::<f64>();
-            vel_err = vel_err
-                .max(spin.abs() * last_link / (speed * speed * (1.0 / length).max(point.curvature.norm())));
-        }
-        let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
-        let acc_err = ((acc[0] - point.curvature.x * speed * speed).powi(2)
-            + (acc[1] - point.curvature.y * speed * speed).powi(2))
-        .sqrt()
-            / acc_scale;
-        cert.max_rate_error = cert.max_rate_error.max(vel_err).max(acc_err);
+            rate_err
+        });
     }
 
     let first = &samples[0];
@@ -305,7 +462,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
 /// scenario so that the check shares nothing with the planners' task code.
 fn held_angle(task: &TaskSpec, point: &PathPoint) -> Option<(f64, f64)> {
     match *task {
-        TaskSpec::Position => None,
+        TaskSpec::Position | TaskSpec::ToolAxis { .. } => None,
         TaskSpec::PositionAndAngle { angle, relative_to } => Some(match relative_to {
             AngleReference::World => (angle, 0.0),
             AngleReference::Tangent => {

@@ -15,7 +15,7 @@ pub mod spatial;
 pub use arm::{Arm, ArmBuilder, Link};
 pub use error::{Error, Result};
 pub use kinematics::Elbow;
-pub use path::{Direction, Path, PathPoint, PathSpec, Segment};
+pub use path::{ArcLengthPath, Direction, Path, PathPoint, PathSpec, ScenarioPath, Segment};
 pub use scenario::{PlannerSettings, Scenario};
 pub mod bounds;
 pub mod budget;

@@ -179,11 +179,16 @@ impl Motion {
                 let bounds = ra_bounds(task, &pose, &js.qd, &qdd_free);
                 (bounds.lower, bounds.upper)
             };
+            let (x, y, z) = match path.position3(state.s) {
+                Some([x, y, z]) => (x, y, Some(z)),
+                None => (point.position.x, point.position.y, None),
+            };
             out.push(Sample {
                 t: state.t,
                 s: state.s,
-                x: point.position.x,
-                y: point.position.y,
+                x,
+                y,
+                z,
                 eta: state.eta,
                 rv: js.rv(),
                 ra,
@@ -212,10 +217,13 @@ fn unwrap_towards<const N: usize>(q: &mut Joints<N>, reference: &[f64]) {
     }
 }
 
-/// The CSV header for an n-link plan.
-pub fn csv_header(n: usize) -> Vec<String> {
-    let mut h: Vec<String> = ["t", "s", "x", "y", "eta", "rv", "ra", "ra_min", "ra_max"]
+/// The CSV header for an n-link plan; `spatial` adds the tool point's z after x and y.
+pub fn csv_header(n: usize, spatial: bool) -> Vec<String> {
+    let position: &[&str] = if spatial { &["x", "y", "z"] } else { &["x", "y"] };
+    let mut h: Vec<String> = ["t", "s"]
         .iter()
+        .chain(position)
+        .chain(&["eta", "rv", "ra", "ra_min", "ra_max"])
         .map(|s| s.to_string())
         .collect();
     for name in ["q", "qd", "qdd", "tau"] {
@@ -229,12 +237,23 @@ pub fn csv_header(n: usize) -> Vec<String> {
 impl Plan {
     /// The samples as CSV text with the header of docs/design.md, sect. 7.
     pub fn to_csv_string(&self) -> String {
-        let n = self.scenario.arm.dof();
-        let mut text = csv_header(n).join(",");
+        let n = self
+            .samples
+            .first()
+            .map_or(self.scenario.arm.dof(), |s| s.q.len());
+        let spatial = self.scenario.is_spatial();
+        let mut text = csv_header(n, spatial).join(",");
         text.push('\n');
         for s in &self.samples {
-            let mut row: Vec<String> = [s.t, s.s, s.x, s.y, s.eta, s.rv, s.ra, s.ra_min, s.ra_max]
+            let position: &[f64] = if spatial {
+                &[s.x, s.y, s.z.unwrap_or(f64::NAN)]
+            } else {
+                &[s.x, s.y]
+            };
+            let mut row: Vec<String> = [s.t, s.s]
                 .iter()
+                .chain(position)
+                .chain(&[s.eta, s.rv, s.ra, s.ra_min, s.ra_max])
                 .map(|x| format!("{x:e}"))
                 .collect();
             for col in [&s.q, &s.qd, &s.qdd, &s.tau] {

@@ -112,6 +112,12 @@ pub enum PathSpec {
         #[serde(default)]
         direction: Direction,
     },
+    /// A 3D seam for a spatial arm from URDF (`[arm.urdf]`): a line, arc, circle or chain in any
+    /// plane (docs/spatial.md). The planar path kinds above are for planar arms.
+    Spatial {
+        /// The seam.
+        seam: crate::spatial::SeamSpec3,
+    },
 }
 
 fn one() -> f64 {
@@ -239,6 +245,11 @@ pub trait ArcLengthPath: Sync + std::fmt::Debug {
     fn joints(&self) -> &[f64];
     /// The pieces as (start s, end s, radius): radius `None` on a line.
     fn pieces(&self) -> Vec<(f64, f64, Option<f64>)>;
+    /// The point at s in space, for a 3D seam (the written samples' x, y, z); `None` for a planar
+    /// path, whose point is [`ArcLengthPath::at`]'s.
+    fn position3(&self, _s: f64) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 impl ArcLengthPath for Path {
@@ -256,6 +267,68 @@ impl ArcLengthPath for Path {
     }
     fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
         Path::pieces(self)
+    }
+}
+
+/// A scenario's path as built: the planar path of a planar arm, or the 3D seam of a spatial arm
+/// from URDF. Both are what the planners need ([`ArcLengthPath`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenarioPath {
+    /// A planar path.
+    Planar(Path),
+    /// A 3D seam.
+    Spatial(crate::spatial::Seam3),
+}
+
+impl ScenarioPath {
+    /// The planar path, when it is one.
+    pub fn planar(&self) -> Option<&Path> {
+        match self {
+            ScenarioPath::Planar(p) => Some(p),
+            ScenarioPath::Spatial(_) => None,
+        }
+    }
+
+    /// The 3D seam, when it is one.
+    pub fn spatial(&self) -> Option<&crate::spatial::Seam3> {
+        match self {
+            ScenarioPath::Planar(_) => None,
+            ScenarioPath::Spatial(s) => Some(s),
+        }
+    }
+
+    fn inner(&self) -> &dyn ArcLengthPath {
+        match self {
+            ScenarioPath::Planar(p) => p,
+            ScenarioPath::Spatial(s) => s,
+        }
+    }
+}
+
+impl ArcLengthPath for ScenarioPath {
+    fn length(&self) -> f64 {
+        self.inner().length()
+    }
+    fn at(&self, s: f64) -> PathPoint {
+        match self {
+            ScenarioPath::Planar(p) => p.at(s),
+            ScenarioPath::Spatial(seam) => ArcLengthPath::at(seam, s),
+        }
+    }
+    fn at_left(&self, s: f64) -> PathPoint {
+        match self {
+            ScenarioPath::Planar(p) => p.at_left(s),
+            ScenarioPath::Spatial(seam) => ArcLengthPath::at_left(seam, s),
+        }
+    }
+    fn joints(&self) -> &[f64] {
+        self.inner().joints()
+    }
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        self.inner().pieces()
+    }
+    fn position3(&self, s: f64) -> Option<[f64; 3]> {
+        self.inner().position3(s)
     }
 }
 
@@ -486,6 +559,7 @@ impl PathSpec {
             },
         };
         Ok(match self {
+            PathSpec::Spatial { .. } => return Err(spatial_is_not_planar("path")),
             PathSpec::Circle {
                 center,
                 radius,
@@ -538,6 +612,7 @@ impl PathSpec {
 
     fn segments(&self, field: &str) -> Result<Vec<Segment>> {
         Ok(match self {
+            PathSpec::Spatial { .. } => return Err(spatial_is_not_planar(field)),
             PathSpec::Circle {
                 center,
                 radius,
@@ -587,6 +662,14 @@ impl PathSpec {
             } => rounded_rectangle(field, *center, *width, *height, *corner_radius, *direction)?,
         })
     }
+}
+
+fn spatial_is_not_planar(field: &str) -> Error {
+    Error::invalid(
+        format!("{field}.kind"),
+        "spatial",
+        "a 3D seam needs a spatial arm (`[arm.urdf]`); this asks for the planar path",
+    )
 }
 
 impl Segment {

@@ -67,8 +67,14 @@ impl Plan {
                 "must be one of paper, global, pinv, fixed",
             ));
         }
-        check_samples(&self.samples, self.scenario.arm.dof())?;
-        self.check_motion()?;
+        if let Some(urdf) = &self.scenario.arm.urdf {
+            let n = urdf.load()?.dof();
+            check_samples(&self.samples, n)?;
+            self.check_spatial_motion()?;
+        } else {
+            check_samples(&self.samples, self.scenario.arm.dof())?;
+            self.check_motion()?;
+        }
         let claimed_ok = self.certificate.ok;
         let recomputed = certify(&self.scenario, self.speed, &self.samples);
         if claimed_ok && !recomputed.ok {
@@ -83,6 +89,92 @@ impl Plan {
         }
         self.certificate = recomputed;
         Ok(self)
+    }
+
+    /// For a spatial arm: s = v t, the whole seam covered, the written tool point (x, y, z) on
+    /// the seam and where the written q puts the tool, with the tool axis held and the written
+    /// eta the tool's roll about it (up to whole turns).
+    fn check_spatial_motion(&self) -> Result<()> {
+        let seam = self.scenario.build_seam()?;
+        let Some(urdf) = &self.scenario.arm.urdf else {
+            return Ok(());
+        };
+        let crate::scenario::TaskSpec::ToolAxis { axis } = self.scenario.task else {
+            return Err(Error::invalid(
+                "task.kind",
+                self.scenario.task.name(),
+                "a spatial arm holds tool_axis",
+            ));
+        };
+        let task = crate::spatial::ToolAxisTask::new(urdf.load()?, seam.clone(), axis, "task.axis")?;
+        let length = seam.length();
+        let v = self.speed;
+        let slack = ARC_TOLERANCE * (1.0 + length);
+        let d = nalgebra::Vector3::from(axis);
+        for (k, sample) in self.samples.iter().enumerate() {
+            if !at_most((sample.s - v * sample.t).abs(), slack) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].s"),
+                    sample.s,
+                    format!(
+                        "must be v t = {} m at the plan's speed (the hand speed is constant)",
+                        v * sample.t
+                    ),
+                ));
+            }
+            let Some(z) = sample.z else {
+                return Err(Error::invalid(
+                    format!("samples[{k}].z"),
+                    "(missing)",
+                    "a spatial plan writes the tool point's z",
+                ));
+            };
+            let written = nalgebra::Vector3::new(sample.x, sample.y, z);
+            let point = seam.at(sample.s).position;
+            let off = (written - point).norm();
+            if !at_most(off, HAND_TOLERANCE) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].x"),
+                    format!("({}, {}, {z})", sample.x, sample.y),
+                    format!(
+                        "the tool point must be on the seam at s = {} m, at ({}, {}, {}) (off by {off:.3e} m)",
+                        sample.s, point.x, point.y, point.z
+                    ),
+                ));
+            }
+            let pose = task.arm().tool_pose(&sample.q)?;
+            let reached = (pose.translation.vector - written).norm();
+            let tilt = (pose.rotation * nalgebra::Vector3::z()).cross(&d).norm();
+            if !at_most(reached, HAND_TOLERANCE) || !at_most(tilt, ANGLE_TOLERANCE.max(HAND_TOLERANCE)) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].q"),
+                    format!("{:?}", sample.q),
+                    format!(
+                        "these joint angles put the tool {reached:.3e} m from the written tool point with its axis {tilt:.3e} rad off the task's"
+                    ),
+                ));
+            }
+            let roll = task.roll(&sample.q)?;
+            let turn = std::f64::consts::TAU;
+            let gap = sample.eta - roll;
+            let off = gap - turn * (gap / turn).round();
+            if !at_most(off.abs(), ANGLE_TOLERANCE.max(1e-7)) || !at_most(gap.abs(), MAX_TURNS * turn) {
+                return Err(Error::invalid(
+                    format!("samples[{k}].eta"),
+                    sample.eta,
+                    format!("must be the tool's roll about its axis at q, {roll} rad (up to whole turns)"),
+                ));
+            }
+        }
+        let (first, last) = (&self.samples[0], &self.samples[self.samples.len() - 1]);
+        if !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
+            return Err(Error::invalid(
+                "samples",
+                format!("s = {} to {} m", first.s, last.s),
+                format!("the samples must cover the whole seam, s = 0 to {length} m"),
+            ));
+        }
+        Ok(())
     }
 
     /// s = v t, the whole path covered, and the hand on the path.

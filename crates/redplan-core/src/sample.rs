@@ -16,6 +16,9 @@ pub struct Sample {
     pub x: f64,
     /// Hand y (m).
     pub y: f64,
+    /// Tool point z (m), for a spatial arm; absent for a planar one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub z: Option<f64>,
     /// Hand orientation (rad).
     pub eta: f64,
     /// Redundant velocity U^T qd (rad/s).

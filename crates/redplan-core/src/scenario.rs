@@ -50,6 +50,13 @@ pub enum TaskSpec {
         #[serde(default)]
         relative_to: AngleReference,
     },
+    /// A spatial 6-axis arm (`[arm.urdf]`): the tool point on the 3D seam and the tool axis
+    /// (the tool frame's z axis) along a fixed direction (dimension 5); the roll about the tool
+    /// axis is free and is eta (docs/spatial.md).
+    ToolAxis {
+        /// Unit direction of the tool axis in the base frame.
+        axis: [f64; 3],
+    },
 }
 
 /// What a held hand angle is measured from.
@@ -69,6 +76,7 @@ impl TaskSpec {
         match self {
             TaskSpec::Position => 2,
             TaskSpec::PositionAndAngle { .. } => 3,
+            TaskSpec::ToolAxis { .. } => 5,
         }
     }
 
@@ -77,6 +85,7 @@ impl TaskSpec {
         match self {
             TaskSpec::Position => "position",
             TaskSpec::PositionAndAngle { .. } => "position_and_angle",
+            TaskSpec::ToolAxis { .. } => "tool_axis",
         }
     }
 }
@@ -297,7 +306,7 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 3] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 4] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
@@ -309,6 +318,10 @@ impl Scenario {
         (
             "planar3-held-angle",
             "the paper's arm with its hand angle held to the tangent: no redundancy, time scaling alone",
+        ),
+        (
+            "ur5-weld-line",
+            "a UR5 (built-in URDF) welding a 300 mm straight seam, torch pointing down, roll free, gravity on",
         ),
     ];
 
@@ -348,10 +361,68 @@ impl Scenario {
                 };
                 Ok(s)
             }
+            "ur5-weld-line" => Ok(Scenario::ur5_weld_line()),
             _ => Err(Error::invalid(
                 "example",
                 name,
                 format!("must be one of {}", Self::EXAMPLES.map(|(n, _)| n).join(", ")),
+            )),
+        }
+    }
+
+    /// The `ur5-weld-line` example: the built-in UR5 with a 15 cm torch, a 300 mm line across
+    /// the front of the robot at 20 cm height, the torch pointing straight down, gravity on.
+    /// Its planner budgets are coarser than the planar defaults (docs/spatial.md, "Budgets"):
+    /// every spatial pose is a Newton solve, hundreds of times dearer than the planar closed form.
+    pub fn ur5_weld_line() -> Self {
+        let mut s = Scenario::paper();
+        s.name = "ur5-weld-line: UR5, 300 mm straight seam, torch down, roll free".to_string();
+        s.arm = Arm {
+            gravity: 0.0,
+            links: Vec::new(),
+            urdf: Some(crate::spatial::UrdfArmSpec {
+                model: Some("ur5".to_string()),
+                file: None,
+                base_link: "base_link".to_string(),
+                tool_link: "tool0".to_string(),
+                tool_offset: Some(crate::spatial::ToolOffset {
+                    xyz: [0.0, 0.0, 0.15],
+                    rpy: [0.0; 3],
+                }),
+                locked: Default::default(),
+                gravity: [0.0, 0.0, -9.81],
+                velocity_limits: true,
+                // Elbow up, wrist down, found by Newton from the UR5's usual working pose.
+                seed: vec![-0.5539, -1.6101, 1.8195, -1.7802, -1.5708, -2.1247],
+            }),
+        };
+        s.path = PathSpec::Spatial {
+            seam: crate::spatial::SeamSpec3::Line {
+                start: [0.45, -0.15, 0.2],
+                end: [0.45, 0.15, 0.2],
+            },
+        };
+        s.task = TaskSpec::ToolAxis {
+            axis: [0.0, 0.0, -1.0],
+        };
+        s.planner.elbow = ElbowChoice::Positive;
+        s.planner.spatial_budgets();
+        s
+    }
+
+    /// True for a spatial arm from URDF.
+    pub fn is_spatial(&self) -> bool {
+        self.arm.urdf.is_some()
+    }
+
+    /// The 3D seam of a spatial scenario, built and checked.
+    pub fn build_seam(&self) -> Result<crate::spatial::Seam3> {
+        match &self.path {
+            PathSpec::Spatial { seam } => crate::spatial::Seam3::from_spec(seam, "path.seam"),
+            _ => Err(Error::invalid(
+                "path.kind",
+                "a planar path",
+                "a spatial arm (arm.urdf) follows a 3D seam: kind = \"spatial\" with a [path.seam] table",
             )),
         }
     }
@@ -378,11 +449,20 @@ impl Scenario {
         let path = path.as_ref();
         let name = path.display().to_string();
         let text = crate::error::read_text_file(path)?;
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
-            Self::from_json_str(&text, &name)
+        let mut scenario: Scenario = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+            parse_json(&text, &name)?
         } else {
-            Self::from_toml_str(&text, &name)
+            toml::from_str(&text).map_err(|e| Error::Parse {
+                source_name: name.clone(),
+                message: e.to_string(),
+            })?
+        };
+        // A URDF file named relative to the scenario is found from any working directory.
+        if let Some(urdf) = scenario.arm.urdf.as_mut() {
+            urdf.resolve_file(path.parent().unwrap_or(std::path::Path::new(".")));
         }
+        scenario.validate()?;
+        Ok(scenario)
     }
 
     /// TOML text of the scenario.
@@ -396,6 +476,15 @@ impl Scenario {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     }
 
+    /// The arc length of the path (planar) or seam (spatial), built and checked.
+    pub fn path_length(&self) -> Result<f64> {
+        if self.is_spatial() {
+            Ok(self.build_seam()?.length())
+        } else {
+            Ok(self.build_path()?.length())
+        }
+    }
+
     /// The path, built and checked.
     pub fn build_path(&self) -> Result<Path> {
         Path::from_spec(&self.path, "path")
@@ -403,6 +492,16 @@ impl Scenario {
 
     /// Checks every field, the path's geometry and that the arm reaches every point of the path.
     pub fn validate(&self) -> Result<()> {
+        if let Some(urdf) = &self.arm.urdf {
+            return self.validate_spatial(urdf);
+        }
+        if let TaskSpec::ToolAxis { .. } = self.task {
+            return Err(Error::invalid(
+                "task.kind",
+                "tool_axis",
+                "is a task of a spatial arm from URDF ([arm.urdf]); a planar arm holds position or position_and_angle",
+            ));
+        }
         self.arm.validate("arm")?;
         if let TaskSpec::PositionAndAngle { angle, .. } = self.task {
             finite("task.angle", angle)?;
@@ -418,6 +517,53 @@ impl Scenario {
         }
         self.planner.validate()?;
         crate::budget::check_all(self, path.length())
+    }
+}
+
+impl Scenario {
+    /// [`Scenario::validate`] for a spatial arm: the URDF loads with the seed, the path is a 3D
+    /// seam, the task is one a spatial arm has. Whether the arm reaches the seam is answered
+    /// where the task is built (`task::prepare`), by continuation from the seed.
+    fn validate_spatial(&self, urdf: &crate::spatial::UrdfArmSpec) -> Result<()> {
+        if !self.arm.links.is_empty() {
+            return Err(Error::invalid(
+                "arm.links",
+                self.arm.links.len(),
+                "a spatial arm takes its links from arm.urdf; remove the planar links",
+            ));
+        }
+        if self.arm.gravity != 0.0 {
+            return Err(Error::invalid(
+                "arm.gravity",
+                self.arm.gravity,
+                "a spatial arm's gravity is the vector arm.urdf.gravity",
+            ));
+        }
+        urdf.load()?;
+        let seam = self.build_seam()?;
+        match self.task {
+            TaskSpec::ToolAxis { axis } => {
+                for (i, a) in axis.iter().enumerate() {
+                    finite(&format!("task.axis[{i}]"), *a)?;
+                }
+            }
+            _ => {
+                return Err(Error::invalid(
+                    "task.kind",
+                    self.task.name(),
+                    "a spatial arm holds kind = \"tool_axis\" (the tool point and axis, roll free)",
+                ));
+            }
+        }
+        if self.planner.periodic && !seam.is_closed() {
+            return Err(Error::invalid(
+                "planner.periodic",
+                true,
+                "a periodic motion needs a closed seam (its end must meet its start)",
+            ));
+        }
+        self.planner.validate()?;
+        crate::budget::check_all(self, seam.length())
     }
 }
 
@@ -446,6 +592,38 @@ fn check_reach(arm: &Arm, path: &Path) -> Result<()> {
 }
 
 impl PlannerSettings {
+    /// The settings the spatial examples use (docs/spatial.md, "Budgets"): a spatial pose is a
+    /// Newton solve on the URDF chain, hundreds of times dearer than the planar closed form, and
+    /// its seams are metres rather than millimetres of roll, so the grids are coarser and the
+    /// rate ranges smaller than the planar defaults.
+    pub fn spatial_budgets(&mut self) {
+        let p = &mut self.paper;
+        p.dt = 2e-3;
+        p.substeps = 1;
+        p.speed_start = 0.5;
+        p.speed_step = 0.25;
+        p.speed_resolution = 0.01;
+        p.eta_count = 12;
+        p.rv_count = 5;
+        p.rv_range = [-2.0, 2.0];
+        p.min_successes = 2;
+        p.densify_levels = 1;
+        let g = &mut self.global;
+        g.stages = 8;
+        g.eta_cells = 24;
+        g.deta_cells = 9;
+        g.deta_range = [-20.0, 20.0];
+        g.controls = 5;
+        g.ddeta_max = 400.0;
+        g.checks_per_stage = 2;
+        g.refine_iterations = 10;
+        g.refine_subdivisions = 2;
+        g.candidates = 1;
+        let b = &mut self.baseline;
+        b.eta_count = 48;
+        b.samples = 100;
+    }
+
     /// Every setting within its stated range (the README lists them), and the step ratios that
     /// set the speed search's length bounded. Counts are bounded so that no arithmetic on them
     /// wraps; the work and memory they add up to are checked by [`crate::budget`].

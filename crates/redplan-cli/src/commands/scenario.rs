@@ -1,5 +1,6 @@
 //! `redplan scenario`: print the default scenario or a named example, or check a file.
 
+use redplan_core::ArcLengthPath;
 use std::path::PathBuf;
 
 use clap::Args;

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::certificate::certify;
 use crate::error::{Error, Result};
 use crate::motion::{Contender, Motion, Plan, PlanStats};
-use crate::path::{ArcLengthPath, Path};
+use crate::path::{ArcLengthPath, ScenarioPath};
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, PreparedTask};
 use crate::with_task;
@@ -198,7 +198,7 @@ fn run<const N: usize, T: ArmTask<N>>(
 
 /// Validates the scenario, builds its task and checks that the planner supports it: the one
 /// question "can this be planned?", asked by `plan` and `scenario --check` alike.
-pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, Path)> {
+pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, ScenarioPath)> {
     let (task, path) = crate::task::prepare(scenario)?;
     // The greedy path finding and the pseudo-inverse controller run forward from a start state
     // with no say over where they end, so they cannot promise a loop; a constant orientation on a

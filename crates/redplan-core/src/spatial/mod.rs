@@ -9,12 +9,14 @@
 //! - [`seam`]: arc-length parametrised lines, arcs and circles in any plane, and tangent-continuous
 //!   chains of them.
 
+pub mod arm_spec;
 pub mod dynamics;
 pub mod model;
 pub mod seam;
 pub mod task;
 pub mod urdf;
 
+pub use arm_spec::{BUILTIN_MODELS, UrdfArmSpec};
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
 pub use task::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};

@@ -395,6 +395,10 @@ impl crate::path::ArcLengthPath for Seam3 {
     fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
         Seam3::pieces(self)
     }
+    fn position3(&self, s: f64) -> Option<[f64; 3]> {
+        let p = Seam3::at(self, s).position;
+        Some([p.x, p.y, p.z])
+    }
 }
 
 fn no_planar_point() -> crate::path::PathPoint {

@@ -18,10 +18,12 @@ use nalgebra::SVector;
 use crate::arm::Arm;
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
-use crate::path::{Path, PathPoint};
+use crate::path::{Path, PathPoint, ScenarioPath};
 use crate::scenario::Scenario;
 
 pub use planar::{PlanarCache, PlanarTask};
+
+use crate::spatial::{ToolAxisSeamTask, ToolAxisTask};
 
 /// A vector with one entry per joint.
 pub type Joints<const N: usize> = SVector<f64, N>;
@@ -196,6 +198,8 @@ pub enum PreparedTask {
     Planar3(PlanarTask<3>),
     /// A planar 4-joint task with the hand angle held.
     Planar4(PlanarTask<4>),
+    /// A spatial 6-axis arm from URDF holding the tool point and tool axis, roll free.
+    Spatial6(Box<ToolAxisSeamTask>),
 }
 
 /// Runs `$body` with `$t` bound to the concrete task inside a [`PreparedTask`] (each arm size is
@@ -207,6 +211,10 @@ macro_rules! with_task {
             $crate::task::PreparedTask::Planar2($t) => $body,
             $crate::task::PreparedTask::Planar3($t) => $body,
             $crate::task::PreparedTask::Planar4($t) => $body,
+            $crate::task::PreparedTask::Spatial6(boxed) => {
+                let $t = &**boxed;
+                $body
+            }
         }
     };
 }
@@ -225,11 +233,44 @@ impl PreparedTask {
 
 /// Validates the scenario and builds its task: the arm, the path and the task section must fit
 /// together, leaving 0 or 1 redundant degrees of freedom.
-pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, Path)> {
+pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, ScenarioPath)> {
     scenario.validate()?;
+    if let Some(urdf) = &scenario.arm.urdf {
+        let seam = scenario.build_seam()?;
+        let task = build_spatial(scenario, urdf, &seam)?;
+        return Ok((task, ScenarioPath::Spatial(seam)));
+    }
     let path = scenario.build_path()?;
     let task = build(scenario, &path)?;
-    Ok((task, path))
+    Ok((task, ScenarioPath::Planar(path)))
+}
+
+/// Builds the task of a validated spatial scenario: the IK atlas by continuation from the seed,
+/// which is where a seam out of the arm's reach (or through a singularity) is found.
+fn build_spatial(
+    scenario: &Scenario,
+    urdf: &crate::spatial::UrdfArmSpec,
+    seam: &crate::spatial::Seam3,
+) -> Result<PreparedTask> {
+    let arm = urdf.load()?;
+    let crate::scenario::TaskSpec::ToolAxis { axis } = scenario.task else {
+        return Err(Error::invalid(
+            "task.kind",
+            scenario.task.name(),
+            "a spatial arm holds kind = \"tool_axis\"",
+        ));
+    };
+    if scenario.planner.elbow != crate::scenario::ElbowChoice::Positive {
+        return Err(Error::invalid(
+            "planner.elbow",
+            format!("{:?}", scenario.planner.elbow).to_lowercase(),
+            "a spatial arm stays on the branch of arm.urdf.seed: set planner.elbow = \"positive\"",
+        ));
+    }
+    let gravity = nalgebra::Vector3::from(urdf.gravity);
+    let task = ToolAxisTask::new(arm, seam.clone(), axis, "task.axis")?;
+    let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+    Ok(PreparedTask::Spatial6(Box::new(task)))
 }
 
 /// Builds the task of an already validated scenario.

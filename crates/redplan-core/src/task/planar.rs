@@ -109,6 +109,13 @@ impl<const N: usize> PlanarTask<N> {
                 angle: *angle,
                 reference: *relative_to,
             }),
+            TaskSpec::ToolAxis { .. } => {
+                return Err(Error::invalid(
+                    "task.kind",
+                    spec.name(),
+                    "is a task of a spatial arm from URDF, not of a planar arm",
+                ));
+            }
         };
         let redundant = N == spec.dimension() + 1;
         if !(redundant || N == spec.dimension()) {
@@ -490,6 +497,7 @@ fn check_held_angle(arm: &Arm, path: &Path, held: &HeldAngle) -> Result<()> {
     let inner_links = Arm {
         gravity: arm.gravity,
         links: arm.links[..n - 1].to_vec(),
+        urdf: None,
     };
     let (min_reach, max_reach) = inner_links.reach();
     // Sampled finely: the wrist path is an offset of the path, not one of its kinds.

@@ -1,0 +1,134 @@
+//! A spatial arm as a scenario names it (`[arm.urdf]`, docs/spatial.md "Scenarios"): the URDF
+//! (a built-in model or a file), the chain in it, gravity, whether the URDF's joint speed limits
+//! apply, and the seed configuration that picks the inverse-kinematics branch.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::model::SpatialArm;
+use super::urdf::{ChainSpec, ToolOffset};
+use crate::error::{Error, Result};
+
+/// The URDF models built into redplan, by the name `arm.urdf.model` takes, with their text.
+/// `ur5`: a trimmed copy of ur_description's UR5 (inertials, effort and velocity limits
+/// included; the test fixture `tests/data/ur5.urdf`).
+pub const BUILTIN_MODELS: [(&str, &str); 1] = [("ur5", include_str!("../../tests/data/ur5.urdf"))];
+
+/// The `[arm.urdf]` table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UrdfArmSpec {
+    /// A built-in model by name (see [`BUILTIN_MODELS`]); exactly one of `model` and `file`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// A URDF file: absolute, or relative to the scenario file (resolved when the scenario is
+    /// read from a file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
+    /// The link fixed in the world (its frame is the world frame).
+    pub base_link: String,
+    /// The link that carries the tool.
+    pub tool_link: String,
+    /// The tool frame (TCP) in the tool link's frame; identity when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool_offset: Option<ToolOffset>,
+    /// Positions (rad or m) of joints off the chain, by name; 0 for the others.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub locked: BTreeMap<String, f64>,
+    /// Gravity in the base frame (m/s^2); zero switches it off.
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// When true, the URDF's joint speed limits (`<limit velocity>`) bound |qd| too.
+    #[serde(default)]
+    pub velocity_limits: bool,
+    /// A configuration (rad) near the seam's start with the tool as the task holds it: the
+    /// branch the plan stays on.
+    pub seed: Vec<f64>,
+}
+
+impl UrdfArmSpec {
+    /// The chain part of the spec.
+    pub fn chain(&self) -> ChainSpec {
+        ChainSpec {
+            base_link: self.base_link.clone(),
+            tool_link: self.tool_link.clone(),
+            tool_offset: self.tool_offset,
+            locked: self.locked.clone(),
+        }
+    }
+
+    /// Loads the arm (the built-in model or the file), refusing what the URDF loader refuses
+    /// and a seed that does not have one finite angle per joint.
+    pub fn load(&self) -> Result<SpatialArm> {
+        let arm = match (&self.model, &self.file) {
+            (Some(name), None) => {
+                let text = BUILTIN_MODELS
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .map(|(_, text)| *text)
+                    .ok_or_else(|| {
+                        Error::invalid(
+                            "arm.urdf.model",
+                            name,
+                            format!(
+                                "must be one of {} (or give arm.urdf.file)",
+                                BUILTIN_MODELS.map(|(n, _)| n).join(", ")
+                            ),
+                        )
+                    })?;
+                SpatialArm::from_urdf_str(text, &format!("built-in model '{name}'"), &self.chain())?
+            }
+            (None, Some(file)) => SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain())?,
+            (Some(_), Some(_)) => {
+                return Err(Error::invalid(
+                    "arm.urdf.file",
+                    self.file.as_deref().unwrap_or_default(),
+                    "give either arm.urdf.model or arm.urdf.file, not both",
+                ));
+            }
+            (None, None) => {
+                return Err(Error::invalid(
+                    "arm.urdf.model",
+                    "(missing)",
+                    "a spatial arm needs arm.urdf.model (a built-in model) or arm.urdf.file (a URDF file)",
+                ));
+            }
+        };
+        for (i, g) in self.gravity.iter().enumerate() {
+            if !g.is_finite() {
+                return Err(Error::invalid(
+                    format!("arm.urdf.gravity[{i}]"),
+                    g,
+                    "must be a finite number",
+                ));
+            }
+        }
+        if self.seed.len() != arm.dof() {
+            return Err(Error::invalid(
+                "arm.urdf.seed",
+                format!("{:?}", self.seed),
+                format!("needs one angle per joint of the chain ({} joints)", arm.dof()),
+            ));
+        }
+        if let Some((i, q)) = self.seed.iter().enumerate().find(|(_, q)| !q.is_finite()) {
+            return Err(Error::invalid(
+                format!("arm.urdf.seed[{i}]"),
+                q,
+                "must be a finite number",
+            ));
+        }
+        Ok(arm)
+    }
+
+    /// Makes a relative `file` relative to `dir` (the scenario file's directory), so that the
+    /// scenario works from any working directory and inside a plan file.
+    pub fn resolve_file(&mut self, dir: &std::path::Path) {
+        if let Some(file) = &self.file {
+            let p = std::path::Path::new(file);
+            if p.is_relative() {
+                self.file = Some(dir.join(p).display().to_string());
+            }
+        }
+    }
+}
