@@ -67,9 +67,36 @@ enum CheckedArm {
     Spatial {
         arm: crate::spatial::SpatialArm,
         seam: crate::spatial::Seam3,
-        axis: nalgebra::Vector3<f64>,
+        hold: HeldTool,
         gravity: nalgebra::Vector3<f64>,
     },
+}
+
+/// What a spatial task holds of the tool frame besides its point.
+enum HeldTool {
+    /// The tool axis (z) along a direction; the roll about it free.
+    Axis(nalgebra::Vector3<f64>),
+    /// The whole orientation.
+    Orientation(nalgebra::Rotation3<f64>),
+}
+
+impl HeldTool {
+    /// The angle (rad) between the tool frame `r` and what is held.
+    fn error(&self, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
+        match self {
+            HeldTool::Axis(d) => (r * nalgebra::Vector3::z()).cross(d).norm(),
+            HeldTool::Orientation(target) => (r.to_rotation_matrix() * target.inverse()).angle(),
+        }
+    }
+
+    /// The part of an angular velocity or acceleration the task forbids: across the axis, or
+    /// all of it.
+    fn forbidden(&self, w: &nalgebra::Vector3<f64>) -> f64 {
+        match self {
+            HeldTool::Axis(d) => w.cross(d).norm(),
+            HeldTool::Orientation(_) => w.norm(),
+        }
+    }
 }
 
 impl CheckedArm {
@@ -80,17 +107,24 @@ impl CheckedArm {
                 path: scenario.build_path()?,
             });
         };
-        let TaskSpec::ToolAxis { axis } = scenario.task else {
-            return Err(crate::error::Error::invalid(
-                "task.kind",
-                scenario.task.name(),
-                "a spatial arm holds kind = \"tool_axis\"",
-            ));
+        let hold = match scenario.task {
+            TaskSpec::ToolAxis { axis } => HeldTool::Axis(nalgebra::Vector3::from(axis)),
+            TaskSpec::FullPose { axis, roll, .. } => HeldTool::Orientation(
+                crate::spatial::task::axis_frame(axis, "task.axis")?
+                    * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
+            ),
+            _ => {
+                return Err(crate::error::Error::invalid(
+                    "task.kind",
+                    scenario.task.name(),
+                    "a spatial arm holds kind = \"tool_axis\" or \"full_pose\"",
+                ));
+            }
         };
         Ok(CheckedArm::Spatial {
             arm: urdf.load()?,
             seam: scenario.build_seam()?,
-            axis: nalgebra::Vector3::from(axis),
+            hold,
             gravity: nalgebra::Vector3::from(urdf.gravity),
         })
     }
@@ -153,13 +187,12 @@ impl CheckedArm {
                 }
                 err
             }
-            CheckedArm::Spatial { arm, seam, axis, .. } => match arm.tool_pose(q) {
+            CheckedArm::Spatial { arm, seam, hold, .. } => match arm.tool_pose(q) {
                 Ok(pose) => {
                     let point = seam.at(s).position;
-                    let tool_axis = pose.rotation * nalgebra::Vector3::z();
                     (pose.translation.vector - point)
                         .norm()
-                        .max(tool_axis.cross(axis).norm())
+                        .max(hold.error(&pose.rotation))
                 }
                 Err(_) => f64::INFINITY,
             },
@@ -202,7 +235,7 @@ impl CheckedArm {
                     / acc_scale;
                 vel_err.max(acc_err)
             }
-            CheckedArm::Spatial { arm, seam, axis, .. } => {
+            CheckedArm::Spatial { arm, seam, hold, .. } => {
                 // A 3D seam is tangent-continuous, so only the curvature can differ at a joint:
                 // the left limit is the previous piece's end.
                 let point = if left_limit {
@@ -221,13 +254,13 @@ impl CheckedArm {
                 let w = twist.fixed_rows::<3>(3).into_owned();
                 let a = accel.fixed_rows::<3>(0).into_owned();
                 let wd = accel.fixed_rows::<3>(3).into_owned();
-                // The tool axis stays along d: the angular velocity and acceleration are along it
-                // (a 1 m lever turns an angular error into a hand error).
-                let vel_err = (v - point.tangent * speed).norm().max(w.cross(axis).norm()) / speed;
+                // A held tool axis turns only about itself, a held orientation not at all (a 1 m
+                // lever turns an angular error into a hand error).
+                let vel_err = (v - point.tangent * speed).norm().max(hold.forbidden(&w)) / speed;
                 let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
                 let acc_err = (a - point.curvature * (speed * speed))
                     .norm()
-                    .max(wd.cross(axis).norm())
+                    .max(hold.forbidden(&wd))
                     / acc_scale;
                 vel_err.max(acc_err)
             }
@@ -462,7 +495,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
 /// scenario so that the check shares nothing with the planners' task code.
 fn held_angle(task: &TaskSpec, point: &PathPoint) -> Option<(f64, f64)> {
     match *task {
-        TaskSpec::Position | TaskSpec::ToolAxis { .. } => None,
+        TaskSpec::Position | TaskSpec::ToolAxis { .. } | TaskSpec::FullPose { .. } => None,
         TaskSpec::PositionAndAngle { angle, relative_to } => Some(match relative_to {
             AngleReference::World => (angle, 0.0),
             AngleReference::Tangent => {

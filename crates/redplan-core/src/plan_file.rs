@@ -99,18 +99,40 @@ impl Plan {
         let Some(urdf) = &self.scenario.arm.urdf else {
             return Ok(());
         };
-        let crate::scenario::TaskSpec::ToolAxis { axis } = self.scenario.task else {
-            return Err(Error::invalid(
-                "task.kind",
-                self.scenario.task.name(),
-                "a spatial arm holds tool_axis",
-            ));
+        let arm = urdf.load()?;
+        // What the task holds of the tool frame, and how eta is read off q.
+        let (held, roll_task, eta_joint) = match self.scenario.task {
+            crate::scenario::TaskSpec::ToolAxis { axis } => (
+                crate::spatial::task::axis_frame(axis, "task.axis")?,
+                Some(crate::spatial::ToolAxisTask::new(
+                    arm.clone(),
+                    seam.clone(),
+                    axis,
+                    "task.axis",
+                )?),
+                None,
+            ),
+            crate::scenario::TaskSpec::FullPose {
+                axis,
+                roll,
+                eta_joint,
+            } => (
+                crate::spatial::task::axis_frame(axis, "task.axis")?
+                    * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
+                None,
+                Some(eta_joint.saturating_sub(1)),
+            ),
+            _ => {
+                return Err(Error::invalid(
+                    "task.kind",
+                    self.scenario.task.name(),
+                    "a spatial arm holds tool_axis or full_pose",
+                ));
+            }
         };
-        let task = crate::spatial::ToolAxisTask::new(urdf.load()?, seam.clone(), axis, "task.axis")?;
         let length = seam.length();
         let v = self.speed;
         let slack = ARC_TOLERANCE * (1.0 + length);
-        let d = nalgebra::Vector3::from(axis);
         for (k, sample) in self.samples.iter().enumerate() {
             if !at_most((sample.s - v * sample.t).abs(), slack) {
                 return Err(Error::invalid(
@@ -142,9 +164,15 @@ impl Plan {
                     ),
                 ));
             }
-            let pose = task.arm().tool_pose(&sample.q)?;
+            let pose = arm.tool_pose(&sample.q)?;
             let reached = (pose.translation.vector - written).norm();
-            let tilt = (pose.rotation * nalgebra::Vector3::z()).cross(&d).norm();
+            let tilt = if roll_task.is_some() {
+                (pose.rotation * nalgebra::Vector3::z())
+                    .cross(&(held * nalgebra::Vector3::z()))
+                    .norm()
+            } else {
+                (pose.rotation.to_rotation_matrix() * held.inverse()).angle()
+            };
             if !at_most(reached, HAND_TOLERANCE) || !at_most(tilt, ANGLE_TOLERANCE.max(HAND_TOLERANCE)) {
                 return Err(Error::invalid(
                     format!("samples[{k}].q"),
@@ -154,7 +182,11 @@ impl Plan {
                     ),
                 ));
             }
-            let roll = task.roll(&sample.q)?;
+            let roll = match (&roll_task, eta_joint) {
+                (Some(task), _) => task.roll(&sample.q)?,
+                (None, Some(k)) => sample.q.get(k).copied().unwrap_or(f64::NAN),
+                (None, None) => f64::NAN,
+            };
             let turn = std::f64::consts::TAU;
             let gap = sample.eta - roll;
             let off = gap - turn * (gap / turn).round();
@@ -162,7 +194,9 @@ impl Plan {
                 return Err(Error::invalid(
                     format!("samples[{k}].eta"),
                     sample.eta,
-                    format!("must be the tool's roll about its axis at q, {roll} rad (up to whole turns)"),
+                    format!(
+                        "must be the redundancy of q (the tool's roll, or the eta joint's angle), {roll} rad (up to whole turns)"
+                    ),
                 ));
             }
         }

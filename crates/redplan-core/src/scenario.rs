@@ -1,6 +1,6 @@
 //! Scenarios: the arm, its path and the planner settings, as read from TOML or JSON.
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +57,18 @@ pub enum TaskSpec {
         /// Unit direction of the tool axis in the base frame.
         axis: [f64; 3],
     },
+    /// A spatial 7-axis arm (`[arm.urdf]`): the tool point on the 3D seam and the tool frame at
+    /// a fixed orientation (dimension 6): the tool axis along `axis`, turned by `roll` about it
+    /// from the reference frame of docs/spatial.md; eta is the angle of joint `eta_joint`.
+    FullPose {
+        /// Unit direction of the tool axis (the tool frame's z axis) in the base frame.
+        axis: [f64; 3],
+        /// Roll of the tool frame about its axis (rad).
+        #[serde(default)]
+        roll: f64,
+        /// The joint (counted from 1 at the base) whose angle is the redundancy eta.
+        eta_joint: usize,
+    },
 }
 
 /// What a held hand angle is measured from.
@@ -77,6 +89,7 @@ impl TaskSpec {
             TaskSpec::Position => 2,
             TaskSpec::PositionAndAngle { .. } => 3,
             TaskSpec::ToolAxis { .. } => 5,
+            TaskSpec::FullPose { .. } => 6,
         }
     }
 
@@ -86,6 +99,7 @@ impl TaskSpec {
             TaskSpec::Position => "position",
             TaskSpec::PositionAndAngle { .. } => "position_and_angle",
             TaskSpec::ToolAxis { .. } => "tool_axis",
+            TaskSpec::FullPose { .. } => "full_pose",
         }
     }
 }
@@ -306,7 +320,7 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 4] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 5] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
@@ -322,6 +336,10 @@ impl Scenario {
         (
             "ur5-weld-line",
             "a UR5 (built-in URDF) welding a 300 mm straight seam, torch pointing down, roll free, gravity on",
+        ),
+        (
+            "panda-circle",
+            "a Franka Panda (built-in URDF) on a 100 mm circle in a horizontal plane, tool pointing down, gravity on",
         ),
     ];
 
@@ -362,6 +380,7 @@ impl Scenario {
                 Ok(s)
             }
             "ur5-weld-line" => Ok(Scenario::ur5_weld_line()),
+            "panda-circle" => Ok(Scenario::panda_circle()),
             _ => Err(Error::invalid(
                 "example",
                 name,
@@ -404,6 +423,50 @@ impl Scenario {
         };
         s.task = TaskSpec::ToolAxis {
             axis: [0.0, 0.0, -1.0],
+        };
+        s.planner.elbow = ElbowChoice::Positive;
+        s.planner.spatial_budgets();
+        s
+    }
+
+    /// The `panda-circle` example: the built-in Franka Panda (fingers locked 2 cm open) holding
+    /// its tool pointing straight down on a 100 mm circle (radius 50 mm) in the horizontal plane
+    /// 40 cm above its base, in front of it; eta is joint 3 (the upper-arm rotation that swings
+    /// the elbow), gravity on, the URDF's joint speed limits on. Coarser budgets as for
+    /// `ur5-weld-line`.
+    pub fn panda_circle() -> Self {
+        let mut s = Scenario::paper();
+        s.name = "panda-circle: Franka Panda, 100 mm circle, tool down".to_string();
+        let mut locked = std::collections::BTreeMap::new();
+        locked.insert("panda_finger_joint1".to_string(), 0.02);
+        s.arm = Arm {
+            gravity: 0.0,
+            links: Vec::new(),
+            urdf: Some(crate::spatial::UrdfArmSpec {
+                model: Some("panda".to_string()),
+                file: None,
+                base_link: "panda_link0".to_string(),
+                tool_link: "panda_hand_tcp".to_string(),
+                tool_offset: None,
+                locked,
+                gravity: [0.0, 0.0, -9.81],
+                velocity_limits: true,
+                // The Panda's "ready" pose (tool down at (0.307, 0, 0.487) m).
+                seed: vec![0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4],
+            }),
+        };
+        s.path = PathSpec::Spatial {
+            seam: crate::spatial::SeamSpec3::Circle {
+                center: [0.4, 0.0, 0.4],
+                normal: [0.0, 0.0, 1.0],
+                radius: 0.05,
+                start_direction: [-1.0, 0.0, 0.0],
+            },
+        };
+        s.task = TaskSpec::FullPose {
+            axis: [0.0, 0.0, -1.0],
+            roll: 0.0,
+            eta_joint: 3,
         };
         s.planner.elbow = ElbowChoice::Positive;
         s.planner.spatial_budgets();
@@ -495,10 +558,10 @@ impl Scenario {
         if let Some(urdf) = &self.arm.urdf {
             return self.validate_spatial(urdf);
         }
-        if let TaskSpec::ToolAxis { .. } = self.task {
+        if let TaskSpec::ToolAxis { .. } | TaskSpec::FullPose { .. } = self.task {
             return Err(Error::invalid(
                 "task.kind",
-                "tool_axis",
+                self.task.name(),
                 "is a task of a spatial arm from URDF ([arm.urdf]); a planar arm holds position or position_and_angle",
             ));
         }
@@ -547,11 +610,28 @@ impl Scenario {
                     finite(&format!("task.axis[{i}]"), *a)?;
                 }
             }
+            TaskSpec::FullPose {
+                axis,
+                roll,
+                eta_joint,
+            } => {
+                for (i, a) in axis.iter().enumerate() {
+                    finite(&format!("task.axis[{i}]"), *a)?;
+                }
+                finite("task.roll", roll)?;
+                if eta_joint == 0 {
+                    return Err(Error::invalid(
+                        "task.eta_joint",
+                        eta_joint,
+                        "joints count from 1 at the base",
+                    ));
+                }
+            }
             _ => {
                 return Err(Error::invalid(
                     "task.kind",
                     self.task.name(),
-                    "a spatial arm holds kind = \"tool_axis\" (the tool point and axis, roll free)",
+                    "a spatial arm holds kind = \"tool_axis\" (6 axes: tool point and axis, roll free) or \"full_pose\" (7 axes)",
                 ));
             }
         }

@@ -84,6 +84,9 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
 
 /// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
 pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> anyhow::Result<Outcome> {
+    if let Some(urdf) = &plan.scenario.arm.urdf {
+        return verify_spatial(plan, urdf, engine, csv.is_some());
+    }
     let started = Instant::now();
     let report = replay(plan, &engine.settings())?;
     print_stdout(&report_text(&report, started.elapsed().as_secs_f64()))?;
@@ -96,6 +99,88 @@ pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> a
     } else {
         Ok(Outcome::Failed(format!(
             "the rapier replay rejects the plan: {}",
+            failures.join("; ")
+        )))
+    }
+}
+
+/// A spatial plan replayed in rapier3d-f64 from the same URDF: the torques the engine needs for
+/// the planned motion against the plan's, and the open-loop replay of the planned torques.
+fn verify_spatial(
+    plan: &Plan,
+    urdf: &redplan_core::spatial::UrdfArmSpec,
+    engine: &EngineArgs,
+    csv: bool,
+) -> anyhow::Result<Outcome> {
+    use redplan_core::replay3d::{SpatialReplaySettings, SpatialSample, TOOL_DRIFT_LIMIT, replay_spatial};
+    if csv {
+        return Err(redplan_core::Error::Unsupported {
+            what: "verify --csv for a spatial plan (the rapier3d report is printed only)".to_string(),
+        }
+        .into());
+    }
+    let started = Instant::now();
+    let samples: Vec<SpatialSample> = plan
+        .samples
+        .iter()
+        .map(|s| SpatialSample {
+            t: s.t,
+            q: s.q.clone(),
+            qd: s.qd.clone(),
+            qdd: s.qdd.clone(),
+            tau: s.tau.clone(),
+        })
+        .collect();
+    let settings = SpatialReplaySettings {
+        step: engine.replay_step,
+        substeps: engine.replay_substeps,
+        ..SpatialReplaySettings::default()
+    };
+    let report = replay_spatial(&urdf.source()?, &urdf.chain(), urdf.gravity, &samples, &settings)?;
+    let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
+    let agree = report
+        .torque_difference
+        .iter()
+        .all(|d| *d <= redplan_core::replay3d::TORQUE_AGREEMENT);
+    let mut t = String::from("rapier3d replay (independent multibody engine, same URDF)\n");
+    t.push_str(&format!(
+        "  torque difference  {} of limit [{}, allowed {:.0e}]\n",
+        per_joint(&report.torque_difference, |d| format!("{d:.2e}")),
+        verdict(agree),
+        redplan_core::replay3d::TORQUE_AGREEMENT
+    ));
+    t.push_str(&format!(
+        "  engine torque      {} of limit (worst {:.6})\n",
+        per_joint(&report.engine_torque_ratio, |r| format!("{r:.6}")),
+        report.worst_engine_ratio
+    ));
+    t.push_str(&format!(
+        "  open-loop drift    tool {:.3e} m, {:.3e} rad from plan (worst at t = {:.6} s) [{}, allowed {:.1e} m]\n",
+        report.tool_drift,
+        report.tool_rotation_drift,
+        report.worst_drift_t,
+        verdict(report.tool_drift <= TOOL_DRIFT_LIMIT),
+        TOOL_DRIFT_LIMIT
+    ));
+    t.push_str(&format!(
+        "  joint drift        {} rad\n",
+        per_joint(&report.joint_drift, |d| format!("{d:.3e}"))
+    ));
+    t.push_str(&format!(
+        "  integration        {} steps of <= {:.1e} s, {} substeps each; {:.3} s\n",
+        report.steps,
+        report.settings.step,
+        report.settings.substeps,
+        started.elapsed().as_secs_f64()
+    ));
+    t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
+    print_stdout(&t)?;
+    let failures = report.failures();
+    if failures.is_empty() {
+        Ok(Outcome::Success)
+    } else {
+        Ok(Outcome::Failed(format!(
+            "the rapier3d replay rejects the plan: {}",
             failures.join("; ")
         )))
     }

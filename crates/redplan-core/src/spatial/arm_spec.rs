@@ -10,10 +10,13 @@ use super::model::SpatialArm;
 use super::urdf::{ChainSpec, ToolOffset};
 use crate::error::{Error, Result};
 
-/// The URDF models built into redplan, by the name `arm.urdf.model` takes, with their text.
-/// `ur5`: a trimmed copy of ur_description's UR5 (inertials, effort and velocity limits
-/// included; the test fixture `tests/data/ur5.urdf`).
-pub const BUILTIN_MODELS: [(&str, &str); 1] = [("ur5", include_str!("../../tests/data/ur5.urdf"))];
+/// The URDF models built into redplan, by the name `arm.urdf.model` takes, with their text: the
+/// repository's `models/panda.urdf` and `models/ur5.urdf` (example-robot-data's, see
+/// models/README.md), embedded so that a scenario naming them works from any directory.
+pub const BUILTIN_MODELS: [(&str, &str); 2] = [
+    ("panda", include_str!("../../../../models/panda.urdf")),
+    ("ur5", include_str!("../../../../models/ur5.urdf")),
+];
 
 /// The `[arm.urdf]` table.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -119,6 +122,26 @@ impl UrdfArmSpec {
             ));
         }
         Ok(arm)
+    }
+
+    /// The URDF as the rapier3d replay reads it (the same text the planner loaded).
+    pub fn source(&self) -> Result<crate::replay3d::UrdfSource> {
+        match (&self.model, &self.file) {
+            (None, Some(file)) => Ok(crate::replay3d::UrdfSource::Path(file.into())),
+            (Some(name), None) => BUILTIN_MODELS
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(n, text)| crate::replay3d::UrdfSource::Text {
+                    text: (*text).to_string(),
+                    name: format!("built-in model '{n}'"),
+                })
+                .ok_or_else(|| Error::invalid("arm.urdf.model", name, "is not a built-in model")),
+            _ => Err(Error::invalid(
+                "arm.urdf.model",
+                format!("{:?} / {:?}", self.model, self.file),
+                "give exactly one of arm.urdf.model and arm.urdf.file",
+            )),
+        }
     }
 
     /// Makes a relative `file` relative to `dir` (the scenario file's directory), so that the

@@ -24,7 +24,7 @@ use crate::scenario::Scenario;
 
 pub use planar::{PlanarCache, PlanarTask};
 
-use crate::spatial::{ToolAxisSeamTask, ToolAxisTask};
+use crate::spatial::{FullPoseSeamTask, FullPoseTask, ToolAxisSeamTask, ToolAxisTask};
 
 /// A vector with one entry per joint.
 pub type Joints<const N: usize> = SVector<f64, N>;
@@ -201,6 +201,8 @@ pub enum PreparedTask {
     Planar4(PlanarTask<4>),
     /// A spatial 6-axis arm from URDF holding the tool point and tool axis, roll free.
     Spatial6(Box<ToolAxisSeamTask>),
+    /// A spatial 7-axis arm from URDF holding the tool's full pose, eta a joint's angle.
+    Spatial7(Box<FullPoseSeamTask>),
 }
 
 /// Runs `$body` with `$t` bound to the concrete task inside a [`PreparedTask`] (each arm size is
@@ -213,6 +215,10 @@ macro_rules! with_task {
             $crate::task::PreparedTask::Planar3($t) => $body,
             $crate::task::PreparedTask::Planar4($t) => $body,
             $crate::task::PreparedTask::Spatial6(boxed) => {
+                let $t = &**boxed;
+                $body
+            }
+            $crate::task::PreparedTask::Spatial7(boxed) => {
                 let $t = &**boxed;
                 $body
             }
@@ -254,13 +260,6 @@ fn build_spatial(
     seam: &crate::spatial::Seam3,
 ) -> Result<PreparedTask> {
     let arm = urdf.load()?;
-    let crate::scenario::TaskSpec::ToolAxis { axis } = scenario.task else {
-        return Err(Error::invalid(
-            "task.kind",
-            scenario.task.name(),
-            "a spatial arm holds kind = \"tool_axis\"",
-        ));
-    };
     if scenario.planner.elbow != crate::scenario::ElbowChoice::Positive {
         return Err(Error::invalid(
             "planner.elbow",
@@ -269,9 +268,34 @@ fn build_spatial(
         ));
     }
     let gravity = nalgebra::Vector3::from(urdf.gravity);
-    let task = ToolAxisTask::new(arm, seam.clone(), axis, "task.axis")?;
-    let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
-    Ok(PreparedTask::Spatial6(Box::new(task)))
+    match scenario.task {
+        crate::scenario::TaskSpec::ToolAxis { axis } => {
+            let task = ToolAxisTask::new(arm, seam.clone(), axis, "task.axis")?;
+            let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            Ok(PreparedTask::Spatial6(Box::new(task)))
+        }
+        crate::scenario::TaskSpec::FullPose {
+            axis,
+            roll,
+            eta_joint,
+        } => {
+            let task = FullPoseTask::with_tool_axis(
+                arm,
+                seam.clone(),
+                axis,
+                roll,
+                eta_joint.saturating_sub(1),
+                "task.axis",
+            )?;
+            let task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            Ok(PreparedTask::Spatial7(Box::new(task)))
+        }
+        _ => Err(Error::invalid(
+            "task.kind",
+            scenario.task.name(),
+            "a spatial arm holds kind = \"tool_axis\" or \"full_pose\"",
+        )),
+    }
 }
 
 /// Builds the task of an already validated scenario.

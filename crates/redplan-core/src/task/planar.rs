@@ -109,7 +109,7 @@ impl<const N: usize> PlanarTask<N> {
                 angle: *angle,
                 reference: *relative_to,
             }),
-            TaskSpec::ToolAxis { .. } => {
+            TaskSpec::ToolAxis { .. } | TaskSpec::FullPose { .. } => {
                 return Err(Error::invalid(
                     "task.kind",
                     spec.name(),
