@@ -85,7 +85,9 @@ impl HeldTool {
     fn error(&self, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
         match self {
             HeldTool::Axis(d) => (r * nalgebra::Vector3::z()).cross(d).norm(),
-            HeldTool::Orientation(target) => (r.to_rotation_matrix() * target.inverse()).angle(),
+            HeldTool::Orientation(target) => {
+                crate::spatial::arm_spec::rotation_angle_between(&r.to_rotation_matrix(), target)
+            }
         }
     }
 

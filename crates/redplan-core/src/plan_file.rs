@@ -171,7 +171,7 @@ impl Plan {
                     .cross(&(held * nalgebra::Vector3::z()))
                     .norm()
             } else {
-                (pose.rotation.to_rotation_matrix() * held.inverse()).angle()
+                crate::spatial::arm_spec::rotation_angle_between(&pose.rotation.to_rotation_matrix(), &held)
             };
             if !at_most(reached, HAND_TOLERANCE) || !at_most(tilt, ANGLE_TOLERANCE.max(HAND_TOLERANCE)) {
                 return Err(Error::invalid(

@@ -155,3 +155,18 @@ impl UrdfArmSpec {
         }
     }
 }
+
+/// The angle (rad) of the rotation from `b` to `a`, robust near zero and pi (atan2 of the
+/// rotation's sine and cosine, never NaN for rotation matrices).
+pub fn rotation_angle_between(a: &nalgebra::Rotation3<f64>, b: &nalgebra::Rotation3<f64>) -> f64 {
+    let e = a.matrix() * b.matrix().transpose();
+    let sine = nalgebra::Vector3::new(
+        e[(2, 1)] - e[(1, 2)],
+        e[(0, 2)] - e[(2, 0)],
+        e[(1, 0)] - e[(0, 1)],
+    )
+    .norm()
+        / 2.0;
+    let cosine = (e.trace() - 1.0) / 2.0;
+    sine.atan2(cosine)
+}
