@@ -701,7 +701,7 @@ impl PlannerSettings {
         g.candidates = 1;
         let b = &mut self.baseline;
         b.eta_count = 48;
-        b.samples = 100;
+        b.samples = 400;
     }
 
     /// Every setting within its stated range (the README lists them), and the step ratios that
