@@ -18,6 +18,9 @@ fn paper_task() -> (Scenario, PlanarTask<3>, redplan_core::Path) {
     let PreparedTask::Planar3(task) = task else {
         panic!("the paper's arm has 3 links")
     };
+    let redplan_core::ScenarioPath::Planar(path) = path else {
+        panic!("the paper's path is planar")
+    };
     (scenario, task, path)
 }
 

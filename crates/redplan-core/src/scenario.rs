@@ -412,7 +412,7 @@ impl Scenario {
                 gravity: [0.0, 0.0, -9.81],
                 velocity_limits: true,
                 // Elbow up, wrist down, found by Newton from the UR5's usual working pose.
-                seed: vec![-0.5539, -1.6101, 1.8195, -1.7802, -1.5708, -2.1247],
+                seed: vec![-0.5539, -1.6101, 1.8195, -1.7802, -FRAC_PI_2, -2.1247],
             }),
         };
         s.path = PathSpec::Spatial {

@@ -5,6 +5,7 @@
 
 mod common;
 
+use redplan_core::ScenarioPath;
 use std::f64::consts::{PI, TAU};
 
 use common::Rng;
@@ -95,7 +96,7 @@ fn newton_ik_agrees_with_the_closed_form_in_q_and_its_path_derivatives() {
 
 fn planar4(s: &Scenario) -> (PlanarTask<4>, Path) {
     match prepare(s).expect("prepare") {
-        (PreparedTask::Planar4(t), path) => (t, path),
+        (PreparedTask::Planar4(t), ScenarioPath::Planar(path)) => (t, path),
         _ => panic!("a 4-link arm with its hand angle held is a 4-joint task"),
     }
 }
@@ -285,6 +286,7 @@ fn a_task_without_redundancy_plans_its_time_scaling_speed() {
         panic!("the hand angle is held")
     };
     let (task, path) = prepare(&scenario).expect("prepare");
+    let path = path.planar().expect("a planar path").clone();
     assert_eq!(task.redundancy(), 0);
     let expected = Elbow::BOTH
         .map(|e| time_scaling_speed(&scenario.arm, &path, angle, e, 20_000))

@@ -249,7 +249,7 @@ impl PyScenario {
             self.inner.name,
             self.inner.arm.dof(),
             path_kind(&self.inner),
-            self.inner.build_path().map_or(f64::NAN, |p| p.length())
+            self.inner.path_length().unwrap_or(f64::NAN)
         )
     }
 
@@ -273,7 +273,7 @@ impl PyScenario {
     /// Length of the hand path (m).
     #[getter]
     fn path_length(&self, py: Python<'_>) -> PyResult<f64> {
-        self.inner.build_path().py_err(py).map(|p| p.length())
+        self.inner.path_length().py_err(py)
     }
 
     /// Link lengths (m), base to hand.
@@ -511,5 +511,6 @@ fn path_kind(scenario: &Scenario) -> &'static str {
         PathSpec::Line { .. } => "line",
         PathSpec::Chain { .. } => "chain",
         PathSpec::RoundedRectangle { .. } => "rounded_rectangle",
+        PathSpec::Spatial { .. } => "spatial",
     }
 }

@@ -157,7 +157,11 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,
         plan.planner,
-        elbow_words(plan.elbow),
+        if plan.scenario.is_spatial() {
+            "the seed's IK branch"
+        } else {
+            elbow_words(plan.elbow)
+        },
         plan.speed,
         ratios.join(", "),
         cert.worst_joint,
