@@ -112,6 +112,12 @@ pub enum PathSpec {
         #[serde(default)]
         direction: Direction,
     },
+    /// A 3D seam for a spatial arm from URDF (`[arm.urdf]`): a line, arc, circle or chain in any
+    /// plane (docs/spatial.md). The planar path kinds above are for planar arms.
+    Spatial {
+        /// The seam.
+        seam: crate::spatial::SeamSpec3,
+    },
 }
 
 fn one() -> f64 {
@@ -224,6 +230,114 @@ impl Piece {
     }
 }
 
+/// What the planners need of the path the hand follows (docs/design.md sect. 2): its arc length,
+/// the point handed to the task at s (from either side of a joint), the joints where the
+/// curvature may jump, and its pieces for the stage knots. The planar [`Path`] and the 3D
+/// [`crate::spatial::Seam3`] both satisfy it, so every planner runs on either.
+pub trait ArcLengthPath: Sync + std::fmt::Debug {
+    /// Total arc length L (m).
+    fn length(&self) -> f64;
+    /// The point handed to the task at arc length s; at a joint, the piece that starts there.
+    fn at(&self, s: f64) -> PathPoint;
+    /// Like [`ArcLengthPath::at`], but at a joint the piece that ends there.
+    fn at_left(&self, s: f64) -> PathPoint;
+    /// Arc lengths where the curvature may jump, without 0 and L.
+    fn joints(&self) -> &[f64];
+    /// The pieces as (start s, end s, radius): radius `None` on a line.
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)>;
+    /// True when [`ArcLengthPath::at`] and [`ArcLengthPath::at_left`] may differ at `s`: within
+    /// the snapping distance of a joint.
+    fn at_joint(&self, s: f64) -> bool {
+        let snap = JOINT_SNAP * self.length();
+        self.joints().iter().any(|&b| (s - b).abs() <= snap)
+    }
+    /// The point at s in space, for a 3D seam (the written samples' x, y, z); `None` for a planar
+    /// path, whose point is [`ArcLengthPath::at`]'s.
+    fn position3(&self, _s: f64) -> Option<[f64; 3]> {
+        None
+    }
+}
+
+impl ArcLengthPath for Path {
+    fn length(&self) -> f64 {
+        Path::length(self)
+    }
+    fn at(&self, s: f64) -> PathPoint {
+        Path::at(self, s)
+    }
+    fn at_left(&self, s: f64) -> PathPoint {
+        Path::at_left(self, s)
+    }
+    fn joints(&self) -> &[f64] {
+        Path::joints(self)
+    }
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        Path::pieces(self)
+    }
+}
+
+/// A scenario's path as built: the planar path of a planar arm, or the 3D seam of a spatial arm
+/// from URDF. Both are what the planners need ([`ArcLengthPath`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScenarioPath {
+    /// A planar path.
+    Planar(Path),
+    /// A 3D seam.
+    Spatial(crate::spatial::Seam3),
+}
+
+impl ScenarioPath {
+    /// The planar path, when it is one.
+    pub fn planar(&self) -> Option<&Path> {
+        match self {
+            ScenarioPath::Planar(p) => Some(p),
+            ScenarioPath::Spatial(_) => None,
+        }
+    }
+
+    /// The 3D seam, when it is one.
+    pub fn spatial(&self) -> Option<&crate::spatial::Seam3> {
+        match self {
+            ScenarioPath::Planar(_) => None,
+            ScenarioPath::Spatial(s) => Some(s),
+        }
+    }
+
+    fn inner(&self) -> &dyn ArcLengthPath {
+        match self {
+            ScenarioPath::Planar(p) => p,
+            ScenarioPath::Spatial(s) => s,
+        }
+    }
+}
+
+impl ArcLengthPath for ScenarioPath {
+    fn length(&self) -> f64 {
+        self.inner().length()
+    }
+    fn at(&self, s: f64) -> PathPoint {
+        match self {
+            ScenarioPath::Planar(p) => p.at(s),
+            ScenarioPath::Spatial(seam) => ArcLengthPath::at(seam, s),
+        }
+    }
+    fn at_left(&self, s: f64) -> PathPoint {
+        match self {
+            ScenarioPath::Planar(p) => p.at_left(s),
+            ScenarioPath::Spatial(seam) => ArcLengthPath::at_left(seam, s),
+        }
+    }
+    fn joints(&self) -> &[f64] {
+        self.inner().joints()
+    }
+    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
+        self.inner().pieces()
+    }
+    fn position3(&self, s: f64) -> Option<[f64; 3]> {
+        self.inner().position3(s)
+    }
+}
+
 /// A path ready to evaluate: pieces with their cumulative arc lengths.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {
@@ -329,13 +443,6 @@ impl Path {
             None => self.pieces.len() - 1,
         };
         self.pieces[k].at(s - self.breaks[k])
-    }
-
-    /// True when [`Path::at`] and [`Path::at_left`] may differ at `s`: within the snapping
-    /// distance of a joint.
-    pub fn at_joint(&self, s: f64) -> bool {
-        let snap = JOINT_SNAP * self.length();
-        self.joints().iter().any(|&b| (s - b).abs() <= snap)
     }
 
     /// The pieces as (start s, end s, radius): radius `None` on a line.
@@ -458,6 +565,7 @@ impl PathSpec {
             },
         };
         Ok(match self {
+            PathSpec::Spatial { .. } => return Err(spatial_is_not_planar("path")),
             PathSpec::Circle {
                 center,
                 radius,
@@ -510,6 +618,7 @@ impl PathSpec {
 
     fn segments(&self, field: &str) -> Result<Vec<Segment>> {
         Ok(match self {
+            PathSpec::Spatial { .. } => return Err(spatial_is_not_planar(field)),
             PathSpec::Circle {
                 center,
                 radius,
@@ -559,6 +668,14 @@ impl PathSpec {
             } => rounded_rectangle(field, *center, *width, *height, *corner_radius, *direction)?,
         })
     }
+}
+
+fn spatial_is_not_planar(field: &str) -> Error {
+    Error::invalid(
+        format!("{field}.kind"),
+        "spatial",
+        "a 3D seam needs a spatial arm (`[arm.urdf]`); this asks for the planar path",
+    )
 }
 
 impl Segment {

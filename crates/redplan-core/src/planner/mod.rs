@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::certificate::certify;
 use crate::error::{Error, Result};
 use crate::motion::{Contender, Motion, Plan, PlanStats};
-use crate::path::Path;
+use crate::path::{ArcLengthPath, ScenarioPath};
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, PreparedTask};
 use crate::with_task;
@@ -127,7 +127,7 @@ const OTHER_PLANNERS: [PlannerKind; 3] = [PlannerKind::Paper, PlannerKind::Pinv,
 fn other_planners<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     start: Instant,
     progress: &dyn Progress,
 ) -> Vec<(PlannerKind, Certified)> {
@@ -152,7 +152,7 @@ fn other_planners<const N: usize, T: ArmTask<N>>(
 fn best_of_all<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     own: Result<Plan>,
     others: Vec<(PlannerKind, Certified)>,
     start: Instant,
@@ -259,7 +259,7 @@ const TIME_SCALING: &str = "time scaling of the joint path the task fixes (it le
 fn run<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     kind: PlannerKind,
     progress: &dyn Progress,
 ) -> Result<Found> {
@@ -276,7 +276,7 @@ fn run<const N: usize, T: ArmTask<N>>(
 
 /// Validates the scenario, builds its task and checks that the planner supports it: the one
 /// question "can this be planned?", asked by `plan` and `scenario --check` alike.
-pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, Path)> {
+pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, ScenarioPath)> {
     let (task, path) = crate::task::prepare(scenario)?;
     // The greedy path finding and the pseudo-inverse controller run forward from a start state
     // with no say over where they end, so they cannot promise a loop; a constant orientation on a
@@ -350,7 +350,7 @@ const BACKOFF: [f64; 7] = [1.0, 0.9995, 0.999, 0.995, 0.99, 0.98, 0.95];
 pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     kind: PlannerKind,
     found: Found,
     start: Instant,
@@ -430,7 +430,7 @@ pub fn evaluate_speed(
 fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     kind: PlannerKind,
     speed: f64,
     start: Instant,

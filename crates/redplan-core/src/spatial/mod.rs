@@ -11,6 +11,7 @@
 //! - [`task`]: a 6-axis arm holding the tool point and tool axis (the roll about it free).
 //! - [`full_pose`]: a 7-axis arm holding the full tool pose (eta a chosen joint's angle).
 
+pub mod arm_spec;
 pub mod dynamics;
 pub mod full_pose;
 pub mod model;
@@ -18,6 +19,7 @@ pub mod seam;
 pub mod task;
 pub mod urdf;
 
+pub use arm_spec::{BUILTIN_MODELS, UrdfArmSpec};
 pub use full_pose::{FullPoseCache, FullPoseSeamTask, FullPoseTask};
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};

@@ -42,7 +42,7 @@ use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
-use crate::path::Path;
+use crate::path::ArcLengthPath;
 use crate::planner::profile::{
     Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
 };
@@ -117,7 +117,7 @@ enum Stop {
 pub fn search<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<Found> {
     let outcome = optimise(task, scenario, path, progress)?;
@@ -134,7 +134,7 @@ pub fn search<const N: usize, T: ArmTask<N>>(
 pub fn refine_motion<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     motion: &Motion,
     progress: &dyn Progress,
 ) -> Option<Motion> {
@@ -162,7 +162,7 @@ pub fn refine_motion<const N: usize, T: ArmTask<N>>(
 /// The coarse stage knots that follow the path, and the refinement levels on them: stages split
 /// in two at each level, up to `refine_subdivisions` per stage and REFINED_STAGES in all (the LP
 /// grows with them); the last level is the finest.
-fn refinement_levels(path: &Path, settings: &GlobalSettings) -> (Vec<f64>, Vec<Checks>) {
+fn refinement_levels(path: &dyn ArcLengthPath, settings: &GlobalSettings) -> (Vec<f64>, Vec<Checks>) {
     let coarse_knots = path_knots(path, settings.stages);
     let stages = coarse_knots.len() - 1;
     let finest = settings.refine_subdivisions.min((REFINED_STAGES / stages).max(1));
@@ -197,7 +197,7 @@ struct Best {
 pub fn optimise<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
-    path: &Path,
+    path: &dyn ArcLengthPath,
     progress: &dyn Progress,
 ) -> Result<GlobalOutcome> {
     let settings = &scenario.planner.global;
