@@ -171,15 +171,15 @@ impl ReplayReport {
         self.failures().is_empty()
     }
 
-    /// True when the open-loop hand drift is within [`HAND_DRIFT_LIMIT`], at the finest step
-    /// run or once the engine's first-order integration error is taken out ([`plan_drift`]).
-    pub fn hand_drift_ok(&self) -> bool {
+    /// The open-loop hand drift with the engine's first-order integration error taken out
+    /// ([`plan_drift`]): the finest run's drift unless the runs converge at that rate.
+    pub fn hand_drift_at_step_zero(&self) -> f64 {
         let runs: Vec<f64> = self.drift_by_step.iter().map(|r| r[1]).collect();
-        within(self.hand_drift, HAND_DRIFT_LIMIT) || within(plan_drift(&runs), HAND_DRIFT_LIMIT)
+        plan_drift(&runs).min(self.hand_drift)
     }
 
-    /// [`ReplayReport::hand_drift_ok`] for joint `i`'s drift and [`JOINT_DRIFT_LIMIT`].
-    pub fn joint_drift_ok(&self, i: usize) -> bool {
+    /// [`ReplayReport::hand_drift_at_step_zero`] for joint `i`.
+    pub fn joint_drift_at_step_zero(&self, i: usize) -> f64 {
         let runs: Vec<f64> = self
             .joint_drift_by_step
             .iter()
@@ -187,7 +187,18 @@ impl ReplayReport {
             .collect();
         self.joint_drift
             .get(i)
-            .is_some_and(|d| within(*d, JOINT_DRIFT_LIMIT) || within(plan_drift(&runs), JOINT_DRIFT_LIMIT))
+            .map_or(f64::NAN, |d| plan_drift(&runs).min(*d))
+    }
+
+    /// True when the open-loop hand drift is within [`HAND_DRIFT_LIMIT`], at the finest step
+    /// run or once the engine's first-order integration error is taken out.
+    pub fn hand_drift_ok(&self) -> bool {
+        within(self.hand_drift_at_step_zero(), HAND_DRIFT_LIMIT)
+    }
+
+    /// [`ReplayReport::hand_drift_ok`] for joint `i`'s drift and [`JOINT_DRIFT_LIMIT`].
+    pub fn joint_drift_ok(&self, i: usize) -> bool {
+        within(self.joint_drift_at_step_zero(i), JOINT_DRIFT_LIMIT)
     }
 
     /// Why [`ReplayReport::ok`] is false; empty when it is true.

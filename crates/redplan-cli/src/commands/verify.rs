@@ -228,6 +228,18 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
         verdict(joints_ok),
         JOINT_DRIFT_LIMIT
     ));
+    let at_zero: Vec<f64> = (0..report.joint_drift.len())
+        .map(|i| report.joint_drift_at_step_zero(i))
+        .collect();
+    let extrapolated = report.hand_drift_at_step_zero() < report.hand_drift
+        || at_zero.iter().zip(&report.joint_drift).any(|(z, d)| z < d);
+    if extrapolated {
+        t.push_str(&format!(
+            "  drift at step 0    hand {:.1e} m, {} rad (first-order extrapolation of the runs below: the plan's own share, which the verdicts above judge)\n",
+            report.hand_drift_at_step_zero(),
+            per_joint(&at_zero, |d| format!("{d:.1e}"))
+        ));
+    }
     t.push_str(&format!(
         "  integration        {} steps of <= {:.1e} s, {} substeps each; {wall:.3} s\n",
         report.steps, report.settings.step, report.settings.substeps
