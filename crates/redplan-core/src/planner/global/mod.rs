@@ -79,7 +79,24 @@ pub(crate) struct Search<'a, const N: usize, T: ArmTask<N>> {
     pub deadline: Instant,
 }
 
-impl<const N: usize, T: ArmTask<N>> Search<'_, N, T> {
+impl<'a, const N: usize, T: ArmTask<N>> Search<'a, N, T> {
+    /// The search context of a scenario's global settings, its time budget starting now.
+    pub fn new(
+        task: &'a T,
+        scenario: &'a Scenario,
+        path: &'a dyn ArcLengthPath,
+        progress: &'a dyn Progress,
+    ) -> Self {
+        let settings = &scenario.planner.global;
+        Search {
+            model: TorqueModel::new(task, path),
+            settings,
+            periodic: scenario.planner.periodic,
+            progress,
+            deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
+        }
+    }
+
     /// The time budget has run out.
     pub fn out_of_time(&self) -> bool {
         Instant::now() >= self.deadline
@@ -139,13 +156,7 @@ pub fn refine_motion<const N: usize, T: ArmTask<N>>(
     progress: &dyn Progress,
 ) -> Option<Motion> {
     let settings = &scenario.planner.global;
-    let search = Search {
-        model: TorqueModel::new(task, path),
-        settings,
-        periodic: scenario.planner.periodic,
-        progress,
-        deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
-    };
+    let search = Search::new(task, scenario, path, progress);
     let (_, levels) = refinement_levels(path, settings);
     // Level by level like the search's own winners: the first level's few stages move far
     // cheaply, the finer ones polish.
@@ -201,13 +212,7 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
     progress: &dyn Progress,
 ) -> Result<GlobalOutcome> {
     let settings = &scenario.planner.global;
-    let search = Search {
-        model: TorqueModel::new(task, path),
-        settings,
-        periodic: scenario.planner.periodic,
-        progress,
-        deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
-    };
+    let search = Search::new(task, scenario, path, progress);
     let model = &search.model;
     // Stages that follow the path (its turns and lengths), at least `stages` of them, and the
     // refinement levels on them; each level starts from the previous one's optimum.
