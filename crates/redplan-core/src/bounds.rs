@@ -54,6 +54,9 @@ pub fn ra_bounds<const N: usize, T: ArmTask<N>>(
     qd: &Joints<N>,
     qdd_free: &Joints<N>,
 ) -> RaBounds {
+    if task.is_robust() {
+        return robust_ra_bounds(task, pose, qd, qdd_free);
+    }
     // M U is the torque of qdd = U at rest without gravity.
     let c1 = task.torques(pose, &Joints::<N>::zeros(), &pose.null, false);
     let c2 = task.torques(pose, qd, qdd_free, true);
@@ -89,6 +92,67 @@ pub fn ra_bounds<const N: usize, T: ArmTask<N>>(
         if hi < bounds.upper {
             bounds.upper = hi;
             bounds.upper_joint = i;
+        }
+    }
+    bounds
+}
+
+/// [`ra_bounds`] over the task's model-error box: with the regressor affine in Ra,
+/// `Y(Ra) = Y(0, U) Ra + Y(qd, qdd_free)`, each joint's worst torque `c1 Ra + c2 +- sum_k
+/// |p_k Ra + r_k|` is convex and piecewise linear in Ra, so the Ra that keep it within the limits
+/// for every parameter of the box form an interval, found exactly at its kinks.
+fn robust_ra_bounds<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    pose: &Pose<N, T::Cache>,
+    qd: &Joints<N>,
+    qdd_free: &Joints<N>,
+) -> RaBounds {
+    let mut bounds = RaBounds {
+        lower: f64::NEG_INFINITY,
+        upper: f64::INFINITY,
+        reachable: true,
+        lower_joint: 0,
+        upper_joint: 0,
+    };
+    let (Some(slope), Some(offset)) = (
+        task.torque_spread(pose, &Joints::<N>::zeros(), &pose.null, false),
+        task.torque_spread(pose, qd, qdd_free, true),
+    ) else {
+        bounds.reachable = false;
+        return bounds;
+    };
+    let mut terms = [(0.0, 0.0); crate::robust::MAX_PARAMS];
+    for (i, limit) in task.limits().iter().enumerate() {
+        if let Some(vmax) = limit.velocity_max
+            && qd[i].abs() > vmax
+        {
+            bounds.reachable = false;
+        }
+        for (k, term) in terms.iter_mut().enumerate().take(slope.count) {
+            *term = (slope.weighted[i][k], offset.weighted[i][k]);
+        }
+        match crate::robust::robust_interval(
+            slope.center[i],
+            offset.center[i],
+            &terms[..slope.count],
+            limit.torque_min,
+            limit.torque_max,
+        ) {
+            Some((lo, hi)) => {
+                if lo > bounds.lower {
+                    bounds.lower = lo;
+                    bounds.lower_joint = i;
+                }
+                if hi < bounds.upper {
+                    bounds.upper = hi;
+                    bounds.upper_joint = i;
+                }
+            }
+            None => {
+                bounds.reachable = false;
+                bounds.lower_joint = i;
+                bounds.upper_joint = i;
+            }
         }
     }
     bounds

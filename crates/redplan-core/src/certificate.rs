@@ -18,8 +18,19 @@ use crate::scenario::{AngleReference, Scenario, TaskSpec};
 pub struct Certificate {
     /// True when every check passed and no torque exceeds its limit by more than the tolerance.
     pub ok: bool,
-    /// Worst |tau_i| / limit_i per joint over the samples and the interpolated points.
+    /// Worst |tau_i| / limit_i per joint over the samples and the interpolated points, against
+    /// the limits the plan was made for: each limit less the torque margin, and the torques the
+    /// worst over the model-error box when the scenario has one.
     pub max_torque_ratio: Vec<f64>,
+    /// The same torques against the full limits (equal to `max_torque_ratio` without a margin).
+    #[serde(default)]
+    pub max_torque_ratio_full_limits: Vec<f64>,
+    /// With a model-error box: the nominal model's torques against the reduced limits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_nominal_torque_ratio: Option<Vec<f64>>,
+    /// The fraction of each torque limit held in reserve.
+    #[serde(default)]
+    pub torque_margin: f64,
     /// Worst |qd_i| / velocity_max_i per joint; `None` (JSON null) for a joint without a speed
     /// limit.
     pub max_velocity_ratio: Vec<Option<f64>>,
@@ -270,6 +281,68 @@ impl CheckedArm {
     }
 }
 
+/// The worst case of a planar arm's torques over the scenario's model-error box, from RNEA
+/// alone: the torques are linear in the base parameters, so RNEA of an arm whose only link with
+/// inertia is link j with (m, c, I) = (1, 0, 0), (1, 1, -1) - (1, 0, 0) or (0, 0, 1) gives the
+/// regressor columns of (m_j, m_j c_j, I_j + m_j c_j^2), and one with a unit point mass at the
+/// hand the payload's. Shares nothing with the planners' regressor ([`crate::robust`]).
+struct CheckedBox {
+    /// One arm per parameter and, for a first moment, the mass arm it is taken from.
+    columns: Vec<(crate::arm::Arm, Option<usize>)>,
+    bx: crate::robust::ParameterBox,
+}
+
+impl CheckedBox {
+    fn of(arm: &crate::arm::Arm, error: &crate::robust::ModelError) -> crate::error::Result<CheckedBox> {
+        let bx = crate::robust::ParameterBox::of_arm(arm, error)?;
+        let mut empty = arm.clone();
+        for link in &mut empty.links {
+            (link.mass, link.com, link.inertia) = (0.0, 0.0, 0.0);
+        }
+        let with = |j: usize, m: f64, c: f64, i: f64| {
+            let mut a = empty.clone();
+            (a.links[j].mass, a.links[j].com, a.links[j].inertia) = (m, c, i);
+            a
+        };
+        let mut columns = Vec::new();
+        for j in 0..arm.dof() {
+            columns.push((with(j, 1.0, 0.0, 0.0), None));
+            columns.push((with(j, 1.0, 1.0, -1.0), Some(3 * j)));
+            columns.push((with(j, 0.0, 0.0, 1.0), None));
+        }
+        if bx.has_payload(arm) {
+            let last = arm.dof() - 1;
+            columns.push((with(last, 1.0, arm.links[last].length, 0.0), None));
+        }
+        Ok(CheckedBox { columns, bx })
+    }
+
+    /// Per joint, the lowest and highest torque over the box at (q, qd, qdd).
+    fn ranges(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<(f64, f64)> {
+        let n = q.len();
+        let mut raw: Vec<Vec<f64>> = Vec::with_capacity(self.columns.len());
+        for (arm, _) in &self.columns {
+            let mut tau = vec![0.0; n];
+            inverse_dynamics(arm, q, qd, qdd, &mut tau);
+            raw.push(tau);
+        }
+        let mut center = vec![0.0; n];
+        let mut deviation = vec![0.0; n];
+        for (k, (_, base)) in self.columns.iter().enumerate() {
+            for i in 0..n {
+                let y = raw[k][i] - base.map_or(0.0, |b| raw[b][i]);
+                center[i] += y * self.bx.center[k];
+                deviation[i] += y.abs() * self.bx.half_width[k];
+            }
+        }
+        center
+            .iter()
+            .zip(&deviation)
+            .map(|(c, d)| (c - d, c + d))
+            .collect()
+    }
+}
+
 /// Checks the samples of a plan at hand speed `speed`.
 pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
     let settings = &scenario.planner.certificate;
@@ -279,9 +352,17 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         Err(_) => Vec::new(),
     };
     let n = limits.len();
+    let margin = scenario.planner.torque_margin;
+    let checked_box = match (&model, &scenario.planner.model_error) {
+        (Ok(CheckedArm::Planar { arm, .. }), Some(error)) => Some(CheckedBox::of(arm, error)),
+        _ => None,
+    };
     let mut cert = Certificate {
         ok: false,
         max_torque_ratio: vec![0.0; n],
+        max_torque_ratio_full_limits: vec![0.0; n],
+        max_nominal_torque_ratio: checked_box.as_ref().map(|_| vec![0.0; n]),
+        torque_margin: margin,
         max_velocity_ratio: limits.iter().map(|l| l.2.map(|_| 0.0)).collect(),
         tolerance: settings.tolerance,
         worst_t: 0.0,
@@ -301,6 +382,13 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
             return cert;
         }
     };
+    let checked_box = match checked_box.transpose() {
+        Ok(b) => b,
+        Err(e) => {
+            cert.failures.push(format!("planner.model_error: {e}"));
+            return cert;
+        }
+    };
     if samples.len() < 2 || !(speed.is_finite() && speed > 0.0) {
         cert.failures.push(format!(
             "a plan needs a positive speed and 2 or more samples (speed {speed}, {} samples)",
@@ -314,12 +402,25 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     let mut check_point =
         |cert: &mut Certificate, t: f64, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]| {
             model.torques(q, qd, qdd, tau);
+            let ranges = checked_box.as_ref().map(|b| b.ranges(q, qd, qdd));
             for (i, &(torque_min, torque_max, velocity_max)) in limits.iter().enumerate() {
-                let r = if tau[i] >= 0.0 {
-                    tau[i] / torque_max
-                } else {
-                    tau[i] / torque_min
+                let side = |t: f64, scale: f64| {
+                    if t >= 0.0 {
+                        t / (scale * torque_max)
+                    } else {
+                        t / (scale * torque_min)
+                    }
                 };
+                let reduced = 1.0 - margin;
+                let (lo, hi) = ranges.as_ref().map_or((tau[i], tau[i]), |r| r[i]);
+                let r = side(lo, reduced).max(side(hi, reduced));
+                let full = side(lo, 1.0).max(side(hi, 1.0));
+                let full = if full.is_finite() { full } else { f64::INFINITY };
+                cert.max_torque_ratio_full_limits[i] = cert.max_torque_ratio_full_limits[i].max(full);
+                if let Some(nominal) = cert.max_nominal_torque_ratio.as_mut() {
+                    let rn = side(tau[i], reduced);
+                    nominal[i] = nominal[i].max(if rn.is_finite() { rn } else { f64::INFINITY });
+                }
                 if !r.is_finite() || r > cert.max_torque_ratio[i] {
                     cert.max_torque_ratio[i] = if r.is_finite() { r } else { f64::INFINITY };
                 }
@@ -485,8 +586,17 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     }
     for (i, r) in cert.max_torque_ratio.iter().enumerate() {
         if r.is_nan() || *r > 1.0 + settings.tolerance {
+            let what = match (margin > 0.0, checked_box.is_some()) {
+                (false, false) => "its limit".to_string(),
+                (true, false) => format!("its limit less the {:.1} % margin", 100.0 * margin),
+                (false, true) => "its limit over the model-error box".to_string(),
+                (true, true) => format!(
+                    "its limit less the {:.1} % margin over the model-error box",
+                    100.0 * margin
+                ),
+            };
             cert.failures
-                .push(format!("joint {}: torque reaches {:.4} of its limit", i + 1, r));
+                .push(format!("joint {}: torque reaches {:.4} of {what}", i + 1, r));
         }
     }
     cert.ok = cert.failures.is_empty();

@@ -20,10 +20,12 @@ pub use scenario::{PlannerSettings, Scenario};
 pub mod bounds;
 pub mod budget;
 pub mod certificate;
+pub mod closed_loop;
 pub mod motion;
 pub mod plan_file;
 pub mod replay;
 pub mod replay3d;
+pub mod robust;
 pub mod sample;
 pub mod task;
 

@@ -266,6 +266,20 @@ impl ReplayReport {
     }
 }
 
+/// The joint torques rapier's multibody of `arm` needs for every sample's planned (q, qd, qdd):
+/// the torques the plan asks of an arm whose parameters are `arm`'s (e.g. a corner of a
+/// model-error box).
+pub fn engine_torques(samples: &[Sample], arm: &Arm, settings: &ReplaySettings) -> Result<Vec<Vec<f64>>> {
+    settings.validate()?;
+    arm.validate("arm")?;
+    crate::plan_file::check_samples(samples, arm.dof())?;
+    let mut engine = EngineArm::new(arm)?;
+    samples
+        .iter()
+        .map(|s| engine.inverse_dynamics(&s.q, &s.qd, &s.qdd, settings.probe_step))
+        .collect()
+}
+
 /// Replays `plan` in rapier2d with the arm of its scenario.
 pub fn replay(plan: &Plan, settings: &ReplaySettings) -> Result<ReplayReport> {
     replay_with_arm(plan, &plan.scenario.arm, settings)
@@ -472,7 +486,7 @@ struct ForwardReplay {
 /// The arm as a rapier2d multibody: a fixed base body and one dynamic body per link, chained by
 /// revolute multibody joints. Each body's frame has its origin on the link's joint and x along
 /// the link.
-struct EngineArm {
+pub(crate) struct EngineArm {
     world: PhysicsWorld,
     /// Base first, then the links.
     bodies: Vec<RigidBodyHandle>,
@@ -482,7 +496,7 @@ struct EngineArm {
 }
 
 impl EngineArm {
-    fn new(arm: &Arm) -> Result<EngineArm> {
+    pub(crate) fn new(arm: &Arm) -> Result<EngineArm> {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, -arm.gravity);
         let mut bodies = vec![world.insert_body(RigidBodyBuilder::fixed())];
@@ -549,12 +563,12 @@ impl EngineArm {
             .ok_or_else(lost_multibody)
     }
 
-    fn dof(&self) -> usize {
+    pub(crate) fn dof(&self) -> usize {
         self.lengths.len()
     }
 
     /// Puts the multibody in the state (q, qd) and updates the link bodies.
-    fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
+    pub(crate) fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
         let current = self.joint_angles()?;
         let displacement: Vec<f64> = q.iter().zip(&current).map(|(a, b)| a - b).collect();
         let world = &mut self.world;
@@ -571,7 +585,7 @@ impl EngineArm {
     }
 
     /// Joint torques as equal and opposite torques on the two bodies each joint connects.
-    fn set_torques(&mut self, tau: &[f64]) {
+    pub(crate) fn set_torques(&mut self, tau: &[f64]) {
         for (k, &body) in self.bodies.iter().enumerate() {
             // Body k is driven by joint k (1-based) and reacts to joint k + 1.
             let own = if k >= 1 { tau[k - 1] } else { 0.0 };
@@ -583,13 +597,13 @@ impl EngineArm {
         }
     }
 
-    fn step(&mut self, dt: f64, substeps: usize) {
+    pub(crate) fn step(&mut self, dt: f64, substeps: usize) {
         self.world.integration_parameters.dt = dt;
         self.world.integration_parameters.num_solver_iterations = substeps;
         self.world.step();
     }
 
-    fn joint_angles(&mut self) -> Result<Vec<f64>> {
+    pub(crate) fn joint_angles(&mut self) -> Result<Vec<f64>> {
         let multibody = self.multibody()?;
         // Link 0 is the fixed base; a revolute joint's angle is its third spatial coordinate.
         Ok(multibody
@@ -599,6 +613,11 @@ impl EngineArm {
             .collect())
     }
 
+    /// The joint rates.
+    pub(crate) fn joint_rates(&mut self) -> Result<Vec<f64>> {
+        Ok(self.multibody()?.generalized_velocity().iter().copied().collect())
+    }
+
     /// The accelerations rapier computed at the start of the last step (before any substep moved
     /// the state).
     fn accelerations(&mut self) -> Result<DVector<f64>> {
@@ -606,7 +625,7 @@ impl EngineArm {
     }
 
     /// The hand: the tip of the last link, from rapier's own link pose.
-    fn hand(&mut self) -> Result<[f64; 2]> {
+    pub(crate) fn hand(&mut self) -> Result<[f64; 2]> {
         let tip = self.lengths[self.lengths.len() - 1];
         let multibody = self.multibody()?;
         let last = multibody.num_links() - 1;
@@ -626,7 +645,13 @@ impl EngineArm {
     }
 
     /// The joint torques rapier needs for accelerations `qdd` at (q, qd).
-    fn inverse_dynamics(&mut self, q: &[f64], qd: &[f64], qdd: &[f64], dt: f64) -> Result<Vec<f64>> {
+    pub(crate) fn inverse_dynamics(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        dt: f64,
+    ) -> Result<Vec<f64>> {
         let n = self.dof();
         let mut unit = vec![0.0; n];
         let free = self.probe(q, qd, &unit, dt)?;

@@ -159,6 +159,13 @@ pub struct PlannerSettings {
     pub certificate: CertificateSettings,
     /// Caps on the work and memory a search is estimated to need (checked before it starts).
     pub budget: BudgetSettings,
+    /// The fraction of every torque limit held in reserve (0.05 plans against 95 % of each
+    /// limit); 0 plans against the full limits, as the paper does.
+    pub torque_margin: f64,
+    /// Plan against the worst case over a box of inertial-parameter errors (planar arms);
+    /// none plans against the nominal model.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_error: Option<crate::robust::ModelError>,
 }
 
 impl Default for PlannerSettings {
@@ -171,6 +178,8 @@ impl Default for PlannerSettings {
             baseline: BaselineSettings::default(),
             certificate: CertificateSettings::default(),
             budget: BudgetSettings::default(),
+            torque_margin: 0.0,
+            model_error: None,
         }
     }
 }
@@ -611,6 +620,13 @@ impl Scenario {
                 "a spatial arm's gravity is the vector arm.urdf.gravity",
             ));
         }
+        if self.planner.model_error.is_some() {
+            return Err(Error::invalid(
+                "planner.model_error",
+                "a spatial arm",
+                "robust planning against model error is implemented for planar arms only; remove [planner.model_error] (planner.torque_margin works for spatial arms)",
+            ));
+        }
         urdf.load()?;
         let seam = self.build_seam()?;
         match self.task {
@@ -794,6 +810,17 @@ impl PlannerSettings {
             ));
         }
         count("planner.certificate.subsamples", c.subsamples, 0, 1_000)?;
+        finite("planner.torque_margin", self.torque_margin)?;
+        if !(0.0..1.0).contains(&self.torque_margin) {
+            return Err(Error::invalid(
+                "planner.torque_margin",
+                self.torque_margin,
+                "must be in [0, 1) (the fraction of each torque limit held in reserve; 0.05 for 5 %)",
+            ));
+        }
+        if let Some(error) = &self.model_error {
+            error.validate("planner.model_error")?;
+        }
         self.budget.validate()
     }
 }

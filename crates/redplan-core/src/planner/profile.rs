@@ -9,6 +9,7 @@ use std::f64::consts::TAU;
 use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
 use crate::path::{ArcLengthPath, PathPoint};
+use crate::robust::{MAX_PARAMS, TorqueSpread, robust_interval};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
 /// eta(s) as a C1 curve with constant eta'' on each stage.
@@ -297,10 +298,18 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
     /// The worst torque (or joint speed) ratio at hand speed `v`; with a homogeneous model,
     /// `ratio(v) = v^2 ratio(1)`.
     pub fn ratio(&self, g: &GeometricState<N, T::Cache>, v: f64) -> f64 {
-        let tau = self.torques(g, v);
+        let spread = self.spread(g, v);
+        let tau = if spread.is_some() {
+            Joints::<N>::zeros()
+        } else {
+            self.torques(g, v)
+        };
         let mut worst: f64 = 0.0;
         for (i, limit) in self.limits().iter().enumerate() {
-            worst = worst.max(limit.torque_ratio(tau[i]));
+            worst = worst.max(match &spread {
+                Some(spread) => spread.ratio(i, limit.torque_min, limit.torque_max),
+                None => limit.torque_ratio(tau[i]),
+            });
             if let Some(vmax) = limit.velocity_max {
                 worst = worst.max(v * g.dq[i].abs() / vmax);
             }
@@ -319,6 +328,29 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
         } else {
             b * v2
         }
+    }
+
+    /// The torques of a geometric state run at hand speed `v` over the task's model-error box
+    /// (`v^2` times the unit-speed spread plus gravity's); `None` for a nominal task.
+    pub fn spread(&self, g: &GeometricState<N, T::Cache>, v: f64) -> Option<TorqueSpread<N>> {
+        let (unit, rest) = self.spread_parts(g)?;
+        Some(unit.combine(v * v, &rest, 1.0))
+    }
+
+    /// The spread at unit speed without gravity and the spread of gravity at rest (zero without
+    /// gravity); `None` for a nominal task.
+    fn spread_parts(&self, g: &GeometricState<N, T::Cache>) -> Option<(TorqueSpread<N>, TorqueSpread<N>)> {
+        if !self.task.is_robust() {
+            return None;
+        }
+        let unit = self.task.torque_spread(&g.pose, &g.dq, &g.ddq, false)?;
+        let rest = if self.task.has_gravity() {
+            let zero = Joints::<N>::zeros();
+            self.task.torque_spread(&g.pose, &zero, &zero, true)?
+        } else {
+            unit.combine(0.0, &unit, 0.0)
+        };
+        Some((unit, rest))
     }
 
     /// Worst ratio of a profile at speed `v`, checking `checks` points per stage (ends included);
@@ -417,6 +449,29 @@ impl Checks {
             let Some(g) = model.geometric_state_at(*s, point, &o, profile.elbow) else {
                 return 0.0;
             };
+            if let Some((unit, rest)) = model.spread_parts(&g) {
+                // Each joint's worst torque over the box is convex and piecewise linear in v^2.
+                let mut terms = [(0.0, 0.0); MAX_PARAMS];
+                for (i, link) in model.limits().iter().enumerate() {
+                    for (k, term) in terms.iter_mut().enumerate().take(unit.count) {
+                        *term = (unit.weighted[i][k], rest.weighted[i][k]);
+                    }
+                    match robust_interval(
+                        unit.center[i],
+                        rest.center[i],
+                        &terms[..unit.count],
+                        link.torque_min,
+                        link.torque_max,
+                    ) {
+                        Some((lo, hi)) if lo <= 0.0 && hi >= 0.0 => v2_max = v2_max.min(hi),
+                        _ => return 0.0,
+                    }
+                    if let Some(vmax) = link.velocity_max {
+                        v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
+                    }
+                }
+                continue;
+            }
             let rest = model.torques(&g, 0.0);
             let unit = model.torques(&g, 1.0);
             for (i, link) in model.limits().iter().enumerate() {

@@ -219,6 +219,11 @@ pub struct FullPoseSeamTask {
 }
 
 impl FullPoseSeamTask {
+    /// The joint limits, to hold a torque margin in reserve.
+    pub(crate) fn limits_mut(&mut self) -> &mut [JointLimits] {
+        &mut self.limits
+    }
+
     /// The task with gravity `gravity` (base frame, m/s^2), the arm's torque limits (+-effort)
     /// and, when `velocity_limits`, its speed limits; the branch is that of `seed`, a
     /// configuration whose tool is near the seam's start at the task's orientation.

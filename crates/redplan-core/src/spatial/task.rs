@@ -309,6 +309,11 @@ impl Solve<6> for ToolAxisTask {
 }
 
 impl ToolAxisSeamTask {
+    /// The joint limits, to hold a torque margin in reserve.
+    pub(crate) fn limits_mut(&mut self) -> &mut [JointLimits] {
+        &mut self.limits
+    }
+
     /// The task with gravity `gravity` (base frame, m/s^2), the arm's torque limits (+-effort)
     /// and, when `velocity_limits`, its speed limits; the branch is that of `seed`, a
     /// configuration near the seam's start.

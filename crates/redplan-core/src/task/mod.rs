@@ -61,6 +61,20 @@ impl JointLimits {
             tau / self.torque_min
         }
     }
+
+    /// Holds the fraction `margin` of both torque limits in reserve: the planners then plan
+    /// against `(1 - margin)` of each.
+    pub fn reserve(limits: &mut [JointLimits], margin: f64) {
+        for l in limits {
+            l.torque_min *= 1.0 - margin;
+            l.torque_max *= 1.0 - margin;
+        }
+    }
+
+    /// The worst ratio of joint torques anywhere in [lo, hi] to these limits.
+    pub fn range_ratio(&self, lo: f64, hi: f64) -> f64 {
+        crate::robust::worst_ratio(lo, hi, self.torque_min, self.torque_max)
+    }
 }
 
 /// The configuration at one path point and redundancy, with what a task keeps to evaluate rates
@@ -182,6 +196,24 @@ pub trait ArmTask<const N: usize>: Sync {
         }
     }
 
+    /// The torques of [`ArmTask::torques`] over the scenario's box of model errors
+    /// (`planner.model_error`): the centre's torque and each parameter's weighted regressor
+    /// column. `None` when the task plans against the nominal model.
+    fn torque_spread(
+        &self,
+        _pose: &Pose<N, Self::Cache>,
+        _qd: &Joints<N>,
+        _qdd: &Joints<N>,
+        _with_gravity: bool,
+    ) -> Option<crate::robust::TorqueSpread<N>> {
+        None
+    }
+
+    /// True when the task plans against the worst case of a model-error box.
+    fn is_robust(&self) -> bool {
+        false
+    }
+
     /// True when torques scale with v^2 along a geometric path (no gravity, no joint speed
     /// limits), so a profile's fastest speed follows from its torques at unit speed.
     fn homogeneous(&self) -> bool {
@@ -252,6 +284,27 @@ pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, ScenarioPath)> {
     Ok((task, ScenarioPath::Planar(path)))
 }
 
+impl PreparedTask {
+    /// Applies the scenario's torque margin and model-error box to a built task.
+    fn with_torque_settings(mut self, scenario: &Scenario) -> Result<Self> {
+        let margin = scenario.planner.torque_margin;
+        match &mut self {
+            PreparedTask::Planar2(t) => {
+                t.apply_torque_settings(margin, scenario.planner.model_error.as_ref())?
+            }
+            PreparedTask::Planar3(t) => {
+                t.apply_torque_settings(margin, scenario.planner.model_error.as_ref())?
+            }
+            PreparedTask::Planar4(t) => {
+                t.apply_torque_settings(margin, scenario.planner.model_error.as_ref())?
+            }
+            PreparedTask::Spatial6(t) => JointLimits::reserve(t.limits_mut(), margin),
+            PreparedTask::Spatial7(t) => JointLimits::reserve(t.limits_mut(), margin),
+        }
+        Ok(self)
+    }
+}
+
 /// Builds the task of a validated spatial scenario: the IK atlas by continuation from the seed,
 /// which is where a seam out of the arm's reach (or through a singularity) is found.
 fn build_spatial(
@@ -272,7 +325,7 @@ fn build_spatial(
         crate::scenario::TaskSpec::ToolAxis { axis } => {
             let task = ToolAxisTask::new(arm, seam.clone(), axis, "task.axis")?;
             let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
-            Ok(PreparedTask::Spatial6(Box::new(task)))
+            PreparedTask::Spatial6(Box::new(task)).with_torque_settings(scenario)
         }
         crate::scenario::TaskSpec::FullPose {
             axis,
@@ -288,7 +341,7 @@ fn build_spatial(
                 "task.axis",
             )?;
             let task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
-            Ok(PreparedTask::Spatial7(Box::new(task)))
+            PreparedTask::Spatial7(Box::new(task)).with_torque_settings(scenario)
         }
         _ => Err(Error::invalid(
             "task.kind",
@@ -315,12 +368,13 @@ fn build(scenario: &Scenario, path: &Path) -> Result<PreparedTask> {
         ));
     }
     let branches = scenario.planner.elbow.branches();
-    Ok(match n {
+    let task = match n {
         2 => PreparedTask::Planar2(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
         3 => PreparedTask::Planar3(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
         4 => PreparedTask::Planar4(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
         _ => unreachable_arm(n)?,
-    })
+    };
+    task.with_torque_settings(scenario)
 }
 
 fn unreachable_arm(n: usize) -> Result<PreparedTask> {

@@ -23,6 +23,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{Arm3, Elbow};
 use crate::motion::wrap_angle;
 use crate::path::{Path, PathPoint};
+use crate::robust::{MAX_PARAMS, ModelError, ParameterBox, TorqueSpread, regressor_from_directions};
 use crate::scenario::{AngleReference, TaskSpec};
 use crate::task::atlas::{Atlas, AtlasGrid, Solve};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
@@ -83,6 +84,8 @@ pub struct PlanarTask<const N: usize> {
     /// Rows of A: 2 hand rows, the angle row when held, the eta row when redundant.
     redundant: bool,
     ik: Ik<N>,
+    /// The box of base parameters a robust plan holds against (`planner.model_error`).
+    parameter_box: Option<ParameterBox>,
 }
 
 /// Link whose absolute angle is eta (0-based).
@@ -148,12 +151,23 @@ impl<const N: usize> PlanarTask<N> {
             held,
             redundant,
             ik: Ik::Newton([None, None]),
+            parameter_box: None,
         };
         task.ik = match Arm3::new(arm) {
             Some(arm3) if closed_form && held.is_none() && N == 3 => Ik::ClosedForm(arm3),
             _ => Ik::Newton(newton_atlases(&task, path)),
         };
         Ok(task)
+    }
+
+    /// Holds `margin` of every torque limit in reserve and, with a model error, plans against
+    /// the worst case over its parameter box.
+    pub fn apply_torque_settings(&mut self, margin: f64, model_error: Option<&ModelError>) -> Result<()> {
+        JointLimits::reserve(&mut self.limits, margin);
+        self.parameter_box = model_error
+            .map(|e| ParameterBox::of_arm(&self.arm, e))
+            .transpose()?;
+        Ok(())
     }
 
     /// The arm.
@@ -629,5 +643,31 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
             tau.as_mut_slice(),
         );
         tau
+    }
+
+    fn torque_spread(
+        &self,
+        pose: &Pose<N, PlanarCache<N>>,
+        qd: &Joints<N>,
+        qdd: &Joints<N>,
+        with_gravity: bool,
+    ) -> Option<TorqueSpread<N>> {
+        let bx = self.parameter_box.as_ref()?;
+        let gravity = if with_gravity { self.arm.gravity } else { 0.0 };
+        let mut rows = [[0.0; MAX_PARAMS]; N];
+        regressor_from_directions(
+            &self.arm,
+            gravity,
+            &pose.cache.directions,
+            qd.as_slice(),
+            qdd.as_slice(),
+            bx.has_payload(&self.arm),
+            &mut rows,
+        );
+        Some(TorqueSpread::from_rows(&rows, bx))
+    }
+
+    fn is_robust(&self) -> bool {
+        self.parameter_box.is_some()
     }
 }
