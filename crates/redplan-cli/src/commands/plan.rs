@@ -133,6 +133,40 @@ pub fn elbow_words(elbow: Elbow) -> &'static str {
     }
 }
 
+/// What the certificate's torque ratios are taken against, and with a margin or a model-error
+/// box the ratios to the full limits and of the nominal model too.
+fn torque_reference(plan: &Plan) -> String {
+    let cert = &plan.certificate;
+    let list = |values: &[f64]| {
+        values
+            .iter()
+            .map(|r| format!("{r:.4}"))
+            .collect::<Vec<_>>()
+            .join(" / ")
+    };
+    let robust = plan.scenario.planner.model_error.is_some();
+    let mut text = match (cert.torque_margin > 0.0, robust) {
+        (false, false) => return "limit".to_string(),
+        (true, false) => format!("limit less the {:.1} % margin", 100.0 * cert.torque_margin),
+        (false, true) => "limit, worst case over the model-error box".to_string(),
+        (true, true) => format!(
+            "limit less the {:.1} % margin, worst case over the model-error box",
+            100.0 * cert.torque_margin
+        ),
+    };
+    text.push_str(&format!(
+        "; {} of the full limits",
+        list(&cert.max_torque_ratio_full_limits)
+    ));
+    if let Some(nominal) = &cert.max_nominal_torque_ratio {
+        text.push_str(&format!(
+            "; nominal model {} of the reduced limits",
+            list(nominal)
+        ));
+    }
+    text
+}
+
 /// The short summary on stdout.
 pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> {
     let cert = &plan.certificate;
@@ -155,9 +189,10 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
     } else {
         format!("{} of limit", limited.join(", "))
     };
+    let torque_reference = torque_reference(plan);
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
-         torque     {} of limit (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
+         torque     {} of {torque_reference} (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
          velocity   {velocity}\n{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",

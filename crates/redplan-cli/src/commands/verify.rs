@@ -9,6 +9,8 @@ use redplan_core::replay::{
     HAND_DRIFT_LIMIT, JOINT_DRIFT_LIMIT, ReplayReport, ReplaySettings, TORQUE_AGREEMENT, replay,
 };
 
+use redplan_core::closed_loop::{ClosedLoopReport, ClosedLoopSettings, Controller, closed_loop_replay};
+
 use super::{check_output_file, print_stdout, write_file};
 use crate::Outcome;
 
@@ -22,6 +24,44 @@ pub struct VerifyArgs {
     pub csv: Option<PathBuf>,
     #[command(flatten)]
     pub engine: EngineArgs,
+    /// Also replay closed loop on an arm whose every mass, centre of mass and inertia is this
+    /// much larger than the plan's (e.g. `5%` or `0.05`): the controller tracks the plan with its
+    /// torques as feed-forward, clipped at the true limits.
+    #[arg(long, value_name = "ERROR", value_parser = parse_fraction)]
+    pub model_error: Option<f64>,
+    /// The closed-loop controller (with --model-error).
+    #[arg(long, value_enum, default_value_t = ControllerArg::Pd)]
+    pub controller: ControllerArg,
+    /// Natural frequency of the closed loop's error dynamics (rad/s; damping ratio 1).
+    #[arg(long, value_name = "W", default_value_t = ClosedLoopSettings::default().natural_frequency)]
+    pub loop_frequency: f64,
+}
+
+/// The closed-loop controllers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    /// The plan's torques plus joint PD feedback scaled by each joint's nominal inertia.
+    Pd,
+    /// Computed torque with the nominal model.
+    ComputedTorque,
+}
+
+/// `5%` or `0.05` as 0.05.
+fn parse_fraction(text: &str) -> Result<f64, String> {
+    let (number, scale) = match text.trim().strip_suffix('%') {
+        Some(p) => (p, 0.01),
+        None => (text.trim(), 1.0),
+    };
+    let value: f64 = number
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number or a percentage (5% or 0.05)"))?;
+    let value = value * scale;
+    if value.is_finite() && (0.0..1.0).contains(&value) {
+        Ok(value)
+    } else {
+        Err(format!("must be in [0, 1) (0 % to 100 %), got {text}"))
+    }
 }
 
 /// How finely rapier integrates (shared with `redplan plan --verify`).
@@ -72,7 +112,42 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
         plan.speed,
         plan.samples.len()
     ))?;
-    let outcome = verify_plan(&plan, &args.engine, args.csv.as_ref())?;
+    let mut outcome = verify_plan(&plan, &args.engine, args.csv.as_ref())?;
+    if let Some(error) = args.model_error {
+        let settings = ClosedLoopSettings {
+            controller: match args.controller {
+                ControllerArg::Pd => Controller::Pd,
+                ControllerArg::ComputedTorque => Controller::ComputedTorque,
+            },
+            model_error: error,
+            natural_frequency: args.loop_frequency,
+            ..ClosedLoopSettings::default()
+        };
+        let started = Instant::now();
+        let report = closed_loop_replay(&plan, &settings)?;
+        print_stdout(&closed_loop_text(&report, started.elapsed().as_secs_f64()))?;
+        if matches!(outcome, Outcome::Success) {
+            let mut failures = Vec::new();
+            if report.max_hand_error > HAND_DRIFT_LIMIT {
+                failures.push(format!(
+                    "the closed-loop hand strays {:.3e} m from the plan (allowed {HAND_DRIFT_LIMIT:.1e} m)",
+                    report.max_hand_error
+                ));
+            }
+            if report.saturated_steps > 0 {
+                failures.push(format!(
+                    "a torque saturated in {} of {} closed-loop steps",
+                    report.saturated_steps, report.steps
+                ));
+            }
+            if !failures.is_empty() {
+                outcome = Outcome::Failed(format!(
+                    "the closed-loop replay rejects the plan: {}",
+                    failures.join("; ")
+                ));
+            }
+        }
+    }
     if !plan.certificate.ok {
         return Ok(Outcome::Failed(format!(
             "the plan is not certified (recomputed from its samples): {}",
@@ -80,6 +155,31 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
         )));
     }
     Ok(outcome)
+}
+
+/// The closed-loop replay's lines of `redplan verify`.
+fn closed_loop_text(report: &ClosedLoopReport, wall: f64) -> String {
+    let s = &report.settings;
+    format!(
+        "closed loop ({} controller, w = {} rad/s, damping {}, step {:e} s; true arm: every mass, centre of mass and inertia +{:.1} %)\n  \
+         hand error         {:.3e} m (worst at t = {:.6} s; allowed {HAND_DRIFT_LIMIT:.1e} m)\n  \
+         joint error        {} rad\n  \
+         torque asked       {} of the true limit (before clipping)\n  \
+         saturation         {} of {} steps ({:.2} %)\n  \
+         time               {wall:.3} s\n",
+        s.controller.name(),
+        s.natural_frequency,
+        s.damping,
+        s.step,
+        100.0 * s.model_error,
+        report.max_hand_error,
+        report.worst_t,
+        per_joint(&report.max_joint_error, |x| format!("{x:.2e}")),
+        per_joint(&report.max_torque_ratio, |x| format!("{x:.4}")),
+        report.saturated_steps,
+        report.steps,
+        100.0 * report.saturation_fraction(),
+    )
 }
 
 /// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
