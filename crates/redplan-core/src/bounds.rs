@@ -417,4 +417,89 @@ mod tests {
         let b = ra_bounds_at(&arm, 0.01, 0.5, Elbow::Positive, &st);
         assert!(!b.reachable && b.is_prohibited() && b.margin() == f64::NEG_INFINITY);
     }
+
+    #[test]
+    fn robust_bounds_put_the_worst_corner_of_the_box_on_the_limit() {
+        use crate::robust::{MAX_PARAMS, ModelError, ParameterBox, planar_regressor};
+        let arm = Arm::paper();
+        let error = ModelError::uniform(0.05);
+        let bx = ParameterBox::of_arm(&arm, &error).expect("box");
+        let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("path");
+        let mut task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
+        task.apply_torque_settings(0.0, Some(&error)).expect("robust");
+        // The extreme torque of joint i over every corner of the box at Ra, by brute force.
+        let extremes = |st: &State, ra: f64, i: usize| {
+            let qdd = st.2 + st.3 * ra;
+            let mut rows = [[0.0; MAX_PARAMS]; 3];
+            planar_regressor(
+                &arm,
+                st.0.as_slice(),
+                st.1.as_slice(),
+                qdd.as_slice(),
+                false,
+                &mut rows,
+            );
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for corner in 0..1u32 << bx.len() {
+                let tau: f64 = (0..bx.len())
+                    .map(|k| {
+                        let sign = if corner >> k & 1 == 1 { 1.0 } else { -1.0 };
+                        rows[i][k] * (bx.center[k] + sign * bx.half_width[k])
+                    })
+                    .sum();
+                lo = lo.min(tau);
+                hi = hi.max(tau);
+            }
+            (lo, hi)
+        };
+        let mut open = 0;
+        let length = 2.0 * std::f64::consts::PI * 0.005;
+        for i in 0..10 {
+            for j in 0..6 {
+                let (s, eta, rv) = (
+                    length * (i as f64 + 0.3) / 10.0,
+                    -3.0 + 0.6 * i as f64 + 0.1 * j as f64,
+                    -40.0 + 16.0 * j as f64,
+                );
+                let Some(st) = state(&arm, s, eta, rv, 0.3, Elbow::Positive) else {
+                    continue;
+                };
+                let point = path.at(s);
+                let pose = task.pose(s, &point, eta, Elbow::Positive).expect("pose");
+                let b = ra_bounds(&task, &pose, &st.1, &st.2);
+                let nominal = ra_bounds_at(&arm, s, eta, Elbow::Positive, &st);
+                if b.is_prohibited() {
+                    continue;
+                }
+                open += 1;
+                assert!(
+                    b.lower >= nominal.lower && b.upper <= nominal.upper,
+                    "the robust interval is inside the nominal one"
+                );
+                let delta = 1e-6 * (b.upper - b.lower).max(1.0);
+                for (ra, joint, beyond) in [
+                    (b.upper, b.upper_joint, b.upper + delta),
+                    (b.lower, b.lower_joint, b.lower - delta),
+                ] {
+                    let limit = &arm.links[joint];
+                    let (lo, hi) = extremes(&st, ra, joint);
+                    let tol = 1e-9 * (limit.torque_max - limit.torque_min);
+                    assert!(
+                        (hi - limit.torque_max).abs() < tol || (lo - limit.torque_min).abs() < tol,
+                        "joint {joint} at Ra = {ra}: [{lo}, {hi}] does not touch its limits"
+                    );
+                    for k in 0..3 {
+                        let (lo, hi) = extremes(&st, ra, k);
+                        assert!(lo >= arm.links[k].torque_min - tol && hi <= arm.links[k].torque_max + tol);
+                    }
+                    let (lo, hi) = extremes(&st, beyond, joint);
+                    assert!(
+                        lo < limit.torque_min || hi > limit.torque_max,
+                        "beyond the bound the box stays within"
+                    );
+                }
+            }
+        }
+        assert!(open > 20, "only {open} open states");
+    }
 }

@@ -338,10 +338,14 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 5] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 6] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
+        ),
+        (
+            "paper-margin",
+            "the default with 5 % of every torque limit held in reserve (planner.torque_margin = 0.05)",
         ),
         (
             "planar4-nozzle",
@@ -365,6 +369,12 @@ impl Scenario {
     pub fn example(name: &str) -> Result<Self> {
         match name {
             "paper" => Ok(Scenario::paper()),
+            "paper-margin" => {
+                let mut s = Scenario::paper();
+                s.name = "paper-margin: the default with a 5 % torque margin".to_string();
+                s.planner.torque_margin = 0.05;
+                Ok(s)
+            }
             "planar4-nozzle" => {
                 let mut s = Scenario::paper();
                 s.name = "planar4-nozzle: 4-link arm, nozzle perpendicular to a 10 mm circle".to_string();
@@ -1145,10 +1155,58 @@ mod tests {
                 "periodic = true\nturns_extra = 1\n",
                 &["turns_extra"],
             ),
+            (
+                "torque_margin = 0.0\n",
+                "torque_margin = 1.0\n",
+                &["planner.torque_margin", "[0, 1)"],
+            ),
+            (
+                "torque_margin = 0.0\n",
+                "torque_margin = -0.05\n",
+                &["planner.torque_margin"],
+            ),
+            (
+                "torque_margin = 0.0\n",
+                "torque_margin = nan\n",
+                &["planner.torque_margin", "finite"],
+            ),
+            (
+                "torque_margin = 0.0\n",
+                "torque_margin = 0.0\n\n[planner.model_error]\nmass = 1.5\n",
+                &["planner.model_error.mass", "[0, 1)"],
+            ),
+            (
+                "torque_margin = 0.0\n",
+                "torque_margin = 0.0\n\n[planner.model_error]\ninertia = -0.1\n",
+                &["planner.model_error.inertia"],
+            ),
+            (
+                "torque_margin = 0.0\n",
+                "torque_margin = 0.0\n\n[planner.model_error]\npayload = [0.2, 0.1]\n",
+                &["planner.model_error.payload"],
+            ),
         ];
         for (from, to, words) in cases {
             assert_names(&refusal(&edited(from, to)), words);
         }
+    }
+
+    #[test]
+    fn a_model_error_round_trips_and_a_spatial_arm_refuses_it() {
+        let mut s = Scenario::paper();
+        s.planner.torque_margin = 0.05;
+        s.planner.model_error = Some(crate::robust::ModelError {
+            payload: Some([0.0, 0.01]),
+            ..crate::robust::ModelError::uniform(0.05)
+        });
+        let back = Scenario::from_toml_str(&s.to_toml_string(), "toml").expect("valid");
+        assert_eq!(back, s);
+        let unknown = s.to_toml_string().replacen("com = 0.05\n", "comm = 0.05\n", 1);
+        assert_names(&refusal(&unknown), &["unknown field", "comm"]);
+        let mut spatial = Scenario::panda_circle();
+        spatial.planner.model_error = Some(crate::robust::ModelError::uniform(0.05));
+        let message = spatial.validate().expect_err("spatial").to_string();
+        assert_names(&message, &["planner.model_error", "planar"]);
     }
 
     #[test]
