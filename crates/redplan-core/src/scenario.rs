@@ -202,6 +202,11 @@ pub struct PaperSettings {
     pub min_successes: usize,
     /// How many times the grid spacing may be halved by densification.
     pub densify_levels: usize,
+    /// Successes a speed keeps (the widest margins) and carries to the next speed; once this many
+    /// are found a speed tries no further initial states, so the work per speed is bounded
+    /// (docs/design.md, sect. 3). 0 keeps every success and tries every state: the paper's exact
+    /// procedure, whose work grows with the number of successes.
+    pub carried: usize,
 }
 
 impl Default for PaperSettings {
@@ -218,6 +223,7 @@ impl Default for PaperSettings {
             rv_range: [-100.0, 100.0],
             min_successes: 8,
             densify_levels: 3,
+            carried: 384,
         }
     }
 }
@@ -747,6 +753,17 @@ impl PlannerSettings {
         count("planner.paper.min_successes", p.min_successes, 1, MAX_GRID)?;
         // The finest lattice has 2^densify_levels points per cell, in 64-bit integers.
         count("planner.paper.densify_levels", p.densify_levels, 0, 20)?;
+        // Fewer kept than `min_successes` would densify around a speed that stopped early.
+        if p.carried != 0 && p.carried < p.min_successes {
+            return Err(Error::invalid(
+                "planner.paper.carried",
+                p.carried,
+                format!(
+                    "must be 0 (keep every success) or at least min_successes = {}",
+                    p.min_successes
+                ),
+            ));
+        }
         let g = &self.global;
         count("planner.global.stages", g.stages, 2, MAX_GRID)?;
         count("planner.global.eta_cells", g.eta_cells, 2, MAX_GRID)?;
@@ -931,6 +948,16 @@ mod tests {
         s.planner.paper.propagation = Propagation::Paper;
         s.planner.paper.rv_range = [-12.25, 7.0 / 3.0];
         s
+    }
+
+    #[test]
+    fn a_cap_on_carried_successes_below_min_successes_is_refused_by_name() {
+        let message = refusal(&edited("carried = 384\n", "carried = 4\n"));
+        assert_names(&message, &["planner.paper.carried", "min_successes = 8"]);
+        for fine in ["carried = 0\n", "carried = 8\n"] {
+            let text = edited("carried = 384\n", fine);
+            assert!(Scenario::from_toml_str(&text, "test.toml").is_ok(), "{fine}");
+        }
     }
 
     fn rectangle() -> Scenario {

@@ -586,7 +586,8 @@ impl SpeedTrial {
     }
 }
 
-/// The search over one speed: roll out `seeds`, densify around the successes while they are few.
+/// The search over one speed: roll out `seeds` (stopping once `carried` succeed), densify around
+/// the successes while they are few, keep the `carried` with the widest margins.
 fn try_speed<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
@@ -620,18 +621,31 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
     let mut batch = seeds;
     let mut level = 0;
     loop {
-        let ends: Vec<RolloutEnd> = batch.par_iter().map(roll).collect();
-        trial.rollouts += batch.len() as u64;
-        for (seed, end) in batch.iter().zip(ends) {
-            match end {
-                RolloutEnd::Reached { controls, min_margin } => {
-                    trial.successes.push((*seed, controls, min_margin))
-                }
-                RolloutEnd::Failed { s, joints } => {
-                    if trial.farthest_failure.is_none_or(|(fs, _)| s > fs) {
-                        trial.farthest_failure = Some((s, joints));
+        // Chunk by chunk, each a uniform subsample of the batch, until enough have succeeded: the
+        // chunks are fixed by the batch alone, so the result does not depend on the threads.
+        let chunks = if settings.carried == 0 {
+            1
+        } else {
+            batch.len().div_ceil(ROLLOUT_CHUNK).max(1)
+        };
+        for chunk in 0..chunks {
+            let members: Vec<Seed> = batch.iter().skip(chunk).step_by(chunks).copied().collect();
+            let ends: Vec<RolloutEnd> = members.par_iter().map(roll).collect();
+            trial.rollouts += members.len() as u64;
+            for (seed, end) in members.iter().zip(ends) {
+                match end {
+                    RolloutEnd::Reached { controls, min_margin } => {
+                        trial.successes.push((*seed, controls, min_margin))
+                    }
+                    RolloutEnd::Failed { s, joints } => {
+                        if trial.farthest_failure.is_none_or(|(fs, _)| s > fs) {
+                            trial.farthest_failure = Some((s, joints));
+                        }
                     }
                 }
+            }
+            if settings.carried > 0 && trial.successes.len() >= settings.carried {
+                break;
             }
         }
         if trial.successes.is_empty()
@@ -657,6 +671,13 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
             break;
         }
     }
+    if settings.carried > 0 && trial.successes.len() > settings.carried {
+        // Keep the widest margins (ties: the first seed), the ones the motion is chosen from.
+        trial
+            .successes
+            .sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+        trial.successes.truncate(settings.carried);
+    }
     trial.successes.sort_by_key(|(seed, _, _)| *seed);
     if std::env::var("REDPLAN_DEBUG_LEVELS").is_ok() {
         eprintln!(
@@ -668,6 +689,9 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
     trial
 }
 
+/// Initial states rolled out together before a speed checks whether it has enough successes
+/// (`carried`): enough parallel work for many cores, a small part of the default's sparse grid.
+const ROLLOUT_CHUNK: usize = 64;
 /// Successful speed levels kept as fall-back candidates for the certificate.
 const KEPT_LEVELS: usize = 3;
 /// Output substeps per path-finding step.
@@ -786,4 +810,60 @@ pub fn trial_at_speed<const N: usize, T: ArmTask<N>>(
     let trial = try_speed(task, scenario, path, &lattice, sparse, speed, progress);
     let motion = best_motion(task, scenario, path, &lattice, &trial);
     (trial, motion)
+}
+
+#[cfg(test)]
+#[allow(clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::planner::{NoProgress, PlannerKind, plan};
+    use crate::task::PreparedTask;
+
+    /// One speed of the scaled search stops once `carried` initial states succeed and keeps that
+    /// many; the paper's exact procedure (`carried = 0`) tries them all and keeps every success.
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "seconds unoptimised: run with --release")]
+    fn a_speed_stops_after_enough_successes_and_keeps_that_many() {
+        let exact = {
+            let mut s = Scenario::paper();
+            s.planner.paper.carried = 0;
+            s
+        };
+        let scaled = Scenario::paper();
+        let (task, path) = crate::task::prepare(&scaled).expect("task");
+        let PreparedTask::Planar3(task) = task else {
+            panic!("the paper's arm is a 3-link task")
+        };
+        let at = |s: &Scenario| trial_at_speed(&task, s, &path, s.planner.paper.speed_start, &NoProgress).0;
+        let (all, capped) = (at(&exact), at(&scaled));
+        let sparse = (2 * scaled.planner.paper.eta_count * scaled.planner.paper.rv_count) as u64;
+        let carried = scaled.planner.paper.carried;
+        assert_eq!(
+            all.rollouts, sparse,
+            "the exact procedure tries the whole sparse grid"
+        );
+        assert!(all.success_count() > carried, "{} successes", all.success_count());
+        assert_eq!(capped.success_count(), carried);
+        assert!(
+            capped.rollouts < sparse / 2,
+            "{} of {sparse} initial states tried",
+            capped.rollouts
+        );
+    }
+
+    /// On the default the scaled search reaches the speed of the paper's exact procedure.
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "seconds unoptimised: run with --release")]
+    fn the_scaled_search_keeps_the_exact_procedures_speed_on_the_default() {
+        let mut exact = Scenario::paper();
+        exact.planner.paper.carried = 0;
+        let run = |s: &Scenario| plan(s, PlannerKind::Paper, &NoProgress).expect("paper plan");
+        let (scaled, exact) = (run(&Scenario::paper()), run(&exact));
+        assert!(scaled.certificate.ok && exact.certificate.ok);
+        // The same speed on the ladder, reached by other increments (so its last bit may differ).
+        for speed in [scaled.speed, exact.speed] {
+            assert!((speed - 1.115625).abs() < 1e-12, "{speed}");
+        }
+        assert!(scaled.stats.rollouts < exact.stats.rollouts / 2);
+    }
 }
