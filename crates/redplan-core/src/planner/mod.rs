@@ -201,9 +201,11 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
         }
     }
     // The fastest other motion as a profile, refined by the global planner: that planner's basin
-    // climbed to its top.
+    // climbed to its top. Only when it is competitive: a motion well below the own search's
+    // lies in a worse basin, and refining it would cost as much CPU as the search itself.
     let mut refined_winner = None;
-    if let Some((_, other, motion)) = fastest_other
+    if let Some((speed, other, motion)) = fastest_other
+        && own_speed.is_none_or(|own| speed >= own * (1.0 - REFINE_WITHIN))
         && let Some(refined) = global::refine_motion(task, scenario, path, &motion, progress)
     {
         let found = Found {
@@ -247,6 +249,10 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
 fn beats(plan: &Plan, best: Option<&Plan>) -> bool {
     best.is_none_or(|b| plan.speed > b.speed * (1.0 + SPEED_TIE))
 }
+
+/// The fastest other planner's motion is refined when it is at most this fraction slower than the
+/// own search's (faster ones always are: on straight seams the greedy beats the own search).
+const REFINE_WITHIN: f64 = 0.01;
 
 /// Relative speed difference below which two contenders tie.
 const SPEED_TIE: f64 = 1e-9;
