@@ -531,12 +531,38 @@ impl EngineArm {
                 let tensor = r * tensor * r.transpose();
                 let c = frame.translation.vector;
                 let mut builder = RigidBodyBuilder::dynamic().pose(to_pose(&pose)).can_sleep(false);
+                let not_rigid = |element: String| {
+                    Error::Urdf {
+                    source_name: source.to_string(),
+                    element,
+                    reason: "its inertia tensor is not positive semi-definite (no rigid body has it, and rapier cannot represent it)".to_string(),
+                }
+                };
+                let mut properties = None;
                 if inertial.mass.value > 0.0 {
-                    let properties = mass_properties(inertial.mass.value, &c, &tensor).ok_or_else(|| Error::Urdf {
-                        source_name: source.to_string(),
-                        element: format!("link '{}'", link.name),
-                        reason: "its inertia tensor is not positive semi-definite (no rigid body has it, and rapier cannot represent it)".to_string(),
-                    })?;
+                    properties = Some(
+                        mass_properties(inertial.mass.value, &c, &tensor)
+                            .ok_or_else(|| not_rigid(format!("link '{}'", link.name)))?,
+                    );
+                }
+                // The payload rides on the tool link, given in the tool frame: rapier adds its
+                // mass properties to the link's (our loader lumps it with its own algebra).
+                if let Some(payload) = spec.payload.as_ref().filter(|_| link.name == spec.tool_link) {
+                    let offset = spec
+                        .tool_offset
+                        .map(|o| urdf_transform(o.xyz, o.rpy))
+                        .unwrap_or_else(Isometry3::identity);
+                    let r = offset.rotation.to_rotation_matrix().into_inner();
+                    let com = (offset * nalgebra::Point3::from(Vector3::from(payload.com))).coords;
+                    let carried = mass_properties(
+                        payload.mass,
+                        &com,
+                        &(r * payload.inertia_matrix() * r.transpose()),
+                    )
+                    .ok_or_else(|| not_rigid("payload".to_string()))?;
+                    properties = Some(properties.map_or(carried, |p| p + carried));
+                }
+                if let Some(properties) = properties {
                     builder = builder.additional_mass_properties(properties);
                 }
                 let child = world.insert_body(builder);

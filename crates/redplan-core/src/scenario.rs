@@ -329,7 +329,7 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 5] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 7] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
@@ -349,6 +349,14 @@ impl Scenario {
         (
             "panda-circle",
             "a Franka Panda (built-in URDF) on a 100 mm circle in a horizontal plane, tool pointing down, gravity on",
+        ),
+        (
+            "ur5-torch-circle",
+            "the UR5 with a 5 kg welding torch (its rated payload) on a 60 mm circle, torch down, roll free: torque-limited",
+        ),
+        (
+            "panda-dispense",
+            "panda-circle with a 2.5 kg dispensing head at the flange (the Panda's rated payload is 3 kg): torque-limited",
         ),
     ];
 
@@ -390,6 +398,8 @@ impl Scenario {
             }
             "ur5-weld-line" => Ok(Scenario::ur5_weld_line()),
             "panda-circle" => Ok(Scenario::panda_circle()),
+            "ur5-torch-circle" => Ok(Scenario::ur5_torch_circle()),
+            "panda-dispense" => Ok(Scenario::panda_dispense()),
             _ => Err(Error::invalid(
                 "example",
                 name,
@@ -418,6 +428,7 @@ impl Scenario {
                     rpy: [0.0; 3],
                 }),
                 locked: Default::default(),
+                payload: None,
                 gravity: [0.0, 0.0, -9.81],
                 velocity_limits: true,
                 // Elbow up, wrist down, found by Newton from the UR5's usual working pose.
@@ -438,11 +449,65 @@ impl Scenario {
         s
     }
 
+    /// The `ur5-torch-circle` example: `ur5-weld-line`'s arm, torch and seed carrying a 5 kg
+    /// torch (the UR5's rated payload; its centre of mass 8 cm back from the TCP towards the
+    /// flange and 5 cm to the side, where a torch's body and cable hang) round a 60 mm circle
+    /// starting where the line starts. The seam's curvature makes the arm accelerate the torch,
+    /// so torque limits bind rather than joint speeds.
+    pub fn ur5_torch_circle() -> Self {
+        let mut s = Scenario::ur5_weld_line();
+        s.name = "ur5-torch-circle: UR5 with a 5 kg torch, 60 mm circle, torch down, roll free".to_string();
+        if let Some(urdf) = s.arm.urdf.as_mut() {
+            urdf.payload = Some(crate::spatial::Payload {
+                mass: 5.0,
+                com: [0.0, 0.05, -0.08],
+                // About a 5 kg cylinder 15 cm long, 6 cm across, along the tool axis.
+                inertia: crate::spatial::PayloadInertia {
+                    ixx: 0.012,
+                    iyy: 0.012,
+                    izz: 0.004,
+                    ..Default::default()
+                },
+            });
+        }
+        s.path = PathSpec::Spatial {
+            seam: crate::spatial::SeamSpec3::Circle {
+                center: [0.45, -0.12, 0.2],
+                normal: [0.0, 0.0, 1.0],
+                radius: 0.03,
+                start_direction: [0.0, -1.0, 0.0],
+            },
+        };
+        s
+    }
+
+    /// The `panda-dispense` example: `panda-circle` carrying a 2.5 kg dispensing head (the
+    /// Panda's rated payload is 3 kg), its centre of mass 5 cm back from the TCP on the tool
+    /// axis, inertia of a cylinder 10 cm long and 8 cm across.
+    pub fn panda_dispense() -> Self {
+        let mut s = Scenario::panda_circle();
+        s.name = "panda-dispense: Franka Panda with a 2.5 kg dispensing head, 100 mm circle".to_string();
+        if let Some(urdf) = s.arm.urdf.as_mut() {
+            urdf.payload = Some(crate::spatial::Payload {
+                mass: 2.5,
+                com: [0.0, 0.0, -0.05],
+                inertia: crate::spatial::PayloadInertia {
+                    ixx: 0.0031,
+                    iyy: 0.0031,
+                    izz: 0.002,
+                    ..Default::default()
+                },
+            });
+        }
+        s
+    }
+
     /// The `panda-circle` example: the built-in Franka Panda (fingers locked 2 cm open) holding
     /// its tool pointing straight down on a 100 mm circle (radius 50 mm) in the horizontal plane
-    /// 40 cm above its base, in front of it; eta is joint 3 (the upper-arm rotation that swings
-    /// the elbow), gravity on, the URDF's joint speed limits on. Coarser budgets as for
-    /// `ur5-weld-line`.
+    /// 40 cm above its base, in front of it; eta is joint 7 (the flange's rotation, the joint
+    /// Franka's own analytic IK parametrises by: with joint 3 the self-motion folds back within
+    /// +-0.55 rad of it, see docs/spatial.md), gravity on, the URDF's joint speed limits on.
+    /// Coarser budgets as for `ur5-weld-line`.
     pub fn panda_circle() -> Self {
         let mut s = Scenario::paper();
         s.name = "panda-circle: Franka Panda, 100 mm circle, tool down".to_string();
@@ -458,6 +523,7 @@ impl Scenario {
                 tool_link: "panda_hand_tcp".to_string(),
                 tool_offset: None,
                 locked,
+                payload: None,
                 gravity: [0.0, 0.0, -9.81],
                 velocity_limits: true,
                 // The Panda's "ready" pose (tool down at (0.307, 0, 0.487) m).
@@ -475,7 +541,7 @@ impl Scenario {
         s.task = TaskSpec::FullPose {
             axis: [0.0, 0.0, -1.0],
             roll: 0.0,
-            eta_joint: 3,
+            eta_joint: 7,
         };
         s.planner.elbow = ElbowChoice::Positive;
         s.planner.spatial_budgets();

@@ -495,3 +495,102 @@ fn ur5_fixture_has_the_published_limits_and_masses() {
     assert!((p.z - height).abs() < 1e-9, "{p}");
     assert!((p.y - (0.13585 - 0.1197 + 0.093 + 0.0823)).abs() < 1e-9, "{p}");
 }
+
+/// A point payload of mass m at c in the tool frame adds, at rest, the torques that hold its
+/// weight: J_c(q)^T (-m g), with J_c the linear Jacobian of c (the tool frame moved to c); and
+/// a payload with inertia adds, at any motion, what the Euler-Lagrange equations of the energies
+/// with that body say.
+#[test]
+fn a_payload_adds_the_torques_of_its_weight_and_of_its_motion() {
+    let base = arm();
+    let mut spec = ChainSpec::new("base", "tcp");
+    spec.tool_offset = Some(ToolOffset {
+        xyz: [0.01, -0.02, 0.03],
+        rpy: [0.1, 0.2, -0.3],
+    });
+    spec.locked.insert("left_finger_joint".into(), 0.02);
+    spec.locked.insert("camera_joint".into(), 0.3);
+    let com = [0.02, -0.03, 0.07];
+    let mut point = spec.clone();
+    point.payload = Some(redplan_core::spatial::Payload {
+        mass: 2.0,
+        com,
+        inertia: Default::default(),
+    });
+    let loaded = SpatialArm::from_urdf_file(&fixture(), &point).unwrap();
+    // The same tool frame moved to the payload's centre of mass.
+    let mut at_com = spec.clone();
+    let offset = urdf_transform([0.01, -0.02, 0.03], [0.1, 0.2, -0.3]) * urdf_transform(com, [0.0; 3]);
+    at_com.tool_offset = Some(ToolOffset {
+        xyz: offset.translation.vector.into(),
+        rpy: offset.rotation.euler_angles().into(),
+    });
+    let lever = SpatialArm::from_urdf_file(&fixture(), &at_com).unwrap();
+    let mut rng = Lcg(7);
+    let n = base.dof();
+    for _ in 0..5 {
+        let q = rng.vec(n, 1.5);
+        let zero = vec![0.0; n];
+        let added = loaded.rnea(&q, &zero, &zero, &gravity()).unwrap()
+            - base.rnea(&q, &zero, &zero, &gravity()).unwrap();
+        let jac = lever.jacobian(&q).unwrap();
+        let expected = jac.fixed_rows::<3>(0).transpose() * (-2.0 * gravity());
+        assert!((&added - &expected).amax() < 1e-12, "{added} vs {expected}");
+    }
+    // With inertia, the whole dynamics against Euler-Lagrange.
+    let mut full = spec;
+    full.payload = Some(redplan_core::spatial::Payload {
+        mass: 2.0,
+        com,
+        inertia: redplan_core::spatial::PayloadInertia {
+            ixx: 0.02,
+            iyy: 0.015,
+            izz: 0.01,
+            ixy: 0.002,
+            ixz: -0.001,
+            iyz: 0.0015,
+        },
+    });
+    let loaded = SpatialArm::from_urdf_file(&fixture(), &full).unwrap();
+    for _ in 0..3 {
+        let (q, qd, qdd) = (rng.vec(n, 1.5), rng.vec(n, 1.0), rng.vec(n, 2.0));
+        let tau = loaded.rnea(&q, &qd, &qdd, &gravity()).unwrap();
+        let el = euler_lagrange(&loaded, &q, &qd, &qdd);
+        let diff = tau
+            .iter()
+            .zip(&el)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-5, "{tau} vs {el:?}");
+        assert!((&tau - base.rnea(&q, &qd, &qdd, &gravity()).unwrap()).amax() > 0.1);
+    }
+}
+
+#[test]
+fn a_payload_no_rigid_body_has_is_refused_naming_the_field() {
+    let cases = [
+        (0.0, [0.01, 0.01, 0.01], "chain.payload.mass"),
+        (f64::NAN, [0.01, 0.01, 0.01], "chain.payload.mass"),
+        (1.0, [-0.01, 0.01, 0.01], "chain.payload.inertia"),
+        // One moment above the sum of the other two.
+        (1.0, [0.05, 0.01, 0.01], "chain.payload.inertia"),
+        (1.0, [f64::INFINITY, 0.01, 0.01], "chain.payload.inertia"),
+    ];
+    for (mass, [ixx, iyy, izz], field) in cases {
+        let mut spec = ChainSpec::new("base", "tcp");
+        spec.payload = Some(redplan_core::spatial::Payload {
+            mass,
+            com: [0.0; 3],
+            inertia: redplan_core::spatial::PayloadInertia {
+                ixx,
+                iyy,
+                izz,
+                ..Default::default()
+            },
+        });
+        match SpatialArm::from_urdf_file(&fixture(), &spec) {
+            Err(Error::InvalidParameter { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{mass} {ixx}: expected {field}, got {other:?}"),
+        }
+    }
+}

@@ -340,3 +340,45 @@ fn a_full_pose_motion_of_the_panda_replays_in_the_engine() {
     assert!(worst(&report.torque_difference) < TORQUE_AGREEMENT);
     assert!(report.ok(), "{:?}", report.failures());
 }
+
+/// A 5 kg payload off-centre on the UR5's tool (tool offset and rotated frame): our loader lumps
+/// it onto the last body, rapier adds it to the tool link's body; they agree to 1e-6 of the
+/// limits, and a replay without the payload disagrees with the payload's plan by far more.
+#[test]
+fn a_payload_at_the_tool_is_the_same_body_in_the_planner_and_in_rapier() {
+    let mut spec = ur5_spec();
+    spec.tool_offset = Some(redplan_core::spatial::ToolOffset {
+        xyz: [0.01, 0.0, 0.15],
+        rpy: [0.2, -0.1, 0.3],
+    });
+    spec.payload = Some(redplan_core::spatial::Payload {
+        mass: 5.0,
+        com: [0.0, 0.05, -0.08],
+        inertia: redplan_core::spatial::PayloadInertia {
+            ixx: 0.012,
+            iyy: 0.011,
+            izz: 0.004,
+            ixy: 0.001,
+            ..Default::default()
+        },
+    });
+    let arm = SpatialArm::from_urdf_file(&model("ur5.urdf"), &spec).unwrap();
+    let samples = smooth_motion(&arm, &UR5_Q0);
+    let with = replay("ur5.urdf", &spec, &samples);
+    assert!(
+        worst(&with.torque_difference) < TORQUE_AGREEMENT,
+        "{:?}",
+        with.torque_difference
+    );
+    assert!(with.ok(), "{:?}", with.failures());
+    let without = ChainSpec {
+        payload: None,
+        ..spec.clone()
+    };
+    let report = replay("ur5.urdf", &without, &samples);
+    assert!(
+        worst(&report.torque_difference) > 1e-2,
+        "{:?}",
+        report.torque_difference
+    );
+}

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
 use crate::path::ArcLengthPath;
-use crate::planner::profile::{Orientation, Profile, TorqueModel, stage_knots};
+use crate::planner::profile::{Checks, Orientation, Profile, TorqueModel, stage_knots};
 use crate::planner::{Found, Progress};
 use crate::scenario::{Scenario, orientation_grid};
 use crate::task::ArmTask;
@@ -90,8 +90,11 @@ pub fn fixed_orientation<const N: usize, T: ArmTask<N>>(
     progress.phase("fixed orientation", (eta_count * branches.len()) as u64);
     let mut best: Option<(f64, Profile)> = None;
     let mut rollouts = 0;
+    // Each sample's state once, its speed bound in closed form (not a bisection re-solving the
+    // kinematics at every trial speed: a spatial pose is a Newton solve).
+    let checks = Checks::new(path, knots.clone(), 1);
     for &elbow in branches {
-        let speed_of = |eta: f64| model.profile_speed(&Profile::constant(elbow, knots.clone(), eta), 1);
+        let speed_of = |eta: f64| checks.speed(&model, &Profile::constant(elbow, knots.clone(), eta));
         let (v, eta) = if task.redundancy() == 0 {
             (speed_of(0.0), 0.0)
         } else {

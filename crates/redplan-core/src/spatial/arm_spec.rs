@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::model::SpatialArm;
-use super::urdf::{ChainSpec, ToolOffset};
+use super::urdf::{ChainSpec, Payload, ToolOffset};
 use crate::error::{Error, Result};
 
 /// The URDF models built into redplan, by the name `arm.urdf.model` takes, with their text: the
@@ -39,6 +39,10 @@ pub struct UrdfArmSpec {
     /// Positions (rad or m) of joints off the chain, by name; 0 for the others.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub locked: BTreeMap<String, f64>,
+    /// A rigid payload at the tool (`[arm.urdf.payload]`: mass, com and inertia in the tool
+    /// frame), part of the arm's dynamics in the planner, the certificate and the replay.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<Payload>,
     /// Gravity in the base frame (m/s^2); zero switches it off.
     #[serde(default)]
     pub gravity: [f64; 3],
@@ -58,12 +62,16 @@ impl UrdfArmSpec {
             tool_link: self.tool_link.clone(),
             tool_offset: self.tool_offset,
             locked: self.locked.clone(),
+            payload: self.payload,
         }
     }
 
     /// Loads the arm (the built-in model or the file), refusing what the URDF loader refuses
     /// and a seed that does not have one finite angle per joint.
     pub fn load(&self) -> Result<SpatialArm> {
+        if let Some(payload) = &self.payload {
+            payload.validate("arm.urdf.payload")?;
+        }
         let arm = match (&self.model, &self.file) {
             (Some(name), None) => {
                 let text = BUILTIN_MODELS

@@ -24,4 +24,4 @@ pub use full_pose::{FullPoseCache, FullPoseSeamTask, FullPoseTask};
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
 pub use task::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};
-pub use urdf::{ChainSpec, ToolOffset};
+pub use urdf::{ChainSpec, Payload, PayloadInertia, ToolOffset};

@@ -37,6 +37,111 @@ pub struct ChainSpec {
     /// Positions (rad or m) of joints off the chain, by name; 0 for the others.
     #[serde(default)]
     pub locked: BTreeMap<String, f64>,
+    /// A rigid payload at the tool (a torch, a dispensing head), lumped onto the tool's body.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload: Option<Payload>,
+}
+
+/// A rigid payload carried by the tool, given in the tool frame (the TCP, after `tool_offset`):
+/// its mass, its centre of mass and its inertia tensor about that centre, in the tool frame's
+/// axes (URDF's `<inertia>` entries). It moves with the last joint, so the loader lumps it onto
+/// that joint's body and the rapier3d replay onto the tool link's body.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Payload {
+    /// Mass (kg), greater than 0.
+    pub mass: f64,
+    /// Centre of mass in the tool frame (m).
+    #[serde(default)]
+    pub com: [f64; 3],
+    /// Inertia about the centre of mass (kg m^2); zero for a point mass.
+    #[serde(default)]
+    pub inertia: PayloadInertia,
+}
+
+/// The six entries of a symmetric inertia tensor, as URDF writes them.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadInertia {
+    /// Entries of the tensor (kg m^2).
+    #[serde(default)]
+    pub ixx: f64,
+    /// See `ixx`.
+    #[serde(default)]
+    pub iyy: f64,
+    /// See `ixx`.
+    #[serde(default)]
+    pub izz: f64,
+    /// See `ixx`.
+    #[serde(default)]
+    pub ixy: f64,
+    /// See `ixx`.
+    #[serde(default)]
+    pub ixz: f64,
+    /// See `ixx`.
+    #[serde(default)]
+    pub iyz: f64,
+}
+
+impl Payload {
+    /// The tensor as a matrix.
+    pub fn inertia_matrix(&self) -> Matrix3<f64> {
+        let i = &self.inertia;
+        Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
+    }
+
+    /// The payload as a body in the tool frame.
+    pub fn body(&self) -> BodyInertia {
+        BodyInertia {
+            mass: self.mass,
+            com: Vector3::from(self.com),
+            inertia: self.inertia_matrix(),
+        }
+    }
+
+    /// Refuses what no rigid body has, naming the field under `prefix` (`arm.urdf.payload` in a
+    /// scenario): a mass not above 0 (or above 1000 kg, surely a unit error), non-finite numbers,
+    /// and a tensor with a negative principal moment or one moment above the sum of the other
+    /// two (the triangle inequality every rigid body's moments satisfy).
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        if !(self.mass > 0.0 && self.mass <= 1000.0) {
+            return Err(Error::invalid(
+                format!("{prefix}.mass"),
+                self.mass,
+                "must be a mass in kg greater than 0 and at most 1000",
+            ));
+        }
+        if let Some(v) = self.com.iter().find(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                format!("{prefix}.com"),
+                v,
+                "must be finite numbers (m)",
+            ));
+        }
+        let tensor = self.inertia_matrix();
+        if let Some(v) = tensor.iter().find(|v| !v.is_finite()) {
+            return Err(Error::invalid(
+                format!("{prefix}.inertia"),
+                v,
+                "must be finite numbers (kg m^2)",
+            ));
+        }
+        let moments = nalgebra::SymmetricEigen::new(tensor).eigenvalues;
+        let scale = moments.amax().max(1e-300);
+        let (lo, sum) = (moments.min(), moments.sum());
+        let widest = moments.max();
+        if lo < -1e-12 * scale || widest > sum - widest + 1e-12 * scale {
+            return Err(Error::invalid(
+                format!("{prefix}.inertia"),
+                format!("{:?}", self.inertia),
+                format!(
+                    "is not a rigid body's inertia: its principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 must be >= 0 and none above the sum of the other two",
+                    moments[0], moments[1], moments[2]
+                ),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl ChainSpec {
@@ -47,6 +152,7 @@ impl ChainSpec {
             tool_link: tool_link.into(),
             tool_offset: None,
             locked: BTreeMap::new(),
+            payload: None,
         }
     }
 }
@@ -465,6 +571,13 @@ fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<Spati
             }
         }
         tool *= urdf_transform(offset.xyz, offset.rpy);
+    }
+    if let Some(payload) = &spec.payload {
+        payload.validate("chain.payload")?;
+        // The tool frame is fixed in the last joint's frame: the payload joins that body.
+        if let Some(last) = joints.last_mut() {
+            last.body = last.body.combined(&payload.body().transformed(&tool));
+        }
     }
     Ok(SpatialArm {
         name: robot.name.clone(),
