@@ -124,9 +124,47 @@ fn bad_spatial_input_names_the_field() {
 
 #[test]
 fn spatial_examples_survive_toml() {
-    for name in ["ur5-weld-line", "panda-circle"] {
+    for name in ["ur5-weld-line", "panda-circle", "ur5-torch-circle", "panda-dispense"] {
         let s = Scenario::example(name).unwrap();
         let back = Scenario::from_toml_str(&s.to_toml_string(), name).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(back, s);
     }
+}
+
+/// The 5 kg torch of `ur5-torch-circle` makes a torque the binding limit, and the certificate
+/// carries it: the same samples under the scenario without the torch (torques the motion would
+/// not need) or with a heavier one are refused.
+#[test]
+fn the_torch_payload_binds_a_torque_and_the_certificate_carries_it() {
+    let scenario = Scenario::example("ur5-torch-circle").unwrap();
+    let p = plan(&scenario, PlannerKind::Fixed, &NoProgress).unwrap_or_else(|e| panic!("{e}"));
+    assert!(p.certificate.ok, "{:?}", p.certificate.failures);
+    let worst_torque = p.certificate.max_torque_ratio.iter().copied().fold(0.0, f64::max);
+    let worst_speed = p
+        .certificate
+        .max_velocity_ratio
+        .iter()
+        .flatten()
+        .copied()
+        .fold(0.0, f64::max);
+    assert!(worst_torque > 0.99 && worst_speed < 0.99, "torque {worst_torque}, speed {worst_speed}");
+    let edited = |mass: Option<f64>| {
+        let mut q = p.clone();
+        let urdf = q.scenario.arm.urdf.as_mut().unwrap();
+        match mass {
+            None => urdf.payload = None,
+            Some(m) => urdf.payload.as_mut().unwrap().mass = m,
+        }
+        Plan::from_json_str(&q.to_json_string(), "plan.json")
+    };
+    for mass in [None, Some(5.5)] {
+        let e = edited(mass).expect_err("payload edited");
+        assert!(e.to_string().contains("certificate"), "{mass:?}: {e}");
+    }
+    assert!(edited(Some(5.0)).is_ok());
+    // A payload no rigid body has, named in the scenario.
+    let mut bad = scenario.clone();
+    bad.arm.urdf.as_mut().unwrap().payload.as_mut().unwrap().mass = -1.0;
+    let e = redplan_core::task::prepare(&bad).expect_err("negative mass");
+    assert!(e.is_bad_input() && e.to_string().contains("arm.urdf.payload.mass"), "{e}");
 }
