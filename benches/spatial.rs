@@ -1,6 +1,7 @@
 //! Cost of the spatial arm's dynamics on the UR5 and 7-axis fixtures (RNEA, mass matrix,
 //! Jacobian, Jdot*qd), of building the tool-axis task's IK atlas on a 4 cm circle and the Panda's
-//! full-pose atlas on a 10 cm circle, and of the rapier3d replay of a Panda motion.
+//! full-pose atlas on a 10 cm circle, of the rapier3d replay of a Panda motion, and of the
+//! global planner on the `panda-circle` and `ur5-torch-circle` examples.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -191,5 +192,30 @@ fn replay(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, dynamics, atlas, full_pose_atlas, replay);
+/// The global planner on the spatial examples, end to end as `redplan plan --planner global`
+/// runs it (IK atlas, the other planners' contenders, the own search, the certificate).
+fn global_plans(c: &mut Criterion) {
+    let mut group = c.benchmark_group("spatial_global");
+    group.sample_size(10).measurement_time(Duration::from_secs(60));
+    for name in ["panda-circle", "ur5-torch-circle"] {
+        let Ok(scenario) = redplan_core::Scenario::example(name) else {
+            eprintln!("example {name} is missing; skipped");
+            continue;
+        };
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let planned = redplan_core::plan(
+                    black_box(&scenario),
+                    redplan_core::planner::PlannerKind::Global,
+                    &redplan_core::NoProgress,
+                );
+                assert!(planned.is_ok(), "{name}: {planned:?}");
+                planned
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, dynamics, atlas, full_pose_atlas, replay, global_plans);
 criterion_main!(benches);

@@ -124,7 +124,12 @@ fn bad_spatial_input_names_the_field() {
 
 #[test]
 fn spatial_examples_survive_toml() {
-    for name in ["ur5-weld-line", "panda-circle", "ur5-torch-circle", "panda-dispense"] {
+    for name in [
+        "ur5-weld-line",
+        "panda-circle",
+        "ur5-torch-circle",
+        "panda-dispense",
+    ] {
         let s = Scenario::example(name).unwrap();
         let back = Scenario::from_toml_str(&s.to_toml_string(), name).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(back, s);
@@ -147,7 +152,10 @@ fn the_torch_payload_binds_a_torque_and_the_certificate_carries_it() {
         .flatten()
         .copied()
         .fold(0.0, f64::max);
-    assert!(worst_torque > 0.99 && worst_speed < 0.99, "torque {worst_torque}, speed {worst_speed}");
+    assert!(
+        worst_torque > 0.99 && worst_speed < 0.99,
+        "torque {worst_torque}, speed {worst_speed}"
+    );
     let edited = |mass: Option<f64>| {
         let mut q = p.clone();
         let urdf = q.scenario.arm.urdf.as_mut().unwrap();
@@ -166,5 +174,8 @@ fn the_torch_payload_binds_a_torque_and_the_certificate_carries_it() {
     let mut bad = scenario.clone();
     bad.arm.urdf.as_mut().unwrap().payload.as_mut().unwrap().mass = -1.0;
     let e = redplan_core::task::prepare(&bad).expect_err("negative mass");
-    assert!(e.is_bad_input() && e.to_string().contains("arm.urdf.payload.mass"), "{e}");
+    assert!(
+        e.is_bad_input() && e.to_string().contains("arm.urdf.payload.mass"),
+        "{e}"
+    );
 }

@@ -176,6 +176,12 @@ impl PyPlan {
         self.column(py, |s| s.y)
     }
 
+    /// Tool point z (m) of a spatial arm's plan; NaN for a planar arm (which has no z).
+    #[getter]
+    fn z<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.column(py, |s| s.z.unwrap_or(f64::NAN))
+    }
+
     /// Hand orientation eta (rad).
     #[getter]
     fn eta<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
