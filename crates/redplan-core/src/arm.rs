@@ -23,6 +23,10 @@ pub struct Link {
     /// Optional joint speed limit |qd_i| <= velocity_max (rad/s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub velocity_max: Option<f64>,
+    /// Optional torque-rate limit |d tau_i / dt| <= torque_rate_max (N m/s): the drive's
+    /// amplifier cannot change the torque faster (docs/design.md, "Smooth motion").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub torque_rate_max: Option<f64>,
 }
 
 impl Link {
@@ -36,6 +40,7 @@ impl Link {
             torque_min: -torque_limit,
             torque_max: torque_limit,
             velocity_max: None,
+            torque_rate_max: None,
         }
     }
 
@@ -101,6 +106,11 @@ impl Arm {
         self.links.iter().any(|l| l.velocity_max.is_some())
     }
 
+    /// True when some joint has a torque-rate limit.
+    pub fn has_torque_rate_limits(&self) -> bool {
+        self.links.iter().any(|l| l.torque_rate_max.is_some())
+    }
+
     /// Checks every parameter; `prefix` names the arm in messages (e.g. `arm`).
     pub fn validate(&self, prefix: &str) -> Result<()> {
         finite(&format!("{prefix}.gravity"), self.gravity)?;
@@ -156,6 +166,9 @@ impl Arm {
             }
             if let Some(vmax) = link.velocity_max {
                 positive(&f("velocity_max"), vmax)?;
+            }
+            if let Some(rate) = link.torque_rate_max {
+                positive(&f("torque_rate_max"), rate)?;
             }
         }
         Ok(())

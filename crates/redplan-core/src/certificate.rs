@@ -23,6 +23,12 @@ pub struct Certificate {
     /// Worst |qd_i| / velocity_max_i per joint; `None` (JSON null) for a joint without a speed
     /// limit.
     pub max_velocity_ratio: Vec<Option<f64>>,
+    /// Worst |d tau_i / dt| / torque_rate_max_i per joint of the written motion (docs/design.md,
+    /// "Smooth motion"); `None` for a joint without a torque-rate limit, and empty (absent from
+    /// the JSON) when no joint has one. A torque that jumps has an unbounded rate (JSON null
+    /// beside a failure naming the jump).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub max_torque_rate_ratio: Vec<Option<f64>>,
     /// Allowed excess over 1.
     pub tolerance: f64,
     /// Time of the worst torque ratio (s).
@@ -129,6 +135,15 @@ impl CheckedArm {
             hold,
             gravity: nalgebra::Vector3::from(urdf.gravity),
         })
+    }
+
+    /// The torque-rate limit per joint (N m/s), `None` where there is none (a spatial arm has
+    /// none).
+    fn torque_rate_limits(&self) -> Vec<Option<f64>> {
+        match self {
+            CheckedArm::Planar { arm, .. } => arm.links.iter().map(|l| l.torque_rate_max).collect(),
+            CheckedArm::Spatial { arm, .. } => vec![None; arm.joints().len()],
+        }
     }
 
     /// (torque_min, torque_max, velocity_max) per joint.
@@ -279,10 +294,20 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         Err(_) => Vec::new(),
     };
     let n = limits.len();
+    let rate_limits = match &model {
+        Ok(m) => m.torque_rate_limits(),
+        Err(_) => Vec::new(),
+    };
+    let rate_limited = rate_limits.iter().any(Option::is_some);
     let mut cert = Certificate {
         ok: false,
         max_torque_ratio: vec![0.0; n],
         max_velocity_ratio: limits.iter().map(|l| l.2.map(|_| 0.0)).collect(),
+        max_torque_rate_ratio: if rate_limited {
+            rate_limits.iter().map(|l| l.map(|_| 0.0)).collect()
+        } else {
+            Vec::new()
+        },
         tolerance: settings.tolerance,
         worst_t: 0.0,
         worst_joint: 1,
@@ -418,6 +443,9 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
                     a.t
                 ));
             }
+            if rate_limited {
+                torque_jumps(&mut cert, &model, &rate_limits, &limits, a, b);
+            }
             continue;
         }
         for i in 0..n {
@@ -437,6 +465,29 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
                 qdd[i] = acc;
             }
             check_point(&mut cert, a.t + u * h, &q, &qd, &qdd, &mut tau);
+        }
+        if rate_limited {
+            let rates = TorqueRates {
+                model: &model,
+                h,
+                a,
+                b,
+            };
+            for m in 0..=settings.subsamples + 1 {
+                let u = m as f64 / (settings.subsamples + 1) as f64;
+                let rate = rates.at(u);
+                for (i, limit) in rate_limits.iter().enumerate() {
+                    if let (Some(limit), Some(ratio)) = (limit, cert.max_torque_rate_ratio[i].as_mut()) {
+                        let r = rate[i].abs() / limit;
+                        *ratio = if r.is_finite() {
+                            ratio.max(r)
+                        } else {
+                            f64::INFINITY
+                        };
+                    }
+                }
+                cert.points_checked += 1;
+            }
         }
     }
     if cert.max_integration_residual > INTEGRATION_TOLERANCE {
@@ -483,6 +534,21 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
                 .push(format!("joint {}: speed reaches {:.4} of its limit", i + 1, r));
         }
     }
+    for (i, r) in cert
+        .max_torque_rate_ratio
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.map(|r| (i, r)))
+    {
+        // An unbounded rate was named where the torque jumps.
+        if r.is_nan() || (r.is_finite() && r > 1.0 + settings.tolerance) {
+            cert.failures.push(format!(
+                "joint {}: torque rate reaches {:.4} of its limit",
+                i + 1,
+                r
+            ));
+        }
+    }
     for (i, r) in cert.max_torque_ratio.iter().enumerate() {
         if r.is_nan() || *r > 1.0 + settings.tolerance {
             cert.failures
@@ -491,6 +557,89 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     }
     cert.ok = cert.failures.is_empty();
     cert
+}
+
+/// Step (fraction of an interval) of the difference quotients of the torque along the
+/// interpolant: small against the interval, large against rounding (1e-4 of a 30 us interval
+/// leaves 3 ns, where RNEA's rounding is ~1e-16 of the torque).
+const RATE_STEP: f64 = 1e-4;
+
+/// The torque rate along one interval's quintic Hermite interpolant, by differences of RNEA at
+/// points of the interpolant itself (second order: central inside, one-sided at the ends).
+struct TorqueRates<'a> {
+    model: &'a CheckedArm,
+    h: f64,
+    a: &'a Sample,
+    b: &'a Sample,
+}
+
+impl TorqueRates<'_> {
+    /// RNEA of the interpolant at fraction `u` of the interval.
+    fn torque(&self, u: f64) -> Vec<f64> {
+        let n = self.a.q.len();
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            let (a, b) = (self.a, self.b);
+            (q[i], qd[i], qdd[i]) = quintic_hermite(
+                self.h,
+                u,
+                [a.q[i], a.qd[i], a.qdd[i]],
+                [b.q[i], b.qd[i], b.qdd[i]],
+            );
+        }
+        let mut tau = vec![0.0; n];
+        self.model.torques(&q, &qd, &qdd, &mut tau);
+        tau
+    }
+
+    /// d tau / dt (N m/s) per joint at fraction `u` in [0, 1].
+    fn at(&self, u: f64) -> Vec<f64> {
+        let d = RATE_STEP;
+        let dt = d * self.h;
+        let combine = |points: [(f64, f64); 3]| -> Vec<f64> {
+            let taus: Vec<(f64, Vec<f64>)> = points.iter().map(|&(w, x)| (w, self.torque(x))).collect();
+            (0..self.a.q.len())
+                .map(|i| taus.iter().map(|(w, t)| w * t[i]).sum::<f64>() / dt)
+                .collect()
+        };
+        if u - d < 0.0 {
+            combine([(-1.5, u), (2.0, u + d), (-0.5, u + 2.0 * d)])
+        } else if u + d > 1.0 {
+            combine([(1.5, u), (-2.0, u - d), (0.5, u - 2.0 * d)])
+        } else {
+            combine([(-0.5, u - d), (0.0, u), (0.5, u + d)])
+        }
+    }
+}
+
+/// Two rows at one time (a knot): a torque that differs between them jumps, an unbounded rate
+/// for a joint with a torque-rate limit.
+fn torque_jumps(
+    cert: &mut Certificate,
+    model: &CheckedArm,
+    rate_limits: &[Option<f64>],
+    limits: &[(f64, f64, Option<f64>)],
+    a: &Sample,
+    b: &Sample,
+) {
+    let n = a.q.len();
+    let (mut before, mut after) = (vec![0.0; n], vec![0.0; n]);
+    model.torques(&a.q, &a.qd, &a.qdd, &mut before);
+    model.torques(&b.q, &b.qd, &b.qdd, &mut after);
+    for (i, limit) in rate_limits.iter().enumerate() {
+        let jump = (after[i] - before[i]).abs();
+        let (torque_min, torque_max, _) = limits[i];
+        let already = cert.max_torque_rate_ratio[i] == Some(f64::INFINITY);
+        if limit.is_some() && !already && jump > TORQUE_RESIDUAL_TOLERANCE * (torque_max - torque_min) {
+            // The first jump is named; the rate is unbounded whatever the others.
+            cert.max_torque_rate_ratio[i] = Some(f64::INFINITY);
+            cert.failures.push(format!(
+                "joint {}: the torque jumps by {jump:.4e} N m at t = {} s (an unbounded torque rate)",
+                i + 1,
+                a.t
+            ));
+        }
+    }
 }
 
 /// The hand angle a task holds at a path point and its rate d/ds, written out here from the

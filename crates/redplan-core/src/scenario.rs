@@ -256,6 +256,11 @@ pub struct GlobalSettings {
     /// Let the other planners' certified motions compete, so that the global planner's answer is
     /// never below theirs (its own search's speed stays in the plan's stats).
     pub include_other_planners: bool,
+    /// Write a C2 profile (eta'' continuous, docs/design.md "Smooth motion"): the search's C1
+    /// winner averaged over a window, at its fastest speed again. Always on when a joint has a
+    /// torque-rate limit.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub smooth: bool,
 }
 
 impl Default for GlobalSettings {
@@ -274,6 +279,7 @@ impl Default for GlobalSettings {
             refine_tolerance: 1e-4,
             time_budget_s: 60.0,
             include_other_planners: true,
+            smooth: false,
         }
     }
 }

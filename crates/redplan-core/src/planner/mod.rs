@@ -5,6 +5,7 @@ pub mod baseline;
 pub mod global;
 pub mod paper;
 pub mod profile;
+pub mod smooth;
 
 use std::fmt;
 use std::str::FromStr;
@@ -135,6 +136,12 @@ fn other_planners<const N: usize, T: ArmTask<N>>(
         .into_iter()
         // The greedy and the pseudo-inverse controller cannot promise a loop.
         .filter(|&other| !scenario.planner.periodic || other == PlannerKind::Fixed)
+        // A smooth profile asked for without a torque-rate limit: the greedy's Ra jumps.
+        .filter(|&other| {
+            other != PlannerKind::Paper
+                || !scenario.planner.global.smooth
+                || scenario.arm.has_torque_rate_limits()
+        })
         .map(|other| {
             let certified = run(task, scenario, path, other, progress).and_then(|found| {
                 let motion = found.candidates.first().cloned();
@@ -356,7 +363,13 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
     start: Instant,
 ) -> Result<Plan> {
     let mut last_failure = String::from("the search produced no candidate motion");
-    for motion in &found.candidates {
+    for candidate in &found.candidates {
+        // A smooth profile or a torque-rate limit reshapes or retimes the motion first.
+        let Some(motion) = smooth::candidate_motion(task, scenario, path, kind, candidate) else {
+            last_failure =
+                format!("no smoothing or time scaling of the {kind} motion keeps the torque-rate limits");
+            continue;
+        };
         for factor in BACKOFF {
             let retimed = motion.at_speed(motion.speed * factor);
             let samples = retimed.samples(task, path)?;
