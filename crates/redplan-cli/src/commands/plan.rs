@@ -155,10 +155,22 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
     } else {
         format!("{} of limit", limited.join(", "))
     };
+    // Only a scenario with torque-rate limits has a torque-rate line.
+    let rates: Vec<String> = cert
+        .max_torque_rate_ratio
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.map(|r| format!("joint {} {:.4}", i + 1, r)))
+        .collect();
+    let torque_rate = if rates.is_empty() {
+        String::new()
+    } else {
+        format!("torque rate {} of limit\n", rates.join(", "))
+    };
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
          torque     {} of limit (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
-         velocity   {velocity}\n{}\
+         velocity   {velocity}\n{torque_rate}{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,

@@ -42,7 +42,44 @@ struct Evaluation<const N: usize> {
     /// Joint rates and null vector (for Rv and the certificate's view).
     qd: Joints<N>,
     null: Joints<N>,
+    /// With torque-rate limits: tau = c1 Ra + c2 as (c1, c2) (docs/design.md, "Smooth motion").
+    torque: Option<(Joints<N>, Joints<N>)>,
 }
+
+/// Ra over one step: held constant (the paper's), or a ramp from the previous step's end value
+/// when torque rates are limited.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Ramp {
+    t0: f64,
+    start: f64,
+    slope: f64,
+}
+
+impl Ramp {
+    fn hold(ra: f64) -> Self {
+        Ramp {
+            t0: 0.0,
+            start: ra,
+            slope: 0.0,
+        }
+    }
+
+    /// Ra at time t; exactly the held value without a slope.
+    fn at(&self, t: f64) -> f64 {
+        if self.slope == 0.0 {
+            self.start
+        } else {
+            self.start + self.slope * (t - self.t0)
+        }
+    }
+}
+
+/// The share of a joint's torque-rate limit a ramp of Ra may take by itself; the motion's own
+/// change of torque at constant Ra takes the rest, and every substep checks the sum.
+const RAMP_SHARE: f64 = 0.5;
+/// The greedy keeps the torque rate between substep ends this far below the limit: inside a
+/// substep the rate may rise a little above its chord.
+const RATE_MARGIN: f64 = 0.02;
 
 impl<const N: usize> Evaluation<N> {
     fn derivative(&self, ra: f64) -> (f64, f64) {
@@ -94,6 +131,8 @@ pub struct Roller<'a, const N: usize, T: ArmTask<N>> {
     substeps: usize,
     propagation: Propagation,
     elbow: Elbow,
+    /// Torque-rate limits per joint (N m/s, infinite where none); `None`: the paper's held Ra.
+    rate_limits: Option<Joints<N>>,
 }
 
 /// How a rollout ended.
@@ -140,7 +179,19 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             substeps: settings.substeps,
             propagation: settings.propagation,
             elbow,
+            rate_limits: None,
         }
+    }
+
+    /// The same rollout with Ra ramped so that the torques change no faster than the scenario's
+    /// torque-rate limits (unchanged without any).
+    pub fn with_rate_limits(mut self, scenario: &Scenario) -> Self {
+        if scenario.arm.has_torque_rate_limits() && scenario.arm.links.len() == N {
+            self.rate_limits = Some(Joints::<N>::from_fn(|i, _| {
+                scenario.arm.links[i].torque_rate_max.unwrap_or(f64::INFINITY)
+            }));
+        }
+        self
     }
 
     /// The equations of motion at a state, and (with `with_bounds`) F and G there; the bounds
@@ -202,6 +253,12 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
                 ((null.dot(&qd) - null.dot(&any)) / u_g, 0.0, 1.0)
             }
         };
+        let torque = (with_bounds && self.rate_limits.is_some()).then(|| {
+            (
+                task.torques(&pose, &Joints::<N>::zeros(), &null, false),
+                task.torques(&pose, &qd, &qdd_free, true),
+            )
+        });
         Some(Evaluation {
             bounds,
             eta_rate,
@@ -209,6 +266,7 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             rate_gain,
             qd,
             null,
+            torque,
         })
     }
 
@@ -286,13 +344,16 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         &self,
         start: &RolloutState,
         first: &Evaluation<N>,
-        ra: f64,
+        ramp: Ramp,
         substeps: &[Substep],
         check: bool,
         mut visit: impl FnMut(&RolloutState, &Evaluation<N>, Side),
     ) -> Option<(RolloutState, Evaluation<N>)> {
         let mut st = *start;
         let mut ev = *first;
+        // The torque at the last substep end, for the rate to the next.
+        let torque_at = |ev: &Evaluation<N>, t: f64| ev.torque.map(|(c1, c2)| c1 * ramp.at(t) + c2);
+        let mut last_torque = torque_at(first, start.t).map(|tau| (start.t, tau));
         for sub in substeps {
             let dh = sub.t_end - st.t;
             let stage = |s: &RolloutState, d: (f64, f64), f: f64| RolloutState {
@@ -300,16 +361,17 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
                 eta: s.eta + f * dh * d.0,
                 rate: s.rate + f * dh * d.1,
             };
-            let k1 = ev.derivative(ra);
+            let (ra0, ra_mid, ra1) = (ramp.at(st.t), ramp.at(st.t + 0.5 * dh), ramp.at(sub.t_end));
+            let k1 = ev.derivative(ra0);
             let k2 = self
                 .evaluate_at(&stage(&st, k1, 0.5), &sub.middle, false)?
-                .derivative(ra);
+                .derivative(ra_mid);
             let k3 = self
                 .evaluate_at(&stage(&st, k2, 0.5), &sub.middle, false)?
-                .derivative(ra);
+                .derivative(ra_mid);
             let k4 = self
                 .evaluate_at(&stage(&st, k3, 1.0), &sub.stage4, false)?
-                .derivative(ra);
+                .derivative(ra1);
             st = RolloutState {
                 t: sub.t_end,
                 eta: st.eta + dh / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
@@ -318,8 +380,19 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             // The substep ends on the side it came from; past a joint the next one starts on the
             // other side, and both must admit ra.
             ev = self.evaluate_at(&st, &sub.end_left, true)?;
-            if check && !ev.bounds.admits(ra) {
+            if check && !ev.bounds.admits(ra1) {
                 return None;
+            }
+            if let (Some(limits), Some((t_last, tau_last)), Some(tau)) =
+                (&self.rate_limits, last_torque, torque_at(&ev, st.t))
+            {
+                let too_fast = (0..N).any(|i| {
+                    (tau[i] - tau_last[i]).abs() > (1.0 - RATE_MARGIN) * limits[i] * (st.t - t_last)
+                });
+                if check && too_fast {
+                    return None;
+                }
+                last_torque = Some((st.t, tau));
             }
             let side = if sub.at_joint {
                 Side::JointLeft
@@ -329,9 +402,11 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
             visit(&st, &ev, side);
             if let Some(right) = &sub.end_right {
                 ev = self.evaluate_at(&st, right, true)?;
-                if check && !ev.bounds.admits(ra) {
+                if check && !ev.bounds.admits(ra1) {
                     return None;
                 }
+                // The curvature's jump moves the torque whatever Ra does: the certificate names it.
+                last_torque = torque_at(&ev, st.t).map(|tau| (st.t, tau));
                 visit(&st, &ev, Side::JointRight);
             }
         }
@@ -367,13 +442,19 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         }
         let mut st = start;
         let steps = self.steps();
-        let mut controls = Vec::with_capacity(steps.len());
+        let mut controls = Vec::with_capacity(steps.len() + 1);
+        // A ramp starts from the middle of the admissible interval; its controls are Ra at the
+        // start and at every step's end.
+        let mut ra_last = candidates(&ev.bounds)[0];
+        if self.rate_limits.is_some() {
+            controls.push(ra_last);
+        }
         let mut min_margin = f64::INFINITY;
         for h in steps {
             let substeps = self.substeps_of(st.t, h, self.substeps);
             let mut best: Option<(f64, RolloutState, Evaluation<N>)> = None;
-            for ra in candidates(&ev.bounds) {
-                if let Some((next, next_ev)) = self.advance(&st, &ev, ra, &substeps, true, |_, _, _| {})
+            for (ra, ramp) in self.step_controls(&ev, ra_last, st.t, h) {
+                if let Some((next, next_ev)) = self.advance(&st, &ev, ramp, &substeps, true, |_, _, _| {})
                     && best
                         .as_ref()
                         .is_none_or(|(_, _, b)| next_ev.bounds.margin() > b.bounds.margin())
@@ -385,6 +466,7 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
                 return failed(self.speed * st.t, &ev.bounds);
             };
             controls.push(ra);
+            ra_last = ra;
             min_margin = min_margin.min(next_ev.bounds.margin());
             st = next;
             // A new step starts on the right side of a path joint: the evaluation at the step's
@@ -401,20 +483,60 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         RolloutEnd::Reached { controls, min_margin }
     }
 
+    /// The Ra of a step's candidates and how each is held from `t0` over `h`: the five of eq. (23)
+    /// held; with torque-rate limits, ramps from `ra_last` towards each of them and towards
+    /// holding `ra_last`, their slope capped by [`RAMP_SHARE`] of the limits through c1 = M U.
+    fn step_controls(&self, ev: &Evaluation<N>, ra_last: f64, t0: f64, h: f64) -> Vec<(f64, Ramp)> {
+        let targets = candidates(&ev.bounds);
+        let (Some(limits), Some((c1, _))) = (&self.rate_limits, ev.torque) else {
+            return targets.iter().map(|&ra| (ra, Ramp::hold(ra))).collect();
+        };
+        let slope_max = (0..N)
+            .map(|i| RAMP_SHARE * limits[i] / c1[i].abs())
+            .fold(f64::INFINITY, f64::min);
+        let mut out: Vec<(f64, Ramp)> = Vec::with_capacity(targets.len() + 1);
+        for target in targets.into_iter().chain([ra_last]) {
+            let slope = ((target - ra_last) / h).clamp(-slope_max, slope_max);
+            let end = ra_last + slope * h;
+            if out.iter().all(|(ra, _)| *ra != end) {
+                out.push((
+                    end,
+                    Ramp {
+                        t0,
+                        start: ra_last,
+                        slope,
+                    },
+                ));
+            }
+        }
+        out
+    }
+
     /// The motion a successful rollout describes, integrated again with `points` substeps per
     /// step; each step, and each part of a step between path joints, is one smooth piece.
     pub fn motion(&self, start: RolloutState, controls: &[f64], points: usize) -> Option<Motion> {
         let mut pieces = Vec::with_capacity(controls.len());
         let mut st = start;
         let mut ev = self.evaluate(&st, false)?;
-        for (h, &ra) in self.steps().into_iter().zip(controls) {
-            let mut piece = vec![self.record(&st, &ev, ra, Side::Inside)];
+        let ramped = self.rate_limits.is_some();
+        for (k, h) in self.steps().into_iter().enumerate() {
+            let ramp = if ramped {
+                let (&start, &end) = (controls.get(k)?, controls.get(k + 1)?);
+                Ramp {
+                    t0: st.t,
+                    start,
+                    slope: (end - start) / h,
+                }
+            } else {
+                Ramp::hold(*controls.get(k)?)
+            };
+            let mut piece = vec![self.record(&st, &ev, ramp.at(st.t), Side::Inside)];
             let substeps = self.substeps_of(st.t, h, points);
-            let (end, _) = self.advance(&st, &ev, ra, &substeps, false, |s, e, side| {
+            let (end, _) = self.advance(&st, &ev, ramp, &substeps, false, |s, e, side| {
                 if side == Side::JointRight {
                     pieces.push(std::mem::take(&mut piece));
                 }
-                piece.push(self.record(s, e, ra, side));
+                piece.push(self.record(s, e, ramp.at(s.t), side));
             })?;
             pieces.push(piece);
             st = end;
@@ -599,7 +721,7 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
     let settings = &scenario.planner.paper;
     let roll = |seed: &Seed| -> RolloutEnd {
         let (eta0, rv0) = lattice.values(seed);
-        let roller = Roller::new(task, path, settings, speed, seed.elbow);
+        let roller = Roller::new(task, path, settings, speed, seed.elbow).with_rate_limits(scenario);
         let end = roller
             .initial_state(eta0, rv0)
             .map(|st| roller.rollout(st))
@@ -767,7 +889,8 @@ fn best_motion<const N: usize, T: ArmTask<N>>(
             Some(b) if b.2 >= x.2 => Some(b),
             _ => Some(x),
         })?;
-    let roller = Roller::new(task, path, &scenario.planner.paper, trial.speed, seed.elbow);
+    let roller =
+        Roller::new(task, path, &scenario.planner.paper, trial.speed, seed.elbow).with_rate_limits(scenario);
     let (eta0, rv0) = lattice.values(seed);
     roller.motion(roller.initial_state(eta0, rv0)?, controls, OUTPUT_POINTS)
 }
