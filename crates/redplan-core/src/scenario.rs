@@ -335,10 +335,14 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 5] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 6] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
+        ),
+        (
+            "paper-rate-limited",
+            "the default with torque-rate limits of three times each torque limit per 10 ms: smooth motion",
         ),
         (
             "planar4-nozzle",
@@ -362,6 +366,16 @@ impl Scenario {
     pub fn example(name: &str) -> Result<Self> {
         match name {
             "paper" => Ok(Scenario::paper()),
+            "paper-rate-limited" => {
+                let mut s = Scenario::paper();
+                s.name = "paper-rate-limited: Table I arm, 5 mm circle, torque rates <= 3 limits per 10 ms"
+                    .to_string();
+                // 3 x (6.4, 2.7, 0.1) N m per 10 ms.
+                for (link, rate) in s.arm.links.iter_mut().zip([1920.0, 810.0, 30.0]) {
+                    link.torque_rate_max = Some(rate);
+                }
+                Ok(s)
+            }
             "planar4-nozzle" => {
                 let mut s = Scenario::paper();
                 s.name = "planar4-nozzle: 4-link arm, nozzle perpendicular to a 10 mm circle".to_string();
