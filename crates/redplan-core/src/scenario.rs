@@ -271,6 +271,11 @@ pub struct GlobalSettings {
     /// Let the other planners' certified motions compete, so that the global planner's answer is
     /// never below theirs (its own search's speed stays in the plan's stats).
     pub include_other_planners: bool,
+    /// Write a C2 profile (eta'' continuous, docs/design.md "Smooth motion"): the search's C1
+    /// winner averaged over a window, at its fastest speed again. Always on when a joint has a
+    /// torque-rate limit.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub smooth: bool,
 }
 
 impl Default for GlobalSettings {
@@ -289,6 +294,7 @@ impl Default for GlobalSettings {
             refine_tolerance: 1e-4,
             time_budget_s: 60.0,
             include_other_planners: true,
+            smooth: false,
         }
     }
 }
@@ -344,7 +350,7 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 8] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 9] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
@@ -352,6 +358,10 @@ impl Scenario {
         (
             "paper-margin",
             "the default with 5 % of every torque limit held in reserve (planner.torque_margin = 0.05)",
+        ),
+        (
+            "paper-rate-limited",
+            "the default with torque-rate limits of three times each torque limit per 10 ms: smooth motion",
         ),
         (
             "planar4-nozzle",
@@ -387,6 +397,16 @@ impl Scenario {
                 let mut s = Scenario::paper();
                 s.name = "paper-margin: the default with a 5 % torque margin".to_string();
                 s.planner.torque_margin = 0.05;
+                Ok(s)
+            }
+            "paper-rate-limited" => {
+                let mut s = Scenario::paper();
+                s.name = "paper-rate-limited: Table I arm, 5 mm circle, torque rates <= 3 limits per 10 ms"
+                    .to_string();
+                // 3 x (6.4, 2.7, 0.1) N m per 10 ms.
+                for (link, rate) in s.arm.links.iter_mut().zip([1920.0, 810.0, 30.0]) {
+                    link.torque_rate_max = Some(rate);
+                }
                 Ok(s)
             }
             "planar4-nozzle" => {

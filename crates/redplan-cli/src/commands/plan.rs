@@ -189,11 +189,23 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
     } else {
         format!("{} of limit", limited.join(", "))
     };
+    // Only a scenario with torque-rate limits has a torque-rate line.
+    let rates: Vec<String> = cert
+        .max_torque_rate_ratio
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.map(|r| format!("joint {} {:.4}", i + 1, r)))
+        .collect();
+    let torque_rate = if rates.is_empty() {
+        String::new()
+    } else {
+        format!("torque rate {} of limit\n", rates.join(", "))
+    };
     let torque_reference = torque_reference(plan);
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
          torque     {} of {torque_reference} (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
-         velocity   {velocity}\n{}\
+         velocity   {velocity}\n{torque_rate}{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,
