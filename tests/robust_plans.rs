@@ -126,7 +126,9 @@ fn the_robust_plan_stays_within_the_limits_at_every_corner_and_the_nominal_plan_
             r <= 1.0 + tolerance,
             "robust plan, corner {name}: rapier needs {r} of a limit"
         );
-        nominal_worst = nominal_worst.max(engine_ratio(nominal_plan(), &corner));
+        let nominal = engine_ratio(nominal_plan(), &corner);
+        eprintln!("corner {name}: rapier needs {r:.7} (robust plan), {nominal:.7} (nominal plan) of a limit");
+        nominal_worst = nominal_worst.max(nominal);
     }
     assert!(
         nominal_worst > 1.01,

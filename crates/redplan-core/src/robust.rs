@@ -238,10 +238,10 @@ impl<const N: usize> TorqueSpread<N> {
             weighted: [[0.0; MAX_PARAMS]; N],
             count: bx.len(),
         };
-        for i in 0..N {
-            for k in 0..bx.len() {
-                spread.center[i] += rows[i][k] * bx.center[k];
-                spread.weighted[i][k] = rows[i][k] * bx.half_width[k];
+        for (i, row) in rows.iter().enumerate() {
+            for (k, (y, (c, d))) in row.iter().zip(bx.center.iter().zip(&bx.half_width)).enumerate() {
+                spread.center[i] += y * c;
+                spread.weighted[i][k] = y * d;
             }
         }
         spread
@@ -526,13 +526,13 @@ mod tests {
             let mut rows = [[0.0; MAX_PARAMS]; 3];
             planar_regressor(&arm, &q, &qd, &qdd, true, &mut rows);
             let spread = TorqueSpread::<3>::from_rows(&rows, &bx);
-            for i in 0..3 {
+            for (i, row) in rows.iter().enumerate() {
                 let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
                 for corner in 0..1u32 << bx.len() {
                     let tau: f64 = (0..bx.len())
                         .map(|k| {
                             let sign = if corner >> k & 1 == 1 { 1.0 } else { -1.0 };
-                            rows[i][k] * (bx.center[k] + sign * bx.half_width[k])
+                            row[k] * (bx.center[k] + sign * bx.half_width[k])
                         })
                         .sum();
                     lo = lo.min(tau);
