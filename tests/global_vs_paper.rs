@@ -10,11 +10,28 @@ fn speeds(scenario: &Scenario) -> (f64, f64) {
     let run = |kind| match plan(scenario, kind, &NoProgress) {
         Ok(p) => {
             assert!(p.certificate.ok, "{kind}: {:?}", p.certificate.failures);
-            p.speed
+            p
         }
         Err(e) => panic!("{kind} on {}: {e}", scenario.name),
     };
-    (run(PlannerKind::Paper), run(PlannerKind::Global))
+    let (paper, global) = (run(PlannerKind::Paper).speed, run(PlannerKind::Global));
+    // The greedy's motion is refined exactly when it is competitive (within 1 % of the own
+    // search, or faster): on straight seams it is, and that is what keeps the answer above it.
+    let refined = global
+        .stats
+        .contenders
+        .iter()
+        .any(|c| c.planner == "paper, refined");
+    if let Some(own) = global.stats.own_speed {
+        assert_eq!(
+            refined,
+            paper >= 0.99 * own,
+            "{}: paper {paper}, own search {own}, contenders {:?}",
+            scenario.name,
+            global.stats.contenders
+        );
+    }
+    (paper, global.speed)
 }
 
 fn circle_at(x: f64, y: f64) -> Scenario {

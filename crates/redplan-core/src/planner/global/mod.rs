@@ -540,6 +540,10 @@ mod tests {
         let p = plan(&Scenario::paper(), PlannerKind::Global, &NoProgress).expect("global plan");
         assert!(p.certificate.ok);
         assert!(p.speed >= 1.12, "global speed {}", p.speed);
+        // The greedy ends 1.9 % below the own search: not competitive, so not refined.
+        let names: Vec<&str> = p.stats.contenders.iter().map(|c| c.planner.as_str()).collect();
+        assert_eq!(names, ["global", "paper", "pinv", "fixed"]);
+        assert_eq!(p.stats.own_speed, Some(p.speed));
     }
 
     #[test]
