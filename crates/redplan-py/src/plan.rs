@@ -32,7 +32,8 @@ impl PyPlan {
         py: Python<'py>,
         f: impl Fn(&Sample) -> &[f64],
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let n = self.inner.scenario.arm.dof();
+        // One value per joint of the samples (a spatial arm's joints are not `arm.links`).
+        let n = self.inner.samples.first().map_or(0, |s| f(s).len());
         let rows = self.inner.samples.len();
         let flat: Vec<f64> = self
             .inner
@@ -239,14 +240,18 @@ impl PyPlan {
     /// |tau_i| / limit_i on the side of the limit tau_i is on (1 = at the limit), shape (N, n).
     #[getter]
     fn torque_ratio<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let links = &self.inner.scenario.arm.links;
-        let n = links.len();
+        let arm = &self.inner.scenario.arm;
+        let limits = match &arm.urdf {
+            Some(urdf) => urdf.joint_limits().py_err(py)?,
+            None => redplan_core::task::JointLimits::of_arm(arm),
+        };
+        let n = limits.len();
         let rows = self.inner.samples.len();
         let flat: Vec<f64> = self
             .inner
             .samples
             .iter()
-            .flat_map(|s| s.tau.iter().zip(links).map(|(&t, l)| l.torque_ratio(t)))
+            .flat_map(|s| s.tau.iter().zip(&limits).map(|(&t, l)| l.torque_ratio(t)))
             .collect();
         let array = Array2::from_shape_vec((rows, n), flat)
             .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
