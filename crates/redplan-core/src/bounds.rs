@@ -41,6 +41,29 @@ impl RaBounds {
     pub fn admits(&self, ra: f64) -> bool {
         self.reachable && self.lower <= ra && ra <= self.upper
     }
+
+    /// No bound yet: every Ra admitted.
+    fn unbounded() -> Self {
+        RaBounds {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            reachable: true,
+            lower_joint: 0,
+            upper_joint: 0,
+        }
+    }
+
+    /// Intersects with joint `joint`'s admissible interval [lo, hi].
+    fn narrow(&mut self, lo: f64, hi: f64, joint: usize) {
+        if lo > self.lower {
+            self.lower = lo;
+            self.lower_joint = joint;
+        }
+        if hi < self.upper {
+            self.upper = hi;
+            self.upper_joint = joint;
+        }
+    }
 }
 
 /// Below this |c1_i| (N m per rad/s^2, relative to the joint's limit) joint i does not bound Ra.
@@ -60,13 +83,7 @@ pub fn ra_bounds<const N: usize, T: ArmTask<N>>(
     // M U is the torque of qdd = U at rest without gravity.
     let c1 = task.torques(pose, &Joints::<N>::zeros(), &pose.null, false);
     let c2 = task.torques(pose, qd, qdd_free, true);
-    let mut bounds = RaBounds {
-        lower: f64::NEG_INFINITY,
-        upper: f64::INFINITY,
-        reachable: true,
-        lower_joint: 0,
-        upper_joint: 0,
-    };
+    let mut bounds = RaBounds::unbounded();
     for (i, limit) in task.limits().iter().enumerate() {
         if let Some(vmax) = limit.velocity_max
             && qd[i].abs() > vmax
@@ -85,14 +102,7 @@ pub fn ra_bounds<const N: usize, T: ArmTask<N>>(
         let a = (limit.torque_min - c2[i]) / c1[i];
         let b = (limit.torque_max - c2[i]) / c1[i];
         let (lo, hi) = if c1[i] > 0.0 { (a, b) } else { (b, a) };
-        if lo > bounds.lower {
-            bounds.lower = lo;
-            bounds.lower_joint = i;
-        }
-        if hi < bounds.upper {
-            bounds.upper = hi;
-            bounds.upper_joint = i;
-        }
+        bounds.narrow(lo, hi, i);
     }
     bounds
 }
@@ -107,13 +117,7 @@ fn robust_ra_bounds<const N: usize, T: ArmTask<N>>(
     qd: &Joints<N>,
     qdd_free: &Joints<N>,
 ) -> RaBounds {
-    let mut bounds = RaBounds {
-        lower: f64::NEG_INFINITY,
-        upper: f64::INFINITY,
-        reachable: true,
-        lower_joint: 0,
-        upper_joint: 0,
-    };
+    let mut bounds = RaBounds::unbounded();
     let (Some(slope), Some(offset)) = (
         task.torque_spread(pose, &Joints::<N>::zeros(), &pose.null, false),
         task.torque_spread(pose, qd, qdd_free, true),
@@ -138,16 +142,7 @@ fn robust_ra_bounds<const N: usize, T: ArmTask<N>>(
             limit.torque_min,
             limit.torque_max,
         ) {
-            Some((lo, hi)) => {
-                if lo > bounds.lower {
-                    bounds.lower = lo;
-                    bounds.lower_joint = i;
-                }
-                if hi < bounds.upper {
-                    bounds.upper = hi;
-                    bounds.upper_joint = i;
-                }
-            }
+            Some((lo, hi)) => bounds.narrow(lo, hi, i),
             None => {
                 bounds.reachable = false;
                 bounds.lower_joint = i;

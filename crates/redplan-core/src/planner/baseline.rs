@@ -254,13 +254,7 @@ pub fn pseudo_inverse<const N: usize, T: ArmTask<N>>(
 pub fn states_motion(states: &[(f64, Orientation)], elbow: Elbow, v: f64) -> Motion {
     let mut pieces: Vec<Vec<RedundancyState>> = vec![Vec::new()];
     for (s, o) in states {
-        let state = RedundancyState {
-            t: s / v,
-            s: *s,
-            eta: o.eta,
-            eta_dot: v * o.deta,
-            eta_ddot: v * v * o.ddeta,
-        };
+        let state = o.at_speed(*s, v);
         let current = pieces.len() - 1;
         if pieces[current].last().is_some_and(|prev| prev.s == *s) {
             pieces.push(vec![state]);

@@ -38,6 +38,20 @@ pub struct Orientation {
     pub ddeta: f64,
 }
 
+impl Orientation {
+    /// The state at arc length `s` of a motion at constant hand speed `v` (t = s / v, time
+    /// derivatives v and v^2 times the s-derivatives).
+    pub fn at_speed(&self, s: f64, v: f64) -> RedundancyState {
+        RedundancyState {
+            t: s / v,
+            s,
+            eta: self.eta,
+            eta_dot: v * self.deta,
+            eta_ddot: v * v * self.ddeta,
+        }
+    }
+}
+
 impl Profile {
     /// A profile of constant orientation.
     pub fn constant(elbow: Elbow, knots: Vec<f64>, eta: f64) -> Self {
@@ -125,13 +139,7 @@ impl Profile {
                 (0..points)
                     .map(|m| {
                         let (s, o) = self.within(k, starts[k], m as f64 / (points - 1) as f64);
-                        RedundancyState {
-                            t: s / v,
-                            s,
-                            eta: o.eta,
-                            eta_dot: v * o.deta,
-                            eta_ddot: v * v * o.ddeta,
-                        }
+                        o.at_speed(s, v)
                     })
                     .collect()
             })

@@ -12,7 +12,7 @@
 use rayon::prelude::*;
 
 use crate::certificate::{Certificate, certify};
-use crate::motion::{Motion, RedundancyState};
+use crate::motion::Motion;
 use crate::path::ArcLengthPath;
 use crate::planner::PlannerKind;
 use crate::planner::profile::{Orientation, Profile};
@@ -140,14 +140,7 @@ impl SmoothProfile {
                 (0..count)
                     .map(|m| {
                         let s = e[0] + (e[1] - e[0]) * m as f64 / (count - 1) as f64;
-                        let o = self.orientation(s);
-                        RedundancyState {
-                            t: s / v,
-                            s,
-                            eta: o.eta,
-                            eta_dot: v * o.deta,
-                            eta_ddot: v * v * o.ddeta,
-                        }
+                        self.orientation(s).at_speed(s, v)
                     })
                     .collect()
             })
