@@ -42,8 +42,8 @@ impl RaBounds {
         self.reachable && self.lower <= ra && ra <= self.upper
     }
 
-    /// No bound yet: every Ra admitted.
-    fn unbounded() -> Self {
+    /// No bound (yet): every Ra admitted.
+    pub fn unbounded() -> Self {
         RaBounds {
             lower: f64::NEG_INFINITY,
             upper: f64::INFINITY,

@@ -237,13 +237,7 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         let bounds = if with_bounds {
             ra_bounds(task, &pose, &qd, &qdd_free)
         } else {
-            RaBounds {
-                lower: f64::NEG_INFINITY,
-                upper: f64::INFINITY,
-                reachable: true,
-                lower_joint: 0,
-                upper_joint: 0,
-            }
+            RaBounds::unbounded()
         };
         let (eta_rate, rate_base, rate_gain) = match self.propagation {
             // Ra = U^T qdd = along + u_g eta_ddot.
