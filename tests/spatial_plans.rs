@@ -11,6 +11,14 @@ use redplan_core::spatial::SeamSpec3;
 use redplan_core::{NoProgress, PathSpec, Plan, Scenario, TaskSpec, plan};
 
 /// The fixed-orientation plan of `ur5-weld-line` (the cheapest planner), planned once.
+/// The certificate's worst torque ratio and worst joint speed ratio over all joints.
+fn worst_ratios(p: &Plan) -> (f64, f64) {
+    let c = &p.certificate;
+    let torque = c.max_torque_ratio.iter().copied().fold(0.0, f64::max);
+    let speed = c.max_velocity_ratio.iter().flatten().copied().fold(0.0, f64::max);
+    (torque, speed)
+}
+
 fn ur5_fixed() -> &'static Plan {
     static PLAN: OnceLock<Plan> = OnceLock::new();
     PLAN.get_or_init(|| {
@@ -26,14 +34,7 @@ fn the_ur5_weld_line_plans_certified_with_the_tool_on_the_seam() {
     assert!(p.speed > 0.0);
     assert_eq!(p.certificate.max_torque_ratio.len(), 6);
     // Something is at its limit (torque or joint speed): the speed is the fastest, not a guess.
-    let worst_torque = p.certificate.max_torque_ratio.iter().copied().fold(0.0, f64::max);
-    let worst_speed = p
-        .certificate
-        .max_velocity_ratio
-        .iter()
-        .flatten()
-        .copied()
-        .fold(0.0, f64::max);
+    let (worst_torque, worst_speed) = worst_ratios(p);
     assert!(
         worst_torque.max(worst_speed) > 0.99,
         "torque {worst_torque}, speed {worst_speed}"
@@ -144,14 +145,7 @@ fn the_torch_payload_binds_a_torque_and_the_certificate_carries_it() {
     let scenario = Scenario::example("ur5-torch-circle").unwrap();
     let p = plan(&scenario, PlannerKind::Fixed, &NoProgress).unwrap_or_else(|e| panic!("{e}"));
     assert!(p.certificate.ok, "{:?}", p.certificate.failures);
-    let worst_torque = p.certificate.max_torque_ratio.iter().copied().fold(0.0, f64::max);
-    let worst_speed = p
-        .certificate
-        .max_velocity_ratio
-        .iter()
-        .flatten()
-        .copied()
-        .fold(0.0, f64::max);
+    let (worst_torque, worst_speed) = worst_ratios(&p);
     assert!(
         worst_torque > 0.99 && worst_speed < 0.99,
         "torque {worst_torque}, speed {worst_speed}"

@@ -4,26 +4,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::Command;
 
-struct Run {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn redplan(args: &[&str]) -> Run {
-    let out = Command::new(env!("CARGO_BIN_EXE_redplan"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    Run {
-        code: out.status.code().expect("an exit code, not a signal"),
-        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
-    }
-}
+use common::redplan;
 
 fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("redplan-bound-test-{}-{name}", std::process::id()))
