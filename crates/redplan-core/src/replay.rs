@@ -247,22 +247,11 @@ impl ReplayReport {
 
     /// The per-sample series as CSV: `t,tau_engine1..n,q_replay1..n,hand_x,hand_y`.
     pub fn to_csv_string(&self) -> String {
-        let n = self.torque_difference.len();
-        let mut header = vec!["t".to_string()];
-        header.extend((1..=n).map(|i| format!("tau_engine{i}")));
-        header.extend((1..=n).map(|i| format!("q_replay{i}")));
-        header.extend(["hand_x".to_string(), "hand_y".to_string()]);
-        let mut text = header.join(",");
-        text.push('\n');
-        for row in &self.series {
-            let mut fields = vec![format!("{:e}", row.t)];
-            fields.extend(row.tau_engine.iter().map(|x| format!("{x:e}")));
-            fields.extend(row.q_replay.iter().map(|x| format!("{x:e}")));
-            fields.extend(row.hand_replay.iter().map(|x| format!("{x:e}")));
-            text.push_str(&fields.join(","));
-            text.push('\n');
-        }
-        text
+        let rows = self
+            .series
+            .iter()
+            .map(|r| (r.t, &r.tau_engine[..], &r.q_replay[..], &r.hand_replay[..]));
+        replay_csv(self.torque_difference.len(), &["hand_x", "hand_y"], rows)
     }
 }
 
@@ -334,28 +323,29 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
     // anything wrong in the plan, which no step removes. When it exceeds its limit the replay is
     // repeated with steps DRIFT_REFINEMENT times shorter, up to DRIFT_REFINEMENTS times: a light
     // link (a nozzle) needs finer steps than the engine's default, a wrong plan fails at all.
-    let mut used = *settings;
-    let mut drift_by_step = Vec::new();
+    // A light link (a nozzle) needs finer steps than the engine's default, a wrong plan fails
+    // at all ([`refine_open_loop`]).
+    let duration = samples[samples.len() - 1].t - samples[0].t;
     let mut joint_drift_by_step = Vec::new();
-    let (forward, drift) = loop {
-        let forward = engine.forward_replay(samples, &used)?;
-        let drift = open_loop_drift(samples, &forward.states, &path, n);
-        drift_by_step.push([used.step, drift.hand]);
-        joint_drift_by_step.push(drift.joints.clone());
-        let settled = within(drift.hand, HAND_DRIFT_LIMIT)
-            && drift.joints.iter().all(|d| within(*d, JOINT_DRIFT_LIMIT));
-        if settled || drift_by_step.len() > DRIFT_REFINEMENTS {
-            break (forward, drift);
-        }
-        // A finer replay past the work cap is not run: the coarser verdict stands.
-        let mut finer = used;
-        finer.step /= DRIFT_REFINEMENT;
-        let duration = samples[samples.len() - 1].t - samples[0].t;
-        if finer.check_work(duration, samples.len()).is_err() {
-            break (forward, drift);
-        }
-        used = finer;
-    };
+    let refined = refine_open_loop(
+        settings.step,
+        |step| {
+            ReplaySettings { step, ..*settings }
+                .check_work(duration, samples.len())
+                .is_ok()
+        },
+        |step| {
+            let forward = engine.forward_replay(samples, &ReplaySettings { step, ..*settings })?;
+            let drift = open_loop_drift(samples, &forward.states, &path, n);
+            joint_drift_by_step.push(drift.joints.clone());
+            let settled = within(drift.hand, HAND_DRIFT_LIMIT)
+                && drift.joints.iter().all(|d| within(*d, JOINT_DRIFT_LIMIT));
+            let hand = drift.hand;
+            Ok(((forward, drift), hand, settled))
+        },
+    )?;
+    let ((forward, drift), step, drift_by_step) = refined;
+    let used = ReplaySettings { step, ..*settings };
     let series = samples
         .iter()
         .zip(forward.states)
@@ -402,8 +392,177 @@ fn plan_drift(runs: &[f64]) -> f64 {
 }
 
 /// Times the open-loop replay is repeated with shorter steps when it drifts, and the factor.
-const DRIFT_REFINEMENTS: usize = 2;
-const DRIFT_REFINEMENT: f64 = 5.0;
+pub(crate) const DRIFT_REFINEMENTS: usize = 2;
+pub(crate) const DRIFT_REFINEMENT: f64 = 5.0;
+
+/// The open-loop replay of the planar and the spatial check (shared): `run(step)` replays at
+/// `step` and returns its result, its drift and whether the drift is within its limits. The
+/// drift is the engine's integration error (first order in its step) plus anything wrong in the
+/// plan, which no step removes: while it exceeds its limits the replay is repeated with steps
+/// [`DRIFT_REFINEMENT`] times shorter, up to [`DRIFT_REFINEMENTS`] times, as long as
+/// `affordable(finer step)` (a finer replay past the work cap is not run: the coarser verdict
+/// stands). Returns the last run, its step, and (step, drift) of every run, the asked step first.
+pub(crate) fn refine_open_loop<R>(
+    step: f64,
+    affordable: impl Fn(f64) -> bool,
+    mut run: impl FnMut(f64) -> Result<(R, f64, bool)>,
+) -> Result<(R, f64, Vec<[f64; 2]>)> {
+    let mut step = step;
+    let mut drift_by_step = Vec::new();
+    loop {
+        let (result, drift, settled) = run(step)?;
+        drift_by_step.push([step, drift]);
+        let finer = step / DRIFT_REFINEMENT;
+        if settled || drift_by_step.len() > DRIFT_REFINEMENTS || !affordable(finer) {
+            return Ok((result, step, drift_by_step));
+        }
+        step = finer;
+    }
+}
+
+/// One planned row as the engines replay it (a planar [`Sample`] or a spatial
+/// [`crate::replay3d::SpatialSample`]).
+pub(crate) trait PlannedRow {
+    /// Time (s).
+    fn time(&self) -> f64;
+    /// Joint angles (rad).
+    fn angles(&self) -> &[f64];
+    /// Joint rates (rad/s).
+    fn rates(&self) -> &[f64];
+    /// Joint torques (N m).
+    fn torques(&self) -> &[f64];
+}
+
+/// Both sample types carry `t`, `q`, `qd` and `tau`.
+macro_rules! planned_row {
+    ($row:ty) => {
+        impl PlannedRow for $row {
+            fn time(&self) -> f64 {
+                self.t
+            }
+            fn angles(&self) -> &[f64] {
+                &self.q
+            }
+            fn rates(&self) -> &[f64] {
+                &self.qd
+            }
+            fn torques(&self) -> &[f64] {
+                &self.tau
+            }
+        }
+    };
+}
+planned_row!(Sample);
+planned_row!(crate::replay3d::SpatialSample);
+
+/// What the shared replay steps need of a rapier multibody (rapier2d's planar arm, rapier3d's
+/// URDF chain), joints in chain order.
+pub(crate) trait Engine {
+    /// Puts the multibody in the state (q, qd).
+    fn put_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()>;
+    /// Sets the joint torques of the next steps.
+    fn put_torques(&mut self, tau: &[f64]);
+    /// One pipeline step of `dt` with `substeps` solver iterations.
+    fn advance(&mut self, dt: f64, substeps: usize);
+    /// The accelerations rapier computed at the start of the last step.
+    fn chain_accelerations(&mut self) -> Result<DVector<f64>>;
+}
+
+/// rapier's accelerations at (q, qd) under the torques `tau`, from one tiny step.
+fn probe(engine: &mut impl Engine, q: &[f64], qd: &[f64], tau: &[f64], dt: f64) -> Result<DVector<f64>> {
+    engine.put_state(q, qd)?;
+    engine.put_torques(tau);
+    engine.advance(dt, 1);
+    engine.chain_accelerations()
+}
+
+/// The joint torques rapier needs for accelerations `qdd` at (q, qd): its accelerations are
+/// linear in the torques, `a0 + B tau`, so one probe without torque and one with a unit torque
+/// per joint give B and a0, and the torques solve `B tau = qdd - a0`.
+pub(crate) fn engine_inverse_dynamics(
+    engine: &mut impl Engine,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    dt: f64,
+) -> Result<Vec<f64>> {
+    let n = qdd.len();
+    let mut unit = vec![0.0; n];
+    let free = probe(engine, q, qd, &unit, dt)?;
+    let mut response = DMatrix::zeros(n, n);
+    for j in 0..n {
+        unit.fill(0.0);
+        unit[j] = 1.0;
+        let a = probe(engine, q, qd, &unit, dt)?;
+        response.set_column(j, &(a - &free));
+    }
+    let rhs = DVector::from_column_slice(qdd) - free;
+    let tau = response.lu().solve(&rhs).ok_or_else(|| Error::NoMotionFound {
+        reason: "rapier's response to unit joint torques is singular".to_string(),
+    })?;
+    Ok(tau.iter().copied().collect())
+}
+
+/// Drives the multibody open loop with the plan's torques (linear between samples, in steps of
+/// at most `step`) from its first state; `record` reads the state at the first sample and after
+/// every interval. Returns the records and the pipeline steps taken.
+pub(crate) fn drive_open_loop<E: Engine, R: PlannedRow, S>(
+    engine: &mut E,
+    samples: &[R],
+    step: f64,
+    substeps: usize,
+    mut record: impl FnMut(&mut E) -> Result<S>,
+) -> Result<(Vec<S>, usize)> {
+    let first = &samples[0];
+    engine.put_state(first.angles(), first.rates())?;
+    let mut states = Vec::with_capacity(samples.len());
+    states.push(record(engine)?);
+    let mut steps = 0;
+    let mut tau = vec![0.0; first.torques().len()];
+    for pair in samples.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        let span = b.time() - a.time();
+        if span > 0.0 {
+            let count = (span / step).ceil().max(1.0) as usize;
+            let dt = span / count as f64;
+            for k in 0..count {
+                // The torque is linear over the interval: its mean over a step is its value
+                // at the step's midpoint.
+                let u = (k as f64 + 0.5) / count as f64;
+                for ((t, ta), tb) in tau.iter_mut().zip(a.torques()).zip(b.torques()) {
+                    *t = ta + u * (tb - ta);
+                }
+                engine.put_torques(&tau);
+                engine.advance(dt, substeps);
+                steps += 1;
+            }
+        }
+        states.push(record(engine)?);
+    }
+    Ok((states, steps))
+}
+
+/// A replay's per-sample series as CSV: `t`, `tau_engine1..n`, `q_replay1..n`, then the named
+/// `tail` columns (the replayed hand or tool point), one row per sample.
+pub(crate) fn replay_csv<'a>(
+    n: usize,
+    tail: &[&str],
+    rows: impl Iterator<Item = (f64, &'a [f64], &'a [f64], &'a [f64])>,
+) -> String {
+    let mut header = vec!["t".to_string()];
+    header.extend((1..=n).map(|i| format!("tau_engine{i}")));
+    header.extend((1..=n).map(|i| format!("q_replay{i}")));
+    header.extend(tail.iter().map(|c| (*c).to_string()));
+    let mut text = header.join(",");
+    text.push('\n');
+    for (t, tau, q, point) in rows {
+        let mut fields = vec![format!("{t:e}")];
+        fields.extend(tau.iter().chain(q).chain(point).map(|x| format!("{x:e}")));
+        text.push_str(&fields.join(","));
+        text.push('\n');
+    }
+    text
+}
 
 /// How far an open-loop replay strays from the plan.
 struct Drift {
@@ -435,12 +594,12 @@ fn open_loop_drift(samples: &[Sample], states: &[(Vec<f64>, [f64; 2])], path: &P
 }
 
 /// `value <= limit`, false for NaN.
-fn within(value: f64, limit: f64) -> bool {
+pub(crate) fn within(value: f64, limit: f64) -> bool {
     value <= limit
 }
 
 /// The larger of two errors; NaN counts as infinitely bad.
-fn worse(current: f64, candidate: f64) -> f64 {
+pub(crate) fn worse(current: f64, candidate: f64) -> f64 {
     if candidate.is_nan() {
         f64::INFINITY
     } else {
@@ -471,7 +630,7 @@ fn distance_to_path(path: &Path, s: f64, point: [f64; 2]) -> f64 {
     if d.is_finite() { d } else { f64::INFINITY }
 }
 
-fn lost_multibody() -> Error {
+pub(crate) fn lost_multibody() -> Error {
     Error::Unsupported {
         what: "rapier lost the arm's multibody".to_string(),
     }
@@ -563,10 +722,6 @@ impl EngineArm {
             .ok_or_else(lost_multibody)
     }
 
-    pub(crate) fn dof(&self) -> usize {
-        self.lengths.len()
-    }
-
     /// Puts the multibody in the state (q, qd) and updates the link bodies.
     pub(crate) fn set_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
         let current = self.joint_angles()?;
@@ -618,12 +773,6 @@ impl EngineArm {
         Ok(self.multibody()?.generalized_velocity().iter().copied().collect())
     }
 
-    /// The accelerations rapier computed at the start of the last step (before any substep moved
-    /// the state).
-    fn accelerations(&mut self) -> Result<DVector<f64>> {
-        Ok(self.multibody()?.generalized_acceleration().into_owned())
-    }
-
     /// The hand: the tip of the last link, from rapier's own link pose.
     pub(crate) fn hand(&mut self) -> Result<[f64; 2]> {
         let tip = self.lengths[self.lengths.len() - 1];
@@ -636,14 +785,6 @@ impl EngineArm {
         Ok([p.x, p.y])
     }
 
-    /// rapier's accelerations at (q, qd) under the torques `tau`, from one tiny step.
-    fn probe(&mut self, q: &[f64], qd: &[f64], tau: &[f64], dt: f64) -> Result<DVector<f64>> {
-        self.set_state(q, qd)?;
-        self.set_torques(tau);
-        self.step(dt, 1);
-        self.accelerations()
-    }
-
     /// The joint torques rapier needs for accelerations `qdd` at (q, qd).
     pub(crate) fn inverse_dynamics(
         &mut self,
@@ -652,53 +793,30 @@ impl EngineArm {
         qdd: &[f64],
         dt: f64,
     ) -> Result<Vec<f64>> {
-        let n = self.dof();
-        let mut unit = vec![0.0; n];
-        let free = self.probe(q, qd, &unit, dt)?;
-        let mut response = DMatrix::zeros(n, n);
-        for j in 0..n {
-            unit.fill(0.0);
-            unit[j] = 1.0;
-            let a = self.probe(q, qd, &unit, dt)?;
-            response.set_column(j, &(a - &free));
-        }
-        let rhs = DVector::from_column_slice(qdd) - free;
-        let tau = response.lu().solve(&rhs).ok_or_else(|| Error::NoMotionFound {
-            reason: "rapier's response to unit joint torques is singular".to_string(),
-        })?;
-        Ok(tau.iter().copied().collect())
+        engine_inverse_dynamics(self, q, qd, qdd, dt)
     }
 
     /// Drives the multibody open loop with the plan's torques from its first state.
     fn forward_replay(&mut self, samples: &[Sample], settings: &ReplaySettings) -> Result<ForwardReplay> {
-        let first = &samples[0];
-        self.set_state(&first.q, &first.qd)?;
-        let n = self.dof();
-        let mut states = Vec::with_capacity(samples.len());
-        states.push((self.joint_angles()?, self.hand()?));
-        let mut steps = 0;
-        let mut tau = vec![0.0; n];
-        for pair in samples.windows(2) {
-            let (a, b) = (&pair[0], &pair[1]);
-            let span = b.t - a.t;
-            if span > 0.0 {
-                let count = (span / settings.step).ceil().max(1.0) as usize;
-                let dt = span / count as f64;
-                for k in 0..count {
-                    // The torque is linear over the interval: its mean over a step is its value
-                    // at the step's midpoint.
-                    let u = (k as f64 + 0.5) / count as f64;
-                    for ((t, ta), tb) in tau.iter_mut().zip(&a.tau).zip(&b.tau) {
-                        *t = ta + u * (tb - ta);
-                    }
-                    self.set_torques(&tau);
-                    self.step(dt, settings.substeps);
-                    steps += 1;
-                }
-            }
-            states.push((self.joint_angles()?, self.hand()?));
-        }
+        let (states, steps) = drive_open_loop(self, samples, settings.step, settings.substeps, |e| {
+            Ok((e.joint_angles()?, e.hand()?))
+        })?;
         Ok(ForwardReplay { states, steps })
+    }
+}
+
+impl Engine for EngineArm {
+    fn put_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
+        self.set_state(q, qd)
+    }
+    fn put_torques(&mut self, tau: &[f64]) {
+        self.set_torques(tau);
+    }
+    fn advance(&mut self, dt: f64, substeps: usize) {
+        self.step(dt, substeps);
+    }
+    fn chain_accelerations(&mut self) -> Result<DVector<f64>> {
+        Ok(self.multibody()?.generalized_acceleration().into_owned())
     }
 }
 

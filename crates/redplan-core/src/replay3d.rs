@@ -32,7 +32,7 @@
 use std::collections::HashMap;
 use std::path::PathBuf;
 
-use nalgebra::{DMatrix, DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
     GenericJoint, GenericJointBuilder, JointAxesMask, MassProperties, MultibodyJointHandle, PhysicsWorld,
     Pose, RigidBodyBuilder, RigidBodyHandle, Rotation, Vector,
@@ -40,6 +40,10 @@ use rapier3d_f64::prelude::{
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result, read_text_file};
+use crate::replay::{
+    Engine, drive_open_loop, engine_inverse_dynamics, lost_multibody, refine_open_loop, replay_csv, within,
+    worse,
+};
 use crate::spatial::urdf::urdf_transform;
 use crate::spatial::{ChainSpec, SpatialArm};
 
@@ -86,6 +90,19 @@ pub struct SpatialSample {
     pub qdd: Vec<f64>,
     /// The plan's joint torques (N m).
     pub tau: Vec<f64>,
+}
+
+impl From<&crate::Sample> for SpatialSample {
+    /// A written plan sample's time, joint values and torques.
+    fn from(s: &crate::Sample) -> Self {
+        SpatialSample {
+            t: s.t,
+            q: s.q.clone(),
+            qd: s.qd.clone(),
+            qdd: s.qdd.clone(),
+            tau: s.tau.clone(),
+        }
+    }
 }
 
 /// How finely rapier integrates.
@@ -168,6 +185,16 @@ pub struct SpatialReplayReport {
     pub drift_by_step: Vec<[f64; 2]>,
     /// The torques rapier needs at every sample (N m).
     pub tau_engine: Vec<Vec<f64>>,
+    /// The joint angles of the open-loop replay reported at every sample (rad).
+    #[serde(default)]
+    pub q_replay: Vec<Vec<f64>>,
+    /// The tool point of the open-loop replay reported at every sample, from rapier's link poses
+    /// (m, base frame).
+    #[serde(default)]
+    pub tool_replay: Vec<[f64; 3]>,
+    /// Time of every sample (s).
+    #[serde(default)]
+    pub t: Vec<f64>,
 }
 
 impl SpatialReplayReport {
@@ -194,6 +221,18 @@ impl SpatialReplayReport {
             ));
         }
         out
+    }
+
+    /// The per-sample series as CSV, as the planar replay's:
+    /// `t,tau_engine1..n,q_replay1..n,tool_x,tool_y,tool_z`.
+    pub fn to_csv_string(&self) -> String {
+        let rows = self
+            .t
+            .iter()
+            .zip(&self.tau_engine)
+            .zip(self.q_replay.iter().zip(&self.tool_replay))
+            .map(|((t, tau), (q, tool))| (*t, &tau[..], &q[..], &tool[..]));
+        replay_csv(self.joint_names.len(), &["tool_x", "tool_y", "tool_z"], rows)
     }
 }
 
@@ -251,26 +290,33 @@ pub fn replay_spatial(
         .iter()
         .map(|s| engine.tool_pose_at(&s.q))
         .collect::<Result<_>>()?;
-    // The open-loop drift is rapier's integration error (first order in its step) plus anything
-    // wrong in the plan, which no step removes. When it exceeds its limit the replay is repeated
-    // with steps DRIFT_REFINEMENT times shorter, up to DRIFT_REFINEMENTS times (within the work
-    // cap), and `drift_by_step` shows whether it shrinks.
-    let mut used = *settings;
-    let mut drift_by_step = Vec::new();
-    let drift = loop {
+    // The open-loop drift, refined with shorter steps while it exceeds its limit
+    // ([`refine_open_loop`]); `drift_by_step` shows whether it shrinks.
+    let affordable = |step| {
+        within(
+            work(
+                &SpatialReplaySettings { step, ..*settings },
+                duration,
+                samples.len(),
+            ),
+            MAX_REPLAY_STEPS,
+        )
+    };
+    let ((drift, replayed), step, drift_by_step) = refine_open_loop(settings.step, affordable, |step| {
+        let used = SpatialReplaySettings { step, ..*settings };
         let (replayed, steps) = engine.forward_replay(samples, &used)?;
         let drift = open_loop_drift(samples, &planned, &replayed, steps);
-        drift_by_step.push([used.step, drift.tool]);
-        let finer = SpatialReplaySettings {
-            step: used.step / DRIFT_REFINEMENT,
-            ..used
-        };
-        let affordable = within(work(&finer, duration, samples.len()), MAX_REPLAY_STEPS);
-        if within(drift.tool, TOOL_DRIFT_LIMIT) || drift_by_step.len() > DRIFT_REFINEMENTS || !affordable {
-            break drift;
-        }
-        used = finer;
-    };
+        let tool = drift.tool;
+        Ok(((drift, replayed), tool, within(tool, TOOL_DRIFT_LIMIT)))
+    })?;
+    let used = SpatialReplaySettings { step, ..*settings };
+    let (q_replay, tool_replay) = replayed
+        .into_iter()
+        .map(|(q, tool)| {
+            let p = tool.translation.vector;
+            (q, [p.x, p.y, p.z])
+        })
+        .unzip();
     Ok(SpatialReplayReport {
         joint_names: arm.joint_names(),
         torque_difference,
@@ -284,12 +330,11 @@ pub fn replay_spatial(
         settings: used,
         drift_by_step,
         tau_engine,
+        q_replay,
+        tool_replay,
+        t: samples.iter().map(|s| s.t).collect(),
     })
 }
-
-/// Times the open-loop replay is repeated with shorter steps when it drifts, and the factor.
-const DRIFT_REFINEMENTS: usize = 2;
-const DRIFT_REFINEMENT: f64 = 5.0;
 
 /// Engine substeps of a replay of `duration` seconds over `samples` samples.
 fn work(settings: &SpatialReplaySettings, duration: f64, samples: usize) -> f64 {
@@ -366,26 +411,6 @@ fn check_samples(samples: &[SpatialSample], n: usize) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// `value <= limit`, false for NaN.
-fn within(value: f64, limit: f64) -> bool {
-    value <= limit
-}
-
-/// The larger of two errors; NaN counts as infinitely bad.
-fn worse(current: f64, candidate: f64) -> f64 {
-    if candidate.is_nan() {
-        f64::INFINITY
-    } else {
-        current.max(candidate)
-    }
-}
-
-fn lost_multibody() -> Error {
-    Error::Unsupported {
-        what: "rapier lost the arm's multibody".to_string(),
-    }
 }
 
 /// rapier's mass properties of a body: mass, centre of mass and inertia tensor about it (body
@@ -741,34 +766,9 @@ impl EngineArm {
         self.world.step();
     }
 
-    /// rapier's accelerations (chain order) at (q, qd) under the torques `tau`, from one tiny
-    /// step.
-    fn probe(&mut self, q: &[f64], qd: &[f64], tau: &[f64], dt: f64) -> Result<DVector<f64>> {
-        self.set_state(q, qd)?;
-        self.set_torques(tau);
-        self.step(dt, 1);
-        let dofs: Vec<usize> = self.joints.iter().map(|j| j.dof).collect();
-        let a = self.multibody()?.generalized_acceleration().into_owned();
-        Ok(DVector::from_iterator(dofs.len(), dofs.iter().map(|&d| a[d])))
-    }
-
     /// The joint torques rapier needs for accelerations `qdd` at (q, qd).
     fn inverse_dynamics(&mut self, q: &[f64], qd: &[f64], qdd: &[f64], dt: f64) -> Result<Vec<f64>> {
-        let n = self.joints.len();
-        let mut unit = vec![0.0; n];
-        let free = self.probe(q, qd, &unit, dt)?;
-        let mut response = DMatrix::zeros(n, n);
-        for j in 0..n {
-            unit.fill(0.0);
-            unit[j] = 1.0;
-            let a = self.probe(q, qd, &unit, dt)?;
-            response.set_column(j, &(a - &free));
-        }
-        let rhs = DVector::from_column_slice(qdd) - free;
-        let tau = response.lu().solve(&rhs).ok_or_else(|| Error::NoMotionFound {
-            reason: "rapier's response to unit joint torques is singular".to_string(),
-        })?;
-        Ok(tau.iter().copied().collect())
+        engine_inverse_dynamics(self, q, qd, qdd, dt)
     }
 
     /// The tool frame from rapier's link poses as they are.
@@ -791,32 +791,25 @@ impl EngineArm {
         samples: &[SpatialSample],
         settings: &SpatialReplaySettings,
     ) -> Result<(Vec<ReplayedState>, usize)> {
-        let first = &samples[0];
-        self.set_state(&first.q, &first.qd)?;
-        let mut states = Vec::with_capacity(samples.len());
-        states.push((self.joint_angles()?, self.tool_pose()?));
-        let mut steps = 0;
-        let mut tau = vec![0.0; self.joints.len()];
-        for pair in samples.windows(2) {
-            let (a, b) = (&pair[0], &pair[1]);
-            let span = b.t - a.t;
-            if span > 0.0 {
-                let count = (span / settings.step).ceil().max(1.0) as usize;
-                let dt = span / count as f64;
-                for k in 0..count {
-                    // The torque is linear over the interval: its mean over a step is its value
-                    // at the step's midpoint.
-                    let u = (k as f64 + 0.5) / count as f64;
-                    for ((t, ta), tb) in tau.iter_mut().zip(&a.tau).zip(&b.tau) {
-                        *t = ta + u * (tb - ta);
-                    }
-                    self.set_torques(&tau);
-                    self.step(dt, settings.substeps);
-                    steps += 1;
-                }
-            }
-            states.push((self.joint_angles()?, self.tool_pose()?));
-        }
-        Ok((states, steps))
+        drive_open_loop(self, samples, settings.step, settings.substeps, |e| {
+            Ok((e.joint_angles()?, e.tool_pose()?))
+        })
+    }
+}
+
+impl Engine for EngineArm {
+    fn put_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()> {
+        self.set_state(q, qd)
+    }
+    fn put_torques(&mut self, tau: &[f64]) {
+        self.set_torques(tau);
+    }
+    fn advance(&mut self, dt: f64, substeps: usize) {
+        self.step(dt, substeps);
+    }
+    fn chain_accelerations(&mut self) -> Result<DVector<f64>> {
+        let dofs: Vec<usize> = self.joints.iter().map(|j| j.dof).collect();
+        let a = self.multibody()?.generalized_acceleration().into_owned();
+        Ok(DVector::from_iterator(dofs.len(), dofs.iter().map(|&d| a[d])))
     }
 }
