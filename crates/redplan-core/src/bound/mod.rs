@@ -654,6 +654,12 @@ pub(crate) fn upper_bound_with(
     let start = Instant::now();
     settings.validate()?;
     scenario.validate()?;
+    if scenario.arm.urdf.is_some() {
+        return Err(Error::Unsupported {
+            what: "a bound for a spatial (URDF) arm: the proven bound covers planar 3-link arms only"
+                .to_string(),
+        });
+    }
     let mut arm = ArmModel::new(&scenario.arm).ok_or_else(|| Error::Unsupported {
         what: format!(
             "a bound for an arm with {} links: the bound handles the 3-link redundant arm",
