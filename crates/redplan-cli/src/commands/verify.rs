@@ -19,7 +19,8 @@ use crate::Outcome;
 pub struct VerifyArgs {
     /// Plan file written by `redplan plan --out`.
     pub plan: PathBuf,
-    /// Write the replay per sample as CSV (t,tau_engine..,q_replay..,hand_x,hand_y).
+    /// Write the replay per sample as CSV (t,tau_engine..,q_replay..,hand_x,hand_y; for a spatial
+    /// plan tool_x,tool_y,tool_z).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     #[command(flatten)]
@@ -105,6 +106,13 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
         check_output_file(csv)?;
     }
     let plan = Plan::from_file(&args.plan)?;
+    if plan.scenario.arm.urdf.is_some() && args.model_error.is_some() {
+        return Err(redplan_core::Error::Unsupported {
+            what: "--model-error for a spatial (URDF) plan: the closed-loop replay handles planar arms only"
+                .to_string(),
+        }
+        .into());
+    }
     print_stdout(&format!(
         "plan       {} ({} planner, {:.4} m/s, {} samples)\n",
         args.plan.display(),
@@ -185,7 +193,7 @@ fn closed_loop_text(report: &ClosedLoopReport, wall: f64) -> String {
 /// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
 pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> anyhow::Result<Outcome> {
     if let Some(urdf) = &plan.scenario.arm.urdf {
-        return verify_spatial(plan, urdf, engine, csv.is_some());
+        return verify_spatial(plan, urdf, engine, csv);
     }
     let started = Instant::now();
     let report = replay(plan, &engine.settings())?;
@@ -210,27 +218,11 @@ fn verify_spatial(
     plan: &Plan,
     urdf: &redplan_core::spatial::UrdfArmSpec,
     engine: &EngineArgs,
-    csv: bool,
+    csv: Option<&PathBuf>,
 ) -> anyhow::Result<Outcome> {
     use redplan_core::replay3d::{SpatialReplaySettings, SpatialSample, TOOL_DRIFT_LIMIT, replay_spatial};
-    if csv {
-        return Err(redplan_core::Error::Unsupported {
-            what: "verify --csv for a spatial plan (the rapier3d report is printed only)".to_string(),
-        }
-        .into());
-    }
     let started = Instant::now();
-    let samples: Vec<SpatialSample> = plan
-        .samples
-        .iter()
-        .map(|s| SpatialSample {
-            t: s.t,
-            q: s.q.clone(),
-            qd: s.qd.clone(),
-            qdd: s.qdd.clone(),
-            tau: s.tau.clone(),
-        })
-        .collect();
+    let samples: Vec<SpatialSample> = plan.samples.iter().map(SpatialSample::from).collect();
     let settings = SpatialReplaySettings {
         step: engine.replay_step,
         substeps: engine.replay_substeps,
@@ -275,6 +267,9 @@ fn verify_spatial(
     ));
     t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
     print_stdout(&t)?;
+    if let Some(csv) = csv {
+        write_file(csv, &report.to_csv_string())?;
+    }
     let failures = report.failures();
     if failures.is_empty() {
         Ok(Outcome::Success)
