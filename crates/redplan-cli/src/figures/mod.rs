@@ -4,11 +4,14 @@
 //! - [`configuration_space`]: the seed's Fig. 4, the prohibited area at the plan's speed with the
 //!   planned path over it;
 //! - [`ra_bounds`]: Fig. 5, Ra with its bounds F and G;
-//! - [`motion`]: Fig. 6, the arm as a stroboscope with the hand path;
+//! - [`motion`]: Fig. 6, the arm as a stroboscope with the hand path (a spatial arm: three
+//!   projections);
 //! - [`torques`]: Figs. 7-8, the joint torques of the plan and of the pseudo-inverse baseline
 //!   against the limits;
 //! - [`engine_torques`]: Fig. 11, torques replayed by a physics engine against the planned ones
-//!   (the hook for `redplan_core::replay`).
+//!   (the hook for `redplan_core::replay`; rapier3d's for a spatial plan);
+//! - [`torque_ratios`]: every joint's torque over its limit in one panel (spatial plans, whose
+//!   six or seven joints replace the per-joint comparison with the pseudo-inverse controller).
 //!
 //! Long series are thinned for drawing only (keeping each bucket's extremes, so peaks survive);
 //! nothing is computed from the thinned points.
@@ -33,7 +36,7 @@ pub use configuration::configuration_space;
 pub use heat_map::{HeatMap, HeatMapCell, heat_map};
 pub use motion::motion;
 pub use ra_bounds::ra_bounds;
-pub use torques::{TorqueSeries, engine_torques, torques};
+pub use torques::{TorqueSeries, engine_torques, torque_ratios, torques};
 
 /// One figure: its file name and its SVG text.
 #[derive(Debug, Clone)]
@@ -61,6 +64,16 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
     }
     figures.push(named("ra_bounds.svg", ra_bounds(plan))?);
     figures.push(named("motion.svg", motion(plan))?);
+    if let Some(urdf) = &plan.scenario.arm.urdf {
+        // Six or seven joints: their torques over their limits in one panel, and the engine's
+        // torques joint by joint.
+        figures.push(named("torques.svg", torque_ratios(plan))?);
+        match spatial_engine_series(plan, urdf) {
+            Ok(series) => figures.push(named("engine_torques.svg", engine_torques(plan, &series))?),
+            Err(reason) => skipped.push(format!("engine_torques.svg: no rapier3d replay ({reason})")),
+        }
+        return Ok((figures, skipped));
+    }
     let baseline = pinv_baseline(plan);
     if let Err(reason) = &baseline {
         skipped.push(format!("torques.svg: no pseudo-inverse baseline ({reason})"));
@@ -84,6 +97,31 @@ fn engine_series(plan: &Plan) -> redplan_core::Result<TorqueSeries> {
     })
 }
 
+/// The torques rapier3d needs for a spatial plan's motion, from the same URDF.
+fn spatial_engine_series(
+    plan: &Plan,
+    urdf: &redplan_core::spatial::UrdfArmSpec,
+) -> redplan_core::Result<TorqueSeries> {
+    use redplan_core::replay3d::{SpatialReplaySettings, replay_spatial};
+    let samples: Vec<_> = plan
+        .samples
+        .iter()
+        .map(redplan_core::replay3d::SpatialSample::from)
+        .collect();
+    let report = replay_spatial(
+        &urdf.source()?,
+        &urdf.chain(),
+        urdf.gravity,
+        &samples,
+        &SpatialReplaySettings::default(),
+    )?;
+    Ok(TorqueSeries {
+        label: "rapier3d (engine inverse dynamics)".to_string(),
+        t: report.t,
+        tau: report.tau_engine,
+    })
+}
+
 /// Renders every figure of `plan` into `dir` (created when missing); returns the files written.
 pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     crate::commands::check_output_dir(dir)?;
@@ -103,7 +141,7 @@ pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
 /// Every figure needs a motion to draw: at least two samples of the arm's size (what
 /// [`Plan::from_file`] checks; repeated for plans built in code).
 fn check_samples(plan: &Plan) -> anyhow::Result<()> {
-    let n = plan.scenario.arm.dof();
+    let n = joint_limits(plan)?.len();
     if plan.samples.len() < 2 {
         anyhow::bail!(redplan_core::Error::invalid(
             "samples",
@@ -123,6 +161,14 @@ fn check_samples(plan: &Plan) -> anyhow::Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The limits of the plan's joints: the planar arm's links, or the URDF chain's efforts.
+fn joint_limits(plan: &Plan) -> anyhow::Result<Vec<redplan_core::task::JointLimits>> {
+    Ok(match &plan.scenario.arm.urdf {
+        Some(urdf) => urdf.joint_limits()?,
+        None => redplan_core::task::JointLimits::of_arm(&plan.scenario.arm),
+    })
 }
 
 fn named(file_name: &'static str, svg: anyhow::Result<String>) -> anyhow::Result<Figure> {
@@ -356,6 +402,24 @@ fn draw_mesh(
         .bold_line_style(BLACK.mix(0.12))
         .draw()?;
     Ok(())
+}
+
+/// The one panel of a figure against time in milliseconds, its axes drawn.
+fn time_chart<'a, 'b>(
+    body: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    y_desc: &str,
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+) -> anyhow::Result<Chart<'a, 'b>> {
+    let mut chart: Chart = ChartBuilder::on(body)
+        .margin_left(10)
+        .margin_right(20)
+        .margin_top(6)
+        .x_label_area_size(44)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
+    draw_mesh(&mut chart, "t (ms)", y_desc, x_range, y_range)?;
+    Ok(chart)
 }
 
 /// Samples of one column against time in milliseconds.

@@ -1,6 +1,7 @@
 //! The seed's Fig. 6: the arm as a stroboscope (its links at evenly spaced instants) with the
 //! hand path, in millimetres with equal axis scaling; the whole arm on the left, the region
-//! around the hand on the right.
+//! around the hand on the right. A spatial arm: its joint origins and the tool point path in
+//! three projections (xy, xz, yz), in metres, one scale for every panel.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -17,14 +18,51 @@ const START_COLOUR: RGBColor = RGBColor(20, 140, 60);
 /// A rectangle of the plane (mm): (x_min, x_max, y_min, y_max).
 type Window = (f64, f64, f64, f64);
 
-/// Fig. 6: stroboscope of the links and the hand path.
+/// Fig. 6: stroboscope of the links and the hand path. A spatial plan is drawn as three
+/// projections (xy, xz, yz) of the joint origins and the tool point path, in metres with the
+/// same scale in every panel.
 pub fn motion(plan: &Plan) -> anyhow::Result<String> {
     super::check_samples(plan)?;
+    match &plan.scenario.arm.urdf {
+        None => planar_motion(plan),
+        Some(urdf) => spatial_motion(plan, &urdf.load()?),
+    }
+}
+
+/// The indices of the samples at which the arm is drawn.
+fn strobe_indices(samples: usize) -> Vec<usize> {
+    let count = STROBE_COUNT.min(samples);
+    (0..count)
+        .map(|k| k * (samples - 1) / (count - 1).max(1))
+        .collect()
+}
+
+fn title(plan: &Plan, frames: usize) -> String {
+    format!(
+        "Motion of the arm at v = {:.3} m/s ({} planner, {} instants over {:.1} ms)",
+        plan.speed,
+        plan.planner,
+        frames,
+        plan.samples[plan.samples.len() - 1].t * 1e3
+    )
+}
+
+fn legend(path: &'static str) -> [(&'static str, Mark); 3] {
+    [
+        (
+            "arm (light: start, dark: end)",
+            Mark::Line(RGBColor(110, 110, 110), 2),
+        ),
+        (path, Mark::Line(PLAN_COLOUR, 3)),
+        ("start of the path", Mark::Dot(START_COLOUR)),
+    ]
+}
+
+fn planar_motion(plan: &Plan) -> anyhow::Result<String> {
     let arm = &plan.scenario.arm;
-    let n = plan.samples.len();
-    let frames: Vec<Vec<(f64, f64)>> = (0..STROBE_COUNT.min(n))
-        .map(|k| {
-            let index = k * (n - 1) / (STROBE_COUNT.min(n) - 1).max(1);
+    let frames: Vec<Vec<(f64, f64)>> = strobe_indices(plan.samples.len())
+        .into_iter()
+        .map(|index| {
             joint_positions(arm, &plan.samples[index].q)
                 .into_iter()
                 .map(|p| (p[0] * 1e3, p[1] * 1e3))
@@ -39,31 +77,81 @@ pub fn motion(plan: &Plan) -> anyhow::Result<String> {
         hand.iter().chain(frames.iter().filter_map(|f| f.get(wrist))),
         0.08,
     );
-    let title = format!(
-        "Motion of the arm at v = {:.3} m/s ({} planner, {} instants over {:.1} ms)",
-        plan.speed,
-        plan.planner,
-        frames.len(),
-        plan.samples[n - 1].t * 1e3
-    );
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        let body = header(
-            &root,
-            &title,
-            &[
-                (
-                    "arm (light: start, dark: end)",
-                    Mark::Line(RGBColor(110, 110, 110), 2),
-                ),
-                ("hand path", Mark::Line(PLAN_COLOUR, 3)),
-                ("start of the hand path", Mark::Dot(START_COLOUR)),
-            ],
-        )?;
+        let body = header(&root, &title(plan, frames.len()), &legend("hand path"))?;
         let panels = body.split_evenly((1, 2));
-        draw_panel(&panels[0], "whole arm", whole, &frames, &hand)?;
-        draw_panel(&panels[1], "near the hand", near, &frames, &hand)?;
+        for (panel, (caption, window)) in panels.iter().zip([("whole arm", whole), ("near the hand", near)]) {
+            let area = panel.titled(caption, (FONT, LABEL_SIZE + 1))?;
+            let scale = needed_scale(&area, window);
+            let view = View {
+                window,
+                scale,
+                axes: ("x (mm)", "y (mm)"),
+            };
+            draw_panel(&area, &view, &frames, &hand)?;
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// One projection: panel caption, axis descriptions, the coordinates drawn (0 x, 1 y, 2 z).
+type Projection = (&'static str, (&'static str, &'static str), (usize, usize));
+
+/// The three projections of a spatial plan.
+const PROJECTIONS: [Projection; 3] = [
+    ("xy (top view)", ("x (m)", "y (m)"), (0, 1)),
+    ("xz (front view)", ("x (m)", "z (m)"), (0, 2)),
+    ("yz (side view)", ("y (m)", "z (m)"), (1, 2)),
+];
+const SPATIAL_SIZE: (u32, u32) = (1350, 520);
+
+fn spatial_motion(plan: &Plan, arm: &redplan_core::spatial::SpatialArm) -> anyhow::Result<String> {
+    // The joint origins from the base to the tool point (spatial forward kinematics), in m.
+    let frames: Vec<Vec<[f64; 3]>> = strobe_indices(plan.samples.len())
+        .into_iter()
+        .map(|index| {
+            let q = &plan.samples[index].q;
+            let mut points = vec![[0.0; 3]];
+            for frame in arm.joint_frames(q)? {
+                let p = frame.translation.vector;
+                points.push([p.x, p.y, p.z]);
+            }
+            let tool = arm.tool_pose(q)?.translation.vector;
+            points.push([tool.x, tool.y, tool.z]);
+            Ok(points)
+        })
+        .collect::<redplan_core::Result<_>>()?;
+    let tool: Vec<[f64; 3]> = plan
+        .samples
+        .iter()
+        .map(|s| [s.x, s.y, s.z.unwrap_or(0.0)])
+        .collect();
+    let project = |points: &[[f64; 3]], (a, b): (usize, usize)| -> Vec<(f64, f64)> {
+        points.iter().map(|p| (p[a], p[b])).collect()
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, SPATIAL_SIZE).into_drawing_area();
+        let body = header(&root, &title(plan, frames.len()), &legend("tool point path"))?;
+        let panels = body.split_evenly((1, 3));
+        let mut views = Vec::new();
+        for (panel, (caption, axes, coords)) in panels.iter().zip(PROJECTIONS) {
+            let area = panel.titled(caption, (FONT, LABEL_SIZE + 1))?;
+            let projected: Vec<Vec<(f64, f64)>> = frames.iter().map(|f| project(f, coords)).collect();
+            let path = project(&tool, coords);
+            let window = bounding_window(projected.iter().flatten().chain(&path), 0.06);
+            let scale = needed_scale(&area, window);
+            views.push((area, View { window, scale, axes }, projected, path));
+        }
+        // One scale for all three panels: a metre is as long in each.
+        let common = views.iter().map(|v| v.1.scale).fold(0.0, f64::max);
+        for (area, mut view, projected, path) in views {
+            view.scale = common;
+            draw_panel(&area, &view, &projected, &path)?;
+        }
         root.present()?;
     }
     Ok(svg)
@@ -73,24 +161,43 @@ const MARGIN: u32 = 12;
 const X_LABELS: u32 = 40;
 const Y_LABELS: u32 = 62;
 
-fn draw_panel(
-    panel: &DrawingArea<SVGBackend<'_>, Shift>,
-    caption: &str,
+/// What one panel shows: the region to include, the units per pixel (at least what the region
+/// needs) and the axis descriptions.
+struct View {
     window: Window,
+    scale: f64,
+    axes: (&'static str, &'static str),
+}
+
+/// The plot area of a panel (pixels).
+fn plot_size(area: &DrawingArea<SVGBackend<'_>, Shift>) -> (f64, f64) {
+    let (w, h) = area.dim_in_pixel();
+    (
+        f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(10)),
+        f64::from(h.saturating_sub(2 * MARGIN + X_LABELS).max(10)),
+    )
+}
+
+/// Units per pixel that fit `window` into the panel's plot area on both axes.
+fn needed_scale(area: &DrawingArea<SVGBackend<'_>, Shift>, window: Window) -> f64 {
+    let (plot_w, plot_h) = plot_size(area);
+    ((window.1 - window.0) / plot_w).max((window.3 - window.2) / plot_h)
+}
+
+fn draw_panel(
+    area: &DrawingArea<SVGBackend<'_>, Shift>,
+    view: &View,
     frames: &[Vec<(f64, f64)>],
     hand: &[(f64, f64)],
 ) -> anyhow::Result<()> {
-    let area = panel.titled(caption, (FONT, LABEL_SIZE + 1))?;
-    let (w, h) = area.dim_in_pixel();
-    let plot_w = f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(10));
-    let plot_h = f64::from(h.saturating_sub(2 * MARGIN + X_LABELS).max(10));
-    let (x0, x1, y0, y1) = equal_scale(window, plot_w, plot_h);
-    let mut chart: Chart = ChartBuilder::on(&area)
+    let (plot_w, plot_h) = plot_size(area);
+    let (x0, x1, y0, y1) = equal_scale(view.window, plot_w, plot_h, view.scale);
+    let mut chart: Chart = ChartBuilder::on(area)
         .margin(MARGIN)
         .x_label_area_size(X_LABELS)
         .y_label_area_size(Y_LABELS)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    draw_mesh(&mut chart, "x (mm)", "y (mm)", (x0, x1), (y0, y1))?;
+    draw_mesh(&mut chart, view.axes.0, view.axes.1, (x0, x1), (y0, y1))?;
     let clip = (x0, x1, y0, y1);
     let last = frames.len().saturating_sub(1).max(1) as f64;
     for (k, joints) in frames.iter().enumerate() {
@@ -123,11 +230,11 @@ fn bounding_window<'a>(points: impl Iterator<Item = &'a (f64, f64)> + Clone, pad
     (x0 - margin, x1 + margin, y0 - margin, y1 + margin)
 }
 
-/// Widens the shorter side of `window` so one millimetre is as long on both axes of a plot of
-/// `plot_w` x `plot_h` pixels.
-fn equal_scale(window: Window, plot_w: f64, plot_h: f64) -> Window {
+/// Widens `window` about its centre so one unit is as long on both axes of a plot of
+/// `plot_w` x `plot_h` pixels, at `scale` units per pixel or more if the window needs it.
+fn equal_scale(window: Window, plot_w: f64, plot_h: f64, scale: f64) -> Window {
     let (x0, x1, y0, y1) = window;
-    let scale = ((x1 - x0) / plot_w).max((y1 - y0) / plot_h);
+    let scale = ((x1 - x0) / plot_w).max((y1 - y0) / plot_h).max(scale);
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let (hw, hh) = (scale * plot_w / 2.0, scale * plot_h / 2.0);
     (cx - hw, cx + hw, cy - hh, cy + hh)
@@ -195,8 +302,11 @@ mod tests {
 
     #[test]
     fn equal_scale_gives_both_axes_the_same_mm_per_pixel() {
-        let (x0, x1, y0, y1) = equal_scale((0.0, 100.0, 0.0, 10.0), 400.0, 300.0);
+        let (x0, x1, y0, y1) = equal_scale((0.0, 100.0, 0.0, 10.0), 400.0, 300.0, 0.0);
         assert!((((x1 - x0) / 400.0) - ((y1 - y0) / 300.0)).abs() < 1e-12);
         assert!(x0 <= 0.0 && x1 >= 100.0 && y0 <= 0.0 && y1 >= 10.0);
+        // A larger common scale is kept.
+        let (x0, x1, ..) = equal_scale((0.0, 100.0, 0.0, 10.0), 400.0, 300.0, 1.0);
+        assert!((x1 - x0 - 400.0).abs() < 1e-9);
     }
 }

@@ -5,7 +5,7 @@ use plotters::prelude::*;
 use redplan_core::Plan;
 
 use super::{
-    Chart, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, SIZE, against_time_ms, draw_mesh, header, padded_range, thin,
+    MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, SIZE, against_time_ms, header, padded_range, thin, time_chart,
 };
 
 /// Red of F.
@@ -39,14 +39,7 @@ pub fn ra_bounds(plan: &Plan) -> anyhow::Result<String> {
                 ("F <= Ra <= G", Mark::Box(band_colour)),
             ],
         )?;
-        let mut chart: Chart = ChartBuilder::on(&body)
-            .margin_left(10)
-            .margin_right(20)
-            .margin_top(6)
-            .x_label_area_size(44)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)?;
-        draw_mesh(&mut chart, "t (ms)", "Ra (rad/s^2)", x_range, y_range)?;
+        let mut chart = time_chart(&body, "Ra (rad/s^2)", x_range, y_range)?;
         // The band between F and G, where there is one (F > G only inside the prohibited area,
         // which a certified plan never enters).
         let band: Vec<(f64, f64)> = thin(&upper, MAX_DRAWN_POINTS)

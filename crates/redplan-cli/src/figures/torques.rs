@@ -2,11 +2,12 @@
 //! the limits) and Fig. 11 (torques replayed by a physics engine against the planned ones).
 
 use plotters::prelude::*;
-use redplan_core::{Arm, Plan, Sample};
+use redplan_core::task::JointLimits;
+use redplan_core::{Plan, Sample};
 
 use super::{
     Chart, FONT, LABEL_SIZE, LIMIT_COLOUR, MAX_DRAWN_POINTS, Mark, OTHER_COLOUR, PLAN_COLOUR, dashed_level,
-    draw_mesh, header, padded_range, thin,
+    draw_mesh, header, padded_range, thin, time_chart,
 };
 
 /// Joint torques against time, one row per instant: the input of the torque figures.
@@ -40,11 +41,11 @@ impl TorqueSeries {
     }
 
     /// Worst |tau| / limit of joint `joint` over the series.
-    fn peak_ratio(&self, arm: &Arm, joint: usize) -> f64 {
+    fn peak_ratio(&self, limits: &[JointLimits], joint: usize) -> f64 {
         self.tau
             .iter()
             .filter_map(|row| row.get(joint))
-            .map(|tau| arm.links[joint].torque_ratio(*tau))
+            .map(|tau| limits[joint].torque_ratio(*tau))
             .fold(0.0, f64::max)
     }
 
@@ -87,7 +88,7 @@ pub fn torques(plan: &Plan, baseline: Option<&TorqueSeries>) -> anyhow::Result<S
     if let Some(b) = baseline {
         series.push((b, OTHER_COLOUR));
     }
-    torque_panels(&plan.scenario.arm, &title, &series)
+    torque_panels(&super::joint_limits(plan)?, &title, &series)
 }
 
 /// Fig. 11, the hook for the engine replay (`redplan_core::replay`, on its own branch): the
@@ -102,7 +103,7 @@ pub fn engine_torques(plan: &Plan, replayed: &TorqueSeries) -> anyhow::Result<St
     );
     // The engine's series on top: it is what the figure is about.
     torque_panels(
-        &plan.scenario.arm,
+        &super::joint_limits(plan)?,
         &title,
         &[(&planned, PLAN_COLOUR), (replayed, OTHER_COLOUR)],
     )
@@ -112,8 +113,12 @@ pub fn engine_torques(plan: &Plan, replayed: &TorqueSeries) -> anyhow::Result<St
 const FIRST_WIDTH: u32 = 5;
 
 /// One panel per joint, the series in their colours, the limits dashed.
-fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -> anyhow::Result<String> {
-    let joints = arm.dof();
+fn torque_panels(
+    limits: &[JointLimits],
+    title: &str,
+    series: &[(&TorqueSeries, RGBColor)],
+) -> anyhow::Result<String> {
+    let joints = limits.len();
     for (s, _) in series {
         s.check(joints)?;
     }
@@ -140,7 +145,7 @@ fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -
             * 1e3;
         let x_range = (0.0, if t_end > 0.0 { t_end } else { 1.0 });
         for (joint, panel) in body.split_evenly((joints, 1)).iter().enumerate() {
-            let link = &arm.links[joint];
+            let link = &limits[joint];
             let curves: Vec<Vec<(f64, f64)>> = series.iter().map(|(s, _)| s.joint_ms(joint)).collect();
             let y_range = padded_range(
                 curves
@@ -152,7 +157,7 @@ fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -
             );
             let peaks: Vec<String> = series
                 .iter()
-                .map(|(s, _)| format!("{} {:.2}", short(&s.label), s.peak_ratio(arm, joint)))
+                .map(|(s, _)| format!("{} {:.2}", short(&s.label), s.peak_ratio(limits, joint)))
                 .collect();
             let caption = format!(
                 "joint {}: limits {} to {} N m; peak |tau|/limit: {}",
@@ -195,6 +200,80 @@ fn torque_panels(arm: &Arm, title: &str, series: &[(&TorqueSeries, RGBColor)]) -
     Ok(svg)
 }
 
+/// Colours of the joints in [`torque_ratios`] (a qualitative palette, one per joint of a 7-axis
+/// arm and more, repeating after eight).
+const JOINT_COLOURS: [RGBColor; 8] = [
+    RGBColor(31, 90, 180),
+    RGBColor(230, 120, 20),
+    RGBColor(20, 140, 60),
+    RGBColor(200, 30, 30),
+    RGBColor(130, 70, 180),
+    RGBColor(140, 86, 75),
+    RGBColor(220, 90, 170),
+    RGBColor(100, 100, 100),
+];
+
+/// Every joint's planned torque against time normalised by its limit (tau / tau_max where
+/// positive, -tau / tau_min where negative: the limits are +-1), one panel, one colour a joint:
+/// the torque figure of an arm with many joints (a spatial plan).
+pub fn torque_ratios(plan: &Plan) -> anyhow::Result<String> {
+    super::check_samples(plan)?;
+    let limits = super::joint_limits(plan)?;
+    let planned = TorqueSeries::from_samples(format!("{} planner", plan.planner), &plan.samples);
+    let curves: Vec<Vec<(f64, f64)>> = (0..limits.len())
+        .map(|j| {
+            planned
+                .joint_ms(j)
+                .into_iter()
+                .map(|(t, tau)| (t, normalised(&limits[j], tau)))
+                .collect()
+        })
+        .collect();
+    let labels: Vec<String> = (0..limits.len())
+        .map(|j| format!("joint {} ({:.2})", j + 1, planned.peak_ratio(&limits, j)))
+        .collect();
+    let mut entries: Vec<(&str, Mark)> = labels
+        .iter()
+        .enumerate()
+        .map(|(j, l)| (l.as_str(), Mark::Line(JOINT_COLOURS[j % JOINT_COLOURS.len()], 2)))
+        .collect();
+    entries.push(("limits", Mark::Dashed(LIMIT_COLOUR)));
+    let title = format!(
+        "Joint torques / limits at v = {:.3} m/s ({} planner; peak |tau|/limit in brackets)",
+        plan.speed, plan.planner
+    );
+    let t_end = plan.samples.last().map_or(0.0, |s| s.t) * 1e3;
+    let x_range = (0.0, if t_end > 0.0 { t_end } else { 1.0 });
+    let y_range = padded_range(curves.iter().flatten().map(|p| p.1).chain([-1.0, 1.0]), 0.05);
+    let mut svg = String::new();
+    {
+        // Wide enough for a one-line legend of seven joints.
+        let root = SVGBackend::with_string(&mut svg, (1100, 560)).into_drawing_area();
+        let body = header(&root, &title, &entries)?;
+        let mut chart = time_chart(&body, "tau / limit", x_range, y_range)?;
+        for level in [-1.0, 1.0] {
+            chart.draw_series(dashed_level(x_range.0, x_range.1, level, LIMIT_COLOUR))?;
+        }
+        for (j, curve) in curves.iter().enumerate() {
+            chart.draw_series(LineSeries::new(
+                thin(curve, MAX_DRAWN_POINTS),
+                JOINT_COLOURS[j % JOINT_COLOURS.len()].stroke_width(2),
+            ))?;
+        }
+        root.present()?;
+    }
+    Ok(svg)
+}
+
+/// `tau` over the limit on its side, keeping its sign.
+fn normalised(limits: &JointLimits, tau: f64) -> f64 {
+    if tau >= 0.0 {
+        tau / limits.torque_max
+    } else {
+        -tau / limits.torque_min
+    }
+}
+
 /// The first word of a legend label, for the panel captions.
 fn short(label: &str) -> &str {
     label.split_whitespace().next().unwrap_or(label)
@@ -235,7 +314,7 @@ mod tests {
         assert!(svg.contains("tau_max"));
         assert!(svg.matches("<polyline").count() >= 6);
         // 1.03 times the plan's peak ratio, shown in the captions.
-        let peak = replayed.peak_ratio(&plan.scenario.arm, 2);
+        let peak = replayed.peak_ratio(&super::super::joint_limits(&plan).unwrap(), 2);
         assert!(svg.contains(&format!("rapier2d {peak:.2}")), "{peak}");
 
         replayed.tau.pop();
