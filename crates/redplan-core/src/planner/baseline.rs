@@ -18,56 +18,82 @@ type GeometricStates = Vec<(f64, Orientation)>;
 
 /// Golden-section iterations that refine the best grid orientation.
 const REFINE_ITERATIONS: usize = 40;
+/// The orientation grid and the golden-section search run on every SCREEN_DIVISOR-th path
+/// sample (at least SCREEN_SAMPLES of them); the best few grid points and the refined orientation
+/// are then judged on every sample, and only that full-resolution speed is reported.
+const SCREEN_DIVISOR: usize = 4;
+/// See [`SCREEN_DIVISOR`].
+const SCREEN_SAMPLES: usize = 48;
+/// Grid points of the screening judged on every sample: its ranking is nearly, not exactly, the
+/// full resolution's.
+const SCREEN_KEPT: usize = 8;
+
+/// The path samples a screening looks at: a quarter of `samples`, unless that is too few.
+fn screen_samples(samples: usize) -> usize {
+    (samples / SCREEN_DIVISOR).max(SCREEN_SAMPLES).min(samples)
+}
+
+/// How [`best_orientation`] judges an orientation: `screen` cheaply (fewer samples) and `full`
+/// on every sample.
+struct Judges<S, F> {
+    screen: S,
+    full: F,
+}
 
 /// Best (speed, orientation) over the grid, refined by golden-section search in the neighbouring
-/// cells. Ties keep the first grid point, so the result does not depend on thread count.
-fn best_orientation(
-    count: usize,
-    speed_of: impl Fn(f64) -> f64 + Sync,
-    progress: &dyn Progress,
-) -> (f64, f64) {
+/// cells: the grid and the golden section are screened, the best grid points and the refined
+/// orientation judged in full, and the best full speed wins. Ties keep the first grid point, so
+/// the result does not depend on thread count. Returns (speed, orientation, full evaluations).
+fn best_orientation<S, F>(count: usize, judges: Judges<S, F>, progress: &dyn Progress) -> (f64, f64, usize)
+where
+    S: Fn(f64) -> f64 + Sync,
+    F: Fn(f64) -> f64 + Sync,
+{
+    let Judges { screen, full } = judges;
     let grid: Vec<f64> = orientation_grid(count).collect();
-    let speeds: Vec<f64> = grid
+    let screened: Vec<f64> = grid
         .par_iter()
         .map(|&eta| {
-            let v = speed_of(eta);
+            let v = screen(eta);
             progress.advance(1);
             v
         })
         .collect();
-    let (best, _) =
-        speeds.iter().enumerate().fold(
-            (0, f64::NEG_INFINITY),
-            |(bi, bv), (i, &v)| {
-                if v > bv { (i, v) } else { (bi, bv) }
-            },
-        );
+    // The best few screened grid points (ties: the first), judged in full.
+    let mut order: Vec<usize> = (0..grid.len()).collect();
+    order.sort_by(|&i, &j| screened[j].total_cmp(&screened[i]).then(i.cmp(&j)));
+    order.truncate(SCREEN_KEPT);
+    let kept: Vec<(f64, f64)> = order.par_iter().map(|&i| (full(grid[i]), grid[i])).collect();
+    let mut best = kept.iter().copied().fold(
+        (f64::NEG_INFINITY, 0.0),
+        |acc, x| if x.0 > acc.0 { x } else { acc },
+    );
     let cell = std::f64::consts::TAU / count as f64;
-    let (mut a, mut b) = (grid[best] - cell, grid[best] + cell);
+    let (mut a, mut b) = (best.1 - cell, best.1 + cell);
     let phi = 0.5 * (5f64.sqrt() - 1.0);
     let (mut c, mut d) = (b - phi * (b - a), a + phi * (b - a));
-    let (mut fc, mut fd) = (speed_of(c), speed_of(d));
+    let (mut fc, mut fd) = (screen(c), screen(d));
     for _ in 0..REFINE_ITERATIONS {
         if fc > fd {
             b = d;
             d = c;
             fd = fc;
             c = b - phi * (b - a);
-            fc = speed_of(c);
+            fc = screen(c);
         } else {
             a = c;
             c = d;
             fc = fd;
             d = a + phi * (b - a);
-            fd = speed_of(d);
+            fd = screen(d);
         }
     }
-    [(speeds[best], grid[best]), (fc, c), (fd, d)]
-        .into_iter()
-        .fold(
-            (f64::NEG_INFINITY, 0.0),
-            |acc, x| if x.0 > acc.0 { x } else { acc },
-        )
+    let refined = if fc > fd { c } else { d };
+    let v = full(refined);
+    if v > best.0 {
+        best = (v, refined);
+    }
+    (best.0, best.1, kept.len() + 1)
 }
 
 /// The best constant hand orientation over the task's branches. A task without redundancy has
@@ -93,15 +119,27 @@ pub fn fixed_orientation<const N: usize, T: ArmTask<N>>(
     // Each sample's state once, its speed bound in closed form (not a bisection re-solving the
     // kinematics at every trial speed: a spatial pose is a Newton solve).
     let checks = Checks::new(path, knots.clone(), 1);
+    let screen_knots = stage_knots(path, screen_samples(settings.samples));
+    let screen_checks = Checks::new(path, screen_knots.clone(), 1);
     for &elbow in branches {
         let speed_of = |eta: f64| checks.speed(&model, &Profile::constant(elbow, knots.clone(), eta));
         let (v, eta) = if task.redundancy() == 0 {
+            rollouts += 1;
             (speed_of(0.0), 0.0)
         } else {
-            rollouts += (2 * REFINE_ITERATIONS + 2) as u64;
-            best_orientation(eta_count, speed_of, progress)
+            let screen =
+                |eta: f64| screen_checks.speed(&model, &Profile::constant(elbow, screen_knots.clone(), eta));
+            let (v, eta, full) = best_orientation(
+                eta_count,
+                Judges {
+                    screen,
+                    full: speed_of,
+                },
+                progress,
+            );
+            rollouts += (eta_count + 2 * REFINE_ITERATIONS + 2 + full) as u64;
+            (v, eta)
         };
-        rollouts += eta_count as u64;
         if v > 0.0 && best.as_ref().is_none_or(|(bv, _)| v > *bv) {
             best = Some((v, Profile::constant(elbow, knots.clone(), eta)));
         }
@@ -192,19 +230,21 @@ pub fn pseudo_inverse_states<const N: usize, T: ArmTask<N>>(
     Some(out)
 }
 
+/// The fastest speed of a motion through geometric states, in closed form (each state's limits
+/// bound v^2, as [`Checks::speed`] does); 0 when it breaks a limit at any speed.
 fn states_speed<const N: usize, T: ArmTask<N>>(
     model: &TorqueModel<N, T>,
     states: &[(f64, Orientation)],
     elbow: Elbow,
 ) -> f64 {
-    let geometric: Option<Vec<_>> = states
-        .iter()
-        .map(|(s, o)| model.geometric_state(*s, o, elbow))
-        .collect();
-    match geometric {
-        Some(g) => model.fastest_speed(|v| g.iter().map(|x| model.ratio(x, v)).fold(0.0, f64::max)),
-        None => 0.0,
+    let mut v2_max = f64::INFINITY;
+    for (s, o) in states {
+        match model.geometric_state(*s, o, elbow).and_then(|g| model.v2_max(&g)) {
+            Some(v2) => v2_max = v2_max.min(v2),
+            None => return 0.0,
+        }
     }
+    if v2_max.is_finite() { v2_max.sqrt() } else { 0.0 }
 }
 
 /// The pseudo-inverse controller from the best initial orientation over the task's branches.
@@ -225,13 +265,18 @@ pub fn pseudo_inverse<const N: usize, T: ArmTask<N>>(
     progress.phase("pseudo-inverse", (settings.eta_count * branches.len()) as u64);
     let mut best: Option<(f64, Elbow, GeometricStates)> = None;
     let mut rollouts = 0;
+    let screen_knots = stage_knots(path, screen_samples(settings.samples));
     for &elbow in branches {
-        let speed_of = |eta0: f64| {
-            pseudo_inverse_states(&model, &knots, elbow, eta0)
+        let speed_on = |knots: &[f64], eta0: f64| {
+            pseudo_inverse_states(&model, knots, elbow, eta0)
                 .map_or(0.0, |st| states_speed(&model, &st, elbow))
         };
-        let (v, eta0) = best_orientation(settings.eta_count, speed_of, progress);
-        rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2) as u64;
+        let judges = Judges {
+            screen: |eta0| speed_on(&screen_knots, eta0),
+            full: |eta0| speed_on(&knots, eta0),
+        };
+        let (v, eta0, full) = best_orientation(settings.eta_count, judges, progress);
+        rollouts += (settings.eta_count + 2 * REFINE_ITERATIONS + 2 + full) as u64;
         if v > 0.0
             && best.as_ref().is_none_or(|(bv, _, _)| v > *bv)
             && let Some(states) = pseudo_inverse_states(&model, &knots, elbow, eta0)
@@ -266,5 +311,84 @@ pub fn states_motion(states: &[(f64, Orientation)], elbow: Elbow, v: f64) -> Mot
         speed: v,
         elbow,
         pieces,
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::planner::profile::fastest_by_bisection;
+    use crate::task::PreparedTask;
+
+    /// The paper's arm and circle, with gravity when asked, as a prepared 3-link task.
+    fn default_task(gravity: f64) -> (Scenario, crate::task::PreparedTask, crate::path::ScenarioPath) {
+        let mut s = Scenario::paper();
+        s.arm.gravity = gravity;
+        let (task, path) = crate::task::prepare(&s).expect("task");
+        (s, task, path)
+    }
+
+    /// With gravity the torques are not v^2 times those at unit speed; the closed-form speed of a
+    /// pseudo-inverse motion is still the one a bisection on its worst ratio finds.
+    #[test]
+    fn the_closed_form_speed_of_states_is_the_bisection_speed() {
+        let (s, task, path) = default_task(9.81);
+        let PreparedTask::Planar3(task) = task else {
+            panic!("the paper's arm is a 3-link task")
+        };
+        let model = TorqueModel::new(&task, &path);
+        assert!(!model.homogeneous);
+        let knots = stage_knots(&path, s.planner.baseline.samples);
+        let mut compared = 0;
+        for eta0 in [-2.0, -0.5, 0.4, 1.3, 2.7] {
+            let Some(states) = pseudo_inverse_states(&model, &knots, Elbow::Positive, eta0) else {
+                continue;
+            };
+            let closed = states_speed(&model, &states, Elbow::Positive);
+            let g: Vec<_> = states
+                .iter()
+                .map(|(s, o)| model.geometric_state(*s, o, Elbow::Positive).expect("in reach"))
+                .collect();
+            let bisected = fastest_by_bisection(|v| g.iter().map(|x| model.ratio(x, v)).fold(0.0, f64::max));
+            assert!(closed > 0.0);
+            assert!(
+                (closed - bisected).abs() <= 1e-6 * bisected,
+                "closed form {closed}, bisection {bisected}"
+            );
+            compared += 1;
+        }
+        assert!(compared >= 3, "{compared} start orientations in reach");
+    }
+
+    /// Screening on a quarter of the samples loses nothing on the default: the pseudo-inverse
+    /// planner is at least as fast as the best of its whole grid judged on every sample.
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "seconds unoptimised: run with --release")]
+    fn the_screened_pseudo_inverse_is_no_slower_than_the_full_grid() {
+        let (s, task, path) = default_task(0.0);
+        let PreparedTask::Planar3(task) = task else {
+            panic!("the paper's arm is a 3-link task")
+        };
+        let model = TorqueModel::new(&task, &path);
+        let knots = stage_knots(&path, s.planner.baseline.samples);
+        let full_grid = task
+            .branches()
+            .iter()
+            .flat_map(|&elbow| orientation_grid(s.planner.baseline.eta_count).map(move |eta0| (elbow, eta0)))
+            .collect::<Vec<_>>()
+            .par_iter()
+            .map(|&(elbow, eta0)| {
+                pseudo_inverse_states(&model, &knots, elbow, eta0)
+                    .map_or(0.0, |st| states_speed(&model, &st, elbow))
+            })
+            .reduce(|| 0.0, f64::max);
+        let found = pseudo_inverse(&task, &s, &path, &crate::planner::NoProgress).expect("pinv motion");
+        let speed = found.candidates[0].speed;
+        assert!(full_grid > 0.0);
+        assert!(
+            speed >= full_grid * (1.0 - 1e-9),
+            "screened {speed} < full grid {full_grid}"
+        );
     }
 }

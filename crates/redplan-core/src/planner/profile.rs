@@ -361,6 +361,55 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
         Some((unit, rest))
     }
 
+    /// The largest v^2 at which a geometric state keeps its limits, exactly: run at speed v it
+    /// needs torques v^2 b + gravity and joint rates v q', so each limit bounds v^2 (assuming, as
+    /// a speed search does, that slower is never harder); infinite when nothing bounds it,
+    /// `None` when the state breaks a limit even at rest.
+    pub fn v2_max(&self, g: &GeometricState<N, T::Cache>) -> Option<f64> {
+        let mut v2_max = f64::INFINITY;
+        let velocity = |v2_max: &mut f64, i: usize, link: &JointLimits| {
+            if let Some(vmax) = link.velocity_max {
+                *v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
+            }
+        };
+        if let Some((unit, rest)) = self.spread_parts(g) {
+            // Each joint's worst torque over the box is convex and piecewise linear in v^2.
+            let mut terms = [(0.0, 0.0); MAX_PARAMS];
+            for (i, link) in self.limits().iter().enumerate() {
+                for (k, term) in terms.iter_mut().enumerate().take(unit.count) {
+                    *term = (unit.weighted[i][k], rest.weighted[i][k]);
+                }
+                match robust_interval(
+                    unit.center[i],
+                    rest.center[i],
+                    &terms[..unit.count],
+                    link.torque_min,
+                    link.torque_max,
+                ) {
+                    Some((lo, hi)) if lo <= 0.0 && hi >= 0.0 => v2_max = v2_max.min(hi),
+                    _ => return None,
+                }
+                velocity(&mut v2_max, i, link);
+            }
+            return Some(v2_max);
+        }
+        let rest = self.torques(g, 0.0);
+        let unit = self.torques(g, 1.0);
+        for (i, link) in self.limits().iter().enumerate() {
+            let b = unit[i] - rest[i];
+            if rest[i] > link.torque_max || rest[i] < link.torque_min {
+                return None;
+            }
+            if b > 0.0 {
+                v2_max = v2_max.min((link.torque_max - rest[i]) / b);
+            } else if b < 0.0 {
+                v2_max = v2_max.min((link.torque_min - rest[i]) / b);
+            }
+            velocity(&mut v2_max, i, link);
+        }
+        Some(v2_max)
+    }
+
     /// Worst ratio of a profile at speed `v`, checking `checks` points per stage (ends included);
     /// infinite where the profile leaves the arm's reach.
     pub fn profile_ratio(&self, profile: &Profile, v: f64, checks: usize) -> f64 {
@@ -454,48 +503,13 @@ impl Checks {
     pub fn speed<const N: usize, T: ArmTask<N>>(&self, model: &TorqueModel<N, T>, profile: &Profile) -> f64 {
         let mut v2_max = f64::INFINITY;
         for ((s, point), o) in self.orientations(profile) {
-            let Some(g) = model.geometric_state_at(*s, point, &o, profile.elbow) else {
+            let Some(v2) = model
+                .geometric_state_at(*s, point, &o, profile.elbow)
+                .and_then(|g| model.v2_max(&g))
+            else {
                 return 0.0;
             };
-            if let Some((unit, rest)) = model.spread_parts(&g) {
-                // Each joint's worst torque over the box is convex and piecewise linear in v^2.
-                let mut terms = [(0.0, 0.0); MAX_PARAMS];
-                for (i, link) in model.limits().iter().enumerate() {
-                    for (k, term) in terms.iter_mut().enumerate().take(unit.count) {
-                        *term = (unit.weighted[i][k], rest.weighted[i][k]);
-                    }
-                    match robust_interval(
-                        unit.center[i],
-                        rest.center[i],
-                        &terms[..unit.count],
-                        link.torque_min,
-                        link.torque_max,
-                    ) {
-                        Some((lo, hi)) if lo <= 0.0 && hi >= 0.0 => v2_max = v2_max.min(hi),
-                        _ => return 0.0,
-                    }
-                    if let Some(vmax) = link.velocity_max {
-                        v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
-                    }
-                }
-                continue;
-            }
-            let rest = model.torques(&g, 0.0);
-            let unit = model.torques(&g, 1.0);
-            for (i, link) in model.limits().iter().enumerate() {
-                let b = unit[i] - rest[i];
-                if rest[i] > link.torque_max || rest[i] < link.torque_min {
-                    return 0.0;
-                }
-                if b > 0.0 {
-                    v2_max = v2_max.min((link.torque_max - rest[i]) / b);
-                } else if b < 0.0 {
-                    v2_max = v2_max.min((link.torque_min - rest[i]) / b);
-                }
-                if let Some(vmax) = link.velocity_max {
-                    v2_max = v2_max.min((vmax / g.dq[i].abs()).powi(2));
-                }
-            }
+            v2_max = v2_max.min(v2);
         }
         if v2_max.is_finite() { v2_max.sqrt() } else { 0.0 }
     }
