@@ -96,11 +96,7 @@ fn bad_spatial_input_names_the_field() {
     assert!(m.contains("path.kind"), "{m}");
     let m = refusal(&|s| s.task = TaskSpec::Position);
     assert!(m.contains("task.kind"), "{m}");
-    let m = refusal(&|s| {
-        s.task = TaskSpec::ToolAxis {
-            axis: [0.0, 0.0, -2.0],
-        }
-    });
+    let m = refusal(&|s| s.task = TaskSpec::tool_axis([0.0, 0.0, -2.0]));
     assert!(m.contains("task.axis"), "{m}");
     // A seam 3 m away: the continuation from the seed cannot reach it.
     let m = refusal(&|s| {
@@ -114,9 +110,7 @@ fn bad_spatial_input_names_the_field() {
     assert!(m.contains("seed") || m.contains("seam"), "{m}");
     // A spatial task on the planar arm.
     let mut planar = Scenario::paper();
-    planar.task = TaskSpec::ToolAxis {
-        axis: [0.0, 0.0, 1.0],
-    };
+    planar.task = TaskSpec::tool_axis([0.0, 0.0, 1.0]);
     let m = redplan_core::task::prepare(&planar)
         .expect_err("planar")
         .to_string();

@@ -89,31 +89,49 @@ enum CheckedArm {
     },
 }
 
-/// What a spatial task holds of the tool frame besides its point.
+/// What a spatial task holds of the tool frame besides its point, along the seam
+/// ([`crate::spatial::AxisField`]: d(s), R(s) and their rates).
 enum HeldTool {
-    /// The tool axis (z) along a direction; the roll about it free.
-    Axis(nalgebra::Vector3<f64>),
-    /// The whole orientation.
-    Orientation(nalgebra::Rotation3<f64>),
+    /// The tool axis (z) along d(s); the roll about it free.
+    Axis(crate::spatial::AxisField),
+    /// The whole orientation R(s) Rz(roll).
+    Orientation(crate::spatial::AxisField, nalgebra::Rotation3<f64>),
 }
 
 impl HeldTool {
-    /// The angle (rad) between the tool frame `r` and what is held.
-    fn error(&self, r: &nalgebra::UnitQuaternion<f64>) -> f64 {
+    /// The angle (rad) between the tool frame `r` and what is held at s.
+    fn error(&self, r: &nalgebra::UnitQuaternion<f64>, s: f64) -> f64 {
         match self {
-            HeldTool::Axis(d) => (r * nalgebra::Vector3::z()).cross(d).norm(),
-            HeldTool::Orientation(target) => {
-                crate::spatial::arm_spec::rotation_angle_between(&r.to_rotation_matrix(), target)
-            }
+            HeldTool::Axis(axis) => (r * nalgebra::Vector3::z()).cross(&axis.at(s).axis).norm(),
+            HeldTool::Orientation(axis, roll) => crate::spatial::arm_spec::rotation_angle_between(
+                &r.to_rotation_matrix(),
+                &(axis.frame(s) * roll),
+            ),
         }
     }
 
-    /// The part of an angular velocity or acceleration the task forbids: across the axis, or
-    /// all of it.
-    fn forbidden(&self, w: &nalgebra::Vector3<f64>) -> f64 {
+    /// How far the tool's angular velocity `w` and acceleration `wd` at hand speed `v` are from
+    /// what the task allows at s: the axis must turn as d(s) does (d/dt d = w x d = d' v, and
+    /// d''v^2 = wd x d + w x d' v), and a held orientation as R(s) (w = omega v, wd = omega' v^2).
+    fn forbidden(
+        &self,
+        at: &crate::spatial::AxisAt,
+        w: &nalgebra::Vector3<f64>,
+        wd: &nalgebra::Vector3<f64>,
+        v: f64,
+    ) -> (f64, f64) {
         match self {
-            HeldTool::Axis(d) => w.cross(d).norm(),
-            HeldTool::Orientation(_) => w.norm(),
+            HeldTool::Axis(_) => (
+                (w.cross(&at.axis) - at.axis_rate * v).norm(),
+                (wd.cross(&at.axis) + w.cross(&at.axis_rate) * v - at.axis_accel * (v * v)).norm(),
+            ),
+            HeldTool::Orientation(..) => ((w - at.omega * v).norm(), (wd - at.omega_rate * (v * v)).norm()),
+        }
+    }
+
+    fn field(&self) -> &crate::spatial::AxisField {
+        match self {
+            HeldTool::Axis(axis) | HeldTool::Orientation(axis, _) => axis,
         }
     }
 }
@@ -126,11 +144,12 @@ impl CheckedArm {
                 path: scenario.build_path()?,
             });
         };
+        let seam = scenario.build_seam()?;
         let hold = match scenario.task {
-            TaskSpec::ToolAxis { axis } => HeldTool::Axis(nalgebra::Vector3::from(axis)),
-            TaskSpec::FullPose { axis, roll, .. } => HeldTool::Orientation(
-                crate::spatial::task::axis_frame(axis, "task.axis")?
-                    * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
+            TaskSpec::ToolAxis { .. } => HeldTool::Axis(scenario.task.axis_field(&seam)?),
+            TaskSpec::FullPose { roll, .. } => HeldTool::Orientation(
+                scenario.task.axis_field(&seam)?,
+                nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
             ),
             _ => {
                 return Err(crate::error::Error::invalid(
@@ -142,7 +161,7 @@ impl CheckedArm {
         };
         Ok(CheckedArm::Spatial {
             arm: urdf.load()?,
-            seam: scenario.build_seam()?,
+            seam,
             hold,
             gravity: nalgebra::Vector3::from(urdf.gravity),
         })
@@ -220,7 +239,7 @@ impl CheckedArm {
                     let point = seam.at(s).position;
                     (pose.translation.vector - point)
                         .norm()
-                        .max(hold.error(&pose.rotation))
+                        .max(hold.error(&pose.rotation, s))
                 }
                 Err(_) => f64::INFINITY,
             },
@@ -266,11 +285,13 @@ impl CheckedArm {
             CheckedArm::Spatial { arm, seam, hold, .. } => {
                 // A 3D seam is tangent-continuous, so only the curvature can differ at a joint:
                 // the left limit is the previous piece's end.
-                let point = if left_limit {
-                    seam.at((sample.s - 1e-12 * length).max(0.0))
+                let at_s = if left_limit {
+                    (sample.s - 1e-12 * length).max(0.0)
                 } else {
-                    seam.at(sample.s)
+                    sample.s
                 };
+                let point = seam.at(at_s);
+                let held = hold.field().at(at_s);
                 let (Ok(j), Ok(jdqd)) = (arm.jacobian(&sample.q), arm.jdot_qd(&sample.q, &sample.qd)) else {
                     return f64::INFINITY;
                 };
@@ -282,14 +303,13 @@ impl CheckedArm {
                 let w = twist.fixed_rows::<3>(3).into_owned();
                 let a = accel.fixed_rows::<3>(0).into_owned();
                 let wd = accel.fixed_rows::<3>(3).into_owned();
-                // A held tool axis turns only about itself, a held orientation not at all (a 1 m
-                // lever turns an angular error into a hand error).
-                let vel_err = (v - point.tangent * speed).norm().max(hold.forbidden(&w)) / speed;
+                // A held tool axis turns as d(s) does (a fixed one only about itself), a held
+                // orientation as R(s) (a fixed one not at all); a 1 m lever turns an angular
+                // error into a hand error.
+                let (turn_err, spin_err) = hold.forbidden(&held, &w, &wd, speed);
+                let vel_err = (v - point.tangent * speed).norm().max(turn_err) / speed;
                 let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
-                let acc_err = (a - point.curvature * (speed * speed))
-                    .norm()
-                    .max(hold.forbidden(&wd))
-                    / acc_scale;
+                let acc_err = (a - point.curvature * (speed * speed)).norm().max(spin_err) / acc_scale;
                 vel_err.max(acc_err)
             }
         }

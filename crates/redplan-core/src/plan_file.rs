@@ -101,25 +101,21 @@ impl Plan {
             return Ok(());
         };
         let arm = urdf.load()?;
-        // What the task holds of the tool frame, and how eta is read off q.
-        let (held, roll_task, eta_joint) = match self.scenario.task {
-            crate::scenario::TaskSpec::ToolAxis { axis } => (
-                crate::spatial::task::axis_frame(axis, "task.axis")?,
-                Some(crate::spatial::ToolAxisTask::new(
+        // What the task holds of the tool frame (R(s) times the roll of a full pose), and how
+        // eta is read off q.
+        let axis = self.scenario.task.axis_field(&seam)?;
+        let (roll, roll_task, eta_joint) = match self.scenario.task {
+            crate::scenario::TaskSpec::ToolAxis { .. } => (
+                nalgebra::Rotation3::identity(),
+                Some(crate::spatial::ToolAxisTask::with_axis(
                     arm.clone(),
                     seam.clone(),
-                    axis,
-                    "task.axis",
+                    axis.clone(),
                 )?),
                 None,
             ),
-            crate::scenario::TaskSpec::FullPose {
-                axis,
-                roll,
-                eta_joint,
-            } => (
-                crate::spatial::task::axis_frame(axis, "task.axis")?
-                    * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
+            crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => (
+                nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
                 None,
                 Some(eta_joint.saturating_sub(1)),
             ),
@@ -166,6 +162,7 @@ impl Plan {
                 ));
             }
             let pose = arm.tool_pose(&sample.q)?;
+            let held = axis.frame(sample.s) * roll;
             let reached = (pose.translation.vector - written).norm();
             let tilt = if roll_task.is_some() {
                 (pose.rotation * nalgebra::Vector3::z())
@@ -184,7 +181,7 @@ impl Plan {
                 ));
             }
             let roll = match (&roll_task, eta_joint) {
-                (Some(task), _) => task.roll(&sample.q)?,
+                (Some(task), _) => task.roll_at(&sample.q, sample.s)?,
                 (None, Some(k)) => sample.q.get(k).copied().unwrap_or(f64::NAN),
                 (None, None) => f64::NAN,
             };

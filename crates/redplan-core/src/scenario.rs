@@ -51,18 +51,41 @@ pub enum TaskSpec {
         relative_to: AngleReference,
     },
     /// A spatial 6-axis arm (`[arm.urdf]`): the tool point on the 3D seam and the tool axis
-    /// (the tool frame's z axis) along a fixed direction (dimension 5); the roll about the tool
-    /// axis is free and is eta (docs/spatial.md).
+    /// (the tool frame's z axis) along a fixed direction or the seam plane's normal leaned by a
+    /// travel and a work angle (dimension 5); the roll about the tool axis is free and is eta
+    /// (docs/spatial.md).
     ToolAxis {
-        /// Unit direction of the tool axis in the base frame.
-        axis: [f64; 3],
+        /// The tool axis: a unit direction `[x, y, z]` in the base frame, or `"seam_normal"`.
+        axis: crate::spatial::AxisSpec,
+        /// With `"seam_normal"`: the travel angle (rad), + toward the travel direction (push),
+        /// - away from it (drag).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        tilt: f64,
+        /// With `"seam_normal"`: the work angle (rad) about the tangent, + to the left of
+        /// travel seen from the tool's side.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        work_angle: f64,
+        /// With `"seam_normal"`: the unit normal of the seam's plane, pointing to the side the
+        /// tool is on (required on a seam without an arc).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        plane_normal: Option<[f64; 3]>,
     },
     /// A spatial 7-axis arm (`[arm.urdf]`): the tool point on the 3D seam and the tool frame at
-    /// a fixed orientation (dimension 6): the tool axis along `axis`, turned by `roll` about it
-    /// from the reference frame of docs/spatial.md; eta is the angle of joint `eta_joint`.
+    /// a given orientation (dimension 6): the tool axis as for `ToolAxis`, turned by `roll`
+    /// about it from the reference frame of docs/spatial.md; eta is the angle of joint
+    /// `eta_joint`.
     FullPose {
-        /// Unit direction of the tool axis (the tool frame's z axis) in the base frame.
-        axis: [f64; 3],
+        /// The tool axis (the tool frame's z axis): `[x, y, z]` or `"seam_normal"`.
+        axis: crate::spatial::AxisSpec,
+        /// As for `ToolAxis`.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        tilt: f64,
+        /// As for `ToolAxis`.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        work_angle: f64,
+        /// As for `ToolAxis`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        plane_normal: Option<[f64; 3]>,
         /// Roll of the tool frame about its axis (rad).
         #[serde(default)]
         roll: f64,
@@ -82,7 +105,58 @@ pub enum AngleReference {
     World,
 }
 
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 impl TaskSpec {
+    /// A 6-axis tool-axis task with a fixed unit axis (base frame).
+    pub fn tool_axis(axis: [f64; 3]) -> Self {
+        TaskSpec::ToolAxis {
+            axis: crate::spatial::AxisSpec::Fixed(axis),
+            tilt: 0.0,
+            work_angle: 0.0,
+            plane_normal: None,
+        }
+    }
+
+    /// What a spatial task says about its tool axis; `None` for a planar task.
+    pub fn axis_spec(&self) -> Option<crate::spatial::ToolAxisSpec> {
+        match *self {
+            TaskSpec::ToolAxis {
+                axis,
+                tilt,
+                work_angle,
+                plane_normal,
+            }
+            | TaskSpec::FullPose {
+                axis,
+                tilt,
+                work_angle,
+                plane_normal,
+                ..
+            } => Some(crate::spatial::ToolAxisSpec {
+                axis,
+                tilt,
+                work_angle,
+                plane_normal,
+            }),
+            TaskSpec::Position | TaskSpec::PositionAndAngle { .. } => None,
+        }
+    }
+
+    /// The tool axis of a spatial task along `seam` ([`crate::spatial::AxisField::new`]).
+    pub fn axis_field(&self, seam: &crate::spatial::Seam3) -> Result<crate::spatial::AxisField> {
+        match self.axis_spec() {
+            Some(spec) => crate::spatial::AxisField::new(&spec, seam),
+            None => Err(Error::invalid(
+                "task.kind",
+                self.name(),
+                "a spatial arm holds kind = \"tool_axis\" or \"full_pose\"",
+            )),
+        }
+    }
+
     /// How many coordinates the task prescribes (2 or 3).
     pub fn dimension(&self) -> usize {
         match self {
@@ -350,7 +424,7 @@ impl Scenario {
     }
 
     /// The names of the embedded examples, with one line on each.
-    pub const EXAMPLES: [(&'static str, &'static str); 9] = [
+    pub const EXAMPLES: [(&'static str, &'static str); 10] = [
         (
             "paper",
             "the default: the paper's Table I arm and its 5 mm circle",
@@ -382,6 +456,10 @@ impl Scenario {
         (
             "ur5-torch-circle",
             "the UR5 with a 5 kg welding torch (its rated payload) on a 60 mm circle, torch down, roll free: torque-limited",
+        ),
+        (
+            "ur5-tilted-circle",
+            "ur5-torch-circle with the torch along the seam plane's normal at a 15 deg push (travel) angle: the axis turns round the circle",
         ),
         (
             "panda-dispense",
@@ -444,6 +522,7 @@ impl Scenario {
             "ur5-weld-line" => Ok(Scenario::ur5_weld_line()),
             "panda-circle" => Ok(Scenario::panda_circle()),
             "ur5-torch-circle" => Ok(Scenario::ur5_torch_circle()),
+            "ur5-tilted-circle" => Ok(Scenario::ur5_tilted_circle()),
             "panda-dispense" => Ok(Scenario::panda_dispense()),
             _ => Err(Error::invalid(
                 "example",
@@ -486,9 +565,7 @@ impl Scenario {
                 end: [0.45, 0.15, 0.2],
             },
         };
-        s.task = TaskSpec::ToolAxis {
-            axis: [0.0, 0.0, -1.0],
-        };
+        s.task = TaskSpec::tool_axis([0.0, 0.0, -1.0]);
         s.planner.elbow = ElbowChoice::Positive;
         s.planner.spatial_budgets();
         s
@@ -522,6 +599,23 @@ impl Scenario {
                 radius: 0.03,
                 start_direction: [0.0, -1.0, 0.0],
             },
+        };
+        s
+    }
+
+    /// The `ur5-tilted-circle` example: `ur5-torch-circle` with the torch axis taken from the
+    /// seam's plane (`axis = "seam_normal"`, the plane's normal points up, so the torch points
+    /// down into it) leaned 15 degrees toward the travel direction (a push angle), so that the
+    /// axis turns once round the circle with the tangent.
+    pub fn ur5_tilted_circle() -> Self {
+        let mut s = Scenario::ur5_torch_circle();
+        s.name = "ur5-tilted-circle: UR5 with a 5 kg torch, 60 mm circle, 15 deg push angle, roll free"
+            .to_string();
+        s.task = TaskSpec::ToolAxis {
+            axis: crate::spatial::AxisSpec::SeamNormal,
+            tilt: 15f64.to_radians(),
+            work_angle: 0.0,
+            plane_normal: None,
         };
         s
     }
@@ -584,7 +678,10 @@ impl Scenario {
             },
         };
         s.task = TaskSpec::FullPose {
-            axis: [0.0, 0.0, -1.0],
+            axis: crate::spatial::AxisSpec::Fixed([0.0, 0.0, -1.0]),
+            tilt: 0.0,
+            work_angle: 0.0,
+            plane_normal: None,
             roll: 0.0,
             eta_joint: 7,
         };
@@ -731,20 +828,21 @@ impl Scenario {
         }
         urdf.load()?;
         let seam = self.build_seam()?;
-        match self.task {
-            TaskSpec::ToolAxis { axis } => {
-                for (i, a) in axis.iter().enumerate() {
-                    finite(&format!("task.axis[{i}]"), *a)?;
-                }
+        if let Some(crate::spatial::ToolAxisSpec {
+            axis: crate::spatial::AxisSpec::Fixed(axis),
+            ..
+        }) = self.task.axis_spec()
+        {
+            for (i, a) in axis.iter().enumerate() {
+                finite(&format!("task.axis[{i}]"), *a)?;
             }
-            TaskSpec::FullPose {
-                axis,
-                roll,
-                eta_joint,
-            } => {
-                for (i, a) in axis.iter().enumerate() {
-                    finite(&format!("task.axis[{i}]"), *a)?;
-                }
+        }
+        match self.task {
+            TaskSpec::ToolAxis { .. } => {
+                self.task.axis_field(&seam)?;
+            }
+            TaskSpec::FullPose { roll, eta_joint, .. } => {
+                self.task.axis_field(&seam)?;
                 finite("task.roll", roll)?;
                 if eta_joint == 0 {
                     return Err(Error::invalid(

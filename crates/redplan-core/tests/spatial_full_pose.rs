@@ -6,6 +6,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -189,31 +191,10 @@ fn null_vector_spans_the_null_space_of_the_jacobian() {
 
 #[test]
 fn rates_and_accelerations_match_finite_differences_along_a_profile() {
-    // eta(t) = eta0 + a sin(w t) at hand speed v: the joint motion q(t) from the poses alone,
+    // eta(t) = eta0 + a sin(w t) at 0.2 m/s: the joint motion q(t) from the poses alone,
     // differentiated numerically, against the task's linear systems.
-    let (v, a, w) = (0.2, 0.3, 3.0);
     for (name, task, eta0) in both() {
-        let q_at = |t: f64| {
-            let eta = eta0 + a * (w * t).sin();
-            task.pose(v * t, &no_point(), eta, Elbow::Positive).unwrap().q
-        };
-        let l = task.task().seam().length();
-        let mut worst = (0.0f64, 0.0f64);
-        for k in 1..10 {
-            let t = (l / v) * k as f64 / 10.0;
-            let eta_dot = a * w * (w * t).cos();
-            let eta_ddot = -a * w * w * (w * t).sin();
-            let pose = task
-                .pose(v * t, &no_point(), eta0 + a * (w * t).sin(), Elbow::Positive)
-                .unwrap();
-            let state = task.joint_state(&pose, &no_point(), v, eta_dot, eta_ddot);
-            let h = 1e-4;
-            let qd_fd = (q_at(t + h) - q_at(t - h)) / (2.0 * h);
-            let h2 = 2e-3;
-            let qdd_fd = (q_at(t + h2) - 2.0 * q_at(t) + q_at(t - h2)) / (h2 * h2);
-            worst.0 = worst.0.max((state.qd - qd_fd).amax() / state.qd.amax());
-            worst.1 = worst.1.max((state.qdd - qdd_fd).amax() / state.qdd.amax());
-        }
+        let worst = common::finite_difference_errors(task, eta0, task.task().seam().length(), 10);
         assert!(
             worst.0 < 1e-6,
             "{name}: qd off finite differences by {:e} (relative)",

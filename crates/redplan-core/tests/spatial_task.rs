@@ -142,7 +142,7 @@ fn joint_rates_and_accelerations_match_finite_differences_of_ik() {
 fn null_vector_rolls_the_tool_about_its_axis_only() {
     let (task, eta0) = task();
     let q = task.solve(0.05, eta0 + 0.3, &Q0).unwrap().unwrap();
-    let u = task.null_vector(q.as_slice()).unwrap();
+    let u = task.null_vector(q.as_slice(), 0.05).unwrap();
     assert!((u.norm() - 1.0).abs() < 1e-14);
     let jac = task.arm().jacobian(q.as_slice()).unwrap();
     let twist = &jac * &u;

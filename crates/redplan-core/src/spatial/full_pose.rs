@@ -18,7 +18,11 @@
 //! - qd  = A^-1 [f'(s) v; 0; eta_dot]
 //! - qdd = A^-1 ([f''(s) v^2; 0; eta_ddot] - [Jdot qd; 0])   (v constant, orientation fixed)
 //!
-//! and U = sign(det A) A^-1 e_7 / |A^-1 e_7|: the generalised cross product of J's rows,
+//! When the tool axis follows the seam ([`AxisField`]), R*(s) = R(s) Rz(roll) turns at
+//! omega(s) per unit arc length and the angular rows become omega v and omega' v^2 (less the
+//! tool's Jdot qd).
+//!
+//! U = sign(det A) A^-1 e_7 / |A^-1 e_7|: the generalised cross product of J's rows,
 //! normalised (docs/design.md, "The seam"), so it never flips while J keeps full rank.
 //!
 //! The pose is found by damped Newton on C = 0 from the nearest node of an [`Atlas`] built once
@@ -26,9 +30,10 @@
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6};
 
+use super::axis::AxisField;
 use super::model::{JointKind, SpatialArm};
 use super::seam::Seam3;
-use super::task::{IK_NEWTON, axis_frame, spatial_limits};
+use super::task::{IK_NEWTON, spatial_limits};
 use crate::error::{Error, Result};
 use crate::kinematics::Elbow;
 use crate::motion::wrap_angle;
@@ -44,7 +49,11 @@ type Matrix7 = SMatrix<f64, 7, 7>;
 pub struct FullPoseTask {
     arm: SpatialArm,
     seam: Seam3,
+    /// The tool orientation at s = 0 (and everywhere when `axis` is constant).
     orientation: UnitQuaternion<f64>,
+    /// The tool axis along the seam and its frame R(s); the tool frame is R(s) `roll`.
+    axis: AxisField,
+    roll: Rotation3<f64>,
     eta_joint: usize,
 }
 
@@ -52,6 +61,30 @@ impl FullPoseTask {
     /// The arm (7 joints), the seam, the tool frame's fixed orientation in the base frame, and
     /// the index (0-based) of the joint whose angle is eta.
     pub fn new(arm: SpatialArm, seam: Seam3, orientation: Rotation3<f64>, eta_joint: usize) -> Result<Self> {
+        let m = orientation.matrix();
+        if m.iter().any(|v| !v.is_finite()) || (m.transpose() * m - Matrix3::identity()).amax() > 1e-9 {
+            return Err(Error::invalid(
+                "task.orientation",
+                format!("{m:?}"),
+                "must be a rotation matrix",
+            ));
+        }
+        FullPoseTask::build(
+            arm,
+            seam,
+            AxisField::constant(orientation),
+            Rotation3::identity(),
+            eta_joint,
+        )
+    }
+
+    fn build(
+        arm: SpatialArm,
+        seam: Seam3,
+        axis: AxisField,
+        roll: Rotation3<f64>,
+        eta_joint: usize,
+    ) -> Result<Self> {
         if arm.dof() != 7 {
             return Err(Error::Unsupported {
                 what: format!(
@@ -70,18 +103,12 @@ impl FullPoseTask {
                 "must name one of the arm's 7 joints (0 to 6)",
             ));
         }
-        let m = orientation.matrix();
-        if m.iter().any(|v| !v.is_finite()) || (m.transpose() * m - Matrix3::identity()).amax() > 1e-9 {
-            return Err(Error::invalid(
-                "task.orientation",
-                format!("{m:?}"),
-                "must be a rotation matrix",
-            ));
-        }
         Ok(FullPoseTask {
             arm,
             seam,
-            orientation: UnitQuaternion::from_rotation_matrix(&orientation),
+            orientation: UnitQuaternion::from_rotation_matrix(&(axis.reference() * roll)),
+            axis,
+            roll,
             eta_joint,
         })
     }
@@ -97,11 +124,38 @@ impl FullPoseTask {
         eta_joint: usize,
         field: &str,
     ) -> Result<Self> {
+        let axis = AxisField::fixed(axis, field)?;
+        FullPoseTask::with_axis(arm, seam, axis, roll, eta_joint)
+    }
+
+    /// The tool axis along `axis` (fixed or from the seam's plane, [`AxisField::new`]), the tool
+    /// frame R(s) Rz(`roll`) with R(s) the axis's frame.
+    pub fn with_axis(
+        arm: SpatialArm,
+        seam: Seam3,
+        axis: AxisField,
+        roll: f64,
+        eta_joint: usize,
+    ) -> Result<Self> {
         if !roll.is_finite() {
             return Err(Error::invalid("task.roll", roll, "must be a finite number"));
         }
-        let frame = axis_frame(axis, field)? * Rotation3::from_axis_angle(&Vector3::z_axis(), roll);
-        FullPoseTask::new(arm, seam, frame, eta_joint)
+        let roll = Rotation3::from_axis_angle(&Vector3::z_axis(), roll);
+        FullPoseTask::build(arm, seam, axis, roll, eta_joint)
+    }
+
+    /// The tool axis along the seam.
+    pub fn axis(&self) -> &AxisField {
+        &self.axis
+    }
+
+    /// The target tool orientation at arc length s.
+    pub fn orientation(&self, s: f64) -> UnitQuaternion<f64> {
+        if self.axis.is_constant() {
+            self.orientation
+        } else {
+            UnitQuaternion::from_rotation_matrix(&(self.axis.frame(s) * self.roll))
+        }
     }
 
     /// The arm.
@@ -121,7 +175,7 @@ impl FullPoseTask {
 
     /// The target tool frame at arc length s.
     pub fn target(&self, s: f64) -> Isometry3<f64> {
-        Isometry3::from_parts(Translation3::from(self.seam.at(s).position), self.orientation)
+        Isometry3::from_parts(Translation3::from(self.seam.at(s).position), self.orientation(s))
     }
 
     /// psi(q) - eta, as an angle difference when the joint turns without limits (its angle is
@@ -139,7 +193,7 @@ impl FullPoseTask {
     fn error(&self, s: f64, eta: f64, q: &Joints<7>) -> Option<Joints<7>> {
         let pose = self.arm.tool_pose(q.as_slice()).ok()?;
         let dp = self.seam.at(s).position - pose.translation.vector;
-        let dr = (self.orientation * pose.rotation.inverse()).scaled_axis();
+        let dr = (self.orientation(s) * pose.rotation.inverse()).scaled_axis();
         Some(Joints::<7>::from_column_slice(&[
             dp.x,
             dp.y,
@@ -312,14 +366,14 @@ impl FullPoseSeamTask {
     }
 }
 
-fn task_rhs(linear: Vector3<f64>, jdot_qd: &Vector6<f64>, eta_term: f64) -> Joints<7> {
+fn task_rhs(linear: Vector3<f64>, angular: Vector3<f64>, jdot_qd: &Vector6<f64>, eta_term: f64) -> Joints<7> {
     Joints::<7>::from_column_slice(&[
         linear.x - jdot_qd[0],
         linear.y - jdot_qd[1],
         linear.z - jdot_qd[2],
-        -jdot_qd[3],
-        -jdot_qd[4],
-        -jdot_qd[5],
+        angular.x - jdot_qd[3],
+        angular.y - jdot_qd[4],
+        angular.z - jdot_qd[5],
         eta_term,
     ])
 }
@@ -362,7 +416,8 @@ impl ArmTask<7> for FullPoseSeamTask {
         eta_dot: f64,
     ) -> Joints<7> {
         let t = self.task.seam.at(pose.cache.s).tangent * v;
-        pose.cache.a_inv * task_rhs(t, &Vector6::zeros(), eta_dot)
+        let w = self.task.axis.at(pose.cache.s).omega * v;
+        pose.cache.a_inv * task_rhs(t, w, &Vector6::zeros(), eta_dot)
     }
 
     fn joint_accelerations(
@@ -379,7 +434,8 @@ impl ArmTask<7> for FullPoseSeamTask {
             .arm
             .jdot_qd(pose.q.as_slice(), qd.as_slice())
             .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
-        pose.cache.a_inv * task_rhs(k, &jdot_qd, eta_ddot)
+        let wd = self.task.axis.at(pose.cache.s).omega_rate * (v * v);
+        pose.cache.a_inv * task_rhs(k, wd, &jdot_qd, eta_ddot)
     }
 
     fn torques(

@@ -110,6 +110,10 @@ enum Piece {
         u: Vector3<f64>,
         /// sense * normal x u: the tangent at the first point.
         w: Vector3<f64>,
+        /// The unit normal as given.
+        normal: Vector3<f64>,
+        /// The tangent's turning rate about `normal` (rad/m): sense / radius.
+        turn: f64,
     },
 }
 
@@ -121,7 +125,9 @@ impl Piece {
                 tangent: direction,
                 curvature: Vector3::zeros(),
             },
-            Piece::Arc { center, radius, u, w } => {
+            Piece::Arc {
+                center, radius, u, w, ..
+            } => {
                 let (s, c) = (t / radius).sin_cos();
                 let radial = u * c + w * s;
                 SeamPoint3 {
@@ -132,6 +138,22 @@ impl Piece {
             }
         }
     }
+}
+
+/// The plane of one piece of a seam, for a tool axis taken from the seam's normal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PiecePlane {
+    /// Arc length where the piece starts (m).
+    pub start: f64,
+    /// Arc length where it ends (m).
+    pub end: f64,
+    /// The unit normal of an arc as given; `None` for a line (its plane is not defined).
+    pub normal: Option<Vector3<f64>>,
+    /// The rate (rad/m) at which the tangent turns about `normal`: +-1/radius on an arc
+    /// (positive counter-clockwise about the normal), 0 on a line.
+    pub turn: f64,
+    /// The tangent at the piece's start.
+    pub tangent: Vector3<f64>,
 }
 
 /// An arc-length parametrised 3D seam.
@@ -233,6 +255,8 @@ fn arc(
             radius,
             u,
             w,
+            normal: n,
+            turn: sweep.signum() / radius,
         },
         radius * sweep.abs(),
     ))
@@ -364,6 +388,27 @@ impl Seam3 {
                     Piece::Arc { radius, .. } => Some(*radius),
                 };
                 (self.starts[k], self.starts[k + 1], radius)
+            })
+            .collect()
+    }
+
+    /// Each piece's plane (normal and turning rate), in order of travel.
+    pub fn planes(&self) -> Vec<PiecePlane> {
+        self.pieces
+            .iter()
+            .enumerate()
+            .map(|(k, piece)| {
+                let (normal, turn) = match *piece {
+                    Piece::Line { .. } => (None, 0.0),
+                    Piece::Arc { normal, turn, .. } => (Some(normal), turn),
+                };
+                PiecePlane {
+                    start: self.starts[k],
+                    end: self.starts[k + 1],
+                    normal,
+                    turn,
+                    tangent: piece.at(0.0).tangent,
+                }
             })
             .collect()
     }

@@ -12,14 +12,25 @@
 //! and the geometric forms with v = 1 and eta' = d eta / ds. The unit null vector of the 5-row
 //! task Jacobian (tool point and tool axis) is U = J^-1 [0; d], normalised.
 //!
+//! When the axis follows the seam ([`AxisField`]: the seam plane's normal with a travel and a
+//! work angle), d = d(s) and the roll is measured from a frame R(s) turning at omega(s) per unit
+//! arc length, so T(s, eta) = (f(s), R(s) Rz(eta)) and
+//!
+//! - qd  = J^-1 [f' v; omega v + d eta_dot]
+//! - qdd = J^-1 ([f'' v^2; omega' v^2 + d' v eta_dot + d eta_ddot] - Jdot qd)
+//!
+//! with eta_dot = d . (w - omega v), w the tool's angular velocity J_w qd (omega is across d
+//! up to a twist that only shifts eta; docs/spatial.md).
+//!
 //! [`ToolAxisTask`] solves and tracks; [`ToolAxisSeamTask`] puts it on the planners' seam
 //! ([`crate::task::ArmTask`]) with an atlas of solutions over (s, eta) built once by continuation
 //! from a seed configuration, so that every query starts Newton next to the seed's branch.
 
 use nalgebra::{
-    DVector, Isometry3, Matrix3, Matrix6, Rotation3, Translation3, Unit, UnitQuaternion, Vector3, Vector6,
+    DVector, Isometry3, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6,
 };
 
+use super::axis::AxisField;
 use super::model::SpatialArm;
 use super::seam::Seam3;
 use crate::error::{Error, Result};
@@ -41,14 +52,13 @@ pub(crate) const IK_NEWTON: NewtonSettings = NewtonSettings {
     max_step: 0.5,
 };
 
-/// The task: arm, seam and tool-axis direction.
+/// The task: arm, seam and the tool axis along it.
 #[derive(Debug, Clone)]
 pub struct ToolAxisTask {
     arm: SpatialArm,
     seam: Seam3,
-    axis: Unit<Vector3<f64>>,
-    /// R0: columns e1, e2, d.
-    reference: Rotation3<f64>,
+    /// d(s) and the frame R(s) (columns e1, e2, d) the roll is measured from.
+    axis: AxisField,
 }
 
 fn to6(m: &nalgebra::Matrix6xX<f64>) -> Matrix6<f64> {
@@ -59,19 +69,7 @@ fn to6(m: &nalgebra::Matrix6xX<f64>) -> Matrix6<f64> {
 /// base x axis (or y when `axis` is nearly along x) made perpendicular to it: the reference for
 /// rolls about a tool axis. `field` names the axis in errors.
 pub fn axis_frame(axis: [f64; 3], field: &str) -> Result<Rotation3<f64>> {
-    if let Some(v) = axis.iter().find(|v| !v.is_finite()) {
-        return Err(Error::invalid(field, v, "must be finite numbers"));
-    }
-    let d = Vector3::from(axis);
-    let norm = d.norm();
-    if (norm - 1.0).abs() > 1e-9 {
-        return Err(Error::invalid(
-            field,
-            format!("{axis:?}"),
-            format!("must be a unit vector (its length is {norm:.12})"),
-        ));
-    }
-    let d = d / norm;
+    let d = super::axis::unit_field(field, axis)?.into_inner();
     let pick = if d.x.abs() < 0.9 {
         Vector3::x()
     } else {
@@ -101,6 +99,13 @@ impl ToolAxisTask {
     /// The arm (6 joints), the seam and the unit tool-axis direction `axis` (base frame);
     /// `field` names the axis in errors.
     pub fn new(arm: SpatialArm, seam: Seam3, axis: [f64; 3], field: &str) -> Result<Self> {
+        let axis = AxisField::fixed(axis, field)?;
+        ToolAxisTask::with_axis(arm, seam, axis)
+    }
+
+    /// The arm (6 joints), the seam and the tool axis along it (fixed or from the seam's plane,
+    /// [`AxisField::new`]).
+    pub fn with_axis(arm: SpatialArm, seam: Seam3, axis: AxisField) -> Result<Self> {
         if arm.dof() != 6 {
             return Err(Error::Unsupported {
                 what: format!(
@@ -112,14 +117,12 @@ impl ToolAxisTask {
                 ),
             });
         }
-        let reference = axis_frame(axis, field)?;
-        let d = Unit::new_unchecked(reference * Vector3::z());
-        Ok(ToolAxisTask {
-            arm,
-            seam,
-            axis: d,
-            reference,
-        })
+        Ok(ToolAxisTask { arm, seam, axis })
+    }
+
+    /// The tool axis along the seam.
+    pub fn axis(&self) -> &AxisField {
+        &self.axis
     }
 
     /// The arm.
@@ -135,16 +138,22 @@ impl ToolAxisTask {
     /// The target tool frame T(s, eta).
     pub fn target(&self, s: f64, eta: f64) -> Isometry3<f64> {
         let p = self.seam.at(s).position;
-        let r = self.reference * Rotation3::from_axis_angle(&Vector3::z_axis(), eta);
+        let r = self.axis.frame(s) * Rotation3::from_axis_angle(&Vector3::z_axis(), eta);
         Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_rotation_matrix(&r))
     }
 
-    /// The roll psi(q) of the tool frame about the tool axis, measured from R0 (rad, in
-    /// (-pi, pi]); meaningful where the tool axis is along d.
+    /// The roll psi(q) of the tool frame about the tool axis, measured from R(0) (rad, in
+    /// (-pi, pi]); meaningful where the tool axis is along d(0).
     pub fn roll(&self, q: &[f64]) -> Result<f64> {
+        self.roll_at(q, 0.0)
+    }
+
+    /// The roll of the tool frame about the tool axis measured from R(s) (rad, in (-pi, pi]);
+    /// meaningful where the tool axis is along d(s).
+    pub fn roll_at(&self, q: &[f64], s: f64) -> Result<f64> {
         let pose = self.arm.tool_pose(q)?;
         let x = pose.rotation * Vector3::x();
-        let local = self.reference.inverse() * x;
+        let local = self.axis.frame(s).inverse() * x;
         Ok(local.y.atan2(local.x))
     }
 
@@ -224,15 +233,47 @@ impl ToolAxisTask {
             .ok_or_else(|| Error::invalid("q", format!("{q:?}"), "is a singular configuration of the arm"))
     }
 
-    /// qd = J^-1 [f'(s) v; d eta_dot] at a solution q of the pose at s.
+    /// qd = J^-1 [f'(s) v; omega(s) v + d(s) eta_dot] at a solution q of the pose at s.
     pub fn joint_rates(&self, q: &[f64], s: f64, v: f64, eta_dot: f64) -> Result<DVector<f64>> {
         let lu = self.square_jacobian(q)?;
-        let t = self.seam.at(s).tangent * v;
-        let w = self.axis.into_inner() * eta_dot;
-        self.solve6(&lu, &Vector6::new(t.x, t.y, t.z, w.x, w.y, w.z), q)
+        self.solve6(&lu, &self.rates_rhs(s, v, eta_dot), q)
     }
 
-    /// qdd = J^-1 ([f''(s) v^2; d eta_ddot] - Jdot qd) at constant hand speed v.
+    /// [f'(s) v; omega(s) v + d(s) eta_dot].
+    fn rates_rhs(&self, s: f64, v: f64, eta_dot: f64) -> Vector6<f64> {
+        let t = self.seam.at(s).tangent * v;
+        let at = self.axis.at(s);
+        let w = if self.axis.is_constant() {
+            at.axis * eta_dot
+        } else {
+            at.omega * v + at.axis * eta_dot
+        };
+        Vector6::new(t.x, t.y, t.z, w.x, w.y, w.z)
+    }
+
+    /// [f''(s) v^2; omega' v^2 + d' v eta_dot + d eta_ddot] - Jdot qd, with eta_dot read off the
+    /// tool's angular velocity `w` = J_w qd.
+    fn accelerations_rhs(
+        &self,
+        s: f64,
+        v: f64,
+        w: &Vector3<f64>,
+        eta_ddot: f64,
+        jdot_qd: &Vector6<f64>,
+    ) -> Vector6<f64> {
+        let k = self.seam.at(s).curvature * (v * v);
+        let at = self.axis.at(s);
+        let wd = if self.axis.is_constant() {
+            at.axis * eta_ddot
+        } else {
+            let eta_dot = at.axis.dot(&(w - at.omega * v));
+            at.omega_rate * (v * v) + at.axis_rate * (v * eta_dot) + at.axis * eta_ddot
+        };
+        Vector6::new(k.x, k.y, k.z, wd.x, wd.y, wd.z) - jdot_qd
+    }
+
+    /// qdd = J^-1 ([f''(s) v^2; omega' v^2 + d' v eta_dot + d eta_ddot] - Jdot qd) at constant
+    /// hand speed v.
     pub fn joint_accelerations(
         &self,
         q: &[f64],
@@ -242,27 +283,30 @@ impl ToolAxisTask {
         eta_ddot: f64,
     ) -> Result<DVector<f64>> {
         let lu = self.square_jacobian(q)?;
-        let k = self.seam.at(s).curvature * (v * v);
-        let w = self.axis.into_inner() * eta_ddot;
-        let rhs = Vector6::new(k.x, k.y, k.z, w.x, w.y, w.z) - self.arm.jdot_qd(q, qd)?;
+        let j = to6(&self.arm.jacobian(q)?);
+        let twist = j * Vector6::from_column_slice(qd);
+        let w = twist.fixed_rows::<3>(3).into_owned();
+        let rhs = self.accelerations_rhs(s, v, &w, eta_ddot, &self.arm.jdot_qd(q, qd)?);
         self.solve6(&lu, &rhs, q)
     }
 
-    /// The unit null vector U of the 5-row task Jacobian (tool point and tool axis): the joint
-    /// motion that only rolls the tool about its axis, positive with eta.
-    pub fn null_vector(&self, q: &[f64]) -> Result<DVector<f64>> {
+    /// The unit null vector U of the 5-row task Jacobian (tool point and tool axis) at the pose
+    /// at s: the joint motion that only rolls the tool about its axis, positive with eta.
+    pub fn null_vector(&self, q: &[f64], s: f64) -> Result<DVector<f64>> {
         let lu = self.square_jacobian(q)?;
-        let d = self.axis.into_inner();
+        let d = self.axis.at(s).axis;
         let u = self.solve6(&lu, &Vector6::new(0.0, 0.0, 0.0, d.x, d.y, d.z), q)?;
         let n = u.norm();
         Ok(u / n)
     }
 }
 
-/// What a [`ToolAxisSeamTask`] pose keeps: J^-1 at q.
+/// What a [`ToolAxisSeamTask`] pose keeps: J and J^-1 at q.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpatialCache {
-    /// Inverse of the square geometric Jacobian of the tool frame.
+    /// The square geometric Jacobian of the tool frame.
+    pub j: Matrix6<f64>,
+    /// Its inverse.
     pub j_inv: Matrix6<f64>,
     /// The arc length the pose was solved at (the seam's tangent and curvature are taken there).
     pub s: f64,
@@ -363,7 +407,7 @@ impl ToolAxisSeamTask {
     fn pose_from(&self, s: f64, q: Joints<6>) -> Option<Pose<6, SpatialCache>> {
         let j = to6(&self.task.arm.jacobian(q.as_slice()).ok()?);
         let j_inv = j.try_inverse()?;
-        let d = self.task.axis.into_inner();
+        let d = self.task.axis.at(s).axis;
         let column = j_inv * Vector6::new(0.0, 0.0, 0.0, d.x, d.y, d.z);
         let norm = column.norm();
         if !(norm.is_finite() && norm > 0.0) {
@@ -373,7 +417,7 @@ impl ToolAxisSeamTask {
             q,
             null: column / norm,
             eta_column: column,
-            cache: SpatialCache { j_inv, s },
+            cache: SpatialCache { j, j_inv, s },
         })
     }
 }
@@ -413,10 +457,7 @@ impl ArmTask<6> for ToolAxisSeamTask {
         eta_dot: f64,
     ) -> Joints<6> {
         let _ = point;
-        let s = pose.cache.s;
-        let t = self.task.seam.at(s).tangent * v;
-        let w = self.task.axis.into_inner() * eta_dot;
-        pose.cache.j_inv * Vector6::new(t.x, t.y, t.z, w.x, w.y, w.z)
+        pose.cache.j_inv * self.task.rates_rhs(pose.cache.s, v, eta_dot)
     }
 
     fn joint_accelerations(
@@ -428,15 +469,16 @@ impl ArmTask<6> for ToolAxisSeamTask {
         eta_ddot: f64,
     ) -> Joints<6> {
         let _ = point;
-        let s = pose.cache.s;
-        let k = self.task.seam.at(s).curvature * (v * v);
-        let w = self.task.axis.into_inner() * eta_ddot;
         let jdot_qd = self
             .task
             .arm
             .jdot_qd(pose.q.as_slice(), qd.as_slice())
             .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
-        pose.cache.j_inv * (Vector6::new(k.x, k.y, k.z, w.x, w.y, w.z) - jdot_qd)
+        let w = (pose.cache.j * qd).fixed_rows::<3>(3).into_owned();
+        pose.cache.j_inv
+            * self
+                .task
+                .accelerations_rhs(pose.cache.s, v, &w, eta_ddot, &jdot_qd)
     }
 
     fn torques(

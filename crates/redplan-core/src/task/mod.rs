@@ -322,24 +322,15 @@ fn build_spatial(
     }
     let gravity = nalgebra::Vector3::from(urdf.gravity);
     match scenario.task {
-        crate::scenario::TaskSpec::ToolAxis { axis } => {
-            let task = ToolAxisTask::new(arm, seam.clone(), axis, "task.axis")?;
+        crate::scenario::TaskSpec::ToolAxis { .. } => {
+            let axis = scenario.task.axis_field(seam)?;
+            let task = ToolAxisTask::with_axis(arm, seam.clone(), axis)?;
             let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
             PreparedTask::Spatial6(Box::new(task)).with_torque_settings(scenario)
         }
-        crate::scenario::TaskSpec::FullPose {
-            axis,
-            roll,
-            eta_joint,
-        } => {
-            let task = FullPoseTask::with_tool_axis(
-                arm,
-                seam.clone(),
-                axis,
-                roll,
-                eta_joint.saturating_sub(1),
-                "task.axis",
-            )?;
+        crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => {
+            let axis = scenario.task.axis_field(seam)?;
+            let task = FullPoseTask::with_axis(arm, seam.clone(), axis, roll, eta_joint.saturating_sub(1))?;
             let task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
             PreparedTask::Spatial7(Box::new(task)).with_torque_settings(scenario)
         }

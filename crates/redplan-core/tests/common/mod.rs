@@ -2,7 +2,8 @@
 
 #![allow(dead_code)]
 
-use redplan_core::{Arm, Link};
+use redplan_core::task::{ArmTask, Joints};
+use redplan_core::{Arm, Elbow, Link, PathPoint};
 
 /// SplitMix64: deterministic, dependency-free and good enough to pick test states.
 #[derive(Debug, Clone)]
@@ -69,4 +70,48 @@ pub fn max_abs(v: &[f64]) -> f64 {
 pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
     a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// The planar point a seam passes to a spatial task, which ignores it.
+pub fn no_point() -> PathPoint {
+    PathPoint {
+        position: nalgebra::Vector2::zeros(),
+        tangent: nalgebra::Vector2::x(),
+        curvature: nalgebra::Vector2::zeros(),
+    }
+}
+
+/// eta(t) = eta0 + a sin(w t) at hand speed v: the joint motion from the poses alone,
+/// differentiated numerically, against the task's linear systems; returns the worst relative
+/// errors of qd and qdd over `points - 1` times inside the seam.
+pub fn finite_difference_errors<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    eta0: f64,
+    length: f64,
+    points: usize,
+) -> (f64, f64) {
+    let (v, a, w) = (0.2, 0.3, 3.0);
+    let q_at = |t: f64| {
+        let eta = eta0 + a * (w * t).sin();
+        task.pose(v * t, &no_point(), eta, Elbow::Positive)
+            .unwrap_or_else(|| panic!("no pose at s = {}", v * t))
+            .q
+    };
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 1..points {
+        let t = (length / v) * k as f64 / points as f64;
+        let eta_dot = a * w * (w * t).cos();
+        let eta_ddot = -a * w * w * (w * t).sin();
+        let pose = task
+            .pose(v * t, &no_point(), eta0 + a * (w * t).sin(), Elbow::Positive)
+            .unwrap();
+        let state = task.joint_state(&pose, &no_point(), v, eta_dot, eta_ddot);
+        let h = 1e-4;
+        let qd_fd: Joints<N> = (q_at(t + h) - q_at(t - h)) / (2.0 * h);
+        let h2 = 2e-3;
+        let qdd_fd: Joints<N> = (q_at(t + h2) - 2.0 * q_at(t) + q_at(t - h2)) / (h2 * h2);
+        worst.0 = worst.0.max((state.qd - qd_fd).amax() / state.qd.amax());
+        worst.1 = worst.1.max((state.qdd - qdd_fd).amax() / state.qdd.amax());
+    }
+    worst
 }
