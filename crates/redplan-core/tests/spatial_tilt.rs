@@ -394,3 +394,30 @@ fn the_scenario_syntax_parses_round_trips_and_refuses_bad_input() {
     let m = refusal(tool_axis(normal, 0.0, 0.0, None), Some(bent));
     assert!(m.contains("task.axis") && m.contains("another plane"), "{m}");
 }
+
+/// `ur5-tilted-circle` plans certified (the cheapest planner), its plan file reads back, and
+/// the certificate holds the tool to the tilted axis: the same samples under the scenario with
+/// the torch upright (tilt 0) or leaning 5 % more are refused.
+#[test]
+fn the_tilted_example_plans_certified_and_the_certificate_holds_the_tilt() {
+    let scenario = Scenario::example("ur5-tilted-circle").unwrap();
+    let p = plan(&scenario, PlannerKind::Fixed, &NoProgress).unwrap_or_else(|e| panic!("{e}"));
+    assert!(p.certificate.ok, "{:?}", p.certificate.failures);
+    assert!(p.speed > 0.0);
+    redplan_core::Plan::from_json_str(&p.to_json_string(), "plan.json").unwrap();
+    let tilt = 15f64.to_radians();
+    for edited in [0.0, 1.05 * tilt] {
+        let s = with_seam_normal(scenario.clone(), edited);
+        let c = redplan_core::certificate::certify(&s, p.speed, &p.samples);
+        assert!(
+            !c.ok,
+            "tilt {edited}: the certificate accepts samples of tilt {tilt}"
+        );
+        let mut q = p.clone();
+        q.scenario = s;
+        assert!(
+            redplan_core::Plan::from_json_str(&q.to_json_string(), "plan.json").is_err(),
+            "tilt {edited}: the plan file reads back"
+        );
+    }
+}
