@@ -48,3 +48,17 @@ def test_a_bad_payload_raises_a_scenario_error_naming_the_field() -> None:
     data["arm"]["urdf"]["payload"]["mass"] = -1.0
     with pytest.raises(redplan.ScenarioError, match=r"arm\.urdf\.payload\.mass"):
         redplan.plan(redplan.Scenario.from_dict(data), planner="fixed")
+
+
+def test_the_tilted_circle_plans_certified_and_a_line_needs_a_plane_normal() -> None:
+    scenario = redplan.Scenario.example("ur5-tilted-circle")
+    data = scenario.to_dict()
+    assert data["task"]["axis"] == "seam_normal"
+    assert data["task"]["tilt"] == pytest.approx(np.radians(15.0), rel=1e-15)
+    plan = redplan.plan(scenario, planner="fixed")
+    assert plan.feasible and plan.certificate["ok"]
+    np.testing.assert_allclose(np.hypot(plan.x - 0.45, plan.y + 0.12), 0.03, atol=1e-9)
+    # The same seam-normal axis on a straight seam: the plane is not defined by a line.
+    data["path"]["seam"] = {"kind": "line", "start": [0.45, -0.15, 0.2], "end": [0.45, 0.15, 0.2]}
+    with pytest.raises(redplan.ScenarioError, match="task.plane_normal"):
+        redplan.plan(redplan.Scenario.from_dict(data), planner="fixed")
