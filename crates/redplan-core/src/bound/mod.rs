@@ -38,7 +38,7 @@ pub struct BoundSettings {
     pub deta_cells: usize,
     /// Path stages at the first level.
     pub stages: usize,
-    /// Refinement levels at most; each doubles the cells in eta and eta' and the stages.
+    /// Refinement levels at most; each doubles the cells in eta and eta' (the stages stay).
     pub levels: usize,
     /// The bisection on the speed stops at this relative width.
     pub tolerance: f64,
@@ -48,10 +48,10 @@ impl Default for BoundSettings {
     fn default() -> Self {
         BoundSettings {
             time_budget_s: 10.0,
-            eta_cells: 128,
-            deta_cells: 64,
-            stages: 16,
-            levels: 6,
+            eta_cells: 512,
+            deta_cells: 256,
+            stages: 64,
+            levels: 4,
             tolerance: 2e-3,
         }
     }
@@ -718,7 +718,7 @@ pub(crate) fn upper_bound_with(
         let resolution = Resolution {
             eta_cells: settings.eta_cells << level,
             deta_cells: settings.deta_cells << level,
-            stages: settings.stages << level,
+            stages: settings.stages,
         };
         let grid = reach::Grid::new(&problem, resolution, ymax);
         progress.phase(

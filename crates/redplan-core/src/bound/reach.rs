@@ -44,10 +44,11 @@ pub struct Grid {
     dx: f64,
     dy: f64,
     knots: Vec<f64>,
+    /// Depth of the quadtree over the cells: blocks of 2^depth x 2^depth cells are its roots.
+    depth: u32,
+    /// Roots along eta.
+    rx: usize,
 }
-
-/// Live cells at one stage boundary (row-major, eta' rows of eta cells).
-pub type Survivors = Vec<bool>;
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,26 +68,81 @@ pub enum Outcome {
 const MARGIN: f64 = 1e-12;
 /// Substeps at most per stage and cell.
 const MAX_SUBSTEPS: usize = 64;
+/// Live cells at most at a stage boundary (before the run gives up, proving nothing).
+const MAX_LIVE: usize = 1 << 24;
+/// Roots of the quadtree: at least this many cells along each side of the grid are kept whole.
+const MIN_ROOTS: usize = 8;
+
+/// Spreads the low 32 bits of x to the even bits.
+fn spread(x: u64) -> u64 {
+    let mut x = x & 0xffff_ffff;
+    x = (x | (x << 16)) & 0x0000_ffff_0000_ffff;
+    x = (x | (x << 8)) & 0x00ff_00ff_00ff_00ff;
+    x = (x | (x << 4)) & 0x0f0f_0f0f_0f0f_0f0f;
+    x = (x | (x << 2)) & 0x3333_3333_3333_3333;
+    (x | (x << 1)) & 0x5555_5555_5555_5555
+}
+
+/// The inverse of [`spread`].
+fn unspread(x: u64) -> u64 {
+    let mut x = x & 0x5555_5555_5555_5555;
+    x = (x | (x >> 1)) & 0x3333_3333_3333_3333;
+    x = (x | (x >> 2)) & 0x0f0f_0f0f_0f0f_0f0f;
+    x = (x | (x >> 4)) & 0x00ff_00ff_00ff_00ff;
+    x = (x | (x >> 8)) & 0x0000_ffff_0000_ffff;
+    (x | (x >> 16)) & 0xffff_ffff
+}
 
 impl Grid {
     /// The grid of a resolution over |eta'| <= ymax.
     pub fn new(problem: &Problem, resolution: Resolution, ymax: f64) -> Self {
+        let (nx, ny) = (resolution.eta_cells, resolution.deta_cells);
+        let mut depth = 0;
+        while nx % (2 << depth) == 0
+            && ny % (2 << depth) == 0
+            && (ny >> (depth + 1)) >= MIN_ROOTS
+            && (nx >> (depth + 1)) >= MIN_ROOTS
+        {
+            depth += 1;
+        }
         Grid {
-            nx: resolution.eta_cells,
-            ny: resolution.deta_cells,
+            nx,
+            ny,
             ymax,
-            dx: TAU / resolution.eta_cells as f64,
-            dy: 2.0 * ymax / resolution.deta_cells as f64,
+            dx: TAU / nx as f64,
+            dy: 2.0 * ymax / ny as f64,
             knots: knots(problem.path, resolution.stages),
+            depth,
+            rx: nx >> depth,
         }
     }
 
-    fn cell(&self, i: usize, j: usize) -> (Interval, Interval) {
+    /// The code of cell (i, j): its root's index, then the cell's Morton code inside the root,
+    /// so that every block of the quadtree is a contiguous range of codes.
+    fn code(&self, i: usize, j: usize) -> u64 {
+        let mask = (1usize << self.depth) - 1;
+        let root = ((j >> self.depth) * self.rx + (i >> self.depth)) as u64;
+        (root << (2 * self.depth)) | spread((i & mask) as u64) | (spread((j & mask) as u64) << 1)
+    }
+
+    /// The cell (i, j) of a code.
+    fn cell_of(&self, code: u64) -> (usize, usize) {
+        let root = (code >> (2 * self.depth)) as usize;
+        let local = code & ((1u64 << (2 * self.depth)) - 1);
         (
-            Interval::new(-PI + i as f64 * self.dx, -PI + (i + 1) as f64 * self.dx).inflate(MARGIN),
+            (root % self.rx) << self.depth | unspread(local) as usize,
+            (root / self.rx) << self.depth | unspread(local >> 1) as usize,
+        )
+    }
+
+    /// The box of the block of side 2^level cells whose first cell is (i, j).
+    fn block(&self, i: usize, j: usize, level: u32) -> (Interval, Interval) {
+        let n = 1usize << level;
+        (
+            Interval::new(-PI + i as f64 * self.dx, -PI + (i + n) as f64 * self.dx).inflate(MARGIN),
             Interval::new(
                 -self.ymax + j as f64 * self.dy,
-                -self.ymax + (j + 1) as f64 * self.dy,
+                -self.ymax + (j + n) as f64 * self.dy,
             )
             .inflate(MARGIN)
             .intersect(self.y_domain())
@@ -103,17 +159,17 @@ impl Grid {
     }
 
     /// Marks the eta cells of row j that meet [x.lo, x.hi] (on the circle).
-    fn mark(&self, j: usize, x: Interval, out: &mut Vec<u32>) {
+    fn mark(&self, j: usize, x: Interval, out: &mut Vec<u64>) {
         let x = x.inflate(MARGIN);
         if !x.is_bounded() || x.width() >= TAU - 2.0 * self.dx {
-            out.extend((0..self.nx).map(|i| (j * self.nx + i) as u32));
+            out.extend((0..self.nx).map(|i| self.code(i, j)));
             return;
         }
         let a = ((x.lo + PI) / self.dx).floor() as i64;
         let b = ((x.hi + PI) / self.dx).floor() as i64;
         for k in a..=b {
             let i = k.rem_euclid(self.nx as i64) as usize;
-            out.push((j * self.nx + i) as u32);
+            out.push(self.code(i, j));
         }
     }
 }
@@ -234,11 +290,13 @@ impl Stage<'_> {
     /// Carries the cell (i, j) through stage k and lists the cells it reaches. The stage is cut
     /// into substeps short enough for the cell's eta' to move eta by about a cell, and a substep
     /// whose tube is not found is halved (up to 4 times) before the fallback tube is used.
-    fn advance(&self, k: usize, i: usize, j: usize, out: &mut Vec<u32>) {
+    /// With `probe`, only whether anything reaches the end is found (one code is pushed then).
+    fn advance(&self, k: usize, cell: (Interval, Interval), probe: bool, out: &mut Vec<u64>) {
         let (s0, s1) = (self.grid.knots[k], self.grid.knots[k + 1]);
-        let (mut x0, mut y0) = self.grid.cell(i, j);
+        let (mut x0, mut y0) = cell;
         let ymag = y0.lo.abs().max(y0.hi.abs());
-        let substeps = ((ymag * (s1 - s0) / self.grid.dx).ceil() as usize).clamp(1, MAX_SUBSTEPS);
+        let substeps =
+            ((ymag * (s1 - s0) / x0.width().max(self.grid.dx)).ceil() as usize).clamp(1, MAX_SUBSTEPS);
         // Pending stretches, last first; each with its halving depth.
         let mut pending: Vec<(f64, f64, usize)> = (0..substeps)
             .rev()
@@ -281,7 +339,7 @@ impl Stage<'_> {
                 }
                 continue;
             }
-            self.end_set(x0, y0, bx, by, u, h, out);
+            self.end_set(x0, y0, bx, by, u, h, probe, out);
         }
     }
 
@@ -294,7 +352,8 @@ impl Stage<'_> {
         by: Interval,
         u: Interval,
         h: f64,
-        out: &mut Vec<u32>,
+        probe: bool,
+        out: &mut Vec<u64>,
     ) {
         let Some(ey) = (y0 + u * h).intersect(by) else {
             return;
@@ -324,6 +383,10 @@ impl Stage<'_> {
                 Interval::ENTIRE
             };
             if let Some(x) = x.intersect(bx) {
+                if probe {
+                    out.push(0);
+                    return;
+                }
                 g.mark(j, x, out);
             }
         }
@@ -343,6 +406,14 @@ pub fn run(
 }
 
 /// [`run`], recording the number of live cells at every stage boundary in `trace`.
+///
+/// The live set is sparse: a sorted list of cell codes (see [`Grid::code`]), in which every block
+/// of the quadtree over the cells is a contiguous range. A stage is carried block by block: a
+/// block holding live cells is first carried whole (its box holds all of them, so if nothing of
+/// it reaches the stage's end, none of its cells does), and only when something of it survives
+/// is it split into its four children, down to the single cells whose end sets are marked. At
+/// s = 0 every cell is live, so whole regions of the (eta, eta') plane that admit no eta'' die at
+/// once and only the cells near the states that the torques allow are ever carried one by one.
 pub fn run_traced(
     problem: &Problem,
     grid: &Grid,
@@ -358,48 +429,142 @@ pub fn run_traced(
         sign: elbow.sign(),
         speed,
     };
-    let n = grid.nx * grid.ny;
-    let mut live: Vec<u32> = (0..n as u32).collect();
+    let roots = grid.rx * (grid.ny >> grid.depth);
+    let per_root = 1u64 << (2 * grid.depth);
+    // None: every cell is live (s = 0).
+    let mut live: Option<Vec<u64>> = None;
     let stages = grid.knots.len() - 1;
     for k in 0..stages {
         if Instant::now() > deadline {
             return Outcome::OutOfTime;
         }
-        let reached: Vec<Option<Vec<u32>>> = live
-            .par_chunks(64)
-            .map(|chunk| {
+        // The roots holding live cells, each with its slice of the live list.
+        let work: Vec<(usize, &[u64])> = match &live {
+            None => (0..roots).map(|r| (r, &[][..])).collect(),
+            Some(cells) => {
+                let mut w = Vec::new();
+                let mut rest = &cells[..];
+                while let Some(&c) = rest.first() {
+                    let r = (c / per_root) as usize;
+                    let end = rest.partition_point(|&x| x < (r as u64 + 1) * per_root);
+                    w.push((r, &rest[..end]));
+                    rest = &rest[end..];
+                }
+                w
+            }
+        };
+        let all = live.is_none();
+        let reached: Vec<Option<Vec<u64>>> = work
+            .par_iter()
+            .map(|&(r, cells)| {
                 let mut out = Vec::new();
-                if Instant::now() > deadline {
-                    return None;
-                }
-                for &c in chunk {
-                    let (i, j) = (c as usize % grid.nx, c as usize / grid.nx);
-                    stage.advance(k, i, j, &mut out);
-                }
-                Some(out)
+                let mut scratch = Vec::new();
+                let i0 = (r % grid.rx) << grid.depth;
+                let j0 = (r / grid.rx) << grid.depth;
+                let block = Block {
+                    i: i0,
+                    j: j0,
+                    level: grid.depth,
+                    base: r as u64 * per_root,
+                };
+                stage
+                    .carry(k, block, all, cells, deadline, &mut scratch, &mut out)
+                    .then(|| {
+                        out.sort_unstable();
+                        out.dedup();
+                        out
+                    })
             })
             .collect();
-        let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<u32>>>>() else {
-            return Outcome::OutOfTime;
+        let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<u64>>>>() else {
+            return if Instant::now() > deadline {
+                Outcome::OutOfTime
+            } else {
+                Outcome::Survives
+            };
         };
-        let mut next = vec![false; n];
-        for list in &reached {
-            for &c in list {
-                next[c as usize] = true;
-            }
-        }
-        live = (0..n as u32).filter(|&c| next[c as usize]).collect();
+        let mut next: Vec<u64> = reached.concat();
+        next.sort_unstable();
+        next.dedup();
         progress.advance(1);
-        trace.push(live.len());
-        if live.is_empty() {
+        trace.push(next.len());
+        if next.is_empty() {
             return Outcome::Dies { stage: k + 1 };
         }
+        if next.len() > MAX_LIVE {
+            // Too many to carry: nothing is proven (which is always sound).
+            return Outcome::Survives;
+        }
+        live = Some(next);
     }
     Outcome::Survives
 }
 
-/// The cells that cell (i, j) reaches through stage k, and its first substep's tube (for
-/// diagnostics).
+/// A block of the quadtree: 2^level x 2^level cells from cell (i, j), codes from `base`.
+#[derive(Debug, Clone, Copy)]
+struct Block {
+    i: usize,
+    j: usize,
+    level: u32,
+    base: u64,
+}
+
+impl Stage<'_> {
+    /// Carries the live cells of a block through stage k (every cell of it when `all`, else
+    /// those of `cells`, the sorted live codes inside the block), marking the cells they reach
+    /// in `out`. False when the deadline passed or `out` grew beyond [`MAX_LIVE`] (nothing is
+    /// proven then).
+    #[allow(clippy::too_many_arguments)]
+    fn carry(
+        &self,
+        k: usize,
+        block: Block,
+        all: bool,
+        cells: &[u64],
+        deadline: Instant,
+        scratch: &mut Vec<u64>,
+        out: &mut Vec<u64>,
+    ) -> bool {
+        if !all && cells.is_empty() {
+            return true;
+        }
+        let cell = self.grid.block(block.i, block.j, block.level);
+        if block.level == 0 {
+            self.advance(k, cell, false, out);
+            return out.len() <= 4 * MAX_LIVE;
+        }
+        if Instant::now() > deadline {
+            return false;
+        }
+        // The whole block first: if nothing of it survives the stage, none of its cells does.
+        scratch.clear();
+        self.advance(k, cell, true, scratch);
+        if scratch.is_empty() {
+            return true;
+        }
+        let half = 1usize << (block.level - 1);
+        let quarter = 1u64 << (2 * (block.level - 1));
+        let mut rest = cells;
+        for q in 0..4u64 {
+            let child = Block {
+                i: block.i + (q & 1) as usize * half,
+                j: block.j + (q >> 1) as usize * half,
+                level: block.level - 1,
+                base: block.base + q * quarter,
+            };
+            let end = rest.partition_point(|&x| x < child.base + quarter);
+            if !self.carry(k, child, all, &rest[..end], deadline, scratch, out) {
+                return false;
+            }
+            rest = &rest[end..];
+        }
+        true
+    }
+}
+
+/// The cells that cell (i, j) reaches through stage k (as (i, j) pairs), and its first
+/// substep's tube (for diagnostics).
+#[allow(clippy::type_complexity)]
 pub fn advance_cell(
     problem: &Problem,
     grid: &Grid,
@@ -407,7 +572,7 @@ pub fn advance_cell(
     speed: &SpeedRange,
     k: usize,
     cell: (usize, usize),
-) -> (Vec<u32>, Option<(Interval, Interval, Interval)>) {
+) -> (Vec<(usize, usize)>, Option<(Interval, Interval, Interval)>) {
     let stage = Stage {
         problem,
         grid,
@@ -415,12 +580,74 @@ pub fn advance_cell(
         speed,
     };
     let mut out = Vec::new();
-    stage.advance(k, cell.0, cell.1, &mut out);
+    let (x0, y0) = grid.block(cell.0, cell.1, 0);
+    stage.advance(k, (x0, y0), false, &mut out);
     let (s0, s1) = (grid.knots[k], grid.knots[k + 1]);
-    let (x0, y0) = grid.cell(cell.0, cell.1);
     let pb = path_box(problem.path, s0, s1);
     let tube = stage
         .tube(&pb, s1 - s0, x0, y0)
         .unwrap_or_else(|()| stage.fallback(&pb, s1 - s0, x0, y0));
-    (out, tube)
+    (out.into_iter().map(|c| grid.cell_of(c)).collect(), tube)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::bound::Limits;
+    use crate::bound::model::ArmModel;
+    use crate::planner::NoProgress;
+    use crate::scenario::Scenario;
+
+    /// The default scenario (no gravity, no joint speed limits) on 1024 x 512 cells over
+    /// |eta'| < 400 rad/m (the range proven on the default) and 64 stages: every speed from
+    /// 3 m/s up is refuted on both elbow branches (the sparse live set empties before the end of
+    /// the path), while at the global planner's certified 1.1368 m/s some motion exists, so
+    /// the over-approximation must keep a cell alive to the end on some branch.
+    #[test]
+    #[ignore = "slow: about a minute on an idle machine, 7 minutes on the shared one"]
+    fn the_default_dies_at_three_metres_per_second_and_not_at_a_certified_speed() {
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let links = &scenario.arm.links;
+        let problem = Problem {
+            arm: ArmModel::new(&scenario.arm).unwrap(),
+            limits: Limits {
+                lo: [links[0].torque_min, links[1].torque_min, links[2].torque_min],
+                hi: [links[0].torque_max, links[1].torque_max, links[2].torque_max],
+                vmax: [None; 3],
+            },
+            path: &path,
+        };
+        let resolution = Resolution {
+            eta_cells: 1024,
+            deta_cells: 512,
+            stages: 64,
+        };
+        let grid = Grid::new(&problem, resolution, 400.0);
+        let far = Instant::now() + std::time::Duration::from_secs(3600);
+        let outcome = |v: f64, elbow: Elbow| {
+            let mut trace = Vec::new();
+            let out = run_traced(
+                &problem,
+                &grid,
+                elbow,
+                &SpeedRange::from(v),
+                far,
+                &NoProgress,
+                &mut trace,
+            );
+            println!("v {v} {elbow:?}: {out:?}, live cells per stage {trace:?}");
+            out
+        };
+        for elbow in [Elbow::Positive, Elbow::Negative] {
+            assert!(matches!(outcome(3.0, elbow), Outcome::Dies { .. }));
+        }
+        assert!(
+            [Elbow::Positive, Elbow::Negative]
+                .iter()
+                .any(|&e| outcome(1.1368, e) == Outcome::Survives),
+            "a certified speed is refuted on both branches"
+        );
+    }
 }
