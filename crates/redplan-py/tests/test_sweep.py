@@ -126,8 +126,22 @@ def test_kept_plans_pickle_and_match_the_records(scenarios: list[redplan.Scenari
 
 def test_the_sweep_releases_the_gil(scenarios: list[redplan.Scenario]) -> None:
     """While a sweep runs in another thread, this thread keeps running Python: with the GIL held
-    it would stall for the whole sweep."""
-    work = [scenarios[k % len(scenarios)] for k in range(8)]
+    it would stall for the whole sweep. The sweep doubles until it lasts long enough to tell, so a
+    fast machine (or a faster planner) does not make the test meaningless."""
+    count = 8
+    while True:
+        duration, longest_stall, ticks = _sweep_beside_python(scenarios, count)
+        if duration > 0.5 or count >= 1024:
+            break
+        count *= 2
+    assert duration > 0.5, f"even {count} plans are too short to tell ({duration:.3f} s)"
+    assert longest_stall < duration / 2, (longest_stall, duration, ticks)
+
+
+def _sweep_beside_python(scenarios: list[redplan.Scenario], count: int) -> tuple[float, float, int]:
+    """Runs a sweep of `count` plans in a thread while this thread runs Python; returns the
+    sweep's duration, the longest gap between two Python iterations and their count."""
+    work = [scenarios[k % len(scenarios)] for k in range(count)]
     done: dict[str, float] = {}
 
     def run() -> None:
@@ -147,8 +161,7 @@ def test_the_sweep_releases_the_gil(scenarios: list[redplan.Scenario]) -> None:
         last = now
         ticks += 1
     thread.join()
-    assert done["duration"] > 0.5, "the sweep is too short to tell"
-    assert longest_stall < done["duration"] / 2, (longest_stall, done["duration"], ticks)
+    return done["duration"], longest_stall, ticks
 
 
 def test_as_frame_gives_a_dataframe(scenarios: list[redplan.Scenario]) -> None:
