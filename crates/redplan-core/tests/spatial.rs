@@ -21,7 +21,8 @@ fn fixture_text() -> String {
     std::fs::read_to_string(fixture()).unwrap()
 }
 
-fn arm() -> SpatialArm {
+/// The fixture's chain from base to tcp with its tool offset and the two locked side joints.
+fn chain_spec() -> ChainSpec {
     let mut spec = ChainSpec::new("base", "tcp");
     spec.tool_offset = Some(ToolOffset {
         xyz: [0.01, -0.02, 0.03],
@@ -29,7 +30,11 @@ fn arm() -> SpatialArm {
     });
     spec.locked.insert("left_finger_joint".into(), 0.02);
     spec.locked.insert("camera_joint".into(), 0.3);
-    SpatialArm::from_urdf_file(&fixture(), &spec).unwrap()
+    spec
+}
+
+fn arm() -> SpatialArm {
+    SpatialArm::from_urdf_file(&fixture(), &chain_spec()).unwrap()
 }
 
 /// Deterministic pseudo-random numbers in [-1, 1).
@@ -503,13 +508,7 @@ fn ur5_fixture_has_the_published_limits_and_masses() {
 #[test]
 fn a_payload_adds_the_torques_of_its_weight_and_of_its_motion() {
     let base = arm();
-    let mut spec = ChainSpec::new("base", "tcp");
-    spec.tool_offset = Some(ToolOffset {
-        xyz: [0.01, -0.02, 0.03],
-        rpy: [0.1, 0.2, -0.3],
-    });
-    spec.locked.insert("left_finger_joint".into(), 0.02);
-    spec.locked.insert("camera_joint".into(), 0.3);
+    let spec = chain_spec();
     let com = [0.02, -0.03, 0.07];
     let mut point = spec.clone();
     point.payload = Some(redplan_core::spatial::Payload {

@@ -89,6 +89,14 @@ fn plane_normal(seam: &Seam3) -> Vector3<f64> {
 
 use common::no_point;
 
+/// q' and q'' of the task along a tilted circle of length `length` against central differences
+/// of its IK (relative errors).
+fn assert_rates_match_finite_differences<const N: usize, T: ArmTask<N>>(task: &T, eta0: f64, length: f64) {
+    let (qd, qdd) = common::finite_difference_errors(task, eta0, length, 12);
+    assert!(qd < 1e-6, "qd off finite differences by {qd:e} (relative)");
+    assert!(qdd < 1e-4, "qdd off finite differences by {qdd:e} (relative)");
+}
+
 fn ur5_task() -> &'static (ToolAxisSeamTask, f64) {
     static TASK: OnceLock<(ToolAxisSeamTask, f64)> = OnceLock::new();
     TASK.get_or_init(|| {
@@ -158,10 +166,7 @@ fn the_axis_field_is_its_definition_and_its_rates_are_exact() {
 #[test]
 fn ur5_on_a_tilted_circle_rates_and_accelerations_match_finite_differences() {
     let (task, eta0) = ur5_task();
-    let l = task.task().seam().length();
-    let (qd, qdd) = common::finite_difference_errors(task, *eta0, l, 12);
-    assert!(qd < 1e-6, "qd off finite differences by {qd:e} (relative)");
-    assert!(qdd < 1e-4, "qdd off finite differences by {qdd:e} (relative)");
+    assert_rates_match_finite_differences(task, *eta0, task.task().seam().length());
 }
 
 #[test]
@@ -195,10 +200,7 @@ fn ur5_poses_hold_the_tilted_axis_and_the_roll_is_eta() {
 #[test]
 fn panda_on_a_tilted_circle_rates_and_accelerations_match_finite_differences() {
     let (task, eta0) = panda_task();
-    let l = task.task().seam().length();
-    let (qd, qdd) = common::finite_difference_errors(task, *eta0, l, 12);
-    assert!(qd < 1e-6, "qd off finite differences by {qd:e} (relative)");
-    assert!(qdd < 1e-4, "qdd off finite differences by {qdd:e} (relative)");
+    assert_rates_match_finite_differences(task, *eta0, task.task().seam().length());
 }
 
 #[test]
