@@ -30,7 +30,7 @@ pub struct BoundArgs {
     /// Path stages of the first level.
     #[arg(long, value_name = "N", default_value_t = BoundSettings::default().stages)]
     pub stages: usize,
-    /// Refinement levels at most.
+    /// Refinement levels at most (each doubles the cells and quadruples the stages).
     #[arg(long, value_name = "N", default_value_t = BoundSettings::default().levels)]
     pub levels: usize,
     /// Write the report as JSON.

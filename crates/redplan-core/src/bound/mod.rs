@@ -12,6 +12,7 @@
 
 pub mod interval;
 pub mod model;
+pub mod polygon;
 pub mod reach;
 
 use std::time::Instant;
@@ -38,7 +39,8 @@ pub struct BoundSettings {
     pub deta_cells: usize,
     /// Path stages at the first level.
     pub stages: usize,
-    /// Refinement levels at most; each doubles the cells in eta and eta' (the stages stay).
+    /// Refinement levels at most; each doubles the cells in eta and eta' and quadruples the
+    /// stages (docs/bound.md says why both).
     pub levels: usize,
     /// The bisection on the speed stops at this relative width.
     pub tolerance: f64,
@@ -276,6 +278,18 @@ pub struct Limits {
     pub hi: [f64; 3],
     /// Joint speed limits (rad/s).
     pub vmax: [Option<f64>; 3],
+}
+
+impl Limits {
+    /// The limits of a 3-link arm's links.
+    pub fn of(arm: &crate::arm::Arm) -> Self {
+        let l = &arm.links;
+        Limits {
+            lo: [l[0].torque_min, l[1].torque_min, l[2].torque_min],
+            hi: [l[0].torque_max, l[1].torque_max, l[2].torque_max],
+            vmax: [l[0].velocity_max, l[1].velocity_max, l[2].velocity_max],
+        }
+    }
 }
 
 /// Everything a proof needs about the scenario.
@@ -668,18 +682,9 @@ pub(crate) fn upper_bound_with(
     })?;
     arm.broken = broken;
     let path = scenario.build_path()?;
-    let links = &scenario.arm.links;
     let problem = Problem {
         arm,
-        limits: Limits {
-            lo: [links[0].torque_min, links[1].torque_min, links[2].torque_min],
-            hi: [links[0].torque_max, links[1].torque_max, links[2].torque_max],
-            vmax: [
-                links[0].velocity_max,
-                links[1].velocity_max,
-                links[2].velocity_max,
-            ],
-        },
+        limits: Limits::of(&scenario.arm),
         path: &path,
     };
     let elbows: Vec<Elbow> = scenario.planner.elbow.branches().to_vec();
@@ -721,10 +726,19 @@ pub(crate) fn upper_bound_with(
     let mut hi: Option<f64> = None;
     let mut lo = if guess > 0.0 { guess } else { floor };
     'levels: for level in 0..settings.levels {
+        // Finer than MAX_REFINED cells or stages along any side is beyond any budget: stop there.
+        let scaled = |n: usize, shift: usize| n.checked_mul(1 << shift.min(40)).filter(|&m| m <= MAX_REFINED);
+        let (Some(eta_cells), Some(deta_cells), Some(stages)) = (
+            scaled(settings.eta_cells, level),
+            scaled(settings.deta_cells, level),
+            scaled(settings.stages, 2 * level),
+        ) else {
+            break;
+        };
         let resolution = Resolution {
-            eta_cells: settings.eta_cells << level,
-            deta_cells: settings.deta_cells << level,
-            stages: settings.stages,
+            eta_cells,
+            deta_cells,
+            stages,
         };
         let grid = reach::Grid::new(&problem, resolution, ymax);
         progress.phase(
@@ -762,6 +776,7 @@ pub(crate) fn upper_bound_with(
             }
         };
         // Find a proven-infeasible speed when there is none yet, doubling from the guess.
+        let mut lo_tested = false;
         if hi.is_none() {
             let mut v = 2.0 * lo.max(floor);
             while v < MAX_SPEED {
@@ -773,6 +788,7 @@ pub(crate) fn upper_bound_with(
                     }
                     Some(false) => {
                         lo = v;
+                        lo_tested = true;
                         v *= 2.0;
                     }
                     None => break 'levels,
@@ -781,23 +797,25 @@ pub(crate) fn upper_bound_with(
         }
         let Some(mut h) = hi else { continue };
         // The low end must be unproven at this level: step down until it is (proving the eta'
-        // range again for the lower speeds).
-        loop {
-            if lo < floor {
-                floor = 0.5 * lo;
-                match rate_range(&problem, &elbows, floor, deadline) {
-                    RateRange::Proven(y) if y <= ymax => report.eta_rate_range_speed = floor,
-                    _ => break 'levels,
+        // range again for the lower speeds), unless the doubling just found it unproven here.
+        if !lo_tested {
+            loop {
+                if lo < floor {
+                    floor = 0.5 * lo;
+                    match rate_range(&problem, &elbows, floor, deadline) {
+                        RateRange::Proven(y) if y <= ymax => report.eta_rate_range_speed = floor,
+                        _ => break 'levels,
+                    }
                 }
-            }
-            match test(lo) {
-                Some(true) => {
-                    h = lo;
-                    proven(h, &mut report);
-                    lo *= 0.8;
+                match test(lo) {
+                    Some(true) => {
+                        h = lo;
+                        proven(h, &mut report);
+                        lo *= 0.8;
+                    }
+                    Some(false) => break,
+                    None => break 'levels,
                 }
-                Some(false) => break,
-                None => break 'levels,
             }
         }
         while h - lo > settings.tolerance * h {
@@ -818,6 +836,9 @@ pub(crate) fn upper_bound_with(
     report.time_s = start.elapsed().as_secs_f64();
     Ok(report)
 }
+
+/// Most cells along a side, or stages, of a refinement level.
+const MAX_REFINED: usize = 1 << 20;
 
 /// Speeds above this (m/s) are not tried.
 const MAX_SPEED: f64 = 1e3;
@@ -890,11 +911,11 @@ mod tests {
         let scenario = speed_limited(12.0);
         let one = upper_bound(&scenario, &coarse(1), &NoProgress).unwrap();
         let two = upper_bound(&scenario, &coarse(2), &NoProgress).unwrap();
-        // An independent run on the finer grid alone.
+        // An independent run on the finer grid (the second level of `coarse(2)`) alone.
         let fine = BoundSettings {
             eta_cells: 128,
             deta_cells: 64,
-            stages: 16,
+            stages: 32,
             ..coarse(1)
         };
         let finer = upper_bound(&scenario, &fine, &NoProgress).unwrap();

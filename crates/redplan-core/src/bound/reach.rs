@@ -31,6 +31,7 @@ use rayon::prelude::*;
 
 use super::interval::{self, Interval};
 use super::model::{self, PathBox};
+use super::polygon::{self, Piece, Polygon};
 use super::{Problem, Resolution, SpeedRange, admissible, knots, path_box};
 use crate::kinematics::Elbow;
 use crate::planner::Progress;
@@ -69,7 +70,7 @@ const MARGIN: f64 = 1e-12;
 /// Substeps at most per stage and cell.
 const MAX_SUBSTEPS: usize = 64;
 /// Live cells at most at a stage boundary (before the run gives up, proving nothing).
-const MAX_LIVE: usize = 1 << 24;
+const MAX_LIVE: usize = 1 << 22;
 /// Roots of the quadtree: at least this many cells along each side of the grid are kept whole.
 const MIN_ROOTS: usize = 8;
 
@@ -135,6 +136,37 @@ impl Grid {
         )
     }
 
+    /// The stage boundaries.
+    pub fn knots(&self) -> &[f64] {
+        &self.knots
+    }
+
+    /// The cell (i, j) holding the state (eta, eta'), `None` outside |eta'| <= Y.
+    pub fn cell_at(&self, eta: f64, deta: f64) -> Option<(usize, usize)> {
+        if deta.is_nan() || deta.abs() > self.ymax {
+            return None;
+        }
+        let i = (((eta + PI) / self.dx).floor() as i64).rem_euclid(self.nx as i64) as usize;
+        Some((i, self.row(deta)))
+    }
+
+    /// The code of cell (i, j) in a live set.
+    pub fn code_of(&self, cell: (usize, usize)) -> u64 {
+        self.code(cell.0, cell.1)
+    }
+
+    /// The polygon (eta, eta') of a live piece, eta in the cell's own turn of [-pi, pi).
+    pub fn piece_polygon(&self, code: u64, piece: &Piece) -> Option<Polygon> {
+        let (i, j) = self.cell_of(code);
+        polygon::polygon_of(
+            piece,
+            -PI + i as f64 * self.dx,
+            -self.ymax + j as f64 * self.dy,
+            self.dx,
+            self.dy,
+        )
+    }
+
     /// The box of the block of side 2^level cells whose first cell is (i, j).
     fn block(&self, i: usize, j: usize, level: u32) -> (Interval, Interval) {
         let n = 1usize << level;
@@ -156,21 +188,6 @@ impl Grid {
 
     fn row(&self, y: f64) -> usize {
         (((y + self.ymax) / self.dy).floor().max(0.0) as usize).min(self.ny - 1)
-    }
-
-    /// Marks the eta cells of row j that meet [x.lo, x.hi] (on the circle).
-    fn mark(&self, j: usize, x: Interval, out: &mut Vec<u64>) {
-        let x = x.inflate(MARGIN);
-        if !x.is_bounded() || x.width() >= TAU - 2.0 * self.dx {
-            out.extend((0..self.nx).map(|i| self.code(i, j)));
-            return;
-        }
-        let a = ((x.lo + PI) / self.dx).floor() as i64;
-        let b = ((x.hi + PI) / self.dx).floor() as i64;
-        for k in a..=b {
-            let i = k.rem_euclid(self.nx as i64) as usize;
-            out.push(self.code(i, j));
-        }
     }
 }
 
@@ -287,16 +304,17 @@ impl Stage<'_> {
         Some((bx, by, u))
     }
 
-    /// Carries the cell (i, j) through stage k and lists the cells it reaches. The stage is cut
-    /// into substeps short enough for the cell's eta' to move eta by about a cell, and a substep
-    /// whose tube is not found is halved (up to 4 times) before the fallback tube is used.
-    /// With `probe`, only whether anything reaches the end is found (one code is pushed then).
-    fn advance(&self, k: usize, cell: (Interval, Interval), probe: bool, out: &mut Vec<u64>) {
+    /// Carries a convex polygon of states through stage k: the stage is cut into substeps short
+    /// enough for its eta' to move eta by about a cell, and a substep whose tube is not found is
+    /// halved (up to 4 times) before the fallback tube is used. Each substep's end set is the
+    /// polygon moved by the flow with the tube's eta'' ([`polygon::flow`]), cut by the tube.
+    /// `None` when nothing reaches the end of the stage.
+    fn advance(&self, k: usize, start: Polygon) -> Option<Polygon> {
         let (s0, s1) = (self.grid.knots[k], self.grid.knots[k + 1]);
-        let (mut x0, mut y0) = cell;
-        let ymag = y0.lo.abs().max(y0.hi.abs());
+        let ((xl, xh), (yl, yh)) = polygon::bounds(&start);
+        let ymag = yl.abs().max(yh.abs());
         let substeps =
-            ((ymag * (s1 - s0) / x0.width().max(self.grid.dx)).ceil() as usize).clamp(1, MAX_SUBSTEPS);
+            ((ymag * (s1 - s0) / (xh - xl).max(self.grid.dx)).ceil() as usize).clamp(1, MAX_SUBSTEPS);
         // Pending stretches, last first; each with its halving depth.
         let mut pending: Vec<(f64, f64, usize)> = (0..substeps)
             .rev()
@@ -310,9 +328,15 @@ impl Stage<'_> {
                 (a, b, 0)
             })
             .collect();
+        let mut poly = start;
         while let Some((a, b, depth)) = pending.pop() {
             let pb = path_box(self.problem.path, a, b);
             let h = b - a;
+            let ((xl, xh), (yl, yh)) = polygon::bounds(&poly);
+            let (x0, y0) = (
+                Interval::new(xl, xh).inflate(MARGIN),
+                Interval::new(yl, yh).inflate(MARGIN),
+            );
             let tube = match self.tube(&pb, h, x0, y0) {
                 Ok(t) => t,
                 Err(()) if depth < 4 => {
@@ -323,74 +347,84 @@ impl Stage<'_> {
                 }
                 Err(()) => self.fallback(&pb, h, x0, y0),
             };
-            let Some((bx, by, u)) = tube else {
-                return;
-            };
-            if !pending.is_empty() {
-                // The end box of the substep.
-                let x1 = x0 + y0 * h + u * (0.5 * h * h);
-                let y1 = y0 + u * h;
-                match (x1.intersect(bx), y1.intersect(by)) {
-                    (Some(x), Some(y)) => {
-                        x0 = x;
-                        y0 = y;
-                    }
-                    _ => return,
-                }
-                continue;
+            let (bx, by, u) = tube?;
+            if !(bx.is_bounded() && by.is_bounded()) {
+                return None;
             }
-            self.end_set(x0, y0, bx, by, u, h, probe, out);
+            // Every trajectory stays in the tube, so the end set is cut by it (and is the tube
+            // itself when U is unbounded).
+            let moved = if u.is_bounded() {
+                polygon::flow(&poly, u.lo, u.hi, h)
+            } else {
+                vec![[bx.lo, by.lo], [bx.hi, by.lo], [bx.hi, by.hi], [bx.lo, by.hi]]
+            };
+            poly = polygon::clip_box(&moved, (bx.lo, bx.hi), (by.lo, by.hi))?;
         }
+        Some(poly)
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn end_set(
-        &self,
-        x0: Interval,
-        y0: Interval,
-        bx: Interval,
-        by: Interval,
-        u: Interval,
-        h: f64,
-        probe: bool,
-        out: &mut Vec<u64>,
-    ) {
-        let Some(ey) = (y0 + u * h).intersect(by) else {
-            return;
-        };
+    /// Splits a polygon of states over the cells it meets: each cell gets the octagon holding
+    /// its part ([`polygon::piece_of`], in the cell's units).
+    fn distribute(&self, poly: &[[f64; 2]], out: &mut Vec<(u64, Piece)>) {
         let g = self.grid;
-        for j in g.row(ey.lo)..=g.row(ey.hi) {
-            let row =
-                Interval::new(-g.ymax + j as f64 * g.dy, -g.ymax + (j + 1) as f64 * g.dy).inflate(MARGIN);
-            let Some(r) = row.intersect(ey) else { continue };
-            let Some(m) = ((r - y0) * (1.0 / h)).inflate(MARGIN).intersect(u) else {
+        let ((xl, xh), (yl, yh)) = polygon::bounds(poly);
+        let (yl, yh) = (yl.max(-g.ymax), yh.min(g.ymax));
+        if yl > yh {
+            return;
+        }
+        let rows = g.row(yl)..=g.row(yh);
+        if !(xl.is_finite() && xh.is_finite()) || xh - xl >= TAU - 2.0 * g.dx {
+            // Round the whole circle: every cell of the rows, whole.
+            for j in rows {
+                out.extend((0..g.nx).map(|i| (g.code(i, j), polygon::whole())));
+            }
+            return;
+        }
+        let (a, b) = (
+            ((xl + PI) / g.dx).floor() as i64,
+            ((xh + PI) / g.dx).floor() as i64,
+        );
+        for j in rows {
+            let cy = -g.ymax + j as f64 * g.dy;
+            let Some(row) = polygon::clip_box(poly, (xl, xh), (cy, cy + g.dy)) else {
                 continue;
             };
-            let x = if u.is_bounded() {
-                let du = Interval::point(u.hi) - Interval::point(u.lo);
-                let psi = if du.lo > 0.0 {
-                    let two_du = du * 2.0;
-                    let hi =
-                        (-(Interval::point(u.lo) * 0.5) - (Interval::point(m.lo) - u.lo).sqr() / two_du).hi;
-                    let lo =
-                        (-(Interval::point(u.hi) * 0.5) + (Interval::point(u.hi) - m.hi).sqr() / two_du).lo;
-                    Interval::new(lo.min(hi), hi)
-                } else {
-                    -(u * 0.5)
+            for k in a..=b {
+                let cx = -PI + k as f64 * g.dx;
+                let Some(part) = polygon::clip_box(&row, (cx, cx + g.dx), (cy, cy + g.dy)) else {
+                    continue;
                 };
-                x0 + r * h + psi * Interval::point(h).sqr()
-            } else {
-                Interval::ENTIRE
-            };
-            if let Some(x) = x.intersect(bx) {
-                if probe {
-                    out.push(0);
-                    return;
-                }
-                g.mark(j, x, out);
+                let local: Vec<[f64; 2]> = part
+                    .iter()
+                    .map(|p| [(p[0] - cx) / g.dx, (p[1] - cy) / g.dy])
+                    .collect();
+                let i = k.rem_euclid(g.nx as i64) as usize;
+                out.push((g.code(i, j), polygon::piece_of(&local)));
             }
         }
     }
+}
+
+/// A live set: sorted cell codes and their pieces.
+pub type Live = [(u64, Piece)];
+
+/// The box (x, y) as a polygon.
+fn box_polygon(x: Interval, y: Interval) -> Polygon {
+    vec![[x.lo, y.lo], [x.hi, y.lo], [x.hi, y.hi], [x.lo, y.hi]]
+}
+
+/// Sorts pieces by cell and merges those of one cell (the octagon holding them all); the result
+/// does not depend on the order they came in, so not on the thread count.
+fn merge_pieces(pieces: &mut Vec<(u64, Piece)>) {
+    pieces.sort_unstable_by_key(|p| p.0);
+    pieces.dedup_by(|later, kept| {
+        if later.0 == kept.0 {
+            kept.1 = polygon::merge(&kept.1, &later.1);
+            true
+        } else {
+            false
+        }
+    });
 }
 
 /// Runs the over-approximation for every speed of `speed` on one elbow branch.
@@ -402,10 +436,11 @@ pub fn run(
     deadline: Instant,
     progress: &dyn Progress,
 ) -> Outcome {
-    run_traced(problem, grid, elbow, speed, deadline, progress, &mut Vec::new())
+    run_traced(problem, grid, elbow, speed, deadline, progress, &mut |_| {})
 }
 
-/// [`run`], recording the number of live cells at every stage boundary in `trace`.
+/// [`run`], showing `inspect` the live set (sorted codes and their pieces) at every stage
+/// boundary after the start.
 ///
 /// The live set is sparse: a sorted list of cell codes (see [`Grid::code`]), in which every block
 /// of the quadtree over the cells is a contiguous range. A stage is carried block by block: a
@@ -421,7 +456,7 @@ pub fn run_traced(
     speed: &SpeedRange,
     deadline: Instant,
     progress: &dyn Progress,
-    trace: &mut Vec<usize>,
+    inspect: &mut dyn FnMut(&Live),
 ) -> Outcome {
     let stage = Stage {
         problem,
@@ -431,22 +466,22 @@ pub fn run_traced(
     };
     let roots = grid.rx * (grid.ny >> grid.depth);
     let per_root = 1u64 << (2 * grid.depth);
-    // None: every cell is live (s = 0).
-    let mut live: Option<Vec<u64>> = None;
+    // None: every cell is live, whole (s = 0).
+    let mut live: Option<Vec<(u64, Piece)>> = None;
     let stages = grid.knots.len() - 1;
     for k in 0..stages {
         if Instant::now() > deadline {
             return Outcome::OutOfTime;
         }
         // The roots holding live cells, each with its slice of the live list.
-        let work: Vec<(usize, &[u64])> = match &live {
+        let work: Vec<(usize, &[(u64, Piece)])> = match &live {
             None => (0..roots).map(|r| (r, &[][..])).collect(),
             Some(cells) => {
                 let mut w = Vec::new();
                 let mut rest = &cells[..];
-                while let Some(&c) = rest.first() {
+                while let Some(&(c, _)) = rest.first() {
                     let r = (c / per_root) as usize;
-                    let end = rest.partition_point(|&x| x < (r as u64 + 1) * per_root);
+                    let end = rest.partition_point(|x| x.0 < (r as u64 + 1) * per_root);
                     w.push((r, &rest[..end]));
                     rest = &rest[end..];
                 }
@@ -454,11 +489,10 @@ pub fn run_traced(
             }
         };
         let all = live.is_none();
-        let reached: Vec<Option<Vec<u64>>> = work
+        let reached: Vec<Option<Vec<(u64, Piece)>>> = work
             .par_iter()
             .map(|&(r, cells)| {
                 let mut out = Vec::new();
-                let mut scratch = Vec::new();
                 let i0 = (r % grid.rx) << grid.depth;
                 let j0 = (r / grid.rx) << grid.depth;
                 let block = Block {
@@ -467,27 +501,23 @@ pub fn run_traced(
                     level: grid.depth,
                     base: r as u64 * per_root,
                 };
-                stage
-                    .carry(k, block, all, cells, deadline, &mut scratch, &mut out)
-                    .then(|| {
-                        out.sort_unstable();
-                        out.dedup();
-                        out
-                    })
+                stage.carry(k, block, all, cells, deadline, &mut out).then(|| {
+                    merge_pieces(&mut out);
+                    out
+                })
             })
             .collect();
-        let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<u64>>>>() else {
+        let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<(u64, Piece)>>>>() else {
             return if Instant::now() > deadline {
                 Outcome::OutOfTime
             } else {
                 Outcome::Survives
             };
         };
-        let mut next: Vec<u64> = reached.concat();
-        next.sort_unstable();
-        next.dedup();
+        let mut next = reached.concat();
+        merge_pieces(&mut next);
         progress.advance(1);
-        trace.push(next.len());
+        inspect(&next);
         if next.is_empty() {
             return Outcome::Dies { stage: k + 1 };
         }
@@ -510,36 +540,40 @@ struct Block {
 }
 
 impl Stage<'_> {
-    /// Carries the live cells of a block through stage k (every cell of it when `all`, else
-    /// those of `cells`, the sorted live codes inside the block), marking the cells they reach
-    /// in `out`. False when the deadline passed or `out` grew beyond [`MAX_LIVE`] (nothing is
-    /// proven then).
-    #[allow(clippy::too_many_arguments)]
+    /// Carries the live cells of a block through stage k (every cell of it, whole, when `all`,
+    /// else those of `cells`, the sorted live pieces inside the block), collecting the pieces
+    /// they reach in `out`. False when the deadline passed or `out` grew beyond [`MAX_LIVE`]
+    /// (nothing is proven then).
     fn carry(
         &self,
         k: usize,
         block: Block,
         all: bool,
-        cells: &[u64],
+        cells: &[(u64, Piece)],
         deadline: Instant,
-        scratch: &mut Vec<u64>,
-        out: &mut Vec<u64>,
+        out: &mut Vec<(u64, Piece)>,
     ) -> bool {
         if !all && cells.is_empty() {
             return true;
         }
-        let cell = self.grid.block(block.i, block.j, block.level);
+        let (bx, by) = self.grid.block(block.i, block.j, block.level);
         if block.level == 0 {
-            self.advance(k, cell, false, out);
+            let whole = polygon::whole();
+            let piece = if all { &whole } else { &cells[0].1 };
+            let g = self.grid;
+            let (x0, y0) = (-PI + block.i as f64 * g.dx, -g.ymax + block.j as f64 * g.dy);
+            if let Some(start) = polygon::polygon_of(piece, x0, y0, g.dx, g.dy)
+                && let Some(end) = self.advance(k, start)
+            {
+                self.distribute(&end, out);
+            }
             return out.len() <= 4 * MAX_LIVE;
         }
         if Instant::now() > deadline {
             return false;
         }
         // The whole block first: if nothing of it survives the stage, none of its cells does.
-        scratch.clear();
-        self.advance(k, cell, true, scratch);
-        if scratch.is_empty() {
+        if self.advance(k, box_polygon(bx, by)).is_none() {
             return true;
         }
         let half = 1usize << (block.level - 1);
@@ -552,42 +586,14 @@ impl Stage<'_> {
                 level: block.level - 1,
                 base: block.base + q * quarter,
             };
-            let end = rest.partition_point(|&x| x < child.base + quarter);
-            if !self.carry(k, child, all, &rest[..end], deadline, scratch, out) {
+            let end = rest.partition_point(|x| x.0 < child.base + quarter);
+            if !self.carry(k, child, all, &rest[..end], deadline, out) {
                 return false;
             }
             rest = &rest[end..];
         }
         true
     }
-}
-
-/// The cells that cell (i, j) reaches through stage k (as (i, j) pairs), and its first
-/// substep's tube (for diagnostics).
-#[allow(clippy::type_complexity)]
-pub fn advance_cell(
-    problem: &Problem,
-    grid: &Grid,
-    elbow: Elbow,
-    speed: &SpeedRange,
-    k: usize,
-    cell: (usize, usize),
-) -> (Vec<(usize, usize)>, Option<(Interval, Interval, Interval)>) {
-    let stage = Stage {
-        problem,
-        grid,
-        sign: elbow.sign(),
-        speed,
-    };
-    let mut out = Vec::new();
-    let (x0, y0) = grid.block(cell.0, cell.1, 0);
-    stage.advance(k, (x0, y0), false, &mut out);
-    let (s0, s1) = (grid.knots[k], grid.knots[k + 1]);
-    let pb = path_box(problem.path, s0, s1);
-    let tube = stage
-        .tube(&pb, s1 - s0, x0, y0)
-        .unwrap_or_else(|()| stage.fallback(&pb, s1 - s0, x0, y0));
-    (out.into_iter().map(|c| grid.cell_of(c)).collect(), tube)
 }
 
 #[cfg(test)]
@@ -599,6 +605,114 @@ mod tests {
     use crate::planner::NoProgress;
     use crate::scenario::Scenario;
 
+    /// The proof's problem of a scenario.
+    fn problem_of<'a>(scenario: &Scenario, path: &'a crate::path::Path) -> Problem<'a> {
+        Problem {
+            arm: ArmModel::new(&scenario.arm).unwrap(),
+            limits: Limits::of(&scenario.arm),
+            path,
+        }
+    }
+
+    /// A motion that keeps the limits must stay inside the over-approximation: the global
+    /// planner's certified default motion, at every stage boundary, lies in a live piece (the
+    /// polygon of its cell or of a neighbour, margins included), with the proof run for every
+    /// speed from 0.99 times the certified one (the certificate allows 0.1 % of torque).
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "a minute unoptimised: run with --release")]
+    fn the_live_sets_hold_a_certified_motion() {
+        let scenario = Scenario::paper();
+        let plan = crate::plan(&scenario, crate::planner::PlannerKind::Global, &NoProgress).unwrap();
+        assert!(plan.certificate.ok);
+        let v = plan.speed;
+        let elbow = if plan.samples[0].q[1] >= 0.0 {
+            Elbow::Positive
+        } else {
+            Elbow::Negative
+        };
+        let path = scenario.build_path().unwrap();
+        let problem = problem_of(&scenario, &path);
+        let resolution = Resolution {
+            eta_cells: 512,
+            deta_cells: 256,
+            stages: 64,
+        };
+        let grid = Grid::new(&problem, resolution, 400.0);
+        // (eta, eta') of the motion at s, by cubic Hermite interpolation of the samples (eta' is the
+        // hand's rate q1' + q2' + q3' over the hand speed).
+        let samples = &plan.samples;
+        let state = |s: f64| {
+            let i = samples.partition_point(|p| p.s <= s).clamp(1, samples.len() - 1) - 1;
+            let (a, b) = (&samples[i], &samples[i + 1]);
+            let h = b.s - a.s;
+            let t = ((s - a.s) / h).clamp(0.0, 1.0);
+            let (da, db) = (a.qd.iter().sum::<f64>() / v, b.qd.iter().sum::<f64>() / v);
+            let (h00, h10, h01, h11) = (
+                2.0 * t.powi(3) - 3.0 * t * t + 1.0,
+                t.powi(3) - 2.0 * t * t + t,
+                -2.0 * t.powi(3) + 3.0 * t * t,
+                t.powi(3) - t * t,
+            );
+            let eta = h00 * a.eta + h10 * h * da + h01 * b.eta + h11 * h * db;
+            let deta = ((6.0 * t * t - 6.0 * t) * a.eta
+                + (3.0 * t * t - 4.0 * t + 1.0) * h * da
+                + (-6.0 * t * t + 6.0 * t) * b.eta
+                + (3.0 * t * t - 2.0 * t) * h * db)
+                / h;
+            (eta, deta)
+        };
+        // eta' is the rate of the hand orientation q1 + q2 + q3 along the path.
+        let (e0, _) = state(1e-3);
+        let (e1, d) = state(1e-3 + 1e-6);
+        assert!(
+            ((e1 - e0) / 1e-6 - d).abs() < 1e-2 * (1.0 + d.abs()),
+            "eta' is not d eta / ds"
+        );
+        let far = Instant::now() + std::time::Duration::from_secs(3600);
+        let mut boundary = 0;
+        let mut misses = Vec::new();
+        let outcome = run_traced(
+            &problem,
+            &grid,
+            elbow,
+            &SpeedRange::from(0.99 * v),
+            far,
+            &NoProgress,
+            &mut |live| {
+                boundary += 1;
+                let (eta, deta) = state(grid.knots()[boundary]);
+                let eta = (eta + PI).rem_euclid(TAU) - PI;
+                let (i, j) = grid.cell_at(eta, deta).unwrap();
+                let held = (-1i64..=1).any(|di| {
+                    (-1i64..=1).any(|dj| {
+                        let ci = (i as i64 + di).rem_euclid(grid.nx as i64) as usize;
+                        let cj = j as i64 + dj;
+                        if cj < 0 || cj >= grid.ny as i64 {
+                            return false;
+                        }
+                        let code = grid.code_of((ci, cj as usize));
+                        let Ok(at) = live.binary_search_by_key(&code, |p| p.0) else {
+                            return false;
+                        };
+                        let poly = grid.piece_polygon(code, &live[at].1).unwrap();
+                        [-TAU, 0.0, TAU]
+                            .iter()
+                            .any(|turn| polygon::contains(&poly, [eta + turn, deta], 1e-9))
+                    })
+                });
+                if !held {
+                    misses.push((boundary, eta, deta));
+                }
+            },
+        );
+        assert_eq!(outcome, Outcome::Survives);
+        assert!(
+            misses.is_empty(),
+            "the certified motion leaves the live set at {misses:?}"
+        );
+        assert_eq!(boundary, grid.knots().len() - 1);
+    }
+
     /// The default scenario (no gravity, no joint speed limits) on 1024 x 512 cells over
     /// |eta'| < 400 rad/m (the range proven on the default) and 64 stages: every speed from
     /// 3 m/s up is refuted on both elbow branches (the sparse live set empties before the end of
@@ -609,16 +723,8 @@ mod tests {
     fn the_default_dies_at_three_metres_per_second_and_not_at_a_certified_speed() {
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
-        let links = &scenario.arm.links;
-        let problem = Problem {
-            arm: ArmModel::new(&scenario.arm).unwrap(),
-            limits: Limits {
-                lo: [links[0].torque_min, links[1].torque_min, links[2].torque_min],
-                hi: [links[0].torque_max, links[1].torque_max, links[2].torque_max],
-                vmax: [None; 3],
-            },
-            path: &path,
-        };
+        // The default has no joint speed limits.
+        let problem = problem_of(&scenario, &path);
         let resolution = Resolution {
             eta_cells: 1024,
             deta_cells: 512,
@@ -635,7 +741,7 @@ mod tests {
                 &SpeedRange::from(v),
                 far,
                 &NoProgress,
-                &mut trace,
+                &mut |live| trace.push(live.len()),
             );
             println!("v {v} {elbow:?}: {out:?}, live cells per stage {trace:?}");
             out
