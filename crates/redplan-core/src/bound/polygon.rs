@@ -116,22 +116,24 @@ pub fn hull(mut pts: Vec<[f64; 2]>) -> Polygon {
     let cross = |o: &[f64; 2], a: &[f64; 2], b: &[f64; 2]| {
         (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
     };
+    // The lower chain left to right, then the upper chain right to left; each chain's last point
+    // is the next one's first, so it is dropped.
     let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for p in iter {
-            while h.len() >= start + 2 && cross(&h[h.len() - 2], &h[h.len() - 1], p) <= 0.0 {
-                h.pop();
-            }
-            h.push(*p);
+    let chain = |h: &mut Vec<[f64; 2]>, p: &[f64; 2], start: usize| {
+        while h.len() >= start + 2 && cross(&h[h.len() - 2], &h[h.len() - 1], p) <= 0.0 {
+            h.pop();
         }
-        h.pop();
+        h.push(*p);
+    };
+    for p in &pts {
+        chain(&mut h, p, 0);
     }
+    h.pop();
+    let start = h.len();
+    for p in pts.iter().rev() {
+        chain(&mut h, p, start);
+    }
+    h.pop();
     h
 }
 

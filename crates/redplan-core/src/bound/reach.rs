@@ -356,7 +356,7 @@ impl Stage<'_> {
             let moved = if u.is_bounded() {
                 polygon::flow(&poly, u.lo, u.hi, h)
             } else {
-                vec![[bx.lo, by.lo], [bx.hi, by.lo], [bx.hi, by.hi], [bx.lo, by.hi]]
+                box_polygon(bx, by)
             };
             poly = polygon::clip_box(&moved, (bx.lo, bx.hi), (by.lo, by.hi))?;
         }
@@ -719,7 +719,7 @@ mod tests {
     /// the path), while at the global planner's certified 1.1368 m/s some motion exists, so
     /// the over-approximation must keep a cell alive to the end on some branch.
     #[test]
-    #[ignore = "slow: about a minute on an idle machine, 7 minutes on the shared one"]
+    #[ignore = "slow: about 3 minutes on 2 idle cores"]
     fn the_default_dies_at_three_metres_per_second_and_not_at_a_certified_speed() {
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
