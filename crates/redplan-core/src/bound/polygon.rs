@@ -98,12 +98,19 @@ pub fn clip(p: &[[f64; 2]], n: [f64; 2], c: f64) -> Option<Polygon> {
     (!out.is_empty()).then_some(out)
 }
 
+/// The part of a convex polygon with coordinate `axis` (0: eta, 1: eta') in [lo, hi]; `None`
+/// when it is empty.
+pub fn clip_range(p: &[[f64; 2]], axis: usize, (lo, hi): (f64, f64)) -> Option<Polygon> {
+    let mut n = [0.0; 2];
+    n[axis] = 1.0;
+    let p = clip(p, n, hi)?;
+    n[axis] = -1.0;
+    clip(&p, n, -lo)
+}
+
 /// The part of a convex polygon inside the box [x.0, x.1] x [y.0, y.1]; `None` when empty.
 pub fn clip_box(p: &[[f64; 2]], x: (f64, f64), y: (f64, f64)) -> Option<Polygon> {
-    let p = clip(p, [1.0, 0.0], x.1)?;
-    let p = clip(&p, [-1.0, 0.0], -x.0)?;
-    let p = clip(&p, [0.0, 1.0], y.1)?;
-    clip(&p, [0.0, -1.0], -y.0)
+    clip_range(&clip_range(p, 0, x)?, 1, y)
 }
 
 /// The convex hull of points, counter-clockwise (Andrew's monotone chain).

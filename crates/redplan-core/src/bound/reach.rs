@@ -158,13 +158,18 @@ impl Grid {
     /// The polygon (eta, eta') of a live piece, eta in the cell's own turn of [-pi, pi).
     pub fn piece_polygon(&self, code: u64, piece: &Piece) -> Option<Polygon> {
         let (i, j) = self.cell_of(code);
-        polygon::polygon_of(
-            piece,
-            -PI + i as f64 * self.dx,
-            -self.ymax + j as f64 * self.dy,
-            self.dx,
-            self.dy,
-        )
+        self.cell_polygon(i, j, piece)
+    }
+
+    /// The polygon of a piece of cell (i, j).
+    fn cell_polygon(&self, i: usize, j: usize, piece: &Piece) -> Option<Polygon> {
+        let (x0, y0) = self.corner(i as i64, j);
+        polygon::polygon_of(piece, x0, y0, self.dx, self.dy)
+    }
+
+    /// The lower corner (eta, eta') of cell (k, j), k counted on from the turn [-pi, pi).
+    fn corner(&self, k: i64, j: usize) -> (f64, f64) {
+        (-PI + k as f64 * self.dx, -self.ymax + j as f64 * self.dy)
     }
 
     /// The box of the block of side 2^level cells whose first cell is (i, j).
@@ -385,13 +390,13 @@ impl Stage<'_> {
             ((xh + PI) / g.dx).floor() as i64,
         );
         for j in rows {
-            let cy = -g.ymax + j as f64 * g.dy;
-            let Some(row) = polygon::clip_box(poly, (xl, xh), (cy, cy + g.dy)) else {
+            let cy = g.corner(0, j).1;
+            let Some(row) = polygon::clip_range(poly, 1, (cy, cy + g.dy)) else {
                 continue;
             };
             for k in a..=b {
-                let cx = -PI + k as f64 * g.dx;
-                let Some(part) = polygon::clip_box(&row, (cx, cx + g.dx), (cy, cy + g.dy)) else {
+                let cx = g.corner(k, j).0;
+                let Some(part) = polygon::clip_range(&row, 0, (cx, cx + g.dx)) else {
                     continue;
                 };
                 let local: Vec<[f64; 2]> = part
@@ -560,9 +565,7 @@ impl Stage<'_> {
         if block.level == 0 {
             let whole = polygon::whole();
             let piece = if all { &whole } else { &cells[0].1 };
-            let g = self.grid;
-            let (x0, y0) = (-PI + block.i as f64 * g.dx, -g.ymax + block.j as f64 * g.dy);
-            if let Some(start) = polygon::polygon_of(piece, x0, y0, g.dx, g.dy)
+            if let Some(start) = self.grid.cell_polygon(block.i, block.j, piece)
                 && let Some(end) = self.advance(k, start)
             {
                 self.distribute(&end, out);
