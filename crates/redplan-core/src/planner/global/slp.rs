@@ -21,6 +21,11 @@ const ACTIVE_FRACTION: f64 = 0.5;
 const TRUST_START: f64 = 0.05;
 const TRUST_MAX: f64 = 1.0;
 const TRUST_MIN: f64 = 1e-7;
+/// The LP's gap and feasibility tolerances, without iterative refinement of its linear solves:
+/// every step is judged by the true worst ratio afterwards, so a step needs only to point the
+/// right way. Clarabel's defaults (1e-8, refinement on) cost a third more CPU on the default
+/// scenario for the same speed to eight digits.
+const LP_TOLERANCE: f64 = 1e-6;
 /// The refinement stops when the LP promises less than this relative decrease of the worst ratio.
 const CONVERGED: f64 = 1e-7;
 
@@ -251,6 +256,10 @@ pub(super) fn refine<const N: usize, T: ArmTask<N>>(
         let Ok(lp_settings) = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(100)
+            .tol_gap_abs(LP_TOLERANCE)
+            .tol_gap_rel(LP_TOLERANCE)
+            .tol_feas(LP_TOLERANCE)
+            .iterative_refinement_enable(false)
             .build()
         else {
             break;
