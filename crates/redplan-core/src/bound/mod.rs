@@ -10,6 +10,7 @@
 //! every speed above it as well, since each proof covers all speeds v >= V at once (the torque
 //! limits enter as (T - g) / v^2 with 1 / v^2 in [0, 1 / V^2]).
 
+pub mod dual;
 pub mod interval;
 pub mod model;
 pub mod polygon;
@@ -24,6 +25,7 @@ use crate::kinematics::Elbow;
 use crate::path::Path;
 use crate::planner::Progress;
 use crate::scenario::Scenario;
+use dual::{Dual, Scalar, VARS};
 use interval::Interval;
 use model::{ArmModel, Enclosure, PathBox};
 
@@ -328,22 +330,47 @@ impl SpeedRange {
 /// midpoint plus the half-length times that rate. A margin of 1e-12 (relative to 1 + |value|)
 /// covers the rounding of the path's own evaluation.
 pub fn path_box(path: &Path, s0: f64, s1: f64) -> PathBox {
+    path_stretch(path, s0, s1).0
+}
+
+/// The same stretch with the derivatives along the path: d/ds of f, f', f'' are f', f'' and
+/// f''' = -kappa^2 f' (on a line and on an arc alike), enclosed over the stretch.
+pub fn path_jet(path: &Path, s0: f64, s1: f64) -> PathBox<Dual> {
+    let (pb, jerk) = path_stretch(path, s0, s1);
+    let along = |v: Interval, d: Interval| {
+        let mut ds = [Interval::point(0.0); VARS];
+        ds[0] = d;
+        Dual::new(v, ds)
+    };
+    PathBox {
+        position: std::array::from_fn(|k| along(pb.position[k], pb.tangent[k])),
+        tangent: std::array::from_fn(|k| along(pb.tangent[k], pb.curvature[k])),
+        curvature: std::array::from_fn(|k| along(pb.curvature[k], jerk[k])),
+    }
+}
+
+/// The path box of a stretch and an enclosure of f''' over it.
+fn path_stretch(path: &Path, s0: f64, s1: f64) -> (PathBox, [Interval; 2]) {
     let mid = 0.5 * (s0 + s1);
     let half = 0.5 * (s1 - s0).abs();
     let p = path.at(mid);
     let kappa = p.curvature.norm();
     let around = |x: f64, r: f64| Interval::around(x, r + 1e-12 * (1.0 + x.abs()));
-    PathBox {
+    let k2 = kappa * kappa;
+    let pb = PathBox {
         position: [around(p.position.x, half), around(p.position.y, half)],
         tangent: [
             around(p.tangent.x, kappa * half),
             around(p.tangent.y, kappa * half),
         ],
-        curvature: [
-            around(p.curvature.x, kappa * kappa * half),
-            around(p.curvature.y, kappa * kappa * half),
-        ],
-    }
+        curvature: [around(p.curvature.x, k2 * half), around(p.curvature.y, k2 * half)],
+    };
+    // f''' = -kappa^2 f' moves at |f''''| = kappa^3; kappa^2 is rounded, covered by 1e-12 of it.
+    let jerk = [
+        around(-k2 * p.tangent.x, k2 * kappa * half + 1e-12 * k2),
+        around(-k2 * p.tangent.y, k2 * kappa * half + 1e-12 * k2),
+    ];
+    (pb, jerk)
 }
 
 /// Stage boundaries: `stages` equal ones plus the path's joints (a stage never straddles a
@@ -394,6 +421,75 @@ pub fn admissible(enc: &Enclosure, limits: &Limits, speed: &SpeedRange, sigma: I
             let target = (Interval::new(limits.lo[i], limits.hi[i]) - enc.g[i]) * speed.kappa * s2;
             (enc.a[i] + enc.c[i] * u).intersect(target)?;
         }
+    }
+    Some(u)
+}
+
+/// The eta'' admitted somewhere in the box (stretch [s0, s1]) x `eta` x `rate` (eta'), as
+/// [`admissible`] gives it from the plain enclosure, cut by centred forms ([`dual::centred`]) of
+/// each joint's limits on eta'': for a joint whose c keeps its sign over the box, the eta''
+/// admitted at a point lies between -a / c (kappa = 0) and ((T -+ g) K - a) / c (kappa = K, the
+/// largest 1 / v^2), since each end moves linearly in kappa, and the centred form encloses each
+/// of these three functions over the box with an excess that shrinks with the square of the
+/// box. `None` when no eta'' is admitted anywhere in the box.
+pub fn admissible_centred(
+    problem: &Problem,
+    elbow_sign: f64,
+    speed: &SpeedRange,
+    s: (f64, f64),
+    eta: Interval,
+    rate: Interval,
+) -> Option<Interval> {
+    let arm = &problem.arm;
+    let jet = path_jet(problem.path, s.0, s.1);
+    let over = model::enclose(
+        arm,
+        elbow_sign,
+        &jet,
+        Dual::variable(eta, 1),
+        Dual::constant(1.0),
+        Dual::variable(rate, 2),
+    )?;
+    let plain = admissible(&over.values(), &problem.limits, speed, Interval::point(1.0))?;
+    if !plain.is_bounded() {
+        return Some(plain);
+    }
+    let centre = (0.5 * (s.0 + s.1), eta.mid(), rate.mid());
+    let pc = path_box(problem.path, centre.0, centre.0);
+    let Some(at) = model::enclose(
+        arm,
+        elbow_sign,
+        &pc,
+        Interval::point(centre.1),
+        Interval::point(1.0),
+        Interval::point(centre.2),
+    ) else {
+        return Some(plain);
+    };
+    let offsets = [
+        Interval::new(s.0, s.1) - centre.0,
+        eta - centre.1,
+        rate - centre.2,
+    ];
+    let k = speed.kappa.hi;
+    let limits = &problem.limits;
+    let mut u = plain;
+    for i in 0..3 {
+        let c = over.c[i].v;
+        if !(c.lo > 0.0 || c.hi < 0.0) {
+            continue;
+        }
+        // ((T - g) kappa - a) / c at the centre and over the box, for kappa = 0 and for kappa = K
+        // at each limit T.
+        let end = |t: f64, kappa: f64| {
+            let over_box = ((Dual::constant(t) - over.g[i]) * kappa - over.a[i]) / over.c[i];
+            let centre = ((Interval::point(t) - at.g[i]) * kappa - at.a[i]) / at.c[i];
+            dual::centred(centre, over_box, offsets)
+        };
+        let joint = end(0.0, 0.0)
+            .hull(end(limits.lo[i], k))
+            .hull(end(limits.hi[i], k));
+        u = u.intersect(joint)?;
     }
     Some(u)
 }
@@ -904,6 +1000,122 @@ mod tests {
             bound < speed,
             "the broken bound {bound} is not caught by the certified {speed}"
         );
+    }
+
+    /// The centred enclosure of the admitted eta'' holds, at random points of random boxes along
+    /// the default circle (with and without gravity, speeds from V up), every eta'' that the
+    /// planners' own torque model admits there, and it is tighter than the plain enclosure on most
+    /// boxes of a few cells where that is bounded.
+    #[test]
+    fn the_centred_eta_acceleration_range_holds_every_admitted_one() {
+        use crate::planner::profile::{Orientation, TorqueModel};
+        use crate::task::PlanarTask;
+        use std::f64::consts::{PI, TAU};
+        let mut st: u64 = 7;
+        let mut lcg = move || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((st >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        for gravity in [0.0, 9.81] {
+            let mut scenario = Scenario::paper();
+            scenario.arm.gravity = gravity;
+            let path = scenario.build_path().unwrap();
+            let task = PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH).unwrap();
+            let tm = TorqueModel::new(&task, &path);
+            let problem = Problem {
+                arm: ArmModel::new(&scenario.arm).unwrap(),
+                limits: Limits::of(&scenario.arm),
+                path: &path,
+            };
+            let (mut boxes, mut tighter, mut admitted) = (0, 0, 0);
+            for trial in 0..600 {
+                let elbow = if trial % 2 == 0 {
+                    Elbow::Positive
+                } else {
+                    Elbow::Negative
+                };
+                let v_min = 0.8 + 0.6 * lcg();
+                let speed = SpeedRange::from(v_min);
+                let s0 = lcg() * path.length() * 0.99;
+                let s = (s0, (s0 + 2e-4 * lcg()).min(path.length()));
+                let e0 = -PI + TAU * lcg();
+                let eta = Interval::new(e0, e0 + 0.03 * lcg());
+                let y0 = -100.0 + 200.0 * lcg();
+                let rate = Interval::new(y0, y0 + 4.0 * lcg());
+                let centred = admissible_centred(&problem, elbow.sign(), &speed, s, eta, rate);
+                let plain = model::enclose(
+                    &problem.arm,
+                    elbow.sign(),
+                    &path_box(&path, s.0, s.1),
+                    eta,
+                    Interval::point(1.0),
+                    rate,
+                )
+                .and_then(|enc| admissible(&enc, &problem.limits, &speed, Interval::point(1.0)));
+                match (centred, plain) {
+                    (Some(c), Some(p)) => {
+                        boxes += usize::from(p.is_bounded());
+                        assert!(p.intersect(c) == Some(c), "{c:?} not inside the plain {p:?}");
+                        if c.width() < 0.9 * p.width() {
+                            tighter += 1;
+                        }
+                    }
+                    (Some(c), None) => panic!("centred {c:?} where the plain enclosure admits none"),
+                    _ => {}
+                }
+                for _ in 0..20 {
+                    let x = (
+                        s.0 + (s.1 - s.0) * lcg(),
+                        eta.lo + eta.width() * lcg(),
+                        rate.lo + rate.width() * lcg(),
+                    );
+                    let v = v_min * (1.0 + 2.0 * lcg());
+                    let state = |ddeta: f64| {
+                        let o = Orientation {
+                            eta: x.1,
+                            deta: x.2,
+                            ddeta,
+                        };
+                        tm.geometric_state(x.0, &o, elbow).map(|g| tm.torques(&g, v))
+                    };
+                    let (Some(t0), Some(t1)) = (state(0.0), state(1.0)) else {
+                        continue;
+                    };
+                    // The eta'' this point admits at speed v: lo <= t0 + (t1 - t0) u <= hi.
+                    let mut range = Interval::ENTIRE;
+                    let mut empty = false;
+                    for i in 0..3 {
+                        let (a, c) = (t0[i], t1[i] - t0[i]);
+                        let (lo, hi) = (problem.limits.lo[i], problem.limits.hi[i]);
+                        let r = Interval::new((lo - a) / c, (hi - a) / c);
+                        match range.intersect(r) {
+                            Some(r) => range = r,
+                            None => empty = true,
+                        }
+                    }
+                    if empty {
+                        continue;
+                    }
+                    admitted += 1;
+                    let c = centred.unwrap_or_else(|| panic!("no eta'' in the box, but {range:?} at {x:?}"));
+                    let slack = 1e-9 * (1.0 + range.lo.abs().max(range.hi.abs()));
+                    assert!(
+                        c.inflate(slack).lo <= range.lo && range.hi <= c.inflate(slack).hi,
+                        "{range:?} at {x:?} (v {v}) outside the centred {c:?}"
+                    );
+                }
+            }
+            println!(
+                "gravity {gravity}: {tighter} of {boxes} bounded boxes tighter, {admitted} admitted points"
+            );
+            assert!(admitted > 500, "only {admitted} admitted points checked");
+            assert!(
+                tighter > boxes / 2,
+                "centred tighter on only {tighter} of {boxes} boxes"
+            );
+        }
     }
 
     #[test]

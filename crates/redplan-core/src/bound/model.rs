@@ -21,7 +21,8 @@
 //! rates are those of hand speed sigma and eta' = rho, so (sigma, rho) = (1, eta') gives the torque
 //! at unit hand speed and (sigma, rho) = (1 / eta', 1) gives it divided by eta'^2.
 
-use super::interval::{I2, Interval, cross2, dot2};
+use super::dual::Scalar;
+use super::interval::Interval;
 use crate::arm::Arm;
 
 /// The arm's parameters as the interval evaluation needs them (3 links).
@@ -59,82 +60,106 @@ impl ArmModel {
     }
 }
 
-/// Where the hand is over a stretch of path: enclosures of f, f' and f''.
+/// A 2-vector of numbers.
+type V2<S> = [S; 2];
+
+/// Where the hand is over a stretch of path: enclosures of f, f' and f'' (with their
+/// derivatives along the path when `S` is [`super::dual::Dual`]).
 #[derive(Debug, Clone, Copy)]
-pub struct PathBox {
+pub struct PathBox<S = Interval> {
     /// f(s).
-    pub position: I2,
+    pub position: V2<S>,
     /// f'(s).
-    pub tangent: I2,
+    pub tangent: V2<S>,
     /// f''(s).
-    pub curvature: I2,
+    pub curvature: V2<S>,
 }
 
 /// Enclosures over one box of the torque-model pieces.
 #[derive(Debug, Clone, Copy)]
-pub struct Enclosure {
+pub struct Enclosure<S = Interval> {
     /// Torque at unit hand speed with eta'' = 0 and no gravity (scaled by 1/rho^2... see module).
-    pub a: [Interval; 3],
+    pub a: [S; 3],
     /// Torque per unit eta'' (the inertia along the free direction).
-    pub c: [Interval; 3],
+    pub c: [S; 3],
     /// Gravity torque.
-    pub g: [Interval; 3],
+    pub g: [S; 3],
     /// Joint rates q' at unit hand speed (scaled like `a`'s rates).
-    pub qd: [Interval; 3],
+    pub qd: [S; 3],
 }
 
-fn perp(e: I2) -> I2 {
+impl<S: Scalar> Enclosure<S> {
+    /// The enclosures of the values alone.
+    pub fn values(&self) -> Enclosure {
+        let v = |x: &[S; 3]| x.map(S::value);
+        Enclosure {
+            a: v(&self.a),
+            c: v(&self.c),
+            g: v(&self.g),
+            qd: v(&self.qd),
+        }
+    }
+}
+
+fn perp<S: Scalar>(e: V2<S>) -> V2<S> {
     [-e[1], e[0]]
+}
+
+fn dot2<S: Scalar>(a: V2<S>, b: V2<S>) -> S {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+fn cross2<S: Scalar>(a: V2<S>, b: V2<S>) -> S {
+    a[0] * b[1] - a[1] * b[0]
 }
 
 fn unit_box() -> Interval {
     Interval::new(-1.0, 1.0)
 }
 
-fn clamp_unit(x: Interval) -> Option<Interval> {
-    x.intersect(unit_box())
+/// x, known to lie in [-1, 1] wherever the model is defined, cut to it.
+fn on_unit<S: Scalar>(x: S) -> S {
+    x.within(unit_box()).unwrap_or(x.with_value(unit_box()))
 }
 
 /// The enclosures over the box. `eta` is the orientation interval, `sigma` scales the hand's
 /// velocity and `rho` is eta' (see the module text). `None` only when no configuration of the box
 /// exists (the wrist is out of reach of the first two links for every point of it).
-pub fn enclose(
+pub fn enclose<S: Scalar>(
     arm: &ArmModel,
     elbow_sign: f64,
-    path: &PathBox,
-    eta: Interval,
-    sigma: Interval,
-    rho: Interval,
-) -> Option<Enclosure> {
+    path: &PathBox<S>,
+    eta: S,
+    sigma: S,
+    rho: S,
+) -> Option<Enclosure<S>> {
     let [l1, l2, l3] = arm.l;
     let (se, ce) = eta.sin_cos();
     let e3 = [ce, se];
     let wx = path.position[0] - ce * l3;
     let wy = path.position[1] - se * l3;
     let w2 = wx.sqr() + wy.sqr();
-    let cos_q2 = (w2 - (l1 * l1 + l2 * l2)) / Interval::point(2.0 * l1 * l2);
+    let cos_q2 = (w2 - S::constant(l1 * l1 + l2 * l2)) / S::constant(2.0 * l1 * l2);
     // (l1^2 + l2^2 and 2 l1 l2 are rounded once; the exact values are within an ulp, covered by
     // widening the quotient by a relative 4 ulps.)
-    let cos_q2 = cos_q2.inflate(4.0 * f64::EPSILON * (1.0 + cos_q2.lo.abs().max(cos_q2.hi.abs())));
-    let cos_q2 = clamp_unit(cos_q2)?;
-    let sin_abs = (Interval::point(1.0) - cos_q2.sqr()).sqrt()?;
+    let c = cos_q2.value();
+    let cos_q2 = cos_q2.inflate(4.0 * f64::EPSILON * (1.0 + c.lo.abs().max(c.hi.abs())));
+    let cos_q2 = cos_q2.within(unit_box())?;
+    let sin_abs = (S::constant(1.0) - cos_q2.sqr()).sqrt()?;
     let sin_q2 = if elbow_sign > 0.0 { sin_abs } else { -sin_abs };
-    let a = Interval::point(l1) + cos_q2 * l2;
+    let a = S::constant(l1) + cos_q2 * l2;
     let b = sin_q2 * l2;
-    let e1 = [
-        clamp_unit((a * wx + b * wy) / w2).unwrap_or(unit_box()),
-        clamp_unit((a * wy - b * wx) / w2).unwrap_or(unit_box()),
-    ];
+    let e1 = [on_unit((a * wx + b * wy) / w2), on_unit((a * wy - b * wx) / w2)];
     let e2 = [
-        clamp_unit(cos_q2 * e1[0] - sin_q2 * e1[1]).unwrap_or(unit_box()),
-        clamp_unit(sin_q2 * e1[0] + cos_q2 * e1[1]).unwrap_or(unit_box()),
+        on_unit(cos_q2 * e1[0] - sin_q2 * e1[1]),
+        on_unit(sin_q2 * e1[0] + cos_q2 * e1[1]),
     ];
     let dirs = [e1, e2, e3];
     let n3 = perp(e3);
     // 1 / sin q2 appears in every solve.
     let inv_l1s = (sin_q2 * l1).recip();
     let inv_l2s = (sin_q2 * l2).recip();
-    let solve = |r: I2| -> (Interval, Interval) { (dot2(r, e2) * inv_l1s, -(dot2(r, e1) * inv_l2s)) };
+    let solve = |r: V2<S>| -> (S, S) { (dot2(r, e2) * inv_l1s, -(dot2(r, e1) * inv_l2s)) };
     // Rates.
     let r = [
         path.tangent[0] * sigma - n3[0] * rho * l3,
@@ -151,17 +176,18 @@ pub fn enclose(
         rhs[1] = rhs[1] + dirs[i][1] * k;
     }
     let (a1, a2) = solve(rhs);
-    let alpha0 = [a1, a2, Interval::point(0.0)];
+    let zero = S::constant(0.0);
+    let alpha0 = [a1, a2, zero];
     // Per unit u.
     let (b1, b2) = solve([-(n3[0] * l3), -(n3[1] * l3)]);
-    let beta = [b1, b2, Interval::point(1.0)];
-    let zero = [Interval::point(0.0); 3];
+    let beta = [b1, b2, S::constant(1.0)];
+    let zeros = [zero; 3];
     let a_torque = rnea(arm, &dirs, &omega, &alpha0, 0.0);
-    let c_torque = rnea(arm, &dirs, &zero, &beta, 0.0);
+    let c_torque = rnea(arm, &dirs, &zeros, &beta, 0.0);
     let g_torque = if arm.gravity != 0.0 {
-        rnea(arm, &dirs, &zero, &zero, arm.gravity)
+        rnea(arm, &dirs, &zeros, &zeros, arm.gravity)
     } else {
-        zero
+        zeros
     };
     let mut enc = Enclosure {
         a: a_torque,
@@ -173,9 +199,10 @@ pub fn enclose(
         // A deliberately wrong enclosure: the torque and joint-rate intervals shrunk to a tenth
         // of their width about midpoints moved 50 % further from zero.
         for x in enc.a.iter_mut().chain(enc.qd.iter_mut()) {
-            if x.is_bounded() {
-                let (m, r) = (1.5 * x.mid(), 0.05 * x.width());
-                *x = Interval::new(m - r, m + r);
+            let v = x.value();
+            if v.is_bounded() {
+                let (m, r) = (1.5 * v.mid(), 0.05 * v.width());
+                *x = x.with_value(Interval::new(m - r, m + r));
             }
         }
     }
@@ -183,15 +210,15 @@ pub fn enclose(
 }
 
 /// Recursive Newton-Euler in absolute link angles (the same passes as `dynamics::rnea`).
-fn rnea(
+fn rnea<S: Scalar>(
     arm: &ArmModel,
-    dirs: &[I2; 3],
-    omega: &[Interval; 3],
-    alpha: &[Interval; 3],
+    dirs: &[V2<S>; 3],
+    omega: &[S; 3],
+    alpha: &[S; 3],
     gravity: f64,
-) -> [Interval; 3] {
-    let zero = Interval::point(0.0);
-    let mut joint_acc = [zero, Interval::point(gravity)];
+) -> [S; 3] {
+    let zero = S::constant(0.0);
+    let mut joint_acc = [zero, S::constant(gravity)];
     let mut com_acc = [[zero; 2]; 3];
     for i in 0..3 {
         let e = dirs[i];
@@ -231,10 +258,11 @@ mod tests {
         ((*state >> 11) as f64) / ((1u64 << 53) as f64)
     }
 
-    /// The enclosure over a box contains the planners' own torque model (redundancy.rs, RNEA in
-    /// dynamics.rs) at random points of the box, with and without gravity.
-    #[test]
-    fn the_enclosure_holds_the_planners_torque_model() {
+    /// Runs `check` on the default scenario's path, the planners' torque model and the interval
+    /// model, without gravity and with it.
+    fn on_both_planes(
+        mut check: impl FnMut(f64, &Path, &TorqueModel<3, crate::task::PlanarTask<3>>, &ArmModel),
+    ) {
         for gravity in [0.0, 9.81] {
             let mut scenario = Scenario::paper();
             scenario.arm.gravity = gravity;
@@ -242,22 +270,35 @@ mod tests {
             let task = crate::task::PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH)
                 .unwrap();
             let tm = TorqueModel::new(&task, &path);
-            let arm = ArmModel::new(&scenario.arm).unwrap();
+            check(gravity, &path, &tm, &ArmModel::new(&scenario.arm).unwrap());
+        }
+    }
+
+    /// Elbow branches in turn.
+    fn elbow_of(trial: usize) -> Elbow {
+        if trial.is_multiple_of(2) {
+            Elbow::Positive
+        } else {
+            Elbow::Negative
+        }
+    }
+
+    /// The enclosure over a box contains the planners' own torque model (redundancy.rs, RNEA in
+    /// dynamics.rs) at random points of the box, with and without gravity.
+    #[test]
+    fn the_enclosure_holds_the_planners_torque_model() {
+        on_both_planes(|_, path, tm, arm| {
             let mut st = 11;
             for trial in 0..400 {
-                let elbow = if trial % 2 == 0 {
-                    Elbow::Positive
-                } else {
-                    Elbow::Negative
-                };
+                let elbow = elbow_of(trial);
                 let s0 = lcg(&mut st) * path.length() * 0.9;
                 let h = 1e-4 * (1.0 + lcg(&mut st));
-                let pb = super::super::path_box(&path, s0, s0 + h);
+                let pb = super::super::path_box(path, s0, s0 + h);
                 let eta = Interval::new(-3.0 + 6.0 * lcg(&mut st), 0.0);
                 let eta = Interval::new(eta.lo, eta.lo + 0.02 * lcg(&mut st));
                 let y0 = -150.0 + 300.0 * lcg(&mut st);
                 let y = Interval::new(y0, y0 + 5.0 * lcg(&mut st));
-                let enc = enclose(&arm, elbow.sign(), &pb, eta, Interval::point(1.0), y).unwrap();
+                let enc = enclose(arm, elbow.sign(), &pb, eta, Interval::point(1.0), y).unwrap();
                 for _ in 0..10 {
                     let s = s0 + h * lcg(&mut st);
                     let o = Orientation {
@@ -275,7 +316,103 @@ mod tests {
                     }
                 }
             }
-        }
+        });
+    }
+
+    /// The derivative enclosures of the dual evaluation (along the path, in eta and in eta') hold
+    /// central differences of the planners' own torque model at random points of random boxes,
+    /// with and without gravity; its values are the plain enclosure's.
+    #[test]
+    fn the_dual_evaluation_holds_the_planners_derivatives() {
+        use super::super::dual::Dual;
+        on_both_planes(|gravity, path, tm, arm| {
+            let mut st = 23;
+            let mut checked = 0;
+            for trial in 0..200 {
+                let elbow = elbow_of(trial);
+                let s0 = 1e-3 + lcg(&mut st) * path.length() * 0.9;
+                let h = 2e-4 * (0.2 + lcg(&mut st));
+                let eta = Interval::new(-3.0 + 6.0 * lcg(&mut st), 0.0);
+                let eta = Interval::new(eta.lo, eta.lo + 0.05 * lcg(&mut st));
+                let y0 = -150.0 + 300.0 * lcg(&mut st);
+                let y = Interval::new(y0, y0 + 10.0 * lcg(&mut st));
+                let jet = super::super::path_jet(path, s0, s0 + h);
+                let Some(over) = enclose(
+                    arm,
+                    elbow.sign(),
+                    &jet,
+                    Dual::variable(eta, 1),
+                    Dual::constant(1.0),
+                    Dual::variable(y, 2),
+                ) else {
+                    continue;
+                };
+                let plain = enclose(
+                    arm,
+                    elbow.sign(),
+                    &super::super::path_box(path, s0, s0 + h),
+                    eta,
+                    Interval::point(1.0),
+                    y,
+                )
+                .unwrap();
+                for i in 0..3 {
+                    assert_eq!(over.a[i].v, plain.a[i]);
+                    assert_eq!(over.c[i].v, plain.c[i]);
+                }
+                // a, c and g of the point model at (s, eta, eta').
+                let pieces = |x: [f64; 3]| {
+                    let at = |ddeta: f64, v: f64| {
+                        let o = Orientation {
+                            eta: x[1],
+                            deta: x[2],
+                            ddeta,
+                        };
+                        let g = tm.geometric_state(x[0], &o, elbow)?;
+                        Some(tm.torques(&g, v))
+                    };
+                    let (t0, t1, g0) = (at(0.0, 1.0)?, at(1.0, 1.0)?, at(0.0, 0.0)?);
+                    Some(std::array::from_fn::<_, 3, _>(|i| {
+                        [t0[i] - g0[i], t1[i] - t0[i], g0[i]]
+                    }))
+                };
+                for _ in 0..5 {
+                    let x = [
+                        s0 + h * (0.1 + 0.8 * lcg(&mut st)),
+                        eta.lo + eta.width() * (0.1 + 0.8 * lcg(&mut st)),
+                        y.lo + y.width() * (0.1 + 0.8 * lcg(&mut st)),
+                    ];
+                    let steps = [0.05 * h, 0.05 * eta.width(), 0.05 * y.width()];
+                    for k in 0..3 {
+                        if steps[k] < 1e-7 {
+                            continue;
+                        }
+                        let (mut lo, mut hi) = (x, x);
+                        lo[k] -= steps[k];
+                        hi[k] += steps[k];
+                        let (Some(pl), Some(ph)) = (pieces(lo), pieces(hi)) else {
+                            continue;
+                        };
+                        for i in 0..3 {
+                            let d = |j: usize| (ph[i][j] - pl[i][j]) / (2.0 * steps[k]);
+                            for (j, enc) in [(0, over.a[i]), (1, over.c[i]), (2, over.g[i])] {
+                                let fd = d(j);
+                                // The central difference is within O(step^2) of a derivative at a
+                                // point of the box; allow for that and the point model's rounding.
+                                let slack = 1e-4 * (1.0 + fd.abs()) + 1e-3 * enc.d[k].width();
+                                assert!(
+                                    enc.d[k].inflate(slack).contains(fd),
+                                    "gravity {gravity}, joint {i}, piece {j}, d/dx{k} at {x:?}: {fd} outside {:?}",
+                                    enc.d[k]
+                                );
+                                checked += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(checked > 2000, "only {checked} derivatives checked");
+        });
     }
 
     /// The scaled evaluation is the torque divided by eta'^2 (checked through the point model).

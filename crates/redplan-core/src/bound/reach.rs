@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use super::interval::{self, Interval};
 use super::model::{self, PathBox};
 use super::polygon::{self, Piece, Polygon};
-use super::{Problem, Resolution, SpeedRange, admissible, knots, path_box};
+use super::{Problem, Resolution, SpeedRange, admissible, admissible_centred, knots, path_box};
 use crate::kinematics::Elbow;
 use crate::planner::Progress;
 
@@ -227,6 +227,7 @@ impl Stage<'_> {
     fn tube(
         &self,
         pb: &PathBox,
+        stretch: (f64, f64),
         h: f64,
         x0: Interval,
         y0: Interval,
@@ -267,7 +268,7 @@ impl Stage<'_> {
             }
             let (ix, iy) = self.inner(x0, y0, uc, h);
             if cx.contains_strictly(ix) && inside_y(cy, iy) {
-                return Ok(self.tighten(pb, h, x0, y0, ix, iy));
+                return Ok(self.tighten(stretch, h, x0, y0, ix, iy));
             }
             bx = cx;
             by = cy;
@@ -278,21 +279,23 @@ impl Stage<'_> {
     /// The tube that |eta'| <= Y alone gives (always valid), tightened.
     fn fallback(
         &self,
-        pb: &PathBox,
+        stretch: (f64, f64),
         h: f64,
         x0: Interval,
         y0: Interval,
     ) -> Option<(Interval, Interval, Interval)> {
         let ymax = self.grid.ymax;
         let bx = x0 + Interval::new(-ymax, ymax) * Interval::new(0.0, h);
-        self.tighten(pb, h, x0, y0, bx, self.grid.y_domain())
+        self.tighten(stretch, h, x0, y0, bx, self.grid.y_domain())
     }
 
-    /// Shrinks a valid tube: B -> B meet (the set reached with U(B)), still valid each time.
+    /// Shrinks a valid tube: B -> B meet (the set reached with U(B)), still valid each time. Here
+    /// U(B) is the centred enclosure ([`admissible_centred`]): it is the U that moves the pieces,
+    /// where its tightness pays; the guesses of [`Stage::tube`] take the cheaper plain one.
     #[allow(clippy::too_many_arguments)]
     fn tighten(
         &self,
-        pb: &PathBox,
+        stretch: (f64, f64),
         h: f64,
         x0: Interval,
         y0: Interval,
@@ -301,7 +304,7 @@ impl Stage<'_> {
     ) -> Option<(Interval, Interval, Interval)> {
         let mut u = Interval::ENTIRE;
         for _ in 0..3 {
-            u = self.u_of(pb, bx, by)?;
+            u = admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by)?;
             let (ix, iy) = self.inner(x0, y0, u, h);
             bx = bx.intersect(ix)?;
             by = by.intersect(iy)?;
@@ -342,7 +345,7 @@ impl Stage<'_> {
                 Interval::new(xl, xh).inflate(MARGIN),
                 Interval::new(yl, yh).inflate(MARGIN),
             );
-            let tube = match self.tube(&pb, h, x0, y0) {
+            let tube = match self.tube(&pb, (a, b), h, x0, y0) {
                 Ok(t) => t,
                 Err(()) if depth < 4 => {
                     let m = 0.5 * (a + b);
@@ -350,7 +353,7 @@ impl Stage<'_> {
                     pending.push((a, m, depth + 1));
                     continue;
                 }
-                Err(()) => self.fallback(&pb, h, x0, y0),
+                Err(()) => self.fallback((a, b), h, x0, y0),
             };
             let (bx, by, u) = tube?;
             if !(bx.is_bounded() && by.is_bounded()) {

@@ -1,0 +1,347 @@
+//! Interval dual numbers: an enclosure of a function's values over a box together with
+//! enclosures of its partial derivatives over the same box, for centred (mean-value) forms.
+//!
+//! For a function F that is continuously differentiable on a box B and a point x0 of B, every
+//! F(x) with x in B lies in F(x0) + sum_k dF/dx_k(B) (x_k - x0_k) (the mean-value theorem along
+//! the segment from x0 to x, which stays in B). Its excess over the true range shrinks with the
+//! square of B's width, where the plain interval evaluation's shrinks only linearly, and on the
+//! torque model the difference is large: on the default's boxes of a few cells the plain
+//! evaluation of the admissible eta'' is 10 to 20 times wider than the range it encloses
+//! (docs/bound.md). The model is written once, generic over [`Scalar`], and evaluated with
+//! [`Interval`] (values) or [`Dual`] (values and derivatives by the chain rule, each step in
+//! interval arithmetic, so the derivative enclosures are as rigorous as the values).
+//!
+//! Where the function may not be differentiable over the box (a square root or a reciprocal
+//! whose argument reaches 0), the derivative becomes the whole line and the centred form gives
+//! nothing: callers intersect it with the plain enclosure.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use super::interval::Interval;
+
+/// Variables of the derivatives: arc length s, orientation eta, its rate eta'.
+pub const VARS: usize = 3;
+
+/// What the model's evaluation needs of a number: the field operations, squares, square roots,
+/// sines and cosines, and intersections of the value with known bounds.
+pub trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Mul<f64, Output = Self>
+{
+    /// An exact constant.
+    fn constant(x: f64) -> Self;
+    /// The enclosure of the values.
+    fn value(self) -> Interval;
+    /// x^2.
+    fn sqr(self) -> Self;
+    /// sqrt of the non-negative part; `None` when the value lies below 0.
+    fn sqrt(self) -> Option<Self>;
+    /// (sin, cos).
+    fn sin_cos(self) -> (Self, Self);
+    /// 1 / x.
+    fn recip(self) -> Self;
+    /// The value intersected with `bound`, known to hold the function's true values (the
+    /// derivatives are those of the same function); `None` when the intersection is empty.
+    fn within(self, bound: Interval) -> Option<Self>;
+    /// The value widened by `r` on both sides (rounding of constants; derivatives unchanged).
+    fn inflate(self, r: f64) -> Self;
+    /// The value replaced (the tests' deliberately broken enclosure).
+    fn with_value(self, value: Interval) -> Self;
+}
+
+impl Scalar for Interval {
+    fn constant(x: f64) -> Self {
+        Interval::point(x)
+    }
+    fn value(self) -> Interval {
+        self
+    }
+    fn sqr(self) -> Self {
+        Interval::sqr(self)
+    }
+    fn sqrt(self) -> Option<Self> {
+        Interval::sqrt(self)
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        Interval::sin_cos(self)
+    }
+    fn recip(self) -> Self {
+        Interval::recip(self)
+    }
+    fn within(self, bound: Interval) -> Option<Self> {
+        self.intersect(bound)
+    }
+    fn inflate(self, r: f64) -> Self {
+        Interval::inflate(self, r)
+    }
+    fn with_value(self, value: Interval) -> Self {
+        value
+    }
+}
+
+/// Values over a box and the partial derivatives over the same box.
+#[derive(Debug, Clone, Copy)]
+pub struct Dual {
+    /// Enclosure of the values.
+    pub v: Interval,
+    /// Enclosures of d/ds, d/d eta, d/d eta'.
+    pub d: [Interval; VARS],
+}
+
+impl Dual {
+    /// The variable number `k` over `range`.
+    pub fn variable(range: Interval, k: usize) -> Self {
+        let mut d = [Interval::point(0.0); VARS];
+        d[k] = Interval::point(1.0);
+        Dual { v: range, d }
+    }
+
+    /// A quantity of the values `v` with derivatives `d`.
+    pub fn new(v: Interval, d: [Interval; VARS]) -> Self {
+        Dual { v, d }
+    }
+
+    fn map_d(self, f: impl Fn(Interval) -> Interval) -> [Interval; VARS] {
+        self.d.map(f)
+    }
+}
+
+impl Add for Dual {
+    type Output = Dual;
+    fn add(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v + o.v,
+            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
+        }
+    }
+}
+
+impl Sub for Dual {
+    type Output = Dual;
+    fn sub(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v - o.v,
+            d: std::array::from_fn(|k| self.d[k] - o.d[k]),
+        }
+    }
+}
+
+impl Neg for Dual {
+    type Output = Dual;
+    fn neg(self) -> Dual {
+        Dual {
+            v: -self.v,
+            d: self.map_d(|x| -x),
+        }
+    }
+}
+
+impl Mul for Dual {
+    type Output = Dual;
+    // The product rule.
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, o: Dual) -> Dual {
+        Dual {
+            v: self.v * o.v,
+            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
+        }
+    }
+}
+
+impl Div for Dual {
+    type Output = Dual;
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn div(self, o: Dual) -> Dual {
+        // (f / g)' = (f' - (f / g) g') / g, with f / g enclosed directly (tighter than f * 1/g).
+        let q = self.v / o.v;
+        Dual {
+            v: q,
+            d: std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v),
+        }
+    }
+}
+
+impl Mul<f64> for Dual {
+    type Output = Dual;
+    fn mul(self, k: f64) -> Dual {
+        Dual {
+            v: self.v * k,
+            d: self.map_d(|x| x * k),
+        }
+    }
+}
+
+impl Scalar for Dual {
+    fn constant(x: f64) -> Self {
+        Dual {
+            v: Interval::point(x),
+            d: [Interval::point(0.0); VARS],
+        }
+    }
+    fn value(self) -> Interval {
+        self.v
+    }
+    fn sqr(self) -> Self {
+        let twice = self.v * 2.0;
+        Dual {
+            v: self.v.sqr(),
+            d: self.map_d(|x| x * twice),
+        }
+    }
+    fn sqrt(self) -> Option<Self> {
+        let r = self.v.sqrt()?;
+        // Unbounded where the root reaches 0 (recip of an interval holding 0).
+        let half_inv = (r * 2.0).recip();
+        Some(Dual {
+            v: r,
+            d: self.map_d(|x| x * half_inv),
+        })
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.v.sin_cos();
+        (
+            Dual {
+                v: s,
+                d: self.map_d(|x| x * c),
+            },
+            Dual {
+                v: c,
+                d: self.map_d(|x| -(x * s)),
+            },
+        )
+    }
+    fn recip(self) -> Self {
+        let r = self.v.recip();
+        let minus_r2 = -r.sqr();
+        Dual {
+            v: r,
+            d: self.map_d(|x| x * minus_r2),
+        }
+    }
+    fn within(self, bound: Interval) -> Option<Self> {
+        Some(Dual {
+            v: self.v.intersect(bound)?,
+            d: self.d,
+        })
+    }
+    fn inflate(self, r: f64) -> Self {
+        Dual {
+            v: self.v.inflate(r),
+            d: self.d,
+        }
+    }
+    fn with_value(self, value: Interval) -> Self {
+        Dual { v: value, d: self.d }
+    }
+}
+
+/// The centred form of a function over a box: F(x0) (`at_centre`, enclosed at the point) plus
+/// its derivatives over the box (`over_box`) times the box's offsets from x0 (`offsets`, the box
+/// minus x0), intersected with the plain enclosure (`over_box`'s value). Both hold every value
+/// of the box, so their intersection is not empty in exact arithmetic; should rounding make it
+/// so, the plain enclosure is returned.
+pub fn centred(at_centre: Interval, over_box: Dual, offsets: [Interval; VARS]) -> Interval {
+    let f = over_box
+        .d
+        .iter()
+        .zip(offsets)
+        .fold(at_centre, |f, (&d, offset)| f + d * offset);
+    f.intersect(over_box.v).unwrap_or(over_box.v)
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    /// A composite of every operation, as f64 and as Dual.
+    fn f_point(x: [f64; 3]) -> f64 {
+        let (s, c) = x[1].sin_cos();
+        let r = (1.5 + s * x[0]).sqrt();
+        (r * c + x[2] * x[2]) / (2.0 + x[0] * x[0]) - 1.0 / (3.0 + c) * x[2]
+    }
+
+    fn f_dual<S: Scalar>(x: [S; 3]) -> S {
+        let (s, c) = x[1].sin_cos();
+        let r = (S::constant(1.5) + s * x[0]).sqrt().unwrap();
+        (r * c + x[2].sqr()) / (S::constant(2.0) + x[0].sqr()) - (S::constant(3.0) + c).recip() * x[2]
+    }
+
+    /// The derivative enclosures hold finite differences of the point function, and the centred
+    /// form holds the function at random points of random boxes (and is tighter than the plain
+    /// enclosure on small boxes).
+    #[test]
+    fn derivatives_and_centred_forms_hold_the_function() {
+        let mut st = 5;
+        let mut tighter = 0;
+        for _ in 0..2000 {
+            let c: [f64; 3] = std::array::from_fn(|_| -1.0 + 2.0 * lcg(&mut st));
+            let w: [f64; 3] = std::array::from_fn(|_| 0.05 * lcg(&mut st));
+            let boxes: [Interval; 3] = std::array::from_fn(|k| Interval::new(c[k] - w[k], c[k] + w[k]));
+            let over = f_dual(std::array::from_fn(|k| Dual::variable(boxes[k], k)));
+            let at = f_dual::<Interval>(c.map(Interval::point));
+            let offsets: [Interval; 3] = std::array::from_fn(|k| boxes[k] - c[k]);
+            let range = centred(at, over, offsets);
+            if range.width() < over.v.width() {
+                tighter += 1;
+            }
+            for _ in 0..20 {
+                let x: [f64; 3] = std::array::from_fn(|k| boxes[k].lo + boxes[k].width() * lcg(&mut st));
+                assert!(
+                    range.contains(f_point(x)),
+                    "{x:?}: {} outside {range:?}",
+                    f_point(x)
+                );
+                for k in 0..3 {
+                    let hstep = 1e-6;
+                    let (mut a, mut b) = (x, x);
+                    a[k] -= hstep;
+                    b[k] += hstep;
+                    if !(boxes[k].contains(a[k]) && boxes[k].contains(b[k])) {
+                        continue;
+                    }
+                    let fd = (f_point(b) - f_point(a)) / (2.0 * hstep);
+                    assert!(
+                        over.d[k].inflate(1e-6 * (1.0 + fd.abs())).contains(fd),
+                        "d{k} at {x:?}: {fd} outside {:?}",
+                        over.d[k]
+                    );
+                }
+            }
+        }
+        println!("the centred form was tighter on {tighter} of 2000 boxes");
+        assert!(
+            tighter > 1000,
+            "the centred form was tighter on only {tighter} of 2000 boxes"
+        );
+    }
+
+    /// A square root whose argument reaches 0 has no derivative bound: the centred form falls back
+    /// to the plain enclosure.
+    #[test]
+    fn a_root_reaching_zero_gives_the_plain_enclosure() {
+        let x = Dual::variable(Interval::new(0.0, 0.01), 0);
+        let r = x.sqrt().unwrap();
+        assert!(!r.d[0].is_bounded());
+        let at = Interval::point(0.005).sqrt().unwrap();
+        let offsets = [
+            Interval::new(-0.005, 0.005),
+            Interval::point(0.0),
+            Interval::point(0.0),
+        ];
+        let range = centred(at, r, offsets);
+        assert!(range.contains(0.0) && range.contains(0.1));
+    }
+}
