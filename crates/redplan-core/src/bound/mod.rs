@@ -44,7 +44,8 @@ pub struct BoundSettings {
     /// Refinement levels at most; each doubles the cells in eta and eta' and quadruples the
     /// stages (docs/bound.md says why both).
     pub levels: usize,
-    /// The bisection on the speed stops at this relative width.
+    /// The bisection on the speed stops at this relative width at the last level (each coarser
+    /// level at twice the next's, at most the descent's 2 % step).
     pub tolerance: f64,
 }
 
@@ -892,29 +893,46 @@ pub(crate) fn upper_bound_with(
             }
         }
         let Some(mut h) = hi else { continue };
-        // The low end must be unproven at this level: step down until it is (proving the eta'
-        // range again for the lower speeds), unless the doubling just found it unproven here.
-        if !lo_tested {
-            loop {
-                if lo < floor {
-                    floor = 0.5 * lo;
-                    match rate_range(&problem, &elbows, floor, deadline) {
-                        RateRange::Proven(y) if y <= ymax => report.eta_rate_range_speed = floor,
-                        _ => break 'levels,
-                    }
-                }
-                match test(lo) {
-                    Some(true) => {
-                        h = lo;
-                        proven(h, &mut report);
-                        lo *= 0.8;
-                    }
-                    Some(false) => break,
-                    None => break 'levels,
+        // Down from the top in steps of DESCENT_STEP, doubled after every proof, until a speed is
+        // not proven at this level: a speed the level cannot prove costs a run over the whole
+        // path, a proof usually stops early, so this finds the level's reach with few failures.
+        // A finer level starts at the speed the last one left open.
+        let mut step = DESCENT_STEP;
+        let mut v = if level > 0 && !lo_tested {
+            lo
+        } else {
+            h * (1.0 - step)
+        };
+        let known = lo_tested.then_some(lo);
+        lo = loop {
+            if let Some(u) = known
+                && v <= u
+            {
+                break u;
+            }
+            if v < floor {
+                floor = 0.5 * v;
+                match rate_range(&problem, &elbows, floor, deadline) {
+                    RateRange::Proven(y) if y <= ymax => report.eta_rate_range_speed = floor,
+                    _ => break 'levels,
                 }
             }
-        }
-        while h - lo > settings.tolerance * h {
+            match test(v) {
+                Some(true) => {
+                    h = v;
+                    proven(h, &mut report);
+                    v = h * (1.0 - step);
+                    step = (2.0 * step).min(0.5);
+                }
+                Some(false) => break v,
+                None => break 'levels,
+            }
+        };
+        // Bisection to `tolerance` at the last level, to twice that at the one before, and so on
+        // (at most the descent's first step): a coarse level is not worth a fine bisection.
+        let coarser = (settings.levels - 1 - level).min(30) as i32;
+        let level_tolerance = (settings.tolerance * 2f64.powi(coarser)).min(DESCENT_STEP);
+        while h - lo > level_tolerance * h {
             let m = 0.5 * (lo + h);
             match test(m) {
                 Some(true) => {
@@ -932,6 +950,10 @@ pub(crate) fn upper_bound_with(
     report.time_s = start.elapsed().as_secs_f64();
     Ok(report)
 }
+
+/// First relative step of the descent from a proven speed at each level (doubled after each
+/// proof, at most 1/2).
+const DESCENT_STEP: f64 = 0.02;
 
 /// Most cells along a side, or stages, of a refinement level.
 const MAX_REFINED: usize = 1 << 20;
