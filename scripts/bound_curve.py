@@ -44,7 +44,8 @@ def main() -> None:
             svg.append(f'<path d="{" ".join(d)}" fill="none" stroke="{c}" stroke-width="2"/>')
         if certified:
             svg.append(f'<line x1="{m}" y1="{y(certified):.1f}" x2="{w-m}" y2="{y(certified):.1f}" stroke="{c}" stroke-dasharray="4 4"/>')
-        svg.append(f'<text x="{w-m-4}" y="{m+16*(k+1)}" text-anchor="end" fill="{c}">{label} (dashed: certified)</text>')
+        note = f" (dashed: certified {certified} m/s)" if certified else ""
+        svg.append(f'<text x="{w-m-4}" y="{m+16*(k+1)}" text-anchor="end" fill="{c}">{label}{note}</text>')
     svg.append("</svg>")
     with open(out, "w") as f:
         f.write("\n".join(svg) + "\n")
