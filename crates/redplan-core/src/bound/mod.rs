@@ -426,6 +426,30 @@ pub fn admissible(enc: &Enclosure, limits: &Limits, speed: &SpeedRange, sigma: I
     Some(u)
 }
 
+/// A stretch of path as [`admissible_centred`] needs it: the path with its derivatives over the
+/// stretch and the path at its midpoint (each tube asks several times of one stretch).
+#[derive(Debug, Clone)]
+pub struct Stretch {
+    /// [s0, s1].
+    pub s: (f64, f64),
+    /// [`path_jet`] over it.
+    pub jet: PathBox<Dual>,
+    /// [`path_box`] at its midpoint.
+    pub centre: PathBox,
+}
+
+impl Stretch {
+    /// The stretch [s0, s1] of `path`.
+    pub fn new(path: &Path, s0: f64, s1: f64) -> Self {
+        let mid = 0.5 * (s0 + s1);
+        Stretch {
+            s: (s0, s1),
+            jet: path_jet(path, s0, s1),
+            centre: path_box(path, mid, mid),
+        }
+    }
+}
+
 /// The eta'' admitted somewhere in the box (stretch [s0, s1]) x `eta` x `rate` (eta'), as
 /// [`admissible`] gives it from the plain enclosure, cut by centred forms ([`dual::centred`]) of
 /// each joint's limits on eta'': for a joint whose c keeps its sign over the box, the eta''
@@ -437,16 +461,16 @@ pub fn admissible_centred(
     problem: &Problem,
     elbow_sign: f64,
     speed: &SpeedRange,
-    s: (f64, f64),
+    stretch: &Stretch,
     eta: Interval,
     rate: Interval,
 ) -> Option<Interval> {
     let arm = &problem.arm;
-    let jet = path_jet(problem.path, s.0, s.1);
+    let s = stretch.s;
     let over = model::enclose(
         arm,
         elbow_sign,
-        &jet,
+        &stretch.jet,
         Dual::variable(eta, 1),
         Dual::constant(1.0),
         Dual::variable(rate, 2),
@@ -456,11 +480,10 @@ pub fn admissible_centred(
         return Some(plain);
     }
     let centre = (0.5 * (s.0 + s.1), eta.mid(), rate.mid());
-    let pc = path_box(problem.path, centre.0, centre.0);
     let Some(at) = model::enclose(
         arm,
         elbow_sign,
-        &pc,
+        &stretch.centre,
         Interval::point(centre.1),
         Interval::point(1.0),
         Interval::point(centre.2),
@@ -1066,7 +1089,14 @@ mod tests {
                 let eta = Interval::new(e0, e0 + 0.03 * lcg());
                 let y0 = -100.0 + 200.0 * lcg();
                 let rate = Interval::new(y0, y0 + 4.0 * lcg());
-                let centred = admissible_centred(&problem, elbow.sign(), &speed, s, eta, rate);
+                let centred = admissible_centred(
+                    &problem,
+                    elbow.sign(),
+                    &speed,
+                    &Stretch::new(&path, s.0, s.1),
+                    eta,
+                    rate,
+                );
                 let plain = model::enclose(
                     &problem.arm,
                     elbow.sign(),

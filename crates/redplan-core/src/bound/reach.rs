@@ -32,7 +32,7 @@ use rayon::prelude::*;
 use super::interval::{self, Interval};
 use super::model::{self, PathBox};
 use super::polygon::{self, Piece, Polygon};
-use super::{Problem, Resolution, SpeedRange, admissible, admissible_centred, knots, path_box};
+use super::{Problem, Resolution, SpeedRange, Stretch, admissible, admissible_centred, knots, path_box};
 use crate::kinematics::Elbow;
 use crate::planner::Progress;
 
@@ -227,7 +227,7 @@ impl Stage<'_> {
     fn tube(
         &self,
         pb: &PathBox,
-        stretch: (f64, f64),
+        stretch: &Stretch,
         h: f64,
         x0: Interval,
         y0: Interval,
@@ -279,7 +279,7 @@ impl Stage<'_> {
     /// The tube that |eta'| <= Y alone gives (always valid), tightened.
     fn fallback(
         &self,
-        stretch: (f64, f64),
+        stretch: &Stretch,
         h: f64,
         x0: Interval,
         y0: Interval,
@@ -295,7 +295,7 @@ impl Stage<'_> {
     #[allow(clippy::too_many_arguments)]
     fn tighten(
         &self,
-        stretch: (f64, f64),
+        stretch: &Stretch,
         h: f64,
         x0: Interval,
         y0: Interval,
@@ -339,13 +339,14 @@ impl Stage<'_> {
         let mut poly = start;
         while let Some((a, b, depth)) = pending.pop() {
             let pb = path_box(self.problem.path, a, b);
+            let stretch = Stretch::new(self.problem.path, a, b);
             let h = b - a;
             let ((xl, xh), (yl, yh)) = polygon::bounds(&poly);
             let (x0, y0) = (
                 Interval::new(xl, xh).inflate(MARGIN),
                 Interval::new(yl, yh).inflate(MARGIN),
             );
-            let tube = match self.tube(&pb, (a, b), h, x0, y0) {
+            let tube = match self.tube(&pb, &stretch, h, x0, y0) {
                 Ok(t) => t,
                 Err(()) if depth < 4 => {
                     let m = 0.5 * (a + b);
@@ -353,7 +354,7 @@ impl Stage<'_> {
                     pending.push((a, m, depth + 1));
                     continue;
                 }
-                Err(()) => self.fallback((a, b), h, x0, y0),
+                Err(()) => self.fallback(&stretch, h, x0, y0),
             };
             let (bx, by, u) = tube?;
             if !(bx.is_bounded() && by.is_bounded()) {
