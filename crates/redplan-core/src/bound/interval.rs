@@ -287,19 +287,6 @@ impl Mul<f64> for Interval {
     }
 }
 
-/// A 2-vector of intervals.
-pub type I2 = [Interval; 2];
-
-/// a . b
-pub fn dot2(a: I2, b: I2) -> Interval {
-    a[0] * b[0] + a[1] * b[1]
-}
-
-/// a x b (the scalar cross product).
-pub fn cross2(a: I2, b: I2) -> Interval {
-    a[0] * b[1] - a[1] * b[0]
-}
-
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
