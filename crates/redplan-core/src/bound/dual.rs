@@ -240,6 +240,221 @@ impl Scalar for Dual {
     }
 }
 
+/// Index of the second derivative d^2 / dx_k dx_l (k <= l) in [`Dual2::h`].
+pub const fn pair(k: usize, l: usize) -> usize {
+    let (k, l) = if k <= l { (k, l) } else { (l, k) };
+    // (0,0) (0,1) (0,2) (1,1) (1,2) (2,2)
+    k * (2 * VARS - k - 1) / 2 + l
+}
+
+/// Second derivatives of the [`VARS`] variables (the symmetric pairs).
+pub const PAIRS: usize = VARS * (VARS + 1) / 2;
+
+/// Values over a box with the first and second partial derivatives over the same box, for
+/// Taylor forms of second order: F(x) in F(x0) + F'(x0) (x - x0) + (x - x0)^T F''(B) (x - x0) / 2
+/// (Taylor's theorem with the Lagrange remainder along the segment from x0, which stays in B),
+/// whose excess over the true range shrinks with the cube of the box where the centred form's
+/// (with first derivatives over the box) shrinks with the square, and whose affine part is
+/// exact up to rounding (docs/bound.md, "Affine bounds in the flow").
+#[derive(Debug, Clone, Copy)]
+pub struct Dual2 {
+    /// Enclosure of the values.
+    pub v: Interval,
+    /// First derivatives.
+    pub d: [Interval; VARS],
+    /// Second derivatives, indexed by [`pair`].
+    pub h: [Interval; PAIRS],
+}
+
+impl Dual2 {
+    /// The variable number `k` over `range`.
+    pub fn variable(range: Interval, k: usize) -> Self {
+        let mut x = Dual2::constant(0.0);
+        x.v = range;
+        x.d[k] = Interval::point(1.0);
+        x
+    }
+
+    /// A quantity of the values `v`, derivatives `d` and second derivatives `h`.
+    pub fn new(v: Interval, d: [Interval; VARS], h: [Interval; PAIRS]) -> Self {
+        Dual2 { v, d, h }
+    }
+
+    /// phi(self) with phi' and phi'' enclosed over the values.
+    fn chain(self, v: Interval, d1: Interval, d2: Interval) -> Dual2 {
+        Dual2 {
+            v,
+            d: self.d.map(|x| x * d1),
+            h: std::array::from_fn(|i| {
+                let (k, l) = unpair(i);
+                d2 * self.d[k] * self.d[l] + d1 * self.h[i]
+            }),
+        }
+    }
+}
+
+/// The pair (k, l) of an index of [`Dual2::h`].
+const fn unpair(i: usize) -> (usize, usize) {
+    let mut k = 0;
+    while k < VARS {
+        let mut l = k;
+        while l < VARS {
+            if pair(k, l) == i {
+                return (k, l);
+            }
+            l += 1;
+        }
+        k += 1;
+    }
+    (0, 0)
+}
+
+impl Add for Dual2 {
+    type Output = Dual2;
+    fn add(self, o: Dual2) -> Dual2 {
+        Dual2 {
+            v: self.v + o.v,
+            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
+            h: std::array::from_fn(|i| self.h[i] + o.h[i]),
+        }
+    }
+}
+
+impl Sub for Dual2 {
+    type Output = Dual2;
+    fn sub(self, o: Dual2) -> Dual2 {
+        Dual2 {
+            v: self.v - o.v,
+            d: std::array::from_fn(|k| self.d[k] - o.d[k]),
+            h: std::array::from_fn(|i| self.h[i] - o.h[i]),
+        }
+    }
+}
+
+impl Neg for Dual2 {
+    type Output = Dual2;
+    fn neg(self) -> Dual2 {
+        Dual2 {
+            v: -self.v,
+            d: self.d.map(|x| -x),
+            h: self.h.map(|x| -x),
+        }
+    }
+}
+
+impl Mul for Dual2 {
+    type Output = Dual2;
+    // The product rule, twice.
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn mul(self, o: Dual2) -> Dual2 {
+        Dual2 {
+            v: self.v * o.v,
+            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
+            h: std::array::from_fn(|i| {
+                let (k, l) = unpair(i);
+                self.h[i] * o.v + self.d[k] * o.d[l] + self.d[l] * o.d[k] + self.v * o.h[i]
+            }),
+        }
+    }
+}
+
+impl Div for Dual2 {
+    type Output = Dual2;
+    #[allow(clippy::suspicious_arithmetic_impl)]
+    fn div(self, o: Dual2) -> Dual2 {
+        // q = f / g from f = q g: q' = (f' - q g') / g, q'' = (f'' - q'_k g'_l - q'_l g'_k - q g'') / g.
+        let q = self.v / o.v;
+        let d: [Interval; VARS] = std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v);
+        Dual2 {
+            v: q,
+            d,
+            h: std::array::from_fn(|i| {
+                let (k, l) = unpair(i);
+                (self.h[i] - d[k] * o.d[l] - d[l] * o.d[k] - q * o.h[i]) / o.v
+            }),
+        }
+    }
+}
+
+impl Mul<f64> for Dual2 {
+    type Output = Dual2;
+    fn mul(self, k: f64) -> Dual2 {
+        Dual2 {
+            v: self.v * k,
+            d: self.d.map(|x| x * k),
+            h: self.h.map(|x| x * k),
+        }
+    }
+}
+
+impl Scalar for Dual2 {
+    fn constant(x: f64) -> Self {
+        Dual2 {
+            v: Interval::point(x),
+            d: [Interval::point(0.0); VARS],
+            h: [Interval::point(0.0); PAIRS],
+        }
+    }
+    fn value(self) -> Interval {
+        self.v
+    }
+    fn sqr(self) -> Self {
+        self.chain(self.v.sqr(), self.v * 2.0, Interval::point(2.0))
+    }
+    fn sqrt(self) -> Option<Self> {
+        let r = self.v.sqrt()?;
+        // Unbounded where the root reaches 0.
+        let half_inv = (r * 2.0).recip();
+        let second = -(half_inv.sqr() * half_inv * 2.0);
+        Some(self.chain(r, half_inv, second))
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.v.sin_cos();
+        (self.chain(s, c, -s), self.chain(c, -s, -c))
+    }
+    fn recip(self) -> Self {
+        let r = self.v.recip();
+        let r2 = r.sqr();
+        self.chain(r, -r2, r2 * r * 2.0)
+    }
+    fn within(self, bound: Interval) -> Option<Self> {
+        Some(Dual2 {
+            v: self.v.intersect(bound)?,
+            ..self
+        })
+    }
+    fn inflate(self, r: f64) -> Self {
+        Dual2 {
+            v: self.v.inflate(r),
+            ..self
+        }
+    }
+    fn with_value(self, value: Interval) -> Self {
+        Dual2 { v: value, ..self }
+    }
+}
+
+/// The second-order Taylor form of a function over a box, as an affine function plus a constant
+/// interval: F(x) in `value` + sum_k `slope[k]` (x_k - x0_k) for every x of the box, with
+/// `at_centre` the function and its first derivatives enclosed at the point x0 and `over_box` its
+/// second derivatives over the box; `offsets` is the box minus x0. The remainder
+/// (x - x0)^T F''(B) (x - x0) / 2 is enclosed over the offsets and added to the value.
+pub fn taylor(at_centre: Dual, over_box: &Dual2, offsets: [Interval; VARS]) -> (Interval, [Interval; VARS]) {
+    let mut rest = Interval::point(0.0);
+    for k in 0..VARS {
+        for l in k..VARS {
+            let w = if k == l { 0.5 } else { 1.0 };
+            let term = if k == l {
+                offsets[k].sqr()
+            } else {
+                offsets[k] * offsets[l]
+            };
+            rest = rest + over_box.h[pair(k, l)] * term * w;
+        }
+    }
+    (at_centre.v + rest, at_centre.d)
+}
+
 /// The centred form of a function over a box: F(x0) (`at_centre`, enclosed at the point) plus
 /// its derivatives over the box (`over_box`) times the box's offsets from x0 (`offsets`, the box
 /// minus x0), intersected with the plain enclosure (`over_box`'s value). Both hold every value
@@ -325,6 +540,91 @@ mod tests {
         assert!(
             tighter > 1000,
             "the centred form was tighter on only {tighter} of 2000 boxes"
+        );
+    }
+
+    /// The second-derivative enclosures hold central second differences of the point function,
+    /// the first derivatives at a point hold its first differences, and the Taylor form (value
+    /// and slope at the centre, remainder over the box) holds the function at random points of
+    /// random boxes, and is tighter than the centred form on small boxes.
+    #[test]
+    fn second_derivatives_and_taylor_forms_hold_the_function() {
+        let mut st = 11;
+        let mut tighter = 0;
+        for _ in 0..2000 {
+            let c: [f64; 3] = std::array::from_fn(|_| -1.0 + 2.0 * lcg(&mut st));
+            let w: [f64; 3] = std::array::from_fn(|_| 0.02 * lcg(&mut st));
+            let boxes: [Interval; 3] = std::array::from_fn(|k| Interval::new(c[k] - w[k], c[k] + w[k]));
+            let over = f_dual(std::array::from_fn(|k| Dual2::variable(boxes[k], k)));
+            let over1 = f_dual(std::array::from_fn(|k| Dual::variable(boxes[k], k)));
+            let at = f_dual(std::array::from_fn(|k| Dual::variable(Interval::point(c[k]), k)));
+            let offsets: [Interval; 3] = std::array::from_fn(|k| boxes[k] - c[k]);
+            let (value, slope) = taylor(at, &over, offsets);
+            let range = slope.iter().zip(offsets).fold(value, |f, (&d, o)| f + d * o);
+            if range.width() < centred(at.v, over1, offsets).width() {
+                tighter += 1;
+            }
+            let step = 1e-4;
+            for k in 0..3 {
+                let (mut a, mut b) = (c, c);
+                a[k] -= 1e-6;
+                b[k] += 1e-6;
+                let fd = (f_point(b) - f_point(a)) / 2e-6;
+                assert!(
+                    slope[k].inflate(1e-6 * (1.0 + fd.abs())).contains(fd),
+                    "d{k}: {fd} outside {:?}",
+                    slope[k]
+                );
+            }
+            for _ in 0..10 {
+                let x: [f64; 3] = std::array::from_fn(|k| boxes[k].lo + boxes[k].width() * lcg(&mut st));
+                // The affine form with its remainder: F(x) in value + slope (x - c).
+                let affine = slope
+                    .iter()
+                    .enumerate()
+                    .fold(value, |f, (k, &d)| f + d * (Interval::point(x[k]) - c[k]));
+                assert!(
+                    affine.contains(f_point(x)),
+                    "{x:?}: {} outside {affine:?}",
+                    f_point(x)
+                );
+                for k in 0..3 {
+                    for l in k..3 {
+                        let shifted = |dk: f64, dl: f64| {
+                            let mut y = x;
+                            y[k] += dk;
+                            y[l] += dl;
+                            y
+                        };
+                        if [
+                            shifted(step, step),
+                            shifted(-step, -step),
+                            shifted(step, -step),
+                            shifted(-step, step),
+                        ]
+                        .iter()
+                        .any(|y| (0..3).any(|m| !boxes[m].contains(y[m])))
+                        {
+                            continue;
+                        }
+                        let fd = (f_point(shifted(step, step))
+                            - f_point(shifted(step, -step))
+                            - f_point(shifted(-step, step))
+                            + f_point(shifted(-step, -step)))
+                            / (4.0 * step * step);
+                        assert!(
+                            over.h[pair(k, l)].inflate(1e-4 * (1.0 + fd.abs())).contains(fd),
+                            "d{k}d{l} at {x:?}: {fd} outside {:?}",
+                            over.h[pair(k, l)]
+                        );
+                    }
+                }
+            }
+        }
+        println!("the Taylor form was tighter on {tighter} of 2000 boxes");
+        assert!(
+            tighter > 1000,
+            "the Taylor form was tighter on only {tighter} of 2000 boxes"
         );
     }
 

@@ -10,6 +10,7 @@
 //! every speed above it as well, since each proof covers all speeds v >= V at once (the torque
 //! limits enter as (T - g) / v^2 with 1 / v^2 in [0, 1 / V^2]).
 
+pub mod affine;
 pub mod dual;
 pub mod interval;
 pub mod model;
@@ -25,7 +26,7 @@ use crate::kinematics::Elbow;
 use crate::path::Path;
 use crate::planner::Progress;
 use crate::scenario::Scenario;
-use dual::{Dual, Scalar, VARS};
+use dual::{Dual, Dual2, PAIRS, Scalar, VARS};
 use interval::Interval;
 use model::{ArmModel, Enclosure, PathBox};
 
@@ -350,6 +351,29 @@ pub fn path_jet(path: &Path, s0: f64, s1: f64) -> PathBox<Dual> {
     }
 }
 
+/// The same stretch with first and second derivatives along the path: f''' = -kappa^2 f' and
+/// f'''' = -kappa^2 f'' (lines and arcs), enclosed over the stretch.
+pub fn path_jet2(path: &Path, s0: f64, s1: f64) -> PathBox<Dual2> {
+    let (pb, jerk) = path_stretch(path, s0, s1);
+    let k2 = {
+        let p = path.at(0.5 * (s0 + s1));
+        let k = p.curvature.norm();
+        Interval::point(k * k).inflate(1e-12 * k * k)
+    };
+    let along = |v: Interval, d: Interval, dd: Interval| {
+        let mut ds = [Interval::point(0.0); VARS];
+        ds[0] = d;
+        let mut h = [Interval::point(0.0); PAIRS];
+        h[dual::pair(0, 0)] = dd;
+        Dual2::new(v, ds, h)
+    };
+    PathBox {
+        position: std::array::from_fn(|k| along(pb.position[k], pb.tangent[k], pb.curvature[k])),
+        tangent: std::array::from_fn(|k| along(pb.tangent[k], pb.curvature[k], jerk[k])),
+        curvature: std::array::from_fn(|k| along(pb.curvature[k], jerk[k], -(k2 * pb.curvature[k]))),
+    }
+}
+
 /// The path box of a stretch and an enclosure of f''' over it.
 fn path_stretch(path: &Path, s0: f64, s1: f64) -> (PathBox, [Interval; 2]) {
     let mid = 0.5 * (s0 + s1);
@@ -436,6 +460,10 @@ pub struct Stretch {
     pub jet: PathBox<Dual>,
     /// [`path_box`] at its midpoint.
     pub centre: PathBox,
+    /// [`path_jet2`] over it.
+    pub jet2: PathBox<Dual2>,
+    /// [`path_jet`] at its midpoint.
+    pub centre_jet: PathBox<Dual>,
 }
 
 impl Stretch {
@@ -446,8 +474,38 @@ impl Stretch {
             s: (s0, s1),
             jet: path_jet(path, s0, s1),
             centre: path_box(path, mid, mid),
+            jet2: path_jet2(path, s0, s1),
+            centre_jet: path_jet(path, mid, mid),
         }
     }
+}
+
+/// An enclosure of one joint's limit F on eta'' over a box that is affine in the point: for z in
+/// the box, F(z) lies in `value` + sum_k `slope[k]` (z_k - centre_k) (the mean-value theorem; the
+/// box's centre is [`Admitted::centre`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Slope {
+    /// F at the centre.
+    pub value: Interval,
+    /// dF/ds, dF/d eta, dF/d eta' over the box.
+    pub slope: [Interval; VARS],
+}
+
+/// The eta'' admitted in a box (stretch x eta x eta'), as an interval over the whole box and as
+/// affine bounds in the point, joint by joint ([`admitted`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Admitted {
+    /// The eta'' admitted somewhere in the box.
+    pub u: Interval,
+    /// The box's centre (s, eta, eta').
+    pub centre: [f64; VARS],
+    /// The box: s, eta, eta'.
+    pub range: [Interval; VARS],
+    /// For each joint whose limits give one smooth upper bound on eta'' over the box: at every
+    /// point z of it, every admitted eta'' <= that bound.
+    pub upper: [Option<Slope>; 3],
+    /// Likewise, lower bounds.
+    pub lower: [Option<Slope>; 3],
 }
 
 /// The eta'' admitted somewhere in the box (stretch [s0, s1]) x `eta` x `rate` (eta'), as
@@ -516,6 +574,100 @@ pub fn admissible_centred(
         u = u.intersect(joint)?;
     }
     Some(u)
+}
+
+/// The eta'' admitted in the box (stretch x `eta` x `rate`) by second-order Taylor forms of each
+/// joint's limits ([`dual::taylor`]: value and first derivatives at the box's centre, second
+/// derivatives over the box), as an interval and as affine bounds in the point whose remainder
+/// is of second order in the box ([`Admitted`]); the interval is cut by the plain enclosure.
+pub fn admitted_taylor(
+    problem: &Problem,
+    elbow_sign: f64,
+    speed: &SpeedRange,
+    stretch: &Stretch,
+    eta: Interval,
+    rate: Interval,
+) -> Option<Admitted> {
+    let arm = &problem.arm;
+    let s = stretch.s;
+    let over = model::enclose(
+        arm,
+        elbow_sign,
+        &stretch.jet2,
+        Dual2::variable(eta, 1),
+        Dual2::constant(1.0),
+        Dual2::variable(rate, 2),
+    )?;
+    let plain = admissible(&over.values(), &problem.limits, speed, Interval::point(1.0))?;
+    let centre = [0.5 * (s.0 + s.1), eta.mid(), rate.mid()];
+    let range = [Interval::new(s.0, s.1), eta, rate];
+    let mut admitted = Admitted {
+        u: plain,
+        centre,
+        range,
+        upper: [None; 3],
+        lower: [None; 3],
+    };
+    if !plain.is_bounded() {
+        return Some(admitted);
+    }
+    let Some(at) = model::enclose(
+        arm,
+        elbow_sign,
+        &stretch.centre_jet,
+        Dual::variable(Interval::point(centre[1]), 1),
+        Dual::constant(1.0),
+        Dual::variable(Interval::point(centre[2]), 2),
+    ) else {
+        return Some(admitted);
+    };
+    let offsets: [Interval; VARS] = std::array::from_fn(|k| range[k] - centre[k]);
+    let k = speed.kappa.hi;
+    let limits = &problem.limits;
+    let mut u = plain;
+    for i in 0..3 {
+        let c = over.c[i].v;
+        if !(c.lo > 0.0 || c.hi < 0.0) {
+            continue;
+        }
+        // ((T - g) kappa - a) / c: value and slope at the centre, remainder over the box.
+        let end = |t: f64, kappa: f64| {
+            let at_centre = ((Dual::constant(t) - at.g[i]) * kappa - at.a[i]) / at.c[i];
+            let over_box = ((Dual2::constant(t) - over.g[i]) * kappa - over.a[i]) / over.c[i];
+            let (value, slope) = dual::taylor(at_centre, &over_box, offsets);
+            let range = slope.iter().zip(offsets).fold(value, |f, (&d, o)| f + d * o);
+            (
+                Slope { value, slope },
+                range.intersect(over_box.v).unwrap_or(over_box.v),
+            )
+        };
+        let joint = end(0.0, 0.0)
+            .1
+            .hull(end(limits.lo[i], k).1)
+            .hull(end(limits.hi[i], k).1);
+        u = u.intersect(joint)?;
+        let (t_up, t_down) = if c.lo > 0.0 {
+            (limits.hi[i], limits.lo[i])
+        } else {
+            (limits.lo[i], limits.hi[i])
+        };
+        // The end's extreme over kappa in [0, K]: at K where it moves outwards with kappa
+        // ((T - g) / c of the right sign over the box), at 0 where inwards.
+        let pick = |t: f64, rising: bool| {
+            let q = (Interval::point(t) - over.g[i].v) / c;
+            if (rising && q.lo > 0.0) || (!rising && q.hi < 0.0) {
+                Some(end(t, k).0)
+            } else if (rising && q.hi < 0.0) || (!rising && q.lo > 0.0) {
+                Some(end(0.0, 0.0).0)
+            } else {
+                None
+            }
+        };
+        admitted.upper[i] = pick(t_up, true);
+        admitted.lower[i] = pick(t_down, false);
+    }
+    admitted.u = u;
+    Some(admitted)
 }
 
 /// Proves that no motion at a speed of `speed` ever has |eta'| >= `y` on `elbow`: for every path

@@ -144,6 +144,25 @@ pub fn hull(mut pts: Vec<[f64; 2]>) -> Polygon {
     h
 }
 
+/// A polygon holding `p`: its bounding box cut by the supporting half-plane of `p` along each
+/// of `normals`, pushed out by [`PIECE_MARGIN`] of a unit of that normal against rounding.
+pub fn outer(p: &[[f64; 2]], normals: &[[f64; 2]]) -> Polygon {
+    let ((xl, xh), (yl, yh)) = bounds(p);
+    let mut out: Polygon = vec![[xl, yl], [xh, yl], [xh, yh], [xl, yh]];
+    for n in normals {
+        let b = p
+            .iter()
+            .map(|q| n[0] * q[0] + n[1] * q[1])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let slack = PIECE_MARGIN * (1.0 + b.abs());
+        match clip(&out, *n, b + slack) {
+            Some(c) => out = c,
+            None => return out,
+        }
+    }
+    out
+}
+
 /// The bounding box of a polygon: ((x lo, x hi), (y lo, y hi)).
 pub fn bounds(p: &[[f64; 2]]) -> ((f64, f64), (f64, f64)) {
     let mut b = (

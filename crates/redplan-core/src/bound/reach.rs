@@ -32,7 +32,10 @@ use rayon::prelude::*;
 use super::interval::{self, Interval};
 use super::model::{self, PathBox};
 use super::polygon::{self, Piece, Polygon};
-use super::{Problem, Resolution, SpeedRange, Stretch, admissible, admissible_centred, knots, path_box};
+use super::{
+    Admitted, Problem, Resolution, SpeedRange, Stretch, admissible, admissible_centred, admitted_taylor,
+    affine, knots, path_box,
+};
 use crate::kinematics::Elbow;
 use crate::planner::Progress;
 
@@ -196,6 +199,15 @@ impl Grid {
     }
 }
 
+/// A tube: the box (eta, eta') every trajectory from a start set stays in over a stretch, the
+/// eta'' admitted somewhere in it and that eta'' as affine bounds in the state.
+struct Tube {
+    bx: Interval,
+    by: Interval,
+    u: Interval,
+    adm: Admitted,
+}
+
 /// The context of one stage.
 struct Stage<'a> {
     problem: &'a Problem<'a>,
@@ -231,7 +243,7 @@ impl Stage<'_> {
         h: f64,
         x0: Interval,
         y0: Interval,
-    ) -> Result<Option<(Interval, Interval, Interval)>, ()> {
+    ) -> Result<Option<Tube>, ()> {
         let ymax = self.grid.ymax;
         let inside_y =
             |b: Interval, i: Interval| (b.lo < i.lo || b.lo <= -ymax) && (i.hi < b.hi || b.hi >= ymax);
@@ -277,13 +289,7 @@ impl Stage<'_> {
     }
 
     /// The tube that |eta'| <= Y alone gives (always valid), tightened.
-    fn fallback(
-        &self,
-        stretch: &Stretch,
-        h: f64,
-        x0: Interval,
-        y0: Interval,
-    ) -> Option<(Interval, Interval, Interval)> {
+    fn fallback(&self, stretch: &Stretch, h: f64, x0: Interval, y0: Interval) -> Option<Tube> {
         let ymax = self.grid.ymax;
         let bx = x0 + Interval::new(-ymax, ymax) * Interval::new(0.0, h);
         self.tighten(stretch, h, x0, y0, bx, self.grid.y_domain())
@@ -301,15 +307,25 @@ impl Stage<'_> {
         y0: Interval,
         mut bx: Interval,
         mut by: Interval,
-    ) -> Option<(Interval, Interval, Interval)> {
-        let mut u = Interval::ENTIRE;
-        for _ in 0..3 {
-            u = admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by)?;
-            let (ix, iy) = self.inner(x0, y0, u, h);
-            bx = bx.intersect(ix)?;
-            by = by.intersect(iy)?;
-        }
-        Some((bx, by, u))
+    ) -> Option<Tube> {
+        // One centred U shrinks the box from the guesses, then the Taylor forms over the shrunk
+        // box give the affine bounds that move the pieces and a U tighter still, which shrinks
+        // it once more (every box is a valid tube, and a U over a box holds over its parts).
+        let u = admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by)?;
+        let (ix, iy) = self.inner(x0, y0, u, h);
+        bx = bx.intersect(ix)?;
+        by = by.intersect(iy)?;
+        let mut adm = admitted_taylor(self.problem, self.sign, self.speed, stretch, bx, by)?;
+        adm.u = adm.u.intersect(u)?;
+        let (ix, iy) = self.inner(x0, y0, adm.u, h);
+        bx = bx.intersect(ix)?;
+        by = by.intersect(iy)?;
+        Some(Tube {
+            bx,
+            by,
+            u: adm.u,
+            adm,
+        })
     }
 
     /// Carries a convex polygon of states through stage k: the stage is cut into substeps short
@@ -356,14 +372,15 @@ impl Stage<'_> {
                 }
                 Err(()) => self.fallback(&stretch, h, x0, y0),
             };
-            let (bx, by, u) = tube?;
+            let Tube { bx, by, u, adm } = tube?;
             if !(bx.is_bounded() && by.is_bounded()) {
                 return None;
             }
             // Every trajectory stays in the tube, so the end set is cut by it (and is the tube
             // itself when U is unbounded).
             let moved = if u.is_bounded() {
-                polygon::flow(&poly, u.lo, u.hi, h)
+                let flowed = polygon::flow(&poly, u.lo, u.hi, h);
+                affine::cut(flowed, &poly, a, h, &adm, u, [self.grid.dx, self.grid.dy])?
             } else {
                 box_polygon(bx, by)
             };
@@ -579,8 +596,10 @@ impl Stage<'_> {
         if Instant::now() > deadline {
             return false;
         }
-        // The whole block first: if nothing of it survives the stage, none of its cells does.
-        if self.advance(k, box_polygon(bx, by)).is_none() {
+        // At s = 0, the whole block first: if nothing of it survives the stage, none of its cells
+        // does. Later the live cells lie near the states the torques allow, where blocks seldom
+        // die whole: carrying them there cost a quarter of the run and saved nothing.
+        if all && self.advance(k, box_polygon(bx, by)).is_none() {
             return true;
         }
         let half = 1usize << (block.level - 1);
@@ -718,6 +737,111 @@ mod tests {
             "the certified motion leaves the live set at {misses:?}"
         );
         assert_eq!(boundary, grid.knots().len() - 1);
+    }
+
+    /// One stage carried by [`Stage::advance`] (tubes, the flow with the tube's eta'' and its cut
+    /// by the affine bounds) holds the end of every admitted trajectory from the piece: cells
+    /// along the certified default motion, random starts in them and random bang-bang eta''
+    /// between the ends the planners' own torque model admits at each point (any speed from
+    /// 0.99 of the certified one up), integrated in small steps; the extreme ones start on the
+    /// cell's boundary and switch once at most. Seen failing with the Taylor forms' remainder
+    /// dropped and with their slopes set to 0.
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "slow unoptimised: run with --release")]
+    fn a_stage_holds_every_admitted_trajectory_from_its_piece() {
+        let scenario = Scenario::paper();
+        let plan = crate::plan(&scenario, crate::planner::PlannerKind::Global, &NoProgress).unwrap();
+        let v = plan.speed;
+        let path = scenario.build_path().unwrap();
+        let problem = problem_of(&scenario, &path);
+        let sign = if plan.samples[0].q[1] >= 0.0 { 1.0 } else { -1.0 };
+        let resolution = Resolution {
+            eta_cells: 512,
+            deta_cells: 256,
+            stages: 64,
+        };
+        let grid = Grid::new(&problem, resolution, 400.0);
+        let speed = SpeedRange::from(0.99 * v);
+        let stage = Stage {
+            problem: &problem,
+            grid: &grid,
+            sign,
+            speed: &speed,
+        };
+        let point_u = |s: f64, e: f64, p: f64| {
+            let pb = path_box(&path, s, s);
+            let pt = Interval::point;
+            let enc = model::enclose(&problem.arm, sign, &pb, pt(e), pt(1.0), pt(p))?;
+            admissible(&enc, &problem.limits, &speed, pt(1.0))
+        };
+        let mut st = 17u64;
+        let mut rnd = || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((st >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let mut checked = 0;
+        for sample in plan.samples.iter().step_by(plan.samples.len() / 12).skip(1) {
+            let k = grid.knots().partition_point(|&x| x <= sample.s) - 1;
+            if k + 1 >= grid.knots().len() {
+                continue;
+            }
+            let (s0, s1) = (grid.knots()[k], grid.knots()[k + 1]);
+            let (eta, deta) = (sample.eta, sample.qd.iter().sum::<f64>() / v);
+            let eta = (eta + PI).rem_euclid(TAU) - PI;
+            let (i, j) = grid.cell_at(eta, deta).unwrap();
+            let start = grid.cell_polygon(i, j, &polygon::whole()).unwrap();
+            let end = stage.advance(k, start.clone());
+            let ((xl, xh), (yl, yh)) = polygon::bounds(&start);
+            for trial in 0..200 {
+                // Extreme trajectories start on the cell's boundary (a corner half the time) and
+                // switch once at most; the others anywhere, switching three times.
+                let (mut e, mut p) = (xl + (xh - xl) * rnd(), yl + (yh - yl) * rnd());
+                if trial % 2 == 0 {
+                    if rnd() < 0.5 {
+                        e = if rnd() < 0.5 { xl } else { xh };
+                    } else {
+                        p = if rnd() < 0.5 { yl } else { yh };
+                    }
+                    if trial % 4 == 0 {
+                        e = if rnd() < 0.5 { xl } else { xh };
+                        p = if rnd() < 0.5 { yl } else { yh };
+                    }
+                }
+                let switches: Vec<f64> = (0..if trial % 2 == 0 { 1 } else { 3 })
+                    .map(|_| if rnd() < 0.3 { s1 } else { s0 + (s1 - s0) * rnd() })
+                    .collect();
+                let mut high = rnd() < 0.5;
+                let steps = 400;
+                let ds = (s1 - s0) / steps as f64;
+                let mut alive = true;
+                for n in 0..steps {
+                    let s = s0 + ds * n as f64;
+                    if switches.iter().any(|&w| w >= s && w < s + ds) {
+                        high = !high;
+                    }
+                    let Some(u) = point_u(s, e, p) else {
+                        alive = false;
+                        break;
+                    };
+                    let u = if high { u.hi } else { u.lo };
+                    e += p * ds + 0.5 * u * ds * ds;
+                    p += u * ds;
+                }
+                if !alive {
+                    continue;
+                }
+                checked += 1;
+                let end = end.as_ref().unwrap_or_else(|| panic!("stage {k}: a trajectory from cell ({i}, {j}) reaches ({e}, {p}) but the stage kills the cell"));
+                assert!(
+                    polygon::contains(end, [e, p], 1e-6),
+                    "stage {k}: a trajectory from cell ({i}, {j}) ends at ({e}, {p}) outside {end:?}"
+                );
+            }
+        }
+        println!("{checked} admitted trajectories held");
+        assert!(checked > 500, "only {checked} trajectories were admitted");
     }
 
     /// The default scenario (no gravity, no joint speed limits) on 1024 x 512 cells over

@@ -1,0 +1,225 @@
+//! The end set of a substep with eta'' bounded point by point (docs/bound.md, "Affine bounds in
+//! the flow").
+//!
+//! [`super::polygon::flow`] moves a piece with the eta'' admitted *somewhere* in the tube, so the
+//! boundary of the reachable set advances with the best eta'' over a box of a cell plus a
+//! stage's motion. Here each joint's limit on eta'' is taken as its value at the tube's centre
+//! plus its derivatives over the tube times the offset ([`super::Slope`]), so a trajectory is
+//! bounded by the eta'' admitted along its own path, to first order, and only the spread of the
+//! derivatives over the tube is lost (second order in the tube's size).
+//!
+//! For a direction n = (n1, n2) and a trajectory from (e0, p0) that stays in the tube B over the
+//! substep [a, a + h], with eta'' = u(t) in the tube's U = [uL, uH] and, at every t, between a
+//! lower bound L(z(t)) and an upper bound H(z(t)) of the state z = (s, eta, eta'),
+//!
+//!   n . (eta(h), eta'(h)) = n1 e0 + (n1 h + n2) p0 + int_0^h phi(t) u(t) dt,
+//!   phi(t) = n1 (h - t) + n2,
+//!
+//! and int phi u <= int max(phi, 0) H + int min(phi, 0) L. With H(z) <= value + sum_k
+//! slope_k (z_k - centre_k) on B, slope_k = m_k + (slope_k - m_k) (m_k its midpoint) and the
+//! trajectory's own eta(t) = e0 + p0 t + int (t - tau) u, eta'(t) = p0 + int u (u in U), H along
+//! the trajectory is at most a quadratic in t whose coefficients are affine in (e0, p0); so is
+//! L from below. The bound on n . z(h) is then affine in the start (e0, p0), and its largest
+//! value over the start polygon is at a vertex. Every step is in interval arithmetic, and the
+//! result is a half-plane that holds every end state of every trajectory from the polygon.
+
+use super::interval::Interval;
+use super::polygon::{self, Polygon};
+use super::{Admitted, Slope};
+
+/// int_0^h max(phi, 0) t^k and int_0^h min(phi, 0) t^k (k = 0, 1, 2) for phi(t) = n1 (h - t) + n2;
+/// `None` when rounding leaves the sign of phi at t = 0 undecided.
+fn moments(n: [f64; 2], h: f64) -> Option<([Interval; 3], [Interval; 3])> {
+    let hi = Interval::point(h);
+    let n1 = Interval::point(n[0]);
+    let phi0 = n1 * hi + Interval::point(n[1]);
+    // int_0^tau (phi0 - n1 t) t^k dt.
+    let part = |tau: Interval| -> [Interval; 3] {
+        let mut out = [Interval::point(0.0); 3];
+        let mut power = tau;
+        for (k, o) in out.iter_mut().enumerate() {
+            let next = power * tau;
+            *o = phi0 * power / Interval::point(k as f64 + 1.0) - n1 * next / Interval::point(k as f64 + 2.0);
+            power = next;
+        }
+        out
+    };
+    let zero = [Interval::point(0.0); 3];
+    let full = part(hi);
+    let n2 = n[1];
+    if phi0.lo >= 0.0 && n2 >= 0.0 {
+        Some((full, zero))
+    } else if phi0.hi <= 0.0 && n2 <= 0.0 {
+        Some((zero, full))
+    } else if (phi0.lo > 0.0 && n2 < 0.0) || (phi0.hi < 0.0 && n2 > 0.0) {
+        // phi crosses 0 once, at tau = phi0 / n1 inside (0, h).
+        let first = part(phi0 / n1);
+        let second: [Interval; 3] = std::array::from_fn(|k| full[k] - first[k]);
+        Some(if phi0.lo > 0.0 {
+            (first, second)
+        } else {
+            (second, first)
+        })
+    } else {
+        None
+    }
+}
+
+/// One bound's share of a direction's support, affine in the start: k0 + ke e0 + kp p0.
+#[derive(Debug, Clone, Copy)]
+struct Share {
+    k: [Interval; 3],
+}
+
+impl Share {
+    fn at(&self, z: [f64; 2]) -> Interval {
+        self.k[0] + self.k[1] * Interval::point(z[0]) + self.k[2] * Interval::point(z[1])
+    }
+}
+
+/// The share int w(t) B(z(t)) dt of a bound B (upper when `upper`, else lower) with the weights
+/// w(t) t^k integrated in `moments`: B along a trajectory from (e0, p0) in the tube is at most
+/// (least) c + me e0 + mp p0 + t (ms + me p0 + bp) + t^2 be / 2 (module docs).
+fn share(
+    f: &Slope,
+    adm: &Admitted,
+    a: f64,
+    tube_u: Interval,
+    moments: &[Interval; 3],
+    upper: bool,
+) -> Option<Share> {
+    let end = |x: Interval| if upper { x.hi } else { x.lo };
+    let m: [f64; 3] = std::array::from_fn(|k| f.slope[k].mid());
+    if !m.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    // The slopes' own widths (rounding, with the Taylor forms) times the box's offsets.
+    let c = (0..3).fold(f.value, |c, k| {
+        c + (f.slope[k] - Interval::point(m[k])) * (adm.range[k] - Interval::point(adm.centre[k]))
+    });
+    let c = Interval::point(end(c));
+    if !c.lo.is_finite() {
+        return None;
+    }
+    let pt = Interval::point;
+    // The start of the substep against the tube's centre, in s.
+    let ds = pt(a) - pt(adm.centre[0]);
+    let k0 = c + pt(m[0]) * ds - pt(m[1]) * pt(adm.centre[1]) - pt(m[2]) * pt(adm.centre[2]);
+    // m_p int u and m_e int (t - tau) u over u in U: the largest (least) of the ends.
+    let by_u = |mk: f64| {
+        let x = pt(mk) * tube_u;
+        pt(end(x))
+    };
+    let t1 = pt(m[0]) + by_u(m[2]);
+    let t2 = by_u(m[1]) * pt(0.5);
+    let [j0, j1, j2] = *moments;
+    Some(Share {
+        k: [
+            k0 * j0 + t1 * j1 + t2 * j2,
+            pt(m[1]) * j0,
+            pt(m[2]) * j0 + pt(m[1]) * j1,
+        ],
+    })
+}
+
+/// The half-plane bound: the largest n . z(h) over every trajectory from the polygon `start`
+/// through the substep [a, a + h] inside the tube of `adm` with eta'' in `tube_u`; `None` when
+/// not decided (then the caller does not cut).
+fn support(start: &[[f64; 2]], n: [f64; 2], a: f64, h: f64, adm: &Admitted, tube_u: Interval) -> Option<f64> {
+    let (plus, minus) = moments(n, h)?;
+    let pt = Interval::point;
+    let constant = |u: f64, j: &[Interval; 3]| Share {
+        k: [pt(u) * j[0], pt(0.0), pt(0.0)],
+    };
+    let mut ups = vec![constant(tube_u.hi, &plus)];
+    let mut downs = vec![constant(tube_u.lo, &minus)];
+    let any = |j: &[Interval; 3]| j.iter().any(|x| x.lo != 0.0 || x.hi != 0.0);
+    if any(&plus) {
+        ups.extend(
+            adm.upper
+                .iter()
+                .flatten()
+                .filter_map(|f| share(f, adm, a, tube_u, &plus, true)),
+        );
+    }
+    if any(&minus) {
+        downs.extend(
+            adm.lower
+                .iter()
+                .flatten()
+                .filter_map(|f| share(f, adm, a, tube_u, &minus, false)),
+        );
+    }
+    let phi0 = pt(n[0]) * pt(h) + pt(n[1]);
+    let base: Vec<Interval> = start
+        .iter()
+        .map(|z| pt(n[0]) * pt(z[0]) + phi0 * pt(z[1]))
+        .collect();
+    // The upper bound's share and the lower's are chosen apart (each the best with the flow's
+    // own part), then taken together: any pair is a valid bound, this one is nearly the best.
+    let over_start =
+        |s: &Share| -> Vec<Interval> { start.iter().zip(&base).map(|(&z, &b)| b + s.at(z)).collect() };
+    let worst = |x: &[Interval]| x.iter().map(|i| i.hi).fold(f64::NEG_INFINITY, f64::max);
+    let pick = |shares: &[Share]| -> Share {
+        let mut best = (f64::INFINITY, shares[0]);
+        for sh in shares {
+            let w = worst(&over_start(sh));
+            if w < best.0 {
+                best = (w, *sh);
+            }
+        }
+        best.1
+    };
+    let (up, down) = (pick(&ups), pick(&downs));
+    let best = worst(
+        &start
+            .iter()
+            .zip(&base)
+            .map(|(&z, &b)| b + up.at(z) + down.at(z))
+            .collect::<Vec<_>>(),
+    );
+    best.is_finite().then_some(best)
+}
+
+/// Directions of the cuts, evenly spread in the grid's cell units.
+const CUTS: usize = 16;
+
+/// `moved` (the end set of `start` with the tube's eta'' anywhere, [`polygon::flow`]) cut by the
+/// half-planes that the affine bounds of `adm` give along [`CUTS`] directions, even in the units
+/// `cell` (the sides of a grid cell); `None` when nothing is left. A start of many vertices is
+/// replaced by its outer polygon along the same directions (it only enters through maxima of
+/// affine functions over it).
+#[allow(clippy::too_many_arguments)]
+pub fn cut(
+    moved: Polygon,
+    start: &[[f64; 2]],
+    a: f64,
+    h: f64,
+    adm: &Admitted,
+    tube_u: Interval,
+    cell: [f64; 2],
+) -> Option<Polygon> {
+    if adm.upper.iter().chain(&adm.lower).all(Option::is_none) || !tube_u.is_bounded() {
+        return Some(moved);
+    }
+    let normals: Vec<[f64; 2]> = (0..CUTS)
+        .map(|i| {
+            let th = std::f64::consts::TAU * i as f64 / CUTS as f64;
+            [th.cos() / cell[0], th.sin() / cell[1]]
+        })
+        .collect();
+    let outer;
+    let start = if start.len() > CUTS {
+        outer = polygon::outer(start, &normals);
+        &outer[..]
+    } else {
+        start
+    };
+    let mut poly = moved;
+    for n in normals {
+        if let Some(b) = support(start, n, a, h, adm, tube_u) {
+            poly = polygon::clip(&poly, n, b)?;
+        }
+    }
+    Some(poly)
+}
