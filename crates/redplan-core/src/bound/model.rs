@@ -415,6 +415,109 @@ mod tests {
         });
     }
 
+    /// The second-derivative enclosures of the `Dual2` evaluation hold central second differences
+    /// of the planners' own torque model at random points of random boxes, with and without
+    /// gravity, and its values and first derivatives are the `Dual` evaluation's.
+    #[test]
+    fn the_second_order_evaluation_holds_the_planners_second_derivatives() {
+        use super::super::dual::{Dual, Dual2, pair};
+        on_both_planes(|gravity, path, tm, arm| {
+            let mut st = 29;
+            let mut checked = 0;
+            for trial in 0..150 {
+                let elbow = elbow_of(trial);
+                let s0 = 1e-3 + lcg(&mut st) * path.length() * 0.9;
+                let h = 4e-4 * (0.2 + lcg(&mut st));
+                let eta = Interval::new(-3.0 + 6.0 * lcg(&mut st), 0.0);
+                let eta = Interval::new(eta.lo, eta.lo + 0.1 * (0.2 + lcg(&mut st)));
+                let y0 = -150.0 + 300.0 * lcg(&mut st);
+                let y = Interval::new(y0, y0 + 20.0 * (0.2 + lcg(&mut st)));
+                let jet2 = super::super::path_jet2(path, s0, s0 + h);
+                let Some(over) = enclose(
+                    arm,
+                    elbow.sign(),
+                    &jet2,
+                    Dual2::variable(eta, 1),
+                    Dual2::constant(1.0),
+                    Dual2::variable(y, 2),
+                ) else {
+                    continue;
+                };
+                let first = enclose(
+                    arm,
+                    elbow.sign(),
+                    &super::super::path_jet(path, s0, s0 + h),
+                    Dual::variable(eta, 1),
+                    Dual::constant(1.0),
+                    Dual::variable(y, 2),
+                )
+                .unwrap();
+                for i in 0..3 {
+                    assert_eq!(over.a[i].v, first.a[i].v);
+                    assert_eq!(over.c[i].d, first.c[i].d);
+                }
+                let pieces = |x: [f64; 3]| {
+                    let at = |ddeta: f64, v: f64| {
+                        let o = Orientation {
+                            eta: x[1],
+                            deta: x[2],
+                            ddeta,
+                        };
+                        let g = tm.geometric_state(x[0], &o, elbow)?;
+                        Some(tm.torques(&g, v))
+                    };
+                    let (t0, t1, g0) = (at(0.0, 1.0)?, at(1.0, 1.0)?, at(0.0, 0.0)?);
+                    Some(std::array::from_fn::<_, 3, _>(|i| {
+                        [t0[i] - g0[i], t1[i] - t0[i], g0[i]]
+                    }))
+                };
+                for _ in 0..3 {
+                    let x = [
+                        s0 + h * (0.2 + 0.6 * lcg(&mut st)),
+                        eta.lo + eta.width() * (0.2 + 0.6 * lcg(&mut st)),
+                        y.lo + y.width() * (0.2 + 0.6 * lcg(&mut st)),
+                    ];
+                    let steps = [0.08 * h, 0.08 * eta.width(), 0.08 * y.width()];
+                    for k in 0..3 {
+                        for l in k..3 {
+                            let at = |dk: f64, dl: f64| {
+                                let mut z = x;
+                                z[k] += dk * steps[k];
+                                z[l] += dl * steps[l];
+                                pieces(z)
+                            };
+                            let (Some(pp), Some(pm), Some(mp), Some(mm)) =
+                                (at(1.0, 1.0), at(1.0, -1.0), at(-1.0, 1.0), at(-1.0, -1.0))
+                            else {
+                                continue;
+                            };
+                            let scale = if k == l {
+                                4.0 * steps[k] * steps[k]
+                            } else {
+                                4.0 * steps[k] * steps[l]
+                            };
+                            for i in 0..3 {
+                                for (j, enc) in [(0, over.a[i]), (1, over.c[i]), (2, over.g[i])] {
+                                    let fd = (pp[i][j] - pm[i][j] - mp[i][j] + mm[i][j]) / scale;
+                                    let enc = enc.h[pair(k, l)];
+                                    // O(step^2) of a second derivative at a point of the box, and
+                                    // the point model's rounding over the squared step.
+                                    let slack = 1e-3 * (1.0 + fd.abs()) + 1e-2 * enc.width();
+                                    assert!(
+                                        enc.inflate(slack).contains(fd),
+                                        "gravity {gravity}, joint {i}, piece {j}, d2/dx{k}dx{l} at {x:?}: {fd} outside {enc:?}"
+                                    );
+                                    checked += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(checked > 2000, "only {checked} second derivatives checked");
+        });
+    }
+
     /// The scaled evaluation is the torque divided by eta'^2 (checked through the point model).
     #[test]
     fn the_scaled_evaluation_is_the_torque_over_eta_rate_squared() {
