@@ -275,6 +275,25 @@ mod tests {
     }
 
     /// Elbow branches in turn.
+    /// a, c and g of the planners' point model at (s, eta, eta'), joint by joint.
+    fn point_pieces(
+        tm: &TorqueModel<3, crate::task::PlanarTask<3>>,
+        elbow: Elbow,
+        x: [f64; 3],
+    ) -> Option<[[f64; 3]; 3]> {
+        let at = |ddeta: f64, v: f64| {
+            let o = Orientation {
+                eta: x[1],
+                deta: x[2],
+                ddeta,
+            };
+            let g = tm.geometric_state(x[0], &o, elbow)?;
+            Some(tm.torques(&g, v))
+        };
+        let (t0, t1, g0) = (at(0.0, 1.0)?, at(1.0, 1.0)?, at(0.0, 0.0)?);
+        Some(std::array::from_fn(|i| [t0[i] - g0[i], t1[i] - t0[i], g0[i]]))
+    }
+
     fn elbow_of(trial: usize) -> Elbow {
         if trial.is_multiple_of(2) {
             Elbow::Positive
@@ -360,22 +379,7 @@ mod tests {
                     assert_eq!(over.a[i].v, plain.a[i]);
                     assert_eq!(over.c[i].v, plain.c[i]);
                 }
-                // a, c and g of the point model at (s, eta, eta').
-                let pieces = |x: [f64; 3]| {
-                    let at = |ddeta: f64, v: f64| {
-                        let o = Orientation {
-                            eta: x[1],
-                            deta: x[2],
-                            ddeta,
-                        };
-                        let g = tm.geometric_state(x[0], &o, elbow)?;
-                        Some(tm.torques(&g, v))
-                    };
-                    let (t0, t1, g0) = (at(0.0, 1.0)?, at(1.0, 1.0)?, at(0.0, 0.0)?);
-                    Some(std::array::from_fn::<_, 3, _>(|i| {
-                        [t0[i] - g0[i], t1[i] - t0[i], g0[i]]
-                    }))
-                };
+                let pieces = |x: [f64; 3]| point_pieces(tm, elbow, x);
                 for _ in 0..5 {
                     let x = [
                         s0 + h * (0.1 + 0.8 * lcg(&mut st)),
@@ -456,21 +460,7 @@ mod tests {
                     assert_eq!(over.a[i].v, first.a[i].v);
                     assert_eq!(over.c[i].d, first.c[i].d);
                 }
-                let pieces = |x: [f64; 3]| {
-                    let at = |ddeta: f64, v: f64| {
-                        let o = Orientation {
-                            eta: x[1],
-                            deta: x[2],
-                            ddeta,
-                        };
-                        let g = tm.geometric_state(x[0], &o, elbow)?;
-                        Some(tm.torques(&g, v))
-                    };
-                    let (t0, t1, g0) = (at(0.0, 1.0)?, at(1.0, 1.0)?, at(0.0, 0.0)?);
-                    Some(std::array::from_fn::<_, 3, _>(|i| {
-                        [t0[i] - g0[i], t1[i] - t0[i], g0[i]]
-                    }))
-                };
+                let pieces = |x: [f64; 3]| point_pieces(tm, elbow, x);
                 for _ in 0..3 {
                     let x = [
                         s0 + h * (0.2 + 0.6 * lcg(&mut st)),
