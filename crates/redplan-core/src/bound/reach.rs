@@ -199,12 +199,11 @@ impl Grid {
     }
 }
 
-/// A tube: the box (eta, eta') every trajectory from a start set stays in over a stretch, the
-/// eta'' admitted somewhere in it and that eta'' as affine bounds in the state.
+/// A tube: the box (eta, eta') every trajectory from a start set stays in over a stretch, and
+/// the eta'' admitted in it (somewhere, `adm.u`, and as affine bounds in the state).
 struct Tube {
     bx: Interval,
     by: Interval,
-    u: Interval,
     adm: Admitted,
 }
 
@@ -320,12 +319,7 @@ impl Stage<'_> {
         let (ix, iy) = self.inner(x0, y0, adm.u, h);
         bx = bx.intersect(ix)?;
         by = by.intersect(iy)?;
-        Some(Tube {
-            bx,
-            by,
-            u: adm.u,
-            adm,
-        })
+        Some(Tube { bx, by, adm })
     }
 
     /// Carries a convex polygon of states through stage k: the stage is cut into substeps short
@@ -372,7 +366,8 @@ impl Stage<'_> {
                 }
                 Err(()) => self.fallback(&stretch, h, x0, y0),
             };
-            let Tube { bx, by, u, adm } = tube?;
+            let Tube { bx, by, adm } = tube?;
+            let u = adm.u;
             if !(bx.is_bounded() && by.is_bounded()) {
                 return None;
             }
