@@ -481,18 +481,18 @@ impl Stretch {
 }
 
 /// An enclosure of one joint's limit F on eta'' over a box that is affine in the point: for z in
-/// the box, F(z) lies in `value` + sum_k `slope[k]` (z_k - centre_k) (the mean-value theorem; the
-/// box's centre is [`Admitted::centre`]).
+/// the box, F(z) lies in `value` + sum_k `slope[k]` (z_k - centre_k) (the second-order Taylor
+/// form, [`dual::taylor`]; the box's centre is [`Admitted::centre`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Slope {
-    /// F at the centre.
+    /// F at the centre, widened by the Taylor remainder over the box.
     pub value: Interval,
-    /// dF/ds, dF/d eta, dF/d eta' over the box.
+    /// dF/ds, dF/d eta, dF/d eta' at the centre.
     pub slope: [Interval; VARS],
 }
 
 /// The eta'' admitted in a box (stretch x eta x eta'), as an interval over the whole box and as
-/// affine bounds in the point, joint by joint ([`admitted`]).
+/// affine bounds in the point, joint by joint ([`admitted_taylor`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Admitted {
     /// The eta'' admitted somewhere in the box.
