@@ -23,6 +23,7 @@ fn the_bound_is_above_every_certified_speed_on_the_sweep() {
         stages: 8,
         levels: 1,
         tolerance: 0.01,
+        ..BoundSettings::default()
     };
     let mut rng = Rng(2026);
     let mut proven = 0;

@@ -502,6 +502,46 @@ impl Path {
         (lo, hi)
     }
 
+    /// The same curve travelled the other way: `reversed().at(L - s)` is at `at(s)` with the
+    /// tangent negated and the same curvature vector. A motion along it is the time reversal of
+    /// one along this path, with the same torques (they are even in the joint rates), which is
+    /// what the bound's backward pass uses (docs/bound.md, "Forward and backward passes").
+    pub fn reversed(&self) -> Path {
+        let length = self.length();
+        let pieces = self
+            .pieces
+            .iter()
+            .zip(self.breaks.windows(2))
+            .rev()
+            .map(|(piece, b)| {
+                let l = b[1] - b[0];
+                match *piece {
+                    Piece::Line { start, direction } => Piece::Line {
+                        start: start + direction * l,
+                        direction: -direction,
+                    },
+                    Piece::Arc {
+                        center,
+                        radius,
+                        start_angle,
+                        sense,
+                    } => Piece::Arc {
+                        center,
+                        radius,
+                        start_angle: start_angle + sense * l / radius,
+                        sense: -sense,
+                    },
+                }
+            })
+            .collect();
+        let mut breaks: Vec<f64> = self.breaks.iter().rev().map(|&b| length - b).collect();
+        // Exactly 0 and L at the ends, whatever the rounding of L - b.
+        let last = breaks.len() - 1;
+        breaks[0] = 0.0;
+        breaks[last] = length;
+        Path { pieces, breaks }
+    }
+
     /// True when the end point and tangent equal the start's (a loop).
     pub fn is_closed(&self) -> bool {
         let a = self.at(0.0);
@@ -1077,6 +1117,52 @@ mod tests {
                 "{name}: area {area}, want {}",
                 sense * want_area
             );
+        }
+    }
+
+    #[test]
+    fn a_reversed_path_is_the_same_curve_travelled_backwards() {
+        let specs = [
+            PathSpec::paper_circle(),
+            tangent_chain(),
+            rectangle(Direction::Cw),
+            PathSpec::Arc {
+                center: [0.2, 0.05],
+                radius: 0.01,
+                start_angle: 0.3,
+                sweep: -2.5,
+            },
+        ];
+        for spec in specs {
+            let p = path(&spec);
+            let r = p.reversed();
+            let l = p.length();
+            assert_eq!(r.length(), l);
+            let joints: Vec<f64> = p.joints().iter().rev().map(|j| l - j).collect();
+            assert_eq!(r.joints().len(), joints.len());
+            for (a, b) in r.joints().iter().zip(&joints) {
+                assert!((a - b).abs() < 1e-15, "{spec:?}: joint {a} against {b}");
+            }
+            for k in 0..=200 {
+                let s = l * k as f64 / 200.0;
+                // Away from the joints, where the sides differ in curvature.
+                if p.joints().iter().any(|&j| (s - j).abs() < 1e-9) {
+                    continue;
+                }
+                let (f, g) = (p.at(s), r.at(l - s));
+                assert!((f.position - g.position).norm() < 1e-12, "{spec:?} at {s}");
+                assert!((f.tangent + g.tangent).norm() < 1e-9, "{spec:?} at {s}");
+                assert!(
+                    (f.curvature - g.curvature).norm() < 1e-9 * (1.0 + f.curvature.norm()),
+                    "{spec:?} at {s}"
+                );
+            }
+            // Reversing twice gives the path back.
+            let rr = r.reversed();
+            for k in 0..=20 {
+                let s = l * k as f64 / 20.0;
+                assert!((rr.at(s).position - p.at(s).position).norm() < 1e-12);
+            }
         }
     }
 

@@ -24,7 +24,8 @@ fn count(py: Python<'_>, name: &str, value: Option<i64>, default: usize) -> PyRe
 /// `elbows`. No constant hand speed at or above `upper_bound` keeps every torque within its
 /// limit, whatever the redundancy profile.
 #[pyfunction]
-#[pyo3(signature = (scenario, time_budget = None, eta_cells = None, deta_cells = None, stages = None, levels = None))]
+#[pyo3(signature = (scenario, time_budget = None, eta_cells = None, deta_cells = None, stages = None, levels = None, passes = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn bound<'py>(
     py: Python<'py>,
     scenario: PyRef<'_, PyScenario>,
@@ -33,6 +34,7 @@ pub fn bound<'py>(
     deta_cells: Option<i64>,
     stages: Option<i64>,
     levels: Option<i64>,
+    passes: Option<i64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let d = BoundSettings::default();
     let settings = BoundSettings {
@@ -41,6 +43,7 @@ pub fn bound<'py>(
         deta_cells: count(py, "deta_cells", deta_cells, d.deta_cells)?,
         stages: count(py, "stages", stages, d.stages)?,
         levels: count(py, "levels", levels, d.levels)?,
+        passes: count(py, "passes", passes, d.passes)?,
         ..d
     };
     let scenario = scenario.inner.clone();

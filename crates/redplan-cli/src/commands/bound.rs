@@ -33,6 +33,9 @@ pub struct BoundArgs {
     /// Refinement levels at most (each doubles the cells and quadruples the stages).
     #[arg(long, value_name = "N", default_value_t = BoundSettings::default().levels)]
     pub levels: usize,
+    /// Forward and backward passes per level (1: the forward pass alone).
+    #[arg(long, value_name = "N", default_value_t = BoundSettings::default().passes)]
+    pub passes: usize,
     /// Write the report as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -54,6 +57,7 @@ pub fn run(args: &BoundArgs) -> anyhow::Result<Outcome> {
         deta_cells: args.deta_cells,
         stages: args.stages,
         levels: args.levels,
+        passes: args.passes,
         ..BoundSettings::default()
     };
     let bar = Bar::new(!args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()));

@@ -48,6 +48,8 @@ pub struct BoundSettings {
     /// The bisection on the speed stops at this relative width at the last level (each coarser
     /// level at twice the next's, at most the descent's 2 % step).
     pub tolerance: f64,
+    /// Forward and backward passes per level (1: the forward pass alone).
+    pub passes: usize,
 }
 
 impl Default for BoundSettings {
@@ -59,6 +61,7 @@ impl Default for BoundSettings {
             stages: 64,
             levels: 4,
             tolerance: 2e-3,
+            passes: 3,
         }
     }
 }
@@ -78,6 +81,7 @@ impl BoundSettings {
             ("bound.deta_cells", self.deta_cells, 2),
             ("bound.stages", self.stages, 1),
             ("bound.levels", self.levels, 1),
+            ("bound.passes", self.passes, 1),
         ] {
             if value < min || value > 1 << 16 {
                 return Err(Error::invalid(
@@ -954,6 +958,12 @@ pub(crate) fn upper_bound_with(
     })?;
     arm.broken = broken;
     let path = scenario.build_path()?;
+    let reversed = path.reversed();
+    let backward = Problem {
+        arm,
+        limits: Limits::of(&scenario.arm),
+        path: &reversed,
+    };
     let problem = Problem {
         arm,
         limits: Limits::of(&scenario.arm),
@@ -997,6 +1007,10 @@ pub(crate) fn upper_bound_with(
     // Bracket [lo, hi]: hi proven infeasible (when Some), lo not proven at the current level.
     let mut hi: Option<f64> = None;
     let mut lo = if guess > 0.0 { guess } else { floor };
+    // The cascade's grids: level r has 2^r times the first level's cells along each side and
+    // 4^r times its stages; a speed is tested at level r by passes on every level up to r, each
+    // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes").
+    let mut grids: Vec<(Resolution, reach::Grid)> = Vec::new();
     'levels: for level in 0..settings.levels {
         // Finer than MAX_REFINED cells or stages along any side is beyond any budget: stop there.
         let scaled = |n: usize, shift: usize| n.checked_mul(1 << shift.min(40)).filter(|&m| m <= MAX_REFINED);
@@ -1012,7 +1026,7 @@ pub(crate) fn upper_bound_with(
             deta_cells,
             stages,
         };
-        let grid = reach::Grid::new(&problem, resolution, ymax);
+        grids.push((resolution, reach::Grid::new(&problem, resolution, ymax)));
         progress.phase(
             &format!(
                 "bound: level {level} ({} x {} cells, {} stages)",
@@ -1025,7 +1039,16 @@ pub(crate) fn upper_bound_with(
         let test = |v: f64| -> Option<bool> {
             let range = SpeedRange::from(v);
             for &e in &elbows {
-                match reach::run(&problem, &grid, e, &range, deadline, progress) {
+                match cascade(
+                    &problem,
+                    &backward,
+                    &grids,
+                    e,
+                    &range,
+                    settings.passes,
+                    deadline,
+                    progress,
+                ) {
                     reach::Outcome::Dies { .. } => {}
                     reach::Outcome::Survives => return Some(false),
                     reach::Outcome::OutOfTime => return None,
@@ -1126,6 +1149,35 @@ pub(crate) fn upper_bound_with(
     Ok(report)
 }
 
+/// Tests the speeds of `speed` on one elbow branch by passes on every grid of `grids` in turn,
+/// coarse to fine, each cut to the sets the last one left (refined to its cells): `Dies` as soon
+/// as one grid's passes empty, `Survives` when the finest grid's do not.
+#[allow(clippy::too_many_arguments)]
+fn cascade(
+    forward: &Problem,
+    backward: &Problem,
+    grids: &[(Resolution, reach::Grid)],
+    elbow: Elbow,
+    speed: &SpeedRange,
+    passes: usize,
+    deadline: Instant,
+    progress: &dyn Progress,
+) -> reach::Outcome {
+    let mut within = reach::Within::default();
+    for (r, (_, grid)) in grids.iter().enumerate() {
+        if r > 0 {
+            within = within.refined(&grids[r - 1].1, grid);
+        }
+        match reach::run_passes(
+            forward, backward, grid, elbow, speed, passes, within, deadline, progress,
+        ) {
+            (reach::Outcome::Survives, Some(sets)) => within = sets,
+            (outcome, _) => return outcome,
+        }
+    }
+    reach::Outcome::Survives
+}
+
 /// First relative step of the descent from a proven speed at each level (doubled after each
 /// proof, at most 1/2).
 const DESCENT_STEP: f64 = 0.02;
@@ -1162,6 +1214,7 @@ mod tests {
             stages: 8,
             levels,
             tolerance: 0.01,
+            ..BoundSettings::default()
         }
     }
 

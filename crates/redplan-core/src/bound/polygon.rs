@@ -62,6 +62,38 @@ pub fn merge(a: &Piece, b: &Piece) -> Piece {
     m
 }
 
+/// The meet of two pieces of one cell: the octagon of the points in both (the smaller `b_k`
+/// along each direction); empty when [`polygon_of`] finds no point.
+pub fn meet(a: &Piece, b: &Piece) -> Piece {
+    let mut m = *a;
+    for (mk, bk) in m.iter_mut().zip(b) {
+        *mk = mk.min(*bk);
+    }
+    m
+}
+
+/// The part of a piece in the child (a, b) (a, b in {0, 1}) of its cell halved along each
+/// side, in the child's units: z_child = 2 z - (a, b), so d . z <= b_k becomes
+/// d . z_child <= 2 b_k - d . (a, b).
+pub fn child(piece: &Piece, a: usize, b: usize) -> Piece {
+    let mut m = [0.0; 8];
+    for ((mk, d), &bk) in m.iter_mut().zip(DIRECTIONS).zip(piece) {
+        *mk = 2.0 * bk - (d[0] * a as f64 + d[1] * b as f64);
+    }
+    m
+}
+
+/// A piece mirrored in its cell, (x, y) -> (x, 1 - y): a half-plane d . z <= b becomes
+/// (d0, -d1) . z <= b - d1, so each direction trades places with its mirror image.
+pub fn mirrored(piece: &Piece) -> Piece {
+    // DIRECTIONS[k] mirrored in y is DIRECTIONS[(8 - k) % 8].
+    let mut m = [0.0; 8];
+    for (k, (d, &b)) in DIRECTIONS.iter().zip(piece).enumerate() {
+        m[(8 - k) % 8] = b - d[1];
+    }
+    m
+}
+
 /// The polygon of a piece in absolute coordinates, for the cell whose lower corner is
 /// `(x0, y0)` and whose sides are `dx`, `dy`; `None` when the piece is empty.
 pub fn polygon_of(piece: &Piece, x0: f64, y0: f64, dx: f64, dy: f64) -> Option<Polygon> {
@@ -230,13 +262,22 @@ pub fn contains(p: &[[f64; 2]], z: [f64; 2], tol: f64) -> bool {
     match p.len() {
         0 => false,
         1 => (p[0][0] - z[0]).abs() <= tol && (p[0][1] - z[1]).abs() <= tol,
-        _ => (0..p.len()).all(|i| {
-            let (a, b) = (p[i], p[(i + 1) % p.len()]);
-            let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-            let len = (ex * ex + ey * ey).sqrt().max(1e-300);
-            // Signed distance to the left of edge a -> b.
-            (ex * (z[1] - a[1]) - ey * (z[0] - a[0])) / len >= -tol
-        }),
+        _ => {
+            // Edges of rounding size (the near-duplicate vertices a clip can leave) have no
+            // reliable direction; the edges next to them bound the polygon there.
+            let scale = p.iter().fold(0.0f64, |m, q| m.max(q[0].abs()).max(q[1].abs()));
+            let ((xl, xh), (yl, yh)) = bounds(p);
+            if (xh - xl).max(yh - yl) <= 1e-12 * scale {
+                return contains(&p[..1], z, tol);
+            }
+            (0..p.len()).all(|i| {
+                let (a, b) = (p[i], p[(i + 1) % p.len()]);
+                let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
+                let len = (ex * ex + ey * ey).sqrt();
+                // Signed distance to the left of edge a -> b.
+                len <= 1e-12 * scale || (ex * (z[1] - a[1]) - ey * (z[0] - a[0])) / len >= -tol
+            })
+        }
     }
 }
 
@@ -244,6 +285,52 @@ pub fn contains(p: &[[f64; 2]], z: [f64; 2], tol: f64) -> bool {
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
+
+    /// Mirroring a piece mirrors its polygon in the cell, twice gives it back; a child holds
+    /// exactly the part of its parent in it; the meet holds the points in both pieces.
+    #[test]
+    fn mirrored_children_and_meets_hold_their_points() {
+        let mut rng = Rng(7);
+        for case in 0..200 {
+            let pts: Vec<[f64; 2]> = (0..5).map(|_| [rng.uniform(), rng.uniform()]).collect();
+            let piece = piece_of(&pts);
+            let other = piece_of(&[[rng.uniform(), rng.uniform()], [rng.uniform(), rng.uniform()]]);
+            let mirror = mirrored(&piece);
+            let back = mirrored(&mirror);
+            assert!(
+                back.iter().zip(&piece).all(|(a, b)| (a - b).abs() < 1e-15),
+                "case {case}"
+            );
+            for d in DIRECTIONS.iter() {
+                assert!(DIRECTIONS.contains(&[d[0], -d[1]]));
+            }
+            for _ in 0..20 {
+                let z = [rng.uniform(), rng.uniform()];
+                let inside = |p: &Piece, z: [f64; 2]| {
+                    DIRECTIONS
+                        .iter()
+                        .zip(p)
+                        .all(|(d, b)| d[0] * z[0] + d[1] * z[1] <= *b)
+                };
+                assert_eq!(
+                    inside(&piece, z),
+                    inside(&mirror, [z[0], 1.0 - z[1]]),
+                    "case {case}: {z:?}"
+                );
+                assert_eq!(
+                    inside(&meet(&piece, &other), z),
+                    inside(&piece, z) && inside(&other, z)
+                );
+                let (a, b) = (usize::from(z[0] >= 0.5), usize::from(z[1] >= 0.5));
+                let zc = [2.0 * z[0] - a as f64, 2.0 * z[1] - b as f64];
+                assert_eq!(
+                    inside(&piece, z),
+                    inside(&child(&piece, a, b), zc),
+                    "case {case}: {z:?}"
+                );
+            }
+        }
+    }
 
     /// A small deterministic generator (the crate has no rand dependency).
     struct Rng(u64);

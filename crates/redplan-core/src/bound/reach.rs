@@ -23,6 +23,13 @@
 //!
 //! The set at s = 0 is every cell (the start state is free). If no cell is live at some s_k, no
 //! motion exists at any speed the proof covers.
+//!
+//! **Passes** ([`run_passes`]). A motion that keeps the limits over the whole path is, at every
+//! s_k, both reachable from some start and able to go on to the end; the second set is the first
+//! one of the reversed path (the time reversal of a motion has the same torques). So the forward
+//! pass's sets cut a backward pass (the reversed path, eta' mirrored), whose sets cut the next
+//! forward pass, and so on, each cut removing only states that lie on no such motion. A finer
+//! grid's passes are cut the same way to the coarser grid's last sets ([`Within::refined`]).
 
 use std::f64::consts::{PI, TAU};
 use std::time::Instant;
@@ -479,6 +486,190 @@ pub fn run_traced(
     progress: &dyn Progress,
     inspect: &mut dyn FnMut(&Live),
 ) -> Outcome {
+    run_pass(
+        problem,
+        grid,
+        elbow,
+        speed,
+        &Within::default(),
+        deadline,
+        progress,
+        inspect,
+    )
+}
+
+/// What a pass may keep: at stage boundary k, only the states of `sets[k]` (every state when
+/// `None`, or when `sets` is shorter). Each set holds every state at s_k of every motion that
+/// keeps the limits over the whole path, so the live set may be cut to it soundly.
+#[derive(Debug, Clone, Default)]
+pub struct Within {
+    sets: Vec<Option<Vec<(u64, Piece)>>>,
+}
+
+impl Within {
+    fn at(&self, k: usize) -> Option<&[(u64, Piece)]> {
+        self.sets.get(k).and_then(|s| s.as_deref())
+    }
+}
+
+/// The states of `live` that are also in `keep`: cell by cell, the meet of the two octagons
+/// (both sorted by code; a cell whose meet is empty is dropped).
+fn intersect(live: Vec<(u64, Piece)>, keep: &[(u64, Piece)]) -> Vec<(u64, Piece)> {
+    let mut out = Vec::with_capacity(live.len().min(keep.len()));
+    let mut rest = keep;
+    for (code, piece) in live {
+        let at = rest.partition_point(|x| x.0 < code);
+        rest = &rest[at..];
+        if let Some(&(c, ref other)) = rest.first()
+            && c == code
+        {
+            let met = polygon::meet(&piece, other);
+            if polygon::polygon_of(&met, 0.0, 0.0, 1.0, 1.0).is_some() {
+                out.push((code, met));
+            }
+        }
+    }
+    out
+}
+
+impl Grid {
+    /// The grid of the same cells over the reversed path ([`crate::path::Path::reversed`]): its
+    /// stage boundaries are L - s_k in reverse order, so that its boundary m is this grid's
+    /// boundary K - m.
+    pub fn reversed(&self) -> Grid {
+        let l = self.knots[self.knots.len() - 1];
+        let mut knots: Vec<f64> = self.knots.iter().rev().map(|&k| l - k).collect();
+        let last = knots.len() - 1;
+        knots[0] = 0.0;
+        knots[last] = l;
+        Grid {
+            knots,
+            ..self.clone()
+        }
+    }
+
+    /// A live set seen from the reversed path: the same states with eta' negated (along the
+    /// reversed path, eta changes at the opposite rate), each cell (i, j) moved to row
+    /// ny - 1 - j, sorted by code again.
+    fn mirrored(&self, live: &Live) -> Vec<(u64, Piece)> {
+        let mut out: Vec<(u64, Piece)> = live
+            .iter()
+            .map(|(code, piece)| {
+                let (i, j) = self.cell_of(*code);
+                (self.code(i, self.ny - 1 - j), polygon::mirrored(piece))
+            })
+            .collect();
+        out.sort_unstable_by_key(|p| p.0);
+        out
+    }
+}
+
+/// Runs forward and backward passes (docs/bound.md, "Forward and backward passes"), each cut to
+/// `within` (sets at this grid's stage boundaries, seen forward) and to the passes before it.
+/// The forward pass over-approximates the states reachable from any start; the backward pass,
+/// the forward pass of the reversed path ([`crate::path::Path::reversed`], eta' mirrored),
+/// starts from the forward pass's end set and is cut at every boundary to the forward set
+/// there, so it over-approximates the states that some motion reaches *and* from which some
+/// motion reaches the end; the next pass goes forward again, and so on, `passes` in all. Every
+/// cut removes only states on no motion that keeps the limits over the whole path, so a pass
+/// that empties proves the speeds infeasible. When all pass, the last pass's sets (seen
+/// forward, the start included) are returned too: what a finer grid may be cut to.
+#[allow(clippy::too_many_arguments)]
+pub fn run_passes(
+    forward: &Problem,
+    backward: &Problem,
+    grid: &Grid,
+    elbow: Elbow,
+    speed: &SpeedRange,
+    passes: usize,
+    within: Within,
+    deadline: Instant,
+    progress: &dyn Progress,
+) -> (Outcome, Option<Within>) {
+    let reversed = grid.reversed();
+    let stages = grid.knots.len() - 1;
+    let mut within = within;
+    for pass in 0..passes.max(1) {
+        let (problem, g) = if pass % 2 == 0 {
+            (forward, grid)
+        } else {
+            (backward, &reversed)
+        };
+        // This pass's sets at every boundary, the start included.
+        let mut sets: Vec<Option<Vec<(u64, Piece)>>> = vec![within.at(0).map(<[_]>::to_vec)];
+        let out = run_pass(
+            problem,
+            g,
+            elbow,
+            speed,
+            &within,
+            deadline,
+            progress,
+            &mut |live| sets.push(Some(live.to_vec())),
+        );
+        if out != Outcome::Survives || sets.len() != stages + 1 {
+            return (out, None);
+        }
+        if pass + 1 == passes.max(1) && pass % 2 == 0 {
+            return (out, Some(Within { sets }));
+        }
+        // The next pass runs the other way: its boundary m is this pass's boundary K - m.
+        within = Within {
+            sets: sets
+                .iter()
+                .rev()
+                .map(|set| set.as_ref().map(|l| g.mirrored(l)))
+                .collect(),
+        };
+    }
+    // The last pass ran backward: `within` holds its sets seen forward.
+    (Outcome::Survives, Some(within))
+}
+
+impl Within {
+    /// The sets of a coarser grid's passes seen on `fine`, a grid of twice the cells along each
+    /// side over the same eta' range: each cell of a set becomes its four children, each with
+    /// the part of the parent's octagon inside it (in the child's units), at every boundary of
+    /// `fine` that is a boundary of `coarse` (the others are left free).
+    pub fn refined(&self, coarse: &Grid, fine: &Grid) -> Within {
+        debug_assert!(fine.nx == 2 * coarse.nx && fine.ny == 2 * coarse.ny && fine.ymax == coarse.ymax);
+        let sets = fine
+            .knots
+            .iter()
+            .map(|s| {
+                let k = coarse.knots.binary_search_by(|x| x.total_cmp(s)).ok()?;
+                let set = self.at(k)?;
+                let mut out = Vec::with_capacity(4 * set.len());
+                for (code, piece) in set {
+                    let (i, j) = coarse.cell_of(*code);
+                    for (a, b) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        let child = polygon::child(piece, a, b);
+                        if polygon::polygon_of(&child, 0.0, 0.0, 1.0, 1.0).is_some() {
+                            out.push((fine.code(2 * i + a, 2 * j + b), child));
+                        }
+                    }
+                }
+                out.sort_unstable_by_key(|p| p.0);
+                Some(out)
+            })
+            .collect();
+        Within { sets }
+    }
+}
+
+/// [`run_traced`] from the states `within` allows at s = 0 (every state when it allows all),
+/// each stage boundary's live set cut to what `within` allows there.
+#[allow(clippy::too_many_arguments)]
+fn run_pass(
+    problem: &Problem,
+    grid: &Grid,
+    elbow: Elbow,
+    speed: &SpeedRange,
+    within: &Within,
+    deadline: Instant,
+    progress: &dyn Progress,
+    inspect: &mut dyn FnMut(&Live),
+) -> Outcome {
     let stage = Stage {
         problem,
         grid,
@@ -488,7 +679,7 @@ pub fn run_traced(
     let roots = grid.rx * (grid.ny >> grid.depth);
     let per_root = 1u64 << (2 * grid.depth);
     // None: every cell is live, whole (s = 0).
-    let mut live: Option<Vec<(u64, Piece)>> = None;
+    let mut live: Option<Vec<(u64, Piece)>> = within.at(0).map(<[_]>::to_vec);
     let stages = grid.knots.len() - 1;
     for k in 0..stages {
         if Instant::now() > deadline {
@@ -537,6 +728,9 @@ pub fn run_traced(
         };
         let mut next = reached.concat();
         merge_pieces(&mut next);
+        if let Some(keep) = within.at(k + 1) {
+            next = intersect(next, keep);
+        }
         progress.advance(1);
         inspect(&next);
         if next.is_empty() {
@@ -635,13 +829,10 @@ mod tests {
         }
     }
 
-    /// A motion that keeps the limits must stay inside the over-approximation: the global
-    /// planner's certified default motion, at every stage boundary, lies in a live piece (the
-    /// polygon of its cell or of a neighbour, margins included), with the proof run for every
-    /// speed from 0.99 times the certified one (the certificate allows 0.1 % of torque).
-    #[test]
-    #[cfg_attr(debug_assertions, ignore = "a minute unoptimised: run with --release")]
-    fn the_live_sets_hold_a_certified_motion() {
+    /// The global planner's certified default motion: its speed, elbow branch and its state
+    /// (eta, eta') at any s, by cubic Hermite interpolation of the samples (eta' is the hand's
+    /// rate q1' + q2' + q3' over the hand speed).
+    fn certified_motion() -> (f64, Elbow, impl Fn(f64) -> (f64, f64)) {
         let scenario = Scenario::paper();
         let plan = crate::plan(&scenario, crate::planner::PlannerKind::Global, &NoProgress).unwrap();
         assert!(plan.certificate.ok);
@@ -651,18 +842,8 @@ mod tests {
         } else {
             Elbow::Negative
         };
-        let path = scenario.build_path().unwrap();
-        let problem = problem_of(&scenario, &path);
-        let resolution = Resolution {
-            eta_cells: 512,
-            deta_cells: 256,
-            stages: 64,
-        };
-        let grid = Grid::new(&problem, resolution, 400.0);
-        // (eta, eta') of the motion at s, by cubic Hermite interpolation of the samples (eta' is the
-        // hand's rate q1' + q2' + q3' over the hand speed).
-        let samples = &plan.samples;
-        let state = |s: f64| {
+        let samples = plan.samples;
+        let state = move |s: f64| {
             let i = samples.partition_point(|p| p.s <= s).clamp(1, samples.len() - 1) - 1;
             let (a, b) = (&samples[i], &samples[i + 1]);
             let h = b.s - a.s;
@@ -689,6 +870,50 @@ mod tests {
             ((e1 - e0) / 1e-6 - d).abs() < 1e-2 * (1.0 + d.abs()),
             "eta' is not d eta / ds"
         );
+        (v, elbow, state)
+    }
+
+    /// Whether a live set holds the state (eta, eta'): in the polygon of its cell or of a
+    /// neighbour (the interpolated motion may cross a cell side), margins included.
+    fn holds(grid: &Grid, live: &Live, (eta, deta): (f64, f64)) -> bool {
+        let eta = (eta + PI).rem_euclid(TAU) - PI;
+        let (i, j) = grid.cell_at(eta, deta).unwrap();
+        (-1i64..=1).any(|di| {
+            (-1i64..=1).any(|dj| {
+                let ci = (i as i64 + di).rem_euclid(grid.nx as i64) as usize;
+                let cj = j as i64 + dj;
+                if cj < 0 || cj >= grid.ny as i64 {
+                    return false;
+                }
+                let code = grid.code_of((ci, cj as usize));
+                let Ok(at) = live.binary_search_by_key(&code, |p| p.0) else {
+                    return false;
+                };
+                let poly = grid.piece_polygon(code, &live[at].1).unwrap();
+                [-TAU, 0.0, TAU]
+                    .iter()
+                    .any(|turn| polygon::contains(&poly, [eta + turn, deta], 1e-9))
+            })
+        })
+    }
+
+    /// A motion that keeps the limits must stay inside the over-approximation: the global
+    /// planner's certified default motion, at every stage boundary, lies in a live piece, with
+    /// the proof run for every speed from 0.99 times the certified one (the certificate allows
+    /// 0.1 % of torque).
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "a minute unoptimised: run with --release")]
+    fn the_live_sets_hold_a_certified_motion() {
+        let (v, elbow, state) = certified_motion();
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let problem = problem_of(&scenario, &path);
+        let resolution = Resolution {
+            eta_cells: 512,
+            deta_cells: 256,
+            stages: 64,
+        };
+        let grid = Grid::new(&problem, resolution, 400.0);
         let far = Instant::now() + std::time::Duration::from_secs(3600);
         let mut boundary = 0;
         let mut misses = Vec::new();
@@ -701,28 +926,9 @@ mod tests {
             &NoProgress,
             &mut |live| {
                 boundary += 1;
-                let (eta, deta) = state(grid.knots()[boundary]);
-                let eta = (eta + PI).rem_euclid(TAU) - PI;
-                let (i, j) = grid.cell_at(eta, deta).unwrap();
-                let held = (-1i64..=1).any(|di| {
-                    (-1i64..=1).any(|dj| {
-                        let ci = (i as i64 + di).rem_euclid(grid.nx as i64) as usize;
-                        let cj = j as i64 + dj;
-                        if cj < 0 || cj >= grid.ny as i64 {
-                            return false;
-                        }
-                        let code = grid.code_of((ci, cj as usize));
-                        let Ok(at) = live.binary_search_by_key(&code, |p| p.0) else {
-                            return false;
-                        };
-                        let poly = grid.piece_polygon(code, &live[at].1).unwrap();
-                        [-TAU, 0.0, TAU]
-                            .iter()
-                            .any(|turn| polygon::contains(&poly, [eta + turn, deta], 1e-9))
-                    })
-                });
-                if !held {
-                    misses.push((boundary, eta, deta));
+                let at = state(grid.knots()[boundary]);
+                if !holds(&grid, live, at) {
+                    misses.push((boundary, at));
                 }
             },
         );
@@ -732,6 +938,59 @@ mod tests {
             "the certified motion leaves the live set at {misses:?}"
         );
         assert_eq!(boundary, grid.knots().len() - 1);
+    }
+
+    /// The same for the forward and backward passes and the levels cut to the coarser level's
+    /// sets: at every stage boundary of two levels (512 x 256 x 64, then 1024 x 512 x 256), the
+    /// sets the last of three passes leaves (each cut to every pass before it, so the smallest)
+    /// hold the certified motion, the start included. Seen failing with the backward pass run
+    /// on the forward path (its eta' mirrored but the path not reversed).
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "minutes unoptimised: run with --release")]
+    fn the_passes_and_levels_hold_a_certified_motion() {
+        let (v, elbow, state) = certified_motion();
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let reversed = path.reversed();
+        let problem = problem_of(&scenario, &path);
+        let backward = problem_of(&scenario, &reversed);
+        let far = Instant::now() + std::time::Duration::from_secs(3600);
+        let mut within = Within::default();
+        let mut coarser: Option<Grid> = None;
+        for level in 0..2 {
+            let resolution = Resolution {
+                eta_cells: 512 << level,
+                deta_cells: 256 << level,
+                stages: 64 << (2 * level),
+            };
+            let grid = Grid::new(&problem, resolution, 400.0);
+            if let Some(c) = &coarser {
+                within = within.refined(c, &grid);
+            }
+            let (outcome, sets) = run_passes(
+                &problem,
+                &backward,
+                &grid,
+                elbow,
+                &SpeedRange::from(0.99 * v),
+                3,
+                within,
+                far,
+                &NoProgress,
+            );
+            assert_eq!(outcome, Outcome::Survives, "level {level}");
+            let sets = sets.unwrap();
+            assert_eq!(sets.sets.len(), grid.knots().len());
+            let misses: Vec<usize> = (0..grid.knots().len())
+                .filter(|&k| !holds(&grid, sets.at(k).unwrap(), state(grid.knots()[k])))
+                .collect();
+            assert!(
+                misses.is_empty(),
+                "level {level}: the certified motion leaves the sets at boundaries {misses:?}"
+            );
+            within = sets;
+            coarser = Some(grid);
+        }
     }
 
     /// One stage carried by [`Stage::advance`] (tubes, the flow with the tube's eta'' and its cut

@@ -335,6 +335,7 @@ def bound(
     deta_cells: int | None = None,
     stages: int | None = None,
     levels: int | None = None,
+    passes: int | None = None,
 ) -> dict[str, Any]:
     """Proven upper bound on the constant hand speed of any motion (see docs/bound.md)."""
     ...
