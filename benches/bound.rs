@@ -26,7 +26,6 @@ fn bound(c: &mut Criterion) {
         // The forward pass alone: at this coarse grid most cells stay live to the end, where
         // backward passes cost several times the forward one for a little (docs/bound.md).
         passes: 1,
-        ..BoundSettings::default()
     };
     let mut group = c.benchmark_group("bound");
     group.sample_size(10);
