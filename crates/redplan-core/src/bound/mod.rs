@@ -1010,7 +1010,7 @@ pub(crate) fn upper_bound_with(
     // The cascade's grids: level r has 2^r times the first level's cells along each side and
     // 4^r times its stages; a speed is tested at level r by passes on every level up to r, each
     // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes").
-    let mut grids: Vec<(Resolution, reach::Grid)> = Vec::new();
+    let mut grids: Vec<reach::Grid> = Vec::new();
     'levels: for level in 0..settings.levels {
         // Finer than MAX_REFINED cells or stages along any side is beyond any budget: stop there.
         let scaled = |n: usize, shift: usize| n.checked_mul(1 << shift.min(40)).filter(|&m| m <= MAX_REFINED);
@@ -1026,7 +1026,7 @@ pub(crate) fn upper_bound_with(
             deta_cells,
             stages,
         };
-        grids.push((resolution, reach::Grid::new(&problem, resolution, ymax)));
+        grids.push(reach::Grid::new(&problem, resolution, ymax));
         progress.phase(
             &format!(
                 "bound: level {level} ({} x {} cells, {} stages)",
@@ -1156,7 +1156,7 @@ pub(crate) fn upper_bound_with(
 fn cascade(
     forward: &Problem,
     backward: &Problem,
-    grids: &[(Resolution, reach::Grid)],
+    grids: &[reach::Grid],
     elbow: Elbow,
     speed: &SpeedRange,
     passes: usize,
@@ -1164,9 +1164,9 @@ fn cascade(
     progress: &dyn Progress,
 ) -> reach::Outcome {
     let mut within = reach::Within::default();
-    for (r, (_, grid)) in grids.iter().enumerate() {
+    for (r, grid) in grids.iter().enumerate() {
         if r > 0 {
-            within = within.refined(&grids[r - 1].1, grid);
+            within = within.refined(&grids[r - 1], grid);
         }
         match reach::run_passes(
             forward, backward, grid, elbow, speed, passes, within, deadline, progress,
