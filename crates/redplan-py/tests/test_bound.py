@@ -33,6 +33,8 @@ def test_bad_settings_raise_scenario_error() -> None:
         redplan.bound(default, eta_cells=-3)
     with pytest.raises(redplan.ScenarioError, match="time_budget"):
         redplan.bound(default, time_budget=-1.0)
+    with pytest.raises(redplan.ScenarioError, match="bound.passes"):
+        redplan.bound(default, passes=0)
 
 
 def test_a_plan_carries_its_bound_and_gap() -> None:
