@@ -62,8 +62,13 @@ pub fn merge(a: &Piece, b: &Piece) -> Piece {
     m
 }
 
+/// True when no point of the cell lies in the piece (within the widened cell).
+pub fn is_empty(piece: &Piece) -> bool {
+    polygon_of(piece, 0.0, 0.0, 1.0, 1.0).is_none()
+}
+
 /// The meet of two pieces of one cell: the octagon of the points in both (the smaller `b_k`
-/// along each direction); empty when [`polygon_of`] finds no point.
+/// along each direction); possibly [`is_empty`].
 pub fn meet(a: &Piece, b: &Piece) -> Piece {
     let mut m = *a;
     for (mk, bk) in m.iter_mut().zip(b) {

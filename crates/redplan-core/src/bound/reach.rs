@@ -524,7 +524,7 @@ fn intersect(live: Vec<(u64, Piece)>, keep: &[(u64, Piece)]) -> Vec<(u64, Piece)
             && c == code
         {
             let met = polygon::meet(&piece, other);
-            if polygon::polygon_of(&met, 0.0, 0.0, 1.0, 1.0).is_some() {
+            if !polygon::is_empty(&met) {
                 out.push((code, met));
             }
         }
@@ -644,7 +644,7 @@ impl Within {
                     let (i, j) = coarse.cell_of(*code);
                     for (a, b) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
                         let child = polygon::child(piece, a, b);
-                        if polygon::polygon_of(&child, 0.0, 0.0, 1.0, 1.0).is_some() {
+                        if !polygon::is_empty(&child) {
                             out.push((fine.code(2 * i + a, 2 * j + b), child));
                         }
                     }
