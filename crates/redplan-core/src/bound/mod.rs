@@ -1011,6 +1011,7 @@ pub(crate) fn upper_bound_with(
     // 4^r times its stages; a speed is tested at level r by passes on every level up to r, each
     // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes").
     let mut grids: Vec<reach::Grid> = Vec::new();
+    let mut memory: Vec<Memory> = elbows.iter().map(|_| Memory::default()).collect();
     'levels: for level in 0..settings.levels {
         // Finer than MAX_REFINED cells or stages along any side is beyond any budget: stop there.
         let scaled = |n: usize, shift: usize| n.checked_mul(1 << shift.min(40)).filter(|&m| m <= MAX_REFINED);
@@ -1036,16 +1037,19 @@ pub(crate) fn upper_bound_with(
         );
         // Some(true): every speed >= v proven infeasible; Some(false): not proven; None: out of
         // time.
-        let test = |v: f64| -> Option<bool> {
-            let range = SpeedRange::from(v);
-            for &e in &elbows {
+        let mut test = |v: f64| -> Option<bool> {
+            for (&e, memory) in elbows.iter().zip(memory.iter_mut()) {
+                if memory.dead.is_some_and(|d| d <= v) {
+                    continue;
+                }
                 match cascade(
                     &problem,
                     &backward,
                     &grids,
                     e,
-                    &range,
+                    v,
                     settings.passes,
+                    memory,
                     deadline,
                     progress,
                 ) {
@@ -1149,29 +1153,62 @@ pub(crate) fn upper_bound_with(
     Ok(report)
 }
 
-/// Tests the speeds of `speed` on one elbow branch by passes on every grid of `grids` in turn,
-/// coarse to fine, each cut to the sets the last one left (refined to its cells): `Dies` as soon
-/// as one grid's passes empty, `Survives` when the finest grid's do not.
+/// What the tests of one elbow branch at earlier speeds proved, kept for the later ones
+/// (docs/bound.md, "Reuse across speeds"). A test at w covers every speed >= w (the limits
+/// enter through 1 / v^2 in [0, 1 / w^2]): a proof at w holds at every higher speed, and the
+/// sets a test at w left hold every state of every motion at any speed >= w, so they may cut
+/// the passes of a test at any v >= w.
+#[derive(Debug, Default)]
+struct Memory {
+    /// The lowest speed proven infeasible.
+    dead: Option<f64>,
+    /// Per level: the highest speed whose passes at that level survived, and the sets they left.
+    survived: Vec<Option<(f64, reach::Within)>>,
+}
+
+/// Tests every speed from `speed` up on one elbow branch by passes on every grid of `grids` in
+/// turn, coarse to fine, each cut to the sets the last one left (refined to its cells) and to
+/// the sets a test at a lower speed left on it (`memory`): `Dies` as soon as one grid's passes
+/// empty, `Survives` when the finest grid's do not. `memory` learns what the test proved.
 #[allow(clippy::too_many_arguments)]
 fn cascade(
     forward: &Problem,
     backward: &Problem,
     grids: &[reach::Grid],
     elbow: Elbow,
-    speed: &SpeedRange,
+    speed: f64,
     passes: usize,
+    memory: &mut Memory,
     deadline: Instant,
     progress: &dyn Progress,
 ) -> reach::Outcome {
+    let range = SpeedRange::from(speed);
     let mut within = reach::Within::default();
     for (r, grid) in grids.iter().enumerate() {
         if r > 0 {
             within = within.refined(&grids[r - 1], grid);
         }
+        if let Some(Some((w, sets))) = memory.survived.get(r)
+            && *w <= speed
+        {
+            within = within.meet(sets);
+        }
         match reach::run_passes(
-            forward, backward, grid, elbow, speed, passes, within, deadline, progress,
+            forward, backward, grid, elbow, &range, passes, within, deadline, progress,
         ) {
-            (reach::Outcome::Survives, Some(sets)) => within = sets,
+            (reach::Outcome::Survives, Some(sets)) => {
+                if memory.survived.len() <= r {
+                    memory.survived.resize_with(r + 1, || None);
+                }
+                if memory.survived[r].as_ref().is_none_or(|(w, _)| *w < speed) {
+                    memory.survived[r] = Some((speed, sets.clone()));
+                }
+                within = sets;
+            }
+            (outcome @ reach::Outcome::Dies { .. }, _) => {
+                memory.dead = Some(memory.dead.map_or(speed, |d| d.min(speed)));
+                return outcome;
+            }
             (outcome, _) => return outcome,
         }
     }

@@ -391,6 +391,19 @@ impl Stage<'_> {
         Some(poly)
     }
 
+    /// Whether no eta'' is admitted anywhere over stage k in a box grown around (bx, by), so no
+    /// trajectory from (bx, by) lives through the stage (the test of [`Stage::tube`]'s first
+    /// guess, without a tube).
+    fn dead_block(&self, k: usize, bx: Interval, by: Interval) -> bool {
+        let pb = path_box(self.problem.path, self.grid.knots[k], self.grid.knots[k + 1]);
+        let gx = bx.inflate(0.01 * bx.width() + 1e-9);
+        let gy = by
+            .inflate(0.01 * by.width() + 1e-9)
+            .intersect(self.grid.y_domain())
+            .unwrap_or(self.grid.y_domain());
+        self.u_of(&pb, gx, gy).is_none()
+    }
+
     /// Splits a polygon of states over the cells it meets: each cell gets the octagon holding
     /// its part ([`polygon::piece_of`], in the cell's units).
     fn distribute(&self, poly: &[[f64; 2]], out: &mut Vec<(u64, Piece)>) {
@@ -509,6 +522,24 @@ pub struct Within {
 impl Within {
     fn at(&self, k: usize) -> Option<&[(u64, Piece)]> {
         self.sets.get(k).and_then(|s| s.as_deref())
+    }
+
+    /// The states both allow, boundary by boundary (sets of one grid): each holds every state of
+    /// every motion that keeps the limits, so their meet does too.
+    pub fn meet(self, other: &Within) -> Within {
+        let n = self.sets.len().max(other.sets.len());
+        let mut mine = self.sets;
+        mine.resize(n, None);
+        let sets = mine
+            .into_iter()
+            .enumerate()
+            .map(|(k, set)| match (set, other.at(k)) {
+                (Some(a), Some(b)) => Some(intersect(a, b)),
+                (Some(a), None) => Some(a),
+                (None, b) => b.map(<[_]>::to_vec),
+            })
+            .collect();
+        Within { sets }
     }
 }
 
@@ -785,10 +816,14 @@ impl Stage<'_> {
         if Instant::now() > deadline {
             return false;
         }
-        // At s = 0, the whole block first: if nothing of it survives the stage, none of its cells
-        // does. Later the live cells lie near the states the torques allow, where blocks seldom
+        // At s = 0, the whole block first: if no eta'' is admitted anywhere in a box holding it
+        // strictly inside (in eta' relative to |eta'| <= Y), over the whole stage, then every
+        // trajectory from it spends a positive stretch where none is, and none of its cells
+        // lives. One enclosure per block: carrying the block through the stage (tubes, halved
+        // stretches and the fallback for a box this large) killed hardly more and cost twice the
+        // stage. Later the live cells lie near the states the torques allow, where blocks seldom
         // die whole: carrying them there cost a quarter of the run and saved nothing.
-        if all && self.advance(k, box_polygon(bx, by)).is_none() {
+        if all && self.dead_block(k, bx, by) {
             return true;
         }
         let half = 1usize << (block.level - 1);
@@ -897,6 +932,21 @@ mod tests {
         })
     }
 
+    /// The default scenario, its path and the path reversed (the problems borrow the paths).
+    fn default_paths() -> (Scenario, crate::path::Path, crate::path::Path) {
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let reversed = path.reversed();
+        (scenario, path, reversed)
+    }
+
+    /// The stage boundaries of `grid` whose set in `sets` does not hold the motion `state`.
+    fn misses(grid: &Grid, sets: &Within, state: &dyn Fn(f64) -> (f64, f64)) -> Vec<usize> {
+        (0..grid.knots().len())
+            .filter(|&k| !holds(grid, sets.at(k).unwrap(), state(grid.knots()[k])))
+            .collect()
+    }
+
     /// A motion that keeps the limits must stay inside the over-approximation: the global
     /// planner's certified default motion, at every stage boundary, lies in a live piece, with
     /// the proof run for every speed from 0.99 times the certified one (the certificate allows
@@ -949,9 +999,7 @@ mod tests {
     #[cfg_attr(debug_assertions, ignore = "minutes unoptimised: run with --release")]
     fn the_passes_and_levels_hold_a_certified_motion() {
         let (v, elbow, state) = certified_motion();
-        let scenario = Scenario::paper();
-        let path = scenario.build_path().unwrap();
-        let reversed = path.reversed();
+        let (scenario, path, reversed) = default_paths();
         let problem = problem_of(&scenario, &path);
         let backward = problem_of(&scenario, &reversed);
         let far = Instant::now() + std::time::Duration::from_secs(3600);
@@ -981,9 +1029,7 @@ mod tests {
             assert_eq!(outcome, Outcome::Survives, "level {level}");
             let sets = sets.unwrap();
             assert_eq!(sets.sets.len(), grid.knots().len());
-            let misses: Vec<usize> = (0..grid.knots().len())
-                .filter(|&k| !holds(&grid, sets.at(k).unwrap(), state(grid.knots()[k])))
-                .collect();
+            let misses = misses(&grid, &sets, &state);
             assert!(
                 misses.is_empty(),
                 "level {level}: the certified motion leaves the sets at boundaries {misses:?}"
@@ -991,6 +1037,130 @@ mod tests {
             within = sets;
             coarser = Some(grid);
         }
+    }
+
+    /// A test at a higher speed may be cut to the sets a test at a lower one left
+    /// (`bound::Memory`): the passes at 0.99 times the certified speed survive, the passes at
+    /// 0.995 times it cut to their sets survive too, and the certified motion lies in what the
+    /// second leaves at every boundary, the start included, and they are no larger than the sets
+    /// they were cut to. (Level 0 cannot tell 1.01 times the certified speed from 0.99 times it:
+    /// the same check passes with the first test at 1.01; the meet itself is checked exactly in
+    /// `the_meet_of_two_sets_holds_what_both_hold`.)
+    #[test]
+    #[cfg_attr(debug_assertions, ignore = "minutes unoptimised: run with --release")]
+    fn the_sets_of_a_lower_speed_cut_a_higher_one_and_hold_a_certified_motion() {
+        let (v, elbow, state) = certified_motion();
+        let (scenario, path, reversed) = default_paths();
+        let problem = problem_of(&scenario, &path);
+        let backward = problem_of(&scenario, &reversed);
+        let far = Instant::now() + std::time::Duration::from_secs(3600);
+        let resolution = Resolution {
+            eta_cells: 512,
+            deta_cells: 256,
+            stages: 64,
+        };
+        let grid = Grid::new(&problem, resolution, 400.0);
+        let run = |speed: f64, within: Within| {
+            let range = SpeedRange::from(speed);
+            run_passes(
+                &problem,
+                &backward,
+                &grid,
+                elbow,
+                &range,
+                3,
+                within,
+                far,
+                &NoProgress,
+            )
+        };
+        let (outcome, lower) = run(0.99 * v, Within::default());
+        assert_eq!(outcome, Outcome::Survives);
+        let lower = lower.unwrap();
+        let (outcome, higher) = run(0.995 * v, Within::default().meet(&lower));
+        assert_eq!(outcome, Outcome::Survives);
+        let higher = higher.unwrap();
+        let misses = misses(&grid, &higher, &state);
+        assert!(
+            misses.is_empty(),
+            "the certified motion leaves the cut sets at {misses:?}"
+        );
+        let (cut, alone): (usize, usize) = (
+            higher.sets.iter().flatten().map(Vec::len).sum(),
+            lower.sets.iter().flatten().map(Vec::len).sum(),
+        );
+        assert!(
+            cut <= alone,
+            "the cut sets ({cut} cells) are larger than the ones cut to ({alone})"
+        );
+    }
+
+    /// `Within::meet` keeps a state exactly when both sets hold it (random pieces on one grid).
+    #[test]
+    fn the_meet_of_two_sets_holds_what_both_hold() {
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let problem = problem_of(&scenario, &path);
+        let resolution = Resolution {
+            eta_cells: 16,
+            deta_cells: 8,
+            stages: 2,
+        };
+        let grid = Grid::new(&problem, resolution, 400.0);
+        let mut seed = 7u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        // A set: some cells, each with the octagon of a random triangle in it (cell units).
+        let set = |next: &mut dyn FnMut() -> f64| {
+            let mut cells: Vec<(u64, Piece)> = (0..40)
+                .map(|_| {
+                    let cell = ((next() * 16.0) as usize, (next() * 8.0) as usize);
+                    let tri: Vec<[f64; 2]> = (0..3).map(|_| [next(), next()]).collect();
+                    (grid.code_of(cell), polygon::piece_of(&tri))
+                })
+                .collect();
+            merge_pieces(&mut cells);
+            cells
+        };
+        let a = set(&mut next);
+        let b = set(&mut next);
+        let within = |s: &Vec<(u64, Piece)>| Within {
+            sets: vec![Some(s.clone()), None, None],
+        };
+        let met = within(&a).meet(&Within {
+            sets: vec![Some(b.clone()), Some(b.clone())],
+        });
+        assert_eq!(met.sets.len(), 3);
+        assert_eq!(met.at(1), Some(&b[..]), "a free boundary takes the other set");
+        assert!(met.at(2).is_none(), "free in both stays free");
+        let (met0, mut inside, mut outside) = (met.at(0).unwrap(), 0, 0);
+        for _ in 0..20_000 {
+            let p = (next() * TAU - PI, (next() * 2.0 - 1.0) * 400.0);
+            let (i, j) = grid.cell_at(p.0, p.1).unwrap();
+            let code = grid.code_of((i, j));
+            let held = |s: &[(u64, Piece)]| {
+                s.binary_search_by_key(&code, |c| c.0).is_ok_and(|at| {
+                    let poly = grid.piece_polygon(code, &s[at].1).unwrap();
+                    polygon::contains(&poly, [p.0, p.1], 1e-9)
+                })
+            };
+            let both = held(&a) && held(&b);
+            if both {
+                inside += 1;
+            } else {
+                outside += 1;
+            }
+            assert!(!both || held(met0), "the meet loses {p:?}, held by both");
+            assert!(
+                !held(met0) || both,
+                "the meet holds {p:?}, which one set does not"
+            );
+        }
+        assert!(inside > 0 && outside > 0, "{inside} inside, {outside} outside");
     }
 
     /// One stage carried by [`Stage::advance`] (tubes, the flow with the tube's eta'' and its cut
