@@ -1009,7 +1009,8 @@ pub(crate) fn upper_bound_with(
     let mut lo = if guess > 0.0 { guess } else { floor };
     // The cascade's grids: level r has 2^r times the first level's cells along each side and
     // 4^r times its stages; a speed is tested at level r by passes on every level up to r, each
-    // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes").
+    // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes")
+    // and to what a lower speed's test left on each elbow branch (`Memory`).
     let mut grids: Vec<reach::Grid> = Vec::new();
     let mut memory: Vec<Memory> = elbows.iter().map(|_| Memory::default()).collect();
     'levels: for level in 0..settings.levels {
