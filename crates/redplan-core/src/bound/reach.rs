@@ -187,18 +187,23 @@ impl Grid {
         let n = 1usize << level;
         (
             Interval::new(-PI + i as f64 * self.dx, -PI + (i + n) as f64 * self.dx).inflate(MARGIN),
-            Interval::new(
-                -self.ymax + j as f64 * self.dy,
-                -self.ymax + (j + n) as f64 * self.dy,
-            )
-            .inflate(MARGIN)
-            .intersect(self.y_domain())
-            .unwrap_or(self.y_domain()),
+            self.clip_y(
+                Interval::new(
+                    -self.ymax + j as f64 * self.dy,
+                    -self.ymax + (j + n) as f64 * self.dy,
+                )
+                .inflate(MARGIN),
+            ),
         )
     }
 
     fn y_domain(&self) -> Interval {
         Interval::new(-self.ymax, self.ymax)
+    }
+
+    /// `y` cut to |eta'| <= Y (the whole range when they do not meet).
+    fn clip_y(&self, y: Interval) -> Interval {
+        y.intersect(self.y_domain()).unwrap_or(self.y_domain())
     }
 
     fn row(&self, y: f64) -> usize {
@@ -234,8 +239,7 @@ impl Stage<'_> {
         let hs = Interval::new(0.0, h);
         let hh = Interval::new(0.0, interval::next_up(0.5 * h * h));
         let x = x0 + y0 * hs + u * hh;
-        let y = (y0 + u * hs).intersect(self.grid.y_domain());
-        (x, y.unwrap_or(self.grid.y_domain()))
+        (x, self.grid.clip_y(y0 + u * hs))
     }
 
     /// A valid tube (B, U(B)) over the stretch from the box (x0, y0): `Ok(None)` when the box
@@ -258,9 +262,7 @@ impl Stage<'_> {
         // stays inside for a positive stretch.
         let (mut bx, mut by) = (
             (x0 + y0 * Interval::new(0.0, h)).inflate(0.01 * x0.width() + 1e-9),
-            y0.inflate(0.01 * y0.width() + 1e-9)
-                .intersect(self.grid.y_domain())
-                .unwrap_or(self.grid.y_domain()),
+            self.grid.clip_y(y0.inflate(0.01 * y0.width() + 1e-9)),
         );
         for _ in 0..4 {
             let Some(u) = self.u_of(pb, bx, by) else {
@@ -273,10 +275,7 @@ impl Stage<'_> {
             let gx = bx.hull(ix);
             let gy = by.hull(iy);
             let cx = gx.inflate(0.1 * gx.width() + 1e-9);
-            let cy = gy
-                .inflate(0.1 * gy.width() + 1e-9)
-                .intersect(self.grid.y_domain())
-                .unwrap_or(self.grid.y_domain());
+            let cy = self.grid.clip_y(gy.inflate(0.1 * gy.width() + 1e-9));
             // The candidate holds the start box strictly inside, so an empty U kills the box.
             let Some(uc) = self.u_of(pb, cx, cy) else {
                 return Ok(None);
@@ -397,10 +396,7 @@ impl Stage<'_> {
     fn dead_block(&self, k: usize, bx: Interval, by: Interval) -> bool {
         let pb = path_box(self.problem.path, self.grid.knots[k], self.grid.knots[k + 1]);
         let gx = bx.inflate(0.01 * bx.width() + 1e-9);
-        let gy = by
-            .inflate(0.01 * by.width() + 1e-9)
-            .intersect(self.grid.y_domain())
-            .unwrap_or(self.grid.y_domain());
+        let gy = self.grid.clip_y(by.inflate(0.01 * by.width() + 1e-9));
         self.u_of(&pb, gx, gy).is_none()
     }
 
