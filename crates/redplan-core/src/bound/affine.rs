@@ -77,107 +77,127 @@ impl Share {
     }
 }
 
-/// The share int w(t) B(z(t)) dt of a bound B (upper when `upper`, else lower) with the weights
-/// w(t) t^k integrated in `moments`: B along a trajectory from (e0, p0) in the tube is at most
-/// (least) c + me e0 + mp p0 + t (ms + me p0 + bp) + t^2 be / 2 (module docs).
-fn share(
-    f: &Slope,
-    adm: &Admitted,
-    a: f64,
-    tube_u: Interval,
-    moments: &[Interval; 3],
-    upper: bool,
-) -> Option<Share> {
-    let end = |x: Interval| if upper { x.hi } else { x.lo };
-    let m: [f64; 3] = std::array::from_fn(|k| f.slope[k].mid());
-    if !m.iter().all(|x| x.is_finite()) {
-        return None;
+/// A bound B (upper or lower) along a trajectory from (e0, p0) in the tube: at most (least)
+/// k0 + me e0 + mp p0 + t (t1 + me p0) + t^2 t2 (module docs). It does not depend on the
+/// direction, so it is found once per substep and weighed by each direction's moments.
+#[derive(Debug, Clone, Copy)]
+struct Along {
+    k0: Interval,
+    t1: Interval,
+    t2: Interval,
+    /// The slopes' midpoints in eta and eta'.
+    me: f64,
+    mp: f64,
+}
+
+impl Along {
+    /// B along the trajectories of the tube of `adm` over the substep from `a`, eta'' in
+    /// `tube_u`; `None` when a slope or the value is not finite.
+    fn of(f: &Slope, adm: &Admitted, a: f64, tube_u: Interval, upper: bool) -> Option<Along> {
+        let end = |x: Interval| if upper { x.hi } else { x.lo };
+        let m: [f64; 3] = std::array::from_fn(|k| f.slope[k].mid());
+        if !m.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        // The slopes' own widths (rounding, with the Taylor forms) times the box's offsets.
+        let c = (0..3).fold(f.value, |c, k| {
+            c + (f.slope[k] - Interval::point(m[k])) * (adm.range[k] - Interval::point(adm.centre[k]))
+        });
+        let c = Interval::point(end(c));
+        if !c.lo.is_finite() {
+            return None;
+        }
+        let pt = Interval::point;
+        // The start of the substep against the tube's centre, in s.
+        let ds = pt(a) - pt(adm.centre[0]);
+        let k0 = c + pt(m[0]) * ds - pt(m[1]) * pt(adm.centre[1]) - pt(m[2]) * pt(adm.centre[2]);
+        // m_p int u and m_e int (t - tau) u over u in U: the largest (least) of the ends.
+        let by_u = |mk: f64| {
+            let x = pt(mk) * tube_u;
+            pt(end(x))
+        };
+        Some(Along {
+            k0,
+            t1: pt(m[0]) + by_u(m[2]),
+            t2: by_u(m[1]) * pt(0.5),
+            me: m[1],
+            mp: m[2],
+        })
     }
-    // The slopes' own widths (rounding, with the Taylor forms) times the box's offsets.
-    let c = (0..3).fold(f.value, |c, k| {
-        c + (f.slope[k] - Interval::point(m[k])) * (adm.range[k] - Interval::point(adm.centre[k]))
-    });
-    let c = Interval::point(end(c));
-    if !c.lo.is_finite() {
-        return None;
+
+    /// The share int w(t) B(z(t)) dt with the weights w(t) t^k integrated in `moments`.
+    fn share(&self, moments: &[Interval; 3]) -> Share {
+        let pt = Interval::point;
+        let [j0, j1, j2] = *moments;
+        Share {
+            k: [
+                self.k0 * j0 + self.t1 * j1 + self.t2 * j2,
+                pt(self.me) * j0,
+                pt(self.mp) * j0 + pt(self.me) * j1,
+            ],
+        }
     }
-    let pt = Interval::point;
-    // The start of the substep against the tube's centre, in s.
-    let ds = pt(a) - pt(adm.centre[0]);
-    let k0 = c + pt(m[0]) * ds - pt(m[1]) * pt(adm.centre[1]) - pt(m[2]) * pt(adm.centre[2]);
-    // m_p int u and m_e int (t - tau) u over u in U: the largest (least) of the ends.
-    let by_u = |mk: f64| {
-        let x = pt(mk) * tube_u;
-        pt(end(x))
-    };
-    let t1 = pt(m[0]) + by_u(m[2]);
-    let t2 = by_u(m[1]) * pt(0.5);
-    let [j0, j1, j2] = *moments;
-    Some(Share {
-        k: [
-            k0 * j0 + t1 * j1 + t2 * j2,
-            pt(m[1]) * j0,
-            pt(m[2]) * j0 + pt(m[1]) * j1,
-        ],
-    })
+}
+
+/// The affine bounds of a tube along its trajectories: the upper ones and the lower ones.
+struct Bounds {
+    upper: Vec<Along>,
+    lower: Vec<Along>,
+}
+
+impl Bounds {
+    fn of(adm: &Admitted, a: f64, tube_u: Interval) -> Bounds {
+        let along = |fs: &[Option<Slope>; 3], upper: bool| -> Vec<Along> {
+            fs.iter()
+                .flatten()
+                .filter_map(|f| Along::of(f, adm, a, tube_u, upper))
+                .collect()
+        };
+        Bounds {
+            upper: along(&adm.upper, true),
+            lower: along(&adm.lower, false),
+        }
+    }
 }
 
 /// The half-plane bound: the largest n . z(h) over every trajectory from the polygon `start`
-/// through the substep [a, a + h] inside the tube of `adm` with eta'' in `tube_u`; `None` when
-/// not decided (then the caller does not cut).
-fn support(start: &[[f64; 2]], n: [f64; 2], a: f64, h: f64, adm: &Admitted, tube_u: Interval) -> Option<f64> {
+/// through the substep [a, a + h] inside the tube with eta'' in `tube_u` and the affine bounds
+/// `bounds`; `None` when not decided (then the caller does not cut).
+fn support(start: &[[f64; 2]], n: [f64; 2], h: f64, bounds: &Bounds, tube_u: Interval) -> Option<f64> {
     let (plus, minus) = moments(n, h)?;
     let pt = Interval::point;
     let constant = |u: f64, j: &[Interval; 3]| Share {
         k: [pt(u) * j[0], pt(0.0), pt(0.0)],
     };
-    let mut ups = vec![constant(tube_u.hi, &plus)];
-    let mut downs = vec![constant(tube_u.lo, &minus)];
-    let any = |j: &[Interval; 3]| j.iter().any(|x| x.lo != 0.0 || x.hi != 0.0);
-    if any(&plus) {
-        ups.extend(
-            adm.upper
-                .iter()
-                .flatten()
-                .filter_map(|f| share(f, adm, a, tube_u, &plus, true)),
-        );
-    }
-    if any(&minus) {
-        downs.extend(
-            adm.lower
-                .iter()
-                .flatten()
-                .filter_map(|f| share(f, adm, a, tube_u, &minus, false)),
-        );
-    }
     let phi0 = pt(n[0]) * pt(h) + pt(n[1]);
-    let base: Vec<Interval> = start
-        .iter()
-        .map(|z| pt(n[0]) * pt(z[0]) + phi0 * pt(z[1]))
-        .collect();
+    // The largest value over the start of the flow's own part plus the shares.
+    let worst = |shares: &[&Share]| {
+        start
+            .iter()
+            .map(|&z| {
+                let flow = pt(n[0]) * pt(z[0]) + phi0 * pt(z[1]);
+                shares.iter().fold(flow, |x, s| x + s.at(z)).hi
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     // The upper bound's share and the lower's are chosen apart (each the best with the flow's
     // own part), then taken together: any pair is a valid bound, this one is nearly the best.
-    let over_start =
-        |s: &Share| -> Vec<Interval> { start.iter().zip(&base).map(|(&z, &b)| b + s.at(z)).collect() };
-    let worst = |x: &[Interval]| x.iter().map(|i| i.hi).fold(f64::NEG_INFINITY, f64::max);
-    let pick = |shares: &[Share]| -> Share {
-        let mut best = (f64::INFINITY, shares[0]);
-        for sh in shares {
-            let w = worst(&over_start(sh));
-            if w < best.0 {
-                best = (w, *sh);
+    let any = |j: &[Interval; 3]| j.iter().any(|x| x.lo != 0.0 || x.hi != 0.0);
+    let pick = |first: Share, alongs: &[Along], j: &[Interval; 3]| -> Share {
+        let mut best = (worst(&[&first]), first);
+        if any(j) {
+            for sh in alongs.iter().map(|b| b.share(j)) {
+                let w = worst(&[&sh]);
+                if w < best.0 {
+                    best = (w, sh);
+                }
             }
         }
         best.1
     };
-    let (up, down) = (pick(&ups), pick(&downs));
-    let best = worst(
-        &start
-            .iter()
-            .zip(&base)
-            .map(|(&z, &b)| b + up.at(z) + down.at(z))
-            .collect::<Vec<_>>(),
-    );
+    let up = pick(constant(tube_u.hi, &plus), &bounds.upper, &plus);
+    let down = pick(constant(tube_u.lo, &minus), &bounds.lower, &minus);
+    let best = worst(&[&up, &down]);
     best.is_finite().then_some(best)
 }
 
@@ -215,9 +235,10 @@ pub fn cut(
     } else {
         start
     };
+    let bounds = Bounds::of(adm, a, tube_u);
     let mut poly = moved;
     for n in normals {
-        if let Some(b) = support(start, n, a, h, adm, tube_u) {
+        if let Some(b) = support(start, n, h, &bounds, tube_u) {
             poly = polygon::clip(&poly, n, b)?;
         }
     }

@@ -286,12 +286,23 @@ impl Dual2 {
             v,
             d: self.d.map(|x| x * d1),
             h: std::array::from_fn(|i| {
-                let (k, l) = unpair(i);
+                let (k, l) = UNPAIRED[i];
                 d2 * self.d[k] * self.d[l] + d1 * self.h[i]
             }),
         }
     }
 }
+
+/// The pair (k, l) of every index of [`Dual2::h`] (a table: the products look it up per entry).
+const UNPAIRED: [(usize, usize); PAIRS] = {
+    let mut table = [(0, 0); PAIRS];
+    let mut i = 0;
+    while i < PAIRS {
+        table[i] = unpair(i);
+        i += 1;
+    }
+    table
+};
 
 /// The pair (k, l) of an index of [`Dual2::h`].
 const fn unpair(i: usize) -> (usize, usize) {
@@ -351,7 +362,7 @@ impl Mul for Dual2 {
             v: self.v * o.v,
             d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
             h: std::array::from_fn(|i| {
-                let (k, l) = unpair(i);
+                let (k, l) = UNPAIRED[i];
                 self.h[i] * o.v + self.d[k] * o.d[l] + self.d[l] * o.d[k] + self.v * o.h[i]
             }),
         }
@@ -369,7 +380,7 @@ impl Div for Dual2 {
             v: q,
             d,
             h: std::array::from_fn(|i| {
-                let (k, l) = unpair(i);
+                let (k, l) = UNPAIRED[i];
                 (self.h[i] - d[k] * o.d[l] - d[l] * o.d[k] - q * o.h[i]) / o.v
             }),
         }

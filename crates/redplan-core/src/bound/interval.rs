@@ -211,6 +211,19 @@ impl Interval {
     }
 }
 
+/// The interval of four products (or quotients) of the ends, rounded outwards; the whole line
+/// when one is undefined (0 * inf: an end is unbounded and the other operand touches 0).
+#[inline]
+fn extremes(a: f64, b: f64, c: f64, d: f64) -> Interval {
+    if a.is_nan() | b.is_nan() | c.is_nan() | d.is_nan() {
+        return Interval::ENTIRE;
+    }
+    Interval {
+        lo: down(a.min(b).min(c.min(d))),
+        hi: up(a.max(b).max(c.max(d))),
+    }
+}
+
 impl Add for Interval {
     type Output = Interval;
     fn add(self, o: Interval) -> Interval {
@@ -238,14 +251,7 @@ impl Neg for Interval {
 impl Mul for Interval {
     type Output = Interval;
     fn mul(self, o: Interval) -> Interval {
-        let p = [self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi];
-        if p.iter().any(|x| x.is_nan()) {
-            // 0 * inf: an end is unbounded and the other operand touches 0.
-            return Self::ENTIRE;
-        }
-        let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Interval::new(down(lo), up(hi))
+        extremes(self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
     }
 }
 
@@ -253,13 +259,7 @@ impl Div for Interval {
     type Output = Interval;
     fn div(self, o: Interval) -> Interval {
         if o.lo > 0.0 || o.hi < 0.0 {
-            let p = [self.lo / o.lo, self.lo / o.hi, self.hi / o.lo, self.hi / o.hi];
-            if p.iter().any(|x| x.is_nan()) {
-                return Self::ENTIRE;
-            }
-            let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            Interval::new(down(lo), up(hi))
+            extremes(self.lo / o.lo, self.lo / o.hi, self.hi / o.lo, self.hi / o.hi)
         } else {
             Self::ENTIRE
         }
@@ -283,7 +283,22 @@ impl Sub<f64> for Interval {
 impl Mul<f64> for Interval {
     type Output = Interval;
     fn mul(self, o: f64) -> Interval {
-        self * Interval::point(o)
+        // The product by the point [o, o], with two products instead of four.
+        let (a, b) = (self.lo * o, self.hi * o);
+        if a.is_nan() || b.is_nan() {
+            return Self::ENTIRE;
+        }
+        if o >= 0.0 {
+            Interval {
+                lo: down(a),
+                hi: up(b),
+            }
+        } else {
+            Interval {
+                lo: down(b),
+                hi: up(a),
+            }
+        }
     }
 }
 

@@ -645,30 +645,29 @@ pub fn admitted_taylor(
                 range.intersect(over_box.v).unwrap_or(over_box.v),
             )
         };
-        let joint = end(0.0, 0.0)
-            .1
-            .hull(end(limits.lo[i], k).1)
-            .hull(end(limits.hi[i], k).1);
+        // Each end once: the interval and the affine bounds below both use them.
+        let (at_zero, at_lo, at_hi) = (end(0.0, 0.0), end(limits.lo[i], k), end(limits.hi[i], k));
+        let joint = at_zero.1.hull(at_lo.1).hull(at_hi.1);
         u = u.intersect(joint)?;
-        let (t_up, t_down) = if c.lo > 0.0 {
-            (limits.hi[i], limits.lo[i])
+        let (up, down) = if c.lo > 0.0 {
+            ((limits.hi[i], at_hi.0), (limits.lo[i], at_lo.0))
         } else {
-            (limits.lo[i], limits.hi[i])
+            ((limits.lo[i], at_lo.0), (limits.hi[i], at_hi.0))
         };
         // The end's extreme over kappa in [0, K]: at K where it moves outwards with kappa
         // ((T - g) / c of the right sign over the box), at 0 where inwards.
-        let pick = |t: f64, rising: bool| {
+        let pick = |(t, at_k): (f64, Slope), rising: bool| {
             let q = (Interval::point(t) - over.g[i].v) / c;
             if (rising && q.lo > 0.0) || (!rising && q.hi < 0.0) {
-                Some(end(t, k).0)
+                Some(at_k)
             } else if (rising && q.hi < 0.0) || (!rising && q.lo > 0.0) {
-                Some(end(0.0, 0.0).0)
+                Some(at_zero.0)
             } else {
                 None
             }
         };
-        admitted.upper[i] = pick(t_up, true);
-        admitted.lower[i] = pick(t_down, false);
+        admitted.upper[i] = pick(up, true);
+        admitted.lower[i] = pick(down, false);
     }
     admitted.u = u;
     Some(admitted)
