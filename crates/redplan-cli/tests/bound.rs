@@ -54,7 +54,10 @@ fn a_plan_carries_its_proven_bound_and_gap() {
     let block = &plan["bound"];
     assert_eq!(block["status"], "proven", "{block}");
     let bound = block["upper_bound"].as_f64().unwrap();
-    assert!(bound >= speed, "bound {bound} below the certified {speed}");
+    // Aimed at the plan, the bound never tests its speed or below (so this is plumbing: the
+    // bound's soundness against certified speeds is checked unaimed in redplan-core's tests and
+    // tests/bound_sweep.rs).
+    assert!(bound > speed, "bound {bound} not above the plan's {speed}");
     let gap = block["gap"].as_f64().unwrap();
     assert!((gap - (1.0 - speed / bound)).abs() < 1e-12);
     assert!(run.stdout.contains("gap 1 - speed/bound"), "{}", run.stdout);

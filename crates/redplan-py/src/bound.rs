@@ -3,7 +3,7 @@
 use pyo3::prelude::*;
 use redplan_core::NoProgress;
 use redplan_core::Plan;
-use redplan_core::bound::{BoundSettings, PlanBound, upper_bound};
+use redplan_core::bound::{BoundSettings, PlanBound, upper_bound, upper_bound_above};
 
 use crate::convert::to_py;
 use crate::errors::{IntoPyResult, scenario_err};
@@ -21,10 +21,11 @@ fn count(py: Python<'_>, name: &str, value: Option<i64>, default: usize) -> PyRe
 /// The proven upper bound (a dict): `upper_bound` (m/s, or None when nothing was proven within
 /// the budget), `unresolved_below`, `eta_rate_range`, `eta_rate_range_speed`, `resolution`,
 /// `levels_completed`, `time_s`, `history` (list of {time_s, bound}), `periodic_relaxed`,
-/// `elbows`. No constant hand speed at or above `upper_bound` keeps every torque within its
-/// limit, whatever the redundancy profile.
+/// `elbows`, `known_feasible`. No constant hand speed at or above `upper_bound` keeps every torque
+/// within its limit, whatever the redundancy profile. `feasible`: a speed a motion is known to
+/// reach (a certified plan's): the bound is aimed at the gap above it and never tests below it.
 #[pyfunction]
-#[pyo3(signature = (scenario, time_budget = None, eta_cells = None, deta_cells = None, stages = None, levels = None, passes = None))]
+#[pyo3(signature = (scenario, time_budget = None, eta_cells = None, deta_cells = None, stages = None, levels = None, passes = None, feasible = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn bound<'py>(
     py: Python<'py>,
@@ -35,6 +36,7 @@ pub fn bound<'py>(
     stages: Option<i64>,
     levels: Option<i64>,
     passes: Option<i64>,
+    feasible: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let d = BoundSettings::default();
     let settings = BoundSettings {
@@ -48,7 +50,10 @@ pub fn bound<'py>(
     };
     let scenario = scenario.inner.clone();
     let report = py
-        .detach(|| upper_bound(&scenario, &settings, &NoProgress))
+        .detach(|| match feasible {
+            Some(c) => upper_bound_above(&scenario, &settings, c, &NoProgress),
+            None => upper_bound(&scenario, &settings, &NoProgress),
+        })
         .py_err(py)?;
     to_py(py, &report)
 }

@@ -52,3 +52,19 @@ def test_a_plan_carries_its_bound_and_gap() -> None:
         plan.with_bound(time_budget=-1.0)
     with pytest.raises(redplan.ScenarioError, match="time_budget"):
         plan.with_bound(time_budget=float("nan"))
+
+
+def test_a_known_speed_aims_the_bound_and_a_bad_one_is_refused() -> None:
+    scenario = speed_limited()
+    known = redplan.plan(scenario, "global").speed
+    report = redplan.bound(
+        scenario, time_budget=600.0, eta_cells=64, deta_cells=32, stages=8, levels=1, feasible=known
+    )
+    assert report["known_feasible"] == known
+    # No speed at or below the known motion is tested, so none is ever claimed infeasible.
+    assert report["upper_bound"] is not None and report["upper_bound"] > known
+    assert all(p["bound"] > known for p in report["history"])
+    assert redplan.bound(scenario, time_budget=0.5)["known_feasible"] is None
+    for bad in (float("nan"), -1.0, 0.0, float("inf")):
+        with pytest.raises(redplan.ScenarioError, match="feasible"):
+            redplan.bound(scenario, feasible=bad)

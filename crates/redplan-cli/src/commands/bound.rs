@@ -4,7 +4,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use redplan_core::Plan;
-use redplan_core::bound::{BoundReport, BoundSettings, BoundStatus, PlanBound, upper_bound};
+use redplan_core::bound::{
+    BoundReport, BoundSettings, BoundStatus, PlanBound, upper_bound, upper_bound_above,
+};
 
 use super::{load_scenario, print_stdout, write_file};
 use crate::Outcome;
@@ -15,7 +17,8 @@ use crate::progress::Bar;
 pub struct BoundArgs {
     /// Scenario file (TOML, or JSON by extension); the embedded default when omitted.
     pub scenario: Option<PathBuf>,
-    /// A plan file (`redplan plan --out`): print the gap 1 - speed / bound.
+    /// A plan file (`redplan plan --out`): print the gap 1 - speed / bound (a certified plan of
+    /// the same scenario also aims the bound at that gap: no speed at or below the plan's is tested).
     #[arg(long, value_name = "FILE")]
     pub plan: Option<PathBuf>,
     /// Wall-clock budget (s).
@@ -61,7 +64,13 @@ pub fn run(args: &BoundArgs) -> anyhow::Result<Outcome> {
         ..BoundSettings::default()
     };
     let bar = Bar::new(!args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()));
-    let report = upper_bound(&scenario, &settings, &bar);
+    // A certified plan of this scenario is a known motion: the bound is aimed at its gap.
+    let report = match &plan {
+        Some(p) if p.certificate.ok && p.scenario == scenario => {
+            upper_bound_above(&scenario, &settings, p.speed, &bar)
+        }
+        _ => upper_bound(&scenario, &settings, &bar),
+    };
     bar.finish();
     let report = report?;
     print_stdout(&summary(&scenario.name, &report, plan.as_ref()))?;
@@ -97,6 +106,9 @@ fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
             )
         }
         None => out += "eta' range not proven within the budget (no bound without it)\n",
+    }
+    if let Some(c) = report.known_feasible {
+        out += &format!("aimed      at {c:.4} m/s, a known motion: no speed at or below it was tested\n");
     }
     if report.periodic_relaxed {
         out += "periodic   the loop condition is relaxed (the bound covers open motions too)\n";

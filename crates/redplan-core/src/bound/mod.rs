@@ -150,6 +150,10 @@ pub struct BoundReport {
     pub periodic_relaxed: bool,
     /// The elbow branches covered.
     pub elbows: Vec<Elbow>,
+    /// A speed a motion was known to reach (a certified plan's, m/s), when the bound was aimed
+    /// at it ([`upper_bound_above`]): no speed at or below it was tested.
+    #[serde(default)]
+    pub known_feasible: Option<f64>,
 }
 
 /// Whether a plan's bound block holds a proven bound, and if not why.
@@ -208,7 +212,13 @@ impl PlanBound {
             time_budget_s: settings.time_budget_s,
             ..PlanBound::default()
         };
-        match upper_bound(scenario, settings, progress) {
+        // Aimed at the plan: the gap it is asked for is tested first (any bound is still proven).
+        let report = if speed.is_finite() && speed > 0.0 && speed < MAX_SPEED {
+            upper_bound_above(scenario, settings, speed, progress)
+        } else {
+            upper_bound(scenario, settings, progress)
+        };
+        match report {
             Ok(report) => {
                 block.time_s = report.time_s;
                 block.resolution = report.resolution;
@@ -929,20 +939,44 @@ pub fn upper_bound(
     settings: &BoundSettings,
     progress: &dyn Progress,
 ) -> Result<BoundReport> {
-    upper_bound_with(scenario, settings, progress, false)
+    upper_bound_with(scenario, settings, None, progress, false)
 }
 
-/// [`upper_bound`]; `broken` shrinks the torque enclosure (a test-only fault, to show that the
-/// tests catch a wrong one).
+/// [`upper_bound`] when a motion at `feasible` (m/s) is known, a certified plan's speed: no speed
+/// at or below it is tested (none could be proven), and after the first proof the test goes
+/// straight to the gap of [`DESCENT_STEP`] above it; a level that cannot prove that leaves it to
+/// the next (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong
+/// `feasible` can only make it looser.
+pub fn upper_bound_above(
+    scenario: &Scenario,
+    settings: &BoundSettings,
+    feasible: f64,
+    progress: &dyn Progress,
+) -> Result<BoundReport> {
+    upper_bound_with(scenario, settings, Some(feasible), progress, false)
+}
+
+/// [`upper_bound`] or [`upper_bound_above`]; `broken` shrinks the torque enclosure (a test-only
+/// fault, to show that the tests catch a wrong one).
 pub(crate) fn upper_bound_with(
     scenario: &Scenario,
     settings: &BoundSettings,
+    feasible: Option<f64>,
     progress: &dyn Progress,
     broken: bool,
 ) -> Result<BoundReport> {
     let start = Instant::now();
     settings.validate()?;
     scenario.validate()?;
+    if let Some(c) = feasible
+        && !(c.is_finite() && c > 0.0 && c < MAX_SPEED)
+    {
+        return Err(Error::invalid(
+            "feasible",
+            c,
+            format!("a known feasible speed must be a finite speed above 0 and below {MAX_SPEED} m/s"),
+        ));
+    }
     if scenario.arm.urdf.is_some() {
         return Err(Error::Unsupported {
             what: "a bound for a spatial (URDF) arm: the proven bound covers planar 3-link arms only"
@@ -986,6 +1020,7 @@ pub(crate) fn upper_bound_with(
         history: Vec::new(),
         periodic_relaxed: scenario.planner.periodic,
         elbows: elbows.clone(),
+        known_feasible: feasible,
     };
     let ymax = match rate_range(&problem, &elbows, floor, deadline) {
         RateRange::Proven(y) => y,
@@ -1005,7 +1040,16 @@ pub(crate) fn upper_bound_with(
     report.eta_rate_range = Some(ymax);
     // Bracket [lo, hi]: hi proven infeasible (when Some), lo not proven at the current level.
     let mut hi: Option<f64> = None;
-    let mut lo = if guess > 0.0 { guess } else { floor };
+    let mut lo = match feasible {
+        Some(c) => c,
+        None if guess > 0.0 => guess,
+        None => floor,
+    };
+    // With a known motion: the speed of a gap of DESCENT_STEP, tested as soon as a speed above it
+    // is proven.
+    let mut aim = feasible.map(|c| c * (1.0 + DESCENT_STEP));
+    // Whether a level has left the aim to the next (once only).
+    let mut aim_left = false;
     // The cascade's grids: level r has 2^r times the first level's cells along each side and
     // 4^r times its stages; a speed is tested at level r by passes on every level up to r, each
     // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes")
@@ -1074,10 +1118,14 @@ pub(crate) fn upper_bound_with(
                 });
             }
         };
-        // Find a proven-infeasible speed when there is none yet, doubling from the guess.
+        // Find a proven-infeasible speed when there is none yet, doubling from the guess (or from
+        // FIRST_ABOVE_FEASIBLE above a known motion).
         let mut lo_tested = false;
         if hi.is_none() {
-            let mut v = 2.0 * lo.max(floor);
+            let mut v = match feasible {
+                Some(c) => (c * (1.0 + FIRST_ABOVE_FEASIBLE)).max(2.0 * guess),
+                None => 2.0 * lo.max(floor),
+            };
             while v < MAX_SPEED {
                 match test(v) {
                     Some(true) => {
@@ -1099,13 +1147,17 @@ pub(crate) fn upper_bound_with(
         // not proven at this level: a speed the level cannot prove costs a run over the whole
         // path, a proof usually stops early, so this finds the level's reach with few failures.
         // A finer level starts at the speed the last one left open.
+        // With a known motion no speed at or below it is tested, and the aim comes first when
+        // the lowest proof so far is near it (within twice FIRST_ABOVE_FEASIBLE of the motion).
         let mut step = DESCENT_STEP;
-        let mut v = if level > 0 && !lo_tested {
-            lo
-        } else {
-            h * (1.0 - step)
+        let near =
+            |a: f64, h: f64| feasible.is_some_and(|c| a < h && h <= c * (1.0 + 2.0 * FIRST_ABOVE_FEASIBLE));
+        let mut v = match aim {
+            Some(a) if near(a, h) && !lo_tested => a,
+            _ if level > 0 && !lo_tested => lo,
+            _ => h * (1.0 - step),
         };
-        let known = lo_tested.then_some(lo);
+        let known = lo_tested.then_some(lo).or(feasible);
         lo = loop {
             if let Some(u) = known
                 && v <= u
@@ -1130,6 +1182,20 @@ pub(crate) fn upper_bound_with(
                 None => break 'levels,
             }
         };
+        // The first level that cannot prove the aim leaves it to the next: its bisection would
+        // only tighten a bound above the aim, which the next level's first test replaces. When
+        // the next cannot prove it either, the plan is likely further from the optimum than the
+        // aim: aiming stops and that level bisects as usual.
+        if aim.is_some() && aim == Some(lo) {
+            if !aim_left && level + 1 < settings.levels {
+                aim_left = true;
+                hi = Some(h);
+                report.unresolved_below = Some(lo);
+                report.levels_completed = level + 1;
+                continue;
+            }
+            aim = None;
+        }
         // Bisection to `tolerance` at the last level, to twice that at the one before, and so on
         // (at most the descent's first step): a coarse level is not worth a fine bisection.
         let coarser = (settings.levels - 1 - level).min(30) as i32;
@@ -1216,8 +1282,12 @@ fn cascade(
 }
 
 /// First relative step of the descent from a proven speed at each level (doubled after each
-/// proof, at most 1/2).
-const DESCENT_STEP: f64 = 0.02;
+/// proof, at most 1/2); also the gap aimed at above a known motion.
+pub const DESCENT_STEP: f64 = 0.02;
+
+/// Above a known motion the first test is this much faster (relative): high enough to be proven
+/// at the first level on the default (a bound within a minute), where the aim usually is not.
+const FIRST_ABOVE_FEASIBLE: f64 = 0.1;
 
 /// Most cells along a side, or stages, of a refinement level.
 const MAX_REFINED: usize = 1 << 20;
@@ -1280,13 +1350,59 @@ mod tests {
         // falls below a speed the global planner certifies, so the check above would catch it.
         let scenario = speed_limited(12.0);
         let speed = certified(&scenario);
-        let broken = upper_bound_with(&scenario, &coarse(1), &NoProgress, true).unwrap();
+        let broken = upper_bound_with(&scenario, &coarse(1), None, &NoProgress, true).unwrap();
         let bound = broken.upper_bound.expect("the broken enclosure proves something");
         println!("certified {speed:.4} m/s, broken bound {bound:.4} m/s");
         assert!(
             bound < speed,
             "the broken bound {bound} is not caught by the certified {speed}"
         );
+        // Aimed at a known speed below the certified one, the broken bound is caught as well:
+        // the aim only orders the tests.
+        let aimed = upper_bound_with(&scenario, &coarse(1), Some(0.5 * speed), &NoProgress, true).unwrap();
+        let bound = aimed
+            .upper_bound
+            .expect("the aimed broken enclosure proves something");
+        println!("aimed at {:.4} m/s: broken bound {bound:.4} m/s", 0.5 * speed);
+        assert!(bound < speed, "the aimed broken bound {bound} is not caught");
+    }
+
+    /// Aimed at a known speed: the first test is FIRST_ABOVE_FEASIBLE above it, the second the
+    /// aim (a gap of DESCENT_STEP), proven by the second level where the first cannot; no speed
+    /// at or below the known one is tested. The known speed here is a made-up one above the
+    /// scenario's optimum (0.95 of what the first level alone proves), so the bound stays
+    /// between it and the aim: still proven, only as loose as the hint.
+    #[test]
+    fn an_aimed_bound_tests_the_gap_first_and_nothing_below_the_known_speed() {
+        let scenario = speed_limited(12.0);
+        let first = upper_bound(&scenario, &coarse(1), &NoProgress).unwrap();
+        let reach = first.upper_bound.expect("a bound at the coarse level");
+        let unresolved = first.unresolved_below.expect("a bracket at the coarse level");
+        let known = 0.95 * reach;
+        let aim = known * (1.0 + DESCENT_STEP);
+        assert!(
+            aim < unresolved,
+            "the aim {aim} is not beyond the first level's reach {unresolved}"
+        );
+        let report = upper_bound_above(&scenario, &coarse(2), known, &NoProgress).unwrap();
+        println!("first level alone {reach:.4} (open {unresolved:.4}); aimed at {known:.4}: {report:?}");
+        let speeds: Vec<f64> = report.history.iter().map(|p| p.bound).collect();
+        assert_eq!(speeds[0], known * (1.0 + FIRST_ABOVE_FEASIBLE));
+        assert_eq!(speeds[1], aim);
+        assert_eq!(report.known_feasible, Some(known));
+        let bound = report.upper_bound.unwrap();
+        assert!(
+            bound > known && bound <= aim,
+            "bound {bound} outside ({known}, {aim}]"
+        );
+        assert_eq!(
+            report.resolution.map(|r| r.eta_cells),
+            Some(2 * coarse(1).eta_cells)
+        );
+        assert!(report.unresolved_below.is_some_and(|u| u >= known));
+        // An invalid known speed is refused by name.
+        let err = upper_bound_above(&scenario, &coarse(1), f64::NAN, &NoProgress).unwrap_err();
+        assert!(err.to_string().contains("feasible"), "{err}");
     }
 
     /// The centred enclosure of the admitted eta'' holds, at random points of random boxes along

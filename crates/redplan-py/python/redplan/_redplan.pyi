@@ -336,8 +336,13 @@ def bound(
     stages: int | None = None,
     levels: int | None = None,
     passes: int | None = None,
+    feasible: float | None = None,
 ) -> dict[str, Any]:
-    """Proven upper bound on the constant hand speed of any motion (see docs/bound.md)."""
+    """Proven upper bound on the constant hand speed of any motion (see docs/bound.md).
+
+    ``feasible``: a speed a motion is known to reach (a certified plan's); the bound is then aimed
+    at the gap above it and no speed at or below it is tested (a wrong one can only loosen it).
+    """
     ...
 
 def verify(
