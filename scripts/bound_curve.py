@@ -23,7 +23,7 @@ def main() -> None:
     vmax = max(vals + [1.0]) * 1.1
     x = lambda t: m + (w - 2 * m) * t / tmax
     y = lambda v: h - m - (h - 2 * m) * v / vmax
-    colours = ["#1f77b4", "#ff7f0e", "#d62728", "#2ca02c", "#9467bd", "#8c564b"]
+    colours = ["#1f77b4", "#ff7f0e", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#17becf"]
     svg = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">']
     svg.append(f'<rect width="{w}" height="{h}" fill="white"/>')
     svg.append(f'<line x1="{m}" y1="{h-m}" x2="{w-m}" y2="{h-m}" stroke="black"/>')
