@@ -943,9 +943,9 @@ pub fn upper_bound(
 }
 
 /// [`upper_bound`] when a motion at `feasible` (m/s) is known, a certified plan's speed: no speed
-/// at or below it is tested (none could be proven), and after the first proof the test goes
-/// straight to the gap of [`DESCENT_STEP`] above it; a level that cannot prove that leaves it to
-/// the next (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong
+/// at or below it is tested (none could be proven), and when the first proof lies near it the
+/// next test is the speed 2 % above it; the first level that cannot prove that leaves it to the
+/// next, once (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong
 /// `feasible` can only make it looser.
 pub fn upper_bound_above(
     scenario: &Scenario,
@@ -1045,8 +1045,8 @@ pub(crate) fn upper_bound_with(
         None if guess > 0.0 => guess,
         None => floor,
     };
-    // With a known motion: the speed of a gap of DESCENT_STEP, tested as soon as a speed above it
-    // is proven.
+    // With a known motion: the speed of a gap of DESCENT_STEP, tested next when the first proof
+    // lies near the motion.
     let mut aim = feasible.map(|c| c * (1.0 + DESCENT_STEP));
     // Whether a level has left the aim to the next (once only).
     let mut aim_left = false;
@@ -1186,7 +1186,7 @@ pub(crate) fn upper_bound_with(
         // only tighten a bound above the aim, which the next level's first test replaces. When
         // the next cannot prove it either, the plan is likely further from the optimum than the
         // aim: aiming stops and that level bisects as usual.
-        if aim.is_some() && aim == Some(lo) {
+        if aim == Some(lo) {
             if !aim_left && level + 1 < settings.levels {
                 aim_left = true;
                 hi = Some(h);
@@ -1283,7 +1283,7 @@ fn cascade(
 
 /// First relative step of the descent from a proven speed at each level (doubled after each
 /// proof, at most 1/2); also the gap aimed at above a known motion.
-pub const DESCENT_STEP: f64 = 0.02;
+const DESCENT_STEP: f64 = 0.02;
 
 /// Above a known motion the first test is this much faster (relative): high enough to be proven
 /// at the first level on the default (a bound within a minute), where the aim usually is not.
