@@ -21,7 +21,8 @@ fn count(py: Python<'_>, name: &str, value: Option<i64>, default: usize) -> PyRe
 /// The proven upper bound (a dict): `upper_bound` (m/s, or None when nothing was proven within
 /// the budget), `unresolved_below`, `eta_rate_range`, `eta_rate_range_speed`, `resolution`,
 /// `levels_completed`, `time_s`, `history` (list of {time_s, bound}), `periodic_relaxed`,
-/// `elbows`, `known_feasible`. No constant hand speed at or above `upper_bound` keeps every torque
+/// `elbows`, `known_feasible`, `relaxed` (what of the scenario the proof leaves out, in words).
+/// No constant hand speed at or above `upper_bound` keeps every torque
 /// within its limit, whatever the redundancy profile. `feasible`: a speed a motion is known to
 /// reach (a certified plan's): the bound is aimed at the gap above it and never tests below it.
 #[pyfunction]

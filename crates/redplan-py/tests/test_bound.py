@@ -65,6 +65,8 @@ def test_a_known_speed_aims_the_bound_and_a_bad_one_is_refused() -> None:
     assert report["upper_bound"] is not None and report["upper_bound"] > known
     assert all(p["bound"] > known for p in report["history"])
     assert redplan.bound(scenario, time_budget=0.5)["known_feasible"] is None
+    held = redplan.bound(redplan.Scenario.example("planar3-held-angle"), time_budget=0.01)
+    assert any("hand angle" in r for r in held["relaxed"]), held["relaxed"]
     for bad in (float("nan"), -1.0, 0.0, float("inf")):
         with pytest.raises(redplan.ScenarioError, match="feasible"):
             redplan.bound(scenario, feasible=bad)

@@ -110,8 +110,8 @@ fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
     if let Some(c) = report.known_feasible {
         out += &format!("aimed      at {c:.4} m/s, a known motion: no speed at or below it was tested\n");
     }
-    if report.periodic_relaxed {
-        out += "periodic   the loop condition is relaxed (the bound covers open motions too)\n";
+    for what in &report.relaxed {
+        out += &format!("relaxed    {what}: the bound covers motions without it too\n");
     }
     if let Some(plan) = plan {
         match report.upper_bound {

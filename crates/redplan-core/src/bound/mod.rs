@@ -154,6 +154,34 @@ pub struct BoundReport {
     /// at it ([`upper_bound_above`]): no speed at or below it was tested.
     #[serde(default)]
     pub known_feasible: Option<f64>,
+    /// What of the scenario the bound leaves out ([`relaxations`]): each makes the bound cover
+    /// more motions than the plans may use, so it still holds for them, only possibly looser.
+    #[serde(default)]
+    pub relaxed: Vec<String>,
+}
+
+/// The scenario's requirements the proof does not model, in words: the bound covers every motion
+/// of the free redundancy within the torque (and joint speed) limits, a superset of the motions
+/// these requirements allow (docs/bound.md, "Not covered").
+pub fn relaxations(scenario: &Scenario) -> Vec<String> {
+    let planner = &scenario.planner;
+    let mut out = Vec::new();
+    if planner.periodic {
+        out.push("the loop condition of a periodic motion".to_string());
+    }
+    if let crate::scenario::TaskSpec::PositionAndAngle { .. } = scenario.task {
+        out.push("the hand angle the task holds (the bound lets it vary)".to_string());
+    }
+    if scenario.arm.has_torque_rate_limits() {
+        out.push("the torque-rate limits".to_string());
+    }
+    if planner.torque_margin > 0.0 {
+        out.push("the planners' torque margin (the bound uses the full limits)".to_string());
+    }
+    if planner.model_error.is_some() {
+        out.push("the inertial-parameter error box (the bound is for the nominal model)".to_string());
+    }
+    out
 }
 
 /// Whether a plan's bound block holds a proven bound, and if not why.
@@ -1021,6 +1049,7 @@ pub(crate) fn upper_bound_with(
         periodic_relaxed: scenario.planner.periodic,
         elbows: elbows.clone(),
         known_feasible: feasible,
+        relaxed: relaxations(scenario),
     };
     let ymax = match rate_range(&problem, &elbows, floor, deadline) {
         RateRange::Proven(y) => y,
@@ -1365,6 +1394,39 @@ mod tests {
             .expect("the aimed broken enclosure proves something");
         println!("aimed at {:.4} m/s: broken bound {bound:.4} m/s", 0.5 * speed);
         assert!(bound < speed, "the aimed broken bound {bound} is not caught");
+    }
+
+    /// Each requirement the proof leaves out is named in the report (a report cut short by
+    /// the budget too), and the default leaves out none.
+    #[test]
+    fn the_report_names_what_the_bound_leaves_out() {
+        let tiny = BoundSettings {
+            time_budget_s: 1e-6,
+            ..BoundSettings::default()
+        };
+        let default = upper_bound(&Scenario::paper(), &tiny, &NoProgress).unwrap();
+        assert!(default.relaxed.is_empty(), "{:?}", default.relaxed);
+        for (name, word) in [
+            ("paper-margin", "torque margin"),
+            ("paper-rate-limited", "torque-rate"),
+            ("planar3-held-angle", "hand angle"),
+        ] {
+            let scenario = Scenario::example(name).unwrap();
+            let report = upper_bound(&scenario, &tiny, &NoProgress).unwrap();
+            assert!(
+                report.relaxed.iter().any(|r| r.contains(word)),
+                "{name}: {:?}",
+                report.relaxed
+            );
+        }
+        let mut periodic = Scenario::paper();
+        periodic.planner.periodic = true;
+        let report = upper_bound(&periodic, &tiny, &NoProgress).unwrap();
+        assert!(report.periodic_relaxed);
+        assert_eq!(
+            report.relaxed,
+            vec!["the loop condition of a periodic motion".to_string()]
+        );
     }
 
     /// Aimed at a known speed: the first test is FIRST_ABOVE_FEASIBLE above it, the second the

@@ -342,6 +342,9 @@ def bound(
 
     ``feasible``: a speed a motion is known to reach (a certified plan's); the bound is then aimed
     at the gap above it and no speed at or below it is tested (a wrong one can only loosen it).
+    ``relaxed`` lists what of the scenario the proof leaves out (a held hand angle, a loop
+    condition, torque-rate limits, a torque margin, a model-error box): the bound still holds,
+    possibly looser.
     """
     ...
 
