@@ -23,7 +23,7 @@
 //! value over the start polygon is at a vertex. Every step is in interval arithmetic, and the
 //! result is a half-plane that holds every end state of every trajectory from the polygon.
 
-use super::interval::Interval;
+use super::interval::{Interval, upper_sum, upper_times};
 use super::polygon::{self, Polygon};
 use super::{Admitted, Slope};
 
@@ -72,8 +72,11 @@ struct Share {
 }
 
 impl Share {
-    fn at(&self, z: [f64; 2]) -> Interval {
-        self.k[0] + self.k[1] * Interval::point(z[0]) + self.k[2] * Interval::point(z[1])
+    /// The upper end of k0 + ke e0 + kp p0 at z = (e0, p0) in interval arithmetic (the support
+    /// takes maxima only, so the lower ends are never formed).
+    fn upper_at(&self, z: [f64; 2]) -> f64 {
+        let [k0, ke, kp] = self.k;
+        upper_sum(upper_sum(k0.hi, upper_times(ke, z[0])), upper_times(kp, z[1]))
     }
 }
 
@@ -170,14 +173,17 @@ fn support(start: &[[f64; 2]], n: [f64; 2], h: f64, bounds: &Bounds, tube_u: Int
         k: [pt(u) * j[0], pt(0.0), pt(0.0)],
     };
     let phi0 = pt(n[0]) * pt(h) + pt(n[1]);
+    // The flow's own part at each vertex of the start (its upper end), once for every share.
+    let flows: Vec<f64> = start
+        .iter()
+        .map(|z| upper_sum(upper_times(pt(n[0]), z[0]), upper_times(phi0, z[1])))
+        .collect();
     // The largest value over the start of the flow's own part plus the shares.
     let worst = |shares: &[&Share]| {
         start
             .iter()
-            .map(|&z| {
-                let flow = pt(n[0]) * pt(z[0]) + phi0 * pt(z[1]);
-                shares.iter().fold(flow, |x, s| x + s.at(z)).hi
-            })
+            .zip(&flows)
+            .map(|(&z, &flow)| shares.iter().fold(flow, |x, s| upper_sum(x, s.upper_at(z))))
             .fold(f64::NEG_INFINITY, f64::max)
     };
     // The upper bound's share and the lower's are chosen apart (each the best with the flow's

@@ -302,6 +302,25 @@ impl Mul<f64> for Interval {
     }
 }
 
+/// The upper end of `a + b` for intervals with upper ends `a` and `b`, as `Add` rounds it (the
+/// whole line's, +inf, when undefined): for the callers that need no lower end.
+#[inline]
+pub fn upper_sum(a: f64, b: f64) -> f64 {
+    let x = a + b;
+    if x.is_nan() { f64::INFINITY } else { up(x) }
+}
+
+/// The upper end of `x * k`, as `Mul<f64>` rounds it (+inf when undefined).
+#[inline]
+pub fn upper_times(x: Interval, k: f64) -> f64 {
+    let (a, b) = (x.lo * k, x.hi * k);
+    if a.is_nan() || b.is_nan() {
+        f64::INFINITY
+    } else {
+        up(a.max(b))
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
@@ -323,6 +342,22 @@ mod tests {
 
     fn sample(st: &mut u64, x: Interval) -> f64 {
         x.lo + lcg(st) * (x.hi - x.lo)
+    }
+
+    /// The upper-end shortcuts give the upper ends of the full operations, bit for bit.
+    #[test]
+    fn the_upper_ends_alone_are_those_of_the_full_operations() {
+        let mut st = 5;
+        for _ in 0..20_000 {
+            let (x, y) = (random_interval(&mut st, 10.0), random_interval(&mut st, 1e3));
+            let k = (lcg(&mut st) - 0.5) * 1e2;
+            assert_eq!(upper_sum(x.hi, y.hi).to_bits(), (x + y).hi.to_bits());
+            assert_eq!(upper_times(x, k).to_bits(), (x * k).hi.to_bits());
+            assert_eq!(upper_times(x, k).to_bits(), (x * Interval::point(k)).hi.to_bits());
+        }
+        let whole = Interval::ENTIRE;
+        assert_eq!(upper_times(whole, 0.0), f64::INFINITY);
+        assert_eq!(upper_sum(f64::INFINITY, f64::NEG_INFINITY), f64::INFINITY);
     }
 
     #[test]
