@@ -91,32 +91,79 @@ pub struct Dual {
     pub v: Interval,
     /// Enclosures of d/ds, d/d eta, d/d eta'.
     pub d: [Interval; VARS],
+    /// The variables the quantity may depend on (bit k: variable k); the derivatives in the
+    /// others are exactly 0 and the operations skip them (most of the model depends on s and
+    /// eta alone).
+    vars: u8,
+}
+
+/// Exact zero.
+const ZERO: Interval = Interval { lo: 0.0, hi: 0.0 };
+
+/// Whether variable `k` is among `vars`.
+#[inline]
+const fn has(vars: u8, k: usize) -> bool {
+    vars & (1 << k) != 0
+}
+
+/// The variables with a nonzero entry among `d` (and `h`, by [`UNPAIRED`]).
+fn vars_of(d: &[Interval], h: &[Interval]) -> u8 {
+    let nonzero = |x: &Interval| x.lo != 0.0 || x.hi != 0.0;
+    let mut vars = 0;
+    for (k, x) in d.iter().enumerate() {
+        if nonzero(x) {
+            vars |= 1 << k;
+        }
+    }
+    for (i, x) in h.iter().enumerate() {
+        if nonzero(x) {
+            let (k, l) = UNPAIRED[i];
+            vars |= (1 << k) | (1 << l);
+        }
+    }
+    vars
+}
+
+/// The derivative entries of `vars`, by `f`; exact zeros elsewhere.
+#[inline]
+fn first(vars: u8, f: impl Fn(usize) -> Interval) -> [Interval; VARS] {
+    std::array::from_fn(|k| if has(vars, k) { f(k) } else { ZERO })
 }
 
 impl Dual {
     /// The variable number `k` over `range`.
     pub fn variable(range: Interval, k: usize) -> Self {
-        let mut d = [Interval::point(0.0); VARS];
+        let mut d = [ZERO; VARS];
         d[k] = Interval::point(1.0);
-        Dual { v: range, d }
+        Dual {
+            v: range,
+            d,
+            vars: 1 << k,
+        }
     }
 
     /// A quantity of the values `v` with derivatives `d`.
     pub fn new(v: Interval, d: [Interval; VARS]) -> Self {
-        Dual { v, d }
+        Dual {
+            v,
+            d,
+            vars: vars_of(&d, &[]),
+        }
     }
 
     fn map_d(self, f: impl Fn(Interval) -> Interval) -> [Interval; VARS] {
-        self.d.map(f)
+        first(self.vars, |k| f(self.d[k]))
     }
 }
 
 impl Add for Dual {
     type Output = Dual;
     fn add(self, o: Dual) -> Dual {
+        let vars = self.vars | o.vars;
         Dual {
             v: self.v + o.v,
-            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
+            d: first(vars, |k| self.d[k] + o.d[k]),
+            vars,
         }
     }
 }
@@ -124,9 +171,11 @@ impl Add for Dual {
 impl Sub for Dual {
     type Output = Dual;
     fn sub(self, o: Dual) -> Dual {
+        let vars = self.vars | o.vars;
         Dual {
             v: self.v - o.v,
-            d: std::array::from_fn(|k| self.d[k] - o.d[k]),
+            d: first(vars, |k| self.d[k] - o.d[k]),
+            vars,
         }
     }
 }
@@ -137,6 +186,7 @@ impl Neg for Dual {
         Dual {
             v: -self.v,
             d: self.map_d(|x| -x),
+            vars: self.vars,
         }
     }
 }
@@ -146,9 +196,11 @@ impl Mul for Dual {
     // The product rule.
     #[allow(clippy::suspicious_arithmetic_impl)]
     fn mul(self, o: Dual) -> Dual {
+        let vars = self.vars | o.vars;
         Dual {
             v: self.v * o.v,
-            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
+            d: first(vars, |k| self.d[k] * o.v + self.v * o.d[k]),
+            vars,
         }
     }
 }
@@ -159,9 +211,11 @@ impl Div for Dual {
     fn div(self, o: Dual) -> Dual {
         // (f / g)' = (f' - (f / g) g') / g, with f / g enclosed directly (tighter than f * 1/g).
         let q = self.v / o.v;
+        let vars = self.vars | o.vars;
         Dual {
             v: q,
-            d: std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v),
+            d: first(vars, |k| (self.d[k] - q * o.d[k]) / o.v),
+            vars,
         }
     }
 }
@@ -172,6 +226,7 @@ impl Mul<f64> for Dual {
         Dual {
             v: self.v * k,
             d: self.map_d(|x| x * k),
+            vars: self.vars,
         }
     }
 }
@@ -180,7 +235,8 @@ impl Scalar for Dual {
     fn constant(x: f64) -> Self {
         Dual {
             v: Interval::point(x),
-            d: [Interval::point(0.0); VARS],
+            d: [ZERO; VARS],
+            vars: 0,
         }
     }
     fn value(self) -> Interval {
@@ -191,6 +247,7 @@ impl Scalar for Dual {
         Dual {
             v: self.v.sqr(),
             d: self.map_d(|x| x * twice),
+            vars: self.vars,
         }
     }
     fn sqrt(self) -> Option<Self> {
@@ -200,6 +257,7 @@ impl Scalar for Dual {
         Some(Dual {
             v: r,
             d: self.map_d(|x| x * half_inv),
+            vars: self.vars,
         })
     }
     fn sin_cos(self) -> (Self, Self) {
@@ -208,10 +266,12 @@ impl Scalar for Dual {
             Dual {
                 v: s,
                 d: self.map_d(|x| x * c),
+                vars: self.vars,
             },
             Dual {
                 v: c,
                 d: self.map_d(|x| -(x * s)),
+                vars: self.vars,
             },
         )
     }
@@ -221,22 +281,23 @@ impl Scalar for Dual {
         Dual {
             v: r,
             d: self.map_d(|x| x * minus_r2),
+            vars: self.vars,
         }
     }
     fn within(self, bound: Interval) -> Option<Self> {
         Some(Dual {
             v: self.v.intersect(bound)?,
-            d: self.d,
+            ..self
         })
     }
     fn inflate(self, r: f64) -> Self {
         Dual {
             v: self.v.inflate(r),
-            d: self.d,
+            ..self
         }
     }
     fn with_value(self, value: Interval) -> Self {
-        Dual { v: value, d: self.d }
+        Dual { v: value, ..self }
     }
 }
 
@@ -264,6 +325,22 @@ pub struct Dual2 {
     pub d: [Interval; VARS],
     /// Second derivatives, indexed by [`pair`].
     pub h: [Interval; PAIRS],
+    /// The variables the quantity may depend on, as for [`Dual`].
+    vars: u8,
+}
+
+/// The second-derivative entries whose both variables are among `vars`, by `f`; exact zeros
+/// elsewhere.
+#[inline]
+fn second(vars: u8, f: impl Fn(usize, usize, usize) -> Interval) -> [Interval; PAIRS] {
+    std::array::from_fn(|i| {
+        let (k, l) = UNPAIRED[i];
+        if has(vars, k) && has(vars, l) {
+            f(i, k, l)
+        } else {
+            ZERO
+        }
+    })
 }
 
 impl Dual2 {
@@ -272,23 +349,39 @@ impl Dual2 {
         let mut x = Dual2::constant(0.0);
         x.v = range;
         x.d[k] = Interval::point(1.0);
+        x.vars = 1 << k;
         x
     }
 
     /// A quantity of the values `v`, derivatives `d` and second derivatives `h`.
     pub fn new(v: Interval, d: [Interval; VARS], h: [Interval; PAIRS]) -> Self {
-        Dual2 { v, d, h }
+        Dual2 {
+            v,
+            d,
+            h,
+            vars: vars_of(&d, &h),
+        }
     }
 
     /// phi(self) with phi' and phi'' enclosed over the values.
     fn chain(self, v: Interval, d1: Interval, d2: Interval) -> Dual2 {
+        let vars = self.vars;
         Dual2 {
             v,
-            d: self.d.map(|x| x * d1),
-            h: std::array::from_fn(|i| {
-                let (k, l) = UNPAIRED[i];
-                d2 * self.d[k] * self.d[l] + d1 * self.h[i]
-            }),
+            d: first(vars, |k| self.d[k] * d1),
+            h: second(vars, |i, k, l| d2 * self.d[k] * self.d[l] + d1 * self.h[i]),
+            vars,
+        }
+    }
+
+    /// Each entry of the quantity by `f`.
+    fn map(self, f: impl Fn(Interval) -> Interval) -> Dual2 {
+        let vars = self.vars;
+        Dual2 {
+            v: f(self.v),
+            d: first(vars, |k| f(self.d[k])),
+            h: second(vars, |i, _, _| f(self.h[i])),
+            vars,
         }
     }
 }
@@ -323,10 +416,12 @@ const fn unpair(i: usize) -> (usize, usize) {
 impl Add for Dual2 {
     type Output = Dual2;
     fn add(self, o: Dual2) -> Dual2 {
+        let vars = self.vars | o.vars;
         Dual2 {
             v: self.v + o.v,
-            d: std::array::from_fn(|k| self.d[k] + o.d[k]),
-            h: std::array::from_fn(|i| self.h[i] + o.h[i]),
+            d: first(vars, |k| self.d[k] + o.d[k]),
+            h: second(vars, |i, _, _| self.h[i] + o.h[i]),
+            vars,
         }
     }
 }
@@ -334,10 +429,12 @@ impl Add for Dual2 {
 impl Sub for Dual2 {
     type Output = Dual2;
     fn sub(self, o: Dual2) -> Dual2 {
+        let vars = self.vars | o.vars;
         Dual2 {
             v: self.v - o.v,
-            d: std::array::from_fn(|k| self.d[k] - o.d[k]),
-            h: std::array::from_fn(|i| self.h[i] - o.h[i]),
+            d: first(vars, |k| self.d[k] - o.d[k]),
+            h: second(vars, |i, _, _| self.h[i] - o.h[i]),
+            vars,
         }
     }
 }
@@ -345,11 +442,7 @@ impl Sub for Dual2 {
 impl Neg for Dual2 {
     type Output = Dual2;
     fn neg(self) -> Dual2 {
-        Dual2 {
-            v: -self.v,
-            d: self.d.map(|x| -x),
-            h: self.h.map(|x| -x),
-        }
+        self.map(|x| -x)
     }
 }
 
@@ -358,13 +451,14 @@ impl Mul for Dual2 {
     // The product rule, twice.
     #[allow(clippy::suspicious_arithmetic_impl)]
     fn mul(self, o: Dual2) -> Dual2 {
+        let vars = self.vars | o.vars;
         Dual2 {
             v: self.v * o.v,
-            d: std::array::from_fn(|k| self.d[k] * o.v + self.v * o.d[k]),
-            h: std::array::from_fn(|i| {
-                let (k, l) = UNPAIRED[i];
+            d: first(vars, |k| self.d[k] * o.v + self.v * o.d[k]),
+            h: second(vars, |i, k, l| {
                 self.h[i] * o.v + self.d[k] * o.d[l] + self.d[l] * o.d[k] + self.v * o.h[i]
             }),
+            vars,
         }
     }
 }
@@ -375,14 +469,15 @@ impl Div for Dual2 {
     fn div(self, o: Dual2) -> Dual2 {
         // q = f / g from f = q g: q' = (f' - q g') / g, q'' = (f'' - q'_k g'_l - q'_l g'_k - q g'') / g.
         let q = self.v / o.v;
-        let d: [Interval; VARS] = std::array::from_fn(|k| (self.d[k] - q * o.d[k]) / o.v);
+        let vars = self.vars | o.vars;
+        let d = first(vars, |k| (self.d[k] - q * o.d[k]) / o.v);
         Dual2 {
             v: q,
             d,
-            h: std::array::from_fn(|i| {
-                let (k, l) = UNPAIRED[i];
+            h: second(vars, |i, k, l| {
                 (self.h[i] - d[k] * o.d[l] - d[l] * o.d[k] - q * o.h[i]) / o.v
             }),
+            vars,
         }
     }
 }
@@ -390,11 +485,7 @@ impl Div for Dual2 {
 impl Mul<f64> for Dual2 {
     type Output = Dual2;
     fn mul(self, k: f64) -> Dual2 {
-        Dual2 {
-            v: self.v * k,
-            d: self.d.map(|x| x * k),
-            h: self.h.map(|x| x * k),
-        }
+        self.map(|x| x * k)
     }
 }
 
@@ -402,8 +493,9 @@ impl Scalar for Dual2 {
     fn constant(x: f64) -> Self {
         Dual2 {
             v: Interval::point(x),
-            d: [Interval::point(0.0); VARS],
-            h: [Interval::point(0.0); PAIRS],
+            d: [ZERO; VARS],
+            h: [ZERO; PAIRS],
+            vars: 0,
         }
     }
     fn value(self) -> Interval {
@@ -503,6 +595,39 @@ mod tests {
         let (s, c) = x[1].sin_cos();
         let r = (S::constant(1.5) + s * x[0]).sqrt().unwrap();
         (r * c + x[2].sqr()) / (S::constant(2.0) + x[0].sqr()) - (S::constant(3.0) + c).recip() * x[2]
+    }
+
+    /// A quantity that does not depend on a variable has exactly zero derivatives in it, first
+    /// and second, through every operation (the operations skip those entries), and a quantity
+    /// that does keeps its entries: the same as a function of all three variables.
+    #[test]
+    fn derivatives_in_variables_a_quantity_does_not_depend_on_are_exactly_zero() {
+        let zero = |x: Interval| x.lo == 0.0 && x.hi == 0.0;
+        let mut st = 3;
+        for _ in 0..200 {
+            let c: [f64; 3] = std::array::from_fn(|_| -1.0 + 2.0 * lcg(&mut st));
+            let boxes: [Interval; 3] =
+                std::array::from_fn(|k| Interval::new(c[k], c[k] + 0.05 * lcg(&mut st)));
+            let x2: [Dual2; 3] = std::array::from_fn(|k| Dual2::variable(boxes[k], k));
+            let x1: [Dual; 3] = std::array::from_fn(|k| Dual::variable(boxes[k], k));
+            // f of (x0, x1) alone: x2 enters only through x2 - x2.
+            let free2 = f_dual([x2[0], x2[1], x2[2] - x2[2]]);
+            let two = f_dual([x2[0], x2[1], Dual2::constant(0.0)]);
+            assert!(
+                zero(two.d[2]) && (0..3).all(|k| zero(two.h[pair(k, 2)])),
+                "{two:?}"
+            );
+            let one = f_dual([x1[0], x1[1], Dual::constant(0.0)]);
+            assert!(zero(one.d[2]), "{one:?}");
+            // The entries it does depend on are those of the full evaluation (the subtraction
+            // x2 - x2 only widens them).
+            for k in 0..2 {
+                assert!(free2.d[k].contains(two.d[k].lo) && free2.d[k].contains(two.d[k].hi));
+                assert!(!zero(two.d[k]));
+            }
+            let all = f_dual(x2);
+            assert!(!zero(all.d[2]) && !zero(all.h[pair(2, 2)]));
+        }
     }
 
     /// The derivative enclosures hold finite differences of the point function, and the centred
