@@ -93,7 +93,8 @@ pub struct Dual {
     pub d: [Interval; VARS],
     /// The variables the quantity may depend on (bit k: variable k); the derivatives in the
     /// others are exactly 0 and the operations skip them (most of the model depends on s and
-    /// eta alone).
+    /// eta alone). Hence a quantity is built by [`Dual::new`], which finds the set, and its
+    /// entries are read, never written in place.
     vars: u8,
 }
 
