@@ -152,8 +152,14 @@ impl Dual {
         }
     }
 
-    fn map_d(self, f: impl Fn(Interval) -> Interval) -> [Interval; VARS] {
-        first(self.vars, |k| f(self.d[k]))
+    /// A function of the quantity: values `v`, derivatives `f` of its own (the chain rule's
+    /// factor applied entry by entry), over the same variables.
+    fn derived(self, v: Interval, f: impl Fn(Interval) -> Interval) -> Dual {
+        Dual {
+            v,
+            d: first(self.vars, |k| f(self.d[k])),
+            vars: self.vars,
+        }
     }
 }
 
@@ -184,11 +190,7 @@ impl Sub for Dual {
 impl Neg for Dual {
     type Output = Dual;
     fn neg(self) -> Dual {
-        Dual {
-            v: -self.v,
-            d: self.map_d(|x| -x),
-            vars: self.vars,
-        }
+        self.derived(-self.v, |x| -x)
     }
 }
 
@@ -224,11 +226,7 @@ impl Div for Dual {
 impl Mul<f64> for Dual {
     type Output = Dual;
     fn mul(self, k: f64) -> Dual {
-        Dual {
-            v: self.v * k,
-            d: self.map_d(|x| x * k),
-            vars: self.vars,
-        }
+        self.derived(self.v * k, |x| x * k)
     }
 }
 
@@ -245,45 +243,22 @@ impl Scalar for Dual {
     }
     fn sqr(self) -> Self {
         let twice = self.v * 2.0;
-        Dual {
-            v: self.v.sqr(),
-            d: self.map_d(|x| x * twice),
-            vars: self.vars,
-        }
+        self.derived(self.v.sqr(), |x| x * twice)
     }
     fn sqrt(self) -> Option<Self> {
         let r = self.v.sqrt()?;
         // Unbounded where the root reaches 0 (recip of an interval holding 0).
         let half_inv = (r * 2.0).recip();
-        Some(Dual {
-            v: r,
-            d: self.map_d(|x| x * half_inv),
-            vars: self.vars,
-        })
+        Some(self.derived(r, |x| x * half_inv))
     }
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
-        (
-            Dual {
-                v: s,
-                d: self.map_d(|x| x * c),
-                vars: self.vars,
-            },
-            Dual {
-                v: c,
-                d: self.map_d(|x| -(x * s)),
-                vars: self.vars,
-            },
-        )
+        (self.derived(s, |x| x * c), self.derived(c, |x| -(x * s)))
     }
     fn recip(self) -> Self {
         let r = self.v.recip();
         let minus_r2 = -r.sqr();
-        Dual {
-            v: r,
-            d: self.map_d(|x| x * minus_r2),
-            vars: self.vars,
-        }
+        self.derived(r, |x| x * minus_r2)
     }
     fn within(self, bound: Interval) -> Option<Self> {
         Some(Dual {
@@ -599,8 +574,8 @@ mod tests {
     }
 
     /// A quantity that does not depend on a variable has exactly zero derivatives in it, first
-    /// and second, through every operation (the operations skip those entries), and a quantity
-    /// that does keeps its entries: the same as a function of all three variables.
+    /// and second, through every operation (the operations skip those entries); its other
+    /// entries hold those of the same function with the variable present but not acting.
     #[test]
     fn derivatives_in_variables_a_quantity_does_not_depend_on_are_exactly_zero() {
         let zero = |x: Interval| x.lo == 0.0 && x.hi == 0.0;
