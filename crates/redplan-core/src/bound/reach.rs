@@ -84,6 +84,10 @@ const MAX_LIVE: usize = 1 << 22;
 /// Roots of the quadtree: at least this many cells along each side of the grid are kept whole.
 const MIN_ROOTS: usize = 8;
 
+/// Live cells carried by one parallel task (small enough to spread a few hundred cells over the
+/// threads, large enough that a task outweighs its scheduling).
+const CELLS_PER_TASK: usize = 16;
+
 /// Spreads the low 32 bits of x to the even bits.
 fn spread(x: u64) -> u64 {
     let mut x = x & 0xffff_ffff;
@@ -480,12 +484,11 @@ pub fn run(
 /// boundary after the start.
 ///
 /// The live set is sparse: a sorted list of cell codes (see [`Grid::code`]), in which every block
-/// of the quadtree over the cells is a contiguous range. A stage is carried block by block: a
-/// block holding live cells is first carried whole (its box holds all of them, so if nothing of
-/// it reaches the stage's end, none of its cells does), and only when something of it survives
-/// is it split into its four children, down to the single cells whose end sets are marked. At
-/// s = 0 every cell is live, so whole regions of the (eta, eta') plane that admit no eta'' die at
-/// once and only the cells near the states that the torques allow are ever carried one by one.
+/// of the quadtree over the cells is a contiguous range. At s = 0, where every cell is live, a
+/// stage is carried block by block: a block that admits no eta'' anywhere dies whole, any other
+/// is split into its four children, down to the single cells whose end sets are marked, so whole
+/// regions of the (eta, eta') plane that admit no eta'' die at once. Later stages carry the live
+/// cells one by one, in chunks spread over the threads.
 pub fn run_traced(
     problem: &Problem,
     grid: &Grid,
@@ -704,7 +707,6 @@ fn run_pass(
         speed,
     };
     let roots = grid.rx * (grid.ny >> grid.depth);
-    let per_root = 1u64 << (2 * grid.depth);
     // None: every cell is live, whole (s = 0).
     let mut live: Option<Vec<(u64, Piece)>> = within.at(0).map(<[_]>::to_vec);
     let stages = grid.knots.len() - 1;
@@ -712,40 +714,43 @@ fn run_pass(
         if Instant::now() > deadline {
             return Outcome::OutOfTime;
         }
-        // The roots holding live cells, each with its slice of the live list.
-        let work: Vec<(usize, &[(u64, Piece)])> = match &live {
-            None => (0..roots).map(|r| (r, &[][..])).collect(),
-            Some(cells) => {
-                let mut w = Vec::new();
-                let mut rest = &cells[..];
-                while let Some(&(c, _)) = rest.first() {
-                    let r = (c / per_root) as usize;
-                    let end = rest.partition_point(|x| x.0 < (r as u64 + 1) * per_root);
-                    w.push((r, &rest[..end]));
-                    rest = &rest[end..];
-                }
-                w
-            }
-        };
-        let all = live.is_none();
-        let reached: Vec<Option<Vec<(u64, Piece)>>> = work
-            .par_iter()
-            .map(|&(r, cells)| {
-                let mut out = Vec::new();
-                let i0 = (r % grid.rx) << grid.depth;
-                let j0 = (r / grid.rx) << grid.depth;
-                let block = Block {
-                    i: i0,
-                    j: j0,
-                    level: grid.depth,
-                    base: r as u64 * per_root,
-                };
-                stage.carry(k, block, all, cells, deadline, &mut out).then(|| {
-                    merge_pieces(&mut out);
-                    out
+        // At the free start the quadtree's roots are the work (whole blocks may die at once);
+        // later the live cells in chunks, which spreads them evenly over the threads where the
+        // roots holding them would not (they gather in a few roots).
+        let reached: Vec<Option<Vec<(u64, Piece)>>> = match &live {
+            None => (0..roots)
+                .into_par_iter()
+                .map(|r| {
+                    let mut out = Vec::new();
+                    let block = Block {
+                        i: (r % grid.rx) << grid.depth,
+                        j: (r / grid.rx) << grid.depth,
+                        level: grid.depth,
+                    };
+                    stage.carry(k, block, deadline, &mut out).then(|| {
+                        merge_pieces(&mut out);
+                        out
+                    })
                 })
-            })
-            .collect();
+                .collect(),
+            Some(cells) => cells
+                .par_chunks(CELLS_PER_TASK)
+                .map(|chunk| {
+                    if Instant::now() > deadline {
+                        return None;
+                    }
+                    let mut out = Vec::new();
+                    for (code, piece) in chunk {
+                        stage.carry_cell(k, grid.cell_of(*code), piece, &mut out);
+                        if out.len() > 4 * MAX_LIVE {
+                            return None;
+                        }
+                    }
+                    merge_pieces(&mut out);
+                    Some(out)
+                })
+                .collect(),
+        };
         let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<(u64, Piece)>>>>() else {
             return if Instant::now() > deadline {
                 Outcome::OutOfTime
@@ -772,43 +777,34 @@ fn run_pass(
     Outcome::Survives
 }
 
-/// A block of the quadtree: 2^level x 2^level cells from cell (i, j), codes from `base`.
+/// A block of the quadtree: 2^level x 2^level cells from cell (i, j).
 #[derive(Debug, Clone, Copy)]
 struct Block {
     i: usize,
     j: usize,
     level: u32,
-    base: u64,
 }
 
 impl Stage<'_> {
-    /// Carries the live cells of a block through stage k (every cell of it, whole, when `all`,
-    /// else those of `cells`, the sorted live pieces inside the block), collecting the pieces
-    /// they reach in `out`. False when the deadline passed or `out` grew beyond [`MAX_LIVE`]
-    /// (nothing is proven then).
-    fn carry(
-        &self,
-        k: usize,
-        block: Block,
-        all: bool,
-        cells: &[(u64, Piece)],
-        deadline: Instant,
-        out: &mut Vec<(u64, Piece)>,
-    ) -> bool {
-        if !all && cells.is_empty() {
-            return true;
+    /// Carries the piece of cell (i, j) through stage k, collecting the pieces it reaches in
+    /// `out`.
+    fn carry_cell(&self, k: usize, (i, j): (usize, usize), piece: &Piece, out: &mut Vec<(u64, Piece)>) {
+        if let Some(start) = self.grid.cell_polygon(i, j, piece)
+            && let Some(end) = self.advance(k, start)
+        {
+            self.distribute(&end, out);
         }
-        let (bx, by) = self.grid.block(block.i, block.j, block.level);
+    }
+
+    /// Carries every cell of a block, whole, through stage k (the free start), collecting the
+    /// pieces they reach in `out`. False when the deadline passed or `out` grew beyond
+    /// [`MAX_LIVE`] (nothing is proven then).
+    fn carry(&self, k: usize, block: Block, deadline: Instant, out: &mut Vec<(u64, Piece)>) -> bool {
         if block.level == 0 {
-            let whole = polygon::whole();
-            let piece = if all { &whole } else { &cells[0].1 };
-            if let Some(start) = self.grid.cell_polygon(block.i, block.j, piece)
-                && let Some(end) = self.advance(k, start)
-            {
-                self.distribute(&end, out);
-            }
+            self.carry_cell(k, (block.i, block.j), &polygon::whole(), out);
             return out.len() <= 4 * MAX_LIVE;
         }
+        let (bx, by) = self.grid.block(block.i, block.j, block.level);
         if Instant::now() > deadline {
             return false;
         }
@@ -819,24 +815,19 @@ impl Stage<'_> {
         // stretches and the fallback for a box this large) killed hardly more and cost twice the
         // stage. Later the live cells lie near the states the torques allow, where blocks seldom
         // die whole: carrying them there cost a quarter of the run and saved nothing.
-        if all && self.dead_block(k, bx, by) {
+        if self.dead_block(k, bx, by) {
             return true;
         }
         let half = 1usize << (block.level - 1);
-        let quarter = 1u64 << (2 * (block.level - 1));
-        let mut rest = cells;
         for q in 0..4u64 {
             let child = Block {
                 i: block.i + (q & 1) as usize * half,
                 j: block.j + (q >> 1) as usize * half,
                 level: block.level - 1,
-                base: block.base + q * quarter,
             };
-            let end = rest.partition_point(|x| x.0 < child.base + quarter);
-            if !self.carry(k, child, all, &rest[..end], deadline, out) {
+            if !self.carry(k, child, deadline, out) {
                 return false;
             }
-            rest = &rest[end..];
         }
         true
     }
