@@ -19,6 +19,7 @@ pub mod reach;
 
 use std::time::Instant;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -887,13 +888,18 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
     let range = SpeedRange::from(speed);
     let mut best = RateRange::Unproven;
     for &y in RATE_RANGES.iter().rev() {
-        let mut out_of_time = false;
-        let proven = elbows.iter().all(|&e| {
-            let mut budget = Spend::new(RATE_BUDGET, deadline);
-            let ok = prove_rate_range(problem, e, y, &range, &mut budget);
-            out_of_time |= budget.out_of_time;
-            ok
-        });
+        // The branches in parallel (each its own budget, so the outcome does not depend on the
+        // thread count); the range holds when it holds on all.
+        let outcomes: Vec<(bool, bool)> = elbows
+            .par_iter()
+            .map(|&e| {
+                let mut budget = Spend::new(RATE_BUDGET, deadline);
+                let ok = prove_rate_range(problem, e, y, &range, &mut budget);
+                (ok, budget.out_of_time)
+            })
+            .collect();
+        let proven = outcomes.iter().all(|o| o.0);
+        let out_of_time = outcomes.iter().any(|o| o.1);
         if out_of_time {
             // A smaller range already proven still holds; none proven yet means no bound at all.
             return if best == RateRange::Unproven {
@@ -913,32 +919,42 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
 /// A quick guess of a feasible speed (not a claim): the best constant orientation, sampled.
 pub fn speed_guess(problem: &Problem, elbows: &[Elbow]) -> f64 {
     let l = problem.path.length();
+    let limits = &problem.limits;
     let mut best: f64 = 0.0;
     for &elbow in elbows {
         for i in 0..64 {
             let eta =
                 Interval::point(-std::f64::consts::PI + (i as f64 + 0.5) * std::f64::consts::TAU / 64.0);
-            // Largest v with every sampled torque within limits, by bisection on v.
-            let ok = |v: f64| {
-                (0..=64).all(|k| {
+            // The torque at unit speed, gravity and the joint rates at each sample (none where
+            // the arm cannot reach), evaluated once: the bisection on v below only scales them.
+            let samples: Option<Vec<[[f64; 3]; 3]>> = (0..=64)
+                .map(|k| {
                     let s = l * k as f64 / 64.0;
                     let pb = path_box(problem.path, s, s);
-                    model::enclose(
+                    let enc = model::enclose(
                         &problem.arm,
                         elbow.sign(),
                         &pb,
                         eta,
                         Interval::point(1.0),
                         Interval::point(0.0),
-                    )
-                    .is_some_and(|enc| {
-                        (0..3).all(|j| {
-                            let t = enc.a[j].mid() * v * v + enc.g[j].mid();
-                            let q = enc.qd[j].mid().abs() * v;
-                            t >= problem.limits.lo[j]
-                                && t <= problem.limits.hi[j]
-                                && problem.limits.vmax[j].is_none_or(|m| q <= m)
-                        })
+                    )?;
+                    Some([
+                        enc.a.map(|x| x.mid()),
+                        enc.g.map(|x| x.mid()),
+                        enc.qd.map(|x| x.mid().abs()),
+                    ])
+                })
+                .collect();
+            let Some(samples) = samples else { continue };
+            // Whether every sampled torque and joint speed is within its limits at speed v.
+            let ok = |v: f64| {
+                samples.iter().all(|[a, g, qd]| {
+                    (0..3).all(|j| {
+                        let t = a[j] * v * v + g[j];
+                        t >= limits.lo[j]
+                            && t <= limits.hi[j]
+                            && limits.vmax[j].is_none_or(|m| qd[j] * v <= m)
                     })
                 })
             };
@@ -1110,7 +1126,10 @@ pub(crate) fn upper_bound_with(
         );
         // Some(true): every speed >= v proven infeasible; Some(false): not proven; None: out of
         // time.
-        let mut test = |v: f64| -> Option<bool> {
+        // With `every`, every branch is tested even after one survives (its sets then cut the
+        // later tests above v on it too).
+        let mut test = |v: f64, every: bool| -> Option<bool> {
+            let mut dies = true;
             for (&e, memory) in elbows.iter().zip(memory.iter_mut()) {
                 if memory.dead.is_some_and(|d| d <= v) {
                     continue;
@@ -1127,11 +1146,12 @@ pub(crate) fn upper_bound_with(
                     progress,
                 ) {
                     reach::Outcome::Dies { .. } => {}
+                    reach::Outcome::Survives if every => dies = false,
                     reach::Outcome::Survives => return Some(false),
                     reach::Outcome::OutOfTime => return None,
                 }
             }
-            Some(true)
+            Some(dies)
         };
         let proven = |v: f64, report: &mut BoundReport| {
             if report.upper_bound.is_none_or(|b| v < b) {
@@ -1150,13 +1170,30 @@ pub(crate) fn upper_bound_with(
         // Find a proven-infeasible speed when there is none yet, doubling from the guess (or from
         // FIRST_ABOVE_FEASIBLE above a known motion).
         let mut lo_tested = false;
+        // Above a known motion the first level tests the aim first, on every elbow branch: when
+        // it survives, its sets cut every later test above it (`Memory`), so the early bound
+        // (FIRST_ABOVE_FEASIBLE above the motion) then carries only the cells the aim's passes
+        // left instead of a free start's.
+        if let Some(a) = aim.filter(|_| hi.is_none() && level == 0) {
+            match test(a, true) {
+                Some(true) => {
+                    hi = Some(a);
+                    proven(a, &mut report);
+                }
+                Some(false) => {
+                    lo = a;
+                    lo_tested = true;
+                }
+                None => break 'levels,
+            }
+        }
         if hi.is_none() {
             let mut v = match feasible {
                 Some(c) => (c * (1.0 + FIRST_ABOVE_FEASIBLE)).max(2.0 * guess),
                 None => 2.0 * lo.max(floor),
             };
             while v < MAX_SPEED {
-                match test(v) {
+                match test(v, false) {
                     Some(true) => {
                         hi = Some(v);
                         proven(v, &mut report);
@@ -1182,7 +1219,7 @@ pub(crate) fn upper_bound_with(
         let near =
             |a: f64, h: f64| feasible.is_some_and(|c| a < h && h <= c * (1.0 + 2.0 * FIRST_ABOVE_FEASIBLE));
         let mut v = match aim {
-            Some(a) if near(a, h) && !lo_tested => a,
+            Some(a) if near(a, h) && (!lo_tested || lo == a) => a,
             _ if level > 0 && !lo_tested => lo,
             _ => h * (1.0 - step),
         };
@@ -1200,7 +1237,7 @@ pub(crate) fn upper_bound_with(
                     _ => break 'levels,
                 }
             }
-            match test(v) {
+            match test(v, false) {
                 Some(true) => {
                     h = v;
                     proven(h, &mut report);
@@ -1231,7 +1268,7 @@ pub(crate) fn upper_bound_with(
         let level_tolerance = (settings.tolerance * 2f64.powi(coarser)).min(DESCENT_STEP);
         while h - lo > level_tolerance * h {
             let m = 0.5 * (lo + h);
-            match test(m) {
+            match test(m, false) {
                 Some(true) => {
                     h = m;
                     proven(h, &mut report);
@@ -1257,8 +1294,11 @@ pub(crate) fn upper_bound_with(
 struct Memory {
     /// The lowest speed proven infeasible.
     dead: Option<f64>,
-    /// Per level: the highest speed whose passes at that level survived, and the sets they left.
-    survived: Vec<Option<(f64, reach::Within)>>,
+    /// Per level: the speeds whose passes at that level survived, ascending, each with the sets
+    /// they left. A test at v is cut to those of the highest speed up to v (several are kept: a
+    /// test above the aim may survive too, and the aim's own sets still serve the aim's test on
+    /// the next level).
+    survived: Vec<Vec<(f64, reach::Within)>>,
 }
 
 /// Tests every speed from `speed` up on one elbow branch by passes on every grid of `grids` in
@@ -1283,8 +1323,13 @@ fn cascade(
         if r > 0 {
             within = within.refined(&grids[r - 1], grid);
         }
-        if let Some(Some((w, sets))) = memory.survived.get(r)
-            && *w <= speed
+        // A test at this very speed is run again, cut to its own sets: more passes cost little
+        // where so few cells are left, and they save the finer level more (on the default at
+        // the aim: 20 000 more cells on 512 x 256 x 64, 33 000 fewer on 1024 x 512 x 256).
+        if let Some((_, sets)) = memory
+            .survived
+            .get(r)
+            .and_then(|s| s.iter().rev().find(|(w, _)| *w <= speed))
         {
             within = within.meet(sets);
         }
@@ -1293,11 +1338,11 @@ fn cascade(
         ) {
             (reach::Outcome::Survives, Some(sets)) => {
                 if memory.survived.len() <= r {
-                    memory.survived.resize_with(r + 1, || None);
+                    memory.survived.resize_with(r + 1, Vec::new);
                 }
-                if memory.survived[r].as_ref().is_none_or(|(w, _)| *w < speed) {
-                    memory.survived[r] = Some((speed, sets.clone()));
-                }
+                let kept = &mut memory.survived[r];
+                let at = kept.partition_point(|(w, _)| *w < speed);
+                kept.insert(at, (speed, sets.clone()));
                 within = sets;
             }
             (outcome @ reach::Outcome::Dies { .. }, _) => {
