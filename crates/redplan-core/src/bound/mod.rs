@@ -987,10 +987,11 @@ pub fn upper_bound(
 }
 
 /// [`upper_bound`] when a motion at `feasible` (m/s) is known, a certified plan's speed: no speed
-/// at or below it is tested (none could be proven), and when the first proof lies near it the
-/// next test is the speed 2 % above it; the first level that cannot prove that leaves it to the
-/// next, once (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong
-/// `feasible` can only make it looser.
+/// at or below it is tested (none could be proven), the first test is the speed 2 % above it on
+/// every elbow branch, then (when that survives) an early bound above it, cut to the aim's sets;
+/// the first level that cannot prove the aim leaves it to the next, once (docs/bound.md, "Aimed
+/// at a plan"). Every bound reported is still proven: a wrong `feasible` can only make it
+/// looser.
 pub fn upper_bound_above(
     scenario: &Scenario,
     settings: &BoundSettings,
@@ -1474,8 +1475,9 @@ mod tests {
         );
     }
 
-    /// Aimed at a known speed: the first test is FIRST_ABOVE_FEASIBLE above it, the second the
-    /// aim (a gap of DESCENT_STEP), proven by the second level where the first cannot; no speed
+    /// Aimed at a known speed: the first proof is FIRST_ABOVE_FEASIBLE above it (tested after the
+    /// aim, which the first level cannot prove, and cut to its sets), the second the aim (a gap
+    /// of DESCENT_STEP), proven by the second level where the first cannot; no speed
     /// at or below the known one is tested. The known speed here is a made-up one above the
     /// scenario's optimum (0.95 of what the first level alone proves), so the bound stays
     /// between it and the aim: still proven, only as loose as the hint.
