@@ -1475,6 +1475,37 @@ mod tests {
         );
     }
 
+    /// Determinism: the same scenario gives the same proven speeds, bound and open end with 1
+    /// thread and with 2, unaimed and aimed (the live cells are carried in chunks over the
+    /// threads and merged by an order-free maximum; every branch of the aimed first test is run
+    /// whatever the others give).
+    #[test]
+    fn the_bound_is_the_same_with_one_thread_and_with_two() {
+        let scenario = speed_limited(12.0);
+        let run = |threads: usize, feasible: Option<f64>| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| upper_bound_with(&scenario, &coarse(1), feasible, &NoProgress, false))
+                .unwrap()
+        };
+        let proven = |r: &BoundReport| {
+            (
+                r.history.iter().map(|p| p.bound).collect::<Vec<_>>(),
+                r.upper_bound,
+                r.unresolved_below,
+            )
+        };
+        let one = run(1, None);
+        assert!(one.upper_bound.is_some(), "{one:?}");
+        assert_eq!(proven(&one), proven(&run(2, None)));
+        let known = 0.9 * one.upper_bound.unwrap();
+        let aimed = run(1, Some(known));
+        assert!(aimed.upper_bound.is_some(), "{aimed:?}");
+        assert_eq!(proven(&aimed), proven(&run(2, Some(known))));
+    }
+
     /// Aimed at a known speed: the first proof is FIRST_ABOVE_FEASIBLE above it (tested after the
     /// aim, which the first level cannot prove, and cut to its sets), the second the aim (a gap
     /// of DESCENT_STEP), proven by the second level where the first cannot; no speed
