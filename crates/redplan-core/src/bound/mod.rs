@@ -1295,10 +1295,10 @@ pub(crate) fn upper_bound_with(
 struct Memory {
     /// The lowest speed proven infeasible.
     dead: Option<f64>,
-    /// Per level: the speeds whose passes at that level survived, ascending, each with the sets
-    /// they left. A test at v is cut to those of the highest speed up to v (several are kept: a
-    /// test above the aim may survive too, and the aim's own sets still serve the aim's test on
-    /// the next level).
+    /// Per level: speeds whose passes at that level survived, ascending, each with the sets they
+    /// left (the lowest, the latest and the highest: a test above the aim may survive too, and
+    /// the aim's own sets still serve the aim's test on the next level). A test at v is cut to
+    /// those of the highest speed up to v.
     survived: Vec<Vec<(f64, reach::Within)>>,
 }
 
@@ -1342,8 +1342,15 @@ fn cascade(
                     memory.survived.resize_with(r + 1, Vec::new);
                 }
                 let kept = &mut memory.survived[r];
-                let at = kept.partition_point(|(w, _)| *w < speed);
-                kept.insert(at, (speed, sets.clone()));
+                // A test at a speed already kept was cut to its sets: the new ones replace them.
+                match kept.binary_search_by(|(w, _)| w.total_cmp(&speed)) {
+                    Ok(i) => kept[i].1 = sets.clone(),
+                    Err(i) => kept.insert(i, (speed, sets.clone())),
+                }
+                // The lowest (the aim's, when aimed), this one (the later tests of a bisection lie
+                // near it) and the highest: a fine level's sets are large, so the others go.
+                let (low, high) = (kept[0].0, kept[kept.len() - 1].0);
+                kept.retain(|(w, _)| *w == low || *w == speed || *w == high);
                 within = sets;
             }
             (outcome @ reach::Outcome::Dies { .. }, _) => {
