@@ -1096,6 +1096,12 @@ pub(crate) fn upper_bound_with(
     let mut aim = feasible.map(|c| c * (1.0 + DESCENT_STEP));
     // Whether a level has left the aim to the next (once only).
     let mut aim_left = false;
+    // Whether the aim a is worth testing after a proof at h: near the known motion.
+    let near =
+        |a: f64, h: f64| feasible.is_some_and(|c| a < h && h <= c * (1.0 + 2.0 * FIRST_ABOVE_FEASIBLE));
+    // The early bound above a known motion (FIRST_ABOVE_FEASIBLE above it, at least twice the
+    // guess).
+    let early = feasible.map(|c| (c * (1.0 + FIRST_ABOVE_FEASIBLE)).max(2.0 * guess));
     // The cascade's grids: level r has 2^r times the first level's cells along each side and
     // 4^r times its stages; a speed is tested at level r by passes on every level up to r, each
     // cut to the sets the level before it left (docs/bound.md, "Forward and backward passes")
@@ -1171,11 +1177,13 @@ pub(crate) fn upper_bound_with(
         // Find a proven-infeasible speed when there is none yet, doubling from the guess (or from
         // FIRST_ABOVE_FEASIBLE above a known motion).
         let mut lo_tested = false;
-        // Above a known motion the first level tests the aim first, on every elbow branch: when
-        // it survives, its sets cut every later test above it (`Memory`), so the early bound
-        // (FIRST_ABOVE_FEASIBLE above the motion) then carries only the cells the aim's passes
-        // left instead of a free start's.
-        if let Some(a) = aim.filter(|_| hi.is_none() && level == 0) {
+        // Above a known motion whose aim would be tested right after the early bound (the two
+        // near each other), the first level tests the aim first, on every elbow branch: when it
+        // survives, its sets cut every later test above it (`Memory`), so the early bound then
+        // carries only the cells the aim's passes left instead of a free start's. Further from
+        // the early bound the plan is likely weak: its aim would survive at a cost far above the
+        // early bound's, which then dies early from a free start.
+        if let Some(a) = aim.filter(|&a| hi.is_none() && level == 0 && early.is_some_and(|e| near(a, e))) {
             match test(a, true) {
                 Some(true) => {
                     hi = Some(a);
@@ -1189,10 +1197,7 @@ pub(crate) fn upper_bound_with(
             }
         }
         if hi.is_none() {
-            let mut v = match feasible {
-                Some(c) => (c * (1.0 + FIRST_ABOVE_FEASIBLE)).max(2.0 * guess),
-                None => 2.0 * lo.max(floor),
-            };
+            let mut v = early.unwrap_or(2.0 * lo.max(floor));
             while v < MAX_SPEED {
                 match test(v, false) {
                     Some(true) => {
@@ -1217,8 +1222,6 @@ pub(crate) fn upper_bound_with(
         // With a known motion no speed at or below it is tested, and the aim comes first when
         // the lowest proof so far is near it (within twice FIRST_ABOVE_FEASIBLE of the motion).
         let mut step = DESCENT_STEP;
-        let near =
-            |a: f64, h: f64| feasible.is_some_and(|c| a < h && h <= c * (1.0 + 2.0 * FIRST_ABOVE_FEASIBLE));
         let mut v = match aim {
             Some(a) if near(a, h) && (!lo_tested || lo == a) => a,
             _ if level > 0 && !lo_tested => lo,
