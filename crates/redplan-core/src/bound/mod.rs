@@ -987,10 +987,10 @@ pub fn upper_bound(
 }
 
 /// [`upper_bound`] when a motion at `feasible` (m/s) is known, a certified plan's speed: no speed
-/// at or below it is tested (none could be proven), the first test is the speed 2 % above it on
-/// every elbow branch, then (when that survives) an early bound above it, cut to the aim's sets;
-/// the first level that cannot prove the aim leaves it to the next, once (docs/bound.md, "Aimed
-/// at a plan"). Every bound reported is still proven: a wrong `feasible` can only make it
+/// at or below it is tested (none could be proven); when an early bound lies near it, the first
+/// test is the speed 2 % above it on every elbow branch, then (when that survives) the early
+/// bound, cut to the aim's sets; the first level that cannot prove the aim leaves it to the
+/// next, once (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong `feasible` can only make it
 /// looser.
 pub fn upper_bound_above(
     scenario: &Scenario,
