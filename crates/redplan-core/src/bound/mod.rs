@@ -1174,8 +1174,6 @@ pub(crate) fn upper_bound_with(
                 });
             }
         };
-        // Find a proven-infeasible speed when there is none yet, doubling from the guess (or from
-        // FIRST_ABOVE_FEASIBLE above a known motion).
         let mut lo_tested = false;
         // Above a known motion whose aim would be tested right after the early bound (the two
         // near each other), the first level tests the aim first, on every elbow branch: when it
@@ -1196,6 +1194,8 @@ pub(crate) fn upper_bound_with(
                 None => break 'levels,
             }
         }
+        // Find a proven-infeasible speed when there is none yet, doubling from the guess (or from
+        // the early bound above a known motion).
         if hi.is_none() {
             let mut v = early.unwrap_or(2.0 * lo.max(floor));
             while v < MAX_SPEED {
