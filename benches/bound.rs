@@ -1,6 +1,7 @@
 //! The proven upper bound (redplan_core::bound): time to a bound on a scenario with joint speed
-//! limits at a fixed resolution, and what the default scenario reaches in its 10 s budget (the
-//! bound reached is printed; see docs/bound.md for why it is not within 2 % there).
+//! limits at a fixed resolution, what the default scenario reaches in its 10 s budget, and when
+//! the default's bound aimed at the global plan comes within 2 % of it (both printed, one run
+//! each; see docs/bound.md, "Where the 2 % stands", for why not in 10 s).
 //!
 //! `cargo bench --bench bound`; `RAYON_NUM_THREADS=2` for the 2-core figure.
 
@@ -8,8 +9,8 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use redplan_core::bound::{BoundSettings, upper_bound};
-use redplan_core::{NoProgress, Scenario};
+use redplan_core::bound::{BoundSettings, upper_bound, upper_bound_above};
+use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
 
 fn bound(c: &mut Criterion) {
     let mut limited = Scenario::paper();
@@ -43,6 +44,33 @@ fn bound(c: &mut Criterion) {
             r.upper_bound, r.unresolved_below, r.levels_completed, r.time_s
         ),
         Err(e) => eprintln!("bound/default scenario: {e}"),
+    }
+    // The default aimed at the global plan (what `redplan plan` does): the time of the first
+    // bound within 2 % of the plan's certified speed, one run of 150 s (about 60 s to the 2 % on 2 idle
+    // cores, docs/bound.md "A coarse start").
+    let paper = Scenario::paper();
+    let certified = match plan(&paper, PlannerKind::Global, &NoProgress) {
+        Ok(p) => p.speed,
+        Err(e) => return eprintln!("bound/default aimed: the global planner failed: {e}"),
+    };
+    let long = BoundSettings {
+        time_budget_s: 150.0,
+        ..BoundSettings::default()
+    };
+    match upper_bound_above(&paper, &long, certified, &NoProgress) {
+        Ok(r) => {
+            let within = r.history.iter().find(|p| 1.0 - certified / p.bound <= 0.02);
+            eprintln!(
+                "bound/default aimed at the global plan ({certified:.4} m/s): 2 % {}; bound {:?} m/s after {:.1} s",
+                within.map_or("not reached".to_string(), |p| format!(
+                    "at {:.1} s ({:.4} m/s)",
+                    p.time_s, p.bound
+                )),
+                r.upper_bound,
+                r.time_s
+            )
+        }
+        Err(e) => eprintln!("bound/default aimed: {e}"),
     }
 }
 

@@ -84,6 +84,12 @@ const MAX_LIVE: usize = 1 << 22;
 /// Roots of the quadtree: at least this many cells along each side of the grid are kept whole.
 const MIN_ROOTS: usize = 8;
 
+/// A free start carries the first 1 / this of the stages on the grid of half the cells.
+const COARSE_START_PART: usize = 4;
+/// The coarse start's grid has at least these cells along eta and eta' (coarser ones were
+/// measured to cost more than they save: docs/bound.md, "A coarse start").
+const COARSE_START_MIN: (usize, usize) = (256, 128);
+
 /// Live cells carried by one parallel task (small enough to spread a few hundred cells over the
 /// threads, large enough that a task outweighs its scheduling).
 const CELLS_PER_TASK: usize = 16;
@@ -111,10 +117,19 @@ fn unspread(x: u64) -> u64 {
 impl Grid {
     /// The grid of a resolution over |eta'| <= ymax.
     pub fn new(problem: &Problem, resolution: Resolution, ymax: f64) -> Self {
-        let (nx, ny) = (resolution.eta_cells, resolution.deta_cells);
+        Self::of(
+            resolution.eta_cells,
+            resolution.deta_cells,
+            ymax,
+            knots(problem.path, resolution.stages),
+        )
+    }
+
+    /// The grid of nx x ny cells over |eta'| <= ymax with these stage boundaries.
+    fn of(nx: usize, ny: usize, ymax: f64, knots: Vec<f64>) -> Self {
         let mut depth = 0;
-        while nx % (2 << depth) == 0
-            && ny % (2 << depth) == 0
+        while nx.is_multiple_of(2 << depth)
+            && ny.is_multiple_of(2 << depth)
             && (ny >> (depth + 1)) >= MIN_ROOTS
             && (nx >> (depth + 1)) >= MIN_ROOTS
         {
@@ -126,7 +141,7 @@ impl Grid {
             ymax,
             dx: TAU / nx as f64,
             dy: 2.0 * ymax / ny as f64,
-            knots: knots(problem.path, resolution.stages),
+            knots,
             depth,
             rx: nx >> depth,
         }
@@ -668,27 +683,46 @@ impl Within {
             .iter()
             .map(|s| {
                 let k = coarse.knots.binary_search_by(|x| x.total_cmp(s)).ok()?;
-                let set = self.at(k)?;
-                let mut out = Vec::with_capacity(4 * set.len());
-                for (code, piece) in set {
-                    let (i, j) = coarse.cell_of(*code);
-                    for (a, b) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                        let child = polygon::child(piece, a, b);
-                        if !polygon::is_empty(&child) {
-                            out.push((fine.code(2 * i + a, 2 * j + b), child));
-                        }
-                    }
-                }
-                out.sort_unstable_by_key(|p| p.0);
-                Some(out)
+                Some(refine_set(coarse, fine, self.at(k)?))
             })
             .collect();
         Within { sets }
     }
 }
 
+/// A set of `coarse` seen on `fine` (twice the cells along each side): each cell becomes its
+/// four children, each with the part of the parent's piece inside it.
+fn refine_set(coarse: &Grid, fine: &Grid, set: &Live) -> Vec<(u64, Piece)> {
+    let mut out = Vec::with_capacity(4 * set.len());
+    for (code, piece) in set {
+        let (i, j) = coarse.cell_of(*code);
+        for (a, b) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            let child = polygon::child(piece, a, b);
+            if !polygon::is_empty(&child) {
+                out.push((fine.code(2 * i + a, 2 * j + b), child));
+            }
+        }
+    }
+    out.sort_unstable_by_key(|p| p.0);
+    out
+}
+
+impl Grid {
+    /// The grid of half the cells along each side over the same stages and eta' range; `None`
+    /// when a side is odd.
+    fn coarser(&self) -> Option<Grid> {
+        if !self.nx.is_multiple_of(2) || !self.ny.is_multiple_of(2) {
+            return None;
+        }
+        Some(Grid::of(self.nx / 2, self.ny / 2, self.ymax, self.knots.clone()))
+    }
+}
+
 /// [`run_traced`] from the states `within` allows at s = 0 (every state when it allows all),
-/// each stage boundary's live set cut to what `within` allows there.
+/// each stage boundary's live set cut to what `within` allows there. A free start (`within`
+/// allows every state over the first quarter of the stages) carries that quarter on the grid of
+/// half the cells ([`Grid::coarser`]) and then goes on from its sets split into the cells of
+/// `grid` (docs/bound.md, "A coarse start"); `inspect` sees every boundary on `grid`.
 #[allow(clippy::too_many_arguments)]
 fn run_pass(
     problem: &Problem,
@@ -700,6 +734,70 @@ fn run_pass(
     progress: &dyn Progress,
     inspect: &mut dyn FnMut(&Live),
 ) -> Outcome {
+    let stages = grid.knots.len() - 1;
+    let start = stages / COARSE_START_PART;
+    let mut live = within.at(0).map(<[_]>::to_vec);
+    let mut first = 0;
+    if start > 0
+        && (0..=start).all(|k| within.at(k).is_none())
+        && let Some(coarse) = grid
+            .coarser()
+            .filter(|c| c.nx >= COARSE_START_MIN.0 && c.ny >= COARSE_START_MIN.1)
+    {
+        let on_grid = |set: &Live| refine_set(&coarse, grid, set);
+        let free = Within::default();
+        match run_stages(
+            problem,
+            &coarse,
+            elbow,
+            speed,
+            &free,
+            0..start,
+            None,
+            deadline,
+            progress,
+            &mut |set| inspect(&on_grid(set)),
+        ) {
+            Ok(set) => {
+                live = Some(on_grid(&set));
+                first = start;
+            }
+            Err(outcome) => return outcome,
+        }
+    }
+    match run_stages(
+        problem,
+        grid,
+        elbow,
+        speed,
+        within,
+        first..stages,
+        live,
+        deadline,
+        progress,
+        inspect,
+    ) {
+        Ok(_) => Outcome::Survives,
+        Err(outcome) => outcome,
+    }
+}
+
+/// Stages `range` of a pass from `live` (every cell, whole, when `None`), each boundary's set cut
+/// to what `within` allows there and shown to `inspect`: the live set at the end of the range, or
+/// how the pass ended before it (`Survives` also when too many cells are live to go on).
+#[allow(clippy::too_many_arguments)]
+fn run_stages(
+    problem: &Problem,
+    grid: &Grid,
+    elbow: Elbow,
+    speed: &SpeedRange,
+    within: &Within,
+    range: std::ops::Range<usize>,
+    mut live: Option<Vec<(u64, Piece)>>,
+    deadline: Instant,
+    progress: &dyn Progress,
+    inspect: &mut dyn FnMut(&Live),
+) -> Result<Vec<(u64, Piece)>, Outcome> {
     let stage = Stage {
         problem,
         grid,
@@ -707,12 +805,9 @@ fn run_pass(
         speed,
     };
     let roots = grid.rx * (grid.ny >> grid.depth);
-    // None: every cell is live, whole (s = 0).
-    let mut live: Option<Vec<(u64, Piece)>> = within.at(0).map(<[_]>::to_vec);
-    let stages = grid.knots.len() - 1;
-    for k in 0..stages {
+    for k in range {
         if Instant::now() > deadline {
-            return Outcome::OutOfTime;
+            return Err(Outcome::OutOfTime);
         }
         // At the free start the quadtree's roots are the work (whole blocks may die at once);
         // later the live cells in chunks, which spreads them evenly over the threads where the
@@ -752,11 +847,11 @@ fn run_pass(
                 .collect(),
         };
         let Some(reached) = reached.into_iter().collect::<Option<Vec<Vec<(u64, Piece)>>>>() else {
-            return if Instant::now() > deadline {
+            return Err(if Instant::now() > deadline {
                 Outcome::OutOfTime
             } else {
                 Outcome::Survives
-            };
+            });
         };
         let mut next = reached.concat();
         merge_pieces(&mut next);
@@ -766,15 +861,15 @@ fn run_pass(
         progress.advance(1);
         inspect(&next);
         if next.is_empty() {
-            return Outcome::Dies { stage: k + 1 };
+            return Err(Outcome::Dies { stage: k + 1 });
         }
         if next.len() > MAX_LIVE {
             // Too many to carry: nothing is proven (which is always sound).
-            return Outcome::Survives;
+            return Err(Outcome::Survives);
         }
         live = Some(next);
     }
-    Outcome::Survives
+    Ok(live.unwrap_or_default())
 }
 
 /// A block of the quadtree: 2^level x 2^level cells from cell (i, j).
