@@ -990,8 +990,8 @@ pub fn upper_bound(
 /// at or below it is tested (none could be proven); when an early bound lies near it, the first
 /// test is the speed 2 % above it on every elbow branch, then (when that survives) the early
 /// bound, cut to the aim's sets; the first level that cannot prove the aim leaves it to the
-/// next, once (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong `feasible` can only make it
-/// looser.
+/// next, once (docs/bound.md, "Aimed at a plan"). Every bound reported is still proven: a wrong
+/// `feasible` can only make it looser.
 pub fn upper_bound_above(
     scenario: &Scenario,
     settings: &BoundSettings,
@@ -1518,8 +1518,8 @@ mod tests {
 
     /// Aimed at a known speed: the first proof is FIRST_ABOVE_FEASIBLE above it (tested after the
     /// aim, which the first level cannot prove, and cut to its sets), the second the aim (a gap
-    /// of DESCENT_STEP), proven by the second level where the first cannot; no speed
-    /// at or below the known one is tested. The known speed here is a made-up one above the
+    /// of DESCENT_STEP), proven by the second level where the first cannot; no speed at or below
+    /// the known one is tested. The known speed here is a made-up one above the
     /// scenario's optimum (0.95 of what the first level alone proves), so the bound stays
     /// between it and the aim: still proven, only as loose as the hint.
     #[test]
