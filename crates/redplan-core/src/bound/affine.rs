@@ -173,14 +173,17 @@ fn support(start: &[[f64; 2]], n: [f64; 2], h: f64, bounds: &Bounds, tube_u: Int
         k: [pt(u) * j[0], pt(0.0), pt(0.0)],
     };
     let phi0 = pt(n[0]) * pt(h) + pt(n[1]);
-    // The largest value over the start of the flow's own part plus the shares (upper ends only).
+    // The flow's own part at each vertex (upper ends only), the same for every share below.
+    let flows: Vec<f64> = start
+        .iter()
+        .map(|z| upper_sum(upper_times(pt(n[0]), z[0]), upper_times(phi0, z[1])))
+        .collect();
+    // The largest value over the start of the flow's own part plus the shares.
     let worst = |shares: &[&Share]| {
         start
             .iter()
-            .map(|&z| {
-                let flow = upper_sum(upper_times(pt(n[0]), z[0]), upper_times(phi0, z[1]));
-                shares.iter().fold(flow, |x, s| upper_sum(x, s.upper_at(z)))
-            })
+            .zip(&flows)
+            .map(|(&z, &flow)| shares.iter().fold(flow, |x, s| upper_sum(x, s.upper_at(z))))
             .fold(f64::NEG_INFINITY, f64::max)
     };
     // The upper bound's share and the lower's are chosen apart (each the best with the flow's

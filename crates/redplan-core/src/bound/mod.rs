@@ -11,6 +11,7 @@
 //! limits enter as (T - g) / v^2 with 1 / v^2 in [0, 1 / V^2]).
 
 pub mod affine;
+pub mod column;
 pub mod dual;
 pub mod interval;
 pub mod model;
@@ -348,6 +349,8 @@ pub struct Problem<'a> {
     pub limits: Limits,
     /// The path.
     pub path: &'a Path,
+    /// The column forms of the grids used so far ([`column`]), shared by the passes and speeds.
+    pub columns: column::Cache,
 }
 
 /// The speeds one proof covers: every v >= `speed`.
@@ -679,34 +682,17 @@ pub fn admitted_taylor(
             let over_box = ((Dual2::constant(t) - over.g[i]) * kappa - over.a[i]) / over.c[i];
             let (value, slope) = dual::taylor(at_centre, &over_box, offsets);
             let range = slope.iter().zip(offsets).fold(value, |f, (&d, o)| f + d * o);
-            (
-                Slope { value, slope },
-                range.intersect(over_box.v).unwrap_or(over_box.v),
-            )
-        };
-        // Each end once: the interval and the affine bounds below both use them.
-        let (at_zero, at_lo, at_hi) = (end(0.0, 0.0), end(limits.lo[i], k), end(limits.hi[i], k));
-        let joint = at_zero.1.hull(at_lo.1).hull(at_hi.1);
-        u = u.intersect(joint)?;
-        let (up, down) = if c.lo > 0.0 {
-            ((limits.hi[i], at_hi.0), (limits.lo[i], at_lo.0))
-        } else {
-            ((limits.lo[i], at_lo.0), (limits.hi[i], at_hi.0))
-        };
-        // The end's extreme over kappa in [0, K]: at K where it moves outwards with kappa
-        // ((T - g) / c of the right sign over the box), at 0 where inwards.
-        let pick = |(t, at_k): (f64, Slope), rising: bool| {
-            let q = (Interval::point(t) - over.g[i].v) / c;
-            if (rising && q.lo > 0.0) || (!rising && q.hi < 0.0) {
-                Some(at_k)
-            } else if (rising && q.hi < 0.0) || (!rising && q.lo > 0.0) {
-                Some(at_zero.0)
-            } else {
-                None
+            column::End {
+                slope: Slope { value, slope },
+                range: range.intersect(over_box.v).unwrap_or(over_box.v),
             }
         };
-        admitted.upper[i] = pick(up, true);
-        admitted.lower[i] = pick(down, false);
+        // Each end once: the interval and the affine bounds below both use them.
+        let ends = (end(0.0, 0.0), end(limits.lo[i], k), end(limits.hi[i], k));
+        let (joint, upper, lower) = column::joint_bounds(limits, i, c, over.g[i].v, ends);
+        u = u.intersect(joint)?;
+        admitted.upper[i] = upper;
+        admitted.lower[i] = lower;
     }
     admitted.u = u;
     Some(admitted)
@@ -1041,11 +1027,13 @@ pub(crate) fn upper_bound_with(
         arm,
         limits: Limits::of(&scenario.arm),
         path: &reversed,
+        columns: Default::default(),
     };
     let problem = Problem {
         arm,
         limits: Limits::of(&scenario.arm),
         path: &path,
+        columns: Default::default(),
     };
     let elbows: Vec<Elbow> = scenario.planner.elbow.branches().to_vec();
     let deadline = start + std::time::Duration::from_secs_f64(settings.time_budget_s);
@@ -1387,6 +1375,37 @@ mod tests {
     use crate::path::PathSpec;
     use crate::planner::{NoProgress, PlannerKind};
 
+    /// The eta'' the planners' own model admits at the point z = (s, eta, eta') at hand speed v
+    /// (lo <= t0 + (t1 - t0) u <= hi for every joint, the joint rates within their limits);
+    /// `None` when none is, or the point has no configuration.
+    pub(crate) fn point_admitted(
+        tm: &crate::planner::profile::TorqueModel<3, crate::task::PlanarTask<3>>,
+        limits: &Limits,
+        elbow: Elbow,
+        z: [f64; 3],
+        v: f64,
+    ) -> Option<Interval> {
+        let state = |ddeta: f64| {
+            let o = crate::planner::profile::Orientation {
+                eta: z[1],
+                deta: z[2],
+                ddeta,
+            };
+            tm.geometric_state(z[0], &o, elbow)
+                .map(|g| (tm.torques(&g, v), g.dq))
+        };
+        let ((t0, dq), (t1, _)) = (state(0.0)?, state(1.0)?);
+        if (0..3).any(|i| limits.vmax[i].is_some_and(|m| dq[i].abs() > m)) {
+            return None;
+        }
+        let mut range = Interval::ENTIRE;
+        for i in 0..3 {
+            let (a, c) = (t0[i], t1[i] - t0[i]);
+            range = range.intersect(Interval::new((limits.lo[i] - a) / c, (limits.hi[i] - a) / c))?;
+        }
+        Some(range)
+    }
+
     /// The default arm and circle with a joint speed limit on every joint (which makes high
     /// speeds infeasible point by point, so coarse grids already prove a bound).
     fn speed_limited(vmax: f64) -> Scenario {
@@ -1561,7 +1580,7 @@ mod tests {
     /// boxes of a few cells where that is bounded.
     #[test]
     fn the_centred_eta_acceleration_range_holds_every_admitted_one() {
-        use crate::planner::profile::{Orientation, TorqueModel};
+        use crate::planner::profile::TorqueModel;
         use crate::task::PlanarTask;
         use std::f64::consts::{PI, TAU};
         let mut st: u64 = 7;
@@ -1581,6 +1600,7 @@ mod tests {
                 arm: ArmModel::new(&scenario.arm).unwrap(),
                 limits: Limits::of(&scenario.arm),
                 path: &path,
+                columns: Default::default(),
             };
             let (mut boxes, mut tighter, mut admitted) = (0, 0, 0);
             for trial in 0..600 {
@@ -1632,32 +1652,9 @@ mod tests {
                         rate.lo + rate.width() * lcg(),
                     );
                     let v = v_min * (1.0 + 2.0 * lcg());
-                    let state = |ddeta: f64| {
-                        let o = Orientation {
-                            eta: x.1,
-                            deta: x.2,
-                            ddeta,
-                        };
-                        tm.geometric_state(x.0, &o, elbow).map(|g| tm.torques(&g, v))
-                    };
-                    let (Some(t0), Some(t1)) = (state(0.0), state(1.0)) else {
+                    let Some(range) = point_admitted(&tm, &problem.limits, elbow, [x.0, x.1, x.2], v) else {
                         continue;
                     };
-                    // The eta'' this point admits at speed v: lo <= t0 + (t1 - t0) u <= hi.
-                    let mut range = Interval::ENTIRE;
-                    let mut empty = false;
-                    for i in 0..3 {
-                        let (a, c) = (t0[i], t1[i] - t0[i]);
-                        let (lo, hi) = (problem.limits.lo[i], problem.limits.hi[i]);
-                        let r = Interval::new((lo - a) / c, (hi - a) / c);
-                        match range.intersect(r) {
-                            Some(r) => range = r,
-                            None => empty = true,
-                        }
-                    }
-                    if empty {
-                        continue;
-                    }
                     admitted += 1;
                     let c = centred.unwrap_or_else(|| panic!("no eta'' in the box, but {range:?} at {x:?}"));
                     let slack = 1e-9 * (1.0 + range.lo.abs().max(range.hi.abs()));

@@ -122,6 +122,92 @@ fn on_unit<S: Scalar>(x: S) -> S {
     x.within(unit_box()).unwrap_or(x.with_value(unit_box()))
 }
 
+/// The arm's configuration over a box: the link directions, perp(e3), and the 2 x 2 solve of
+/// the first two links' rates (module text).
+struct Geometry<S> {
+    dirs: [V2<S>; 3],
+    n3: V2<S>,
+    inv_l1s: S,
+    inv_l2s: S,
+}
+
+impl<S: Scalar> Geometry<S> {
+    /// `None` only when no configuration of the box exists.
+    fn of(arm: &ArmModel, elbow_sign: f64, path: &PathBox<S>, eta: S) -> Option<Self> {
+        let [l1, l2, l3] = arm.l;
+        let (se, ce) = eta.sin_cos();
+        let e3 = [ce, se];
+        let wx = path.position[0] - ce * l3;
+        let wy = path.position[1] - se * l3;
+        let w2 = wx.sqr() + wy.sqr();
+        let cos_q2 = (w2 - S::constant(l1 * l1 + l2 * l2)) / S::constant(2.0 * l1 * l2);
+        // (l1^2 + l2^2 and 2 l1 l2 are rounded once; the exact values are within an ulp, covered
+        // by widening the quotient by a relative 4 ulps.)
+        let c = cos_q2.value();
+        let cos_q2 = cos_q2.inflate(4.0 * f64::EPSILON * (1.0 + c.lo.abs().max(c.hi.abs())));
+        let cos_q2 = cos_q2.within(unit_box())?;
+        let sin_abs = (S::constant(1.0) - cos_q2.sqr()).sqrt()?;
+        let sin_q2 = if elbow_sign > 0.0 { sin_abs } else { -sin_abs };
+        let a = S::constant(l1) + cos_q2 * l2;
+        let b = sin_q2 * l2;
+        let e1 = [on_unit((a * wx + b * wy) / w2), on_unit((a * wy - b * wx) / w2)];
+        let e2 = [
+            on_unit(cos_q2 * e1[0] - sin_q2 * e1[1]),
+            on_unit(sin_q2 * e1[0] + cos_q2 * e1[1]),
+        ];
+        // 1 / sin q2 appears in every solve.
+        Some(Geometry {
+            dirs: [e1, e2, e3],
+            n3: perp(e3),
+            inv_l1s: (sin_q2 * l1).recip(),
+            inv_l2s: (sin_q2 * l2).recip(),
+        })
+    }
+
+    /// (w1, w2) with [l1 n1, l2 n2] (w1, w2) = r.
+    fn solve(&self, r: V2<S>) -> (S, S) {
+        let [e1, e2, _] = self.dirs;
+        (dot2(r, e2) * self.inv_l1s, -(dot2(r, e1) * self.inv_l2s))
+    }
+
+    /// `start` + sum_i l_i e_i k_i.
+    fn along(&self, arm: &ArmModel, start: V2<S>, k: [S; 3]) -> V2<S> {
+        let mut out = start;
+        for ((e, &k), l) in self.dirs.iter().zip(&k).zip(arm.l) {
+            let x = k * l;
+            out[0] = out[0] + e[0] * x;
+            out[1] = out[1] + e[1] * x;
+        }
+        out
+    }
+
+    /// The torque per unit eta'' (c, with beta3 = 1) and the gravity torque (g).
+    fn inertia_and_gravity(&self, arm: &ArmModel) -> ([S; 3], [S; 3]) {
+        let l3 = arm.l[2];
+        let zero = S::constant(0.0);
+        let zeros = [zero; 3];
+        let (b1, b2) = self.solve([-(self.n3[0] * l3), -(self.n3[1] * l3)]);
+        let beta = [b1, b2, S::constant(1.0)];
+        let c = rnea(arm, &self.dirs, &zeros, &beta, 0.0);
+        let g = if arm.gravity != 0.0 {
+            rnea(arm, &self.dirs, &zeros, &zeros, arm.gravity)
+        } else {
+            zeros
+        };
+        (c, g)
+    }
+}
+
+/// The test's deliberately wrong enclosure: intervals shrunk to a tenth of their width about
+/// midpoints moved 50 % further from zero.
+fn broken<S: Scalar>(x: &mut S) {
+    let v = x.value();
+    if v.is_bounded() {
+        let (m, r) = (1.5 * v.mid(), 0.05 * v.width());
+        *x = x.with_value(Interval::new(m - r, m + r));
+    }
+}
+
 /// The enclosures over the box. `eta` is the orientation interval, `sigma` scales the hand's
 /// velocity and `rho` is eta' (see the module text). `None` only when no configuration of the box
 /// exists (the wrist is out of reach of the first two links for every point of it).
@@ -133,98 +219,108 @@ pub fn enclose<S: Scalar>(
     sigma: S,
     rho: S,
 ) -> Option<Enclosure<S>> {
-    let [l1, l2, l3] = arm.l;
-    let (se, ce) = eta.sin_cos();
-    let e3 = [ce, se];
-    let wx = path.position[0] - ce * l3;
-    let wy = path.position[1] - se * l3;
-    let w2 = wx.sqr() + wy.sqr();
-    let cos_q2 = (w2 - S::constant(l1 * l1 + l2 * l2)) / S::constant(2.0 * l1 * l2);
-    // (l1^2 + l2^2 and 2 l1 l2 are rounded once; the exact values are within an ulp, covered by
-    // widening the quotient by a relative 4 ulps.)
-    let c = cos_q2.value();
-    let cos_q2 = cos_q2.inflate(4.0 * f64::EPSILON * (1.0 + c.lo.abs().max(c.hi.abs())));
-    let cos_q2 = cos_q2.within(unit_box())?;
-    let sin_abs = (S::constant(1.0) - cos_q2.sqr()).sqrt()?;
-    let sin_q2 = if elbow_sign > 0.0 { sin_abs } else { -sin_abs };
-    let a = S::constant(l1) + cos_q2 * l2;
-    let b = sin_q2 * l2;
-    let e1 = [on_unit((a * wx + b * wy) / w2), on_unit((a * wy - b * wx) / w2)];
-    let e2 = [
-        on_unit(cos_q2 * e1[0] - sin_q2 * e1[1]),
-        on_unit(sin_q2 * e1[0] + cos_q2 * e1[1]),
-    ];
-    let dirs = [e1, e2, e3];
-    let n3 = perp(e3);
-    // 1 / sin q2 appears in every solve.
-    let inv_l1s = (sin_q2 * l1).recip();
-    let inv_l2s = (sin_q2 * l2).recip();
-    let solve = |r: V2<S>| -> (S, S) { (dot2(r, e2) * inv_l1s, -(dot2(r, e1) * inv_l2s)) };
+    let l3 = arm.l[2];
+    let geo = Geometry::of(arm, elbow_sign, path, eta)?;
+    let n3 = geo.n3;
     // Rates.
     let r = [
         path.tangent[0] * sigma - n3[0] * rho * l3,
         path.tangent[1] * sigma - n3[1] * rho * l3,
     ];
-    let (w1, w2r) = solve(r);
+    let (w1, w2r) = geo.solve(r);
     let omega = [w1, w2r, rho];
+    let w2 = omega.map(|w| w.sqr());
     // Accelerations at u = 0.
     let sigma2 = sigma.sqr();
-    let mut rhs = [path.curvature[0] * sigma2, path.curvature[1] * sigma2];
-    for i in 0..3 {
-        let k = omega[i].sqr() * arm.l[i];
-        rhs[0] = rhs[0] + dirs[i][0] * k;
-        rhs[1] = rhs[1] + dirs[i][1] * k;
-    }
-    let (a1, a2) = solve(rhs);
-    let zero = S::constant(0.0);
-    let alpha0 = [a1, a2, zero];
-    // Per unit u.
-    let (b1, b2) = solve([-(n3[0] * l3), -(n3[1] * l3)]);
-    let beta = [b1, b2, S::constant(1.0)];
-    let zeros = [zero; 3];
-    let a_torque = rnea(arm, &dirs, &omega, &alpha0, 0.0);
-    let c_torque = rnea(arm, &dirs, &zeros, &beta, 0.0);
-    let g_torque = if arm.gravity != 0.0 {
-        rnea(arm, &dirs, &zeros, &zeros, arm.gravity)
-    } else {
-        zeros
-    };
+    let rhs = geo.along(arm, [path.curvature[0] * sigma2, path.curvature[1] * sigma2], w2);
+    let (a1, a2) = geo.solve(rhs);
+    let alpha0 = [a1, a2, S::constant(0.0)];
+    let (c, g) = geo.inertia_and_gravity(arm);
     let mut enc = Enclosure {
-        a: a_torque,
-        c: c_torque,
-        g: g_torque,
+        a: rnea(arm, &geo.dirs, &w2, &alpha0, 0.0),
+        c,
+        g,
         qd: [omega[0], omega[1] - omega[0], omega[2] - omega[1]],
     };
     if arm.broken {
-        // A deliberately wrong enclosure: the torque and joint-rate intervals shrunk to a tenth
-        // of their width about midpoints moved 50 % further from zero.
-        for x in enc.a.iter_mut().chain(enc.qd.iter_mut()) {
-            let v = x.value();
-            if v.is_bounded() {
-                let (m, r) = (1.5 * v.mid(), 0.05 * v.width());
-                *x = x.with_value(Interval::new(m - r, m + r));
-            }
+        enc.a.iter_mut().chain(enc.qd.iter_mut()).for_each(broken);
+    }
+    Some(enc)
+}
+
+/// The model at unit hand speed as exact polynomials in eta' (module text: the rates are affine
+/// in it, the accelerations and torques quadratic): a = A0 + A1 eta' + A2 eta'^2, q' = Q0 + Q1
+/// eta', with c and g, each coefficient enclosed over the box of (s, eta).
+#[derive(Debug, Clone, Copy)]
+pub struct InRate<S> {
+    /// A0, A1, A2, joint by joint.
+    pub a: [[S; 3]; 3],
+    /// Torque per unit eta''.
+    pub c: [S; 3],
+    /// Gravity torque.
+    pub g: [S; 3],
+    /// Q0, Q1 of the joint rates.
+    pub qd: [[S; 2]; 3],
+}
+
+/// [`InRate`] over the box (the path stretch and `eta`); `None` as for [`enclose`].
+pub fn enclose_in_rate<S: Scalar>(
+    arm: &ArmModel,
+    elbow_sign: f64,
+    path: &PathBox<S>,
+    eta: S,
+) -> Option<InRate<S>> {
+    let l3 = arm.l[2];
+    let geo = Geometry::of(arm, elbow_sign, path, eta)?;
+    let n3 = geo.n3;
+    let (zero, one) = (S::constant(0.0), S::constant(1.0));
+    // omega = w0 + w1 eta'.
+    let (w01, w02) = geo.solve(path.tangent);
+    let (w11, w12) = geo.solve([-(n3[0] * l3), -(n3[1] * l3)]);
+    let (w0, w1) = ([w01, w02, zero], [w11, w12, one]);
+    // omega^2 = w0^2 + 2 w0 w1 eta' + w1^2 eta'^2.
+    let squares = [
+        w0.map(|w| w.sqr()),
+        std::array::from_fn(|i| w0[i] * w1[i] * 2.0),
+        w1.map(|w| w.sqr()),
+    ];
+    // RNEA without gravity is linear in (omega^2, alpha) jointly, so each coefficient of the
+    // torque is RNEA of the coefficients.
+    let by_power: [[S; 3]; 3] = std::array::from_fn(|k| {
+        let start = if k == 0 { path.curvature } else { [zero; 2] };
+        let (a1, a2) = geo.solve(geo.along(arm, start, squares[k]));
+        rnea(arm, &geo.dirs, &squares[k], &[a1, a2, zero], 0.0)
+    });
+    let a = std::array::from_fn(|i| by_power.map(|t| t[i]));
+    let (c, g) = geo.inertia_and_gravity(arm);
+    let qd = std::array::from_fn(|i| {
+        if i == 0 {
+            [w0[0], w1[0]]
+        } else {
+            [w0[i] - w0[i - 1], w1[i] - w1[i - 1]]
         }
+    });
+    let mut enc = InRate { a, c, g, qd };
+    if arm.broken {
+        enc.a
+            .iter_mut()
+            .flatten()
+            .chain(enc.qd.iter_mut().flatten())
+            .for_each(broken);
     }
     Some(enc)
 }
 
 /// Recursive Newton-Euler in absolute link angles (the same passes as `dynamics::rnea`).
-fn rnea<S: Scalar>(
-    arm: &ArmModel,
-    dirs: &[V2<S>; 3],
-    omega: &[S; 3],
-    alpha: &[S; 3],
-    gravity: f64,
-) -> [S; 3] {
+/// The rates enter squared only: `w2` holds omega_i^2.
+fn rnea<S: Scalar>(arm: &ArmModel, dirs: &[V2<S>; 3], w2: &[S; 3], alpha: &[S; 3], gravity: f64) -> [S; 3] {
     let zero = S::constant(0.0);
     let mut joint_acc = [zero, S::constant(gravity)];
     let mut com_acc = [[zero; 2]; 3];
     for i in 0..3 {
         let e = dirs[i];
         let p = perp(e);
-        let w2 = omega[i].sqr();
-        let rel = [alpha[i] * p[0] - w2 * e[0], alpha[i] * p[1] - w2 * e[1]];
+        let rel = [alpha[i] * p[0] - w2[i] * e[0], alpha[i] * p[1] - w2[i] * e[1]];
         com_acc[i] = [joint_acc[0] + rel[0] * arm.c[i], joint_acc[1] + rel[1] * arm.c[i]];
         joint_acc = [joint_acc[0] + rel[0] * arm.l[i], joint_acc[1] + rel[1] * arm.l[i]];
     }
@@ -303,7 +399,9 @@ mod tests {
     }
 
     /// The enclosure over a box contains the planners' own torque model (redundancy.rs, RNEA in
-    /// dynamics.rs) at random points of the box, with and without gravity.
+    /// dynamics.rs) at random points of the box, with and without gravity; so do the
+    /// coefficients in eta' ([`enclose_in_rate`], over the box's (s, eta) alone, for the point's
+    /// eta': the torque is exactly a quadratic in eta' and the joint rates affine).
     #[test]
     fn the_enclosure_holds_the_planners_torque_model() {
         on_both_planes(|_, path, tm, arm| {
@@ -318,6 +416,7 @@ mod tests {
                 let y0 = -150.0 + 300.0 * lcg(&mut st);
                 let y = Interval::new(y0, y0 + 5.0 * lcg(&mut st));
                 let enc = enclose(arm, elbow.sign(), &pb, eta, Interval::point(1.0), y).unwrap();
+                let in_rate = enclose_in_rate(arm, elbow.sign(), &pb, eta).unwrap();
                 for _ in 0..10 {
                     let s = s0 + h * lcg(&mut st);
                     let o = Orientation {
@@ -332,6 +431,13 @@ mod tests {
                         let b = (enc.a[i] + enc.c[i] * o.ddeta) * (v * v) + enc.g[i];
                         assert!(b.contains(tau[i]), "joint {i}: {tau:?} outside {b:?}");
                         assert!(enc.qd[i].contains(g.dq[i]));
+                        let y = Interval::point(o.deta);
+                        let [a0, a1, a2] = in_rate.a[i];
+                        let b =
+                            (a0 + a1 * y + a2 * y.sqr() + in_rate.c[i] * o.ddeta) * (v * v) + in_rate.g[i];
+                        assert!(b.contains(tau[i]), "joint {i}: {tau:?} outside {b:?} (in eta')");
+                        let [q0, q1] = in_rate.qd[i];
+                        assert!((q0 + q1 * y).contains(g.dq[i]));
                     }
                 }
             }

@@ -32,12 +32,14 @@
 //! grid's passes are cut the same way to the coarser grid's last sets ([`Within::refined`]).
 
 use std::f64::consts::{PI, TAU};
+use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::column::Columns;
 use super::interval::{self, Interval};
-use super::model::{self, PathBox};
+use super::model;
 use super::polygon::{self, Piece, Polygon};
 use super::{
     Admitted, Problem, Resolution, SpeedRange, Stretch, admissible, admissible_centred, admitted_taylor,
@@ -244,13 +246,60 @@ struct Stage<'a> {
     grid: &'a Grid,
     sign: f64,
     speed: &'a SpeedRange,
+    /// The grid's column forms on this elbow ([`column`]).
+    columns: Arc<Columns>,
 }
 
-impl Stage<'_> {
-    /// U(B): the eta'' admitted somewhere in B over the stretch; `None` when none is.
-    fn u_of(&self, pb: &PathBox, bx: Interval, by: Interval) -> Option<Interval> {
-        let enc = model::enclose(&self.problem.arm, self.sign, pb, bx, Interval::point(1.0), by)?;
+impl<'a> Stage<'a> {
+    fn new(problem: &'a Problem<'a>, grid: &'a Grid, sign: f64, speed: &'a SpeedRange) -> Self {
+        let columns = problem.columns.columns(grid.nx, grid.ymax, &grid.knots, sign);
+        Stage {
+            problem,
+            grid,
+            sign,
+            speed,
+            columns,
+        }
+    }
+
+    /// The eta'' admitted in the box (stretch `s` of stage k) x bx x by, from the column forms:
+    /// `Err(())` when they do not cover the box.
+    fn by_columns(
+        &self,
+        k: usize,
+        s: (f64, f64),
+        bx: Interval,
+        by: Interval,
+    ) -> Result<Option<Admitted>, ()> {
+        self.columns.admitted(self.problem, self.speed, k, s, bx, by)
+    }
+
+    /// U(B): the eta'' admitted somewhere in B over the stretch `s` of stage k; `None` when
+    /// none is.
+    fn u_of(&self, k: usize, s: (f64, f64), bx: Interval, by: Interval) -> Option<Interval> {
+        if let Ok(adm) = self.by_columns(k, s, bx, by) {
+            return adm.map(|a| a.u);
+        }
+        let pb = path_box(self.problem.path, s.0, s.1);
+        let enc = model::enclose(&self.problem.arm, self.sign, &pb, bx, Interval::point(1.0), by)?;
         admissible(&enc, &self.problem.limits, self.speed, Interval::point(1.0))
+    }
+
+    /// The eta'' admitted in the box with the affine bounds of its joints ([`Admitted`]).
+    fn admitted(&self, k: usize, stretch: &Stretch, bx: Interval, by: Interval) -> Option<Admitted> {
+        match self.by_columns(k, stretch.s, bx, by) {
+            Ok(adm) => adm,
+            Err(()) => admitted_taylor(self.problem, self.sign, self.speed, stretch, bx, by),
+        }
+    }
+
+    /// The eta'' admitted somewhere in the box, for a box larger than the tube needs (the box's
+    /// own centred form where the column forms do not cover it: cheaper than its Taylor form).
+    fn centred_u(&self, k: usize, stretch: &Stretch, bx: Interval, by: Interval) -> Option<Interval> {
+        match self.by_columns(k, stretch.s, bx, by) {
+            Ok(adm) => adm.map(|a| a.u),
+            Err(()) => admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by),
+        }
     }
 
     /// The set reached over [0, h] from (x0, y0) with eta'' in u.
@@ -267,7 +316,7 @@ impl Stage<'_> {
     #[allow(clippy::type_complexity)]
     fn tube(
         &self,
-        pb: &PathBox,
+        k: usize,
         stretch: &Stretch,
         h: f64,
         x0: Interval,
@@ -284,7 +333,7 @@ impl Stage<'_> {
             self.grid.clip_y(y0.inflate(0.01 * y0.width() + 1e-9)),
         );
         for _ in 0..4 {
-            let Some(u) = self.u_of(pb, bx, by) else {
+            let Some(u) = self.u_of(k, stretch.s, bx, by) else {
                 return Ok(None);
             };
             if !u.is_bounded() {
@@ -296,7 +345,7 @@ impl Stage<'_> {
             let cx = gx.inflate(0.1 * gx.width() + 1e-9);
             let cy = self.grid.clip_y(gy.inflate(0.1 * gy.width() + 1e-9));
             // The candidate holds the start box strictly inside, so an empty U kills the box.
-            let Some(uc) = self.u_of(pb, cx, cy) else {
+            let Some(uc) = self.u_of(k, stretch.s, cx, cy) else {
                 return Ok(None);
             };
             if !uc.is_bounded() {
@@ -304,7 +353,7 @@ impl Stage<'_> {
             }
             let (ix, iy) = self.inner(x0, y0, uc, h);
             if cx.contains_strictly(ix) && inside_y(cy, iy) {
-                return Ok(self.tighten(stretch, h, x0, y0, ix, iy));
+                return Ok(self.tighten(k, stretch, h, x0, y0, ix, iy));
             }
             bx = cx;
             by = cy;
@@ -313,18 +362,21 @@ impl Stage<'_> {
     }
 
     /// The tube that |eta'| <= Y alone gives (always valid), tightened.
-    fn fallback(&self, stretch: &Stretch, h: f64, x0: Interval, y0: Interval) -> Option<Tube> {
+    fn fallback(&self, k: usize, stretch: &Stretch, h: f64, x0: Interval, y0: Interval) -> Option<Tube> {
         let ymax = self.grid.ymax;
         let bx = x0 + Interval::new(-ymax, ymax) * Interval::new(0.0, h);
-        self.tighten(stretch, h, x0, y0, bx, self.grid.y_domain())
+        self.tighten(k, stretch, h, x0, y0, bx, self.grid.y_domain())
     }
 
     /// Shrinks a valid tube: B -> B meet (the set reached with U(B)), still valid each time. Here
-    /// U(B) is the centred enclosure ([`admissible_centred`]): it is the U that moves the pieces,
-    /// where its tightness pays; the guesses of [`Stage::tube`] take the cheaper plain one.
+    /// U(B) is the column forms' Taylor U, or the box's own centred enclosure where they do not
+    /// cover it ([`admissible_centred`]): it is the U that moves the pieces, where its tightness
+    /// pays; the guesses of [`Stage::tube`] take the cheaper plain one when the forms do not
+    /// cover them.
     #[allow(clippy::too_many_arguments)]
     fn tighten(
         &self,
+        k: usize,
         stretch: &Stretch,
         h: f64,
         x0: Interval,
@@ -332,14 +384,14 @@ impl Stage<'_> {
         mut bx: Interval,
         mut by: Interval,
     ) -> Option<Tube> {
-        // One centred U shrinks the box from the guesses, then the Taylor forms over the shrunk
+        // One U shrinks the box from the guesses, then the Taylor forms over the shrunk
         // box give the affine bounds that move the pieces and a U tighter still, which shrinks
         // it once more (every box is a valid tube, and a U over a box holds over its parts).
-        let u = admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by)?;
+        let u = self.centred_u(k, stretch, bx, by)?;
         let (ix, iy) = self.inner(x0, y0, u, h);
         bx = bx.intersect(ix)?;
         by = by.intersect(iy)?;
-        let mut adm = admitted_taylor(self.problem, self.sign, self.speed, stretch, bx, by)?;
+        let mut adm = self.admitted(k, stretch, bx, by)?;
         adm.u = adm.u.intersect(u)?;
         let (ix, iy) = self.inner(x0, y0, adm.u, h);
         bx = bx.intersect(ix)?;
@@ -373,7 +425,6 @@ impl Stage<'_> {
             .collect();
         let mut poly = start;
         while let Some((a, b, depth)) = pending.pop() {
-            let pb = path_box(self.problem.path, a, b);
             let stretch = Stretch::new(self.problem.path, a, b);
             let h = b - a;
             let ((xl, xh), (yl, yh)) = polygon::bounds(&poly);
@@ -381,7 +432,7 @@ impl Stage<'_> {
                 Interval::new(xl, xh).inflate(MARGIN),
                 Interval::new(yl, yh).inflate(MARGIN),
             );
-            let tube = match self.tube(&pb, &stretch, h, x0, y0) {
+            let tube = match self.tube(k, &stretch, h, x0, y0) {
                 Ok(t) => t,
                 Err(()) if depth < 4 => {
                     let m = 0.5 * (a + b);
@@ -389,7 +440,7 @@ impl Stage<'_> {
                     pending.push((a, m, depth + 1));
                     continue;
                 }
-                Err(()) => self.fallback(&stretch, h, x0, y0),
+                Err(()) => self.fallback(k, &stretch, h, x0, y0),
             };
             let Tube { bx, by, adm } = tube?;
             let u = adm.u;
@@ -413,10 +464,10 @@ impl Stage<'_> {
     /// trajectory from (bx, by) lives through the stage (the test of [`Stage::tube`]'s first
     /// guess, without a tube).
     fn dead_block(&self, k: usize, bx: Interval, by: Interval) -> bool {
-        let pb = path_box(self.problem.path, self.grid.knots[k], self.grid.knots[k + 1]);
         let gx = bx.inflate(0.01 * bx.width() + 1e-9);
         let gy = self.grid.clip_y(by.inflate(0.01 * by.width() + 1e-9));
-        self.u_of(&pb, gx, gy).is_none()
+        self.u_of(k, (self.grid.knots[k], self.grid.knots[k + 1]), gx, gy)
+            .is_none()
     }
 
     /// Splits a polygon of states over the cells it meets: each cell gets the octagon holding
@@ -798,12 +849,7 @@ fn run_stages(
     progress: &dyn Progress,
     inspect: &mut dyn FnMut(&Live),
 ) -> Result<Vec<(u64, Piece)>, Outcome> {
-    let stage = Stage {
-        problem,
-        grid,
-        sign: elbow.sign(),
-        speed,
-    };
+    let stage = Stage::new(problem, grid, elbow.sign(), speed);
     let roots = grid.rx * (grid.ny >> grid.depth);
     for k in range {
         if Instant::now() > deadline {
@@ -943,6 +989,7 @@ mod tests {
             arm: ArmModel::new(&scenario.arm).unwrap(),
             limits: Limits::of(&scenario.arm),
             path,
+            columns: Default::default(),
         }
     }
 
@@ -1268,12 +1315,7 @@ mod tests {
         };
         let grid = Grid::new(&problem, resolution, 400.0);
         let speed = SpeedRange::from(0.99 * v);
-        let stage = Stage {
-            problem: &problem,
-            grid: &grid,
-            sign,
-            speed: &speed,
-        };
+        let stage = Stage::new(&problem, &grid, sign, &speed);
         let point_u = |s: f64, e: f64, p: f64| {
             let pb = path_box(&path, s, s);
             let pt = Interval::point;
