@@ -17,7 +17,8 @@
 
 use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, RwLock};
 
 use super::dual::{Dual, Dual2, Scalar, pair};
 use super::interval::Interval;
@@ -30,6 +31,10 @@ use super::{Admitted, Limits, Problem, Slope, SpeedRange, admissible, path_jet, 
 const SEGMENT_CELLS: f64 = 4.0;
 /// Segments per stage at most.
 const MAX_SEGMENTS: usize = 16;
+/// Blocks kept at most per grid and elbow (about 2.5 kB each): beyond it the grid's blocks are
+/// dropped and found again when asked, so a long run on fine grids stays within bounded memory
+/// (a block is a pure function of the grid, so dropping it changes no result).
+const MAX_BLOCKS: usize = 1 << 15;
 /// Columns of blocks around the circle at least (a grid of fewer cells has several columns of
 /// blocks per column of cells): the forms pay where a box spans a few narrow blocks, and a
 /// column much wider than the box would loosen its remainder.
@@ -131,10 +136,16 @@ pub struct Columns {
     knots: Vec<f64>,
     segments: usize,
     sign: f64,
-    /// By stage, segment and column; `None` inside when the model is undefined somewhere in the
-    /// block.
-    blocks: Vec<OnceLock<Option<Box<Block>>>>,
+    /// By stage, the blocks found so far. Sparse: a fine grid touches few of its blocks.
+    blocks: Vec<RwLock<Found>>,
+    /// Blocks kept, and at most.
+    kept: AtomicUsize,
+    cap: usize,
 }
+
+/// The blocks of a stage found so far, by (segment, column); `None` where the model is undefined
+/// somewhere in the block.
+type Found = HashMap<(usize, usize), Arc<Option<Block>>>;
 
 /// A grid as the forms see it: the elbow's sign, the columns, the eta' range and the stage
 /// boundaries (bits).
@@ -144,6 +155,8 @@ type GridKey = (u64, usize, u64, Vec<u64>);
 #[derive(Debug, Clone, Default)]
 pub struct Cache {
     grids: Arc<Mutex<HashMap<GridKey, Arc<Columns>>>>,
+    /// Blocks kept per grid ([`MAX_BLOCKS`] when `None`; the tests set a small one).
+    cap: Option<usize>,
 }
 
 impl Cache {
@@ -165,14 +178,15 @@ impl Cache {
                 let longest = knots.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
                 let segment = SEGMENT_CELLS * dx / (0.25 * ymax);
                 let segments = ((longest / segment).ceil() as usize).clamp(1, MAX_SEGMENTS);
-                let count = nx * segments * (knots.len() - 1);
                 Arc::new(Columns {
                     nx,
                     dx,
                     knots: knots.to_vec(),
                     segments,
                     sign,
-                    blocks: (0..count).map(|_| OnceLock::new()).collect(),
+                    blocks: (1..knots.len()).map(|_| RwLock::default()).collect(),
+                    kept: AtomicUsize::new(0),
+                    cap: self.cap.unwrap_or(MAX_BLOCKS),
                 })
             })
             .clone()
@@ -212,10 +226,23 @@ impl Columns {
         s0 + (s1 - s0) * (p as f64 + 0.5) / self.segments as f64
     }
 
-    fn block(&self, problem: &Problem, k: usize, p: usize, i: usize) -> Option<&Block> {
-        self.blocks[(k * self.segments + p) * self.nx + i]
-            .get_or_init(|| self.find(problem, k, p, i).map(Box::new))
-            .as_deref()
+    /// The forms of a block, found when first asked (a pure function of the block, so which
+    /// thread finds it first, or whether it was dropped and found again, does not matter);
+    /// `None` inside where the model is undefined somewhere in it.
+    fn block(&self, problem: &Problem, k: usize, p: usize, i: usize) -> Arc<Option<Block>> {
+        let stage = &self.blocks[k];
+        if let Some(b) = stage.read().unwrap_or_else(|e| e.into_inner()).get(&(p, i)) {
+            return b.clone();
+        }
+        if self.kept.fetch_add(1, Ordering::Relaxed) >= self.cap {
+            for other in &self.blocks {
+                other.write().unwrap_or_else(|e| e.into_inner()).clear();
+            }
+            self.kept.store(1, Ordering::Relaxed);
+        }
+        let found = Arc::new(self.find(problem, k, p, i));
+        let mut stage = stage.write().unwrap_or_else(|e| e.into_inner());
+        stage.entry((p, i)).or_insert(found).clone()
     }
 
     /// The forms of segment p of stage k and column i; `None` where the model is undefined
@@ -284,7 +311,8 @@ impl Columns {
         let mut signed = [true; 3];
         for p in segments.clone() {
             for col in first..=last {
-                let block = self.block(problem, k, p, col.rem_euclid(nx) as usize).ok_or(())?;
+                let found = self.block(problem, k, p, col.rem_euclid(nx) as usize);
+                let block = found.as_ref().as_ref().ok_or(())?;
                 plain = Some(plain.map_or(block.plain, |x| x.hull(block.plain)));
                 for j in 0..3 {
                     match (&block.joints[j], over[j]) {
@@ -331,7 +359,8 @@ impl Columns {
         if !u.is_bounded() {
             return Ok(Some(admitted));
         }
-        let block = self.block(problem, k, p, canonical).ok_or(())?;
+        let found = self.block(problem, k, p, canonical);
+        let block = found.as_ref().as_ref().ok_or(())?;
         let kappa = speed.kappa.hi;
         let limits = &problem.limits;
         let mut u = u;
@@ -504,7 +533,8 @@ mod tests {
     /// planners' own model admits at a point of the box, at a speed of the range, lies in the
     /// column forms' interval and under (over) each joint's affine bound there; a box the forms
     /// call dead admits none. On most boxes the forms are about as tight as the box's own Taylor
-    /// forms ([`admitted_taylor`]).
+    /// forms ([`admitted_taylor`]), and a grid that drops its blocks and finds them again gives
+    /// the same forms bit for bit.
     #[test]
     fn the_column_forms_hold_every_admitted_eta_acceleration() {
         let mut st: u64 = 29;
@@ -534,6 +564,11 @@ mod tests {
                 columns: Cache::default(),
             };
             let (nx, knots) = (512, knots(&path, 64));
+            // The same forms from a grid that keeps 8 blocks at most (dropped and found again).
+            let small = Cache {
+                cap: Some(8),
+                ..Cache::default()
+            };
             let dx = TAU / nx as f64;
             let (mut points, mut boxes, mut near) = (0, 0, 0);
             for trial in 0..2000 {
@@ -558,6 +593,14 @@ mod tests {
                 let Ok(forms) = columns.admitted(&problem, &speed, k, s, eta, rate) else {
                     continue;
                 };
+                let again = small
+                    .columns(nx, 400.0, &knots, elbow.sign())
+                    .admitted(&problem, &speed, k, s, eta, rate);
+                assert_eq!(
+                    format!("{forms:?}"),
+                    format!("{:?}", again.unwrap()),
+                    "dropped blocks found again differ"
+                );
                 if let (Some(f), Some(t)) = (
                     forms,
                     admitted_taylor(
