@@ -1,4 +1,5 @@
-//! Taylor forms shared by the cells of one column and stage (docs/bound.md, "Column forms").
+//! Taylor forms shared by the cells of one block, a column and a segment of a stage
+//! (docs/bound.md, "Column forms").
 //!
 //! At hand speed v the torque is v^2 (a + c eta'') + g, and a is a quadratic in eta' (rho) whose
 //! coefficients depend on (s, eta) alone, like c and g ([`super::model`]: the rates are affine
@@ -8,12 +9,11 @@
 //!   T kappa (1 / c) - kappa (g / c) - A0 / c - (A1 / c) rho - (A2 / c) rho^2,
 //!
 //! five functions of (s, eta) with rho exact. Their second derivatives are enclosed once over a
-//! column of cells and a stage (with the first derivatives, for the mixed terms in rho), their
-//! values and gradients at the column's centre and a few points of the stage, and every cell
-//! and substep of the column reuses them: a box's Taylor form is the combination at the nearest
-//! point, with the remainder over the columns the box spans. The coefficients come from three
-//! evaluations at rho = -Y, 0, Y (Lagrange: a quadratic is its interpolant through three nodes),
-//! each an enclosure, so they hold the true coefficients.
+//! block (with the first derivatives, for the mixed terms in rho), their values and gradients at
+//! its centre, and every cell and substep there reuses them: a box's Taylor form is the
+//! combination at the centre of the block under its middle, with the remainder over the blocks
+//! the box spans. The coefficients are enclosed as such ([`model::enclose_in_rate`]: each power
+//! of rho carried through the model separately), so the rho terms add no width of their own.
 
 use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
@@ -306,12 +306,22 @@ impl Columns {
         }
         let nx = self.nx as i64;
         let segments = self.segment_of(k, s.0)..=self.segment_of(k, s.1);
+        // The expansion point: the centre of the block under the box's middle, the middle of
+        // the rate.
+        let centre_segment = self
+            .segment_of(k, 0.5 * (s.0 + s.1))
+            .clamp(*segments.start(), *segments.end());
+        let centre_column = column_of(eta.mid()).clamp(first, last);
         let mut plain: Option<Plain> = None;
         let mut over: [Option<[Over; FORMS]>; 3] = [None; 3];
         let mut signed = [true; 3];
-        for p in segments.clone() {
+        let mut at_centre = None;
+        for p in segments {
             for col in first..=last {
                 let found = self.block(problem, k, p, col.rem_euclid(nx) as usize);
+                if (p, col) == (centre_segment, centre_column) {
+                    at_centre = Some(found.clone());
+                }
                 let block = found.as_ref().as_ref().ok_or(())?;
                 plain = Some(plain.map_or(block.plain, |x| x.hull(block.plain)));
                 for j in 0..3 {
@@ -323,7 +333,9 @@ impl Columns {
                 }
             }
         }
-        let plain = plain.ok_or(())?;
+        let (Some(plain), Some(found)) = (plain, at_centre) else {
+            return Err(());
+        };
         let r2 = rate.sqr();
         let enc = Enclosure {
             a: plain.a.map(|[a0, a1, a2]| a0 + a1 * rate + a2 * r2),
@@ -334,16 +346,10 @@ impl Columns {
         let Some(u) = admissible(&enc, &problem.limits, speed, Interval::point(1.0)) else {
             return Ok(None);
         };
-        // The expansion point: the centre of the block under the box's middle, the middle of
-        // the rate.
-        let p = self
-            .segment_of(k, 0.5 * (s.0 + s.1))
-            .clamp(*segments.start(), *segments.end());
-        let col = column_of(eta.mid()).clamp(first, last);
-        let turn = col.div_euclid(nx);
-        let canonical = col.rem_euclid(nx) as usize;
+        let turn = centre_column.div_euclid(nx);
+        let canonical = centre_column.rem_euclid(nx) as usize;
         let centre_eta = self.column_centre(canonical) + turn as f64 * TAU;
-        let centre = [self.segment_centre(k, p), centre_eta, rate.mid()];
+        let centre = [self.segment_centre(k, centre_segment), centre_eta, rate.mid()];
         let range = [Interval::new(s.0, s.1), eta, rate];
         let mut offsets: [Interval; 3] = std::array::from_fn(|n| range[n] - centre[n]);
         // A centre moved by whole turns is within rounding of the one its forms were found at.
@@ -359,7 +365,6 @@ impl Columns {
         if !u.is_bounded() {
             return Ok(Some(admitted));
         }
-        let found = self.block(problem, k, p, canonical);
         let block = found.as_ref().as_ref().ok_or(())?;
         let kappa = speed.kappa.hi;
         let limits = &problem.limits;
@@ -664,5 +669,69 @@ mod tests {
                 "forms near the box's own on only {near} of {boxes}"
             );
         }
+    }
+
+    /// The check above catches a deliberately broken model: with the enclosures shrunk
+    /// ([`ArmModel::broken`]) the forms leave out eta'' that the planners' model admits.
+    #[test]
+    fn a_broken_model_gives_column_forms_that_miss_admitted_points() {
+        let mut st: u64 = 31;
+        let mut lcg = move || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((st >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        let scenario = Scenario::paper();
+        let path = scenario.build_path().unwrap();
+        let task = PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH).unwrap();
+        let tm = TorqueModel::new(&task, &path);
+        let mut arm = ArmModel::new(&scenario.arm).unwrap();
+        arm.broken = true;
+        let problem = Problem {
+            arm,
+            limits: Limits::of(&scenario.arm),
+            path: &path,
+            columns: Cache::default(),
+        };
+        let knots = knots(&path, 64);
+        let dx = TAU / 512.0;
+        let (mut points, mut missed) = (0, 0);
+        for trial in 0..400 {
+            let elbow = if trial % 2 == 0 {
+                Elbow::Positive
+            } else {
+                Elbow::Negative
+            };
+            let columns = problem.columns.columns(512, 400.0, &knots, elbow.sign());
+            let speed = SpeedRange::from(1.0);
+            let k = (lcg() * 64.0) as usize;
+            let (s0, s1) = (knots[k], knots[k + 1]);
+            let s = (s0, s0 + 0.5 * (s1 - s0));
+            let e0 = -PI + TAU * lcg();
+            let eta = Interval::new(e0, e0 + dx);
+            let y0 = -100.0 + 200.0 * lcg();
+            let rate = Interval::new(y0, y0 + 3.0);
+            let Ok(forms) = columns.admitted(&problem, &speed, k, s, eta, rate) else {
+                continue;
+            };
+            for _ in 0..10 {
+                let z = [
+                    s.0 + (s.1 - s.0) * lcg(),
+                    eta.lo + eta.width() * lcg(),
+                    rate.lo + rate.width() * lcg(),
+                ];
+                let Some(range) = point_admitted(&tm, &problem.limits, elbow, z, 1.0 + 0.2 * lcg()) else {
+                    continue;
+                };
+                points += 1;
+                missed += usize::from(forms.is_none_or(|f| range.lo < f.u.lo || range.hi > f.u.hi));
+            }
+        }
+        println!("{missed} of {points} admitted points missed");
+        assert!(
+            points > 200 && missed > 0,
+            "{missed} of {points} admitted points missed"
+        );
     }
 }
