@@ -86,11 +86,17 @@ const MAX_LIVE: usize = 1 << 22;
 /// Roots of the quadtree: at least this many cells along each side of the grid are kept whole.
 const MIN_ROOTS: usize = 8;
 
-/// A free start carries the first 1 / this of the stages on the grid of half the cells.
-const COARSE_START_PART: usize = 4;
+/// A free start carries this share of the stages (numerator, denominator) on the grid of half
+/// the cells: about as long as its sets stay fat (docs/bound.md, "A coarse start").
+const COARSE_START_SHARE: (usize, usize) = (5, 8);
 /// The coarse start's grid has at least these cells along eta and eta' (coarser ones were
 /// measured to cost more than they save: docs/bound.md, "A coarse start").
 const COARSE_START_MIN: (usize, usize) = (256, 128);
+
+/// Grids of at least this many cells around the circle carry their live cells in fours
+/// ([`Grid::units`]); on coarser ones a block of four is too wide a start (on 64 x 32 cells
+/// the speed-limited circle got no bound at all).
+const FOURS_MIN_CELLS: usize = 256;
 
 /// Live cells carried by one parallel task (small enough to spread a few hundred cells over the
 /// threads, large enough that a task outweighs its scheduling).
@@ -771,9 +777,10 @@ impl Grid {
 
 /// [`run_traced`] from the states `within` allows at s = 0 (every state when it allows all),
 /// each stage boundary's live set cut to what `within` allows there. A free start (`within`
-/// allows every state over the first quarter of the stages) carries that quarter on the grid of
-/// half the cells ([`Grid::coarser`]) and then goes on from its sets split into the cells of
-/// `grid` (docs/bound.md, "A coarse start"); `inspect` sees every boundary on `grid`.
+/// allows every state over the first [`COARSE_START_SHARE`] of the stages) carries those stages
+/// on the grid of half the cells ([`Grid::coarser`]) and then goes on from its sets split into
+/// the cells of `grid` (docs/bound.md, "A coarse start"); `inspect` sees every boundary on
+/// `grid`.
 #[allow(clippy::too_many_arguments)]
 fn run_pass(
     problem: &Problem,
@@ -786,7 +793,7 @@ fn run_pass(
     inspect: &mut dyn FnMut(&Live),
 ) -> Outcome {
     let stages = grid.knots.len() - 1;
-    let start = stages / COARSE_START_PART;
+    let start = stages * COARSE_START_SHARE.0 / COARSE_START_SHARE.1;
     let mut live = within.at(0).map(<[_]>::to_vec);
     let mut first = 0;
     if start > 0
@@ -874,15 +881,16 @@ fn run_stages(
                     })
                 })
                 .collect(),
-            Some(cells) => cells
+            Some(cells) => grid
+                .units(cells)
                 .par_chunks(CELLS_PER_TASK)
                 .map(|chunk| {
                     if Instant::now() > deadline {
                         return None;
                     }
                     let mut out = Vec::new();
-                    for (code, piece) in chunk {
-                        stage.carry_cell(k, grid.cell_of(*code), piece, &mut out);
+                    for unit in chunk {
+                        stage.carry_unit(k, unit, &mut out);
                         if out.len() > 4 * MAX_LIVE {
                             return None;
                         }
@@ -926,7 +934,56 @@ struct Block {
     level: u32,
 }
 
+impl Grid {
+    /// The live cells in the units a stage carries them: on a grid of [`FOURS_MIN_CELLS`] or more
+    /// around, the four cells of a 2 x 2 block of the quadtree together when all four are live
+    /// (docs/bound.md, "Cells carried in fours"), any other cell alone.
+    fn units<'l>(&self, cells: &'l Live) -> Vec<&'l Live> {
+        let mut units = Vec::with_capacity(cells.len());
+        let mut rest = cells;
+        while let Some(first) = rest.first() {
+            // The codes of a block of four are 4m .. 4m + 3 when the roots are larger than a cell.
+            let n = if self.depth >= 1 && self.nx >= FOURS_MIN_CELLS {
+                rest.partition_point(|c| c.0 >> 2 == first.0 >> 2)
+            } else {
+                1
+            };
+            if n == 4 {
+                units.push(&rest[..4]);
+            } else {
+                units.extend((0..n).map(|m| &rest[m..m + 1]));
+            }
+            rest = &rest[n..];
+        }
+        units
+    }
+
+    /// The convex hull of a unit's pieces ([`Grid::units`]).
+    fn unit_polygon(&self, unit: &Live) -> Option<Polygon> {
+        if let [(code, piece)] = unit {
+            return self.piece_polygon(*code, piece);
+        }
+        let points: Vec<[f64; 2]> = unit
+            .iter()
+            .filter_map(|(code, piece)| self.piece_polygon(*code, piece))
+            .flatten()
+            .collect();
+        let hull = polygon::hull(points);
+        (hull.len() >= 3).then_some(hull)
+    }
+}
+
 impl Stage<'_> {
+    /// Carries a unit of live cells ([`Grid::units`]) through stage k as one polygon, the hull
+    /// of their pieces, collecting the pieces it reaches in `out`.
+    fn carry_unit(&self, k: usize, unit: &Live, out: &mut Vec<(u64, Piece)>) {
+        if let Some(start) = self.grid.unit_polygon(unit)
+            && let Some(end) = self.advance(k, start)
+        {
+            self.distribute(&end, out);
+        }
+    }
+
     /// Carries the piece of cell (i, j) through stage k, collecting the pieces it reaches in
     /// `out`.
     fn carry_cell(&self, k: usize, (i, j): (usize, usize), piece: &Piece, out: &mut Vec<(u64, Piece)>) {
@@ -1297,8 +1354,9 @@ mod tests {
     /// along the certified default motion, random starts in them and random bang-bang eta''
     /// between the ends the planners' own torque model admits at each point (any speed from
     /// 0.99 of the certified one up), integrated in small steps; the extreme ones start on the
-    /// cell's boundary and switch once at most. Seen failing with the Taylor forms' remainder
-    /// dropped and with their slopes set to 0.
+    /// cell's boundary and switch once at most. The same from the block of four cells holding
+    /// it, carried as one unit ([`Grid::units`]). Seen failing with the Taylor forms' remainder
+    /// dropped, with their slopes set to 0, and with a unit of four carried as its first cell.
     #[test]
     #[cfg_attr(debug_assertions, ignore = "slow unoptimised: run with --release")]
     fn a_stage_holds_every_admitted_trajectory_from_its_piece() {
@@ -1339,57 +1397,74 @@ mod tests {
             let (eta, deta) = (sample.eta, sample.qd.iter().sum::<f64>() / v);
             let eta = (eta + PI).rem_euclid(TAU) - PI;
             let (i, j) = grid.cell_at(eta, deta).unwrap();
-            let start = grid.cell_polygon(i, j, &polygon::whole()).unwrap();
-            let end = stage.advance(k, start.clone());
-            let ((xl, xh), (yl, yh)) = polygon::bounds(&start);
-            for trial in 0..200 {
-                // Extreme trajectories start on the cell's boundary (a corner half the time) and
-                // switch once at most; the others anywhere, switching three times.
-                let (mut e, mut p) = (xl + (xh - xl) * rnd(), yl + (yh - yl) * rnd());
-                if trial % 2 == 0 {
-                    if rnd() < 0.5 {
-                        e = if rnd() < 0.5 { xl } else { xh };
-                    } else {
-                        p = if rnd() < 0.5 { yl } else { yh };
-                    }
-                    if trial % 4 == 0 {
-                        e = if rnd() < 0.5 { xl } else { xh };
-                        p = if rnd() < 0.5 { yl } else { yh };
-                    }
-                }
-                let switches: Vec<f64> = (0..if trial % 2 == 0 { 1 } else { 3 })
-                    .map(|_| if rnd() < 0.3 { s1 } else { s0 + (s1 - s0) * rnd() })
+            // The cell alone, and the block of four holding it carried as one unit.
+            let mut four: Vec<(u64, Piece)> = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                .map(|(a, b)| (grid.code(i & !1 | a, j & !1 | b), polygon::whole()))
+                .to_vec();
+            four.sort_unstable_by_key(|c| c.0);
+            let units = grid.units(&four);
+            assert_eq!(units.len(), 1, "a whole block of four is one unit");
+            let single = [(grid.code(i, j), polygon::whole())];
+            for unit in [&single[..], units[0]] {
+                let start = grid.unit_polygon(unit).unwrap();
+                let end = stage.advance(k, start);
+                // Trajectories start anywhere in the unit's cells (their bounding box: each cell
+                // is whole).
+                let cells: Vec<[f64; 2]> = unit
+                    .iter()
+                    .flat_map(|(code, _)| grid.piece_polygon(*code, &polygon::whole()).unwrap())
                     .collect();
-                let mut high = rnd() < 0.5;
-                let steps = 400;
-                let ds = (s1 - s0) / steps as f64;
-                let mut alive = true;
-                for n in 0..steps {
-                    let s = s0 + ds * n as f64;
-                    if switches.iter().any(|&w| w >= s && w < s + ds) {
-                        high = !high;
+                let ((xl, xh), (yl, yh)) = polygon::bounds(&cells);
+                for trial in 0..200 {
+                    // Extreme trajectories start on the cell's boundary (a corner half the time) and
+                    // switch once at most; the others anywhere, switching three times.
+                    let (mut e, mut p) = (xl + (xh - xl) * rnd(), yl + (yh - yl) * rnd());
+                    if trial % 2 == 0 {
+                        if rnd() < 0.5 {
+                            e = if rnd() < 0.5 { xl } else { xh };
+                        } else {
+                            p = if rnd() < 0.5 { yl } else { yh };
+                        }
+                        if trial % 4 == 0 {
+                            e = if rnd() < 0.5 { xl } else { xh };
+                            p = if rnd() < 0.5 { yl } else { yh };
+                        }
                     }
-                    let Some(u) = point_u(s, e, p) else {
-                        alive = false;
-                        break;
-                    };
-                    let u = if high { u.hi } else { u.lo };
-                    e += p * ds + 0.5 * u * ds * ds;
-                    p += u * ds;
+                    let switches: Vec<f64> = (0..if trial % 2 == 0 { 1 } else { 3 })
+                        .map(|_| if rnd() < 0.3 { s1 } else { s0 + (s1 - s0) * rnd() })
+                        .collect();
+                    let mut high = rnd() < 0.5;
+                    let steps = 400;
+                    let ds = (s1 - s0) / steps as f64;
+                    let mut alive = true;
+                    for n in 0..steps {
+                        let s = s0 + ds * n as f64;
+                        if switches.iter().any(|&w| w >= s && w < s + ds) {
+                            high = !high;
+                        }
+                        let Some(u) = point_u(s, e, p) else {
+                            alive = false;
+                            break;
+                        };
+                        let u = if high { u.hi } else { u.lo };
+                        e += p * ds + 0.5 * u * ds * ds;
+                        p += u * ds;
+                    }
+                    if !alive {
+                        continue;
+                    }
+                    checked += 1;
+                    let cells = unit.len();
+                    let end = end.as_ref().unwrap_or_else(|| panic!("stage {k}: a trajectory from cell ({i}, {j}) (unit of {cells}) reaches ({e}, {p}) but the stage kills it"));
+                    assert!(
+                        polygon::contains(end, [e, p], 1e-6),
+                        "stage {k}: a trajectory from cell ({i}, {j}) (unit of {cells}) ends at ({e}, {p}) outside {end:?}"
+                    );
                 }
-                if !alive {
-                    continue;
-                }
-                checked += 1;
-                let end = end.as_ref().unwrap_or_else(|| panic!("stage {k}: a trajectory from cell ({i}, {j}) reaches ({e}, {p}) but the stage kills the cell"));
-                assert!(
-                    polygon::contains(end, [e, p], 1e-6),
-                    "stage {k}: a trajectory from cell ({i}, {j}) ends at ({e}, {p}) outside {end:?}"
-                );
             }
         }
         println!("{checked} admitted trajectories held");
-        assert!(checked > 500, "only {checked} trajectories were admitted");
+        assert!(checked > 1000, "only {checked} trajectories were admitted");
     }
 
     /// The default scenario (no gravity, no joint speed limits) on 1024 x 512 cells over
