@@ -984,22 +984,13 @@ impl Stage<'_> {
         }
     }
 
-    /// Carries the piece of cell (i, j) through stage k, collecting the pieces it reaches in
-    /// `out`.
-    fn carry_cell(&self, k: usize, (i, j): (usize, usize), piece: &Piece, out: &mut Vec<(u64, Piece)>) {
-        if let Some(start) = self.grid.cell_polygon(i, j, piece)
-            && let Some(end) = self.advance(k, start)
-        {
-            self.distribute(&end, out);
-        }
-    }
-
     /// Carries every cell of a block, whole, through stage k (the free start), collecting the
     /// pieces they reach in `out`. False when the deadline passed or `out` grew beyond
     /// [`MAX_LIVE`] (nothing is proven then).
     fn carry(&self, k: usize, block: Block, deadline: Instant, out: &mut Vec<(u64, Piece)>) -> bool {
         if block.level == 0 {
-            self.carry_cell(k, (block.i, block.j), &polygon::whole(), out);
+            let cell = [(self.grid.code(block.i, block.j), polygon::whole())];
+            self.carry_unit(k, &cell, out);
             return out.len() <= 4 * MAX_LIVE;
         }
         let (bx, by) = self.grid.block(block.i, block.j, block.level);
