@@ -37,8 +37,11 @@ const MAX_SEGMENTS: usize = 16;
 const MAX_BLOCKS: usize = 1 << 15;
 /// Columns of blocks around the circle at least (a grid of fewer cells has several columns of
 /// blocks per column of cells): the forms pay where a box spans a few narrow blocks, and a
-/// column much wider than the box would loosen its remainder.
-const MIN_COLUMNS: usize = 512;
+/// column much wider than the box would loosen its remainder. A grid of this many cells or more
+/// has one column of blocks per column of cells: on the default's coarse start (256 cells
+/// around) two per cell built four times the blocks (half as wide, and segments half as long)
+/// for no tighter sets.
+const MIN_COLUMNS: usize = 256;
 /// Columns a box may span; a wider one is enclosed directly (the caller's fallback).
 const MAX_SPAN: i64 = 6;
 /// Margin (rad) by which a column is widened, and by which a centre moved by whole turns may

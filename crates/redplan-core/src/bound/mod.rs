@@ -817,7 +817,7 @@ fn refute(
     }
 }
 
-/// Candidate eta' ranges (rad/m), tried from the largest down.
+/// Candidate eta' ranges (rad/m), ascending (`rate_range` bisects over them).
 const RATE_RANGES: [f64; 10] = [
     200.0, 300.0, 400.0, 600.0, 800.0, 1600.0, 3200.0, 6400.0, 12800.0, 25600.0,
 ];
@@ -868,12 +868,17 @@ pub enum RateRange {
     OutOfTime,
 }
 
-/// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`: the
-/// candidates are tried from the largest (the easiest to prove) down, until one fails.
+/// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`, found
+/// by bisection over the candidates: a range proven at y holds at every larger one, and a proof
+/// costs about the same at any candidate but the failing ones, which spend their whole budget,
+/// so few tries beat walking down from the largest (3 instead of 10 on the default).
 pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Instant) -> RateRange {
     let range = SpeedRange::from(speed);
-    let mut best = RateRange::Unproven;
-    for &y in RATE_RANGES.iter().rev() {
+    // Candidates below `failed` are taken as unproven, those from `proven` up as proven.
+    let (mut failed, mut proven) = (0, RATE_RANGES.len());
+    while failed < proven {
+        let i = failed + (proven - failed) / 2;
+        let y = RATE_RANGES[i];
         // The branches in parallel (each its own budget, so the outcome does not depend on the
         // thread count); the range holds when it holds on all.
         let outcomes: Vec<(bool, bool)> = elbows
@@ -884,22 +889,23 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
                 (ok, budget.out_of_time)
             })
             .collect();
-        let proven = outcomes.iter().all(|o| o.0);
-        let out_of_time = outcomes.iter().any(|o| o.1);
-        if out_of_time {
+        if outcomes.iter().any(|o| o.1) {
             // A smaller range already proven still holds; none proven yet means no bound at all.
-            return if best == RateRange::Unproven {
-                RateRange::OutOfTime
-            } else {
-                best
+            return match RATE_RANGES.get(proven) {
+                Some(&y) => RateRange::Proven(y),
+                None => RateRange::OutOfTime,
             };
         }
-        if !proven {
-            break;
+        if outcomes.iter().all(|o| o.0) {
+            proven = i;
+        } else {
+            failed = i + 1;
         }
-        best = RateRange::Proven(y);
     }
-    best
+    match RATE_RANGES.get(proven) {
+        Some(&y) => RateRange::Proven(y),
+        None => RateRange::Unproven,
+    }
 }
 
 /// A quick guess of a feasible speed (not a claim): the best constant orientation, sampled.
@@ -1315,15 +1321,19 @@ fn cascade(
         if r > 0 {
             within = within.refined(&grids[r - 1], grid);
         }
-        // A test at this very speed is run again, cut to its own sets: more passes cost little
-        // where so few cells are left, and they save the finer level more (on the default at
-        // the aim: 20 000 more cells on 512 x 256 x 64, 33 000 fewer on 1024 x 512 x 256).
-        if let Some((_, sets)) = memory
+        if let Some((w, sets)) = memory
             .survived
             .get(r)
             .and_then(|s| s.iter().rev().find(|(w, _)| *w <= speed))
         {
             within = within.meet(sets);
+            // A test at this very speed survived on this grid before: its sets are what passes
+            // here would start from, and a finer grid follows, so they go down as they are (more
+            // passes would tighten them a little, at 1 to 1.5 s per branch at the default's aim,
+            // and the finer level did not run faster for it once cells were carried in fours).
+            if *w == speed && r + 1 < grids.len() {
+                continue;
+            }
         }
         match reach::run_passes(
             forward, backward, grid, elbow, &range, passes, within, deadline, progress,
