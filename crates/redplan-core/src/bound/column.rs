@@ -369,6 +369,7 @@ impl Columns {
             return Ok(Some(admitted));
         }
         let block = found.as_ref().as_ref().ok_or(())?;
+        let terms = remainder_terms(offsets);
         let kappa = speed.kappa.hi;
         let limits = &problem.limits;
         let mut u = u;
@@ -385,13 +386,13 @@ impl Columns {
             let pt = Interval::point;
             let at_kappa = q.neg().plus(-pt(kappa), &gc);
             let ends = (
-                q.neg().end(offsets, moved),
+                q.neg().end(offsets, &terms, moved),
                 at_kappa
                     .plus(pt(limits.lo[j]) * pt(kappa), &ic)
-                    .end(offsets, moved),
+                    .end(offsets, &terms, moved),
                 at_kappa
                     .plus(pt(limits.hi[j]) * pt(kappa), &ic)
-                    .end(offsets, moved),
+                    .end(offsets, &terms, moved),
             );
             let (joint_u, upper, lower) = joint_bounds(limits, j, plain.c[j], plain.g[j], ends);
             u = match u.intersect(joint_u) {
@@ -470,19 +471,14 @@ impl Pieces {
         }
     }
 
-    /// The Taylor form over the box of `offsets` (the box minus the centre) and the range it
-    /// gives there, cut by the plain enclosure; the value widened by `moved` times the slope in
-    /// eta (a centre moved by whole turns).
-    fn end(&self, offsets: [Interval; 3], moved: f64) -> End {
+    /// The Taylor form over the box of `offsets` (the box minus the centre; `terms` their
+    /// products, [`remainder_terms`]) and the range it gives there, cut by the plain enclosure;
+    /// the value widened by `moved` times the slope in eta (a centre moved by whole turns).
+    fn end(&self, offsets: [Interval; 3], terms: &[Interval; 6], moved: f64) -> End {
         let mut rest = Interval::point(0.0);
         for k in 0..3 {
             for l in k..3 {
-                let term = if k == l {
-                    offsets[k].sqr() * 0.5
-                } else {
-                    offsets[k] * offsets[l]
-                };
-                rest = rest + self.h[pair(k, l)] * term;
+                rest = rest + self.h[pair(k, l)] * terms[pair(k, l)];
             }
         }
         let e = self.d[1];
@@ -493,6 +489,22 @@ impl Pieces {
             range: range.intersect(self.plain).unwrap_or(self.plain),
         }
     }
+}
+
+/// The second-order terms of a Taylor remainder over the box of `offsets`, by [`pair`]: d_k^2 / 2
+/// and d_k d_l (the same for every end of every joint of a box, so found once).
+fn remainder_terms(offsets: [Interval; 3]) -> [Interval; 6] {
+    let mut terms = [Interval::point(0.0); 6];
+    for k in 0..3 {
+        for l in k..3 {
+            terms[pair(k, l)] = if k == l {
+                offsets[k].sqr() * 0.5
+            } else {
+                offsets[k] * offsets[l]
+            };
+        }
+    }
+    terms
 }
 
 /// A joint's admitted eta'' from its three ends (kappa = 0; each limit at the largest kappa):
