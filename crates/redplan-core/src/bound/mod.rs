@@ -876,6 +876,8 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
     let range = SpeedRange::from(speed);
     // Candidates below `failed` are taken as unproven, those from `proven` up as proven.
     let (mut failed, mut proven) = (0, RATE_RANGES.len());
+    let smallest_proven =
+        |proven: usize, none: RateRange| RATE_RANGES.get(proven).map_or(none, |&y| RateRange::Proven(y));
     while failed < proven {
         let i = failed + (proven - failed) / 2;
         let y = RATE_RANGES[i];
@@ -891,10 +893,7 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
             .collect();
         if outcomes.iter().any(|o| o.1) {
             // A smaller range already proven still holds; none proven yet means no bound at all.
-            return match RATE_RANGES.get(proven) {
-                Some(&y) => RateRange::Proven(y),
-                None => RateRange::OutOfTime,
-            };
+            return smallest_proven(proven, RateRange::OutOfTime);
         }
         if outcomes.iter().all(|o| o.0) {
             proven = i;
@@ -902,10 +901,7 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
             failed = i + 1;
         }
     }
-    match RATE_RANGES.get(proven) {
-        Some(&y) => RateRange::Proven(y),
-        None => RateRange::Unproven,
-    }
+    smallest_proven(proven, RateRange::Unproven)
 }
 
 /// A quick guess of a feasible speed (not a claim): the best constant orientation, sampled.
