@@ -207,14 +207,14 @@ fn support(start: &[[f64; 2]], n: [f64; 2], h: f64, bounds: &Bounds, tube_u: Int
     best.is_finite().then_some(best)
 }
 
-/// Directions of the cuts, evenly spread in the grid's cell units.
-const CUTS: usize = 16;
-
 /// `moved` (the end set of `start` with the tube's eta'' anywhere, [`polygon::flow`]) cut by the
-/// half-planes that the affine bounds of `adm` give along [`CUTS`] directions, even in the units
-/// `cell` (the sides of a grid cell); `None` when nothing is left. A start of many vertices is
-/// replaced by its outer polygon along the same directions (it only enters through maxima of
-/// affine functions over it).
+/// half-planes that the affine bounds of `adm` give along the pieces' eight directions
+/// ([`polygon::DIRECTIONS`], the axes and the diagonals) in the units `cell` (the sides of a
+/// grid cell); `None` when nothing is left. (Sixteen directions evenly spread left the same sets
+/// on the default, within 0.2 % of the cells, at twice the cost of the cuts; six, with no eta'
+/// axis among them, left them much looser.) A start of more vertices than directions is replaced
+/// by its outer polygon along the same directions (it only enters through maxima of affine
+/// functions over it).
 #[allow(clippy::too_many_arguments)]
 pub fn cut(
     moved: Polygon,
@@ -228,14 +228,9 @@ pub fn cut(
     if adm.upper.iter().chain(&adm.lower).all(Option::is_none) || !tube_u.is_bounded() {
         return Some(moved);
     }
-    let normals: Vec<[f64; 2]> = (0..CUTS)
-        .map(|i| {
-            let th = std::f64::consts::TAU * i as f64 / CUTS as f64;
-            [th.cos() / cell[0], th.sin() / cell[1]]
-        })
-        .collect();
+    let normals = polygon::DIRECTIONS.map(|[a, b]| [a / cell[0], b / cell[1]]);
     let outer;
-    let start = if start.len() > CUTS {
+    let start = if start.len() > normals.len() {
         outer = polygon::outer(start, &normals);
         &outer[..]
     } else {

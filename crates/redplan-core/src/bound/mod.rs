@@ -1122,29 +1122,50 @@ pub(crate) fn upper_bound_with(
             0,
         );
         // Some(true): every speed >= v proven infeasible; Some(false): not proven; None: out of
-        // time.
-        // With `every`, every branch is tested even after one survives (its sets then cut the
-        // later tests above v on it too).
+        // time. Without `every` the branches go one after the other and the first survivor ends
+        // the test; with `every`, every branch is tested (its sets then cut the later tests above
+        // v on it too), the branches at once: each is its own work, so the outcome does not
+        // depend on the thread count, and one branch's stage merges and thin last stages leave a
+        // core idle that the other's work fills.
         let mut test = |v: f64, every: bool| -> Option<bool> {
-            let mut dies = true;
-            for (&e, memory) in elbows.iter().zip(memory.iter_mut()) {
-                if memory.dead.is_some_and(|d| d <= v) {
-                    continue;
+            let run = |e: Elbow, memory: &mut Memory| {
+                (!memory.dead.is_some_and(|d| d <= v)).then(|| {
+                    cascade(
+                        &problem,
+                        &backward,
+                        &grids,
+                        e,
+                        v,
+                        settings.passes,
+                        memory,
+                        deadline,
+                        progress,
+                    )
+                })
+            };
+            let outcomes: Vec<Option<reach::Outcome>> = if every {
+                elbows
+                    .par_iter()
+                    .zip(memory.par_iter_mut())
+                    .map(|(&e, m)| run(e, m))
+                    .collect()
+            } else {
+                let mut outcomes = Vec::new();
+                for (&e, m) in elbows.iter().zip(memory.iter_mut()) {
+                    let outcome = run(e, m);
+                    let ends = !matches!(outcome, None | Some(reach::Outcome::Dies { .. }));
+                    outcomes.push(outcome);
+                    if ends {
+                        break;
+                    }
                 }
-                match cascade(
-                    &problem,
-                    &backward,
-                    &grids,
-                    e,
-                    v,
-                    settings.passes,
-                    memory,
-                    deadline,
-                    progress,
-                ) {
+                outcomes
+            };
+            let mut dies = true;
+            for outcome in outcomes.into_iter().flatten() {
+                match outcome {
                     reach::Outcome::Dies { .. } => {}
-                    reach::Outcome::Survives if every => dies = false,
-                    reach::Outcome::Survives => return Some(false),
+                    reach::Outcome::Survives => dies = false,
                     reach::Outcome::OutOfTime => return None,
                 }
             }
@@ -1231,7 +1252,8 @@ pub(crate) fn upper_bound_with(
                     _ => break 'levels,
                 }
             }
-            match test(v, false) {
+            // The aim is tested on every branch at every level (also after one survives).
+            match test(v, aim == Some(v)) {
                 Some(true) => {
                     h = v;
                     proven(h, &mut report);

@@ -299,15 +299,6 @@ impl<'a> Stage<'a> {
         }
     }
 
-    /// The eta'' admitted somewhere in the box, for a box larger than the tube needs (the box's
-    /// own centred form where the column forms do not cover it: cheaper than its Taylor form).
-    fn centred_u(&self, k: usize, stretch: &Stretch, bx: Interval, by: Interval) -> Option<Interval> {
-        match self.by_columns(k, stretch.s, bx, by) {
-            Ok(adm) => adm.map(|a| a.u),
-            Err(()) => admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by),
-        }
-    }
-
     /// The set reached over [0, h] from (x0, y0) with eta'' in u.
     fn inner(&self, x0: Interval, y0: Interval, u: Interval, h: f64) -> (Interval, Interval) {
         let hs = Interval::new(0.0, h);
@@ -374,11 +365,13 @@ impl<'a> Stage<'a> {
         self.tighten(k, stretch, h, x0, y0, bx, self.grid.y_domain())
     }
 
-    /// Shrinks a valid tube: B -> B meet (the set reached with U(B)), still valid each time. Here
-    /// U(B) is the column forms' Taylor U, or the box's own centred enclosure where they do not
-    /// cover it ([`admissible_centred`]): it is the U that moves the pieces, where its tightness
-    /// pays; the guesses of [`Stage::tube`] take the cheaper plain one when the forms do not
-    /// cover them.
+    /// Shrinks a valid tube: B -> B meet (the set reached with U(B)), still valid each time
+    /// (every box is a valid tube, and a U over a box holds over its parts). Where the column
+    /// forms cover B, one evaluation of them gives the Taylor U and the affine bounds that move
+    /// the pieces, and that U shrinks it (a centred U shrinking it first left the same sets on
+    /// the default at a quarter more evaluations). Elsewhere the box's own centred U
+    /// ([`admissible_centred`], cheaper than its Taylor form) shrinks it first, and the Taylor
+    /// forms over the shrunk box give the bounds and a U tighter still.
     #[allow(clippy::too_many_arguments)]
     fn tighten(
         &self,
@@ -390,15 +383,18 @@ impl<'a> Stage<'a> {
         mut bx: Interval,
         mut by: Interval,
     ) -> Option<Tube> {
-        // One U shrinks the box from the guesses, then the Taylor forms over the shrunk
-        // box give the affine bounds that move the pieces and a U tighter still, which shrinks
-        // it once more (every box is a valid tube, and a U over a box holds over its parts).
-        let u = self.centred_u(k, stretch, bx, by)?;
-        let (ix, iy) = self.inner(x0, y0, u, h);
-        bx = bx.intersect(ix)?;
-        by = by.intersect(iy)?;
-        let mut adm = self.admitted(k, stretch, bx, by)?;
-        adm.u = adm.u.intersect(u)?;
+        let adm = match self.by_columns(k, stretch.s, bx, by) {
+            Ok(adm) => adm?,
+            Err(()) => {
+                let u = admissible_centred(self.problem, self.sign, self.speed, stretch, bx, by)?;
+                let (ix, iy) = self.inner(x0, y0, u, h);
+                bx = bx.intersect(ix)?;
+                by = by.intersect(iy)?;
+                let mut adm = self.admitted(k, stretch, bx, by)?;
+                adm.u = adm.u.intersect(u)?;
+                adm
+            }
+        };
         let (ix, iy) = self.inner(x0, y0, adm.u, h);
         bx = bx.intersect(ix)?;
         by = by.intersect(iy)?;
