@@ -152,7 +152,7 @@ pub fn clip_box(p: &[[f64; 2]], x: (f64, f64), y: (f64, f64)) -> Option<Polygon>
 
 /// The convex hull of points, counter-clockwise (Andrew's monotone chain).
 pub fn hull(mut pts: Vec<[f64; 2]>) -> Polygon {
-    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     pts.dedup();
     if pts.len() <= 2 {
         return pts;
