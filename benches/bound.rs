@@ -46,8 +46,9 @@ fn bound(c: &mut Criterion) {
         Err(e) => eprintln!("bound/default scenario: {e}"),
     }
     // The default aimed at the global plan (what `redplan plan` does): the time of the first
-    // bound within 2 % of the plan's certified speed, one run of 150 s (10.6 and 12.2 s to the 2 %
-    // on 2 idle cores, docs/bound.md "Fewer cuts, one evaluation per tube, branches at once").
+    // bound within 2 % of the plan's certified speed, one run of 150 s (10.6, 12.2 and 10.7 s to
+    // the 2 % on 2 idle cores, docs/bound.md "Fewer cuts, one evaluation per tube, branches at
+    // once").
     let paper = Scenario::paper();
     let certified = match plan(&paper, PlannerKind::Global, &NoProgress) {
         Ok(p) => p.speed,
