@@ -870,8 +870,9 @@ pub enum RateRange {
 
 /// The smallest candidate eta' range proven for every elbow branch at speeds >= `speed`, found
 /// by bisection over the candidates: a range proven at y holds at every larger one, and a proof
-/// costs about the same at any candidate but the failing ones, which spend their whole budget,
-/// so few tries beat walking down from the largest (3 instead of 10 on the default).
+/// costs far less than a failure, which spends its whole budget (on the default 31 000 and
+/// 83 000 evaluations per branch at 1600 and 400 rad/m, 300 000 failing at 300), so few tries
+/// beat walking down from the largest (3 instead of 10 on the default).
 pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Instant) -> RateRange {
     let range = SpeedRange::from(speed);
     // Candidates below `failed` are taken as unproven, those from `proven` up as proven.
