@@ -31,17 +31,19 @@ impl fmt::Debug for Interval {
     }
 }
 
-/// The next float above x (x itself for infinities and NaN); `f64::next_up` needs Rust 1.86.
+/// The next float above x (x itself for infinities and NaN, where `f64::next_up` takes -inf to
+/// the lowest finite float).
 #[inline]
 pub fn next_up(x: f64) -> f64 {
-    if !x.is_finite() {
-        x
+    if x.is_finite() && x != 0.0 {
+        // One ulp away from 0 for x > 0, towards it for x < 0: the bits' step is the sign's
+        // (+1 or -1, without a branch on the sign, which the ends of intervals make unpredictable).
+        let bits = x.to_bits() as i64;
+        f64::from_bits(bits.wrapping_add((bits >> 63) | 1) as u64)
     } else if x == 0.0 {
         f64::from_bits(1)
-    } else if x > 0.0 {
-        f64::from_bits(x.to_bits() + 1)
     } else {
-        f64::from_bits(x.to_bits() - 1)
+        x
     }
 }
 
@@ -114,18 +116,19 @@ impl Interval {
         self.is_bounded() && other.is_bounded() && self.lo < other.lo && other.hi < self.hi
     }
 
-    /// The intersection, `None` when empty.
+    /// The intersection, `None` when empty. Plain comparisons, as in [`Interval::hull`]: no end is
+    /// NaN, and `f64::max` pays for handling one (a fair part of the bound's time goes to these).
     pub fn intersect(self, other: Interval) -> Option<Interval> {
-        let lo = self.lo.max(other.lo);
-        let hi = self.hi.min(other.hi);
+        let lo = if other.lo > self.lo { other.lo } else { self.lo };
+        let hi = if other.hi < self.hi { other.hi } else { self.hi };
         (lo <= hi).then_some(Interval { lo, hi })
     }
 
     /// The smallest interval holding both.
     pub fn hull(self, other: Interval) -> Interval {
         Interval {
-            lo: self.lo.min(other.lo),
-            hi: self.hi.max(other.hi),
+            lo: if other.lo < self.lo { other.lo } else { self.lo },
+            hi: if other.hi > self.hi { other.hi } else { self.hi },
         }
     }
 
@@ -215,12 +218,17 @@ impl Interval {
 /// when one is undefined (0 * inf: an end is unbounded and the other operand touches 0).
 #[inline]
 fn extremes(a: f64, b: f64, c: f64, d: f64) -> Interval {
-    if a.is_nan() | b.is_nan() | c.is_nan() | d.is_nan() {
+    // The sum is NaN when one is or when infinities of both signs meet: the whole line is their
+    // hull (or holds it, after a finite overflow), so one test covers both.
+    if (a + b + c + d).is_nan() {
         return Interval::ENTIRE;
     }
+    // No NaN left: plain comparisons (`f64::min` also handles NaN, at a few instructions more).
+    let min = |x: f64, y: f64| if x < y { x } else { y };
+    let max = |x: f64, y: f64| if x > y { x } else { y };
     Interval {
-        lo: down(a.min(b).min(c.min(d))),
-        hi: up(a.max(b).max(c.max(d))),
+        lo: down(min(min(a, b), min(c, d))),
+        hi: up(max(max(a, b), max(c, d))),
     }
 }
 
@@ -403,6 +411,27 @@ mod tests {
             assert_eq!(next_down(next_up(x)), if x == 0.0 { 0.0 } else { x });
         }
         assert_eq!(next_up(f64::INFINITY), f64::INFINITY);
+        assert_eq!(next_up(f64::NEG_INFINITY), f64::NEG_INFINITY);
+        assert!(next_up(f64::NAN).is_nan());
+        // The branch-free step agrees with the standard library's on every finite float kind.
+        let tiny = f64::from_bits(1);
+        for x in [
+            1.0,
+            -1.0,
+            0.0,
+            -0.0,
+            tiny,
+            -tiny,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::MAX,
+            f64::MIN,
+            0.1,
+            -7e-310,
+        ] {
+            assert_eq!(next_up(x).to_bits(), x.next_up().to_bits(), "{x:e}");
+            assert_eq!(next_down(x).to_bits(), x.next_down().to_bits(), "{x:e}");
+        }
     }
 
     #[test]
