@@ -1,7 +1,7 @@
 //! The proven upper bound (redplan_core::bound): time to a bound on a scenario with joint speed
 //! limits at a fixed resolution, what the default scenario reaches in its 10 s budget, and when
 //! the default's bound aimed at the global plan comes within 2 % of it (both printed, one run
-//! each; see docs/bound.md, "Where the 2 % stands", for why not in 10 s).
+//! each; docs/bound.md, "Interval ends without branches").
 //!
 //! `cargo bench --bench bound`; `RAYON_NUM_THREADS=2` for the 2-core figure.
 
@@ -46,9 +46,8 @@ fn bound(c: &mut Criterion) {
         Err(e) => eprintln!("bound/default scenario: {e}"),
     }
     // The default aimed at the global plan (what `redplan plan` does): the time of the first
-    // bound within 2 % of the plan's certified speed, one run of 150 s (10.6, 12.2 and 10.7 s to
-    // the 2 % on 2 idle cores, docs/bound.md "Fewer cuts, one evaluation per tube, branches at
-    // once").
+    // bound within 2 % of the plan's certified speed, one run of 150 s (7.8, 8.0 and 7.7 s to the
+    // 2 % on 2 idle cores, docs/bound.md "Interval ends without branches").
     let paper = Scenario::paper();
     let certified = match plan(&paper, PlannerKind::Global, &NoProgress) {
         Ok(p) => p.speed,
