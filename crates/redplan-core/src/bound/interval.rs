@@ -116,19 +116,18 @@ impl Interval {
         self.is_bounded() && other.is_bounded() && self.lo < other.lo && other.hi < self.hi
     }
 
-    /// The intersection, `None` when empty. Plain comparisons, as in [`Interval::hull`]: no end is
-    /// NaN, and `f64::max` pays for handling one (a fair part of the bound's time goes to these).
+    /// The intersection, `None` when empty.
     pub fn intersect(self, other: Interval) -> Option<Interval> {
-        let lo = if other.lo > self.lo { other.lo } else { self.lo };
-        let hi = if other.hi < self.hi { other.hi } else { self.hi };
+        let lo = greater(other.lo, self.lo);
+        let hi = lesser(other.hi, self.hi);
         (lo <= hi).then_some(Interval { lo, hi })
     }
 
     /// The smallest interval holding both.
     pub fn hull(self, other: Interval) -> Interval {
         Interval {
-            lo: if other.lo < self.lo { other.lo } else { self.lo },
-            hi: if other.hi > self.hi { other.hi } else { self.hi },
+            lo: lesser(other.lo, self.lo),
+            hi: greater(other.hi, self.hi),
         }
     }
 
@@ -223,13 +222,23 @@ fn extremes(a: f64, b: f64, c: f64, d: f64) -> Interval {
     if (a + b + c + d).is_nan() {
         return Interval::ENTIRE;
     }
-    // No NaN left: plain comparisons (`f64::min` also handles NaN, at a few instructions more).
-    let min = |x: f64, y: f64| if x < y { x } else { y };
-    let max = |x: f64, y: f64| if x > y { x } else { y };
     Interval {
-        lo: down(min(min(a, b), min(c, d))),
-        hi: up(max(max(a, b), max(c, d))),
+        lo: down(lesser(lesser(a, b), lesser(c, d))),
+        hi: up(greater(greater(a, b), greater(c, d))),
     }
+}
+
+/// The smaller of two floats that are not NaN (no interval end is): a plain comparison, where
+/// `f64::min` pays for handling NaN (a fair part of the bound's time goes to these).
+#[inline]
+fn lesser(x: f64, y: f64) -> f64 {
+    if x < y { x } else { y }
+}
+
+/// The greater of two floats that are not NaN, as [`lesser`].
+#[inline]
+fn greater(x: f64, y: f64) -> f64 {
+    if x > y { x } else { y }
 }
 
 impl Add for Interval {
