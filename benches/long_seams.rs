@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use redplan_core::path::Direction;
+use redplan_core::planar::path::Direction;
 use redplan_core::planner::PlannerKind;
 use redplan_core::{NoProgress, PathSpec, Scenario, plan};
 

@@ -5,9 +5,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use redplan_core::bounds::ra_bounds;
-use redplan_core::kinematics::Elbow;
+use redplan_core::planar::kinematics::Elbow;
 use redplan_core::planner::paper::Roller;
+use redplan_core::prohibited::ra_bounds;
 use redplan_core::task::{ArmTask, PlanarTask, PreparedTask, prepare};
 use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
 

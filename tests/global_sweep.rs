@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use redplan_core::path::Direction;
+use redplan_core::planar::path::Direction;
 use redplan_core::{NoProgress, PathSpec, PlannerKind, Scenario, plan};
 
 /// SplitMix64, as in the crate's own tests.

@@ -3,8 +3,8 @@
 
 use std::sync::OnceLock;
 
-use redplan_core::dynamics::inverse_dynamics;
-use redplan_core::kinematics::forward_kinematics;
+use redplan_core::planar::dynamics::inverse_dynamics;
+use redplan_core::planar::kinematics::forward_kinematics;
 use redplan_core::planner::{PlannerKind, evaluate_speed};
 use redplan_core::{NoProgress, Plan, Scenario, plan};
 

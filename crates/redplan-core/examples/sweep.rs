@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use redplan_core::path::{Direction, PathSpec};
+use redplan_core::planar::path::{Direction, PathSpec};
 use redplan_core::planner::PlannerKind;
 use redplan_core::{NoProgress, Scenario, plan};
 

@@ -16,12 +16,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::arm::Arm;
-use crate::certificate::quintic_hermite;
-use crate::dynamics::{inverse_dynamics, mass_matrix};
+use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
-use crate::kinematics::forward_kinematics;
-use crate::motion::{Plan, wrap_angle};
+use crate::motion::Plan;
+use crate::motion::certificate::quintic_hermite;
+use crate::planar::arm::Arm;
+use crate::planar::dynamics::{inverse_dynamics, mass_matrix};
+use crate::planar::kinematics::forward_kinematics;
 use crate::replay::EngineArm;
 
 /// How the joint torques are computed from the plan and the measured state.
@@ -79,7 +80,7 @@ impl Default for ClosedLoopSettings {
 impl ClosedLoopSettings {
     /// Refuses settings out of range, naming the field.
     pub fn validate(&self) -> Result<()> {
-        let finite = |field: &str, v: f64| crate::arm::finite(field, v);
+        let finite = |field: &str, v: f64| crate::planar::arm::finite(field, v);
         finite("closed_loop.model_error", self.model_error)?;
         if !(0.0..1.0).contains(&self.model_error) {
             return Err(Error::invalid(
@@ -88,9 +89,9 @@ impl ClosedLoopSettings {
                 "must be in [0, 1) (0.05 for 5 %)",
             ));
         }
-        crate::arm::positive("closed_loop.natural_frequency", self.natural_frequency)?;
-        crate::arm::positive("closed_loop.damping", self.damping)?;
-        crate::arm::positive("closed_loop.step", self.step)?;
+        crate::planar::arm::positive("closed_loop.natural_frequency", self.natural_frequency)?;
+        crate::planar::arm::positive("closed_loop.damping", self.damping)?;
+        crate::planar::arm::positive("closed_loop.step", self.step)?;
         if self.step > 1e-3 || self.step * self.natural_frequency > 0.1 {
             return Err(Error::invalid(
                 "closed_loop.step",
@@ -180,7 +181,7 @@ pub fn closed_loop_on(plan: &Plan, truth: &Arm, settings: &ClosedLoopSettings) -
             format!("the true arm must have {n} links"),
         ));
     }
-    crate::plan_file::check_samples(samples, n)?;
+    crate::motion::plan_file::check_samples(samples, n)?;
     if samples.len() < 2 {
         return Err(Error::invalid(
             "samples",
@@ -214,8 +215,8 @@ pub fn closed_loop_on(plan: &Plan, truth: &Arm, settings: &ClosedLoopSettings) -
     };
     let (mut q_ref, mut qd_ref, mut qdd_ref) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let (mut tau, mut command) = (vec![0.0; n], vec![0.0; n]);
-    let reference = |a: &crate::sample::Sample,
-                     b: &crate::sample::Sample,
+    let reference = |a: &crate::motion::sample::Sample,
+                     b: &crate::motion::sample::Sample,
                      u: f64,
                      q: &mut [f64],
                      qd: &mut [f64],

@@ -1,40 +1,50 @@
-//! redplan-core: plan the motion of a redundant planar arm so that its hand follows a path at the
+//! redplan-core: plan the motion of a redundant arm so that its hand follows a path at the
 //! fastest constant speed that keeps every joint torque within its limits.
 //!
-//! The pieces, from the bottom up: [`arm`] (the model), [`kinematics`] and [`dynamics`] (RNEA),
-//! [`path`] (arc-length parametrised seams), [`scenario`] (what a user writes).
+//! The modules form layers; each uses only its own layer and those below it (docs/design.md,
+//! "Layers"; the test `tests/layers.rs` checks it), from the bottom up:
+//!
+//! 0. basics: [`error`], [`angle`], [`progress`]
+//! 1. models: [`planar`] (arm, kinematics, dynamics, paths) and [`spatial`] (URDF arms, seams)
+//! 2. [`scenario`]: what a user writes, checked
+//! 3. [`task`]: the arm seam the planners search (planar and spatial tasks), built from a scenario
+//! 4. [`prohibited`]: the prohibited area F <= Ra <= G of the redundant acceleration
+//! 5. [`motion`]: samples, the certificate, motions, plans and plan files
+//! 6. [`planner`]: the paper's planner, the global planner and the baselines
+//! 7. [`bound`]: the proven upper bound on the speed
+//! 8. replay: [`replay`], [`replay3d`], [`closed_loop`] (independent physics engines)
 
-pub mod arm;
-pub mod dynamics;
+pub mod angle;
 pub mod error;
-pub mod kinematics;
-pub mod path;
-pub mod scenario;
+pub mod progress;
+
+pub mod planar;
 pub mod spatial;
 
-pub use arm::{Arm, ArmBuilder, Link};
-pub use error::{Error, Result};
-pub use kinematics::Elbow;
-pub use path::{ArcLengthPath, Direction, Path, PathPoint, PathSpec, ScenarioPath, Segment};
-pub use scenario::{PlannerSettings, Scenario};
-pub mod bounds;
 pub mod budget;
-pub mod certificate;
-pub mod closed_loop;
-pub mod motion;
-pub mod plan_file;
-pub mod replay;
-pub mod replay3d;
-pub mod robust;
-pub mod sample;
+pub mod scenario;
+
 pub mod task;
 
-pub use certificate::{Certificate, certify};
-pub use motion::{Motion, Plan, PlanStats, RedundancyState};
-pub use sample::Sample;
-pub use scenario::{AngleReference, TaskSpec};
-pub use task::{ArmTask, PreparedTask};
-pub mod bound;
+pub mod prohibited;
+
+pub mod motion;
+
 pub mod planner;
 
-pub use planner::{NoProgress, PlannerKind, Progress, plan};
+pub mod bound;
+
+pub mod closed_loop;
+pub mod replay;
+pub mod replay3d;
+
+pub use error::{Error, Result};
+pub use motion::certificate::{Certificate, certify};
+pub use motion::sample::Sample;
+pub use motion::{Motion, Plan, PlanStats, RedundancyState};
+pub use planar::path::{ArcLengthPath, Direction, Path, PathPoint, PathSpec, ScenarioPath, Segment};
+pub use planar::{Arm, ArmBuilder, Elbow, Link};
+pub use planner::{PlannerKind, plan};
+pub use progress::{NoProgress, Progress};
+pub use scenario::{AngleReference, PlannerSettings, Scenario, TaskSpec};
+pub use task::{ArmTask, PreparedTask};

@@ -22,10 +22,10 @@ use rapier2d_f64::prelude::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::arm::Arm;
 use crate::error::{Error, Result};
 use crate::motion::{Plan, Sample};
-use crate::path::Path;
+use crate::planar::arm::Arm;
+use crate::planar::path::Path;
 
 /// Largest torque disagreement accepted, as a fraction of the joint's limit (1 %).
 pub const TORQUE_AGREEMENT: f64 = 0.01;
@@ -261,7 +261,7 @@ impl ReplayReport {
 pub fn engine_torques(samples: &[Sample], arm: &Arm, settings: &ReplaySettings) -> Result<Vec<Vec<f64>>> {
     settings.validate()?;
     arm.validate("arm")?;
-    crate::plan_file::check_samples(samples, arm.dof())?;
+    crate::motion::plan_file::check_samples(samples, arm.dof())?;
     let mut engine = EngineArm::new(arm)?;
     samples
         .iter()
@@ -298,7 +298,7 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
             ),
         ));
     }
-    crate::plan_file::check_samples(samples, n)?;
+    crate::motion::plan_file::check_samples(samples, n)?;
     settings.check_work(samples[samples.len() - 1].t - samples[0].t, samples.len())?;
     let path = plan.scenario.build_path()?;
 
@@ -824,8 +824,8 @@ impl Engine for EngineArm {
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::dynamics::{gravity_torques, inverse_dynamics};
-    use crate::kinematics::Elbow;
+    use crate::planar::dynamics::{gravity_torques, inverse_dynamics};
+    use crate::planar::kinematics::Elbow;
     use crate::planner::{NoProgress, PlannerKind, plan};
     use crate::scenario::{ElbowChoice, Scenario};
     use std::sync::OnceLock;

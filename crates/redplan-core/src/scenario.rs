@@ -4,11 +4,11 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 use serde::{Deserialize, Serialize};
 
-use crate::arm::{Arm, finite, positive};
 pub use crate::budget::BudgetSettings;
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::path::{Path, PathSpec};
+use crate::planar::arm::{Arm, finite, positive};
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::{Path, PathSpec};
 
 /// Everything a plan depends on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -239,7 +239,7 @@ pub struct PlannerSettings {
     /// Plan against the worst case over a box of inertial-parameter errors (planar arms);
     /// none plans against the nominal model.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub model_error: Option<crate::robust::ModelError>,
+    pub model_error: Option<crate::planar::robust::ModelError>,
 }
 
 impl Default for PlannerSettings {
@@ -490,15 +490,15 @@ impl Scenario {
             "planar4-nozzle" => {
                 let mut s = Scenario::paper();
                 s.name = "planar4-nozzle: 4-link arm, nozzle perpendicular to a 10 mm circle".to_string();
-                s.arm.links[2] = crate::arm::Link::new(0.05, 0.05, 0.025, 1.0e-5, 0.4);
+                s.arm.links[2] = crate::planar::arm::Link::new(0.05, 0.05, 0.025, 1.0e-5, 0.4);
                 s.arm
                     .links
-                    .push(crate::arm::Link::new(0.04, 0.03, 0.02, 4.0e-6, 0.1));
+                    .push(crate::planar::arm::Link::new(0.04, 0.03, 0.02, 4.0e-6, 0.1));
                 s.path = PathSpec::Circle {
                     center: [0.25, 0.0],
                     radius: 0.01,
                     start_angle: 0.0,
-                    direction: crate::path::Direction::Ccw,
+                    direction: crate::planar::path::Direction::Ccw,
                     turns: 1.0,
                 };
                 // Perpendicular to the seam, pointing at the centre of the circle (inward normal
@@ -1117,8 +1117,8 @@ pub fn orientation_grid(count: usize) -> impl Iterator<Item = f64> {
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::arm::Link;
-    use crate::path::{Direction, Segment};
+    use crate::planar::arm::Link;
+    use crate::planar::path::{Direction, Segment};
 
     /// The default scenario's TOML with `from` replaced by `to` (which must occur exactly once).
     fn edited(from: &str, to: &str) -> String {
@@ -1406,16 +1406,16 @@ mod tests {
     fn a_model_error_round_trips_and_a_spatial_arm_refuses_it() {
         let mut s = Scenario::paper();
         s.planner.torque_margin = 0.05;
-        s.planner.model_error = Some(crate::robust::ModelError {
+        s.planner.model_error = Some(crate::planar::robust::ModelError {
             payload: Some([0.0, 0.01]),
-            ..crate::robust::ModelError::uniform(0.05)
+            ..crate::planar::robust::ModelError::uniform(0.05)
         });
         let back = Scenario::from_toml_str(&s.to_toml_string(), "toml").expect("valid");
         assert_eq!(back, s);
         let unknown = s.to_toml_string().replacen("com = 0.05\n", "comm = 0.05\n", 1);
         assert_names(&refusal(&unknown), &["unknown field", "comm"]);
         let mut spatial = Scenario::panda_circle();
-        spatial.planner.model_error = Some(crate::robust::ModelError::uniform(0.05));
+        spatial.planner.model_error = Some(crate::planar::robust::ModelError::uniform(0.05));
         let message = spatial.validate().expect_err("spatial").to_string();
         assert_names(&message, &["planner.model_error", "planar"]);
     }

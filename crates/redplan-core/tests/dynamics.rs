@@ -8,7 +8,7 @@ mod common;
 use common::{Rng, derivative, max_abs, max_diff, random_arm};
 use nalgebra::DMatrix;
 use redplan_core::Arm;
-use redplan_core::dynamics::{
+use redplan_core::planar::dynamics::{
     bias_torques, gravity_torques, inverse_dynamics, inverse_dynamics_no_gravity, mass_matrix,
 };
 

@@ -9,7 +9,7 @@ use std::f64::consts::{PI, TAU};
 
 use common::{Rng, derivative, max_diff, random_arm};
 use nalgebra::{Matrix2, Vector2, Vector3};
-use redplan_core::kinematics::{
+use redplan_core::planar::kinematics::{
     Arm3, augmented_jacobian, forward_kinematics, jacobian, jdot_qd, joint_positions, null_vector,
     pseudo_inverse,
 };

@@ -2,7 +2,7 @@
 //! rate of the written motion, and the global planner's C2 profile under those limits.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use redplan_core::path::Direction;
+use redplan_core::planar::path::Direction;
 use redplan_core::{NoProgress, PathSpec, Plan, PlannerKind, Scenario, certify, plan};
 
 /// A few times each torque limit per 10 ms (N m/s): joint 3 binds on the default.

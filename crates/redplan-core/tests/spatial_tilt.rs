@@ -410,7 +410,7 @@ fn the_tilted_example_plans_certified_and_the_certificate_holds_the_tilt() {
     let tilt = 15f64.to_radians();
     for edited in [0.0, 1.05 * tilt] {
         let s = with_seam_normal(scenario.clone(), edited);
-        let c = redplan_core::certificate::certify(&s, p.speed, &p.samples);
+        let c = redplan_core::motion::certificate::certify(&s, p.speed, &p.samples);
         assert!(
             !c.ok,
             "tilt {edited}: the certificate accepts samples of tilt {tilt}"

@@ -10,10 +10,10 @@ use std::f64::consts::{PI, TAU};
 
 use common::Rng;
 use nalgebra::{Matrix3, Vector3};
-use redplan_core::arm::Link;
-use redplan_core::dynamics::inverse_dynamics;
-use redplan_core::kinematics::{Arm3, forward_kinematics, jacobian, jdot_qd};
-use redplan_core::path::Direction;
+use redplan_core::planar::arm::Link;
+use redplan_core::planar::dynamics::inverse_dynamics;
+use redplan_core::planar::kinematics::{Arm3, forward_kinematics, jacobian, jdot_qd};
+use redplan_core::planar::path::Direction;
 use redplan_core::task::{ArmTask, PlanarTask, PreparedTask, prepare};
 use redplan_core::{
     AngleReference, Arm, Elbow, NoProgress, Path, PathSpec, PlannerKind, Scenario, TaskSpec, plan,

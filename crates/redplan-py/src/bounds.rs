@@ -5,7 +5,7 @@ use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLike1};
 use pyo3::prelude::*;
 use redplan_core::ArcLengthPath;
-use redplan_core::bounds::configuration_slice;
+use redplan_core::prohibited::configuration_slice;
 use redplan_core::{Elbow, Error};
 
 use crate::errors::{IntoPyResult, to_py_err};

@@ -159,7 +159,7 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
     if !plan.certificate.ok {
         return Ok(Outcome::Failed(format!(
             "the plan is not certified (recomputed from its samples): {}",
-            redplan_core::plan_file::first_failures(&plan.certificate.failures)
+            redplan_core::motion::plan_file::first_failures(&plan.certificate.failures)
         )));
     }
     Ok(outcome)

@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use redplan_core::ArcLengthPath;
-use redplan_core::bounds::configuration_slice;
+use redplan_core::prohibited::configuration_slice;
 use redplan_core::{Plan, Sample};
 
 use super::{

@@ -6,7 +6,7 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use redplan_core::Plan;
-use redplan_core::kinematics::joint_positions;
+use redplan_core::planar::kinematics::joint_positions;
 
 use super::{Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range};
 

@@ -543,7 +543,7 @@ mod tests {
     use crate::bound::model::ArmModel;
     use crate::bound::tests::point_admitted;
     use crate::bound::{Stretch, admitted_taylor, knots};
-    use crate::kinematics::Elbow;
+    use crate::planar::kinematics::Elbow;
     use crate::planner::profile::TorqueModel;
     use crate::scenario::Scenario;
     use crate::task::PlanarTask;

@@ -24,8 +24,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::path::Path;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::Path;
 use crate::planner::Progress;
 use crate::scenario::Scenario;
 use dual::{Dual, Dual2, PAIRS, Scalar, VARS};
@@ -330,7 +330,7 @@ pub struct Limits {
 
 impl Limits {
     /// The limits of a 3-link arm's links.
-    pub fn of(arm: &crate::arm::Arm) -> Self {
+    pub fn of(arm: &crate::planar::arm::Arm) -> Self {
         let l = &arm.links;
         Limits {
             lo: [l[0].torque_min, l[1].torque_min, l[2].torque_min],
@@ -1401,7 +1401,7 @@ const MAX_SPEED: f64 = 1e3;
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::path::PathSpec;
+    use crate::planar::path::PathSpec;
     use crate::planner::{NoProgress, PlannerKind};
 
     /// The eta'' the planners' own model admits at the point z = (s, eta, eta') at hand speed v
@@ -1757,7 +1757,7 @@ mod tests {
                 center,
                 radius,
                 start_angle: 0.3,
-                direction: crate::path::Direction::Ccw,
+                direction: crate::planar::path::Direction::Ccw,
                 turns: 1.0,
             };
             cases.push(s);

@@ -23,7 +23,7 @@
 
 use super::dual::Scalar;
 use super::interval::Interval;
-use crate::arm::Arm;
+use crate::planar::arm::Arm;
 
 /// The arm's parameters as the interval evaluation needs them (3 links).
 #[derive(Debug, Clone, Copy)]
@@ -48,7 +48,8 @@ impl ArmModel {
         if arm.dof() != 3 {
             return None;
         }
-        let f = |g: fn(&crate::arm::Link) -> f64| [g(&arm.links[0]), g(&arm.links[1]), g(&arm.links[2])];
+        let f =
+            |g: fn(&crate::planar::arm::Link) -> f64| [g(&arm.links[0]), g(&arm.links[1]), g(&arm.links[2])];
         Some(ArmModel {
             l: f(|k| k.length),
             m: f(|k| k.mass),
@@ -342,8 +343,8 @@ fn rnea<S: Scalar>(arm: &ArmModel, dirs: &[V2<S>; 3], w2: &[S; 3], alpha: &[S; 3
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::kinematics::Elbow;
-    use crate::path::Path;
+    use crate::planar::kinematics::Elbow;
+    use crate::planar::path::Path;
     use crate::planner::profile::{Orientation, TorqueModel};
     use crate::scenario::Scenario;
 

@@ -45,7 +45,7 @@ use super::{
     Admitted, Problem, Resolution, SpeedRange, Stretch, admissible, admissible_centred, admitted_taylor,
     affine, knots, path_box,
 };
-use crate::kinematics::Elbow;
+use crate::planar::kinematics::Elbow;
 use crate::planner::Progress;
 
 /// A grid of one refinement level.
@@ -631,7 +631,7 @@ fn intersect(live: Vec<(u64, Piece)>, keep: &[(u64, Piece)]) -> Vec<(u64, Piece)
 }
 
 impl Grid {
-    /// The grid of the same cells over the reversed path ([`crate::path::Path::reversed`]): its
+    /// The grid of the same cells over the reversed path ([`crate::planar::path::Path::reversed`]): its
     /// stage boundaries are L - s_k in reverse order, so that its boundary m is this grid's
     /// boundary K - m.
     pub fn reversed(&self) -> Grid {
@@ -665,7 +665,7 @@ impl Grid {
 /// Runs forward and backward passes (docs/bound.md, "Forward and backward passes"), each cut to
 /// `within` (sets at this grid's stage boundaries, seen forward) and to the passes before it.
 /// The forward pass over-approximates the states reachable from any start; the backward pass,
-/// the forward pass of the reversed path ([`crate::path::Path::reversed`], eta' mirrored),
+/// the forward pass of the reversed path ([`crate::planar::path::Path::reversed`], eta' mirrored),
 /// starts from the forward pass's end set and is cut at every boundary to the forward set
 /// there, so it over-approximates the states that some motion reaches *and* from which some
 /// motion reaches the end; the next pass goes forward again, and so on, `passes` in all. Every
@@ -1028,7 +1028,7 @@ mod tests {
     use crate::scenario::Scenario;
 
     /// The proof's problem of a scenario.
-    fn problem_of<'a>(scenario: &Scenario, path: &'a crate::path::Path) -> Problem<'a> {
+    fn problem_of<'a>(scenario: &Scenario, path: &'a crate::planar::path::Path) -> Problem<'a> {
         Problem {
             arm: ArmModel::new(&scenario.arm).unwrap(),
             limits: Limits::of(&scenario.arm),
@@ -1106,7 +1106,7 @@ mod tests {
     }
 
     /// The default scenario, its path and the path reversed (the problems borrow the paths).
-    fn default_paths() -> (Scenario, crate::path::Path, crate::path::Path) {
+    fn default_paths() -> (Scenario, crate::planar::path::Path, crate::planar::path::Path) {
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
         let reversed = path.reversed();

@@ -5,9 +5,9 @@
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::ArcLengthPath;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::ArcLengthPath;
 use crate::planner::profile::{Checks, Orientation, Profile, TorqueModel, stage_knots};
 use crate::planner::{Found, Progress};
 use crate::scenario::{Scenario, orientation_grid};
@@ -322,7 +322,13 @@ mod tests {
     use crate::task::PreparedTask;
 
     /// The paper's arm and circle, with gravity when asked, as a prepared 3-link task.
-    fn default_task(gravity: f64) -> (Scenario, crate::task::PreparedTask, crate::path::ScenarioPath) {
+    fn default_task(
+        gravity: f64,
+    ) -> (
+        Scenario,
+        crate::task::PreparedTask,
+        crate::planar::path::ScenarioPath,
+    ) {
         let mut s = Scenario::paper();
         s.arm.gravity = gravity;
         let (task, path) = crate::task::prepare(&s).expect("task");

@@ -13,10 +13,10 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::certificate::certify;
 use crate::error::{Error, Result};
+use crate::motion::certificate::certify;
 use crate::motion::{Contender, Motion, Plan, PlanStats};
-use crate::path::{ArcLengthPath, ScenarioPath};
+use crate::planar::path::{ArcLengthPath, ScenarioPath};
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, PreparedTask};
 use crate::with_task;
@@ -71,20 +71,7 @@ impl FromStr for PlannerKind {
     }
 }
 
-/// Receives progress from a running search (the CLI draws a bar with it). Calls come from
-/// worker threads.
-pub trait Progress: Sync {
-    /// A new phase with `total` units of work (0 when unknown).
-    fn phase(&self, _name: &str, _total: u64) {}
-    /// `units` more units are done.
-    fn advance(&self, _units: u64) {}
-}
-
-/// Progress that goes nowhere.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NoProgress;
-
-impl Progress for NoProgress {}
+pub use crate::progress::{NoProgress, Progress};
 
 /// What a search hands to the certification: its best motion and how much work it took.
 #[derive(Debug, Clone)]
@@ -323,7 +310,7 @@ fn assemble_plan(
     from: Provenance,
     motion: &Motion,
     samples: Vec<crate::motion::Sample>,
-    certificate: crate::certificate::Certificate,
+    certificate: crate::motion::certificate::Certificate,
 ) -> Plan {
     let Provenance {
         kind,

@@ -9,12 +9,12 @@ use std::collections::BTreeSet;
 
 use rayon::prelude::*;
 
-use crate::bounds::{RaBounds, ra_bounds};
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::{ArcLengthPath, PathPoint};
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::{ArcLengthPath, PathPoint};
 use crate::planner::{Found, Progress};
+use crate::prohibited::{RaBounds, ra_bounds};
 use crate::scenario::{PaperSettings, Propagation, Scenario};
 use crate::task::{ArmTask, Joints};
 

@@ -6,10 +6,10 @@
 
 use std::f64::consts::TAU;
 
-use crate::kinematics::Elbow;
 use crate::motion::{Motion, RedundancyState};
-use crate::path::{ArcLengthPath, PathPoint};
-use crate::robust::{MAX_PARAMS, TorqueSpread, robust_interval};
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::{ArcLengthPath, PathPoint};
+use crate::planar::robust::{MAX_PARAMS, TorqueSpread, robust_interval};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
 /// eta(s) as a C1 curve with constant eta'' on each stage.

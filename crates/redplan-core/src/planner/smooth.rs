@@ -11,9 +11,9 @@
 
 use rayon::prelude::*;
 
-use crate::certificate::{Certificate, certify};
 use crate::motion::Motion;
-use crate::path::ArcLengthPath;
+use crate::motion::certificate::{Certificate, certify};
+use crate::planar::path::ArcLengthPath;
 use crate::planner::PlannerKind;
 use crate::planner::profile::{Orientation, Profile};
 use crate::scenario::Scenario;

@@ -34,10 +34,10 @@ use super::axis::AxisField;
 use super::model::{JointKind, SpatialArm};
 use super::seam::Seam3;
 use super::task::{IK_NEWTON, spatial_limits};
+use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::motion::wrap_angle;
-use crate::path::PathPoint;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::PathPoint;
 use crate::task::atlas::{Atlas, AtlasGrid, Solve, damped_newton};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 

@@ -424,14 +424,14 @@ impl Seam3 {
 /// The planners see a 3D seam through its arc length, joints and pieces; the point they hand to
 /// the task is planar and means nothing here (NaN), since a spatial task evaluates its own seam
 /// at the pose's s.
-impl crate::path::ArcLengthPath for Seam3 {
+impl crate::planar::path::ArcLengthPath for Seam3 {
     fn length(&self) -> f64 {
         Seam3::length(self)
     }
-    fn at(&self, _s: f64) -> crate::path::PathPoint {
+    fn at(&self, _s: f64) -> crate::planar::path::PathPoint {
         no_planar_point()
     }
-    fn at_left(&self, _s: f64) -> crate::path::PathPoint {
+    fn at_left(&self, _s: f64) -> crate::planar::path::PathPoint {
         no_planar_point()
     }
     fn joints(&self) -> &[f64] {
@@ -446,9 +446,9 @@ impl crate::path::ArcLengthPath for Seam3 {
     }
 }
 
-fn no_planar_point() -> crate::path::PathPoint {
+fn no_planar_point() -> crate::planar::path::PathPoint {
     let nan = nalgebra::Vector2::repeat(f64::NAN);
-    crate::path::PathPoint {
+    crate::planar::path::PathPoint {
         position: nan,
         tangent: nan,
         curvature: nan,

@@ -34,8 +34,8 @@ use super::axis::AxisField;
 use super::model::SpatialArm;
 use super::seam::Seam3;
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::path::PathPoint;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::PathPoint;
 use crate::task::atlas::{Atlas, AtlasGrid, NewtonSettings, Solve, continue_to, damped_newton};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 

@@ -16,10 +16,10 @@ pub mod planar;
 
 use nalgebra::SVector;
 
-use crate::arm::Arm;
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::path::{Path, PathPoint, ScenarioPath};
+use crate::planar::arm::Arm;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::{Path, PathPoint, ScenarioPath};
 use crate::scenario::Scenario;
 
 pub use planar::{PlanarCache, PlanarTask};
@@ -73,7 +73,7 @@ impl JointLimits {
 
     /// The worst ratio of joint torques anywhere in [lo, hi] to these limits.
     pub fn range_ratio(&self, lo: f64, hi: f64) -> f64 {
-        crate::robust::worst_ratio(lo, hi, self.torque_min, self.torque_max)
+        crate::planar::robust::worst_ratio(lo, hi, self.torque_min, self.torque_max)
     }
 }
 
@@ -205,7 +205,7 @@ pub trait ArmTask<const N: usize>: Sync {
         _qd: &Joints<N>,
         _qdd: &Joints<N>,
         _with_gravity: bool,
-    ) -> Option<crate::robust::TorqueSpread<N>> {
+    ) -> Option<crate::planar::robust::TorqueSpread<N>> {
         None
     }
 

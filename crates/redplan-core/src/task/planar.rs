@@ -17,13 +17,13 @@ use std::f64::consts::{PI, TAU};
 
 use nalgebra::SMatrix;
 
-use crate::arm::Arm;
-use crate::dynamics::inverse_dynamics_from_directions;
+use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
-use crate::kinematics::{Arm3, Elbow};
-use crate::motion::wrap_angle;
-use crate::path::{Path, PathPoint};
-use crate::robust::{MAX_PARAMS, ModelError, ParameterBox, TorqueSpread, regressor_from_directions};
+use crate::planar::arm::Arm;
+use crate::planar::dynamics::inverse_dynamics_from_directions;
+use crate::planar::kinematics::{Arm3, Elbow};
+use crate::planar::path::{Path, PathPoint};
+use crate::planar::robust::{MAX_PARAMS, ModelError, ParameterBox, TorqueSpread, regressor_from_directions};
 use crate::scenario::{AngleReference, TaskSpec};
 use crate::task::atlas::{Atlas, AtlasGrid, Solve};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
@@ -409,7 +409,7 @@ fn determinant_sign<const N: usize>(mut a: SMatrix<f64, N, N>) -> f64 {
 
 fn directions<const N: usize>(q: &Joints<N>) -> [[f64; 2]; N] {
     let mut d = [[0.0; 2]; N];
-    crate::dynamics::link_directions(q.as_slice(), &mut d);
+    crate::planar::dynamics::link_directions(q.as_slice(), &mut d);
     d
 }
 

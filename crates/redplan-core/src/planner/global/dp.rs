@@ -6,7 +6,7 @@ use std::f64::consts::{PI, TAU};
 use rayon::prelude::*;
 
 use super::{DISTINCT_START, DISTINCT_TURN, Search};
-use crate::kinematics::Elbow;
+use crate::planar::kinematics::Elbow;
 use crate::planner::profile::{Checks, Profile, advance, point_ratio};
 use crate::scenario::GlobalSettings;
 use crate::task::ArmTask;

@@ -42,7 +42,7 @@ use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
-use crate::path::ArcLengthPath;
+use crate::planar::path::ArcLengthPath;
 use crate::planner::profile::{
     Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
 };
@@ -514,10 +514,10 @@ fn refine_speed<const N: usize, T: ArmTask<N>>(
 #[allow(clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::arm::Link;
+    use crate::planar::arm::Link;
     use std::f64::consts::TAU;
 
-    use crate::kinematics::Elbow;
+    use crate::planar::kinematics::Elbow;
     use crate::planner::profile::{closure_gap, stage_knots};
     use crate::planner::{NoProgress, PlannerKind, evaluate_speed, plan};
     use crate::task::PreparedTask;
@@ -577,11 +577,11 @@ mod tests {
     fn refining_never_lowers_the_speed() {
         for s in [light(Scenario::paper()), {
             let mut s = light(Scenario::paper());
-            s.path = crate::path::PathSpec::Circle {
+            s.path = crate::planar::path::PathSpec::Circle {
                 center: [0.2, 0.1],
                 radius: 0.005,
                 start_angle: 0.0,
-                direction: crate::path::Direction::Ccw,
+                direction: crate::planar::path::Direction::Ccw,
                 turns: 1.0,
             };
             s

@@ -10,8 +10,8 @@ use clarabel::solver::{
 use rayon::prelude::*;
 
 use super::Search;
-use crate::kinematics::Elbow;
-use crate::path::PathPoint;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::PathPoint;
 use crate::planner::profile::{Checks, Orientation, Profile, TorqueModel, advance, close_loop, closure_gap};
 use crate::task::{ArmTask, Joints};
 

@@ -10,8 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::arm::{Arm, finite};
 use crate::error::{Error, Result};
+use crate::planar::arm::{Arm, finite};
 
 /// Most base parameters a planar arm has: 3 per link for up to 4 links, and the payload.
 pub const MAX_PARAMS: usize = 3 * 4 + 1;
@@ -164,7 +164,7 @@ pub fn planar_regressor(
 ) {
     let n = arm.dof();
     let mut dirs = [[0.0; 2]; 4];
-    crate::dynamics::link_directions(q, &mut dirs[..n]);
+    crate::planar::dynamics::link_directions(q, &mut dirs[..n]);
     regressor_from_directions(arm, arm.gravity, &dirs[..n], qd, qdd, payload, rows);
 }
 
@@ -423,7 +423,7 @@ pub fn robust_interval(
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::dynamics::inverse_dynamics;
+    use crate::planar::dynamics::inverse_dynamics;
 
     fn rng(state: &mut u64) -> f64 {
         *state ^= *state << 13;

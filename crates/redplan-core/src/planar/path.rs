@@ -6,8 +6,8 @@ use std::f64::consts::PI;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::arm::{finite, positive};
 use crate::error::{Error, Result};
+use crate::planar::arm::{finite, positive};
 
 /// Sense of travel along a circle or a closed contour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

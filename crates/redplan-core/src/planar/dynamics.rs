@@ -4,7 +4,7 @@
 //! theta_i = q_1 + ... + q_i. Gravity, when the arm has it, acts along -y and is modelled as an
 //! upward acceleration of the base.
 
-use crate::arm::Arm;
+use crate::planar::arm::Arm;
 
 /// Joint torques `tau = M(q) qdd + H(q, qd) + g(q)` for any number of links.
 ///

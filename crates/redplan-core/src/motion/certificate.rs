@@ -6,10 +6,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::inverse_dynamics;
-use crate::kinematics::{forward_kinematics, jacobian, jdot_qd};
-use crate::path::PathPoint;
-use crate::sample::Sample;
+use crate::motion::sample::Sample;
+use crate::planar::dynamics::inverse_dynamics;
+use crate::planar::kinematics::{forward_kinematics, jacobian, jdot_qd};
+use crate::planar::path::PathPoint;
 use crate::scenario::{AngleReference, Scenario, TaskSpec};
 
 /// The verdict on a written plan.
@@ -78,8 +78,8 @@ const PERIODIC_TOLERANCE: f64 = 1e-6;
 /// its path, or the spatial chain from URDF and its 3D seam with the held tool axis.
 enum CheckedArm {
     Planar {
-        arm: crate::arm::Arm,
-        path: crate::path::Path,
+        arm: crate::planar::arm::Arm,
+        path: crate::planar::path::Path,
     },
     Spatial {
         arm: crate::spatial::SpatialArm,
@@ -320,16 +320,19 @@ impl CheckedArm {
 /// alone: the torques are linear in the base parameters, so RNEA of an arm whose only link with
 /// inertia is link j with (m, c, I) = (1, 0, 0), (1, 1, -1) - (1, 0, 0) or (0, 0, 1) gives the
 /// regressor columns of (m_j, m_j c_j, I_j + m_j c_j^2), and one with a unit point mass at the
-/// hand the payload's. Shares nothing with the planners' regressor ([`crate::robust`]).
+/// hand the payload's. Shares nothing with the planners' regressor ([`crate::planar::robust`]).
 struct CheckedBox {
     /// One arm per parameter and, for a first moment, the mass arm it is taken from.
-    columns: Vec<(crate::arm::Arm, Option<usize>)>,
-    bx: crate::robust::ParameterBox,
+    columns: Vec<(crate::planar::arm::Arm, Option<usize>)>,
+    bx: crate::planar::robust::ParameterBox,
 }
 
 impl CheckedBox {
-    fn of(arm: &crate::arm::Arm, error: &crate::robust::ModelError) -> crate::error::Result<CheckedBox> {
-        let bx = crate::robust::ParameterBox::of_arm(arm, error)?;
+    fn of(
+        arm: &crate::planar::arm::Arm,
+        error: &crate::planar::robust::ModelError,
+    ) -> crate::error::Result<CheckedBox> {
+        let bx = crate::planar::robust::ParameterBox::of_arm(arm, error)?;
         let mut empty = arm.clone();
         for link in &mut empty.links {
             (link.mass, link.com, link.inertia) = (0.0, 0.0, 0.0);

@@ -3,8 +3,8 @@
 //! torques, so a new limit plugs in here without touching them.
 
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::path::{ArcLengthPath, PathPoint};
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::{ArcLengthPath, PathPoint};
 use crate::task::{ArmTask, Joints, Pose, PreparedTask};
 
 /// The admissible interval of Ra at one state.
@@ -125,7 +125,7 @@ fn robust_ra_bounds<const N: usize, T: ArmTask<N>>(
         bounds.reachable = false;
         return bounds;
     };
-    let mut terms = [(0.0, 0.0); crate::robust::MAX_PARAMS];
+    let mut terms = [(0.0, 0.0); crate::planar::robust::MAX_PARAMS];
     for (i, limit) in task.limits().iter().enumerate() {
         if let Some(vmax) = limit.velocity_max
             && qd[i].abs() > vmax
@@ -135,7 +135,7 @@ fn robust_ra_bounds<const N: usize, T: ArmTask<N>>(
         for (k, term) in terms.iter_mut().enumerate().take(slope.count) {
             *term = (slope.weighted[i][k], offset.weighted[i][k]);
         }
-        match crate::robust::robust_interval(
+        match crate::planar::robust::robust_interval(
             slope.center[i],
             offset.center[i],
             &terms[..slope.count],
@@ -256,10 +256,10 @@ mod tests {
     use nalgebra::Vector3;
 
     use super::*;
-    use crate::arm::Arm;
-    use crate::dynamics::inverse_dynamics;
-    use crate::kinematics::{Arm3, null_vector, pseudo_inverse};
-    use crate::path::{Path, PathSpec};
+    use crate::planar::arm::Arm;
+    use crate::planar::dynamics::inverse_dynamics;
+    use crate::planar::kinematics::{Arm3, null_vector, pseudo_inverse};
+    use crate::planar::path::{Path, PathSpec};
     use crate::scenario::TaskSpec;
     use crate::task::PlanarTask;
 
@@ -415,7 +415,7 @@ mod tests {
 
     #[test]
     fn robust_bounds_put_the_worst_corner_of_the_box_on_the_limit() {
-        use crate::robust::{MAX_PARAMS, ModelError, ParameterBox, planar_regressor};
+        use crate::planar::robust::{MAX_PARAMS, ModelError, ParameterBox, planar_regressor};
         let arm = Arm::paper();
         let error = ModelError::uniform(0.05);
         let bx = ParameterBox::of_arm(&arm, &error).expect("box");

@@ -1,17 +1,22 @@
-//! Plans as written out: dense samples of the motion, built from a planner's redundancy profile.
+//! Plans as written out: dense samples of the motion, built from a planner's redundancy profile,
+//! their certificate and the plan files.
 
-use std::f64::consts::{PI, TAU};
+pub mod certificate;
+pub mod plan_file;
+pub mod sample;
+
+use crate::angle::wrap_angle;
 
 use serde::{Deserialize, Serialize};
 
-use crate::bounds::ra_bounds;
-use crate::certificate::Certificate;
 use crate::error::{Error, Result};
-use crate::kinematics::Elbow;
-use crate::path::ArcLengthPath;
-pub use crate::sample::Sample;
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::ArcLengthPath;
+use crate::prohibited::ra_bounds;
 use crate::scenario::Scenario;
 use crate::task::{ArmTask, Joints};
+use certificate::Certificate;
+pub use sample::Sample;
 
 /// The redundancy at one instant: where the hand is on the path and the orientation's rates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -207,12 +212,6 @@ impl Motion {
         }
         Ok(out)
     }
-}
-
-/// The angle plus a multiple of 2 pi that lies in (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let w = a - TAU * (a / TAU).round();
-    if w <= -PI { w + TAU } else { w }
 }
 
 /// Shifts each angle by a multiple of 2 pi to lie within pi of `reference`.

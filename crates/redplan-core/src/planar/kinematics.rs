@@ -5,7 +5,7 @@
 use nalgebra::{Matrix2x3, Matrix3, Matrix3x2, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::arm::Arm;
+use crate::planar::arm::Arm;
 
 /// Position of the hand (tip of the last link).
 pub fn forward_kinematics(arm: &Arm, q: &[f64]) -> [f64; 2] {
@@ -169,7 +169,7 @@ impl Arm3 {
     /// Unit directions (cos theta_i, sin theta_i) of the three links.
     pub fn directions(&self, q: &Vector3<f64>) -> [[f64; 2]; 3] {
         let mut dirs = [[0.0; 2]; 3];
-        crate::dynamics::link_directions(q.as_slice(), &mut dirs);
+        crate::planar::dynamics::link_directions(q.as_slice(), &mut dirs);
         dirs
     }
 

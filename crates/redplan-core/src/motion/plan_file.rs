@@ -13,10 +13,10 @@
 //! `evaluate_speed` returns for comparisons) is read with its recomputed, failing certificate; the
 //! structural checks above still apply to it.
 
-use crate::certificate::certify;
 use crate::error::{Error, Result};
-use crate::kinematics::forward_kinematics;
+use crate::motion::certificate::certify;
 use crate::motion::{Plan, Sample};
+use crate::planar::kinematics::forward_kinematics;
 
 /// Relative tolerance of s = v t and of the path's ends (as the certificate's).
 const ARC_TOLERANCE: f64 = 1e-9;
