@@ -16,6 +16,8 @@
 
 pub mod angle;
 pub mod error;
+pub mod limits;
+pub mod piecewise;
 pub mod progress;
 
 pub mod planar;
@@ -42,9 +44,10 @@ pub use error::{Error, Result};
 pub use motion::certificate::{Certificate, certify};
 pub use motion::sample::Sample;
 pub use motion::{Motion, Plan, PlanStats, RedundancyState};
-pub use planar::path::{ArcLengthPath, Direction, Path, PathPoint, PathSpec, ScenarioPath, Segment};
+pub use planar::path::{Direction, Path, PathPoint, PathSpec, Segment};
 pub use planar::{Arm, ArmBuilder, Elbow, Link};
 pub use planner::{PlannerKind, plan};
 pub use progress::{NoProgress, Progress};
 pub use scenario::{AngleReference, PlannerSettings, Scenario, TaskSpec};
+pub use task::path::{ArcLengthPath, ScenarioPath};
 pub use task::{ArmTask, PreparedTask};

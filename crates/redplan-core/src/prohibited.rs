@@ -4,7 +4,8 @@
 
 use crate::error::{Error, Result};
 use crate::planar::kinematics::Elbow;
-use crate::planar::path::{ArcLengthPath, PathPoint};
+use crate::planar::path::PathPoint;
+use crate::task::path::ArcLengthPath;
 use crate::task::{ArmTask, Joints, Pose, PreparedTask};
 
 /// The admissible interval of Ra at one state.

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// The layers from the bottom up; the modules of one layer do not use each other.
 const LAYERS: &[&[&str]] = &[
     &["error"],
-    &["angle", "progress", "piecewise"],
+    &["angle", "limits", "progress", "piecewise"],
     &["planar", "spatial"],
     &["scenario"],
     &["task"],
@@ -148,7 +148,10 @@ fn used_modules(code: &str) -> BTreeSet<String> {
                 used.insert(name);
             }
         } else {
-            let name: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
             used.insert(name);
         }
     }
@@ -157,7 +160,12 @@ fn used_modules(code: &str) -> BTreeSet<String> {
 
 /// The top-level module a source file belongs to (`planar/arm.rs` -> `planar`).
 fn module_of(relative: &Path) -> String {
-    let first = relative.components().next().expect("a file").as_os_str().to_string_lossy();
+    let first = relative
+        .components()
+        .next()
+        .expect("a file")
+        .as_os_str()
+        .to_string_lossy();
     first.trim_end_matches(".rs").to_string()
 }
 
@@ -220,16 +228,27 @@ fn every_module_uses_only_the_layers_below_it() {
         }
     }
     assert!(files.len() > 20, "read only {} files", files.len());
-    assert!(problems.is_empty(), "uses that point up or sideways:\n{}", problems.join("\n"));
+    assert!(
+        problems.is_empty(),
+        "uses that point up or sideways:\n{}",
+        problems.join("\n")
+    );
 }
 
 #[test]
 fn every_module_of_the_crate_root_is_in_a_layer() {
     let lib = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lib.rs")).expect("lib.rs");
     for line in library_code(&lib).lines() {
-        if let Some(name) = line.trim().strip_prefix("pub mod ").or_else(|| line.trim().strip_prefix("mod ")) {
+        if let Some(name) = line
+            .trim()
+            .strip_prefix("pub mod ")
+            .or_else(|| line.trim().strip_prefix("mod "))
+        {
             let name = name.trim_end_matches(';').trim();
-            assert!(layer_of(name).is_some(), "lib.rs declares `{name}`, which is in no layer");
+            assert!(
+                layer_of(name).is_some(),
+                "lib.rs declares `{name}`, which is in no layer"
+            );
         }
     }
 }
@@ -237,15 +256,27 @@ fn every_module_of_the_crate_root_is_in_a_layer() {
 #[test]
 fn a_planted_upward_import_is_caught() {
     let planted = "use crate::error::Result;\nuse crate::planner::plan;\n";
-    assert_eq!(upward_uses("planar", planted).expect("a layered module"), vec!["planar -> planner"]);
+    assert_eq!(
+        upward_uses("planar", planted).expect("a layered module"),
+        vec!["planar -> planner"]
+    );
     let sideways = "pub fn f() -> crate::spatial::SpatialArm { todo!() }";
-    assert_eq!(upward_uses("planar", sideways).expect("a layered module"), vec!["planar -> spatial"]);
+    assert_eq!(
+        upward_uses("planar", sideways).expect("a layered module"),
+        vec!["planar -> spatial"]
+    );
     let grouped = "use crate::{error::Error, motion::{Plan, Sample}};";
-    assert_eq!(upward_uses("task", grouped).expect("a layered module"), vec!["task -> motion"]);
+    assert_eq!(
+        upward_uses("task", grouped).expect("a layered module"),
+        vec!["task -> motion"]
+    );
 }
 
 #[test]
 fn test_modules_comments_and_strings_are_not_read() {
     let code = "// crate::planner\nconst A: &str = \"crate::planner\";\n#[cfg(test)]\nmod tests {\n    use crate::planner::plan;\n    fn f() { if true { } }\n}\nuse crate::error::Error;\n";
-    assert_eq!(used_modules(&library_code(code)), BTreeSet::from(["error".to_string()]));
+    assert_eq!(
+        used_modules(&library_code(code)),
+        BTreeSet::from(["error".to_string()])
+    );
 }

@@ -12,10 +12,9 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use nalgebra::{Rotation3, Vector3};
-use redplan_core::spatial::{
-    ChainSpec, FullPoseSeamTask, FullPoseTask, Seam3, SeamSpec3, SpatialArm, ToolOffset,
-};
+use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset};
 use redplan_core::task::{ArmTask, Joints};
+use redplan_core::task::{FullPoseSeamTask, FullPoseTask};
 use redplan_core::{Elbow, PathPoint};
 
 fn models() -> PathBuf {

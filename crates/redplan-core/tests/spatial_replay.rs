@@ -279,8 +279,9 @@ fn bad_samples_are_refused_naming_the_field() {
 /// by itself is shown here on the quarter.)
 #[test]
 fn a_full_pose_motion_of_the_panda_replays_in_the_engine() {
-    use redplan_core::spatial::{FullPoseSeamTask, FullPoseTask, Seam3, SeamSpec3};
+    use redplan_core::spatial::{Seam3, SeamSpec3};
     use redplan_core::task::ArmTask;
+    use redplan_core::task::{FullPoseSeamTask, FullPoseTask};
     use redplan_core::{Elbow, PathPoint};
     let spec = panda_spec();
     let arm = SpatialArm::from_urdf_file(&model("panda.urdf"), &spec).unwrap();

@@ -8,10 +8,9 @@ use std::f64::consts::PI;
 use std::path::PathBuf;
 
 use nalgebra::{DVector, Vector3};
-use redplan_core::spatial::{
-    ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolAxisSeamTask, ToolAxisTask, ToolOffset,
-};
+use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset};
 use redplan_core::task::ArmTask;
+use redplan_core::task::{ToolAxisSeamTask, ToolAxisTask};
 use redplan_core::{Elbow, PathPoint};
 
 const Q0: [f64; 6] = [0.3, -1.2, 1.5, -1.9, -1.57, 0.2];

@@ -14,10 +14,10 @@ mod common;
 use nalgebra::{Rotation3, Vector3};
 use redplan_core::planner::PlannerKind;
 use redplan_core::spatial::{
-    AxisField, AxisSpec, ChainSpec, FullPoseSeamTask, FullPoseTask, Seam3, SeamPiece3, SeamSpec3, SpatialArm,
-    ToolAxisSeamTask, ToolAxisSpec, ToolAxisTask, ToolOffset,
+    AxisField, AxisSpec, ChainSpec, Seam3, SeamPiece3, SeamSpec3, SpatialArm, ToolAxisSpec, ToolOffset,
 };
 use redplan_core::task::{ArmTask, PreparedTask};
+use redplan_core::task::{FullPoseSeamTask, FullPoseTask, ToolAxisSeamTask, ToolAxisTask};
 use redplan_core::{Elbow, NoProgress, Scenario, TaskSpec, plan};
 
 const TILT: f64 = 0.3;

@@ -243,7 +243,7 @@ impl PyPlan {
         let arm = &self.inner.scenario.arm;
         let limits = match &arm.urdf {
             Some(urdf) => urdf.joint_limits().py_err(py)?,
-            None => redplan_core::task::JointLimits::of_arm(arm),
+            None => arm.joint_limits(),
         };
         let n = limits.len();
         let rows = self.inner.samples.len();

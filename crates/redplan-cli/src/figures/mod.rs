@@ -167,7 +167,7 @@ fn check_samples(plan: &Plan) -> anyhow::Result<()> {
 fn joint_limits(plan: &Plan) -> anyhow::Result<Vec<redplan_core::task::JointLimits>> {
     Ok(match &plan.scenario.arm.urdf {
         Some(urdf) => urdf.joint_limits()?,
-        None => redplan_core::task::JointLimits::of_arm(&plan.scenario.arm),
+        None => plan.scenario.arm.joint_limits(),
     })
 }
 

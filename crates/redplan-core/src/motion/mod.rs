@@ -11,9 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::planar::kinematics::Elbow;
-use crate::planar::path::ArcLengthPath;
 use crate::prohibited::ra_bounds;
 use crate::scenario::Scenario;
+use crate::task::path::ArcLengthPath;
 use crate::task::{ArmTask, Joints};
 use certificate::Certificate;
 pub use sample::Sample;

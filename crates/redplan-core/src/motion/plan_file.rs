@@ -107,7 +107,7 @@ impl Plan {
         let (roll, roll_task, eta_joint) = match self.scenario.task {
             crate::scenario::TaskSpec::ToolAxis { .. } => (
                 nalgebra::Rotation3::identity(),
-                Some(crate::spatial::ToolAxisTask::with_axis(
+                Some(crate::task::ToolAxisTask::with_axis(
                     arm.clone(),
                     seam.clone(),
                     axis.clone(),

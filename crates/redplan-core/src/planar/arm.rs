@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::limits::JointLimits;
 
 /// One rigid link and the revolute joint that drives it (joint i sits at the base of link i).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,6 +72,18 @@ pub struct Arm {
 }
 
 impl Arm {
+    /// The limits of every joint, as the planners and the certificate read them.
+    pub fn joint_limits(&self) -> Vec<JointLimits> {
+        self.links
+            .iter()
+            .map(|l| JointLimits {
+                torque_min: l.torque_min,
+                torque_max: l.torque_max,
+                velocity_max: l.velocity_max,
+            })
+            .collect()
+    }
+
     /// The arm of the seed paper's Table I (horizontal plane).
     pub fn paper() -> Self {
         Arm {

@@ -7,6 +7,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::piecewise::{JOINT_SNAP, Piecewise};
 use crate::planar::arm::{finite, positive};
 
 /// Sense of travel along a circle or a closed contour.
@@ -150,6 +151,15 @@ enum Piece {
     },
 }
 
+impl crate::piecewise::Piece for Piece {
+    fn radius(&self) -> Option<f64> {
+        match self {
+            Piece::Line { .. } => None,
+            Piece::Arc { radius, .. } => Some(*radius),
+        }
+    }
+}
+
 impl Piece {
     fn at(&self, u: f64) -> PathPoint {
         match *self {
@@ -230,125 +240,12 @@ impl Piece {
     }
 }
 
-/// What the planners need of the path the hand follows (docs/design.md sect. 2): its arc length,
-/// the point handed to the task at s (from either side of a joint), the joints where the
-/// curvature may jump, and its pieces for the stage knots. The planar [`Path`] and the 3D
-/// [`crate::spatial::Seam3`] both satisfy it, so every planner runs on either.
-pub trait ArcLengthPath: Sync + std::fmt::Debug {
-    /// Total arc length L (m).
-    fn length(&self) -> f64;
-    /// The point handed to the task at arc length s; at a joint, the piece that starts there.
-    fn at(&self, s: f64) -> PathPoint;
-    /// Like [`ArcLengthPath::at`], but at a joint the piece that ends there.
-    fn at_left(&self, s: f64) -> PathPoint;
-    /// Arc lengths where the curvature may jump, without 0 and L.
-    fn joints(&self) -> &[f64];
-    /// The pieces as (start s, end s, radius): radius `None` on a line.
-    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)>;
-    /// True when [`ArcLengthPath::at`] and [`ArcLengthPath::at_left`] may differ at `s`: within
-    /// the snapping distance of a joint.
-    fn at_joint(&self, s: f64) -> bool {
-        let snap = JOINT_SNAP * self.length();
-        self.joints().iter().any(|&b| (s - b).abs() <= snap)
-    }
-    /// The point at s in space, for a 3D seam (the written samples' x, y, z); `None` for a planar
-    /// path, whose point is [`ArcLengthPath::at`]'s.
-    fn position3(&self, _s: f64) -> Option<[f64; 3]> {
-        None
-    }
-}
-
-impl ArcLengthPath for Path {
-    fn length(&self) -> f64 {
-        Path::length(self)
-    }
-    fn at(&self, s: f64) -> PathPoint {
-        Path::at(self, s)
-    }
-    fn at_left(&self, s: f64) -> PathPoint {
-        Path::at_left(self, s)
-    }
-    fn joints(&self) -> &[f64] {
-        Path::joints(self)
-    }
-    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
-        Path::pieces(self)
-    }
-}
-
-/// A scenario's path as built: the planar path of a planar arm, or the 3D seam of a spatial arm
-/// from URDF. Both are what the planners need ([`ArcLengthPath`]).
-#[derive(Debug, Clone, PartialEq)]
-pub enum ScenarioPath {
-    /// A planar path.
-    Planar(Path),
-    /// A 3D seam.
-    Spatial(crate::spatial::Seam3),
-}
-
-impl ScenarioPath {
-    /// The planar path, when it is one.
-    pub fn planar(&self) -> Option<&Path> {
-        match self {
-            ScenarioPath::Planar(p) => Some(p),
-            ScenarioPath::Spatial(_) => None,
-        }
-    }
-
-    /// The 3D seam, when it is one.
-    pub fn spatial(&self) -> Option<&crate::spatial::Seam3> {
-        match self {
-            ScenarioPath::Planar(_) => None,
-            ScenarioPath::Spatial(s) => Some(s),
-        }
-    }
-
-    fn inner(&self) -> &dyn ArcLengthPath {
-        match self {
-            ScenarioPath::Planar(p) => p,
-            ScenarioPath::Spatial(s) => s,
-        }
-    }
-}
-
-impl ArcLengthPath for ScenarioPath {
-    fn length(&self) -> f64 {
-        self.inner().length()
-    }
-    fn at(&self, s: f64) -> PathPoint {
-        match self {
-            ScenarioPath::Planar(p) => p.at(s),
-            ScenarioPath::Spatial(seam) => ArcLengthPath::at(seam, s),
-        }
-    }
-    fn at_left(&self, s: f64) -> PathPoint {
-        match self {
-            ScenarioPath::Planar(p) => p.at_left(s),
-            ScenarioPath::Spatial(seam) => ArcLengthPath::at_left(seam, s),
-        }
-    }
-    fn joints(&self) -> &[f64] {
-        self.inner().joints()
-    }
-    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
-        self.inner().pieces()
-    }
-    fn position3(&self, s: f64) -> Option<[f64; 3]> {
-        self.inner().position3(s)
-    }
-}
-
 /// A path ready to evaluate: pieces with their cumulative arc lengths.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {
-    pieces: Vec<Piece>,
-    /// Arc length at the start of each piece, plus the total length at the end.
-    breaks: Vec<f64>,
+    pieces: Piecewise<Piece>,
 }
 
-/// Distance from a joint, as a fraction of the path length, within which an arc length counts as
-/// at the joint (rounding of s = v t).
-const JOINT_SNAP: f64 = 1e-12;
 /// Largest gap (m) between the end of one chain segment and the start of the next.
 const JOIN_TOLERANCE: f64 = 1e-9;
 /// Largest angle (rad) between the tangents of two joined segments.
@@ -365,7 +262,6 @@ impl Path {
     pub fn from_spec(spec: &PathSpec, field: &str) -> Result<Path> {
         let segments = spec.segments(field)?;
         let mut pieces = Vec::with_capacity(segments.len());
-        let mut breaks = vec![0.0];
         let mut previous_end: Option<PathPoint> = None;
         for (i, seg) in segments.iter().enumerate() {
             let seg_field = match spec {
@@ -399,10 +295,10 @@ impl Path {
                 }
             }
             previous_end = Some(piece.at(length));
-            pieces.push(piece);
-            breaks.push(breaks[breaks.len() - 1] + length);
+            pieces.push((piece, length));
         }
-        let total = breaks[breaks.len() - 1];
+        let pieces = Piecewise::new(pieces);
+        let total = pieces.length();
         if !(total >= MIN_FEATURE && total.is_finite()) {
             return Err(Error::invalid(
                 field,
@@ -410,59 +306,38 @@ impl Path {
                 format!("too small to plan: the path must be at least {MIN_FEATURE:e} m long"),
             ));
         }
-        Ok(Path { pieces, breaks })
+        Ok(Path { pieces })
     }
 
     /// Total arc length L.
     pub fn length(&self) -> f64 {
-        self.breaks[self.breaks.len() - 1]
+        self.pieces.length()
     }
 
     /// f, f', f'' at arc length s (clamped to [0, L]); at a joint, those of the piece that
     /// starts there.
     pub fn at(&self, s: f64) -> PathPoint {
-        let s = s.clamp(0.0, self.length());
-        // The piece whose interval holds s; the last piece owns the end point. A time step that
-        // lands on a joint computes its s with rounding, so within JOINT_SNAP of a joint counts as
-        // at it.
-        let snap = JOINT_SNAP * self.length();
-        let k = match self.breaks[1..].iter().position(|&b| s < b - snap) {
-            Some(k) => k,
-            None => self.pieces.len() - 1,
-        };
-        self.pieces[k].at(s - self.breaks[k])
+        // A time step that lands on a joint computes its s with rounding, so within JOINT_SNAP of
+        // a joint counts as at it.
+        let (piece, u) = self.pieces.locate(s, JOINT_SNAP * self.length());
+        piece.at(u)
     }
 
     /// Like [`Path::at`], but at a joint those of the piece that ends there (the left limit,
     /// where the curvature jumps).
     pub fn at_left(&self, s: f64) -> PathPoint {
-        let s = s.clamp(0.0, self.length());
-        let snap = JOINT_SNAP * self.length();
-        let k = match self.breaks[1..].iter().position(|&b| s <= b + snap) {
-            Some(k) => k,
-            None => self.pieces.len() - 1,
-        };
-        self.pieces[k].at(s - self.breaks[k])
+        let (piece, u) = self.pieces.locate_left(s, JOINT_SNAP * self.length());
+        piece.at(u)
     }
 
     /// The pieces as (start s, end s, radius): radius `None` on a line.
     pub fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
-        self.pieces
-            .iter()
-            .enumerate()
-            .map(|(k, piece)| {
-                let radius = match piece {
-                    Piece::Line { .. } => None,
-                    Piece::Arc { radius, .. } => Some(*radius),
-                };
-                (self.breaks[k], self.breaks[k + 1], radius)
-            })
-            .collect()
+        self.pieces.spans()
     }
 
     /// Arc lengths where the curvature may jump (the joints of a chain), without 0 and L.
     pub fn joints(&self) -> &[f64] {
-        &self.breaks[1..self.breaks.len() - 1]
+        self.pieces.joints()
     }
 
     /// The points nearest to and farthest from the origin (the arm's base) as (s, position):
@@ -470,15 +345,14 @@ impl Path {
     pub(crate) fn nearest_and_farthest_from_origin(&self) -> [(f64, Vector2<f64>); 2] {
         let start = (0.0, self.at(0.0).position);
         let (mut nearest, mut farthest) = (start, start);
-        for (k, piece) in self.pieces.iter().enumerate() {
-            let length = self.breaks[k + 1] - self.breaks[k];
-            for u in piece.distance_candidates(length) {
+        for (start, end, piece) in self.pieces.iter() {
+            for u in piece.distance_candidates(end - start) {
                 let p = piece.at(u).position;
                 if p.norm() < nearest.1.norm() {
-                    nearest = (self.breaks[k] + u, p);
+                    nearest = (start + u, p);
                 }
                 if p.norm() > farthest.1.norm() {
-                    farthest = (self.breaks[k] + u, p);
+                    farthest = (start + u, p);
                 }
             }
         }
@@ -489,9 +363,8 @@ impl Path {
     /// (arcs contribute their extreme points, not samples).
     pub fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for (k, piece) in self.pieces.iter().enumerate() {
-            let length = self.breaks[k + 1] - self.breaks[k];
-            for u in piece.extent_candidates(length) {
+        for (start, end, piece) in self.pieces.iter() {
+            for u in piece.extent_candidates(end - start) {
                 let p = piece.at(u).position;
                 for (axis, value) in [p.x, p.y].into_iter().enumerate() {
                     lo[axis] = lo[axis].min(value);
@@ -510,8 +383,9 @@ impl Path {
         let length = self.length();
         let pieces = self
             .pieces
+            .pieces()
             .iter()
-            .zip(self.breaks.windows(2))
+            .zip(self.pieces.breaks().windows(2))
             .rev()
             .map(|(piece, b)| {
                 let l = b[1] - b[0];
@@ -534,12 +408,14 @@ impl Path {
                 }
             })
             .collect();
-        let mut breaks: Vec<f64> = self.breaks.iter().rev().map(|&b| length - b).collect();
+        let mut breaks: Vec<f64> = self.pieces.breaks().iter().rev().map(|&b| length - b).collect();
         // Exactly 0 and L at the ends, whatever the rounding of L - b.
         let last = breaks.len() - 1;
         breaks[0] = 0.0;
         breaks[last] = length;
-        Path { pieces, breaks }
+        Path {
+            pieces: Piecewise::from_parts(pieces, breaks),
+        }
     }
 
     /// True when the end point and tangent equal the start's (a loop).

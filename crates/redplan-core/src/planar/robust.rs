@@ -11,6 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::limits::worst_ratio;
 use crate::planar::arm::{Arm, finite};
 
 /// Most base parameters a planar arm has: 3 per link for up to 4 links, and the payload.
@@ -276,12 +277,6 @@ impl<const N: usize> TorqueSpread<N> {
         let (lo, hi) = self.range(i);
         worst_ratio(lo, hi, torque_min, torque_max)
     }
-}
-
-/// The worst ratio of a torque range [lo, hi] to the limits [torque_min, torque_max].
-pub fn worst_ratio(lo: f64, hi: f64, torque_min: f64, torque_max: f64) -> f64 {
-    let side = |t: f64| if t >= 0.0 { t / torque_max } else { t / torque_min };
-    side(lo).max(side(hi))
 }
 
 /// Below this |p| a term of [`sublevel_interval`] is taken as constant.

@@ -7,11 +7,11 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::motion::{Motion, RedundancyState};
 use crate::planar::kinematics::Elbow;
-use crate::planar::path::ArcLengthPath;
 use crate::planner::profile::{Checks, Orientation, Profile, TorqueModel, stage_knots};
 use crate::planner::{Found, Progress};
 use crate::scenario::{Scenario, orientation_grid};
 use crate::task::ArmTask;
+use crate::task::path::ArcLengthPath;
 
 /// Orientations along the path: (s, eta, eta', eta'').
 type GeometricStates = Vec<(f64, Orientation)>;
@@ -327,7 +327,7 @@ mod tests {
     ) -> (
         Scenario,
         crate::task::PreparedTask,
-        crate::planar::path::ScenarioPath,
+        crate::task::path::ScenarioPath,
     ) {
         let mut s = Scenario::paper();
         s.arm.gravity = gravity;

@@ -16,8 +16,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::motion::certificate::certify;
 use crate::motion::{Contender, Motion, Plan, PlanStats};
-use crate::planar::path::{ArcLengthPath, ScenarioPath};
 use crate::scenario::Scenario;
+use crate::task::path::{ArcLengthPath, ScenarioPath};
 use crate::task::{ArmTask, PreparedTask};
 use crate::with_task;
 

@@ -12,10 +12,11 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::motion::{Motion, RedundancyState};
 use crate::planar::kinematics::Elbow;
-use crate::planar::path::{ArcLengthPath, PathPoint};
+use crate::planar::path::PathPoint;
 use crate::planner::{Found, Progress};
 use crate::prohibited::{RaBounds, ra_bounds};
 use crate::scenario::{PaperSettings, Propagation, Scenario};
+use crate::task::path::ArcLengthPath;
 use crate::task::{ArmTask, Joints};
 
 /// The redundancy state a rollout carries: eta and, by propagation model, eta_dot (exact) or Rv

@@ -8,8 +8,9 @@ use std::f64::consts::TAU;
 
 use crate::motion::{Motion, RedundancyState};
 use crate::planar::kinematics::Elbow;
-use crate::planar::path::{ArcLengthPath, PathPoint};
+use crate::planar::path::PathPoint;
 use crate::planar::robust::{MAX_PARAMS, TorqueSpread, robust_interval};
+use crate::task::path::ArcLengthPath;
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
 /// eta(s) as a C1 curve with constant eta'' on each stage.

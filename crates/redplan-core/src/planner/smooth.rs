@@ -13,11 +13,11 @@ use rayon::prelude::*;
 
 use crate::motion::Motion;
 use crate::motion::certificate::{Certificate, certify};
-use crate::planar::path::ArcLengthPath;
 use crate::planner::PlannerKind;
 use crate::planner::profile::{Orientation, Profile};
 use crate::scenario::Scenario;
 use crate::task::ArmTask;
+use crate::task::path::ArcLengthPath;
 
 /// Window widths tried, as fractions of the path length: the narrowest stays closest to the
 /// planner's profile (torques), the widest has the gentlest torque rate.

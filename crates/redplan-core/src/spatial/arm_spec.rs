@@ -134,8 +134,8 @@ impl UrdfArmSpec {
 
     /// The joints' limits as the planner and the certificate use them (+-effort; the speed limits
     /// when `velocity_limits`).
-    pub fn joint_limits(&self) -> Result<Vec<crate::task::JointLimits>> {
-        Ok(super::task::spatial_limits(&self.load()?, self.velocity_limits))
+    pub fn joint_limits(&self) -> Result<Vec<crate::limits::JointLimits>> {
+        Ok(self.load()?.joint_limits(self.velocity_limits))
     }
 
     /// The URDF as the rapier3d replay reads it (the same text the planner loaded).

@@ -20,12 +20,11 @@
 //! smooth, and closes after a full circle. Its angular velocity per unit arc length is
 //! omega = theta' (n + d) and omega' = theta' d'.
 
-use nalgebra::{Rotation3, Unit, Vector3};
+use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 use serde::de::{self, SeqAccess, Unexpected, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use super::seam::Seam3;
-use super::task::axis_frame;
 use crate::error::{Error, Result};
 
 /// How far two normals may be from parallel, a line from the plane, or the turning rates of two
@@ -382,4 +381,21 @@ impl Turning {
         let (start, theta, rate) = self.pieces[k];
         (theta + rate * (s - start), rate)
     }
+}
+
+/// A frame R0 whose z column is the unit vector `axis` (base frame) and whose x column is the
+/// base x axis (or y when `axis` is nearly along x) made perpendicular to it: the reference for
+/// rolls about a tool axis. `field` names the axis in errors.
+pub fn axis_frame(axis: [f64; 3], field: &str) -> Result<Rotation3<f64>> {
+    let d = unit_field(field, axis)?.into_inner();
+    let pick = if d.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = (pick - d * pick.dot(&d)).normalize();
+    let e2 = d.cross(&e1);
+    Ok(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+        e1, e2, d,
+    ])))
 }

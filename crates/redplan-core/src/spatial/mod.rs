@@ -10,22 +10,16 @@
 //!   chains of them.
 //! - [`axis`]: the tool axis along a seam, fixed or the seam plane's normal with a travel and a
 //!   work angle, and the frame its roll is measured from.
-//! - [`task`]: a 6-axis arm holding the tool point and tool axis (the roll about it free).
-//! - [`full_pose`]: a 7-axis arm holding the full tool pose (eta a chosen joint's angle).
 
 pub mod arm_spec;
 pub mod axis;
 pub mod dynamics;
-pub mod full_pose;
 pub mod model;
 pub mod seam;
-pub mod task;
 pub mod urdf;
 
 pub use arm_spec::{BUILTIN_MODELS, UrdfArmSpec};
 pub use axis::{AxisAt, AxisField, AxisSpec, ToolAxisSpec};
-pub use full_pose::{FullPoseCache, FullPoseSeamTask, FullPoseTask};
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{PiecePlane, Seam3, SeamPiece3, SeamPoint3, SeamSpec3};
-pub use task::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};
 pub use urdf::{ChainSpec, Payload, PayloadInertia, ToolOffset};

@@ -5,6 +5,7 @@
 //! it turns about `axis` (a unit vector in its own frame) by q_i:
 //! T_{i-1,i}(q_i) = origin_i * Rot(axis_i, q_i). The tool frame is fixed in the last joint's frame.
 
+use crate::limits::JointLimits;
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// Mass, centre of mass and rotational inertia of a rigid body, in some frame F.
@@ -120,6 +121,19 @@ pub struct SpatialArm {
 }
 
 impl SpatialArm {
+    /// The joints' limits as the planners and the certificate read them (+-effort; the speed
+    /// limits when `velocity_limits`).
+    pub fn joint_limits(&self, velocity_limits: bool) -> Vec<JointLimits> {
+        self.joints()
+            .iter()
+            .map(|j| JointLimits {
+                torque_min: -j.effort,
+                torque_max: j.effort,
+                velocity_max: (velocity_limits && j.velocity.is_finite()).then_some(j.velocity),
+            })
+            .collect()
+    }
+
     /// The robot's name in the URDF.
     pub fn name(&self) -> &str {
         &self.name

@@ -8,6 +8,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::piecewise::Piecewise;
 
 /// How far two pieces of a chain may be apart where they meet (m).
 pub const JOINT_GAP_TOLERANCE: f64 = 1e-9;
@@ -117,6 +118,15 @@ enum Piece {
     },
 }
 
+impl crate::piecewise::Piece for Piece {
+    fn radius(&self) -> Option<f64> {
+        match self {
+            Piece::Line { .. } => None,
+            Piece::Arc { radius, .. } => Some(*radius),
+        }
+    }
+}
+
 impl Piece {
     fn at(&self, t: f64) -> SeamPoint3 {
         match *self {
@@ -159,9 +169,7 @@ pub struct PiecePlane {
 /// An arc-length parametrised 3D seam.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Seam3 {
-    pieces: Vec<Piece>,
-    /// Arc length at the start of each piece, then the total length.
-    starts: Vec<f64>,
+    pieces: Piecewise<Piece>,
 }
 
 fn vector(field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
@@ -342,69 +350,44 @@ impl Seam3 {
                 out
             }
         };
-        let mut starts = Vec::with_capacity(parts.len() + 1);
-        let mut total = 0.0;
-        for (_, length) in &parts {
-            starts.push(total);
-            total += length;
-        }
-        starts.push(total);
         Ok(Seam3 {
-            pieces: parts.into_iter().map(|(p, _)| p).collect(),
-            starts,
+            pieces: Piecewise::new(parts),
         })
     }
 
     /// Total arc length L (m).
     pub fn length(&self) -> f64 {
-        self.starts.last().copied().unwrap_or(0.0)
+        self.pieces.length()
     }
 
     /// Arc lengths where pieces meet (interior joints only).
     pub fn joints(&self) -> &[f64] {
-        let n = self.starts.len();
-        if n > 2 { &self.starts[1..n - 1] } else { &[] }
+        self.pieces.joints()
     }
 
     /// The seam at s, clamped to [0, L]; at a joint the later piece.
     pub fn at(&self, s: f64) -> SeamPoint3 {
-        let s = s.clamp(0.0, self.length());
-        let k = self
-            .starts
-            .partition_point(|&start| start <= s)
-            .saturating_sub(1)
-            .min(self.pieces.len() - 1);
-        self.pieces[k].at(s - self.starts[k])
+        let (piece, u) = self.pieces.locate(s, 0.0);
+        piece.at(u)
     }
 
     /// The pieces as (start s, end s, radius): radius `None` on a line.
     pub fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
-        self.pieces
-            .iter()
-            .enumerate()
-            .map(|(k, piece)| {
-                let radius = match piece {
-                    Piece::Line { .. } => None,
-                    Piece::Arc { radius, .. } => Some(*radius),
-                };
-                (self.starts[k], self.starts[k + 1], radius)
-            })
-            .collect()
+        self.pieces.spans()
     }
 
     /// Each piece's plane (normal and turning rate), in order of travel.
     pub fn planes(&self) -> Vec<PiecePlane> {
         self.pieces
             .iter()
-            .enumerate()
-            .map(|(k, piece)| {
+            .map(|(start, end, piece)| {
                 let (normal, turn) = match *piece {
                     Piece::Line { .. } => (None, 0.0),
                     Piece::Arc { normal, turn, .. } => (Some(normal), turn),
                 };
                 PiecePlane {
-                    start: self.starts[k],
-                    end: self.starts[k + 1],
+                    start,
+                    end,
                     normal,
                     turn,
                     tangent: piece.at(0.0).tangent,
@@ -418,39 +401,5 @@ impl Seam3 {
         let a = self.at(0.0).position;
         let b = self.at(self.length()).position;
         (a - b).norm() <= JOINT_GAP_TOLERANCE
-    }
-}
-
-/// The planners see a 3D seam through its arc length, joints and pieces; the point they hand to
-/// the task is planar and means nothing here (NaN), since a spatial task evaluates its own seam
-/// at the pose's s.
-impl crate::planar::path::ArcLengthPath for Seam3 {
-    fn length(&self) -> f64 {
-        Seam3::length(self)
-    }
-    fn at(&self, _s: f64) -> crate::planar::path::PathPoint {
-        no_planar_point()
-    }
-    fn at_left(&self, _s: f64) -> crate::planar::path::PathPoint {
-        no_planar_point()
-    }
-    fn joints(&self) -> &[f64] {
-        Seam3::joints(self)
-    }
-    fn pieces(&self) -> Vec<(f64, f64, Option<f64>)> {
-        Seam3::pieces(self)
-    }
-    fn position3(&self, s: f64) -> Option<[f64; 3]> {
-        let p = Seam3::at(self, s).position;
-        Some([p.x, p.y, p.z])
-    }
-}
-
-fn no_planar_point() -> crate::planar::path::PathPoint {
-    let nan = nalgebra::Vector2::repeat(f64::NAN);
-    crate::planar::path::PathPoint {
-        position: nan,
-        tangent: nan,
-        curvature: nan,
     }
 }

@@ -12,70 +12,29 @@
 //! that answers "can this arm and task be planned?".
 
 pub mod atlas;
+pub mod full_pose;
+pub mod path;
 pub mod planar;
+pub mod tool_axis;
 
 use nalgebra::SVector;
 
 use crate::error::{Error, Result};
-use crate::planar::arm::Arm;
+
 use crate::planar::kinematics::Elbow;
-use crate::planar::path::{Path, PathPoint, ScenarioPath};
+use crate::planar::path::{Path, PathPoint};
 use crate::scenario::Scenario;
+use crate::task::path::ScenarioPath;
 
 pub use planar::{PlanarCache, PlanarTask};
 
-use crate::spatial::{FullPoseSeamTask, FullPoseTask, ToolAxisSeamTask, ToolAxisTask};
+pub use full_pose::{FullPoseCache, FullPoseSeamTask, FullPoseTask};
+pub use tool_axis::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};
 
 /// A vector with one entry per joint.
 pub type Joints<const N: usize> = SVector<f64, N>;
 
-/// The limits of one joint.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointLimits {
-    /// Lowest torque (N m), below zero.
-    pub torque_min: f64,
-    /// Highest torque (N m), above zero.
-    pub torque_max: f64,
-    /// |qd| <= velocity_max (rad/s), when set.
-    pub velocity_max: Option<f64>,
-}
-
-impl JointLimits {
-    /// The limits of every joint of a planar arm.
-    pub fn of_arm(arm: &Arm) -> Vec<JointLimits> {
-        arm.links
-            .iter()
-            .map(|l| JointLimits {
-                torque_min: l.torque_min,
-                torque_max: l.torque_max,
-                velocity_max: l.velocity_max,
-            })
-            .collect()
-    }
-
-    /// `|tau| / limit` on the side of the limit that `tau` is on (1 means at the limit).
-    pub fn torque_ratio(&self, tau: f64) -> f64 {
-        if tau >= 0.0 {
-            tau / self.torque_max
-        } else {
-            tau / self.torque_min
-        }
-    }
-
-    /// Holds the fraction `margin` of both torque limits in reserve: the planners then plan
-    /// against `(1 - margin)` of each.
-    pub fn reserve(limits: &mut [JointLimits], margin: f64) {
-        for l in limits {
-            l.torque_min *= 1.0 - margin;
-            l.torque_max *= 1.0 - margin;
-        }
-    }
-
-    /// The worst ratio of joint torques anywhere in [lo, hi] to these limits.
-    pub fn range_ratio(&self, lo: f64, hi: f64) -> f64 {
-        crate::planar::robust::worst_ratio(lo, hi, self.torque_min, self.torque_max)
-    }
-}
+pub use crate::limits::JointLimits;
 
 /// The configuration at one path point and redundancy, with what a task keeps to evaluate rates
 /// and torques there quickly (`cache`).

@@ -146,7 +146,7 @@ impl<const N: usize> PlanarTask<N> {
         let mut task = PlanarTask {
             arm: arm.clone(),
             lengths,
-            limits: JointLimits::of_arm(arm),
+            limits: arm.joint_limits(),
             branches: branches.to_vec(),
             held,
             redundant,

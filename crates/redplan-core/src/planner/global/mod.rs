@@ -42,13 +42,13 @@ use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
-use crate::planar::path::ArcLengthPath;
 use crate::planner::profile::{
     Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
 };
 use crate::planner::{Found, Progress};
 use crate::scenario::{GlobalSettings, Scenario};
 use crate::task::ArmTask;
+use crate::task::path::ArcLengthPath;
 
 /// Output states per stage of the written motion (ends included).
 const OUTPUT_POINTS: usize = 8;

@@ -30,14 +30,14 @@
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6};
 
-use super::axis::AxisField;
-use super::model::{JointKind, SpatialArm};
-use super::seam::Seam3;
-use super::task::{IK_NEWTON, spatial_limits};
+use super::tool_axis::IK_NEWTON;
 use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
 use crate::planar::kinematics::Elbow;
 use crate::planar::path::PathPoint;
+use crate::spatial::axis::AxisField;
+use crate::spatial::model::{JointKind, SpatialArm};
+use crate::spatial::seam::Seam3;
 use crate::task::atlas::{Atlas, AtlasGrid, Solve, damped_newton};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
@@ -114,7 +114,7 @@ impl FullPoseTask {
     }
 
     /// The tool axis (the tool frame's z axis) along the unit vector `axis`, turned by `roll`
-    /// (rad) about it from the reference frame the tool-axis task uses ([`axis_frame`]); `field`
+    /// (rad) about it from the reference frame the tool-axis task uses ([`crate::spatial::axis::axis_frame`]); `field`
     /// names the axis in errors.
     pub fn with_tool_axis(
         arm: SpatialArm,
@@ -292,7 +292,7 @@ impl FullPoseSeamTask {
         }
         task.arm.tool_pose(seed)?;
         let seed = Joints::<7>::from_column_slice(seed);
-        let limits = spatial_limits(&task.arm, velocity_limits);
+        let limits = task.arm.joint_limits(velocity_limits);
         let eta_seed = seed[task.eta_joint];
         let no_start = || {
             Error::invalid(

@@ -26,16 +26,14 @@
 //! ([`crate::task::ArmTask`]) with an atlas of solutions over (s, eta) built once by continuation
 //! from a seed configuration, so that every query starts Newton next to the seed's branch.
 
-use nalgebra::{
-    DVector, Isometry3, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6,
-};
+use nalgebra::{DVector, Isometry3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};
 
-use super::axis::AxisField;
-use super::model::SpatialArm;
-use super::seam::Seam3;
 use crate::error::{Error, Result};
 use crate::planar::kinematics::Elbow;
 use crate::planar::path::PathPoint;
+use crate::spatial::axis::AxisField;
+use crate::spatial::model::SpatialArm;
+use crate::spatial::seam::Seam3;
 use crate::task::atlas::{Atlas, AtlasGrid, NewtonSettings, Solve, continue_to, damped_newton};
 use crate::task::{ArmTask, JointLimits, Joints, Pose};
 
@@ -63,36 +61,6 @@ pub struct ToolAxisTask {
 
 fn to6(m: &nalgebra::Matrix6xX<f64>) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| m[(i, j)])
-}
-
-/// A frame R0 whose z column is the unit vector `axis` (base frame) and whose x column is the
-/// base x axis (or y when `axis` is nearly along x) made perpendicular to it: the reference for
-/// rolls about a tool axis. `field` names the axis in errors.
-pub fn axis_frame(axis: [f64; 3], field: &str) -> Result<Rotation3<f64>> {
-    let d = super::axis::unit_field(field, axis)?.into_inner();
-    let pick = if d.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let e1 = (pick - d * pick.dot(&d)).normalize();
-    let e2 = d.cross(&e1);
-    Ok(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-        e1, e2, d,
-    ])))
-}
-
-/// The torque limits (+-effort) of a spatial arm's joints and, when `velocity_limits`, their
-/// speed limits.
-pub(crate) fn spatial_limits(arm: &SpatialArm, velocity_limits: bool) -> Vec<JointLimits> {
-    arm.joints()
-        .iter()
-        .map(|j| JointLimits {
-            torque_min: -j.effort,
-            torque_max: j.effort,
-            velocity_max: (velocity_limits && j.velocity.is_finite()).then_some(j.velocity),
-        })
-        .collect()
 }
 
 impl ToolAxisTask {
@@ -370,7 +338,7 @@ impl ToolAxisSeamTask {
         if let Some(v) = gravity.iter().find(|v| !v.is_finite()) {
             return Err(Error::invalid("gravity", v, "must be finite numbers"));
         }
-        let limits = spatial_limits(&task.arm, velocity_limits);
+        let limits = task.arm.joint_limits(velocity_limits);
         let eta_seed = task.roll(seed)?;
         let no_start = || {
             Error::invalid(
