@@ -80,7 +80,7 @@ impl Default for ClosedLoopSettings {
 impl ClosedLoopSettings {
     /// Refuses settings out of range, naming the field.
     pub fn validate(&self) -> Result<()> {
-        let finite = |field: &str, v: f64| crate::planar::arm::finite(field, v);
+        let finite = |field: &str, v: f64| crate::error::finite(field, v);
         finite("closed_loop.model_error", self.model_error)?;
         if !(0.0..1.0).contains(&self.model_error) {
             return Err(Error::invalid(
@@ -89,9 +89,9 @@ impl ClosedLoopSettings {
                 "must be in [0, 1) (0.05 for 5 %)",
             ));
         }
-        crate::planar::arm::positive("closed_loop.natural_frequency", self.natural_frequency)?;
-        crate::planar::arm::positive("closed_loop.damping", self.damping)?;
-        crate::planar::arm::positive("closed_loop.step", self.step)?;
+        crate::error::positive("closed_loop.natural_frequency", self.natural_frequency)?;
+        crate::error::positive("closed_loop.damping", self.damping)?;
+        crate::error::positive("closed_loop.step", self.step)?;
         if self.step > 1e-3 || self.step * self.natural_frequency > 0.1 {
             return Err(Error::invalid(
                 "closed_loop.step",

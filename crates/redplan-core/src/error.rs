@@ -136,3 +136,22 @@ pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
 
 /// Result with the library's error.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Refuses NaN and infinities.
+pub(crate) fn finite(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be a finite number"))
+    }
+}
+
+/// Refuses anything but a finite number above zero.
+pub(crate) fn positive(field: &str, value: f64) -> Result<()> {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be greater than 0"))
+    }
+}

@@ -23,7 +23,6 @@ pub mod progress;
 pub mod planar;
 pub mod spatial;
 
-pub mod budget;
 pub mod scenario;
 
 pub mod task;

@@ -157,7 +157,7 @@ impl PyScenario {
     /// The names of the embedded examples, each with one line on what it is.
     #[staticmethod]
     fn examples() -> Vec<(&'static str, &'static str)> {
-        Scenario::EXAMPLES.to_vec()
+        Scenario::examples().collect()
     }
 
     /// Reads a scenario file: `.json` as JSON, anything else as TOML.

@@ -30,8 +30,7 @@ pub struct ScenarioArgs {
 /// Runs the subcommand.
 pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
     if args.list_examples {
-        let text: String = Scenario::EXAMPLES
-            .iter()
+        let text: String = Scenario::examples()
             .map(|(name, what)| format!("{name:<20} {what}\n"))
             .collect();
         print_stdout(&text)?;

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, finite, positive};
 use crate::limits::JointLimits;
 
 /// One rigid link and the revolute joint that drives it (joint i sits at the base of link i).
@@ -217,24 +217,5 @@ impl ArmBuilder {
         };
         arm.validate("arm")?;
         Ok(arm)
-    }
-}
-
-/// Refuses NaN and infinities.
-pub(crate) fn finite(field: &str, value: f64) -> Result<()> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::invalid(field, value, "must be a finite number"))
-    }
-}
-
-/// Refuses anything but a finite number above zero.
-pub(crate) fn positive(field: &str, value: f64) -> Result<()> {
-    finite(field, value)?;
-    if value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(field, value, "must be greater than 0"))
     }
 }

@@ -7,8 +7,8 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::error::{finite, positive};
 use crate::piecewise::{JOINT_SNAP, Piecewise};
-use crate::planar::arm::{finite, positive};
 
 /// Sense of travel along a circle or a closed contour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -10,9 +10,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::finite;
 use crate::error::{Error, Result};
 use crate::limits::worst_ratio;
-use crate::planar::arm::{Arm, finite};
+use crate::planar::arm::Arm;
 
 /// Most base parameters a planar arm has: 3 per link for up to 4 links, and the payload.
 pub const MAX_PARAMS: usize = 3 * 4 + 1;

@@ -7,8 +7,6 @@ pub mod paper;
 pub mod profile;
 pub mod smooth;
 
-use std::fmt;
-use std::str::FromStr;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -21,57 +19,8 @@ use crate::task::path::{ArcLengthPath, ScenarioPath};
 use crate::task::{ArmTask, PreparedTask};
 use crate::with_task;
 
-/// Which planner to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PlannerKind {
-    /// The seed paper's greedy path finding and speed search.
-    Paper,
-    /// The resolution-complete bottleneck search with local refinement.
-    Global,
-    /// The pseudo-inverse controller (k1 = 0) from the best initial orientation.
-    Pinv,
-    /// A constant hand orientation, the best one.
-    Fixed,
-}
-
-impl PlannerKind {
-    /// All planners, baselines first.
-    pub const ALL: [PlannerKind; 4] = [
-        PlannerKind::Pinv,
-        PlannerKind::Fixed,
-        PlannerKind::Paper,
-        PlannerKind::Global,
-    ];
-
-    /// The name used on the command line and in outputs.
-    pub fn name(self) -> &'static str {
-        match self {
-            PlannerKind::Paper => "paper",
-            PlannerKind::Global => "global",
-            PlannerKind::Pinv => "pinv",
-            PlannerKind::Fixed => "fixed",
-        }
-    }
-}
-
-impl fmt::Display for PlannerKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for PlannerKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        PlannerKind::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| Error::invalid("planner", s, "must be one of paper, global, pinv, fixed"))
-    }
-}
-
 pub use crate::progress::{NoProgress, Progress};
+pub use crate::scenario::PlannerKind;
 
 /// What a search hands to the certification: its best motion and how much work it took.
 #[derive(Debug, Clone)]
@@ -428,7 +377,7 @@ pub fn evaluate_speed(
     }
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
-    crate::budget::check_speed(scenario, kind, speed)?;
+    crate::scenario::budget::check_speed(scenario, kind, speed)?;
     with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))
 }
 

@@ -1,0 +1,287 @@
+//! Scenarios: the arm, its path and the planner settings, as read from TOML or JSON.
+
+use serde::{Deserialize, Serialize};
+
+pub mod budget;
+mod examples;
+pub mod settings;
+pub mod task;
+
+use crate::error::finite;
+use crate::error::{Error, Result};
+use crate::planar::arm::Arm;
+pub use budget::BudgetSettings;
+pub use settings::{
+    BaselineSettings, CertificateSettings, ElbowChoice, GlobalSettings, PaperSettings, PlannerKind,
+    PlannerSettings, Propagation, orientation_grid,
+};
+pub use task::{AngleReference, TaskSpec};
+
+use crate::planar::path::{Path, PathSpec};
+
+/// Everything a plan depends on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A free-text name shown in outputs.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// The arm.
+    pub arm: Arm,
+    /// The hand path.
+    pub path: PathSpec,
+    /// What the arm must do on the path: hold its hand point on it (the default), or the hand
+    /// point and the hand's angle.
+    #[serde(default)]
+    pub task: TaskSpec,
+    /// Planner settings; every field has a default.
+    #[serde(default)]
+    pub planner: PlannerSettings,
+}
+
+fn default_name() -> String {
+    "unnamed".to_string()
+}
+
+impl Scenario {
+    /// The embedded default: the paper's Table I arm in a horizontal plane and its 5 mm circle.
+    pub fn paper() -> Self {
+        Scenario {
+            name: "paper: Table I arm, 5 mm circle at (0.25, 0) m".to_string(),
+            arm: Arm::paper(),
+            path: PathSpec::paper_circle(),
+            task: TaskSpec::Position,
+            planner: PlannerSettings::default(),
+        }
+    }
+
+    /// True for a spatial arm from URDF.
+    pub fn is_spatial(&self) -> bool {
+        self.arm.urdf.is_some()
+    }
+
+    /// The 3D seam of a spatial scenario, built and checked.
+    pub fn build_seam(&self) -> Result<crate::spatial::Seam3> {
+        match &self.path {
+            PathSpec::Spatial { seam } => crate::spatial::Seam3::from_spec(seam, "path.seam"),
+            _ => Err(Error::invalid(
+                "path.kind",
+                "a planar path",
+                "a spatial arm (arm.urdf) follows a 3D seam: kind = \"spatial\" with a [path.seam] table",
+            )),
+        }
+    }
+
+    /// Parses TOML and validates.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| Error::Parse {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        })?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Parses JSON and validates.
+    pub fn from_json_str(text: &str, source_name: &str) -> Result<Self> {
+        let scenario: Scenario = parse_json(text, source_name)?;
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// Reads a `.json` file as JSON and anything else as TOML.
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let text = crate::error::read_text_file(path)?;
+        let mut scenario: Scenario = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+            parse_json(&text, &name)?
+        } else {
+            toml::from_str(&text).map_err(|e| Error::Parse {
+                source_name: name.clone(),
+                message: e.to_string(),
+            })?
+        };
+        // A URDF file named relative to the scenario is found from any working directory.
+        if let Some(urdf) = scenario.arm.urdf.as_mut() {
+            urdf.resolve_file(path.parent().unwrap_or(std::path::Path::new(".")));
+        }
+        scenario.validate()?;
+        Ok(scenario)
+    }
+
+    /// TOML text of the scenario.
+    pub fn to_toml_string(&self) -> String {
+        // Serialising plain data with finite numbers cannot fail.
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    }
+
+    /// JSON text of the scenario.
+    pub fn to_json_string(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// The arc length of the path (planar) or seam (spatial), built and checked.
+    pub fn path_length(&self) -> Result<f64> {
+        if self.is_spatial() {
+            Ok(self.build_seam()?.length())
+        } else {
+            Ok(self.build_path()?.length())
+        }
+    }
+
+    /// The path, built and checked.
+    pub fn build_path(&self) -> Result<Path> {
+        Path::from_spec(&self.path, "path")
+    }
+
+    /// Checks every field, the path's geometry and that the arm reaches every point of the path.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(urdf) = &self.arm.urdf {
+            return self.validate_spatial(urdf);
+        }
+        if let TaskSpec::ToolAxis { .. } | TaskSpec::FullPose { .. } = self.task {
+            return Err(Error::invalid(
+                "task.kind",
+                self.task.name(),
+                "is a task of a spatial arm from URDF ([arm.urdf]); a planar arm holds position or position_and_angle",
+            ));
+        }
+        self.arm.validate("arm")?;
+        if let TaskSpec::PositionAndAngle { angle, .. } = self.task {
+            finite("task.angle", angle)?;
+        }
+        let path = self.build_path()?;
+        check_reach(&self.arm, &path)?;
+        if self.planner.periodic && !path.is_closed() {
+            return Err(Error::invalid(
+                "planner.periodic",
+                true,
+                "a periodic motion needs a closed path (its end must meet its start with the same tangent)",
+            ));
+        }
+        self.planner.validate()?;
+        crate::scenario::budget::check_all(self, path.length())
+    }
+}
+
+impl Scenario {
+    /// [`Scenario::validate`] for a spatial arm: the URDF loads with the seed, the path is a 3D
+    /// seam, the task is one a spatial arm has. Whether the arm reaches the seam is answered
+    /// where the task is built (`task::prepare`), by continuation from the seed.
+    fn validate_spatial(&self, urdf: &crate::spatial::UrdfArmSpec) -> Result<()> {
+        if !self.arm.links.is_empty() {
+            return Err(Error::invalid(
+                "arm.links",
+                self.arm.links.len(),
+                "a spatial arm takes its links from arm.urdf; remove the planar links",
+            ));
+        }
+        if self.arm.gravity != 0.0 {
+            return Err(Error::invalid(
+                "arm.gravity",
+                self.arm.gravity,
+                "a spatial arm's gravity is the vector arm.urdf.gravity",
+            ));
+        }
+        if self.planner.model_error.is_some() {
+            return Err(Error::invalid(
+                "planner.model_error",
+                "a spatial arm",
+                "robust planning against model error is implemented for planar arms only; remove [planner.model_error] (planner.torque_margin works for spatial arms)",
+            ));
+        }
+        urdf.load()?;
+        let seam = self.build_seam()?;
+        if let Some(crate::spatial::ToolAxisSpec {
+            axis: crate::spatial::AxisSpec::Fixed(axis),
+            ..
+        }) = self.task.axis_spec()
+        {
+            for (i, a) in axis.iter().enumerate() {
+                finite(&format!("task.axis[{i}]"), *a)?;
+            }
+        }
+        match self.task {
+            TaskSpec::ToolAxis { .. } => {
+                self.task.axis_field(&seam)?;
+            }
+            TaskSpec::FullPose { roll, eta_joint, .. } => {
+                self.task.axis_field(&seam)?;
+                finite("task.roll", roll)?;
+                if eta_joint == 0 {
+                    return Err(Error::invalid(
+                        "task.eta_joint",
+                        eta_joint,
+                        "joints count from 1 at the base",
+                    ));
+                }
+            }
+            _ => {
+                return Err(Error::invalid(
+                    "task.kind",
+                    self.task.name(),
+                    "a spatial arm holds kind = \"tool_axis\" (6 axes: tool point and axis, roll free) or \"full_pose\" (7 axes)",
+                ));
+            }
+        }
+        if self.planner.periodic && !seam.is_closed() {
+            return Err(Error::invalid(
+                "planner.periodic",
+                true,
+                "a periodic motion needs a closed seam (its end must meet its start)",
+            ));
+        }
+        self.planner.validate()?;
+        crate::scenario::budget::check_all(self, seam.length())
+    }
+}
+
+fn check_reach(arm: &Arm, path: &Path) -> Result<()> {
+    let (min_reach, max_reach) = arm.reach();
+    // A margin keeps the path off the workspace boundary, where the arm is singular.
+    let margin = 1e-6;
+    let [nearest, farthest] = path.nearest_and_farthest_from_origin();
+    for (s, p, out) in [
+        (farthest.0, farthest.1, farthest.1.norm() > max_reach - margin),
+        (nearest.0, nearest.1, nearest.1.norm() < min_reach + margin),
+    ] {
+        if out {
+            let distance = p.norm();
+            return Err(Error::Unreachable {
+                s,
+                x: p.x,
+                y: p.y,
+                distance,
+                min_reach,
+                max_reach,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Parses JSON, naming the field path of a type error (`arm.links[1].mass: invalid type ...`).
+pub(crate) fn parse_json<T: serde::de::DeserializeOwned>(text: &str, source_name: &str) -> Result<T> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        Error::Parse {
+            source_name: source_name.to_string(),
+            message: if path.is_empty() || path == "." {
+                inner.to_string()
+            } else {
+                format!("{path}: {inner}")
+            },
+        }
+    })?;
+    de.end().map_err(|e| Error::Parse {
+        source_name: source_name.to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(value)
+}
+
+#[cfg(test)]
+mod tests;
