@@ -809,10 +809,8 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
 /// Initial states rolled out together before a speed checks whether it has enough successes
 /// (`carried`): enough parallel work for many cores, a small part of the default's sparse grid.
 const ROLLOUT_CHUNK: usize = 64;
-/// Successful speed levels kept as fall-back candidates for the certificate.
-const KEPT_LEVELS: usize = 3;
-/// Output substeps per path-finding step.
-const OUTPUT_POINTS: usize = 8;
+const KEPT_LEVELS: usize = PaperSettings::KEPT_LEVELS;
+const OUTPUT_POINTS: usize = PaperSettings::OUTPUT_POINTS;
 /// Successful speed levels in a row after which the speed increment doubles.
 const GROWTH_STREAK: usize = 4;
 /// Times the start speed is halved when nothing succeeds there.

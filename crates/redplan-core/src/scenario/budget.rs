@@ -10,8 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::PlannerKind;
 use crate::error::{Error, Result};
-use crate::planner::PlannerKind;
 use crate::scenario::{GlobalSettings, PaperSettings, Scenario};
 
 /// The caps on the estimated work and memory of a search.
@@ -64,16 +64,13 @@ pub struct Estimate {
 
 /// Bytes of one written sample of a 3-link arm (9 numbers, 4 vectors of 3 and their headers).
 const SAMPLE_BYTES: f64 = 9.0 * 8.0 + 4.0 * (24.0 + 3.0 * 8.0);
-/// Output points per path-finding step or per stage (the planners write 8).
-const OUTPUT_POINTS: f64 = 8.0;
+/// Output points per path-finding step or per stage.
+const OUTPUT_POINTS: f64 = PaperSettings::OUTPUT_POINTS as f64;
 /// RK4 stages per paper-planner substep.
 const RK4_STAGES: f64 = 4.0;
-/// Successful speed levels the paper planner keeps.
-const KEPT_LEVELS: f64 = 3.0;
-/// Speed rounds of the global planner (gravity or velocity limits need several).
-const GLOBAL_ROUNDS: f64 = 6.0;
-/// Rounds the global planner may add with wider rate ranges (planner::global's WIDENINGS).
-const GLOBAL_WIDENINGS: f64 = 2.0;
+const KEPT_LEVELS: f64 = PaperSettings::KEPT_LEVELS as f64;
+const GLOBAL_ROUNDS: f64 = GlobalSettings::SPEED_ROUNDS as f64;
+const GLOBAL_WIDENINGS: f64 = GlobalSettings::WIDENINGS as f64;
 /// Bytes of one node of the global planner's dynamic programme (plus its candidate entry).
 const NODE_BYTES: f64 = 96.0;
 /// Interior-point iterations per linear programme of the refinement, and rows per check point.

@@ -125,6 +125,13 @@ pub struct PaperSettings {
     pub carried: usize,
 }
 
+impl PaperSettings {
+    /// Successful speed levels kept as fall-back candidates for the certificate.
+    pub const KEPT_LEVELS: usize = 3;
+    /// Output substeps per path-finding step.
+    pub const OUTPUT_POINTS: usize = 8;
+}
+
 impl Default for PaperSettings {
     fn default() -> Self {
         PaperSettings {
@@ -183,6 +190,16 @@ pub struct GlobalSettings {
     /// torque-rate limit.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub smooth: bool,
+}
+
+impl GlobalSettings {
+    /// Output states per stage of the written motion (ends included).
+    pub const OUTPUT_POINTS: usize = 8;
+    /// Speed rounds (DP at one speed, refinement, new speed) when the torques do not scale with
+    /// v^2.
+    pub const SPEED_ROUNDS: usize = 6;
+    /// Times the rate ranges of the grid may double when the winner runs into their edge.
+    pub const WIDENINGS: usize = 2;
 }
 
 impl Default for GlobalSettings {

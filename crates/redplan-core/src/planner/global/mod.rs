@@ -50,18 +50,15 @@ use crate::scenario::{GlobalSettings, Scenario};
 use crate::task::ArmTask;
 use crate::task::path::ArcLengthPath;
 
-/// Output states per stage of the written motion (ends included).
-const OUTPUT_POINTS: usize = 8;
+const OUTPUT_POINTS: usize = GlobalSettings::OUTPUT_POINTS;
 /// Further candidates of a branch start at least this far (rad) in orientation from the others...
 const DISTINCT_START: f64 = 0.5;
 /// ... or turn eta over the path by at least this much (rad) more or less than each of them.
 const DISTINCT_TURN: f64 = PI;
-/// Speed rounds (DP at one speed, refinement, new speed) when the torques do not scale with v^2.
-const SPEED_ROUNDS: usize = 6;
+const SPEED_ROUNDS: usize = GlobalSettings::SPEED_ROUNDS;
 /// Most stages the refinement works on (its LP has three variables per stage).
 const REFINED_STAGES: usize = 1024;
-/// Times the rate ranges of the grid may double when the winner runs into their edge.
-const WIDENINGS: usize = 2;
+const WIDENINGS: usize = GlobalSettings::WIDENINGS;
 
 /// What every part of one global search shares: the torque model, the settings, whether the
 /// motion must loop, where progress goes, and when the time budget runs out.
