@@ -383,14 +383,11 @@ impl CheckedBox {
 
 /// Checks the samples of a plan at hand speed `speed`.
 pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
-    let settings = &scenario.planner.certificate;
     let model = CheckedArm::of(scenario);
     let limits = match &model {
         Ok(m) => m.limits(scenario),
         Err(_) => Vec::new(),
     };
-    let n = limits.len();
-    let margin = scenario.planner.torque_margin;
     let checked_box = match (&model, &scenario.planner.model_error) {
         (Ok(CheckedArm::Planar { arm, .. }), Some(error)) => Some(CheckedBox::of(arm, error)),
         _ => None,
@@ -399,30 +396,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         Ok(m) => m.torque_rate_limits(),
         Err(_) => Vec::new(),
     };
-    let rate_limited = rate_limits.iter().any(Option::is_some);
-    let mut cert = Certificate {
-        ok: false,
-        max_torque_ratio: vec![0.0; n],
-        max_torque_ratio_full_limits: vec![0.0; n],
-        max_nominal_torque_ratio: checked_box.as_ref().map(|_| vec![0.0; n]),
-        torque_margin: margin,
-        max_velocity_ratio: limits.iter().map(|l| l.2.map(|_| 0.0)).collect(),
-        max_torque_rate_ratio: if rate_limited {
-            rate_limits.iter().map(|l| l.map(|_| 0.0)).collect()
-        } else {
-            Vec::new()
-        },
-        tolerance: settings.tolerance,
-        worst_t: 0.0,
-        worst_joint: 1,
-        points_checked: 0,
-        max_path_error: 0.0,
-        max_rate_error: 0.0,
-        max_torque_residual: 0.0,
-        max_integration_residual: 0.0,
-        periodic_gap: None,
-        failures: Vec::new(),
-    };
+    let mut cert = Certificate::empty(scenario, &limits, &rate_limits, checked_box.is_some());
     let model = match model {
         Ok(m) => m,
         Err(e) => {
@@ -444,252 +418,368 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         ));
         return cert;
     }
-    let length = model.length();
-    let mut tau = vec![0.0; n];
-    let mut worst = 0.0;
-    let mut check_point =
-        |cert: &mut Certificate, t: f64, q: &[f64], qd: &[f64], qdd: &[f64], tau: &mut [f64]| {
-            model.torques(q, qd, qdd, tau);
-            let ranges = checked_box.as_ref().map(|b| b.ranges(q, qd, qdd));
-            for (i, &(torque_min, torque_max, velocity_max)) in limits.iter().enumerate() {
-                let side = |t: f64, scale: f64| {
-                    if t >= 0.0 {
-                        t / (scale * torque_max)
-                    } else {
-                        t / (scale * torque_min)
-                    }
-                };
-                let reduced = 1.0 - margin;
-                let (lo, hi) = ranges.as_ref().map_or((tau[i], tau[i]), |r| r[i]);
-                let r = side(lo, reduced).max(side(hi, reduced));
-                let full = side(lo, 1.0).max(side(hi, 1.0));
-                let full = if full.is_finite() { full } else { f64::INFINITY };
-                cert.max_torque_ratio_full_limits[i] = cert.max_torque_ratio_full_limits[i].max(full);
-                if let Some(nominal) = cert.max_nominal_torque_ratio.as_mut() {
-                    let rn = side(tau[i], reduced);
-                    nominal[i] = nominal[i].max(if rn.is_finite() { rn } else { f64::INFINITY });
-                }
-                if !r.is_finite() || r > cert.max_torque_ratio[i] {
-                    cert.max_torque_ratio[i] = if r.is_finite() { r } else { f64::INFINITY };
-                }
-                if r > worst || !r.is_finite() {
-                    worst = if r.is_finite() { r } else { f64::INFINITY };
-                    cert.worst_t = t;
-                    cert.worst_joint = i + 1;
-                }
-                if let (Some(vmax), Some(ratio)) = (velocity_max, cert.max_velocity_ratio[i].as_mut()) {
-                    *ratio = ratio.max(qd[i].abs() / vmax);
-                }
-            }
-            let err = model.pose_error(&scenario.task, speed * t, q);
-            cert.max_path_error = cert
-                .max_path_error
-                .max(if err.is_finite() { err } else { f64::INFINITY });
-            cert.points_checked += 1;
-        };
+    let mut check = Check {
+        scenario,
+        speed,
+        model,
+        limits,
+        rate_limits,
+        checked_box,
+        cert,
+        worst: 0.0,
+        tau: Vec::new(),
+    };
+    check.tau = vec![0.0; check.limits.len()];
+    if check.samples(samples) {
+        check.intervals(samples);
+        check.verdicts(samples);
+    }
+    check.cert.ok = check.cert.failures.is_empty();
+    check.cert
+}
 
-    for (k, sample) in samples.iter().enumerate() {
-        let values = [&sample.q, &sample.qd, &sample.qdd, &sample.tau];
-        if values.iter().any(|c| c.len() != n) || values.iter().any(|c| c.iter().any(|x| !x.is_finite())) {
-            cert.failures.push(format!(
-                "samples[{k}]: needs {n} finite values in q, qd, qdd and tau"
-            ));
-            return cert;
+impl Certificate {
+    /// A certificate with nothing checked yet, its per-joint entries sized for `limits`.
+    fn empty(
+        scenario: &Scenario,
+        limits: &[(f64, f64, Option<f64>)],
+        rate_limits: &[Option<f64>],
+        robust: bool,
+    ) -> Certificate {
+        let n = limits.len();
+        let rate_limited = rate_limits.iter().any(Option::is_some);
+        Certificate {
+            ok: false,
+            max_torque_ratio: vec![0.0; n],
+            max_torque_ratio_full_limits: vec![0.0; n],
+            max_nominal_torque_ratio: robust.then(|| vec![0.0; n]),
+            torque_margin: scenario.planner.torque_margin,
+            max_velocity_ratio: limits.iter().map(|l| l.2.map(|_| 0.0)).collect(),
+            max_torque_rate_ratio: if rate_limited {
+                rate_limits.iter().map(|l| l.map(|_| 0.0)).collect()
+            } else {
+                Vec::new()
+            },
+            tolerance: scenario.planner.certificate.tolerance,
+            worst_t: 0.0,
+            worst_joint: 1,
+            points_checked: 0,
+            max_path_error: 0.0,
+            max_rate_error: 0.0,
+            max_torque_residual: 0.0,
+            max_integration_residual: 0.0,
+            periodic_gap: None,
+            failures: Vec::new(),
         }
-        if (sample.s - speed * sample.t).abs() > 1e-9 * (1.0 + length) {
-            cert.failures.push(format!(
-                "samples[{k}]: s = {} m is not v t = {} m: the hand speed is not constant",
-                sample.s,
-                speed * sample.t
-            ));
-        }
-        check_point(&mut cert, sample.t, &sample.q, &sample.qd, &sample.qdd, &mut tau);
-        for (i, (&(torque_min, torque_max, _), (computed, written))) in
-            limits.iter().zip(tau.iter().zip(&sample.tau)).enumerate()
-        {
-            let limit = torque_max - torque_min;
-            cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
-            if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
-                cert.failures.push(format!(
-                    "samples[{k}].tau[{i}]: written {written} N m but RNEA of the written motion gives {computed} N m"
-                ));
-            }
-        }
-        // Hand velocity and acceleration of the written rates against the path's; the first of two
-        // rows at one time is the left limit.
-        let left_limit = samples.get(k + 1).is_some_and(|next| next.t == sample.t);
-        let rate_err = model.rate_error(&scenario.task, sample, left_limit, speed);
-        cert.max_rate_error = cert.max_rate_error.max(if rate_err.is_nan() {
-            f64::INFINITY
-        } else {
-            rate_err
-        });
+    }
+}
+
+/// One certification under way: the model it checks against and what it has found so far.
+struct Check<'a> {
+    scenario: &'a Scenario,
+    speed: f64,
+    model: CheckedArm,
+    /// (torque_min, torque_max, velocity_max) per joint.
+    limits: Vec<(f64, f64, Option<f64>)>,
+    rate_limits: Vec<Option<f64>>,
+    checked_box: Option<CheckedBox>,
+    cert: Certificate,
+    /// The worst torque ratio so far.
+    worst: f64,
+    /// The torques of the last point checked.
+    tau: Vec<f64>,
+}
+
+impl Check<'_> {
+    fn rate_limited(&self) -> bool {
+        self.rate_limits.iter().any(Option::is_some)
     }
 
-    let first = &samples[0];
-    let last = &samples[samples.len() - 1];
-    if first.s.abs() > 1e-9 * (1.0 + length) || (last.s - length).abs() > 1e-9 * (1.0 + length) {
-        cert.failures.push(format!(
-            "the samples cover s = {} to {} m, not the whole path 0 to {length} m",
-            first.s, last.s
-        ));
+    /// Torques, speeds and the pose at one instant of the motion.
+    fn point(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        let margin = self.scenario.planner.torque_margin;
+        let cert = &mut self.cert;
+        let tau = &mut self.tau;
+        self.model.torques(q, qd, qdd, tau);
+        let ranges = self.checked_box.as_ref().map(|b| b.ranges(q, qd, qdd));
+        for (i, &(torque_min, torque_max, velocity_max)) in self.limits.iter().enumerate() {
+            let side = |t: f64, scale: f64| {
+                if t >= 0.0 {
+                    t / (scale * torque_max)
+                } else {
+                    t / (scale * torque_min)
+                }
+            };
+            let reduced = 1.0 - margin;
+            let (lo, hi) = ranges.as_ref().map_or((tau[i], tau[i]), |r| r[i]);
+            let r = side(lo, reduced).max(side(hi, reduced));
+            let full = side(lo, 1.0).max(side(hi, 1.0));
+            let full = if full.is_finite() { full } else { f64::INFINITY };
+            cert.max_torque_ratio_full_limits[i] = cert.max_torque_ratio_full_limits[i].max(full);
+            if let Some(nominal) = cert.max_nominal_torque_ratio.as_mut() {
+                let rn = side(tau[i], reduced);
+                nominal[i] = nominal[i].max(if rn.is_finite() { rn } else { f64::INFINITY });
+            }
+            if !r.is_finite() || r > cert.max_torque_ratio[i] {
+                cert.max_torque_ratio[i] = if r.is_finite() { r } else { f64::INFINITY };
+            }
+            if r > self.worst || !r.is_finite() {
+                self.worst = if r.is_finite() { r } else { f64::INFINITY };
+                cert.worst_t = t;
+                cert.worst_joint = i + 1;
+            }
+            if let (Some(vmax), Some(ratio)) = (velocity_max, cert.max_velocity_ratio[i].as_mut()) {
+                *ratio = ratio.max(qd[i].abs() / vmax);
+            }
+        }
+        let err = self.model.pose_error(&self.scenario.task, self.speed * t, q);
+        cert.max_path_error = cert
+            .max_path_error
+            .max(if err.is_finite() { err } else { f64::INFINITY });
+        cert.points_checked += 1;
     }
 
-    // Inside every interval: the quintic Hermite interpolant of the written samples.
-    let qd_scale = samples
-        .iter()
-        .flat_map(|s| s.qd.iter())
-        .fold(0.0_f64, |m, x| m.max(x.abs()))
-        .max(1e-9);
-    let qdd_scale = samples
-        .iter()
-        .flat_map(|s| s.qdd.iter())
-        .fold(0.0_f64, |m, x| m.max(x.abs()))
-        .max(1e-9);
-    let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    for (k, pair) in samples.windows(2).enumerate() {
-        let (a, b) = (&pair[0], &pair[1]);
-        let h = b.t - a.t;
-        if h < 0.0 {
-            cert.failures
-                .push(format!("samples[{}]: time goes backwards", k + 1));
-            continue;
-        }
-        if h == 0.0 {
-            // A knot: the acceleration may jump, the configuration and rates may not.
-            let gap = (0..n)
-                .map(|i| (a.q[i] - b.q[i]).abs().max((a.qd[i] - b.qd[i]).abs() / qd_scale))
-                .fold(0.0, f64::max);
-            if gap > 1e-9 {
-                cert.failures.push(format!(
-                    "samples[{k}..{}]: two rows at t = {} with different q or qd",
-                    k + 2,
-                    a.t
+    /// Every written sample: its shape, its s = v t, its torques against RNEA and its hand rates
+    /// against the path's. False when a sample cannot be read at all.
+    fn samples(&mut self, samples: &[Sample]) -> bool {
+        let n = self.limits.len();
+        let length = self.model.length();
+        let speed = self.speed;
+        for (k, sample) in samples.iter().enumerate() {
+            let values = [&sample.q, &sample.qd, &sample.qdd, &sample.tau];
+            if values.iter().any(|c| c.len() != n) || values.iter().any(|c| c.iter().any(|x| !x.is_finite()))
+            {
+                self.cert.failures.push(format!(
+                    "samples[{k}]: needs {n} finite values in q, qd, qdd and tau"
                 ));
+                return false;
+            }
+            if (sample.s - speed * sample.t).abs() > 1e-9 * (1.0 + length) {
+                self.cert.failures.push(format!(
+                    "samples[{k}]: s = {} m is not v t = {} m: the hand speed is not constant",
+                    sample.s,
+                    speed * sample.t
+                ));
+            }
+            self.point(sample.t, &sample.q, &sample.qd, &sample.qdd);
+            let cert = &mut self.cert;
+            for (i, (&(torque_min, torque_max, _), (computed, written))) in self
+                .limits
+                .iter()
+                .zip(self.tau.iter().zip(&sample.tau))
+                .enumerate()
+            {
+                let limit = torque_max - torque_min;
+                cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
+                if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
+                    cert.failures.push(format!(
+                        "samples[{k}].tau[{i}]: written {written} N m but RNEA of the written motion gives {computed} N m"
+                    ));
+                }
+            }
+            // Hand velocity and acceleration of the written rates against the path's; the first
+            // of two rows at one time is the left limit.
+            let left_limit = samples.get(k + 1).is_some_and(|next| next.t == sample.t);
+            let rate_err = self
+                .model
+                .rate_error(&self.scenario.task, sample, left_limit, speed);
+            cert.max_rate_error = cert.max_rate_error.max(if rate_err.is_nan() {
+                f64::INFINITY
+            } else {
+                rate_err
+            });
+        }
+        let first = &samples[0];
+        let last = &samples[samples.len() - 1];
+        if first.s.abs() > 1e-9 * (1.0 + length) || (last.s - length).abs() > 1e-9 * (1.0 + length) {
+            self.cert.failures.push(format!(
+                "the samples cover s = {} to {} m, not the whole path 0 to {length} m",
+                first.s, last.s
+            ));
+        }
+        true
+    }
+
+    /// Inside every interval: the quintic Hermite interpolant of the written samples, its
+    /// integration residual, its torques and, with rate limits, its torque rates.
+    fn intervals(&mut self, samples: &[Sample]) {
+        let n = self.limits.len();
+        let subsamples = self.scenario.planner.certificate.subsamples;
+        let rate_limited = self.rate_limited();
+        let (qd_scale, qdd_scale) = rate_scales(samples);
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for (k, pair) in samples.windows(2).enumerate() {
+            let (a, b) = (&pair[0], &pair[1]);
+            let h = b.t - a.t;
+            if h < 0.0 {
+                self.cert
+                    .failures
+                    .push(format!("samples[{}]: time goes backwards", k + 1));
+                continue;
+            }
+            if h == 0.0 {
+                // A knot: the acceleration may jump, the configuration and rates may not.
+                let gap = (0..n)
+                    .map(|i| (a.q[i] - b.q[i]).abs().max((a.qd[i] - b.qd[i]).abs() / qd_scale))
+                    .fold(0.0, f64::max);
+                if gap > 1e-9 {
+                    self.cert.failures.push(format!(
+                        "samples[{k}..{}]: two rows at t = {} with different q or qd",
+                        k + 2,
+                        a.t
+                    ));
+                }
+                if rate_limited {
+                    torque_jumps(&mut self.cert, &self.model, &self.rate_limits, &self.limits, a, b);
+                }
+                continue;
+            }
+            for i in 0..n {
+                // Trapezoid rules with their end corrections; exact for quintics up to O(h^5).
+                let dq =
+                    a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i]) - b.q[i];
+                let dqd = a.qd[i] + h / 2.0 * (a.qdd[i] + b.qdd[i]) - b.qd[i];
+                let residual = (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale));
+                self.cert.max_integration_residual = self.cert.max_integration_residual.max(residual);
+            }
+            for m in 1..=subsamples {
+                let u = m as f64 / (subsamples + 1) as f64;
+                for i in 0..n {
+                    let (p, v, acc) =
+                        quintic_hermite(h, u, [a.q[i], a.qd[i], a.qdd[i]], [b.q[i], b.qd[i], b.qdd[i]]);
+                    q[i] = p;
+                    qd[i] = v;
+                    qdd[i] = acc;
+                }
+                self.point(a.t + u * h, &q, &qd, &qdd);
             }
             if rate_limited {
-                torque_jumps(&mut cert, &model, &rate_limits, &limits, a, b);
+                self.torque_rates(h, a, b);
             }
-            continue;
         }
-        for i in 0..n {
-            // Trapezoid rules with their end corrections; exact for quintics up to O(h^5).
-            let dq = a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i]) - b.q[i];
-            let dqd = a.qd[i] + h / 2.0 * (a.qdd[i] + b.qdd[i]) - b.qd[i];
-            let residual = (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale));
-            cert.max_integration_residual = cert.max_integration_residual.max(residual);
-        }
-        for m in 1..=settings.subsamples {
-            let u = m as f64 / (settings.subsamples + 1) as f64;
-            for i in 0..n {
-                let (p, v, acc) =
-                    quintic_hermite(h, u, [a.q[i], a.qd[i], a.qdd[i]], [b.q[i], b.qd[i], b.qdd[i]]);
-                q[i] = p;
-                qd[i] = v;
-                qdd[i] = acc;
-            }
-            check_point(&mut cert, a.t + u * h, &q, &qd, &qdd, &mut tau);
-        }
-        if rate_limited {
-            let rates = TorqueRates {
-                model: &model,
-                h,
-                a,
-                b,
-            };
-            for m in 0..=settings.subsamples + 1 {
-                let u = m as f64 / (settings.subsamples + 1) as f64;
-                let rate = rates.at(u);
-                for (i, limit) in rate_limits.iter().enumerate() {
-                    if let (Some(limit), Some(ratio)) = (limit, cert.max_torque_rate_ratio[i].as_mut()) {
-                        let r = rate[i].abs() / limit;
-                        *ratio = if r.is_finite() {
-                            ratio.max(r)
-                        } else {
-                            f64::INFINITY
-                        };
-                    }
+    }
+
+    /// The torque rates along one interval against the rate limits.
+    fn torque_rates(&mut self, h: f64, a: &Sample, b: &Sample) {
+        let subsamples = self.scenario.planner.certificate.subsamples;
+        let rates = TorqueRates {
+            model: &self.model,
+            h,
+            a,
+            b,
+        };
+        for m in 0..=subsamples + 1 {
+            let u = m as f64 / (subsamples + 1) as f64;
+            let rate = rates.at(u);
+            for (i, limit) in self.rate_limits.iter().enumerate() {
+                if let (Some(limit), Some(ratio)) = (limit, self.cert.max_torque_rate_ratio[i].as_mut()) {
+                    let r = rate[i].abs() / limit;
+                    *ratio = if r.is_finite() {
+                        ratio.max(r)
+                    } else {
+                        f64::INFINITY
+                    };
                 }
-                cert.points_checked += 1;
+            }
+            self.cert.points_checked += 1;
+        }
+    }
+
+    /// The failures the maxima found add up to.
+    fn verdicts(&mut self, samples: &[Sample]) {
+        let settings = &self.scenario.planner.certificate;
+        let margin = self.scenario.planner.torque_margin;
+        let n = self.limits.len();
+        let cert = &mut self.cert;
+        if cert.max_integration_residual > INTEGRATION_TOLERANCE {
+            cert.failures.push(format!(
+                "integrating qd and qdd between samples misses q and qd by {:.3e} (relative): the samples are too coarse or inconsistent",
+                cert.max_integration_residual
+            ));
+        }
+        if cert.max_path_error > PATH_TOLERANCE {
+            cert.failures.push(format!(
+                "the hand leaves the path by {:.3e} m",
+                cert.max_path_error
+            ));
+        }
+        if cert.max_rate_error > RATE_TOLERANCE {
+            cert.failures.push(format!(
+                "the hand velocity or acceleration departs from the path's by {:.3e} (relative)",
+                cert.max_rate_error
+            ));
+        }
+        if self.scenario.planner.periodic {
+            let (first, last) = (&samples[0], &samples[samples.len() - 1]);
+            let (qd_scale, _) = rate_scales(samples);
+            let gap = (0..n)
+                .map(|i| {
+                    let turns = ((last.q[i] - first.q[i]) / std::f64::consts::TAU).round();
+                    let dq = (last.q[i] - first.q[i] - turns * std::f64::consts::TAU).abs();
+                    dq.max((last.qd[i] - first.qd[i]).abs() / qd_scale)
+                })
+                .fold(0.0, f64::max);
+            cert.periodic_gap = Some(gap);
+            if gap > PERIODIC_TOLERANCE {
+                cert.failures.push(format!(
+                    "periodic: the end state misses the start state by {gap:.3e}"
+                ));
+            }
+        }
+        for (i, r) in cert
+            .max_velocity_ratio
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| r.map(|r| (i, r)))
+        {
+            if r > 1.0 + settings.tolerance {
+                cert.failures
+                    .push(format!("joint {}: speed reaches {:.4} of its limit", i + 1, r));
+            }
+        }
+        for (i, r) in cert
+            .max_torque_rate_ratio
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| r.map(|r| (i, r)))
+        {
+            // An unbounded rate was named where the torque jumps.
+            if r.is_nan() || (r.is_finite() && r > 1.0 + settings.tolerance) {
+                cert.failures.push(format!(
+                    "joint {}: torque rate reaches {:.4} of its limit",
+                    i + 1,
+                    r
+                ));
+            }
+        }
+        for (i, r) in cert.max_torque_ratio.iter().enumerate() {
+            if r.is_nan() || *r > 1.0 + settings.tolerance {
+                let what = match (margin > 0.0, self.checked_box.is_some()) {
+                    (false, false) => "its limit".to_string(),
+                    (true, false) => format!("its limit less the {:.1} % margin", 100.0 * margin),
+                    (false, true) => "its limit over the model-error box".to_string(),
+                    (true, true) => format!(
+                        "its limit less the {:.1} % margin over the model-error box",
+                        100.0 * margin
+                    ),
+                };
+                cert.failures
+                    .push(format!("joint {}: torque reaches {:.4} of {what}", i + 1, r));
             }
         }
     }
-    if cert.max_integration_residual > INTEGRATION_TOLERANCE {
-        cert.failures.push(format!(
-            "integrating qd and qdd between samples misses q and qd by {:.3e} (relative): the samples are too coarse or inconsistent",
-            cert.max_integration_residual
-        ));
-    }
-    if cert.max_path_error > PATH_TOLERANCE {
-        cert.failures.push(format!(
-            "the hand leaves the path by {:.3e} m",
-            cert.max_path_error
-        ));
-    }
-    if cert.max_rate_error > RATE_TOLERANCE {
-        cert.failures.push(format!(
-            "the hand velocity or acceleration departs from the path's by {:.3e} (relative)",
-            cert.max_rate_error
-        ));
-    }
-    if scenario.planner.periodic {
-        let gap = (0..n)
-            .map(|i| {
-                let turns = ((last.q[i] - first.q[i]) / std::f64::consts::TAU).round();
-                let dq = (last.q[i] - first.q[i] - turns * std::f64::consts::TAU).abs();
-                dq.max((last.qd[i] - first.qd[i]).abs() / qd_scale)
-            })
-            .fold(0.0, f64::max);
-        cert.periodic_gap = Some(gap);
-        if gap > PERIODIC_TOLERANCE {
-            cert.failures.push(format!(
-                "periodic: the end state misses the start state by {gap:.3e}"
-            ));
-        }
-    }
-    for (i, r) in cert
-        .max_velocity_ratio
-        .iter()
-        .enumerate()
-        .filter_map(|(i, r)| r.map(|r| (i, r)))
-    {
-        if r > 1.0 + settings.tolerance {
-            cert.failures
-                .push(format!("joint {}: speed reaches {:.4} of its limit", i + 1, r));
-        }
-    }
-    for (i, r) in cert
-        .max_torque_rate_ratio
-        .iter()
-        .enumerate()
-        .filter_map(|(i, r)| r.map(|r| (i, r)))
-    {
-        // An unbounded rate was named where the torque jumps.
-        if r.is_nan() || (r.is_finite() && r > 1.0 + settings.tolerance) {
-            cert.failures.push(format!(
-                "joint {}: torque rate reaches {:.4} of its limit",
-                i + 1,
-                r
-            ));
-        }
-    }
-    for (i, r) in cert.max_torque_ratio.iter().enumerate() {
-        if r.is_nan() || *r > 1.0 + settings.tolerance {
-            let what = match (margin > 0.0, checked_box.is_some()) {
-                (false, false) => "its limit".to_string(),
-                (true, false) => format!("its limit less the {:.1} % margin", 100.0 * margin),
-                (false, true) => "its limit over the model-error box".to_string(),
-                (true, true) => format!(
-                    "its limit less the {:.1} % margin over the model-error box",
-                    100.0 * margin
-                ),
-            };
-            cert.failures
-                .push(format!("joint {}: torque reaches {:.4} of {what}", i + 1, r));
-        }
-    }
-    cert.ok = cert.failures.is_empty();
-    cert
+}
+
+/// The largest |qd| and |qdd| of the samples (at least 1e-9): the scales of the residuals.
+fn rate_scales(samples: &[Sample]) -> (f64, f64) {
+    let largest = |rows: &dyn Fn(&Sample) -> &[f64]| {
+        samples
+            .iter()
+            .flat_map(|s| rows(s).iter())
+            .fold(0.0_f64, |m, x| m.max(x.abs()))
+            .max(1e-9)
+    };
+    (largest(&|s| &s.qd), largest(&|s| &s.qdd))
 }
 
 /// Step (fraction of an interval) of the difference quotients of the torque along the
