@@ -3,7 +3,8 @@
 
 #![allow(clippy::panic)] // a broken setup aborts loudly here
 
-use redplan_core::planar::path::{Direction, PathSpec};
+use redplan_core::planar::path::Direction;
+use redplan_core::scenario::PathSpec;
 use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
 
 fn speeds(scenario: &Scenario) -> (f64, f64) {

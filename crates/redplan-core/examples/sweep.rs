@@ -7,8 +7,9 @@
 
 use std::time::Instant;
 
-use redplan_core::planar::path::{Direction, PathSpec};
+use redplan_core::planar::path::Direction;
 use redplan_core::planner::PlannerKind;
+use redplan_core::scenario::PathSpec;
 use redplan_core::{NoProgress, Scenario, plan};
 
 fn circle(x: f64, y: f64) -> PathSpec {

@@ -260,7 +260,7 @@ mod tests {
     use crate::planar::arm::Arm;
     use crate::planar::dynamics::inverse_dynamics;
     use crate::planar::kinematics::{Arm3, null_vector, pseudo_inverse};
-    use crate::planar::path::{Path, PathSpec};
+    use crate::scenario::PathSpec;
     use crate::scenario::TaskSpec;
     use crate::task::PlanarTask;
 
@@ -269,7 +269,7 @@ mod tests {
 
     fn state(arm: &Arm, s: f64, eta: f64, rv: f64, speed: f64, elbow: Elbow) -> Option<State> {
         let arm3 = Arm3::new(arm)?;
-        let path = Path::from_spec(&PathSpec::paper_circle(), "path").ok()?;
+        let path = PathSpec::paper_circle().build("path").ok()?;
         let point = path.at(s);
         let q = arm3.inverse_kinematics(point.position, eta, elbow)?;
         let j = arm3.jacobian(&q);
@@ -283,7 +283,7 @@ mod tests {
     /// F and G through the task seam at the state `st` (computed independently above) of arc
     /// length `s`, orientation `eta`.
     fn ra_bounds_at(arm: &Arm, s: f64, eta: f64, elbow: Elbow, st: &State) -> RaBounds {
-        let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("path");
+        let path = PathSpec::paper_circle().build("path").expect("path");
         let task = PlanarTask::<3>::new(arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
         let point = path.at(s);
         let pose = task.pose(s, &point, eta, elbow).expect("pose");
@@ -420,7 +420,7 @@ mod tests {
         let arm = Arm::paper();
         let error = ModelError::uniform(0.05);
         let bx = ParameterBox::of_arm(&arm, &error).expect("box");
-        let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("path");
+        let path = PathSpec::paper_circle().build("path").expect("path");
         let mut task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
         task.apply_torque_settings(0.0, Some(&error)).expect("robust");
         // The extreme torque of joint i over every corner of the box at Ra, by brute force.

@@ -14,7 +14,7 @@ use redplan_core::planar::kinematics::{
     pseudo_inverse,
 };
 use redplan_core::task::{ArmTask, PlanarTask};
-use redplan_core::{Arm, Elbow, Path, PathSpec, TaskSpec};
+use redplan_core::{Arm, Elbow, PathSpec, TaskSpec};
 
 /// Hand position along q + t dq.
 fn hand_along(arm: &Arm, q: &[f64], dq: &[f64], t: f64) -> [f64; 2] {
@@ -191,7 +191,7 @@ fn null_vector_is_unit_and_orthogonal_to_the_jacobian_rows() {
 fn null_vector_keeps_its_sign_along_the_default_circle() {
     let arm = Arm::paper();
     let arm3 = Arm3::new(&arm).expect("three links");
-    let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("default path");
+    let path = PathSpec::paper_circle().build("path").expect("default path");
     let task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
     let length = path.length();
     // A smooth orientation that swings by +-2.5 rad and turns once more over the circle.
@@ -223,7 +223,7 @@ fn null_vector_keeps_its_sign_along_the_default_circle() {
 fn pose_rates_keep_the_hand_on_the_path_with_the_chosen_orientation_rates() {
     let arm = Arm::paper();
     let arm3 = Arm3::new(&arm).expect("three links");
-    let path = Path::from_spec(&PathSpec::paper_circle(), "path").expect("default path");
+    let path = PathSpec::paper_circle().build("path").expect("default path");
     let task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
     let mut rng = Rng::new(16);
     for _ in 0..50 {

@@ -41,7 +41,7 @@ fn newton_ik_agrees_with_the_closed_form_in_q_and_its_path_derivatives() {
     let arm = Arm::paper();
     let mut rng = Rng::new(31);
     for spec in paths() {
-        let path = Path::from_spec(&spec, "path").expect("path");
+        let path = spec.build("path").expect("path");
         let closed = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
         let newton =
             PlanarTask::<3>::with_newton_ik(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");

@@ -1401,8 +1401,8 @@ const MAX_SPEED: f64 = 1e3;
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::planar::path::PathSpec;
     use crate::planner::{NoProgress, PlannerKind};
+    use crate::scenario::PathSpec;
 
     /// The eta'' the planners' own model admits at the point z = (s, eta, eta') at hand speed v
     /// (lo <= t0 + (t1 - t0) u <= hi for every joint, the joint rates within their limits);

@@ -15,4 +15,4 @@ pub mod robust;
 
 pub use arm::{Arm, ArmBuilder, Link};
 pub use kinematics::Elbow;
-pub use path::{Direction, Path, PathPoint, PathSpec, Segment};
+pub use path::{Direction, Path, PathPoint, Segment};

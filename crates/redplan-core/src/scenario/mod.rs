@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 pub mod budget;
 mod examples;
+pub mod path;
 pub mod settings;
 pub mod task;
 
@@ -11,13 +12,14 @@ use crate::error::finite;
 use crate::error::{Error, Result};
 use crate::planar::arm::Arm;
 pub use budget::BudgetSettings;
+pub use path::PathSpec;
 pub use settings::{
     BaselineSettings, CertificateSettings, ElbowChoice, GlobalSettings, PaperSettings, PlannerKind,
     PlannerSettings, Propagation, orientation_grid,
 };
 pub use task::{AngleReference, TaskSpec};
 
-use crate::planar::path::{Path, PathSpec};
+use crate::planar::path::Path;
 
 /// Everything a plan depends on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -132,7 +134,7 @@ impl Scenario {
 
     /// The path, built and checked.
     pub fn build_path(&self) -> Result<Path> {
-        Path::from_spec(&self.path, "path")
+        self.path.build("path")
     }
 
     /// Checks every field, the path's geometry and that the arm reaches every point of the path.

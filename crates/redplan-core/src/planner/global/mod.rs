@@ -574,7 +574,7 @@ mod tests {
     fn refining_never_lowers_the_speed() {
         for s in [light(Scenario::paper()), {
             let mut s = light(Scenario::paper());
-            s.path = crate::planar::path::PathSpec::Circle {
+            s.path = crate::scenario::PathSpec::Circle {
                 center: [0.2, 0.1],
                 radius: 0.005,
                 start_angle: 0.0,
