@@ -29,7 +29,7 @@ fn the_bound_is_above_every_certified_speed_on_the_sweep() {
     let mut proven = 0;
     for k in 0..COUNT {
         let mut s = light(scenario(&mut rng, k, 0.012));
-        for link in &mut s.arm.links {
+        for link in &mut s.arm.planar_mut().expect("a planar arm").links {
             link.velocity_max = Some(link.velocity_max.map_or(12.0, |v| v.min(12.0)));
         }
         let certified = plan(&s, PlannerKind::Global, &NoProgress)

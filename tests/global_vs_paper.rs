@@ -52,7 +52,7 @@ fn circle_at(x: f64, y: f64) -> Scenario {
 fn global_is_never_slower_than_the_paper_planner_off_the_default() {
     let mut vertical = Scenario::paper();
     vertical.name = "default circle in a vertical plane".to_string();
-    vertical.arm.gravity = 9.81;
+    vertical.arm.planar_mut().expect("a planar arm").gravity = 9.81;
     // (0.35, 0) is where the greedy comes closest; (0.2, 0.1) where it falls well short.
     for scenario in [circle_at(0.35, 0.0), circle_at(0.2, 0.1), vertical] {
         let (paper, global) = speeds(&scenario);

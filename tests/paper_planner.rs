@@ -48,7 +48,7 @@ fn pseudo_inverse_exceeds_a_limit_at_the_paper_speed_and_is_far_slower() {
         .flat_map(|s| {
             s.tau
                 .iter()
-                .zip(&scenario.arm.links)
+                .zip(&scenario.arm.planar().expect("a planar arm").links)
                 .map(|(t, l)| l.torque_ratio(*t))
         })
         .fold(0.0, f64::max);
@@ -106,13 +106,13 @@ fn csv_of_the_default_plan_is_a_consistent_motion_within_limits() {
         // On the circle, at s = v t, and the joints put the hand there.
         assert!(((x - center[0]).hypot(y - center[1]) - radius).abs() < 1e-12);
         assert!((s - v * t).abs() < 1e-12);
-        let hand = forward_kinematics(&scenario.arm, q);
+        let hand = forward_kinematics(scenario.arm.planar().expect("a planar arm"), q);
         assert!((hand[0] - x).hypot(hand[1] - y) < 1e-9, "hand off the path");
         // Torques are RNEA of the written motion and within their limits.
-        inverse_dynamics(&scenario.arm, q, qd, qdd, &mut tau);
+        inverse_dynamics(scenario.arm.planar().expect("a planar arm"), q, qd, qdd, &mut tau);
         for i in 0..3 {
             assert!((tau[i] - row[18 + i]).abs() < 1e-9);
-            let link = &scenario.arm.links[i];
+            let link = &scenario.arm.planar().expect("a planar arm").links[i];
             assert!(
                 link.torque_ratio(row[18 + i]) <= 1.0 + 1e-3,
                 "joint {} ratio",
@@ -193,7 +193,7 @@ fn plan_is_identical_with_one_and_two_threads() {
 /// Limits so small that even 1/256 of the start speed exceeds them.
 fn tiny_limits() -> Scenario {
     let mut scenario = Scenario::paper();
-    for link in &mut scenario.arm.links {
+    for link in &mut scenario.arm.planar_mut().expect("a planar arm").links {
         link.torque_min = -1e-7;
         link.torque_max = 1e-7;
     }

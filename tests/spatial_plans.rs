@@ -86,11 +86,11 @@ fn bad_spatial_input_names_the_field() {
         assert!(e.is_bad_input(), "{e}");
         e.to_string()
     };
-    let m = refusal(&|s| s.arm.urdf.as_mut().unwrap().model = Some("kuka".into()));
+    let m = refusal(&|s| s.arm.urdf_mut().unwrap().model = Some("kuka".into()));
     assert!(m.contains("arm.urdf.model"), "{m}");
-    let m = refusal(&|s| s.arm.urdf.as_mut().unwrap().seed.pop().map(|_| ()).unwrap());
+    let m = refusal(&|s| s.arm.urdf_mut().unwrap().seed.pop().map(|_| ()).unwrap());
     assert!(m.contains("arm.urdf.seed"), "{m}");
-    let m = refusal(&|s| s.arm.urdf.as_mut().unwrap().tool_link = "no_such_link".into());
+    let m = refusal(&|s| s.arm.urdf_mut().unwrap().tool_link = "no_such_link".into());
     assert!(m.contains("no_such_link"), "{m}");
     let m = refusal(&|s| s.path = PathSpec::paper_circle());
     assert!(m.contains("path.kind"), "{m}");
@@ -146,7 +146,7 @@ fn the_torch_payload_binds_a_torque_and_the_certificate_carries_it() {
     );
     let edited = |mass: Option<f64>| {
         let mut q = p.clone();
-        let urdf = q.scenario.arm.urdf.as_mut().unwrap();
+        let urdf = q.scenario.arm.urdf_mut().unwrap();
         match mass {
             None => urdf.payload = None,
             Some(m) => urdf.payload.as_mut().unwrap().mass = m,
@@ -160,7 +160,7 @@ fn the_torch_payload_binds_a_torque_and_the_certificate_carries_it() {
     assert!(edited(Some(5.0)).is_ok());
     // A payload no rigid body has, named in the scenario.
     let mut bad = scenario.clone();
-    bad.arm.urdf.as_mut().unwrap().payload.as_mut().unwrap().mass = -1.0;
+    bad.arm.urdf_mut().unwrap().payload.as_mut().unwrap().mass = -1.0;
     let e = redplan_core::task::prepare(&bad).expect_err("negative mass");
     assert!(
         e.is_bad_input() && e.to_string().contains("arm.urdf.payload.mass"),

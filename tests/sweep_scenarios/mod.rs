@@ -78,10 +78,10 @@ pub fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
         }
     };
     if k % 7 == 3 {
-        s.arm.gravity = 9.81;
+        s.arm.planar_mut().expect("a planar arm").gravity = 9.81;
     }
     if k == 11 {
-        s.arm.links[2].velocity_max = Some(40.0);
+        s.arm.planar_mut().expect("a planar arm").links[2].velocity_max = Some(40.0);
     }
     s
 }

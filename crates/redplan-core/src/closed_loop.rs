@@ -156,13 +156,12 @@ pub fn perturbed_arm(arm: &Arm, relative: f64) -> Arm {
 /// Replays `plan` closed loop in rapier2d on the arm perturbed by `settings.model_error`.
 pub fn closed_loop_replay(plan: &Plan, settings: &ClosedLoopSettings) -> Result<ClosedLoopReport> {
     settings.validate()?;
-    let nominal = &plan.scenario.arm;
-    if plan.scenario.is_spatial() {
+    let Some(nominal) = plan.scenario.arm.planar() else {
         return Err(Error::Unsupported {
             what: "a closed-loop replay of a spatial plan (it is implemented for planar arms in rapier2d)"
                 .to_string(),
         });
-    }
+    };
     let truth = perturbed_arm(nominal, settings.model_error);
     closed_loop_on(plan, &truth, settings)
 }
@@ -171,7 +170,7 @@ pub fn closed_loop_replay(plan: &Plan, settings: &ClosedLoopSettings) -> Result<
 pub fn closed_loop_on(plan: &Plan, truth: &Arm, settings: &ClosedLoopSettings) -> Result<ClosedLoopReport> {
     settings.validate()?;
     truth.validate("arm")?;
-    let nominal = &plan.scenario.arm;
+    let nominal = plan.scenario.planar_arm("a closed-loop replay")?;
     let samples = &plan.samples;
     let n = nominal.dof();
     if truth.dof() != n {

@@ -271,7 +271,7 @@ pub fn engine_torques(samples: &[Sample], arm: &Arm, settings: &ReplaySettings) 
 
 /// Replays `plan` in rapier2d with the arm of its scenario.
 pub fn replay(plan: &Plan, settings: &ReplaySettings) -> Result<ReplayReport> {
-    replay_with_arm(plan, &plan.scenario.arm, settings)
+    replay_with_arm(plan, plan.scenario.planar_arm("a rapier2d replay")?, settings)
 }
 
 /// Replays `plan` in rapier2d with another arm model (same number of links), e.g. to show that a
@@ -288,13 +288,13 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
             "a replay needs at least 2 samples",
         ));
     }
-    if plan.scenario.arm.dof() != n {
+    if plan.scenario.arm.planar().map_or(0, Arm::dof) != n {
         return Err(Error::invalid(
             "arm.links",
             n,
             format!(
                 "the replayed arm must have as many links as the plan's ({})",
-                plan.scenario.arm.dof()
+                plan.scenario.arm.planar().map_or(0, Arm::dof)
             ),
         ));
     }
@@ -929,9 +929,15 @@ mod tests {
         // The horizontal plan's motion with the torques it needs under gravity (planning in a
         // vertical plane bisects on the speed, too slow for a debug test).
         let mut plan = horizontal_plan().clone();
-        plan.scenario.arm.gravity = 9.81;
+        plan.scenario.arm.planar_mut().expect("a planar arm").gravity = 9.81;
         for s in &mut plan.samples {
-            inverse_dynamics(&plan.scenario.arm, &s.q, &s.qd, &s.qdd, &mut s.tau);
+            inverse_dynamics(
+                plan.scenario.arm.planar().expect("a planar arm"),
+                &s.q,
+                &s.qd,
+                &s.qdd,
+                &mut s.tau,
+            );
         }
         let report = replay(&plan, &test_settings()).unwrap();
         for d in &report.torque_difference {
@@ -968,7 +974,7 @@ mod tests {
     #[test]
     fn replay_rejects_a_wrong_link_mass() {
         let plan = horizontal_plan();
-        let mut arm = plan.scenario.arm.clone();
+        let mut arm = plan.scenario.arm.planar().expect("a planar arm").clone();
         arm.links[2].mass *= 1.05;
         let report = replay_with_arm(plan, &arm, &test_settings()).unwrap();
         eprintln!("link 3 mass x 1.05: {}", summary(&report));
@@ -1008,7 +1014,7 @@ mod tests {
             replay(&ragged, &test_settings()),
             Err(Error::InvalidParameter { field, .. }) if field == "samples[3].qd"
         ));
-        let mut two_links = plan.scenario.arm.clone();
+        let mut two_links = plan.scenario.arm.planar().expect("a planar arm").clone();
         two_links.links.pop();
         assert!(matches!(
             replay_with_arm(plan, &two_links, &test_settings()),

@@ -9,7 +9,14 @@ use redplan_core::{NoProgress, PathSpec, Plan, PlannerKind, Scenario, certify, p
 const RATE_LIMITS: [f64; 3] = [1920.0, 810.0, 30.0];
 
 fn rate_limited(mut scenario: Scenario) -> Scenario {
-    for (link, rate) in scenario.arm.links.iter_mut().zip(RATE_LIMITS) {
+    for (link, rate) in scenario
+        .arm
+        .planar_mut()
+        .expect("a planar arm")
+        .links
+        .iter_mut()
+        .zip(RATE_LIMITS)
+    {
         link.torque_rate_max = Some(rate);
     }
     scenario
@@ -21,6 +28,8 @@ fn written_rate_ratio(plan: &Plan) -> f64 {
     let limits: Vec<f64> = plan
         .scenario
         .arm
+        .planar()
+        .expect("a planar arm")
         .links
         .iter()
         .map(|l| l.torque_rate_max.unwrap_or(f64::INFINITY))
@@ -60,7 +69,7 @@ fn certified_rate_ratio(plan: &Plan) -> f64 {
 fn a_torque_rate_limit_is_validated_by_name() {
     for bad in [-5.0, 0.0, f64::NAN, f64::INFINITY] {
         let mut scenario = Scenario::paper();
-        scenario.arm.links[1].torque_rate_max = Some(bad);
+        scenario.arm.planar_mut().expect("a planar arm").links[1].torque_rate_max = Some(bad);
         let err = scenario
             .validate()
             .expect_err("a bad torque-rate limit is refused");

@@ -256,7 +256,7 @@ fn tilt_zero_on_the_seam_normal_is_the_fixed_axis() {
     ) else {
         panic!("a 6-axis task");
     };
-    let eta0 = a.task().roll(&fixed.arm.urdf.as_ref().unwrap().seed).unwrap();
+    let eta0 = a.task().roll(&fixed.arm.urdf().unwrap().seed).unwrap();
     let l = a.task().seam().length();
     for k in 0..=16 {
         let (s, eta) = (l * k as f64 / 16.0, eta0 + 0.2 * (k as f64).cos());

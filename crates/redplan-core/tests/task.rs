@@ -108,7 +108,7 @@ fn the_nozzle_task_keeps_hand_point_and_angle_and_eta_is_the_third_links_angle()
     let TaskSpec::PositionAndAngle { angle, .. } = scenario.task else {
         panic!("the nozzle holds its angle")
     };
-    let arm = &scenario.arm;
+    let arm = scenario.arm.planar().expect("a planar arm");
     let mut rng = Rng::new(7);
     let mut checked = 0;
     for _ in 0..300 {
@@ -222,7 +222,11 @@ fn light(mut s: Scenario) -> Scenario {
 fn a_negligible_held_last_link_plans_the_speed_of_the_three_link_arm() {
     let three = light(Scenario::paper());
     let mut four = three.clone();
-    four.arm.links.push(Link::new(1e-9, 1e-9, 5e-10, 1e-27, 0.1));
+    four.arm
+        .planar_mut()
+        .expect("a planar arm")
+        .links
+        .push(Link::new(1e-9, 1e-9, 5e-10, 1e-27, 0.1));
     four.task = TaskSpec::PositionAndAngle {
         angle: 0.3,
         relative_to: AngleReference::Tangent,
@@ -289,7 +293,15 @@ fn a_task_without_redundancy_plans_its_time_scaling_speed() {
     let path = path.planar().expect("a planar path").clone();
     assert_eq!(task.redundancy(), 0);
     let expected = Elbow::BOTH
-        .map(|e| time_scaling_speed(&scenario.arm, &path, angle, e, 20_000))
+        .map(|e| {
+            time_scaling_speed(
+                scenario.arm.planar().expect("a planar arm"),
+                &path,
+                angle,
+                e,
+                20_000,
+            )
+        })
         .into_iter()
         .fold(0.0, f64::max);
     assert!(expected > 0.0);
@@ -317,7 +329,11 @@ fn a_task_without_redundancy_plans_its_time_scaling_speed() {
 fn tasks_the_planners_cannot_take_are_refused_naming_the_numbers() {
     // Two redundant degrees of freedom: a 4-link arm holding only its hand point.
     let mut s = Scenario::paper();
-    s.arm.links.push(Link::new(0.04, 0.03, 0.02, 4e-6, 0.1));
+    s.arm
+        .planar_mut()
+        .expect("a planar arm")
+        .links
+        .push(Link::new(0.04, 0.03, 0.02, 4e-6, 0.1));
     let e = prepare(&s).expect_err("two redundant DOF");
     assert!(e.is_bad_input());
     let m = e.to_string();

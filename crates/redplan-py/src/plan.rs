@@ -7,6 +7,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use redplan_core::planner::{PlannerKind, SpeedFailure, SpeedVerdict, evaluate_speed};
+use redplan_core::scenario::ArmSpec;
 use redplan_core::{NoProgress, Plan, Sample, Scenario};
 
 use crate::convert::{json_to_py, py_to_json, to_py};
@@ -240,10 +241,9 @@ impl PyPlan {
     /// |tau_i| / limit_i on the side of the limit tau_i is on (1 = at the limit), shape (N, n).
     #[getter]
     fn torque_ratio<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let arm = &self.inner.scenario.arm;
-        let limits = match &arm.urdf {
-            Some(urdf) => urdf.joint_limits().py_err(py)?,
-            None => arm.joint_limits(),
+        let limits = match &self.inner.scenario.arm {
+            ArmSpec::Urdf(urdf) => urdf.joint_limits().py_err(py)?,
+            ArmSpec::Planar(arm) => arm.joint_limits(),
         };
         let n = limits.len();
         let rows = self.inner.samples.len();

@@ -247,7 +247,7 @@ impl PyScenario {
         format!(
             "Scenario(name={:?}, links={}, path={}, path_length={:.6} m)",
             self.inner.name,
-            self.inner.arm.dof(),
+            planar_links(&self.inner).len(),
             path_kind(&self.inner),
             self.inner.path_length().unwrap_or(f64::NAN)
         )
@@ -267,7 +267,7 @@ impl PyScenario {
     /// Number of links (joints) n.
     #[getter]
     fn n_links(&self) -> usize {
-        self.inner.arm.dof()
+        planar_links(&self.inner).len()
     }
 
     /// Length of the hand path (m).
@@ -279,15 +279,13 @@ impl PyScenario {
     /// Link lengths (m), base to hand.
     #[getter]
     fn link_lengths(&self) -> Vec<f64> {
-        self.inner.arm.links.iter().map(|l| l.length).collect()
+        planar_links(&self.inner).iter().map(|l| l.length).collect()
     }
 
     /// Torque limits per joint as (torque_min, torque_max) in N m.
     #[getter]
     fn torque_limits(&self) -> Vec<(f64, f64)> {
-        self.inner
-            .arm
-            .links
+        planar_links(&self.inner)
             .iter()
             .map(|l| (l.torque_min, l.torque_max))
             .collect()
@@ -329,7 +327,7 @@ impl PyScenario {
     /// Sets the torque limits: one number per joint for |tau| <= limit, or one
     /// (torque_min, torque_max) pair per joint.
     fn set_torque_limits(&mut self, py: Python<'_>, limits: Vec<Bound<'_, PyAny>>) -> PyResult<()> {
-        let n = self.inner.arm.dof();
+        let n = planar_links(&self.inner).len();
         if limits.len() != n {
             return Err(to_err(
                 py,
@@ -382,7 +380,11 @@ impl PyScenario {
             pairs.push(pair);
         }
         let mut candidate = self.inner.clone();
-        for (link, (lo, hi)) in candidate.arm.links.iter_mut().zip(pairs) {
+        let links = candidate
+            .arm
+            .planar_mut()
+            .map_or(&mut [][..], |arm| &mut arm.links[..]);
+        for (link, (lo, hi)) in links.iter_mut().zip(pairs) {
             link.torque_min = lo;
             link.torque_max = hi;
         }
@@ -400,7 +402,7 @@ impl PyScenario {
         index: &Bound<'_, PyAny>,
         fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<()> {
-        let n = self.inner.arm.dof();
+        let n = planar_links(&self.inner).len();
         let written = index.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
         // Any int (negative, huge) or anything else is refused by value, not by an OverflowError.
         let position = index
@@ -513,4 +515,9 @@ fn path_kind(scenario: &Scenario) -> &'static str {
         PathSpec::RoundedRectangle { .. } => "rounded_rectangle",
         PathSpec::Spatial { .. } => "spatial",
     }
+}
+
+/// The links of a planar arm; none for a spatial arm from URDF.
+fn planar_links(scenario: &Scenario) -> &[redplan_core::Link] {
+    scenario.arm.planar().map_or(&[], |arm| &arm.links)
 }

@@ -666,7 +666,7 @@ fn heat_map_of(scenario: &Scenario, kind: PlannerKind, grid: &Grid, rows: &[Row]
             Status::Unreachable(_) => {}
         }
     }
-    let (min_reach, max_reach) = scenario.arm.reach();
+    let (min_reach, max_reach) = scenario.arm.planar().map_or((0.0, 0.0), |arm| arm.reach());
     HeatMap {
         title: format!(
             "Certified speed over the workspace ({} planner, {} x {} placements{})",

@@ -44,7 +44,7 @@ pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
             crate::to_stderr(&format!(
                 "{}: valid ({} links, {} task with {} redundant degree(s) of freedom, path of {:.6} m)\n",
                 file.display(),
-                s.arm.dof(),
+                s.arm.planar().map_or(0, |arm| arm.dof()),
                 s.task.name(),
                 task.redundancy(),
                 path.length()

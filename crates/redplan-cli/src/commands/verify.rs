@@ -106,7 +106,7 @@ pub fn run(args: &VerifyArgs) -> anyhow::Result<Outcome> {
         check_output_file(csv)?;
     }
     let plan = Plan::from_file(&args.plan)?;
-    if plan.scenario.arm.urdf.is_some() && args.model_error.is_some() {
+    if plan.scenario.is_spatial() && args.model_error.is_some() {
         return Err(redplan_core::Error::Unsupported {
             what: "--model-error for a spatial (URDF) plan: the closed-loop replay handles planar arms only"
                 .to_string(),
@@ -192,7 +192,7 @@ fn closed_loop_text(report: &ClosedLoopReport, wall: f64) -> String {
 
 /// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
 pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> anyhow::Result<Outcome> {
-    if let Some(urdf) = &plan.scenario.arm.urdf {
+    if let Some(urdf) = plan.scenario.arm.urdf() {
         return verify_spatial(plan, urdf, engine, csv);
     }
     let started = Instant::now();

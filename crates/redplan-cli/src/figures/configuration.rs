@@ -49,7 +49,11 @@ pub fn configuration_space(plan: &Plan) -> anyhow::Result<String> {
     // least twice the speed's own scale (the hand speed over the last link's length), so that a
     // slow plan still shows where the prohibited area begins.
     let (rv_lo, rv_hi) = padded_range(rv_path.iter().map(|p| p.1), 0.0);
-    let last_link = scenario.arm.links.last().map_or(1.0, |l| l.length);
+    let last_link = scenario
+        .arm
+        .planar()
+        .and_then(|arm| arm.links.last())
+        .map_or(1.0, |l| l.length);
     let rv_margin = (0.5 * (rv_hi - rv_lo)).max(2.0 * plan.speed / last_link);
     let rv_rows = linspace(rv_lo - rv_margin, rv_hi + rv_margin, ROW_CELLS);
 

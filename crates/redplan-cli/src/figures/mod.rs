@@ -31,6 +31,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use redplan_core::Plan;
 use redplan_core::planner::{NoProgress, PlannerKind, evaluate_speed};
+use redplan_core::scenario::ArmSpec;
 
 pub use configuration::configuration_space;
 pub use heat_map::{HeatMap, HeatMapCell, heat_map};
@@ -64,7 +65,7 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
     }
     figures.push(named("ra_bounds.svg", ra_bounds(plan))?);
     figures.push(named("motion.svg", motion(plan))?);
-    if let Some(urdf) = &plan.scenario.arm.urdf {
+    if let Some(urdf) = plan.scenario.arm.urdf() {
         // Six or seven joints: their torques over their limits in one panel, and the engine's
         // torques joint by joint.
         figures.push(named("torques.svg", torque_ratios(plan))?);
@@ -165,9 +166,9 @@ fn check_samples(plan: &Plan) -> anyhow::Result<()> {
 
 /// The limits of the plan's joints: the planar arm's links, or the URDF chain's efforts.
 fn joint_limits(plan: &Plan) -> anyhow::Result<Vec<redplan_core::task::JointLimits>> {
-    Ok(match &plan.scenario.arm.urdf {
-        Some(urdf) => urdf.joint_limits()?,
-        None => plan.scenario.arm.joint_limits(),
+    Ok(match &plan.scenario.arm {
+        ArmSpec::Urdf(urdf) => urdf.joint_limits()?,
+        ArmSpec::Planar(arm) => arm.joint_limits(),
     })
 }
 

@@ -5,8 +5,9 @@
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use redplan_core::Plan;
 use redplan_core::planar::kinematics::joint_positions;
+use redplan_core::scenario::ArmSpec;
+use redplan_core::{Arm, Plan};
 
 use super::{Chart, FONT, LABEL_SIZE, MAX_DRAWN_POINTS, Mark, PLAN_COLOUR, draw_mesh, header, padded_range};
 
@@ -23,9 +24,9 @@ type Window = (f64, f64, f64, f64);
 /// same scale in every panel.
 pub fn motion(plan: &Plan) -> anyhow::Result<String> {
     super::check_samples(plan)?;
-    match &plan.scenario.arm.urdf {
-        None => planar_motion(plan),
-        Some(urdf) => spatial_motion(plan, &urdf.load()?),
+    match &plan.scenario.arm {
+        ArmSpec::Planar(arm) => planar_motion(plan, arm),
+        ArmSpec::Urdf(urdf) => spatial_motion(plan, &urdf.load()?),
     }
 }
 
@@ -58,8 +59,7 @@ fn legend(path: &'static str) -> [(&'static str, Mark); 3] {
     ]
 }
 
-fn planar_motion(plan: &Plan) -> anyhow::Result<String> {
-    let arm = &plan.scenario.arm;
+fn planar_motion(plan: &Plan, arm: &Arm) -> anyhow::Result<String> {
     let frames: Vec<Vec<(f64, f64)>> = strobe_indices(plan.samples.len())
         .into_iter()
         .map(|index| {

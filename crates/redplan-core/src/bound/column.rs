@@ -566,20 +566,28 @@ mod tests {
         };
         for (gravity, vmax) in [(0.0, None), (9.81, None), (0.0, Some(20.0))] {
             let mut scenario = Scenario::paper();
-            scenario.arm.gravity = gravity;
+            scenario.arm.planar_mut().expect("a planar arm").gravity = gravity;
             if let Some(v) = vmax {
                 scenario
                     .arm
+                    .planar_mut()
+                    .expect("a planar arm")
                     .links
                     .iter_mut()
                     .for_each(|l| l.velocity_max = Some(v));
             }
             let path = scenario.build_path().unwrap();
-            let task = PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH).unwrap();
+            let task = PlanarTask::<3>::new(
+                scenario.arm.planar().expect("a planar arm"),
+                &scenario.task,
+                &path,
+                &Elbow::BOTH,
+            )
+            .unwrap();
             let tm = TorqueModel::new(&task, &path);
             let problem = Problem {
-                arm: ArmModel::new(&scenario.arm).unwrap(),
-                limits: Limits::of(&scenario.arm),
+                arm: ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap(),
+                limits: Limits::of(scenario.arm.planar().expect("a planar arm")),
                 path: &path,
                 columns: Cache::default(),
             };
@@ -699,13 +707,19 @@ mod tests {
         };
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
-        let task = PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH).unwrap();
+        let task = PlanarTask::<3>::new(
+            scenario.arm.planar().expect("a planar arm"),
+            &scenario.task,
+            &path,
+            &Elbow::BOTH,
+        )
+        .unwrap();
         let tm = TorqueModel::new(&task, &path);
-        let mut arm = ArmModel::new(&scenario.arm).unwrap();
+        let mut arm = ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap();
         arm.broken = true;
         let problem = Problem {
             arm,
-            limits: Limits::of(&scenario.arm),
+            limits: Limits::of(scenario.arm.planar().expect("a planar arm")),
             path: &path,
             columns: Cache::default(),
         };

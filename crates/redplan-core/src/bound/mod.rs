@@ -1011,16 +1011,16 @@ pub(crate) fn upper_bound_with(
             format!("a known feasible speed must be a finite speed above 0 and below {MAX_SPEED} m/s"),
         ));
     }
-    if scenario.arm.urdf.is_some() {
+    let Some(planar) = scenario.arm.planar() else {
         return Err(Error::Unsupported {
             what: "a bound for a spatial (URDF) arm: the proven bound covers planar 3-link arms only"
                 .to_string(),
         });
-    }
-    let mut arm = ArmModel::new(&scenario.arm).ok_or_else(|| Error::Unsupported {
+    };
+    let mut arm = ArmModel::new(planar).ok_or_else(|| Error::Unsupported {
         what: format!(
             "a bound for an arm with {} links: the bound handles the 3-link redundant arm",
-            scenario.arm.dof()
+            planar.dof()
         ),
     })?;
     arm.broken = broken;
@@ -1028,13 +1028,13 @@ pub(crate) fn upper_bound_with(
     let reversed = path.reversed();
     let backward = Problem {
         arm,
-        limits: Limits::of(&scenario.arm),
+        limits: Limits::of(planar),
         path: &reversed,
         columns: Default::default(),
     };
     let problem = Problem {
         arm,
-        limits: Limits::of(&scenario.arm),
+        limits: Limits::of(planar),
         path: &path,
         columns: Default::default(),
     };
@@ -1439,7 +1439,7 @@ mod tests {
     /// speeds infeasible point by point, so coarse grids already prove a bound).
     fn speed_limited(vmax: f64) -> Scenario {
         let mut s = Scenario::paper();
-        for link in &mut s.arm.links {
+        for link in &mut s.arm.planar_mut().expect("a planar arm").links {
             link.velocity_max = Some(vmax);
         }
         s.name = format!("paper arm, 5 mm circle, |qd| <= {vmax} rad/s");
@@ -1621,13 +1621,19 @@ mod tests {
         };
         for gravity in [0.0, 9.81] {
             let mut scenario = Scenario::paper();
-            scenario.arm.gravity = gravity;
+            scenario.arm.planar_mut().expect("a planar arm").gravity = gravity;
             let path = scenario.build_path().unwrap();
-            let task = PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH).unwrap();
+            let task = PlanarTask::<3>::new(
+                scenario.arm.planar().expect("a planar arm"),
+                &scenario.task,
+                &path,
+                &Elbow::BOTH,
+            )
+            .unwrap();
             let tm = TorqueModel::new(&task, &path);
             let problem = Problem {
-                arm: ArmModel::new(&scenario.arm).unwrap(),
-                limits: Limits::of(&scenario.arm),
+                arm: ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap(),
+                limits: Limits::of(scenario.arm.planar().expect("a planar arm")),
                 path: &path,
                 columns: Default::default(),
             };
@@ -1777,8 +1783,8 @@ mod tests {
         };
         cases.push(arc);
         let mut vertical = Scenario::paper();
-        vertical.arm.gravity = 9.81;
-        for link in &mut vertical.arm.links {
+        vertical.arm.planar_mut().expect("a planar arm").gravity = 9.81;
+        for link in &mut vertical.arm.planar_mut().expect("a planar arm").links {
             link.torque_min *= 2.0;
             link.torque_max *= 2.0;
         }
@@ -1802,7 +1808,9 @@ mod tests {
             };
             println!(
                 "{:?} (gravity {}): certified {speed:.4}, bound {:?}",
-                scenario.path, scenario.arm.gravity, report.upper_bound
+                scenario.path,
+                scenario.arm.planar().expect("a planar arm").gravity,
+                report.upper_bound
             );
             if let Some(b) = report.upper_bound {
                 assert!(

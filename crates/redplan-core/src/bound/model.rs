@@ -362,12 +362,22 @@ mod tests {
     ) {
         for gravity in [0.0, 9.81] {
             let mut scenario = Scenario::paper();
-            scenario.arm.gravity = gravity;
+            scenario.arm.planar_mut().expect("a planar arm").gravity = gravity;
             let path: Path = scenario.build_path().unwrap();
-            let task = crate::task::PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH)
-                .unwrap();
+            let task = crate::task::PlanarTask::<3>::new(
+                scenario.arm.planar().expect("a planar arm"),
+                &scenario.task,
+                &path,
+                &Elbow::BOTH,
+            )
+            .unwrap();
             let tm = TorqueModel::new(&task, &path);
-            check(gravity, &path, &tm, &ArmModel::new(&scenario.arm).unwrap());
+            check(
+                gravity,
+                &path,
+                &tm,
+                &ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap(),
+            );
         }
     }
 
@@ -620,10 +630,15 @@ mod tests {
     fn the_scaled_evaluation_is_the_torque_over_eta_rate_squared() {
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
-        let task =
-            crate::task::PlanarTask::<3>::new(&scenario.arm, &scenario.task, &path, &Elbow::BOTH).unwrap();
+        let task = crate::task::PlanarTask::<3>::new(
+            scenario.arm.planar().expect("a planar arm"),
+            &scenario.task,
+            &path,
+            &Elbow::BOTH,
+        )
+        .unwrap();
         let tm = TorqueModel::new(&task, &path);
-        let arm = ArmModel::new(&scenario.arm).unwrap();
+        let arm = ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap();
         let s = 0.01;
         let pb = super::super::path_box(&path, s, s);
         for y in [300.0, -800.0, 5000.0] {

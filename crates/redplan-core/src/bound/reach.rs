@@ -1030,8 +1030,8 @@ mod tests {
     /// The proof's problem of a scenario.
     fn problem_of<'a>(scenario: &Scenario, path: &'a crate::planar::path::Path) -> Problem<'a> {
         Problem {
-            arm: ArmModel::new(&scenario.arm).unwrap(),
-            limits: Limits::of(&scenario.arm),
+            arm: ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap(),
+            limits: Limits::of(scenario.arm.planar().expect("a planar arm")),
             path,
             columns: Default::default(),
         }

@@ -10,7 +10,7 @@ use crate::motion::sample::Sample;
 use crate::planar::dynamics::inverse_dynamics;
 use crate::planar::kinematics::{forward_kinematics, jacobian, jdot_qd};
 use crate::planar::path::PathPoint;
-use crate::scenario::{AngleReference, Scenario, TaskSpec};
+use crate::scenario::{AngleReference, ArmSpec, Scenario, TaskSpec};
 
 /// The verdict on a written plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -138,11 +138,14 @@ impl HeldTool {
 
 impl CheckedArm {
     fn of(scenario: &Scenario) -> crate::error::Result<CheckedArm> {
-        let Some(urdf) = &scenario.arm.urdf else {
-            return Ok(CheckedArm::Planar {
-                arm: scenario.arm.clone(),
-                path: scenario.build_path()?,
-            });
+        let urdf = match &scenario.arm {
+            ArmSpec::Urdf(urdf) => urdf,
+            ArmSpec::Planar(arm) => {
+                return Ok(CheckedArm::Planar {
+                    arm: arm.clone(),
+                    path: scenario.build_path()?,
+                });
+            }
         };
         let seam = scenario.build_seam()?;
         let hold = match scenario.task {
@@ -185,7 +188,7 @@ impl CheckedArm {
                 .map(|l| (l.torque_min, l.torque_max, l.velocity_max))
                 .collect(),
             CheckedArm::Spatial { arm, .. } => {
-                let with_speed = scenario.arm.urdf.as_ref().is_some_and(|u| u.velocity_limits);
+                let with_speed = scenario.arm.urdf().is_some_and(|u| u.velocity_limits);
                 arm.joints()
                     .iter()
                     .map(|j| {

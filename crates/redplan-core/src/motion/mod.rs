@@ -10,6 +10,7 @@ use crate::angle::wrap_angle;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::planar::arm::Arm;
 use crate::planar::kinematics::Elbow;
 use crate::prohibited::ra_bounds;
 use crate::scenario::Scenario;
@@ -244,7 +245,7 @@ impl Plan {
         let n = self
             .samples
             .first()
-            .map_or(self.scenario.arm.dof(), |s| s.q.len());
+            .map_or(self.scenario.arm.planar().map_or(0, Arm::dof), |s| s.q.len());
         let spatial = self.scenario.is_spatial();
         let mut text = csv_header(n, spatial).join(",");
         text.push('\n');

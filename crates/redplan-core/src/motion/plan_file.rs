@@ -16,6 +16,7 @@
 use crate::error::{Error, Result};
 use crate::motion::certificate::certify;
 use crate::motion::{Plan, Sample};
+use crate::planar::arm::Arm;
 use crate::planar::kinematics::forward_kinematics;
 
 /// Relative tolerance of s = v t and of the path's ends (as the certificate's).
@@ -68,12 +69,12 @@ impl Plan {
             ));
         }
         self.bound.recheck(self.speed)?;
-        if let Some(urdf) = &self.scenario.arm.urdf {
+        if let Some(urdf) = self.scenario.arm.urdf() {
             let n = urdf.load()?.dof();
             check_samples(&self.samples, n)?;
             self.check_spatial_motion()?;
         } else {
-            check_samples(&self.samples, self.scenario.arm.dof())?;
+            check_samples(&self.samples, self.scenario.arm.planar().map_or(0, Arm::dof))?;
             self.check_motion()?;
         }
         let claimed_ok = self.certificate.ok;
@@ -97,7 +98,7 @@ impl Plan {
     /// eta the tool's roll about it (up to whole turns).
     fn check_spatial_motion(&self) -> Result<()> {
         let seam = self.scenario.build_seam()?;
-        let Some(urdf) = &self.scenario.arm.urdf else {
+        let Some(urdf) = self.scenario.arm.urdf() else {
             return Ok(());
         };
         let arm = urdf.load()?;
@@ -215,7 +216,10 @@ impl Plan {
         let length = path.length();
         let v = self.speed;
         let slack = ARC_TOLERANCE * (1.0 + length);
-        let redundant = self.scenario.arm.dof() > self.scenario.task.dimension();
+        let Some(arm) = self.scenario.arm.planar() else {
+            return Ok(());
+        };
+        let redundant = arm.dof() > self.scenario.task.dimension();
         for (k, sample) in self.samples.iter().enumerate() {
             if !at_most((sample.s - v * sample.t).abs(), slack) {
                 return Err(Error::invalid(
@@ -257,7 +261,7 @@ impl Plan {
                     ),
                 ));
             }
-            let hand = forward_kinematics(&self.scenario.arm, &sample.q);
+            let hand = forward_kinematics(arm, &sample.q);
             let reached = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
             if !at_most(reached, HAND_TOLERANCE) {
                 return Err(Error::invalid(

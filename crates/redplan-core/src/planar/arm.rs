@@ -63,12 +63,9 @@ pub struct Arm {
     /// Gravitational acceleration along -y (m/s^2); 0 for a horizontal plane.
     #[serde(default)]
     pub gravity: f64,
-    /// Links from the base to the hand (none for a spatial arm).
+    /// Links from the base to the hand.
     #[serde(default)]
     pub links: Vec<Link>,
-    /// A spatial arm from URDF instead of planar links (docs/spatial.md, "Scenarios").
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub urdf: Option<crate::spatial::UrdfArmSpec>,
 }
 
 impl Arm {
@@ -93,7 +90,6 @@ impl Arm {
                 Link::new(0.15, 0.15, 0.075, 28.1e-5, 2.7),
                 Link::new(0.05, 0.05, 0.025, 1.0e-5, 0.1),
             ],
-            urdf: None,
         }
     }
 
@@ -213,7 +209,6 @@ impl ArmBuilder {
         let arm = Arm {
             gravity: self.gravity,
             links: self.links,
-            urdf: None,
         };
         arm.validate("arm")?;
         Ok(arm)

@@ -330,7 +330,7 @@ mod tests {
         crate::task::path::ScenarioPath,
     ) {
         let mut s = Scenario::paper();
-        s.arm.gravity = gravity;
+        s.arm.planar_mut().expect("a planar arm").gravity = gravity;
         let (task, path) = crate::task::prepare(&s).expect("task");
         (s, task, path)
     }

@@ -187,9 +187,13 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
     /// The same rollout with Ra ramped so that the torques change no faster than the scenario's
     /// torque-rate limits (unchanged without any).
     pub fn with_rate_limits(mut self, scenario: &Scenario) -> Self {
-        if scenario.arm.has_torque_rate_limits() && scenario.arm.links.len() == N {
+        if let Some(arm) = scenario
+            .arm
+            .planar()
+            .filter(|arm| arm.has_torque_rate_limits() && arm.links.len() == N)
+        {
             self.rate_limits = Some(Joints::<N>::from_fn(|i, _| {
-                scenario.arm.links[i].torque_rate_max.unwrap_or(f64::INFINITY)
+                arm.links[i].torque_rate_max.unwrap_or(f64::INFINITY)
             }));
         }
         self

@@ -186,7 +186,10 @@ fn global_search(scenario: &Scenario) -> Estimate {
     let stages = g.stages as f64;
     let checks = g.checks_per_stage as f64;
     // Torques that scale with v^2 need one speed round; gravity or speed limits up to six.
-    let homogeneous = scenario.arm.gravity == 0.0 && !scenario.arm.has_velocity_limits();
+    let homogeneous = scenario
+        .arm
+        .planar()
+        .is_none_or(|arm| arm.gravity == 0.0 && !arm.has_velocity_limits());
     let rounds = if homogeneous { 1.0 } else { GLOBAL_ROUNDS } + GLOBAL_WIDENINGS;
     // A screening pass on a grid half as fine, then the full grid, per round and branch.
     let dp = rounds * 1.25 * branches * stages * bins * g.controls as f64 * checks;

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod arm;
 pub mod budget;
 mod examples;
 pub mod path;
@@ -11,6 +12,7 @@ pub mod task;
 use crate::error::finite;
 use crate::error::{Error, Result};
 use crate::planar::arm::Arm;
+pub use arm::ArmSpec;
 pub use budget::BudgetSettings;
 pub use path::PathSpec;
 pub use settings::{
@@ -29,7 +31,7 @@ pub struct Scenario {
     #[serde(default = "default_name")]
     pub name: String,
     /// The arm.
-    pub arm: Arm,
+    pub arm: ArmSpec,
     /// The hand path.
     pub path: PathSpec,
     /// What the arm must do on the path: hold its hand point on it (the default), or the hand
@@ -50,16 +52,23 @@ impl Scenario {
     pub fn paper() -> Self {
         Scenario {
             name: "paper: Table I arm, 5 mm circle at (0.25, 0) m".to_string(),
-            arm: Arm::paper(),
+            arm: ArmSpec::Planar(Arm::paper()),
             path: PathSpec::paper_circle(),
             task: TaskSpec::Position,
             planner: PlannerSettings::default(),
         }
     }
 
+    /// The planar arm; an error saying that `what` needs one for a spatial arm.
+    pub fn planar_arm(&self, what: &str) -> Result<&Arm> {
+        self.arm.planar().ok_or_else(|| Error::Unsupported {
+            what: format!("{what} of a spatial (URDF) arm: it is implemented for planar arms"),
+        })
+    }
+
     /// True for a spatial arm from URDF.
     pub fn is_spatial(&self) -> bool {
-        self.arm.urdf.is_some()
+        self.arm.urdf().is_some()
     }
 
     /// The 3D seam of a spatial scenario, built and checked.
@@ -105,7 +114,7 @@ impl Scenario {
             })?
         };
         // A URDF file named relative to the scenario is found from any working directory.
-        if let Some(urdf) = scenario.arm.urdf.as_mut() {
+        if let Some(urdf) = scenario.arm.urdf_mut() {
             urdf.resolve_file(path.parent().unwrap_or(std::path::Path::new(".")));
         }
         scenario.validate()?;
@@ -139,9 +148,10 @@ impl Scenario {
 
     /// Checks every field, the path's geometry and that the arm reaches every point of the path.
     pub fn validate(&self) -> Result<()> {
-        if let Some(urdf) = &self.arm.urdf {
-            return self.validate_spatial(urdf);
-        }
+        let arm = match &self.arm {
+            ArmSpec::Urdf(urdf) => return self.validate_spatial(urdf),
+            ArmSpec::Planar(arm) => arm,
+        };
         if let TaskSpec::ToolAxis { .. } | TaskSpec::FullPose { .. } = self.task {
             return Err(Error::invalid(
                 "task.kind",
@@ -149,12 +159,12 @@ impl Scenario {
                 "is a task of a spatial arm from URDF ([arm.urdf]); a planar arm holds position or position_and_angle",
             ));
         }
-        self.arm.validate("arm")?;
+        arm.validate("arm")?;
         if let TaskSpec::PositionAndAngle { angle, .. } = self.task {
             finite("task.angle", angle)?;
         }
         let path = self.build_path()?;
-        check_reach(&self.arm, &path)?;
+        check_reach(arm, &path)?;
         if self.planner.periodic && !path.is_closed() {
             return Err(Error::invalid(
                 "planner.periodic",
@@ -172,20 +182,6 @@ impl Scenario {
     /// seam, the task is one a spatial arm has. Whether the arm reaches the seam is answered
     /// where the task is built (`task::prepare`), by continuation from the seed.
     fn validate_spatial(&self, urdf: &crate::spatial::UrdfArmSpec) -> Result<()> {
-        if !self.arm.links.is_empty() {
-            return Err(Error::invalid(
-                "arm.links",
-                self.arm.links.len(),
-                "a spatial arm takes its links from arm.urdf; remove the planar links",
-            ));
-        }
-        if self.arm.gravity != 0.0 {
-            return Err(Error::invalid(
-                "arm.gravity",
-                self.arm.gravity,
-                "a spatial arm's gravity is the vector arm.urdf.gravity",
-            ));
-        }
         if self.planner.model_error.is_some() {
             return Err(Error::invalid(
                 "planner.model_error",

@@ -35,9 +35,13 @@ fn assert_names(message: &str, words: &[&str]) {
 fn elaborate() -> Scenario {
     let mut s = Scenario::paper();
     s.name = "elaborate".into();
-    s.arm.gravity = 9.81;
-    s.arm.links[1].velocity_max = Some(12.5);
-    s.arm.links.push(Link::new(0.04, 0.02, 0.02, 2e-6, 0.05));
+    s.arm.planar_mut().expect("a planar arm").gravity = 9.81;
+    s.arm.planar_mut().expect("a planar arm").links[1].velocity_max = Some(12.5);
+    s.arm
+        .planar_mut()
+        .expect("a planar arm")
+        .links
+        .push(Link::new(0.04, 0.02, 0.02, 2e-6, 0.05));
     s.path = PathSpec::Chain {
         segments: vec![
             Segment::Line {
@@ -107,8 +111,8 @@ fn scenarios_round_trip_through_json() {
 #[test]
 fn the_default_is_the_papers_circle_and_table_one_arm() {
     let s = Scenario::paper();
-    assert_eq!(s.arm, Arm::paper());
-    assert_eq!(s.arm.gravity, 0.0);
+    assert_eq!(s.arm, ArmSpec::Planar(Arm::paper()));
+    assert_eq!(s.arm.planar().expect("a planar arm").gravity, 0.0);
     let path = s.build_path().expect("default path");
     let start = path.at(0.0).position;
     assert!((start.x - 0.255).abs() < 1e-15 && start.y.abs() < 1e-15);
@@ -314,8 +318,8 @@ fn a_path_out_of_reach_is_refused() {
     assert_names(&message, &["path", "out of the arm's reach"]);
     // Through the hole of an arm whose first link is longer than the others together.
     let mut s = Scenario::paper();
-    s.arm.links[0].length = 0.3;
-    s.arm.links[0].com = 0.15;
+    s.arm.planar_mut().expect("a planar arm").links[0].length = 0.3;
+    s.arm.planar_mut().expect("a planar arm").links[0].com = 0.15;
     s.path = PathSpec::Circle {
         center: [0.05, 0.0],
         radius: 0.02,
@@ -327,8 +331,8 @@ fn a_path_out_of_reach_is_refused() {
     assert_names(&message, &["path", "out of the arm's reach"]);
     // A line whose ends are reachable but whose middle crosses the hole is caught too.
     let mut holed = Scenario::paper();
-    holed.arm.links[0].length = 0.3;
-    holed.arm.links[0].com = 0.15;
+    holed.arm.planar_mut().expect("a planar arm").links[0].length = 0.3;
+    holed.arm.planar_mut().expect("a planar arm").links[0].com = 0.15;
     holed.path = PathSpec::Line {
         start: [-0.3, 0.05],
         end: [0.3, 0.05],

@@ -233,7 +233,7 @@ impl PreparedTask {
 /// together, leaving 0 or 1 redundant degrees of freedom.
 pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, ScenarioPath)> {
     scenario.validate()?;
-    if let Some(urdf) = &scenario.arm.urdf {
+    if let Some(urdf) = scenario.arm.urdf() {
         let seam = scenario.build_seam()?;
         let task = build_spatial(scenario, urdf, &seam)?;
         return Ok((task, ScenarioPath::Spatial(seam)));
@@ -303,7 +303,8 @@ fn build_spatial(
 
 /// Builds the task of an already validated scenario.
 fn build(scenario: &Scenario, path: &Path) -> Result<PreparedTask> {
-    let n = scenario.arm.dof();
+    let arm = scenario.planar_arm("a planar task")?;
+    let n = arm.dof();
     let dimension = scenario.task.dimension();
     if n < dimension || n - dimension > 1 {
         return Err(Error::invalid(
@@ -319,9 +320,9 @@ fn build(scenario: &Scenario, path: &Path) -> Result<PreparedTask> {
     }
     let branches = scenario.planner.elbow.branches();
     let task = match n {
-        2 => PreparedTask::Planar2(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
-        3 => PreparedTask::Planar3(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
-        4 => PreparedTask::Planar4(PlanarTask::new(&scenario.arm, &scenario.task, path, branches)?),
+        2 => PreparedTask::Planar2(PlanarTask::new(arm, &scenario.task, path, branches)?),
+        3 => PreparedTask::Planar3(PlanarTask::new(arm, &scenario.task, path, branches)?),
+        4 => PreparedTask::Planar4(PlanarTask::new(arm, &scenario.task, path, branches)?),
         _ => unreachable_arm(n)?,
     };
     task.with_torque_settings(scenario)

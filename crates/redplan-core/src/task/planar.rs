@@ -502,7 +502,6 @@ fn check_held_angle(arm: &Arm, path: &Path, held: &HeldAngle) -> Result<()> {
     let inner_links = Arm {
         gravity: arm.gravity,
         links: arm.links[..n - 1].to_vec(),
-        urdf: None,
     };
     let (min_reach, max_reach) = inner_links.reach();
     // Sampled finely: the wrist path is an offset of the path, not one of its kinds.

@@ -630,8 +630,8 @@ mod tests {
     fn infeasible_scenario_ends_with_a_clear_message() {
         let mut s = light(Scenario::paper());
         // Gravity the first joint cannot hold even at rest.
-        s.arm.gravity = 9.81;
-        s.arm.links[0] = Link::new(0.2, 0.2, 0.1, 66.6e-5, 1e-3);
+        s.arm.planar_mut().expect("a planar arm").gravity = 9.81;
+        s.arm.planar_mut().expect("a planar arm").links[0] = Link::new(0.2, 0.2, 0.1, 66.6e-5, 1e-3);
         let err = plan(&s, PlannerKind::Global, &NoProgress).expect_err("infeasible");
         assert!(matches!(err, Error::NoMotionFound { .. }), "{err}");
         assert!(!err.is_bad_input());
@@ -643,7 +643,7 @@ mod tests {
         let free = plan(&light(Scenario::paper()), PlannerKind::Global, &NoProgress).expect("plan");
         let fastest_q3 = free.samples.iter().map(|s| s.qd[2].abs()).fold(0.0, f64::max);
         let mut s = light(Scenario::paper());
-        s.arm.links[2].velocity_max = Some(0.8 * fastest_q3);
+        s.arm.planar_mut().expect("a planar arm").links[2].velocity_max = Some(0.8 * fastest_q3);
         let limited = plan(&s, PlannerKind::Global, &NoProgress).expect("limited plan");
         assert!(limited.certificate.ok, "{:?}", limited.certificate.failures);
         assert!(limited.certificate.max_velocity_ratio[2].is_some_and(|r| r <= 1.0 + 1e-3));
