@@ -114,3 +114,36 @@ impl From<ArmSpec> for ArmFile {
         }
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use crate::scenario::{ArmSpec, Scenario};
+
+    #[test]
+    fn a_planar_and_a_urdf_arm_read_back_as_written() {
+        for name in ["paper", "panda-circle"] {
+            let s = Scenario::example(name).expect("example");
+            let again = Scenario::from_toml_str(&s.to_toml_string(), "again.toml").expect("reads back");
+            assert_eq!(again.arm, s.arm, "{name}");
+            let json = Scenario::from_json_str(&s.to_json_string(), "again.json").expect("reads back");
+            assert_eq!(json.arm, s.arm, "{name}");
+        }
+        assert!(matches!(Scenario::paper().arm, ArmSpec::Planar(_)));
+        assert!(Scenario::example("panda-circle").expect("example").arm.urdf().is_some());
+    }
+
+    #[test]
+    fn a_urdf_arm_with_planar_links_or_gravity_is_refused_naming_the_field() {
+        let text = Scenario::example_file("ur5-weld-line").expect("example");
+        let with_links = text.replace(
+            "[arm.urdf]",
+            "[[arm.links]]\nlength = 0.2\nmass = 0.2\ncom = 0.1\ninertia = 0.001\ntorque_min = -1.0\ntorque_max = 1.0\n\n[arm.urdf]",
+        );
+        let e = Scenario::from_toml_str(&with_links, "links.toml").expect_err("links and urdf");
+        assert!(e.is_bad_input() && e.to_string().contains("arm.links"), "{e}");
+        let with_gravity = text.replace("[arm.urdf]", "[arm]\ngravity = 9.81\n\n[arm.urdf]");
+        let e = Scenario::from_toml_str(&with_gravity, "gravity.toml").expect_err("gravity and urdf");
+        assert!(e.is_bad_input() && e.to_string().contains("arm.gravity"), "{e}");
+    }
+}
