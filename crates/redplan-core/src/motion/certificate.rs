@@ -1,4 +1,4 @@
-//! The certificate (docs/design.md, sect. 6): an independent check of the motion actually written.
+//! The certificate (docs/design.md, "The certificate"): an independent check of the motion actually written.
 //!
 //! It shares no code with the bounds or the planners: it takes the written samples, joins them by
 //! quintic Hermite interpolation of (q, qd, qdd) per joint, checks the motion at every sample and

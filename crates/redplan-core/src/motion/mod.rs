@@ -86,7 +86,7 @@ pub struct Contender {
     pub speed: f64,
 }
 
-/// A certified plan: the output contract of docs/design.md, sect. 7.
+/// A certified plan: the output contract of docs/outputs.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Plan {
@@ -240,7 +240,7 @@ pub fn csv_header(n: usize, spatial: bool) -> Vec<String> {
 }
 
 impl Plan {
-    /// The samples as CSV text with the header of docs/design.md, sect. 7.
+    /// The samples as CSV text with the header of docs/outputs.md, "Samples (CSV)".
     pub fn to_csv_string(&self) -> String {
         let n = self
             .samples

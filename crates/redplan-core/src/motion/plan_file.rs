@@ -245,7 +245,7 @@ impl Plan {
                     ),
                 ));
             }
-            // eta is the absolute angle of link 3 (docs/design.md, sect. 2: the hand orientation of
+            // eta is the absolute angle of link 3 (docs/design.md, "The seam": the hand orientation of
             // the paper's arm), up to whole turns; a task without redundancy has none.
             let orientation: f64 = sample.q.iter().take(3).sum();
             let turn = std::f64::consts::TAU;

@@ -1,5 +1,5 @@
 //! The written samples of a motion: the only thing the certificate sees of a plan
-//! (docs/design.md, "Certificate"), so that the independent check shares nothing with the writer
+//! (docs/design.md, "The certificate"), so that the independent check shares nothing with the writer
 //! but these rows.
 
 use serde::{Deserialize, Serialize};

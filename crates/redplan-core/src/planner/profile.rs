@@ -1,4 +1,4 @@
-//! Geometric redundancy profiles eta(s) and time scaling (docs/design.md, sect. 4).
+//! Geometric redundancy profiles eta(s) and time scaling (docs/design.md, "The global planner").
 //!
 //! A profile fixes the hand orientation along the path, independently of time. At constant hand
 //! speed v, qd = v q' and qdd = v^2 q'', so without gravity the torque is v^2 b(s) with b the

@@ -120,7 +120,7 @@ pub struct PaperSettings {
     pub densify_levels: usize,
     /// Successes a speed keeps (the widest margins) and carries to the next speed; once this many
     /// are found a speed tries no further initial states, so the work per speed is bounded
-    /// (docs/design.md, sect. 3). 0 keeps every success and tries every state: the paper's exact
+    /// (docs/design.md, "The paper planner"). 0 keeps every success and tries every state: the paper's exact
     /// procedure, whose work grows with the number of successes.
     pub carried: usize,
 }
@@ -242,7 +242,7 @@ impl Default for BaselineSettings {
     }
 }
 
-/// Settings of the certificate (docs/design.md, sect. 6).
+/// Settings of the certificate (docs/design.md, "The certificate").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CertificateSettings {
@@ -312,7 +312,7 @@ impl FromStr for PlannerKind {
 }
 
 impl PlannerSettings {
-    /// The settings the spatial examples use (docs/spatial.md, "Budgets"): a spatial pose is a
+    /// The settings the spatial examples use (docs/spatial.md, "Scenarios"): a spatial pose is a
     /// Newton solve on the URDF chain, hundreds of times dearer than the planar closed form, and
     /// its seams are metres rather than millimetres of roll, so the grids are coarser and the
     /// rate ranges smaller than the planar defaults.

@@ -1,5 +1,5 @@
 //! A 7-axis arm holding its tool's full pose on a 3D seam: the tool point on the seam and the
-//! tool frame at a fixed orientation (docs/design.md sect. 8, task (a)); the one joint left over
+//! tool frame at a fixed orientation (docs/spatial.md, "The full-pose task (7 axes)"); the one joint left over
 //! is the self-motion, parametrised by eta.
 //!
 //! **eta is the angle of a chosen joint** (`eta_joint`, e.g. the Panda's joint 3, the upper-arm

@@ -5,7 +5,7 @@ use crate::piecewise::JOINT_SNAP;
 use crate::planar::path::{Path, PathPoint};
 use crate::spatial::Seam3;
 
-/// What the planners need of the path the hand follows (docs/design.md sect. 2): its arc length,
+/// What the planners need of the path the hand follows (docs/design.md, "The seam"): its arc length,
 /// the point handed to the task at s (from either side of a joint), the joints where the
 /// curvature may jump, and its pieces for the stage knots. The planar [`Path`] and the 3D
 /// [`Seam3`] both satisfy it, so every planner runs on either.

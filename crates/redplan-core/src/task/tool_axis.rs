@@ -1,6 +1,6 @@
 //! A 6-axis arm holding its tool point on a 3D seam with the tool axis (the tool frame's z axis)
 //! along a fixed direction d, the rotation about the tool axis free: the welding and dispensing
-//! case (docs/design.md sect. 8, task (b)).
+//! case (docs/spatial.md, "The tool-axis task (6 axes)").
 //!
 //! The redundancy eta is that roll. With R0 a fixed frame whose z column is d, the pose family is
 //! T(s, eta) = (f(s), R0 Rz(eta)); the 6 equations tool_pose(q) = T(s, eta) and the square 6 x 6

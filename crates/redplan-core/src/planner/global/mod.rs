@@ -1,4 +1,4 @@
-//! The resolution-complete planner (docs/design.md, sect. 4): a bottleneck dynamic programme over
+//! The resolution-complete planner (docs/design.md, "The global planner"): a bottleneck dynamic programme over
 //! geometric redundancy profiles, then a continuous local refinement of its winners.
 //!
 //! A profile eta(s) has constant eta'' on each path stage (the geometric form of the seed's
