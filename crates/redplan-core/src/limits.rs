@@ -9,6 +9,8 @@ pub struct JointLimits {
     pub torque_max: f64,
     /// |qd| <= velocity_max (rad/s), when set.
     pub velocity_max: Option<f64>,
+    /// |d tau / dt| <= torque_rate_max (N m/s), when set.
+    pub torque_rate_max: Option<f64>,
 }
 
 impl JointLimits {

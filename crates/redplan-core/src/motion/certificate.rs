@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::limits::JointLimits;
 use crate::motion::sample::Sample;
 use crate::planar::dynamics::inverse_dynamics;
 use crate::planar::kinematics::{forward_kinematics, jacobian, jdot_qd};
@@ -170,35 +171,13 @@ impl CheckedArm {
         })
     }
 
-    /// The torque-rate limit per joint (N m/s), `None` where there is none (a spatial arm has
-    /// none).
-    fn torque_rate_limits(&self) -> Vec<Option<f64>> {
+    /// The limits of every joint as the scenario sets them (a spatial arm's speed limits when
+    /// `velocity_limits`; it has no torque-rate limits).
+    fn limits(&self, scenario: &Scenario) -> Vec<JointLimits> {
         match self {
-            CheckedArm::Planar { arm, .. } => arm.links.iter().map(|l| l.torque_rate_max).collect(),
-            CheckedArm::Spatial { arm, .. } => vec![None; arm.joints().len()],
-        }
-    }
-
-    /// (torque_min, torque_max, velocity_max) per joint.
-    fn limits(&self, scenario: &Scenario) -> Vec<(f64, f64, Option<f64>)> {
-        match self {
-            CheckedArm::Planar { arm, .. } => arm
-                .links
-                .iter()
-                .map(|l| (l.torque_min, l.torque_max, l.velocity_max))
-                .collect(),
+            CheckedArm::Planar { arm, .. } => arm.joint_limits(),
             CheckedArm::Spatial { arm, .. } => {
-                let with_speed = scenario.arm.urdf().is_some_and(|u| u.velocity_limits);
-                arm.joints()
-                    .iter()
-                    .map(|j| {
-                        (
-                            -j.effort,
-                            j.effort,
-                            (with_speed && j.velocity.is_finite()).then_some(j.velocity),
-                        )
-                    })
-                    .collect()
+                arm.joint_limits(scenario.arm.urdf().is_some_and(|u| u.velocity_limits))
             }
         }
     }
@@ -395,11 +374,7 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         (Ok(CheckedArm::Planar { arm, .. }), Some(error)) => Some(CheckedBox::of(arm, error)),
         _ => None,
     };
-    let rate_limits = match &model {
-        Ok(m) => m.torque_rate_limits(),
-        Err(_) => Vec::new(),
-    };
-    let mut cert = Certificate::empty(scenario, &limits, &rate_limits, checked_box.is_some());
+    let mut cert = Certificate::empty(scenario, &limits, checked_box.is_some());
     let model = match model {
         Ok(m) => m,
         Err(e) => {
@@ -426,7 +401,6 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         speed,
         model,
         limits,
-        rate_limits,
         checked_box,
         cert,
         worst: 0.0,
@@ -443,23 +417,18 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
 
 impl Certificate {
     /// A certificate with nothing checked yet, its per-joint entries sized for `limits`.
-    fn empty(
-        scenario: &Scenario,
-        limits: &[(f64, f64, Option<f64>)],
-        rate_limits: &[Option<f64>],
-        robust: bool,
-    ) -> Certificate {
+    fn empty(scenario: &Scenario, limits: &[JointLimits], robust: bool) -> Certificate {
         let n = limits.len();
-        let rate_limited = rate_limits.iter().any(Option::is_some);
+        let rate_limited = limits.iter().any(|l| l.torque_rate_max.is_some());
         Certificate {
             ok: false,
             max_torque_ratio: vec![0.0; n],
             max_torque_ratio_full_limits: vec![0.0; n],
             max_nominal_torque_ratio: robust.then(|| vec![0.0; n]),
             torque_margin: scenario.planner.torque_margin,
-            max_velocity_ratio: limits.iter().map(|l| l.2.map(|_| 0.0)).collect(),
+            max_velocity_ratio: limits.iter().map(|l| l.velocity_max.map(|_| 0.0)).collect(),
             max_torque_rate_ratio: if rate_limited {
-                rate_limits.iter().map(|l| l.map(|_| 0.0)).collect()
+                limits.iter().map(|l| l.torque_rate_max.map(|_| 0.0)).collect()
             } else {
                 Vec::new()
             },
@@ -482,9 +451,7 @@ struct Check<'a> {
     scenario: &'a Scenario,
     speed: f64,
     model: CheckedArm,
-    /// (torque_min, torque_max, velocity_max) per joint.
-    limits: Vec<(f64, f64, Option<f64>)>,
-    rate_limits: Vec<Option<f64>>,
+    limits: Vec<JointLimits>,
     checked_box: Option<CheckedBox>,
     cert: Certificate,
     /// The worst torque ratio so far.
@@ -495,7 +462,7 @@ struct Check<'a> {
 
 impl Check<'_> {
     fn rate_limited(&self) -> bool {
-        self.rate_limits.iter().any(Option::is_some)
+        self.limits.iter().any(|l| l.torque_rate_max.is_some())
     }
 
     /// Torques, speeds and the pose at one instant of the motion.
@@ -505,7 +472,16 @@ impl Check<'_> {
         let tau = &mut self.tau;
         self.model.torques(q, qd, qdd, tau);
         let ranges = self.checked_box.as_ref().map(|b| b.ranges(q, qd, qdd));
-        for (i, &(torque_min, torque_max, velocity_max)) in self.limits.iter().enumerate() {
+        for (
+            i,
+            &JointLimits {
+                torque_min,
+                torque_max,
+                velocity_max,
+                ..
+            },
+        ) in self.limits.iter().enumerate()
+        {
             let side = |t: f64, scale: f64| {
                 if t >= 0.0 {
                     t / (scale * torque_max)
@@ -566,13 +542,13 @@ impl Check<'_> {
             }
             self.point(sample.t, &sample.q, &sample.qd, &sample.qdd);
             let cert = &mut self.cert;
-            for (i, (&(torque_min, torque_max, _), (computed, written))) in self
+            for (i, (limits, (computed, written))) in self
                 .limits
                 .iter()
                 .zip(self.tau.iter().zip(&sample.tau))
                 .enumerate()
             {
-                let limit = torque_max - torque_min;
+                let limit = limits.torque_max - limits.torque_min;
                 cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
                 if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
                     cert.failures.push(format!(
@@ -633,7 +609,7 @@ impl Check<'_> {
                     ));
                 }
                 if rate_limited {
-                    torque_jumps(&mut self.cert, &self.model, &self.rate_limits, &self.limits, a, b);
+                    torque_jumps(&mut self.cert, &self.model, &self.limits, a, b);
                 }
                 continue;
             }
@@ -674,7 +650,7 @@ impl Check<'_> {
         for m in 0..=subsamples + 1 {
             let u = m as f64 / (subsamples + 1) as f64;
             let rate = rates.at(u);
-            for (i, limit) in self.rate_limits.iter().enumerate() {
+            for (i, limit) in self.limits.iter().map(|l| l.torque_rate_max).enumerate() {
                 if let (Some(limit), Some(ratio)) = (limit, self.cert.max_torque_rate_ratio[i].as_mut()) {
                     let r = rate[i].abs() / limit;
                     *ratio = if r.is_finite() {
@@ -840,23 +816,18 @@ impl TorqueRates<'_> {
 
 /// Two rows at one time (a knot): a torque that differs between them jumps, an unbounded rate
 /// for a joint with a torque-rate limit.
-fn torque_jumps(
-    cert: &mut Certificate,
-    model: &CheckedArm,
-    rate_limits: &[Option<f64>],
-    limits: &[(f64, f64, Option<f64>)],
-    a: &Sample,
-    b: &Sample,
-) {
+fn torque_jumps(cert: &mut Certificate, model: &CheckedArm, limits: &[JointLimits], a: &Sample, b: &Sample) {
     let n = a.q.len();
     let (mut before, mut after) = (vec![0.0; n], vec![0.0; n]);
     model.torques(&a.q, &a.qd, &a.qdd, &mut before);
     model.torques(&b.q, &b.qd, &b.qdd, &mut after);
-    for (i, limit) in rate_limits.iter().enumerate() {
+    for (i, limit) in limits.iter().enumerate() {
         let jump = (after[i] - before[i]).abs();
-        let (torque_min, torque_max, _) = limits[i];
         let already = cert.max_torque_rate_ratio[i] == Some(f64::INFINITY);
-        if limit.is_some() && !already && jump > TORQUE_RESIDUAL_TOLERANCE * (torque_max - torque_min) {
+        if limit.torque_rate_max.is_some()
+            && !already
+            && jump > TORQUE_RESIDUAL_TOLERANCE * (limit.torque_max - limit.torque_min)
+        {
             // The first jump is named; the rate is unbounded whatever the others.
             cert.max_torque_rate_ratio[i] = Some(f64::INFINITY);
             cert.failures.push(format!(

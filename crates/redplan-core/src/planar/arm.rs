@@ -77,6 +77,7 @@ impl Arm {
                 torque_min: l.torque_min,
                 torque_max: l.torque_max,
                 velocity_max: l.velocity_max,
+                torque_rate_max: l.torque_rate_max,
             })
             .collect()
     }

@@ -184,16 +184,13 @@ impl<'a, const N: usize, T: ArmTask<N>> Roller<'a, N, T> {
         }
     }
 
-    /// The same rollout with Ra ramped so that the torques change no faster than the scenario's
+    /// The same rollout with Ra ramped so that the torques change no faster than the task's
     /// torque-rate limits (unchanged without any).
-    pub fn with_rate_limits(mut self, scenario: &Scenario) -> Self {
-        if let Some(arm) = scenario
-            .arm
-            .planar()
-            .filter(|arm| arm.has_torque_rate_limits() && arm.links.len() == N)
-        {
+    pub fn with_rate_limits(mut self) -> Self {
+        let limits = self.task.limits();
+        if limits.len() == N && limits.iter().any(|l| l.torque_rate_max.is_some()) {
             self.rate_limits = Some(Joints::<N>::from_fn(|i, _| {
-                arm.links[i].torque_rate_max.unwrap_or(f64::INFINITY)
+                limits[i].torque_rate_max.unwrap_or(f64::INFINITY)
             }));
         }
         self
@@ -721,7 +718,7 @@ fn try_speed<const N: usize, T: ArmTask<N>>(
     let settings = &scenario.planner.paper;
     let roll = |seed: &Seed| -> RolloutEnd {
         let (eta0, rv0) = lattice.values(seed);
-        let roller = Roller::new(task, path, settings, speed, seed.elbow).with_rate_limits(scenario);
+        let roller = Roller::new(task, path, settings, speed, seed.elbow).with_rate_limits();
         let end = roller
             .initial_state(eta0, rv0)
             .map(|st| roller.rollout(st))
@@ -910,8 +907,7 @@ fn best_motion<const N: usize, T: ArmTask<N>>(
             Some(b) if b.2 >= x.2 => Some(b),
             _ => Some(x),
         })?;
-    let roller =
-        Roller::new(task, path, &scenario.planner.paper, trial.speed, seed.elbow).with_rate_limits(scenario);
+    let roller = Roller::new(task, path, &scenario.planner.paper, trial.speed, seed.elbow).with_rate_limits();
     let (eta0, rv0) = lattice.values(seed);
     roller.motion(roller.initial_state(eta0, rv0)?, controls, OUTPUT_POINTS)
 }

@@ -130,7 +130,13 @@ mod tests {
             assert_eq!(json.arm, s.arm, "{name}");
         }
         assert!(matches!(Scenario::paper().arm, ArmSpec::Planar(_)));
-        assert!(Scenario::example("panda-circle").expect("example").arm.urdf().is_some());
+        assert!(
+            Scenario::example("panda-circle")
+                .expect("example")
+                .arm
+                .urdf()
+                .is_some()
+        );
     }
 
     #[test]

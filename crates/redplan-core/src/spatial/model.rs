@@ -130,6 +130,7 @@ impl SpatialArm {
                 torque_min: -j.effort,
                 torque_max: j.effort,
                 velocity_max: (velocity_limits && j.velocity.is_finite()).then_some(j.velocity),
+                torque_rate_max: None,
             })
             .collect()
     }
