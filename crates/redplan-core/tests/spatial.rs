@@ -5,6 +5,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -12,6 +14,8 @@ use nalgebra::{DVector, Isometry3, Rotation3, UnitQuaternion, Vector3};
 use redplan_core::Error;
 use redplan_core::spatial::urdf::urdf_transform;
 use redplan_core::spatial::{ChainSpec, SpatialArm, ToolOffset};
+
+use common::Rng;
 
 fn fixture() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/arm7.urdf")
@@ -35,22 +39,6 @@ fn chain_spec() -> ChainSpec {
 
 fn arm() -> SpatialArm {
     SpatialArm::from_urdf_file(&fixture(), &chain_spec()).unwrap()
-}
-
-/// Deterministic pseudo-random numbers in [-1, 1).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-    fn vec(&mut self, n: usize, scale: f64) -> Vec<f64> {
-        (0..n).map(|_| self.next() * scale).collect()
-    }
 }
 
 const GRAVITY: [f64; 3] = [0.7, -1.3, -9.6];
@@ -135,12 +123,12 @@ fn euler_lagrange(arm: &SpatialArm, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f
 fn rnea_matches_euler_lagrange_of_the_energies() {
     let arm = arm();
     assert_eq!(arm.dof(), 7);
-    let mut rng = Lcg(11);
+    let mut rng = Rng::new(11);
     let mut worst = 0.0f64;
     for _ in 0..10 {
-        let q = rng.vec(7, 2.5);
-        let qd = rng.vec(7, 2.0);
-        let qdd = rng.vec(7, 4.0);
+        let q = rng.vector(7, -2.5, 2.5);
+        let qd = rng.vector(7, -2.0, 2.0);
+        let qdd = rng.vector(7, -4.0, 4.0);
         let tau = arm.rnea(&q, &qd, &qdd, &gravity()).unwrap();
         let reference = euler_lagrange(&arm, &q, &qd, &qdd);
         for i in 0..7 {
@@ -155,9 +143,9 @@ fn rnea_matches_euler_lagrange_of_the_energies() {
 #[test]
 fn mass_matrix_is_the_kinetic_energy_and_positive_definite() {
     let arm = arm();
-    let mut rng = Lcg(5);
+    let mut rng = Rng::new(5);
     for _ in 0..10 {
-        let q = rng.vec(7, 3.0);
+        let q = rng.vector(7, -3.0, 3.0);
         let m = arm.mass_matrix(&q).unwrap();
         // The raw columns (unit accelerations through RNEA) are symmetric on their own.
         let zero = vec![0.0; 7];
@@ -177,7 +165,7 @@ fn mass_matrix_is_the_kinetic_energy_and_positive_definite() {
             "M is not positive definite at {q:?}"
         );
         for _ in 0..5 {
-            let qd = rng.vec(7, 2.0);
+            let qd = rng.vector(7, -2.0, 2.0);
             let v = DVector::from_column_slice(&qd);
             let from_m = 0.5 * (v.transpose() * &m * &v)[0];
             let (kinetic, _) = energies(&arm, &q, &qd);
@@ -210,11 +198,11 @@ fn rotation_vector(r: &UnitQuaternion<f64>) -> Vector3<f64> {
 #[test]
 fn jacobian_matches_finite_differences_of_the_tool_pose() {
     let arm = arm();
-    let mut rng = Lcg(3);
+    let mut rng = Rng::new(3);
     let h = 1e-6;
     let mut worst = 0.0f64;
     for _ in 0..10 {
-        let q = rng.vec(7, 3.0);
+        let q = rng.vector(7, -3.0, 3.0);
         let jac = arm.jacobian(&q).unwrap();
         for i in 0..7 {
             let plus = arm.tool_pose(&shifted(&q, i, h)).unwrap();
@@ -237,12 +225,12 @@ fn jacobian_matches_finite_differences_of_the_tool_pose() {
 #[test]
 fn jdot_qd_matches_finite_differences_of_the_jacobian() {
     let arm = arm();
-    let mut rng = Lcg(9);
+    let mut rng = Rng::new(9);
     let dt = 1e-6;
     let mut worst = 0.0f64;
     for _ in 0..10 {
-        let q = rng.vec(7, 3.0);
-        let qd = rng.vec(7, 2.0);
+        let q = rng.vector(7, -3.0, 3.0);
+        let qd = rng.vector(7, -2.0, 2.0);
         let v = DVector::from_column_slice(&qd);
         let qp: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + b * dt).collect();
         let qm: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a - b * dt).collect();
@@ -323,11 +311,11 @@ fn lumped_bodies_equal_the_same_bodies_on_fixed_joints() {
     let fixed = SpatialArm::from_urdf_str(&text, "<fixed>", &spec).unwrap();
     // The camera's rpy composition equals rotating about its x axis only because the joint's
     // rotation about x comes after rpy = (0, 0, 0.2): Rz(0.2) Rx(0.3) = rpy(0.3, 0, 0.2).
-    let mut rng = Lcg(21);
+    let mut rng = Rng::new(21);
     for _ in 0..5 {
-        let q = rng.vec(7, 2.0);
-        let qd = rng.vec(7, 2.0);
-        let qdd = rng.vec(7, 2.0);
+        let q = rng.vector(7, -2.0, 2.0);
+        let qd = rng.vector(7, -2.0, 2.0);
+        let qdd = rng.vector(7, -2.0, 2.0);
         let a = locked.rnea(&q, &qd, &qdd, &gravity()).unwrap();
         let b = fixed.rnea(&q, &qd, &qdd, &gravity()).unwrap();
         assert!((a - b).amax() < 1e-12);
@@ -525,10 +513,10 @@ fn a_payload_adds_the_torques_of_its_weight_and_of_its_motion() {
         rpy: offset.rotation.euler_angles().into(),
     });
     let lever = SpatialArm::from_urdf_file(&fixture(), &at_com).unwrap();
-    let mut rng = Lcg(7);
+    let mut rng = Rng::new(7);
     let n = base.dof();
     for _ in 0..5 {
-        let q = rng.vec(n, 1.5);
+        let q = rng.vector(n, -1.5, 1.5);
         let zero = vec![0.0; n];
         let added = loaded.rnea(&q, &zero, &zero, &gravity()).unwrap()
             - base.rnea(&q, &zero, &zero, &gravity()).unwrap();
@@ -552,7 +540,11 @@ fn a_payload_adds_the_torques_of_its_weight_and_of_its_motion() {
     });
     let loaded = SpatialArm::from_urdf_file(&fixture(), &full).unwrap();
     for _ in 0..3 {
-        let (q, qd, qdd) = (rng.vec(n, 1.5), rng.vec(n, 1.0), rng.vec(n, 2.0));
+        let (q, qd, qdd) = (
+            rng.vector(n, -1.5, 1.5),
+            rng.vector(n, -1.0, 1.0),
+            rng.vector(n, -2.0, 2.0),
+        );
         let tau = loaded.rnea(&q, &qd, &qdd, &gravity()).unwrap();
         let el = euler_lagrange(&loaded, &q, &qd, &qdd);
         let diff = tau

@@ -1,37 +1,14 @@
-//! Helpers shared by the integration tests: a small deterministic random source and random arms.
+//! Helpers shared by the integration tests: the workspace's test random source, random arms and
+//! finite differences.
 
 #![allow(dead_code)]
 
 use redplan_core::task::{ArmTask, Joints};
 use redplan_core::{Arm, Elbow, Link, PathPoint};
 
-/// SplitMix64: deterministic, dependency-free and good enough to pick test states.
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let unit = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * unit
-    }
-
-    pub fn vector(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
-        (0..n).map(|_| self.uniform(lo, hi)).collect()
-    }
-}
+#[path = "../../../../tests/support/rng.rs"]
+mod rng;
+pub use rng::Rng;
 
 /// A random valid arm of `n` links built with the public builder.
 pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
