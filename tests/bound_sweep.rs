@@ -4,11 +4,11 @@
 //! which makes the bound finite at a coarse resolution and the comparison a real one.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-mod sweep_scenarios;
+mod support;
 
 use redplan_core::bound::{BoundSettings, upper_bound};
 use redplan_core::{Error, NoProgress, PlannerKind, plan};
-use sweep_scenarios::{Rng, light, scenario};
+use support::sweep::{light, scenarios};
 
 /// Scenarios of the sweep taken (its first ones, in its order and with its seed).
 const COUNT: usize = 6;
@@ -25,10 +25,8 @@ fn the_bound_is_above_every_certified_speed_on_the_sweep() {
         tolerance: 0.01,
         ..BoundSettings::default()
     };
-    let mut rng = Rng(2026);
     let mut proven = 0;
-    for k in 0..COUNT {
-        let mut s = light(scenario(&mut rng, k, 0.012));
+    for mut s in scenarios(0.012).take(COUNT).map(light) {
         for link in &mut s.arm.links {
             link.velocity_max = Some(link.velocity_max.map_or(12.0, |v| v.min(12.0)));
         }
@@ -59,7 +57,8 @@ fn the_bound_is_above_every_certified_speed_on_the_sweep() {
             proven += 1;
         }
     }
-    // Most scenarios get a bound, so the comparison above is not vacuous.
+    // At least half of the scenarios get a bound, so the comparison above is not vacuous (the
+    // paths farthest from the base are refused: no eta' range is proven there).
     assert!(
         proven * 2 >= COUNT,
         "only {proven} of {COUNT} scenarios got a bound"

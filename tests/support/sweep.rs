@@ -1,42 +1,45 @@
-//! The seeded scenarios of the randomised sweep (the same generator and seed as
-//! tests/global_sweep.rs, whose copy can switch to this module), for tests that need the sweep's
-//! scenarios without its planner comparison.
-#![allow(dead_code)]
+//! The seeded randomised sweep of planar scenarios: the paper's arm on circles, lines, arcs and
+//! rounded rectangles drawn across its workspace. tests/global_sweep.rs compares the planners on
+//! it, tests/bound_sweep.rs the proven bound, and scripts/compare-plans.sh plans its first
+//! scenarios with two builds (written out by crates/redplan-core/examples/write_sweep.rs).
 
 use std::f64::consts::PI;
 
-use redplan_core::path::Direction;
-use redplan_core::{PathSpec, Scenario};
+use redplan_core::{Direction, PathSpec, Scenario};
 
-/// SplitMix64, as in the crate's own tests.
-pub struct Rng(pub u64);
+use super::rng::Rng;
 
-impl Rng {
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
+/// The seed of every sweep.
+pub const SEED: u64 = 2026;
+
+/// The sweep's scenarios in order (named `sweep K`), drawn from [`SEED`], with circle and arc
+/// radii up to `max_radius` (m).
+pub fn scenarios(max_radius: f64) -> impl Iterator<Item = Scenario> {
+    let mut rng = Rng::new(SEED);
+    (0..).map(move |k| scenario(&mut rng, k, max_radius))
 }
 
 /// A reachable centre for a feature of size `r` (the paper arm reaches 0 to 0.4 m).
-pub fn centre(rng: &mut Rng, r: f64) -> [f64; 2] {
+fn centre(rng: &mut Rng, r: f64) -> [f64; 2] {
     let d = rng.uniform(0.12 + r, 0.36 - r);
     let a = rng.uniform(-PI, PI);
     [d * a.cos(), d * a.sin()]
 }
 
-/// Scenario `k` of the sweep: circles of 2 to `max_radius` m both ways, lines, arcs, rounded
-/// rectangles, some in a vertical plane, one with joint speed limits.
-pub fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
+/// Scenario `k` of the sweep: circles of 2 mm to `max_radius` both ways, lines, arcs, rounded
+/// rectangles, some in a vertical plane (gravity), the twelfth with a joint speed limit.
+fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
     let mut s = Scenario::paper();
     s.name = format!("sweep {k}");
     s.path = match k % 5 {
         0 | 1 => {
-            let r = rng.uniform(0.002, max_radius);
+            // Log-uniform from 2 mm up, so small circles are as common as large ones; the first
+            // circle at the largest radius, so every sweep includes its hardest-to-reach circle.
+            let r = if k == 0 {
+                max_radius
+            } else {
+                (rng.uniform(0.002_f64.ln(), max_radius.ln())).exp()
+            };
             PathSpec::Circle {
                 center: centre(rng, r),
                 radius: r,
@@ -86,6 +89,7 @@ pub fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
     s
 }
 
+/// Coarse planner settings that keep a sweep's run to seconds per scenario.
 pub fn light(mut s: Scenario) -> Scenario {
     let p = &mut s.planner.paper;
     p.eta_count = 12;
