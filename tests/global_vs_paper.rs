@@ -63,8 +63,8 @@ fn global_is_never_slower_than_the_paper_planner_off_the_default() {
     }
 }
 
-/// The two paths on which the global planner once reported less than the greedy (issue 11): a
-/// 10 mm circle at (0.25, 0) and a 100 mm line from (0.2, -0.05) to (0.3, 0.05).
+/// Paths larger than the default, a 10 mm circle at (0.25, 0) and a 100 mm line from
+/// (0.2, -0.05) to (0.3, 0.05), where the global planner must still match the greedy.
 #[test]
 fn global_is_never_slower_than_the_paper_planner_on_a_larger_circle_and_a_line() {
     let mut circle = circle_at(0.25, 0.0);

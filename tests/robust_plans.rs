@@ -1,5 +1,5 @@
 //! Torque margin, robust plans against model error, and their replays in rapier2d with perturbed
-//! arms (issue 15, part A).
+//! arms: a plan made for the error box keeps the arm at each of its corners within its limits.
 #![allow(clippy::panic)] // a broken setup aborts loudly here
 
 use std::sync::OnceLock;

@@ -1,4 +1,4 @@
-//! Every class of bad or extreme input found by hand (issue 14), end to end through the binary:
+//! Every class of bad or extreme input, end to end through the binary:
 //! each is refused with a message naming the field (or handled), with the documented exit code,
 //! no panic, and under a 500 MB address-space limit and a watchdog.
 //!
@@ -14,10 +14,11 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// Address space the binary may use (the issue's 500 MB).
+/// Address space the binary may use: 500 MB, so a runaway allocation fails here, not on a user's
+/// machine.
 const MEMORY_KB: u64 = 500 * 1024;
 /// A run that has not ended by then is killed and fails its test (the refusals take milliseconds;
-/// the issue's bound is 2 s, left to the timing run in the report, not asserted here).
+/// the limit is loose so a loaded machine does not fail them, and only catches a hang).
 const WATCHDOG: Duration = Duration::from_secs(20);
 
 struct Run {

@@ -348,8 +348,7 @@ fn apply(plan: &mut serde_json::Value, edit: &PlanEdit) {
 /// eta and joint columns) by more than 1e-4 (1 + |value|), and torques also by more than 1e-6 of
 /// the joint's limit span: far beyond the reader's tolerances, so such an edit must not pass as
 /// certified. (Smaller edits may legitimately pass: a t of -5e-187 s instead of 0 is within every
-/// tolerance, and so is a torque moved by 1e-3 N m in a file whose scenario's limit was raised to
-/// 2.6e6 N m; long runs found both.)
+/// tolerance, and so is a torque moved by 1e-3 N m in a file whose scenario's limit is 2.6e6 N m.)
 fn motion_changed(edited: &serde_json::Value, original: &serde_json::Value) -> bool {
     fn differ(a: &serde_json::Value, b: &serde_json::Value) -> bool {
         match (a, b) {

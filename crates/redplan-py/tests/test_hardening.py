@@ -1,4 +1,4 @@
-"""Bad input through the Python API (issue 14): typed exceptions whose messages quote what the
+"""Bad input through the Python API: typed exceptions whose messages quote what the
 caller wrote, FileNotFoundError for missing files, typed signatures in help()."""
 
 from __future__ import annotations
