@@ -9,7 +9,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
-use redplan_core::replay3d::{SpatialReplaySettings, SpatialSample, UrdfSource, replay_spatial};
+use redplan_core::replay::spatial::{SpatialReplaySettings, SpatialSample, replay_spatial};
+use redplan_core::spatial::UrdfSource;
 use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset};
 use redplan_core::task::{FullPoseSeamTask, FullPoseTask, ToolAxisSeamTask, ToolAxisTask};
 

@@ -35,9 +35,7 @@ pub mod planner;
 
 pub mod bound;
 
-pub mod closed_loop;
 pub mod replay;
-pub mod replay3d;
 
 pub use error::{Error, Result};
 pub use motion::certificate::{Certificate, certify};

@@ -9,9 +9,10 @@
 use std::path::PathBuf;
 
 use nalgebra::Vector3;
-use redplan_core::replay3d::{
-    SpatialReplayReport, SpatialReplaySettings, SpatialSample, TORQUE_AGREEMENT, UrdfSource, replay_spatial,
+use redplan_core::replay::spatial::{
+    SpatialReplayReport, SpatialReplaySettings, SpatialSample, TORQUE_AGREEMENT, replay_spatial,
 };
+use redplan_core::spatial::UrdfSource;
 use redplan_core::spatial::{ChainSpec, SpatialArm};
 
 const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];

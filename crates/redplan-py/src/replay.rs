@@ -6,7 +6,7 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use redplan_core::replay::{ReplayReport, ReplaySample, ReplaySettings, replay};
+use redplan_core::replay::planar::{ReplayReport, ReplaySample, ReplaySettings, replay};
 
 use crate::convert::to_py;
 use crate::errors::{IntoPyResult, scenario_err};

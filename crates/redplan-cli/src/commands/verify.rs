@@ -5,11 +5,13 @@ use std::time::Instant;
 
 use clap::Args;
 use redplan_core::Plan;
-use redplan_core::replay::{
+use redplan_core::replay::planar::{
     HAND_DRIFT_LIMIT, JOINT_DRIFT_LIMIT, ReplayReport, ReplaySettings, TORQUE_AGREEMENT, replay,
 };
 
-use redplan_core::closed_loop::{ClosedLoopReport, ClosedLoopSettings, Controller, closed_loop_replay};
+use redplan_core::replay::closed_loop::{
+    ClosedLoopReport, ClosedLoopSettings, Controller, closed_loop_replay,
+};
 
 use super::{check_output_file, print_stdout, write_file};
 use crate::Outcome;
@@ -220,7 +222,9 @@ fn verify_spatial(
     engine: &EngineArgs,
     csv: Option<&PathBuf>,
 ) -> anyhow::Result<Outcome> {
-    use redplan_core::replay3d::{SpatialReplaySettings, SpatialSample, TOOL_DRIFT_LIMIT, replay_spatial};
+    use redplan_core::replay::spatial::{
+        SpatialReplaySettings, SpatialSample, TOOL_DRIFT_LIMIT, replay_spatial,
+    };
     let started = Instant::now();
     let samples: Vec<SpatialSample> = plan.samples.iter().map(SpatialSample::from).collect();
     let settings = SpatialReplaySettings {
@@ -233,13 +237,13 @@ fn verify_spatial(
     let agree = report
         .torque_difference
         .iter()
-        .all(|d| *d <= redplan_core::replay3d::TORQUE_AGREEMENT);
+        .all(|d| *d <= redplan_core::replay::spatial::TORQUE_AGREEMENT);
     let mut t = String::from("rapier3d replay (independent multibody engine, same URDF)\n");
     t.push_str(&format!(
         "  torque difference  {} of limit [{}, allowed {:.0e}]\n",
         per_joint(&report.torque_difference, |d| format!("{d:.2e}")),
         verdict(agree),
-        redplan_core::replay3d::TORQUE_AGREEMENT
+        redplan_core::replay::spatial::TORQUE_AGREEMENT
     ));
     t.push_str(&format!(
         "  engine torque      {} of limit (worst {:.6})\n",

@@ -90,7 +90,8 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
 /// The torques rapier2d needs for the planned motion (the seed's Fig. 11, where ODE played the
 /// part), as a series for [`engine_torques`].
 fn engine_series(plan: &Plan) -> redplan_core::Result<TorqueSeries> {
-    let report = redplan_core::replay::replay(plan, &redplan_core::replay::ReplaySettings::default())?;
+    let report =
+        redplan_core::replay::planar::replay(plan, &redplan_core::replay::planar::ReplaySettings::default())?;
     Ok(TorqueSeries {
         label: "rapier2d (engine inverse dynamics)".to_string(),
         t: report.series.iter().map(|r| r.t).collect(),
@@ -103,11 +104,11 @@ fn spatial_engine_series(
     plan: &Plan,
     urdf: &redplan_core::spatial::UrdfArmSpec,
 ) -> redplan_core::Result<TorqueSeries> {
-    use redplan_core::replay3d::{SpatialReplaySettings, replay_spatial};
+    use redplan_core::replay::spatial::{SpatialReplaySettings, replay_spatial};
     let samples: Vec<_> = plan
         .samples
         .iter()
-        .map(redplan_core::replay3d::SpatialSample::from)
+        .map(redplan_core::replay::spatial::SpatialSample::from)
         .collect();
     let report = replay_spatial(
         &urdf.source()?,

@@ -2,6 +2,7 @@
 //! their certificate and the plan files.
 
 pub mod certificate;
+pub mod plan_bound;
 pub mod plan_file;
 pub mod sample;
 
@@ -106,7 +107,7 @@ pub struct Plan {
     /// The proven upper bound on any motion's speed and the plan's gap to it (docs/bound.md);
     /// skipped unless the caller computes it (its time is not in `stats`).
     #[serde(default)]
-    pub bound: crate::bound::PlanBound,
+    pub bound: plan_bound::PlanBound,
     /// The motion, one row per time sample; a knot where the acceleration jumps appears as two
     /// rows with the same t (left and right limits).
     pub samples: Vec<Sample>,

@@ -286,7 +286,7 @@ fn assemble_plan(
             resolution: resolution.to_string(),
             ..PlanStats::default()
         },
-        bound: crate::bound::PlanBound::default(),
+        bound: crate::motion::plan_bound::PlanBound::default(),
         samples,
     }
 }

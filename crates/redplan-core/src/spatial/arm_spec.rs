@@ -3,12 +3,13 @@
 //! apply, and the seed configuration that picks the inverse-kinematics branch.
 
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
 use super::model::SpatialArm;
 use super::urdf::{ChainSpec, Payload, ToolOffset};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, read_text_file};
 
 /// The URDF models built into redplan, by the name `arm.urdf.model` takes, with their text: the
 /// repository's `models/panda.urdf` and `models/ur5.urdf` (example-robot-data's, see
@@ -139,13 +140,13 @@ impl UrdfArmSpec {
     }
 
     /// The URDF as the rapier3d replay reads it (the same text the planner loaded).
-    pub fn source(&self) -> Result<crate::replay3d::UrdfSource> {
+    pub fn source(&self) -> Result<UrdfSource> {
         match (&self.model, &self.file) {
-            (None, Some(file)) => Ok(crate::replay3d::UrdfSource::Path(file.into())),
+            (None, Some(file)) => Ok(UrdfSource::Path(file.into())),
             (Some(name), None) => BUILTIN_MODELS
                 .iter()
                 .find(|(n, _)| n == name)
-                .map(|(n, text)| crate::replay3d::UrdfSource::Text {
+                .map(|(n, text)| UrdfSource::Text {
                     text: (*text).to_string(),
                     name: format!("built-in model '{n}'"),
                 })
@@ -183,4 +184,28 @@ pub fn rotation_angle_between(a: &nalgebra::Rotation3<f64>, b: &nalgebra::Rotati
         / 2.0;
     let cosine = (e.trace() - 1.0) / 2.0;
     sine.atan2(cosine)
+}
+
+/// Where the URDF comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum UrdfSource {
+    /// A file.
+    Path(PathBuf),
+    /// URDF text; `name` names it in errors.
+    Text {
+        /// The URDF.
+        text: String,
+        /// What errors call it.
+        name: String,
+    },
+}
+
+impl UrdfSource {
+    /// The URDF text and the name errors call it by.
+    pub fn load(&self) -> Result<(String, String)> {
+        match self {
+            UrdfSource::Path(path) => Ok((read_text_file(path)?, path.display().to_string())),
+            UrdfSource::Text { text, name } => Ok((text.clone(), name.clone())),
+        }
+    }
 }

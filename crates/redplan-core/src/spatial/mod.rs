@@ -18,7 +18,7 @@ pub mod model;
 pub mod seam;
 pub mod urdf;
 
-pub use arm_spec::{BUILTIN_MODELS, UrdfArmSpec};
+pub use arm_spec::{BUILTIN_MODELS, UrdfArmSpec, UrdfSource};
 pub use axis::{AxisAt, AxisField, AxisSpec, ToolAxisSpec};
 pub use model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 pub use seam::{PiecePlane, Seam3, SeamPiece3, SeamPoint3, SeamSpec3};

@@ -16,6 +16,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::planar::EngineArm;
 use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
 use crate::motion::Plan;
@@ -23,7 +24,6 @@ use crate::motion::certificate::quintic_hermite;
 use crate::planar::arm::Arm;
 use crate::planar::dynamics::{inverse_dynamics, mass_matrix};
 use crate::planar::kinematics::forward_kinematics;
-use crate::replay::EngineArm;
 
 /// How the joint torques are computed from the plan and the measured state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

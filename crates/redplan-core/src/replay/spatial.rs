@@ -1,7 +1,7 @@
 //! An independent check of a spatial arm's plan in rapier3d-f64 (docs/design.md sect. 6 and 8,
 //! docs/spatial.md "Replay"): the arm is rebuilt from the same URDF as a reduced-coordinates
 //! multibody and rapier's dynamics, which share no code with ours, judge the plan twice, as the
-//! rapier2d replay does for planar arms ([`crate::replay`]).
+//! rapier2d replay does for planar arms ([`super::planar`]).
 //!
 //! 1. **Engine inverse dynamics.** At every sample the multibody is put in the planned (q, qd) and
 //!    stepped once with zero torque and once with a unit torque on each joint. rapier's
@@ -30,7 +30,6 @@
 //! applied as equal and opposite torques about the joint axis on the two bodies a joint connects.
 
 use std::collections::HashMap;
-use std::path::PathBuf;
 
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
@@ -39,13 +38,13 @@ use rapier3d_f64::prelude::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result, read_text_file};
-use crate::replay::{
-    Engine, drive_open_loop, engine_inverse_dynamics, lost_multibody, refine_open_loop, replay_csv, within,
-    worse,
+use super::engine::{
+    Engine, PlannedRow, drive_open_loop, engine_inverse_dynamics, lost_multibody, planned_row,
+    refine_open_loop, replay_csv, within, worse,
 };
+use crate::error::{Error, Result};
 use crate::spatial::urdf::urdf_transform;
-use crate::spatial::{ChainSpec, SpatialArm};
+use crate::spatial::{ChainSpec, SpatialArm, UrdfSource};
 
 /// Largest torque disagreement accepted, as a fraction of the joint's limit.
 pub const TORQUE_AGREEMENT: f64 = 1e-6;
@@ -53,29 +52,6 @@ pub const TORQUE_AGREEMENT: f64 = 1e-6;
 pub const TOOL_DRIFT_LIMIT: f64 = 1e-4;
 /// Most engine substeps one replay may take.
 pub const MAX_REPLAY_STEPS: f64 = 1e7;
-
-/// Where the URDF comes from.
-#[derive(Debug, Clone, PartialEq)]
-pub enum UrdfSource {
-    /// A file.
-    Path(PathBuf),
-    /// URDF text; `name` names it in errors.
-    Text {
-        /// The URDF.
-        text: String,
-        /// What errors call it.
-        name: String,
-    },
-}
-
-impl UrdfSource {
-    fn load(&self) -> Result<(String, String)> {
-        match self {
-            UrdfSource::Path(path) => Ok((read_text_file(path)?, path.display().to_string())),
-            UrdfSource::Text { text, name } => Ok((text.clone(), name.clone())),
-        }
-    }
-}
 
 /// One planned sample, joints in chain order (base to tool).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -813,3 +789,5 @@ impl Engine for EngineArm {
         Ok(DVector::from_iterator(dofs.len(), dofs.iter().map(|&d| a[d])))
     }
 }
+
+planned_row!(SpatialSample);
