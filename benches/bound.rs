@@ -14,7 +14,12 @@ use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
 
 fn bound(c: &mut Criterion) {
     let mut limited = Scenario::paper();
-    for link in &mut limited.arm.planar_mut().expect("a planar arm").links {
+    for link in limited
+        .arm
+        .planar_mut()
+        .into_iter()
+        .flat_map(|arm| &mut arm.links)
+    {
         link.velocity_max = Some(12.0);
     }
     let coarse = BoundSettings {

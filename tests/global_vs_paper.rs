@@ -1,7 +1,7 @@
 //! The global planner against the paper's greedy on paths other than the default: it is never
 //! slower, and both certify. (The full sweep with timings is `examples/sweep.rs` in redplan-core.)
 
-#![allow(clippy::panic)] // a broken setup aborts loudly here
+#![allow(clippy::panic, clippy::expect_used)] // a broken setup aborts loudly here
 
 use redplan_core::planar::path::Direction;
 use redplan_core::scenario::PathSpec;

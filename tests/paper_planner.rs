@@ -1,5 +1,5 @@
 //! End to end: the paper planner on the embedded default scenario, its outputs and its baselines.
-#![allow(clippy::panic)] // a broken setup aborts loudly here
+#![allow(clippy::panic, clippy::expect_used)] // a broken setup aborts loudly here
 
 use std::sync::OnceLock;
 

@@ -80,11 +80,13 @@ fn scenario(rng: &mut Rng, k: usize, max_radius: f64) -> Scenario {
             }
         }
     };
-    if k % 7 == 3 {
-        s.arm.planar_mut().expect("a planar arm").gravity = 9.81;
-    }
-    if k == 11 {
-        s.arm.planar_mut().expect("a planar arm").links[2].velocity_max = Some(40.0);
+    if let Some(arm) = s.arm.planar_mut() {
+        if k % 7 == 3 {
+            arm.gravity = 9.81;
+        }
+        if k == 11 {
+            arm.links[2].velocity_max = Some(40.0);
+        }
     }
     s
 }

@@ -62,7 +62,9 @@ fn main() {
     };
     cases.push(("rounded rectangle 40 x 20 mm".into(), rect));
     let mut gravity = base.clone();
-    gravity.arm.planar_mut().expect("a planar arm").gravity = 9.81;
+    if let Some(arm) = gravity.arm.planar_mut() {
+        arm.gravity = 9.81;
+    }
     cases.push(("default, gravity 9.81".into(), gravity));
     println!(
         "{:<34} {:>10} {:>8} {:>10} {:>10} {:>8} {:>8}  resolution of the own search",

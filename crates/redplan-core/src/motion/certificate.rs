@@ -77,6 +77,8 @@ const PERIODIC_TOLERANCE: f64 = 1e-6;
 
 /// The arm as the certificate models it, written from the scenario alone: the planar chain and
 /// its path, or the spatial chain from URDF and its 3D seam with the held tool axis.
+// Built once per certification: the size of its variants does not matter.
+#[allow(clippy::large_enum_variant)]
 enum CheckedArm {
     Planar {
         arm: crate::planar::arm::Arm,

@@ -13,7 +13,7 @@ pub enum ArmSpec {
     /// A planar arm.
     Planar(Arm),
     /// A spatial arm from URDF.
-    Urdf(UrdfArmSpec),
+    Urdf(Box<UrdfArmSpec>),
 }
 
 impl ArmSpec {
@@ -94,7 +94,7 @@ impl TryFrom<ArmFile> for ArmSpec {
                 file.gravity
             ));
         }
-        Ok(ArmSpec::Urdf(urdf))
+        Ok(ArmSpec::Urdf(Box::new(urdf)))
     }
 }
 
@@ -109,7 +109,7 @@ impl From<ArmSpec> for ArmFile {
             ArmSpec::Urdf(urdf) => ArmFile {
                 gravity: 0.0,
                 links: Vec::new(),
-                urdf: Some(urdf),
+                urdf: Some(*urdf),
             },
         }
     }
