@@ -1,18 +1,19 @@
 //! redplan-core: plan the motion of a redundant arm so that its hand follows a path at the
 //! fastest constant speed that keeps every joint torque within its limits.
 //!
-//! The modules form layers; each uses only its own layer and those below it (docs/design.md,
-//! "Layers"; the test `tests/layers.rs` checks it), from the bottom up:
+//! The modules form layers; each uses only its own top-level module and the layers below it
+//! (docs/design.md, "Layers"; the test `tests/layers.rs` checks it), from the bottom up:
 //!
-//! 0. basics: [`error`], [`angle`], [`progress`]
-//! 1. models: [`planar`] (arm, kinematics, dynamics, paths) and [`spatial`] (URDF arms, seams)
-//! 2. [`scenario`]: what a user writes, checked
-//! 3. [`task`]: the arm seam the planners search (planar and spatial tasks), built from a scenario
-//! 4. [`prohibited`]: the prohibited area F <= Ra <= G of the redundant acceleration
-//! 5. [`motion`]: samples, the certificate, motions, plans and plan files
-//! 6. [`planner`]: the paper's planner, the global planner and the baselines
-//! 7. [`bound`]: the proven upper bound on the speed
-//! 8. replay: [`replay`], [`replay3d`], [`closed_loop`] (independent physics engines)
+//! 0. [`error`]
+//! 1. basics: [`angle`], [`limits`], [`piecewise`], [`progress`]
+//! 2. models: [`planar`] (arm, kinematics, dynamics, paths) and [`spatial`] (URDF arms, seams)
+//! 3. [`scenario`]: what a user writes (arm, path, task, settings, examples), checked
+//! 4. [`task`]: the arm seam the planners search (planar and spatial tasks), built from a scenario
+//! 5. [`prohibited`]: the prohibited area F <= Ra <= G of the redundant acceleration
+//! 6. [`motion`]: samples, the certificate, motions, plans, their bound block and plan files
+//! 7. [`planner`]: the paper's planner, the global planner and the baselines
+//! 8. [`bound`]: the proven upper bound on the speed
+//! 9. [`replay`]: independent physics engines (rapier2d, rapier3d, closed loop)
 
 pub mod angle;
 pub mod error;
