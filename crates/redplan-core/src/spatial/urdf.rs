@@ -178,9 +178,12 @@ pub fn urdf_transform(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
     )
 }
 
+/// A URDF indexed for loading one chain: its links and joints by name, its tree by link, and
+/// the positions of the locked joints.
 struct Loader<'a> {
     source: &'a str,
     links: HashMap<&'a str, &'a urdf_rs::Link>,
+    joints: HashMap<&'a str, &'a urdf_rs::Joint>,
     parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
     child_joints: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
     locked: &'a BTreeMap<String, f64>,
@@ -345,233 +348,14 @@ impl SpatialArm {
 type Placement<'a> = (&'a urdf_rs::Link, Option<usize>, Isometry3<f64>, Option<&'a str>);
 
 fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<SpatialArm> {
-    let mut loader = Loader {
-        source,
-        links: HashMap::new(),
-        parent_joint: HashMap::new(),
-        child_joints: HashMap::new(),
-        locked: &spec.locked,
-    };
-    for link in &robot.links {
-        if loader.links.insert(link.name.as_str(), link).is_some() {
-            return Err(loader.err(format!("link '{}'", link.name), "is defined twice"));
-        }
-    }
-    let mut joint_names = HashMap::new();
-    for joint in &robot.joints {
-        let element = format!("joint '{}'", joint.name);
-        if joint_names.insert(joint.name.as_str(), joint).is_some() {
-            return Err(loader.err(element, "is defined twice"));
-        }
-        loader.link(&element, &joint.parent.link)?;
-        loader.link(&element, &joint.child.link)?;
-        if let Some(other) = loader.parent_joint.insert(joint.child.link.as_str(), joint) {
-            return Err(loader.err(
-                element,
-                format!(
-                    "its child link '{}' already has the parent joint '{}' (a URDF is a tree)",
-                    joint.child.link, other.name
-                ),
-            ));
-        }
-        loader
-            .child_joints
-            .entry(joint.parent.link.as_str())
-            .or_default()
-            .push(joint);
-    }
-
-    let missing =
-        |field: &str, name: &str| Error::invalid(field, name, format!("{source} has no link of that name"));
-    let base = *loader
-        .links
-        .get(spec.base_link.as_str())
-        .ok_or_else(|| missing("chain.base_link", &spec.base_link))?;
-    let tool = *loader
-        .links
-        .get(spec.tool_link.as_str())
-        .ok_or_else(|| missing("chain.tool_link", &spec.tool_link))?;
-
-    // The chain: walk up from the tool to the base.
-    let mut chain: Vec<&urdf_rs::Joint> = Vec::new();
-    let mut at = tool.name.as_str();
-    while at != base.name {
-        match loader.parent_joint.get(at) {
-            Some(joint) => {
-                chain.push(joint);
-                at = joint.parent.link.as_str();
-            }
-            None => {
-                return Err(loader.err(
-                    format!("link '{}'", spec.tool_link),
-                    format!(
-                        "no chain of joints leads from the base link '{}' down to it (walking up \
-                         from it ends at the root link '{at}')",
-                        spec.base_link
-                    ),
-                ));
-            }
-        }
-    }
-    chain.reverse();
-
-    for (name, value) in &spec.locked {
-        let field = format!("chain.locked.{name}");
-        if !joint_names.contains_key(name.as_str()) {
-            return Err(Error::invalid(
-                field,
-                value,
-                format!("{source} has no joint of that name"),
-            ));
-        }
-        if chain.iter().any(|j| &j.name == name) {
-            return Err(Error::invalid(
-                field,
-                value,
-                "is a joint of the chain; only joints off the chain are locked",
-            ));
-        }
-        if !value.is_finite() {
-            return Err(Error::invalid(field, value, "must be a finite number"));
-        }
-    }
-
-    // Each chain link's body (None: the base) and its frame in that body's frame.
-    let mut joints: Vec<SpatialJoint> = Vec::new();
-    let mut placement: Vec<Placement<'_>> = Vec::new();
-    let mut body_from_link = Isometry3::identity();
-    let mut current: Option<usize> = None;
-    let mut link = base;
-    for joint in &chain {
-        placement.push((link, current, body_from_link, Some(joint.name.as_str())));
-        let element = format!("joint '{}'", joint.name);
-        let origin = loader.pose(&element, &joint.origin)?;
-        let kind = match joint.joint_type {
-            urdf_rs::JointType::Fixed => None,
-            urdf_rs::JointType::Revolute => Some(JointKind::Revolute),
-            urdf_rs::JointType::Continuous => Some(JointKind::Continuous),
-            ref other => {
-                return Err(loader.err(
-                    element,
-                    format!(
-                        "is a {} joint on the chain from '{}' to '{}'; only revolute, continuous \
-                         and fixed joints are supported there",
-                        joint_type_name(other),
-                        spec.base_link,
-                        spec.tool_link
-                    ),
-                ));
-            }
-        };
-        link = loader.link(&element, &joint.child.link)?;
-        match kind {
-            None => body_from_link *= origin,
-            Some(kind) => {
-                if let Some(mimic) = &joint.mimic {
-                    return Err(loader.err(
-                        element,
-                        format!(
-                            "mimics the joint '{}'; coupled joints on the chain are not supported",
-                            mimic.joint
-                        ),
-                    ));
-                }
-                let axis = loader.axis(&element, joint)?;
-                let limit = &joint.limit;
-                for (what, value) in [("effort", limit.effort), ("velocity", limit.velocity)] {
-                    if value.is_nan() || value <= 0.0 {
-                        return Err(loader.err(
-                            element,
-                            format!(
-                                "needs a <limit {what}=\"...\"> greater than 0 (got {value}); the \
-                                 planner keeps the torques and speeds within them"
-                            ),
-                        ));
-                    }
-                }
-                let (lower, upper) = match kind {
-                    JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
-                    JointKind::Revolute => {
-                        if limit.lower.is_nan() || limit.upper.is_nan() || limit.lower > limit.upper {
-                            return Err(loader.err(
-                                element,
-                                format!(
-                                    "<limit lower=\"{}\" upper=\"{}\"> must have lower <= upper",
-                                    limit.lower, limit.upper
-                                ),
-                            ));
-                        }
-                        (limit.lower, limit.upper)
-                    }
-                };
-                joints.push(SpatialJoint {
-                    name: joint.name.clone(),
-                    child_link: link.name.clone(),
-                    kind,
-                    origin: body_from_link * origin,
-                    axis,
-                    lower,
-                    upper,
-                    effort: limit.effort,
-                    velocity: limit.velocity,
-                    body: BodyInertia::zero(),
-                });
-                current = Some(joints.len() - 1);
-                body_from_link = Isometry3::identity();
-            }
-        }
-    }
-    placement.push((link, current, body_from_link, None));
-    if joints.is_empty() {
-        return Err(loader.err(
-            format!("link '{}'", spec.tool_link),
-            format!(
-                "the chain from '{}' has no revolute or continuous joint",
-                spec.base_link
-            ),
-        ));
-    }
-
-    let mut lumped = Vec::new();
-    for (link, body, frame, skip) in placement {
-        match body {
-            Some(k) => {
-                let mut inertia = joints[k].body;
-                loader.lump(link, frame, skip, &mut inertia, &mut lumped)?;
-                joints[k].body = inertia;
-            }
-            None => {
-                // Fixed in the world: only checked, not used.
-                let mut ignored = BodyInertia::zero();
-                loader.lump(link, frame, skip, &mut ignored, &mut Vec::new())?;
-            }
-        }
-    }
-    for joint in &joints {
-        if joint.body.mass <= 0.0 {
-            return Err(loader.err(
-                format!("link '{}'", joint.child_link),
-                format!(
-                    "moved by joint '{}', has no inertial data (mass 0), nor has anything fixed \
-                     to it; every moving body needs a mass greater than 0",
-                    joint.name
-                ),
-            ));
-        }
-    }
-
-    let mut tool = body_from_link;
-    if let Some(offset) = &spec.tool_offset {
-        for (field, values) in [
-            ("chain.tool_offset.xyz", offset.xyz),
-            ("chain.tool_offset.rpy", offset.rpy),
-        ] {
-            if let Some(v) = values.iter().find(|v| !v.is_finite()) {
-                return Err(Error::invalid(field, v, "must be finite numbers"));
-            }
-        }
-        tool *= urdf_transform(offset.xyz, offset.rpy);
-    }
+    let loader = Loader::index(robot, source, &spec.locked)?;
+    let base = loader.chain_end("chain.base_link", &spec.base_link)?;
+    let tool_link = loader.chain_end("chain.tool_link", &spec.tool_link)?;
+    let chain = loader.chain(base, tool_link, spec)?;
+    loader.check_locked(spec, &chain)?;
+    let (mut joints, placement, tool_in_body) = loader.chain_joints(base, &chain, spec)?;
+    let lumped = loader.lump_bodies(&mut joints, placement)?;
+    let tool = tool_frame(spec, tool_in_body)?;
     if let Some(payload) = &spec.payload {
         payload.validate("chain.payload")?;
         // The tool frame is fixed in the last joint's frame: the payload joins that body.
@@ -587,4 +371,289 @@ fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<Spati
         tool,
         lumped,
     })
+}
+
+/// The tool frame in the last body's frame: the tool link's frame there, then the tool offset.
+fn tool_frame(spec: &ChainSpec, tool_link_in_body: Isometry3<f64>) -> Result<Isometry3<f64>> {
+    let mut tool = tool_link_in_body;
+    if let Some(offset) = &spec.tool_offset {
+        for (field, values) in [
+            ("chain.tool_offset.xyz", offset.xyz),
+            ("chain.tool_offset.rpy", offset.rpy),
+        ] {
+            if let Some(v) = values.iter().find(|v| !v.is_finite()) {
+                return Err(Error::invalid(field, v, "must be finite numbers"));
+            }
+        }
+        tool *= urdf_transform(offset.xyz, offset.rpy);
+    }
+    Ok(tool)
+}
+
+impl<'a> Loader<'a> {
+    /// Indexes `robot`, refusing a link or joint defined twice, a joint that names a link the
+    /// URDF does not have and a link with two parent joints.
+    fn index(robot: &'a urdf_rs::Robot, source: &'a str, locked: &'a BTreeMap<String, f64>) -> Result<Self> {
+        let mut loader = Loader {
+            source,
+            links: HashMap::new(),
+            joints: HashMap::new(),
+            parent_joint: HashMap::new(),
+            child_joints: HashMap::new(),
+            locked,
+        };
+        for link in &robot.links {
+            if loader.links.insert(link.name.as_str(), link).is_some() {
+                return Err(loader.err(format!("link '{}'", link.name), "is defined twice"));
+            }
+        }
+        for joint in &robot.joints {
+            let element = format!("joint '{}'", joint.name);
+            if loader.joints.insert(joint.name.as_str(), joint).is_some() {
+                return Err(loader.err(element, "is defined twice"));
+            }
+            loader.link(&element, &joint.parent.link)?;
+            loader.link(&element, &joint.child.link)?;
+            if let Some(other) = loader.parent_joint.insert(joint.child.link.as_str(), joint) {
+                return Err(loader.err(
+                    element,
+                    format!(
+                        "its child link '{}' already has the parent joint '{}' (a URDF is a tree)",
+                        joint.child.link, other.name
+                    ),
+                ));
+            }
+            loader
+                .child_joints
+                .entry(joint.parent.link.as_str())
+                .or_default()
+                .push(joint);
+        }
+        Ok(loader)
+    }
+
+    /// The link the chain spec's `field` names.
+    fn chain_end(&self, field: &str, name: &str) -> Result<&'a urdf_rs::Link> {
+        self.links
+            .get(name)
+            .copied()
+            .ok_or_else(|| Error::invalid(field, name, format!("{} has no link of that name", self.source)))
+    }
+
+    /// The joints from `base` down to `tool`, found by walking up from the tool.
+    fn chain(
+        &self,
+        base: &urdf_rs::Link,
+        tool: &'a urdf_rs::Link,
+        spec: &ChainSpec,
+    ) -> Result<Vec<&'a urdf_rs::Joint>> {
+        let mut chain: Vec<&urdf_rs::Joint> = Vec::new();
+        let mut at = tool.name.as_str();
+        while at != base.name {
+            match self.parent_joint.get(at) {
+                Some(joint) => {
+                    chain.push(joint);
+                    at = joint.parent.link.as_str();
+                }
+                None => {
+                    return Err(self.err(
+                        format!("link '{}'", spec.tool_link),
+                        format!(
+                            "no chain of joints leads from the base link '{}' down to it (walking up \
+                             from it ends at the root link '{at}')",
+                            spec.base_link
+                        ),
+                    ));
+                }
+            }
+        }
+        chain.reverse();
+        Ok(chain)
+    }
+
+    /// Refuses a locked joint the URDF does not have, one on the chain, and a non-finite position.
+    fn check_locked(&self, spec: &ChainSpec, chain: &[&urdf_rs::Joint]) -> Result<()> {
+        for (name, value) in &spec.locked {
+            let field = format!("chain.locked.{name}");
+            if !self.joints.contains_key(name.as_str()) {
+                return Err(Error::invalid(
+                    field,
+                    value,
+                    format!("{} has no joint of that name", self.source),
+                ));
+            }
+            if chain.iter().any(|j| &j.name == name) {
+                return Err(Error::invalid(
+                    field,
+                    value,
+                    "is a joint of the chain; only joints off the chain are locked",
+                ));
+            }
+            if !value.is_finite() {
+                return Err(Error::invalid(field, value, "must be a finite number"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The arm's joints along `chain` from `base` (their bodies still empty), where each chain
+    /// link sits on its body, and the frame of the chain's last link in the last body's frame.
+    /// Fixed joints merge into the joint after them.
+    fn chain_joints(
+        &self,
+        base: &'a urdf_rs::Link,
+        chain: &[&'a urdf_rs::Joint],
+        spec: &ChainSpec,
+    ) -> Result<(Vec<SpatialJoint>, Vec<Placement<'a>>, Isometry3<f64>)> {
+        let mut joints: Vec<SpatialJoint> = Vec::new();
+        let mut placement: Vec<Placement<'a>> = Vec::new();
+        let mut body_from_link = Isometry3::identity();
+        let mut current: Option<usize> = None;
+        let mut link = base;
+        for &joint in chain {
+            placement.push((link, current, body_from_link, Some(joint.name.as_str())));
+            let element = format!("joint '{}'", joint.name);
+            let origin = self.pose(&element, &joint.origin)?;
+            let kind = self.chain_kind(&element, joint, spec)?;
+            link = self.link(&element, &joint.child.link)?;
+            match kind {
+                None => body_from_link *= origin,
+                Some(kind) => {
+                    joints.push(self.moving_joint(&element, joint, kind, link, body_from_link * origin)?);
+                    current = Some(joints.len() - 1);
+                    body_from_link = Isometry3::identity();
+                }
+            }
+        }
+        placement.push((link, current, body_from_link, None));
+        if joints.is_empty() {
+            return Err(self.err(
+                format!("link '{}'", spec.tool_link),
+                format!(
+                    "the chain from '{}' has no revolute or continuous joint",
+                    spec.base_link
+                ),
+            ));
+        }
+        Ok((joints, placement, body_from_link))
+    }
+
+    /// What a chain joint becomes: a moving joint of a kind, or None for a fixed joint; other
+    /// types are refused.
+    fn chain_kind(
+        &self,
+        element: &str,
+        joint: &urdf_rs::Joint,
+        spec: &ChainSpec,
+    ) -> Result<Option<JointKind>> {
+        match joint.joint_type {
+            urdf_rs::JointType::Fixed => Ok(None),
+            urdf_rs::JointType::Revolute => Ok(Some(JointKind::Revolute)),
+            urdf_rs::JointType::Continuous => Ok(Some(JointKind::Continuous)),
+            ref other => Err(self.err(
+                element,
+                format!(
+                    "is a {} joint on the chain from '{}' to '{}'; only revolute, continuous \
+                     and fixed joints are supported there",
+                    joint_type_name(other),
+                    spec.base_link,
+                    spec.tool_link
+                ),
+            )),
+        }
+    }
+
+    /// A moving joint of the chain, its body still empty, at `origin` in the previous body's
+    /// frame and moving `child`; refuses a mimic joint and missing or inverted limits.
+    fn moving_joint(
+        &self,
+        element: &str,
+        joint: &urdf_rs::Joint,
+        kind: JointKind,
+        child: &urdf_rs::Link,
+        origin: Isometry3<f64>,
+    ) -> Result<SpatialJoint> {
+        if let Some(mimic) = &joint.mimic {
+            return Err(self.err(
+                element,
+                format!(
+                    "mimics the joint '{}'; coupled joints on the chain are not supported",
+                    mimic.joint
+                ),
+            ));
+        }
+        let axis = self.axis(element, joint)?;
+        let limit = &joint.limit;
+        for (what, value) in [("effort", limit.effort), ("velocity", limit.velocity)] {
+            if value.is_nan() || value <= 0.0 {
+                return Err(self.err(
+                    element,
+                    format!(
+                        "needs a <limit {what}=\"...\"> greater than 0 (got {value}); the \
+                         planner keeps the torques and speeds within them"
+                    ),
+                ));
+            }
+        }
+        let (lower, upper) = match kind {
+            JointKind::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+            JointKind::Revolute => {
+                if limit.lower.is_nan() || limit.upper.is_nan() || limit.lower > limit.upper {
+                    return Err(self.err(
+                        element,
+                        format!(
+                            "<limit lower=\"{}\" upper=\"{}\"> must have lower <= upper",
+                            limit.lower, limit.upper
+                        ),
+                    ));
+                }
+                (limit.lower, limit.upper)
+            }
+        };
+        Ok(SpatialJoint {
+            name: joint.name.clone(),
+            child_link: child.name.clone(),
+            kind,
+            origin,
+            axis,
+            lower,
+            upper,
+            effort: limit.effort,
+            velocity: limit.velocity,
+            body: BodyInertia::zero(),
+        })
+    }
+
+    /// Lumps every chain link, with what hangs from it, onto its body (the base's only checked),
+    /// and refuses a moving body without mass; the names of the links lumped off the chain.
+    fn lump_bodies(&self, joints: &mut [SpatialJoint], placement: Vec<Placement<'a>>) -> Result<Vec<String>> {
+        let mut lumped = Vec::new();
+        for (link, body, frame, skip) in placement {
+            match body {
+                Some(k) => {
+                    let mut inertia = joints[k].body;
+                    self.lump(link, frame, skip, &mut inertia, &mut lumped)?;
+                    joints[k].body = inertia;
+                }
+                None => {
+                    // Fixed in the world: only checked, not used.
+                    let mut ignored = BodyInertia::zero();
+                    self.lump(link, frame, skip, &mut ignored, &mut Vec::new())?;
+                }
+            }
+        }
+        for joint in joints.iter() {
+            if joint.body.mass <= 0.0 {
+                return Err(self.err(
+                    format!("link '{}'", joint.child_link),
+                    format!(
+                        "moved by joint '{}', has no inertial data (mass 0), nor has anything fixed \
+                         to it; every moving body needs a mass greater than 0",
+                        joint.name
+                    ),
+                ));
+            }
+        }
+        Ok(lumped)
+    }
 }
