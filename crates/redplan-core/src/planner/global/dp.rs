@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::{DISTINCT_START, DISTINCT_TURN, Search};
 use crate::planar::kinematics::Elbow;
-use crate::planner::profile::{Checks, Profile, advance, point_ratio};
+use crate::planner::profile::{Checks, Profile, TorqueModel, advance, point_ratio};
 use crate::scenario::GlobalSettings;
 use crate::task::ArmTask;
 
@@ -186,70 +186,72 @@ pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
     cutoff: f64,
     count: usize,
 ) -> (Vec<(f64, Profile)>, u64) {
-    let (model, periodic, progress) = (&search.model, search.periodic, search.progress);
+    let expansion = Expansion {
+        model: &search.model,
+        grid,
+        checks,
+        elbow,
+        v,
+        cutoff,
+    };
     let stages = checks.stages();
     let mut layers: Vec<Vec<Node>> = Vec::with_capacity(stages + 1);
-    layers.push(
-        (0..grid.bins())
-            .map(|b| {
-                let (eta, deta) = grid.centre(b);
-                Node {
-                    cost: 0.0,
-                    eta,
-                    deta,
-                    parent: b as u32,
-                    control: 0,
-                    origin: b as u32,
-                }
-            })
-            .collect(),
-    );
+    layers.push(first_layer(grid));
     let mut expansions = 0;
     for k in 0..stages {
-        let h = checks.step(k);
-        let current = &layers[k];
+        let (next, expanded) = expansion.stage(k, &layers[k]);
+        expansions += expanded;
+        layers.push(next);
+        search.progress.advance(1);
+    }
+    let profiles = chosen_ends(&layers, grid, search.periodic, count)
+        .into_iter()
+        .map(|end| traced_back(&layers, grid, checks, elbow, end))
+        .collect();
+    (profiles, expansions)
+}
+
+/// The layer at the first knot: every bin at its centre, free of cost, its own origin.
+fn first_layer(grid: &Grid) -> Vec<Node> {
+    (0..grid.bins())
+        .map(|b| {
+            let (eta, deta) = grid.centre(b);
+            Node {
+                cost: 0.0,
+                eta,
+                deta,
+                parent: b as u32,
+                control: 0,
+                origin: b as u32,
+            }
+        })
+        .collect()
+}
+
+/// What one stage's expansion depends on besides its layer.
+struct Expansion<'s, 'm, const N: usize, T: ArmTask<N>> {
+    model: &'s TorqueModel<'m, N, T>,
+    grid: &'s Grid,
+    checks: &'s Checks,
+    elbow: Elbow,
+    v: f64,
+    cutoff: f64,
+}
+
+impl<const N: usize, T: ArmTask<N>> Expansion<'_, '_, N, T> {
+    /// The layer at knot `k + 1` from the layer `current` at knot `k`, and the expansions counted.
+    fn stage(&self, k: usize, current: &[Node]) -> (Vec<Node>, u64) {
+        let h = self.checks.step(k);
         let live: Vec<u32> = (0..current.len() as u32)
             .filter(|&b| current[b as usize].cost.is_finite())
             .collect();
-        expansions += (live.len() * grid.controls.len()) as u64;
+        let expansions = (live.len() * self.grid.controls.len()) as u64;
         // Candidates per source bin in parallel; merged below in source order.
         let candidates: Vec<Vec<(u32, Node)>> = live
             .par_iter()
-            .map(|&src| {
-                let node = current[src as usize];
-                let mut out = Vec::with_capacity(grid.controls.len());
-                for (c, &a) in grid.controls.iter().enumerate() {
-                    let end = advance((node.eta, node.deta), a, h);
-                    let Some(target) = grid.bin(end.eta, end.deta) else {
-                        continue;
-                    };
-                    let mut worst = node.cost;
-                    // The stage end first: where the state has moved most.
-                    for (u, (s, point)) in checks.fractions.iter().zip(&checks.points[k]).rev() {
-                        let o = advance((node.eta, node.deta), a, u * h);
-                        worst = worst.max(point_ratio(model, *s, point, &o, elbow, v));
-                        if worst >= cutoff {
-                            break;
-                        }
-                    }
-                    if worst < cutoff {
-                        out.push((
-                            target as u32,
-                            Node {
-                                cost: worst,
-                                eta: end.eta,
-                                deta: end.deta,
-                                parent: src,
-                                control: c as u32,
-                                origin: node.origin,
-                            },
-                        ));
-                    }
-                }
-                out
-            })
+            .map(|&src| self.successors(k, h, src, current[src as usize]))
             .collect();
-        let mut next = vec![EMPTY; grid.bins()];
+        let mut next = vec![EMPTY; self.grid.bins()];
         for list in candidates {
             for (target, node) in list {
                 // Strictly better only: ties keep the earlier source, whatever the thread count.
@@ -258,10 +260,50 @@ pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
                 }
             }
         }
-        layers.push(next);
-        progress.advance(1);
+        (next, expansions)
     }
-    let last = &layers[stages];
+
+    /// The states reached from `node` (bin `src`) over stage `k` of length `h`, one per control
+    /// whose worst ratio on the way stays below the cutoff, with the bins they land in.
+    fn successors(&self, k: usize, h: f64, src: u32, node: Node) -> Vec<(u32, Node)> {
+        let checks = self.checks;
+        let mut out = Vec::with_capacity(self.grid.controls.len());
+        for (c, &a) in self.grid.controls.iter().enumerate() {
+            let end = advance((node.eta, node.deta), a, h);
+            let Some(target) = self.grid.bin(end.eta, end.deta) else {
+                continue;
+            };
+            let mut worst = node.cost;
+            // The stage end first: where the state has moved most.
+            for (u, (s, point)) in checks.fractions.iter().zip(&checks.points[k]).rev() {
+                let o = advance((node.eta, node.deta), a, u * h);
+                worst = worst.max(point_ratio(self.model, *s, point, &o, self.elbow, self.v));
+                if worst >= self.cutoff {
+                    break;
+                }
+            }
+            if worst < self.cutoff {
+                out.push((
+                    target as u32,
+                    Node {
+                        cost: worst,
+                        eta: end.eta,
+                        deta: end.deta,
+                        parent: src,
+                        control: c as u32,
+                        origin: node.origin,
+                    },
+                ));
+            }
+        }
+        out
+    }
+}
+
+/// The bins at the last knot whose paths are returned, at most `count`: the best (for a periodic
+/// motion, the best that closes), then the best of other basins; none when no path got through.
+fn chosen_ends(layers: &[Vec<Node>], grid: &Grid, periodic: bool, count: usize) -> Vec<usize> {
+    let last = &layers[layers.len() - 1];
     let closes = |n: &Node| {
         let start = &layers[0][n.origin as usize];
         let gap_eta = (n.eta - start.eta) - TAU * ((n.eta - start.eta) / TAU).round();
@@ -282,7 +324,7 @@ pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
         pick(&|_| true)
     };
     let Some((first, _)) = first else {
-        return (Vec::new(), expansions);
+        return Vec::new();
     };
     // Then the best paths of other basins, cheapest first (ties: lower bin).
     let mut order: Vec<usize> = (0..last.len()).filter(|&b| last[b].cost.is_finite()).collect();
@@ -304,28 +346,35 @@ pub(super) fn dynamic_programme<const N: usize, T: ArmTask<N>>(
             chosen.push(b);
         }
     }
-    let profiles = chosen
-        .into_iter()
-        .map(|end| {
-            let mut bin = end;
-            let mut ddeta = vec![0.0; stages];
-            for k in (1..=stages).rev() {
-                let node = layers[k][bin];
-                ddeta[k - 1] = grid.controls[node.control as usize];
-                bin = node.parent as usize;
-            }
-            let start = layers[0][bin];
-            (
-                last[end].cost,
-                Profile {
-                    elbow,
-                    knots: checks.knots.clone(),
-                    eta0: start.eta,
-                    deta0: start.deta,
-                    ddeta,
-                },
-            )
-        })
-        .collect();
-    (profiles, expansions)
+    chosen
+}
+
+/// The profile whose path ends in bin `end` of the last knot, followed back through the
+/// parents, with its worst ratio.
+fn traced_back(
+    layers: &[Vec<Node>],
+    grid: &Grid,
+    checks: &Checks,
+    elbow: Elbow,
+    end: usize,
+) -> (f64, Profile) {
+    let stages = layers.len() - 1;
+    let mut bin = end;
+    let mut ddeta = vec![0.0; stages];
+    for k in (1..=stages).rev() {
+        let node = layers[k][bin];
+        ddeta[k - 1] = grid.controls[node.control as usize];
+        bin = node.parent as usize;
+    }
+    let start = layers[0][bin];
+    (
+        layers[stages][end].cost,
+        Profile {
+            elbow,
+            knots: checks.knots.clone(),
+            eta0: start.eta,
+            deta0: start.deta,
+            ddeta,
+        },
+    )
 }
