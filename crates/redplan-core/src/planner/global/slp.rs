@@ -117,182 +117,44 @@ pub(super) fn refine<const N: usize, T: ArmTask<N>>(
     start: Profile,
     v: f64,
 ) -> (Profile, u64) {
-    let (model, periodic, settings, progress) =
-        (&search.model, search.periodic, search.settings, search.progress);
-    let n = checks.stages();
+    let (model, settings) = (&search.model, search.settings);
     let mut profile = start;
     let mut current = checks.ratio(model, &profile, v);
     if !current.is_finite() || settings.refine_iterations == 0 {
         return (profile, 0);
     }
-    // Variable scales: eta'' (rad/m^2), knot eta (rad), knot eta' (rad/m).
-    let length = checks.knots[n];
-    let scale_a = settings.ddeta_max;
-    let scale_e = 1.0;
-    let scale_d = 1.0 / length;
-    let (ia, ie, id, ir) = (0, n, 2 * n + 1, 3 * n + 2);
-    let vars = 3 * n + 3;
+    let step = Step {
+        model,
+        checks,
+        layout: Layout::new(checks, settings.ddeta_max),
+        periodic: search.periodic,
+        v,
+    };
     let mut trust = TRUST_START;
     let mut solved = 0;
     for _ in 0..settings.refine_iterations {
         if trust < TRUST_MIN || search.out_of_time() {
             break;
         }
-        let states = profile.knot_states();
-        let sites: Vec<(usize, usize)> = (0..n)
-            .flat_map(|k| (0..checks.fractions.len()).map(move |m| (k, m)))
-            .collect();
-        let lin: Option<Vec<Linearisation<N>>> = sites
-            .par_iter()
-            .map(|&(k, m)| {
-                let o = advance(states[k], profile.ddeta[k], checks.fractions[m] * checks.step(k));
-                let (s, point) = &checks.points[k][m];
-                let site = Site {
-                    s: *s,
-                    point,
-                    orientation: o,
-                    elbow: profile.elbow,
-                };
-                linearise(model, &site, v)
-            })
-            .collect();
-        let Some(lin) = lin else {
+        let Some(lp) = step.programme(&profile, trust) else {
             break;
         };
-        let worst = lin.iter().fold(0.0_f64, |w, l| w.max(l.ratio));
-        let threshold = ACTIVE_FRACTION * worst;
-        // Triplets of A, right-hand side b: A x + s = b, s in the cones.
-        let (mut rows, mut cols, mut vals, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut row = 0;
-        let mut push = |entries: &[(usize, f64)], rhs: f64, row: &mut usize| {
-            for &(c, x) in entries {
-                if x != 0.0 {
-                    rows.push(*row);
-                    cols.push(c);
-                    vals.push(x);
-                }
-            }
-            b.push(rhs);
-            *row += 1;
-        };
-        // Continuity of (eta, eta') at every knot.
-        for k in 0..n {
-            let h = checks.step(k);
-            push(
-                &[
-                    (ie + k + 1, scale_e),
-                    (ie + k, -scale_e),
-                    (id + k, -h * scale_d),
-                    (ia + k, -0.5 * h * h * scale_a),
-                ],
-                0.0,
-                &mut row,
-            );
-            push(
-                &[(id + k + 1, scale_d), (id + k, -scale_d), (ia + k, -h * scale_a)],
-                0.0,
-                &mut row,
-            );
-        }
-        let mut zero_rows = 2 * n;
-        if periodic {
-            let (ge, gd) = closure_gap(&profile);
-            push(&[(ie + n, scale_e), (ie, -scale_e)], -ge, &mut row);
-            push(&[(id + n, scale_d), (id, -scale_d)], -gd, &mut row);
-            zero_rows += 2;
-        }
-        // Torque and joint-speed rows near the worst, on the side of the limit each is on.
-        for (&(k, m), l) in sites.iter().zip(&lin) {
-            let ds = checks.fractions[m] * checks.step(k);
-            let chain = |g: [f64; 3]| -> [(usize, f64); 3] {
-                [
-                    (ia + k, (g[0] * 0.5 * ds * ds + g[1] * ds + g[2]) * scale_a),
-                    (ie + k, g[0] * scale_e),
-                    (id + k, (g[0] * ds + g[1]) * scale_d),
-                ]
-            };
-            for (i, link) in model.limits().iter().enumerate() {
-                if link.torque_ratio(l.tau[i]) >= threshold {
-                    let limit = if l.tau[i] >= 0.0 {
-                        link.torque_max
-                    } else {
-                        -link.torque_min
-                    };
-                    let sign = if l.tau[i] >= 0.0 { 1.0 } else { -1.0 };
-                    let e = chain(l.dtau[i]).map(|(c, x)| (c, sign * x / limit));
-                    push(
-                        &[e[0], e[1], e[2], (ir, -1.0)],
-                        -sign * l.tau[i] / limit,
-                        &mut row,
-                    );
-                }
-                if let Some(vmax) = link.velocity_max
-                    && l.rate[i].abs() / vmax >= threshold
-                {
-                    let sign = if l.rate[i] >= 0.0 { 1.0 } else { -1.0 };
-                    let g = [l.drate[i][0], l.drate[i][1], 0.0];
-                    let e = chain(g).map(|(c, x)| (c, sign * x / vmax));
-                    push(
-                        &[e[0], e[1], e[2], (ir, -1.0)],
-                        -sign * l.rate[i] / vmax,
-                        &mut row,
-                    );
-                }
-            }
-        }
-        // The trust region on the free variables.
-        let mut free: Vec<usize> = (0..n).map(|k| ia + k).collect();
-        free.extend([ie, id]);
-        for &c in &free {
-            push(&[(c, 1.0)], trust, &mut row);
-            push(&[(c, -1.0)], trust, &mut row);
-        }
-        let nonneg_rows = row - zero_rows;
-        let a = CscMatrix::new_from_triplets(row, vars, rows, cols, vals);
-        let p = CscMatrix::<f64>::zeros((vars, vars));
-        let mut q = vec![0.0; vars];
-        q[ir] = 1.0;
-        let cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(zero_rows), NonnegativeConeT(nonneg_rows)];
-        let Ok(lp_settings) = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(100)
-            .tol_gap_abs(LP_TOLERANCE)
-            .tol_gap_rel(LP_TOLERANCE)
-            .tol_feas(LP_TOLERANCE)
-            .iterative_refinement_enable(false)
-            .build()
-        else {
+        let solution = lp.solve(&step.layout);
+        if matches!(solution, Solution::Unavailable) {
             break;
-        };
-        let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &b, &cones, lp_settings) else {
-            break;
-        };
-        solver.solve();
+        }
         solved += 1;
-        progress.advance(1);
-        if !matches!(
-            solver.solution.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-        ) {
+        search.progress.advance(1);
+        let Solution::Solved(x) = solution else {
             trust *= 0.25;
             continue;
-        }
-        let x = &solver.solution.x;
-        let predicted = x[ir];
+        };
+        let predicted = x[step.layout.ir];
         // A linear model that promises nothing more: a local optimum at this resolution.
         if current - predicted <= CONVERGED * current {
             break;
         }
-        let mut trial = profile.clone();
-        trial.eta0 += x[ie] * scale_e;
-        trial.deta0 += x[id] * scale_d;
-        for k in 0..n {
-            trial.ddeta[k] += x[ia + k] * scale_a;
-        }
-        if periodic {
-            // Remove the linearisation's rounding from the loop's closure.
-            close_loop(&mut trial);
-        }
+        let trial = step.moved(&profile, &x);
         let ratio = checks.ratio(model, &trial, v);
         if ratio < current {
             let achieved = current - ratio;
@@ -307,4 +169,280 @@ pub(super) fn refine<const N: usize, T: ArmTask<N>>(
         }
     }
     (profile, solved)
+}
+
+/// Where the LP's variables sit and their scales: eta'' per stage from `ia`, the knot eta from
+/// `ie`, the knot eta' from `id`, and the worst ratio at `ir`; `vars` in all.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    n: usize,
+    ia: usize,
+    ie: usize,
+    id: usize,
+    ir: usize,
+    vars: usize,
+    /// eta'' (rad/m^2).
+    scale_a: f64,
+    /// Knot eta (rad).
+    scale_e: f64,
+    /// Knot eta' (rad/m).
+    scale_d: f64,
+}
+
+impl Layout {
+    fn new(checks: &Checks, ddeta_max: f64) -> Self {
+        let n = checks.stages();
+        let length = checks.knots[n];
+        Layout {
+            n,
+            ia: 0,
+            ie: n,
+            id: 2 * n + 1,
+            ir: 3 * n + 2,
+            vars: 3 * n + 3,
+            scale_a: ddeta_max,
+            scale_e: 1.0,
+            scale_d: 1.0 / length,
+        }
+    }
+}
+
+/// One refinement step's fixed parts: the torque model, the check points, the LP's layout,
+/// whether the motion loops, and the hand speed.
+struct Step<'s, 'm, const N: usize, T: ArmTask<N>> {
+    model: &'s TorqueModel<'m, N, T>,
+    checks: &'s Checks,
+    layout: Layout,
+    periodic: bool,
+    v: f64,
+}
+
+impl<const N: usize, T: ArmTask<N>> Step<'_, '_, N, T> {
+    /// The check points as (stage, fraction) pairs, stage by stage.
+    fn sites(&self) -> Vec<(usize, usize)> {
+        let fractions = self.checks.fractions.len();
+        (0..self.layout.n)
+            .flat_map(|k| (0..fractions).map(move |m| (k, m)))
+            .collect()
+    }
+
+    /// The linearisation of `profile` at every one of `sites`; `None` when one has no geometric
+    /// state.
+    fn linearised(&self, profile: &Profile, sites: &[(usize, usize)]) -> Option<Vec<Linearisation<N>>> {
+        let checks = self.checks;
+        let states = profile.knot_states();
+        sites
+            .par_iter()
+            .map(|&(k, m)| {
+                let o = advance(states[k], profile.ddeta[k], checks.fractions[m] * checks.step(k));
+                let (s, point) = &checks.points[k][m];
+                let site = Site {
+                    s: *s,
+                    point,
+                    orientation: o,
+                    elbow: profile.elbow,
+                };
+                linearise(self.model, &site, self.v)
+            })
+            .collect()
+    }
+
+    /// The LP of one step from `profile` within the trust region `trust`; `None` when a check
+    /// point has no geometric state.
+    fn programme(&self, profile: &Profile, trust: f64) -> Option<Programme> {
+        let sites = self.sites();
+        let lin = self.linearised(profile, &sites)?;
+        let layout = &self.layout;
+        let mut lp = Programme::default();
+        self.continuity_rows(&mut lp);
+        if self.periodic {
+            let (ge, gd) = closure_gap(profile);
+            lp.push(
+                &[
+                    (layout.ie + layout.n, layout.scale_e),
+                    (layout.ie, -layout.scale_e),
+                ],
+                -ge,
+            );
+            lp.push(
+                &[
+                    (layout.id + layout.n, layout.scale_d),
+                    (layout.id, -layout.scale_d),
+                ],
+                -gd,
+            );
+        }
+        lp.zero_rows = lp.row;
+        self.limit_rows(&mut lp, &sites, &lin);
+        // The trust region on the free variables.
+        let mut free: Vec<usize> = (0..layout.n).map(|k| layout.ia + k).collect();
+        free.extend([layout.ie, layout.id]);
+        for &c in &free {
+            lp.push(&[(c, 1.0)], trust);
+            lp.push(&[(c, -1.0)], trust);
+        }
+        Some(lp)
+    }
+
+    /// Continuity of (eta, eta') at every knot.
+    fn continuity_rows(&self, lp: &mut Programme) {
+        let Layout {
+            n,
+            ia,
+            ie,
+            id,
+            scale_a,
+            scale_e,
+            scale_d,
+            ..
+        } = self.layout;
+        for k in 0..n {
+            let h = self.checks.step(k);
+            lp.push(
+                &[
+                    (ie + k + 1, scale_e),
+                    (ie + k, -scale_e),
+                    (id + k, -h * scale_d),
+                    (ia + k, -0.5 * h * h * scale_a),
+                ],
+                0.0,
+            );
+            lp.push(
+                &[(id + k + 1, scale_d), (id + k, -scale_d), (ia + k, -h * scale_a)],
+                0.0,
+            );
+        }
+    }
+
+    /// Torque and joint-speed rows near the worst, on the side of the limit each is on.
+    fn limit_rows(&self, lp: &mut Programme, sites: &[(usize, usize)], lin: &[Linearisation<N>]) {
+        let Layout {
+            ia,
+            ie,
+            id,
+            ir,
+            scale_a,
+            scale_e,
+            scale_d,
+            ..
+        } = self.layout;
+        let worst = lin.iter().fold(0.0_f64, |w, l| w.max(l.ratio));
+        let threshold = ACTIVE_FRACTION * worst;
+        for (&(k, m), l) in sites.iter().zip(lin) {
+            let ds = self.checks.fractions[m] * self.checks.step(k);
+            let chain = |g: [f64; 3]| -> [(usize, f64); 3] {
+                [
+                    (ia + k, (g[0] * 0.5 * ds * ds + g[1] * ds + g[2]) * scale_a),
+                    (ie + k, g[0] * scale_e),
+                    (id + k, (g[0] * ds + g[1]) * scale_d),
+                ]
+            };
+            for (i, link) in self.model.limits().iter().enumerate() {
+                if link.torque_ratio(l.tau[i]) >= threshold {
+                    let limit = if l.tau[i] >= 0.0 {
+                        link.torque_max
+                    } else {
+                        -link.torque_min
+                    };
+                    let sign = if l.tau[i] >= 0.0 { 1.0 } else { -1.0 };
+                    let e = chain(l.dtau[i]).map(|(c, x)| (c, sign * x / limit));
+                    lp.push(&[e[0], e[1], e[2], (ir, -1.0)], -sign * l.tau[i] / limit);
+                }
+                if let Some(vmax) = link.velocity_max
+                    && l.rate[i].abs() / vmax >= threshold
+                {
+                    let sign = if l.rate[i] >= 0.0 { 1.0 } else { -1.0 };
+                    let g = [l.drate[i][0], l.drate[i][1], 0.0];
+                    let e = chain(g).map(|(c, x)| (c, sign * x / vmax));
+                    lp.push(&[e[0], e[1], e[2], (ir, -1.0)], -sign * l.rate[i] / vmax);
+                }
+            }
+        }
+    }
+
+    /// `profile` moved by the LP's solution `x` (loop closed again for a periodic motion).
+    fn moved(&self, profile: &Profile, x: &[f64]) -> Profile {
+        let layout = &self.layout;
+        let mut trial = profile.clone();
+        trial.eta0 += x[layout.ie] * layout.scale_e;
+        trial.deta0 += x[layout.id] * layout.scale_d;
+        for k in 0..layout.n {
+            trial.ddeta[k] += x[layout.ia + k] * layout.scale_a;
+        }
+        if self.periodic {
+            // Remove the linearisation's rounding from the loop's closure.
+            close_loop(&mut trial);
+        }
+        trial
+    }
+}
+
+/// An LP's constraints as triplets of A and the right-hand side b: A x + s = b, s in the cones
+/// (the first `zero_rows` rows equalities, the rest inequalities).
+#[derive(Debug, Default)]
+struct Programme {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+    b: Vec<f64>,
+    row: usize,
+    zero_rows: usize,
+}
+
+/// What solving an LP gave.
+enum Solution {
+    /// The solver could not be set up.
+    Unavailable,
+    /// Solved, but neither to optimality nor nearly.
+    Failed,
+    /// The optimal point.
+    Solved(Vec<f64>),
+}
+
+impl Programme {
+    /// Appends the row `entries . x + s = rhs` (zero entries left out).
+    fn push(&mut self, entries: &[(usize, f64)], rhs: f64) {
+        for &(c, x) in entries {
+            if x != 0.0 {
+                self.rows.push(self.row);
+                self.cols.push(c);
+                self.vals.push(x);
+            }
+        }
+        self.b.push(rhs);
+        self.row += 1;
+    }
+
+    /// Minimises the worst ratio (variable `ir` of `layout`) subject to the rows.
+    fn solve(self, layout: &Layout) -> Solution {
+        let vars = layout.vars;
+        let nonneg_rows = self.row - self.zero_rows;
+        let a = CscMatrix::new_from_triplets(self.row, vars, self.rows, self.cols, self.vals);
+        let p = CscMatrix::<f64>::zeros((vars, vars));
+        let mut q = vec![0.0; vars];
+        q[layout.ir] = 1.0;
+        let cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(self.zero_rows), NonnegativeConeT(nonneg_rows)];
+        let Ok(lp_settings) = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(100)
+            .tol_gap_abs(LP_TOLERANCE)
+            .tol_gap_rel(LP_TOLERANCE)
+            .tol_feas(LP_TOLERANCE)
+            .iterative_refinement_enable(false)
+            .build()
+        else {
+            return Solution::Unavailable;
+        };
+        let Ok(mut solver) = DefaultSolver::new(&p, &q, &a, &self.b, &cones, lp_settings) else {
+            return Solution::Unavailable;
+        };
+        solver.solve();
+        if !matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            return Solution::Failed;
+        }
+        Solution::Solved(solver.solution.x)
+    }
 }
