@@ -42,6 +42,7 @@ use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
 use crate::error::{Error, Result};
 use crate::motion::Motion;
+use crate::planar::kinematics::Elbow;
 use crate::planner::profile::{
     Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
 };
@@ -199,6 +200,25 @@ struct Best {
     stop: Stop,
 }
 
+impl Best {
+    /// Takes a round's incumbent as the best when it is faster (the best unrefined speed of the
+    /// rounds so far going with it).
+    fn keep_better(best: &mut Option<Best>, incumbent: Option<Polished>, dp_speed: f64) {
+        if let Some(polished) = incumbent
+            && best.as_ref().is_none_or(|b| polished.speed > b.speed)
+        {
+            let dp = best.as_ref().map_or(dp_speed, |b| b.dp_speed.max(dp_speed));
+            *best = Some(Best {
+                speed: polished.speed,
+                dp_speed: dp,
+                profile: polished.profile,
+                stages: polished.stages,
+                stop: polished.stop,
+            });
+        }
+    }
+}
+
 /// Runs the search and the refinement: the dynamic programme per speed round (and again with
 /// wider rate ranges when its winner runs into their edge), its winners refined level by level
 /// until the speed converges, the finest level or the time budget.
@@ -210,95 +230,36 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
 ) -> Result<GlobalOutcome> {
     let settings = &scenario.planner.global;
     let search = Search::new(task, scenario, path, progress);
-    let model = &search.model;
     // Stages that follow the path (its turns and lengths), at least `stages` of them, and the
     // refinement levels on them; each level starts from the previous one's optimum.
     let (coarse_knots, levels) = refinement_levels(path, settings);
-    let coarse = Checks::new(path, coarse_knots.clone(), settings.checks_per_stage);
-    let stages = coarse.stages();
-    let finest = levels[levels.len() - 1].stages() / stages;
-    let fine = &levels[levels.len() - 1];
-    let branches = task.branches();
+    let rounds = Rounds {
+        search: &search,
+        coarse: Checks::new(path, coarse_knots, settings.checks_per_stage),
+        levels,
+        branches: task.branches(),
+    };
     let mut work = 0;
     let mut ranges = Ranges::new(settings);
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
-    let mut v = if model.homogeneous {
+    let mut v = if search.model.homogeneous {
         1.0
     } else {
-        // Start near the best constant orientation's speed.
-        let grid = Grid::new(settings, ranges, Pass::Full);
-        let mut fastest: f64 = 1e-3;
-        for &elbow in branches {
-            for i in 0..grid.eta_cells {
-                let eta = -PI + (i as f64 + 0.5) * grid.eta_cell;
-                let constant = Profile::constant(elbow, coarse.knots.clone(), eta);
-                fastest = fastest.max(coarse.speed(model, &constant));
-            }
-        }
-        fastest
+        rounds.constant_speed(ranges)
     };
     let mut best: Option<Best> = None;
     let mut widened: Vec<&str> = Vec::new();
     let (mut round, mut widenings) = (0, 0);
     while round < SPEED_ROUNDS {
-        // A screening pass on a grid half as fine finds basins and, refined, an incumbent; the
-        // full grid then searches for anything better, pruned by the incumbent's worst ratio.
-        let mut incumbent: Option<Polished> = None;
-        let mut dp_speed: f64 = 0.0;
-        let mut edges = Edges::default();
-        for pass in [Pass::Screen, Pass::Full] {
-            let grid = Grid::new(settings, ranges, pass);
-            // Paths no better than the incumbent at this speed are not worth finishing.
-            let cutoff = incumbent
-                .as_ref()
-                .map_or(f64::INFINITY, |p| levels[p.level].ratio(model, &p.profile, v));
-            progress.phase("global: dynamic programme", (stages * branches.len()) as u64);
-            let mut winners: Vec<(f64, Profile)> = Vec::new();
-            for &elbow in branches {
-                let count = settings.candidates.max(1);
-                let (found, expansions) = dynamic_programme(&search, &grid, &coarse, elbow, v, cutoff, count);
-                work += expansions;
-                winners.extend(found);
-            }
-            // The cheapest winner tells whether the grid's rate ranges held it in.
-            if let Some((_, cheapest)) = winners.iter().fold(None::<&(f64, Profile)>, |m, w| match m {
-                Some(b) if b.0 <= w.0 => m,
-                _ => Some(w),
-            }) {
-                let e = grid.edges(cheapest);
-                edges.deta |= e.deta;
-                edges.ddeta |= e.ddeta;
-            }
-            let winners: Vec<Profile> = winners.into_iter().map(|(_, p)| p).collect();
-            // The winners race through the first refinement level; the fastest goes on.
-            if let Some(polished) = polish(&search, &levels, winners, v) {
-                work += polished.lps;
-                dp_speed = dp_speed.max(polished.unrefined_speed);
-                if incumbent.as_ref().is_none_or(|p| polished.speed > p.speed) {
-                    incumbent = Some(polished);
-                }
-            }
-            if search.out_of_time() {
-                break;
-            }
-        }
-        if let Some(polished) = incumbent
-            && best.as_ref().is_none_or(|b| polished.speed > b.speed)
-        {
-            let dp = best.as_ref().map_or(dp_speed, |b| b.dp_speed.max(dp_speed));
-            best = Some(Best {
-                speed: polished.speed,
-                dp_speed: dp,
-                profile: polished.profile,
-                stages: polished.stages,
-                stop: polished.stop,
-            });
-        }
+        let outcome = rounds.round(ranges, v);
+        work += outcome.work;
+        Best::keep_better(&mut best, outcome.incumbent, outcome.dp_speed);
         if search.out_of_time() {
             break;
         }
         // A winner against the edge of the rates the grid allows may be held back by it: search
         // again (at the same speed) with that range twice as wide, the same number of cells.
+        let edges = outcome.edges;
         if (edges.deta || edges.ddeta) && widenings < WIDENINGS {
             widenings += 1;
             if edges.deta {
@@ -313,49 +274,16 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         }
         // Torques that scale with v^2 need one round; otherwise search again near the new speed.
         let reached = best.as_ref().map_or(0.0, |b| b.speed);
-        if model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
+        if search.model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
             break;
         }
         v = reached;
         round += 1;
     }
     let Some(best) = best.filter(|b| b.speed > 0.0) else {
-        return Err(Error::NoMotionFound {
-            reason: format!(
-                "the global search over {} stages finds no redundancy profile that keeps every joint torque within its limits at any speed on the {} elbow branch(es)",
-                stages,
-                branches.len()
-            ),
-        });
+        return Err(rounds.no_motion());
     };
-    let stop = match best.stop {
-        Stop::Converged(gain) => format!(
-            "converged: {:+.3} % < {} %",
-            100.0 * gain,
-            100.0 * settings.refine_tolerance
-        ),
-        Stop::Finest if finest < settings.refine_subdivisions => {
-            format!("finest level ({REFINED_STAGES} stages at most)")
-        }
-        Stop::Finest => format!("finest level ({finest} subdivisions per stage)"),
-        Stop::TimeBudget => format!("time budget {} s", settings.time_budget_s),
-    };
-    let mut resolution = format!(
-        "{stages} stages (at most {:.1} mm, {:.0} deg of tangent turn each), refined to {} of {}: {stop}",
-        1e3 * coarse_knots.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max),
-        STAGE_TURN.to_degrees(),
-        best.stages,
-        fine.stages(),
-    );
-    if !widened.is_empty() {
-        resolution.push_str(&format!(
-            "; ranges widened ({}) to eta' in [{}, {}] rad/m, |eta''| <= {} rad/m^2",
-            widened.join(", "),
-            ranges.deta[0],
-            ranges.deta[1],
-            ranges.ddeta_max
-        ));
-    }
+    let resolution = rounds.resolution(&best, &widened, ranges);
     Ok(GlobalOutcome {
         profile: best.profile,
         speed: best.speed,
@@ -363,6 +291,162 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         work,
         resolution,
     })
+}
+
+/// What every speed round of one search works on: the search context, the coarse stages the
+/// dynamic programme runs on, the refinement levels (the last the finest) and the elbow branches.
+struct Rounds<'r, 'a, const N: usize, T: ArmTask<N>> {
+    search: &'r Search<'a, N, T>,
+    coarse: Checks,
+    levels: Vec<Checks>,
+    branches: &'r [Elbow],
+}
+
+/// What one speed round found: its best polished winner, the fastest unrefined winner, the
+/// rate-range edges its cheapest winners ran into, and the stage expansions and LPs it took.
+struct RoundOutcome {
+    incumbent: Option<Polished>,
+    dp_speed: f64,
+    edges: Edges,
+    work: u64,
+}
+
+impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
+    /// The fastest speed of a constant orientation at the full grid's cell centres, on any
+    /// branch (at least 1 mm/s): where a search without v^2 scaling starts.
+    fn constant_speed(&self, ranges: Ranges) -> f64 {
+        let grid = Grid::new(self.search.settings, ranges, Pass::Full);
+        let mut fastest: f64 = 1e-3;
+        for &elbow in self.branches {
+            for i in 0..grid.eta_cells {
+                let eta = -PI + (i as f64 + 0.5) * grid.eta_cell;
+                let constant = Profile::constant(elbow, self.coarse.knots.clone(), eta);
+                fastest = fastest.max(self.coarse.speed(&self.search.model, &constant));
+            }
+        }
+        fastest
+    }
+
+    /// One round at hand speed `v`: a screening pass on a grid half as fine finds basins and,
+    /// refined, an incumbent; the full grid then searches for anything better, pruned by the
+    /// incumbent's worst ratio.
+    fn round(&self, ranges: Ranges, v: f64) -> RoundOutcome {
+        let (search, levels) = (self.search, &self.levels);
+        let mut outcome = RoundOutcome {
+            incumbent: None,
+            dp_speed: 0.0,
+            edges: Edges::default(),
+            work: 0,
+        };
+        for pass in [Pass::Screen, Pass::Full] {
+            let grid = Grid::new(search.settings, ranges, pass);
+            // Paths no better than the incumbent at this speed are not worth finishing.
+            let cutoff = outcome.incumbent.as_ref().map_or(f64::INFINITY, |p| {
+                levels[p.level].ratio(&search.model, &p.profile, v)
+            });
+            let (winners, expansions) = self.winners(&grid, v, cutoff);
+            outcome.work += expansions;
+            // The cheapest winner tells whether the grid's rate ranges held it in.
+            if let Some((_, cheapest)) = winners.iter().fold(None::<&(f64, Profile)>, |m, w| match m {
+                Some(b) if b.0 <= w.0 => m,
+                _ => Some(w),
+            }) {
+                let e = grid.edges(cheapest);
+                outcome.edges.deta |= e.deta;
+                outcome.edges.ddeta |= e.ddeta;
+            }
+            let winners: Vec<Profile> = winners.into_iter().map(|(_, p)| p).collect();
+            // The winners race through the first refinement level; the fastest goes on.
+            if let Some(polished) = polish(search, levels, winners, v) {
+                outcome.work += polished.lps;
+                outcome.dp_speed = outcome.dp_speed.max(polished.unrefined_speed);
+                if outcome
+                    .incumbent
+                    .as_ref()
+                    .is_none_or(|p| polished.speed > p.speed)
+                {
+                    outcome.incumbent = Some(polished);
+                }
+            }
+            if search.out_of_time() {
+                break;
+            }
+        }
+        outcome
+    }
+
+    /// The dynamic programme's winners on every branch, branch by branch, with their worst
+    /// ratios, and the stage expansions it took.
+    fn winners(&self, grid: &Grid, v: f64, cutoff: f64) -> (Vec<(f64, Profile)>, u64) {
+        let (search, stages) = (self.search, self.coarse.stages());
+        search
+            .progress
+            .phase("global: dynamic programme", (stages * self.branches.len()) as u64);
+        let mut winners: Vec<(f64, Profile)> = Vec::new();
+        let mut work = 0;
+        for &elbow in self.branches {
+            let count = search.settings.candidates.max(1);
+            let (found, expansions) = dynamic_programme(search, grid, &self.coarse, elbow, v, cutoff, count);
+            work += expansions;
+            winners.extend(found);
+        }
+        (winners, work)
+    }
+
+    /// The search found no profile that moves at all.
+    fn no_motion(&self) -> Error {
+        Error::NoMotionFound {
+            reason: format!(
+                "the global search over {} stages finds no redundancy profile that keeps every joint torque within its limits at any speed on the {} elbow branch(es)",
+                self.coarse.stages(),
+                self.branches.len()
+            ),
+        }
+    }
+
+    /// The resolution reached, in words: the coarse stages, the level the best profile was
+    /// refined on and why its refinement stopped, and the rate ranges if they were widened.
+    fn resolution(&self, best: &Best, widened: &[&str], ranges: Ranges) -> String {
+        let settings = self.search.settings;
+        let stages = self.coarse.stages();
+        let fine = &self.levels[self.levels.len() - 1];
+        let finest = fine.stages() / stages;
+        let stop = match best.stop {
+            Stop::Converged(gain) => format!(
+                "converged: {:+.3} % < {} %",
+                100.0 * gain,
+                100.0 * settings.refine_tolerance
+            ),
+            Stop::Finest if finest < settings.refine_subdivisions => {
+                format!("finest level ({REFINED_STAGES} stages at most)")
+            }
+            Stop::Finest => format!("finest level ({finest} subdivisions per stage)"),
+            Stop::TimeBudget => format!("time budget {} s", settings.time_budget_s),
+        };
+        let longest = self
+            .coarse
+            .knots
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(0.0, f64::max);
+        let mut resolution = format!(
+            "{stages} stages (at most {:.1} mm, {:.0} deg of tangent turn each), refined to {} of {}: {stop}",
+            1e3 * longest,
+            STAGE_TURN.to_degrees(),
+            best.stages,
+            fine.stages(),
+        );
+        if !widened.is_empty() {
+            resolution.push_str(&format!(
+                "; ranges widened ({}) to eta' in [{}, {}] rad/m, |eta''| <= {} rad/m^2",
+                widened.join(", "),
+                ranges.deta[0],
+                ranges.deta[1],
+                ranges.ddeta_max
+            ));
+        }
+        resolution
+    }
 }
 
 /// A dynamic programme's winner after refinement.
