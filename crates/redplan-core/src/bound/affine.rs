@@ -210,9 +210,9 @@ fn support(start: &[[f64; 2]], n: [f64; 2], h: f64, bounds: &Bounds, tube_u: Int
 /// `moved` (the end set of `start` with the tube's eta'' anywhere, [`polygon::flow`]) cut by the
 /// half-planes that the affine bounds of `adm` give along the pieces' eight directions
 /// ([`polygon::DIRECTIONS`], the axes and the diagonals) in the units `cell` (the sides of a
-/// grid cell); `None` when nothing is left. (Sixteen directions evenly spread left the same sets
-/// on the default, within 0.2 % of the cells, at twice the cost of the cuts; six, with no eta'
-/// axis among them, left them much looser.) A start of more vertices than directions is replaced
+/// grid cell); `None` when nothing is left. (More directions cost more cuts for about the same
+/// sets; fewer, with no eta' axis among them, leave them much looser.) A start of more vertices
+/// than directions is replaced
 /// by its outer polygon along the same directions (it only enters through maxima of affine
 /// functions over it).
 #[allow(clippy::too_many_arguments)]

@@ -540,8 +540,7 @@ pub(super) fn joint_bounds(
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::bound::model::ArmModel;
-    use crate::bound::tests::point_admitted;
+    use crate::bound::testing::{heavier, point_admitted, problem_of, uniform};
     use crate::bound::{Stretch, admitted_taylor, knots};
     use crate::planar::kinematics::Elbow;
     use crate::planner::profile::TorqueModel;
@@ -557,13 +556,7 @@ mod tests {
     /// the same forms bit for bit.
     #[test]
     fn the_column_forms_hold_every_admitted_eta_acceleration() {
-        let mut st: u64 = 29;
-        let mut lcg = move || {
-            st = st
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((st >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+        let mut lcg = uniform(29);
         for (gravity, vmax) in [(0.0, None), (9.81, None), (0.0, Some(20.0))] {
             let mut scenario = Scenario::paper();
             scenario.arm.planar_mut().expect("a planar arm").gravity = gravity;
@@ -585,12 +578,7 @@ mod tests {
             )
             .unwrap();
             let tm = TorqueModel::new(&task, &path);
-            let problem = Problem {
-                arm: ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap(),
-                limits: Limits::of(scenario.arm.planar().expect("a planar arm")),
-                path: &path,
-                columns: Cache::default(),
-            };
+            let problem = problem_of(&scenario, &path);
             let (nx, knots) = (512, knots(&path, 64));
             // The same forms from a grid that keeps 8 blocks at most (dropped and found again).
             let small = Cache {
@@ -694,17 +682,11 @@ mod tests {
         }
     }
 
-    /// The check above catches a deliberately broken model: with the enclosures shrunk
-    /// ([`ArmModel::broken`]) the forms leave out eta'' that the planners' model admits.
+    /// The check above catches a wrong model: with the forms of an arm taken as twice as heavy
+    /// ([`heavier`]) they leave out eta'' that the planners' model of the arm admits.
     #[test]
-    fn a_broken_model_gives_column_forms_that_miss_admitted_points() {
-        let mut st: u64 = 31;
-        let mut lcg = move || {
-            st = st
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((st >> 11) as f64) / ((1u64 << 53) as f64)
-        };
+    fn a_wrong_model_gives_column_forms_that_miss_admitted_points() {
+        let mut lcg = uniform(31);
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
         let task = PlanarTask::<3>::new(
@@ -715,14 +697,8 @@ mod tests {
         )
         .unwrap();
         let tm = TorqueModel::new(&task, &path);
-        let mut arm = ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap();
-        arm.broken = true;
-        let problem = Problem {
-            arm,
-            limits: Limits::of(scenario.arm.planar().expect("a planar arm")),
-            path: &path,
-            columns: Cache::default(),
-        };
+        let mut problem = problem_of(&scenario, &path);
+        problem.arm = heavier(problem.arm, 2.0);
         let knots = knots(&path, 64);
         let dx = TAU / 512.0;
         let (mut points, mut missed) = (0, 0);

@@ -50,7 +50,7 @@ pub trait Scalar:
     fn within(self, bound: Interval) -> Option<Self>;
     /// The value widened by `r` on both sides (rounding of constants; derivatives unchanged).
     fn inflate(self, r: f64) -> Self;
-    /// The value replaced (the tests' deliberately broken enclosure).
+    /// The value replaced (the derivatives kept).
     fn with_value(self, value: Interval) -> Self;
 }
 
@@ -552,13 +552,7 @@ pub fn centred(at_centre: Interval, over_box: Dual, offsets: [Interval; VARS]) -
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
-    }
+    use crate::bound::testing::lcg;
 
     /// A composite of every operation, as f64 and as Dual.
     fn f_point(x: [f64; 3]) -> f64 {

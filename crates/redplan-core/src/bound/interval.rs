@@ -342,15 +342,9 @@ pub fn upper_times(x: Interval, k: f64) -> f64 {
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
+    use crate::bound::testing::lcg;
 
     /// A deterministic pseudo-random sequence (no dependency needed).
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
-    }
-
     fn random_interval(st: &mut u64, scale: f64) -> Interval {
         let a = (lcg(st) - 0.5) * scale;
         let b = a + lcg(st) * scale * 0.3;

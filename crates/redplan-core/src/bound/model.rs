@@ -1,6 +1,6 @@
 //! Interval enclosures of the torque model over a box of (path stretch, eta, eta').
 //!
-//! The chain of the planners' torque model (docs/design.md, sect. 2: eta = q1 + q2 + q3, closed-form
+//! The chain of the planners' torque model (docs/design.md: eta = q1 + q2 + q3, closed-form
 //! IK, q' from A = [J; 1 1 1], q'' from the hand acceleration, torques by RNEA) written in
 //! absolute link angles theta_i and rates w_i = theta_i', which makes every step an explicit
 //! formula that interval arithmetic can follow:
@@ -38,8 +38,6 @@ pub struct ArmModel {
     pub inertia: [f64; 3],
     /// Gravity along -y.
     pub gravity: f64,
-    /// A deliberate fault for the tests: the enclosures are shrunk (never set outside tests).
-    pub(crate) broken: bool,
 }
 
 impl ArmModel {
@@ -56,7 +54,6 @@ impl ArmModel {
             c: f(|k| k.com),
             inertia: f(|k| k.inertia),
             gravity: arm.gravity,
-            broken: false,
         })
     }
 }
@@ -199,16 +196,6 @@ impl<S: Scalar> Geometry<S> {
     }
 }
 
-/// The test's deliberately wrong enclosure: intervals shrunk to a tenth of their width about
-/// midpoints moved 50 % further from zero.
-fn broken<S: Scalar>(x: &mut S) {
-    let v = x.value();
-    if v.is_bounded() {
-        let (m, r) = (1.5 * v.mid(), 0.05 * v.width());
-        *x = x.with_value(Interval::new(m - r, m + r));
-    }
-}
-
 /// The enclosures over the box. `eta` is the orientation interval, `sigma` scales the hand's
 /// velocity and `rho` is eta' (see the module text). `None` only when no configuration of the box
 /// exists (the wrist is out of reach of the first two links for every point of it).
@@ -237,16 +224,12 @@ pub fn enclose<S: Scalar>(
     let (a1, a2) = geo.solve(rhs);
     let alpha0 = [a1, a2, S::constant(0.0)];
     let (c, g) = geo.inertia_and_gravity(arm);
-    let mut enc = Enclosure {
+    Some(Enclosure {
         a: rnea(arm, &geo.dirs, &w2, &alpha0, 0.0),
         c,
         g,
         qd: [omega[0], omega[1] - omega[0], omega[2] - omega[1]],
-    };
-    if arm.broken {
-        enc.a.iter_mut().chain(enc.qd.iter_mut()).for_each(broken);
-    }
-    Some(enc)
+    })
 }
 
 /// The model at unit hand speed as exact polynomials in eta' (module text: the rates are affine
@@ -301,15 +284,7 @@ pub fn enclose_in_rate<S: Scalar>(
             [w0[i] - w0[i - 1], w1[i] - w1[i - 1]]
         }
     });
-    let mut enc = InRate { a, c, g, qd };
-    if arm.broken {
-        enc.a
-            .iter_mut()
-            .flatten()
-            .chain(enc.qd.iter_mut().flatten())
-            .for_each(broken);
-    }
-    Some(enc)
+    Some(InRate { a, c, g, qd })
 }
 
 /// Recursive Newton-Euler in absolute link angles (the same passes as `dynamics::rnea`).
@@ -343,17 +318,11 @@ fn rnea<S: Scalar>(arm: &ArmModel, dirs: &[V2<S>; 3], w2: &[S; 3], alpha: &[S; 3
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
+    use crate::bound::testing::lcg;
     use crate::planar::kinematics::Elbow;
     use crate::planar::path::Path;
     use crate::planner::profile::{Orientation, TorqueModel};
     use crate::scenario::Scenario;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64) / ((1u64 << 53) as f64)
-    }
 
     /// Runs `check` on the default scenario's path, the planners' torque model and the interval
     /// model, without gravity and with it.

@@ -1,4 +1,4 @@
-//! Convex polygons of (eta, eta') for the reachable set (docs/bound.md, "Sub-cell polygons").
+//! Convex polygons of (eta, eta') for the reachable set (docs/bound.md, "Cells and stages").
 //!
 //! A live grid cell carries the part of it that is reached, as an octagon: the cell's unit square
 //! cut by the half-planes `d_k . z <= b_k` of eight fixed directions in cell units ([`Piece`]).
@@ -341,11 +341,7 @@ mod tests {
     struct Rng(u64);
     impl Rng {
         fn uniform(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+            crate::bound::testing::lcg(&mut self.0)
         }
     }
 
