@@ -78,7 +78,10 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<Outcome> {
     }
     let bound_settings = args.bound.settings()?;
     let mut rows = Vec::new();
-    for kind in PlannerKind::ALL {
+    // The baselines' rows first.
+    let mut kinds = PlannerKind::ALL;
+    kinds.sort_by_key(|k| !k.is_baseline());
+    for kind in kinds {
         let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
         let started = Instant::now();
         let result = plan(&scenario, kind, &bar);

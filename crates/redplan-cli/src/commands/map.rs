@@ -58,7 +58,7 @@ pub struct MapArgs {
     pub rotations: usize,
     /// Planner of every placement: `global` (the default: resolution-complete and fast, about half
     /// a second a placement on the default scenario), `paper`, `pinv` or `fixed`.
-    #[arg(long, value_name = "P", default_value = "global", value_parser = parse_planner)]
+    #[arg(long, value_name = "P", default_value = "global", value_parser = str::parse::<PlannerKind>)]
     pub planner: PlannerKind,
     /// Directory of map.csv and map.svg (created when missing). An unfinished map.csv there is
     /// continued.
@@ -152,10 +152,6 @@ fn parse_rotations(text: &str) -> Result<usize, String> {
         return Err(format!("K = {k} is above the cap of {MAX_ROTATIONS} rotations"));
     }
     Ok(k)
-}
-
-fn parse_planner(s: &str) -> Result<PlannerKind, String> {
-    s.parse::<PlannerKind>().map_err(|e| e.to_string())
 }
 
 /// The whole grid.

@@ -21,7 +21,7 @@ pub struct PlanArgs {
     pub scenario: Option<PathBuf>,
     /// Planner: `paper` (the seed's greedy search), `global` (resolution-complete), `pinv`
     /// (pseudo-inverse controller), `fixed` (constant hand orientation).
-    #[arg(long, default_value = "paper", value_parser = parse_planner)]
+    #[arg(long, default_value = "paper", value_parser = str::parse::<PlannerKind>)]
     pub planner: Option<PlannerKind>,
     /// Write the plan as JSON (speed, planner, scenario, certificate, samples).
     #[arg(long, value_name = "FILE")]
@@ -51,10 +51,6 @@ pub struct PlanArgs {
     pub threads: crate::ThreadArgs,
     #[command(flatten)]
     pub bound: super::bound::PlanBoundArgs,
-}
-
-fn parse_planner(s: &str) -> Result<PlannerKind, String> {
-    s.parse::<PlannerKind>().map_err(|e| e.to_string())
 }
 
 /// Runs the subcommand.

@@ -18,6 +18,7 @@ use crate::motion::certificate::certify;
 use crate::motion::{Plan, Sample};
 use crate::planar::arm::Arm;
 use crate::planar::kinematics::forward_kinematics;
+use crate::scenario::PlannerKind;
 
 /// Relative tolerance of s = v t and of the path's ends (as the certificate's).
 const ARC_TOLERANCE: f64 = 1e-9;
@@ -61,13 +62,7 @@ impl Plan {
                 "a plan needs at least 2 samples",
             ));
         }
-        if !["paper", "global", "pinv", "fixed"].contains(&self.planner.as_str()) {
-            return Err(Error::invalid(
-                "planner",
-                &self.planner,
-                "must be one of paper, global, pinv, fixed",
-            ));
-        }
+        self.planner.parse::<PlannerKind>()?;
         self.bound.recheck(self.speed)?;
         if let Some(urdf) = self.scenario.arm.urdf() {
             let n = urdf.load()?.dof();

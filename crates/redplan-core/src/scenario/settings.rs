@@ -276,15 +276,16 @@ pub enum PlannerKind {
 }
 
 impl PlannerKind {
-    /// All planners, baselines first.
+    /// Every planner, the default first: the one list the CLI, the plan files and Python take
+    /// the names from.
     pub const ALL: [PlannerKind; 4] = [
-        PlannerKind::Pinv,
-        PlannerKind::Fixed,
         PlannerKind::Paper,
         PlannerKind::Global,
+        PlannerKind::Pinv,
+        PlannerKind::Fixed,
     ];
 
-    /// The name used on the command line and in outputs.
+    /// The name used on the command line, in outputs and in Python.
     pub fn name(self) -> &'static str {
         match self {
             PlannerKind::Paper => "paper",
@@ -292,6 +293,11 @@ impl PlannerKind {
             PlannerKind::Pinv => "pinv",
             PlannerKind::Fixed => "fixed",
         }
+    }
+
+    /// True for the two baselines the planners are measured against (pinv and fixed).
+    pub fn is_baseline(self) -> bool {
+        matches!(self, PlannerKind::Pinv | PlannerKind::Fixed)
     }
 }
 
@@ -307,7 +313,10 @@ impl FromStr for PlannerKind {
         PlannerKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| Error::invalid("planner", s, "must be one of paper, global, pinv, fixed"))
+            .ok_or_else(|| {
+                let names: Vec<&str> = PlannerKind::ALL.iter().map(|k| k.name()).collect();
+                Error::invalid("planner", s, format!("must be one of {}", names.join(", ")))
+            })
     }
 }
 
@@ -504,4 +513,21 @@ fn range(field: &str, r: [f64; 2]) -> Result<()> {
 /// Orientation grid of `count` values spread over [-pi, pi).
 pub fn orientation_grid(count: usize) -> impl Iterator<Item = f64> {
     (0..count).map(move |k| -PI + 2.0 * PI * k as f64 / count as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::PlannerKind;
+
+    #[test]
+    fn every_name_parses_back_and_an_unknown_one_lists_them_all() {
+        for kind in PlannerKind::ALL {
+            assert_eq!(kind.name().parse::<PlannerKind>(), Ok(kind));
+        }
+        let err = "fastest".parse::<PlannerKind>().unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "planner: must be one of paper, global, pinv, fixed (got fastest)"
+        );
+    }
 }
