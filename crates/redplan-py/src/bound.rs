@@ -6,15 +6,20 @@ use redplan_core::Plan;
 use redplan_core::bound::{BoundSettings, PlanBound, upper_bound, upper_bound_above};
 
 use crate::convert::to_py;
-use crate::errors::{IntoPyResult, scenario_err};
+use crate::errors::{IntoPyResult, field_err};
 use crate::scenario::PyScenario;
 
 fn count(py: Python<'_>, name: &str, value: Option<i64>, default: usize) -> PyResult<usize> {
     match value {
         None => Ok(default),
-        Some(n) => {
-            usize::try_from(n).map_err(|_| scenario_err(py, format!("{name}: {n} must be a positive count")))
-        }
+        Some(n) => usize::try_from(n).map_err(|_| {
+            field_err(
+                py,
+                name,
+                Some(n.to_string()),
+                format!("{n} must be a positive count"),
+            )
+        }),
     }
 }
 
@@ -62,9 +67,11 @@ pub fn bound<'py>(
 /// `plan` with its bound block computed within `time_budget` seconds (0 skips it).
 pub fn plan_with_bound(py: Python<'_>, plan: &Plan, time_budget: f64) -> PyResult<Plan> {
     if !(time_budget.is_finite() && (0.0..=3600.0).contains(&time_budget)) {
-        return Err(scenario_err(
+        return Err(field_err(
             py,
-            format!("time_budget: {time_budget} must be a number of seconds from 0 (skip the bound) to 3600"),
+            "time_budget",
+            Some(time_budget.to_string()),
+            format!("{time_budget} must be a number of seconds from 0 (skip the bound) to 3600"),
         ));
     }
     let settings = BoundSettings {

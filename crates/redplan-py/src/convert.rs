@@ -10,7 +10,7 @@ use redplan_core::{Error, Scenario};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::errors::{IntoPyResult, scenario_err};
+use crate::errors::{IntoPyResult, field_err};
 
 /// A Python value as TOML; `field` names it in messages. `None` means "absent" and is only
 /// allowed as a dict value (the key is then left out, so the default applies).
@@ -23,9 +23,14 @@ pub fn to_toml(value: &Bound<'_, PyAny>, field: &str) -> PyResult<Option<toml::V
         return Ok(Some(toml::Value::Boolean(value.extract()?)));
     }
     if value.is_instance_of::<PyInt>() {
-        let i: i64 = value
-            .extract()
-            .map_err(|_| scenario_err(py, format!("{field}: the integer {value} is too large")))?;
+        let i: i64 = value.extract().map_err(|_| {
+            field_err(
+                py,
+                field,
+                Some(value.to_string()),
+                format!("the integer {value} is too large"),
+            )
+        })?;
         return Ok(Some(toml::Value::Integer(i)));
     }
     if value.is_instance_of::<PyFloat>() {
@@ -37,9 +42,14 @@ pub fn to_toml(value: &Bound<'_, PyAny>, field: &str) -> PyResult<Option<toml::V
     if let Ok(d) = value.cast::<PyDict>() {
         let mut table = toml::Table::new();
         for (k, v) in d.iter() {
-            let key: String = k
-                .extract()
-                .map_err(|_| scenario_err(py, format!("{field}: keys must be strings, not {k:?}")))?;
+            let key: String = k.extract().map_err(|_| {
+                field_err(
+                    py,
+                    field,
+                    Some(format!("{k:?}")),
+                    format!("keys must be strings, not {k:?}"),
+                )
+            })?;
             let name = if field.is_empty() {
                 key.clone()
             } else {
@@ -62,9 +72,11 @@ pub fn to_toml(value: &Bound<'_, PyAny>, field: &str) -> PyResult<Option<toml::V
             match to_toml(&item?, &name)? {
                 Some(v) => items.push(v),
                 None => {
-                    return Err(scenario_err(
+                    return Err(field_err(
                         py,
-                        format!("{name}: None is not allowed inside a list"),
+                        name,
+                        Some("None".to_string()),
+                        "None is not allowed inside a list",
                     ));
                 }
             }
@@ -72,9 +84,11 @@ pub fn to_toml(value: &Bound<'_, PyAny>, field: &str) -> PyResult<Option<toml::V
         return Ok(Some(toml::Value::Array(items)));
     }
     let type_name = value.get_type().name()?;
-    Err(scenario_err(
+    Err(field_err(
         py,
-        format!("{field}: a {type_name} cannot be read (use numbers, strings, booleans, lists and dicts)"),
+        field,
+        value.repr().ok().map(|r| r.to_string()),
+        format!("a {type_name} cannot be read (use numbers, strings, booleans, lists and dicts)"),
     ))
 }
 
@@ -109,9 +123,12 @@ pub fn serialize_toml<T: Serialize>(value: &T, what: &str) -> Result<toml::Value
 pub fn scenario_from_dict(data: &Bound<'_, PyAny>) -> PyResult<Scenario> {
     let py = data.py();
     if !data.is_instance_of::<PyDict>() {
-        return Err(scenario_err(
+        let type_name = data.get_type().name()?;
+        return Err(field_err(
             py,
-            format!("scenario: expected a dict, got {}", data.get_type().name()?),
+            "scenario",
+            data.repr().ok().map(|r| r.to_string()),
+            format!("expected a dict, got {type_name}"),
         ));
     }
     let value = to_toml(data, "")?.unwrap_or_else(|| toml::Value::Table(toml::Table::new()));

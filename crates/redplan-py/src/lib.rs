@@ -3,17 +3,17 @@
 //! released.
 
 mod bound;
-mod bounds;
 mod convert;
 mod errors;
 mod plan;
+mod prohibited;
 mod replay;
 mod scenario;
 mod spatial;
 mod sweep;
 
-/// Native core of the redplan package: scenarios, planners, plans, configuration-space bounds and
-/// the rapier2d replay.
+/// Native core of the redplan package: scenarios, planners, plans, the prohibited area of the
+/// configuration space, the proven speed bound and the rapier2d replay.
 #[pyo3::pymodule]
 mod _redplan {
     use pyo3::prelude::*;
@@ -21,9 +21,9 @@ mod _redplan {
     #[pymodule_export]
     use crate::bound::bound;
     #[pymodule_export]
-    use crate::bounds::{PyBounds, bounds};
-    #[pymodule_export]
     use crate::plan::{PyPlan, PyVerdict, evaluate, plan};
+    #[pymodule_export]
+    use crate::prohibited::{PyProhibitedArea, prohibited_area};
     #[pymodule_export]
     use crate::replay::{PyReplay, verify};
     #[pymodule_export]
@@ -39,7 +39,7 @@ mod _redplan {
         m.add("RedplanError", crate::errors::redplan_error(py)?)?;
         m.add("ScenarioError", crate::errors::scenario_error(py)?)?;
         m.add("InfeasibleError", crate::errors::infeasible_error(py)?)?;
-        m.add("PLANNERS", ["paper", "global", "pinv", "fixed"])?;
+        m.add("PLANNERS", redplan_core::PlannerKind::ALL.map(|k| k.name()))?;
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         Ok(())
     }

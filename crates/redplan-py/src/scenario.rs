@@ -8,7 +8,7 @@ use redplan_core::planner::PlannerKind;
 use redplan_core::{Error, Scenario};
 
 use crate::convert::{json_to_py, scenario_from_dict, scenario_from_toml_value, serialize_toml, to_toml};
-use crate::errors::{IntoPyResult, scenario_err};
+use crate::errors::{IntoPyResult, field_err};
 
 /// A planning problem: the arm, the hand path and the planner settings.
 #[pyclass(module = "redplan", name = "Scenario")]
@@ -38,7 +38,7 @@ fn edited(
     let mut value = serialize_toml(scenario, "scenario").py_err(py)?;
     let table = value
         .as_table_mut()
-        .ok_or_else(|| scenario_err(py, "scenario: is not a table"))?;
+        .ok_or_else(|| field_err(py, "scenario", None, "is not a table"))?;
     edit(table)?;
     scenario_from_toml_value(py, value)
 }
@@ -54,7 +54,7 @@ fn sub_table<'a>(
         .entry(key.to_string())
         .or_insert_with(|| toml::Value::Table(toml::Table::new()))
         .as_table_mut()
-        .ok_or_else(|| scenario_err(py, format!("{field}: is not a table")))
+        .ok_or_else(|| field_err(py, field, None, "is not a table"))
 }
 
 /// Merges `changes` into `target`: tables key by key, anything else replaced.
@@ -100,18 +100,19 @@ pub fn with_planner_settings(
                     .and_then(toml::Value::as_table)
                     .map(|t| t.keys().cloned().collect())
                     .unwrap_or_default();
-                return Err(scenario_err(
+                return Err(field_err(
                     py,
+                    format!("planner.{table_name}.{key}"),
+                    None,
                     format!(
-                        "planner.{table_name}.{key}: unknown setting of the {kind} planner \
-                         (known: {}, and the shared {})",
+                        "unknown setting of the {kind} planner (known: {}, and the shared {})",
                         known.join(", "),
                         SHARED_SETTINGS.join(", ")
                     ),
                 ));
             };
             let value = to_toml(&value, &field)?
-                .ok_or_else(|| scenario_err(py, format!("{field}: None is not a setting")))?;
+                .ok_or_else(|| field_err(py, &field, Some("None".to_string()), "None is not a setting"))?;
             let target = if own {
                 sub_table(py, planner, table_name, &field)?
             } else {
@@ -345,18 +346,22 @@ impl PyScenario {
             let pair = match limit.extract::<f64>() {
                 Ok(x) if x.is_finite() && x > 0.0 => (-x, x),
                 Ok(_) => {
-                    return Err(scenario_err(
+                    return Err(to_err(
                         py,
-                        format!(
-                            "arm.links[{i}]: a single torque limit means |tau| <= limit and must be a finite number above 0 (got {written})"
+                        Error::invalid(
+                            format!("arm.links[{i}]"),
+                            written,
+                            "a single torque limit means |tau| <= limit and must be a finite number above 0",
                         ),
                     ));
                 }
                 Err(_) => limit.extract::<(f64, f64)>().map_err(|_| {
-                    scenario_err(
+                    to_err(
                         py,
-                        format!(
-                            "arm.links[{i}]: a torque limit is a number or a (torque_min, torque_max) pair (got {written})"
+                        Error::invalid(
+                            format!("arm.links[{i}]"),
+                            &written,
+                            "a torque limit is a number or a (torque_min, torque_max) pair",
                         ),
                     )
                 })?,
@@ -370,10 +375,12 @@ impl PyScenario {
                 None
             };
             if let Some(name) = bad {
-                return Err(scenario_err(
+                return Err(to_err(
                     py,
-                    format!(
-                        "arm.links[{i}].{name}: a (torque_min, torque_max) pair needs finite limits with torque_min < 0 < torque_max (got {written})"
+                    Error::invalid(
+                        format!("arm.links[{i}].{name}"),
+                        written,
+                        "a (torque_min, torque_max) pair needs finite limits with torque_min < 0 < torque_max",
                     ),
                 ));
             }
@@ -430,7 +437,7 @@ impl PyScenario {
                 .and_then(|a| a.get_mut("links"))
                 .and_then(|l| l.get_mut(index))
                 .and_then(toml::Value::as_table_mut)
-                .ok_or_else(|| scenario_err(py, format!("arm.links[{index}]: missing")))?;
+                .ok_or_else(|| field_err(py, format!("arm.links[{index}]"), None, "missing"))?;
             for (key, value) in fields.iter() {
                 let key: String = key.extract()?;
                 let field = format!("arm.links[{index}].{key}");
@@ -439,10 +446,7 @@ impl PyScenario {
                     || value.extract::<f64>().is_ok() && !value.is_instance_of::<pyo3::types::PyBool>();
                 if !numeric {
                     let written = value.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
-                    return Err(scenario_err(
-                        py,
-                        format!("{field}: must be a number (got {written})"),
-                    ));
+                    return Err(to_err(py, Error::invalid(field, written, "must be a number")));
                 }
                 match to_toml(&value, &field)? {
                     Some(v) => {
@@ -491,8 +495,8 @@ impl PyScenario {
 impl PyScenario {
     /// Replaces a top-level section with a dict and validates.
     fn replace_section(&mut self, py: Python<'_>, section: &str, data: &Bound<'_, PyAny>) -> PyResult<()> {
-        let value =
-            to_toml(data, section)?.ok_or_else(|| scenario_err(py, format!("{section}: cannot be None")))?;
+        let value = to_toml(data, section)?
+            .ok_or_else(|| field_err(py, section, Some("None".to_string()), "cannot be None"))?;
         self.inner = edited(py, &self.inner, |root| {
             root.insert(section.to_string(), value);
             Ok(())

@@ -12,7 +12,7 @@ use redplan_core::{Error, NoProgress, Plan, Scenario};
 use serde::Serialize;
 
 use crate::convert::to_py;
-use crate::errors::{IntoPyResult, scenario_err};
+use crate::errors::{Fault, IntoPyResult, scenario_err_with, to_py_err};
 use crate::plan::PyPlan;
 use crate::scenario::{PyScenario, with_planner_settings};
 
@@ -89,7 +89,7 @@ pub fn sweep<'py>(
         .map(|s| with_planner_settings(py, &s.inner, kind, settings))
         .collect::<PyResult<_>>()?;
     let pool = match workers {
-        Some(0) => return Err(scenario_err(py, "workers: must be at least 1 (got 0)")),
+        Some(0) => return Err(to_py_err(py, &Error::invalid("workers", 0, "must be at least 1"))),
         Some(n) => Some(
             rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
@@ -113,7 +113,22 @@ pub fn sweep<'py>(
     });
     let out = PyList::empty(py);
     for (i, result) in results.into_iter().enumerate() {
-        let (record, plan) = result.map_err(|e| scenario_err(py, format!("scenarios[{i}]: {e}")))?;
+        let (record, plan) = result.map_err(|e| {
+            // The fault within the scenario, its field named from the list given.
+            let fault = Fault::of(&e);
+            let field = match fault.field {
+                Some(f) => format!("scenarios[{i}].{f}"),
+                None => format!("scenarios[{i}]"),
+            };
+            scenario_err_with(
+                py,
+                format!("scenarios[{i}]: {e}"),
+                Fault {
+                    field: Some(field),
+                    ..fault
+                },
+            )
+        })?;
         let dict = to_py(py, &record)?;
         if keep_plans {
             let plan = plan.map(|p| PyPlan { inner: Arc::new(p) });

@@ -1,4 +1,4 @@
-"""The Python API: scenarios, plans and their arrays, settings, bounds, files."""
+"""The Python API: scenarios, plans and their arrays, settings, the prohibited area, files."""
 
 from __future__ import annotations
 
@@ -138,28 +138,28 @@ def test_speed_verdict(pinv_plan: redplan.Plan, default_scenario: redplan.Scenar
     assert ratio == pytest.approx(0.64 * max(pinv_plan.certificate["max_torque_ratio"]), rel=1e-3)
 
 
-def test_bounds_shapes(default_scenario: redplan.Scenario) -> None:
+def test_prohibited_area_shapes(default_scenario: redplan.Scenario) -> None:
     eta = np.linspace(-np.pi, np.pi, 7)
     rv = np.linspace(-50.0, 50.0, 5)
-    one = redplan.bounds(default_scenario, 0.01, 0.8, eta, rv)
+    one = redplan.prohibited_area(default_scenario, 0.01, 0.8, eta, rv)
     assert one.F.shape == one.G.shape == one.prohibited.shape == (7, 5)
     assert one.F.dtype == np.float64 and one.prohibited.dtype == np.bool_
     assert one.s == 0.01
     s = np.linspace(0.0, default_scenario.path_length, 4)
-    many = redplan.bounds(default_scenario, s, 0.8, list(eta), list(rv), elbow="negative")
+    many = redplan.prohibited_area(default_scenario, s, 0.8, list(eta), list(rv), elbow="negative")
     assert many.F.shape == (4, 7, 5)
     np.testing.assert_array_equal(many.s, s)
     assert many.elbow == "negative"
-    lower = redplan.bounds(default_scenario, s[1], 0.8, eta, rv, elbow="negative")
+    lower = redplan.prohibited_area(default_scenario, s[1], 0.8, eta, rv, elbow="negative")
     np.testing.assert_array_equal(many.F[1], lower.F)
     # Prohibited exactly where F > G (the arm reaches every state here).
     np.testing.assert_array_equal(many.prohibited, many.F > many.G)
 
 
-def test_bounds_at_the_plan_states_are_the_plan_bounds(fixed_plan: redplan.Plan) -> None:
+def test_prohibited_area_at_the_plan_states_gives_ra_min_and_ra_max(fixed_plan: redplan.Plan) -> None:
     scenario = fixed_plan.scenario
     for k in range(0, len(fixed_plan), 97):
-        b = redplan.bounds(
+        b = redplan.prohibited_area(
             scenario,
             float(fixed_plan.s[k]),
             fixed_plan.speed,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import Conforms
 
 import redplan
 
@@ -14,9 +15,11 @@ def speed_limited() -> redplan.Scenario:
     return redplan.Scenario.from_dict(data)
 
 
-def test_the_bound_is_above_the_certified_speed() -> None:
+def test_the_bound_is_above_the_certified_speed(conforms: Conforms) -> None:
     scenario = speed_limited()
     report = redplan.bound(scenario, time_budget=600.0, eta_cells=64, deta_cells=32, stages=8, levels=1)
+    conforms(report, redplan.types.BoundReport, "bound()")
+    assert report["history"]
     bound = report["upper_bound"]
     assert bound is not None
     assert bound >= redplan.plan(scenario, "global").speed

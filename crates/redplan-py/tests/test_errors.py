@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 from typing import Any, Callable
 
 import pytest
@@ -86,6 +87,65 @@ def test_bad_dict_names_the_field(
     assert reason in message, message
 
 
+def test_scenario_error_carries_field_value_and_reason() -> None:
+    data = with_change(lambda d: d["arm"]["links"][1].update(mass=-0.06))
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.Scenario.from_dict(data)
+    error = caught.value
+    assert error.field == "arm.links[1].mass"
+    assert error.value == "-0.06"
+    assert error.reason == "must be greater than 0"
+    assert str(error) == "arm.links[1].mass: must be greater than 0 (got -0.06)"
+    # The attributes survive a pickle (a Dask worker's error reaches the client).
+    back = pickle.loads(pickle.dumps(error))
+    assert (back.field, back.value, back.reason) == (error.field, error.value, error.reason)
+
+
+def test_a_parse_error_names_the_dotted_field_and_the_parser_message() -> None:
+    data = with_change(lambda d: d["arm"]["links"][0].update(mass="heavy"))
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.Scenario.from_dict(data)
+    error = caught.value
+    assert error.field == "arm.links.mass"
+    assert error.value is None
+    assert error.reason is not None and error.reason.startswith("invalid type")
+
+
+def test_errors_found_in_python_name_the_field_too() -> None:
+    scenario = redplan.Scenario.default()
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.bound(scenario, eta_cells=-3)
+    assert (caught.value.field, caught.value.value) == ("eta_cells", "-3")
+    with pytest.raises(redplan.ScenarioError) as caught:
+        scenario.set_torque_limits([6.4, "strong", 0.1])  # type: ignore[list-item]
+    assert (caught.value.field, caught.value.value) == ("arm.links[1]", "'strong'")
+    assert caught.value.reason == "a torque limit is a number or a (torque_min, torque_max) pair"
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.plan(scenario, "paper", step_size=1e-3)
+    assert caught.value.field == "planner.paper.step_size"
+    assert caught.value.reason is not None and caught.value.reason.startswith("unknown setting")
+
+
+def test_an_error_without_a_field_leaves_it_none() -> None:
+    error = redplan.ScenarioError("made by hand")
+    assert (error.field, error.value, error.reason) == (None, None, None)
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.Plan.from_json_string("{")
+    assert caught.value.field == "<string>"
+    assert caught.value.value is None and caught.value.reason
+
+
+def test_a_sweep_error_names_the_scenario_in_the_field() -> None:
+    good = redplan.Scenario.default()
+    with pytest.raises(redplan.ScenarioError) as caught:
+        redplan.sweep([good, good], "paper", periodic=True)
+    # The paper planner cannot loop: a request it does not support, of no one field.
+    assert caught.value.field == "scenarios[0]"
+    assert caught.value.reason is not None
+    assert caught.value.reason.startswith("planner.periodic with the paper planner")
+    assert str(caught.value).startswith("scenarios[0]: unsupported: planner.periodic")
+
+
 def test_bad_toml_names_the_field() -> None:
     text = redplan.Scenario.default().to_toml().replace("mass = 0.2", "mass = -0.2", 1)
     with pytest.raises(redplan.ScenarioError, match=r"arm\.links\[0\]\.mass"):
@@ -134,15 +194,15 @@ def test_a_periodic_motion_is_refused_by_planners_that_cannot_loop() -> None:
             redplan.plan(scenario, planner, periodic=True)
 
 
-def test_bounds_input_is_checked(default_scenario: redplan.Scenario) -> None:
+def test_prohibited_area_input_is_checked(default_scenario: redplan.Scenario) -> None:
     with pytest.raises(redplan.ScenarioError, match=r"^s: must lie on the path"):
-        redplan.bounds(default_scenario, 1.0, 0.5, [0.0], [0.0])
+        redplan.prohibited_area(default_scenario, 1.0, 0.5, [0.0], [0.0])
     with pytest.raises(redplan.ScenarioError, match=r"^elbow"):
-        redplan.bounds(default_scenario, 0.0, 0.5, [0.0], [0.0], elbow="up")  # type: ignore[arg-type]
+        redplan.prohibited_area(default_scenario, 0.0, 0.5, [0.0], [0.0], elbow="up")  # type: ignore[arg-type]
     with pytest.raises(redplan.ScenarioError, match=r"^eta: every value must be a finite"):
-        redplan.bounds(default_scenario, 0.0, 0.5, [math.nan], [0.0])
+        redplan.prohibited_area(default_scenario, 0.0, 0.5, [math.nan], [0.0])
     with pytest.raises(redplan.ScenarioError, match=r"^rv: must not be empty"):
-        redplan.bounds(default_scenario, 0.0, 0.5, [0.0], [])
+        redplan.prohibited_area(default_scenario, 0.0, 0.5, [0.0], [])
 
 
 def infeasible_scenario() -> redplan.Scenario:

@@ -13,24 +13,29 @@ Plan the paper's default problem and compare it with the pseudo-inverse controll
     print(replay.ok, replay.torque_difference, replay.hand_drift)
 
 Errors form a small tree: :class:`RedplanError` is the base, :class:`ScenarioError` (also a
-``ValueError``) means bad input and names the field, :class:`InfeasibleError` means no motion keeps
-the torques within their limits. :func:`verify` replays a plan in the rapier2d physics engine
-(dynamics that share no code with redplan's) and returns a :class:`Replay`; a plan it rejects is
-not an error, ``replay.ok`` is False and ``replay.failures`` says why. Figures are in
-:mod:`redplan.plot` (needs ``redplan[plot]``). :func:`sweep` plans many scenarios in parallel and
-returns a table of records (``examples/dask_sweep.py`` runs the same on a Dask cluster).
+``ValueError``) means bad input and names it (``field``, ``value``, ``reason``),
+:class:`InfeasibleError` means no motion keeps the torques within their limits. :func:`verify`
+replays a plan in the rapier2d physics engine (dynamics that share no code with redplan's) and
+returns a :class:`Replay`; a plan it rejects is not an error, ``replay.ok`` is False and
+``replay.failures`` says why. Figures are in :mod:`redplan.plot` (needs ``redplan[plot]``).
+:func:`sweep` plans many scenarios in parallel and returns a table of records
+(``examples/dask_sweep.py`` runs the same on a Dask cluster).
+:func:`prohibited_area` gives F and G, the bounds of the redundant acceleration, and the area of
+the configuration space where they leave none; :func:`bound` the proven upper bound on the speed.
+The dicts redplan returns (``Plan.certificate``, ``Plan.stats``, ``Plan.bound``, ``bound()``,
+``Verdict.failure``, ``sweep()``'s records) are typed in :mod:`redplan.types`.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
-from . import _redplan
+from . import _redplan, types
 from ._redplan import (
     PLANNERS,
-    Bounds,
     InfeasibleError,
     Plan,
+    ProhibitedArea,
     RedplanError,
     Replay,
     Scenario,
@@ -39,17 +44,16 @@ from ._redplan import (
     Verdict,
     __version__,
     bound,
-    bounds,
+    prohibited_area,
     verify,
 )
 from ._sweep import sweep
-
-_PlannerName = Literal["paper", "global", "pinv", "fixed"]
+from .types import PlannerName
 
 
 def plan(
     scenario: Scenario,
-    planner: _PlannerName = "paper",
+    planner: PlannerName = "paper",
     speed: float | None = None,
     **settings: Any,
 ) -> Plan:
@@ -58,7 +62,7 @@ def plan(
 
 def evaluate(
     scenario: Scenario,
-    planner: _PlannerName,
+    planner: PlannerName,
     speed: float,
     **settings: Any,
 ) -> Verdict:
@@ -71,9 +75,9 @@ evaluate.__doc__ = _redplan.evaluate.__doc__
 
 __all__ = [
     "PLANNERS",
-    "Bounds",
     "InfeasibleError",
     "Plan",
+    "ProhibitedArea",
     "RedplanError",
     "Replay",
     "Scenario",
@@ -82,10 +86,11 @@ __all__ = [
     "Verdict",
     "__version__",
     "bound",
-    "bounds",
     "evaluate",
     "plan",
+    "prohibited_area",
     "sweep",
+    "types",
     "verify",
 ]
 

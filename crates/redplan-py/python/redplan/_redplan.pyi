@@ -3,15 +3,26 @@
 from __future__ import annotations
 
 import os
-from typing import Any, Final, Literal, Sequence, TypeAlias, Union, final
+from typing import Any, Final, Sequence, TypeAlias, Union, final
 
 import numpy as np
 import numpy.typing as npt
 
+from redplan.types import (
+    BoundReport,
+    Certificate,
+    ElbowName,
+    PlanBound,
+    PlannerName,
+    PlanStats,
+    SpeedFailure,
+    SweepRecord,
+)
+
 __all__ = [
-    "Bounds",
+    "ProhibitedArea",
     "bound",
-    "bounds",
+    "prohibited_area",
     "Plan",
     "Verdict",
     "Replay",
@@ -29,10 +40,8 @@ __all__ = [
 ]
 
 __version__: Final[str]
-PLANNERS: Final[list[str]]
+PLANNERS: Final[list[PlannerName]]
 
-_PlannerName: TypeAlias = Literal["paper", "global", "pinv", "fixed"]
-_ElbowName: TypeAlias = Literal["positive", "negative"]
 _FloatArray: TypeAlias = npt.NDArray[np.float64]
 _BoolArray: TypeAlias = npt.NDArray[np.bool_]
 _StrPath: TypeAlias = Union[str, os.PathLike[str]]
@@ -42,7 +51,17 @@ class RedplanError(Exception):
     """Base class of every error redplan raises."""
 
 class ScenarioError(RedplanError, ValueError):
-    """Bad input: the message names the field and the reason."""
+    """Bad input: the message names the field and the reason.
+
+    So do the attributes, each None where the error does not know it: ``field`` (the dotted name
+    of the input at fault, e.g. ``"arm.links[1].mass"``; for a dict or file that does not parse,
+    the dotted field or the file's name), ``value`` (what was given, as written) and ``reason``
+    (why it is refused).
+    """
+
+    field: str | None
+    value: str | None
+    reason: str | None
 
 class InfeasibleError(RedplanError):
     """No motion keeps every joint torque within its limits."""
@@ -102,7 +121,7 @@ class Scenario:
     def set_torque_limits(self, limits: Sequence[float | tuple[float, float]]) -> None: ...
     def set_link(self, index: int, **fields: float | None) -> None: ...
     def update(self, changes: dict[str, Any]) -> None: ...
-    def with_settings(self, planner: _PlannerName, **settings: Any) -> Scenario: ...
+    def with_settings(self, planner: PlannerName, **settings: Any) -> Scenario: ...
 
 @final
 class SpatialArm:
@@ -178,15 +197,15 @@ class Plan:
     @property
     def planner(self) -> str: ...
     @property
-    def elbow(self) -> _ElbowName: ...
+    def elbow(self) -> ElbowName: ...
     @property
     def feasible(self) -> bool: ...
     @property
-    def certificate(self) -> dict[str, Any]: ...
+    def certificate(self) -> Certificate: ...
     @property
-    def stats(self) -> dict[str, Any]: ...
+    def stats(self) -> PlanStats: ...
     @property
-    def bound(self) -> dict[str, Any]: ...
+    def bound(self) -> PlanBound: ...
     def with_bound(self, time_budget: float = 1.0) -> Plan: ...
     @property
     def scenario(self) -> Scenario: ...
@@ -244,7 +263,7 @@ class Verdict:
     @property
     def motion(self) -> Plan | None: ...
     @property
-    def failure(self) -> dict[str, Any] | None: ...
+    def failure(self) -> SpeedFailure | None: ...
 
 @final
 class Replay:
@@ -288,8 +307,8 @@ class Replay:
     def __len__(self) -> int: ...
 
 @final
-class Bounds:
-    """F and G of Ra over an (eta, Rv) grid at one or more arc lengths."""
+class ProhibitedArea:
+    """F and G of Ra over an (eta, Rv) grid at one or more arc lengths, and where F > G."""
 
     @property
     def F(self) -> _FloatArray: ...
@@ -302,7 +321,7 @@ class Bounds:
     @property
     def speed(self) -> float: ...
     @property
-    def elbow(self) -> _ElbowName: ...
+    def elbow(self) -> ElbowName: ...
     @property
     def eta(self) -> _FloatArray: ...
     @property
@@ -310,24 +329,24 @@ class Bounds:
 
 def plan(
     scenario: Scenario,
-    planner: _PlannerName = "paper",
+    planner: PlannerName = "paper",
     speed: float | None = None,
     **settings: Any,
 ) -> Plan: ...
 def evaluate(
     scenario: Scenario,
-    planner: _PlannerName,
+    planner: PlannerName,
     speed: float,
     **settings: Any,
 ) -> Verdict: ...
-def bounds(
+def prohibited_area(
     scenario: Scenario,
     s: float | _ArrayLike1,
     speed: float,
     eta: _ArrayLike1,
     rv: _ArrayLike1,
-    elbow: _ElbowName = "positive",
-) -> Bounds: ...
+    elbow: ElbowName = "positive",
+) -> ProhibitedArea: ...
 def bound(
     scenario: Scenario,
     time_budget: float | None = None,
@@ -337,7 +356,7 @@ def bound(
     levels: int | None = None,
     passes: int | None = None,
     feasible: float | None = None,
-) -> dict[str, Any]:
+) -> BoundReport:
     """Proven upper bound on the constant hand speed of any motion (see docs/bound.md).
 
     ``feasible``: a speed a motion is known to reach (a certified plan's); the bound is then aimed
@@ -355,8 +374,8 @@ def verify(
 ) -> Replay: ...
 def sweep(
     scenarios: Sequence[Scenario],
-    planner: _PlannerName = "global",
+    planner: PlannerName = "global",
     workers: int | None = None,
     keep_plans: bool = False,
     **settings: Any,
-) -> list[dict[str, Any]]: ...
+) -> list[SweepRecord]: ...

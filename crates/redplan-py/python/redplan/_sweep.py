@@ -7,24 +7,25 @@ from typing import Any, Iterable, Literal, overload
 
 from . import _redplan
 from ._redplan import Scenario
+from .types import PlannerName, SweepRecord
 
 
 @overload
 def sweep(
     scenarios: Iterable[Scenario],
-    planner: Literal["paper", "global", "pinv", "fixed"] = ...,
+    planner: PlannerName = ...,
     workers: int | None = ...,
     *,
     keep_plans: bool = ...,
     as_frame: Literal[False] = ...,
     **settings: Any,
-) -> list[dict[str, Any]]: ...
+) -> list[SweepRecord]: ...
 
 
 @overload
 def sweep(
     scenarios: Iterable[Scenario],
-    planner: Literal["paper", "global", "pinv", "fixed"] = ...,
+    planner: PlannerName = ...,
     workers: int | None = ...,
     *,
     keep_plans: bool = ...,
@@ -35,7 +36,7 @@ def sweep(
 
 def sweep(
     scenarios: Iterable[Scenario],
-    planner: Literal["paper", "global", "pinv", "fixed"] = "global",
+    planner: PlannerName = "global",
     workers: int | None = None,
     *,
     keep_plans: bool = False,
@@ -45,12 +46,13 @@ def sweep(
     """Plans every scenario with ``planner`` (default ``"global"``) and returns one record per
     scenario, in the order given.
 
-    A record is a dict: ``index``, ``scenario`` (its name), ``planner``, ``feasible``, ``speed``
-    (the certified speed in m/s, None when no motion keeps the torque limits), ``elbow``,
-    ``max_torque_ratio`` (per joint), ``rollouts``, ``wall_time_s`` and ``reason`` (why there is no
-    motion); with ``keep_plans=True`` also ``plan`` (the :class:`Plan`, or None). An infeasible
-    scenario is a record, not an error; bad input raises :class:`ScenarioError` naming the
-    scenario's index.
+    A record is a dict (:class:`redplan.types.SweepRecord`): ``index``, ``scenario`` (its name),
+    ``planner``, ``feasible``, ``speed`` (the certified speed in m/s, None when no motion keeps
+    the torque limits), ``elbow``, ``max_torque_ratio`` (per joint), ``rollouts``,
+    ``wall_time_s`` and ``reason`` (why there is no motion); with ``keep_plans=True`` also
+    ``plan`` (the :class:`Plan`, or None). An infeasible scenario is a record, not an error; bad
+    input raises :class:`ScenarioError` whose ``field`` starts with the scenario's index
+    (``scenarios[3].arm.links[1].mass``).
 
     The planning runs in Rust with the GIL released, on ``workers`` threads (default: one per
     core); the speeds are the same for any number of them, and the same as :func:`plan` gives for
@@ -62,7 +64,7 @@ def sweep(
     To spread a sweep over a cluster, see ``examples/dask_sweep.py``: every worker runs
     ``sweep`` on its share, and scenarios and plans pickle.
     """
-    records: list[dict[str, Any]] = _redplan.sweep(
+    records: list[SweepRecord] = _redplan.sweep(
         list(scenarios), planner, workers, keep_plans, **settings
     )
     if not as_frame:

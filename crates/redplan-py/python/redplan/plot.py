@@ -29,7 +29,7 @@ except ImportError as error:  # pragma: no cover - depends on the environment
         "redplan.plot needs matplotlib: pip install 'redplan[plot]'"
     ) from error
 
-from ._redplan import Plan, Replay, bounds, evaluate, verify
+from ._redplan import Plan, Replay, evaluate, prohibited_area, verify
 
 __all__ = [
     "configuration_space",
@@ -109,10 +109,10 @@ def configuration_space(
     cut_eta = np.zeros((eta_count, s_count), dtype=bool)
     cut_rv = np.zeros((rv_count, s_count), dtype=bool)
     for k, s in enumerate(s_grid):
-        cut_eta[:, k] = bounds(
+        cut_eta[:, k] = prohibited_area(
             scenario, float(s), plan.speed, eta_grid, [rv_path[k]], plan.elbow
         ).prohibited[:, 0]
-        cut_rv[:, k] = bounds(
+        cut_rv[:, k] = prohibited_area(
             scenario, float(s), plan.speed, [eta_path[k]], rv_grid, plan.elbow
         ).prohibited[0, :]
 

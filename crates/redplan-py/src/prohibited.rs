@@ -1,5 +1,5 @@
-//! `redplan.bounds`: F and G of Ra over an (eta, Rv) grid, the configuration space of the paper's
-//! Fig. 4.
+//! `redplan.prohibited_area`: F and G of Ra over an (eta, Rv) grid, the configuration space of
+//! the paper's Fig. 4, with the prohibited area where F > G.
 
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLike1};
@@ -16,9 +16,9 @@ use crate::scenario::PyScenario;
 /// (len(s), len(eta), len(rv)) for an array of s; `prohibited` is True where no Ra keeps every
 /// torque within its limit (F > G) or the arm does not reach; F and G are NaN where it does not
 /// reach.
-#[pyclass(module = "redplan", name = "Bounds", frozen)]
+#[pyclass(module = "redplan", name = "ProhibitedArea", frozen)]
 #[derive(Debug)]
-pub struct PyBounds {
+pub struct PyProhibitedArea {
     s: Vec<f64>,
     scalar_s: bool,
     speed: f64,
@@ -30,7 +30,7 @@ pub struct PyBounds {
     prohibited: Vec<bool>,
 }
 
-impl PyBounds {
+impl PyProhibitedArea {
     fn shaped<'py, T: numpy::Element + Clone>(
         &self,
         py: Python<'py>,
@@ -54,7 +54,7 @@ impl PyBounds {
 }
 
 #[pymethods]
-impl PyBounds {
+impl PyProhibitedArea {
     /// F, the largest lower bound on Ra (rad/s^2).
     #[allow(non_snake_case)]
     #[getter]
@@ -114,7 +114,7 @@ impl PyBounds {
 
     fn __repr__(&self) -> String {
         format!(
-            "Bounds(s={}, speed={} m/s, elbow={:?}, eta: {} values, rv: {} values)",
+            "ProhibitedArea(s={}, speed={} m/s, elbow={:?}, eta: {} values, rv: {} values)",
             if self.scalar_s {
                 format!("{}", self.s[0])
             } else {
@@ -148,10 +148,11 @@ fn grid(py: Python<'_>, field: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<
     Ok(v)
 }
 
-/// F and G on a grid of (eta, rv) at arc length(s) `s` and hand speed `speed` (see `Bounds`).
+/// F and G on a grid of (eta, rv) at arc length(s) `s` and hand speed `speed`, and where they
+/// leave no Ra (see `ProhibitedArea`).
 #[pyfunction]
 #[pyo3(signature = (scenario, s, speed, eta, rv, elbow = "positive"))]
-pub fn bounds(
+pub fn prohibited_area(
     py: Python<'_>,
     scenario: PyRef<'_, PyScenario>,
     s: &Bound<'_, PyAny>,
@@ -159,7 +160,7 @@ pub fn bounds(
     eta: &Bound<'_, PyAny>,
     rv: &Bound<'_, PyAny>,
     elbow: &str,
-) -> PyResult<PyBounds> {
+) -> PyResult<PyProhibitedArea> {
     let scenario = scenario.inner.clone();
     let elbow = match elbow {
         "positive" => Elbow::Positive,
@@ -202,7 +203,7 @@ pub fn bounds(
             .collect::<redplan_core::Result<Vec<_>>>()
     });
     let slices = slices.py_err(py)?;
-    let mut out = PyBounds {
+    let mut out = PyProhibitedArea {
         s: s_values,
         scalar_s,
         speed,

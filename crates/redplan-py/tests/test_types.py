@@ -1,0 +1,87 @@
+"""The dicts redplan returns have the keys and value types that redplan.types declares, and every
+key it declares optional appears in some result (a key the core no longer writes fails here)."""
+
+from __future__ import annotations
+
+from typing import Any, get_type_hints
+
+import pytest
+from conftest import Conforms
+
+import redplan
+from redplan import types
+
+
+@pytest.fixture(scope="module")
+def results(conforms: Conforms) -> Conforms:
+    check = conforms
+
+    def check_plan(plan: redplan.Plan) -> None:
+        check(plan.certificate, types.Certificate, "certificate")
+        check(plan.stats, types.PlanStats, "stats")
+        check(plan.bound, types.PlanBound, "bound")
+
+    default = redplan.Scenario.default()
+    pinv = redplan.plan(default, "pinv")
+    check_plan(pinv)
+    check_plan(pinv.with_bound(time_budget=1.0))
+    # The global planner's competition, and a task it plans by time scaling alone.
+    check_plan(redplan.plan(default, "global"))
+    check_plan(redplan.plan(redplan.Scenario.example("planar3-held-angle"), "global"))
+    # The certificate's blocks for torque-rate limits and for a model-error box.
+    check_plan(redplan.plan(redplan.Scenario.example("paper-rate-limited"), "fixed"))
+    boxed = redplan.Scenario.default()
+    boxed.update({"planner": {"model_error": {"mass": 0.05, "com": 0.0, "inertia": 0.0}}})
+    check_plan(redplan.plan(boxed, "fixed"))
+    # A speed too fast: the failure, and the failing motion's certificate.
+    verdict = redplan.evaluate(default, "pinv", 1.5 * pinv.speed)
+    assert verdict.failure is not None and verdict.motion is not None
+    check(verdict.failure, types.SpeedFailure, "failure")
+    check_plan(verdict.motion)
+    check(redplan.bound(default, time_budget=0.5), types.BoundReport, "bound()")
+    check(
+        redplan.bound(default, time_budget=0.5, feasible=pinv.speed), types.BoundReport, "bound()"
+    )
+    weak = redplan.Scenario.default()
+    weak.update({"arm": {"gravity": 9.81}})
+    weak.set_torque_limits([0.01, 0.01, 0.001])
+    for record in redplan.sweep([default, weak], "pinv", keep_plans=True):
+        check(record, types.SweepRecord, "sweep")
+    for record in redplan.sweep([default], "fixed"):
+        check(record, types.SweepRecord, "sweep")
+    # Blocks too slow to compute here (a proven bound) or needing a rare outcome (another
+    # planner's motion winning the global competition), read from a plan file: the reader
+    # refuses a key the core does not have.
+    data = pinv.to_dict()
+    data["stats"]["source"] = "paper"
+    data["bound"] = {
+        "upper_bound": 2.0 * pinv.speed,
+        "gap": 0.5,
+        "resolution": {"eta_cells": 64, "deta_cells": 32, "stages": 8},
+        "time_s": 1.0,
+        "time_budget_s": 1.0,
+        "status": "proven",
+        "why": "",
+    }
+    check_plan(redplan.Plan.from_dict(data))
+    return conforms
+
+
+# BoundPoint has no optional key: its keys are checked where a bound is proven (test_bound.py).
+@pytest.mark.parametrize(
+    "typed",
+    [
+        types.Certificate,
+        types.PlanStats,
+        types.Contender,
+        types.PlanBound,
+        types.Resolution,
+        types.BoundReport,
+        types.SpeedFailure,
+        types.SweepRecord,
+    ],
+)
+def test_every_declared_key_appears(results: Conforms, typed: Any) -> None:
+    declared = set(get_type_hints(typed))
+    missing = declared - results.seen[typed.__name__]
+    assert not missing, missing
