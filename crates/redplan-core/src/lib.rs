@@ -37,6 +37,8 @@ pub mod bound;
 
 pub mod replay;
 
+pub mod map;
+
 pub use error::{Error, Result};
 pub use motion::certificate::{Certificate, certify};
 pub use motion::sample::Sample;
