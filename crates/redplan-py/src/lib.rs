@@ -6,6 +6,7 @@ mod bound;
 mod bounds;
 mod convert;
 mod errors;
+mod map;
 mod plan;
 mod replay;
 mod scenario;
@@ -22,6 +23,8 @@ mod _redplan {
     use crate::bound::bound;
     #[pymodule_export]
     use crate::bounds::{PyBounds, bounds};
+    #[pymodule_export]
+    use crate::map::map;
     #[pymodule_export]
     use crate::plan::{PyPlan, PyVerdict, evaluate, plan};
     #[pymodule_export]

@@ -65,6 +65,19 @@ fn plan_one(index: usize, scenario: &Scenario, kind: PlannerKind) -> Result<(Rec
     }
 }
 
+/// A pool of `workers` threads; None for rayon's global pool (one thread per core).
+pub fn worker_pool(py: Python<'_>, workers: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
+    match workers {
+        Some(0) => Err(scenario_err(py, "workers: must be at least 1 (got 0)")),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map(Some)
+            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string())),
+        None => Ok(None),
+    }
+}
+
 /// Plans every scenario with `planner` and returns one record per scenario, in order: a dict with
 /// `index`, `scenario` (its name), `planner`, `feasible`, `speed` (m/s, certified; None when no
 /// motion keeps the limits), `elbow`, `max_torque_ratio` (per joint), `rollouts`, `wall_time_s`
@@ -88,16 +101,7 @@ pub fn sweep<'py>(
         .iter()
         .map(|s| with_planner_settings(py, &s.inner, kind, settings))
         .collect::<PyResult<_>>()?;
-    let pool = match workers {
-        Some(0) => return Err(scenario_err(py, "workers: must be at least 1 (got 0)")),
-        Some(n) => Some(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?,
-        ),
-        None => None,
-    };
+    let pool = worker_pool(py, workers)?;
     let results: Vec<Result<(Record, Option<Plan>), Error>> = py.detach(|| {
         let run = || {
             scenarios

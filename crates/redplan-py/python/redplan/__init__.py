@@ -26,6 +26,7 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from . import _redplan
+from ._map import MapResult, MapRow, map
 from ._redplan import (
     PLANNERS,
     Bounds,
@@ -87,5 +88,8 @@ __all__ = [
     "plan",
     "sweep",
     "verify",
+    "MapResult",
+    "MapRow",
+    "map",
 ]
 

@@ -26,6 +26,7 @@ __all__ = [
     "InfeasibleError",
     "PLANNERS",
     "__version__",
+    "map",
 ]
 
 __version__: Final[str]
@@ -360,3 +361,12 @@ def sweep(
     keep_plans: bool = False,
     **settings: Any,
 ) -> list[dict[str, Any]]: ...
+def map(
+    scenario: Scenario,
+    x: tuple[float, float, int],
+    y: tuple[float, float, int],
+    rotations: int = 1,
+    planner: _PlannerName = "global",
+    csv: _StrPath | None = None,
+    workers: int | None = None,
+) -> dict[str, Any]: ...
