@@ -5,6 +5,7 @@
 mod bound;
 mod convert;
 mod errors;
+mod map;
 mod plan;
 mod prohibited;
 mod replay;
@@ -20,6 +21,8 @@ mod _redplan {
 
     #[pymodule_export]
     use crate::bound::bound;
+    #[pymodule_export]
+    use crate::map::map;
     #[pymodule_export]
     use crate::plan::{PyPlan, PyVerdict, evaluate, plan};
     #[pymodule_export]

@@ -31,6 +31,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import _redplan, types
+from ._map import MapResult, MapRow, map
 from ._redplan import (
     PLANNERS,
     InfeasibleError,
@@ -92,5 +93,8 @@ __all__ = [
     "sweep",
     "types",
     "verify",
+    "MapResult",
+    "MapRow",
+    "map",
 ]
 

@@ -37,6 +37,7 @@ __all__ = [
     "InfeasibleError",
     "PLANNERS",
     "__version__",
+    "map",
 ]
 
 __version__: Final[str]
@@ -379,3 +380,12 @@ def sweep(
     keep_plans: bool = False,
     **settings: Any,
 ) -> list[SweepRecord]: ...
+def map(
+    scenario: Scenario,
+    x: tuple[float, float, int],
+    y: tuple[float, float, int],
+    rotations: int = 1,
+    planner: PlannerName = "global",
+    csv: _StrPath | None = None,
+    workers: int | None = None,
+) -> dict[str, Any]: ...
