@@ -5,7 +5,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use redplan_core::replay::planar::{ReplaySettings, replay};
+use redplan_core::replay::{ReplaySettings, replay};
 use redplan_core::{NoProgress, PlannerKind, Scenario, plan};
 
 fn replay_cost(c: &mut Criterion) {

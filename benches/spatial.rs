@@ -9,9 +9,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
-use redplan_core::replay::spatial::{SpatialReplaySettings, SpatialSample, replay_spatial};
-use redplan_core::spatial::UrdfSource;
-use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset};
+use redplan_core::replay::{ReplaySettings, SpatialSample, replay_spatial};
+use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset, UrdfSource};
 use redplan_core::task::{FullPoseSeamTask, FullPoseTask, ToolAxisSeamTask, ToolAxisTask};
 
 fn fixture(name: &str) -> PathBuf {
@@ -147,8 +146,8 @@ fn full_pose_atlas(c: &mut Criterion) {
     group.finish();
 }
 
-/// The rapier3d replay (engine torques at every sample, then the open-loop replay at the default
-/// 0.1 ms step) of a 1 s smooth Panda motion sampled every 5 ms (201 samples).
+/// The rapier3d replay (engine torques at every sample, then the open-loop replay at
+/// `ReplaySettings::quick`'s 0.1 ms step) of a 1 s smooth Panda motion sampled every 5 ms (201 samples).
 fn replay(c: &mut Criterion) {
     let spec = panda_spec();
     let Ok(arm) = SpatialArm::from_urdf_file(&panda_model(), &spec) else {
@@ -184,7 +183,7 @@ fn replay(c: &mut Criterion) {
                 &spec,
                 [0.0, 0.0, -9.81],
                 black_box(&samples),
-                &SpatialReplaySettings::default(),
+                &ReplaySettings::quick(),
             )
         })
     });

@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use redplan_core::planar::robust::ModelError;
 use redplan_core::replay::closed_loop::{ClosedLoopSettings, Controller, closed_loop_replay};
-use redplan_core::replay::planar::{ReplaySettings, engine_torques};
+use redplan_core::replay::{ReplaySettings, engine_torques};
 use redplan_core::{Arm, NoProgress, Plan, PlannerKind, Scenario, plan};
 
 fn planned(scenario: &Scenario) -> Plan {

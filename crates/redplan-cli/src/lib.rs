@@ -41,7 +41,8 @@ pub enum Command {
     Plot(PlotArgs),
     /// Print the embedded default scenario as TOML, or check a scenario file.
     Scenario(ScenarioArgs),
-    /// Replay a plan file in rapier2d (an independent engine) and check its torques and drift.
+    /// Replay a plan file in rapier2d (a URDF arm in rapier3d), an independent engine, and check
+    /// its torques and drift.
     Verify(VerifyArgs),
     /// Run every planner (pinv, fixed, paper, global) on one scenario and tabulate certified
     /// speed, worst torque ratios, wall time and the global planner's gain over the paper's.

@@ -1,4 +1,4 @@
-//! The rapier3d-f64 replay of spatial plans (replay3d): on a smooth motion of the UR5 and of the
+//! The rapier3d-f64 replay of spatial plans (`replay::spatial`): on a smooth motion of the UR5 and of the
 //! Panda (fingers locked and, in rapier, separate bodies on fixed joints) the torques the engine
 //! needs agree with our RNEA's to 1e-6 of the limits and the open-loop replay of those torques
 //! keeps the tool on the planned one; a wrong plan (torques 5 % high, or a link 5 % heavier in
@@ -9,11 +9,9 @@
 use std::path::PathBuf;
 
 use nalgebra::Vector3;
-use redplan_core::replay::spatial::{
-    SpatialReplayReport, SpatialReplaySettings, SpatialSample, TORQUE_AGREEMENT, replay_spatial,
-};
-use redplan_core::spatial::UrdfSource;
-use redplan_core::spatial::{ChainSpec, SpatialArm};
+use redplan_core::replay::spatial::TORQUE_AGREEMENT;
+use redplan_core::replay::{ReplayReport, ReplaySettings, SpatialSample, replay_spatial};
+use redplan_core::spatial::{ChainSpec, SpatialArm, UrdfSource};
 
 const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
@@ -84,13 +82,13 @@ const UR5_Q0: [f64; 6] = [0.3, -1.2, 1.5, -1.9, -1.57, 0.2];
 const PANDA_Q0: [f64; 7] = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
 const FIXTURE_Q0: [f64; 7] = [0.98, -0.19, -1.84, 1.33, -1.28, 1.88, 0.75];
 
-fn replay(file: &str, spec: &ChainSpec, samples: &[SpatialSample]) -> SpatialReplayReport {
+fn replay(file: &str, spec: &ChainSpec, samples: &[SpatialSample]) -> ReplayReport {
     replay_spatial(
         &UrdfSource::Path(model(file)),
         spec,
         GRAVITY,
         samples,
-        &SpatialReplaySettings::default(),
+        &ReplaySettings::quick(),
     )
     .unwrap()
 }
@@ -140,20 +138,13 @@ fn engine_agrees_with_the_plan_on_a_smooth_motion_of_the_ur5_the_panda_and_the_f
             text,
             name: file.to_string(),
         };
-        let report = replay_spatial(
-            &source,
-            &spec,
-            GRAVITY,
-            &samples,
-            &SpatialReplaySettings::default(),
-        )
-        .unwrap();
+        let report = replay_spatial(&source, &spec, GRAVITY, &samples, &ReplaySettings::quick()).unwrap();
         println!(
             "{file}: torque difference {:?} of the limits, engine ratio {:.4}, tool drift {:.3e} m / {:.3e} rad, joint drift {:.3e} rad, {} steps",
             report.torque_difference,
-            report.worst_engine_ratio,
-            report.tool_drift,
-            report.tool_rotation_drift,
+            report.worst_engine_torque_ratio(),
+            report.hand_drift,
+            report.rotation_drift.unwrap_or(f64::NAN),
             worst(&report.joint_drift),
             report.steps
         );
@@ -163,16 +154,16 @@ fn engine_agrees_with_the_plan_on_a_smooth_motion_of_the_ur5_the_panda_and_the_f
             report.torque_difference
         );
         assert!(
-            report.tool_drift < 1e-4,
+            report.hand_drift < 1e-4,
             "{file}: the tool drifts {:e} m",
-            report.tool_drift
+            report.hand_drift
         );
         assert!(report.ok(), "{file}: {:?}", report.failures());
         // The engine needs real torques: not everything is zero.
         assert!(
-            report.worst_engine_ratio > 0.05,
+            report.worst_engine_torque_ratio() > 0.05,
             "{file}: {}",
-            report.worst_engine_ratio
+            report.worst_engine_torque_ratio()
         );
     }
 }
@@ -196,9 +187,9 @@ fn a_wrong_plan_is_caught() {
         report.torque_difference
     );
     assert!(
-        report.tool_drift > 1e-4,
+        report.hand_drift > 1e-4,
         "the open-loop tool should leave the plan: {:e}",
-        report.tool_drift
+        report.hand_drift
     );
 
     // The planner's model has the forearm 5 % heavier than the URDF the engine reads.
@@ -227,7 +218,7 @@ fn bad_samples_are_refused_naming_the_field() {
         &spec,
         GRAVITY,
         &samples,
-        &SpatialReplaySettings::default(),
+        &ReplaySettings::quick(),
     )
     .unwrap_err();
     assert!(err.to_string().contains("samples[3].qd"), "{err}");
@@ -236,13 +227,13 @@ fn bad_samples_are_refused_naming_the_field() {
         &spec,
         GRAVITY,
         &samples,
-        &SpatialReplaySettings::default(),
+        &ReplaySettings::quick(),
     )
     .unwrap_err();
     assert!(err.to_string().contains("nope.urdf"), "{err}");
-    let settings = SpatialReplaySettings {
+    let settings = ReplaySettings {
         step: 0.0,
-        ..SpatialReplaySettings::default()
+        ..ReplaySettings::quick()
     };
     let err = replay_spatial(
         &UrdfSource::Path(model("ur5.urdf")),
@@ -261,7 +252,7 @@ fn bad_samples_are_refused_naming_the_field() {
         &fixture_spec(),
         GRAVITY,
         &samples,
-        &SpatialReplaySettings::default(),
+        &ReplaySettings::quick(),
     )
     .unwrap_err();
     let text = err.to_string();
@@ -334,9 +325,9 @@ fn a_full_pose_motion_of_the_panda_replays_in_the_engine() {
     println!(
         "panda full-pose quarter circle: torque difference {:.3e} of the limits, engine ratio {:.4}, tool drift {:.3e} m / {:.3e} rad over {duration:.3} s, drift by step {:?}",
         worst(&report.torque_difference),
-        report.worst_engine_ratio,
-        report.tool_drift,
-        report.tool_rotation_drift,
+        report.worst_engine_torque_ratio(),
+        report.hand_drift,
+        report.rotation_drift.unwrap_or(f64::NAN),
         report.drift_by_step
     );
     assert!(worst(&report.torque_difference) < TORQUE_AGREEMENT);

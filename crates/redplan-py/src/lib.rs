@@ -14,7 +14,8 @@ mod spatial;
 mod sweep;
 
 /// Native core of the redplan package: scenarios, planners, plans, the prohibited area of the
-/// configuration space, the proven speed bound and the rapier2d replay.
+/// configuration space, the proven speed bound and the rapier replay (rapier2d, or rapier3d for a
+/// URDF arm).
 #[pyo3::pymodule]
 mod _redplan {
     use pyo3::prelude::*;

@@ -1,4 +1,5 @@
-//! `redplan.verify`: the rapier2d replay of a plan, and the `Replay` it returns.
+//! `redplan.verify`: the rapier replay of a plan (rapier2d for a planar arm, rapier3d from the
+//! same URDF for a spatial one), and the `Replay` it returns.
 
 use std::sync::Arc;
 
@@ -6,16 +7,17 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use redplan_core::replay::planar::{ReplayReport, ReplaySample, ReplaySettings, replay};
+use redplan_core::replay::{ReplayKind, ReplayReport, ReplaySample, ReplaySettings, replay};
 
 use crate::convert::to_py;
 use crate::errors::{IntoPyResult, scenario_err};
 use crate::plan::PyPlan;
 
-/// The verdict of the rapier2d replay on a plan: rapier's torques for the planned motion against
-/// the plan's and the limits, and the open-loop drift when the plan's torques alone drive the
-/// arm. Per-joint results are float64 arrays of shape (n,); the series `t` (N,), `tau_engine`
-/// (N, n), `q_replay` (N, n) and `hand_replay` (N, 2) have one row per plan sample.
+/// The verdict of the rapier replay on a plan, planar or spatial: rapier's torques for the
+/// planned motion against the plan's and the limits, and the open-loop drift when the plan's
+/// torques alone drive the arm. Per-joint results are float64 arrays of shape (n,); the series
+/// `t` (N,), `tau_engine` (N, n), `q_replay` (N, n) and `hand_replay` (N, 2) for a planar arm or
+/// (N, 3) for a spatial arm's tool point have one row per plan sample.
 #[pyclass(module = "redplan", name = "Replay", frozen)]
 #[derive(Debug, Clone)]
 pub struct PyReplay {
@@ -43,15 +45,51 @@ impl PyReplay {
     fn dof(&self) -> usize {
         self.report.torque_difference.len()
     }
+
+    /// Coordinates of the replayed hand (2) or tool point (3).
+    fn point_dimension(&self) -> usize {
+        self.report.kind.point_columns().len()
+    }
 }
 
 #[pymethods]
 impl PyReplay {
-    /// True when rapier's torques agree with the plan's within 1 % of each limit, stay within
-    /// the limits, and the open-loop hand stays within 0.1 mm of the planned hand.
+    /// True when rapier's torques agree with the plan's (within 1 % of each limit for a planar
+    /// arm, 1e-6 for a spatial one), stay within the limits where they are judged (planar), and
+    /// the open-loop hand (tool point) stays within 0.1 mm of the plan; see `limits`.
     #[getter]
     fn ok(&self) -> bool {
         self.report.ok()
+    }
+
+    /// `"planar"` (rapier2d) or `"spatial"` (rapier3d, from the same URDF).
+    #[getter]
+    fn kind(&self) -> &'static str {
+        match self.report.kind {
+            ReplayKind::Planar => "planar",
+            ReplayKind::Spatial => "spatial",
+        }
+    }
+
+    /// The engine: `"rapier2d"` or `"rapier3d"`.
+    #[getter]
+    fn engine(&self) -> &'static str {
+        self.report.kind.engine()
+    }
+
+    /// The chain's joint names, base to tool (a spatial arm's URDF joints); empty for a planar
+    /// arm.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.report.joint_names.clone()
+    }
+
+    /// What the verdict holds the replay to: torque_agreement (a fraction of each limit),
+    /// torque_tolerance (None when the engine's torque ratios are not judged), hand_drift (m),
+    /// joint_drift (rad, None when not judged), first_order_extrapolation.
+    #[getter]
+    fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.report.limits)
     }
 
     /// Why `ok` is False, one message per failed check; empty when it is True.
@@ -74,16 +112,18 @@ impl PyReplay {
         Self::per_joint(py, &self.report.engine_torque_ratio)
     }
 
-    /// True when every engine torque ratio is at most 1 + `tolerance`.
+    /// True when every engine torque ratio is at most 1 + `tolerance`; None when the ratios are
+    /// not judged (a spatial replay).
     #[getter]
-    fn within_limits(&self) -> bool {
+    fn within_limits(&self) -> Option<bool> {
         self.report.within_limits
     }
 
-    /// Allowed excess of the engine torque ratios over 1 (the certificate's tolerance).
+    /// Allowed excess of the engine torque ratios over 1 (the certificate's tolerance); None when
+    /// the ratios are not judged.
     #[getter]
-    fn tolerance(&self) -> f64 {
-        self.report.tolerance
+    fn tolerance(&self) -> Option<f64> {
+        self.report.limits.torque_tolerance
     }
 
     /// Worst |q_replay - q_plan| per joint over the open-loop replay (rad), shape (n,).
@@ -92,16 +132,24 @@ impl PyReplay {
         Self::per_joint(py, &self.report.joint_drift)
     }
 
-    /// Worst distance of the replayed hand from the planned hand at the same time (m).
+    /// Worst distance of the replayed hand (a spatial arm's tool point) from the planned one at
+    /// the same time (m).
     #[getter]
     fn hand_drift(&self) -> f64 {
         self.report.hand_drift
     }
 
-    /// Worst distance of the replayed hand from the path (m).
+    /// Worst distance of the replayed hand from the path (m); None for a spatial replay.
     #[getter]
-    fn path_drift(&self) -> f64 {
+    fn path_drift(&self) -> Option<f64> {
         self.report.path_drift
+    }
+
+    /// Worst angle between the replayed and the planned tool frames (rad); None for a planar
+    /// replay.
+    #[getter]
+    fn rotation_drift(&self) -> Option<f64> {
+        self.report.rotation_drift
     }
 
     /// Time of the worst hand drift (s).
@@ -140,10 +188,11 @@ impl PyReplay {
         self.series(py, self.dof(), |s| &s.q_replay)
     }
 
-    /// Hand position (x, y) of the open-loop replay from rapier's link poses (m), shape (N, 2).
+    /// Hand position (x, y) of the open-loop replay from rapier's link poses (m), shape (N, 2);
+    /// a spatial arm's tool point (x, y, z) in its base frame, shape (N, 3).
     #[getter]
     fn hand_replay<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        self.series(py, 2, |s| &s.hand_replay)
+        self.series(py, self.point_dimension(), |s| &s.hand_replay)
     }
 
     /// The whole report as plain dicts and lists, with `ok` and `failures` added.
@@ -155,8 +204,8 @@ impl PyReplay {
         Ok(data)
     }
 
-    /// Writes the series as CSV (t,tau_engine1..n,q_replay1..n,hand_x,hand_y), as
-    /// `redplan verify --csv` does.
+    /// Writes the series as CSV (t,tau_engine1..n,q_replay1..n, then hand_x,hand_y or
+    /// tool_x,tool_y,tool_z), as `redplan verify --csv` does.
     fn to_csv(&self, path: std::path::PathBuf) -> PyResult<()> {
         std::fs::write(&path, self.report.to_csv_string())
             .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{}: {e}", path.display())))
@@ -175,24 +224,33 @@ impl PyReplay {
         let list = |values: &[f64], fmt: &dyn Fn(f64) -> String| {
             values.iter().map(|v| fmt(*v)).collect::<Vec<_>>().join(", ")
         };
+        let report = &self.report;
+        let path = report
+            .path_drift
+            .map(|d| format!("path_drift={d:.3e} m, "))
+            .unwrap_or_default();
+        let rotation = report
+            .rotation_drift
+            .map(|d| format!("rotation_drift={d:.3e} rad, "))
+            .unwrap_or_default();
         format!(
             "Replay(ok={}, torque_difference=[{}], engine_torque_ratio=[{}], hand_drift={:.3e} m, \
-             path_drift={:.3e} m, samples={}, steps={})",
-            if self.report.ok() { "True" } else { "False" },
-            list(&self.report.torque_difference, &|d| format!("{d:.2e}")),
-            list(&self.report.engine_torque_ratio, &|r| format!("{r:.4}")),
-            self.report.hand_drift,
-            self.report.path_drift,
-            self.report.series.len(),
-            self.report.steps
+             {path}{rotation}samples={}, steps={})",
+            if report.ok() { "True" } else { "False" },
+            list(&report.torque_difference, &|d| format!("{d:.2e}")),
+            list(&report.engine_torque_ratio, &|r| format!("{r:.4}")),
+            report.hand_drift,
+            report.series.len(),
+            report.steps
         )
     }
 }
 
-/// Replays `plan` in the rapier2d physics engine, a second check independent of redplan's
-/// dynamics (the paper's Fig. 11): rapier's inverse dynamics give the torques the planned motion
-/// needs, compared with the plan's and with the limits, and the plan's torques alone drive the
-/// arm open loop, whose hand is compared with the plan. `step` (s, default 1e-5) is the longest
+/// Replays `plan` in the rapier physics engine, a second check independent of redplan's
+/// dynamics (the paper's Fig. 11): a planar arm in rapier2d, a spatial (URDF) arm in rapier3d
+/// from the same URDF. rapier's inverse dynamics give the torques the planned motion needs,
+/// compared with the plan's (and, for a planar arm, with the limits), and the plan's torques
+/// alone drive the arm open loop, whose hand (tool point) is compared with the plan. `step` (s, default 1e-5) is the longest
 /// pipeline step of that replay and `substeps` (default 10) rapier's substeps per step, as
 /// `redplan verify --replay-step/--replay-substeps`. A rejected plan is not an error: `ok` is
 /// False and `failures` says why. Raises `ScenarioError` for bad settings or a malformed plan.

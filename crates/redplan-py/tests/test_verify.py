@@ -1,4 +1,5 @@
-"""redplan.verify: the rapier2d replay from Python, against the CLI's `redplan verify`."""
+"""redplan.verify: the rapier replay from Python (rapier2d for a planar plan, rapier3d for a
+spatial one), against the CLI's `redplan verify`."""
 
 from __future__ import annotations
 
@@ -28,7 +29,9 @@ def test_a_planned_motion_passes(pinv_plan: redplan.Plan, pinv_replay: redplan.R
     assert np.all(replay.torque_difference < 0.01)
     assert np.all(replay.engine_torque_ratio <= 1.0 + replay.tolerance)
     assert replay.hand_drift < 1e-4
-    assert replay.path_drift < 1e-4
+    assert replay.path_drift is not None and replay.path_drift < 1e-4
+    assert replay.rotation_drift is None
+    assert replay.kind == "planar" and replay.engine == "rapier2d" and replay.joint_names == []
     assert 0.0 <= replay.worst_drift_t <= pinv_plan.duration
     assert replay.steps >= len(pinv_plan) - 1
     # The engine's torques are the plan's (rapier shares no code with our RNEA).
@@ -159,6 +162,7 @@ def test_same_numbers_as_the_cli(
     assert drift is not None, lines["open-loop drift"]
     assert float(drift.group(1)) == pytest.approx(ours.hand_drift, rel=5e-3)
     assert float(drift.group(2)) == pytest.approx(ours.worst_drift_t, abs=5e-7)
+    assert ours.path_drift is not None
     assert float(drift.group(3)) == pytest.approx(ours.path_drift, rel=5e-3)
     assert f"{ours.steps} steps" in lines["integration"]
     assert lines["verdict"].split()[-1] == ("ok" if ours.ok else "FAILED")
@@ -185,3 +189,78 @@ def test_the_gil_is_released(pinv_plan: redplan.Plan) -> None:
     elapsed = time.perf_counter() - started
     assert elapsed > 0.05, "the replay was too quick to tell"
     assert ticks >= 20, (ticks, elapsed)
+
+
+# Light integration for the spatial replay: the engine's torques do not depend on it, and the
+# open-loop replay refines its step by itself when the tool drifts.
+SPATIAL_STEP, SPATIAL_SUBSTEPS = 1e-4, 4
+
+
+@pytest.fixture(scope="module")
+def weld_plan() -> redplan.Plan:
+    return redplan.plan(redplan.Scenario.example("ur5-weld-line"), planner="fixed")
+
+
+@pytest.fixture(scope="module")
+def weld_replay(weld_plan: redplan.Plan) -> redplan.Replay:
+    return redplan.verify(weld_plan, step=SPATIAL_STEP, substeps=SPATIAL_SUBSTEPS)
+
+
+def test_a_spatial_plan_is_replayed_in_rapier3d(
+    weld_plan: redplan.Plan, weld_replay: redplan.Replay
+) -> None:
+    replay = weld_replay
+    assert replay.kind == "spatial" and replay.engine == "rapier3d"
+    assert replay.ok, replay.failures
+    n, rows = weld_plan.q.shape[1], len(weld_plan)
+    assert n == 6 and len(replay.joint_names) == n
+    # rapier3d, built from the same URDF, needs the plan's torques to 1e-6 of the effort limits.
+    assert replay.limits["torque_agreement"] == 1e-6
+    assert np.all(replay.torque_difference < 1e-6)
+    # So its torque ratios are the plan's; they are reported, not judged.
+    np.testing.assert_allclose(
+        replay.engine_torque_ratio, np.abs(weld_plan.torque_ratio).max(axis=0), atol=1e-6
+    )
+    assert replay.within_limits is None and replay.tolerance is None
+    # The open-loop tool stays on the planned one.
+    assert replay.hand_drift < 1e-4
+    assert replay.rotation_drift is not None and replay.rotation_drift < 1e-3
+    assert replay.path_drift is None
+    assert replay.hand_replay.shape == (rows, 3) and replay.q_replay.shape == (rows, n)
+    np.testing.assert_array_equal(replay.t, weld_plan.t)
+    tool_error = np.linalg.norm(
+        replay.hand_replay - np.column_stack([weld_plan.x, weld_plan.y, weld_plan.z]), axis=1
+    )
+    assert float(np.max(tool_error)) < 1e-4
+    assert "rotation_drift=" in repr(replay) and "path_drift" not in repr(replay)
+
+
+def test_a_spatial_replay_matches_the_cli(
+    tmp_path: Path, redplan_bin: Path, weld_plan: redplan.Plan, weld_replay: redplan.Replay
+) -> None:
+    plan_file, csv_file = tmp_path / "weld.json", tmp_path / "weld.csv"
+    weld_plan.to_json(plan_file)
+    result = subprocess.run(
+        [
+            str(redplan_bin),
+            "verify",
+            str(plan_file),
+            "--csv",
+            str(csv_file),
+            "--replay-step",
+            str(SPATIAL_STEP),
+            "--replay-substeps",
+            str(SPATIAL_SUBSTEPS),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "rapier3d replay" in result.stdout
+    assert csv_file.read_text() == weld_replay.to_csv_string()
+    header = csv_file.read_text().splitlines()[0].split(",")
+    assert header[-3:] == ["tool_x", "tool_y", "tool_z"]
+    data: dict[str, Any] = weld_replay.to_dict()
+    assert data["kind"] == "spatial" and data["ok"] is True
+    assert data["joint_names"] == weld_replay.joint_names

@@ -39,7 +39,8 @@ pub struct PlanArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
-    /// Replay the plan in rapier2d as `redplan verify` does; exit 1 when that check fails.
+    /// Replay the plan in rapier (rapier2d, or rapier3d for a URDF arm) as `redplan verify` does;
+    /// exit 1 when that check fails.
     #[arg(long)]
     pub verify: bool,
     /// Where `--verify` writes the replay per sample as CSV.

@@ -1,17 +1,15 @@
-//! `redplan verify`: replay a plan in rapier2d, an engine independent of our dynamics.
+//! `redplan verify`: replay a plan in rapier (rapier2d for a planar arm, rapier3d from the same
+//! URDF for a spatial one), an engine independent of our dynamics.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
 use redplan_core::Plan;
-use redplan_core::replay::planar::{
-    HAND_DRIFT_LIMIT, JOINT_DRIFT_LIMIT, ReplayReport, ReplaySettings, TORQUE_AGREEMENT, replay,
-};
-
 use redplan_core::replay::closed_loop::{
     ClosedLoopReport, ClosedLoopSettings, Controller, closed_loop_replay,
 };
+use redplan_core::replay::{HAND_DRIFT_LIMIT, ReplayKind, ReplayReport, ReplaySettings, replay};
 
 use super::{check_output_file, print_stdout, write_file};
 use crate::Outcome;
@@ -192,11 +190,9 @@ fn closed_loop_text(report: &ClosedLoopReport, wall: f64) -> String {
     )
 }
 
-/// Replays `plan`, prints the result, optionally writes the CSV; `Failed` when the check fails.
+/// Replays `plan` (in rapier2d, or for a URDF arm in rapier3d), prints the result, optionally
+/// writes the CSV; `Failed` when the check fails.
 pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> anyhow::Result<Outcome> {
-    if let Some(urdf) = plan.scenario.arm.urdf() {
-        return verify_spatial(plan, urdf, engine, csv);
-    }
     let started = Instant::now();
     let report = replay(plan, &engine.settings())?;
     print_stdout(&report_text(&report, started.elapsed().as_secs_f64()))?;
@@ -208,78 +204,8 @@ pub fn verify_plan(plan: &Plan, engine: &EngineArgs, csv: Option<&PathBuf>) -> a
         Ok(Outcome::Success)
     } else {
         Ok(Outcome::Failed(format!(
-            "the rapier replay rejects the plan: {}",
-            failures.join("; ")
-        )))
-    }
-}
-
-/// A spatial plan replayed in rapier3d-f64 from the same URDF: the torques the engine needs for
-/// the planned motion against the plan's, and the open-loop replay of the planned torques.
-fn verify_spatial(
-    plan: &Plan,
-    urdf: &redplan_core::spatial::UrdfArmSpec,
-    engine: &EngineArgs,
-    csv: Option<&PathBuf>,
-) -> anyhow::Result<Outcome> {
-    use redplan_core::replay::spatial::{
-        SpatialReplaySettings, SpatialSample, TOOL_DRIFT_LIMIT, replay_spatial,
-    };
-    let started = Instant::now();
-    let samples: Vec<SpatialSample> = plan.samples.iter().map(SpatialSample::from).collect();
-    let settings = SpatialReplaySettings {
-        step: engine.replay_step,
-        substeps: engine.replay_substeps,
-        ..SpatialReplaySettings::default()
-    };
-    let report = replay_spatial(&urdf.source()?, &urdf.chain(), urdf.gravity, &samples, &settings)?;
-    let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
-    let agree = report
-        .torque_difference
-        .iter()
-        .all(|d| *d <= redplan_core::replay::spatial::TORQUE_AGREEMENT);
-    let mut t = String::from("rapier3d replay (independent multibody engine, same URDF)\n");
-    t.push_str(&format!(
-        "  torque difference  {} of limit [{}, allowed {:.0e}]\n",
-        per_joint(&report.torque_difference, |d| format!("{d:.2e}")),
-        verdict(agree),
-        redplan_core::replay::spatial::TORQUE_AGREEMENT
-    ));
-    t.push_str(&format!(
-        "  engine torque      {} of limit (worst {:.6})\n",
-        per_joint(&report.engine_torque_ratio, |r| format!("{r:.6}")),
-        report.worst_engine_ratio
-    ));
-    t.push_str(&format!(
-        "  open-loop drift    tool {:.3e} m, {:.3e} rad from plan (worst at t = {:.6} s) [{}, allowed {:.1e} m]\n",
-        report.tool_drift,
-        report.tool_rotation_drift,
-        report.worst_drift_t,
-        verdict(report.tool_drift <= TOOL_DRIFT_LIMIT),
-        TOOL_DRIFT_LIMIT
-    ));
-    t.push_str(&format!(
-        "  joint drift        {} rad\n",
-        per_joint(&report.joint_drift, |d| format!("{d:.3e}"))
-    ));
-    t.push_str(&format!(
-        "  integration        {} steps of <= {:.1e} s, {} substeps each; {:.3} s\n",
-        report.steps,
-        report.settings.step,
-        report.settings.substeps,
-        started.elapsed().as_secs_f64()
-    ));
-    t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
-    print_stdout(&t)?;
-    if let Some(csv) = csv {
-        write_file(csv, &report.to_csv_string())?;
-    }
-    let failures = report.failures();
-    if failures.is_empty() {
-        Ok(Outcome::Success)
-    } else {
-        Ok(Outcome::Failed(format!(
-            "the rapier3d replay rejects the plan: {}",
+            "the {} replay rejects the plan: {}",
+            report.kind.engine(),
             failures.join("; ")
         )))
     }
@@ -297,35 +223,57 @@ fn per_joint(values: &[f64], fmt: impl Fn(f64) -> String) -> String {
 /// The replay's result as printed on stdout.
 pub fn report_text(report: &ReplayReport, wall: f64) -> String {
     let verdict = |ok: bool| if ok { "ok" } else { "FAILED" };
-    let agree = report.torque_difference.iter().all(|d| *d <= TORQUE_AGREEMENT);
+    let limits = &report.limits;
+    let agree = report
+        .torque_difference
+        .iter()
+        .all(|d| *d <= limits.torque_agreement);
     let joints_ok = (0..report.joint_drift.len()).all(|i| report.joint_drift_ok(i));
-    let mut t = String::new();
-    t.push_str("rapier2d replay (independent multibody engine)\n");
+    let source = match report.kind {
+        ReplayKind::Planar => "",
+        ReplayKind::Spatial => ", same URDF",
+    };
+    let mut t = format!(
+        "{} replay (independent multibody engine{source})\n",
+        report.kind.engine()
+    );
     t.push_str(&format!(
-        "  torque difference  {} of limit [{}, allowed {:.1} %]\n",
-        per_joint(&report.torque_difference, |d| format!("{:.2e}", d)),
+        "  torque difference  {} of limit [{}, allowed {}]\n",
+        per_joint(&report.torque_difference, |d| format!("{d:.2e}")),
         verdict(agree),
-        100.0 * TORQUE_AGREEMENT
+        limits.torque_agreement_text()
     ));
+    let judged = match (report.within_limits, limits.torque_tolerance) {
+        (Some(within), Some(tolerance)) => format!("[{}, allowed {:.4}]", verdict(within), 1.0 + tolerance),
+        _ => format!("(worst {:.6})", report.worst_engine_torque_ratio()),
+    };
     t.push_str(&format!(
-        "  engine torque      {} of limit [{}, allowed {:.4}]\n",
-        per_joint(&report.engine_torque_ratio, |r| format!("{r:.6}")),
-        verdict(report.within_limits),
-        1.0 + report.tolerance
+        "  engine torque      {} of limit {judged}\n",
+        per_joint(&report.engine_torque_ratio, |r| format!("{r:.6}"))
     ));
+    let rotation = report
+        .rotation_drift
+        .map(|r| format!(", {r:.3e} rad"))
+        .unwrap_or_default();
+    let path = report
+        .path_drift
+        .map(|p| format!(", {p:.3e} m from path"))
+        .unwrap_or_default();
     t.push_str(&format!(
-        "  open-loop drift    hand {:.3e} m from plan (worst at t = {:.6} s), {:.3e} m from path [{}, allowed {:.1e} m]\n",
+        "  open-loop drift    {} {:.3e} m{rotation} from plan (worst at t = {:.6} s){path} [{}, allowed {:.1e} m]\n",
+        report.kind.end_point(),
         report.hand_drift,
         report.worst_drift_t,
-        report.path_drift,
         verdict(report.hand_drift_ok()),
-        HAND_DRIFT_LIMIT
+        limits.hand_drift
     ));
+    let joint_limit = limits
+        .joint_drift
+        .map(|limit| format!(" [{}, allowed {limit:.1e} rad]", verdict(joints_ok)))
+        .unwrap_or_default();
     t.push_str(&format!(
-        "  joint drift        {} rad [{}, allowed {:.1e} rad]\n",
-        per_joint(&report.joint_drift, |d| format!("{d:.3e}")),
-        verdict(joints_ok),
-        JOINT_DRIFT_LIMIT
+        "  joint drift        {} rad{joint_limit}\n",
+        per_joint(&report.joint_drift, |d| format!("{d:.3e}"))
     ));
     let at_zero: Vec<f64> = (0..report.joint_drift.len())
         .map(|i| report.joint_drift_at_step_zero(i))
@@ -334,7 +282,8 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
         || at_zero.iter().zip(&report.joint_drift).any(|(z, d)| z < d);
     if extrapolated {
         t.push_str(&format!(
-            "  drift at step 0    hand {:.1e} m, {} rad (first-order extrapolation of the runs below: the plan's own share, which the verdicts above judge)\n",
+            "  drift at step 0    {} {:.1e} m, {} rad (first-order extrapolation of the runs below: the plan's own share, which the verdicts above judge)\n",
+            report.kind.end_point(),
             report.hand_drift_at_step_zero(),
             per_joint(&at_zero, |d| format!("{d:.1e}"))
         ));
@@ -344,28 +293,36 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
         report.steps, report.settings.step, report.settings.substeps
     ));
     if report.drift_by_step.len() > 1 {
-        let runs: Vec<String> = report
-            .drift_by_step
-            .iter()
-            .map(|[step, drift]| format!("{drift:.2e} m at {step:.1e} s"))
-            .collect();
-        t.push_str(&format!(
-            "  drift vs step      {} (engine integration error shrinks with the step)\n",
-            runs.join(", ")
-        ));
-        let joints: Vec<String> = report
-            .joint_drift_by_step
-            .iter()
-            .map(|d| {
-                let per_joint: Vec<String> = d.iter().map(|x| format!("{x:.2e}")).collect();
-                per_joint.join(" / ")
-            })
-            .collect();
-        t.push_str(&format!(
-            "  joints vs step     {} rad (a drift that shrinks at the first-order rate is judged by its extrapolation to step 0)\n",
-            joints.join(", ")
-        ));
+        t.push_str(&drift_by_step_text(report));
     }
     t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
     t
+}
+
+/// The lines of a replay repeated at shorter steps: the drift of every run.
+fn drift_by_step_text(report: &ReplayReport) -> String {
+    let runs: Vec<String> = report
+        .drift_by_step
+        .iter()
+        .map(|[step, drift]| format!("{drift:.2e} m at {step:.1e} s"))
+        .collect();
+    let joints: Vec<String> = report
+        .joint_drift_by_step
+        .iter()
+        .map(|d| {
+            let per_joint: Vec<String> = d.iter().map(|x| format!("{x:.2e}")).collect();
+            per_joint.join(" / ")
+        })
+        .collect();
+    let judged = if report.limits.first_order_extrapolation {
+        " (a drift that shrinks at the first-order rate is judged by its extrapolation to step 0)"
+    } else {
+        ""
+    };
+    format!(
+        "  drift vs step      {} (engine integration error shrinks with the step)\n  \
+         joints vs step     {} rad{judged}\n",
+        runs.join(", "),
+        joints.join(", ")
+    )
 }

@@ -31,6 +31,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use redplan_core::Plan;
 use redplan_core::planner::{NoProgress, PlannerKind, evaluate_speed};
+use redplan_core::replay::ReplaySettings;
 use redplan_core::scenario::ArmSpec;
 
 pub use configuration::configuration_space;
@@ -65,14 +66,11 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
     }
     figures.push(named("ra_bounds.svg", ra_bounds(plan))?);
     figures.push(named("motion.svg", motion(plan))?);
-    if let Some(urdf) = plan.scenario.arm.urdf() {
+    if plan.scenario.is_spatial() {
         // Six or seven joints: their torques over their limits in one panel, and the engine's
         // torques joint by joint.
         figures.push(named("torques.svg", torque_ratios(plan))?);
-        match spatial_engine_series(plan, urdf) {
-            Ok(series) => figures.push(named("engine_torques.svg", engine_torques(plan, &series))?),
-            Err(reason) => skipped.push(format!("engine_torques.svg: no rapier3d replay ({reason})")),
-        }
+        push_engine_torques(plan, &mut figures, &mut skipped)?;
         return Ok((figures, skipped));
     }
     let baseline = pinv_baseline(plan);
@@ -80,48 +78,36 @@ pub fn render_all(plan: &Plan) -> anyhow::Result<(Vec<Figure>, Vec<String>)> {
         skipped.push(format!("torques.svg: no pseudo-inverse baseline ({reason})"));
     }
     figures.push(named("torques.svg", torques(plan, baseline.ok().as_ref()))?);
-    match engine_series(plan) {
-        Ok(series) => figures.push(named("engine_torques.svg", engine_torques(plan, &series))?),
-        Err(reason) => skipped.push(format!("engine_torques.svg: no rapier2d replay ({reason})")),
-    }
+    push_engine_torques(plan, &mut figures, &mut skipped)?;
     Ok((figures, skipped))
 }
 
-/// The torques rapier2d needs for the planned motion (the seed's Fig. 11, where ODE played the
-/// part), as a series for [`engine_torques`].
-fn engine_series(plan: &Plan) -> redplan_core::Result<TorqueSeries> {
-    let report =
-        redplan_core::replay::planar::replay(plan, &redplan_core::replay::planar::ReplaySettings::default())?;
-    Ok(TorqueSeries {
-        label: "rapier2d (engine inverse dynamics)".to_string(),
-        t: report.series.iter().map(|r| r.t).collect(),
-        tau: report.series.iter().map(|r| r.tau_engine.clone()).collect(),
-    })
-}
-
-/// The torques rapier3d needs for a spatial plan's motion, from the same URDF.
-fn spatial_engine_series(
+/// Adds `engine_torques.svg`: the torques rapier needs for the planned motion (rapier2d, or
+/// rapier3d from the same URDF; the seed's Fig. 11, where ODE played the part), or the reason it
+/// is skipped. A spatial plan's open-loop replay runs at [`ReplaySettings::quick`]: the figure
+/// shows only the engine's torques, which are the same at any step.
+fn push_engine_torques(
     plan: &Plan,
-    urdf: &redplan_core::spatial::UrdfArmSpec,
-) -> redplan_core::Result<TorqueSeries> {
-    use redplan_core::replay::spatial::{SpatialReplaySettings, replay_spatial};
-    let samples: Vec<_> = plan
-        .samples
-        .iter()
-        .map(redplan_core::replay::spatial::SpatialSample::from)
-        .collect();
-    let report = replay_spatial(
-        &urdf.source()?,
-        &urdf.chain(),
-        urdf.gravity,
-        &samples,
-        &SpatialReplaySettings::default(),
-    )?;
-    Ok(TorqueSeries {
-        label: "rapier3d (engine inverse dynamics)".to_string(),
-        t: report.t,
-        tau: report.tau_engine,
-    })
+    figures: &mut Vec<Figure>,
+    skipped: &mut Vec<String>,
+) -> anyhow::Result<()> {
+    let (engine, settings) = if plan.scenario.is_spatial() {
+        ("rapier3d", ReplaySettings::quick())
+    } else {
+        ("rapier2d", ReplaySettings::default())
+    };
+    match redplan_core::replay::replay(plan, &settings) {
+        Ok(report) => {
+            let series = TorqueSeries {
+                label: format!("{engine} (engine inverse dynamics)"),
+                t: report.series.iter().map(|r| r.t).collect(),
+                tau: report.series.iter().map(|r| r.tau_engine.clone()).collect(),
+            };
+            figures.push(named("engine_torques.svg", engine_torques(plan, &series))?);
+        }
+        Err(reason) => skipped.push(format!("engine_torques.svg: no {engine} replay ({reason})")),
+    }
+    Ok(())
 }
 
 /// Renders every figure of `plan` into `dir` (created when missing); returns the files written.

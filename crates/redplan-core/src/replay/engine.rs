@@ -1,42 +1,19 @@
-//! What the planar (rapier2d) and the spatial (rapier3d) replays share: the multibody seen as an
-//! engine, the open-loop drive with the plan's torques, the refinement of its step, the
-//! engine's inverse dynamics, and the replay CSV.
+//! The replay both engines share, over any rapier multibody ([`Engine`]): the engine's inverse
+//! dynamics from unit-torque probes, the open-loop drive with torques linear between samples,
+//! its repetition at shorter steps while the drift exceeds its limits, and the report made of
+//! them ([`judge`]).
 
 use nalgebra::{DMatrix, DVector};
 
+use super::drift::{DRIFT_REFINEMENT, DRIFT_REFINEMENTS, within, worse};
+use super::report::{ReplayKind, ReplayLimits, ReplayReport, ReplaySample};
+use super::settings::ReplaySettings;
 use crate::error::{Error, Result};
+use crate::limits::JointLimits;
+use crate::motion::sample::Sample;
 
-/// Times the open-loop replay is repeated with shorter steps when it drifts, and the factor.
-pub(crate) const DRIFT_REFINEMENTS: usize = 2;
-pub(crate) const DRIFT_REFINEMENT: f64 = 5.0;
-
-/// The open-loop replay of the planar and the spatial check (shared): `run(step)` replays at
-/// `step` and returns its result, its drift and whether the drift is within its limits. The
-/// drift is the engine's integration error (first order in its step) plus anything wrong in the
-/// plan, which no step removes: while it exceeds its limits the replay is repeated with steps
-/// [`DRIFT_REFINEMENT`] times shorter, up to [`DRIFT_REFINEMENTS`] times, as long as
-/// `affordable(finer step)` (a finer replay past the work cap is not run: the coarser verdict
-/// stands). Returns the last run, its step, and (step, drift) of every run, the asked step first.
-pub(crate) fn refine_open_loop<R>(
-    step: f64,
-    affordable: impl Fn(f64) -> bool,
-    mut run: impl FnMut(f64) -> Result<(R, f64, bool)>,
-) -> Result<(R, f64, Vec<[f64; 2]>)> {
-    let mut step = step;
-    let mut drift_by_step = Vec::new();
-    loop {
-        let (result, drift, settled) = run(step)?;
-        drift_by_step.push([step, drift]);
-        let finer = step / DRIFT_REFINEMENT;
-        if settled || drift_by_step.len() > DRIFT_REFINEMENTS || !affordable(finer) {
-            return Ok((result, step, drift_by_step));
-        }
-        step = finer;
-    }
-}
-
-/// One planned row as the engines replay it (a planar [`Sample`] or a spatial
-/// [`super::spatial::SpatialSample`]).
+/// One planned row as the engines replay it (a plan's [`Sample`] or a spatial
+/// `SpatialSample`), joints in chain order.
 pub(crate) trait PlannedRow {
     /// Time (s).
     fn time(&self) -> f64;
@@ -44,14 +21,16 @@ pub(crate) trait PlannedRow {
     fn angles(&self) -> &[f64];
     /// Joint rates (rad/s).
     fn rates(&self) -> &[f64];
+    /// Joint accelerations (rad/s^2).
+    fn accelerations(&self) -> &[f64];
     /// Joint torques (N m).
     fn torques(&self) -> &[f64];
 }
 
-/// Both sample types carry `t`, `q`, `qd` and `tau`.
+/// Every sample type carries `t`, `q`, `qd`, `qdd` and `tau`.
 macro_rules! planned_row {
     ($row:ty) => {
-        impl PlannedRow for $row {
+        impl $crate::replay::engine::PlannedRow for $row {
             fn time(&self) -> f64 {
                 self.t
             }
@@ -61,6 +40,9 @@ macro_rules! planned_row {
             fn rates(&self) -> &[f64] {
                 &self.qd
             }
+            fn accelerations(&self) -> &[f64] {
+                &self.qdd
+            }
             fn torques(&self) -> &[f64] {
                 &self.tau
             }
@@ -68,9 +50,10 @@ macro_rules! planned_row {
     };
 }
 pub(crate) use planned_row;
+planned_row!(Sample);
 
-/// What the shared replay steps need of a rapier multibody (rapier2d's planar arm, rapier3d's
-/// URDF chain), joints in chain order.
+/// What the shared replay needs of a rapier multibody (rapier2d's planar arm, rapier3d's URDF
+/// chain), joints in chain order.
 pub(crate) trait Engine {
     /// Puts the multibody in the state (q, qd).
     fn put_state(&mut self, q: &[f64], qd: &[f64]) -> Result<()>;
@@ -80,6 +63,12 @@ pub(crate) trait Engine {
     fn advance(&mut self, dt: f64, substeps: usize);
     /// The accelerations rapier computed at the start of the last step.
     fn chain_accelerations(&mut self) -> Result<DVector<f64>>;
+}
+
+pub(crate) fn lost_multibody() -> Error {
+    Error::Unsupported {
+        what: "rapier lost the arm's multibody".to_string(),
+    }
 }
 
 /// rapier's accelerations at (q, qd) under the torques `tau`, from one tiny step.
@@ -118,31 +107,31 @@ pub(crate) fn engine_inverse_dynamics(
 }
 
 /// Drives the multibody open loop with the plan's torques (linear between samples, in steps of
-/// at most `step`) from its first state; `record` reads the state at the first sample and after
-/// every interval. Returns the records and the pipeline steps taken.
+/// at most `step`) from its first state; `record(engine, k)` reads the state at sample `k`, the
+/// first and after every interval. Returns the records and the pipeline steps taken.
 pub(crate) fn drive_open_loop<E: Engine, R: PlannedRow, S>(
     engine: &mut E,
     samples: &[R],
     step: f64,
     substeps: usize,
-    mut record: impl FnMut(&mut E) -> Result<S>,
+    mut record: impl FnMut(&mut E, usize) -> Result<S>,
 ) -> Result<(Vec<S>, usize)> {
     let first = &samples[0];
     engine.put_state(first.angles(), first.rates())?;
     let mut states = Vec::with_capacity(samples.len());
-    states.push(record(engine)?);
+    states.push(record(engine, 0)?);
     let mut steps = 0;
     let mut tau = vec![0.0; first.torques().len()];
-    for pair in samples.windows(2) {
+    for (k, pair) in samples.windows(2).enumerate() {
         let (a, b) = (&pair[0], &pair[1]);
         let span = b.time() - a.time();
         if span > 0.0 {
             let count = (span / step).ceil().max(1.0) as usize;
             let dt = span / count as f64;
-            for k in 0..count {
+            for i in 0..count {
                 // The torque is linear over the interval: its mean over a step is its value
                 // at the step's midpoint.
-                let u = (k as f64 + 0.5) / count as f64;
+                let u = (i as f64 + 0.5) / count as f64;
                 for ((t, ta), tb) in tau.iter_mut().zip(a.torques()).zip(b.torques()) {
                     *t = ta + u * (tb - ta);
                 }
@@ -151,49 +140,199 @@ pub(crate) fn drive_open_loop<E: Engine, R: PlannedRow, S>(
                 steps += 1;
             }
         }
-        states.push(record(engine)?);
+        states.push(record(engine, k + 1)?);
     }
     Ok((states, steps))
 }
 
-/// A replay's per-sample series as CSV: `t`, `tau_engine1..n`, `q_replay1..n`, then the named
-/// `tail` columns (the replayed hand or tool point), one row per sample.
-pub(crate) fn replay_csv<'a>(
-    n: usize,
-    tail: &[&str],
-    rows: impl Iterator<Item = (f64, &'a [f64], &'a [f64], &'a [f64])>,
-) -> String {
-    let mut header = vec!["t".to_string()];
-    header.extend((1..=n).map(|i| format!("tau_engine{i}")));
-    header.extend((1..=n).map(|i| format!("q_replay{i}")));
-    header.extend(tail.iter().map(|c| (*c).to_string()));
-    let mut text = header.join(",");
-    text.push('\n');
-    for (t, tau, q, point) in rows {
-        let mut fields = vec![format!("{t:e}")];
-        fields.extend(tau.iter().chain(q).chain(point).map(|x| format!("{x:e}")));
-        text.push_str(&fields.join(","));
-        text.push('\n');
+/// The open-loop replay, repeated while it drifts: `run(step)` replays at `step` and returns its
+/// result, its drift and whether the drift is within its limits. The drift is the engine's
+/// integration error (first order in its step) plus anything wrong in the plan, which no step
+/// removes: while it exceeds its limits the replay is repeated with steps [`DRIFT_REFINEMENT`]
+/// times shorter, up to [`DRIFT_REFINEMENTS`] times, as long as `affordable(finer step)` (a finer
+/// replay past the work cap is not run: the coarser verdict stands). A light link (a nozzle)
+/// needs finer steps than the engine's default, a wrong plan fails at all. Returns the last run,
+/// its step, and (step, drift) of every run, the asked step first.
+pub(crate) fn refine_open_loop<R>(
+    step: f64,
+    affordable: impl Fn(f64) -> bool,
+    mut run: impl FnMut(f64) -> Result<(R, f64, bool)>,
+) -> Result<(R, f64, Vec<[f64; 2]>)> {
+    let mut step = step;
+    let mut drift_by_step = Vec::new();
+    loop {
+        let (result, drift, settled) = run(step)?;
+        drift_by_step.push([step, drift]);
+        let finer = step / DRIFT_REFINEMENT;
+        if settled || drift_by_step.len() > DRIFT_REFINEMENTS || !affordable(finer) {
+            return Ok((result, step, drift_by_step));
+        }
+        step = finer;
     }
-    text
 }
 
-/// `value <= limit`, false for NaN.
-pub(crate) fn within(value: f64, limit: f64) -> bool {
-    value <= limit
+/// One sample of an open-loop run as the engine has it.
+pub(crate) struct Observed {
+    /// Joint angles (rad).
+    pub(crate) q: Vec<f64>,
+    /// The hand (the tool point) from rapier's link poses (m).
+    pub(crate) hand: Vec<f64>,
+    /// Distance of `hand` from the planned hand (m).
+    pub(crate) hand_error: f64,
+    /// Distance of `hand` from the path (m), for a planar arm.
+    pub(crate) path_error: Option<f64>,
+    /// Angle between the replayed and the planned tool frames (rad), for a spatial arm.
+    pub(crate) rotation_error: Option<f64>,
 }
 
-/// The larger of two errors; NaN counts as infinitely bad.
-pub(crate) fn worse(current: f64, candidate: f64) -> f64 {
-    if candidate.is_nan() {
-        f64::INFINITY
+/// How far an open-loop run strays from the plan, at its worst.
+struct Drift {
+    joints: Vec<f64>,
+    hand: f64,
+    path: Option<f64>,
+    rotation: Option<f64>,
+    worst_t: f64,
+}
+
+impl Drift {
+    fn of(samples: &[impl PlannedRow], states: &[Observed]) -> Drift {
+        let mut drift = Drift {
+            joints: vec![0.0; samples[0].angles().len()],
+            hand: 0.0,
+            path: None,
+            rotation: None,
+            worst_t: samples[0].time(),
+        };
+        for (sample, state) in samples.iter().zip(states) {
+            for ((worst, q), planned) in drift.joints.iter_mut().zip(&state.q).zip(sample.angles()) {
+                *worst = worse(*worst, (q - planned).abs());
+            }
+            let d = state.hand_error;
+            if !within(d, drift.hand) {
+                drift.hand = if d.is_finite() { d } else { f64::INFINITY };
+                drift.worst_t = sample.time();
+            }
+            keep_worst(&mut drift.path, state.path_error);
+            keep_worst(&mut drift.rotation, state.rotation_error);
+        }
+        drift
+    }
+
+    /// True when the hand, and the joints where they are judged, are within their limits.
+    fn settled(&self, limits: &ReplayLimits) -> bool {
+        within(self.hand, limits.hand_drift)
+            && limits
+                .joint_drift
+                .is_none_or(|limit| self.joints.iter().all(|d| within(*d, limit)))
+    }
+}
+
+/// `worst` becomes the worse of itself (0 when unset) and `error`, when there is an error.
+fn keep_worst(worst: &mut Option<f64>, error: Option<f64>) {
+    if let Some(e) = error {
+        *worst = Some(worse(worst.unwrap_or(0.0), e));
+    }
+}
+
+/// What the shared replay is told of the arm it judges.
+pub(crate) struct ReplayCase<'a> {
+    pub(crate) kind: ReplayKind,
+    /// The joints' names (empty for a planar arm).
+    pub(crate) joint_names: Vec<String>,
+    /// Each joint's torque limits.
+    pub(crate) joints: &'a [JointLimits],
+    pub(crate) limits: ReplayLimits,
+}
+
+/// `|tau| / limit` on the side of the limit that `tau` is on (1 means at the limit).
+fn torque_ratio(joint: &JointLimits, tau: f64) -> f64 {
+    if tau >= 0.0 {
+        tau / joint.torque_max
     } else {
-        current.max(candidate)
+        tau / joint.torque_min
     }
 }
 
-pub(crate) fn lost_multibody() -> Error {
-    Error::Unsupported {
-        what: "rapier lost the arm's multibody".to_string(),
+/// Judges `samples` (checked: at least two, one value per joint) on `engine`: rapier's torques
+/// for every sample against the plan's and the limits, then the open-loop replay, refined while
+/// it drifts. `targets(engine)` prepares what `observe(engine, targets, k)` compares the state at
+/// sample `k` with (it runs between the two checks, so it may use the engine).
+pub(crate) fn judge<E: Engine, R: PlannedRow, T>(
+    engine: &mut E,
+    samples: &[R],
+    case: ReplayCase<'_>,
+    settings: &ReplaySettings,
+    targets: impl FnOnce(&mut E) -> Result<T>,
+    mut observe: impl FnMut(&mut E, &T, usize) -> Result<Observed>,
+) -> Result<ReplayReport> {
+    let n = case.joints.len();
+    let mut torque_difference = vec![0.0; n];
+    let mut engine_torque_ratio = vec![0.0; n];
+    let mut tau_engine = Vec::with_capacity(samples.len());
+    for sample in samples {
+        let (q, qd, qdd) = (sample.angles(), sample.rates(), sample.accelerations());
+        let tau = engine_inverse_dynamics(engine, q, qd, qdd, settings.probe_step)?;
+        for (i, joint) in case.joints.iter().enumerate() {
+            let scale = joint.torque_max.min(-joint.torque_min);
+            let d = (tau[i] - sample.torques()[i]).abs() / scale;
+            torque_difference[i] = worse(torque_difference[i], d);
+            engine_torque_ratio[i] = worse(engine_torque_ratio[i], torque_ratio(joint, tau[i]));
+        }
+        tau_engine.push(tau);
     }
+    let limits = case.limits;
+    let within_limits = limits
+        .torque_tolerance
+        .map(|tolerance| engine_torque_ratio.iter().all(|r| *r <= 1.0 + tolerance));
+    let targets = targets(engine)?;
+
+    let duration = samples[samples.len() - 1].time() - samples[0].time();
+    let mut joint_drift_by_step = Vec::new();
+    let ((drift, states, steps), step, drift_by_step) = refine_open_loop(
+        settings.step,
+        |step| {
+            settings
+                .with_step(step)
+                .check_work(duration, samples.len())
+                .is_ok()
+        },
+        |step| {
+            let (states, steps) = drive_open_loop(engine, samples, step, settings.substeps, |e, k| {
+                observe(e, &targets, k)
+            })?;
+            let drift = Drift::of(samples, &states);
+            joint_drift_by_step.push(drift.joints.clone());
+            let (hand, settled) = (drift.hand, drift.settled(&limits));
+            Ok(((drift, states, steps), hand, settled))
+        },
+    )?;
+    let series = samples
+        .iter()
+        .zip(states)
+        .zip(tau_engine)
+        .map(|((sample, state), tau)| ReplaySample {
+            t: sample.time(),
+            tau_engine: tau,
+            q_replay: state.q,
+            hand_replay: state.hand,
+        })
+        .collect();
+    Ok(ReplayReport {
+        kind: case.kind,
+        joint_names: case.joint_names,
+        limits,
+        torque_difference,
+        engine_torque_ratio,
+        within_limits,
+        joint_drift: drift.joints,
+        hand_drift: drift.hand,
+        path_drift: drift.path,
+        rotation_drift: drift.rotation,
+        worst_drift_t: drift.worst_t,
+        steps,
+        settings: settings.with_step(step),
+        drift_by_step,
+        joint_drift_by_step,
+        series,
+    })
 }

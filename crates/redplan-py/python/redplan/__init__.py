@@ -15,15 +15,15 @@ Plan the paper's default problem and compare it with the pseudo-inverse controll
 Errors form a small tree: :class:`RedplanError` is the base, :class:`ScenarioError` (also a
 ``ValueError``) means bad input and names it (``field``, ``value``, ``reason``),
 :class:`InfeasibleError` means no motion keeps the torques within their limits. :func:`verify`
-replays a plan in the rapier2d physics engine (dynamics that share no code with redplan's) and
-returns a :class:`Replay`; a plan it rejects is not an error, ``replay.ok`` is False and
-``replay.failures`` says why. Figures are in :mod:`redplan.plot` (needs ``redplan[plot]``).
-:func:`sweep` plans many scenarios in parallel and returns a table of records
-(``examples/dask_sweep.py`` runs the same on a Dask cluster).
-:func:`prohibited_area` gives F and G, the bounds of the redundant acceleration, and the area of
-the configuration space where they leave none; :func:`bound` the proven upper bound on the speed.
-The dicts redplan returns (``Plan.certificate``, ``Plan.stats``, ``Plan.bound``, ``bound()``,
-``Verdict.failure``, ``sweep()``'s records) are typed in :mod:`redplan.types`.
+replays a plan in the rapier physics engine (dynamics that share no code with redplan's: rapier2d
+for a planar arm, rapier3d from the same URDF for a spatial one) and returns a :class:`Replay`; a
+plan it rejects is not an error, ``replay.ok`` is False and ``replay.failures`` says why. Figures
+are in :mod:`redplan.plot` (needs ``redplan[plot]``). :func:`sweep` plans many scenarios in
+parallel and returns a table of records (``examples/dask_sweep.py`` runs the same on a Dask
+cluster). :func:`prohibited_area` gives F and G, the bounds of the redundant acceleration, and the
+area of the configuration space where they leave none; :func:`bound` the proven upper bound on the
+speed. The dicts redplan returns (``Plan.certificate``, ``Plan.stats``, ``Plan.bound``,
+``bound()``, ``Verdict.failure``, ``sweep()``'s records) are typed in :mod:`redplan.types`.
 """
 
 from __future__ import annotations
