@@ -25,21 +25,19 @@
 //! U = sign(det A) A^-1 e_7 / |A^-1 e_7|: the generalised cross product of J's rows,
 //! normalised (docs/design.md, "The seam"), so it never flips while J keeps full rank.
 //!
-//! The pose is found by damped Newton on C = 0 from the nearest node of an [`Atlas`] built once
+//! The pose is found by damped Newton on C = 0 from the nearest node of an atlas built once
 //! by continuation along s and eta from a seed configuration: one branch, the seed's.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, SMatrix, Translation3, UnitQuaternion, Vector3, Vector6};
 
-use super::tool_axis::IK_NEWTON;
 use crate::angle::wrap_angle;
 use crate::error::{Error, Result};
-use crate::planar::kinematics::Elbow;
-use crate::planar::path::PathPoint;
 use crate::spatial::axis::AxisField;
 use crate::spatial::model::{JointKind, SpatialArm};
 use crate::spatial::seam::Seam3;
-use crate::task::atlas::{Atlas, AtlasGrid, Solve, damped_newton};
-use crate::task::{ArmTask, JointLimits, Joints, Pose};
+use crate::task::atlas::{AtlasGrid, Solve, damped_newton};
+use crate::task::spatial_seam::{IK_NEWTON, SeamSolver, SpatialSeamTask};
+use crate::task::{Joints, Pose};
 
 /// The 7 x 7 augmented Jacobian and its inverse.
 type Matrix7 = SMatrix<f64, 7, 7>;
@@ -247,100 +245,58 @@ pub struct FullPoseCache {
     pub s: f64,
 }
 
-/// Arc-length spacing (m) and bounds of the atlas's path nodes, and its eta nodes over the eta
-/// joint's range.
-const ATLAS_SPACING: f64 = 2e-3;
-const ATLAS_MIN_NODES: usize = 17;
-const ATLAS_MAX_NODES: usize = 513;
-const ATLAS_ETA_NODES: usize = 96;
-/// Largest joint motion (rad) between neighbouring atlas nodes or from a node to a query: more
-/// means Newton left the branch.
-const MAX_JUMP: f64 = 0.5;
+/// The full-pose task on the planners' seam ([`crate::task::ArmTask`]): one branch, the seed's,
+/// each pose by Newton from the nearest node of an atlas over (s, eta). A pose outside a joint's
+/// position limits is refused (the atlas itself is built without them, so that continuation can
+/// pass round a region beyond a limit).
+pub type FullPoseSeamTask = SpatialSeamTask<FullPoseTask, 7>;
 
-/// The full-pose task on the planners' seam ([`ArmTask`]): one branch, the seed's, each pose by
-/// Newton from the nearest node of an atlas over (s, eta). A pose outside a joint's position
-/// limits is refused (the atlas itself is built without them, so that continuation can pass
-/// round a region beyond a limit).
-///
-/// As for the tool-axis task, the planar `PathPoint` the seam passes is ignored: the task's own
-/// 3D seam gives the point, tangent and curvature at s.
-#[derive(Debug, Clone)]
-pub struct FullPoseSeamTask {
-    task: FullPoseTask,
-    gravity: Vector3<f64>,
-    limits: Vec<JointLimits>,
-    atlas: Atlas<7>,
+fn task_rhs(linear: Vector3<f64>, angular: Vector3<f64>, jdot_qd: &Vector6<f64>, eta_term: f64) -> Joints<7> {
+    Joints::<7>::from_column_slice(&[
+        linear.x - jdot_qd[0],
+        linear.y - jdot_qd[1],
+        linear.z - jdot_qd[2],
+        angular.x - jdot_qd[3],
+        angular.y - jdot_qd[4],
+        angular.z - jdot_qd[5],
+        eta_term,
+    ])
 }
 
-impl FullPoseSeamTask {
-    /// The joint limits, to hold a torque margin in reserve.
-    pub(crate) fn limits_mut(&mut self) -> &mut [JointLimits] {
-        &mut self.limits
+impl SeamSolver<7> for FullPoseTask {
+    type Cache = FullPoseCache;
+
+    const NO_START: &'static str =
+        "Newton does not reach the seam's start at the task's tool orientation from this configuration";
+
+    fn arm(&self) -> &SpatialArm {
+        &self.arm
     }
 
-    /// The task with gravity `gravity` (base frame, m/s^2), the arm's torque limits (+-effort)
-    /// and, when `velocity_limits`, its speed limits; the branch is that of `seed`, a
-    /// configuration whose tool is near the seam's start at the task's orientation.
-    pub fn new(
-        task: FullPoseTask,
-        seed: &[f64],
-        gravity: Vector3<f64>,
-        velocity_limits: bool,
-    ) -> Result<Self> {
-        if let Some(v) = gravity.iter().find(|v| !v.is_finite()) {
-            return Err(Error::invalid("gravity", v, "must be finite numbers"));
-        }
-        task.arm.tool_pose(seed)?;
-        let seed = Joints::<7>::from_column_slice(seed);
-        let limits = task.arm.joint_limits(velocity_limits);
-        let eta_seed = seed[task.eta_joint];
-        let no_start = || {
-            Error::invalid(
-                "seed",
-                format!("{:?}", seed.as_slice()),
-                "Newton does not reach the seam's start at the task's tool orientation from this configuration",
-            )
-        };
-        let first = task.solve(0.0, eta_seed, &seed).ok_or_else(no_start)?;
-        let joint = &task.arm.joints()[task.eta_joint];
-        let grid = AtlasGrid::along(
-            task.seam.length(),
-            ATLAS_SPACING,
-            ATLAS_MIN_NODES,
-            ATLAS_MAX_NODES,
-            ATLAS_ETA_NODES,
-        );
-        // A joint with limits: eta over its range (within one turn); a continuous joint: eta
-        // periodic over [-pi, pi).
-        let grid = match joint.kind {
+    fn seam(&self) -> &Seam3 {
+        &self.seam
+    }
+
+    fn seed_eta(&self, seed: &[f64]) -> Result<f64> {
+        self.arm.tool_pose(seed)?;
+        Ok(seed[self.eta_joint])
+    }
+
+    /// A joint with limits: eta over its range (within one turn); a continuous joint: eta
+    /// periodic over [-pi, pi).
+    fn eta_range(&self, grid: AtlasGrid) -> AtlasGrid {
+        let joint = &self.arm.joints()[self.eta_joint];
+        match joint.kind {
             JointKind::Revolute => grid.with_eta_range(
                 joint.lower.max(-std::f64::consts::PI),
                 joint.upper.min(std::f64::consts::PI),
             ),
             JointKind::Continuous => grid,
-        };
-        let atlas = Atlas::from_seed(&task, grid, eta_seed, &first, MAX_JUMP).ok_or_else(no_start)?;
-        Ok(FullPoseSeamTask {
-            task,
-            gravity,
-            limits,
-            atlas,
-        })
+        }
     }
 
-    /// The underlying task.
-    pub fn task(&self) -> &FullPoseTask {
-        &self.task
-    }
-
-    /// The atlas (for tests and diagnostics).
-    pub fn atlas(&self) -> &Atlas<7> {
-        &self.atlas
-    }
-
-    fn within_position_limits(&self, q: &Joints<7>) -> bool {
-        self.task
-            .arm
+    fn admits(&self, q: &Joints<7>) -> bool {
+        self.arm
             .joints()
             .iter()
             .zip(q.iter())
@@ -348,7 +304,7 @@ impl FullPoseSeamTask {
     }
 
     fn pose_from(&self, s: f64, q: Joints<7>) -> Option<Pose<7, FullPoseCache>> {
-        let a = self.task.augmented_jacobian(&q).ok()?;
+        let a = self.augmented_jacobian(&q).ok()?;
         let lu = a.lu();
         let det = lu.determinant();
         let a_inv = lu.try_inverse()?;
@@ -364,96 +320,23 @@ impl FullPoseSeamTask {
             cache: FullPoseCache { a_inv, s },
         })
     }
-}
 
-fn task_rhs(linear: Vector3<f64>, angular: Vector3<f64>, jdot_qd: &Vector6<f64>, eta_term: f64) -> Joints<7> {
-    Joints::<7>::from_column_slice(&[
-        linear.x - jdot_qd[0],
-        linear.y - jdot_qd[1],
-        linear.z - jdot_qd[2],
-        angular.x - jdot_qd[3],
-        angular.y - jdot_qd[4],
-        angular.z - jdot_qd[5],
-        eta_term,
-    ])
-}
-
-impl ArmTask<7> for FullPoseSeamTask {
-    type Cache = FullPoseCache;
-
-    fn limits(&self) -> &[JointLimits] {
-        &self.limits
-    }
-
-    fn branches(&self) -> &[Elbow] {
-        &[Elbow::Positive]
-    }
-
-    fn has_gravity(&self) -> bool {
-        self.gravity != Vector3::zeros()
-    }
-
-    fn redundancy(&self) -> usize {
-        1
-    }
-
-    fn pose(&self, s: f64, _point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<7, FullPoseCache>> {
-        if branch != Elbow::Positive {
-            return None;
-        }
-        let q = self.atlas.solve(&self.task, s, eta)?;
-        if !self.within_position_limits(&q) {
-            return None;
-        }
-        self.pose_from(s, q)
-    }
-
-    fn joint_rates(
-        &self,
-        pose: &Pose<7, FullPoseCache>,
-        _point: &PathPoint,
-        v: f64,
-        eta_dot: f64,
-    ) -> Joints<7> {
-        let t = self.task.seam.at(pose.cache.s).tangent * v;
-        let w = self.task.axis.at(pose.cache.s).omega * v;
+    fn rates(&self, pose: &Pose<7, FullPoseCache>, v: f64, eta_dot: f64) -> Joints<7> {
+        let t = self.seam.at(pose.cache.s).tangent * v;
+        let w = self.axis.at(pose.cache.s).omega * v;
         pose.cache.a_inv * task_rhs(t, w, &Vector6::zeros(), eta_dot)
     }
 
-    fn joint_accelerations(
+    fn accelerations(
         &self,
         pose: &Pose<7, FullPoseCache>,
-        _point: &PathPoint,
         v: f64,
-        qd: &Joints<7>,
+        _qd: &Joints<7>,
+        jdot_qd: &Vector6<f64>,
         eta_ddot: f64,
     ) -> Joints<7> {
-        let k = self.task.seam.at(pose.cache.s).curvature * (v * v);
-        let jdot_qd = self
-            .task
-            .arm
-            .jdot_qd(pose.q.as_slice(), qd.as_slice())
-            .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
-        let wd = self.task.axis.at(pose.cache.s).omega_rate * (v * v);
-        pose.cache.a_inv * task_rhs(k, wd, &jdot_qd, eta_ddot)
-    }
-
-    fn torques(
-        &self,
-        pose: &Pose<7, FullPoseCache>,
-        qd: &Joints<7>,
-        qdd: &Joints<7>,
-        with_gravity: bool,
-    ) -> Joints<7> {
-        let g = if with_gravity {
-            self.gravity
-        } else {
-            Vector3::zeros()
-        };
-        let tau = self
-            .task
-            .arm
-            .rnea_unchecked(pose.q.as_slice(), qd.as_slice(), qdd.as_slice(), &g);
-        Joints::<7>::from_iterator(tau.iter().copied())
+        let k = self.seam.at(pose.cache.s).curvature * (v * v);
+        let wd = self.axis.at(pose.cache.s).omega_rate * (v * v);
+        pose.cache.a_inv * task_rhs(k, wd, jdot_qd, eta_ddot)
     }
 }

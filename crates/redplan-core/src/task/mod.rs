@@ -15,6 +15,7 @@ pub mod atlas;
 pub mod full_pose;
 pub mod path;
 pub mod planar;
+pub mod spatial_seam;
 pub mod tool_axis;
 
 use nalgebra::SVector;
@@ -29,6 +30,7 @@ use crate::task::path::ScenarioPath;
 pub use planar::{PlanarCache, PlanarTask};
 
 pub use full_pose::{FullPoseCache, FullPoseSeamTask, FullPoseTask};
+pub use spatial_seam::{SeamSolver, SpatialSeamTask};
 pub use tool_axis::{SpatialCache, ToolAxisSeamTask, ToolAxisTask};
 
 /// A vector with one entry per joint.

@@ -29,26 +29,14 @@
 use nalgebra::{DVector, Isometry3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};
 
 use crate::error::{Error, Result};
-use crate::planar::kinematics::Elbow;
-use crate::planar::path::PathPoint;
 use crate::spatial::axis::AxisField;
 use crate::spatial::model::SpatialArm;
 use crate::spatial::seam::Seam3;
-use crate::task::atlas::{Atlas, AtlasGrid, NewtonSettings, Solve, continue_to, damped_newton};
-use crate::task::{ArmTask, JointLimits, Joints, Pose};
+use crate::task::atlas::{AtlasGrid, Solve, continue_to, damped_newton};
+use crate::task::spatial_seam::{IK_NEWTON, SeamSolver, SpatialSeamTask};
+use crate::task::{Joints, Pose};
 
-/// Newton stops when the norm of the position error (m) and the rotation error (rad) is below
-/// this.
-pub const IK_TOLERANCE: f64 = 1e-12;
-
-/// The tool-pose Newton iteration: to [`IK_TOLERANCE`], accepted when it stalls within a
-/// thousand times that (rounding in the pose), steps of at most 0.5 rad.
-pub(crate) const IK_NEWTON: NewtonSettings = NewtonSettings {
-    tolerance: IK_TOLERANCE,
-    accept: IK_TOLERANCE * 1e3,
-    iterations: 100,
-    max_step: 0.5,
-};
+pub use crate::task::spatial_seam::IK_TOLERANCE;
 
 /// The task: arm, seam and the tool axis along it.
 #[derive(Debug, Clone)]
@@ -280,30 +268,11 @@ pub struct SpatialCache {
     pub s: f64,
 }
 
-/// Arc-length spacing (m) and bounds of the atlas's path nodes, and its redundancy nodes over
-/// [-pi, pi).
-const ATLAS_SPACING: f64 = 2e-3;
-const ATLAS_MIN_NODES: usize = 17;
-const ATLAS_MAX_NODES: usize = 513;
-const ATLAS_ETA_NODES: usize = 96;
-/// Largest joint motion (rad) between neighbouring atlas nodes or from a node to a query: more
-/// means Newton left the branch.
-const MAX_JUMP: f64 = 0.5;
-
-/// The tool-axis task on the planners' seam ([`ArmTask`]): one branch, the one of the seed
-/// configuration, found for every (s, eta) by Newton from the nearest node of an atlas
-/// ([`Atlas::from_seed`]) built once by continuation along s and eta from the seed.
-///
-/// The task ignores the planar `PathPoint` the seam passes: its own 3D seam gives the point,
-/// tangent and curvature at s (on a tangent-continuous seam only the curvature differs between
-/// the two sides of a joint; `at(s)` takes the later piece).
-#[derive(Debug, Clone)]
-pub struct ToolAxisSeamTask {
-    task: ToolAxisTask,
-    gravity: Vector3<f64>,
-    limits: Vec<JointLimits>,
-    atlas: Atlas<6>,
-}
+/// The tool-axis task on the planners' seam ([`crate::task::ArmTask`]): one branch, the one of
+/// the seed configuration, found for every (s, eta) by Newton from the nearest node of an atlas
+/// ([`crate::task::atlas::Atlas::from_seed`]) built once by continuation along s and eta from
+/// the seed.
+pub type ToolAxisSeamTask = SpatialSeamTask<ToolAxisTask, 6>;
 
 fn joints6(q: &[f64]) -> Joints<6> {
     Joints::<6>::from_iterator(q.iter().copied())
@@ -320,62 +289,33 @@ impl Solve<6> for ToolAxisTask {
     }
 }
 
-impl ToolAxisSeamTask {
-    /// The joint limits, to hold a torque margin in reserve.
-    pub(crate) fn limits_mut(&mut self) -> &mut [JointLimits] {
-        &mut self.limits
+impl SeamSolver<6> for ToolAxisTask {
+    type Cache = SpatialCache;
+
+    const NO_START: &'static str = "Newton does not reach the seam's start with the tool axis along the commanded direction from this configuration";
+
+    fn arm(&self) -> &SpatialArm {
+        &self.arm
     }
 
-    /// The task with gravity `gravity` (base frame, m/s^2), the arm's torque limits (+-effort)
-    /// and, when `velocity_limits`, its speed limits; the branch is that of `seed`, a
-    /// configuration near the seam's start.
-    pub fn new(
-        task: ToolAxisTask,
-        seed: &[f64],
-        gravity: Vector3<f64>,
-        velocity_limits: bool,
-    ) -> Result<Self> {
-        if let Some(v) = gravity.iter().find(|v| !v.is_finite()) {
-            return Err(Error::invalid("gravity", v, "must be finite numbers"));
-        }
-        let limits = task.arm.joint_limits(velocity_limits);
-        let eta_seed = task.roll(seed)?;
-        let no_start = || {
-            Error::invalid(
-                "seed",
-                format!("{seed:?}"),
-                "Newton does not reach the seam's start with the tool axis along the commanded direction from this configuration",
-            )
-        };
-        let first = task.solve(0.0, eta_seed, seed)?.ok_or_else(no_start)?;
-        let grid = AtlasGrid::along(
-            task.seam.length(),
-            ATLAS_SPACING,
-            ATLAS_MIN_NODES,
-            ATLAS_MAX_NODES,
-            ATLAS_ETA_NODES,
-        );
-        // eta is periodic over [-pi, pi); at the cut one joint has turned a whole turn more on
-        // one side than on the other (the same physical configuration).
-        let atlas = Atlas::from_seed(&task, grid, eta_seed, &joints6(first.as_slice()), MAX_JUMP)
-            .ok_or_else(no_start)?;
-        Ok(ToolAxisSeamTask {
-            task,
-            gravity,
-            limits,
-            atlas,
-        })
+    fn seam(&self) -> &Seam3 {
+        &self.seam
     }
 
-    /// The underlying task.
-    pub fn task(&self) -> &ToolAxisTask {
-        &self.task
+    fn seed_eta(&self, seed: &[f64]) -> Result<f64> {
+        self.roll(seed)
+    }
+
+    /// eta is periodic over [-pi, pi); at the cut one joint has turned a whole turn more on one
+    /// side than on the other (the same physical configuration).
+    fn eta_range(&self, grid: AtlasGrid) -> AtlasGrid {
+        grid
     }
 
     fn pose_from(&self, s: f64, q: Joints<6>) -> Option<Pose<6, SpatialCache>> {
-        let j = to6(&self.task.arm.jacobian(q.as_slice()).ok()?);
+        let j = to6(&self.arm.jacobian(q.as_slice()).ok()?);
         let j_inv = j.try_inverse()?;
-        let d = self.task.axis.at(s).axis;
+        let d = self.axis.at(s).axis;
         let column = j_inv * Vector6::new(0.0, 0.0, 0.0, d.x, d.y, d.z);
         let norm = column.norm();
         if !(norm.is_finite() && norm > 0.0) {
@@ -388,83 +328,20 @@ impl ToolAxisSeamTask {
             cache: SpatialCache { j, j_inv, s },
         })
     }
-}
 
-impl ArmTask<6> for ToolAxisSeamTask {
-    type Cache = SpatialCache;
-
-    fn limits(&self) -> &[JointLimits] {
-        &self.limits
+    fn rates(&self, pose: &Pose<6, SpatialCache>, v: f64, eta_dot: f64) -> Joints<6> {
+        pose.cache.j_inv * self.rates_rhs(pose.cache.s, v, eta_dot)
     }
 
-    fn branches(&self) -> &[Elbow] {
-        &[Elbow::Positive]
-    }
-
-    fn has_gravity(&self) -> bool {
-        self.gravity != Vector3::zeros()
-    }
-
-    fn redundancy(&self) -> usize {
-        1
-    }
-
-    fn pose(&self, s: f64, _point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<6, SpatialCache>> {
-        if branch != Elbow::Positive {
-            return None;
-        }
-        let q = self.atlas.solve(&self.task, s, eta)?;
-        self.pose_from(s, q)
-    }
-
-    fn joint_rates(
+    fn accelerations(
         &self,
         pose: &Pose<6, SpatialCache>,
-        point: &PathPoint,
-        v: f64,
-        eta_dot: f64,
-    ) -> Joints<6> {
-        let _ = point;
-        pose.cache.j_inv * self.task.rates_rhs(pose.cache.s, v, eta_dot)
-    }
-
-    fn joint_accelerations(
-        &self,
-        pose: &Pose<6, SpatialCache>,
-        point: &PathPoint,
         v: f64,
         qd: &Joints<6>,
+        jdot_qd: &Vector6<f64>,
         eta_ddot: f64,
     ) -> Joints<6> {
-        let _ = point;
-        let jdot_qd = self
-            .task
-            .arm
-            .jdot_qd(pose.q.as_slice(), qd.as_slice())
-            .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
         let w = (pose.cache.j * qd).fixed_rows::<3>(3).into_owned();
-        pose.cache.j_inv
-            * self
-                .task
-                .accelerations_rhs(pose.cache.s, v, &w, eta_ddot, &jdot_qd)
-    }
-
-    fn torques(
-        &self,
-        pose: &Pose<6, SpatialCache>,
-        qd: &Joints<6>,
-        qdd: &Joints<6>,
-        with_gravity: bool,
-    ) -> Joints<6> {
-        let g = if with_gravity {
-            self.gravity
-        } else {
-            Vector3::zeros()
-        };
-        let tau = self
-            .task
-            .arm
-            .rnea_unchecked(pose.q.as_slice(), qd.as_slice(), qdd.as_slice(), &g);
-        Joints::<6>::from_iterator(tau.iter().copied())
+        pose.cache.j_inv * self.accelerations_rhs(pose.cache.s, v, &w, eta_ddot, jdot_qd)
     }
 }
