@@ -1,9 +1,49 @@
 //! A path made of pieces laid end to end along its arc length: the planar path and the 3D seam
-//! are both one, with their own kind of piece.
+//! are both one, with their own kind of piece, and both give the same [`CurvePoint`].
+
+use nalgebra::SVector;
 
 /// Distance from a joint, as a fraction of the path length, within which an arc length counts as
 /// at the joint (rounding of s = v t).
 pub const JOINT_SNAP: f64 = 1e-12;
+
+/// A curve parametrised by arc length at one arc length s, in D dimensions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvePoint<const D: usize> {
+    /// f(s) (m).
+    pub position: SVector<f64, D>,
+    /// f'(s), of unit length.
+    pub tangent: SVector<f64, D>,
+    /// f''(s) (1/m): normal to the tangent, towards the centre of curvature, of length 1/radius
+    /// on arcs and 0 on lines.
+    pub curvature: SVector<f64, D>,
+}
+
+impl<const D: usize> CurvePoint<D> {
+    /// The point `u` along a line from `start` with unit `direction`.
+    pub fn on_line(start: SVector<f64, D>, direction: SVector<f64, D>, u: f64) -> Self {
+        CurvePoint {
+            position: start + direction * u,
+            tangent: direction,
+            curvature: SVector::zeros(),
+        }
+    }
+
+    /// The point of a circle round `center` of `radius` in the unit direction `radial` from the
+    /// centre, travelling along the unit `tangent`.
+    pub fn on_circle(
+        center: SVector<f64, D>,
+        radius: f64,
+        radial: SVector<f64, D>,
+        tangent: SVector<f64, D>,
+    ) -> Self {
+        CurvePoint {
+            position: center + radial * radius,
+            tangent,
+            curvature: -radial / radius,
+        }
+    }
+}
 
 /// What a piece tells about its shape.
 pub trait Piece {

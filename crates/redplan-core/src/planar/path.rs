@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::error::{finite, positive};
-use crate::piecewise::{JOINT_SNAP, Piecewise};
+use crate::piecewise::{CurvePoint, JOINT_SNAP, Piecewise};
 
 /// Sense of travel along a circle or a closed contour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -56,15 +56,7 @@ pub enum Segment {
 }
 
 /// Where the path is, its unit tangent and its curvature vector at one arc length.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PathPoint {
-    /// f(s).
-    pub position: Vector2<f64>,
-    /// f'(s), of unit length.
-    pub tangent: Vector2<f64>,
-    /// f''(s), normal to the tangent, of length 1/radius on arcs and 0 on lines.
-    pub curvature: Vector2<f64>,
-}
+pub type PathPoint = CurvePoint<2>;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Piece {
@@ -93,11 +85,7 @@ impl crate::piecewise::Piece for Piece {
 impl Piece {
     fn at(&self, u: f64) -> PathPoint {
         match *self {
-            Piece::Line { start, direction } => PathPoint {
-                position: start + direction * u,
-                tangent: direction,
-                curvature: Vector2::zeros(),
-            },
+            Piece::Line { start, direction } => PathPoint::on_line(start, direction, u),
             Piece::Arc {
                 center,
                 radius,
@@ -106,12 +94,7 @@ impl Piece {
             } => {
                 let phi = start_angle + sense * u / radius;
                 let (s, c) = phi.sin_cos();
-                let radial = Vector2::new(c, s);
-                PathPoint {
-                    position: center + radial * radius,
-                    tangent: Vector2::new(-s, c) * sense,
-                    curvature: -radial / radius,
-                }
+                PathPoint::on_circle(center, radius, Vector2::new(c, s), Vector2::new(-s, c) * sense)
             }
         }
     }

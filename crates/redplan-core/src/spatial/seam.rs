@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::piecewise::Piecewise;
+use crate::piecewise::{CurvePoint, Piecewise};
 
 /// How far two pieces of a chain may be apart where they meet (m).
 pub const JOINT_GAP_TOLERANCE: f64 = 1e-9;
@@ -88,15 +88,7 @@ pub enum SeamSpec3 {
 }
 
 /// The seam at one arc length.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SeamPoint3 {
-    /// f(s) (m).
-    pub position: Vector3<f64>,
-    /// f'(s), unit length.
-    pub tangent: Vector3<f64>,
-    /// f''(s) (1/m): towards the centre of curvature, length 1/radius; zero on lines.
-    pub curvature: Vector3<f64>,
-}
+pub type SeamPoint3 = CurvePoint<3>;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Piece {
@@ -130,21 +122,12 @@ impl crate::piecewise::Piece for Piece {
 impl Piece {
     fn at(&self, t: f64) -> SeamPoint3 {
         match *self {
-            Piece::Line { start, direction } => SeamPoint3 {
-                position: start + direction * t,
-                tangent: direction,
-                curvature: Vector3::zeros(),
-            },
+            Piece::Line { start, direction } => SeamPoint3::on_line(start, direction, t),
             Piece::Arc {
                 center, radius, u, w, ..
             } => {
                 let (s, c) = (t / radius).sin_cos();
-                let radial = u * c + w * s;
-                SeamPoint3 {
-                    position: center + radial * radius,
-                    tangent: w * c - u * s,
-                    curvature: -radial / radius,
-                }
+                SeamPoint3::on_circle(center, radius, u * c + w * s, w * c - u * s)
             }
         }
     }
