@@ -18,7 +18,12 @@ use crate::motion::certificate::certify;
 use crate::motion::{Plan, Sample};
 use crate::planar::arm::Arm;
 use crate::planar::kinematics::forward_kinematics;
-use crate::scenario::PlannerKind;
+use crate::planar::path::Path;
+use crate::scenario::{PlannerKind, Scenario, TaskSpec};
+use crate::spatial::arm_spec::rotation_angle_between;
+use crate::spatial::{AxisField, Seam3, SpatialArm};
+use crate::task::ToolAxisTask;
+use nalgebra::{Rotation3, Vector3};
 
 /// Relative tolerance of s = v t and of the path's ends (as the certificate's).
 const ARC_TOLERANCE: f64 = 1e-9;
@@ -64,14 +69,12 @@ impl Plan {
         }
         self.planner.parse::<PlannerKind>()?;
         self.bound.recheck(self.speed)?;
-        if let Some(urdf) = self.scenario.arm.urdf() {
-            let n = urdf.load()?.dof();
-            check_samples(&self.samples, n)?;
-            self.check_spatial_motion()?;
-        } else {
-            check_samples(&self.samples, self.scenario.arm.planar().map_or(0, Arm::dof))?;
-            self.check_motion()?;
-        }
+        let dof = match self.scenario.arm.urdf() {
+            Some(urdf) => urdf.load()?.dof(),
+            None => self.scenario.arm.planar().map_or(0, Arm::dof),
+        };
+        check_samples(&self.samples, dof)?;
+        self.check_motion()?;
         let claimed_ok = self.certificate.ok;
         let recomputed = certify(&self.scenario, self.speed, &self.samples);
         if claimed_ok && !recomputed.ok {
@@ -88,133 +91,14 @@ impl Plan {
         Ok(self)
     }
 
-    /// For a spatial arm: s = v t, the whole seam covered, the written tool point (x, y, z) on
-    /// the seam and where the written q puts the tool, with the tool axis held and the written
-    /// eta the tool's roll about it (up to whole turns).
-    fn check_spatial_motion(&self) -> Result<()> {
-        let seam = self.scenario.build_seam()?;
-        let Some(urdf) = self.scenario.arm.urdf() else {
-            return Ok(());
-        };
-        let arm = urdf.load()?;
-        // What the task holds of the tool frame (R(s) times the roll of a full pose), and how
-        // eta is read off q.
-        let axis = self.scenario.task.axis_field(&seam)?;
-        let (roll, roll_task, eta_joint) = match self.scenario.task {
-            crate::scenario::TaskSpec::ToolAxis { .. } => (
-                nalgebra::Rotation3::identity(),
-                Some(crate::task::ToolAxisTask::with_axis(
-                    arm.clone(),
-                    seam.clone(),
-                    axis.clone(),
-                )?),
-                None,
-            ),
-            crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => (
-                nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), roll),
-                None,
-                Some(eta_joint.saturating_sub(1)),
-            ),
-            _ => {
-                return Err(Error::invalid(
-                    "task.kind",
-                    self.scenario.task.name(),
-                    "a spatial arm holds tool_axis or full_pose",
-                ));
-            }
-        };
-        let length = seam.length();
-        let v = self.speed;
-        let slack = ARC_TOLERANCE * (1.0 + length);
-        for (k, sample) in self.samples.iter().enumerate() {
-            if !at_most((sample.s - v * sample.t).abs(), slack) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].s"),
-                    sample.s,
-                    format!(
-                        "must be v t = {} m at the plan's speed (the hand speed is constant)",
-                        v * sample.t
-                    ),
-                ));
-            }
-            let Some(z) = sample.z else {
-                return Err(Error::invalid(
-                    format!("samples[{k}].z"),
-                    "(missing)",
-                    "a spatial plan writes the tool point's z",
-                ));
-            };
-            let written = nalgebra::Vector3::new(sample.x, sample.y, z);
-            let point = seam.at(sample.s).position;
-            let off = (written - point).norm();
-            if !at_most(off, HAND_TOLERANCE) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].x"),
-                    format!("({}, {}, {z})", sample.x, sample.y),
-                    format!(
-                        "the tool point must be on the seam at s = {} m, at ({}, {}, {}) (off by {off:.3e} m)",
-                        sample.s, point.x, point.y, point.z
-                    ),
-                ));
-            }
-            let pose = arm.tool_pose(&sample.q)?;
-            let held = axis.frame(sample.s) * roll;
-            let reached = (pose.translation.vector - written).norm();
-            let tilt = if roll_task.is_some() {
-                (pose.rotation * nalgebra::Vector3::z())
-                    .cross(&(held * nalgebra::Vector3::z()))
-                    .norm()
-            } else {
-                crate::spatial::arm_spec::rotation_angle_between(&pose.rotation.to_rotation_matrix(), &held)
-            };
-            if !at_most(reached, HAND_TOLERANCE) || !at_most(tilt, ANGLE_TOLERANCE.max(HAND_TOLERANCE)) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].q"),
-                    format!("{:?}", sample.q),
-                    format!(
-                        "these joint angles put the tool {reached:.3e} m from the written tool point with its axis {tilt:.3e} rad off the task's"
-                    ),
-                ));
-            }
-            let roll = match (&roll_task, eta_joint) {
-                (Some(task), _) => task.roll_at(&sample.q, sample.s)?,
-                (None, Some(k)) => sample.q.get(k).copied().unwrap_or(f64::NAN),
-                (None, None) => f64::NAN,
-            };
-            let turn = std::f64::consts::TAU;
-            let gap = sample.eta - roll;
-            let off = gap - turn * (gap / turn).round();
-            if !at_most(off.abs(), ANGLE_TOLERANCE.max(1e-7)) || !at_most(gap.abs(), MAX_TURNS * turn) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].eta"),
-                    sample.eta,
-                    format!(
-                        "must be the redundancy of q (the tool's roll, or the eta joint's angle), {roll} rad (up to whole turns)"
-                    ),
-                ));
-            }
-        }
-        let (first, last) = (&self.samples[0], &self.samples[self.samples.len() - 1]);
-        if !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
-            return Err(Error::invalid(
-                "samples",
-                format!("s = {} to {} m", first.s, last.s),
-                format!("the samples must cover the whole seam, s = 0 to {length} m"),
-            ));
-        }
-        Ok(())
-    }
-
-    /// s = v t, the whole path covered, and the hand on the path.
+    /// s = v t, the whole path covered, and the written hand where the path and the written q
+    /// put it, with the written eta the redundancy of q: one check for a planar arm and a spatial
+    /// one, which differ only in [`WrittenHand`].
     fn check_motion(&self) -> Result<()> {
-        let path = self.scenario.build_path()?;
-        let length = path.length();
+        let hand = WrittenHand::of(&self.scenario)?;
+        let length = hand.length();
         let v = self.speed;
         let slack = ARC_TOLERANCE * (1.0 + length);
-        let Some(arm) = self.scenario.arm.planar() else {
-            return Ok(());
-        };
-        let redundant = arm.dof() > self.scenario.task.dimension();
         for (k, sample) in self.samples.iter().enumerate() {
             if !at_most((sample.s - v * sample.t).abs(), slack) {
                 return Err(Error::invalid(
@@ -228,46 +112,7 @@ impl Plan {
                     ),
                 ));
             }
-            let point = path.at(sample.s).position;
-            let written = ((sample.x - point.x).powi(2) + (sample.y - point.y).powi(2)).sqrt();
-            if !at_most(written, HAND_TOLERANCE) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].x"),
-                    format!("({}, {})", sample.x, sample.y),
-                    format!(
-                        "the hand must be on the path at s = {} m, at ({}, {}) (off by {written:.3e} m)",
-                        sample.s, point.x, point.y
-                    ),
-                ));
-            }
-            // eta is the absolute angle of link 3 (docs/design.md, "The seam": the hand orientation of
-            // the paper's arm), up to whole turns; a task without redundancy has none.
-            let orientation: f64 = sample.q.iter().take(3).sum();
-            let turn = std::f64::consts::TAU;
-            let gap = sample.eta - orientation;
-            let off = gap - turn * (gap / turn).round();
-            // Beyond MAX_TURNS the whole turns cannot be told apart at ANGLE_TOLERANCE in f64.
-            if redundant && (!at_most(off.abs(), ANGLE_TOLERANCE) || !at_most(gap.abs(), MAX_TURNS * turn)) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].eta"),
-                    sample.eta,
-                    format!(
-                        "must be the redundancy of q, the angle of link 3 q1 + q2 + q3 = {orientation} rad (up to whole turns)"
-                    ),
-                ));
-            }
-            let hand = forward_kinematics(arm, &sample.q);
-            let reached = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
-            if !at_most(reached, HAND_TOLERANCE) {
-                return Err(Error::invalid(
-                    format!("samples[{k}].q"),
-                    format!("{:?}", sample.q),
-                    format!(
-                        "these joint angles put the hand at ({}, {}), {reached:.3e} m from the written hand",
-                        hand[0], hand[1]
-                    ),
-                ));
-            }
+            hand.check(k, sample)?;
         }
         let (first, last) = (&self.samples[0], &self.samples[self.samples.len() - 1]);
         if !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
@@ -279,6 +124,202 @@ impl Plan {
         }
         Ok(())
     }
+}
+
+/// What a sample's hand is checked against: a planar arm on its path, or a spatial arm on its
+/// seam holding its tool axis or its whole tool frame.
+enum WrittenHand<'a> {
+    Planar {
+        arm: &'a Arm,
+        path: Path,
+        /// A task without redundancy has no eta to check.
+        redundant: bool,
+    },
+    Spatial(Box<SpatialHand>),
+}
+
+/// A spatial arm's seam and what its task holds of the tool frame.
+struct SpatialHand {
+    arm: SpatialArm,
+    seam: Seam3,
+    axis: AxisField,
+    /// The roll of a full pose about the tool axis (the identity for a tool-axis task).
+    roll: Rotation3<f64>,
+    /// How eta is read off q: the tool's roll about its axis, or the eta joint's angle.
+    eta: SpatialEta,
+}
+
+enum SpatialEta {
+    Roll(Box<ToolAxisTask>),
+    Joint(usize),
+}
+
+impl<'a> WrittenHand<'a> {
+    fn of(scenario: &'a Scenario) -> Result<Self> {
+        let Some(urdf) = scenario.arm.urdf() else {
+            let arm = scenario.planar_arm("a plan file's check")?;
+            return Ok(WrittenHand::Planar {
+                arm,
+                path: scenario.build_path()?,
+                redundant: arm.dof() > scenario.task.dimension(),
+            });
+        };
+        let seam = scenario.build_seam()?;
+        let arm = urdf.load()?;
+        let axis = scenario.task.axis_field(&seam)?;
+        let (roll, eta) = match scenario.task {
+            TaskSpec::ToolAxis { .. } => (
+                Rotation3::identity(),
+                SpatialEta::Roll(Box::new(ToolAxisTask::with_axis(
+                    arm.clone(),
+                    seam.clone(),
+                    axis.clone(),
+                )?)),
+            ),
+            TaskSpec::FullPose { roll, eta_joint, .. } => (
+                Rotation3::from_axis_angle(&Vector3::z_axis(), roll),
+                SpatialEta::Joint(eta_joint.saturating_sub(1)),
+            ),
+            _ => {
+                return Err(Error::invalid(
+                    "task.kind",
+                    scenario.task.name(),
+                    "a spatial arm holds tool_axis or full_pose",
+                ));
+            }
+        };
+        Ok(WrittenHand::Spatial(Box::new(SpatialHand {
+            arm,
+            seam,
+            axis,
+            roll,
+            eta,
+        })))
+    }
+
+    fn length(&self) -> f64 {
+        match self {
+            WrittenHand::Planar { path, .. } => path.length(),
+            WrittenHand::Spatial(hand) => hand.seam.length(),
+        }
+    }
+
+    /// Sample `k`'s hand on the path, where its q puts the hand, and its eta.
+    fn check(&self, k: usize, sample: &Sample) -> Result<()> {
+        match self {
+            WrittenHand::Planar { arm, path, redundant } => check_planar(arm, path, *redundant, k, sample),
+            WrittenHand::Spatial(hand) => hand.check(k, sample),
+        }
+    }
+}
+
+fn check_planar(arm: &Arm, path: &Path, redundant: bool, k: usize, sample: &Sample) -> Result<()> {
+    let point = path.at(sample.s).position;
+    let written = ((sample.x - point.x).powi(2) + (sample.y - point.y).powi(2)).sqrt();
+    if !at_most(written, HAND_TOLERANCE) {
+        return Err(Error::invalid(
+            format!("samples[{k}].x"),
+            format!("({}, {})", sample.x, sample.y),
+            format!(
+                "the hand must be on the path at s = {} m, at ({}, {}) (off by {written:.3e} m)",
+                sample.s, point.x, point.y
+            ),
+        ));
+    }
+    // eta is the absolute angle of link 3 (docs/design.md, "The seam": the hand orientation of
+    // the paper's arm), up to whole turns.
+    let orientation: f64 = sample.q.iter().take(3).sum();
+    if redundant && !same_angle_up_to_turns(sample.eta, orientation, ANGLE_TOLERANCE) {
+        return Err(Error::invalid(
+            format!("samples[{k}].eta"),
+            sample.eta,
+            format!(
+                "must be the redundancy of q, the angle of link 3 q1 + q2 + q3 = {orientation} rad (up to whole turns)"
+            ),
+        ));
+    }
+    let hand = forward_kinematics(arm, &sample.q);
+    let reached = ((hand[0] - sample.x).powi(2) + (hand[1] - sample.y).powi(2)).sqrt();
+    if !at_most(reached, HAND_TOLERANCE) {
+        return Err(Error::invalid(
+            format!("samples[{k}].q"),
+            format!("{:?}", sample.q),
+            format!(
+                "these joint angles put the hand at ({}, {}), {reached:.3e} m from the written hand",
+                hand[0], hand[1]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+impl SpatialHand {
+    /// The written tool point (x, y, z) on the seam, where the written q puts the tool with the
+    /// task's axis or frame held, and the written eta the redundancy of q.
+    fn check(&self, k: usize, sample: &Sample) -> Result<()> {
+        let Some(z) = sample.z else {
+            return Err(Error::invalid(
+                format!("samples[{k}].z"),
+                "(missing)",
+                "a spatial plan writes the tool point's z",
+            ));
+        };
+        let written = Vector3::new(sample.x, sample.y, z);
+        let point = self.seam.at(sample.s).position;
+        let off = (written - point).norm();
+        if !at_most(off, HAND_TOLERANCE) {
+            return Err(Error::invalid(
+                format!("samples[{k}].x"),
+                format!("({}, {}, {z})", sample.x, sample.y),
+                format!(
+                    "the tool point must be on the seam at s = {} m, at ({}, {}, {}) (off by {off:.3e} m)",
+                    sample.s, point.x, point.y, point.z
+                ),
+            ));
+        }
+        let pose = self.arm.tool_pose(&sample.q)?;
+        let held = self.axis.frame(sample.s) * self.roll;
+        let reached = (pose.translation.vector - written).norm();
+        let tilt = match self.eta {
+            // A tool-axis task holds the axis only; a full pose the whole frame.
+            SpatialEta::Roll(_) => (pose.rotation * Vector3::z())
+                .cross(&(held * Vector3::z()))
+                .norm(),
+            SpatialEta::Joint(_) => rotation_angle_between(&pose.rotation.to_rotation_matrix(), &held),
+        };
+        if !at_most(reached, HAND_TOLERANCE) || !at_most(tilt, ANGLE_TOLERANCE.max(HAND_TOLERANCE)) {
+            return Err(Error::invalid(
+                format!("samples[{k}].q"),
+                format!("{:?}", sample.q),
+                format!(
+                    "these joint angles put the tool {reached:.3e} m from the written tool point with its axis {tilt:.3e} rad off the task's"
+                ),
+            ));
+        }
+        let redundancy = match &self.eta {
+            SpatialEta::Roll(task) => task.roll_at(&sample.q, sample.s)?,
+            SpatialEta::Joint(j) => sample.q.get(*j).copied().unwrap_or(f64::NAN),
+        };
+        if !same_angle_up_to_turns(sample.eta, redundancy, ANGLE_TOLERANCE.max(1e-7)) {
+            return Err(Error::invalid(
+                format!("samples[{k}].eta"),
+                sample.eta,
+                format!(
+                    "must be the redundancy of q (the tool's roll, or the eta joint's angle), {redundancy} rad (up to whole turns)"
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// `eta` and `target` are the same angle to `tolerance` up to whole turns, of which there are at
+/// most MAX_TURNS: beyond them the turns cannot be told apart at ANGLE_TOLERANCE in f64.
+fn same_angle_up_to_turns(eta: f64, target: f64, tolerance: f64) -> bool {
+    let turn = std::f64::consts::TAU;
+    let gap = eta - target;
+    let off = gap - turn * (gap / turn).round();
+    at_most(off.abs(), tolerance) && at_most(gap.abs(), MAX_TURNS * turn)
 }
 
 /// The first few failures, and how many more there are.
