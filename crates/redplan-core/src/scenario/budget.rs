@@ -83,9 +83,20 @@ const CERTIFY_TRIES: f64 = 7.0 * 3.0;
 /// Length of the default path (m), the reference of the path's share of an estimate.
 const DEFAULT_LENGTH: f64 = 0.01 * std::f64::consts::PI;
 
-/// `value / default`, with 0 of either counted as 1.
-fn ratio(value: usize, default: usize) -> f64 {
-    value.max(1) as f64 / default.max(1) as f64
+/// A count setting as a candidate driver: its name, `value / default` (0 of either counted as 1)
+/// and its value.
+fn count(name: &'static str, value: usize, default: usize) -> (&'static str, f64, String) {
+    (
+        name,
+        value.max(1) as f64 / default.max(1) as f64,
+        value.to_string(),
+    )
+}
+
+/// A step or resolution setting as a candidate driver: its name, `default / value` (finer is
+/// more work) and its value.
+fn fineness(name: &'static str, value: f64, default: f64) -> (&'static str, f64, String) {
+    (name, default / value, value.to_string())
 }
 
 /// The setting furthest above its default (as a ratio), named in a refusal with its value.
@@ -136,37 +147,17 @@ fn paper_search(scenario: &Scenario, length: f64) -> Estimate {
     let evaluations = level * (1.0 + halvings + upward) + certify_work(scenario, steps * OUTPUT_POINTS);
     let d = PaperSettings::default();
     let (driver, value) = furthest_above_default(&[
-        ("planner.paper.dt", d.dt / p.dt, p.dt.to_string()),
-        (
-            "planner.paper.substeps",
-            ratio(p.substeps, d.substeps),
-            p.substeps.to_string(),
-        ),
-        (
-            "planner.paper.eta_count",
-            ratio(p.eta_count, d.eta_count),
-            p.eta_count.to_string(),
-        ),
-        (
-            "planner.paper.rv_count",
-            ratio(p.rv_count, d.rv_count),
-            p.rv_count.to_string(),
-        ),
-        (
-            "planner.paper.speed_step",
-            d.speed_step / p.speed_step,
-            p.speed_step.to_string(),
-        ),
-        (
+        fineness("planner.paper.dt", p.dt, d.dt),
+        count("planner.paper.substeps", p.substeps, d.substeps),
+        count("planner.paper.eta_count", p.eta_count, d.eta_count),
+        count("planner.paper.rv_count", p.rv_count, d.rv_count),
+        fineness("planner.paper.speed_step", p.speed_step, d.speed_step),
+        fineness(
             "planner.paper.speed_resolution",
-            d.speed_resolution / p.speed_resolution,
-            p.speed_resolution.to_string(),
+            p.speed_resolution,
+            d.speed_resolution,
         ),
-        (
-            "planner.paper.speed_start",
-            d.speed_start / p.speed_start,
-            p.speed_start.to_string(),
-        ),
+        fineness("planner.paper.speed_start", p.speed_start, d.speed_start),
         ("path", length / DEFAULT_LENGTH, format!("a path of {length} m")),
     ]);
     Estimate {
@@ -210,46 +201,26 @@ fn global_search(scenario: &Scenario) -> Estimate {
         (stages + 1.0) * bins * NODE_BYTES + fine * checks * 3.0 * 64.0 * 4.0 + samples * SAMPLE_BYTES;
     let d = GlobalSettings::default();
     let (driver, value) = furthest_above_default(&[
-        (
-            "planner.global.stages",
-            ratio(g.stages, d.stages),
-            g.stages.to_string(),
-        ),
-        (
-            "planner.global.eta_cells",
-            ratio(g.eta_cells, d.eta_cells),
-            g.eta_cells.to_string(),
-        ),
-        (
-            "planner.global.deta_cells",
-            ratio(g.deta_cells, d.deta_cells),
-            g.deta_cells.to_string(),
-        ),
-        (
-            "planner.global.controls",
-            ratio(g.controls, d.controls),
-            g.controls.to_string(),
-        ),
-        (
+        count("planner.global.stages", g.stages, d.stages),
+        count("planner.global.eta_cells", g.eta_cells, d.eta_cells),
+        count("planner.global.deta_cells", g.deta_cells, d.deta_cells),
+        count("planner.global.controls", g.controls, d.controls),
+        count(
             "planner.global.checks_per_stage",
-            ratio(g.checks_per_stage, d.checks_per_stage),
-            g.checks_per_stage.to_string(),
+            g.checks_per_stage,
+            d.checks_per_stage,
         ),
-        (
+        count(
             "planner.global.refine_iterations",
-            ratio(g.refine_iterations, d.refine_iterations),
-            g.refine_iterations.to_string(),
+            g.refine_iterations,
+            d.refine_iterations,
         ),
-        (
+        count(
             "planner.global.refine_subdivisions",
-            ratio(g.refine_subdivisions, d.refine_subdivisions),
-            g.refine_subdivisions.to_string(),
+            g.refine_subdivisions,
+            d.refine_subdivisions,
         ),
-        (
-            "planner.global.candidates",
-            ratio(g.candidates, d.candidates),
-            g.candidates.to_string(),
-        ),
+        count("planner.global.candidates", g.candidates, d.candidates),
     ]);
     Estimate {
         search: "global search".to_string(),

@@ -148,20 +148,20 @@ impl PathSpec {
                 direction: *direction,
                 turns: *turns,
             },
-            PathSpec::Arc {
-                center,
-                radius,
-                start_angle,
-                sweep,
-            } => PathSpec::Arc {
-                center: map(*center),
-                radius: *radius,
-                start_angle: start_angle + angle,
-                sweep: *sweep,
-            },
-            PathSpec::Line { start, end } => PathSpec::Line {
-                start: map(*start),
-                end: map(*end),
+            // One segment, placed as a segment.
+            PathSpec::Arc { .. } | PathSpec::Line { .. } => match place_segment(&self.segments("path")?[0]) {
+                Segment::Arc {
+                    center,
+                    radius,
+                    start_angle,
+                    sweep,
+                } => PathSpec::Arc {
+                    center,
+                    radius,
+                    start_angle,
+                    sweep,
+                },
+                Segment::Line { start, end } => PathSpec::Line { start, end },
             },
             PathSpec::Chain { segments } => PathSpec::Chain {
                 segments: segments.iter().map(place_segment).collect(),
