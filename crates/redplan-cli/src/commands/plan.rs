@@ -175,24 +175,14 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         .map(|(i, r)| format!("joint {} {:.4}", i + 1, r))
         .collect();
     // A joint without a speed limit has no velocity ratio (null in the certificate).
-    let limited: Vec<String> = cert
-        .max_velocity_ratio
-        .iter()
-        .enumerate()
-        .filter_map(|(i, r)| r.map(|r| format!("joint {} {:.4}", i + 1, r)))
-        .collect();
+    let limited = limited_joints(&cert.max_velocity_ratio);
     let velocity = if limited.is_empty() {
         "no joint speed limits".to_string()
     } else {
         format!("{} of limit", limited.join(", "))
     };
     // Only a scenario with torque-rate limits has a torque-rate line.
-    let rates: Vec<String> = cert
-        .max_torque_rate_ratio
-        .iter()
-        .enumerate()
-        .filter_map(|(i, r)| r.map(|r| format!("joint {} {:.4}", i + 1, r)))
-        .collect();
+    let rates = limited_joints(&cert.max_torque_rate_ratio);
     let torque_rate = if rates.is_empty() {
         String::new()
     } else {
@@ -224,4 +214,13 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         plan.stats.threads,
     );
     print_stdout(&text)
+}
+
+/// `joint i ratio` for every joint that has the limit (a joint without one has no ratio).
+fn limited_joints(ratios: &[Option<f64>]) -> Vec<String> {
+    ratios
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.map(|r| format!("joint {} {:.4}", i + 1, r)))
+        .collect()
 }
