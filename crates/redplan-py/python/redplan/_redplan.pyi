@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from typing import Any, Final, Sequence, TypeAlias, Union, final
+from typing import Any, Final, Literal, Sequence, TypeAlias, Union, final
 
 import numpy as np
 import numpy.typing as npt
