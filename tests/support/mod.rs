@@ -2,5 +2,6 @@
 //! `#[path = ".../tests/support/rng.rs"] mod rng;` from a crate's own tests and examples.
 #![allow(dead_code)]
 
+pub mod paths;
 pub mod rng;
 pub mod sweep;

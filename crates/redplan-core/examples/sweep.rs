@@ -7,6 +7,9 @@
 
 use std::time::Instant;
 
+#[path = "../../../tests/support/paths.rs"]
+mod paths;
+
 use redplan_core::planar::path::Direction;
 use redplan_core::planner::PlannerKind;
 use redplan_core::scenario::PathSpec;
@@ -53,13 +56,7 @@ fn main() {
         cases.push((format!("circle at ({x}, {y})"), s));
     }
     let mut rect = base.clone();
-    rect.path = PathSpec::RoundedRectangle {
-        center: [0.25, 0.0],
-        width: 0.04,
-        height: 0.02,
-        corner_radius: 0.005,
-        direction: Direction::Ccw,
-    };
+    rect.path = paths::rounded_rectangle(0.04, 0.02, 0.005);
     cases.push(("rounded rectangle 40 x 20 mm".into(), rect));
     let mut gravity = base.clone();
     if let Some(arm) = gravity.arm.planar_mut() {

@@ -6,14 +6,16 @@
 mod common;
 
 use redplan_core::ScenarioPath;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
-use common::Rng;
-use nalgebra::{Matrix3, Vector3};
+use common::paths::rounded_rectangle;
+use common::{Rng, random_state};
+use nalgebra::Vector3;
 use redplan_core::planar::arm::Link;
 use redplan_core::planar::dynamics::inverse_dynamics;
-use redplan_core::planar::kinematics::{Arm3, forward_kinematics, jacobian, jdot_qd};
+use redplan_core::planar::kinematics::{Arm3, augmented_jacobian, forward_kinematics, jacobian, jdot_qd};
 use redplan_core::planar::path::Direction;
+use redplan_core::scenario::GlobalSettings;
 use redplan_core::task::{ArmTask, PlanarTask, PreparedTask, prepare};
 use redplan_core::{
     AngleReference, Arm, Elbow, NoProgress, Path, PathSpec, PlannerKind, Scenario, TaskSpec, plan,
@@ -48,14 +50,7 @@ fn newton_ik_agrees_with_the_closed_form_in_q_and_its_path_derivatives() {
         assert!(closed.closed_form() && !newton.closed_form());
         let mut compared = 0;
         for _ in 0..400 {
-            let s = rng.uniform(0.0, path.length());
-            let point = path.at(s);
-            let eta = rng.uniform(-PI, PI);
-            let elbow = if rng.uniform(0.0, 1.0) < 0.5 {
-                Elbow::Positive
-            } else {
-                Elbow::Negative
-            };
+            let (s, point, eta, elbow) = random_state(&mut rng, &path);
             let (deta, ddeta) = (rng.uniform(-50.0, 50.0), rng.uniform(-1e4, 1e4));
             let a = closed.pose(s, &point, eta, elbow);
             let b = newton.pose(s, &point, eta, elbow);
@@ -112,14 +107,7 @@ fn the_nozzle_task_keeps_hand_point_and_angle_and_eta_is_the_third_links_angle()
     let mut rng = Rng::new(7);
     let mut checked = 0;
     for _ in 0..300 {
-        let s = rng.uniform(0.0, path.length());
-        let point = path.at(s);
-        let eta = rng.uniform(-PI, PI);
-        let elbow = if rng.uniform(0.0, 1.0) < 0.5 {
-            Elbow::Positive
-        } else {
-            Elbow::Negative
-        };
+        let (s, point, eta, elbow) = random_state(&mut rng, &path);
         let Some(pose) = task.pose(s, &point, eta, elbow) else {
             continue;
         };
@@ -207,13 +195,15 @@ fn path_derivatives_of_the_nozzle_task_match_finite_differences_along_a_profile(
 
 /// A lighter global search, for tests that compare two runs with each other.
 fn light(mut s: Scenario) -> Scenario {
-    let g = &mut s.planner.global;
-    g.stages = 12;
-    g.eta_cells = 32;
-    g.deta_cells = 21;
-    g.controls = 5;
-    g.refine_subdivisions = 2;
-    g.refine_iterations = 15;
+    s.planner.global = GlobalSettings {
+        stages: 12,
+        eta_cells: 32,
+        deta_cells: 21,
+        controls: 5,
+        refine_subdivisions: 2,
+        refine_iterations: 15,
+        ..s.planner.global
+    };
     s
 }
 
@@ -253,18 +243,7 @@ fn time_scaling_speed(arm: &Arm, path: &Path, angle: f64, elbow: Elbow, samples:
             return 0.0;
         };
         let j = arm3.jacobian(&q);
-        let a = Matrix3::new(
-            j[(0, 0)],
-            j[(0, 1)],
-            j[(0, 2)],
-            j[(1, 0)],
-            j[(1, 1)],
-            j[(1, 2)],
-            1.0,
-            1.0,
-            1.0,
-        );
-        let a_inv = a.try_inverse().expect("regular");
+        let a_inv = augmented_jacobian(&j).try_inverse().expect("regular");
         let kappa = point.tangent.perp(&point.curvature);
         let dq = a_inv * Vector3::new(point.tangent.x, point.tangent.y, kappa);
         let jd = arm3.jdot_qd(&q, &dq);
@@ -343,13 +322,7 @@ fn tasks_the_planners_cannot_take_are_refused_naming_the_numbers() {
     );
     // A held angle to the tangent of a path whose curvature jumps.
     let mut s = Scenario::example("planar4-nozzle").expect("example");
-    s.path = PathSpec::RoundedRectangle {
-        center: [0.25, 0.0],
-        width: 0.04,
-        height: 0.02,
-        corner_radius: 0.005,
-        direction: Direction::Ccw,
-    };
+    s.path = rounded_rectangle(0.04, 0.02, 0.005);
     let m = prepare(&s).expect_err("curvature jumps").to_string();
     assert!(
         m.contains("task.relative_to") && m.contains("curvature jumps"),

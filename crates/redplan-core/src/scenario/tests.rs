@@ -85,26 +85,31 @@ fn rectangle() -> Scenario {
     s
 }
 
+/// Each test scenario written by `write` reads back equal through `read` and writes the same
+/// text again; returns what was read back.
+fn round_trips(write: fn(&Scenario) -> String, read: fn(&str, &str) -> Result<Scenario>) -> Vec<Scenario> {
+    let mut read_back = Vec::new();
+    for scenario in [Scenario::paper(), elaborate(), rectangle()] {
+        let text = write(&scenario);
+        let back = read(&text, "round trip").unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(back, scenario);
+        assert_eq!(write(&back), text);
+        read_back.push(back);
+    }
+    read_back
+}
+
 #[test]
 fn scenarios_round_trip_through_toml() {
-    for scenario in [Scenario::paper(), elaborate(), rectangle()] {
-        let text = scenario.to_toml_string();
-        let back = Scenario::from_toml_str(&text, "round trip").unwrap_or_else(|e| panic!("{e}\n{text}"));
-        assert_eq!(back, scenario);
-        assert_eq!(back.to_toml_string(), text);
-    }
+    round_trips(Scenario::to_toml_string, Scenario::from_toml_str);
 }
 
 #[test]
 fn scenarios_round_trip_through_json() {
-    for scenario in [Scenario::paper(), elaborate(), rectangle()] {
-        let text = scenario.to_json_string();
-        let back = Scenario::from_json_str(&text, "round trip").unwrap_or_else(|e| panic!("{e}\n{text}"));
-        assert_eq!(back, scenario);
-        assert_eq!(back.to_json_string(), text);
+    for back in round_trips(Scenario::to_json_string, Scenario::from_json_str) {
         // And across the formats.
         let toml = Scenario::from_toml_str(&back.to_toml_string(), "toml").expect("toml");
-        assert_eq!(toml, scenario);
+        assert_eq!(toml, back);
     }
 }
 
@@ -181,115 +186,47 @@ fn unknown_fields_are_refused_by_name() {
 
 #[test]
 fn bad_values_are_refused_naming_the_field() {
+    #[rustfmt::skip]
     let cases: &[(&str, &str, &[&str])] = &[
-        (
-            "mass = 0.15\n",
-            "mass = -0.15\n",
-            &["arm.links[1].mass", "greater than 0"],
-        ),
+        ("mass = 0.15\n", "mass = -0.15\n", &["arm.links[1].mass", "greater than 0"]),
         ("mass = 0.2\n", "mass = 0.0\n", &["arm.links[0].mass"]),
         ("length = 0.05\n", "length = -0.05\n", &["arm.links[2].length"]),
-        (
-            "inertia = 0.00001\n",
-            "inertia = nan\n",
-            &["arm.links[2].inertia", "finite"],
-        ),
-        (
-            "com = 0.075\n",
-            "com = 0.2\n",
-            &["arm.links[1].com", "on the link"],
-        ),
-        (
-            "torque_min = -6.4\n",
-            "torque_min = 6.4\n",
-            &["arm.links[0].torque_min", "torque_max"],
-        ),
-        (
-            "torque_min = -2.7\n",
-            "torque_min = 3.0\n",
-            &["arm.links[1].torque_min", "torque_max"],
-        ),
-        (
-            "torque_max = 0.1\n",
-            "torque_max = -0.2\n",
-            &["arm.links[2]", "torque"],
-        ),
-        (
-            "torque_max = 2.7\n",
-            "torque_max = inf\n",
-            &["arm.links[1].torque_max", "finite"],
-        ),
+        ("inertia = 0.00001\n", "inertia = nan\n", &["arm.links[2].inertia", "finite"]),
+        ("com = 0.075\n", "com = 0.2\n", &["arm.links[1].com", "on the link"]),
+        ("torque_min = -6.4\n", "torque_min = 6.4\n", &["arm.links[0].torque_min", "torque_max"]),
+        ("torque_min = -2.7\n", "torque_min = 3.0\n", &["arm.links[1].torque_min", "torque_max"]),
+        ("torque_max = 0.1\n", "torque_max = -0.2\n", &["arm.links[2]", "torque"]),
+        ("torque_max = 2.7\n", "torque_max = inf\n", &["arm.links[1].torque_max", "finite"]),
         ("gravity = 0.0\n", "gravity = nan\n", &["arm.gravity"]),
         ("gravity = 0.0\n", "gravity = -9.81\n", &["arm.gravity"]),
-        (
-            "radius = 0.005\n",
-            "radius = 0.0\n",
-            &["path.radius", "greater than 0"],
-        ),
+        ("radius = 0.005\n", "radius = 0.0\n", &["path.radius", "greater than 0"]),
         ("radius = 0.005\n", "radius = nan\n", &["path.radius"]),
         ("turns = 1.0\n", "turns = -1.0\n", &["path.turns"]),
         ("    0.25,\n", "    nan,\n", &["path.center[0]", "finite"]),
-        (
-            "start_angle = 0.0\n",
-            "start_angle = inf\n",
-            &["path.start_angle"],
-        ),
+        ("start_angle = 0.0\n", "start_angle = inf\n", &["path.start_angle"]),
         ("dt = 0.00025\n", "dt = 0.0\n", &["planner.paper.dt"]),
         ("dt = 0.00025\n", "dt = nan\n", &["planner.paper.dt"]),
         ("substeps = 2\n", "substeps = 0\n", &["planner.paper.substeps"]),
-        (
-            "speed_resolution = 0.002\n",
-            "speed_resolution = 0.5\n",
-            &["planner.paper.speed_resolution"],
-        ),
-        (
-            "rv_range = [\n    -100.0,\n",
-            "rv_range = [\n    200.0,\n",
-            &["planner.paper.rv_range"],
-        ),
-        (
-            "tolerance = 0.001\n",
-            "tolerance = -0.001\n",
-            &["planner.certificate.tolerance"],
-        ),
-        (
-            "periodic = false\n",
-            "periodic = true\nturns_extra = 1\n",
-            &["turns_extra"],
-        ),
-        (
-            "torque_margin = 0.0\n",
-            "torque_margin = 1.0\n",
-            &["planner.torque_margin", "[0, 1)"],
-        ),
-        (
-            "torque_margin = 0.0\n",
-            "torque_margin = -0.05\n",
-            &["planner.torque_margin"],
-        ),
-        (
-            "torque_margin = 0.0\n",
-            "torque_margin = nan\n",
-            &["planner.torque_margin", "finite"],
-        ),
-        (
-            "torque_margin = 0.0\n",
-            "torque_margin = 0.0\n\n[planner.model_error]\nmass = 1.5\n",
-            &["planner.model_error.mass", "[0, 1)"],
-        ),
-        (
-            "torque_margin = 0.0\n",
-            "torque_margin = 0.0\n\n[planner.model_error]\ninertia = -0.1\n",
-            &["planner.model_error.inertia"],
-        ),
-        (
-            "torque_margin = 0.0\n",
-            "torque_margin = 0.0\n\n[planner.model_error]\npayload = [0.2, 0.1]\n",
-            &["planner.model_error.payload"],
-        ),
+        ("speed_resolution = 0.002\n", "speed_resolution = 0.5\n", &["planner.paper.speed_resolution"]),
+        ("rv_range = [\n    -100.0,\n", "rv_range = [\n    200.0,\n", &["planner.paper.rv_range"]),
+        ("tolerance = 0.001\n", "tolerance = -0.001\n", &["planner.certificate.tolerance"]),
+        ("periodic = false\n", "periodic = true\nturns_extra = 1\n", &["turns_extra"]),
+        ("torque_margin = 0.0\n", "torque_margin = 1.0\n", &["planner.torque_margin", "[0, 1)"]),
+        ("torque_margin = 0.0\n", "torque_margin = -0.05\n", &["planner.torque_margin"]),
+        ("torque_margin = 0.0\n", "torque_margin = nan\n", &["planner.torque_margin", "finite"]),
     ];
     for (from, to, words) in cases {
         assert_names(&refusal(&edited(from, to)), words);
+    }
+    #[rustfmt::skip]
+    let model_errors: &[(&str, &[&str])] = &[
+        ("mass = 1.5\n", &["planner.model_error.mass", "[0, 1)"]),
+        ("inertia = -0.1\n", &["planner.model_error.inertia"]),
+        ("payload = [0.2, 0.1]\n", &["planner.model_error.payload"]),
+    ];
+    for (line, words) in model_errors {
+        let to = format!("torque_margin = 0.0\n\n[planner.model_error]\n{line}");
+        assert_names(&refusal(&edited("torque_margin = 0.0\n", &to)), words);
     }
 }
 

@@ -4,11 +4,14 @@
 #![allow(dead_code)]
 
 use redplan_core::task::{ArmTask, Joints};
-use redplan_core::{Arm, Elbow, Link, PathPoint};
+use redplan_core::{Arm, Elbow, Link, Path, PathPoint};
 
 #[path = "../../../../tests/support/rng.rs"]
 mod rng;
 pub use rng::Rng;
+
+#[path = "../../../../tests/support/paths.rs"]
+pub mod paths;
 
 /// A random valid arm of `n` links built with the public builder.
 pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
@@ -31,6 +34,18 @@ pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
         Ok(arm) => arm,
         Err(e) => panic!("random arm refused: {e}"),
     }
+}
+
+/// A random state on `path`: arc length, its point, eta in [-pi, pi) and an elbow branch.
+pub fn random_state(rng: &mut Rng, path: &Path) -> (f64, PathPoint, f64, Elbow) {
+    let s = rng.uniform(0.0, path.length());
+    let eta = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+    let elbow = if rng.uniform(0.0, 1.0) < 0.5 {
+        Elbow::Positive
+    } else {
+        Elbow::Negative
+    };
+    (s, path.at(s), eta, elbow)
 }
 
 /// Derivative at 0 of `f` by the fourth-order central difference with step `h`.

@@ -80,6 +80,52 @@ fn check_joints(name: &str, p: &Path) {
     }
 }
 
+fn line(start: [f64; 2], end: [f64; 2]) -> PathSpec {
+    PathSpec::Line { start, end }
+}
+
+/// An arc from the polar angle `start` about `center` through `sweep` (rad).
+fn arc(center: [f64; 2], radius: f64, start: f64, sweep: f64) -> PathSpec {
+    PathSpec::Arc {
+        center,
+        radius,
+        start_angle: start,
+        sweep,
+    }
+}
+
+/// `turns` turns of a circle from the polar angle `start` about `center`.
+fn circle(center: [f64; 2], radius: f64, start: f64, direction: Direction, turns: f64) -> PathSpec {
+    PathSpec::Circle {
+        center,
+        radius,
+        start_angle: start,
+        direction,
+        turns,
+    }
+}
+
+/// The one segment of a line or an arc spec, to build chains with the same constructors.
+fn piece(spec: PathSpec) -> Segment {
+    let mut segments = spec.segments("path").unwrap();
+    assert_eq!(segments.len(), 1, "{spec:?}");
+    segments.remove(0)
+}
+
+fn rounded_rectangle(width: f64, height: f64, corner_radius: f64, direction: Direction) -> PathSpec {
+    PathSpec::RoundedRectangle {
+        center: [0.25, 0.0],
+        width,
+        height,
+        corner_radius,
+        direction,
+    }
+}
+
+fn chain(segments: Vec<Segment>) -> PathSpec {
+    PathSpec::Chain { segments }
+}
+
 fn rectangle(direction: Direction) -> PathSpec {
     PathSpec::RoundedRectangle {
         center: [0.25, 0.05],
@@ -91,30 +137,12 @@ fn rectangle(direction: Direction) -> PathSpec {
 }
 
 fn tangent_chain() -> PathSpec {
-    PathSpec::Chain {
-        segments: vec![
-            Segment::Line {
-                start: [0.2, 0.0],
-                end: [0.3, 0.0],
-            },
-            Segment::Arc {
-                center: [0.3, 0.05],
-                radius: 0.05,
-                start_angle: -PI / 2.0,
-                sweep: PI,
-            },
-            Segment::Line {
-                start: [0.3, 0.1],
-                end: [0.2, 0.1],
-            },
-            Segment::Arc {
-                center: [0.2, 0.13],
-                radius: 0.03,
-                start_angle: -PI / 2.0,
-                sweep: -PI / 2.0,
-            },
-        ],
-    }
+    chain(vec![
+        piece(line([0.2, 0.0], [0.3, 0.0])),
+        piece(arc([0.3, 0.05], 0.05, -PI / 2.0, PI)),
+        piece(line([0.3, 0.1], [0.2, 0.1])),
+        piece(arc([0.2, 0.13], 0.03, -PI / 2.0, -PI / 2.0)),
+    ])
 }
 
 #[test]
@@ -130,13 +158,7 @@ fn circles_have_unit_tangents_and_curvature_matching_finite_differences() {
     );
     assert!(paper.is_closed());
 
-    let cw = path(&PathSpec::Circle {
-        center: [0.1, -0.2],
-        radius: 0.04,
-        start_angle: 1.0,
-        direction: Direction::Cw,
-        turns: 2.5,
-    });
+    let cw = path(&circle([0.1, -0.2], 0.04, 1.0, Direction::Cw, 2.5));
     check_derivatives("clockwise circle, 2.5 turns", &cw, 4e-4);
     assert!((cw.length() - 2.5 * TAU * 0.04).abs() < 1e-14);
     let start = cw.at(0.0);
@@ -146,13 +168,7 @@ fn circles_have_unit_tangents_and_curvature_matching_finite_differences() {
     let opposite = Vector2::new(0.1, -0.2) * 2.0 - start.position;
     assert!((end.position - opposite).norm() < 1e-12);
     assert!(!cw.is_closed());
-    let three = path(&PathSpec::Circle {
-        center: [0.1, -0.2],
-        radius: 0.04,
-        start_angle: 1.0,
-        direction: Direction::Ccw,
-        turns: 3.0,
-    });
+    let three = path(&circle([0.1, -0.2], 0.04, 1.0, Direction::Ccw, 3.0));
     check_derivatives("three turns", &three, 4e-4);
     assert!(three.is_closed());
 }
@@ -160,22 +176,14 @@ fn circles_have_unit_tangents_and_curvature_matching_finite_differences() {
 #[test]
 fn arcs_and_lines_have_unit_tangents_and_curvature_matching_finite_differences() {
     for sweep in [2.0, -4.0] {
-        let arc = path(&PathSpec::Arc {
-            center: [0.2, 0.1],
-            radius: 0.03,
-            start_angle: -0.5,
-            sweep,
-        });
+        let arc = path(&arc([0.2, 0.1], 0.03, -0.5, sweep));
         check_derivatives(&format!("arc sweep {sweep}"), &arc, 3e-4);
         assert!((arc.length() - 0.03 * sweep.abs()).abs() < 1e-15);
         let end = arc.at(arc.length()).position;
         let want = Vector2::new(0.2, 0.1) + Vector2::new((sweep - 0.5).cos(), (sweep - 0.5).sin()) * 0.03;
         assert!((end - want).norm() < 1e-15);
     }
-    let line = path(&PathSpec::Line {
-        start: [0.1, 0.2],
-        end: [0.3, -0.1],
-    });
+    let line = path(&line([0.1, 0.2], [0.3, -0.1]));
     check_derivatives("line", &line, 1e-3);
     assert!((line.length() - 0.2_f64.hypot(0.3)).abs() < 1e-15);
     assert!((line.at(line.length()).position - Vector2::new(0.3, -0.1)).norm() < 1e-15);
@@ -237,12 +245,7 @@ fn a_reversed_path_is_the_same_curve_travelled_backwards() {
         PathSpec::paper_circle(),
         tangent_chain(),
         rectangle(Direction::Cw),
-        PathSpec::Arc {
-            center: [0.2, 0.05],
-            radius: 0.01,
-            start_angle: 0.3,
-            sweep: -2.5,
-        },
+        arc([0.2, 0.05], 0.01, 0.3, -2.5),
     ];
     for spec in specs {
         let p = path(&spec);
@@ -279,55 +282,29 @@ fn a_reversed_path_is_the_same_curve_travelled_backwards() {
 
 #[test]
 fn a_chain_with_a_corner_is_refused() {
-    let spec = PathSpec::Chain {
-        segments: vec![
-            Segment::Line {
-                start: [0.2, 0.0],
-                end: [0.3, 0.0],
-            },
-            Segment::Line {
-                start: [0.3, 0.0],
-                end: [0.3, 0.1],
-            },
-        ],
-    };
+    let spec = chain(vec![
+        piece(line([0.2, 0.0], [0.3, 0.0])),
+        piece(line([0.3, 0.0], [0.3, 0.1])),
+    ]);
     let err = spec.build("path").expect_err("a corner");
     let message = err.to_string();
     assert!(message.contains("path.segments[1]"), "{message}");
     assert!(message.contains("tangent"), "{message}");
     // An arc that meets the line but turns the wrong way is a corner too.
-    let spec = PathSpec::Chain {
-        segments: vec![
-            Segment::Line {
-                start: [0.2, 0.0],
-                end: [0.3, 0.0],
-            },
-            Segment::Arc {
-                center: [0.3, 0.05],
-                radius: 0.05,
-                start_angle: -PI / 2.0,
-                sweep: -PI,
-            },
-        ],
-    };
+    let spec = chain(vec![
+        piece(line([0.2, 0.0], [0.3, 0.0])),
+        piece(arc([0.3, 0.05], 0.05, -PI / 2.0, -PI)),
+    ]);
     let message = spec.build("path").expect_err("reversed").to_string();
     assert!(message.contains("path.segments[1]"), "{message}");
 }
 
 #[test]
 fn a_chain_with_a_gap_is_refused() {
-    let spec = PathSpec::Chain {
-        segments: vec![
-            Segment::Line {
-                start: [0.2, 0.0],
-                end: [0.3, 0.0],
-            },
-            Segment::Line {
-                start: [0.3001, 0.0],
-                end: [0.4, 0.0],
-            },
-        ],
-    };
+    let spec = chain(vec![
+        piece(line([0.2, 0.0], [0.3, 0.0])),
+        piece(line([0.3001, 0.0], [0.4, 0.0])),
+    ]);
     let message = spec.build("path").expect_err("a gap").to_string();
     assert!(message.contains("path.segments[1].start"), "{message}");
     assert!(message.contains("gap"), "{message}");
@@ -339,66 +316,14 @@ fn a_chain_with_a_gap_is_refused() {
 #[test]
 fn degenerate_pieces_are_refused_naming_the_field() {
     let cases = [
+        (circle([0.25, 0.0], 0.0, 0.0, Direction::Ccw, 1.0), "path.radius"),
+        (circle([0.25, 0.0], 0.01, 0.0, Direction::Ccw, 0.0), "path.turns"),
+        (arc([0.25, 0.0], 0.01, f64::NAN, 1.0), "path.start_angle"),
+        (arc([0.25, 0.0], 0.01, 0.0, 0.0), "path.sweep"),
+        (line([0.2, 0.0], [0.2, 0.0]), "path.end"),
+        (line([0.2, f64::INFINITY], [0.2, 0.0]), "path.start[1]"),
         (
-            PathSpec::Circle {
-                center: [0.25, 0.0],
-                radius: 0.0,
-                start_angle: 0.0,
-                direction: Direction::Ccw,
-                turns: 1.0,
-            },
-            "path.radius",
-        ),
-        (
-            PathSpec::Circle {
-                center: [0.25, 0.0],
-                radius: 0.01,
-                start_angle: 0.0,
-                direction: Direction::Ccw,
-                turns: 0.0,
-            },
-            "path.turns",
-        ),
-        (
-            PathSpec::Arc {
-                center: [0.25, 0.0],
-                radius: 0.01,
-                start_angle: f64::NAN,
-                sweep: 1.0,
-            },
-            "path.start_angle",
-        ),
-        (
-            PathSpec::Arc {
-                center: [0.25, 0.0],
-                radius: 0.01,
-                start_angle: 0.0,
-                sweep: 0.0,
-            },
-            "path.sweep",
-        ),
-        (
-            PathSpec::Line {
-                start: [0.2, 0.0],
-                end: [0.2, 0.0],
-            },
-            "path.end",
-        ),
-        (
-            PathSpec::Line {
-                start: [0.2, f64::INFINITY],
-                end: [0.2, 0.0],
-            },
-            "path.start[1]",
-        ),
-        (
-            PathSpec::RoundedRectangle {
-                center: [0.25, 0.0],
-                width: 0.04,
-                height: 0.02,
-                corner_radius: 0.011,
-                direction: Direction::Ccw,
-            },
+            rounded_rectangle(0.04, 0.02, 0.011, Direction::Ccw),
             "path.corner_radius",
         ),
     ];
@@ -412,27 +337,10 @@ fn degenerate_pieces_are_refused_naming_the_field() {
 fn nearest_and_farthest_points_bound_every_point_of_the_path() {
     let specs = [
         PathSpec::paper_circle(),
-        PathSpec::Circle {
-            center: [-0.1, 0.2],
-            radius: 0.05,
-            start_angle: 2.0,
-            direction: Direction::Cw,
-            turns: 0.3,
-        },
-        PathSpec::Arc {
-            center: [0.2, 0.1],
-            radius: 0.03,
-            start_angle: -0.5,
-            sweep: 2.0,
-        },
-        PathSpec::Line {
-            start: [-0.3, 0.05],
-            end: [0.3, 0.07],
-        },
-        PathSpec::Line {
-            start: [0.1, 0.05],
-            end: [0.3, 0.07],
-        },
+        circle([-0.1, 0.2], 0.05, 2.0, Direction::Cw, 0.3),
+        arc([0.2, 0.1], 0.03, -0.5, 2.0),
+        line([-0.3, 0.05], [0.3, 0.07]),
+        line([0.1, 0.05], [0.3, 0.07]),
         tangent_chain(),
         rectangle(Direction::Ccw),
         rectangle(Direction::Cw),
@@ -476,16 +384,8 @@ fn a_placed_path_has_its_reference_point_at_the_placement_and_its_length() {
     // Every kind: the bounding box of the unrotated placement is centred at the placement,
     // the length is kept, every point is the rotated and moved point of the original.
     let specs = [
-        PathSpec::Arc {
-            center: [0.2, 0.1],
-            radius: 0.03,
-            start_angle: -0.5,
-            sweep: 2.0,
-        },
-        PathSpec::Line {
-            start: [0.1, 0.05],
-            end: [0.3, 0.07],
-        },
+        arc([0.2, 0.1], 0.03, -0.5, 2.0),
+        line([0.1, 0.05], [0.3, 0.07]),
         tangent_chain(),
         rectangle(Direction::Cw),
     ];
@@ -538,12 +438,7 @@ fn a_placement_by_a_full_turn_about_the_reference_point_is_the_identity() {
 fn the_bounding_box_holds_every_point_and_touches_the_extremes() {
     for spec in [
         PathSpec::paper_circle(),
-        PathSpec::Arc {
-            center: [0.2, 0.1],
-            radius: 0.03,
-            start_angle: -0.5,
-            sweep: 2.0,
-        },
+        arc([0.2, 0.1], 0.03, -0.5, 2.0),
         tangent_chain(),
         rectangle(Direction::Cw),
     ] {
@@ -588,13 +483,7 @@ fn a_corner_radius_of_half_the_shorter_side_is_accepted() {
     // A stadium (straight sides only along x) and a circle made of four quarter arcs.
     for (width, height, r) in [(0.08, 0.02, 0.01), (0.02, 0.06, 0.01), (0.04, 0.04, 0.02)] {
         for direction in [Direction::Ccw, Direction::Cw] {
-            let spec = PathSpec::RoundedRectangle {
-                center: [0.25, 0.0],
-                width,
-                height,
-                corner_radius: r,
-                direction,
-            };
+            let spec = rounded_rectangle(width, height, r, direction);
             let name = format!("{width} x {height}, r = {r}, {direction:?}");
             let p = spec.build("path").unwrap_or_else(|e| panic!("{name}: {e}"));
             check_derivatives(&name, &p, 1e-4);

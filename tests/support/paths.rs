@@ -1,0 +1,15 @@
+//! Planar paths that several tests and examples plan on.
+
+use redplan_core::{Direction, PathSpec};
+
+/// A counter-clockwise rounded rectangle centred on the paper's circle, sides and corner radius
+/// in m: a closed seam whose curvature jumps where the corners meet the sides.
+pub fn rounded_rectangle(width: f64, height: f64, corner_radius: f64) -> PathSpec {
+    PathSpec::RoundedRectangle {
+        center: [0.25, 0.0],
+        width,
+        height,
+        corner_radius,
+        direction: Direction::Ccw,
+    }
+}
