@@ -2,6 +2,17 @@
 
 use redplan_core::{Direction, PathSpec};
 
+/// One counter-clockwise turn of a circle from the polar angle 0 (m).
+pub fn circle(center: [f64; 2], radius: f64) -> PathSpec {
+    PathSpec::Circle {
+        center,
+        radius,
+        start_angle: 0.0,
+        direction: Direction::Ccw,
+        turns: 1.0,
+    }
+}
+
 /// A counter-clockwise rounded rectangle centred on the paper's circle, sides and corner radius
 /// in m: a closed seam whose curvature jumps where the corners meet the sides.
 pub fn rounded_rectangle(width: f64, height: f64, corner_radius: f64) -> PathSpec {

@@ -10,20 +10,8 @@ use std::time::Instant;
 #[path = "../../../tests/support/paths.rs"]
 mod paths;
 
-use redplan_core::planar::path::Direction;
 use redplan_core::planner::PlannerKind;
-use redplan_core::scenario::PathSpec;
 use redplan_core::{NoProgress, Scenario, plan};
-
-fn circle(x: f64, y: f64) -> PathSpec {
-    PathSpec::Circle {
-        center: [x, y],
-        radius: 0.005,
-        start_angle: 0.0,
-        direction: Direction::Ccw,
-        turns: 1.0,
-    }
-}
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -52,7 +40,7 @@ fn main() {
         (0.3, -0.1),
     ] {
         let mut s = base.clone();
-        s.path = circle(x, y);
+        s.path = paths::circle([x, y], 0.005);
         cases.push((format!("circle at ({x}, {y})"), s));
     }
     let mut rect = base.clone();

@@ -11,11 +11,12 @@ mod common;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+use common::no_point;
 use nalgebra::{Rotation3, Vector3};
-use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset};
+use redplan_core::Elbow;
+use redplan_core::spatial::{ChainSpec, SpatialArm, ToolOffset};
 use redplan_core::task::{ArmTask, Joints};
 use redplan_core::task::{FullPoseSeamTask, FullPoseTask};
-use redplan_core::{Elbow, PathPoint};
 
 fn models() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models")
@@ -68,17 +69,7 @@ fn task(
         Vector3::y()
     };
     let u = (pick - n * pick.dot(&n)).normalize();
-    let c = pose.translation.vector - u * RADIUS;
-    let seam = Seam3::from_spec(
-        &SeamSpec3::Circle {
-            center: [c.x, c.y, c.z],
-            normal: [n.x, n.y, n.z],
-            radius: RADIUS,
-            start_direction: [u.x, u.y, u.z],
-        },
-        "seam",
-    )
-    .unwrap();
+    let seam = common::circle_through(pose.translation.vector, n, u, RADIUS);
     let orientation: Rotation3<f64> = pose.rotation.to_rotation_matrix();
     let task = FullPoseTask::new(arm, seam, orientation, eta_joint).unwrap();
     FullPoseSeamTask::new(task, seed, Vector3::new(0.0, 0.0, -9.81), false).unwrap()
@@ -93,15 +84,6 @@ fn panda_task() -> &'static FullPoseSeamTask {
 fn fixture_task() -> &'static FullPoseSeamTask {
     static TASK: OnceLock<FullPoseSeamTask> = OnceLock::new();
     TASK.get_or_init(|| task(fixture(), &FIXTURE_SEED, None, FIXTURE_ETA_JOINT))
-}
-
-/// The planar point the seam passes is ignored by spatial tasks.
-fn no_point() -> PathPoint {
-    PathPoint {
-        position: nalgebra::Vector2::zeros(),
-        tangent: nalgebra::Vector2::x(),
-        curvature: nalgebra::Vector2::zeros(),
-    }
 }
 
 /// Name, task and the seed's eta.

@@ -4,6 +4,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
 
 use nalgebra::Vector3;
@@ -136,15 +138,7 @@ fn tangent_and_curvature_are_the_derivatives() {
             worst_t = worst_t.max((fd_t - p.tangent).norm());
             worst_k = worst_k.max((fd_k - p.curvature).norm());
         }
-        eprintln!("{name}: f' vs FD {worst_t:.2e}, f'' vs FD {worst_k:.2e}");
-        assert!(
-            worst_t < 1e-8,
-            "{name}: tangent vs finite differences {worst_t:.3e}"
-        );
-        assert!(
-            worst_k < 1e-6,
-            "{name}: curvature vs finite differences {worst_k:.3e}"
-        );
+        common::assert_errors_below(name, &[("f' vs FD", worst_t, 1e-8), ("f'' vs FD", worst_k, 1e-6)]);
     }
 }
 
@@ -225,52 +219,33 @@ fn refusals_name_the_field() {
     };
     assert_eq!(field_of(&arc).0, "seam.sweep");
     // Pieces that do not meet, and pieces that meet with a corner.
-    let gap = SeamSpec3::Chain {
-        pieces: vec![
-            SeamPiece3::Line {
-                start: [0.0; 3],
-                end: [1.0, 0.0, 0.0],
-            },
-            SeamPiece3::Line {
-                start: [1.0, 0.001, 0.0],
-                end: [2.0, 0.0, 0.0],
-            },
-        ],
-    };
+    let line = |start: [f64; 3], end: [f64; 3]| SeamPiece3::Line { start, end };
+    let chain = |pieces: Vec<SeamPiece3>| SeamSpec3::Chain { pieces };
+    let gap = chain(vec![
+        line([0.0; 3], [1.0, 0.0, 0.0]),
+        line([1.0, 0.001, 0.0], [2.0, 0.0, 0.0]),
+    ]);
     let (f, r) = field_of(&gap);
     assert_eq!(f, "seam.pieces[1]");
     assert!(r.contains("does not start where piece 0 ends"), "{r}");
-    let corner = SeamSpec3::Chain {
-        pieces: vec![
-            SeamPiece3::Line {
-                start: [0.0; 3],
-                end: [1.0, 0.0, 0.0],
-            },
-            SeamPiece3::Line {
-                start: [1.0, 0.0, 0.0],
-                end: [1.0, 1.0, 0.0],
-            },
-        ],
-    };
+    let corner = chain(vec![
+        line([0.0; 3], [1.0, 0.0, 0.0]),
+        line([1.0, 0.0, 0.0], [1.0, 1.0, 0.0]),
+    ]);
     let (f, r) = field_of(&corner);
     assert_eq!(f, "seam.pieces[1]");
     assert!(r.contains("tangent jumps"), "{r}");
     // An arc entered against its direction of travel is a corner too.
-    let reverse = SeamSpec3::Chain {
-        pieces: vec![
-            SeamPiece3::Line {
-                start: [0.0, -1.0, 0.0],
-                end: [1.0, 0.0, 0.0],
-            },
-            SeamPiece3::Arc {
-                center: [0.0; 3],
-                normal: [0.0, 0.0, 1.0],
-                radius: 1.0,
-                start_direction: [1.0, 0.0, 0.0],
-                sweep: -1.0,
-            },
-        ],
-    };
+    let reverse = chain(vec![
+        line([0.0, -1.0, 0.0], [1.0, 0.0, 0.0]),
+        SeamPiece3::Arc {
+            center: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+            radius: 1.0,
+            start_direction: [1.0, 0.0, 0.0],
+            sweep: -1.0,
+        },
+    ]);
     assert_eq!(field_of(&reverse).0, "seam.pieces[1]");
     assert_eq!(field_of(&SeamSpec3::Chain { pieces: vec![] }).0, "seam.pieces");
 }

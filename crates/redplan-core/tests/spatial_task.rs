@@ -4,14 +4,17 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
+use common::{assert_errors_below, central_difference_errors, circle_through, no_point};
 use nalgebra::{DVector, Vector3};
+use redplan_core::Elbow;
 use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, SpatialArm, ToolOffset};
 use redplan_core::task::ArmTask;
 use redplan_core::task::{ToolAxisSeamTask, ToolAxisTask};
-use redplan_core::{Elbow, PathPoint};
 
 const Q0: [f64; 6] = [0.3, -1.2, 1.5, -1.9, -1.57, 0.2];
 const RADIUS: f64 = 0.04;
@@ -29,18 +32,7 @@ fn task() -> (ToolAxisTask, f64) {
     let pose = arm.tool_pose(&Q0).unwrap();
     let d = pose.rotation * Vector3::z();
     let u = (pose.rotation * Vector3::x()).normalize();
-    let p = pose.translation.vector;
-    let c = p - u * RADIUS;
-    let seam = Seam3::from_spec(
-        &SeamSpec3::Circle {
-            center: [c.x, c.y, c.z],
-            normal: [d.x, d.y, d.z],
-            radius: RADIUS,
-            start_direction: [u.x, u.y, u.z],
-        },
-        "seam",
-    )
-    .unwrap();
+    let seam = circle_through(pose.translation.vector, d, u, RADIUS);
     let task = ToolAxisTask::new(arm, seam, [d.x, d.y, d.z], "tool_axis").unwrap();
     let eta0 = task.roll(&Q0).unwrap();
     (task, eta0)
@@ -114,26 +106,23 @@ fn joint_rates_and_accelerations_match_finite_differences_of_ik() {
             .unwrap()
             .unwrap()
         };
-        let h = 1e-3;
-        let (qp, qm) = (at(h), at(-h));
-        let fd_qd = (&qp - &qm) / (2.0 * h);
-        let fd_qdd = (&qp - &q * 2.0 + &qm) / (h * h);
         let qd = task.joint_rates(q.as_slice(), s, v, eta_dot).unwrap();
         let qdd = task
             .joint_accelerations(q.as_slice(), qd.as_slice(), s, v, eta_ddot)
             .unwrap();
-        worst_qd = worst_qd.max((&fd_qd - &qd).amax() / (1.0 + qd.amax()));
-        worst_qdd = worst_qdd.max((&fd_qdd - &qdd).amax() / (1.0 + qdd.amax()));
+        let (e_qd, e_qdd) = central_difference_errors(at, &q, &qd, &qdd, 1e-3);
+        worst_qd = worst_qd.max(e_qd);
+        worst_qdd = worst_qdd.max(e_qdd);
         q_prev = q;
     }
-    eprintln!("qd vs FD {worst_qd:.2e}, qdd vs FD {worst_qdd:.2e}");
-    assert!(
-        worst_qd < 1e-6,
-        "qd and finite differences differ by {worst_qd:.3e}"
-    );
-    assert!(
-        worst_qdd < 1e-4,
-        "qdd and finite differences differ by {worst_qdd:.3e}"
+    assert_rates_match(&"tool-axis task", worst_qd, worst_qdd);
+}
+
+/// The joint rates and accelerations match finite differences of the poses.
+fn assert_rates_match(name: &str, worst_qd: f64, worst_qdd: f64) {
+    assert_errors_below(
+        name,
+        &[("qd vs FD", worst_qd, 1e-6), ("qdd vs FD", worst_qdd, 1e-4)],
     );
 }
 
@@ -197,20 +186,11 @@ fn seam_task() -> ToolAxisSeamTask {
     ToolAxisSeamTask::new(task, &Q0, Vector3::new(0.0, 0.0, -9.81), true).unwrap()
 }
 
-/// The planar point the seam passes; the spatial task takes its own 3D seam point at s.
-fn planar_point() -> PathPoint {
-    PathPoint {
-        position: nalgebra::Vector2::zeros(),
-        tangent: nalgebra::Vector2::x(),
-        curvature: nalgebra::Vector2::zeros(),
-    }
-}
-
 #[test]
 fn seam_task_poses_cover_the_seam_and_every_roll_on_one_branch() {
     let t = seam_task();
     let (task, _) = task();
-    let point = planar_point();
+    let point = no_point();
     let l = task.seam().length();
     let mut worst = 0.0f64;
     let mut count = 0;
@@ -249,7 +229,7 @@ fn seam_task_poses_cover_the_seam_and_every_roll_on_one_branch() {
 fn seam_task_rates_accelerations_and_torques_are_exact() {
     let t = seam_task();
     let (task, _) = task();
-    let point = planar_point();
+    let point = no_point();
     let l = task.seam().length();
     let (v, eta_dot, eta_ddot) = (0.05, -0.7, 1.9);
     let mut worst_qd = 0.0f64;
@@ -271,16 +251,13 @@ fn seam_task_rates_accelerations_and_torques_are_exact() {
                 .as_slice(),
             )
         };
-        let h = 1e-3;
         let q = DVector::from_column_slice(pose.q.as_slice());
-        let (qp, qm) = (at(h), at(-h));
-        let fd_qd = (&qp - &qm) / (2.0 * h);
-        let fd_qdd = (&qp - &q * 2.0 + &qm) / (h * h);
         let state = t.joint_state(&pose, &point, v, eta_dot, eta_ddot);
         let qd = DVector::from_column_slice(state.qd.as_slice());
         let qdd = DVector::from_column_slice(state.qdd.as_slice());
-        worst_qd = worst_qd.max((&fd_qd - &qd).amax() / (1.0 + qd.amax()));
-        worst_qdd = worst_qdd.max((&fd_qdd - &qdd).amax() / (1.0 + qdd.amax()));
+        let (e_qd, e_qdd) = central_difference_errors(at, &q, &qd, &qdd, 1e-3);
+        worst_qd = worst_qd.max(e_qd);
+        worst_qdd = worst_qdd.max(e_qdd);
         // Ra = U^T qdd moves only the roll: the redundant part of qdd is U Ra.
         let tau = t.torques(&pose, &state.qd, &state.qdd, true);
         let reference = task
@@ -296,21 +273,13 @@ fn seam_task_rates_accelerations_and_torques_are_exact() {
             assert!((tau[j] - reference[j]).abs() < 1e-12);
         }
     }
-    eprintln!("seam task: qd vs FD {worst_qd:.2e}, qdd vs FD {worst_qdd:.2e}");
-    assert!(
-        worst_qd < 1e-6,
-        "qd and finite differences differ by {worst_qd:.3e}"
-    );
-    assert!(
-        worst_qdd < 1e-4,
-        "qdd and finite differences differ by {worst_qdd:.3e}"
-    );
+    assert_rates_match("seam task", worst_qd, worst_qdd);
 }
 
 #[test]
 fn seam_task_is_deterministic() {
     let (a, b) = (seam_task(), seam_task());
-    let point = planar_point();
+    let point = no_point();
     for k in 0..10 {
         let s = 0.02 * k as f64;
         let pa = a.pose(s, &point, 0.3 * k as f64 - 1.0, Elbow::Positive).unwrap();

@@ -8,7 +8,7 @@ mod common;
 use redplan_core::ScenarioPath;
 use std::f64::consts::TAU;
 
-use common::paths::rounded_rectangle;
+use common::paths::{circle, rounded_rectangle};
 use common::{Rng, random_state};
 use nalgebra::Vector3;
 use redplan_core::planar::arm::Link;
@@ -68,20 +68,12 @@ fn newton_ik_agrees_with_the_closed_form_in_q_and_its_path_derivatives() {
                     .fold(0.0, f64::max)
             };
             assert!(gap(&ga.q, &gb.q) < 1e-9, "q: {} vs {}", ga.q, gb.q);
-            let scale = 1.0 + ga.qd.amax();
-            assert!(
-                (ga.qd - gb.qd).amax() < 1e-9 * scale,
-                "q': {} vs {}",
-                ga.qd,
-                gb.qd
-            );
-            let scale = 1.0 + ga.qdd.amax();
-            assert!(
-                (ga.qdd - gb.qdd).amax() < 1e-9 * scale,
-                "q'': {} vs {}",
-                ga.qdd,
-                gb.qdd
-            );
+            // Rates relative to their size.
+            let close = |what: &str, x: &Vector3<f64>, y: &Vector3<f64>| {
+                assert!((x - y).amax() < 1e-9 * (1.0 + x.amax()), "{what}: {x} vs {y}");
+            };
+            close("q'", &ga.qd, &gb.qd);
+            close("q''", &ga.qdd, &gb.qdd);
             assert!((a.null - b.null).amax() < 1e-9, "U: {} vs {}", a.null, b.null);
             compared += 1;
         }
@@ -330,13 +322,7 @@ fn tasks_the_planners_cannot_take_are_refused_naming_the_numbers() {
     );
     // A wrist out of reach with the angle held.
     let mut s = Scenario::example("planar4-nozzle").expect("example");
-    s.path = PathSpec::Circle {
-        center: [0.37, 0.0],
-        radius: 0.01,
-        start_angle: 0.0,
-        direction: Direction::Ccw,
-        turns: 1.0,
-    };
+    s.path = circle([0.37, 0.0], 0.01);
     let m = prepare(&s).expect_err("wrist out of reach").to_string();
     assert!(m.contains("base of the last link"), "{m}");
     // The same refusals through `scenario --check`'s question.

@@ -128,29 +128,20 @@ fn the_default_is_the_papers_circle_and_table_one_arm() {
 
 #[test]
 fn a_minimal_file_takes_the_defaults() {
-    let text = r#"
-        [[arm.links]]
-        length = 0.2
-        mass = 0.2
-        com = 0.1
-        inertia = 6.66e-4
-        torque_min = -6.4
-        torque_max = 6.4
-
-        [[arm.links]]
-        length = 0.15
-        mass = 0.15
-        com = 0.075
-        inertia = 2.81e-4
-        torque_min = -2.7
-        torque_max = 2.7
-
-        [path]
-        kind = "circle"
-        center = [0.25, 0.0]
-        radius = 0.005
-    "#;
-    let s = Scenario::from_toml_str(text, "minimal").expect("valid");
+    // Two links with symmetric torque limits, and a circle.
+    let link = |length: f64, mass: f64, com: f64, inertia: f64, torque: f64| {
+        format!(
+            "[[arm.links]]\nlength = {length}\nmass = {mass}\ncom = {com}\ninertia = {inertia:e}\n\
+             torque_min = -{torque}\ntorque_max = {torque}\n\n"
+        )
+    };
+    let text = [
+        link(0.2, 0.2, 0.1, 6.66e-4, 6.4),
+        link(0.15, 0.15, 0.075, 2.81e-4, 2.7),
+        "[path]\nkind = \"circle\"\ncenter = [0.25, 0.0]\nradius = 0.005\n".to_string(),
+    ]
+    .concat();
+    let s = Scenario::from_toml_str(&text, "minimal").expect("valid");
     assert_eq!(s.planner, PlannerSettings::default());
     assert_eq!(s.name, "unnamed");
     assert_eq!(s.path, {

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+use nalgebra::{DVector, Vector3};
+use redplan_core::spatial::{Seam3, SeamSpec3};
 use redplan_core::task::{ArmTask, Joints};
 use redplan_core::{Arm, Elbow, Link, Path, PathPoint};
 
@@ -46,6 +48,53 @@ pub fn random_state(rng: &mut Rng, path: &Path) -> (f64, PathPoint, f64, Elbow) 
         Elbow::Negative
     };
     (s, path.at(s), eta, elbow)
+}
+
+/// Prints each `(what, error, bound)` under `name`, then asserts every error is below its bound.
+pub fn assert_errors_below(name: &str, errors: &[(&str, f64, f64)]) {
+    let line: Vec<String> = errors
+        .iter()
+        .map(|(what, e, _)| format!("{what} {e:.2e}"))
+        .collect();
+    eprintln!("{name}: {}", line.join(", "));
+    for &(what, error, bound) in errors {
+        assert!(error < bound, "{name}: {what} {error:.3e}, not below {bound:e}");
+    }
+}
+
+/// Worst relative errors of `qd` and `qdd` against the central differences with step `h` of
+/// `at(t)`, the joint motion with `at(0) = q`.
+pub fn central_difference_errors(
+    at: impl Fn(f64) -> DVector<f64>,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    qdd: &DVector<f64>,
+    h: f64,
+) -> (f64, f64) {
+    let (qp, qm) = (at(h), at(-h));
+    let fd_qd = (&qp - &qm) / (2.0 * h);
+    let fd_qdd = (&qp - q * 2.0 + &qm) / (h * h);
+    (
+        (&fd_qd - qd).amax() / (1.0 + qd.amax()),
+        (&fd_qdd - qdd).amax() / (1.0 + qdd.amax()),
+    )
+}
+
+/// The circle seam of `radius` through `point`, in the plane perpendicular to the unit `normal`,
+/// starting there with its centre `radius` from `point` against the unit `start_direction`.
+pub fn circle_through(
+    point: Vector3<f64>,
+    normal: Vector3<f64>,
+    start_direction: Vector3<f64>,
+    radius: f64,
+) -> Seam3 {
+    let spec = SeamSpec3::Circle {
+        center: (point - start_direction * radius).into(),
+        normal: normal.into(),
+        radius,
+        start_direction: start_direction.into(),
+    };
+    Seam3::from_spec(&spec, "seam").unwrap_or_else(|e| panic!("{spec:?}: {e}"))
 }
 
 /// Derivative at 0 of `f` by the fourth-order central difference with step `h`.

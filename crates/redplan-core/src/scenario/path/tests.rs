@@ -69,13 +69,10 @@ fn check_derivatives(name: &str, p: &Path, h: f64) {
 fn check_joints(name: &str, p: &Path) {
     for &s in p.joints() {
         let (left, right) = (p.at_left(s), p.at(s));
+        let jumps = [left.position - right.position, left.tangent - right.tangent].map(|d| d.norm());
         assert!(
-            (left.position - right.position).norm() < 1e-12,
-            "{name}: f jumps at s = {s}"
-        );
-        assert!(
-            (left.tangent - right.tangent).norm() < 1e-9,
-            "{name}: f' jumps at s = {s}"
+            jumps[0] < 1e-12 && jumps[1] < 1e-9,
+            "{name}: f and f' jump by {jumps:?} at s = {s}"
         );
     }
 }
