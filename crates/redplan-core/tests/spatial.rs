@@ -15,7 +15,7 @@ use redplan_core::Error;
 use redplan_core::spatial::urdf::urdf_transform;
 use redplan_core::spatial::{ChainSpec, SpatialArm, ToolOffset};
 
-use common::Rng;
+use common::{Rng, assert_errors_below, fixture_chain};
 
 fn fixture() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/arm7.urdf")
@@ -25,20 +25,8 @@ fn fixture_text() -> String {
     std::fs::read_to_string(fixture()).unwrap()
 }
 
-/// The fixture's chain from base to tcp with its tool offset and the two locked side joints.
-fn chain_spec() -> ChainSpec {
-    let mut spec = ChainSpec::new("base", "tcp");
-    spec.tool_offset = Some(ToolOffset {
-        xyz: [0.01, -0.02, 0.03],
-        rpy: [0.1, 0.2, -0.3],
-    });
-    spec.locked.insert("left_finger_joint".into(), 0.02);
-    spec.locked.insert("camera_joint".into(), 0.3);
-    spec
-}
-
 fn arm() -> SpatialArm {
-    SpatialArm::from_urdf_file(&fixture(), &chain_spec()).unwrap()
+    SpatialArm::from_urdf_file(&fixture(), &fixture_chain()).unwrap()
 }
 
 const GRAVITY: [f64; 3] = [0.7, -1.3, -9.6];
@@ -136,8 +124,7 @@ fn rnea_matches_euler_lagrange_of_the_energies() {
             worst = worst.max(err);
         }
     }
-    eprintln!("RNEA vs Euler-Lagrange: worst relative difference {worst:.3e}");
-    assert!(worst < 1e-6, "RNEA and Euler-Lagrange differ by {worst:.3e}");
+    assert_errors_below("RNEA", &[("relative difference to Euler-Lagrange", worst, 1e-6)]);
 }
 
 #[test]
@@ -215,11 +202,7 @@ fn jacobian_matches_finite_differences_of_the_tool_pose() {
             }
         }
     }
-    eprintln!("Jacobian vs finite differences: worst {worst:.3e}");
-    assert!(
-        worst < 1e-8,
-        "Jacobian and finite differences differ by {worst:.3e}"
-    );
+    assert_errors_below("Jacobian", &[("vs finite differences", worst, 1e-8)]);
 }
 
 #[test]
@@ -253,11 +236,7 @@ fn jdot_qd_matches_finite_differences_of_the_jacobian() {
             );
         }
     }
-    eprintln!("Jdot qd vs finite differences: worst relative {worst:.3e}");
-    assert!(
-        worst < 1e-7,
-        "Jdot qd and finite differences differ by {worst:.3e}"
-    );
+    assert_errors_below("Jdot qd", &[("relative to finite differences", worst, 1e-7)]);
 }
 
 #[test]
@@ -496,7 +475,7 @@ fn ur5_fixture_has_the_published_limits_and_masses() {
 #[test]
 fn a_payload_adds_the_torques_of_its_weight_and_of_its_motion() {
     let base = arm();
-    let spec = chain_spec();
+    let spec = fixture_chain();
     let com = [0.02, -0.03, 0.07];
     let mut point = spec.clone();
     point.payload = Some(redplan_core::spatial::Payload {

@@ -6,8 +6,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::path::PathBuf;
 
+use common::fixture_chain;
 use nalgebra::Vector3;
 use redplan_core::replay::spatial::TORQUE_AGREEMENT;
 use redplan_core::replay::{ReplayReport, ReplaySettings, SpatialSample, replay_spatial};
@@ -24,17 +27,6 @@ fn model(name: &str) -> PathBuf {
     } else {
         root.join("../../models").join(name)
     }
-}
-
-fn fixture_spec() -> ChainSpec {
-    let mut spec = ChainSpec::new("base", "tcp");
-    spec.tool_offset = Some(redplan_core::spatial::ToolOffset {
-        xyz: [0.01, -0.02, 0.03],
-        rpy: [0.1, 0.2, -0.3],
-    });
-    spec.locked.insert("left_finger_joint".into(), 0.02);
-    spec.locked.insert("camera_joint".into(), 0.3);
-    spec
 }
 
 fn ur5_spec() -> ChainSpec {
@@ -129,7 +121,7 @@ fn engine_agrees_with_the_plan_on_a_smooth_motion_of_the_ur5_the_panda_and_the_f
     for (file, spec, q0) in [
         ("ur5.urdf", ur5_spec(), UR5_Q0.to_vec()),
         ("panda.urdf", panda_spec(), PANDA_Q0.to_vec()),
-        ("arm7.urdf", fixture_spec(), FIXTURE_Q0.to_vec()),
+        ("arm7.urdf", fixture_chain(), FIXTURE_Q0.to_vec()),
     ] {
         let text = physical(file);
         let arm = SpatialArm::from_urdf_str(&text, file, &spec).unwrap();
@@ -213,49 +205,25 @@ fn bad_samples_are_refused_naming_the_field() {
     let arm = SpatialArm::from_urdf_file(&model("ur5.urdf"), &spec).unwrap();
     let mut samples = smooth_motion(&arm, &UR5_Q0);
     samples[3].qd.pop();
-    let err = replay_spatial(
-        &UrdfSource::Path(model("ur5.urdf")),
-        &spec,
-        GRAVITY,
-        &samples,
-        &ReplaySettings::quick(),
-    )
-    .unwrap_err();
-    assert!(err.to_string().contains("samples[3].qd"), "{err}");
-    let err = replay_spatial(
-        &UrdfSource::Path(model("nope.urdf")),
-        &spec,
-        GRAVITY,
-        &samples,
-        &ReplaySettings::quick(),
-    )
-    .unwrap_err();
-    assert!(err.to_string().contains("nope.urdf"), "{err}");
-    let settings = ReplaySettings {
-        step: 0.0,
-        ..ReplaySettings::quick()
+    // The message of the replay's refusal of `samples` on the chain `spec` of the model `urdf`.
+    let refusal = |urdf: &str, spec: &ChainSpec, samples: &[SpatialSample], settings: &ReplaySettings| {
+        let source = UrdfSource::Path(model(urdf));
+        replay_spatial(&source, spec, GRAVITY, samples, settings)
+            .unwrap_err()
+            .to_string()
     };
-    let err = replay_spatial(
-        &UrdfSource::Path(model("ur5.urdf")),
-        &spec,
-        GRAVITY,
-        &samples,
-        &settings,
-    )
-    .unwrap_err();
-    assert!(err.to_string().contains("replay.step"), "{err}");
+    let quick = ReplaySettings::quick();
+    let err = refusal("ur5.urdf", &spec, &samples, &quick);
+    assert!(err.contains("samples[3].qd"), "{err}");
+    let err = refusal("nope.urdf", &spec, &samples, &quick);
+    assert!(err.contains("nope.urdf"), "{err}");
+    let settings = ReplaySettings { step: 0.0, ..quick };
+    let err = refusal("ur5.urdf", &spec, &samples, &settings);
+    assert!(err.contains("replay.step"), "{err}");
     // The fixture as it is: tensors no rigid body has.
-    let fixture = SpatialArm::from_urdf_file(&model("arm7.urdf"), &fixture_spec()).unwrap();
+    let fixture = SpatialArm::from_urdf_file(&model("arm7.urdf"), &fixture_chain()).unwrap();
     let samples = smooth_motion(&fixture, &FIXTURE_Q0);
-    let err = replay_spatial(
-        &UrdfSource::Path(model("arm7.urdf")),
-        &fixture_spec(),
-        GRAVITY,
-        &samples,
-        &ReplaySettings::quick(),
-    )
-    .unwrap_err();
-    let text = err.to_string();
+    let text = refusal("arm7.urdf", &fixture_chain(), &samples, &ReplaySettings::quick());
     assert!(
         text.contains("not positive semi-definite")
             && UNPHYSICAL.iter().any(|l| text.contains(&format!("link '{l}'"))),
@@ -271,34 +239,19 @@ fn bad_samples_are_refused_naming_the_field() {
 /// by itself is shown here on the quarter.)
 #[test]
 fn a_full_pose_motion_of_the_panda_replays_in_the_engine() {
-    use redplan_core::spatial::{Seam3, SeamSpec3};
+    use redplan_core::Elbow;
     use redplan_core::task::ArmTask;
     use redplan_core::task::{FullPoseSeamTask, FullPoseTask};
-    use redplan_core::{Elbow, PathPoint};
     let spec = panda_spec();
     let arm = SpatialArm::from_urdf_file(&model("panda.urdf"), &spec).unwrap();
     let pose = arm.tool_pose(&PANDA_Q0).unwrap();
-    let c = pose.translation.vector - Vector3::x() * 0.05;
-    let seam = Seam3::from_spec(
-        &SeamSpec3::Circle {
-            center: [c.x, c.y, c.z],
-            normal: [0.0, 0.0, 1.0],
-            radius: 0.05,
-            start_direction: [1.0, 0.0, 0.0],
-        },
-        "seam",
-    )
-    .unwrap();
+    let seam = common::circle_through(pose.translation.vector, Vector3::z(), Vector3::x(), 0.05);
     let task = FullPoseTask::new(arm, seam, pose.rotation.to_rotation_matrix(), 6).unwrap();
     let task = FullPoseSeamTask::new(task, &PANDA_Q0, Vector3::from(GRAVITY), false).unwrap();
     let (v, eta0) = (0.25, PANDA_Q0[6]);
     let lap = task.task().seam().length() / v;
     let duration = lap / 4.0;
-    let point = PathPoint {
-        position: nalgebra::Vector2::zeros(),
-        tangent: nalgebra::Vector2::x(),
-        curvature: nalgebra::Vector2::zeros(),
-    };
+    let point = common::no_point();
     let count = 250;
     let samples: Vec<SpatialSample> = (0..=count)
         .map(|k| {

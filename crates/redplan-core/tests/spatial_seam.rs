@@ -221,20 +221,16 @@ fn refusals_name_the_field() {
     // Pieces that do not meet, and pieces that meet with a corner.
     let line = |start: [f64; 3], end: [f64; 3]| SeamPiece3::Line { start, end };
     let chain = |pieces: Vec<SeamPiece3>| SeamSpec3::Chain { pieces };
-    let gap = chain(vec![
-        line([0.0; 3], [1.0, 0.0, 0.0]),
-        line([1.0, 0.001, 0.0], [2.0, 0.0, 0.0]),
-    ]);
-    let (f, r) = field_of(&gap);
-    assert_eq!(f, "seam.pieces[1]");
-    assert!(r.contains("does not start where piece 0 ends"), "{r}");
-    let corner = chain(vec![
-        line([0.0; 3], [1.0, 0.0, 0.0]),
-        line([1.0, 0.0, 0.0], [1.0, 1.0, 0.0]),
-    ]);
-    let (f, r) = field_of(&corner);
-    assert_eq!(f, "seam.pieces[1]");
-    assert!(r.contains("tangent jumps"), "{r}");
+    let gap = [[1.0, 0.001, 0.0], [2.0, 0.0, 0.0]];
+    let corner = [[1.0, 0.0, 0.0], [1.0, 1.0, 0.0]];
+    for ([start, end], reason) in [
+        (gap, "does not start where piece 0 ends"),
+        (corner, "tangent jumps"),
+    ] {
+        let (f, r) = field_of(&chain(vec![line([0.0; 3], [1.0, 0.0, 0.0]), line(start, end)]));
+        assert_eq!(f, "seam.pieces[1]");
+        assert!(r.contains(reason), "{r}");
+    }
     // An arc entered against its direction of travel is a corner too.
     let reverse = chain(vec![
         line([0.0, -1.0, 0.0], [1.0, 0.0, 0.0]),

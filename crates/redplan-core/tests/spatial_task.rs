@@ -189,8 +189,7 @@ fn seam_task() -> ToolAxisSeamTask {
 #[test]
 fn seam_task_poses_cover_the_seam_and_every_roll_on_one_branch() {
     let t = seam_task();
-    let (task, _) = task();
-    let point = no_point();
+    let (task, point) = (t.task(), no_point());
     let l = task.seam().length();
     let mut worst = 0.0f64;
     let mut count = 0;
@@ -204,7 +203,7 @@ fn seam_task_poses_cover_the_seam_and_every_roll_on_one_branch() {
                 .pose(s, &point, eta, Elbow::Positive)
                 .unwrap_or_else(|| panic!("no pose at s = {s}, eta = {eta}"));
             count += 1;
-            worst = worst.max(pose_error(&task, pose.q.as_slice(), s, eta));
+            worst = worst.max(pose_error(task, pose.q.as_slice(), s, eta));
             let q = DVector::from_column_slice(pose.q.as_slice());
             if let Some(p) = &prev {
                 // Neighbouring rolls, neighbouring configurations: one branch.
@@ -228,9 +227,8 @@ fn seam_task_poses_cover_the_seam_and_every_roll_on_one_branch() {
 #[test]
 fn seam_task_rates_accelerations_and_torques_are_exact() {
     let t = seam_task();
-    let (task, _) = task();
     let point = no_point();
-    let l = task.seam().length();
+    let l = t.task().seam().length();
     let (v, eta_dot, eta_ddot) = (0.05, -0.7, 1.9);
     let mut worst_qd = 0.0f64;
     let mut worst_qdd = 0.0f64;
@@ -260,7 +258,8 @@ fn seam_task_rates_accelerations_and_torques_are_exact() {
         worst_qdd = worst_qdd.max(e_qdd);
         // Ra = U^T qdd moves only the roll: the redundant part of qdd is U Ra.
         let tau = t.torques(&pose, &state.qd, &state.qdd, true);
-        let reference = task
+        let reference = t
+            .task()
             .arm()
             .rnea(
                 pose.q.as_slice(),

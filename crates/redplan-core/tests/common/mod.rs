@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use nalgebra::{DVector, Vector3};
-use redplan_core::spatial::{Seam3, SeamSpec3};
+use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, ToolOffset};
 use redplan_core::task::{ArmTask, Joints};
 use redplan_core::{Arm, Elbow, Link, Path, PathPoint};
 
@@ -14,6 +14,19 @@ pub use rng::Rng;
 
 #[path = "../../../../tests/support/paths.rs"]
 pub mod paths;
+
+/// The 7-axis test fixture's chain (tests/data/arm7.urdf) from base to tcp, with its tool offset
+/// and the two side joints locked.
+pub fn fixture_chain() -> ChainSpec {
+    let mut spec = ChainSpec::new("base", "tcp");
+    spec.tool_offset = Some(ToolOffset {
+        xyz: [0.01, -0.02, 0.03],
+        rpy: [0.1, 0.2, -0.3],
+    });
+    spec.locked.insert("left_finger_joint".into(), 0.02);
+    spec.locked.insert("camera_joint".into(), 0.3);
+    spec
+}
 
 /// A random valid arm of `n` links built with the public builder.
 pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
