@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{Rng, derivative, max_abs, max_diff, random_arm};
+use common::{Rng, derivative, max_abs, max_diff, random_arm, repeated};
 use nalgebra::DMatrix;
 use redplan_core::Arm;
 use redplan_core::planar::dynamics::{
@@ -104,16 +104,14 @@ fn states(rng: &mut Rng, n: usize) -> Vec<(Vec<f64>, Vec<f64>, Vec<f64>)> {
 #[test]
 fn rnea_equals_euler_lagrange_without_gravity() {
     let mut rng = Rng::new(1);
-    for n in [2, 3, 4, 5, 6, 9] {
-        for _ in 0..3 {
-            let arm = random_arm(&mut rng, n, 0.0);
-            for (q, qd, qdd) in states(&mut rng, n) {
-                if max_abs(&qd) == 0.0 && max_abs(&qdd) == 0.0 {
-                    continue;
-                }
-                let want = euler_lagrange(&arm, 0.0, &q, &qd, &qdd);
-                assert_close(&format!("n = {n}"), &rnea(&arm, &q, &qd, &qdd), &want, 1e-6);
+    for n in repeated([2, 3, 4, 5, 6, 9], 3) {
+        let arm = random_arm(&mut rng, n, 0.0);
+        for (q, qd, qdd) in states(&mut rng, n) {
+            if max_abs(&qd) == 0.0 && max_abs(&qdd) == 0.0 {
+                continue;
             }
+            let want = euler_lagrange(&arm, 0.0, &q, &qd, &qdd);
+            assert_close(&format!("n = {n}"), &rnea(&arm, &q, &qd, &qdd), &want, 1e-6);
         }
     }
 }
@@ -121,21 +119,19 @@ fn rnea_equals_euler_lagrange_without_gravity() {
 #[test]
 fn rnea_equals_euler_lagrange_with_gravity() {
     let mut rng = Rng::new(2);
-    for n in [2, 3, 4, 5, 6, 9] {
-        for _ in 0..3 {
-            let g = rng.uniform(1.0, 12.0);
-            let arm = random_arm(&mut rng, n, g);
-            for (q, qd, qdd) in states(&mut rng, n) {
-                let want = euler_lagrange(&arm, g, &q, &qd, &qdd);
-                let what = format!("n = {n}, g = {g}");
-                assert_close(&what, &rnea(&arm, &q, &qd, &qdd), &want, 1e-6);
-                // Switching gravity off leaves the arm's other terms.
-                let mut tau = vec![0.0; n];
-                inverse_dynamics_no_gravity(&arm, &q, &qd, &qdd, &mut tau);
-                if max_abs(&qd) > 0.0 || max_abs(&qdd) > 0.0 {
-                    let want = euler_lagrange(&arm, 0.0, &q, &qd, &qdd);
-                    assert_close(&format!("{what}, gravity off"), &tau, &want, 1e-6);
-                }
+    for n in repeated([2, 3, 4, 5, 6, 9], 3) {
+        let g = rng.uniform(1.0, 12.0);
+        let arm = random_arm(&mut rng, n, g);
+        for (q, qd, qdd) in states(&mut rng, n) {
+            let want = euler_lagrange(&arm, g, &q, &qd, &qdd);
+            let what = format!("n = {n}, g = {g}");
+            assert_close(&what, &rnea(&arm, &q, &qd, &qdd), &want, 1e-6);
+            // Switching gravity off leaves the arm's other terms.
+            let mut tau = vec![0.0; n];
+            inverse_dynamics_no_gravity(&arm, &q, &qd, &qdd, &mut tau);
+            if max_abs(&qd) > 0.0 || max_abs(&qdd) > 0.0 {
+                let want = euler_lagrange(&arm, 0.0, &q, &qd, &qdd);
+                assert_close(&format!("{what}, gravity off"), &tau, &want, 1e-6);
             }
         }
     }
@@ -167,35 +163,33 @@ fn torque_splits_into_mass_matrix_bias_and_gravity() {
 #[test]
 fn mass_matrix_is_symmetric_positive_definite_and_the_hessian_of_kinetic_energy() {
     let mut rng = Rng::new(4);
-    for n in 2..=6 {
-        for _ in 0..5 {
-            let arm = random_arm(&mut rng, n, 9.81);
-            let q = rng.vector(n, -3.2, 3.2);
-            let m = DMatrix::from_row_slice(n, n, &mass_matrix(&arm, &q));
-            let scale = m.amax();
-            let asymmetry = (&m - m.transpose()).amax();
-            assert!(
-                asymmetry <= 1e-12 * scale,
-                "n = {n}: M is not symmetric (by {asymmetry:.3e})\n{m}"
-            );
-            let eigen = m.clone().symmetric_eigen();
-            let lowest = eigen.eigenvalues.min();
-            assert!(lowest > 0.0, "n = {n}: M has eigenvalue {lowest:.3e}\n{m}");
-            assert!(m.clone().cholesky().is_some(), "n = {n}: no Cholesky\n{m}");
+    for n in repeated(2..=6, 5) {
+        let arm = random_arm(&mut rng, n, 9.81);
+        let q = rng.vector(n, -3.2, 3.2);
+        let m = DMatrix::from_row_slice(n, n, &mass_matrix(&arm, &q));
+        let scale = m.amax();
+        let asymmetry = (&m - m.transpose()).amax();
+        assert!(
+            asymmetry <= 1e-12 * scale,
+            "n = {n}: M is not symmetric (by {asymmetry:.3e})\n{m}"
+        );
+        let eigen = m.clone().symmetric_eigen();
+        let lowest = eigen.eigenvalues.min();
+        assert!(lowest > 0.0, "n = {n}: M has eigenvalue {lowest:.3e}\n{m}");
+        assert!(m.clone().cholesky().is_some(), "n = {n}: no Cholesky\n{m}");
 
-            // d2T / dqd_i dqd_j by central differences; exact for a quadratic form.
-            let qd = rng.vector(n, -3.0, 3.0);
-            let kinetic = |qd: &[f64]| energies(&arm, 0.0, &q, qd).0;
-            let step = 0.5;
-            let hessian = DMatrix::from_fn(n, n, |i, j| {
-                let t = |a: f64, b: f64| kinetic(&shifted(&shifted(&qd, i, a), j, b));
-                (t(step, step) - t(step, -step) - t(-step, step) + t(-step, -step)) / (4.0 * step * step)
-            });
-            let err = (&hessian - &m).amax();
-            assert!(
-                err <= 1e-9 * scale,
-                "n = {n}: M differs from the Hessian of T by {err:.3e}\nM = {m}\nHessian = {hessian}"
-            );
-        }
+        // d2T / dqd_i dqd_j by central differences; exact for a quadratic form.
+        let qd = rng.vector(n, -3.0, 3.0);
+        let kinetic = |qd: &[f64]| energies(&arm, 0.0, &q, qd).0;
+        let step = 0.5;
+        let hessian = DMatrix::from_fn(n, n, |i, j| {
+            let t = |a: f64, b: f64| kinetic(&shifted(&shifted(&qd, i, a), j, b));
+            (t(step, step) - t(step, -step) - t(-step, step) + t(-step, -step)) / (4.0 * step * step)
+        });
+        let err = (&hessian - &m).amax();
+        assert!(
+            err <= 1e-9 * scale,
+            "n = {n}: M differs from the Hessian of T by {err:.3e}\nM = {m}\nHessian = {hessian}"
+        );
     }
 }

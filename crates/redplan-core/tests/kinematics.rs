@@ -7,7 +7,7 @@ mod common;
 
 use std::f64::consts::{PI, TAU};
 
-use common::{Rng, derivative, max_diff, random_arm};
+use common::{Rng, derivative, max_diff, random_arm, repeated};
 use nalgebra::{Matrix2, Vector2, Vector3};
 use redplan_core::planar::kinematics::{
     Arm3, augmented_jacobian, forward_kinematics, jacobian, jdot_qd, joint_positions, null_vector,
@@ -48,47 +48,51 @@ fn forward_kinematics_is_the_last_joint_position() {
 #[test]
 fn jacobian_and_jdot_qd_agree_with_finite_differences_of_forward_kinematics() {
     let mut rng = Rng::new(11);
-    for n in 2..=6 {
-        for _ in 0..10 {
-            let arm = random_arm(&mut rng, n, 0.0);
-            let q = rng.vector(n, -PI, PI);
-            let qd = rng.vector(n, -3.0, 3.0);
-            let (jx, jy) = jacobian(&arm, &q);
-            for j in 0..n {
-                let mut e = vec![0.0; n];
-                e[j] = 1.0;
-                let dx = derivative(1e-4, |t| hand_along(&arm, &q, &e, t)[0]);
-                let dy = derivative(1e-4, |t| hand_along(&arm, &q, &e, t)[1]);
-                assert!(
-                    (jx[j] - dx).abs() < 1e-9 && (jy[j] - dy).abs() < 1e-9,
-                    "n = {n}: column {j} of J is ({}, {}) but FK gives ({dx}, {dy})",
-                    jx[j],
-                    jy[j]
-                );
-            }
-            // With qdd = 0 the hand acceleration d2/dt2 FK(q + t qd) is Jdot qd.
-            let second = |axis: usize| {
-                let h = 2e-3;
-                let f = |t: f64| hand_along(&arm, &q, &qd, t)[axis];
-                (-f(2.0 * h) + 16.0 * f(h) - 30.0 * f(0.0) + 16.0 * f(-h) - f(-2.0 * h)) / (12.0 * h * h)
-            };
-            let want = [second(0), second(1)];
-            let got = jdot_qd(&arm, &q, &qd);
-            let scale = want[0].hypot(want[1]).max(1e-3);
+    for n in repeated(2..=6, 10) {
+        let arm = random_arm(&mut rng, n, 0.0);
+        let q = rng.vector(n, -PI, PI);
+        let qd = rng.vector(n, -3.0, 3.0);
+        let (jx, jy) = jacobian(&arm, &q);
+        for j in 0..n {
+            let mut e = vec![0.0; n];
+            e[j] = 1.0;
+            let dx = derivative(1e-4, |t| hand_along(&arm, &q, &e, t)[0]);
+            let dy = derivative(1e-4, |t| hand_along(&arm, &q, &e, t)[1]);
             assert!(
-                max_diff(&got, &want) < 1e-7 * scale,
-                "n = {n}: Jdot qd = {got:?} but FK gives {want:?}"
+                (jx[j] - dx).abs() < 1e-9 && (jy[j] - dy).abs() < 1e-9,
+                "n = {n}: column {j} of J is ({}, {}) but FK gives ({dx}, {dy})",
+                jx[j],
+                jy[j]
             );
         }
+        // With qdd = 0 the hand acceleration d2/dt2 FK(q + t qd) is Jdot qd.
+        let second = |axis: usize| {
+            let h = 2e-3;
+            let f = |t: f64| hand_along(&arm, &q, &qd, t)[axis];
+            (-f(2.0 * h) + 16.0 * f(h) - 30.0 * f(0.0) + 16.0 * f(-h) - f(-2.0 * h)) / (12.0 * h * h)
+        };
+        let want = [second(0), second(1)];
+        let got = jdot_qd(&arm, &q, &qd);
+        let scale = want[0].hypot(want[1]).max(1e-3);
+        assert!(
+            max_diff(&got, &want) < 1e-7 * scale,
+            "n = {n}: Jdot qd = {got:?} but FK gives {want:?}"
+        );
     }
+}
+
+/// A random horizontal 3-link arm and its closed-form kinematics.
+fn random_arm3(rng: &mut Rng) -> (Arm, Arm3) {
+    let arm = random_arm(rng, 3, 0.0);
+    let arm3 = Arm3::new(&arm).expect("three links");
+    (arm, arm3)
 }
 
 #[test]
 fn three_link_specialisation_matches_the_general_kinematics() {
     let mut rng = Rng::new(12);
     for _ in 0..20 {
-        let arm = random_arm(&mut rng, 3, 0.0);
-        let arm3 = Arm3::new(&arm).expect("three links");
+        let (arm, arm3) = random_arm3(&mut rng);
         let q = Vector3::from_vec(rng.vector(3, -PI, PI));
         let qd = Vector3::from_vec(rng.vector(3, -3.0, 3.0));
         let (jx, jy) = jacobian(&arm, q.as_slice());
@@ -163,8 +167,7 @@ fn inverse_kinematics_round_trips_through_forward_kinematics_on_both_elbows() {
 fn null_vector_is_unit_and_orthogonal_to_the_jacobian_rows() {
     let mut rng = Rng::new(15);
     for _ in 0..200 {
-        let arm = random_arm(&mut rng, 3, 0.0);
-        let arm3 = Arm3::new(&arm).expect("three links");
+        let (_, arm3) = random_arm3(&mut rng);
         let q = Vector3::new(
             rng.uniform(-PI, PI),
             rng.uniform(0.1, PI - 0.1),

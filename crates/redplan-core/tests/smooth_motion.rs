@@ -46,15 +46,18 @@ fn written_rate_ratio(plan: &Plan) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// A 10 mm circle elsewhere in the workspace, travelled clockwise.
-fn another_seam() -> PathSpec {
-    PathSpec::Circle {
+/// The default scenario, and the same on a 10 mm circle elsewhere in the workspace, travelled
+/// clockwise.
+fn seams() -> [Scenario; 2] {
+    let mut another = Scenario::paper();
+    another.path = PathSpec::Circle {
         center: [0.2, 0.1],
         radius: 0.01,
         start_angle: 1.0,
         direction: Direction::Cw,
         turns: 1.0,
-    }
+    };
+    [Scenario::paper(), another]
 }
 
 fn certified_rate_ratio(plan: &Plan) -> f64 {
@@ -166,15 +169,8 @@ fn check_rate_limited_global(mut scenario: Scenario) {
 }
 
 #[test]
-fn a_rate_limited_global_plan_keeps_its_torque_rates_on_the_default() {
-    check_rate_limited_global(Scenario::paper());
-}
-
-#[test]
-fn a_rate_limited_global_plan_keeps_its_torque_rates_on_another_seam() {
-    let mut scenario = Scenario::paper();
-    scenario.path = another_seam();
-    check_rate_limited_global(scenario);
+fn a_rate_limited_global_plan_keeps_its_torque_rates_on_both_seams() {
+    seams().into_iter().for_each(check_rate_limited_global);
 }
 
 #[test]
@@ -205,13 +201,6 @@ fn check_rate_limited_paper(scenario: Scenario) {
 }
 
 #[test]
-fn a_rate_limited_paper_plan_ramps_ra_within_the_limits_on_the_default() {
-    check_rate_limited_paper(Scenario::paper());
-}
-
-#[test]
-fn a_rate_limited_paper_plan_ramps_ra_within_the_limits_on_another_seam() {
-    let mut scenario = Scenario::paper();
-    scenario.path = another_seam();
-    check_rate_limited_paper(scenario);
+fn a_rate_limited_paper_plan_ramps_ra_within_the_limits_on_both_seams() {
+    seams().into_iter().for_each(check_rate_limited_paper);
 }

@@ -8,21 +8,25 @@ use nalgebra::SMatrix;
 use redplan_core::task::Joints;
 use redplan_core::task::atlas::{Atlas, AtlasGrid, NewtonSettings, Solve, continue_to, damped_newton};
 
+/// Newton to 1e-14, accepting 1e-12, with at most `iterations` steps of at most `max_step`.
+fn tight(iterations: usize, max_step: f64) -> NewtonSettings {
+    NewtonSettings {
+        tolerance: 1e-14,
+        accept: 1e-12,
+        iterations,
+        max_step,
+    }
+}
+
 /// A 2-joint "arm" whose task is q1 + q2 = s, q1 - q2 = eta: solutions are exact, so the
 /// atlas machinery is tested on its own.
 struct Linear;
 
 impl Solve<2> for Linear {
     fn solve(&self, s: f64, eta: f64, guess: &Joints<2>) -> Option<Joints<2>> {
-        let settings = NewtonSettings {
-            tolerance: 1e-14,
-            accept: 1e-12,
-            iterations: 50,
-            max_step: 0.5,
-        };
         damped_newton(
             guess,
-            &settings,
+            &tight(50, 0.5),
             |q| Some(Joints::<2>::new(s - (q[0] + q[1]), eta - (q[0] - q[1]))),
             |_| Some(SMatrix::<f64, 2, 2>::new(1.0, 1.0, 1.0, -1.0)),
         )
@@ -53,15 +57,9 @@ struct Roots;
 
 impl Solve<1> for Roots {
     fn solve(&self, s: f64, eta: f64, guess: &Joints<1>) -> Option<Joints<1>> {
-        let settings = NewtonSettings {
-            tolerance: 1e-14,
-            accept: 1e-12,
-            iterations: 60,
-            max_step: 10.0,
-        };
         damped_newton(
             guess,
-            &settings,
+            &tight(60, 10.0),
             |q| Some(Joints::<1>::new(1.0 + s + eta * eta - q[0] * q[0])),
             |q| Some(SMatrix::<f64, 1, 1>::new(2.0 * q[0])),
         )

@@ -110,6 +110,11 @@ pub fn circle_through(
     Seam3::from_spec(&spec, "seam").unwrap_or_else(|e| panic!("{spec:?}: {e}"))
 }
 
+/// Each of `sizes` `times` times over, in order: the arm sizes of a randomised test.
+pub fn repeated(sizes: impl IntoIterator<Item = usize>, times: usize) -> impl Iterator<Item = usize> {
+    sizes.into_iter().flat_map(move |n| std::iter::repeat_n(n, times))
+}
+
 /// Derivative at 0 of `f` by the fourth-order central difference with step `h`.
 pub fn derivative(h: f64, mut f: impl FnMut(f64) -> f64) -> f64 {
     (-f(2.0 * h) + 8.0 * f(h) - 8.0 * f(-h) + f(-2.0 * h)) / (12.0 * h)
