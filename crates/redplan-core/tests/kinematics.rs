@@ -14,7 +14,7 @@ use redplan_core::planar::kinematics::{
     pseudo_inverse,
 };
 use redplan_core::task::{ArmTask, PlanarTask};
-use redplan_core::{Arm, Elbow, PathSpec, TaskSpec};
+use redplan_core::{Arm, Elbow, Path, PathSpec, TaskSpec};
 
 /// Hand position along q + t dq.
 fn hand_along(arm: &Arm, q: &[f64], dq: &[f64], t: f64) -> [f64; 2] {
@@ -190,12 +190,17 @@ fn null_vector_is_unit_and_orthogonal_to_the_jacobian_rows() {
     }
 }
 
-#[test]
-fn null_vector_keeps_its_sign_along_the_default_circle() {
+/// The paper's arm on its circle: its closed-form kinematics, the path and the position task.
+fn paper_task() -> (Arm3, Path, PlanarTask<3>) {
     let arm = Arm::paper();
-    let arm3 = Arm3::new(&arm).expect("three links");
     let path = PathSpec::paper_circle().build("path").expect("default path");
     let task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
+    (Arm3::new(&arm).expect("three links"), path, task)
+}
+
+#[test]
+fn null_vector_keeps_its_sign_along_the_default_circle() {
+    let (arm3, path, task) = paper_task();
     let length = path.length();
     // A smooth orientation that swings by +-2.5 rad and turns once more over the circle.
     let eta = |s: f64| 0.3 + 2.5 * (TAU * s / length).sin() + TAU * s / length;
@@ -224,10 +229,7 @@ fn null_vector_keeps_its_sign_along_the_default_circle() {
 
 #[test]
 fn pose_rates_keep_the_hand_on_the_path_with_the_chosen_orientation_rates() {
-    let arm = Arm::paper();
-    let arm3 = Arm3::new(&arm).expect("three links");
-    let path = PathSpec::paper_circle().build("path").expect("default path");
-    let task = PlanarTask::<3>::new(&arm, &TaskSpec::Position, &path, &Elbow::BOTH).expect("task");
+    let (arm3, path, task) = paper_task();
     let mut rng = Rng::new(16);
     for _ in 0..50 {
         let s = rng.uniform(0.0, path.length());

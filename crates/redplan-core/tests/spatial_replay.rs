@@ -171,13 +171,15 @@ fn a_wrong_plan_is_caught() {
             *t *= 1.05;
         }
     }
-    let report = replay("ur5.urdf", &spec, &samples);
-    assert!(!report.ok(), "torques 5 % high pass");
-    assert!(
-        worst(&report.torque_difference) > 1e-3,
-        "{:?}",
-        report.torque_difference
-    );
+    // A wrong plan fails the replay, its torques off the engine's by more than 1e-3 of a limit.
+    let caught = |samples: &[SpatialSample], what: &str| {
+        let report = replay("ur5.urdf", &spec, samples);
+        assert!(!report.ok(), "{what} passes");
+        let difference = worst(&report.torque_difference);
+        assert!(difference > 1e-3, "{what}: {:?}", report.torque_difference);
+        report
+    };
+    let report = caught(&samples, "torques 5 % high");
     assert!(
         report.hand_drift > 1e-4,
         "the open-loop tool should leave the plan: {:e}",
@@ -190,13 +192,7 @@ fn a_wrong_plan_is_caught() {
     assert_ne!(text, heavier, "the forearm's mass is in the file");
     let wrong = SpatialArm::from_urdf_str(&heavier, "heavier.urdf", &spec).unwrap();
     let samples = smooth_motion(&wrong, &UR5_Q0);
-    let report = replay("ur5.urdf", &spec, &samples);
-    assert!(!report.ok(), "a 5 % heavier forearm passes");
-    assert!(
-        worst(&report.torque_difference) > 1e-3,
-        "{:?}",
-        report.torque_difference
-    );
+    caught(&samples, "a 5 % heavier forearm");
 }
 
 #[test]
