@@ -6,12 +6,25 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use common::redplan;
+use common::{Run, redplan};
 
 fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("redplan-bound-test-{}-{name}", std::process::id()))
+}
+
+/// `redplan plan [SCENARIO] -q --planner fixed --bound-budget BUDGET --out OUT`: the run, which
+/// must succeed, and the plan it wrote.
+fn fixed_plan(scenario: Option<&str>, budget: &str, out: &Path) -> (Run, serde_json::Value) {
+    let mut args = vec!["plan"];
+    args.extend(scenario);
+    args.extend(["-q", "--planner", "fixed", "--bound-budget", budget, "--out"]);
+    args.push(out.to_str().unwrap());
+    let run = redplan(&args);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let plan = serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap();
+    (run, plan)
 }
 
 #[test]
@@ -35,21 +48,7 @@ fn a_plan_carries_its_proven_bound_and_gap() {
     let file = temp("limited.toml");
     std::fs::write(&file, scenario).unwrap();
     let out = temp("limited-plan.json");
-    let f = file.to_str().unwrap();
-    let o = out.to_str().unwrap();
-    let run = redplan(&[
-        "plan",
-        f,
-        "-q",
-        "--planner",
-        "fixed",
-        "--bound-budget",
-        "20",
-        "--out",
-        o,
-    ]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let (run, plan) = fixed_plan(file.to_str(), "20", &out);
     let speed = plan["speed"].as_f64().unwrap();
     let block = &plan["bound"];
     assert_eq!(block["status"], "proven", "{block}");
@@ -82,20 +81,8 @@ fn a_plan_carries_its_proven_bound_and_gap() {
 #[test]
 fn a_zero_budget_skips_the_bound() {
     let out = temp("skipped-plan.json");
-    let o = out.to_str().unwrap();
-    let run = redplan(&[
-        "plan",
-        "-q",
-        "--planner",
-        "fixed",
-        "--bound-budget",
-        "0",
-        "--out",
-        o,
-    ]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let (run, plan) = fixed_plan(None, "0", &out);
     assert!(run.stdout.contains("bound      not computed"), "{}", run.stdout);
-    let plan: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(plan["bound"]["status"], "skipped");
     assert!(plan["bound"]["upper_bound"].is_null());
     let _ = std::fs::remove_file(&out);

@@ -90,13 +90,20 @@ fn close(a: f64, b: f64) -> bool {
 
 const TINY: [&str; 3] = ["--x", "0.2:0.6:2", "--y=-0.2:0.2:3"];
 
-#[test]
-fn a_tiny_map_plans_the_reachable_placements_and_records_the_others() {
-    let dir = TempDir::new("tiny");
+/// A fresh directory `name` with the light scenario, and the tiny map of it run to `dir/out`:
+/// the directory, the scenario file, the output directory and the run, which must succeed.
+fn tiny_map(name: &str) -> (TempDir, String, String, Run) {
+    let dir = TempDir::new(name);
     let scenario = light_scenario(&dir);
     let out = dir.join("out");
     let run = map(&scenario, &out, &TINY, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
+    (dir, scenario, out, run)
+}
+
+#[test]
+fn a_tiny_map_plans_the_reachable_placements_and_records_the_others() {
+    let (dir, scenario, out, run) = tiny_map("tiny");
     assert!(
         run.stdout.contains("2 x 3 x 1 placements, fixed planner"),
         "{}",
@@ -234,12 +241,8 @@ fn the_csv_is_the_same_for_one_thread_and_two() {
 
 #[test]
 fn an_interrupted_map_continues_from_its_csv_without_planning_again() {
-    let dir = TempDir::new("resume");
-    let scenario = light_scenario(&dir);
-    let out = dir.join("out");
+    let (_dir, scenario, out, _) = tiny_map("resume");
     let csv = format!("{out}/map.csv");
-    let run = map(&scenario, &out, &TINY, &[]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
     let full = read(&csv);
     // An interruption: the header, the first three rows (one with a speed changed to a marker
     // no planner gives) and half of the fourth row.
@@ -280,11 +283,7 @@ fn an_interrupted_map_continues_from_its_csv_without_planning_again() {
 
 #[test]
 fn a_csv_of_another_map_is_refused() {
-    let dir = TempDir::new("other");
-    let scenario = light_scenario(&dir);
-    let out = dir.join("out");
-    let run = map(&scenario, &out, &TINY, &[]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let (dir, scenario, out, _) = tiny_map("other");
     let before = read(&format!("{out}/map.csv"));
     let run = map(&scenario, &out, &["--x", "0.2:0.6:2", "--y=-0.2:0.2:4"], &[]);
     assert_eq!(run.code, 2, "{}", run.stderr);

@@ -22,6 +22,25 @@ fn redplan(args: &[&str]) -> Output {
     }
 }
 
+/// The path as an argument.
+fn arg(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+fn assert_success(out: &Output) {
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+/// `redplan plan --planner fixed -q` (fixed hand orientation, well under a second) with `extra`.
+fn fixed_plan(extra: &[&str]) -> Output {
+    redplan(&[&["plan", "--planner", "fixed", "-q"], extra].concat())
+}
+
+/// `redplan plot PLAN --out-dir DIR`.
+fn plot(plan: &Path, dir: &Path) -> Output {
+    redplan(&["plot", arg(plan), "--out-dir", arg(dir)])
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("redplan-plot-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -29,18 +48,10 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// A quick plan (fixed hand orientation, well under a second) written to `dir/plan.json`.
+/// A quick plan of the fixed planner written to `dir/plan.json`.
 fn quick_plan(dir: &Path) -> PathBuf {
     let file = dir.join("plan.json");
-    let out = redplan(&[
-        "plan",
-        "--planner",
-        "fixed",
-        "-q",
-        "--out",
-        file.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_success(&fixed_plan(&["--out", arg(&file)]));
     file
 }
 
@@ -194,16 +205,16 @@ fn quick_paper_plan(dir: &Path) -> PathBuf {
     let file = dir.join("paper.json");
     let out = redplan(&[
         "plan",
-        scenario_file.to_str().unwrap(),
+        arg(&scenario_file),
         "--planner",
         "paper",
         "--speed",
         "1.0",
         "-q",
         "--out",
-        file.to_str().unwrap(),
+        arg(&file),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_success(&out);
     file
 }
 
@@ -212,13 +223,8 @@ fn plot_writes_the_figures_with_their_series() {
     let dir = scratch("plot");
     let plan = quick_paper_plan(&dir);
     let figs = dir.join("figs");
-    let out = redplan(&[
-        "plot",
-        plan.to_str().unwrap(),
-        "--out-dir",
-        figs.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = plot(&plan, &figs);
+    assert_success(&out);
     let stdout = String::from_utf8_lossy(&out.stdout);
     for name in FIGURES {
         assert!(stdout.contains(name), "{stdout}");
@@ -293,15 +299,7 @@ fn plot_writes_the_figures_with_their_series() {
 fn plan_with_plot_draws_right_after_planning() {
     let dir = scratch("plan-plot");
     let figs = dir.join("figs");
-    let out = redplan(&[
-        "plan",
-        "--planner",
-        "fixed",
-        "-q",
-        "--plot",
-        figs.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_success(&fixed_plan(&["--plot", arg(&figs)]));
     for name in FIGURES {
         Svg::read(&figs.join(name));
     }
@@ -327,13 +325,7 @@ fn a_plan_without_samples_is_bad_input() {
     let empty = dir.join("empty.json");
     std::fs::write(&empty, json.to_string()).unwrap();
     let figs = dir.join("figs");
-    let out = redplan(&[
-        "plot",
-        empty.to_str().unwrap(),
-        "--out-dir",
-        figs.to_str().unwrap(),
-    ]);
-    assert_bad_input(&out, "samples");
+    assert_bad_input(&plot(&empty, &figs), "samples");
     assert!(!figs.join("torques.svg").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -343,20 +335,7 @@ fn a_malformed_or_missing_plan_is_bad_input() {
     let dir = scratch("malformed");
     let broken = dir.join("broken.json");
     std::fs::write(&broken, "{\"speed\": 1.0, \"samples\": [").unwrap();
-    let out = redplan(&[
-        "plot",
-        broken.to_str().unwrap(),
-        "--out-dir",
-        dir.to_str().unwrap(),
-    ]);
-    assert_bad_input(&out, "broken.json");
-    let missing = dir.join("missing.json");
-    let out = redplan(&[
-        "plot",
-        missing.to_str().unwrap(),
-        "--out-dir",
-        dir.to_str().unwrap(),
-    ]);
-    assert_bad_input(&out, "missing.json");
+    assert_bad_input(&plot(&broken, &dir), "broken.json");
+    assert_bad_input(&plot(&dir.join("missing.json"), &dir), "missing.json");
     let _ = std::fs::remove_dir_all(&dir);
 }
