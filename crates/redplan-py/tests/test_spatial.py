@@ -113,6 +113,11 @@ class Reference:
         return np.concatenate([acc.linear, acc.angular])
 
 
+# The UR5's chain to its flange, from example-robot-data and as the fixture of this repository.
+UR5: dict[str, Any] = dict(
+    tool="tool0", efforts=[150, 150, 150, 28, 28, 28], locked={}, lumped={"ee_link"}
+)
+
 CASES = {
     "panda": dict(
         repo=None,
@@ -123,23 +128,8 @@ CASES = {
         locked={"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.01},
         lumped={"panda_leftfinger", "panda_rightfinger"},
     ),
-    "ur5": dict(
-        repo=None,
-        file="ur_description/urdf/ur5_robot.urdf",
-        base="world",
-        tool="tool0",
-        efforts=[150, 150, 150, 28, 28, 28],
-        locked={},
-        lumped={"ee_link"},
-    ),
-    "ur5_fixture": dict(
-        repo="ur5.urdf",
-        base="base_link",
-        tool="tool0",
-        efforts=[150, 150, 150, 28, 28, 28],
-        locked={},
-        lumped={"ee_link"},
-    ),
+    "ur5": dict(repo=None, file="ur_description/urdf/ur5_robot.urdf", base="world", **UR5),
+    "ur5_fixture": dict(repo="ur5.urdf", base="base_link", **UR5),
     "arm7": dict(
         repo="arm7.urdf",
         base="world",

@@ -127,6 +127,20 @@ def test_to_dict_and_csv(tmp_path: Path, pinv_replay: redplan.Replay) -> None:
     assert text.startswith("Replay(ok=True") and "hand_drift=" in text
 
 
+def _cli_verify(
+    redplan_bin: Path, plan_file: Path, csv_file: Path, *extra: str
+) -> subprocess.CompletedProcess[str]:
+    """`redplan verify PLAN --csv CSV EXTRA...`, which must succeed."""
+    result = subprocess.run(
+        [str(redplan_bin), "verify", str(plan_file), "--csv", str(csv_file), *extra],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return result
+
+
 def _numbers(line: str) -> list[float]:
     return [float(x) for x in re.findall(r"joint \d+ ([-+0-9.eE]+)", line)]
 
@@ -136,13 +150,7 @@ def test_same_numbers_as_the_cli(
 ) -> None:
     plan_file, csv_file = tmp_path / "plan.json", tmp_path / "replay.csv"
     pinv_plan.to_json(plan_file)
-    result = subprocess.run(
-        [str(redplan_bin), "verify", str(plan_file), "--csv", str(csv_file)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
+    result = _cli_verify(redplan_bin, plan_file, csv_file)
     # The same code on the same plan file: the per-sample series is identical.
     ours = redplan.verify(redplan.Plan.from_json(plan_file))
     assert csv_file.read_text() == ours.to_csv_string() == pinv_replay.to_csv_string()
@@ -240,23 +248,15 @@ def test_a_spatial_replay_matches_the_cli(
 ) -> None:
     plan_file, csv_file = tmp_path / "weld.json", tmp_path / "weld.csv"
     weld_plan.to_json(plan_file)
-    result = subprocess.run(
-        [
-            str(redplan_bin),
-            "verify",
-            str(plan_file),
-            "--csv",
-            str(csv_file),
-            "--replay-step",
-            str(SPATIAL_STEP),
-            "--replay-substeps",
-            str(SPATIAL_SUBSTEPS),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    result = _cli_verify(
+        redplan_bin,
+        plan_file,
+        csv_file,
+        "--replay-step",
+        str(SPATIAL_STEP),
+        "--replay-substeps",
+        str(SPATIAL_SUBSTEPS),
     )
-    assert result.returncode == 0, result.stdout + result.stderr
     assert "rapier3d replay" in result.stdout
     assert csv_file.read_text() == weld_replay.to_csv_string()
     header = csv_file.read_text().splitlines()[0].split(",")
