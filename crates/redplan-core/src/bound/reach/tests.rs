@@ -101,6 +101,21 @@ fn default_paths() -> (Scenario, crate::planar::path::Path, crate::planar::path:
     (scenario, path, reversed)
 }
 
+/// The grid of `eta_cells` x `deta_cells` cells over |eta'| < 400 rad/m and `stages` stages.
+fn grid_of(problem: &Problem, eta_cells: usize, deta_cells: usize, stages: usize) -> Grid {
+    let resolution = Resolution {
+        eta_cells,
+        deta_cells,
+        stages,
+    };
+    Grid::new(problem, resolution, 400.0)
+}
+
+/// A deadline no test reaches.
+fn an_hour_away() -> Instant {
+    Instant::now() + std::time::Duration::from_secs(3600)
+}
+
 /// The stage boundaries of `grid` whose set in `sets` does not hold the motion `state`.
 fn misses(grid: &Grid, sets: &Within, state: &dyn Fn(f64) -> (f64, f64)) -> Vec<usize> {
     (0..grid.knots().len())
@@ -119,13 +134,8 @@ fn the_live_sets_hold_a_certified_motion() {
     let scenario = Scenario::paper();
     let path = scenario.build_path().unwrap();
     let problem = problem_of(&scenario, &path);
-    let resolution = Resolution {
-        eta_cells: 512,
-        deta_cells: 256,
-        stages: 64,
-    };
-    let grid = Grid::new(&problem, resolution, 400.0);
-    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    let grid = grid_of(&problem, 512, 256, 64);
+    let far = an_hour_away();
     let mut boundary = 0;
     let mut misses = Vec::new();
     let speed = SpeedRange::from(0.99 * v);
@@ -156,16 +166,11 @@ fn the_passes_and_levels_hold_a_certified_motion() {
     let (scenario, path, reversed) = default_paths();
     let problem = problem_of(&scenario, &path);
     let backward = problem_of(&scenario, &reversed);
-    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    let far = an_hour_away();
     let mut within = Within::default();
     let mut coarser: Option<Grid> = None;
     for level in 0..2 {
-        let resolution = Resolution {
-            eta_cells: 512 << level,
-            deta_cells: 256 << level,
-            stages: 64 << (2 * level),
-        };
-        let grid = Grid::new(&problem, resolution, 400.0);
+        let grid = grid_of(&problem, 512 << level, 256 << level, 64 << (2 * level));
         if let Some(c) = &coarser {
             within = within.refined(c, &grid);
         }
@@ -198,13 +203,8 @@ fn the_sets_of_a_lower_speed_cut_a_higher_one_and_hold_a_certified_motion() {
     let (scenario, path, reversed) = default_paths();
     let problem = problem_of(&scenario, &path);
     let backward = problem_of(&scenario, &reversed);
-    let far = Instant::now() + std::time::Duration::from_secs(3600);
-    let resolution = Resolution {
-        eta_cells: 512,
-        deta_cells: 256,
-        stages: 64,
-    };
-    let grid = Grid::new(&problem, resolution, 400.0);
+    let far = an_hour_away();
+    let grid = grid_of(&problem, 512, 256, 64);
     let test = |speed: f64, within: Within| {
         let range = SpeedRange::from(speed);
         run(elbow, &range, far).passes(&problem, &backward, &grid, 3, within)
@@ -236,12 +236,7 @@ fn the_meet_of_two_sets_holds_what_both_hold() {
     let scenario = Scenario::paper();
     let path = scenario.build_path().unwrap();
     let problem = problem_of(&scenario, &path);
-    let resolution = Resolution {
-        eta_cells: 16,
-        deta_cells: 8,
-        stages: 2,
-    };
-    let grid = Grid::new(&problem, resolution, 400.0);
+    let grid = grid_of(&problem, 16, 8, 2);
     let mut next = uniform(7);
     // A set: some cells, each with the octagon of a random triangle in it (cell units).
     let set = |next: &mut dyn FnMut() -> f64| {
@@ -309,12 +304,7 @@ fn a_stage_holds_every_admitted_trajectory_from_its_piece() {
     let path = scenario.build_path().unwrap();
     let problem = problem_of(&scenario, &path);
     let sign = if plan.samples[0].q[1] >= 0.0 { 1.0 } else { -1.0 };
-    let resolution = Resolution {
-        eta_cells: 512,
-        deta_cells: 256,
-        stages: 64,
-    };
-    let grid = Grid::new(&problem, resolution, 400.0);
+    let grid = grid_of(&problem, 512, 256, 64);
     let speed = SpeedRange::from(0.99 * v);
     let stage = Stage::new(&problem, &grid, sign, &speed);
     let point_u = |s: f64, e: f64, p: f64| {
@@ -416,13 +406,8 @@ fn the_default_dies_at_three_metres_per_second_and_not_at_a_certified_speed() {
     let path = scenario.build_path().unwrap();
     // The default has no joint speed limits.
     let problem = problem_of(&scenario, &path);
-    let resolution = Resolution {
-        eta_cells: 1024,
-        deta_cells: 512,
-        stages: 64,
-    };
-    let grid = Grid::new(&problem, resolution, 400.0);
-    let far = Instant::now() + std::time::Duration::from_secs(3600);
+    let grid = grid_of(&problem, 1024, 512, 64);
+    let far = an_hour_away();
     let outcome = |v: f64, elbow: Elbow| {
         let mut trace = Vec::new();
         let speed = SpeedRange::from(v);
