@@ -104,59 +104,24 @@ fn an_unknown_field_exits_2_naming_it() {
     );
 }
 
-#[test]
-fn a_negative_mass_exits_2_naming_the_field() {
-    assert_refused(
-        "mass.toml",
-        &edited("mass = 0.15\n", "mass = -0.15\n"),
-        &["arm.links[1].mass", "-0.15"],
-    );
-}
+/// Edits `from` -> `to` of the default scenario that `scenario --check` refuses (exit 2), with
+/// the words its message must hold, in a file `NAME.toml`.
+#[rustfmt::skip]
+const BAD_EDITS: [(&str, &str, &str, &[&str]); 7] = [
+    ("mass", "mass = 0.15\n", "mass = -0.15\n", &["arm.links[1].mass", "-0.15"]),
+    ("torque-equal", "torque_min = -2.7\n", "torque_min = 2.7\n", &["arm.links[1].torque_min", "torque_max"]),
+    ("torque-above", "torque_min = -6.4\n", "torque_min = 7.0\n", &["arm.links[0].torque_min", "torque_max"]),
+    ("radius", "radius = 0.005\n", "radius = 0.0\n", &["path.radius"]),
+    ("nan-inertia", "inertia = 0.000281\n", "inertia = nan\n", &["arm.links[1].inertia", "NaN"]),
+    ("nan-center", "    0.25,\n", "    nan,\n", &["path.center[0]"]),
+    ("reach", "    0.25,\n", "    0.45,\n", &["path", "out of the arm's reach"]),
+];
 
 #[test]
-fn a_torque_minimum_not_below_the_maximum_exits_2_naming_the_field() {
-    assert_refused(
-        "torque-equal.toml",
-        &edited("torque_min = -2.7\n", "torque_min = 2.7\n"),
-        &["arm.links[1].torque_min", "torque_max"],
-    );
-    assert_refused(
-        "torque-above.toml",
-        &edited("torque_min = -6.4\n", "torque_min = 7.0\n"),
-        &["arm.links[0].torque_min", "torque_max"],
-    );
-}
-
-#[test]
-fn a_zero_radius_exits_2_naming_the_field() {
-    assert_refused(
-        "radius.toml",
-        &edited("radius = 0.005\n", "radius = 0.0\n"),
-        &["path.radius"],
-    );
-}
-
-#[test]
-fn nan_exits_2_naming_the_field() {
-    assert_refused(
-        "nan-inertia.toml",
-        &edited("inertia = 0.000281\n", "inertia = nan\n"),
-        &["arm.links[1].inertia", "NaN"],
-    );
-    assert_refused(
-        "nan-center.toml",
-        &edited("    0.25,\n", "    nan,\n"),
-        &["path.center[0]"],
-    );
-}
-
-#[test]
-fn a_path_out_of_reach_exits_2() {
-    assert_refused(
-        "reach.toml",
-        &edited("    0.25,\n", "    0.45,\n"),
-        &["path", "out of the arm's reach"],
-    );
+fn bad_values_exit_2_naming_the_field() {
+    for (name, from, to, words) in BAD_EDITS {
+        assert_refused(&format!("{name}.toml"), &edited(from, to), words);
+    }
 }
 
 #[test]

@@ -115,6 +115,13 @@ fn write(name: &str, text: &str) -> String {
     path.to_str().unwrap().to_string()
 }
 
+/// Writes `scenario` to the scratch file `name` and asserts that `scenario --check` of it exits 2
+/// naming every word.
+fn assert_check_refuses(name: &str, scenario: &serde_json::Value, words: &[&str], what: &str) {
+    let file = write(name, &scenario.to_string());
+    assert_exit(&run(&["scenario", "--check", &file]), 2, words, what);
+}
+
 /// The default scenario as JSON.
 fn default_json() -> serde_json::Value {
     let r = run(&["scenario", "--json"]);
@@ -254,44 +261,21 @@ fn settings_over_the_budget_name_the_estimate_and_the_cap() {
     let mut s = default_json();
     s["planner"]["global"]["eta_cells"] = json!(20_000);
     s["planner"]["global"]["deta_cells"] = json!(20_000);
-    let file = write("budget.json", &s.to_string());
-    let r = run(&["scenario", "--check", &file]);
-    assert_exit(
-        &r,
-        2,
-        &["planner.global", "MB of memory", "planner.budget.max_memory_mb"],
-        "grid",
-    );
+    let words = ["planner.global", "MB of memory", "planner.budget.max_memory_mb"];
+    assert_check_refuses("budget.json", &s, &words, "grid");
     // Raising the cap is the way out the message gives; the work cap then speaks.
     s["planner"]["budget"]["max_memory_mb"] = json!(1e9);
-    let file = write("budget2.json", &s.to_string());
-    let r = run(&["scenario", "--check", &file]);
-    assert_exit(
-        &r,
-        2,
-        &["torque evaluations", "planner.budget.max_evaluations"],
-        "work",
-    );
+    let words = ["torque evaluations", "planner.budget.max_evaluations"];
+    assert_check_refuses("budget2.json", &s, &words, "work");
     // Increments so fine the speed search would take a billion levels.
     let mut s = default_json();
     s["planner"]["paper"]["speed_step"] = json!(1e-9);
     s["planner"]["paper"]["speed_resolution"] = json!(1e-9);
-    let file = write("levels.json", &s.to_string());
-    let r = run(&["scenario", "--check", &file]);
-    assert_exit(
-        &r,
-        2,
-        &["planner.paper.speed_step", "planner.budget.max_evaluations"],
-        "levels",
-    );
+    let words = ["planner.paper.speed_step", "planner.budget.max_evaluations"];
+    assert_check_refuses("levels.json", &s, &words, "levels");
     // A path a billion turns long.
-    let file = write("turns.json", &with("/path/turns", json!(1e9)).to_string());
-    assert_exit(
-        &run(&["scenario", "--check", &file]),
-        2,
-        &["planner.budget.max_"],
-        "turns",
-    );
+    let turns = with("/path/turns", json!(1e9));
+    assert_check_refuses("turns.json", &turns, &["planner.budget.max_"], "turns");
 }
 
 #[test]
@@ -408,22 +392,10 @@ fn geometry_too_small_to_plan_is_refused_naming_the_field() {
 fn json_type_errors_name_the_field_path() {
     let mut s = default_json();
     s["arm"]["links"][1]["mass"] = serde_json::json!("heavy");
-    let file = write("type.json", &s.to_string());
-    assert_exit(
-        &run(&["scenario", "--check", &file]),
-        2,
-        &["arm.links[1].mass", "invalid type"],
-        "type",
-    );
+    assert_check_refuses("type.json", &s, &["arm.links[1].mass", "invalid type"], "type");
     let mut s = default_json();
     s["planner"]["paper"]["eta_count"] = serde_json::json!(-3);
-    let file = write("negative.json", &s.to_string());
-    assert_exit(
-        &run(&["scenario", "--check", &file]),
-        2,
-        &["planner.paper.eta_count"],
-        "negative",
-    );
+    assert_check_refuses("negative.json", &s, &["planner.paper.eta_count"], "negative");
 }
 
 /// A quick certified plan (fixed orientation, coarse baseline grid), written once.

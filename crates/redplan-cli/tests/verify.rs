@@ -50,6 +50,13 @@ fn plan_file(name: &str) -> PathBuf {
     out
 }
 
+/// `redplan ARGS` with the fast replay settings, which must exit with `code`.
+fn fast(args: &[&str], code: i32) -> Output {
+    let o = redplan(&[args, &FAST[..]].concat());
+    assert_eq!(o.status.code(), Some(code), "{}", stdout(&o));
+    o
+}
+
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
@@ -58,15 +65,13 @@ fn stdout(o: &Output) -> String {
 fn verify_accepts_a_plan_and_writes_the_replay_csv() {
     let plan = plan_file("good.json");
     let csv = temp_file("good.csv");
-    let mut args = vec![
+    let args = [
         "verify",
         plan.to_str().expect("utf-8"),
         "--csv",
         csv.to_str().expect("utf-8"),
     ];
-    args.extend(FAST);
-    let o = redplan(&args);
-    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let o = fast(&args, 0);
     let text = stdout(&o);
     assert!(text.contains("torque difference"), "{text}");
     assert!(text.contains("verdict            ok"), "{text}");
@@ -97,10 +102,7 @@ fn verify_refuses_a_plan_with_wrong_torques() {
         }
     }
     std::fs::write(&plan, json.to_string()).expect("write");
-    let mut args = vec!["verify", plan.to_str().expect("utf-8")];
-    args.extend(FAST);
-    let o = redplan(&args);
-    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    let o = fast(&["verify", plan.to_str().expect("utf-8")], 2);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
         stderr.contains("certificate") && stderr.contains("RNEA"),
@@ -125,10 +127,7 @@ fn verify_refuses_missing_and_malformed_files() {
 #[test]
 fn plan_with_verify_prints_the_replay() {
     let scenario = quick_scenario().to_str().expect("utf-8");
-    let mut args = vec!["plan", scenario, "--planner", "pinv", "-q", "--verify"];
-    args.extend(FAST);
-    let o = redplan(&args);
-    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let o = fast(&["plan", scenario, "--planner", "pinv", "-q", "--verify"], 0);
     let text = stdout(&o);
     assert!(text.contains("speed"), "{text}");
     assert!(text.contains("rapier2d replay"), "{text}");

@@ -144,8 +144,12 @@ OFFSET_XYZ = [0.01, -0.02, 0.05]
 OFFSET_RPY = [0.3, -0.2, 0.1]
 
 
+# An arm of a case, its pinocchio reference and the case.
+Pair = tuple[redplan.SpatialArm, Reference, dict[str, Any]]
+
+
 @pytest.fixture(params=sorted(CASES))
-def pair(request: pytest.FixtureRequest) -> tuple[redplan.SpatialArm, Reference, dict[str, Any]]:
+def pair(request: pytest.FixtureRequest) -> Pair:
     case = CASES[request.param]
     path = REPO_DATA / case["repo"] if case["repo"] else robot_file(case["file"])
     arm = redplan.SpatialArm.from_urdf(
@@ -168,7 +172,7 @@ def samples(n: int, count: int = 8) -> list[tuple[np.ndarray, np.ndarray, np.nda
     ]
 
 
-def test_limits_and_lumps(pair: tuple[redplan.SpatialArm, Reference, dict[str, Any]]) -> None:
+def test_limits_and_lumps(pair: Pair) -> None:
     arm, ref, case = pair
     assert arm.dof == len(case["efforts"])
     np.testing.assert_array_equal(arm.effort_limits, case["efforts"])
@@ -177,7 +181,7 @@ def test_limits_and_lumps(pair: tuple[redplan.SpatialArm, Reference, dict[str, A
     assert set(arm.lumped_links) == case["lumped"]
 
 
-def test_rnea_matches_pinocchio(pair: tuple[redplan.SpatialArm, Reference, dict[str, Any]]) -> None:
+def test_rnea_matches_pinocchio(pair: Pair) -> None:
     arm, ref, _ = pair
     worst = 0.0
     for q, qd, qdd in samples(arm.dof):
@@ -188,17 +192,13 @@ def test_rnea_matches_pinocchio(pair: tuple[redplan.SpatialArm, Reference, dict[
     assert worst < TOL, f"RNEA differs from pinocchio by {worst:.3e} N m"
 
 
-def test_mass_matrix_matches_pinocchio(
-    pair: tuple[redplan.SpatialArm, Reference, dict[str, Any]],
-) -> None:
+def test_mass_matrix_matches_pinocchio(pair: Pair) -> None:
     arm, ref, _ = pair
     for q, _, _ in samples(arm.dof):
         np.testing.assert_allclose(arm.mass_matrix(q), ref.mass_matrix(q), rtol=0, atol=TOL)
 
 
-def test_tool_pose_and_jacobian_match_pinocchio(
-    pair: tuple[redplan.SpatialArm, Reference, dict[str, Any]],
-) -> None:
+def test_tool_pose_and_jacobian_match_pinocchio(pair: Pair) -> None:
     arm, ref, _ = pair
     for q, qd, _ in samples(arm.dof):
         np.testing.assert_allclose(arm.tool_pose(q), ref.tool_pose(q), rtol=0, atol=TOL)
