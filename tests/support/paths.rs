@@ -4,11 +4,16 @@ use redplan_core::{Direction, PathSpec};
 
 /// One counter-clockwise turn of a circle from the polar angle 0 (m).
 pub fn circle(center: [f64; 2], radius: f64) -> PathSpec {
+    turn(center, radius, 0.0, Direction::Ccw)
+}
+
+/// One turn of a circle from the polar angle `start` (rad) in `direction`.
+pub fn turn(center: [f64; 2], radius: f64, start: f64, direction: Direction) -> PathSpec {
     PathSpec::Circle {
         center,
         radius,
-        start_angle: 0.0,
-        direction: Direction::Ccw,
+        start_angle: start,
+        direction,
         turns: 1.0,
     }
 }

@@ -2,8 +2,10 @@
 //! rate of the written motion, and the global planner's C2 profile under those limits.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use redplan_core::planar::path::Direction;
-use redplan_core::{NoProgress, PathSpec, Plan, PlannerKind, Scenario, certify, plan};
+use redplan_core::{NoProgress, Plan, PlannerKind, Scenario, certify, plan};
 
 /// A few times each torque limit per 10 ms (N m/s): joint 3 binds on the default.
 const RATE_LIMITS: [f64; 3] = [1920.0, 810.0, 30.0];
@@ -50,13 +52,7 @@ fn written_rate_ratio(plan: &Plan) -> f64 {
 /// clockwise.
 fn seams() -> [Scenario; 2] {
     let mut another = Scenario::paper();
-    another.path = PathSpec::Circle {
-        center: [0.2, 0.1],
-        radius: 0.01,
-        start_angle: 1.0,
-        direction: Direction::Cw,
-        turns: 1.0,
-    };
+    another.path = common::paths::turn([0.2, 0.1], 0.01, 1.0, Direction::Cw);
     [Scenario::paper(), another]
 }
 

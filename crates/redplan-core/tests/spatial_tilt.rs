@@ -164,9 +164,11 @@ fn the_axis_field_is_its_definition_and_its_rates_are_exact() {
 }
 
 #[test]
-fn ur5_on_a_tilted_circle_rates_and_accelerations_match_finite_differences() {
-    let (task, eta0) = ur5_task();
-    assert_rates_match_finite_differences(task, *eta0, task.task().seam().length());
+fn rates_and_accelerations_on_the_tilted_circles_match_finite_differences() {
+    let (ur5, eta0) = ur5_task();
+    assert_rates_match_finite_differences(ur5, *eta0, ur5.task().seam().length());
+    let (panda, eta0) = panda_task();
+    assert_rates_match_finite_differences(panda, *eta0, panda.task().seam().length());
 }
 
 #[test]
@@ -174,10 +176,9 @@ fn ur5_poses_hold_the_tilted_axis_and_the_roll_is_eta() {
     let (task, eta0) = ur5_task();
     let seam = task.task().seam();
     let n = plane_normal(seam);
-    let l = seam.length();
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
     for k in 0..=32 {
-        let s = l * k as f64 / 32.0;
+        let s = seam.length() * k as f64 / 32.0;
         let eta = eta0 + 0.5 * (k as f64).sin();
         let pose = task.pose(s, &no_point(), eta, Elbow::Positive).unwrap();
         let tool = task.task().arm().tool_pose(pose.q.as_slice()).unwrap();
@@ -198,20 +199,13 @@ fn ur5_poses_hold_the_tilted_axis_and_the_roll_is_eta() {
 }
 
 #[test]
-fn panda_on_a_tilted_circle_rates_and_accelerations_match_finite_differences() {
-    let (task, eta0) = panda_task();
-    assert_rates_match_finite_differences(task, *eta0, task.task().seam().length());
-}
-
-#[test]
 fn panda_poses_hold_the_tilted_frame() {
     let (task, eta0) = panda_task();
     let seam = task.task().seam();
     let n = plane_normal(seam);
-    let l = seam.length();
     let mut worst = (0.0f64, 0.0f64);
     for k in 0..=32 {
-        let s = l * k as f64 / 32.0;
+        let s = seam.length() * k as f64 / 32.0;
         let pose = task.pose(s, &no_point(), eta0 + 0.1, Elbow::Positive).unwrap();
         let tool = task.task().arm().tool_pose(pose.q.as_slice()).unwrap();
         let z = tool.rotation * Vector3::z();

@@ -8,7 +8,7 @@ mod common;
 use redplan_core::ScenarioPath;
 use std::f64::consts::TAU;
 
-use common::paths::{circle, rounded_rectangle};
+use common::paths::{circle, rounded_rectangle, turn};
 use common::{Rng, random_state};
 use nalgebra::Vector3;
 use redplan_core::planar::arm::Link;
@@ -28,13 +28,7 @@ fn paths() -> Vec<PathSpec> {
             start: [0.2, -0.05],
             end: [0.3, 0.05],
         },
-        PathSpec::Circle {
-            center: [0.1, 0.2],
-            radius: 0.02,
-            start_angle: 1.0,
-            direction: Direction::Cw,
-            turns: 1.0,
-        },
+        turn([0.1, 0.2], 0.02, 1.0, Direction::Cw),
     ]
 }
 
