@@ -97,12 +97,18 @@ fn assert_rates_match_finite_differences<const N: usize, T: ArmTask<N>>(task: &T
     assert!(qdd < 1e-4, "qdd off finite differences by {qdd:e} (relative)");
 }
 
+/// The arm, the tilted circle of `radius` through its tool point at `seed`, and the tool axis
+/// defined on it.
+fn tilted_with_axis(arm: SpatialArm, seed: &[f64], radius: f64) -> (SpatialArm, Seam3, AxisField) {
+    let seam = tilted_circle(&arm, seed, radius);
+    let axis = AxisField::new(&seam_normal(TILT, WORK), &seam).unwrap();
+    (arm, seam, axis)
+}
+
 fn ur5_task() -> &'static (ToolAxisSeamTask, f64) {
     static TASK: OnceLock<(ToolAxisSeamTask, f64)> = OnceLock::new();
     TASK.get_or_init(|| {
-        let arm = ur5();
-        let seam = tilted_circle(&arm, &UR5_Q0, 0.04);
-        let axis = AxisField::new(&seam_normal(TILT, WORK), &seam).unwrap();
+        let (arm, seam, axis) = tilted_with_axis(ur5(), &UR5_Q0, 0.04);
         let task = ToolAxisTask::with_axis(arm, seam, axis).unwrap();
         let eta0 = task.roll(&UR5_Q0).unwrap();
         let seam_task = ToolAxisSeamTask::new(task, &UR5_Q0, Vector3::new(0.0, 0.0, -9.81), true).unwrap();
@@ -113,9 +119,7 @@ fn ur5_task() -> &'static (ToolAxisSeamTask, f64) {
 fn panda_task() -> &'static (FullPoseSeamTask, f64) {
     static TASK: OnceLock<(FullPoseSeamTask, f64)> = OnceLock::new();
     TASK.get_or_init(|| {
-        let arm = panda();
-        let seam = tilted_circle(&arm, &PANDA_SEED, 0.05);
-        let axis = AxisField::new(&seam_normal(TILT, WORK), &seam).unwrap();
+        let (arm, seam, axis) = tilted_with_axis(panda(), &PANDA_SEED, 0.05);
         // The roll that puts the seed's tool frame on R(0) Rz(roll).
         let x = arm.tool_pose(&PANDA_SEED).unwrap().rotation * Vector3::x();
         let local = axis.reference().inverse() * x;
