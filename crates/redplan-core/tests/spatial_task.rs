@@ -115,7 +115,7 @@ fn joint_rates_and_accelerations_match_finite_differences_of_ik() {
         worst_qdd = worst_qdd.max(e_qdd);
         q_prev = q;
     }
-    assert_rates_match(&"tool-axis task", worst_qd, worst_qdd);
+    assert_rates_match("tool-axis task", worst_qd, worst_qdd);
 }
 
 /// The joint rates and accelerations match finite differences of the poses.
