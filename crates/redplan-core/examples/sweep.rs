@@ -7,20 +7,11 @@
 
 use std::time::Instant;
 
-use redplan_core::planar::path::Direction;
-use redplan_core::planner::PlannerKind;
-use redplan_core::scenario::PathSpec;
-use redplan_core::{NoProgress, Scenario, plan};
+#[path = "../../../tests/support/paths.rs"]
+mod paths;
 
-fn circle(x: f64, y: f64) -> PathSpec {
-    PathSpec::Circle {
-        center: [x, y],
-        radius: 0.005,
-        start_angle: 0.0,
-        direction: Direction::Ccw,
-        turns: 1.0,
-    }
-}
+use redplan_core::planner::PlannerKind;
+use redplan_core::{NoProgress, Scenario, plan};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -49,17 +40,11 @@ fn main() {
         (0.3, -0.1),
     ] {
         let mut s = base.clone();
-        s.path = circle(x, y);
+        s.path = paths::circle([x, y], 0.005);
         cases.push((format!("circle at ({x}, {y})"), s));
     }
     let mut rect = base.clone();
-    rect.path = PathSpec::RoundedRectangle {
-        center: [0.25, 0.0],
-        width: 0.04,
-        height: 0.02,
-        corner_radius: 0.005,
-        direction: Direction::Ccw,
-    };
+    rect.path = paths::rounded_rectangle(0.04, 0.02, 0.005);
     cases.push(("rounded rectangle 40 x 20 mm".into(), rect));
     let mut gravity = base.clone();
     if let Some(arm) = gravity.arm.planar_mut() {

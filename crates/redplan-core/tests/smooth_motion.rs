@@ -2,8 +2,10 @@
 //! rate of the written motion, and the global planner's C2 profile under those limits.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use redplan_core::planar::path::Direction;
-use redplan_core::{NoProgress, PathSpec, Plan, PlannerKind, Scenario, certify, plan};
+use redplan_core::{NoProgress, Plan, PlannerKind, Scenario, certify, plan};
 
 /// A few times each torque limit per 10 ms (N m/s): joint 3 binds on the default.
 const RATE_LIMITS: [f64; 3] = [1920.0, 810.0, 30.0];
@@ -46,15 +48,12 @@ fn written_rate_ratio(plan: &Plan) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// A 10 mm circle elsewhere in the workspace, travelled clockwise.
-fn another_seam() -> PathSpec {
-    PathSpec::Circle {
-        center: [0.2, 0.1],
-        radius: 0.01,
-        start_angle: 1.0,
-        direction: Direction::Cw,
-        turns: 1.0,
-    }
+/// The default scenario, and the same on a 10 mm circle elsewhere in the workspace, travelled
+/// clockwise.
+fn seams() -> [Scenario; 2] {
+    let mut another = Scenario::paper();
+    another.path = common::paths::turn([0.2, 0.1], 0.01, 1.0, Direction::Cw);
+    [Scenario::paper(), another]
 }
 
 fn certified_rate_ratio(plan: &Plan) -> f64 {
@@ -166,15 +165,8 @@ fn check_rate_limited_global(mut scenario: Scenario) {
 }
 
 #[test]
-fn a_rate_limited_global_plan_keeps_its_torque_rates_on_the_default() {
-    check_rate_limited_global(Scenario::paper());
-}
-
-#[test]
-fn a_rate_limited_global_plan_keeps_its_torque_rates_on_another_seam() {
-    let mut scenario = Scenario::paper();
-    scenario.path = another_seam();
-    check_rate_limited_global(scenario);
+fn a_rate_limited_global_plan_keeps_its_torque_rates_on_both_seams() {
+    seams().into_iter().for_each(check_rate_limited_global);
 }
 
 #[test]
@@ -205,13 +197,6 @@ fn check_rate_limited_paper(scenario: Scenario) {
 }
 
 #[test]
-fn a_rate_limited_paper_plan_ramps_ra_within_the_limits_on_the_default() {
-    check_rate_limited_paper(Scenario::paper());
-}
-
-#[test]
-fn a_rate_limited_paper_plan_ramps_ra_within_the_limits_on_another_seam() {
-    let mut scenario = Scenario::paper();
-    scenario.path = another_seam();
-    check_rate_limited_paper(scenario);
+fn a_rate_limited_paper_plan_ramps_ra_within_the_limits_on_both_seams() {
+    seams().into_iter().for_each(check_rate_limited_paper);
 }

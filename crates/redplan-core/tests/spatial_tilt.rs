@@ -97,12 +97,18 @@ fn assert_rates_match_finite_differences<const N: usize, T: ArmTask<N>>(task: &T
     assert!(qdd < 1e-4, "qdd off finite differences by {qdd:e} (relative)");
 }
 
+/// The arm, the tilted circle of `radius` through its tool point at `seed`, and the tool axis
+/// defined on it.
+fn tilted_with_axis(arm: SpatialArm, seed: &[f64], radius: f64) -> (SpatialArm, Seam3, AxisField) {
+    let seam = tilted_circle(&arm, seed, radius);
+    let axis = AxisField::new(&seam_normal(TILT, WORK), &seam).unwrap();
+    (arm, seam, axis)
+}
+
 fn ur5_task() -> &'static (ToolAxisSeamTask, f64) {
     static TASK: OnceLock<(ToolAxisSeamTask, f64)> = OnceLock::new();
     TASK.get_or_init(|| {
-        let arm = ur5();
-        let seam = tilted_circle(&arm, &UR5_Q0, 0.04);
-        let axis = AxisField::new(&seam_normal(TILT, WORK), &seam).unwrap();
+        let (arm, seam, axis) = tilted_with_axis(ur5(), &UR5_Q0, 0.04);
         let task = ToolAxisTask::with_axis(arm, seam, axis).unwrap();
         let eta0 = task.roll(&UR5_Q0).unwrap();
         let seam_task = ToolAxisSeamTask::new(task, &UR5_Q0, Vector3::new(0.0, 0.0, -9.81), true).unwrap();
@@ -113,9 +119,7 @@ fn ur5_task() -> &'static (ToolAxisSeamTask, f64) {
 fn panda_task() -> &'static (FullPoseSeamTask, f64) {
     static TASK: OnceLock<(FullPoseSeamTask, f64)> = OnceLock::new();
     TASK.get_or_init(|| {
-        let arm = panda();
-        let seam = tilted_circle(&arm, &PANDA_SEED, 0.05);
-        let axis = AxisField::new(&seam_normal(TILT, WORK), &seam).unwrap();
+        let (arm, seam, axis) = tilted_with_axis(panda(), &PANDA_SEED, 0.05);
         // The roll that puts the seed's tool frame on R(0) Rz(roll).
         let x = arm.tool_pose(&PANDA_SEED).unwrap().rotation * Vector3::x();
         let local = axis.reference().inverse() * x;
@@ -164,9 +168,11 @@ fn the_axis_field_is_its_definition_and_its_rates_are_exact() {
 }
 
 #[test]
-fn ur5_on_a_tilted_circle_rates_and_accelerations_match_finite_differences() {
-    let (task, eta0) = ur5_task();
-    assert_rates_match_finite_differences(task, *eta0, task.task().seam().length());
+fn rates_and_accelerations_on_the_tilted_circles_match_finite_differences() {
+    let (ur5, eta0) = ur5_task();
+    assert_rates_match_finite_differences(ur5, *eta0, ur5.task().seam().length());
+    let (panda, eta0) = panda_task();
+    assert_rates_match_finite_differences(panda, *eta0, panda.task().seam().length());
 }
 
 #[test]
@@ -174,10 +180,9 @@ fn ur5_poses_hold_the_tilted_axis_and_the_roll_is_eta() {
     let (task, eta0) = ur5_task();
     let seam = task.task().seam();
     let n = plane_normal(seam);
-    let l = seam.length();
     let mut worst = (0.0f64, 0.0f64, 0.0f64);
     for k in 0..=32 {
-        let s = l * k as f64 / 32.0;
+        let s = seam.length() * k as f64 / 32.0;
         let eta = eta0 + 0.5 * (k as f64).sin();
         let pose = task.pose(s, &no_point(), eta, Elbow::Positive).unwrap();
         let tool = task.task().arm().tool_pose(pose.q.as_slice()).unwrap();
@@ -198,20 +203,13 @@ fn ur5_poses_hold_the_tilted_axis_and_the_roll_is_eta() {
 }
 
 #[test]
-fn panda_on_a_tilted_circle_rates_and_accelerations_match_finite_differences() {
-    let (task, eta0) = panda_task();
-    assert_rates_match_finite_differences(task, *eta0, task.task().seam().length());
-}
-
-#[test]
 fn panda_poses_hold_the_tilted_frame() {
     let (task, eta0) = panda_task();
     let seam = task.task().seam();
     let n = plane_normal(seam);
-    let l = seam.length();
     let mut worst = (0.0f64, 0.0f64);
     for k in 0..=32 {
-        let s = l * k as f64 / 32.0;
+        let s = seam.length() * k as f64 / 32.0;
         let pose = task.pose(s, &no_point(), eta0 + 0.1, Elbow::Positive).unwrap();
         let tool = task.task().arm().tool_pose(pose.q.as_slice()).unwrap();
         let z = tool.rotation * Vector3::z();

@@ -3,12 +3,30 @@
 
 #![allow(dead_code)]
 
+use nalgebra::{DVector, Vector3};
+use redplan_core::spatial::{ChainSpec, Seam3, SeamSpec3, ToolOffset};
 use redplan_core::task::{ArmTask, Joints};
-use redplan_core::{Arm, Elbow, Link, PathPoint};
+use redplan_core::{Arm, Elbow, Link, Path, PathPoint};
 
 #[path = "../../../../tests/support/rng.rs"]
 mod rng;
 pub use rng::Rng;
+
+#[path = "../../../../tests/support/paths.rs"]
+pub mod paths;
+
+/// The 7-axis test fixture's chain (tests/data/arm7.urdf) from base to tcp, with its tool offset
+/// and the two side joints locked.
+pub fn fixture_chain() -> ChainSpec {
+    let mut spec = ChainSpec::new("base", "tcp");
+    spec.tool_offset = Some(ToolOffset {
+        xyz: [0.01, -0.02, 0.03],
+        rpy: [0.1, 0.2, -0.3],
+    });
+    spec.locked.insert("left_finger_joint".into(), 0.02);
+    spec.locked.insert("camera_joint".into(), 0.3);
+    spec
+}
 
 /// A random valid arm of `n` links built with the public builder.
 pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
@@ -31,6 +49,70 @@ pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
         Ok(arm) => arm,
         Err(e) => panic!("random arm refused: {e}"),
     }
+}
+
+/// A random state on `path`: arc length, its point, eta in [-pi, pi) and an elbow branch.
+pub fn random_state(rng: &mut Rng, path: &Path) -> (f64, PathPoint, f64, Elbow) {
+    let s = rng.uniform(0.0, path.length());
+    let eta = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+    let elbow = if rng.uniform(0.0, 1.0) < 0.5 {
+        Elbow::Positive
+    } else {
+        Elbow::Negative
+    };
+    (s, path.at(s), eta, elbow)
+}
+
+/// Prints each `(what, error, bound)` under `name`, then asserts every error is below its bound.
+pub fn assert_errors_below(name: &str, errors: &[(&str, f64, f64)]) {
+    let line: Vec<String> = errors
+        .iter()
+        .map(|(what, e, _)| format!("{what} {e:.2e}"))
+        .collect();
+    eprintln!("{name}: {}", line.join(", "));
+    for &(what, error, bound) in errors {
+        assert!(error < bound, "{name}: {what} {error:.3e}, not below {bound:e}");
+    }
+}
+
+/// Worst relative errors of `qd` and `qdd` against the central differences with step `h` of
+/// `at(t)`, the joint motion with `at(0) = q`.
+pub fn central_difference_errors(
+    at: impl Fn(f64) -> DVector<f64>,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    qdd: &DVector<f64>,
+    h: f64,
+) -> (f64, f64) {
+    let (qp, qm) = (at(h), at(-h));
+    let fd_qd = (&qp - &qm) / (2.0 * h);
+    let fd_qdd = (&qp - q * 2.0 + &qm) / (h * h);
+    (
+        (&fd_qd - qd).amax() / (1.0 + qd.amax()),
+        (&fd_qdd - qdd).amax() / (1.0 + qdd.amax()),
+    )
+}
+
+/// The circle seam of `radius` through `point`, in the plane perpendicular to the unit `normal`,
+/// starting there with its centre `radius` from `point` against the unit `start_direction`.
+pub fn circle_through(
+    point: Vector3<f64>,
+    normal: Vector3<f64>,
+    start_direction: Vector3<f64>,
+    radius: f64,
+) -> Seam3 {
+    let spec = SeamSpec3::Circle {
+        center: (point - start_direction * radius).into(),
+        normal: normal.into(),
+        radius,
+        start_direction: start_direction.into(),
+    };
+    Seam3::from_spec(&spec, "seam").unwrap_or_else(|e| panic!("{spec:?}: {e}"))
+}
+
+/// Each of `sizes` `times` times over, in order: the arm sizes of a randomised test.
+pub fn repeated(sizes: impl IntoIterator<Item = usize>, times: usize) -> impl Iterator<Item = usize> {
+    sizes.into_iter().flat_map(move |n| std::iter::repeat_n(n, times))
 }
 
 /// Derivative at 0 of `f` by the fourth-order central difference with step `h`.
