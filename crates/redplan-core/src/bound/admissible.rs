@@ -227,11 +227,10 @@ mod tests {
 
     use super::*;
     use crate::bound::jets::path_box;
-    use crate::bound::testing::{point_admitted, problem_of, uniform};
+    use crate::bound::testing::{planar_task, point_admitted, problem_of, uniform};
     use crate::planar::kinematics::Elbow;
     use crate::planner::profile::TorqueModel;
     use crate::scenario::Scenario;
-    use crate::task::PlanarTask;
 
     /// The centred enclosure of the admitted eta'' holds, at random points of random boxes along
     /// the default circle (with and without gravity, speeds from V up), every eta'' that the
@@ -244,13 +243,7 @@ mod tests {
             let mut scenario = Scenario::paper();
             scenario.arm.planar_mut().expect("a planar arm").gravity = gravity;
             let path = scenario.build_path().unwrap();
-            let task = PlanarTask::<3>::new(
-                scenario.arm.planar().expect("a planar arm"),
-                &scenario.task,
-                &path,
-                &Elbow::BOTH,
-            )
-            .unwrap();
+            let task = planar_task(&scenario, &path);
             let tm = TorqueModel::new(&task, &path);
             let problem = problem_of(&scenario, &path);
             let (mut boxes, mut tighter, mut admitted) = (0, 0, 0);

@@ -540,12 +540,11 @@ pub(super) fn joint_bounds(
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::bound::testing::{heavier, point_admitted, problem_of, uniform};
+    use crate::bound::testing::{heavier, planar_task, point_admitted, problem_of, uniform};
     use crate::bound::{Stretch, admitted_taylor, knots};
     use crate::planar::kinematics::Elbow;
     use crate::planner::profile::TorqueModel;
     use crate::scenario::Scenario;
-    use crate::task::PlanarTask;
 
     /// On random boxes of a 512-column, 64-stage grid (a substep's stretch, up to three columns,
     /// a band of eta'), with and without gravity and with joint speed limits: every eta'' the
@@ -570,13 +569,7 @@ mod tests {
                     .for_each(|l| l.velocity_max = Some(v));
             }
             let path = scenario.build_path().unwrap();
-            let task = PlanarTask::<3>::new(
-                scenario.arm.planar().expect("a planar arm"),
-                &scenario.task,
-                &path,
-                &Elbow::BOTH,
-            )
-            .unwrap();
+            let task = planar_task(&scenario, &path);
             let tm = TorqueModel::new(&task, &path);
             let problem = problem_of(&scenario, &path);
             let (nx, knots) = (512, knots(&path, 64));
@@ -689,13 +682,7 @@ mod tests {
         let mut lcg = uniform(31);
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
-        let task = PlanarTask::<3>::new(
-            scenario.arm.planar().expect("a planar arm"),
-            &scenario.task,
-            &path,
-            &Elbow::BOTH,
-        )
-        .unwrap();
+        let task = planar_task(&scenario, &path);
         let tm = TorqueModel::new(&task, &path);
         let mut problem = problem_of(&scenario, &path);
         problem.arm = heavier(problem.arm, 2.0);

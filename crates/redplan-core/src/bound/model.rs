@@ -318,7 +318,7 @@ fn rnea<S: Scalar>(arm: &ArmModel, dirs: &[V2<S>; 3], w2: &[S; 3], alpha: &[S; 3
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::bound::testing::lcg;
+    use crate::bound::testing::{lcg, planar_task};
     use crate::planar::kinematics::Elbow;
     use crate::planar::path::Path;
     use crate::planner::profile::{Orientation, TorqueModel};
@@ -333,13 +333,7 @@ mod tests {
             let mut scenario = Scenario::paper();
             scenario.arm.planar_mut().expect("a planar arm").gravity = gravity;
             let path: Path = scenario.build_path().unwrap();
-            let task = crate::task::PlanarTask::<3>::new(
-                scenario.arm.planar().expect("a planar arm"),
-                &scenario.task,
-                &path,
-                &Elbow::BOTH,
-            )
-            .unwrap();
+            let task = planar_task(&scenario, &path);
             let tm = TorqueModel::new(&task, &path);
             check(
                 gravity,
@@ -599,13 +593,7 @@ mod tests {
     fn the_scaled_evaluation_is_the_torque_over_eta_rate_squared() {
         let scenario = Scenario::paper();
         let path = scenario.build_path().unwrap();
-        let task = crate::task::PlanarTask::<3>::new(
-            scenario.arm.planar().expect("a planar arm"),
-            &scenario.task,
-            &path,
-            &Elbow::BOTH,
-        )
-        .unwrap();
+        let task = planar_task(&scenario, &path);
         let tm = TorqueModel::new(&task, &path);
         let arm = ArmModel::new(scenario.arm.planar().expect("a planar arm")).unwrap();
         let s = 0.01;

@@ -22,6 +22,17 @@ pub(crate) fn problem_of<'a>(scenario: &Scenario, path: &'a Path) -> Problem<'a>
     }
 }
 
+/// The planners' task of a (planar 3-link) scenario on `path`, both elbow branches.
+pub(crate) fn planar_task(scenario: &Scenario, path: &Path) -> PlanarTask<3> {
+    PlanarTask::<3>::new(
+        scenario.arm.planar().expect("a planar arm"),
+        &scenario.task,
+        path,
+        &Elbow::BOTH,
+    )
+    .unwrap()
+}
+
 /// The next number of a 64-bit linear congruential generator, uniform in [0, 1).
 pub(crate) fn lcg(state: &mut u64) -> f64 {
     *state = state

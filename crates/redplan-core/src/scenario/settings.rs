@@ -326,31 +326,34 @@ impl PlannerSettings {
     /// its seams are metres rather than millimetres of roll, so the grids are coarser and the
     /// rate ranges smaller than the planar defaults.
     pub fn spatial_budgets(&mut self) {
-        let p = &mut self.paper;
-        p.dt = 2e-3;
-        p.substeps = 1;
-        p.speed_start = 0.5;
-        p.speed_step = 0.25;
-        p.speed_resolution = 0.01;
-        p.eta_count = 12;
-        p.rv_count = 5;
-        p.rv_range = [-2.0, 2.0];
-        p.min_successes = 2;
-        p.densify_levels = 1;
-        let g = &mut self.global;
-        g.stages = 8;
-        g.eta_cells = 24;
-        g.deta_cells = 9;
-        g.deta_range = [-20.0, 20.0];
-        g.controls = 5;
-        g.ddeta_max = 400.0;
-        g.checks_per_stage = 2;
-        g.refine_iterations = 10;
-        g.refine_subdivisions = 2;
-        g.candidates = 1;
-        let b = &mut self.baseline;
-        b.eta_count = 48;
-        b.samples = 400;
+        self.paper = PaperSettings {
+            dt: 2e-3,
+            substeps: 1,
+            speed_start: 0.5,
+            speed_step: 0.25,
+            speed_resolution: 0.01,
+            eta_count: 12,
+            rv_count: 5,
+            rv_range: [-2.0, 2.0],
+            min_successes: 2,
+            densify_levels: 1,
+            ..self.paper.clone()
+        };
+        self.global = GlobalSettings {
+            stages: 8,
+            eta_cells: 24,
+            deta_cells: 9,
+            deta_range: [-20.0, 20.0],
+            controls: 5,
+            ddeta_max: 400.0,
+            checks_per_stage: 2,
+            refine_iterations: 10,
+            refine_subdivisions: 2,
+            candidates: 1,
+            ..self.global.clone()
+        };
+        self.baseline.eta_count = 48;
+        self.baseline.samples = 400;
     }
 
     /// Every setting within its stated range (the README lists them), and the step ratios that
