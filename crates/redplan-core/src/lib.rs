@@ -14,6 +14,7 @@
 //! 7. [`planner`]: the paper's planner, the global planner and the baselines
 //! 8. [`bound`]: the proven upper bound on the speed
 //! 9. [`replay`]: independent physics engines (rapier2d, rapier3d, closed loop)
+//! 10. [`map`]: placements of the path over the workspace, and their resumable CSV
 
 pub mod angle;
 pub mod error;
