@@ -227,8 +227,7 @@ mod tests {
 
     use super::*;
     use crate::bound::jets::path_box;
-    use crate::bound::testing::{planar_task, point_admitted, problem_of, uniform};
-    use crate::planar::kinematics::Elbow;
+    use crate::bound::testing::{alternate_elbow, planar_task, point_admitted, problem_of, uniform};
     use crate::planner::profile::TorqueModel;
     use crate::scenario::Scenario;
 
@@ -248,11 +247,7 @@ mod tests {
             let problem = problem_of(&scenario, &path);
             let (mut boxes, mut tighter, mut admitted) = (0, 0, 0);
             for trial in 0..600 {
-                let elbow = if trial % 2 == 0 {
-                    Elbow::Positive
-                } else {
-                    Elbow::Negative
-                };
+                let elbow = alternate_elbow(trial);
                 let v_min = 0.8 + 0.6 * lcg();
                 let speed = SpeedRange::from(v_min);
                 let s0 = lcg() * path.length() * 0.99;

@@ -540,9 +540,8 @@ pub(super) fn joint_bounds(
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::bound::testing::{heavier, planar_task, point_admitted, problem_of, uniform};
+    use crate::bound::testing::{alternate_elbow, heavier, planar_task, point_admitted, problem_of, uniform};
     use crate::bound::{Stretch, admitted_taylor, knots};
-    use crate::planar::kinematics::Elbow;
     use crate::planner::profile::TorqueModel;
     use crate::scenario::Scenario;
 
@@ -581,11 +580,7 @@ mod tests {
             let dx = TAU / nx as f64;
             let (mut points, mut boxes, mut near) = (0, 0, 0);
             for trial in 0..2000 {
-                let elbow = if trial % 2 == 0 {
-                    Elbow::Positive
-                } else {
-                    Elbow::Negative
-                };
+                let elbow = alternate_elbow(trial);
                 let columns = problem.columns.columns(nx, 400.0, &knots, elbow.sign());
                 let v_min = 0.8 + 0.6 * lcg();
                 let speed = SpeedRange::from(v_min);
@@ -690,11 +685,7 @@ mod tests {
         let dx = TAU / 512.0;
         let (mut points, mut missed) = (0, 0);
         for trial in 0..400 {
-            let elbow = if trial % 2 == 0 {
-                Elbow::Positive
-            } else {
-                Elbow::Negative
-            };
+            let elbow = alternate_elbow(trial);
             let columns = problem.columns.columns(512, 400.0, &knots, elbow.sign());
             let speed = SpeedRange::from(1.0);
             let k = (lcg() * 64.0) as usize;

@@ -33,6 +33,15 @@ pub(crate) fn planar_task(scenario: &Scenario, path: &Path) -> PlanarTask<3> {
     .unwrap()
 }
 
+/// The elbow branch of random trial `trial`: the two branches in turn.
+pub(crate) fn alternate_elbow(trial: usize) -> Elbow {
+    if trial.is_multiple_of(2) {
+        Elbow::Positive
+    } else {
+        Elbow::Negative
+    }
+}
+
 /// The next number of a 64-bit linear congruential generator, uniform in [0, 1).
 pub(crate) fn lcg(state: &mut u64) -> f64 {
     *state = state
