@@ -69,12 +69,10 @@ impl Plan {
         }
         self.planner.parse::<PlannerKind>()?;
         self.bound.recheck(self.speed)?;
-        let dof = match self.scenario.arm.urdf() {
-            Some(urdf) => urdf.load()?.dof(),
-            None => self.scenario.arm.planar().map_or(0, Arm::dof),
-        };
-        check_samples(&self.samples, dof)?;
-        self.check_motion()?;
+        // The arm is loaded once, for the samples' size and the motion's check.
+        let hand = WrittenHand::of(&self.scenario)?;
+        check_samples(&self.samples, hand.dof())?;
+        self.check_motion(&hand)?;
         let claimed_ok = self.certificate.ok;
         let recomputed = certify(&self.scenario, self.speed, &self.samples);
         if claimed_ok && !recomputed.ok {
@@ -94,8 +92,7 @@ impl Plan {
     /// s = v t, the whole path covered, and the written hand where the path and the written q
     /// put it, with the written eta the redundancy of q: one check for a planar arm and a spatial
     /// one, which differ only in [`WrittenHand`].
-    fn check_motion(&self) -> Result<()> {
-        let hand = WrittenHand::of(&self.scenario)?;
+    fn check_motion(&self, hand: &WrittenHand<'_>) -> Result<()> {
         let length = hand.length();
         let v = self.speed;
         let slack = ARC_TOLERANCE * (1.0 + length);
@@ -195,6 +192,13 @@ impl<'a> WrittenHand<'a> {
             roll,
             eta,
         })))
+    }
+
+    fn dof(&self) -> usize {
+        match self {
+            WrittenHand::Planar { arm, .. } => arm.dof(),
+            WrittenHand::Spatial(hand) => hand.arm.dof(),
+        }
     }
 
     fn length(&self) -> f64 {
