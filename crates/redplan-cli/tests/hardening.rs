@@ -550,3 +550,41 @@ fn the_infeasible_speed_summary_lists_the_joints_in_order() {
         "{line}"
     );
 }
+
+/// The `ur5-weld-line` example with its arm read from `urdf` (written to the scratch file
+/// `name`); the scenario's path.
+fn urdf_scenario(name: &str, urdf: &str) -> String {
+    let urdf_file = write(name, urdf);
+    let r = run(&["scenario", "--example", "ur5-weld-line"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let scenario = r
+        .stdout
+        .replace("model = \"ur5\"", &format!("file = \"{urdf_file}\""));
+    assert_ne!(scenario, r.stdout);
+    write(&format!("{name}.toml"), &scenario)
+}
+
+/// The built-in UR5's URDF.
+fn ur5_urdf() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/ur5.urdf")).unwrap()
+}
+
+#[test]
+fn urdf_cycles_and_deep_nesting_are_refused_naming_the_file() {
+    // The world link hangs from the tool again: a cycle through the root.
+    let cycle = ur5_urdf().replace(
+        "</robot>",
+        r#"<joint name="back" type="fixed"><parent link="tool0"/><child link="world"/></joint></robot>"#,
+    );
+    let file = urdf_scenario("cycle.urdf", &cycle);
+    let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
+    assert_exit(&r, 2, &["cycle.urdf", "cycle", "'back'"], "cycle");
+    let levels = 200_000;
+    let deep = ur5_urdf().replace(
+        "</robot>",
+        &format!("{}{}</robot>", "<a>".repeat(levels), "</a>".repeat(levels)),
+    );
+    let file = urdf_scenario("deep.urdf", &deep);
+    let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
+    assert_exit(&r, 2, &["deep.urdf", "nested more than 64 levels"], "deep");
+}

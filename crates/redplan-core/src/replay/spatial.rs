@@ -118,10 +118,7 @@ pub(crate) fn replay_rows<R: PlannedRow>(
         samples[samples.len() - 1].time() - samples[0].time(),
         samples.len(),
     )?;
-    let robot = urdf_rs::read_from_string(&text).map_err(|e| Error::Parse {
-        source_name: name.clone(),
-        message: format!("not a URDF robot description: {e}"),
-    })?;
+    let robot = crate::spatial::urdf::parse_urdf(&text, &name)?;
     let mut engine = EngineArm::new(&robot, &name, &arm, spec, gravity)?;
 
     let joints: Vec<JointLimits> = arm

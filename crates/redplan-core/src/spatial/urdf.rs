@@ -8,13 +8,15 @@
 //! the base link, or sits above it, is fixed in the world and plays no part.
 //!
 //! Refused, naming the element: a missing or unreadable file ([`Error::Io`]), a file that does not
-//! parse ([`Error::Parse`]), and ([`Error::Urdf`]) links that do not exist, no chain from the base
+//! parse or nests its elements more than [`MAX_URDF_DEPTH`] levels deep ([`Error::Parse`]), and
+//! ([`Error::Urdf`]) joints that form a cycle, a link with two parent joints, links that do not
+//! exist, no chain from the base
 //! to the tool, a joint on the chain of another type than revolute, continuous or fixed (or a
 //! mimic joint), a body moved by a joint whose links carry no mass (no `<inertial>` or mass <= 0),
 //! a negative mass anywhere, a zero axis, non-finite numbers, and a joint without positive effort
 //! and velocity limits.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::Path;
 
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
@@ -292,7 +294,8 @@ impl<'a> Loader<'a> {
     }
 
     /// Adds `link` and everything below it (except the chain joint `skip`) to `body`, with
-    /// `body_from_link` the link's frame in the body's frame.
+    /// `body_from_link` the link's frame in the body's frame. A loop over a stack, not recursion:
+    /// a long branch cannot overflow the stack (the tree has no cycle, [`Loader::index`]).
     fn lump(
         &self,
         link: &'a urdf_rs::Link,
@@ -302,16 +305,28 @@ impl<'a> Loader<'a> {
         lumped: &mut Vec<String>,
     ) -> Result<()> {
         *body = body.combined(&self.link_inertia(link)?.transformed(&body_from_link));
-        let children = self.child_joints.get(link.name.as_str());
-        for joint in children.into_iter().flatten() {
-            if Some(joint.name.as_str()) == skip {
-                continue;
-            }
+        // The joints still to follow, each with its parent link's frame in the body's frame;
+        // pushed in reverse so that they are taken in the file's order, depth first.
+        let mut stack: Vec<(&urdf_rs::Joint, Isometry3<f64>)> = Vec::new();
+        let below = |link: &urdf_rs::Link| {
+            self.child_joints
+                .get(link.name.as_str())
+                .into_iter()
+                .flatten()
+                .rev()
+        };
+        stack.extend(
+            below(link)
+                .filter(|j| Some(j.name.as_str()) != skip)
+                .map(|&j| (j, body_from_link)),
+        );
+        while let Some((joint, parent_frame)) = stack.pop() {
             let element = format!("joint '{}'", joint.name);
             let child = self.link(&element, &joint.child.link)?;
-            let frame = body_from_link * self.pose(&element, &joint.origin)? * self.locked_motion(joint)?;
+            let frame = parent_frame * self.pose(&element, &joint.origin)? * self.locked_motion(joint)?;
             lumped.push(child.name.clone());
-            self.lump(child, frame, None, body, lumped)?;
+            *body = body.combined(&self.link_inertia(child)?.transformed(&frame));
+            stack.extend(below(child).map(|&j| (j, frame)));
         }
         Ok(())
     }
@@ -335,12 +350,100 @@ impl SpatialArm {
 
     /// Loads the chain `spec` from URDF text; `source_name` names it in errors.
     pub fn from_urdf_str(text: &str, source_name: &str, spec: &ChainSpec) -> Result<SpatialArm> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| Error::Parse {
-            source_name: source_name.to_string(),
-            message: format!("not a URDF robot description: {e}"),
-        })?;
+        let robot = parse_urdf(text, source_name)?;
         build(&robot, source_name, spec)
     }
+}
+
+/// Parses URDF text (its nesting depth checked first); `source_name` names it in errors.
+pub(crate) fn parse_urdf(text: &str, source_name: &str) -> Result<urdf_rs::Robot> {
+    check_xml_depth(text, source_name)?;
+    urdf_rs::read_from_string(text).map_err(|e| Error::Parse {
+        source_name: source_name.to_string(),
+        message: format!("not a URDF robot description: {e}"),
+    })
+}
+
+/// Deepest nesting of XML elements read from a URDF. A robot description nests a handful of
+/// levels (robot, link, visual, geometry, mesh; a vendor's plugin block a few more); the XML
+/// parser behind urdf-rs recurses once per level, so deeper text is refused before it parses.
+pub const MAX_URDF_DEPTH: usize = 64;
+
+/// Refuses URDF text whose elements nest deeper than [`MAX_URDF_DEPTH`], by a scan of its tags
+/// (comments, CDATA sections, processing instructions and declarations skipped). Malformed text
+/// is left to the parser to report.
+fn check_xml_depth(text: &str, source_name: &str) -> Result<()> {
+    let bytes = text.as_bytes();
+    let skip_past = |from: usize, end: &[u8]| -> usize {
+        bytes[from..]
+            .windows(end.len())
+            .position(|w| w == end)
+            .map_or(bytes.len(), |p| from + p + end.len())
+    };
+    let mut depth = 0usize;
+    let mut i = 0;
+    while let Some(offset) = bytes[i..].iter().position(|&b| b == b'<') {
+        let at = i + offset;
+        let rest = &bytes[at..];
+        if rest.starts_with(b"<!--") {
+            i = skip_past(at + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_past(at + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = skip_past(at + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            // A declaration (DOCTYPE): up to the first '>' outside its bracketed internal subset.
+            let mut brackets = 0usize;
+            let end = rest.iter().skip(2).position(|&b| {
+                match b {
+                    b'[' => brackets += 1,
+                    b']' => brackets = brackets.saturating_sub(1),
+                    b'>' if brackets == 0 => return true,
+                    _ => {}
+                }
+                false
+            });
+            i = end.map_or(bytes.len(), |p| at + 2 + p + 1);
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = skip_past(at + 2, b">");
+        } else {
+            // An opening tag: its end is the first '>' outside quoted attribute values.
+            let mut quote = None;
+            let mut end = None;
+            for (k, &b) in rest.iter().enumerate().skip(1) {
+                match quote {
+                    Some(q) if b == q => quote = None,
+                    Some(_) => {}
+                    None if b == b'"' || b == b'\'' => quote = Some(b),
+                    None if b == b'>' => {
+                        end = Some(k);
+                        break;
+                    }
+                    None => {}
+                }
+            }
+            let Some(end) = end else { break };
+            if rest[end - 1] != b'/' {
+                depth += 1;
+                if depth > MAX_URDF_DEPTH {
+                    return Err(Error::Parse {
+                        source_name: source_name.to_string(),
+                        message: format!(
+                            "XML elements nested more than {MAX_URDF_DEPTH} levels deep (line {}); \
+                             a robot description needs far fewer",
+                            text[..at].matches('\n').count() + 1
+                        ),
+                    });
+                }
+            }
+            i = at + end + 1;
+        }
+        if i >= bytes.len() {
+            break;
+        }
+    }
+    Ok(())
 }
 
 /// A link of the chain: its body (None: the base), its frame in the body's frame and the chain
@@ -429,7 +532,56 @@ impl<'a> Loader<'a> {
                 .or_default()
                 .push(joint);
         }
+        loader.check_acyclic(robot)?;
         Ok(loader)
+    }
+
+    /// Refuses joints that form a cycle. Every link has at most one parent joint, so a link no
+    /// walk down from a root (a link without parent) reaches lies on a cycle or below one; the
+    /// walk up from it finds the cycle. Both walks are loops, not recursion: a long chain
+    /// cannot overflow the stack.
+    fn check_acyclic(&self, robot: &'a urdf_rs::Robot) -> Result<()> {
+        let mut reached: HashSet<&str> = HashSet::new();
+        let mut stack: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|name| !self.parent_joint.contains_key(name))
+            .collect();
+        while let Some(link) = stack.pop() {
+            if reached.insert(link) {
+                let children = self.child_joints.get(link).into_iter().flatten();
+                stack.extend(children.map(|j| j.child.link.as_str()));
+            }
+        }
+        let Some(start) = robot.links.iter().find(|l| !reached.contains(l.name.as_str())) else {
+            return Ok(());
+        };
+        let mut seen: HashSet<&str> = HashSet::new();
+        let mut at = start.name.as_str();
+        while seen.insert(at) {
+            at = self.parent_joint[at].parent.link.as_str();
+        }
+        // `at` is on the cycle: name its joints in order, from its parent joint on.
+        let mut names = Vec::new();
+        let mut link = at;
+        loop {
+            let joint = self.parent_joint[link];
+            names.push(format!("'{}'", joint.name));
+            link = joint.parent.link.as_str();
+            if link == at {
+                break;
+            }
+        }
+        names.reverse();
+        Err(self.err(
+            format!("link '{at}'"),
+            format!(
+                "the joints {} form a cycle through it (a URDF is a tree: every link but the root \
+                 has one parent joint)",
+                names.join(", ")
+            ),
+        ))
     }
 
     /// The link the chain spec's `field` names.
@@ -655,5 +807,158 @@ impl<'a> Loader<'a> {
             }
         }
         Ok(lumped)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+
+    const INERTIAL: &str = r#"<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>"#;
+
+    fn link(name: &str) -> String {
+        format!(r#"<link name="{name}">{INERTIAL}</link>"#)
+    }
+
+    fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
+        format!(
+            r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>"#
+        )
+    }
+
+    fn robot(parts: &[String]) -> String {
+        format!(r#"<robot name="r">{}</robot>"#, parts.concat())
+    }
+
+    /// A robot of the links (all of mass 1) and the joints (name, type, parent, child).
+    fn robot_of(links: &[&str], joints: &[(&str, &str, &str, &str)]) -> String {
+        let mut parts: Vec<String> = links.iter().map(|name| link(name)).collect();
+        parts.extend(
+            joints
+                .iter()
+                .map(|&(name, kind, parent, child)| joint(name, kind, parent, child)),
+        );
+        robot(&parts)
+    }
+
+    fn urdf_error(text: &str, spec: &ChainSpec) -> (String, String, String) {
+        match SpatialArm::from_urdf_str(text, "arm.urdf", spec) {
+            Err(Error::Urdf {
+                source_name,
+                element,
+                reason,
+            }) => (source_name, element, reason),
+            other => panic!("expected a URDF error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn joints_forming_a_cycle_are_refused_naming_them() {
+        // Through the root: the base hangs from the tool again.
+        let through_root = robot_of(
+            &["base", "a", "b"],
+            &[
+                ("j1", "revolute", "base", "a"),
+                ("j2", "revolute", "a", "b"),
+                ("back", "fixed", "b", "base"),
+            ],
+        );
+        let (source, element, reason) = urdf_error(&through_root, &ChainSpec::new("base", "b"));
+        assert_eq!(source, "arm.urdf");
+        assert!(element.starts_with("link '"), "{element}");
+        assert!(
+            reason.contains("cycle") && reason.contains("'j1'") && reason.contains("'back'"),
+            "{reason}"
+        );
+        // A cycle below a root the chain does not touch.
+        let below = robot_of(
+            &["base", "tool", "c", "d"],
+            &[
+                ("j", "revolute", "base", "tool"),
+                ("cd", "fixed", "c", "d"),
+                ("dc", "fixed", "d", "c"),
+            ],
+        );
+        let (_, _, reason) = urdf_error(&below, &ChainSpec::new("base", "tool"));
+        assert!(reason.contains("'cd'") && reason.contains("'dc'"), "{reason}");
+    }
+
+    #[test]
+    fn a_link_with_two_parent_joints_is_refused() {
+        let text = robot_of(
+            &["base", "a", "tool"],
+            &[
+                ("j1", "revolute", "base", "a"),
+                ("j2", "revolute", "a", "tool"),
+                ("again", "revolute", "base", "tool"),
+            ],
+        );
+        let (source, element, reason) = urdf_error(&text, &ChainSpec::new("base", "tool"));
+        assert_eq!((source.as_str(), element.as_str()), ("arm.urdf", "joint 'again'"));
+        assert!(reason.contains("already has the parent joint 'j2'"), "{reason}");
+    }
+
+    #[test]
+    fn deeply_nested_xml_is_refused_before_it_is_parsed() {
+        let levels = 200_000;
+        let text = format!(
+            r#"<robot name="r">{}{}</robot>"#,
+            "<a>".repeat(levels),
+            "</a>".repeat(levels)
+        );
+        match SpatialArm::from_urdf_str(&text, "deep.urdf", &ChainSpec::new("base", "tool")) {
+            Err(Error::Parse { source_name, message }) => {
+                assert_eq!(source_name, "deep.urdf");
+                assert!(message.contains("nested more than 64 levels"), "{message}");
+            }
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+        // At the cap, the scan lets it through to the parser.
+        let at_cap = format!(
+            "{}{}",
+            "<a>".repeat(MAX_URDF_DEPTH),
+            "</a>".repeat(MAX_URDF_DEPTH)
+        );
+        assert!(check_xml_depth(&at_cap, "x").is_ok());
+        assert!(check_xml_depth(&format!("<a>{at_cap}</a>"), "x").is_err());
+    }
+
+    #[test]
+    fn the_depth_scan_reads_tags_only() {
+        // One level below the cap: empty elements, closing tags, comments, CDATA, declarations,
+        // processing instructions and '>' or "/>" inside attribute values add no level, `<c>`
+        // adds the last one.
+        let open = "<a>".repeat(MAX_URDF_DEPTH - 1);
+        let text = format!(
+            "<?xml version=\"1.0\"?><!DOCTYPE r [<!ENTITY e \"<x>\">]>{open}<!-- <b><b><b> -->\
+             <![CDATA[<b><b>]]><?pi <b> ?><b/><c x='>' y=\"/>\"></c><d/></a>"
+        );
+        assert!(check_xml_depth(&text, "x").is_ok());
+        assert!(check_xml_depth(&format!("{open}<a><c x='/>'>"), "x").is_err());
+        // Unterminated text is left to the parser.
+        for junk in ["<a", "<!-- <a>", "<![CDATA[", "<a x='>", "</", "<!DOCTYPE [", ""] {
+            assert!(check_xml_depth(junk, "x").is_ok(), "{junk}");
+        }
+    }
+
+    #[test]
+    fn a_long_branch_off_the_chain_is_lumped_without_recursion() {
+        // 5000 links hanging from the tool, one below the other.
+        let n = 5000;
+        let mut parts = vec![link("base"), link("tool"), joint("j", "revolute", "base", "tool")];
+        let mut parent = "tool".to_string();
+        for k in 0..n {
+            let name = format!("l{k}");
+            parts.push(link(&name));
+            parts.push(joint(&format!("f{k}"), "fixed", &parent, &name));
+            parent = name;
+        }
+        let arm =
+            SpatialArm::from_urdf_str(&robot(&parts), "long.urdf", &ChainSpec::new("base", "tool")).unwrap();
+        assert_eq!(arm.lumped.len(), n);
+        assert_eq!(arm.lumped[n - 1], format!("l{}", n - 1));
+        assert!((arm.joints[0].body.mass - (n + 1) as f64).abs() < 1e-9);
     }
 }
