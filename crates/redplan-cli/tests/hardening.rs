@@ -588,3 +588,27 @@ fn urdf_cycles_and_deep_nesting_are_refused_naming_the_file() {
     let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
     assert_exit(&r, 2, &["deep.urdf", "nested more than 64 levels"], "deep");
 }
+
+#[test]
+fn urdf_inertias_no_rigid_body_has_are_refused_naming_the_link() {
+    // The forearm's moments with a product of inertia larger than they allow.
+    let text = ur5_urdf();
+    let start = text.find("<link name=\"forearm_link\">").unwrap();
+    let end = start + text[start..].find("</link>").unwrap();
+    let section = &text[start..end];
+    let edited = section.replacen("ixy=\"0.0\"", "ixy=\"1.0\"", 1);
+    assert_ne!(edited, section, "the forearm's ixy is in the file");
+    let bad = format!("{}{edited}{}", &text[..start], &text[end..]);
+    let file = urdf_scenario("inertia.urdf", &bad);
+    let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
+    assert_exit(
+        &r,
+        2,
+        &[
+            "inertia.urdf",
+            "link 'forearm_link'",
+            "not a rigid body's inertia",
+        ],
+        "inertia",
+    );
+}

@@ -85,33 +85,6 @@ fn replay(file: &str, spec: &ChainSpec, samples: &[SpatialSample]) -> ReplayRepo
     .unwrap()
 }
 
-/// Links of the fixture whose made-up inertia tensors are not positive semi-definite: the
-/// products of inertia are those of the other links, too large for these small moments.
-const UNPHYSICAL: [&str; 4] = ["hand", "left_finger", "right_finger", "camera"];
-
-/// The URDF text, with the fixture's unphysical tensors made diagonal (rapier refuses them).
-fn physical(file: &str) -> String {
-    let mut text = std::fs::read_to_string(model(file)).unwrap();
-    if file != "arm7.urdf" {
-        return text;
-    }
-    for link in UNPHYSICAL {
-        let start = text.find(&format!("<link name=\"{link}\"")).unwrap();
-        let end = start + text[start..].find("</link>").unwrap();
-        let section = text[start..end]
-            .replace("ixy=\"0.0011\"", "ixy=\"0\"")
-            .replace("ixz=\"-0.0007\"", "ixz=\"0\"")
-            .replace("iyz=\"0.0005\"", "iyz=\"0\"");
-        assert_ne!(
-            section,
-            text[start..end],
-            "{link}'s products of inertia are in the file"
-        );
-        text.replace_range(start..end, &section);
-    }
-    text
-}
-
 fn worst(values: &[f64]) -> f64 {
     values.iter().copied().fold(0.0, f64::max)
 }
@@ -123,7 +96,7 @@ fn engine_agrees_with_the_plan_on_a_smooth_motion_of_the_ur5_the_panda_and_the_f
         ("panda.urdf", panda_spec(), PANDA_Q0.to_vec()),
         ("arm7.urdf", fixture_chain(), FIXTURE_Q0.to_vec()),
     ] {
-        let text = physical(file);
+        let text = std::fs::read_to_string(model(file)).unwrap();
         let arm = SpatialArm::from_urdf_str(&text, file, &spec).unwrap();
         let samples = smooth_motion(&arm, &q0);
         let source = UrdfSource::Text {
@@ -216,14 +189,26 @@ fn bad_samples_are_refused_naming_the_field() {
     let settings = ReplaySettings { step: 0.0, ..quick };
     let err = refusal("ur5.urdf", &spec, &samples, &settings);
     assert!(err.contains("replay.step"), "{err}");
-    // The fixture as it is: tensors no rigid body has.
+    // The fixture's hand with products of inertia too large for its moments: no rigid body has
+    // that tensor (rapier could not represent it), and the replay refuses it naming the link.
     let fixture = SpatialArm::from_urdf_file(&model("arm7.urdf"), &fixture_chain()).unwrap();
     let samples = smooth_motion(&fixture, &FIXTURE_Q0);
-    let text = refusal("arm7.urdf", &fixture_chain(), &samples, &ReplaySettings::quick());
+    let text = std::fs::read_to_string(model("arm7.urdf")).unwrap();
+    let hand = r#"<inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0025" iyz="0" izz="0.0017"/>"#;
+    assert!(text.contains(hand), "the hand's tensor is in the file");
+    let source = UrdfSource::Text {
+        text: text.replace(
+            hand,
+            r#"<inertia ixx="0.001" ixy="0.0011" ixz="-0.0007" iyy="0.0025" iyz="0.0005" izz="0.0017"/>"#,
+        ),
+        name: "unphysical.urdf".to_string(),
+    };
+    let err = replay_spatial(&source, &fixture_chain(), GRAVITY, &samples, &quick)
+        .unwrap_err()
+        .to_string();
     assert!(
-        text.contains("not positive semi-definite")
-            && UNPHYSICAL.iter().any(|l| text.contains(&format!("link '{l}'"))),
-        "{text}"
+        err.contains("unphysical.urdf: link 'hand'") && err.contains("not a rigid body's inertia"),
+        "{err}"
     );
 }
 

@@ -13,8 +13,9 @@
 //! exist, no chain from the base
 //! to the tool, a joint on the chain of another type than revolute, continuous or fixed (or a
 //! mimic joint), a body moved by a joint whose links carry no mass (no `<inertial>` or mass <= 0),
-//! a negative mass anywhere, a zero axis, non-finite numbers, and a joint without positive effort
-//! and velocity limits.
+//! a negative mass or an inertia tensor no rigid body has (a negative principal moment, or one
+//! above the sum of the other two) on any link the arm uses, a zero axis, non-finite numbers, and
+//! a joint without positive effort and velocity limits.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::Path;
@@ -128,22 +129,28 @@ impl Payload {
                 "must be finite numbers (kg m^2)",
             ));
         }
-        let moments = nalgebra::SymmetricEigen::new(tensor).eigenvalues;
-        let scale = moments.amax().max(1e-300);
-        let (lo, sum) = (moments.min(), moments.sum());
-        let widest = moments.max();
-        if lo < -1e-12 * scale || widest > sum - widest + 1e-12 * scale {
-            return Err(Error::invalid(
-                format!("{prefix}.inertia"),
-                format!("{:?}", self.inertia),
-                format!(
-                    "is not a rigid body's inertia: its principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 must be >= 0 and none above the sum of the other two",
-                    moments[0], moments[1], moments[2]
-                ),
-            ));
-        }
-        Ok(())
+        rigid_body_tensor(&tensor).map_err(|reason| {
+            Error::invalid(format!("{prefix}.inertia"), format!("{:?}", self.inertia), reason)
+        })
     }
+}
+
+/// Refuses an inertia tensor (finite, symmetric as URDF's six entries make it) that no rigid
+/// body has: a negative principal moment, or one moment above the sum of the other two (the
+/// triangle inequality every rigid body's moments satisfy), each up to 1e-12 of the largest
+/// moment. Zero passes (a point mass). The reason says why, to follow the element it names.
+fn rigid_body_tensor(tensor: &Matrix3<f64>) -> std::result::Result<(), String> {
+    let moments = nalgebra::SymmetricEigen::new(*tensor).eigenvalues;
+    let scale = moments.amax().max(1e-300);
+    let (lo, sum) = (moments.min(), moments.sum());
+    let widest = moments.max();
+    if lo < -1e-12 * scale || widest > sum - widest + 1e-12 * scale {
+        return Err(format!(
+            "is not a rigid body's inertia: its principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 must be >= 0 and none above the sum of the other two",
+            moments[0], moments[1], moments[2]
+        ));
+    }
+    Ok(())
 }
 
 impl ChainSpec {
@@ -249,6 +256,15 @@ impl<'a> Loader<'a> {
             i.ixy, i.iyy, i.iyz, //
             i.ixz, i.iyz, i.izz,
         );
+        rigid_body_tensor(&tensor).map_err(|reason| {
+            self.err(
+                &element,
+                format!(
+                    "<inertia ixx=\"{}\" iyy=\"{}\" izz=\"{}\" ixy=\"{}\" ixz=\"{}\" iyz=\"{}\"> {reason}",
+                    i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz
+                ),
+            )
+        })?;
         Ok(BodyInertia {
             mass,
             com: Vector3::zeros(),
@@ -941,6 +957,50 @@ mod tests {
         for junk in ["<a", "<!-- <a>", "<![CDATA[", "<a x='>", "</", "<!DOCTYPE [", ""] {
             assert!(check_xml_depth(junk, "x").is_ok(), "{junk}");
         }
+    }
+
+    #[test]
+    fn link_inertias_no_rigid_body_has_are_refused_naming_the_link() {
+        let good = robot_of(
+            &["base", "tool", "side"],
+            &[("j", "revolute", "base", "tool"), ("s", "fixed", "tool", "side")],
+        );
+        let spec = ChainSpec::new("base", "tool");
+        assert!(SpatialArm::from_urdf_str(&good, "arm.urdf", &spec).is_ok());
+        let diagonal = r#"ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0""#;
+        for (what, tensor) in [
+            (
+                "a negative moment",
+                r#"ixx="-0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0""#,
+            ),
+            (
+                "indefinite",
+                r#"ixx="0.01" iyy="0.01" izz="0.01" ixy="0.02" ixz="0" iyz="0""#,
+            ),
+            (
+                "one moment above the sum of the others",
+                r#"ixx="0.01" iyy="0.01" izz="0.03" ixy="0" ixz="0" iyz="0""#,
+            ),
+        ] {
+            // On the moving body and on a link lumped onto it.
+            for link in ["tool", "side"] {
+                let start = good.find(&format!(r#"<link name="{link}">"#)).unwrap();
+                let at = start + good[start..].find(diagonal).unwrap();
+                let bad = format!("{}{tensor}{}", &good[..at], &good[at + diagonal.len()..]);
+                let (source, element, reason) = urdf_error(&bad, &spec);
+                assert_eq!(source, "arm.urdf", "{what}");
+                assert_eq!(element, format!("link '{link}'"), "{what}");
+                assert!(reason.contains("not a rigid body's inertia"), "{what}: {reason}");
+            }
+        }
+        // Within the tolerance: a thin rod (one moment 0, the others equal) and a point mass.
+        let rod = good.replacen(
+            diagonal,
+            r#"ixx="0" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0""#,
+            2,
+        );
+        assert!(SpatialArm::from_urdf_str(&rod, "arm.urdf", &spec).is_ok());
+        assert!(rigid_body_tensor(&Matrix3::zeros()).is_ok());
     }
 
     #[test]

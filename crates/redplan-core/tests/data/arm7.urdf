@@ -39,7 +39,7 @@
   <link name="link3_cover">    <inertial>
       <origin xyz="0.02 0 0" rpy="0.3 0 0"/>
       <mass value="0.4"/>
-      <inertia ixx="0.002" ixy="0.0011" ixz="-0.0007" iyy="0.003" iyz="0.0005" izz="0.002"/>
+      <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.002"/>
     </inertial></link>
   <joint name="cover_joint" type="fixed"><parent link="link3"/><child link="link3_cover"/><origin xyz="0 0 0.04" rpy="0.2 -0.1 0.5"/></joint>
   <link name="link4">
@@ -79,7 +79,7 @@
   <link name="hand">    <inertial>
       <origin xyz="-0.01 0 0.03" rpy="0 0 0"/>
       <mass value="0.7"/>
-      <inertia ixx="0.001" ixy="0.0011" ixz="-0.0007" iyy="0.0025" iyz="0.0005" izz="0.0017"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0025" iyz="0" izz="0.0017"/>
     </inertial></link>
   <joint name="hand_joint" type="fixed"><parent link="flange"/><child link="hand"/><origin xyz="0 0 0" rpy="0 0 0"/></joint>
   <link name="tcp"/>
@@ -87,19 +87,19 @@
   <link name="left_finger">    <inertial>
       <origin xyz="0 0.01 0.02" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="0.0001" ixy="0.0011" ixz="-0.0007" iyy="0.0001" iyz="0.0005" izz="5e-05"/>
+      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="5e-05"/>
     </inertial></link>
   <joint name="left_finger_joint" type="prismatic"><parent link="hand"/><child link="left_finger"/><origin xyz="0 0 0.0584" rpy="0 0 0"/><axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
   <link name="right_finger">    <inertial>
       <origin xyz="0 -0.01 0.02" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="0.0001" ixy="0.0011" ixz="-0.0007" iyy="0.0001" iyz="0.0005" izz="5e-05"/>
+      <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="5e-05"/>
     </inertial></link>
   <joint name="right_finger_joint" type="prismatic"><parent link="hand"/><child link="right_finger"/><origin xyz="0 0 0.0584" rpy="0 0 0"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
   <link name="camera">    <inertial>
       <origin xyz="0.01 0.02 0" rpy="0 0.4 0"/>
       <mass value="0.2"/>
-      <inertia ixx="0.0003" ixy="0.0011" ixz="-0.0007" iyy="0.0002" iyz="0.0005" izz="0.0004"/>
+      <inertia ixx="0.0003" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.0004"/>
     </inertial></link>
   <joint name="camera_joint" type="revolute"><parent link="link5"/><child link="camera"/><origin xyz="0.03 0 0.05" rpy="0 0 0.2"/><axis xyz="1 0 0"/><limit lower="-1" upper="1" effort="5" velocity="1"/></joint>
 </robot>
