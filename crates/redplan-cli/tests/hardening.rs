@@ -612,3 +612,22 @@ fn urdf_inertias_no_rigid_body_has_are_refused_naming_the_link() {
         "inertia",
     );
 }
+
+#[test]
+fn time_budgets_past_the_maximum_are_refused_naming_the_flag() {
+    // 1e19 s overflowed the deadline, 1e308 s the duration itself, 1e18 s never ended.
+    for bad in ["1e18", "1e19", "1e308", "inf", "NaN", "-1", "1000001"] {
+        let r = run(&["bound", "--time-budget", bad, "--quiet"]);
+        assert_exit(&r, 2, &["--time-budget", "seconds from 0 to 1000000"], bad);
+    }
+    let r = run(&["bound", "--time-budget", "0", "--quiet"]);
+    assert_exit(&r, 2, &["bound.time_budget_s", "above 0"], "0");
+    // The global planner's budget in a scenario, the same maximum.
+    let scenario = with("/planner/global/time_budget_s", serde_json::json!(1e19));
+    assert_check_refuses(
+        "budget-1e19.json",
+        &scenario,
+        &["planner.global.time_budget_s"],
+        "1e19",
+    );
+}

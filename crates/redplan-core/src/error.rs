@@ -134,6 +134,24 @@ pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
     Ok(text)
 }
 
+/// Longest duration a user may give (s): 1e6 s, about 11.6 days. Far above any budget the
+/// planners or the bound need, and small enough that a deadline that far ahead is an instant
+/// the clock can hold.
+pub const MAX_SECONDS: f64 = 1e6;
+
+/// User seconds as a [`std::time::Duration`], the one conversion every user-given duration goes
+/// through: NaN, negatives and more than [`MAX_SECONDS`] are refused naming `field`.
+pub fn seconds(field: &str, value: f64) -> Result<std::time::Duration> {
+    if !(0.0..=MAX_SECONDS).contains(&value) {
+        return Err(Error::invalid(
+            field,
+            value,
+            format!("must be a number of seconds from 0 to {MAX_SECONDS}"),
+        ));
+    }
+    Ok(std::time::Duration::from_secs_f64(value))
+}
+
 /// Result with the library's error.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
@@ -153,5 +171,44 @@ pub(crate) fn positive(field: &str, value: f64) -> Result<()> {
         Ok(())
     } else {
         Err(Error::invalid(field, value, "must be greater than 0"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+
+    #[test]
+    fn user_seconds_convert_up_to_the_maximum_and_are_refused_above_naming_the_field() {
+        assert_eq!(seconds("t", 0.0).unwrap(), std::time::Duration::ZERO);
+        assert_eq!(seconds("t", 1.5).unwrap().as_secs_f64(), 1.5);
+        assert_eq!(seconds("t", MAX_SECONDS).unwrap().as_secs_f64(), MAX_SECONDS);
+        // 1e19 s overflows an Instant, 1e308 s a Duration: refused, never a panic.
+        for bad in [
+            f64::NAN,
+            -1.0,
+            -0.0 - 1e-300,
+            1.000001e6,
+            1e18,
+            1e19,
+            1e308,
+            f64::INFINITY,
+        ] {
+            match seconds("bound.time_budget_s", bad) {
+                Err(Error::InvalidParameter { field, reason, .. }) => {
+                    assert_eq!(field, "bound.time_budget_s");
+                    assert!(reason.contains("from 0 to 1000000"), "{reason}");
+                }
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+        // The budget a user can give is a deadline the clock can hold.
+        assert!(
+            std::time::Instant::now()
+                .checked_add(seconds("t", MAX_SECONDS).unwrap())
+                .is_some()
+        );
     }
 }

@@ -21,8 +21,8 @@ pub struct BoundArgs {
     /// the same scenario also aims the bound at that gap: no speed at or below the plan's is tested).
     #[arg(long, value_name = "FILE")]
     pub plan: Option<PathBuf>,
-    /// Wall-clock budget (s).
-    #[arg(long, value_name = "S", default_value_t = BoundSettings::default().time_budget_s)]
+    /// Wall-clock budget (s), above 0 and at most 1e6.
+    #[arg(long, value_name = "S", default_value_t = BoundSettings::default().time_budget_s, allow_negative_numbers = true)]
     pub time_budget: f64,
     /// Orientation cells of the first level.
     #[arg(long, value_name = "N", default_value_t = BoundSettings::default().eta_cells)]
@@ -54,6 +54,8 @@ pub fn run(args: &BoundArgs) -> anyhow::Result<Outcome> {
         Some(p) => Some(Plan::from_file(p)?),
         None => None,
     };
+    // Named by its flag; the settings' own check names the same value as `bound.time_budget_s`.
+    redplan_core::error::seconds("--time-budget", args.time_budget)?;
     let settings = BoundSettings {
         time_budget_s: args.time_budget,
         eta_cells: args.eta_cells,

@@ -2,7 +2,7 @@
 //! a descent from it and a bisection of the bracket it leaves (docs/bound.md, "Bisection, levels
 //! and the anytime curve" and "Aimed at a plan").
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use rayon::prelude::*;
 
@@ -131,7 +131,7 @@ pub(super) fn bound_with_model(
         columns: Default::default(),
     };
     let elbows: Vec<Elbow> = scenario.planner.elbow.branches().to_vec();
-    let deadline = start + Duration::from_secs_f64(settings.time_budget_s);
+    let deadline = start + settings.time_budget()?;
     progress.phase("bound: eta' range", 0);
     let guess = speed_guess(&problem, &elbows);
     // The eta' range is proven for every speed from half the guess up; the bisection never

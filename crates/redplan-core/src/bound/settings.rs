@@ -3,7 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use std::time::Duration;
+
+use crate::error::{Error, Result, seconds};
 
 /// Settings of the bound (docs/bound.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -42,13 +44,18 @@ impl Default for BoundSettings {
 }
 
 impl BoundSettings {
+    /// The wall-clock budget, checked (at most [`crate::error::MAX_SECONDS`]).
+    pub fn time_budget(&self) -> Result<Duration> {
+        seconds("bound.time_budget_s", self.time_budget_s)
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        if !(self.time_budget_s.is_finite() && self.time_budget_s > 0.0) {
+        if self.time_budget()?.is_zero() {
             return Err(Error::invalid(
                 "bound.time_budget_s",
                 self.time_budget_s,
-                "must be a finite number of seconds above 0",
+                "must be a number of seconds above 0",
             ));
         }
         for (name, value, min) in [

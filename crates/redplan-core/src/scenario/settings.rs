@@ -8,7 +8,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::budget::BudgetSettings;
-use crate::error::{Error, Result, finite, positive};
+use crate::error::{Error, MAX_SECONDS, Result, finite, positive};
 use crate::planar::kinematics::Elbow;
 
 /// Which elbow branches a planner may use.
@@ -434,7 +434,7 @@ impl PlannerSettings {
         )?;
         count("planner.global.candidates", g.candidates, 0, 1_000)?;
         within("planner.global.refine_tolerance", g.refine_tolerance, 1e-12, 1.0)?;
-        within("planner.global.time_budget_s", g.time_budget_s, 1e-3, 1e6)?;
+        within("planner.global.time_budget_s", g.time_budget_s, 1e-3, MAX_SECONDS)?;
         let b = &self.baseline;
         count("planner.baseline.eta_count", b.eta_count, 1, MAX_GRID)?;
         count("planner.baseline.samples", b.samples, 2, 10_000_000)?;

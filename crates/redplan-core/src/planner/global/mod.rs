@@ -34,13 +34,13 @@ mod dp;
 mod slp;
 
 use std::f64::consts::PI;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use rayon::prelude::*;
 
 use self::dp::{Edges, Grid, Pass, Ranges, dynamic_programme};
 use self::slp::refine;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, seconds};
 use crate::motion::Motion;
 use crate::planar::kinematics::Elbow;
 use crate::planner::profile::{
@@ -84,15 +84,16 @@ impl<'a, const N: usize, T: ArmTask<N>> Search<'a, N, T> {
         scenario: &'a Scenario,
         path: &'a dyn ArcLengthPath,
         progress: &'a dyn Progress,
-    ) -> Self {
+    ) -> Result<Self> {
         let settings = &scenario.planner.global;
-        Search {
+        let budget = seconds("planner.global.time_budget_s", settings.time_budget_s)?;
+        Ok(Search {
             model: TorqueModel::new(task, path),
             settings,
             periodic: scenario.planner.periodic,
             progress,
-            deadline: Instant::now() + Duration::from_secs_f64(settings.time_budget_s),
-        }
+            deadline: Instant::now() + budget,
+        })
     }
 
     /// The time budget has run out.
@@ -154,7 +155,9 @@ pub fn refine_motion<const N: usize, T: ArmTask<N>>(
     progress: &dyn Progress,
 ) -> Option<Motion> {
     let settings = &scenario.planner.global;
-    let search = Search::new(task, scenario, path, progress);
+    // The settings are validated before any planner runs: a budget refused here is one no
+    // planner was given.
+    let search = Search::new(task, scenario, path, progress).ok()?;
     let (_, levels) = refinement_levels(path, settings);
     // Level by level like the search's own winners: the first level's few stages move far
     // cheaply, the finer ones polish.
@@ -229,7 +232,7 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
     progress: &dyn Progress,
 ) -> Result<GlobalOutcome> {
     let settings = &scenario.planner.global;
-    let search = Search::new(task, scenario, path, progress);
+    let search = Search::new(task, scenario, path, progress)?;
     // Stages that follow the path (its turns and lengths), at least `stages` of them, and the
     // refinement levels on them; each level starts from the previous one's optimum.
     let (coarse_knots, levels) = refinement_levels(path, settings);
