@@ -631,3 +631,41 @@ fn time_budgets_past_the_maximum_are_refused_naming_the_flag() {
         "1e19",
     );
 }
+
+#[test]
+fn a_resumed_map_csv_is_read_through_the_same_file_check() {
+    // A map's CSV that is a link to /dev/zero, or a sparse 1.5 GiB file: refused before any of
+    // it is read (the run's address space is capped at 500 MB), naming the file.
+    let dir = scratch().join("map-zero");
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("map.csv");
+    let _ = std::fs::remove_file(&csv);
+    std::os::unix::fs::symlink("/dev/zero", &csv).unwrap();
+    let out = dir.to_str().unwrap();
+    let args = [
+        "map",
+        "--planner",
+        "fixed",
+        "--out-dir",
+        out,
+        "-q",
+        "--x",
+        "0.2:0.6:2",
+        "--y=-0.2:0.2:3",
+    ];
+    assert_exit(
+        &run(&args),
+        2,
+        &["map.csv", "not a regular file"],
+        "map.csv -> /dev/zero",
+    );
+    std::fs::remove_file(&csv).unwrap();
+    std::fs::File::create(&csv).unwrap().set_len(3 << 29).unwrap();
+    assert_exit(
+        &run(&args),
+        2,
+        &["map.csv", "1610612736 bytes, larger than"],
+        "1.5 GiB map.csv",
+    );
+    let _ = std::fs::remove_file(&csv);
+}

@@ -91,34 +91,50 @@ impl Error {
     }
 }
 
-/// Largest scenario or plan file read (bytes): 256 MiB, far above any plan the planners write
-/// within their default budget.
+/// Largest file read (bytes): 256 MiB, far above any scenario, URDF, plan or map the product
+/// writes or reads within its default budgets.
 pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
 /// Reads a text file, naming it in the error. Only regular files (or links to them) are read, and
 /// at most [`MAX_FILE_BYTES`] of them: `/dev/zero`, a directory or a FIFO is refused without
-/// reading it.
+/// reading it. Every file the product reads (scenario, plan, URDF, a map's CSV) comes through
+/// here.
 pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
+    // Never None: a missing file is an error here.
+    read_checked(path, false)?.ok_or_else(|| Error::Io {
+        path: path.display().to_string(),
+        message: "not found".to_string(),
+    })
+}
+
+/// [`read_text_file`], with `None` for a file that does not exist.
+pub(crate) fn read_text_file_if_any(path: &std::path::Path) -> Result<Option<String>> {
+    read_checked(path, true)
+}
+
+fn read_checked(path: &std::path::Path, missing_ok: bool) -> Result<Option<String>> {
     use std::io::Read;
     let io = |message: String| Error::Io {
         path: path.display().to_string(),
         message,
     };
     // Looked at before opening: opening a FIFO would wait for a writer.
-    let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+    let meta = match std::fs::metadata(path) {
+        Ok(meta) => meta,
+        Err(e) if missing_ok && e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(io(e.to_string())),
+    };
     if !meta.is_file() {
         let kind = if meta.is_dir() {
             "a directory"
         } else {
             "not a regular file (a device, FIFO or socket)"
         };
-        return Err(io(format!("{kind}: give the path of a scenario or plan file")));
+        return Err(io(format!("{kind}: only regular files are read")));
     }
+    let too_large = format!("larger than the {MAX_FILE_BYTES} bytes (256 MiB) a file read may have");
     if meta.len() > MAX_FILE_BYTES {
-        return Err(io(format!(
-            "{} bytes, larger than the {MAX_FILE_BYTES} bytes a scenario or plan file may have",
-            meta.len()
-        )));
+        return Err(io(format!("{} bytes, {too_large}", meta.len())));
     }
     let file = std::fs::File::open(path).map_err(|e| io(e.to_string()))?;
     let mut text = String::new();
@@ -127,11 +143,9 @@ pub(crate) fn read_text_file(path: &std::path::Path) -> Result<String> {
         .read_to_string(&mut text)
         .map_err(|e| io(e.to_string()))?;
     if text.len() as u64 > MAX_FILE_BYTES {
-        return Err(io(format!(
-            "larger than the {MAX_FILE_BYTES} bytes a scenario or plan file may have"
-        )));
+        return Err(io(too_large));
     }
-    Ok(text)
+    Ok(Some(text))
 }
 
 /// Longest duration a user may give (s): 1e6 s, about 11.6 days. Far above any budget the
@@ -179,6 +193,42 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
     use super::*;
+
+    #[test]
+    fn only_regular_files_within_the_cap_are_read() {
+        let dir = std::env::temp_dir().join(format!("redplan-read-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let io_message = |result: Result<Option<String>>| match result {
+            Err(Error::Io { path, message }) => format!("{path}: {message}"),
+            other => panic!("expected an I/O error, got {other:?}"),
+        };
+        // A link to a device, a directory, a sparse file over the cap.
+        let zero = dir.join("zero.csv");
+        let _ = std::fs::remove_file(&zero);
+        std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+        let message = io_message(read_text_file_if_any(&zero));
+        assert!(message.contains("zero.csv: not a regular file"), "{message}");
+        assert!(io_message(read_text_file_if_any(&dir)).contains("a directory"));
+        let big = dir.join("big.urdf");
+        std::fs::File::create(&big)
+            .unwrap()
+            .set_len(MAX_FILE_BYTES + 1)
+            .unwrap();
+        let message = io_message(read_text_file(&big).map(Some));
+        assert!(
+            message.contains("big.urdf: 268435457 bytes, larger than"),
+            "{message}"
+        );
+        // A missing file is an error for one reader and nothing for the other.
+        let missing = dir.join("missing.toml");
+        assert_eq!(read_text_file_if_any(&missing).unwrap(), None);
+        let message = io_message(read_text_file(&missing).map(Some));
+        assert!(message.contains("missing.toml: No such file"), "{message}");
+        let small = dir.join("small.toml");
+        std::fs::write(&small, "a = 1\n").unwrap();
+        assert_eq!(read_text_file(&small).unwrap(), "a = 1\n");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn user_seconds_convert_up_to_the_maximum_and_are_refused_above_naming_the_field() {

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use super::MapError;
 use super::grid::{Grid, Row, Status};
-use crate::error::Error;
+use crate::error::read_text_file_if_any;
 use crate::planar::Elbow;
 use crate::planner::PlannerKind;
 use crate::scenario::Scenario;
@@ -237,15 +237,8 @@ pub(super) fn read_existing(
     kind: PlannerKind,
     grid: &Grid,
 ) -> Result<BTreeMap<usize, Row>, MapError> {
-    let text = match std::fs::read_to_string(file) {
-        Ok(text) => text,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
-        Err(e) => {
-            return Err(MapError::Core(Error::Io {
-                path: file.display().to_string(),
-                message: e.to_string(),
-            }));
-        }
+    let Some(text) = read_text_file_if_any(file).map_err(MapError::Core)? else {
+        return Ok(BTreeMap::new());
     };
     let refuse = |why: Foreign| MapError::Foreign {
         file: file.display().to_string(),
