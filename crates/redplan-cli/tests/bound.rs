@@ -87,3 +87,89 @@ fn a_zero_budget_skips_the_bound() {
     assert!(plan["bound"]["upper_bound"].is_null());
     let _ = std::fs::remove_file(&out);
 }
+
+/// The default scenario with every joint limited to `velocity_max` rad/s (a bound is proven
+/// within a second there), named `name`.
+fn speed_limited(velocity_max: f64, name: &str) -> common::TempFile {
+    let text = redplan(&["scenario"]).stdout.replace(
+        "torque_max = ",
+        &format!("velocity_max = {velocity_max}\ntorque_max = "),
+    );
+    let text = text.replacen("name = \"", &format!("name = \"{name}"), 1);
+    assert!(text.contains(&format!("name = \"{name}")), "{text}");
+    common::TempFile::new("limited.toml", &text)
+}
+
+#[test]
+fn a_plan_of_another_scenario_is_refused_naming_both() {
+    let out = temp("default-plan.json");
+    fixed_plan(None, "0", &out);
+    let plan = out.to_str().unwrap();
+    // Another name, and the same name with other limits: both refused before any bound is run.
+    for (scenario, why) in [
+        (speed_limited(12.0, "limited: "), "not of \"limited: "),
+        (speed_limited(12.0, ""), "another scenario of the same name"),
+    ] {
+        let run = redplan(&["bound", scenario.arg(), "--plan", plan, "--quiet"]);
+        assert_eq!(run.code, 2, "{}", run.stderr);
+        for part in ["--plan", why, "give the plan's scenario file as SCENARIO"] {
+            assert!(run.stderr.contains(part), "{part}: {}", run.stderr);
+        }
+        assert!(run.stdout.is_empty(), "{}", run.stdout);
+    }
+    // Its own scenario (the embedded default) is accepted.
+    let run = redplan(&[
+        "bound",
+        "--plan",
+        plan,
+        "--quiet",
+        "--time-budget",
+        "0.5",
+        "--levels",
+        "1",
+    ]);
+    assert_ne!(run.code, 2, "{}", run.stderr);
+    let _ = std::fs::remove_file(&out);
+}
+
+#[test]
+fn a_plan_faster_than_the_proven_bound_is_an_error_not_a_negative_gap() {
+    // A certified plan of the speed-limited scenario, edited to ten times its speed (each time
+    // divided by ten, so that s = v t still holds) and written as not certified: far above any
+    // bound proven within a second or two (docs/bound.md).
+    let scenario = speed_limited(12.0, "");
+    let out = temp("limited-fixed-plan.json");
+    let (_, mut plan) = fixed_plan(Some(scenario.arg()), "0", &out);
+    let speed = plan["speed"].as_f64().unwrap();
+    plan["speed"] = serde_json::json!(10.0 * speed);
+    for sample in plan["samples"].as_array_mut().unwrap() {
+        let t = sample["t"].as_f64().unwrap();
+        sample["t"] = serde_json::json!(t / 10.0);
+    }
+    plan["certificate"]["ok"] = serde_json::json!(false);
+    let fast = common::TempFile::new("fast-plan.json", &serde_json::to_string(&plan).unwrap());
+    let run = redplan(&[
+        "bound",
+        scenario.arg(),
+        "--plan",
+        fast.arg(),
+        "--quiet",
+        "--time-budget",
+        "2",
+    ]);
+    assert_eq!(run.code, 1, "{}\n{}", run.stdout, run.stderr);
+    assert!(
+        run.stdout.contains("at or above the bound, no gap"),
+        "{}",
+        run.stdout
+    );
+    assert!(!run.stdout.contains("gap 1 - speed/bound"), "{}", run.stdout);
+    for part in [
+        "at or above the proven bound",
+        "the plan is wrong",
+        "certificate fails",
+    ] {
+        assert!(run.stderr.contains(part), "{part}: {}", run.stderr);
+    }
+    let _ = std::fs::remove_file(&out);
+}

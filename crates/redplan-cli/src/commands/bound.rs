@@ -3,10 +3,10 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use redplan_core::Plan;
 use redplan_core::bound::{
     BoundReport, BoundSettings, BoundStatus, PlanBound, upper_bound, upper_bound_above,
 };
+use redplan_core::{Plan, Scenario};
 
 use super::{load_scenario, print_stdout, write_file};
 use crate::Outcome;
@@ -17,8 +17,9 @@ use crate::progress::Bar;
 pub struct BoundArgs {
     /// Scenario file (TOML, or JSON by extension); the embedded default when omitted.
     pub scenario: Option<PathBuf>,
-    /// A plan file (`redplan plan --out`): print the gap 1 - speed / bound (a certified plan of
-    /// the same scenario also aims the bound at that gap: no speed at or below the plan's is tested).
+    /// A plan file (`redplan plan --out`) of the scenario the bound runs on (a plan of another
+    /// is refused): print the gap 1 - speed / bound (a certified plan also aims the bound at that
+    /// gap: no speed at or below the plan's is tested).
     #[arg(long, value_name = "FILE")]
     pub plan: Option<PathBuf>,
     /// Wall-clock budget (s), above 0 and at most 1e6.
@@ -54,6 +55,9 @@ pub fn run(args: &BoundArgs) -> anyhow::Result<Outcome> {
         Some(p) => Some(Plan::from_file(p)?),
         None => None,
     };
+    if let (Some(path), Some(plan)) = (&args.plan, &plan) {
+        same_scenario(path, plan, &scenario)?;
+    }
     // Named by its flag; the settings' own check names the same value as `bound.time_budget_s`.
     redplan_core::error::seconds("--time-budget", args.time_budget)?;
     let settings = BoundSettings {
@@ -79,7 +83,51 @@ pub fn run(args: &BoundArgs) -> anyhow::Result<Outcome> {
     if let Some(path) = &args.json {
         write_file(path, &serde_json::to_string_pretty(&report)?)?;
     }
+    if let (Some(plan), Some(bound)) = (&plan, report.upper_bound)
+        && plan.speed >= bound
+    {
+        return Ok(Outcome::Failed(faster_than_bound(plan, bound)));
+    }
     Ok(Outcome::Success)
+}
+
+/// A gap is only meaningful between a plan and a bound of one scenario: a plan of another is
+/// refused (exit 2), naming both scenarios.
+fn same_scenario(path: &std::path::Path, plan: &Plan, scenario: &Scenario) -> anyhow::Result<()> {
+    if plan.scenario == *scenario {
+        return Ok(());
+    }
+    let which = if plan.scenario.name == scenario.name {
+        format!(
+            "a plan of another scenario of the same name \"{}\" (its arm, path, task or settings differ)",
+            plan.scenario.name
+        )
+    } else {
+        format!(
+            "a plan of the scenario \"{}\", not of \"{}\" that the bound runs on",
+            plan.scenario.name, scenario.name
+        )
+    };
+    Err(redplan_core::Error::invalid(
+        "--plan",
+        path.display(),
+        format!("{which}; give the plan's scenario file as SCENARIO"),
+    )
+    .into())
+}
+
+/// A plan at or above a proven bound contradicts it: no constant speed there keeps the limits.
+/// Either the bound or the plan is wrong, and there is no gap to print.
+fn faster_than_bound(plan: &Plan, bound: f64) -> String {
+    let which = if plan.certificate.ok {
+        "its certificate holds: please report it"
+    } else {
+        "the plan's file says its certificate fails, so the plan is"
+    };
+    format!(
+        "the plan's speed {:.4} m/s is at or above the proven bound {bound:.4} m/s, a speed no motion reaches, so the bound or the plan is wrong ({which})",
+        plan.speed
+    )
 }
 
 fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
@@ -117,6 +165,12 @@ fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
     }
     if let Some(plan) = plan {
         match report.upper_bound {
+            Some(b) if plan.speed >= b => {
+                out += &format!(
+                    "plan       {:.4} m/s ({} planner): at or above the bound, no gap\n",
+                    plan.speed, plan.planner
+                )
+            }
             Some(b) => {
                 out += &format!(
                     "plan       {:.4} m/s ({} planner): gap 1 - speed/bound = {:.2} %\n",
