@@ -324,8 +324,9 @@ fn a_csv_of_another_map_is_refused() {
 fn bad_grid_specs_exit_2_naming_the_option() {
     let dir = TempDir::new("bad");
     let out = dir.join("out");
-    let cases: [(&[&str], &str, &str); 9] = [
+    let cases: [(&[&str], &str, &str); 10] = [
         (&["--x", "0:0.2:0", "--y", "0:0.2:2"], "--x", "at least 1"),
+        (&["--x=-1e308:1e308:3", "--y", "0:0.2:2"], "--x", "too wide"),
         (&["--x", "0.2:0.1:3", "--y", "0:0.2:2"], "--x", "below MAX"),
         (&["--x", "0.1:0.1:3", "--y", "0:0.2:2"], "--x", "below MAX"),
         (&["--x", "NaN:0.2:3", "--y", "0:0.2:2"], "--x", "finite"),
@@ -372,4 +373,43 @@ fn bad_grid_specs_exit_2_naming_the_option() {
     let help = redplan(&["map", "--help"]);
     assert_eq!(help.code, 0);
     assert!(help.stdout.contains("`global` (the default"), "{}", help.stdout);
+}
+
+#[test]
+fn a_map_without_a_certified_placement_is_written_and_exits_1() {
+    let dir = TempDir::new("nowhere");
+    // Out of reach everywhere: a few metres away, and near the largest floats, where the
+    // figure's window overflows (the plot then shows the reach alone and says why).
+    for (name, grid, note) in [
+        ("far", ["--x", "100:101:2", "--y", "0:1:2"], None),
+        (
+            "huge",
+            ["--x", "1e308:1.7e308:2", "--y", "0:1:2"],
+            Some("too far from the base to draw"),
+        ),
+    ] {
+        let out = dir.join(name);
+        let run = redplan(&[&["map", "--planner", "pinv", "--out-dir", &out, "-q"][..], &grid].concat());
+        assert_eq!(run.code, 1, "{grid:?}: {}", run.stderr);
+        assert!(
+            run.stderr.contains("no placement has a certified motion"),
+            "{}",
+            run.stderr
+        );
+        assert!(
+            run.stdout.contains("certified  0; no motion 0; out of reach 4"),
+            "{}",
+            run.stdout
+        );
+        let csv = rows(&read(&format!("{out}/map.csv")));
+        assert_eq!(csv.len(), 4);
+        assert!(csv.values().all(|r| r.2 == "unreachable"), "{csv:?}");
+        let svg = read(&format!("{out}/map.svg"));
+        assert!(svg.contains("no placement certified"), "{name}: no title");
+        // No colour scale without a speed.
+        assert!(!svg.contains("speed (m/s)"), "{name}: a colour scale");
+        if let Some(note) = note {
+            assert!(svg.contains(note), "{name}: {note}");
+        }
+    }
 }

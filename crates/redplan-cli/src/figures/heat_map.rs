@@ -82,15 +82,23 @@ fn speed_range(cells: &[HeatMapCell]) -> (f64, f64) {
     }
 }
 
-/// Draws the heat map; returns the SVG text.
+/// Draws the heat map; returns the SVG text. A map without a certified speed says so in its
+/// title and has no colour scale; a grid too far out for the plot's numbers is left out of the
+/// plot, which says so.
 pub fn heat_map(map: &HeatMap) -> anyhow::Result<String> {
+    let any_speed = map.cells.iter().any(|c| c.speed.is_some());
     let (lo, hi) = speed_range(&map.cells);
+    let title = if any_speed {
+        map.title.clone()
+    } else {
+        format!("{}: no placement certified", map.title)
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
         let body = header(
             &root,
-            &map.title,
+            &title,
             &[
                 ("no certified motion", Mark::Box(NO_MOTION_COLOUR.to_rgba())),
                 ("out of reach", Mark::Box(UNREACHABLE_COLOUR.to_rgba())),
@@ -102,7 +110,9 @@ pub fn heat_map(map: &HeatMap) -> anyhow::Result<String> {
         let (w, _) = body.dim_in_pixel();
         let (plot, bar) = body.split_horizontally(w.saturating_sub(BAR_WIDTH));
         draw_map(&plot, map, (lo, hi))?;
-        draw_colour_bar(&bar, (lo, hi))?;
+        if any_speed {
+            draw_colour_bar(&bar, (lo, hi))?;
+        }
         root.present()?;
     }
     Ok(svg)
@@ -114,20 +124,30 @@ fn draw_map(
     range: (f64, f64),
 ) -> anyhow::Result<()> {
     let (sx, sy) = (map.step.0 / 2.0, map.step.1 / 2.0);
-    // The window: the grid's cells and the reach circle.
-    let r = map.reach.1;
-    let (mut x0, mut x1, mut y0, mut y1) = (-r, r, -r, r);
-    for c in &map.cells {
-        x0 = x0.min(c.x - sx);
-        x1 = x1.max(c.x + sx);
-        y0 = y0.min(c.y - sy);
-        y1 = y1.max(c.y + sy);
-    }
-    let pad = 0.03 * (x1 - x0).max(y1 - y0);
     let (w, h) = area.dim_in_pixel();
     let plot_w = f64::from(w.saturating_sub(2 * MARGIN + Y_LABELS).max(10));
     let plot_h = f64::from(h.saturating_sub(2 * MARGIN + X_LABELS).max(10));
-    let (x0, x1, y0, y1) = equal_scale((x0 - pad, x1 + pad, y0 - pad, y1 + pad), plot_w, plot_h);
+    // The window: the grid's cells and the reach circle; the reach alone when the grid is so far
+    // out that the window's size overflows (no arm reaches there: the CSV has every placement).
+    let r = map.reach.1;
+    let reach_window = (-r, r, -r, r);
+    let mut grid_window = reach_window;
+    for c in &map.cells {
+        grid_window.0 = grid_window.0.min(c.x - sx);
+        grid_window.1 = grid_window.1.max(c.x + sx);
+        grid_window.2 = grid_window.2.min(c.y - sy);
+        grid_window.3 = grid_window.3.max(c.y + sy);
+    }
+    let (window, grid_drawn) = match drawable(grid_window, plot_w, plot_h) {
+        Some(window) => (window, true),
+        None => {
+            let r = if r > 0.0 { r } else { 1.0 };
+            let fallback = drawable((-r, r, -r, r), plot_w, plot_h)
+                .ok_or_else(|| anyhow::anyhow!("the arm's reach {r} m cannot be drawn"))?;
+            (fallback, false)
+        }
+    };
+    let (x0, x1, y0, y1) = window;
     let mut chart: Chart = ChartBuilder::on(area)
         .margin(MARGIN)
         .x_label_area_size(X_LABELS)
@@ -141,7 +161,15 @@ fn draw_map(
         (y0, y1),
     )?;
     let (lo, hi) = range;
-    chart.draw_series(map.cells.iter().filter(|c| c.planned).map(|c| {
+    if !grid_drawn {
+        let style = TextStyle::from((FONT, LABEL_SIZE).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+        area.draw(&Text::new(
+            "the grid lies too far from the base to draw (map.csv has every placement)",
+            ((w / 2) as i32, MARGIN as i32),
+            style,
+        ))?;
+    }
+    chart.draw_series(map.cells.iter().filter(|c| grid_drawn && c.planned).map(|c| {
         let colour = match c.speed {
             Some(v) => ramp((v - lo) / (hi - lo)),
             None if c.reachable => NO_MOTION_COLOUR,
@@ -161,7 +189,7 @@ fn draw_map(
         }
     }
     chart.draw_series(std::iter::once(Circle::new((0.0, 0.0), 6, BLACK.filled())))?;
-    if let Some((bx, by, v)) = map.best {
+    if let Some((bx, by, v)) = map.best.filter(|_| grid_drawn) {
         chart.draw_series(std::iter::once(Circle::new(
             (bx, by),
             9,
@@ -223,6 +251,17 @@ fn draw_colour_bar(area: &DrawingArea<SVGBackend<'_>, Shift>, (lo, hi): (f64, f6
     let caption = TextStyle::from((FONT, LABEL_SIZE).into_font()).pos(Pos::new(HPos::Left, VPos::Bottom));
     area.draw(&Text::new("speed (m/s)", (left, top - 10), caption))?;
     Ok(())
+}
+
+/// The padded window of `window` at equal scale (see [`equal_scale`]), or `None` when its
+/// numbers are not finite or it has no size (a grid near the largest floats).
+fn drawable(window: (f64, f64, f64, f64), plot_w: f64, plot_h: f64) -> Option<(f64, f64, f64, f64)> {
+    let (x0, x1, y0, y1) = window;
+    let pad = 0.03 * (x1 - x0).max(y1 - y0);
+    let out = equal_scale((x0 - pad, x1 + pad, y0 - pad, y1 + pad), plot_w, plot_h);
+    let (a, b, c, d) = out;
+    let finite = [a, b, c, d, b - a, d - c].iter().all(|v| v.is_finite());
+    (finite && b > a && d > c).then_some(out)
 }
 
 /// Widens the shorter side of `window` so a metre is as long on both axes of a plot of

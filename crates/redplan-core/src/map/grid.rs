@@ -48,7 +48,15 @@ impl Axis {
         if min >= max {
             return Err(refuse(format!("MIN = {min} must be below MAX = {max}")));
         }
-        Ok(Axis { min, max, n })
+        let axis = Axis { min, max, n };
+        // Near the largest floats the points' arithmetic overflows; refused here rather than as
+        // an infinite placement.
+        if !axis.step().is_finite() || (0..n).any(|i| !axis.value(i).is_finite()) {
+            return Err(refuse(
+                "MIN:MAX is too wide for floating-point numbers (a point or the step overflows)".to_string(),
+            ));
+        }
+        Ok(axis)
     }
 
     /// The i-th value: `min` at 0 and `max` at n - 1 exactly; the midpoint when n = 1.
@@ -260,6 +268,8 @@ mod tests {
             (f64::NAN, 1.0, 3, "MIN = NaN must be a finite number"),
             (0.0, f64::INFINITY, 3, "MAX = inf must be a finite number"),
             (0.0, 1.0, 1001, "cap of 1000 points"),
+            (-1e308, 1e308, 3, "too wide"),
+            (1e308, 1.7e308, 3, "too wide"),
         ] {
             let e = Axis::new(min, max, n).unwrap_err().to_string();
             assert!(e.contains(why), "{min}:{max}:{n}: {e}");
