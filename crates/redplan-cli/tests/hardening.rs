@@ -550,3 +550,122 @@ fn the_infeasible_speed_summary_lists_the_joints_in_order() {
         "{line}"
     );
 }
+
+/// The `ur5-weld-line` example with its arm read from `urdf` (written to the scratch file
+/// `name`); the scenario's path.
+fn urdf_scenario(name: &str, urdf: &str) -> String {
+    let urdf_file = write(name, urdf);
+    let r = run(&["scenario", "--example", "ur5-weld-line"]);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let scenario = r
+        .stdout
+        .replace("model = \"ur5\"", &format!("file = \"{urdf_file}\""));
+    assert_ne!(scenario, r.stdout);
+    write(&format!("{name}.toml"), &scenario)
+}
+
+/// The built-in UR5's URDF.
+fn ur5_urdf() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/ur5.urdf")).unwrap()
+}
+
+#[test]
+fn urdf_cycles_and_deep_nesting_are_refused_naming_the_file() {
+    // The world link hangs from the tool again: a cycle through the root.
+    let cycle = ur5_urdf().replace(
+        "</robot>",
+        r#"<joint name="back" type="fixed"><parent link="tool0"/><child link="world"/></joint></robot>"#,
+    );
+    let file = urdf_scenario("cycle.urdf", &cycle);
+    let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
+    assert_exit(&r, 2, &["cycle.urdf", "cycle", "'back'"], "cycle");
+    let levels = 200_000;
+    let deep = ur5_urdf().replace(
+        "</robot>",
+        &format!("{}{}</robot>", "<a>".repeat(levels), "</a>".repeat(levels)),
+    );
+    let file = urdf_scenario("deep.urdf", &deep);
+    let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
+    assert_exit(&r, 2, &["deep.urdf", "nested more than 64 levels"], "deep");
+}
+
+#[test]
+fn urdf_inertias_no_rigid_body_has_are_refused_naming_the_link() {
+    // The forearm's moments with a product of inertia larger than they allow.
+    let text = ur5_urdf();
+    let start = text.find("<link name=\"forearm_link\">").unwrap();
+    let end = start + text[start..].find("</link>").unwrap();
+    let section = &text[start..end];
+    let edited = section.replacen("ixy=\"0.0\"", "ixy=\"1.0\"", 1);
+    assert_ne!(edited, section, "the forearm's ixy is in the file");
+    let bad = format!("{}{edited}{}", &text[..start], &text[end..]);
+    let file = urdf_scenario("inertia.urdf", &bad);
+    let r = run(&["plan", &file, "--planner", "fixed", "-q"]);
+    assert_exit(
+        &r,
+        2,
+        &[
+            "inertia.urdf",
+            "link 'forearm_link'",
+            "not a rigid body's inertia",
+        ],
+        "inertia",
+    );
+}
+
+#[test]
+fn time_budgets_past_the_maximum_are_refused_naming_the_flag() {
+    // 1e19 s overflowed the deadline, 1e308 s the duration itself, 1e18 s never ended.
+    for bad in ["1e18", "1e19", "1e308", "inf", "NaN", "-1", "1000001"] {
+        let r = run(&["bound", "--time-budget", bad, "--quiet"]);
+        assert_exit(&r, 2, &["--time-budget", "seconds from 0 to 1000000"], bad);
+    }
+    let r = run(&["bound", "--time-budget", "0", "--quiet"]);
+    assert_exit(&r, 2, &["bound.time_budget_s", "above 0"], "0");
+    // The global planner's budget in a scenario, the same maximum.
+    let scenario = with("/planner/global/time_budget_s", serde_json::json!(1e19));
+    assert_check_refuses(
+        "budget-1e19.json",
+        &scenario,
+        &["planner.global.time_budget_s"],
+        "1e19",
+    );
+}
+
+#[test]
+fn a_resumed_map_csv_is_read_through_the_same_file_check() {
+    // A map's CSV that is a link to /dev/zero, or a sparse 1.5 GiB file: refused before any of
+    // it is read (the run's address space is capped at 500 MB), naming the file.
+    let dir = scratch().join("map-zero");
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("map.csv");
+    let _ = std::fs::remove_file(&csv);
+    std::os::unix::fs::symlink("/dev/zero", &csv).unwrap();
+    let out = dir.to_str().unwrap();
+    let args = [
+        "map",
+        "--planner",
+        "fixed",
+        "--out-dir",
+        out,
+        "-q",
+        "--x",
+        "0.2:0.6:2",
+        "--y=-0.2:0.2:3",
+    ];
+    assert_exit(
+        &run(&args),
+        2,
+        &["map.csv", "not a regular file"],
+        "map.csv -> /dev/zero",
+    );
+    std::fs::remove_file(&csv).unwrap();
+    std::fs::File::create(&csv).unwrap().set_len(3 << 29).unwrap();
+    assert_exit(
+        &run(&args),
+        2,
+        &["map.csv", "1610612736 bytes, larger than"],
+        "1.5 GiB map.csv",
+    );
+    let _ = std::fs::remove_file(&csv);
+}
