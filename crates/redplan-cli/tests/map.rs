@@ -56,11 +56,13 @@ fn rows(csv: &str) -> Rows {
     let mut lines = csv.lines().skip_while(|l| l.starts_with('#'));
     assert_eq!(
         lines.next(),
-        Some("ix,iy,k,x_m,y_m,angle_rad,status,speed_m_s,elbow,reason")
+        Some("ix,iy,k,x_m,y_m,angle_rad,status,speed_m_s,elbow,reason,row_fnv1a64")
     );
     lines
         .map(|line| {
-            let f: Vec<&str> = line.splitn(10, ',').collect();
+            let (body, seal) = line.rsplit_once(',').unwrap();
+            assert_eq!(seal.len(), 16, "{line}");
+            let f: Vec<&str> = body.splitn(10, ',').collect();
             assert_eq!(f.len(), 10, "{line}");
             (
                 (
@@ -239,46 +241,150 @@ fn the_csv_is_the_same_for_one_thread_and_two() {
     assert_eq!(read(&format!("{one}/map.svg")), read(&format!("{two}/map.svg")));
 }
 
+/// 64-bit FNV-1a, the map CSV's fingerprint, to forge rows the way a careful editor could.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// A map CSV cut into its header (the `#` lines and the column line, each with its newline) and
+/// its data lines.
+fn split_csv(csv: &str) -> (String, Vec<String>) {
+    let lines: Vec<&str> = csv.lines().collect();
+    let header = lines.iter().take_while(|l| l.starts_with('#')).count() + 1;
+    (
+        lines[..header].iter().map(|l| format!("{l}\n")).collect(),
+        lines[header..].iter().map(|l| l.to_string()).collect(),
+    )
+}
+
+/// `line` with its speed set to `speed` and a fingerprint that matches, as `redplan` writes it.
+fn forged(header: &str, line: &str, speed: &str) -> String {
+    let (body, _) = line.rsplit_once(',').unwrap();
+    let mut fields: Vec<&str> = body.split(',').collect();
+    fields[7] = speed;
+    let body = fields.join(",");
+    format!("{body},{:016x}", fnv1a64(format!("{header}{body}").as_bytes()))
+}
+
+/// The speed of a data line.
+fn speed_of(line: &str) -> Option<f64> {
+    line.split(',').nth(7).and_then(|v| v.parse().ok())
+}
+
 #[test]
 fn an_interrupted_map_continues_from_its_csv_without_planning_again() {
     let (_dir, scenario, out, _) = tiny_map("resume");
     let csv = format!("{out}/map.csv");
     let full = read(&csv);
-    // An interruption: the header, the first three rows (one with a speed changed to a marker
-    // no planner gives) and half of the fourth row.
-    let lines: Vec<&str> = full.lines().collect();
-    let header = lines.iter().take_while(|l| l.starts_with('#')).count() + 1;
-    let kept = &lines[header..header + 3];
-    let certified = kept
-        .iter()
-        .position(|l| l.contains(",certified,"))
+    let (header, lines) = split_csv(&full);
+    // An interruption: the header, the first three rows (one with a speed lowered to a marker no
+    // planner gives, with a fingerprint that matches) and half of the fourth row.
+    let certified = (0..3)
+        .find(|&k| lines[k].contains(",certified,"))
         .expect("a certified row among the first three");
-    let fields: Vec<&str> = kept[certified].split(',').collect();
-    let marked = kept[certified].replace(&format!(",{},", fields[7]), ",0.123,");
-    let mut cut: Vec<String> = lines[..header].iter().map(|l| l.to_string()).collect();
-    for (k, line) in kept.iter().enumerate() {
-        cut.push(if k == certified {
-            marked.clone()
-        } else {
-            line.to_string()
-        });
-    }
-    let mut text = cut.join("\n") + "\n";
-    text.push_str(&lines[header + 3][..10]);
+    let marked = forged(&header, &lines[certified], "0.123");
+    let mut kept: Vec<String> = lines[..3].to_vec();
+    kept[certified] = marked.clone();
+    let text = format!("{header}{}\n{}", kept.join("\n"), &lines[3][..10]);
     std::fs::write(&csv, text).unwrap();
 
     let run = map(&scenario, &out, &TINY, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("for 3 placements"), "{}", run.stdout);
-    assert!(run.stdout.contains("(3 from the CSV)"), "{}", run.stdout);
-    // The rows kept were not planned again (the marker survives); the others are as before.
+    assert!(
+        run.stdout
+            .contains("(3 from the CSV, the fastest of them planned again to check it)"),
+        "{}",
+        run.stdout
+    );
+    // The rows kept were not planned again (the marker, slower than the fastest, survives); the
+    // others are as before.
     let resumed = read(&csv);
-    assert_eq!(resumed, full.replace(kept[certified], &marked));
-    // A complete map run again plans nothing.
+    assert_eq!(resumed, full.replace(&lines[certified], &marked));
+    // A complete map run again plans nothing but its fastest row, to check it.
     let run = map(&scenario, &out, &TINY, &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("for 0 placements"), "{}", run.stdout);
+    assert!(run.stdout.contains("planned again to check it"), "{}", run.stdout);
     assert_eq!(read(&csv), resumed);
+}
+
+#[test]
+fn a_resumed_map_refuses_an_edited_speed_and_a_forged_fastest_row() {
+    let (_dir, scenario, out, _) = tiny_map("edited");
+    let csv = format!("{out}/map.csv");
+    let full = read(&csv);
+    let (header, lines) = split_csv(&full);
+    let header_lines = header.lines().count();
+    let fastest = (0..lines.len())
+        .filter(|&k| speed_of(&lines[k]).is_some())
+        .fold(None, |best: Option<usize>, k| match best {
+            Some(b) if speed_of(&lines[b]) >= speed_of(&lines[k]) => best,
+            _ => Some(k),
+        })
+        .unwrap();
+    let line = header_lines + fastest + 1;
+    let speed = speed_of(&lines[fastest]).unwrap();
+
+    // Edited by hand: 99 m/s would be the best, but the row's fingerprint no longer matches.
+    let edited = full.replace(
+        &lines[fastest],
+        &lines[fastest].replace(&format!(",{speed},"), ",99,"),
+    );
+    assert_ne!(edited, full);
+    std::fs::write(&csv, &edited).unwrap();
+    let run = map(&scenario, &out, &TINY, &[]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains(&format!("{csv}: line {line}: the row of placement (0, ")),
+        "{}",
+        run.stderr
+    );
+    assert!(
+        run.stderr.contains("does not match its row_fnv1a64 ")
+            && run.stderr.contains("it was edited, or written for another map"),
+        "{}",
+        run.stderr
+    );
+    assert!(
+        run.stderr.contains("delete the file to start over"),
+        "{}",
+        run.stderr
+    );
+    assert!(!run.stdout.contains("best"), "{}", run.stdout);
+    assert_eq!(read(&csv), edited);
+
+    // Forged with a fingerprint that matches: the fastest row is planned again before the map
+    // reports it, and it is not what the file says.
+    let faked = full.replace(&lines[fastest], &forged(&header, &lines[fastest], "99"));
+    std::fs::write(&csv, &faked).unwrap();
+    let run = map(&scenario, &out, &TINY, &[]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(
+        run.stderr.contains(&format!(
+            "{csv}: line {line}: its certified speed 99 m/s at placement (0, "
+        )) && run.stderr.contains(&format!(
+            "the fastest of the file, is not what planning the placement again gives (certified at {speed} m/s"
+        )),
+        "{}",
+        run.stderr
+    );
+    assert!(
+        run.stderr.contains("written by another build of redplan"),
+        "{}",
+        run.stderr
+    );
+    assert!(!run.stdout.contains("99"), "{}", run.stdout);
+    assert_eq!(read(&csv), faked);
+
+    // Untouched, it resumes to the same bytes.
+    std::fs::write(&csv, &full).unwrap();
+    let run = map(&scenario, &out, &TINY, &[]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert_eq!(read(&csv), full);
 }
 
 #[test]
@@ -317,7 +423,17 @@ fn a_csv_of_another_map_is_refused() {
     std::fs::write(Path::new(&stray).join("map.csv"), "a,b\n1,2\n").unwrap();
     let run = map(&scenario, &stray, &TINY, &[]);
     assert_eq!(run.code, 2, "{}", run.stderr);
-    assert!(run.stderr.contains("redplan map v1"), "{}", run.stderr);
+    assert!(run.stderr.contains("redplan map v2"), "{}", run.stderr);
+    // A map of another version of the format.
+    std::fs::write(Path::new(&stray).join("map.csv"), before.replacen("v2", "v1", 1)).unwrap();
+    let run = map(&scenario, &stray, &TINY, &[]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("it is a map of another version of the format (\"# redplan map v1\""),
+        "{}",
+        run.stderr
+    );
 }
 
 #[test]
@@ -411,5 +527,250 @@ fn a_map_without_a_certified_placement_is_written_and_exits_1() {
         if let Some(note) = note {
             assert!(svg.contains(note), "{name}: {note}");
         }
+    }
+}
+
+#[test]
+fn an_out_dir_that_cannot_be_created_exits_3_naming_it() {
+    let dir = TempDir::new("out-dir");
+    let file = dir.join("plain");
+    std::fs::write(&file, "").unwrap();
+    let grid = ["--x", "0.2:0.3:2", "--y", "0:0.1:2"];
+    // Under a regular file, and the regular file itself.
+    for out in [format!("{file}/map"), file.clone()] {
+        let run = redplan(&[&["map", "--planner", "fixed", "--out-dir", &out, "-q"][..], &grid].concat());
+        assert_eq!(run.code, 3, "{out}: {}", run.stderr);
+        assert!(
+            run.stderr
+                .contains(&format!("--out-dir {out}: cannot write {out}")),
+            "{}",
+            run.stderr
+        );
+    }
+    // Under a read-only directory: unless the tests run with the rights to write there anyway.
+    use std::os::unix::fs::PermissionsExt;
+    let locked = dir.join("locked");
+    std::fs::create_dir(&locked).unwrap();
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o555)).unwrap();
+    if std::fs::create_dir(Path::new(&locked).join("probe")).is_err() {
+        let out = format!("{locked}/map");
+        let run = redplan(&[&["map", "--planner", "fixed", "--out-dir", &out, "-q"][..], &grid].concat());
+        assert_eq!(run.code, 3, "{}", run.stderr);
+        assert!(run.stderr.contains(&format!("--out-dir {out}")), "{}", run.stderr);
+    }
+    std::fs::set_permissions(&locked, std::fs::Permissions::from_mode(0o755)).unwrap();
+}
+
+#[test]
+fn a_spatial_scenario_is_refused_saying_maps_are_of_planar_arms() {
+    let dir = TempDir::new("spatial");
+    let example = redplan(&["scenario", "--example", "ur5-weld-line"]);
+    assert_eq!(example.code, 0, "{}", example.stderr);
+    let scenario = dir.join("ur5.toml");
+    std::fs::write(&scenario, example.stdout).unwrap();
+    let out = dir.join("out");
+    let run = map(&scenario, &out, &TINY, &[]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(
+        run.stderr.contains(
+            "arm.urdf: a map places a planar path over a grid of the plane of a planar arm's base; \
+             maps of spatial (URDF) arms are not supported"
+        ),
+        "{}",
+        run.stderr
+    );
+    assert!(!run.stderr.contains("needs a spatial arm"), "{}", run.stderr);
+    assert!(!Path::new(&out).exists());
+}
+
+/// Damaged or foreign `map.csv` files of the tiny map: each is refused with exit 2, the file and
+/// the reason named, before anything is planned, and is left as it is.
+#[test]
+fn damaged_map_files_exit_2_naming_the_file() {
+    let (dir, scenario, out, _) = tiny_map("damaged");
+    let full = read(&format!("{out}/map.csv"));
+    let (header, lines) = split_csv(&full);
+    let n = header.lines().count();
+    let huge = "9".repeat(400);
+    let first = &lines[0];
+    let edit = |from: &str, to: &str| full.replacen(from, to, 1);
+    let cases: Vec<(String, String)> = vec![
+        (String::new(), "does not start with".into()),
+        (full[..5].to_string(), "does not start with".into()),
+        (
+            header[..header.find("# planner").unwrap()].to_string(),
+            "its header has no \"planner\" line".into(),
+        ),
+        (header.replace(",row_fnv1a64", ""), "its columns are not".into()),
+        (
+            "\u{0}\u{1}garbage\n\u{ff}\n".repeat(50),
+            "does not start with".into(),
+        ),
+        (
+            edit("# redplan map v2", "# redplan map v9"),
+            "another version of the format".into(),
+        ),
+        (
+            edit("# x: 0.2:0.6:2", "# x: 0.2:0.6:3"),
+            "--x 0.2:0.6:3, not 0.2:0.6:2".into(),
+        ),
+        (
+            edit("# x: 0.2:0.6:2", &format!("# x: {huge}")),
+            "not 0.2:0.6:2".into(),
+        ),
+        (edit("# planner: fixed", "# planner: "), "planner".into()),
+        (
+            full.clone() + "garbage\n",
+            format!("line {}: 1 fields, expected 11", n + lines.len() + 1),
+        ),
+        (
+            full.clone() + first + "\n",
+            format!("line {}: placement (0, 0, 0) is there twice", n + lines.len() + 1),
+        ),
+        (
+            edit(&format!("{first}\n"), &format!("{huge}{first}\n")),
+            format!("line {}: ix = \"9999", n + 1),
+        ),
+        (
+            edit(&format!("{first}\n"), &format!("1{first}\n")),
+            "ix = \"10\" is not an index below 2".into(),
+        ),
+        (
+            edit(",0.2,-0.2,", ",0.2,-1e308,"),
+            "y_m = \"-1e308\" is not the grid's value -0.2".into(),
+        ),
+        (
+            edit(",certified,", ",certified?,"),
+            "status = \"certified?\"".into(),
+        ),
+        (
+            edit(",positive,", ",sideways,").replace(",negative,", ",sideways,"),
+            "elbow = \"sideways\"".into(),
+        ),
+        (
+            full.replace(&format!(",{},", lines[0].split(',').nth(7).unwrap()), ",NaN,"),
+            "speed_m_s = \"NaN\" is not a positive speed".into(),
+        ),
+        (
+            full.replace(
+                &format!(",{},", lines[0].split(',').nth(7).unwrap()),
+                &format!(",1{huge},"),
+            ),
+            "speed_m_s = \"19999".into(),
+        ),
+        (
+            full.replace(&format!(",{},", lines[0].split(',').nth(7).unwrap()), ",1e300,"),
+            "does not match its row_fnv1a64".into(),
+        ),
+        (
+            edit(",unreachable,", ",no_motion,"),
+            "does not match its row_fnv1a64".into(),
+        ),
+        (
+            edit("is out of the arm's reach", "is within reach"),
+            "does not match its row_fnv1a64".into(),
+        ),
+    ];
+    for (k, (text, words)) in cases.iter().enumerate() {
+        let case = dir.join(&format!("case{k}"));
+        std::fs::create_dir_all(&case).unwrap();
+        let csv = format!("{case}/map.csv");
+        std::fs::write(&csv, text).unwrap();
+        let run = map(&scenario, &case, &TINY, &[]);
+        assert_eq!(run.code, 2, "case {k} ({words}): {}", run.stderr);
+        assert!(
+            run.stderr.contains(&format!("{csv}: ")),
+            "case {k}: {}",
+            run.stderr
+        );
+        assert!(
+            run.stderr.contains(words.as_str()),
+            "case {k} ({words}): {}",
+            run.stderr
+        );
+        // Messages stay short, whatever the file holds.
+        assert!(run.stderr.len() < 600, "case {k}: {} bytes", run.stderr.len());
+        assert_eq!(&read(&csv), text, "case {k}");
+    }
+    // A directory where the CSV would be: bad input too.
+    let case = dir.join("a-directory");
+    std::fs::create_dir_all(format!("{case}/map.csv")).unwrap();
+    let run = map(&scenario, &case, &TINY, &[]);
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains("map.csv: a directory"), "{}", run.stderr);
+}
+
+#[test]
+fn extreme_grid_options_exit_2_naming_the_option() {
+    let dir = TempDir::new("extreme");
+    let out = dir.join("out");
+    let huge = format!("1{}", "0".repeat(400));
+    for (grid, option, words) in [
+        (
+            ["--x", "0:1:-3", "--y", "0:1:2"],
+            "--x",
+            "N = \"-3\" is not a whole number",
+        ),
+        (
+            ["--x", "0:1:1e3", "--y", "0:1:2"],
+            "--x",
+            "N = \"1e3\" is not a whole number",
+        ),
+        (
+            ["--x", "0:1:99999999999999999999999", "--y", "0:1:2"],
+            "--x",
+            "not a whole number",
+        ),
+        (
+            ["--x", "0:1:2", "--y", "-nan:1:2"],
+            "--y",
+            "must be a finite number",
+        ),
+        (
+            ["--x", &format!("0:{huge}:2"), "--y", "0:1:2"],
+            "--x",
+            "MAX = 1000000000000000000000000000000000000000... must be a finite number",
+        ),
+        (["--x", "0:1:2", "--y", "-1e308:-1e307:2"], "--y", "is not"),
+        (
+            ["--x", "0:1:2", "--y", "1::2"],
+            "--y",
+            "MAX = \"\" is not a number",
+        ),
+        (["--x", "0:1:2:3", "--y", "0:1:2"], "--x", "expected MIN:MAX:N"),
+    ] {
+        let run = redplan(&[&["map", "--out-dir", &out, "-q"][..], &grid].concat());
+        if grid[3] == "-1e308:-1e307:2" {
+            // A valid, far grid: every placement out of reach, exit 1.
+            assert_eq!(run.code, 1, "{grid:?}: {}", run.stderr);
+            continue;
+        }
+        assert_eq!(run.code, 2, "{grid:?}: {}", run.stderr);
+        assert!(run.stderr.contains(option), "{grid:?}: {}", run.stderr);
+        assert!(run.stderr.contains(words), "{grid:?}: {}", run.stderr);
+    }
+    for (k, words) in [
+        ("-1", "\"-1\" is not a whole number of rotations"),
+        ("1e400", "not a whole number"),
+        ("nan", "not a whole number"),
+    ] {
+        let rotations = format!("--rotations={k}");
+        let run = redplan(&[
+            "map",
+            "--out-dir",
+            &out,
+            "-q",
+            "--x",
+            "0:1:2",
+            "--y",
+            "0:1:2",
+            &rotations,
+        ]);
+        assert_eq!(run.code, 2, "{k}: {}", run.stderr);
+        assert!(
+            run.stderr.contains("--rotations") && run.stderr.contains(words),
+            "{k}: {}",
+            run.stderr
+        );
     }
 }

@@ -166,6 +166,18 @@ pub fn seconds(field: &str, value: f64) -> Result<std::time::Duration> {
     Ok(std::time::Duration::from_secs_f64(value))
 }
 
+/// Most characters of a user's text that a message repeats.
+pub const EXCERPT_CHARS: usize = 40;
+
+/// The user's `text` as a message repeats it: its first [`EXCERPT_CHARS`] characters, `...`
+/// marking a cut (a field of a damaged file, or an argument, may be megabytes long).
+pub fn excerpt(text: &str) -> String {
+    match text.char_indices().nth(EXCERPT_CHARS) {
+        Some((end, _)) => format!("{}...", &text[..end]),
+        None => text.to_string(),
+    }
+}
+
 /// Result with the library's error.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 

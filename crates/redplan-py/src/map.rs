@@ -113,17 +113,19 @@ pub fn map<'py>(
     let pool = worker_pool(py, workers)?;
     let scenario = scenario.inner.clone();
     let result: Result<(Vec<Row>, usize), MapError> = py.detach(|| {
-        let map = match &csv {
-            Some(file) => MapRun::with_csv(scenario, kind, grid, file)?,
-            None => MapRun::new(scenario, kind, grid),
+        // Within the pool: resuming from a CSV plans its fastest row again.
+        let run = || {
+            let map = match &csv {
+                Some(file) => MapRun::with_csv(scenario, kind, grid, file)?,
+                None => MapRun::new(scenario, kind, grid)?,
+            };
+            let resumed = map.resumed();
+            Ok((map.run(&NoProgress)?, resumed))
         };
-        let resumed = map.resumed();
-        let run = || map.run(&NoProgress);
-        let rows = match &pool {
-            Some(pool) => pool.install(run)?,
-            None => run()?,
-        };
-        Ok((rows, resumed))
+        match &pool {
+            Some(pool) => pool.install(run),
+            None => run(),
+        }
     });
     let (rows, resumed) = result.map_err(|e| map_err(py, e))?;
     let out = PyMap {

@@ -93,6 +93,66 @@ def test_an_interrupted_csv_is_continued_and_another_maps_is_refused(tmp_path: P
     assert file.read_text() == text
 
 
+def fnv1a64(data: bytes) -> int:
+    """64-bit FNV-1a, the map CSV's row fingerprint, to forge a row as a careful editor could."""
+    h = 0xCBF29CE484222325
+    for byte in data:
+        h = ((h ^ byte) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def test_a_resumed_csv_refuses_edited_rows_and_a_forged_fastest_row(tmp_path: Path) -> None:
+    scenario = light()
+    file = tmp_path / "map.csv"
+    full = redplan.map(scenario, X, Y, planner="fixed", csv=file)
+    text = file.read_text()
+    lines = text.splitlines(keepends=True)
+    header_lines = sum(1 for line in lines if line.startswith("#")) + 1
+    header = "".join(lines[:header_lines])
+    best = full["best"]
+    assert best is not None
+    k = next(
+        i
+        for i, line in enumerate(lines[header_lines:], start=header_lines)
+        if line.startswith(f"{best['ix']},{best['iy']},{best['k']},")
+    )
+    fields = lines[k].rstrip("\n").split(",")
+
+    def refused(line: str) -> str:
+        """The message of a resumed map whose fastest row is `line`; the file stays as it is."""
+        edited = "".join(lines[:k]) + line + "\n" + "".join(lines[k + 1 :])
+        file.write_text(edited)
+        with pytest.raises(redplan.ScenarioError) as error:
+            redplan.map(scenario, X, Y, planner="fixed", csv=file)
+        assert file.read_text() == edited
+        return str(error.value)
+
+    # Edited by hand: the row no longer matches its fingerprint.
+    message = refused(",".join(fields[:7] + ["99"] + fields[8:]))
+    assert f"map.csv: line {k + 1}: the row of placement ({best['ix']}, {best['iy']}, {best['k']})" in message
+    assert "does not match its row_fnv1a64" in message
+
+    # Forged with a matching fingerprint: the fastest row is planned again, and refused.
+    body = ",".join(fields[:7] + ["99"] + fields[8:10])
+    message = refused(f"{body},{fnv1a64((header + body).encode()):016x}")
+    assert f"line {k + 1}: its certified speed 99 m/s" in message
+    assert "is not what planning the placement again gives" in message
+
+    # Untouched, it resumes to the same rows and bytes.
+    file.write_text(text)
+    assert redplan.map(scenario, X, Y, planner="fixed", csv=file)["rows"] == full["rows"]
+    assert file.read_text() == text
+
+
+def test_a_spatial_scenario_raises_naming_its_arm(tmp_path: Path) -> None:
+    file = tmp_path / "map.csv"
+    with pytest.raises(redplan.ScenarioError) as error:
+        redplan.map(redplan.Scenario.example("ur5-weld-line"), X, Y, planner="fixed", csv=file)
+    assert error.value.field == "arm.urdf"
+    assert "maps of spatial (URDF) arms are not supported" in str(error.value)
+    assert not file.exists()
+
+
 @pytest.mark.parametrize(
     ("grid", "words"),
     [

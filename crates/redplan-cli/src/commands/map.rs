@@ -11,10 +11,11 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use redplan_core::map::{Axis, Grid, MapError, MapRun, Row, Status, best, check_rotations};
+use redplan_core::error::excerpt;
+use redplan_core::map::{Axis, Grid, MapError, MapRun, Row, Status, best, check_rotations, check_scenario};
 use redplan_core::{Error, PlannerKind, Progress, Scenario};
 
-use super::{load_scenario, write_file};
+use super::{check_output_dir, load_scenario, write_file};
 use crate::figures::{HeatMap, HeatMapCell, heat_map};
 use crate::{Outcome, OutputError};
 
@@ -64,18 +65,18 @@ pub fn parse_axis(text: &str) -> Result<Axis, String> {
         let v: f64 = s
             .trim()
             .parse()
-            .map_err(|_| format!("{name} = {s:?} is not a number"))?;
+            .map_err(|_| format!("{name} = {:?} is not a number", excerpt(s)))?;
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(format!("{name} = {s} must be a finite number"))
+            Err(format!("{name} = {} must be a finite number", excerpt(s)))
         }
     };
     let (min, max) = (number("MIN", min)?, number("MAX", max)?);
     let n: usize = n
         .trim()
         .parse()
-        .map_err(|_| format!("N = {n:?} is not a whole number of points"))?;
+        .map_err(|_| format!("N = {:?} is not a whole number of points", excerpt(n)))?;
     Axis::new(min, max, n).map_err(reason)
 }
 
@@ -91,7 +92,7 @@ fn parse_rotations(text: &str) -> Result<usize, String> {
     let k: usize = text
         .trim()
         .parse()
-        .map_err(|_| format!("{text:?} is not a whole number of rotations"))?;
+        .map_err(|_| format!("{:?} is not a whole number of rotations", excerpt(text)))?;
     check_rotations(k).map_err(reason)
 }
 
@@ -137,19 +138,18 @@ fn grid_of(args: &MapArgs) -> anyhow::Result<Grid> {
 pub fn run(args: &MapArgs) -> anyhow::Result<Outcome> {
     args.threads.apply();
     let scenario = load_scenario(args.scenario.as_deref())?;
+    // Inputs first: a refused scenario or grid leaves no directory behind.
+    check_scenario(&scenario)?;
     let grid = grid_of(args)?;
     let kind = args.planner;
-    std::fs::create_dir_all(&args.out_dir)
-        .map_err(|e| Error::Io {
-            path: args.out_dir.display().to_string(),
-            message: e.to_string(),
-        })
-        .with_context(|| format!("creating the map directory {}", args.out_dir.display()))?;
+    check_output_dir(&args.out_dir).with_context(|| format!("--out-dir {}", args.out_dir.display()))?;
     let csv = args.out_dir.join(CSV_NAME);
+    // The time includes the check of a resumed CSV's fastest row.
+    let started = Instant::now();
     let map = MapRun::with_csv(scenario.clone(), kind, grid, &csv).map_err(cli_error)?;
     let resumed = map.resumed();
+    let recertified = map.recertified().is_some();
 
-    let started = Instant::now();
     let bar = placement_bar(
         map.remaining() as u64,
         !args.quiet && std::io::stderr().is_terminal(),
@@ -169,7 +169,7 @@ pub fn run(args: &MapArgs) -> anyhow::Result<Outcome> {
     let figure = heat_map(&heat_map_of(&scenario, kind, &grid, &rows))?;
     let svg = args.out_dir.join(SVG_NAME);
     write_file(&svg, &figure)?;
-    print_summary(&rows, &grid, kind, resumed, wall, &csv, &svg)?;
+    print_summary(&rows, &grid, kind, (resumed, recertified), wall, &csv, &svg)?;
     if rows.iter().all(|r| r.status.speed().is_none()) {
         return Ok(Outcome::Failed(
             "no placement has a certified motion within the torque limits".to_string(),
@@ -253,7 +253,7 @@ fn print_summary(
     rows: &[Row],
     grid: &Grid,
     kind: PlannerKind,
-    resumed: usize,
+    (resumed, recertified): (usize, bool),
     wall: f64,
     csv: &Path,
     svg: &Path,
@@ -275,8 +275,13 @@ fn print_summary(
         None => text.push_str("best       none\n"),
     }
     let planned = rows.len() - resumed;
+    let checked = if recertified {
+        ", the fastest of them planned again to check it"
+    } else {
+        ""
+    };
     text.push_str(&format!(
-        "time       {wall:.3} s for {planned} placements on {} threads ({resumed} from the CSV)\n\
+        "time       {wall:.3} s for {planned} placements on {} threads ({resumed} from the CSV{checked})\n\
          wrote      {}, {}\n",
         rayon::current_num_threads(),
         csv.display(),

@@ -206,6 +206,17 @@ impl Status {
     }
 }
 
+impl fmt::Display for Status {
+    /// What the row says, in words.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Status::Certified { speed, elbow } => write!(f, "certified at {speed} m/s, {elbow} elbow"),
+            Status::Unreachable(_) => f.write_str("out of the arm's reach"),
+            Status::NoMotion(_) => f.write_str("no motion within the torque limits"),
+        }
+    }
+}
+
 /// One row of the map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Row {
@@ -233,14 +244,13 @@ pub fn plan_placement(base: &Scenario, kind: PlannerKind, placement: Placement) 
 }
 
 /// The best placement: the highest certified speed, the first in `rows`' order on a tie.
-pub fn best(rows: &[Row]) -> Option<(&Row, f64)> {
-    rows.iter().filter_map(|r| r.status.speed().map(|v| (r, v))).fold(
-        None,
-        |acc: Option<(&Row, f64)>, (r, v)| match acc {
+pub fn best<'a>(rows: impl IntoIterator<Item = &'a Row>) -> Option<(&'a Row, f64)> {
+    rows.into_iter()
+        .filter_map(|r| r.status.speed().map(|v| (r, v)))
+        .fold(None, |acc: Option<(&Row, f64)>, (r, v)| match acc {
             Some((_, w)) if w >= v => acc,
             _ => Some((r, v)),
-        },
-    )
+        })
 }
 
 #[cfg(test)]

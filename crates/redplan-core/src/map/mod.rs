@@ -9,14 +9,22 @@
 //!
 //! The CSV is written as placements finish, so an interrupted map continues from it: rows
 //! already there are not planned again. Its `#` header names the scenario (a fingerprint of its
-//! JSON), the planner and the grid; a CSV of another map is refused. When the map is complete the
-//! CSV is rewritten in placement order, so it is the same file for any number of threads and any
-//! number of interruptions.
+//! JSON), the planner and the grid; a CSV of another map is refused. Each row carries a
+//! fingerprint of the header and its fields, so a row edited, or copied from another map, is
+//! refused too, naming its line. A fingerprint anyone can compute is no proof, so the fastest row
+//! read back is planned again before the map reports it, and refused unless planning gives the
+//! same row: a resumed map reports as best only what this build certifies. When the map is
+//! complete the CSV is rewritten in placement order, so it is the same file for any number of
+//! threads and any number of interruptions.
+//!
+//! Maps are of planar arms: the path is placed over a grid of the plane of the arm's base. A
+//! spatial (URDF) scenario is refused.
 
 mod csv;
 mod grid;
 
 use std::collections::BTreeMap;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -73,6 +81,26 @@ pub enum MapError {
     },
 }
 
+/// Refuses a scenario a map cannot place: a map moves a planar path over a grid of the plane of
+/// a planar arm's base, which a spatial (URDF) arm and its 3D seam do not have. The error names
+/// `arm.urdf`.
+pub fn check_scenario(scenario: &Scenario) -> Result<(), Error> {
+    let Some(urdf) = scenario.arm.urdf() else {
+        return Ok(());
+    };
+    let value = match (&urdf.model, &urdf.file) {
+        (Some(model), _) => format!("model {model:?}"),
+        (None, Some(file)) => format!("file {file:?}"),
+        (None, None) => "a URDF arm".to_string(),
+    };
+    Err(Error::invalid(
+        "arm.urdf",
+        value,
+        "a map places a planar path over a grid of the plane of a planar arm's base; maps of \
+         spatial (URDF) arms are not supported (plan each placement of a 3D seam with `plan`)",
+    ))
+}
+
 /// A map ready to run: the scenario, the planner, the grid and, with a CSV, the rows it holds
 /// already.
 #[derive(Debug)]
@@ -82,31 +110,41 @@ pub struct MapRun {
     grid: Grid,
     csv: Option<(PathBuf, String)>,
     done: BTreeMap<usize, Row>,
+    recertified: Option<Placement>,
 }
 
 impl MapRun {
-    /// A map without a CSV: every placement is planned.
-    pub fn new(scenario: Scenario, kind: PlannerKind, grid: Grid) -> MapRun {
-        MapRun {
+    /// A map without a CSV: every placement is planned. A scenario [`check_scenario`] refuses is
+    /// an error.
+    pub fn new(scenario: Scenario, kind: PlannerKind, grid: Grid) -> Result<MapRun, MapError> {
+        check_scenario(&scenario)?;
+        Ok(MapRun {
             scenario,
             kind,
             grid,
             csv: None,
             done: BTreeMap::new(),
-        }
+            recertified: None,
+        })
     }
 
     /// A map written to the CSV `file` as it runs. The rows an earlier run of this map left there
-    /// are kept and not planned again, and the file is rewritten at once with just its header and
-    /// complete rows; a file of another map is refused and left as it is.
+    /// are kept and not planned again, but for the fastest of them, which is planned again and
+    /// must come out the same; then the file is rewritten at once with just its header and
+    /// complete rows. A file of another map, a row that is not this map's (edited, copied from
+    /// another map) or a fastest row that does not plan again to the same is refused, and the
+    /// file is left as it is.
     pub fn with_csv(
         scenario: Scenario,
         kind: PlannerKind,
         grid: Grid,
         file: &Path,
     ) -> Result<MapRun, MapError> {
-        let done = csv::read_existing(file, &scenario, kind, &grid)?;
+        check_scenario(&scenario)?;
         let header = csv::header(&scenario, kind, &grid);
+        let resumed = csv::read_existing(file, &header, &scenario, kind, &grid)?;
+        let recertified = recertify_fastest(&scenario, kind, &grid, file, &resumed)?;
+        let done = resumed.into_iter().map(|(i, r)| (i, r.row)).collect();
         csv::write_sorted(file, &header, &done)?;
         Ok(MapRun {
             scenario,
@@ -114,6 +152,7 @@ impl MapRun {
             grid,
             csv: Some((file.to_path_buf(), header)),
             done,
+            recertified,
         })
     }
 
@@ -125,6 +164,12 @@ impl MapRun {
     /// Rows the CSV held already.
     pub fn resumed(&self) -> usize {
         self.done.len()
+    }
+
+    /// The placement of the fastest row the CSV held, planned again to check it (None when it
+    /// held no certified row).
+    pub fn recertified(&self) -> Option<Placement> {
+        self.recertified
     }
 
     /// Placements still to plan.
@@ -142,32 +187,30 @@ impl MapRun {
             grid,
             csv,
             mut done,
+            ..
         } = self;
         let todo: Vec<usize> = (0..grid.count()).filter(|i| !done.contains_key(i)).collect();
         progress.phase("placements", todo.len() as u64);
         let appender = match &csv {
-            Some((file, _)) => Some((file, Mutex::new(open_append(file)?))),
+            Some((file, header)) => Some((file, header, Mutex::new(open_append(file)?))),
             None => None,
         };
         let planned: Vec<(usize, Row)> = todo
             .par_iter()
             .map(|&index| -> Result<(usize, Row), MapError> {
                 let placement = grid.placement(index);
-                let row =
-                    plan_placement(&scenario, kind, placement).map_err(|source| MapError::Placement {
-                        placement: Box::new(placement),
-                        source,
-                    })?;
-                if let Some((file, out)) = &appender {
-                    // A poisoned lock only means another row's thread panicked; the writer is
+                let row = plan_one(&scenario, kind, placement)?;
+                if let Some((file, header, out)) = &appender {
+                    let write_error = |message: String| MapError::Write {
+                        path: file.display().to_string(),
+                        message,
+                    };
+                    let line = csv::row_line(header, &row).map_err(write_error)?;
+                    // A poisoned lock only means another row's thread panicked; the file is
                     // still whole.
                     let mut out = out.lock().unwrap_or_else(|e| e.into_inner());
-                    csv::write_row(&mut out, &row)
-                        .and_then(|()| out.flush().map_err(Into::into))
-                        .map_err(|e| Error::Io {
-                            path: file.display().to_string(),
-                            message: e.to_string(),
-                        })?;
+                    out.write_all(line.as_bytes())
+                        .map_err(|e| write_error(e.to_string()))?;
                 }
                 progress.advance(1);
                 Ok((index, row))
@@ -182,16 +225,59 @@ impl MapRun {
     }
 }
 
+/// [`plan_placement`], its error the map's.
+fn plan_one(scenario: &Scenario, kind: PlannerKind, placement: Placement) -> Result<Row, MapError> {
+    plan_placement(scenario, kind, placement).map_err(|source| MapError::Placement {
+        placement: Box::new(placement),
+        source,
+    })
+}
+
+/// Plans the fastest of the rows read back from `file` again: the row is kept only when planning
+/// gives the same row, else the file is refused naming its line. Returns the placement checked.
+fn recertify_fastest(
+    scenario: &Scenario,
+    kind: PlannerKind,
+    grid: &Grid,
+    file: &Path,
+    resumed: &BTreeMap<usize, csv::Resumed>,
+) -> Result<Option<Placement>, MapError> {
+    let Some((row, speed)) = best(resumed.values().map(|r| &r.row)) else {
+        return Ok(None);
+    };
+    let p = row.placement;
+    let again = plan_one(scenario, kind, p)?;
+    if again == *row {
+        return Ok(Some(p));
+    }
+    let line = resumed.get(&grid.index(p.ix, p.iy, p.k)).map_or(0, |r| r.line);
+    Err(MapError::Foreign {
+        file: file.display().to_string(),
+        why: Foreign::Line {
+            line,
+            why: format!(
+                "its certified speed {} m/s at placement ({}, {}, {}), the fastest of the file, is \
+                 not what planning the placement again gives ({}): the row was edited, or written \
+                 by another build of redplan",
+                csv::compact(speed),
+                p.ix,
+                p.iy,
+                p.k,
+                again.status
+            ),
+        },
+    })
+}
+
 /// The CSV opened for appending rows.
-fn open_append(file: &Path) -> Result<::csv::Writer<std::fs::File>, Error> {
-    let out = std::fs::OpenOptions::new()
+fn open_append(file: &Path) -> Result<std::fs::File, MapError> {
+    std::fs::OpenOptions::new()
         .append(true)
         .open(file)
-        .map_err(|e| Error::Io {
+        .map_err(|e| MapError::Write {
             path: file.display().to_string(),
             message: e.to_string(),
-        })?;
-    Ok(csv::writer(out))
+        })
 }
 
 #[cfg(test)]
@@ -226,6 +312,7 @@ mod tests {
         let (scenario, grid) = tiny();
         let kind = PlannerKind::Fixed;
         let rows = MapRun::new(scenario.clone(), kind, grid)
+            .unwrap()
             .run(&NoProgress)
             .unwrap();
         assert_eq!(rows.len(), 4);
@@ -251,9 +338,10 @@ mod tests {
         assert_eq!(run.run(&NoProgress).unwrap(), rows);
         assert_eq!(std::fs::read_to_string(&file).unwrap(), full);
 
-        // Complete: nothing left to plan, the same file.
+        // Complete: nothing left to plan, the same file; the fastest row was planned again.
         let run = MapRun::with_csv(scenario.clone(), kind, grid, &file).unwrap();
         assert_eq!(run.remaining(), 0);
+        assert_eq!(run.recertified(), best(&rows).map(|(r, _)| r.placement));
         assert_eq!(run.run(&NoProgress).unwrap(), rows);
         assert_eq!(std::fs::read_to_string(&file).unwrap(), full);
 
@@ -278,5 +366,96 @@ mod tests {
         );
         assert_eq!(std::fs::read_to_string(&file).unwrap(), full);
         let _ = std::fs::remove_dir_all(file.parent().unwrap());
+    }
+
+    #[test]
+    fn a_resumed_map_refuses_edited_rows_and_a_fastest_row_that_does_not_plan_again() {
+        let (scenario, grid) = tiny();
+        let kind = PlannerKind::Fixed;
+        let file = temp_file("edited");
+        let _ = std::fs::remove_file(&file);
+        let rows = MapRun::with_csv(scenario.clone(), kind, grid, &file)
+            .unwrap()
+            .run(&NoProgress)
+            .unwrap();
+        let full = std::fs::read_to_string(&file).unwrap();
+        let header = header(&scenario, kind, &grid);
+        let (fastest, speed) = best(&rows).unwrap();
+        let line_of = |row: &Row| csv::row_line(&header, row).unwrap();
+        let with_speed = |row: &Row, speed: f64| {
+            let Status::Certified { elbow, .. } = row.status else {
+                panic!("{row:?}")
+            };
+            Row {
+                placement: row.placement,
+                status: Status::Certified { speed, elbow },
+            }
+        };
+        let certified_lines = 1 + full.lines().position(|l| l.contains(",certified,")).unwrap();
+        let fastest_line = 1 + full
+            .lines()
+            .position(|l| l == line_of(fastest).trim_end())
+            .unwrap();
+
+        // A speed edited by hand: its fingerprint no longer matches.
+        let edited = full.replacen(&format!(",{speed},"), ",99,", 1);
+        std::fs::write(&file, &edited).unwrap();
+        let e = MapRun::with_csv(scenario.clone(), kind, grid, &file).unwrap_err();
+        assert!(
+            e.to_string().contains(&format!(
+                "map.csv: line {certified_lines}: the row of placement (0, 0, 0) does not match its row_fnv1a64"
+            )),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), edited);
+
+        // A forged row with a matching fingerprint, faster than any: planned again, refused.
+        let forged = full.replace(&line_of(fastest), &line_of(&with_speed(fastest, 99.0)));
+        std::fs::write(&file, &forged).unwrap();
+        let e = MapRun::with_csv(scenario.clone(), kind, grid, &file).unwrap_err();
+        let p = fastest.placement;
+        assert!(
+            e.to_string().contains(&format!(
+                "line {fastest_line}: its certified speed 99 m/s at placement ({}, {}, {}), the fastest of \
+                 the file, is not what planning the placement again gives (certified at {speed} m/s",
+                p.ix, p.iy, p.k
+            )),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), forged);
+
+        // A forged row slower than the fastest is kept as it is: rows read back are not planned
+        // again, but for the fastest.
+        let other = rows
+            .iter()
+            .find(|r| r.status.speed().is_some() && r.placement != fastest.placement)
+            .unwrap();
+        let slow = with_speed(other, speed / 2.0);
+        let kept = full.replace(&line_of(other), &line_of(&slow));
+        std::fs::write(&file, &kept).unwrap();
+        let run = MapRun::with_csv(scenario.clone(), kind, grid, &file).unwrap();
+        assert_eq!(run.recertified(), Some(fastest.placement));
+        let resumed = run.run(&NoProgress).unwrap();
+        assert!(resumed.contains(&slow), "{resumed:?}");
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), kept);
+        let _ = std::fs::remove_dir_all(file.parent().unwrap());
+    }
+
+    #[test]
+    fn a_spatial_scenario_is_refused_naming_its_arm() {
+        let (_, grid) = tiny();
+        let scenario = Scenario::example("ur5-weld-line").unwrap();
+        let e = MapRun::new(scenario.clone(), PlannerKind::Global, grid).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.starts_with(
+                "arm.urdf: a map places a planar path over a grid of the plane of a planar arm's base"
+            ) && text.contains("(got model \"ur5\")"),
+            "{text}"
+        );
+        let file = temp_file("spatial");
+        let _ = std::fs::remove_file(&file);
+        assert!(MapRun::with_csv(scenario, PlannerKind::Global, grid, &file).is_err());
+        assert!(!file.exists());
     }
 }

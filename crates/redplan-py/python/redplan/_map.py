@@ -69,9 +69,13 @@ def map(
     A placement out of the arm's reach, or without a motion within the torque limits, is a row
     with the reason, not an error. With ``csv`` the rows also go to that file, the same bytes
     ``redplan map`` writes to its ``map.csv``: written as placements finish, so an interrupted map
-    continues from it (``resumed`` counts the rows read back); a CSV of another map raises
-    :class:`ScenarioError` and is left as it is. The planning runs in Rust with the GIL released
-    on ``workers`` threads (default: one per core); the rows do not depend on their number.
+    continues from it (``resumed`` counts the rows read back). What it reads back is checked: a
+    CSV of another map, a row edited or copied from another map (it does not match its
+    ``row_fnv1a64``), or a fastest row that does not plan again to the same raises
+    :class:`ScenarioError` naming the file and the line, and the file is left as it is. Maps are of
+    planar arms: a spatial (URDF) scenario raises :class:`ScenarioError` with ``field``
+    ``arm.urdf``. The planning runs in Rust with the GIL released on ``workers`` threads
+    (default: one per core); the rows do not depend on their number.
     """
     result = _redplan.map(scenario, x, y, rotations, planner, csv, workers)
     return cast(MapResult, result)
