@@ -1,14 +1,15 @@
-//! A fuzz harness on stable Rust (proptest): scenario parsing and validation, and the plan reader,
-//! must never panic, must refuse rather than accept what they cannot use, and must answer fast
+//! A fuzz harness on stable Rust (proptest): scenario parsing and validation, the plan reader, and
+//! the map's grid and resumed CSV must never panic, must refuse rather than accept what they cannot
+//! use, and must answer fast
 //! (validation never starts a search; its budget check refuses settings that would need too much).
 //!
 //! The test command runs a bounded number of cases per property (`PROPTEST_CASES`, default 64).
 //! `REDPLAN_FUZZ_SECONDS=600` runs every property again and again with fresh random inputs until
-//! that many seconds have passed (with `--test-threads 5` the five properties run side by side,
-//! so the whole run takes about that long):
+//! that many seconds have passed (with a test thread per property, `--test-threads 8`, they run
+//! side by side, so the whole run takes about that long):
 //!
 //! ```sh
-//! REDPLAN_FUZZ_SECONDS=600 cargo test --release -p redplan-core --test fuzz -- --nocapture --test-threads 5
+//! REDPLAN_FUZZ_SECONDS=600 cargo test --release -p redplan-core --test fuzz -- --nocapture --test-threads 8
 //! ```
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -440,4 +441,201 @@ fn a_huge_eta_is_refused() {
     plan["samples"][0]["eta"] = serde_json::json!(-24259476757253534i64);
     let e = Plan::from_json_str(&plan.to_string(), "huge-eta.json").expect_err("a huge eta");
     assert!(e.to_string().contains("samples[0].eta"), "{e}");
+}
+
+/// Floats that break careless grid arithmetic.
+fn extreme_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(f64::NEG_INFINITY),
+        Just(0.0),
+        Just(-0.0),
+        Just(f64::MAX),
+        Just(f64::MIN),
+        Just(1e308),
+        Just(-1e308),
+        Just(f64::MIN_POSITIVE),
+        Just(5e-324),
+        -1.0..1.0,
+        any::<f64>(),
+    ]
+}
+
+/// Point and rotation counts: none, few, at and past the caps, and the largest.
+fn extreme_count() -> impl Strategy<Value = usize> {
+    prop_oneof![
+        0usize..4,
+        Just(360),
+        Just(361),
+        Just(1000),
+        Just(1001),
+        Just(usize::MAX),
+        any::<usize>(),
+    ]
+}
+
+#[test]
+fn map_grids_of_any_numbers_are_refused_or_valid_never_a_panic() {
+    use redplan_core::map::{Axis, Grid};
+    let axis = || (extreme_f64(), extreme_f64(), extreme_count());
+    fuzz(
+        "map grid",
+        (axis(), axis(), extreme_count()),
+        |((x0, x1, nx), (y0, y1, ny), k)| {
+            let (x, y) = match (Axis::new(x0, x1, nx), Axis::new(y0, y1, ny)) {
+                (Ok(x), Ok(y)) => (x, y),
+                (Err(e), _) | (_, Err(e)) => return check_error(&e),
+            };
+            let grid = match Grid::new(x, y, k) {
+                Ok(grid) => grid,
+                Err(e) => return check_error(&e),
+            };
+            // Every placement of a grid accepted is a finite point with indices that map back.
+            prop_assert!(grid.count() >= 1 && grid.count() <= redplan_core::map::MAX_PLACEMENTS);
+            for index in [0, grid.count() / 2, grid.count() - 1] {
+                let p = grid.placement(index);
+                prop_assert!(p.x.is_finite() && p.y.is_finite() && p.angle.is_finite(), "{p:?}");
+                prop_assert_eq!(grid.index(p.ix, p.iy, p.k), index);
+            }
+            Ok(())
+        },
+    );
+}
+
+/// A tiny map (the default scenario with a light fixed-orientation search, 2 x 2 placements of
+/// which 2 are out of reach) and its CSV, made once.
+struct TinyMap {
+    scenario: Scenario,
+    grid: redplan_core::map::Grid,
+    rows: Vec<redplan_core::map::Row>,
+    csv: String,
+}
+
+fn tiny_map() -> &'static TinyMap {
+    use redplan_core::map::{Axis, Grid, MapRun};
+    static MAP: OnceLock<TinyMap> = OnceLock::new();
+    MAP.get_or_init(|| {
+        let mut scenario = Scenario::paper();
+        scenario.planner.baseline.eta_count = 72;
+        scenario.planner.baseline.samples = 200;
+        let grid = Grid::new(
+            Axis::new(0.2, 0.6, 2).unwrap(),
+            Axis::new(-0.2, 0.2, 2).unwrap(),
+            1,
+        )
+        .unwrap();
+        let file = scratch_csv();
+        let rows = MapRun::with_csv(scenario.clone(), PlannerKind::Fixed, grid, &file)
+            .unwrap()
+            .run(&NoProgress)
+            .unwrap();
+        let csv = std::fs::read_to_string(&file).unwrap();
+        let _ = std::fs::remove_file(&file);
+        TinyMap {
+            scenario,
+            grid,
+            rows,
+            csv,
+        }
+    })
+}
+
+/// A fresh path for a map CSV (the properties run side by side).
+fn scratch_csv() -> std::path::PathBuf {
+    static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("redplan-fuzz-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(format!("map-{n}.csv"))
+}
+
+/// One way to damage a map CSV.
+#[derive(Debug, Clone)]
+enum CsvEdit {
+    /// Cut at this fraction of its length.
+    Truncate(f64),
+    /// These bytes inserted at this fraction of its length.
+    Garbage(f64, Vec<u8>),
+    /// The number at this index of its numbers replaced.
+    Number(usize, String),
+    /// The line at this index replaced.
+    Line(usize, String),
+    /// The line at this index written twice.
+    Twice(usize),
+}
+
+fn csv_edit() -> impl Strategy<Value = CsvEdit> {
+    let huge = prop_oneof![
+        extreme_number(),
+        Just(format!("1{}", "0".repeat(400))),
+        Just(format!("0.{}1", "0".repeat(400))),
+        Just("-0".to_string()),
+        Just("99".to_string()),
+    ];
+    prop_oneof![
+        (0.0..1.0).prop_map(CsvEdit::Truncate),
+        (0.0..1.0, proptest::collection::vec(any::<u8>(), 1..40)).prop_map(|(at, b)| CsvEdit::Garbage(at, b)),
+        (0usize..200, huge).prop_map(|(k, v)| CsvEdit::Number(k, v)),
+        (0usize..20, "[ -~]{0,60}").prop_map(|(k, v)| CsvEdit::Line(k, v)),
+        (0usize..20).prop_map(CsvEdit::Twice),
+    ]
+}
+
+fn edit_csv(text: &mut Vec<u8>, edit: &CsvEdit) {
+    let at = |f: f64, len: usize| ((f * len as f64) as usize).min(len);
+    match edit {
+        CsvEdit::Truncate(f) => text.truncate(at(*f, text.len())),
+        CsvEdit::Garbage(f, bytes) => {
+            let k = at(*f, text.len());
+            text.splice(k..k, bytes.iter().copied());
+        }
+        CsvEdit::Number(k, value) => {
+            let Ok(s) = std::str::from_utf8(text) else { return };
+            let spans = number_spans(s);
+            if let Some(&(a, b)) = spans.get(k % spans.len().max(1)) {
+                text.splice(a..b, value.bytes());
+            }
+        }
+        CsvEdit::Line(k, _) | CsvEdit::Twice(k) => {
+            let mut lines: Vec<Vec<u8>> = text.split(|&b| b == b'\n').map(<[u8]>::to_vec).collect();
+            let k = k % lines.len();
+            match edit {
+                CsvEdit::Line(_, line) => lines[k] = line.as_bytes().to_vec(),
+                _ => lines.insert(k, lines[k].clone()),
+            }
+            *text = lines.join(&b'\n');
+        }
+    }
+}
+
+#[test]
+fn damaged_map_files_are_refused_or_read_back_true_never_a_panic() {
+    use redplan_core::map::{MapError, MapRun};
+    let map = tiny_map();
+    fuzz("map file", proptest::collection::vec(csv_edit(), 1..3), |edits| {
+        let mut text = map.csv.clone().into_bytes();
+        for e in &edits {
+            edit_csv(&mut text, e);
+        }
+        let file = scratch_csv();
+        std::fs::write(&file, &text).unwrap();
+        let result = MapRun::with_csv(map.scenario.clone(), PlannerKind::Fixed, map.grid, &file)
+            .and_then(|run| run.run(&NoProgress));
+        let _ = std::fs::remove_file(&file);
+        match result {
+            // Whatever a resumed map reports is what planning gives: a damaged row is refused or
+            // dropped and planned again, never taken for the truth.
+            Ok(rows) => prop_assert_eq!(&rows, &map.rows, "after {:?}", edits),
+            Err(MapError::Foreign { file: name, why }) => {
+                prop_assert!(name.ends_with(".csv"), "{name}");
+                prop_assert!(!why.to_string().trim().is_empty());
+                // A message repeats only a little of what the file holds.
+                prop_assert!(why.to_string().len() < 400, "{why}");
+            }
+            Err(MapError::Core(e)) => check_error(&e)?,
+            Err(e) => prop_assert!(false, "not a refusal of the file: {e}"),
+        }
+        Ok(())
+    });
 }
