@@ -85,9 +85,29 @@ impl Error {
     pub fn invalid(field: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Self {
         Error::InvalidParameter {
             field: field.into(),
-            value: value.to_string(),
+            value: compact_text(value.to_string()),
             reason: reason.into(),
         }
+    }
+}
+
+/// A number as a message shows it: four decimals in the everyday range, else in exponent form
+/// (1e308 is `1e308`, not 309 digits).
+pub fn compact(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x:.4}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// `text` unchanged unless it is a float written out in more digits than any integer type has
+/// (f64's `Display` never uses an exponent): then in exponent form.
+fn compact_text(text: String) -> String {
+    const LONGEST_INTEGER: usize = 20;
+    match text.parse::<f64>() {
+        Ok(x) if text.len() > LONGEST_INTEGER => format!("{x:e}"),
+        _ => text,
     }
 }
 
@@ -228,6 +248,20 @@ mod tests {
         std::fs::write(&small, "a = 1\n").unwrap();
         assert_eq!(read_text_file(&small).unwrap(), "a = 1\n");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn numbers_in_messages_are_compact() {
+        let message = Error::invalid("--speed", 1e308, "x").to_string();
+        assert_eq!(message, "--speed: x (got 1e308)");
+        let message = Error::invalid("f", 1e-300, "x").to_string();
+        assert!(message.ends_with("(got 1e-300)"), "{message}");
+        // Integers keep every digit.
+        let message = Error::invalid("n", u64::MAX, "x").to_string();
+        assert!(message.ends_with("(got 18446744073709551615)"), "{message}");
+        assert_eq!(compact(0.5), "0.5000");
+        assert_eq!(compact(1e308), "1e308");
+        assert_eq!(compact(2.5e-9), "2.5e-9");
     }
 
     #[test]

@@ -45,7 +45,12 @@ def test_exception_tree() -> None:
         (
             lambda d: d["arm"]["links"][2].update(torque_min=0.2, torque_max=0.1),
             "arm.links[2].torque_min",
-            "below torque_max",
+            "below 0",
+        ),
+        (
+            lambda d: d["arm"]["links"][0].update(torque_max=-6.4),
+            "arm.links[0].torque_max",
+            "above 0",
         ),
         (
             lambda d: d["planner"]["paper"].update(rv_range=[5.0, -5.0]),

@@ -81,18 +81,14 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let wall = started.elapsed().as_secs_f64();
     let Some(plan) = plan else {
         let mut text = format!(
-            "speed      {:.4} m/s: NOT feasible with the {kind} planner\n",
-            args.speed.unwrap_or(0.0)
+            "speed      {} m/s: NOT feasible with the {kind} planner\n",
+            redplan_core::error::compact(args.speed.unwrap_or(0.0))
         );
         if let Some(f) = &failure {
-            let mut joints = f.joints.clone();
-            joints.sort_unstable();
-            joints.dedup();
-            let joints: Vec<String> = joints.iter().map(ToString::to_string).collect();
             text.push_str(&format!(
-                "fails at   s = {:.6} m (joints {} at their torque limits)\n",
+                "fails at   s = {:.6} m ({} at the torque limits)\n",
                 f.s,
-                joints.join(" and ")
+                redplan_core::planner::joints_text(&f.joints)
             ));
         }
         text.push_str(&format!(

@@ -153,13 +153,8 @@ impl Arm {
             }
             finite(&f("torque_min"), link.torque_min)?;
             finite(&f("torque_max"), link.torque_max)?;
-            if link.torque_min >= link.torque_max {
-                return Err(Error::invalid(
-                    f("torque_min"),
-                    link.torque_min,
-                    format!("must be below torque_max = {}", link.torque_max),
-                ));
-            }
+            // Each sign on its own field, so the message names the one that is wrong (below 0
+            // and above 0 also order them).
             if link.torque_min >= 0.0 {
                 return Err(Error::invalid(
                     f("torque_min"),

@@ -327,13 +327,27 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
                 return Ok(assemble_plan(scenario, from, &retimed, samples, certificate));
             }
             last_failure = format!(
-                "the motion at {:.4} m/s fails its certificate: {}",
-                retimed.speed,
+                "the motion at {} m/s fails its certificate: {}",
+                crate::error::compact(retimed.speed),
                 certificate.failures.join("; ")
             );
         }
     }
     Err(Error::NoMotionFound { reason: last_failure })
+}
+
+/// Joints counted from 1 as messages name them, sorted and each once: `joint 2`, `joints 1 and
+/// 2`, `joints 1, 2 and 3`.
+pub fn joints_text(joints: &[usize]) -> String {
+    let mut joints = joints.to_vec();
+    joints.sort_unstable();
+    joints.dedup();
+    let names: Vec<String> = joints.iter().map(ToString::to_string).collect();
+    match names.as_slice() {
+        [] => "no joint".to_string(),
+        [one] => format!("joint {one}"),
+        [rest @ .., last] => format!("joints {} and {last}", rest.join(", ")),
+    }
 }
 
 /// Where a motion at a given speed breaks its limits.
@@ -395,16 +409,15 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         PlannerKind::Paper if task.redundancy() == 1 => {
             let (trial, motion) = paper::trial_at_speed(task, scenario, path, speed, progress);
             let failure = trial.farthest_failure.filter(|_| motion.is_none()).map(|(s, (a, b))| {
-                let (a, b) = (a.min(b), a.max(b));
+                let joints = vec![a + 1, b + 1];
                 SpeedFailure {
                     s,
-                    joints: if a == b { vec![a + 1] } else { vec![a + 1, b + 1] },
-                    ratio: None,
                     reason: format!(
-                        "no initial state finds a path; the farthest rollout enters the prohibited area at s = {s:.6} m (limits of joints {} and {})",
-                        a + 1,
-                        b + 1
+                        "no initial state finds a path; the farthest rollout enters the prohibited area at s = {s:.6} m (limits of {})",
+                        joints_text(&joints)
                     ),
+                    joints,
+                    ratio: None,
                 }
             });
             (motion, trial.rollouts, String::new(), failure)

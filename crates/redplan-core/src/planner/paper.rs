@@ -843,12 +843,11 @@ pub fn search<const N: usize, T: ArmTask<N>>(
     }
     if trial.success_count() == 0 {
         let (s, (a, b)) = trial.farthest_failure.unwrap_or((0.0, (0, 0)));
-        let (a, b) = (a.min(b), a.max(b));
         return Err(Error::NoMotionFound {
             reason: format!(
-                "the paper planner found no path even at {speed:.4} m/s; the farthest rollout entered the prohibited area at s = {s:.6} m, where the limits of joints {} and {} admit no Ra",
-                a + 1,
-                b + 1
+                "the paper planner found no path even at {} m/s; the farthest rollout entered the prohibited area at s = {s:.6} m, where the limits of {} admit no Ra",
+                crate::error::compact(speed),
+                super::joints_text(&[a + 1, b + 1])
             ),
         });
     }

@@ -60,6 +60,7 @@ pub enum TaskSpec {
         #[serde(default)]
         roll: f64,
         /// The joint (counted from 1 at the base) whose angle is the redundancy eta.
+        #[serde(deserialize_with = "joint_number")]
         eta_joint: usize,
     },
 }
@@ -73,6 +74,53 @@ pub enum AngleReference {
     Tangent,
     /// The world's x axis (a constant angle).
     World,
+}
+
+/// `task.eta_joint` as written: a whole number. Read here rather than by serde's `usize`, whose
+/// error inside the tagged `[task]` table names the table, not the field.
+fn joint_number<'de, D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<usize, D::Error> {
+    struct Visitor;
+    impl serde::de::Visitor<'_> for Visitor {
+        type Value = usize;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a joint number")
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<usize, E> {
+            usize::try_from(v).map_err(|_| refuse(v))
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<usize, E> {
+            usize::try_from(v).map_err(|_| refuse(v))
+        }
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<usize, E> {
+            Err(refuse(v))
+        }
+    }
+    fn refuse<E: serde::de::Error>(v: impl ToString) -> E {
+        E::custom(Error::invalid(
+            "task.eta_joint",
+            v,
+            "must be a whole joint number, counted from 1 at the base",
+        ))
+    }
+    deserializer.deserialize_any(Visitor)
+}
+
+/// The error for a `task.eta_joint` (counted from 1) that names no joint of `arm`.
+pub(crate) fn eta_joint_out_of_range(joint: usize, arm: &crate::spatial::SpatialArm) -> Error {
+    let names = arm.joint_names();
+    let range = match (names.first(), names.last()) {
+        (Some(first), Some(last)) => format!(" ('{first}' to '{last}')"),
+        _ => String::new(),
+    };
+    Error::invalid(
+        "task.eta_joint",
+        joint,
+        format!(
+            "must name one of the arm's {} joints, counted from 1 at the base: 1 to {}{range}",
+            arm.dof(),
+            arm.dof()
+        ),
+    )
 }
 
 fn is_zero(x: &f64) -> bool {

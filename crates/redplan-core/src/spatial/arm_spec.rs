@@ -91,7 +91,9 @@ impl UrdfArmSpec {
                     })?;
                 SpatialArm::from_urdf_str(text, &format!("built-in model '{name}'"), &self.chain())?
             }
-            (None, Some(file)) => SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain())?,
+            (None, Some(file)) => {
+                SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain()).map_err(file_field)?
+            }
             (Some(_), Some(_)) => {
                 return Err(Error::invalid(
                     "arm.urdf.file",
@@ -186,6 +188,20 @@ pub fn rotation_angle_between(a: &nalgebra::Rotation3<f64>, b: &nalgebra::Rotati
     sine.atan2(cosine)
 }
 
+/// A URDF file that cannot be read, as the error of the field that names it.
+fn file_field(error: Error) -> Error {
+    match error {
+        Error::Io { path, message } => Error::invalid(
+            "arm.urdf.file",
+            path,
+            format!(
+                "cannot be read (a relative path is taken from the scenario file's directory): {message}"
+            ),
+        ),
+        other => other,
+    }
+}
+
 /// Where the URDF comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum UrdfSource {
@@ -204,7 +220,10 @@ impl UrdfSource {
     /// The URDF text and the name errors call it by.
     pub fn load(&self) -> Result<(String, String)> {
         match self {
-            UrdfSource::Path(path) => Ok((read_text_file(path)?, path.display().to_string())),
+            UrdfSource::Path(path) => Ok((
+                read_text_file(path).map_err(file_field)?,
+                path.display().to_string(),
+            )),
             UrdfSource::Text { text, name } => Ok((text.clone(), name.clone())),
         }
     }

@@ -95,11 +95,8 @@ impl FullPoseTask {
             });
         }
         if eta_joint >= 7 {
-            return Err(Error::invalid(
-                "task.eta_joint",
-                eta_joint,
-                "must name one of the arm's 7 joints (0 to 6)",
-            ));
+            // The field counts from 1, this index from 0.
+            return Err(crate::scenario::task::eta_joint_out_of_range(eta_joint + 1, &arm));
         }
         Ok(FullPoseTask {
             arm,
