@@ -3,9 +3,42 @@
 
 use nalgebra::SVector;
 
+use crate::error::{Error, Result};
+
 /// Distance from a joint, as a fraction of the path length, within which an arc length counts as
 /// at the joint (rounding of s = v t).
 pub const JOINT_SNAP: f64 = 1e-12;
+
+/// Smallest arc radius and shortest path (m), planar or spatial: 10 um, a hundred times the
+/// certificate's 0.1 um path tolerance. Smaller geometry is too small to plan (the torques of its
+/// curvature overflow).
+pub const MIN_FEATURE: f64 = 1e-5;
+
+/// Refuses an arc radius (already known to be a positive number) below [`MIN_FEATURE`], naming
+/// `field`.
+pub(crate) fn check_radius(field: &str, radius: f64) -> Result<()> {
+    if radius < MIN_FEATURE {
+        return Err(Error::invalid(
+            field,
+            format!("{radius:e}"),
+            format!("too small to plan: an arc's radius must be at least {MIN_FEATURE:e} m"),
+        ));
+    }
+    Ok(())
+}
+
+/// Refuses a path or seam of total length `length` shorter than [`MIN_FEATURE`] (or not finite),
+/// naming `field`.
+pub(crate) fn check_length(field: &str, length: f64) -> Result<()> {
+    if !(length >= MIN_FEATURE && length.is_finite()) {
+        return Err(Error::invalid(
+            field,
+            format!("a path of {length:e} m"),
+            format!("too small to plan: the path must be at least {MIN_FEATURE:e} m long"),
+        ));
+    }
+    Ok(())
+}
 
 /// A curve parametrised by arc length at one arc length s, in D dimensions.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -165,9 +165,6 @@ const JOIN_TOLERANCE: f64 = 1e-9;
 const TANGENT_TOLERANCE: f64 = 1e-6;
 /// Shortest line segment (m); anything shorter is a point.
 const MIN_LINE_LENGTH: f64 = 1e-12;
-/// Smallest arc radius and shortest path (m): 10 um, a hundred times the certificate's 0.1 um
-/// path tolerance. Smaller geometry is too small to plan (the torques of its curvature overflow).
-pub const MIN_FEATURE: f64 = 1e-5;
 
 impl Path {
     /// Builds the path of segments laid end to end, refusing degenerate or disjoint geometry.
@@ -211,14 +208,7 @@ impl Path {
             pieces.push((piece, length));
         }
         let pieces = Piecewise::new(pieces);
-        let total = pieces.length();
-        if !(total >= MIN_FEATURE && total.is_finite()) {
-            return Err(Error::invalid(
-                field,
-                format!("a path of {total:e} m"),
-                format!("too small to plan: the path must be at least {MIN_FEATURE:e} m long"),
-            ));
-        }
+        crate::piecewise::check_length(field, pieces.length())?;
         Ok(Path { pieces })
     }
 
@@ -373,13 +363,7 @@ impl Segment {
                 finite(&format!("{field}.center[0]"), center[0])?;
                 finite(&format!("{field}.center[1]"), center[1])?;
                 positive(&format!("{field}.radius"), radius)?;
-                if radius < MIN_FEATURE {
-                    return Err(Error::invalid(
-                        format!("{field}.radius"),
-                        format!("{radius:e}"),
-                        format!("too small to plan: an arc's radius must be at least {MIN_FEATURE:e} m"),
-                    ));
-                }
+                crate::piecewise::check_radius(&format!("{field}.radius"), radius)?;
                 finite(&format!("{field}.start_angle"), start_angle)?;
                 finite(&format!("{field}.sweep"), sweep)?;
                 if sweep == 0.0 {
@@ -413,13 +397,7 @@ pub(crate) fn rounded_rectangle(
     positive(&format!("{field}.width"), width)?;
     positive(&format!("{field}.height"), height)?;
     positive(&format!("{field}.corner_radius"), r)?;
-    if r < MIN_FEATURE {
-        return Err(Error::invalid(
-            format!("{field}.corner_radius"),
-            format!("{r:e}"),
-            format!("too small to plan: must be at least {MIN_FEATURE:e} m"),
-        ));
-    }
+    crate::piecewise::check_radius(&format!("{field}.corner_radius"), r)?;
     if 2.0 * r > width.min(height) {
         return Err(Error::invalid(
             format!("{field}.corner_radius"),

@@ -189,8 +189,9 @@ impl Scenario {
                 "robust planning against model error is implemented for planar arms only; remove [planner.model_error] (planner.torque_margin works for spatial arms)",
             ));
         }
-        urdf.load()?;
+        let arm = urdf.load()?;
         let seam = self.build_seam()?;
+        check_seam_reach(&arm, &seam)?;
         if let Some(crate::spatial::ToolAxisSpec {
             axis: crate::spatial::AxisSpec::Fixed(axis),
             ..
@@ -207,12 +208,8 @@ impl Scenario {
             TaskSpec::FullPose { roll, eta_joint, .. } => {
                 self.task.axis_field(&seam)?;
                 finite("task.roll", roll)?;
-                if eta_joint == 0 {
-                    return Err(Error::invalid(
-                        "task.eta_joint",
-                        eta_joint,
-                        "joints count from 1 at the base",
-                    ));
+                if !(1..=arm.dof()).contains(&eta_joint) {
+                    return Err(crate::scenario::task::eta_joint_out_of_range(eta_joint, &arm));
                 }
             }
             _ => {
@@ -233,6 +230,38 @@ impl Scenario {
         self.planner.validate()?;
         crate::scenario::budget::check_all(self, seam.length())
     }
+}
+
+/// Refuses a seam with a point farther from the base than the arm can reach at all: the sum of
+/// its joints' offsets and the tool's bounds the tool point's distance from the base in every
+/// configuration. (A seam within that bound may still be out of reach; the task's atlas finds
+/// that part.)
+fn check_seam_reach(arm: &crate::spatial::SpatialArm, seam: &crate::spatial::Seam3) -> Result<()> {
+    let reach = arm.reach();
+    // Sampled: a point found beyond the bound is one the arm cannot reach.
+    const SAMPLES: usize = 1024;
+    let stations = (0..=SAMPLES)
+        .map(|k| seam.length() * k as f64 / SAMPLES as f64)
+        .chain(seam.joints().iter().copied());
+    for s in stations {
+        let p = seam.at(s).position;
+        let distance = p.norm();
+        if distance > reach {
+            return Err(Error::invalid(
+                "path.seam",
+                format!("s = {} m", crate::error::compact(s)),
+                format!(
+                    "the point ({}, {}, {}) m is {} m from the base, out of the arm's reach of {} m (the sum of its link offsets and the tool's)",
+                    crate::error::compact(p.x),
+                    crate::error::compact(p.y),
+                    crate::error::compact(p.z),
+                    crate::error::compact(distance),
+                    crate::error::compact(reach)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn check_reach(arm: &Arm, path: &Path) -> Result<()> {

@@ -180,6 +180,17 @@ impl SpatialArm {
         self.joints.iter().map(|j| j.velocity).collect()
     }
 
+    /// An upper bound on the tool point's distance from the base (m) in every configuration: the
+    /// sum of the joints' offsets and the tool's.
+    pub fn reach(&self) -> f64 {
+        let offsets: f64 = self
+            .joints
+            .iter()
+            .map(|j| j.origin.translation.vector.norm())
+            .sum();
+        offsets + self.tool.translation.vector.norm()
+    }
+
     /// Joint names, base to tool.
     pub fn joint_names(&self) -> Vec<String> {
         self.joints.iter().map(|j| j.name.clone()).collect()

@@ -223,6 +223,7 @@ fn arc(
             "must be a finite number greater than 0",
         ));
     }
+    crate::piecewise::check_radius(&format!("{field}.radius"), radius)?;
     let u = unit(&format!("{field}.start_direction"), start_direction)?;
     let off = u.dot(&n);
     if off.abs() > UNIT_TOLERANCE {
@@ -333,9 +334,9 @@ impl Seam3 {
                 out
             }
         };
-        Ok(Seam3 {
-            pieces: Piecewise::new(parts),
-        })
+        let pieces = Piecewise::new(parts);
+        crate::piecewise::check_length(field, pieces.length())?;
+        Ok(Seam3 { pieces })
     }
 
     /// Total arc length L (m).

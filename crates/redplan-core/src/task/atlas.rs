@@ -328,6 +328,16 @@ impl<const N: usize> Atlas<N> {
         atlas
     }
 
+    /// The arc length of the first node along s, short of the last, where no node is reached:
+    /// continuation along s starts from the node before, so every later node is unreached too
+    /// and no query past it finds a solution. `None` when every such node has one.
+    pub fn first_unreached_s(&self) -> Option<f64> {
+        let ne = self.grid.eta_nodes;
+        (0..self.grid.s_nodes.saturating_sub(1))
+            .find(|&i| self.nodes[i * ne..(i + 1) * ne].iter().all(Option::is_none))
+            .map(|i| self.grid.s_of(i))
+    }
+
     /// The grid.
     pub fn grid(&self) -> &AtlasGrid {
         &self.grid

@@ -127,6 +127,21 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
             ATLAS_ETA_NODES,
         ));
         let atlas = Atlas::from_seed(&task, grid, eta_seed, &first, MAX_JUMP).ok_or_else(no_start)?;
+        if let Some(s) = atlas.first_unreached_s() {
+            let p = task.seam().at(s).position;
+            let compact = crate::error::compact;
+            return Err(Error::invalid(
+                "path.seam",
+                format!("s = {} m", compact(s)),
+                format!(
+                    "the arm leaves its reach here: no configuration on the branch of arm.urdf.seed holds the tool as the task asks at ({}, {}, {}) m, {} m from the base, at any redundancy angle (out of reach, or past a singularity)",
+                    compact(p.x),
+                    compact(p.y),
+                    compact(p.z),
+                    compact(p.norm())
+                ),
+            ));
+        }
         Ok(SpatialSeamTask {
             task,
             gravity,
