@@ -191,6 +191,14 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
         Some(Command::Compare(args)) => commands::compare::run(&args),
         Some(Command::Map(args)) => commands::map::run(&args),
         Some(Command::Bound(args)) => commands::bound::run(&args),
-        None => commands::plan::run(&PlanArgs::default()),
+        None => commands::plan::run(&default_plan_args()?),
     }
+}
+
+/// `redplan plan`'s arguments with every flag at its documented default: plain `redplan` is
+/// `redplan plan` on the embedded default, defaults read from the same place as the flags'.
+fn default_plan_args() -> anyhow::Result<PlanArgs> {
+    use clap::{Args, FromArgMatches};
+    let matches = PlanArgs::augment_args(clap::Command::new("plan")).try_get_matches_from(["plan"])?;
+    Ok(PlanArgs::from_arg_matches(&matches)?)
 }

@@ -193,7 +193,7 @@ fn summary(name: &str, report: &BoundReport, plan: Option<&Plan>) -> String {
 
 /// The bound a plan carries (`plan` and `compare`): its own budget, separate from the planner's
 /// time so that planner timings stay comparable.
-#[derive(Debug, Args, Default, Clone)]
+#[derive(Debug, Args, Clone)]
 pub struct PlanBoundArgs {
     /// Seconds for the proven upper bound on any motion's speed that the plan's `bound` block
     /// and its gap come from (0 = skip; at most 3600). Not counted in the plan's own time.
@@ -204,6 +204,14 @@ pub struct PlanBoundArgs {
 /// The default `--bound-budget` (s): cheap next to a plan, enough for the scenarios with joint
 /// speed limits (docs/bound.md).
 pub const PLAN_BOUND_BUDGET_S: f64 = 1.0;
+
+impl Default for PlanBoundArgs {
+    fn default() -> Self {
+        PlanBoundArgs {
+            bound_budget: PLAN_BOUND_BUDGET_S,
+        }
+    }
+}
 
 impl PlanBoundArgs {
     /// The budget, checked (exit 2 naming the flag when it is not a number of seconds in

@@ -14,7 +14,7 @@ use crate::Outcome;
 use crate::progress::Bar;
 
 /// Arguments of `redplan plan`.
-#[derive(Debug, Args, Default)]
+#[derive(Debug, Args)]
 pub struct PlanArgs {
     /// Scenario file (TOML, or JSON by its .json extension); the embedded default (the paper's
     /// arm and 5 mm circle) when omitted.

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use redplan_core::Scenario;
+use redplan_core::scenario::arm::ArmSpec;
 
 use super::print_stdout;
 use crate::Outcome;
@@ -41,10 +42,22 @@ pub fn run(args: &ScenarioArgs) -> anyhow::Result<Outcome> {
             let s = Scenario::from_file(file)?;
             // The same question `plan` asks: can this arm and task be planned at all?
             let (task, path) = redplan_core::task::prepare(&s)?;
+            let arm = match &s.arm {
+                ArmSpec::Planar(arm) => format!("{} links", arm.dof()),
+                ArmSpec::Urdf(urdf) => {
+                    let arm = urdf.load()?;
+                    format!(
+                        "URDF arm '{}': {} joints from '{}' to '{}'",
+                        arm.name(),
+                        arm.dof(),
+                        arm.base_link(),
+                        arm.tool_link()
+                    )
+                }
+            };
             crate::to_stderr(&format!(
-                "{}: valid ({} links, {} task with {} redundant degree(s) of freedom, path of {:.6} m)\n",
+                "{}: valid ({arm}, {} task with {} redundant degree(s) of freedom, path of {:.6} m)\n",
                 file.display(),
-                s.arm.planar().map_or(0, |arm| arm.dof()),
                 s.task.name(),
                 task.redundancy(),
                 path.length()

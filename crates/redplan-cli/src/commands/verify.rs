@@ -34,7 +34,7 @@ pub struct VerifyArgs {
     #[arg(long, value_enum, default_value_t = ControllerArg::Pd)]
     pub controller: ControllerArg,
     /// Natural frequency of the closed loop's error dynamics (rad/s; damping ratio 1).
-    #[arg(long, value_name = "W", default_value_t = ClosedLoopSettings::default().natural_frequency)]
+    #[arg(long, value_name = "W", default_value_t = ClosedLoopSettings::default().natural_frequency, value_parser = parse_loop_frequency, allow_negative_numbers = true)]
     pub loop_frequency: f64,
 }
 
@@ -45,6 +45,21 @@ pub enum ControllerArg {
     Pd,
     /// Computed torque with the nominal model.
     ComputedTorque,
+}
+
+/// A natural frequency the closed loop tracks at its step (`closed_loop.natural_frequency`,
+/// checked here so the message names the flag).
+fn parse_loop_frequency(text: &str) -> Result<f64, String> {
+    let settings = ClosedLoopSettings::default();
+    let value: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number (rad/s)"))?;
+    if value > 0.0 && value <= settings.max_natural_frequency() {
+        Ok(value)
+    } else {
+        Err(settings.natural_frequency_range())
+    }
 }
 
 /// `5%` or `0.05` as 0.05.
@@ -259,25 +274,34 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
         .path_drift
         .map(|p| format!(", {p:.3e} m from path"))
         .unwrap_or_default();
+    let at_zero: Vec<f64> = (0..report.joint_drift.len())
+        .map(|i| report.joint_drift_at_step_zero(i))
+        .collect();
+    let hand_verdict = drift_verdict(
+        report.hand_drift_ok(),
+        report.hand_drift > limits.hand_drift,
+        report.hand_drift_at_step_zero(),
+        limits.hand_drift,
+        "m",
+    );
     t.push_str(&format!(
-        "  open-loop drift    {} {:.3e} m{rotation} from plan (worst at t = {:.6} s){path} [{}, allowed {:.1e} m]\n",
+        "  open-loop drift    {} {:.3e} m{rotation} from plan (worst at t = {:.6} s){path} {hand_verdict}\n",
         report.kind.end_point(),
         report.hand_drift,
         report.worst_drift_t,
-        verdict(report.hand_drift_ok()),
-        limits.hand_drift
     ));
     let joint_limit = limits
         .joint_drift
-        .map(|limit| format!(" [{}, allowed {limit:.1e} rad]", verdict(joints_ok)))
+        .map(|limit| {
+            let over = report.joint_drift.iter().any(|d| *d > limit);
+            let judged = at_zero.iter().copied().fold(0.0, f64::max);
+            format!(" {}", drift_verdict(joints_ok, over, judged, limit, "rad"))
+        })
         .unwrap_or_default();
     t.push_str(&format!(
         "  joint drift        {} rad{joint_limit}\n",
         per_joint(&report.joint_drift, |d| format!("{d:.3e}"))
     ));
-    let at_zero: Vec<f64> = (0..report.joint_drift.len())
-        .map(|i| report.joint_drift_at_step_zero(i))
-        .collect();
     let extrapolated = report.hand_drift_at_step_zero() < report.hand_drift
         || at_zero.iter().zip(&report.joint_drift).any(|(z, d)| z < d);
     if extrapolated {
@@ -297,6 +321,19 @@ pub fn report_text(report: &ReplayReport, wall: f64) -> String {
     }
     t.push_str(&format!("  verdict            {}\n", verdict(report.ok())));
     t
+}
+
+/// The verdict beside a drift: `ok` only when the drift printed is within `limit`; a drift above
+/// it that passes does so on its extrapolation to step 0 (`judged`, the worst of the `drift at
+/// step 0` line), and says so.
+fn drift_verdict(ok: bool, over: bool, judged: f64, limit: f64, unit: &str) -> String {
+    match (ok, over) {
+        (true, false) => format!("[ok, allowed {limit:.1e} {unit}]"),
+        (true, true) => format!(
+            "[above the allowed {limit:.1e} {unit}; passes on its extrapolation to step 0, {judged:.1e} {unit}]"
+        ),
+        (false, _) => format!("[FAILED, allowed {limit:.1e} {unit}]"),
+    }
 }
 
 /// The lines of a replay repeated at shorter steps: the drift of every run.
@@ -325,4 +362,65 @@ fn drift_by_step_text(report: &ReplayReport) -> String {
         runs.join(", "),
         joints.join(", ")
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use redplan_core::replay::{ReplayLimits, ReplaySettings};
+
+    /// A planar replay whose third joint drifts 1.8e-3 rad at the finest step, converging at the
+    /// first-order rate (the held-angle example's torque-free hand link).
+    fn converging() -> ReplayReport {
+        ReplayReport {
+            kind: ReplayKind::Planar,
+            joint_names: Vec::new(),
+            limits: ReplayLimits {
+                torque_agreement: 0.01,
+                torque_tolerance: Some(1e-3),
+                hand_drift: 1e-4,
+                joint_drift: Some(1e-3),
+                first_order_extrapolation: true,
+            },
+            torque_difference: vec![0.0; 3],
+            engine_torque_ratio: vec![0.5; 3],
+            within_limits: Some(true),
+            joint_drift: vec![2.6e-5, 8.6e-5, 1.81e-3],
+            hand_drift: 7.8e-5,
+            path_drift: Some(6.6e-6),
+            rotation_drift: None,
+            worst_drift_t: 0.14,
+            steps: 10,
+            settings: ReplaySettings::default(),
+            drift_by_step: vec![[1e-5, 2.85e-3], [2e-6, 4.16e-4], [4e-7, 7.79e-5]],
+            joint_drift_by_step: vec![
+                vec![8.55e-4, 2.17e-3, 6.44e-2],
+                vec![1.16e-4, 3.25e-4, 9.37e-3],
+                vec![2.61e-5, 8.59e-5, 1.81e-3],
+            ],
+            series: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_drift_above_its_allowance_is_never_printed_as_ok() {
+        let report = converging();
+        assert!(report.ok(), "the extrapolation passes it");
+        let text = report_text(&report, 1.0);
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with("joint drift"))
+            .unwrap_or_default();
+        assert!(!line.contains("ok"), "{line}");
+        assert!(
+            line.contains("above the allowed 1.0e-3 rad") && line.contains("extrapolation to step 0"),
+            "{line}"
+        );
+        // The hand's drift is within its allowance: plain ok.
+        let hand = text
+            .lines()
+            .find(|l| l.trim_start().starts_with("open-loop drift"))
+            .unwrap_or_default();
+        assert!(hand.ends_with("[ok, allowed 1.0e-4 m]"), "{hand}");
+    }
 }

@@ -78,6 +78,20 @@ impl Default for ClosedLoopSettings {
 }
 
 impl ClosedLoopSettings {
+    /// The fastest error dynamics the discrete loop tracks at its step (rad/s): 0.1 / step.
+    pub fn max_natural_frequency(&self) -> f64 {
+        0.1 / self.step
+    }
+
+    /// What a natural frequency must be, for messages.
+    pub fn natural_frequency_range(&self) -> String {
+        format!(
+            "must be above 0 and at most {:e} rad/s (0.1 / the loop's step of {:e} s) for the discrete loop to track",
+            self.max_natural_frequency(),
+            self.step
+        )
+    }
+
     /// Refuses settings out of range, naming the field.
     pub fn validate(&self) -> Result<()> {
         let finite = |field: &str, v: f64| crate::error::finite(field, v);
@@ -92,14 +106,18 @@ impl ClosedLoopSettings {
         crate::error::positive("closed_loop.natural_frequency", self.natural_frequency)?;
         crate::error::positive("closed_loop.damping", self.damping)?;
         crate::error::positive("closed_loop.step", self.step)?;
-        if self.step > 1e-3 || self.step * self.natural_frequency > 0.1 {
+        if self.step > 1e-3 {
             return Err(Error::invalid(
                 "closed_loop.step",
                 self.step,
-                format!(
-                    "must be at most 1e-3 s and at most 0.1 / natural_frequency = {:e} s for the discrete loop to track",
-                    0.1 / self.natural_frequency
-                ),
+                "must be at most 1e-3 s for the discrete loop to track",
+            ));
+        }
+        if self.natural_frequency > self.max_natural_frequency() {
+            return Err(Error::invalid(
+                "closed_loop.natural_frequency",
+                self.natural_frequency,
+                self.natural_frequency_range(),
             ));
         }
         if !(1..=100).contains(&self.substeps) {
