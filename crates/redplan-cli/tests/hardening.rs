@@ -669,3 +669,194 @@ fn a_resumed_map_csv_is_read_through_the_same_file_check() {
     );
     let _ = std::fs::remove_file(&csv);
 }
+
+/// The example file examples/scenarios/`name`.toml with every `from` replaced by `to` (each must
+/// occur), written to the scratch file `file`.
+fn edited_example(name: &str, file: &str, edits: &[(&str, &str)]) -> String {
+    let example = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples/scenarios")
+        .join(format!("{name}.toml"));
+    let mut text = std::fs::read_to_string(example).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "`{from}` is in the example {name}");
+        text = text.replace(from, to);
+    }
+    write(file, &text)
+}
+
+/// Asserts that `scenario --check` and `plan` both refuse the scenario `file` (exit 2) naming
+/// every word: the check answers what the plan would.
+fn assert_check_and_plan_refuse(file: &str, words: &[&str], what: &str) {
+    assert_exit(&run(&["scenario", "--check", file]), 2, words, what);
+    assert_exit(&run(&["plan", "-q", file]), 2, words, what);
+}
+
+#[test]
+fn eta_joint_is_a_joint_counted_from_1_and_its_errors_name_the_field() {
+    for bad in ["0", "8"] {
+        let edit = format!("eta_joint = {bad}");
+        let file = edited_example("panda-circle", "eta.toml", &[("eta_joint = 7", &edit)]);
+        assert_exit(
+            &run(&["scenario", "--check", &file]),
+            2,
+            &[
+                "task.eta_joint",
+                "counted from 1 at the base: 1 to 7",
+                "'panda_joint7'",
+                &format!("(got {bad})"),
+            ],
+            bad,
+        );
+    }
+    // Refused while the TOML is read: the message names the field, not only its table.
+    for bad in ["-1", "2.5"] {
+        let edit = format!("eta_joint = {bad}");
+        let file = edited_example("panda-circle", "eta.toml", &[("eta_joint = 7", &edit)]);
+        assert_exit(
+            &run(&["scenario", "--check", &file]),
+            2,
+            &["task.eta_joint", "whole joint number, counted from 1"],
+            bad,
+        );
+    }
+}
+
+#[test]
+fn the_loop_frequency_is_refused_naming_the_flag() {
+    let plan = quick_plan();
+    for bad in ["1e12", "20000", "0", "-5", "nan"] {
+        let r = run(&["verify", &plan, "--model-error", "5%", "--loop-frequency", bad]);
+        assert_exit(&r, 2, &["--loop-frequency", "at most 1e4 rad/s"], bad);
+        assert!(!r.stderr.contains("closed_loop.step"), "{}", r.stderr);
+    }
+}
+
+#[test]
+fn a_huge_speed_is_printed_compactly_with_its_joints_named_once() {
+    let r = run(&["plan", "-q", "--speed", "1e308"]);
+    assert_eq!(r.code, 1, "{}\n{}", r.stdout, r.stderr);
+    assert!(
+        r.stdout.contains("speed      1e308 m/s: NOT feasible"),
+        "{}",
+        r.stdout
+    );
+    let all = format!("{}{}", r.stdout, r.stderr);
+    assert!(all.lines().all(|l| l.len() < 300), "{all}");
+    // One joint is `joint 1`, never `joints 1 and 1`.
+    assert!(!all.contains("joints 1 and 1"), "{all}");
+    assert!(all.contains("joint"), "{all}");
+}
+
+#[test]
+fn a_spatial_seam_out_of_reach_or_too_small_is_refused_at_the_door() {
+    // A radius in mm written as m: 30 m from the base, a UR5 reaches about 1.5 m at most.
+    let file = edited_example(
+        "ur5-torch-circle",
+        "seam-30m.toml",
+        &[("radius = 0.03", "radius = 30.0")],
+    );
+    let words = ["path.seam", "m from the base, out of the arm's reach of"];
+    assert_check_and_plan_refuse(&file, &words, "radius 30");
+    // The planar minimum sizes hold for seams too.
+    for (radius, field) in [("1e-300", "path.seam.radius"), ("1e-7", "path.seam.radius")] {
+        let edit = format!("radius = {radius}");
+        let file = edited_example("ur5-torch-circle", "seam-tiny.toml", &[("radius = 0.03", &edit)]);
+        assert_check_and_plan_refuse(&file, &[field, "too small to plan"], radius);
+    }
+    let file = edited_example(
+        "ur5-weld-line",
+        "seam-short.toml",
+        &[("end = [0.45, 0.15, 0.2]", "end = [0.45, -0.15, 0.200000001]")],
+    );
+    assert_exit(
+        &run(&["scenario", "--check", &file]),
+        2,
+        &["path.seam", "too small to plan"],
+        "a 1 nm line",
+    );
+}
+
+#[test]
+fn a_seam_partly_out_of_reach_is_refused_by_check_as_by_plan() {
+    // A 0.4 m circle starting near the UR5 (reachable from the seed) whose far side is not.
+    let file = edited_example(
+        "ur5-torch-circle",
+        "seam-partly.toml",
+        &[
+            ("center = [0.45, -0.12, 0.2]", "center = [0.8, 0.0, 0.2]"),
+            ("radius = 0.03", "radius = 0.4"),
+            (
+                "start_direction = [0.0, -1.0, 0.0]",
+                "start_direction = [-1.0, 0.0, 0.0]",
+            ),
+        ],
+    );
+    let words = [
+        "path.seam",
+        "leaves its reach",
+        "at any redundancy angle",
+        "s = 0.",
+    ];
+    assert_check_and_plan_refuse(&file, &words, "partly out of reach");
+    // A planar circle partly out of reach: both refuse it, naming where it leaves.
+    let mut s = with("/path/center", serde_json::json!([0.35, 0.0]));
+    s["path"]["radius"] = serde_json::json!(0.1);
+    let file = write("circle-partly.json", &s.to_string());
+    let words = ["path: the point (0.450000, 0.000000) m", "out of the arm's reach"];
+    assert_check_and_plan_refuse(&file, &words, "planar circle");
+}
+
+#[test]
+fn a_negative_torque_max_is_reported_against_torque_max() {
+    let s = with("/arm/links/0/torque_max", serde_json::json!(-6.4));
+    let file = write("torque-max.json", &s.to_string());
+    let r = run(&["scenario", "--check", &file]);
+    assert_exit(
+        &r,
+        2,
+        &["arm.links[0].torque_max", "above 0", "(got -6.4)"],
+        "torque_max",
+    );
+    assert!(!r.stderr.contains("torque_min"), "{}", r.stderr);
+    let s = with("/arm/links/1/torque_min", serde_json::json!(2.7));
+    let file = write("torque-min.json", &s.to_string());
+    let r = run(&["scenario", "--check", &file]);
+    assert_exit(&r, 2, &["arm.links[1].torque_min", "below 0"], "torque_min");
+}
+
+#[test]
+fn a_missing_urdf_file_names_the_field_and_the_resolved_path() {
+    let file = edited_example(
+        "ur5-weld-line",
+        "missing-urdf.toml",
+        &[("model = \"ur5\"", "file = \"no-such-dir/arm.urdf\"")],
+    );
+    let resolved = scratch().join("no-such-dir/arm.urdf");
+    let words = ["arm.urdf.file", "cannot be read", resolved.to_str().unwrap()];
+    assert_check_and_plan_refuse(&file, &words, "missing URDF");
+}
+
+#[test]
+fn check_summarises_a_urdf_arm() {
+    let r = run(&["scenario", "--check", &urdf_scenario("summary.urdf", &ur5_urdf())]);
+    assert_exit(
+        &r,
+        0,
+        &["valid (URDF arm 'ur5': 6 joints from 'base_link' to 'tool0', tool_axis task"],
+        "summary",
+    );
+    assert!(!r.stderr.contains("0 links"), "{}", r.stderr);
+}
+
+#[test]
+fn plain_redplan_computes_the_bound_within_the_documented_default() {
+    let r = run(&[]);
+    assert_eq!(r.code, 0, "{}\n{}", r.stdout, r.stderr);
+    let bound = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("bound"))
+        .unwrap_or_else(|| panic!("{}", r.stdout));
+    assert!(!bound.contains("not computed"), "{bound}");
+    assert!(bound.contains("1 s") || bound.contains("m/s"), "{bound}");
+}
