@@ -66,3 +66,47 @@ def test_help_shows_the_types() -> None:
         text = str(signature)
         assert "Scenario" in text and "float" in text, text
         assert function.__doc__ and "speed" in function.__doc__
+
+
+def _panda_toml(eta_joint: str) -> str:
+    text = redplan.Scenario.example("panda-circle").to_toml()
+    assert "eta_joint = 7" in text
+    return text.replace("eta_joint = 7", f"eta_joint = {eta_joint}")
+
+
+def test_eta_joint_counts_from_one_and_its_errors_name_the_field() -> None:
+    for bad in ("0", "8"):
+        with pytest.raises(redplan.ScenarioError, match=r"task\.eta_joint.*1 to 7") as info:
+            redplan.Scenario.from_toml(_panda_toml(bad))
+        assert info.value.field == "task.eta_joint"
+    for bad in ("-1", "2.5"):
+        with pytest.raises(redplan.ScenarioError, match=r"task\.eta_joint.*whole joint number"):
+            redplan.Scenario.from_toml(_panda_toml(bad))
+
+
+def test_a_negative_torque_max_is_named_as_torque_max() -> None:
+    data = redplan.Scenario.default().to_dict()
+    data["arm"]["links"][0]["torque_max"] = -6.4
+    with pytest.raises(redplan.ScenarioError, match="above 0") as info:
+        redplan.Scenario.from_dict(data)
+    assert info.value.field == "arm.links[0].torque_max"
+
+
+def test_a_missing_urdf_file_names_arm_urdf_file(tmp_path: Path) -> None:
+    text = redplan.Scenario.example("ur5-weld-line").to_toml()
+    assert 'model = "ur5"' in text
+    scenario = tmp_path / "weld.toml"
+    scenario.write_text(text.replace('model = "ur5"', 'file = "no-such-dir/ur5.urdf"'))
+    with pytest.raises(redplan.ScenarioError, match="cannot be read") as info:
+        redplan.Scenario.from_file(scenario)
+    assert info.value.field == "arm.urdf.file"
+    assert info.value.value == str(tmp_path / "no-such-dir" / "ur5.urdf")
+
+
+def test_spatial_seams_have_the_planar_minimum_size_and_the_arm_s_reach() -> None:
+    for radius, reason in ((1e-300, "too small to plan"), (30.0, "out of the arm's reach")):
+        data = redplan.Scenario.example("ur5-torch-circle").to_dict()
+        data["path"]["seam"]["radius"] = radius
+        with pytest.raises(redplan.ScenarioError, match=reason) as info:
+            redplan.Scenario.from_dict(data)
+        assert str(info.value.field).startswith("path.seam")
