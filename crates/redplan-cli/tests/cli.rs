@@ -109,8 +109,8 @@ fn an_unknown_field_exits_2_naming_it() {
 #[rustfmt::skip]
 const BAD_EDITS: [(&str, &str, &str, &[&str]); 7] = [
     ("mass", "mass = 0.15\n", "mass = -0.15\n", &["arm.links[1].mass", "-0.15"]),
-    ("torque-equal", "torque_min = -2.7\n", "torque_min = 2.7\n", &["arm.links[1].torque_min", "torque_max"]),
-    ("torque-above", "torque_min = -6.4\n", "torque_min = 7.0\n", &["arm.links[0].torque_min", "torque_max"]),
+    ("torque-equal", "torque_min = -2.7\n", "torque_min = 2.7\n", &["arm.links[1].torque_min", "below 0"]),
+    ("torque-above", "torque_min = -6.4\n", "torque_min = 7.0\n", &["arm.links[0].torque_min", "below 0"]),
     ("radius", "radius = 0.005\n", "radius = 0.0\n", &["path.radius"]),
     ("nan-inertia", "inertia = 0.000281\n", "inertia = nan\n", &["arm.links[1].inertia", "NaN"]),
     ("nan-center", "    0.25,\n", "    nan,\n", &["path.center[0]"]),
