@@ -230,3 +230,127 @@ fn compare_certifies_every_planner_on_a_spatial_scenario() {
     );
     assert!(!run.stdout.contains("0 links"));
 }
+
+/// The built-in UR5 with the position limits of `joint` set to [lower, upper], written into
+/// `dir`, and the ur5-weld-line scenario on it; returns the scenario and the URDF file.
+fn limited_ur5(dir: &TempDir, joint: &str, lower: f64, upper: f64) -> (String, String) {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/ur5.urdf")).unwrap();
+    let at = text.find(&format!("<joint name=\"{joint}\"")).unwrap();
+    let start = at + text[at..].find("<limit").unwrap();
+    let end = start + text[start..].find("/>").unwrap() + 2;
+    let effort_and_velocity: String = text[start..end]
+        .split_whitespace()
+        .filter(|word| word.starts_with("effort=") || word.starts_with("velocity="))
+        .map(|word| word.trim_end_matches("/>"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let limit = format!("<limit lower=\"{lower}\" upper=\"{upper}\" {effort_and_velocity}/>");
+    let urdf = dir.join(&format!("ur5-{joint}.urdf"));
+    std::fs::write(&urdf, format!("{}{limit}{}", &text[..start], &text[end..])).unwrap();
+    let run = redplan(&["scenario", "--example", "ur5-weld-line"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let scenario = run
+        .stdout
+        .replace("model = \"ur5\"", &format!("file = \"{urdf}\""));
+    let file = dir.join(&format!("ur5-{joint}.toml"));
+    std::fs::write(&file, scenario).unwrap();
+    (file, urdf)
+}
+
+#[test]
+fn plans_keep_the_urdf_joint_limits_and_the_certificate_checks_them() {
+    let dir = TempDir::new("joint-limits");
+    let pi = std::f64::consts::PI;
+    // The fastest motion on the free UR5 turns the last joint below -pi; limited to [-pi, pi]
+    // the plan keeps it within.
+    let (scenario, urdf) = limited_ur5(&dir, "wrist_3_joint", -pi, pi);
+    let plan = dir.join("plan.json");
+    let run = redplan(&["plan", &scenario, "-q", "--out", &plan]);
+    assert_eq!(run.code, 0, "{}{}", run.stdout, run.stderr);
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert_eq!(json["certificate"]["ok"], true);
+    let wrist: Vec<f64> = json["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["q"][5].as_f64().unwrap())
+        .collect();
+    let (lowest, highest) = wrist
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &q| {
+            (lo.min(q), hi.max(q))
+        });
+    assert!(-pi <= lowest && highest <= pi, "{lowest} .. {highest}");
+    assert_eq!(json["certificate"]["joint_range"][5][0].as_f64(), Some(lowest));
+    // The same plan against a tighter limit than it moves over: the certificate refuses it.
+    let other = TempDir::new("joint-limits-tighter");
+    let (_, tighter) = limited_ur5(&other, "wrist_3_joint", 0.5 * (lowest + highest), pi);
+    std::fs::copy(&tighter, &urdf).unwrap();
+    let run = redplan(&["verify", &plan]);
+    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("joint 6: moves over") && run.stderr.contains("outside its position limits"),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn joint_limits_no_motion_can_keep_exit_1_and_a_seed_outside_them_exits_2() {
+    let dir = TempDir::new("joint-limits-refused");
+    // The elbow's angle is set by the seam's point, whatever the roll: no motion keeps it within
+    // [1.70, 1.85] rad along the whole seam.
+    let (scenario, _) = limited_ur5(&dir, "elbow_joint", 1.70, 1.85);
+    let run = redplan(&["plan", &scenario, "-q"]);
+    assert_eq!(run.code, 1, "{}{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("position limits leave no way")
+            && run
+                .stderr
+                .contains("joint 3 'elbow_joint' is outside [1.7, 1.85] rad"),
+        "{}",
+        run.stderr
+    );
+    let (scenario, _) = limited_ur5(&dir, "elbow_joint", -0.1, 0.1);
+    let run = redplan(&["plan", &scenario, "-q"]);
+    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("seed")
+            && run.stderr.contains(
+                "joint 3 ('elbow_joint') is at 1.8195 rad, outside its position limits [-0.1, 0.1]"
+            ),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn a_locked_joint_outside_its_limits_is_refused_naming_the_field() {
+    let run = redplan(&["scenario", "--example", "panda-circle"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let locked = run
+        .stdout
+        .lines()
+        .map(|line| {
+            if line.starts_with("panda_finger_joint1") {
+                "panda_finger_joint1 = 1.0"
+            } else {
+                line
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(locked.contains("panda_finger_joint1 = 1.0"));
+    let dir = TempDir::new("locked");
+    let file = dir.join("panda.toml");
+    std::fs::write(&file, locked).unwrap();
+    let run = redplan(&["scenario", "--check", &file]);
+    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("arm.urdf.locked.panda_finger_joint1")
+            && run.stderr.contains("outside the joint's limits [0, 0.04]"),
+        "{}",
+        run.stderr
+    );
+}

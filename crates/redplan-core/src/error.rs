@@ -91,6 +91,25 @@ impl Error {
     }
 }
 
+impl Error {
+    /// The same error with a field named `from...` renamed `to...`: a layer that reads its input
+    /// under other names (a scenario's `arm.urdf.` for the URDF loader's `chain.`) names the
+    /// field the user wrote.
+    pub fn with_field_prefix(self, from: &str, to: &str) -> Self {
+        match self {
+            Error::InvalidParameter { field, value, reason } => Error::InvalidParameter {
+                field: match field.strip_prefix(from) {
+                    Some(rest) => format!("{to}{rest}"),
+                    None => field,
+                },
+                value,
+                reason,
+            },
+            other => other,
+        }
+    }
+}
+
 /// Largest file read (bytes): 256 MiB, far above any scenario, URDF, plan or map the product
 /// writes or reads within its default budgets.
 pub const MAX_FILE_BYTES: u64 = 256 << 20;

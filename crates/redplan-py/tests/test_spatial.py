@@ -12,6 +12,7 @@ and acceleration, they are the rigid lumps redplan makes of them.
 from __future__ import annotations
 
 import importlib.metadata
+import re
 from pathlib import Path
 from typing import Any
 
@@ -178,6 +179,13 @@ def test_limits_and_lumps(pair: Pair) -> None:
     np.testing.assert_array_equal(arm.effort_limits, case["efforts"])
     np.testing.assert_array_equal(arm.velocity_limits, np.asarray(ref.model.velocityLimit)[ref.idx])
     np.testing.assert_array_equal(arm.effort_limits, np.asarray(ref.model.effortLimit)[ref.idx])
+    # Position limits of the revolute joints (Pinocchio keeps none for a continuous joint).
+    for k, (iq, nq) in enumerate(ref.idx_q):
+        if nq == 1:
+            assert arm.lower_limits[k] == ref.model.lowerPositionLimit[iq]
+            assert arm.upper_limits[k] == ref.model.upperPositionLimit[iq]
+        else:
+            assert arm.lower_limits[k] == -np.inf and arm.upper_limits[k] == np.inf
     assert set(arm.lumped_links) == case["lumped"]
 
 
@@ -220,3 +228,56 @@ def test_refusals_are_scenario_errors(tmp_path: Path) -> None:
         arm.tool_pose([0.0] * 6)
     with pytest.raises(redplan.ScenarioError, match=r"qdd\[1\]"):
         arm.rnea([0.0] * 7, [0.0] * 7, [0.0, float("nan")] + [0.0] * 5)
+
+
+UR5_MODEL = Path(__file__).resolve().parents[3] / "models" / "ur5.urdf"
+
+
+def ur5_limited(tmp_path: Path, joint: str, lower: float, upper: float) -> tuple[Path, redplan.Scenario]:
+    """The built-in UR5 with one joint's position limits changed, and the ur5-weld-line scenario
+    on it."""
+    text = UR5_MODEL.read_text()
+    at = text.index(f'<joint name="{joint}"')
+    start = text.index("<limit", at)
+    end = text.index("/>", start) + 2
+    limit = re.sub(r'lower="[^"]*"', f'lower="{lower}"', text[start:end])
+    limit = re.sub(r'upper="[^"]*"', f'upper="{upper}"', limit)
+    path = tmp_path / f"ur5-{joint}.urdf"
+    path.write_text(text[:start] + limit + text[end:])
+    data = redplan.Scenario.example("ur5-weld-line").to_dict()
+    del data["arm"]["urdf"]["model"]
+    data["arm"]["urdf"]["file"] = str(path)
+    return path, redplan.Scenario.from_dict(data)
+
+
+def chain_limits(path: Path, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio's position limits of the chain's joints, read from the URDF file."""
+    model = pin.buildModelFromUrdf(str(path))
+    rows = [model.joints[model.getJointId(n)].idx_q for n in names]
+    return np.asarray(model.lowerPositionLimit)[rows], np.asarray(model.upperPositionLimit)[rows]
+
+
+def test_plans_keep_the_joint_limits_pinocchio_reads_from_the_urdf(tmp_path: Path) -> None:
+    free = redplan.plan(redplan.Scenario.example("ur5-weld-line"))
+    path, limited = ur5_limited(tmp_path, "wrist_3_joint", -3.14159265359, 3.14159265359)
+    names = redplan.SpatialArm.from_urdf(path, "base_link", "tool0").joint_names
+    lower, upper = chain_limits(path, names)
+    assert lower[5] == pytest.approx(-np.pi) and upper[5] == pytest.approx(np.pi)
+    # Without the limit the fastest motion turns the last joint past -pi ...
+    assert free.feasible and free.q[:, 5].min() < lower[5]
+    plan = redplan.plan(limited)
+    # ... with it, the plan keeps every joint within Pinocchio's limits, certified.
+    assert plan.feasible and plan.certificate["ok"]
+    assert np.all(plan.q >= lower) and np.all(plan.q <= upper)
+    ranges = np.asarray(plan.certificate["joint_range"])
+    np.testing.assert_array_equal(ranges[:, 0], plan.q.min(axis=0))
+    assert np.all(ranges[:, 0] >= lower) and np.all(ranges[:, 1] <= upper)
+
+
+def test_an_elbow_limit_no_roll_can_keep_is_reported_naming_the_joint(tmp_path: Path) -> None:
+    _, limited = ur5_limited(tmp_path, "elbow_joint", 1.70, 1.85)
+    with pytest.raises(redplan.InfeasibleError, match=r"joint 3 'elbow_joint' is outside \[1\.7, 1\.85\]"):
+        redplan.plan(limited)
+    _, outside = ur5_limited(tmp_path, "elbow_joint", -0.1, 0.1)
+    with pytest.raises(redplan.ScenarioError, match=r"seed.*joint 3 \('elbow_joint'\).*outside its position limits"):
+        redplan.plan(outside)

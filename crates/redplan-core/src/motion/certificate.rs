@@ -41,6 +41,10 @@ pub struct Certificate {
     /// beside a failure naming the jump).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub max_torque_rate_ratio: Vec<Option<f64>>,
+    /// The lowest and highest angle (rad) each joint takes over the samples and the interpolated
+    /// points; present (non-empty) for an arm with position limits.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joint_range: Vec<[f64; 2]>,
     /// Allowed excess over 1.
     pub tolerance: f64,
     /// Time of the worst torque ratio (s).
@@ -66,6 +70,9 @@ pub struct Certificate {
 
 /// Hand within this distance of the path (m).
 const PATH_TOLERANCE: f64 = 1e-7;
+/// A joint angle may pass its position limit by this much (rad): far below an encoder's
+/// resolution, enough for the interpolant between samples that ride a limit.
+const POSITION_TOLERANCE: f64 = 1e-6;
 /// Relative tolerance on hand velocity and acceleration.
 const RATE_TOLERANCE: f64 = 1e-6;
 /// Written torque equals RNEA to this fraction of the limit.
@@ -434,6 +441,11 @@ impl Certificate {
             } else {
                 Vec::new()
             },
+            joint_range: if limits.iter().any(JointLimits::has_position_limits) {
+                vec![[f64::INFINITY, f64::NEG_INFINITY]; n]
+            } else {
+                Vec::new()
+            },
             tolerance: scenario.planner.certificate.tolerance,
             worst_t: 0.0,
             worst_joint: 1,
@@ -512,6 +524,9 @@ impl Check<'_> {
             if let (Some(vmax), Some(ratio)) = (velocity_max, cert.max_velocity_ratio[i].as_mut()) {
                 *ratio = ratio.max(qd[i].abs() / vmax);
             }
+        }
+        for (range, &qi) in cert.joint_range.iter_mut().zip(q) {
+            *range = [range[0].min(qi), range[1].max(qi)];
         }
         let err = self.model.pose_error(&self.scenario.task, self.speed * t, q);
         cert.max_path_error = cert
@@ -704,6 +719,18 @@ impl Check<'_> {
             if gap > PERIODIC_TOLERANCE {
                 cert.failures.push(format!(
                     "periodic: the end state misses the start state by {gap:.3e}"
+                ));
+            }
+        }
+        for (i, (&[lowest, highest], limits)) in cert.joint_range.iter().zip(&self.limits).enumerate() {
+            if lowest < limits.position_min - POSITION_TOLERANCE
+                || highest > limits.position_max + POSITION_TOLERANCE
+            {
+                cert.failures.push(format!(
+                    "joint {}: moves over [{lowest:.6}, {highest:.6}] rad, outside its position limits [{:.6}, {:.6}] rad",
+                    i + 1,
+                    limits.position_min,
+                    limits.position_max
                 ));
             }
         }

@@ -177,10 +177,12 @@ impl Motion {
             let js = task.joint_state(&pose, &point, v, state.eta_dot, state.eta_ddot);
             let tau = task.torques(&pose, &js.qd, &js.qdd, true);
             let mut q = js.q;
-            // IK returns wrapped angles; the written motion must be continuous.
+            // The written motion must be continuous (a closed-form IK wraps its angles, a
+            // periodic redundancy turns a joint by a whole turn at its cut).
             match out.last() {
                 Some(prev) => unwrap_towards(&mut q, &prev.q),
-                None => q[0] = wrap_angle(q[0]),
+                None if task.angles_up_to_turns() => q[0] = wrap_angle(q[0]),
+                None => {}
             }
             let ra = js.ra();
             let (ra_min, ra_max) = if task.redundancy() == 0 {

@@ -74,10 +74,9 @@ impl Arm {
         self.links
             .iter()
             .map(|l| JointLimits {
-                torque_min: l.torque_min,
-                torque_max: l.torque_max,
                 velocity_max: l.velocity_max,
                 torque_rate_max: l.torque_rate_max,
+                ..JointLimits::torques(l.torque_min, l.torque_max)
             })
             .collect()
     }

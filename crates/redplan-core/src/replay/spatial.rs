@@ -124,12 +124,7 @@ pub(crate) fn replay_rows<R: PlannedRow>(
     let joints: Vec<JointLimits> = arm
         .effort_limits()
         .into_iter()
-        .map(|effort| JointLimits {
-            torque_min: -effort,
-            torque_max: effort,
-            velocity_max: None,
-            torque_rate_max: None,
-        })
+        .map(|effort| JointLimits::torques(-effort, effort))
         .collect();
     let case = ReplayCase {
         kind: ReplayKind::Spatial,

@@ -89,9 +89,11 @@ impl UrdfArmSpec {
                             ),
                         )
                     })?;
-                SpatialArm::from_urdf_str(text, &format!("built-in model '{name}'"), &self.chain())?
+                SpatialArm::from_urdf_str(text, &format!("built-in model '{name}'"), &self.chain())
+                    .map_err(|e| e.with_field_prefix("chain.", "arm.urdf."))?
             }
-            (None, Some(file)) => SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain())?,
+            (None, Some(file)) => SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain())
+                .map_err(|e| e.with_field_prefix("chain.", "arm.urdf."))?,
             (Some(_), Some(_)) => {
                 return Err(Error::invalid(
                     "arm.urdf.file",

@@ -121,16 +121,16 @@ pub struct SpatialArm {
 }
 
 impl SpatialArm {
-    /// The joints' limits as the planners and the certificate read them (+-effort; the speed
-    /// limits when `velocity_limits`).
+    /// The joints' limits as the tasks, the planners and the certificate read them (+-effort,
+    /// the position limits; the speed limits when `velocity_limits`).
     pub fn joint_limits(&self, velocity_limits: bool) -> Vec<JointLimits> {
         self.joints()
             .iter()
             .map(|j| JointLimits {
-                torque_min: -j.effort,
-                torque_max: j.effort,
                 velocity_max: (velocity_limits && j.velocity.is_finite()).then_some(j.velocity),
-                torque_rate_max: None,
+                position_min: j.lower,
+                position_max: j.upper,
+                ..JointLimits::torques(-j.effort, j.effort)
             })
             .collect()
     }

@@ -639,7 +639,8 @@ impl<'a> Loader<'a> {
         Ok(chain)
     }
 
-    /// Refuses a locked joint the URDF does not have, one on the chain, and a non-finite position.
+    /// Refuses a locked joint the URDF does not have, one on the chain, and a position that is not
+    /// finite or outside the joint's limits.
     fn check_locked(&self, spec: &ChainSpec, chain: &[&urdf_rs::Joint]) -> Result<()> {
         for (name, value) in &spec.locked {
             let field = format!("chain.locked.{name}");
@@ -659,6 +660,22 @@ impl<'a> Loader<'a> {
             }
             if !value.is_finite() {
                 return Err(Error::invalid(field, value, "must be a finite number"));
+            }
+            let joint = self.joints[name.as_str()];
+            let limited = matches!(
+                joint.joint_type,
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
+            );
+            let (lower, upper) = (joint.limit.lower, joint.limit.upper);
+            if limited && lower <= upper && !(lower <= *value && *value <= upper) {
+                return Err(Error::invalid(
+                    field,
+                    value,
+                    format!(
+                        "is outside the joint's limits [{lower}, {upper}] in {}",
+                        self.source
+                    ),
+                ));
             }
         }
         Ok(())

@@ -295,14 +295,6 @@ impl SeamSolver<7> for FullPoseTask {
         }
     }
 
-    fn admits(&self, q: &Joints<7>) -> bool {
-        self.arm
-            .joints()
-            .iter()
-            .zip(q.iter())
-            .all(|(j, &qi)| j.lower <= qi && qi <= j.upper)
-    }
-
     fn pose_from(&self, s: f64, q: Joints<7>) -> Option<Pose<7, FullPoseCache>> {
         let a = self.augmented_jacobian(&q).ok()?;
         let lu = a.lu();

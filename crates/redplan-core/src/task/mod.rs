@@ -97,6 +97,13 @@ pub trait ArmTask<const N: usize>: Sync {
     /// Degrees of freedom the task leaves: 1, or 0 when the joint path is fixed by the task.
     fn redundancy(&self) -> usize;
 
+    /// True when [`ArmTask::pose`] gives joint angles only up to whole turns (a planar arm in
+    /// closed form): the written motion then starts with the first joint in (-pi, pi]. False
+    /// when the angles are the joints' own positions, which their position limits apply to.
+    fn angles_up_to_turns(&self) -> bool {
+        true
+    }
+
     /// The configuration at arc length `s` (whose path point, left or right limit at a path
     /// joint, is `point`) with redundancy eta on a branch; `None` out of reach, at a singularity
     /// or off the branch.

@@ -41,6 +41,10 @@ const ATLAS_SPACING: f64 = 2e-3;
 const ATLAS_MIN_NODES: usize = 17;
 const ATLAS_MAX_NODES: usize = 513;
 const ATLAS_ETA_NODES: usize = 96;
+/// How far inside its position limits (rad) every planned pose keeps each joint: the motion
+/// between two samples, which the certificate checks against the limits themselves, may bulge a
+/// few micro-radians past the samples.
+pub const POSITION_MARGIN: f64 = 1e-4;
 /// Largest joint motion (rad) between neighbouring atlas nodes or from a node to a query: more
 /// means Newton left the branch.
 const MAX_JUMP: f64 = 0.5;
@@ -67,11 +71,6 @@ pub trait SeamSolver<const N: usize>: Solve<N> + Sync {
     /// The atlas's grid with eta's nodes over the range eta takes.
     fn eta_range(&self, grid: AtlasGrid) -> AtlasGrid;
 
-    /// False when a solution is refused although Newton reached it.
-    fn admits(&self, _q: &Joints<N>) -> bool {
-        true
-    }
-
     /// The pose at a solution q at arc length s; `None` at a singularity.
     fn pose_from(&self, s: f64, q: Joints<N>) -> Option<Pose<N, Self::Cache>>;
 
@@ -91,7 +90,8 @@ pub trait SeamSolver<const N: usize>: Solve<N> + Sync {
 }
 
 /// A spatial task on the planners' seam ([`ArmTask`]) with the pose solver `T`: one branch, the
-/// seed's, each pose by Newton from the nearest node of an atlas over (s, eta).
+/// seed's, each pose by Newton from the nearest node of an atlas over (s, eta), refused where a
+/// joint is not [`POSITION_MARGIN`] inside its position limits.
 #[derive(Debug, Clone)]
 pub struct SpatialSeamTask<T, const N: usize> {
     task: T,
@@ -115,6 +115,7 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
         }
         let eta_seed = task.seed_eta(seed)?;
         let limits = task.arm().joint_limits(velocity_limits);
+        check_within_position_limits(task.arm(), &limits, seed)?;
         let no_start = || Error::invalid("seed", format!("{seed:?}"), T::NO_START);
         let first = task
             .solve(0.0, eta_seed, &Joints::<N>::from_column_slice(seed))
@@ -127,6 +128,7 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
             ATLAS_ETA_NODES,
         ));
         let atlas = Atlas::from_seed(&task, grid, eta_seed, &first, MAX_JUMP).ok_or_else(no_start)?;
+        check_limits_leave_a_way(task.arm(), &limits, &atlas)?;
         Ok(SpatialSeamTask {
             task,
             gravity,
@@ -144,6 +146,84 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
     pub fn atlas(&self) -> &Atlas<N> {
         &self.atlas
     }
+}
+
+/// Refuses a seed with a joint outside its position limits: the branch must start where the arm
+/// may be.
+fn check_within_position_limits(arm: &SpatialArm, limits: &[JointLimits], seed: &[f64]) -> Result<()> {
+    let outside = limits
+        .iter()
+        .zip(seed)
+        .zip(arm.joints())
+        .enumerate()
+        .find(|(_, ((l, q), _))| !l.admits_position(**q));
+    match outside {
+        None => Ok(()),
+        Some((i, ((l, &q), joint))) => Err(Error::invalid(
+            "seed",
+            format!("{seed:?}"),
+            format!(
+                "joint {} ('{}') is at {q} rad, outside its position limits [{}, {}] rad",
+                i + 1,
+                joint.name,
+                l.position_min,
+                l.position_max
+            ),
+        )),
+    }
+}
+
+/// Refuses, before any search, a seam on which the position limits leave no way: an arc length
+/// where no node of the atlas (every eta sampled on the seed's branch) keeps every joint within
+/// its limits. The message names the joint that is out of its limits at most of those nodes.
+fn check_limits_leave_a_way<const N: usize>(
+    arm: &SpatialArm,
+    limits: &[JointLimits],
+    atlas: &Atlas<N>,
+) -> Result<()> {
+    let grid = atlas.grid();
+    for i in 0..grid.s_nodes {
+        let mut outside = vec![0_usize; limits.len()];
+        let mut reached = 0;
+        let mut admitted = false;
+        for q in (0..grid.eta_nodes).filter_map(|j| atlas.node(i, j)) {
+            reached += 1;
+            let mut within = true;
+            for ((l, &qi), count) in limits.iter().zip(q.iter()).zip(outside.iter_mut()) {
+                if !l.admits_position_inside(qi, POSITION_MARGIN) {
+                    *count += 1;
+                    within = false;
+                }
+            }
+            if within {
+                admitted = true;
+                break;
+            }
+        }
+        if admitted || reached == 0 {
+            continue;
+        }
+        let (joint, count) = outside
+            .iter()
+            .enumerate()
+            .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
+            .map(|(k, &c)| (k, c))
+            .unwrap_or((0, 0));
+        let l = &limits[joint];
+        return Err(Error::NoMotionFound {
+            reason: format!(
+                "the joints' position limits leave no way along the seam: at s = {:.4} m none of the {reached} \
+                 redundancy values reached on the seed's branch keeps every joint within its limits \
+                 (joint {} '{}' is outside [{}, {}] rad at {count} of them)",
+                grid.s_of(i),
+                joint + 1,
+                arm.joints()[joint].name,
+                l.position_min,
+                l.position_max
+            ),
+        });
+    }
+    Ok(())
 }
 
 impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
@@ -165,12 +245,21 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
         1
     }
 
+    fn angles_up_to_turns(&self) -> bool {
+        false
+    }
+
     fn pose(&self, s: f64, _point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, T::Cache>> {
         if branch != Elbow::Positive {
             return None;
         }
         let q = self.atlas.solve(&self.task, s, eta)?;
-        if !self.task.admits(&q) {
+        let within = self
+            .limits
+            .iter()
+            .zip(q.iter())
+            .all(|(l, &qi)| l.admits_position_inside(qi, POSITION_MARGIN));
+        if !within {
             return None;
         }
         self.task.pose_from(s, q)

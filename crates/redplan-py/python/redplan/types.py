@@ -53,11 +53,13 @@ class Certificate(_CertificateKeys, total=False):
     is periodic; ``failures`` says why ``ok`` is False. With a model-error box,
     ``max_nominal_torque_ratio`` gives the nominal model's ratios; with torque-rate limits,
     ``max_torque_rate_ratio`` gives |d tau_i / dt| / limit per joint (None for a joint without a
-    rate limit, or for a torque that jumps).
+    rate limit, or for a torque that jumps). For an arm with position limits (URDF),
+    ``joint_range`` gives the lowest and highest angle (rad) of each joint over the motion.
     """
 
     max_nominal_torque_ratio: List[Optional[float]]
     max_torque_rate_ratio: List[Optional[float]]
+    joint_range: List[List[float]]
 
 
 class Contender(TypedDict):
