@@ -441,3 +441,189 @@ fn a_huge_eta_is_refused() {
     let e = Plan::from_json_str(&plan.to_string(), "huge-eta.json").expect_err("a huge eta");
     assert!(e.to_string().contains("samples[0].eta"), "{e}");
 }
+
+/// The built-in UR5's URDF, as a user would start from it.
+const UR5_URDF: &str = include_str!("../../../models/ur5.urdf");
+
+#[derive(Debug, Clone)]
+enum UrdfEdit {
+    /// Replace the k-th number.
+    Number(usize, String),
+    /// Cut the bytes [a, a + len) (at char boundaries).
+    Cut(usize, usize),
+    /// Repeat the bytes [a, a + len) in place: a duplicated element, link or joint.
+    Repeat(usize, usize),
+}
+
+fn urdf_edit(numbers: usize, len: usize) -> impl Strategy<Value = UrdfEdit> {
+    prop_oneof![
+        4 => (0..numbers, extreme_number()).prop_map(|(k, v)| UrdfEdit::Number(k, v)),
+        1 => (0..len, 1usize..400).prop_map(|(a, n)| UrdfEdit::Cut(a, n)),
+        1 => (0..len, 1usize..400).prop_map(|(a, n)| UrdfEdit::Repeat(a, n)),
+    ]
+}
+
+fn char_range(text: &str, a: usize, n: usize) -> std::ops::Range<usize> {
+    let mut a = a.min(text.len());
+    while !text.is_char_boundary(a) {
+        a -= 1;
+    }
+    let mut b = (a + n).min(text.len());
+    while !text.is_char_boundary(b) {
+        b -= 1;
+    }
+    a..b
+}
+
+#[test]
+fn urdf_text_edited_is_refused_or_a_usable_arm_never_a_panic() {
+    use redplan_core::spatial::{ChainSpec, SpatialArm};
+    let spans = number_spans(UR5_URDF);
+    assert!(spans.len() > 50, "{}", spans.len());
+    let strategy = proptest::collection::vec(urdf_edit(spans.len(), UR5_URDF.len()), 1..4);
+    let chain = ChainSpec::new("base_link", "tool0");
+    fuzz("urdf text", strategy, |edits| {
+        let mut text = UR5_URDF.to_string();
+        // Numbers from the back, so that the spans before stay where they were.
+        let mut numbers: Vec<(usize, String)> = edits
+            .iter()
+            .filter_map(|e| match e {
+                UrdfEdit::Number(k, v) => Some((*k, v.clone())),
+                _ => None,
+            })
+            .collect();
+        numbers.sort_by_key(|(k, _)| std::cmp::Reverse(*k));
+        numbers.dedup_by_key(|(k, _)| *k);
+        for (k, value) in &numbers {
+            let (a, b) = spans[*k];
+            text.replace_range(a..b, value);
+        }
+        for edit in &edits {
+            match edit {
+                UrdfEdit::Cut(a, n) => {
+                    let range = char_range(&text, *a, *n);
+                    text.replace_range(range, "");
+                }
+                UrdfEdit::Repeat(a, n) => {
+                    let range = char_range(&text, *a, *n);
+                    let piece = text[range.clone()].to_string();
+                    text.insert_str(range.end, &piece);
+                }
+                UrdfEdit::Number(..) => {}
+            }
+        }
+        let started = Instant::now();
+        let arm = SpatialArm::from_urdf_str(&text, "fuzz.urdf", &chain);
+        prop_assert!(
+            started.elapsed() < VALIDATION_LIMIT,
+            "loading took {:?}",
+            started.elapsed()
+        );
+        match arm {
+            Err(e) => check_error(&e)?,
+            // What is accepted is an arm: finite torques at rest, limits the planners can read.
+            Ok(arm) => {
+                let n = arm.dof();
+                let tau = arm
+                    .rnea(
+                        &vec![0.1; n],
+                        &vec![0.2; n],
+                        &vec![0.3; n],
+                        &nalgebra::Vector3::new(0.0, 0.0, -9.81),
+                    )
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert!(tau.iter().all(|t| t.is_finite()), "{tau:?}");
+                for l in arm.joint_limits(true) {
+                    prop_assert!(l.torque_max > 0.0 && l.torque_min < 0.0, "{l:?}");
+                    prop_assert!(l.position_min <= l.position_max, "{l:?}");
+                }
+            }
+        }
+        Ok(())
+    });
+}
+
+/// Cases of the properties that build a spatial task (an atlas of Newton solutions each).
+fn fewer_cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(64u32)
+        .div_ceil(4)
+}
+
+#[test]
+fn spatial_scenarios_with_numbers_replaced_are_refused_or_prepared_never_a_panic() {
+    let text = Scenario::example("ur5-weld-line").unwrap().to_toml_string();
+    let spans = number_spans(&text);
+    assert!(spans.len() > 20, "{}", spans.len());
+    let strategy = proptest::collection::vec((0..spans.len(), extreme_number()), 1..3);
+    let mut runner = TestRunner::new(Config {
+        cases: fewer_cases(),
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let result = runner.run(&strategy, |edits| {
+        let mut edits = edits;
+        edits.sort_by_key(|(i, _)| std::cmp::Reverse(*i));
+        edits.dedup_by_key(|(i, _)| *i);
+        let mut edited = text.clone();
+        for (i, value) in &edits {
+            let (a, b) = spans[*i];
+            edited.replace_range(a..b, value);
+        }
+        let scenario = match parse_timed(&edited, false)? {
+            Err(e) => return check_error(&e),
+            Ok(s) => s,
+        };
+        // Accepted: the task is built (the arm, the seam, the atlas) or refused with a reason;
+        // a seam no joint limits allow is no motion, every other refusal is bad input.
+        match redplan_core::task::prepare(&scenario) {
+            Ok(_) => {}
+            Err(e @ redplan_core::Error::NoMotionFound { .. }) => prop_assert!(!e.to_string().is_empty()),
+            Err(e) => check_error(&e)?,
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("spatial scenario numbers: {e}");
+    }
+}
+
+#[test]
+fn bound_settings_set_to_anything_are_refused_or_valid_never_a_panic() {
+    use redplan_core::bound::BoundSettings;
+    let keys = [
+        "time_budget_s",
+        "eta_cells",
+        "deta_cells",
+        "stages",
+        "levels",
+        "tolerance",
+        "passes",
+    ];
+    let strategy = proptest::collection::vec((0..keys.len(), extreme_number()), 1..5);
+    fuzz("bound settings", strategy, |edits| {
+        let fields: Vec<String> = edits
+            .iter()
+            .map(|(k, v)| format!("\"{}\": {v}", keys[*k]))
+            .collect();
+        let json = format!("{{{}}}", fields.join(", "));
+        // JSON has no nan or inf: those are refused by the reader, as any malformed file.
+        let Ok(settings) = serde_json::from_str::<BoundSettings>(&json) else {
+            return Ok(());
+        };
+        match settings.validate() {
+            Err(e) => check_error(&e)?,
+            Ok(()) => {
+                let budget = settings
+                    .time_budget()
+                    .map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert!(
+                    budget > Duration::ZERO && budget.as_secs_f64() <= redplan_core::error::MAX_SECONDS
+                );
+            }
+        }
+        Ok(())
+    });
+}
