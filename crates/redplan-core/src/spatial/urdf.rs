@@ -219,21 +219,27 @@ impl<'a> Loader<'a> {
         }
     }
 
-    fn finite(&self, element: &str, what: &str, values: &[f64]) -> Result<()> {
-        match values.iter().find(|v| !v.is_finite()) {
+    /// Refuses non-finite numbers, and numbers above `largest` in size: no robot has them, and the
+    /// dynamics of such an arm overflow.
+    fn bounded(&self, element: &str, what: &str, values: &[f64], largest: f64, unit: &str) -> Result<()> {
+        match values.iter().find(|v| !(v.is_finite() && v.abs() <= largest)) {
+            Some(v) if v.is_finite() => Err(self.err(
+                element,
+                format!("{what} must be at most {largest:e} {unit} in size (got {v:e}): a unit error?"),
+            )),
             Some(v) => Err(self.err(element, format!("{what} must be finite numbers (got {v})"))),
             None => Ok(()),
         }
     }
 
     fn pose(&self, element: &str, pose: &urdf_rs::Pose) -> Result<Isometry3<f64>> {
-        self.finite(element, "<origin xyz>", &pose.xyz.0)?;
-        self.finite(element, "<origin rpy>", &pose.rpy.0)?;
+        self.bounded(element, "<origin xyz>", &pose.xyz.0, MAX_LENGTH, "m")?;
+        self.bounded(element, "<origin rpy>", &pose.rpy.0, MAX_ANGLE, "rad")?;
         Ok(urdf_transform(pose.xyz.0, pose.rpy.0))
     }
 
     fn axis(&self, element: &str, joint: &urdf_rs::Joint) -> Result<Unit<Vector3<f64>>> {
-        self.finite(element, "<axis xyz>", &joint.axis.xyz.0)?;
+        self.bounded(element, "<axis xyz>", &joint.axis.xyz.0, MAX_LENGTH, "")?;
         let [x, y, z] = joint.axis.xyz.0;
         Unit::try_new(Vector3::new(x, y, z), 1e-12)
             .ok_or_else(|| self.err(element, format!("<axis xyz=\"{x} {y} {z}\"> is the zero vector")))
@@ -245,8 +251,9 @@ impl<'a> Loader<'a> {
         let inertial = &link.inertial;
         let i = &inertial.inertia;
         let mass = inertial.mass.value;
-        self.finite(&element, "<mass value>", &[mass])?;
-        self.finite(&element, "<inertia>", &[i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz])?;
+        self.bounded(&element, "<mass value>", &[mass], MAX_MASS, "kg")?;
+        let moments = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+        self.bounded(&element, "<inertia>", &moments, MAX_INERTIA, "kg m^2")?;
         if mass < 0.0 {
             return Err(self.err(&element, format!("<mass value=\"{mass}\"> must not be negative")));
         }
@@ -384,6 +391,13 @@ pub(crate) fn parse_urdf(text: &str, source_name: &str) -> Result<urdf_rs::Robot
 /// levels (robot, link, visual, geometry, mesh; a vendor's plugin block a few more); the XML
 /// parser behind urdf-rs recurses once per level, so deeper text is refused before it parses.
 pub const MAX_URDF_DEPTH: usize = 64;
+
+/// Largest length (m) and angle (rad) a URDF's origins and axes may hold, largest link mass (kg)
+/// and moment of inertia (kg m^2): far above any robot, below where its dynamics overflow.
+const MAX_LENGTH: f64 = 1e3;
+const MAX_ANGLE: f64 = 1e3;
+const MAX_MASS: f64 = 1e5;
+const MAX_INERTIA: f64 = 1e6;
 
 /// Refuses URDF text whose elements nest deeper than [`MAX_URDF_DEPTH`], by a scan of its tags
 /// (comments, CDATA sections, processing instructions and declarations skipped). Malformed text
