@@ -279,5 +279,6 @@ def test_an_elbow_limit_no_roll_can_keep_is_reported_naming_the_joint(tmp_path: 
     with pytest.raises(redplan.InfeasibleError, match=r"joint 3 'elbow_joint' is outside \[1\.7, 1\.85\]"):
         redplan.plan(limited)
     _, outside = ur5_limited(tmp_path, "elbow_joint", -0.1, 0.1)
-    with pytest.raises(redplan.ScenarioError, match=r"seed.*joint 3 \('elbow_joint'\).*outside its position limits"):
+    outside_limits = r"seed.*joint 3 \('elbow_joint'\).*outside its position limits"
+    with pytest.raises(redplan.ScenarioError, match=outside_limits):
         redplan.plan(outside)
