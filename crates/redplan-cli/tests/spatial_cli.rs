@@ -194,6 +194,50 @@ fn spatial_bad_input_exits_2_naming_it() {
     );
 }
 
+/// The Panda's `panda_finger_joint2` mimics `panda_finger_joint1` (locked at 0.02 in the
+/// example): a lock that contradicts the URDF, or one that moves the mimic outside its limits,
+/// exits 2 naming the scenario's field.
+#[test]
+fn locks_that_contradict_a_mimic_exit_2_naming_the_field() {
+    let f = fixture();
+    let run = redplan(&["scenario", "--example", "panda-circle"]);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let example = run.stdout;
+    assert!(example.contains("panda_finger_joint1 = 0.02"), "{example}");
+    // `scenario --check` of the example with its lock line replaced by `locks`.
+    let check = |name: &str, locks: &str| {
+        let file = f.dir.join(name);
+        std::fs::write(&file, example.replace("panda_finger_joint1 = 0.02", locks)).unwrap();
+        redplan(&["scenario", "--check", &file])
+    };
+    let run = check(
+        "panda-agreeing.toml",
+        "panda_finger_joint1 = 0.02\npanda_finger_joint2 = 0.02",
+    );
+    assert_eq!(run.code, 0, "{}{}", run.stdout, run.stderr);
+    let run = check(
+        "panda-disagreeing.toml",
+        "panda_finger_joint1 = 0.02\npanda_finger_joint2 = 0.01",
+    );
+    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains(
+            "arm.urdf.locked.panda_finger_joint2: disagrees with the URDF: the joint follows the \
+             joint 'panda_finger_joint1' by <mimic> (multiplier 1, offset 0), which puts it at 0.02"
+        ),
+        "{}",
+        run.stderr
+    );
+    let run = check("panda-outside.toml", "panda_finger_joint1 = 0.05");
+    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
+    assert!(
+        run.stderr.contains("arm.urdf.locked.panda_finger_joint1")
+            && run.stderr.contains("is outside the joint's limits [0, 0.04]"),
+        "{}",
+        run.stderr
+    );
+}
+
 #[test]
 fn compare_certifies_every_planner_on_a_spatial_scenario() {
     let f = fixture();

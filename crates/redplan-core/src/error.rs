@@ -91,6 +91,16 @@ impl Error {
     }
 }
 
+/// A number in a message: as it is unless it is very large or small (then `{:e}`), so that no
+/// message prints hundreds of digits.
+pub fn compact(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
+        v.to_string()
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// Largest file read (bytes): 256 MiB, far above any scenario, URDF, plan or map the product
 /// writes or reads within its default budgets.
 pub const MAX_FILE_BYTES: u64 = 256 << 20;

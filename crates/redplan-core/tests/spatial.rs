@@ -446,6 +446,237 @@ fn loader_refuses_what_it_cannot_handle_naming_the_element() {
     assert!(missing.unwrap_err().is_bad_input());
 }
 
+/// The fixture with `<mimic .../>` (the attributes `mimic`) added to the joint `joint`.
+fn with_mimic(text: &str, joint: &str, mimic: &str) -> String {
+    let start = text.find(&format!("<joint name=\"{joint}\"")).unwrap();
+    let end = start + text[start..].find("</joint>").unwrap();
+    format!("{}<mimic {mimic}/>{}", &text[..end], &text[end..])
+}
+
+fn invalid(result: Result<SpatialArm, Error>) -> (String, String) {
+    match result {
+        Err(Error::InvalidParameter { field, reason, .. }) => (field, reason),
+        other => panic!("expected an invalid parameter, got {other:?}"),
+    }
+}
+
+/// The same dynamics at random states (the lumped bodies are where the locks put them).
+fn assert_same_dynamics(a: &SpatialArm, b: &SpatialArm) {
+    let mut rng = Rng::new(37);
+    for _ in 0..3 {
+        let q = rng.vector(7, -2.0, 2.0);
+        let qd = rng.vector(7, -2.0, 2.0);
+        let qdd = rng.vector(7, -2.0, 2.0);
+        let ta = a.rnea(&q, &qd, &qdd, &gravity()).unwrap();
+        let tb = b.rnea(&q, &qd, &qdd, &gravity()).unwrap();
+        assert!((&ta - &tb).amax() < 1e-12, "{ta} vs {tb}");
+    }
+}
+
+/// A joint that mimics a locked joint sits at multiplier * q + offset, through mimics of
+/// mimics too: the same arm as one whose URDF has no mimic and locks each joint there by hand.
+#[test]
+fn mimic_joints_follow_the_joint_they_mimic() {
+    let text = fixture_text();
+    // The right finger follows the left one (locked at 0.02) to 0.5 * 0.02 + 0.005 = 0.015.
+    let mimic = with_mimic(
+        &text,
+        "right_finger_joint",
+        r#"joint="left_finger_joint" multiplier="0.5" offset="0.005""#,
+    );
+    let follows = SpatialArm::from_urdf_str(&mimic, "a.urdf", &fixture_chain()).unwrap();
+    let mut by_hand = fixture_chain();
+    by_hand.locked.insert("right_finger_joint".into(), 0.015);
+    let locked = SpatialArm::from_urdf_str(&text, "a.urdf", &by_hand).unwrap();
+    assert_same_dynamics(&follows, &locked);
+    assert!((follows.locked_positions()["right_finger_joint"] - 0.015).abs() < 1e-15);
+    // Not the arm with the right finger at 0: the mimic moved it.
+    let unmoved = SpatialArm::from_urdf_str(&text, "a.urdf", &fixture_chain()).unwrap();
+    let q = vec![0.3; 7];
+    let a = follows.rnea(&q, &[0.0; 7], &[0.0; 7], &gravity()).unwrap();
+    let b = unmoved.rnea(&q, &[0.0; 7], &[0.0; 7], &gravity()).unwrap();
+    let moved = (a - b).amax();
+    assert!(moved > 1e-5, "{moved}");
+    // Multiplier and offset default to 1 and 0: the right finger at 0.02 like the left.
+    let plain = with_mimic(&text, "right_finger_joint", r#"joint="left_finger_joint""#);
+    let follows = SpatialArm::from_urdf_str(&plain, "a.urdf", &fixture_chain()).unwrap();
+    by_hand.locked.insert("right_finger_joint".into(), 0.02);
+    assert_same_dynamics(
+        &follows,
+        &SpatialArm::from_urdf_str(&text, "a.urdf", &by_hand).unwrap(),
+    );
+    // Locking the mimic joint too is accepted when it agrees with the rule (within rounding).
+    let mut agreeing = fixture_chain();
+    agreeing.locked.insert("right_finger_joint".into(), 0.02 + 5e-13);
+    assert!(SpatialArm::from_urdf_str(&plain, "a.urdf", &agreeing).is_ok());
+    // A mimic of an unlocked joint follows it at 0: only the offset moves it.
+    let mut free = fixture_chain();
+    free.locked.remove("left_finger_joint");
+    let offset = with_mimic(
+        &text,
+        "right_finger_joint",
+        r#"joint="left_finger_joint" multiplier="3" offset="0.01""#,
+    );
+    let arm = SpatialArm::from_urdf_str(&offset, "a.urdf", &free).unwrap();
+    assert_eq!(arm.locked_positions().get("right_finger_joint"), Some(&0.01));
+}
+
+#[test]
+fn a_chain_of_mimics_is_followed_to_the_joint_that_moves_on_its_own() {
+    let text = fixture_text();
+    // camera (revolute) <- right finger <- left finger (0.02): right = 2 * 0.02 - 0.01 = 0.03,
+    // camera = -10 * 0.03 + 0.4 = 0.1.
+    let chained = with_mimic(
+        &with_mimic(
+            &text,
+            "right_finger_joint",
+            r#"joint="left_finger_joint" multiplier="2" offset="-0.01""#,
+        ),
+        "camera_joint",
+        r#"joint="right_finger_joint" multiplier="-10" offset="0.4""#,
+    );
+    let mut spec = fixture_chain();
+    spec.locked.remove("camera_joint");
+    let follows = SpatialArm::from_urdf_str(&chained, "a.urdf", &spec).unwrap();
+    let positions = follows.locked_positions();
+    assert!((positions["right_finger_joint"] - 0.03).abs() < 1e-15);
+    assert!((positions["camera_joint"] - 0.1).abs() < 1e-15);
+    let mut by_hand = spec.clone();
+    by_hand.locked.insert("right_finger_joint".into(), 0.03);
+    by_hand
+        .locked
+        .insert("camera_joint".into(), positions["camera_joint"]);
+    assert_same_dynamics(
+        &follows,
+        &SpatialArm::from_urdf_str(&text, "a.urdf", &by_hand).unwrap(),
+    );
+    // A long chain of mimics (each a finger following the one before) resolves in one pass.
+    let mut extra = String::new();
+    for k in 0..3000 {
+        let parent = if k == 0 {
+            "hand".to_string()
+        } else {
+            format!("f{}", k - 1)
+        };
+        let follow = if k == 0 {
+            "left_finger_joint".to_string()
+        } else {
+            format!("m{}", k - 1)
+        };
+        extra += &format!(
+            r#"<link name="f{k}"/><joint name="m{k}" type="prismatic"><parent link="{parent}"/><child link="f{k}"/><axis xyz="0 1 0"/><limit lower="0" upper="1" effort="1" velocity="1"/><mimic joint="{follow}" multiplier="1" offset="0.0001"/></joint>"#
+        );
+    }
+    let long = text.replace("</robot>", &format!("{extra}</robot>"));
+    let arm = SpatialArm::from_urdf_str(&long, "long.urdf", &fixture_chain()).unwrap();
+    assert!((arm.locked_positions()["m2999"] - (0.02 + 3000.0 * 0.0001)).abs() < 1e-9);
+}
+
+#[test]
+fn bad_mimics_are_refused_naming_the_joints() {
+    let text = fixture_text();
+    let spec = fixture_chain();
+    // A cycle: the fingers mimic each other.
+    let cycle = with_mimic(
+        &with_mimic(&text, "left_finger_joint", r#"joint="right_finger_joint""#),
+        "right_finger_joint",
+        r#"joint="left_finger_joint""#,
+    );
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&cycle, "a.urdf", &spec));
+    assert_eq!(element, "joint 'left_finger_joint'");
+    assert!(
+        reason.contains("'left_finger_joint', 'right_finger_joint' form a cycle"),
+        "{reason}"
+    );
+    // A joint that mimics itself is a cycle of one.
+    let own = with_mimic(&text, "camera_joint", r#"joint="camera_joint""#);
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&own, "a.urdf", &spec));
+    assert_eq!(element, "joint 'camera_joint'");
+    assert!(reason.contains("'camera_joint' form a cycle"), "{reason}");
+    // A mimic naming no joint.
+    let nowhere = with_mimic(&text, "right_finger_joint", r#"joint="nope""#);
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&nowhere, "a.urdf", &spec));
+    assert_eq!(element, "joint 'right_finger_joint'");
+    assert!(
+        reason.contains(r#"<mimic joint="nope"> names a joint the URDF does not have"#),
+        "{reason}"
+    );
+    // A side joint following a joint of the chain would move with the arm, not stay locked.
+    let moving = with_mimic(&text, "camera_joint", r#"joint="j5""#);
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&moving, "a.urdf", &spec));
+    assert_eq!(element, "joint 'camera_joint'");
+    assert!(reason.contains("mimics the joint 'j5' of the chain"), "{reason}");
+    // A joint of the chain that mimics another is not an independent joint.
+    let coupled = with_mimic(&text, "j3", r#"joint="j2""#);
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&coupled, "a.urdf", &spec));
+    assert_eq!(element, "joint 'j3'");
+    assert!(
+        reason.contains("mimics the joint 'j2', so it is not an independent joint"),
+        "{reason}"
+    );
+    // Non-finite numbers in the rule.
+    let nan = with_mimic(
+        &text,
+        "right_finger_joint",
+        r#"joint="left_finger_joint" multiplier="nan""#,
+    );
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&nan, "a.urdf", &spec));
+    assert_eq!(element, "joint 'right_finger_joint'");
+    assert!(
+        reason.contains("<mimic multiplier offset> must be finite"),
+        "{reason}"
+    );
+}
+
+#[test]
+fn locks_that_disagree_with_a_mimic_or_leave_the_limits_are_refused_naming_the_field() {
+    let text = fixture_text();
+    let plain = with_mimic(&text, "right_finger_joint", r#"joint="left_finger_joint""#);
+    // The right finger follows the left one to 0.02: locking it at 0.01 contradicts the URDF.
+    let mut spec = fixture_chain();
+    spec.locked.insert("right_finger_joint".into(), 0.01);
+    let (field, reason) = invalid(SpatialArm::from_urdf_str(&plain, "a.urdf", &spec));
+    assert_eq!(field, "chain.locked.right_finger_joint");
+    assert!(
+        reason.contains("disagrees with the URDF")
+            && reason.contains("follows the joint 'left_finger_joint' by <mimic> (multiplier 1, offset 0)")
+            && reason.contains("puts it at 0.02 with 'left_finger_joint' at 0.02"),
+        "{reason}"
+    );
+    // Nor is 1e-9 away rounding.
+    spec.locked.insert("right_finger_joint".into(), 0.02 + 1e-9);
+    let (field, _) = invalid(SpatialArm::from_urdf_str(&plain, "a.urdf", &spec));
+    assert_eq!(field, "chain.locked.right_finger_joint");
+    // A lock that moves its mimic outside the mimic's limits names the lock.
+    let triple = with_mimic(
+        &text,
+        "right_finger_joint",
+        r#"joint="left_finger_joint" multiplier="3""#,
+    );
+    let (field, reason) = invalid(SpatialArm::from_urdf_str(&triple, "a.urdf", &fixture_chain()));
+    assert_eq!(field, "chain.locked.left_finger_joint");
+    assert!(
+        reason.contains("puts the joint 'right_finger_joint' at 0.06")
+            && reason.contains("is outside the joint's limits [0, 0.04]"),
+        "{reason}"
+    );
+    // An offset alone that puts the mimic outside its limits is the URDF's fault.
+    let mut free = fixture_chain();
+    free.locked.remove("left_finger_joint");
+    let off = with_mimic(
+        &text,
+        "right_finger_joint",
+        r#"joint="left_finger_joint" offset="-0.01""#,
+    );
+    let (element, reason) = urdf_error(SpatialArm::from_urdf_str(&off, "a.urdf", &free));
+    assert_eq!(element, "joint 'right_finger_joint'");
+    assert!(
+        reason.contains("puts it at -0.01 with 'left_finger_joint' at 0")
+            && reason.contains("is outside the joint's limits [0, 0.04]"),
+        "{reason}"
+    );
+}
+
 #[test]
 fn ur5_fixture_has_the_published_limits_and_masses() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/ur5.urdf");

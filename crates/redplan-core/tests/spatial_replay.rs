@@ -36,7 +36,6 @@ fn ur5_spec() -> ChainSpec {
 fn panda_spec() -> ChainSpec {
     let mut spec = ChainSpec::new("panda_link0", "panda_hand_tcp");
     spec.locked.insert("panda_finger_joint1".into(), 0.03);
-    spec.locked.insert("panda_finger_joint2".into(), 0.02);
     spec
 }
 

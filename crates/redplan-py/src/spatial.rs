@@ -15,7 +15,8 @@ use crate::errors::{IntoPyResult, to_py_err};
 
 /// A serial arm of revolute joints from a base link (fixed in the world) to a tool frame, read
 /// from URDF. Fixed joints on the chain are merged; bodies hanging off the chain are lumped onto
-/// the link they hang from, their joints locked at `locked` (0 when not given). Poses, gravity
+/// the link they hang from, their joints locked at `locked` (0 when not given; a joint with a
+/// URDF `<mimic>` follows the joint it mimics). Poses, gravity
 /// and Jacobians are in the base link's frame; Jacobian rows are the tool point's linear
 /// velocity, then the angular velocity.
 #[pyclass(module = "redplan", name = "SpatialArm", frozen)]
@@ -86,7 +87,7 @@ impl PySpatialArm {
 impl PySpatialArm {
     /// Loads the chain from `base_link` to `tool_link` of a URDF file; `tool_xyz` / `tool_rpy`
     /// place the tool frame (TCP) in the tool link's frame, `locked` gives positions of joints off
-    /// the chain.
+    /// the chain (a joint with a `<mimic>` follows the joint it mimics).
     #[staticmethod]
     #[pyo3(signature = (path, base_link, tool_link, *, tool_xyz = None, tool_rpy = None, locked = None))]
     fn from_urdf(

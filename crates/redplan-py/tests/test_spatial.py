@@ -6,7 +6,9 @@ the chain, fingers and a camera off it) are those of the Rust tests. Torques (RN
 the mass matrix (CRBA), the tool pose, the Jacobian of the tool frame and its classical
 acceleration at qdd = 0 (Jdot qd) agree to 1e-9. Pinocchio keeps
 the joints off the chain (the fingers) as joints; held at their locked position with zero velocity
-and acceleration, they are the rigid lumps redplan makes of them.
+and acceleration, they are the rigid lumps redplan makes of them. Pinocchio reads the URDF's
+``<mimic>`` tags itself (``mimic=True``): the Panda's second finger follows the first, which alone
+is locked, so both libraries must apply the rule to agree.
 """
 
 from __future__ import annotations
@@ -49,7 +51,9 @@ class Reference:
         offset: Any,
         locked: dict[str, float],
     ) -> None:
-        self.model = pin.buildModelFromUrdf(str(path))
+        # mimic=True: a mimic joint is no configuration of its own but follows its joint, as the
+        # URDF means it (redplan derives its locked position from the same rule).
+        self.model = pin.buildModelFromUrdf(str(path), mimic=True)
         self.data = self.model.createData()
         self.arm = arm
         # Velocity indices of the chain's joints, and their configuration indices (a continuous
@@ -125,7 +129,8 @@ CASES = {
         base="panda_link0",
         tool="panda_hand_tcp",
         efforts=[87, 87, 87, 87, 12, 12, 12],
-        locked={"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.01},
+        # panda_finger_joint2 mimics panda_finger_joint1: it follows to 0.03.
+        locked={"panda_finger_joint1": 0.03},
         lumped={"panda_leftfinger", "panda_rightfinger"},
     ),
     "ur5": dict(repo=None, file="ur_description/urdf/ur5_robot.urdf", base="world", **UR5),
@@ -220,3 +225,19 @@ def test_refusals_are_scenario_errors(tmp_path: Path) -> None:
         arm.tool_pose([0.0] * 6)
     with pytest.raises(redplan.ScenarioError, match=r"qdd\[1\]"):
         arm.rnea([0.0] * 7, [0.0] * 7, [0.0, float("nan")] + [0.0] * 5)
+
+
+def test_a_lock_that_contradicts_a_mimic_is_a_scenario_error() -> None:
+    # The Panda's second finger mimics the first: a lock that contradicts the URDF is refused.
+    panda = robot_file("panda_description/urdf/panda.urdf")
+    with pytest.raises(
+        redplan.ScenarioError,
+        match=r"chain\.locked\.panda_finger_joint2: disagrees with the URDF: the joint follows the "
+        r"joint 'panda_finger_joint1' by <mimic>",
+    ):
+        redplan.SpatialArm.from_urdf(
+            panda,
+            "panda_link0",
+            "panda_hand_tcp",
+            locked={"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.01},
+        )

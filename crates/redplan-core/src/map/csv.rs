@@ -87,15 +87,6 @@ fn quoted(text: &str) -> String {
     format!("{:?}", excerpt(text))
 }
 
-/// A number read from the file, in a message: as it is unless it is very large or small.
-pub(super) fn compact(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
-        v.to_string()
-    } else {
-        format!("{v:e}")
-    }
-}
-
 /// The `#` lines that identify a map: what a resumed CSV must match.
 fn identity(scenario: &Scenario, kind: PlannerKind, grid: &Grid) -> Vec<(&'static str, String)> {
     vec![

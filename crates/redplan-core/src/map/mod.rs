@@ -259,7 +259,7 @@ fn recertify_fastest(
                 "its certified speed {} m/s at placement ({}, {}, {}), the fastest of the file, is \
                  not what planning the placement again gives ({}): the row was edited, or written \
                  by another build of redplan",
-                csv::compact(speed),
+                crate::error::compact(speed),
                 p.ix,
                 p.iy,
                 p.k,

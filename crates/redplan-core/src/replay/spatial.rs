@@ -14,13 +14,14 @@
 //! inertial origin's translation), origins are composed with nalgebra as URDF defines rpy
 //! (R = Rz(yaw) Ry(pitch) Rx(roll)) rather than through glam's Euler angles, the principal axes
 //! come from nalgebra's eigensolver (see `mass_properties` below), joints off the chain are
-//! locked (fixed joints at the chain spec's `locked` positions, as our loader locks them), and the
+//! locked (fixed joints at the positions our loader locks them at: the chain spec's `locked` and
+//! the `<mimic>` rules' positions, [`SpatialArm::locked_positions`]), and the
 //! chain's revolute joints get no position limits (a plan within the limits never touches them;
 //! a limit constraint would only add solver noise). The multibody's damping and friction are
 //! zeroed (rapier damps every angular DOF by default); gravity is the plan's. Joint torques are
 //! applied as equal and opposite torques about the joint axis on the two bodies a joint connects.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64 as rapier;
@@ -282,8 +283,12 @@ fn tool_offset(spec: &ChainSpec) -> Isometry3<f64> {
 }
 
 /// The motion of a joint off the chain, locked where our loader locks it.
-fn locked_motion(joint: &urdf_rs::Joint, axis: Vector3<f64>, spec: &ChainSpec) -> Isometry3<f64> {
-    let lock = spec.locked.get(&joint.name).copied().unwrap_or(0.0);
+fn locked_motion(
+    joint: &urdf_rs::Joint,
+    axis: Vector3<f64>,
+    locked: &BTreeMap<String, f64>,
+) -> Isometry3<f64> {
+    let lock = locked.get(&joint.name).copied().unwrap_or(0.0);
     match joint.joint_type {
         urdf_rs::JointType::Prismatic => {
             Isometry3::from_parts(Translation3::from(axis * lock), UnitQuaternion::identity())
@@ -301,6 +306,8 @@ fn locked_motion(joint: &urdf_rs::Joint, axis: Vector3<f64>, spec: &ChainSpec) -
 struct Builder<'a> {
     source: &'a str,
     spec: &'a ChainSpec,
+    /// The positions of the joints off the chain.
+    locked: &'a BTreeMap<String, f64>,
     /// The chain's joints, base to tool.
     chain: Vec<String>,
     physics: PhysicsWorld,
@@ -325,7 +332,7 @@ impl Builder<'_> {
             Vector3::x()
         };
         let on_chain = self.chain.iter().position(|c| *c == joint.name);
-        let locked = locked_motion(joint, axis, self.spec);
+        let locked = locked_motion(joint, axis, self.locked);
         let pose = if on_chain.is_some() {
             parent_pose * origin
         } else {
@@ -465,6 +472,7 @@ impl EngineArm {
         let mut builder = Builder {
             source,
             spec,
+            locked: arm.locked_positions(),
             chain_joints: chain.iter().map(|_| None).collect(),
             chain,
             physics,

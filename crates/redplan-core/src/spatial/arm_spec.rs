@@ -89,9 +89,11 @@ impl UrdfArmSpec {
                             ),
                         )
                     })?;
-                SpatialArm::from_urdf_str(text, &format!("built-in model '{name}'"), &self.chain())?
+                SpatialArm::from_urdf_str(text, &format!("built-in model '{name}'"), &self.chain())
+                    .map_err(scenario_field)?
             }
-            (None, Some(file)) => SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain())?,
+            (None, Some(file)) => SpatialArm::from_urdf_file(std::path::Path::new(file), &self.chain())
+                .map_err(scenario_field)?,
             (Some(_), Some(_)) => {
                 return Err(Error::invalid(
                     "arm.urdf.file",
@@ -168,6 +170,20 @@ impl UrdfArmSpec {
                 self.file = Some(dir.join(p).display().to_string());
             }
         }
+    }
+}
+
+/// The loader's error with its `chain.` field named as the scenario writes it (`arm.urdf.`).
+fn scenario_field(error: Error) -> Error {
+    match error {
+        Error::InvalidParameter { field, value, reason } if field.starts_with("chain.") => {
+            Error::InvalidParameter {
+                field: format!("arm.urdf.{}", &field["chain.".len()..]),
+                value,
+                reason,
+            }
+        }
+        other => other,
     }
 }
 

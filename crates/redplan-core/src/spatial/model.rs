@@ -5,6 +5,8 @@
 //! it turns about `axis` (a unit vector in its own frame) by q_i:
 //! T_{i-1,i}(q_i) = origin_i * Rot(axis_i, q_i). The tool frame is fixed in the last joint's frame.
 
+use std::collections::BTreeMap;
+
 use crate::limits::JointLimits;
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
@@ -118,6 +120,7 @@ pub struct SpatialArm {
     pub(crate) joints: Vec<SpatialJoint>,
     pub(crate) tool: Isometry3<f64>,
     pub(crate) lumped: Vec<String>,
+    pub(crate) locked: BTreeMap<String, f64>,
 }
 
 impl SpatialArm {
@@ -163,6 +166,12 @@ impl SpatialArm {
     /// The tool frame in the last joint's frame.
     pub fn tool(&self) -> &Isometry3<f64> {
         &self.tool
+    }
+
+    /// The positions (rad or m) the joints off the chain are locked at, by name: those the chain
+    /// spec locks and those a `<mimic>` moves (the others sit at 0).
+    pub fn locked_positions(&self) -> &BTreeMap<String, f64> {
+        &self.locked
     }
 
     /// Links not on the chain whose mass was lumped onto a link of the chain (fingers, grippers).

@@ -4,15 +4,19 @@
 //! joints become the arm's joints; its fixed joints are merged (the transforms compose and the
 //! links' inertias join the body before them). Every link that is not on the chain but hangs from
 //! one of its links (a gripper, the Panda's fingers) is lumped rigidly onto that link, its joints
-//! locked at the positions given in [`ChainSpec::locked`] (0 when not given). Whatever hangs from
-//! the base link, or sits above it, is fixed in the world and plays no part.
+//! locked at the positions given in [`ChainSpec::locked`] (0 when not given); a joint with a
+//! `<mimic joint="J" multiplier="m" offset="o"/>` sits at `m * q_J + o` of the joint it follows
+//! (the Panda's second finger follows the first). Whatever hangs from the base link, or sits
+//! above it, is fixed in the world and plays no part.
 //!
 //! Refused, naming the element: a missing or unreadable file ([`Error::Io`]), a file that does not
 //! parse or nests its elements more than [`MAX_URDF_DEPTH`] levels deep ([`Error::Parse`]), and
 //! ([`Error::Urdf`]) joints that form a cycle, a link with two parent joints, links that do not
 //! exist, no chain from the base
 //! to the tool, a joint on the chain of another type than revolute, continuous or fixed (or a
-//! mimic joint), a body moved by a joint whose links carry no mass (no `<inertial>` or mass <= 0),
+//! mimic joint), a `<mimic>` naming no joint or a joint of the chain, mimics that form a cycle,
+//! a lock on a mimic joint that disagrees with its rule, a mimic position outside the joint's
+//! limits, a body moved by a joint whose links carry no mass (no `<inertial>` or mass <= 0),
 //! a negative mass or an inertia tensor no rigid body has (a negative principal moment, or one
 //! above the sum of the other two) on any link the arm uses, a zero axis, non-finite numbers, and
 //! a joint without positive effort and velocity limits.
@@ -24,7 +28,7 @@ use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
-use crate::error::{Error, Result, read_text_file};
+use crate::error::{Error, Result, compact, read_text_file};
 
 /// Which part of a URDF is the arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -37,7 +41,8 @@ pub struct ChainSpec {
     /// The tool frame (TCP) in the tool link's frame; identity when absent.
     #[serde(default)]
     pub tool_offset: Option<ToolOffset>,
-    /// Positions (rad or m) of joints off the chain, by name; 0 for the others.
+    /// Positions (rad or m) of joints off the chain, by name; 0 for the others, and a joint with a
+    /// `<mimic>` where its rule puts it (locking one too must agree with the rule).
     #[serde(default)]
     pub locked: BTreeMap<String, f64>,
     /// A rigid payload at the tool (a torch, a dispensing head), lumped onto the tool's body.
@@ -188,14 +193,14 @@ pub fn urdf_transform(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
 }
 
 /// A URDF indexed for loading one chain: its links and joints by name, its tree by link, and
-/// the positions of the locked joints.
+/// the positions of the joints off the chain (set by [`Loader::check_locked`]).
 struct Loader<'a> {
     source: &'a str,
     links: HashMap<&'a str, &'a urdf_rs::Link>,
     joints: HashMap<&'a str, &'a urdf_rs::Joint>,
     parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
     child_joints: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
-    locked: &'a BTreeMap<String, f64>,
+    locked: BTreeMap<String, f64>,
 }
 
 fn joint_type_name(kind: &urdf_rs::JointType) -> &'static str {
@@ -462,16 +467,20 @@ fn check_xml_depth(text: &str, source_name: &str) -> Result<()> {
     Ok(())
 }
 
+/// How far a lock on a mimic joint may be from the position its `<mimic>` gives it (rad or m),
+/// and how far a mimic position may lie outside the joint's limits: rounding, not a choice.
+const MIMIC_AGREEMENT: f64 = 1e-12;
+
 /// A link of the chain: its body (None: the base), its frame in the body's frame and the chain
 /// joint leaving it.
 type Placement<'a> = (&'a urdf_rs::Link, Option<usize>, Isometry3<f64>, Option<&'a str>);
 
 fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<SpatialArm> {
-    let loader = Loader::index(robot, source, &spec.locked)?;
+    let mut loader = Loader::index(robot, source)?;
     let base = loader.chain_end("chain.base_link", &spec.base_link)?;
     let tool_link = loader.chain_end("chain.tool_link", &spec.tool_link)?;
     let chain = loader.chain(base, tool_link, spec)?;
-    loader.check_locked(spec, &chain)?;
+    loader.locked = loader.check_locked(robot, spec, &chain)?;
     let (mut joints, placement, tool_in_body) = loader.chain_joints(base, &chain, spec)?;
     let lumped = loader.lump_bodies(&mut joints, placement)?;
     let tool = tool_frame(spec, tool_in_body)?;
@@ -489,6 +498,7 @@ fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<Spati
         joints,
         tool,
         lumped,
+        locked: loader.locked,
     })
 }
 
@@ -512,14 +522,14 @@ fn tool_frame(spec: &ChainSpec, tool_link_in_body: Isometry3<f64>) -> Result<Iso
 impl<'a> Loader<'a> {
     /// Indexes `robot`, refusing a link or joint defined twice, a joint that names a link the
     /// URDF does not have and a link with two parent joints.
-    fn index(robot: &'a urdf_rs::Robot, source: &'a str, locked: &'a BTreeMap<String, f64>) -> Result<Self> {
+    fn index(robot: &'a urdf_rs::Robot, source: &'a str) -> Result<Self> {
         let mut loader = Loader {
             source,
             links: HashMap::new(),
             joints: HashMap::new(),
             parent_joint: HashMap::new(),
             child_joints: HashMap::new(),
-            locked,
+            locked: BTreeMap::new(),
         };
         for link in &robot.links {
             if loader.links.insert(link.name.as_str(), link).is_some() {
@@ -639,8 +649,18 @@ impl<'a> Loader<'a> {
         Ok(chain)
     }
 
-    /// Refuses a locked joint the URDF does not have, one on the chain, and a non-finite position.
-    fn check_locked(&self, spec: &ChainSpec, chain: &[&urdf_rs::Joint]) -> Result<()> {
+    /// The positions of the joints off the chain: each locked joint where `spec` locks it, and
+    /// each joint with a `<mimic>` at `multiplier * q + offset` of the joint it mimics (followed
+    /// through mimics of mimics; `q` is 0 for a joint not locked). Refuses a locked joint the URDF
+    /// does not have, one on the chain, a non-finite position, a lock on a mimic joint that
+    /// disagrees with its rule, and a mimic position outside the joint's limits
+    /// ([`Loader::mimic_positions`] refuses bad `<mimic>` tags).
+    fn check_locked(
+        &self,
+        robot: &'a urdf_rs::Robot,
+        spec: &ChainSpec,
+        chain: &[&urdf_rs::Joint],
+    ) -> Result<BTreeMap<String, f64>> {
         for (name, value) in &spec.locked {
             let field = format!("chain.locked.{name}");
             if !self.joints.contains_key(name.as_str()) {
@@ -661,7 +681,166 @@ impl<'a> Loader<'a> {
                 return Err(Error::invalid(field, value, "must be a finite number"));
             }
         }
-        Ok(())
+        let mut positions = spec.locked.clone();
+        for (joint, position, root) in self.mimic_positions(robot, spec, chain)? {
+            let Some(mimic) = &joint.mimic else { continue };
+            let follows = format!(
+                "follows the joint '{}' by <mimic> (multiplier {}, offset {})",
+                mimic.joint,
+                compact(mimic.multiplier.unwrap_or(1.0)),
+                compact(mimic.offset.unwrap_or(0.0))
+            );
+            let root_at = spec.locked.get(&root.name).copied().unwrap_or(0.0);
+            let at = format!(
+                "{} with '{}' at {}",
+                compact(position),
+                root.name,
+                compact(root_at)
+            );
+            if let Some(&given) = spec.locked.get(&joint.name)
+                && (given - position).abs() > MIMIC_AGREEMENT
+            {
+                return Err(Error::invalid(
+                    format!("chain.locked.{}", joint.name),
+                    compact(given),
+                    format!(
+                        "disagrees with the URDF: the joint {follows}, which puts it at {at}; \
+                         leave it out (it follows '{}')",
+                        root.name
+                    ),
+                ));
+            }
+            let limits = &joint.limit;
+            let bounded = matches!(
+                joint.joint_type,
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
+            );
+            if bounded
+                && (position < limits.lower - MIMIC_AGREEMENT || position > limits.upper + MIMIC_AGREEMENT)
+            {
+                let outside = format!(
+                    "is outside the joint's limits [{}, {}]",
+                    compact(limits.lower),
+                    compact(limits.upper)
+                );
+                return Err(match spec.locked.get(&root.name) {
+                    Some(&q) => Error::invalid(
+                        format!("chain.locked.{}", root.name),
+                        compact(q),
+                        format!(
+                            "puts the joint '{}' at {}, which {outside} (the joint {follows})",
+                            joint.name,
+                            compact(position)
+                        ),
+                    ),
+                    None => self.err(
+                        format!("joint '{}'", joint.name),
+                        format!("{follows}, which puts it at {at}, which {outside}"),
+                    ),
+                });
+            }
+            positions.insert(joint.name.clone(), position);
+        }
+        Ok(positions)
+    }
+
+    /// Every joint off the chain with a `<mimic>`, in the file's order, with the position its
+    /// rule gives it and the joint at the top of its mimics (the one that moves on its own).
+    /// Chains of mimics are followed by a loop with the positions found kept, so a long chain is
+    /// neither recursion nor quadratic. Refuses a mimic of a joint the URDF does not have, of a
+    /// joint of the chain (its position would move with the arm), on a joint with no single
+    /// position, with non-finite numbers, and mimics that form a cycle.
+    fn mimic_positions(
+        &self,
+        robot: &'a urdf_rs::Robot,
+        spec: &ChainSpec,
+        chain: &[&urdf_rs::Joint],
+    ) -> Result<Vec<(&'a urdf_rs::Joint, f64, &'a urdf_rs::Joint)>> {
+        let on_chain = |name: &str| chain.iter().any(|j| j.name == name);
+        let mut found: HashMap<&str, (f64, &urdf_rs::Joint)> = HashMap::new();
+        let mut out = Vec::new();
+        for start in robot
+            .joints
+            .iter()
+            .filter(|j| j.mimic.is_some() && !on_chain(&j.name))
+        {
+            // Up the mimics from `start` to a joint already resolved or one without <mimic>.
+            let mut path: Vec<&urdf_rs::Joint> = Vec::new();
+            let mut on_path: HashMap<&str, usize> = HashMap::new();
+            let mut at: &urdf_rs::Joint = start;
+            let top = loop {
+                if let Some(&known) = found.get(at.name.as_str()) {
+                    break known;
+                }
+                let Some(mimic) = &at.mimic else {
+                    break (spec.locked.get(&at.name).copied().unwrap_or(0.0), at);
+                };
+                let element = format!("joint '{}'", at.name);
+                if let Some(&k) = on_path.get(at.name.as_str()) {
+                    let names: Vec<String> = path[k..].iter().map(|j| format!("'{}'", j.name)).collect();
+                    return Err(self.err(
+                        format!("joint '{}'", path[k].name),
+                        format!(
+                            "the <mimic> tags of the joints {} form a cycle; a mimic must lead to a \
+                             joint that moves on its own",
+                            names.join(", ")
+                        ),
+                    ));
+                }
+                self.finite(
+                    &element,
+                    "<mimic multiplier offset>",
+                    &[mimic.multiplier.unwrap_or(1.0), mimic.offset.unwrap_or(0.0)],
+                )?;
+                if !matches!(
+                    at.joint_type,
+                    urdf_rs::JointType::Revolute
+                        | urdf_rs::JointType::Continuous
+                        | urdf_rs::JointType::Prismatic
+                        | urdf_rs::JointType::Fixed
+                ) {
+                    return Err(self.err(
+                        &element,
+                        format!(
+                            "is a {} joint with a <mimic>; only a joint with one position can follow another",
+                            joint_type_name(&at.joint_type)
+                        ),
+                    ));
+                }
+                let target = self.joints.get(mimic.joint.as_str()).copied().ok_or_else(|| {
+                    self.err(
+                        &element,
+                        format!(
+                            "<mimic joint=\"{}\"> names a joint the URDF does not have",
+                            mimic.joint
+                        ),
+                    )
+                })?;
+                if on_chain(&target.name) {
+                    return Err(self.err(
+                        &element,
+                        format!(
+                            "mimics the joint '{}' of the chain; a joint off the chain is locked, it \
+                             cannot follow a joint that moves with the arm",
+                            target.name
+                        ),
+                    ));
+                }
+                on_path.insert(at.name.as_str(), path.len());
+                path.push(at);
+                at = target;
+            };
+            let (mut position, root) = top;
+            for joint in path.into_iter().rev() {
+                if let Some(mimic) = &joint.mimic {
+                    position = mimic.multiplier.unwrap_or(1.0) * position + mimic.offset.unwrap_or(0.0);
+                }
+                found.insert(joint.name.as_str(), (position, root));
+            }
+            let (position, root) = found[start.name.as_str()];
+            out.push((start, position, root));
+        }
+        Ok(out)
     }
 
     /// The arm's joints along `chain` from `base` (their bodies still empty), where each chain
@@ -745,7 +924,8 @@ impl<'a> Loader<'a> {
             return Err(self.err(
                 element,
                 format!(
-                    "mimics the joint '{}'; coupled joints on the chain are not supported",
+                    "mimics the joint '{}', so it is not an independent joint; coupled joints on \
+                     the chain are not supported",
                     mimic.joint
                 ),
             ));
