@@ -326,7 +326,13 @@ fn plans_keep_the_urdf_joint_limits_and_the_certificate_checks_them() {
             (lo.min(q), hi.max(q))
         });
     assert!(-pi <= lowest && highest <= pi, "{lowest} .. {highest}");
-    assert_eq!(json["certificate"]["joint_range"][5][0].as_f64(), Some(lowest));
+    // The certificate's range covers the samples and the motion between them, within the limits.
+    let range = &json["certificate"]["joint_range"][5];
+    let (from, to) = (range[0].as_f64().unwrap(), range[1].as_f64().unwrap());
+    assert!(
+        -pi <= from && from <= lowest && highest <= to && to <= pi,
+        "{range}"
+    );
     // The same plan against a tighter limit than it moves over: the certificate refuses it.
     let other = TempDir::new("joint-limits-tighter");
     let (_, tighter) = limited_ur5(&other, "wrist_3_joint", 0.5 * (lowest + highest), pi);

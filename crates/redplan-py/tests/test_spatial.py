@@ -273,7 +273,8 @@ def test_plans_keep_the_joint_limits_pinocchio_reads_from_the_urdf(tmp_path: Pat
     assert plan.feasible and plan.certificate["ok"]
     assert np.all(plan.q >= lower) and np.all(plan.q <= upper)
     ranges = np.asarray(plan.certificate["joint_range"])
-    np.testing.assert_array_equal(ranges[:, 0], plan.q.min(axis=0))
+    # The ranges cover the samples and the motion between them.
+    assert np.all(ranges[:, 0] <= plan.q.min(axis=0)) and np.all(ranges[:, 1] >= plan.q.max(axis=0))
     assert np.all(ranges[:, 0] >= lower) and np.all(ranges[:, 1] <= upper)
 
 

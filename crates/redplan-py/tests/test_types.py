@@ -33,6 +33,8 @@ def results(conforms: Conforms) -> Conforms:
     boxed = redplan.Scenario.default()
     boxed.update({"planner": {"model_error": {"mass": 0.05, "com": 0.0, "inertia": 0.0}}})
     check_plan(redplan.plan(boxed, "fixed"))
+    # A URDF arm: its joints' position limits give the certificate's joint ranges.
+    check_plan(redplan.plan(redplan.Scenario.example("ur5-torch-circle"), "fixed"))
     # A speed too fast: the failure, and the failing motion's certificate.
     verdict = redplan.evaluate(default, "pinv", 1.5 * pinv.speed)
     assert verdict.failure is not None and verdict.motion is not None
