@@ -28,7 +28,13 @@ use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
-use crate::error::{Error, Result, compact_exact, read_text_file};
+use crate::error::{Error, Result, read_text_file};
+
+mod locks;
+mod text;
+
+pub use text::MAX_URDF_DEPTH;
+pub(crate) use text::parse_urdf;
 
 /// Which part of a URDF is the arm.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -285,42 +291,6 @@ impl<'a> Loader<'a> {
         .transformed(&frame))
     }
 
-    /// The locked position of an off-chain joint as a transform of its child in its frame.
-    fn locked_motion(&self, joint: &urdf_rs::Joint) -> Result<Isometry3<f64>> {
-        let element = format!("joint '{}'", joint.name);
-        let value = self.locked.get(&joint.name).copied();
-        let position = value.unwrap_or(0.0);
-        match joint.joint_type {
-            urdf_rs::JointType::Fixed => Ok(Isometry3::identity()),
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                let axis = self.axis(&element, joint)?;
-                Ok(Isometry3::from_parts(
-                    Translation3::identity(),
-                    UnitQuaternion::from_axis_angle(&axis, position),
-                ))
-            }
-            urdf_rs::JointType::Prismatic => {
-                let axis = self.axis(&element, joint)?;
-                Ok(Isometry3::from_parts(
-                    Translation3::from(axis.into_inner() * position),
-                    UnitQuaternion::identity(),
-                ))
-            }
-            ref other => match value {
-                None => Ok(Isometry3::identity()),
-                Some(v) => Err(self.err(
-                    &element,
-                    format!(
-                        "a {} joint cannot be locked at one position (locked.{} = {v}); leave it out \
-                         to lock it at its origin",
-                        joint_type_name(other),
-                        joint.name
-                    ),
-                )),
-            },
-        }
-    }
-
     /// Adds `link` and everything below it (except the chain joint `skip`) to `body`, with
     /// `body_from_link` the link's frame in the body's frame. A loop over a stack, not recursion:
     /// a long branch cannot overflow the stack (the tree has no cycle, [`Loader::index`]).
@@ -383,107 +353,12 @@ impl SpatialArm {
     }
 }
 
-/// Parses URDF text (its nesting depth checked first); `source_name` names it in errors.
-pub(crate) fn parse_urdf(text: &str, source_name: &str) -> Result<urdf_rs::Robot> {
-    check_xml_depth(text, source_name)?;
-    urdf_rs::read_from_string(text).map_err(|e| Error::Parse {
-        source_name: source_name.to_string(),
-        message: format!("not a URDF robot description: {e}"),
-    })
-}
-
-/// Deepest nesting of XML elements read from a URDF. A robot description nests a handful of
-/// levels (robot, link, visual, geometry, mesh; a vendor's plugin block a few more); the XML
-/// parser behind urdf-rs recurses once per level, so deeper text is refused before it parses.
-pub const MAX_URDF_DEPTH: usize = 64;
-
 /// Largest length (m) and angle (rad) a URDF's origins and axes may hold, largest link mass (kg)
 /// and moment of inertia (kg m^2): far above any robot, below where its dynamics overflow.
 const MAX_LENGTH: f64 = 1e3;
 const MAX_ANGLE: f64 = 1e3;
 const MAX_MASS: f64 = 1e5;
 const MAX_INERTIA: f64 = 1e6;
-
-/// Refuses URDF text whose elements nest deeper than [`MAX_URDF_DEPTH`], by a scan of its tags
-/// (comments, CDATA sections, processing instructions and declarations skipped). Malformed text
-/// is left to the parser to report.
-fn check_xml_depth(text: &str, source_name: &str) -> Result<()> {
-    let bytes = text.as_bytes();
-    let skip_past = |from: usize, end: &[u8]| -> usize {
-        bytes[from..]
-            .windows(end.len())
-            .position(|w| w == end)
-            .map_or(bytes.len(), |p| from + p + end.len())
-    };
-    let mut depth = 0usize;
-    let mut i = 0;
-    while let Some(offset) = bytes[i..].iter().position(|&b| b == b'<') {
-        let at = i + offset;
-        let rest = &bytes[at..];
-        if rest.starts_with(b"<!--") {
-            i = skip_past(at + 4, b"-->");
-        } else if rest.starts_with(b"<![CDATA[") {
-            i = skip_past(at + 9, b"]]>");
-        } else if rest.starts_with(b"<?") {
-            i = skip_past(at + 2, b"?>");
-        } else if rest.starts_with(b"<!") {
-            // A declaration (DOCTYPE): up to the first '>' outside its bracketed internal subset.
-            let mut brackets = 0usize;
-            let end = rest.iter().skip(2).position(|&b| {
-                match b {
-                    b'[' => brackets += 1,
-                    b']' => brackets = brackets.saturating_sub(1),
-                    b'>' if brackets == 0 => return true,
-                    _ => {}
-                }
-                false
-            });
-            i = end.map_or(bytes.len(), |p| at + 2 + p + 1);
-        } else if rest.starts_with(b"</") {
-            depth = depth.saturating_sub(1);
-            i = skip_past(at + 2, b">");
-        } else {
-            // An opening tag: its end is the first '>' outside quoted attribute values.
-            let mut quote = None;
-            let mut end = None;
-            for (k, &b) in rest.iter().enumerate().skip(1) {
-                match quote {
-                    Some(q) if b == q => quote = None,
-                    Some(_) => {}
-                    None if b == b'"' || b == b'\'' => quote = Some(b),
-                    None if b == b'>' => {
-                        end = Some(k);
-                        break;
-                    }
-                    None => {}
-                }
-            }
-            let Some(end) = end else { break };
-            if rest[end - 1] != b'/' {
-                depth += 1;
-                if depth > MAX_URDF_DEPTH {
-                    return Err(Error::Parse {
-                        source_name: source_name.to_string(),
-                        message: format!(
-                            "XML elements nested more than {MAX_URDF_DEPTH} levels deep (line {}); \
-                             a robot description needs far fewer",
-                            text[..at].matches('\n').count() + 1
-                        ),
-                    });
-                }
-            }
-            i = at + end + 1;
-        }
-        if i >= bytes.len() {
-            break;
-        }
-    }
-    Ok(())
-}
-
-/// How far a lock on a mimic joint may be from the position its `<mimic>` gives it (rad or m),
-/// and how far a mimic position may lie outside the joint's limits: rounding, not a choice.
-const MIMIC_AGREEMENT: f64 = 1e-12;
 
 /// A link of the chain: its body (None: the base), its frame in the body's frame and the chain
 /// joint leaving it.
@@ -663,218 +538,6 @@ impl<'a> Loader<'a> {
         Ok(chain)
     }
 
-    /// The positions of the joints off the chain: each locked joint where `spec` locks it, and
-    /// each joint with a `<mimic>` at `multiplier * q + offset` of the joint it mimics (followed
-    /// through mimics of mimics; `q` is 0 for a joint not locked). Refuses a locked joint the URDF
-    /// does not have, one on the chain, a non-finite position, a lock on a mimic joint that
-    /// disagrees with its rule, and a position (locked or by mimic) outside the joint's limits
-    /// ([`Loader::mimic_positions`] refuses bad `<mimic>` tags).
-    fn check_locked(
-        &self,
-        robot: &'a urdf_rs::Robot,
-        spec: &ChainSpec,
-        chain: &[&urdf_rs::Joint],
-    ) -> Result<BTreeMap<String, f64>> {
-        for (name, value) in &spec.locked {
-            let field = format!("chain.locked.{name}");
-            if !self.joints.contains_key(name.as_str()) {
-                return Err(Error::invalid(
-                    field,
-                    value,
-                    format!("{} has no joint of that name", self.source),
-                ));
-            }
-            if chain.iter().any(|j| &j.name == name) {
-                return Err(Error::invalid(
-                    field,
-                    value,
-                    "is a joint of the chain; only joints off the chain are locked",
-                ));
-            }
-            if !value.is_finite() {
-                return Err(Error::invalid(field, value, "must be a finite number"));
-            }
-            let joint = self.joints[name.as_str()];
-            let limited = matches!(
-                joint.joint_type,
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
-            );
-            let (lower, upper) = (joint.limit.lower, joint.limit.upper);
-            if limited && lower <= upper && !(lower <= *value && *value <= upper) {
-                return Err(Error::invalid(
-                    field,
-                    value,
-                    format!(
-                        "is outside the joint's limits [{lower}, {upper}] in {}",
-                        self.source
-                    ),
-                ));
-            }
-        }
-        let mut positions = spec.locked.clone();
-        for (joint, position, root) in self.mimic_positions(robot, spec, chain)? {
-            let Some(mimic) = &joint.mimic else { continue };
-            let follows = format!(
-                "follows the joint '{}' by <mimic> (multiplier {}, offset {})",
-                mimic.joint,
-                compact_exact(mimic.multiplier.unwrap_or(1.0)),
-                compact_exact(mimic.offset.unwrap_or(0.0))
-            );
-            let root_at = spec.locked.get(&root.name).copied().unwrap_or(0.0);
-            let at = format!(
-                "{} with '{}' at {}",
-                compact_exact(position),
-                root.name,
-                compact_exact(root_at)
-            );
-            if let Some(&given) = spec.locked.get(&joint.name)
-                && (given - position).abs() > MIMIC_AGREEMENT
-            {
-                return Err(Error::invalid(
-                    format!("chain.locked.{}", joint.name),
-                    compact_exact(given),
-                    format!(
-                        "disagrees with the URDF: the joint {follows}, which puts it at {at}; \
-                         leave it out (it follows '{}')",
-                        root.name
-                    ),
-                ));
-            }
-            let limits = &joint.limit;
-            let bounded = matches!(
-                joint.joint_type,
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
-            );
-            if bounded
-                && (position < limits.lower - MIMIC_AGREEMENT || position > limits.upper + MIMIC_AGREEMENT)
-            {
-                let outside = format!(
-                    "is outside the joint's limits [{}, {}]",
-                    compact_exact(limits.lower),
-                    compact_exact(limits.upper)
-                );
-                return Err(match spec.locked.get(&root.name) {
-                    Some(&q) => Error::invalid(
-                        format!("chain.locked.{}", root.name),
-                        compact_exact(q),
-                        format!(
-                            "puts the joint '{}' at {}, which {outside} (the joint {follows})",
-                            joint.name,
-                            compact_exact(position)
-                        ),
-                    ),
-                    None => self.err(
-                        format!("joint '{}'", joint.name),
-                        format!("{follows}, which puts it at {at}, which {outside}"),
-                    ),
-                });
-            }
-            positions.insert(joint.name.clone(), position);
-        }
-        Ok(positions)
-    }
-
-    /// Every joint off the chain with a `<mimic>`, in the file's order, with the position its
-    /// rule gives it and the joint at the top of its mimics (the one that moves on its own).
-    /// Chains of mimics are followed by a loop with the positions found kept, so a long chain is
-    /// neither recursion nor quadratic. Refuses a mimic of a joint the URDF does not have, of a
-    /// joint of the chain (its position would move with the arm), on a joint with no single
-    /// position, with non-finite numbers, and mimics that form a cycle.
-    fn mimic_positions(
-        &self,
-        robot: &'a urdf_rs::Robot,
-        spec: &ChainSpec,
-        chain: &[&urdf_rs::Joint],
-    ) -> Result<Vec<(&'a urdf_rs::Joint, f64, &'a urdf_rs::Joint)>> {
-        let on_chain = |name: &str| chain.iter().any(|j| j.name == name);
-        let mut found: HashMap<&str, (f64, &urdf_rs::Joint)> = HashMap::new();
-        let mut out = Vec::new();
-        for start in robot
-            .joints
-            .iter()
-            .filter(|j| j.mimic.is_some() && !on_chain(&j.name))
-        {
-            // Up the mimics from `start` to a joint already resolved or one without <mimic>.
-            let mut path: Vec<&urdf_rs::Joint> = Vec::new();
-            let mut on_path: HashMap<&str, usize> = HashMap::new();
-            let mut at: &urdf_rs::Joint = start;
-            let top = loop {
-                if let Some(&known) = found.get(at.name.as_str()) {
-                    break known;
-                }
-                let Some(mimic) = &at.mimic else {
-                    break (spec.locked.get(&at.name).copied().unwrap_or(0.0), at);
-                };
-                let element = format!("joint '{}'", at.name);
-                if let Some(&k) = on_path.get(at.name.as_str()) {
-                    let names: Vec<String> = path[k..].iter().map(|j| format!("'{}'", j.name)).collect();
-                    return Err(self.err(
-                        format!("joint '{}'", path[k].name),
-                        format!(
-                            "the <mimic> tags of the joints {} form a cycle; a mimic must lead to a \
-                             joint that moves on its own",
-                            names.join(", ")
-                        ),
-                    ));
-                }
-                self.bounded(
-                    &element,
-                    "<mimic multiplier offset>",
-                    &[mimic.multiplier.unwrap_or(1.0), mimic.offset.unwrap_or(0.0)],
-                    MAX_LENGTH,
-                    "",
-                )?;
-                if !matches!(
-                    at.joint_type,
-                    urdf_rs::JointType::Revolute
-                        | urdf_rs::JointType::Continuous
-                        | urdf_rs::JointType::Prismatic
-                        | urdf_rs::JointType::Fixed
-                ) {
-                    return Err(self.err(
-                        &element,
-                        format!(
-                            "is a {} joint with a <mimic>; only a joint with one position can follow another",
-                            joint_type_name(&at.joint_type)
-                        ),
-                    ));
-                }
-                let target = self.joints.get(mimic.joint.as_str()).copied().ok_or_else(|| {
-                    self.err(
-                        &element,
-                        format!(
-                            "<mimic joint=\"{}\"> names a joint the URDF does not have",
-                            mimic.joint
-                        ),
-                    )
-                })?;
-                if on_chain(&target.name) {
-                    return Err(self.err(
-                        &element,
-                        format!(
-                            "mimics the joint '{}' of the chain; a joint off the chain is locked, it \
-                             cannot follow a joint that moves with the arm",
-                            target.name
-                        ),
-                    ));
-                }
-                on_path.insert(at.name.as_str(), path.len());
-                path.push(at);
-                at = target;
-            };
-            let (mut position, root) = top;
-            for joint in path.into_iter().rev() {
-                if let Some(mimic) = &joint.mimic {
-                    position = mimic.multiplier.unwrap_or(1.0) * position + mimic.offset.unwrap_or(0.0);
-                }
-                found.insert(joint.name.as_str(), (position, root));
-            }
-            let (position, root) = found[start.name.as_str()];
-            out.push((start, position, root));
-        }
-        Ok(out)
-    }
-
     /// The arm's joints along `chain` from `base` (their bodies still empty), where each chain
     /// link sits on its body, and the frame of the chain's last link in the last body's frame.
     /// Fixed joints merge into the joint after them.
@@ -1042,6 +705,7 @@ impl<'a> Loader<'a> {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+    use super::text::check_xml_depth;
     use super::*;
 
     const INERTIAL: &str = r#"<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>"#;
