@@ -219,22 +219,20 @@ fn locks_that_contradict_a_mimic_exit_2_naming_the_field() {
         "panda-disagreeing.toml",
         "panda_finger_joint1 = 0.02\npanda_finger_joint2 = 0.01",
     );
-    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
-    assert!(
-        run.stderr.contains(
+    run.assert_exit(
+        2,
+        &[
             "arm.urdf.locked.panda_finger_joint2: disagrees with the URDF: the joint follows the \
-             joint 'panda_finger_joint1' by <mimic> (multiplier 1, offset 0), which puts it at 0.02"
-        ),
-        "{}",
-        run.stderr
+           joint 'panda_finger_joint1' by <mimic> (multiplier 1, offset 0), which puts it at 0.02",
+        ],
     );
     let run = check("panda-outside.toml", "panda_finger_joint1 = 0.05");
-    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
-    assert!(
-        run.stderr.contains("arm.urdf.locked.panda_finger_joint1")
-            && run.stderr.contains("is outside the joint's limits [0, 0.04]"),
-        "{}",
-        run.stderr
+    run.assert_exit(
+        2,
+        &[
+            "arm.urdf.locked.panda_finger_joint1",
+            "is outside the joint's limits [0, 0.04]",
+        ],
     );
 }
 
@@ -337,13 +335,7 @@ fn plans_keep_the_urdf_joint_limits_and_the_certificate_checks_them() {
     let other = TempDir::new("joint-limits-tighter");
     let (_, tighter) = limited_ur5(&other, "wrist_3_joint", 0.5 * (lowest + highest), pi);
     std::fs::copy(&tighter, &urdf).unwrap();
-    let run = redplan(&["verify", &plan]);
-    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
-    assert!(
-        run.stderr.contains("joint 6: moves over") && run.stderr.contains("outside its position limits"),
-        "{}",
-        run.stderr
-    );
+    redplan(&["verify", &plan]).assert_exit(2, &["joint 6: moves over", "outside its position limits"]);
 }
 
 #[test]
@@ -352,55 +344,19 @@ fn joint_limits_no_motion_can_keep_exit_1_and_a_seed_outside_them_exits_2() {
     // The elbow's angle is set by the seam's point, whatever the roll: no motion keeps it within
     // [1.70, 1.85] rad along the whole seam.
     let (scenario, _) = limited_ur5(&dir, "elbow_joint", 1.70, 1.85);
-    let run = redplan(&["plan", &scenario, "-q"]);
-    assert_eq!(run.code, 1, "{}{}", run.stdout, run.stderr);
-    assert!(
-        run.stderr.contains("position limits leave no way")
-            && run
-                .stderr
-                .contains("joint 3 'elbow_joint' is outside [1.7, 1.85] rad"),
-        "{}",
-        run.stderr
+    redplan(&["plan", &scenario, "-q"]).assert_exit(
+        1,
+        &[
+            "position limits leave no way",
+            "joint 3 'elbow_joint' is outside [1.7, 1.85] rad",
+        ],
     );
     let (scenario, _) = limited_ur5(&dir, "elbow_joint", -0.1, 0.1);
-    let run = redplan(&["plan", &scenario, "-q"]);
-    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
-    assert!(
-        run.stderr.contains("seed")
-            && run.stderr.contains(
-                "joint 3 ('elbow_joint') is at 1.8195 rad, outside its position limits [-0.1, 0.1]"
-            ),
-        "{}",
-        run.stderr
-    );
-}
-
-#[test]
-fn a_locked_joint_outside_its_limits_is_refused_naming_the_field() {
-    let run = redplan(&["scenario", "--example", "panda-circle"]);
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let locked = run
-        .stdout
-        .lines()
-        .map(|line| {
-            if line.starts_with("panda_finger_joint1") {
-                "panda_finger_joint1 = 1.0"
-            } else {
-                line
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    assert!(locked.contains("panda_finger_joint1 = 1.0"));
-    let dir = TempDir::new("locked");
-    let file = dir.join("panda.toml");
-    std::fs::write(&file, locked).unwrap();
-    let run = redplan(&["scenario", "--check", &file]);
-    assert_eq!(run.code, 2, "{}{}", run.stdout, run.stderr);
-    assert!(
-        run.stderr.contains("arm.urdf.locked.panda_finger_joint1")
-            && run.stderr.contains("outside the joint's limits [0, 0.04]"),
-        "{}",
-        run.stderr
+    redplan(&["plan", &scenario, "-q"]).assert_exit(
+        2,
+        &[
+            "seed",
+            "joint 3 ('elbow_joint') is at 1.8195 rad, outside its position limits [-0.1, 0.1]",
+        ],
     );
 }

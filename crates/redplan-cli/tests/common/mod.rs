@@ -14,6 +14,20 @@ pub struct Run {
     pub stderr: String,
 }
 
+impl Run {
+    /// Asserts the exit code and that stderr holds every one of `words`.
+    pub fn assert_exit(&self, code: i32, words: &[&str]) {
+        assert_eq!(
+            self.code, code,
+            "exit {} with\n{}\n{}",
+            self.code, self.stdout, self.stderr
+        );
+        for w in words {
+            assert!(self.stderr.contains(w), "`{w}` missing from: {}", self.stderr);
+        }
+    }
+}
+
 pub fn redplan(args: &[&str]) -> Run {
     let out = Command::new(env!("CARGO_BIN_EXE_redplan"))
         .args(args)
