@@ -5,6 +5,7 @@
 //! (arguments, scenario or plan files that are wrong, missing or unreadable, settings over their
 //! ranges or over the work budget); 3 an output could not be written (stdout, `--out`, `--csv`,
 //! figure directories: a full disk, a missing or read-only directory).
+pub mod animate;
 mod commands;
 pub mod figures;
 mod progress;
@@ -14,6 +15,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub use commands::animate::AnimateArgs;
 pub use commands::bound::BoundArgs;
 pub use commands::compare::CompareArgs;
 pub use commands::map::MapArgs;
@@ -39,6 +41,9 @@ pub enum Command {
     Plan(PlanArgs),
     /// Draw the paper's figures of a plan file as SVG.
     Plot(PlotArgs),
+    /// Write a plan file's motion as a self-contained animated HTML page (the arm along the
+    /// seam; a spatial arm in three views).
+    Animate(AnimateArgs),
     /// Print the embedded default scenario as TOML, or check a scenario file.
     Scenario(ScenarioArgs),
     /// Replay a plan file in rapier2d (a URDF arm in rapier3d), an independent engine, and check
@@ -186,6 +191,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
     match cli.command {
         Some(Command::Plan(args)) => commands::plan::run(&args),
         Some(Command::Plot(args)) => commands::plot::run(&args),
+        Some(Command::Animate(args)) => commands::animate::run(&args),
         Some(Command::Scenario(args)) => commands::scenario::run(&args),
         Some(Command::Verify(args)) => commands::verify::run(&args),
         Some(Command::Compare(args)) => commands::compare::run(&args),

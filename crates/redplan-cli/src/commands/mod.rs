@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod animate;
 pub mod bound;
 pub mod compare;
 pub mod map;

@@ -36,6 +36,7 @@ use redplan_core::scenario::ArmSpec;
 
 pub use configuration::configuration_space;
 pub use heat_map::{HeatMap, HeatMapCell, heat_map};
+pub(crate) use motion::chain_points;
 pub use motion::motion;
 pub use ra_bounds::ra_bounds;
 pub use torques::{TorqueSeries, engine_torques, torque_ratios, torques};
@@ -128,7 +129,7 @@ pub fn write_all(plan: &Plan, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
 
 /// Every figure needs a motion to draw: at least two samples of the arm's size (what
 /// [`Plan::from_file`] checks; repeated for plans built in code).
-fn check_samples(plan: &Plan) -> anyhow::Result<()> {
+pub(crate) fn check_samples(plan: &Plan) -> anyhow::Result<()> {
     let n = joint_limits(plan)?.len();
     if plan.samples.len() < 2 {
         anyhow::bail!(redplan_core::Error::invalid(

@@ -112,17 +112,7 @@ fn spatial_motion(plan: &Plan, arm: &redplan_core::spatial::SpatialArm) -> anyho
     // The joint origins from the base to the tool point (spatial forward kinematics), in m.
     let frames: Vec<Vec<[f64; 3]>> = strobe_indices(plan.samples.len())
         .into_iter()
-        .map(|index| {
-            let q = &plan.samples[index].q;
-            let mut points = vec![[0.0; 3]];
-            for frame in arm.joint_frames(q)? {
-                let p = frame.translation.vector;
-                points.push([p.x, p.y, p.z]);
-            }
-            let tool = arm.tool_pose(q)?.translation.vector;
-            points.push([tool.x, tool.y, tool.z]);
-            Ok(points)
-        })
+        .map(|index| chain_points(arm, &plan.samples[index].q))
         .collect::<redplan_core::Result<_>>()?;
     let tool: Vec<[f64; 3]> = plan
         .samples
@@ -155,6 +145,22 @@ fn spatial_motion(plan: &Plan, arm: &redplan_core::spatial::SpatialArm) -> anyho
         root.present()?;
     }
     Ok(svg)
+}
+
+/// The base (the world origin), every joint's origin and the tool point of a spatial arm at `q`
+/// (m): the chain as the figures draw it.
+pub(crate) fn chain_points(
+    arm: &redplan_core::spatial::SpatialArm,
+    q: &[f64],
+) -> redplan_core::Result<Vec<[f64; 3]>> {
+    let mut points = vec![[0.0; 3]];
+    for frame in arm.joint_frames(q)? {
+        let p = frame.translation.vector;
+        points.push([p.x, p.y, p.z]);
+    }
+    let tool = arm.tool_pose(q)?.translation.vector;
+    points.push([tool.x, tool.y, tool.z]);
+    Ok(points)
 }
 
 const MARGIN: u32 = 12;
