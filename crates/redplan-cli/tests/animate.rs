@@ -2,7 +2,8 @@
 //! loaded in headless Chromium at two instants (one from the address's `#t=`, one from
 //! `--at`); after the page's script ran, the frames differ and the hand is drawn, in every view,
 //! where the plan's forward kinematics put it (turned into pixels by the view's own scale and
-//! origin). Without Chromium these tests fail and say how to install it.
+//! origin); opened with neither, the page plays. Without Chromium these tests fail and say how
+//! to install it.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -35,19 +36,25 @@ fn chromium() -> &'static str {
 
 /// The DOM of the page at `page` with `fragment` (`#t=...` or nothing) after its script ran.
 fn dump_dom(page: &Path, fragment: &str, scratch: &TempDir) -> String {
+    dump_dom_after(page, fragment, scratch, None)
+}
+
+/// [`dump_dom`], after `budget_ms` of the browser's virtual time when given (the page playing).
+fn dump_dom_after(page: &Path, fragment: &str, scratch: &TempDir, budget_ms: Option<u32>) -> String {
     let url = format!("file://{}{fragment}", page.display());
     static RUNS: AtomicUsize = AtomicUsize::new(0);
     // A profile of its own: browsers of tests running at once do not share one.
     let profile = scratch.join(&format!("profile-{}", RUNS.fetch_add(1, Ordering::Relaxed)));
+    let mut args = vec![
+        "--headless".to_string(),
+        "--no-sandbox".to_string(),
+        "--disable-gpu".to_string(),
+        format!("--user-data-dir={profile}"),
+    ];
+    args.extend(budget_ms.map(|ms| format!("--virtual-time-budget={ms}")));
+    args.extend(["--dump-dom".to_string(), url.clone()]);
     let out = Command::new(chromium())
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            &format!("--user-data-dir={profile}"),
-            "--dump-dom",
-            &url,
-        ])
+        .args(&args)
         .output()
         .expect("chromium runs");
     assert!(
@@ -128,7 +135,8 @@ fn hand_of(plan: &Plan, k: usize) -> [f64; 3] {
 
 /// Animates `plan_file`, loads the page at the instants of the samples 30 % and 70 % into the
 /// plan (the first through `#t=`, the second through `--at`; the page's frames fall between
-/// samples) and checks both frames against the plan; returns the axes of the views.
+/// samples) and checks both frames against the plan, then that the page plays when opened
+/// without either; returns the axes of the views.
 fn check_in_browser(plan_file: &str, scratch: &TempDir) -> Vec<(usize, usize)> {
     let plan = Plan::from_file(Path::new(plan_file)).unwrap();
     let start = plan.samples[0].t;
@@ -184,6 +192,13 @@ fn check_in_browser(plan_file: &str, scratch: &TempDir) -> Vec<(usize, usize)> {
         .fold(0.0, f64::max);
     assert!(moved > 5.0, "the hand moved only {moved} px between the frames");
     assert!(frames[0].iter().zip(&frames[1]).any(|(a, b)| a.arm != b.arm));
+
+    // Without `#t=` the page plays: after a second of the browser's time it is past the start.
+    let (shown, _) = read_frame(&dump_dom_after(Path::new(&playing), "", scratch, Some(1000)));
+    assert!(
+        shown > 0.0 && shown <= duration,
+        "the playing page shows t = {shown}"
+    );
     frames[0].iter().map(|v| v.axes).collect()
 }
 
