@@ -131,7 +131,7 @@ pub fn page(plan: &Plan, obstacles: &[Obstacle], at: Option<f64>) -> anyhow::Res
         .map(|s| [s.x, s.y, s.z.unwrap_or(0.0)])
         .collect();
     let path = every_kth(&path, MAX_PATH_POINTS);
-    let views = layout(&kinematics, &frames, &path);
+    let views = layout(&kinematics, &frames, &path, obstacles);
     Ok(html(&Page {
         plan,
         obstacles,
@@ -213,7 +213,12 @@ impl<'a> Kinematics<'a> {
 /// The views and their scales. A planar arm: its plane, and near the hand when the seam is
 /// small beside the arm. A spatial arm: top, front and side at one scale, so a metre is as long
 /// in each.
-fn layout(kinematics: &Kinematics<'_>, frames: &Frames, path: &[[f64; 3]]) -> Vec<View> {
+fn layout(
+    kinematics: &Kinematics<'_>,
+    frames: &Frames,
+    path: &[[f64; 3]],
+    obstacles: &[Obstacle],
+) -> Vec<View> {
     let arm_and_path: Vec<[f64; 3]> = frames.points.iter().flatten().chain(path).copied().collect();
     let top = HEADER + CAPTION;
     let mut views = Vec::new();
@@ -237,8 +242,8 @@ fn layout(kinematics: &Kinematics<'_>, frames: &Frames, path: &[[f64; 3]]) -> Ve
     };
     match kinematics {
         Kinematics::Planar(_) => {
-            let whole = Window::around(&arm_and_path, (0, 1), 0.06);
-            let near = Window::around(path, (0, 1), 0.25);
+            let whole = Window::with_nearby(&arm_and_path, (0, 1), 0.06, obstacles);
+            let near = Window::with_nearby(path, (0, 1), 0.25, obstacles);
             let zoom = near.width().max(near.height()) < 0.25 * whole.width().max(whole.height());
             let side = if zoom { 460.0 } else { 640.0 };
             place("the arm in its plane (x right, y up)", (0, 1), whole, side, None);
@@ -253,7 +258,7 @@ fn layout(kinematics: &Kinematics<'_>, frames: &Frames, path: &[[f64; 3]]) -> Ve
                 ("side (y right, z up)", (1, 2)),
             ];
             let side = 400.0;
-            let windows = VIEWS.map(|(_, axes)| Window::around(&arm_and_path, axes, 0.06));
+            let windows = VIEWS.map(|(_, axes)| Window::with_nearby(&arm_and_path, axes, 0.06, obstacles));
             let common = windows
                 .iter()
                 .map(|w| ((side - 2.0 * INSET) / w.width()).min((side - 2.0 * INSET) / w.height()))
@@ -297,6 +302,25 @@ impl Window {
             lo: (lo.0 - margin, lo.1 - margin),
             hi: (hi.0 + margin, hi.1 + margin),
         }
+    }
+
+    /// [`Window::around`] `points` and the obstacles that lie wholly near them (within half the
+    /// window's size beyond it): a fixture beside the seam is shown whole, a table or a wall
+    /// larger than the arm's reach is cut at the view's border.
+    fn with_nearby(points: &[[f64; 3]], axes: (usize, usize), pad: f64, obstacles: &[Obstacle]) -> Window {
+        let own = Window::around(points, axes, pad);
+        let (dx, dy) = (own.width() / 2.0, own.height() / 2.0);
+        let mut all = points.to_vec();
+        for extent in obstacles.iter().filter_map(|o| o.shape.extent()) {
+            let near = extent.iter().all(|p| {
+                (own.lo.0 - dx..=own.hi.0 + dx).contains(&p[axes.0])
+                    && (own.lo.1 - dy..=own.hi.1 + dy).contains(&p[axes.1])
+            });
+            if near {
+                all.extend(extent);
+            }
+        }
+        Window::around(&all, axes, pad)
     }
 
     fn width(&self) -> f64 {
@@ -694,6 +718,24 @@ mod tests {
         assert_eq!(fmt_fixed(-0.00001, 2), "0");
         assert_eq!(fmt_fixed(12.0, 3), "12");
         assert_eq!(escape("a<b & \"c\""), "a&lt;b &amp; &quot;c&quot;");
+    }
+
+    #[test]
+    fn views_take_in_the_obstacles_beside_the_arm_not_the_large_ones() {
+        let arm = [[0.0; 3], [1.0, 1.0, 0.0]];
+        let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let obstacle = |shape| Obstacle {
+            name: String::new(),
+            shape,
+        };
+        let fixture = obstacle(Shape::cuboid([1.3, 0.5, 0.0], [0.1; 3], identity));
+        let table = obstacle(Shape::cuboid([0.0, 0.0, -1.0], [10.0, 10.0, 1.0], identity));
+        let window = Window::with_nearby(&arm, (0, 1), 0.0, &[fixture, table]);
+        assert!((window.hi.0 - 1.4).abs() < 1e-5, "{window:?}");
+        assert!(
+            (window.lo.0 - 0.0).abs() < 1e-5 && (window.hi.1 - 1.0).abs() < 1e-5,
+            "{window:?}"
+        );
     }
 
     #[test]

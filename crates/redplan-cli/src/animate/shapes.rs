@@ -65,6 +65,19 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// Points whose bounding box holds the shape, or `None` for an unbounded one.
+    pub(super) fn extent(&self) -> Option<Vec<[f64; 3]>> {
+        let ball = |c: [f64; 3], r: f64| [c.map(|x| x - r), c.map(|x| x + r)];
+        match self {
+            Shape::Ball { center, radius } => Some(ball(*center, *radius).to_vec()),
+            Shape::Capsule { a, b, radius } => Some([ball(*a, *radius), ball(*b, *radius)].concat()),
+            Shape::Hull(points) => Some(points.clone()),
+            Shape::HalfSpace { .. } => None,
+        }
+    }
+}
+
 /// Writes the SVG of every obstacle that shows in `view`; nothing when there are none.
 pub(super) fn draw(obstacles: &[Obstacle], view: &View, out: &mut String) {
     if obstacles.is_empty() {
