@@ -1,5 +1,14 @@
 //! The limits of a joint, in the one shape the planners, the certificate and the bound read.
 
+use std::f64::consts::TAU;
+
+use crate::error::{Error, Result};
+
+/// How far inside its position limits (rad) every planned pose keeps each joint: the motion
+/// between two samples, which the certificate checks against the limits themselves, may bulge a
+/// few micro-radians past the samples.
+pub const POSITION_MARGIN: f64 = 1e-4;
+
 /// The limits of one joint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
@@ -46,6 +55,31 @@ impl JointLimits {
         self.position_min + margin <= q && q <= self.position_max - margin
     }
 
+    /// For a joint whose angle is known only up to whole turns (a planar arm's inverse
+    /// kinematics): the angle q + 2 pi k (k whole) at least `margin` inside both position limits,
+    /// the one nearest the middle of the limits when several are; `None` when none is. `q`
+    /// itself for a joint without position limits.
+    pub fn turn_inside(&self, q: f64, margin: f64) -> Option<f64> {
+        let (lo, hi) = (self.position_min + margin, self.position_max - margin);
+        let r = match (lo.is_finite(), hi.is_finite()) {
+            (false, false) => return Some(q),
+            (true, true) => q + TAU * ((0.5 * (lo + hi) - q) / TAU).round(),
+            (true, false) => q + TAU * ((lo - q) / TAU).ceil(),
+            (false, true) => q + TAU * ((hi - q) / TAU).floor(),
+        };
+        (lo <= r && r <= hi).then_some(r)
+    }
+
+    /// True when angle `q` (up to whole turns when `up_to_turns`) is [`POSITION_MARGIN`] inside
+    /// the position limits: where a planned pose may put the joint.
+    pub fn admits_planned(&self, q: f64, up_to_turns: bool) -> bool {
+        if up_to_turns {
+            self.turn_inside(q, POSITION_MARGIN).is_some()
+        } else {
+            self.admits_position_inside(q, POSITION_MARGIN)
+        }
+    }
+
     /// `|tau| / limit` on the side of the limit that `tau` is on (1 means at the limit).
     pub fn torque_ratio(&self, tau: f64) -> f64 {
         if tau >= 0.0 {
@@ -74,4 +108,65 @@ impl JointLimits {
 pub fn worst_ratio(lo: f64, hi: f64, torque_min: f64, torque_max: f64) -> f64 {
     let side = |t: f64| if t >= 0.0 { t / torque_max } else { t / torque_min };
     side(lo).max(side(hi))
+}
+
+/// Refuses, before any search, a seam on which the position limits leave no way: a station (an
+/// arc length and the configurations reached there, one per redundancy value sampled) where no
+/// configuration keeps every joint [`POSITION_MARGIN`] inside its limits ([`JointLimits::admits_planned`]).
+/// The message names the station, `reached` (where the configurations come from, e.g. "on the
+/// seed's branch") and the joint that is out of its limits at most of them, by `joint_label`
+/// (from 0).
+pub fn check_limits_leave_a_way<Q: AsRef<[f64]>>(
+    limits: &[JointLimits],
+    up_to_turns: bool,
+    reached: &str,
+    joint_label: impl Fn(usize) -> String,
+    stations: impl IntoIterator<Item = (f64, Vec<Q>)>,
+) -> Result<()> {
+    if !limits.iter().any(JointLimits::has_position_limits) {
+        return Ok(());
+    }
+    for (s, configurations) in stations {
+        let mut outside = vec![0_usize; limits.len()];
+        let mut admitted = false;
+        for q in &configurations {
+            let mut within = true;
+            for ((l, &qi), count) in limits.iter().zip(q.as_ref()).zip(outside.iter_mut()) {
+                if !l.admits_planned(qi, up_to_turns) {
+                    *count += 1;
+                    within = false;
+                }
+            }
+            if within {
+                admitted = true;
+                break;
+            }
+        }
+        if admitted || configurations.is_empty() {
+            continue;
+        }
+        let (joint, count) = outside
+            .iter()
+            .enumerate()
+            .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
+            .map(|(k, &c)| (k, c))
+            .unwrap_or((0, 0));
+        let l = &limits[joint];
+        let (lo, hi) = (l.position_min, l.position_max);
+        let why = match configurations.len() {
+            1 => format!(
+                "the one configuration the task leaves {reached} puts {} outside [{lo}, {hi}] rad",
+                joint_label(joint)
+            ),
+            n => format!(
+                "none of the {n} redundancy values reached {reached} keeps every joint within its limits \
+                 ({} is outside [{lo}, {hi}] rad at {count} of them)",
+                joint_label(joint)
+            ),
+        };
+        return Err(Error::NoMotionFound {
+            reason: format!("the joints' position limits leave no way along the seam: at s = {s:.4} m {why}"),
+        });
+    }
+    Ok(())
 }

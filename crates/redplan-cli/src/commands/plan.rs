@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use redplan_core::planner::{PlannerKind, evaluate_speed};
+use redplan_core::planner::{PlannerKind, most_headroom_at_speed};
 use redplan_core::{Elbow, Plan, plan};
 
 use super::verify::{EngineArgs, verify_plan};
@@ -32,8 +32,8 @@ pub struct PlanArgs {
     /// Draw the plan's figures (SVG) into this directory, as `redplan plot` does.
     #[arg(long, value_name = "DIR")]
     pub plot: Option<PathBuf>,
-    /// Evaluate this one hand speed (m/s) instead of searching for the fastest: feasible or not,
-    /// and where it fails.
+    /// Plan at this one hand speed (m/s) instead of searching for the fastest: among the
+    /// planner's motions at it, the one with the most torque headroom; where it fails otherwise.
     #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// No progress bar.
@@ -73,7 +73,9 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let bar = Bar::new(!args.quiet && std::io::stderr().is_terminal());
     let started = Instant::now();
     let result = match args.speed {
-        Some(v) => evaluate_speed(&scenario, kind, v, &bar).map(|verdict| (verdict.plan, verdict.failure)),
+        Some(v) => {
+            most_headroom_at_speed(&scenario, kind, v, &bar).map(|verdict| (verdict.plan, verdict.failure))
+        }
         None => plan(&scenario, kind, &bar).map(|p| (Some(p), None)),
     };
     bar.finish();
@@ -185,10 +187,16 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         format!("torque rate {} of limit\n", rates.join(", "))
     };
     let torque_reference = torque_reference(plan);
+    let headroom = plan.stats.headroom.map_or_else(String::new, |h| {
+        format!(
+            "headroom   {h:.4} = 1 - the worst torque ratio: {}\n",
+            plan.stats.method
+        )
+    });
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
          torque     {} of {torque_reference} (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
-         velocity   {velocity}\n{torque_rate}{}\
+         {headroom}velocity   {velocity}\n{torque_rate}{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,

@@ -75,6 +75,10 @@ pub struct PlanStats {
     /// The global planner: every candidate's certified speed.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub contenders: Vec<Contender>,
+    /// A plan at a speed asked (`plan --speed`): its worst-case torque headroom, 1 - the largest
+    /// torque ratio of its certificate, the most the planner found at that speed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub headroom: Option<f64>,
 }
 
 /// One planner's certified speed in the global planner's competition.
@@ -178,10 +182,13 @@ impl Motion {
             let tau = task.torques(&pose, &js.qd, &js.qdd, true);
             let mut q = js.q;
             // The written motion must be continuous (a closed-form IK wraps its angles, a
-            // periodic redundancy turns a joint by a whole turn at its cut).
+            // periodic redundancy turns a joint by a whole turn at its cut); a joint with position
+            // limits starts at the turn the task chose inside them.
             match out.last() {
                 Some(prev) => unwrap_towards(&mut q, &prev.q),
-                None if task.angles_up_to_turns() => q[0] = wrap_angle(q[0]),
+                None if task.angles_up_to_turns() && !task.limits()[0].has_position_limits() => {
+                    q[0] = wrap_angle(q[0])
+                }
                 None => {}
             }
             let ra = js.ra();
@@ -214,8 +221,49 @@ impl Motion {
                 tau: tau.iter().copied().collect(),
             });
         }
+        if task.angles_up_to_turns() {
+            turn_into_limits(&mut out, task.limits())?;
+        }
         Ok(out)
     }
+}
+
+/// Shifts each joint with position limits, over the whole written motion, by the whole turns
+/// that put all its samples inside the limits (none when they are already): every pose is
+/// inside them up to turns, but a joint whose limits span a turn or more could have been
+/// unwrapped past them. An error naming the joint when no turn fits: it winds farther than its
+/// limits allow.
+fn turn_into_limits(samples: &mut [Sample], limits: &[crate::limits::JointLimits]) -> Result<()> {
+    use std::f64::consts::TAU;
+    for (i, l) in limits.iter().enumerate().filter(|(_, l)| l.has_position_limits()) {
+        let (lo, hi) = samples
+            .iter()
+            .map(|s| s.q[i])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), q| {
+                (lo.min(q), hi.max(q))
+            });
+        let fewest = ((l.position_min - lo) / TAU).ceil();
+        let most = ((l.position_max - hi) / TAU).floor();
+        if fewest > most {
+            let compact = crate::error::compact;
+            return Err(Error::NoMotionFound {
+                reason: format!(
+                    "joint {} moves over {} rad along the motion, more than its position limits [{}, {}] rad leave",
+                    i + 1,
+                    compact(hi - lo),
+                    compact(l.position_min),
+                    compact(l.position_max)
+                ),
+            });
+        }
+        let turns = 0.0_f64.clamp(fewest, most);
+        if turns != 0.0 {
+            for s in samples.iter_mut() {
+                s.q[i] += TAU * turns;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Shifts each angle by a multiple of 2 pi to lie within pi of `reference`.

@@ -28,6 +28,14 @@ pub struct Link {
     /// amplifier cannot change the torque faster (docs/design.md, "Smooth motion").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_rate_max: Option<f64>,
+    /// Optional lowest joint angle q_i (rad): the angle of link i relative to link i - 1 (to the
+    /// x axis for the first link), counter-clockwise positive (docs/scenario.md, "Joint position
+    /// limits").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_min: Option<f64>,
+    /// Optional highest joint angle q_i (rad); see `position_min`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_max: Option<f64>,
 }
 
 impl Link {
@@ -42,6 +50,8 @@ impl Link {
             torque_max: torque_limit,
             velocity_max: None,
             torque_rate_max: None,
+            position_min: None,
+            position_max: None,
         }
     }
 
@@ -76,6 +86,8 @@ impl Arm {
             .map(|l| JointLimits {
                 velocity_max: l.velocity_max,
                 torque_rate_max: l.torque_rate_max,
+                position_min: l.position_min.unwrap_or(f64::NEG_INFINITY),
+                position_max: l.position_max.unwrap_or(f64::INFINITY),
                 ..JointLimits::torques(l.torque_min, l.torque_max)
             })
             .collect()
@@ -113,6 +125,13 @@ impl Arm {
     /// True when some joint has a velocity limit.
     pub fn has_velocity_limits(&self) -> bool {
         self.links.iter().any(|l| l.velocity_max.is_some())
+    }
+
+    /// True when some joint has a position limit.
+    pub fn has_position_limits(&self) -> bool {
+        self.links
+            .iter()
+            .any(|l| l.position_min.is_some() || l.position_max.is_some())
     }
 
     /// True when some joint has a torque-rate limit.
@@ -173,6 +192,23 @@ impl Arm {
             }
             if let Some(rate) = link.torque_rate_max {
                 positive(&f("torque_rate_max"), rate)?;
+            }
+            for (name, bound) in [
+                ("position_min", link.position_min),
+                ("position_max", link.position_max),
+            ] {
+                if let Some(q) = bound {
+                    finite(&f(name), q)?;
+                }
+            }
+            if let (Some(lo), Some(hi)) = (link.position_min, link.position_max)
+                && lo >= hi
+            {
+                return Err(Error::invalid(
+                    f("position_max"),
+                    hi,
+                    format!("must be above position_min {lo}"),
+                ));
             }
         }
         Ok(())

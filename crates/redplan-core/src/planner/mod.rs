@@ -304,6 +304,18 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
     found: Found,
     start: Instant,
 ) -> Result<Plan> {
+    certified_motion(task, scenario, path, kind, found, start).map(|(plan, _)| plan)
+}
+
+/// [`certified_plan`] with the motion the plan was written from.
+fn certified_motion<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &dyn ArcLengthPath,
+    kind: PlannerKind,
+    found: Found,
+    start: Instant,
+) -> Result<(Plan, Motion)> {
     let mut last_failure = String::from("the search produced no candidate motion");
     for candidate in &found.candidates {
         // A smooth profile or a torque-rate limit reshapes or retimes the motion first.
@@ -324,7 +336,8 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
                     resolution: &found.resolution,
                     start,
                 };
-                return Ok(assemble_plan(scenario, from, &retimed, samples, certificate));
+                let plan = assemble_plan(scenario, from, &retimed, samples, certificate);
+                return Ok((plan, retimed));
             }
             last_failure = format!(
                 "the motion at {} m/s fails its certificate: {}",
@@ -479,5 +492,130 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         plan: None,
         failure: Some(failure),
         motion: Some(written),
+    })
+}
+
+/// The largest torque ratio of a plan's certificate (against the limits it plans against).
+fn max_torque_ratio(plan: &Plan) -> f64 {
+    plan.certificate
+        .max_torque_ratio
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+}
+
+/// Bisection steps on the torque scale of [`most_headroom_at_speed`] and the scale's resolution
+/// (a fraction of the limits) at which it stops.
+const HEADROOM_STEPS: usize = 8;
+const HEADROOM_RESOLUTION: f64 = 5e-3;
+
+/// `plan --speed V`: among the planner's motions at `speed`, the one with the largest worst-case
+/// torque headroom (1 - its largest torque ratio), the headroom in `stats.headroom` and how it
+/// was found in `stats.method`. Without gravity and joint speed limits ([`ArmTask::homogeneous`])
+/// torques scale with v^2, so the planner's fastest motion slowed to `speed` is its motion with
+/// the smallest torque ratios there, (speed / fastest)^2 of the fastest's; otherwise the
+/// smallest torque scale alpha in (0, 1] at which the planner still finds a motion at `speed`
+/// with its torque limits scaled by alpha is found by bisection, each motion certified against
+/// the true limits. The motion [`evaluate_speed`] finds competes too, so the headroom is never
+/// below its; where that finds none, the verdict is its.
+pub fn most_headroom_at_speed(
+    scenario: &Scenario,
+    kind: PlannerKind,
+    speed: f64,
+    progress: &dyn Progress,
+) -> Result<SpeedVerdict> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
+    }
+    let start = Instant::now();
+    let (task, path) = prepare(scenario, kind)?;
+    crate::scenario::budget::check_speed(scenario, kind, speed)?;
+    let first = with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))?;
+    let Some(first_plan) = first.plan.clone() else {
+        return Ok(first);
+    };
+    let first_ratio = max_torque_ratio(&first_plan);
+    let mut rollouts = first_plan.stats.rollouts;
+    let mut best = first_plan;
+    let homogeneous = with_task!(&task, t => t.homogeneous());
+    let how = if homogeneous {
+        let mut how = "torques scale with the speed squared (no gravity, no joint speed limits)".to_string();
+        // Only the paper planner's motion depends on the speed it searches at: every other
+        // planner's motion at a speed already is its fastest profile slowed to it.
+        if kind == PlannerKind::Paper {
+            let fastest = with_task!(&task, t => run(t, scenario, &path, kind, progress)
+                .and_then(|found| certified_motion(t, scenario, &path, kind, found, start)));
+            if let Ok((fast, motion)) = fastest
+                && speed <= fast.speed
+            {
+                rollouts += fast.stats.rollouts;
+                let slowed = motion.at_speed(speed);
+                let samples = with_task!(&task, t => slowed.samples(t, &path))?;
+                let certificate = certify(scenario, speed, &samples);
+                if certificate.ok {
+                    let from = Provenance {
+                        kind,
+                        redundancy: 1,
+                        rollouts: 0,
+                        resolution: "",
+                        start,
+                    };
+                    let plan = assemble_plan(scenario, from, &slowed, samples, certificate);
+                    how = format!(
+                        "{how}, so it is the fastest motion ({} m/s, largest torque ratio {:.4}) slowed to this speed: (speed / fastest)^2 = {:.4} of its torques",
+                        crate::error::compact(fast.speed),
+                        max_torque_ratio(&fast),
+                        (speed / fast.speed).powi(2)
+                    );
+                    if max_torque_ratio(&plan) < max_torque_ratio(&best) {
+                        best = plan;
+                    }
+                }
+            }
+        }
+        how
+    } else {
+        let tolerance = scenario.planner.certificate.tolerance;
+        let (mut lo, mut hi) = (0.0, max_torque_ratio(&best));
+        let mut steps = 0;
+        while steps < HEADROOM_STEPS && hi - lo > HEADROOM_RESOLUTION {
+            steps += 1;
+            let alpha = 0.5 * (lo + hi);
+            let scaled = task.with_torques_scaled(alpha);
+            let verdict =
+                with_task!(&scaled, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))?;
+            match verdict.plan {
+                Some(plan) if max_torque_ratio(&plan) <= alpha * (1.0 + tolerance) => {
+                    rollouts += plan.stats.rollouts;
+                    hi = max_torque_ratio(&plan).min(alpha);
+                    if max_torque_ratio(&plan) < max_torque_ratio(&best) {
+                        best = plan;
+                    }
+                }
+                other => {
+                    rollouts += other.map_or(0, |p| p.stats.rollouts);
+                    lo = alpha;
+                }
+            }
+        }
+        format!(
+            "bisection on the scale of the torque limits, {steps} searches at this speed, none finding a motion within {:.4} of the limits",
+            lo
+        )
+    };
+    let headroom = 1.0 - max_torque_ratio(&best);
+    best.stats.method = format!(
+        "the most torque headroom the {kind} planner finds at {} m/s: {how}; the first motion found at this speed leaves {:.4}",
+        crate::error::compact(speed),
+        1.0 - first_ratio
+    );
+    best.stats.headroom = Some(headroom);
+    best.stats.rollouts = rollouts;
+    best.stats.wall_time_s = start.elapsed().as_secs_f64();
+    Ok(SpeedVerdict {
+        speed,
+        plan: Some(best.clone()),
+        failure: None,
+        motion: Some(best),
     })
 }

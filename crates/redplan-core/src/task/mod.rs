@@ -236,6 +236,21 @@ impl PreparedTask {
     pub fn dof(&self) -> usize {
         with_task!(self, t => t.limits().len())
     }
+
+    /// The same task planning against `factor` (in (0, 1]) of every torque limit it plans
+    /// against now: a search for a motion with that much torque left in reserve.
+    pub fn with_torques_scaled(&self, factor: f64) -> PreparedTask {
+        let mut scaled = self.clone();
+        let limits = match &mut scaled {
+            PreparedTask::Planar2(t) => t.limits_mut(),
+            PreparedTask::Planar3(t) => t.limits_mut(),
+            PreparedTask::Planar4(t) => t.limits_mut(),
+            PreparedTask::Spatial6(t) => t.limits_mut(),
+            PreparedTask::Spatial7(t) => t.limits_mut(),
+        };
+        JointLimits::reserve(limits, 1.0 - factor);
+        scaled
+    }
 }
 
 /// Validates the scenario and builds its task: the arm, the path and the task section must fit

@@ -86,6 +86,9 @@ pub struct PlanarTask<const N: usize> {
     ik: Ik<N>,
     /// The box of base parameters a robust plan holds against (`planner.model_error`).
     parameter_box: Option<ParameterBox>,
+    /// True when some joint has a position limit: every pose then computes its angles and
+    /// refuses one that puts a joint outside.
+    position_limited: bool,
 }
 
 /// Link whose absolute angle is eta (0-based).
@@ -152,12 +155,73 @@ impl<const N: usize> PlanarTask<N> {
             redundant,
             ik: Ik::Newton([None, None]),
             parameter_box: None,
+            position_limited: arm.has_position_limits(),
         };
         task.ik = match Arm3::new(arm) {
             Some(arm3) if closed_form && held.is_none() && N == 3 => Ik::ClosedForm(arm3),
             _ => Ik::Newton(newton_atlases(&task, path)),
         };
+        if task.position_limited {
+            task.check_limits_leave_a_way(path)?;
+        }
         Ok(task)
+    }
+
+    /// Refuses, before any search, a path on which the position limits leave no way on any
+    /// branch the task plans on: an arc length of the atlas's grid where no redundancy value
+    /// keeps every joint inside its limits (up to whole turns).
+    fn check_limits_leave_a_way(&self, path: &Path) -> Result<()> {
+        let grid = atlas_grid(self, path);
+        let mut first_failure = None;
+        for &branch in &self.branches {
+            let stations = (0..grid.s_nodes).map(|i| {
+                let s = grid.s_of(i);
+                let point = path.at(s);
+                let reached: Vec<[f64; N]> = (0..grid.eta_nodes)
+                    .filter_map(|j| match &self.ik {
+                        Ik::ClosedForm(arm3) => self
+                            .closed_form_pose(arm3, &point, grid.eta_of(j), branch, true)
+                            .map(|p| p.q),
+                        Ik::Newton(atlases) => atlases[usize::from(branch == Elbow::Negative)]
+                            .as_ref()
+                            .and_then(|a| a.node(i, j)),
+                    })
+                    .map(Into::into)
+                    .collect();
+                (s, reached)
+            });
+            let reached = format!("on the {} elbow branch", branch.name());
+            match crate::limits::check_limits_leave_a_way(
+                &self.limits,
+                true,
+                &reached,
+                |k| format!("joint {}", k + 1),
+                stations,
+            ) {
+                Ok(()) => return Ok(()),
+                Err(e) => {
+                    first_failure.get_or_insert(e);
+                }
+            }
+        }
+        first_failure.map_or(Ok(()), Err)
+    }
+
+    /// The pose without the position limits: q as the inverse kinematics gives it.
+    fn free_pose(
+        &self,
+        s: f64,
+        point: &PathPoint,
+        eta: f64,
+        branch: Elbow,
+    ) -> Option<Pose<N, PlanarCache<N>>> {
+        match &self.ik {
+            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, true),
+            Ik::Newton(atlases) => atlases[usize::from(branch == Elbow::Negative)]
+                .as_ref()?
+                .seeds(s, eta)
+                .find_map(|seed| self.newton(point, eta, branch, &seed)),
+        }
     }
 
     /// Holds `margin` of every torque limit in reserve and, with a model error, plans against
@@ -168,6 +232,11 @@ impl<const N: usize> PlanarTask<N> {
             .map(|e| ParameterBox::of_arm(&self.arm, e))
             .transpose()?;
         Ok(())
+    }
+
+    /// The joint limits, to scale the torque limits.
+    pub(crate) fn limits_mut(&mut self) -> &mut [JointLimits] {
+        &mut self.limits
     }
 
     /// The arm.
@@ -439,14 +508,7 @@ impl<const N: usize> Solve<N> for OnBranch<'_, N> {
 /// back along s, else from the previous eta at this s, else from a cold start
 /// ([`Atlas::by_sweep`]; Newton itself refuses a solution off the branch).
 fn newton_atlases<const N: usize>(task: &PlanarTask<N>, path: &Path) -> [Option<Atlas<N>>; 2] {
-    let eta_nodes = if task.redundant { ATLAS_ETA_NODES } else { 1 };
-    let grid = AtlasGrid::along(
-        path.length(),
-        ATLAS_SPACING,
-        ATLAS_MIN_NODES,
-        ATLAS_MAX_NODES,
-        eta_nodes,
-    );
+    let grid = atlas_grid(task, path);
     Elbow::BOTH.map(|branch| {
         task.branches.contains(&branch).then(|| {
             let solver = OnBranch { task, path, branch };
@@ -455,6 +517,18 @@ fn newton_atlases<const N: usize>(task: &PlanarTask<N>, path: &Path) -> [Option<
             })
         })
     })
+}
+
+/// The grid of the atlas along `path`: one eta node without redundancy.
+fn atlas_grid<const N: usize>(task: &PlanarTask<N>, path: &Path) -> AtlasGrid {
+    let eta_nodes = if task.redundant { ATLAS_ETA_NODES } else { 1 };
+    AtlasGrid::along(
+        path.length(),
+        ATLAS_SPACING,
+        ATLAS_MIN_NODES,
+        ATLAS_MAX_NODES,
+        eta_nodes,
+    )
 }
 
 /// Newton from a spread of starting configurations on the branch.
@@ -550,13 +624,14 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
     }
 
     fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, PlanarCache<N>>> {
-        match &self.ik {
-            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, true),
-            Ik::Newton(atlases) => atlases[usize::from(branch == Elbow::Negative)]
-                .as_ref()?
-                .seeds(s, eta)
-                .find_map(|seed| self.newton(point, eta, branch, &seed)),
+        let mut pose = self.free_pose(s, point, eta, branch)?;
+        if self.position_limited {
+            // Each joint's angle is the turn of it inside its limits (docs/scenario.md).
+            for (qi, l) in pose.q.iter_mut().zip(&self.limits) {
+                *qi = l.turn_inside(*qi, crate::limits::POSITION_MARGIN)?;
+            }
         }
+        Some(pose)
     }
 
     #[inline]
@@ -568,8 +643,10 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         branch: Elbow,
     ) -> Option<Pose<N, PlanarCache<N>>> {
         match &self.ik {
-            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, false),
-            Ik::Newton(_) => self.pose(s, point, eta, branch),
+            Ik::ClosedForm(arm3) if !self.position_limited => {
+                self.closed_form_pose(arm3, point, eta, branch, false)
+            }
+            _ => self.pose(s, point, eta, branch),
         }
     }
 

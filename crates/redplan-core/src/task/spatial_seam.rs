@@ -41,10 +41,7 @@ const ATLAS_SPACING: f64 = 2e-3;
 const ATLAS_MIN_NODES: usize = 17;
 const ATLAS_MAX_NODES: usize = 513;
 const ATLAS_ETA_NODES: usize = 96;
-/// How far inside its position limits (rad) every planned pose keeps each joint: the motion
-/// between two samples, which the certificate checks against the limits themselves, may bulge a
-/// few micro-radians past the samples.
-pub const POSITION_MARGIN: f64 = 1e-4;
+pub use crate::limits::POSITION_MARGIN;
 /// Largest joint motion (rad) between neighbouring atlas nodes or from a node to a query: more
 /// means Newton left the branch.
 const MAX_JUMP: f64 = 0.5;
@@ -190,55 +187,27 @@ fn check_within_position_limits(arm: &SpatialArm, limits: &[JointLimits], seed: 
 
 /// Refuses, before any search, a seam on which the position limits leave no way: an arc length
 /// where no node of the atlas (every eta sampled on the seed's branch) keeps every joint within
-/// its limits. The message names the joint that is out of its limits at most of those nodes.
+/// its limits.
 fn check_limits_leave_a_way<const N: usize>(
     arm: &SpatialArm,
     limits: &[JointLimits],
     atlas: &Atlas<N>,
 ) -> Result<()> {
     let grid = atlas.grid();
-    for i in 0..grid.s_nodes {
-        let mut outside = vec![0_usize; limits.len()];
-        let mut reached = 0;
-        let mut admitted = false;
-        for q in (0..grid.eta_nodes).filter_map(|j| atlas.node(i, j)) {
-            reached += 1;
-            let mut within = true;
-            for ((l, &qi), count) in limits.iter().zip(q.iter()).zip(outside.iter_mut()) {
-                if !l.admits_position_inside(qi, POSITION_MARGIN) {
-                    *count += 1;
-                    within = false;
-                }
-            }
-            if within {
-                admitted = true;
-                break;
-            }
-        }
-        if admitted || reached == 0 {
-            continue;
-        }
-        let (joint, count) = outside
-            .iter()
-            .enumerate()
-            .max_by_key(|&(k, c)| (*c, std::cmp::Reverse(k)))
-            .map(|(k, &c)| (k, c))
-            .unwrap_or((0, 0));
-        let l = &limits[joint];
-        return Err(Error::NoMotionFound {
-            reason: format!(
-                "the joints' position limits leave no way along the seam: at s = {:.4} m none of the {reached} \
-                 redundancy values reached on the seed's branch keeps every joint within its limits \
-                 (joint {} '{}' is outside [{}, {}] rad at {count} of them)",
-                grid.s_of(i),
-                joint + 1,
-                arm.joints()[joint].name,
-                l.position_min,
-                l.position_max
-            ),
-        });
-    }
-    Ok(())
+    let stations = (0..grid.s_nodes).map(|i| {
+        let reached: Vec<[f64; N]> = (0..grid.eta_nodes)
+            .filter_map(|j| atlas.node(i, j))
+            .map(Into::into)
+            .collect();
+        (grid.s_of(i), reached)
+    });
+    crate::limits::check_limits_leave_a_way(
+        limits,
+        false,
+        "on the seed's branch",
+        |k| format!("joint {} '{}'", k + 1, arm.joints()[k].name),
+        stations,
+    )
 }
 
 impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
@@ -273,7 +242,7 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
             .limits
             .iter()
             .zip(q.iter())
-            .all(|(l, &qi)| l.admits_position_inside(qi, POSITION_MARGIN));
+            .all(|(l, &qi)| l.admits_planned(qi, false));
         if !within {
             return None;
         }

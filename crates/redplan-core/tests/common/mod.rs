@@ -42,6 +42,8 @@ pub fn random_arm(rng: &mut Rng, n: usize, gravity: f64) -> Arm {
             torque_max: rng.uniform(0.5, 10.0),
             velocity_max: None,
             torque_rate_max: None,
+            position_min: None,
+            position_max: None,
         };
         builder = builder.link(link);
     }
