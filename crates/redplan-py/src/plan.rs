@@ -6,7 +6,9 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use redplan_core::planner::{PlannerKind, SpeedFailure, SpeedVerdict, evaluate_speed};
+use redplan_core::planner::{
+    PlannerKind, SpeedFailure, SpeedVerdict, evaluate_speed, most_headroom_at_speed,
+};
 use redplan_core::scenario::ArmSpec;
 use redplan_core::{NoProgress, Plan, Sample, Scenario};
 
@@ -391,16 +393,27 @@ fn to_verdict(kind: PlannerKind, verdict: SpeedVerdict) -> PyVerdict {
     }
 }
 
-/// Runs `evaluate_speed` with the GIL released.
-fn run_evaluate(py: Python<'_>, scenario: Scenario, kind: PlannerKind, speed: f64) -> PyResult<PyVerdict> {
+/// The core's answer at one speed: the first motion found ([`evaluate_speed`]) or the one with
+/// the most torque headroom ([`most_headroom_at_speed`]).
+type AtSpeed = fn(&Scenario, PlannerKind, f64, &NoProgress) -> redplan_core::Result<SpeedVerdict>;
+
+/// Runs `at_speed` with the GIL released.
+fn run_evaluate(
+    py: Python<'_>,
+    scenario: Scenario,
+    kind: PlannerKind,
+    speed: f64,
+    at_speed: AtSpeed,
+) -> PyResult<PyVerdict> {
     let verdict = py
-        .detach(|| evaluate_speed(&scenario, kind, speed, &NoProgress))
+        .detach(|| at_speed(&scenario, kind, speed, &NoProgress))
         .py_err(py)?;
     Ok(to_verdict(kind, verdict))
 }
 
 /// Plans the scenario: the fastest certified constant hand speed with `planner` ("paper",
-/// "global", "pinv" or "fixed"), or, with `speed`, a certified plan at exactly that speed.
+/// "global", "pinv" or "fixed"), or, with `speed`, a certified plan at exactly that speed: the
+/// one with the most torque headroom (`stats["headroom"]`), as `redplan plan --speed` gives.
 /// Keywords override the planner's settings (e.g. `dt=1e-4, eta_count=24` for the paper planner;
 /// `eta_count`, `samples` for pinv and fixed; `elbow`, `periodic` for any). Raises
 /// `ScenarioError` for bad input and `InfeasibleError` when no motion keeps the limits.
@@ -425,7 +438,9 @@ pub fn plan(
             })
         }
         Some(v) => {
-            let verdict = run_evaluate(py, scenario, kind, v)?;
+            let verdict = run_evaluate(py, scenario, kind, v, |s, k, v, p| {
+                most_headroom_at_speed(s, k, v, p)
+            })?;
             match verdict.plan {
                 Some(p) => Ok(p),
                 None => {
@@ -457,5 +472,5 @@ pub fn evaluate(
 ) -> PyResult<PyVerdict> {
     let kind: PlannerKind = planner.parse().py_err(py)?;
     let scenario = with_planner_settings(py, &scenario.inner, kind, settings)?;
-    run_evaluate(py, scenario, kind, speed)
+    run_evaluate(py, scenario, kind, speed, |s, k, v, p| evaluate_speed(s, k, v, p))
 }

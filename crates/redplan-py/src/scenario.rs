@@ -401,7 +401,8 @@ impl PyScenario {
     }
 
     /// Changes fields of link `index` (0-based): length, mass, com, inertia, torque_min,
-    /// torque_max, velocity_max (None removes the velocity limit).
+    /// torque_max, velocity_max, torque_rate_max, position_min, position_max (None removes an
+    /// optional limit).
     #[pyo3(signature = (index, **fields))]
     fn set_link(
         &mut self,
@@ -441,7 +442,7 @@ impl PyScenario {
             for (key, value) in fields.iter() {
                 let key: String = key.extract()?;
                 let field = format!("arm.links[{index}].{key}");
-                // Every field of a link is a number (velocity_max may be None).
+                // Every field of a link is a number (an optional limit may be None).
                 let numeric = value.is_none()
                     || value.extract::<f64>().is_ok() && !value.is_instance_of::<pyo3::types::PyBool>();
                 if !numeric {

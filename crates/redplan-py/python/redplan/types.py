@@ -82,7 +82,8 @@ class PlanStats(_PlanStatsKeys, total=False):
     ``method`` (how the speed was found when not by the planner's own search), ``resolution``
     (where the global planner's search ended, in words), and of the global planner
     ``own_speed`` (its own search's certified speed), ``source`` (whose motion won, when not its
-    own) and ``contenders``.
+    own) and ``contenders``; of a plan at a given speed, ``headroom`` (1 - its largest torque
+    ratio, the most the planner found at that speed).
     """
 
     method: str
@@ -90,6 +91,7 @@ class PlanStats(_PlanStatsKeys, total=False):
     own_speed: float
     source: str
     contenders: List[Contender]
+    headroom: float
 
 
 class Resolution(TypedDict):
