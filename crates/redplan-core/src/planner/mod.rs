@@ -538,7 +538,9 @@ pub fn most_headroom_at_speed(
     let mut rollouts = first_plan.stats.rollouts;
     let mut best = first_plan;
     let homogeneous = with_task!(&task, t => t.homogeneous());
-    let how = if homogeneous {
+    let how = if task.redundancy() == 0 {
+        "the task leaves no redundancy, so one joint path and one motion at this speed".to_string()
+    } else if homogeneous {
         let mut how = "torques scale with the speed squared (no gravity, no joint speed limits)".to_string();
         // Only the paper planner's motion depends on the speed it searches at: every other
         // planner's motion at a speed already is its fastest profile slowed to it.
