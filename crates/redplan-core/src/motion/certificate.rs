@@ -274,15 +274,15 @@ impl CheckedArm {
                 vel_err.max(acc_err)
             }
             CheckedArm::Spatial { arm, seam, hold, .. } => {
-                // A 3D seam is tangent-continuous, so only the curvature can differ at a joint:
-                // the left limit is the previous piece's end.
-                let at_s = if left_limit {
-                    (sample.s - 1e-12 * length).max(0.0)
+                // A 3D seam is tangent-continuous and its tool axis turns at one rate along it,
+                // so only the curvature can differ at a joint: the left limit is the previous
+                // piece's end.
+                let point = if left_limit {
+                    seam.at_left(sample.s)
                 } else {
-                    sample.s
+                    seam.at(sample.s)
                 };
-                let point = seam.at(at_s);
-                let held = hold.field().at(at_s);
+                let held = hold.field().at(sample.s);
                 let (Ok(j), Ok(jdqd)) = (arm.jacobian(&sample.q), arm.jdot_qd(&sample.q, &sample.qd)) else {
                     return f64::INFINITY;
                 };

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::piecewise::{CurvePoint, Piecewise};
+use crate::piecewise::{CurvePoint, JOINT_SNAP, Piecewise};
 
 /// How far two pieces of a chain may be apart where they meet (m).
 pub const JOINT_GAP_TOLERANCE: f64 = 1e-9;
@@ -349,9 +349,17 @@ impl Seam3 {
         self.pieces.joints()
     }
 
-    /// The seam at s, clamped to [0, L]; at a joint the later piece.
+    /// The seam at s, clamped to [0, L]; at a joint (within [`JOINT_SNAP`] of the length: the
+    /// rounding of s = v t) the piece that starts there.
     pub fn at(&self, s: f64) -> SeamPoint3 {
-        let (piece, u) = self.pieces.locate(s, 0.0);
+        let (piece, u) = self.pieces.locate(s, JOINT_SNAP * self.length());
+        piece.at(u)
+    }
+
+    /// Like [`Seam3::at`], but at a joint the piece that ends there (the left limit: the
+    /// position and tangent are the same, the curvature may jump).
+    pub fn at_left(&self, s: f64) -> SeamPoint3 {
+        let (piece, u) = self.pieces.locate_left(s, JOINT_SNAP * self.length());
         piece.at(u)
     }
 

@@ -310,6 +310,10 @@ impl SeamSolver<7> for FullPoseTask {
         })
     }
 
+    fn arc_length(&self, pose: &Pose<7, FullPoseCache>) -> f64 {
+        pose.cache.s
+    }
+
     fn rates(&self, pose: &Pose<7, FullPoseCache>, v: f64, eta_dot: f64) -> Joints<7> {
         let t = self.seam.at(pose.cache.s).tangent * v;
         let w = self.axis.at(pose.cache.s).omega * v;
@@ -319,12 +323,13 @@ impl SeamSolver<7> for FullPoseTask {
     fn accelerations(
         &self,
         pose: &Pose<7, FullPoseCache>,
+        curvature: &Vector3<f64>,
         v: f64,
         _qd: &Joints<7>,
         jdot_qd: &Vector6<f64>,
         eta_ddot: f64,
     ) -> Joints<7> {
-        let k = self.seam.at(pose.cache.s).curvature * (v * v);
+        let k = curvature * (v * v);
         let wd = self.axis.at(pose.cache.s).omega_rate * (v * v);
         pose.cache.a_inv * task_rhs(k, wd, jdot_qd, eta_ddot)
     }

@@ -114,17 +114,17 @@ impl ArcLengthPath for ScenarioPath {
 }
 
 /// The planners see a 3D seam through its arc length, joints and pieces; the point they hand to
-/// the task is planar and means nothing here (NaN), since a spatial task evaluates its own seam
-/// at the pose's s.
+/// the task is planar and means nothing here (NaN) but the side of a joint it was taken from
+/// ([`left_limit`]), since a spatial task evaluates its own seam at the pose's s.
 impl ArcLengthPath for Seam3 {
     fn length(&self) -> f64 {
         Seam3::length(self)
     }
     fn at(&self, _s: f64) -> PathPoint {
-        no_planar_point()
+        no_planar_point(false)
     }
     fn at_left(&self, _s: f64) -> PathPoint {
-        no_planar_point()
+        no_planar_point(true)
     }
     fn joints(&self) -> &[f64] {
         Seam3::joints(self)
@@ -138,11 +138,19 @@ impl ArcLengthPath for Seam3 {
     }
 }
 
-fn no_planar_point() -> PathPoint {
+/// The point a 3D seam hands its task: NaN, but for its tangent's x, which is -1 for the left
+/// limit at a joint ([`ArcLengthPath::at_left`]) and +1 otherwise.
+fn no_planar_point(left: bool) -> PathPoint {
     let nan = nalgebra::Vector2::repeat(f64::NAN);
     PathPoint {
         position: nan,
-        tangent: nan,
+        tangent: nalgebra::Vector2::new(if left { -1.0 } else { 1.0 }, f64::NAN),
         curvature: nan,
     }
+}
+
+/// True when a 3D seam's point was taken as the left limit at a joint (the piece that ends
+/// there): a spatial task then takes the seam's curvature from that piece.
+pub(crate) fn left_limit(point: &PathPoint) -> bool {
+    point.position.x.is_nan() && point.tangent.x == -1.0
 }

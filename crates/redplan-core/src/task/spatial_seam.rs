@@ -8,9 +8,11 @@
 //! task Jacobian gives. The atlas, the limits, gravity and the dynamics are the same and live
 //! here once.
 //!
-//! The task ignores the planar `PathPoint` the seam passes: its own 3D seam gives the point,
-//! tangent and curvature at s (on a tangent-continuous seam only the curvature differs between
-//! the two sides of a joint; `at(s)` takes the later piece).
+//! The task takes the point, tangent and curvature at s from its own 3D seam; of the planar
+//! `PathPoint` the planners pass it reads only which side of a joint it stands on
+//! ([`crate::task::path::left_limit`]): a seam is tangent-continuous and its tool axis turns at
+//! one rate along it (a leaning axis on a seam whose curvature jumps is refused), so only the
+//! curvature, hence the joint accelerations, differ between the two sides.
 
 use nalgebra::{Vector3, Vector6};
 
@@ -74,14 +76,19 @@ pub trait SeamSolver<const N: usize>: Solve<N> + Sync {
     /// The pose at a solution q at arc length s; `None` at a singularity.
     fn pose_from(&self, s: f64, q: Joints<N>) -> Option<Pose<N, Self::Cache>>;
 
+    /// The arc length a pose was solved at.
+    fn arc_length(&self, pose: &Pose<N, Self::Cache>) -> f64;
+
     /// Joint rates at hand speed `v` and redundancy rate `eta_dot`.
     fn rates(&self, pose: &Pose<N, Self::Cache>, v: f64, eta_dot: f64) -> Joints<N>;
 
     /// Joint accelerations at constant hand speed `v`, joint rates `qd` (with the tool's
-    /// `jdot_qd` = Jdot qd) and redundancy acceleration `eta_ddot`.
+    /// `jdot_qd` = Jdot qd) and redundancy acceleration `eta_ddot`, the seam's curvature vector
+    /// f'' at the pose's arc length being `curvature` (from the side of a joint the planner asks).
     fn accelerations(
         &self,
         pose: &Pose<N, Self::Cache>,
+        curvature: &Vector3<f64>,
         v: f64,
         qd: &Joints<N>,
         jdot_qd: &Vector6<f64>,
@@ -287,7 +294,7 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
     fn joint_accelerations(
         &self,
         pose: &Pose<N, T::Cache>,
-        _point: &PathPoint,
+        point: &PathPoint,
         v: f64,
         qd: &Joints<N>,
         eta_ddot: f64,
@@ -297,7 +304,15 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
             .arm()
             .jdot_qd(pose.q.as_slice(), qd.as_slice())
             .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
-        self.task.accelerations(pose, v, qd, &jdot_qd, eta_ddot)
+        let seam = self.task.seam();
+        let s = self.task.arc_length(pose);
+        let curvature = if crate::task::path::left_limit(point) {
+            seam.at_left(s).curvature
+        } else {
+            seam.at(s).curvature
+        };
+        self.task
+            .accelerations(pose, &curvature, v, qd, &jdot_qd, eta_ddot)
     }
 
     fn torques(

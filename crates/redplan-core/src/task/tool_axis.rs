@@ -212,12 +212,13 @@ impl ToolAxisTask {
     fn accelerations_rhs(
         &self,
         s: f64,
+        curvature: &Vector3<f64>,
         v: f64,
         w: &Vector3<f64>,
         eta_ddot: f64,
         jdot_qd: &Vector6<f64>,
     ) -> Vector6<f64> {
-        let k = self.seam.at(s).curvature * (v * v);
+        let k = curvature * (v * v);
         let at = self.axis.at(s);
         let wd = if self.axis.is_constant() {
             at.axis * eta_ddot
@@ -242,7 +243,8 @@ impl ToolAxisTask {
         let j = to6(&self.arm.jacobian(q)?);
         let twist = j * Vector6::from_column_slice(qd);
         let w = twist.fixed_rows::<3>(3).into_owned();
-        let rhs = self.accelerations_rhs(s, v, &w, eta_ddot, &self.arm.jdot_qd(q, qd)?);
+        let curvature = self.seam.at(s).curvature;
+        let rhs = self.accelerations_rhs(s, &curvature, v, &w, eta_ddot, &self.arm.jdot_qd(q, qd)?);
         self.solve6(&lu, &rhs, q)
     }
 
@@ -329,6 +331,10 @@ impl SeamSolver<6> for ToolAxisTask {
         })
     }
 
+    fn arc_length(&self, pose: &Pose<6, SpatialCache>) -> f64 {
+        pose.cache.s
+    }
+
     fn rates(&self, pose: &Pose<6, SpatialCache>, v: f64, eta_dot: f64) -> Joints<6> {
         pose.cache.j_inv * self.rates_rhs(pose.cache.s, v, eta_dot)
     }
@@ -336,12 +342,13 @@ impl SeamSolver<6> for ToolAxisTask {
     fn accelerations(
         &self,
         pose: &Pose<6, SpatialCache>,
+        curvature: &Vector3<f64>,
         v: f64,
         qd: &Joints<6>,
         jdot_qd: &Vector6<f64>,
         eta_ddot: f64,
     ) -> Joints<6> {
         let w = (pose.cache.j * qd).fixed_rows::<3>(3).into_owned();
-        pose.cache.j_inv * self.accelerations_rhs(pose.cache.s, v, &w, eta_ddot, jdot_qd)
+        pose.cache.j_inv * self.accelerations_rhs(pose.cache.s, curvature, v, &w, eta_ddot, jdot_qd)
     }
 }
