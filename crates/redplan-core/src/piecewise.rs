@@ -78,6 +78,27 @@ impl<const D: usize> CurvePoint<D> {
     }
 }
 
+/// Sense of travel along a circle or a closed contour (about the plane's normal for a 3D seam).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Counter-clockwise.
+    #[default]
+    Ccw,
+    /// Clockwise.
+    Cw,
+}
+
+impl Direction {
+    /// +1 counter-clockwise, -1 clockwise.
+    pub(crate) fn sign(self) -> f64 {
+        match self {
+            Direction::Ccw => 1.0,
+            Direction::Cw => -1.0,
+        }
+    }
+}
+
 /// What a piece tells about its shape.
 pub trait Piece {
     /// The radius of an arc, `None` on a line.

@@ -137,7 +137,9 @@ pub fn scenario_from_dict(data: &Bound<'_, PyAny>) -> PyResult<Scenario> {
 
 /// A scenario from a TOML value: parsed, then validated by the core.
 pub fn scenario_from_toml_value(py: Python<'_>, value: toml::Value) -> PyResult<Scenario> {
-    let scenario: Scenario = from_toml(value, "scenario").py_err(py)?;
+    let written = serde_json::to_value(&value).unwrap_or_default();
+    let mut scenario: Scenario = from_toml(value, "scenario").py_err(py)?;
+    scenario.take_arm_defaults(&written);
     scenario.validate().py_err(py)?;
     Ok(scenario)
 }

@@ -103,6 +103,19 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     let mut plan = plan;
     plan.bound = super::bound::plan_bound(&scenario, plan.speed, &bound_settings, args.quiet);
     print_summary(&plan, args.speed.is_some(), wall)?;
+    if let (Some(given), Some(used)) = (scenario.arm.urdf(), plan.scenario.arm.urdf())
+        && given.seed.is_empty()
+    {
+        let angles: Vec<String> = used
+            .seed
+            .iter()
+            .map(|q| redplan_core::error::compact(*q))
+            .collect();
+        print_stdout(&format!(
+            "seed       [{}] (found: arm.urdf.seed not given; the plan's scenario records it)\n",
+            angles.join(", ")
+        ))?;
+    }
     if let Some(out) = &args.out {
         write_file(out, &plan.to_json_string())?;
     }

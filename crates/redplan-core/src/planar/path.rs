@@ -10,25 +10,7 @@ use crate::error::{Error, Result};
 use crate::error::{finite, positive};
 use crate::piecewise::{CurvePoint, JOINT_SNAP, Piecewise};
 
-/// Sense of travel along a circle or a closed contour.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Direction {
-    /// Counter-clockwise.
-    #[default]
-    Ccw,
-    /// Clockwise.
-    Cw,
-}
-
-impl Direction {
-    pub(crate) fn sign(self) -> f64 {
-        match self {
-            Direction::Ccw => 1.0,
-            Direction::Cw => -1.0,
-        }
-    }
-}
+pub use crate::piecewise::Direction;
 
 /// One piece of a chain.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

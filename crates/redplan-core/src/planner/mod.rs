@@ -37,6 +37,9 @@ pub struct Found {
 pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> Result<Plan> {
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
+    // A seed the task found goes into the plan's scenario, so that re-planning it is the same.
+    let filled = found_seed(scenario, &task);
+    let scenario = filled.as_ref().unwrap_or(scenario);
     with_task!(&task, t => {
         let own = || {
             run(t, scenario, &path, kind, progress)
@@ -52,6 +55,18 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
             own()
         }
     })
+}
+
+/// The scenario with the seed its spatial task found, when it gave none.
+pub fn found_seed(scenario: &Scenario, task: &PreparedTask) -> Option<Scenario> {
+    let seed = task.seed()?;
+    let urdf = scenario.arm.urdf()?;
+    if !urdf.seed.is_empty() {
+        return None;
+    }
+    let mut filled = scenario.clone();
+    filled.arm.urdf_mut()?.seed = seed.to_vec();
+    Some(filled)
 }
 
 /// A competing planner's certified plan and the motion it came from.
@@ -391,6 +406,8 @@ pub fn evaluate_speed(
     }
     let start = Instant::now();
     let (task, path) = prepare(scenario, kind)?;
+    let filled = found_seed(scenario, &task);
+    let scenario = filled.as_ref().unwrap_or(scenario);
     crate::scenario::budget::check_speed(scenario, kind, speed)?;
     with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))
 }

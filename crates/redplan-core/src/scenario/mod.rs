@@ -85,19 +85,54 @@ impl Scenario {
 
     /// Parses TOML and validates.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| Error::Parse {
+        let mut scenario: Scenario = toml::from_str(text).map_err(|e| Error::Parse {
             source_name: source_name.to_string(),
             message: e.to_string(),
         })?;
+        scenario.take_arm_defaults_toml(text);
         scenario.validate()?;
         Ok(scenario)
     }
 
     /// Parses JSON and validates.
     pub fn from_json_str(text: &str, source_name: &str) -> Result<Self> {
-        let scenario: Scenario = parse_json(text, source_name)?;
+        let mut scenario: Scenario = parse_json(text, source_name)?;
+        scenario.take_arm_defaults_json(text);
         scenario.validate()?;
         Ok(scenario)
+    }
+
+    /// The planner settings a URDF arm's scenario does not write take the defaults of a URDF
+    /// arm on its seam ([`PlannerSettings::spatial_budgets`]) instead of the planar ones;
+    /// `written` is the scenario document as parsed (JSON values), before any default. A
+    /// planar scenario, or a seam that does not build (validation names it), is left as it is.
+    pub fn take_arm_defaults(&mut self, written: &serde_json::Value) {
+        if !self.is_spatial() {
+            return;
+        }
+        let Ok(seam) = self.build_seam() else {
+            return;
+        };
+        let mut defaults = PlannerSettings::default();
+        defaults.spatial_budgets(seam.length());
+        self.planner.take_unwritten(&defaults, written);
+    }
+
+    fn take_arm_defaults_toml(&mut self, text: &str) {
+        if self.is_spatial()
+            && let Ok(doc) = toml::from_str::<toml::Value>(text)
+            && let Ok(written) = serde_json::to_value(doc)
+        {
+            self.take_arm_defaults(&written);
+        }
+    }
+
+    fn take_arm_defaults_json(&mut self, text: &str) {
+        if self.is_spatial()
+            && let Ok(written) = serde_json::from_str::<serde_json::Value>(text)
+        {
+            self.take_arm_defaults(&written);
+        }
     }
 
     /// Reads a `.json` file as JSON and anything else as TOML.
@@ -105,7 +140,8 @@ impl Scenario {
         let path = path.as_ref();
         let name = path.display().to_string();
         let text = crate::error::read_text_file(path)?;
-        let mut scenario: Scenario = if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        let json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        let mut scenario: Scenario = if json {
             parse_json(&text, &name)?
         } else {
             toml::from_str(&text).map_err(|e| Error::Parse {
@@ -113,6 +149,11 @@ impl Scenario {
                 message: e.to_string(),
             })?
         };
+        if json {
+            scenario.take_arm_defaults_json(&text);
+        } else {
+            scenario.take_arm_defaults_toml(&text);
+        }
         // A URDF file named relative to the scenario is found from any working directory.
         if let Some(urdf) = scenario.arm.urdf_mut() {
             urdf.resolve_file(path.parent().unwrap_or(std::path::Path::new(".")));

@@ -320,16 +320,26 @@ impl FromStr for PlannerKind {
     }
 }
 
+/// The paper planner's step for a URDF arm (s), and the fewest steps it takes over a seam at its
+/// first speed.
+const SPATIAL_DT: f64 = 2e-3;
+const SPATIAL_MIN_STEPS: f64 = 100.0;
+/// The baselines' samples along a seam: at least every millimetre.
+const SPATIAL_SAMPLE_SPACING: f64 = 1e-3;
+
 impl PlannerSettings {
-    /// The settings the spatial examples use (docs/spatial.md, "Scenarios"): a spatial pose is a
-    /// Newton solve on the URDF chain, hundreds of times dearer than the planar closed form, and
-    /// its seams are metres rather than millimetres of roll, so the grids are coarser and the
-    /// rate ranges smaller than the planar defaults.
-    pub fn spatial_budgets(&mut self) {
+    /// The defaults of a URDF arm on a seam of `seam_length` (m) (docs/spatial.md,
+    /// "Budgets"): a spatial pose is a Newton solve on the URDF chain, hundreds of times dearer
+    /// than the planar closed form, and its seams are metres rather than millimetres of roll, so
+    /// the grids are coarser and the rate ranges smaller than the planar defaults. The paper
+    /// planner's step is 2 ms, shorter on a seam it would cross in fewer than 100 steps at its
+    /// first speed; the baselines sample the seam at least every millimetre.
+    pub fn spatial_budgets(&mut self, seam_length: f64) {
+        let speed_start = 0.5;
         self.paper = PaperSettings {
-            dt: 2e-3,
+            dt: SPATIAL_DT.min(seam_length / (SPATIAL_MIN_STEPS * speed_start)),
             substeps: 1,
-            speed_start: 0.5,
+            speed_start,
             speed_step: 0.25,
             speed_resolution: 0.01,
             eta_count: 12,
@@ -353,7 +363,35 @@ impl PlannerSettings {
             ..self.global.clone()
         };
         self.baseline.eta_count = 48;
-        self.baseline.samples = 400;
+        self.baseline.samples = 400.max((seam_length / SPATIAL_SAMPLE_SPACING).ceil() as usize);
+    }
+
+    /// Every setting of `[planner.paper]`, `[planner.global]` and `[planner.baseline]` that the
+    /// scenario document `written` (as parsed, before defaults) does not give takes its value
+    /// from `defaults`; what it gives is kept.
+    pub(crate) fn take_unwritten(&mut self, defaults: &PlannerSettings, written: &serde_json::Value) {
+        let sections = ["paper", "global", "baseline"];
+        let (Ok(mut mine), Ok(theirs)) = (serde_json::to_value(&*self), serde_json::to_value(defaults))
+        else {
+            return;
+        };
+        for section in sections {
+            let given = written.get("planner").and_then(|p| p.get(section));
+            let (Some(mine), Some(theirs)) = (
+                mine.get_mut(section).and_then(|v| v.as_object_mut()),
+                theirs.get(section).and_then(|v| v.as_object()),
+            ) else {
+                continue;
+            };
+            for (key, value) in theirs {
+                if given.and_then(|g| g.get(key)).is_none() {
+                    mine.insert(key.clone(), value.clone());
+                }
+            }
+        }
+        if let Ok(settings) = serde_json::from_value(mine) {
+            *self = settings;
+        }
     }
 
     /// Every setting within its stated range (the README lists them), and the step ratios that

@@ -51,7 +51,9 @@ pub struct UrdfArmSpec {
     #[serde(default)]
     pub velocity_limits: bool,
     /// A configuration (rad) near the seam's start with the tool as the task holds it: the
-    /// branch the plan stays on.
+    /// branch the plan stays on. Empty (not given): the planner finds one (docs/spatial.md) and
+    /// the plan's scenario records it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub seed: Vec<f64>,
 }
 
@@ -118,7 +120,7 @@ impl UrdfArmSpec {
                 ));
             }
         }
-        if self.seed.len() != arm.dof() {
+        if !self.seed.is_empty() && self.seed.len() != arm.dof() {
             return Err(Error::invalid(
                 "arm.urdf.seed",
                 format!("{:?}", self.seed),

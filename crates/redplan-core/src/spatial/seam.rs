@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::piecewise::{CurvePoint, JOINT_SNAP, Piecewise};
+use crate::piecewise::{CurvePoint, Direction, JOINT_SNAP, Piecewise};
 
 /// How far two pieces of a chain may be apart where they meet (m).
 pub const JOINT_GAP_TOLERANCE: f64 = 1e-9;
@@ -84,6 +84,27 @@ pub enum SeamSpec3 {
     Chain {
         /// The pieces in order of travel.
         pieces: Vec<SeamPiece3>,
+    },
+    /// A rectangle with rounded corners in the plane through `center` with unit `normal`: a
+    /// closed chain of four lines and four quarter arcs. It starts in the middle of the side at
+    /// -height/2 along normal x width_direction and travels along `width_direction` first, so
+    /// counter-clockwise about the normal (clockwise with `direction = "cw"`).
+    RoundedRectangle {
+        /// Centre (m).
+        center: [f64; 3],
+        /// Unit normal of the plane.
+        normal: [f64; 3],
+        /// Unit direction of the width, perpendicular to the normal.
+        width_direction: [f64; 3],
+        /// Full width along `width_direction` (m).
+        width: f64,
+        /// Full height across it, in the plane (m).
+        height: f64,
+        /// Corner radius (m): greater than 0, at most half the shorter side.
+        corner_radius: f64,
+        /// Sense of travel about the normal.
+        #[serde(default)]
+        direction: Direction,
     },
 }
 
@@ -267,6 +288,91 @@ fn piece(field: &str, p: &SeamPiece3) -> Result<(Piece, f64)> {
     }
 }
 
+/// The pieces of a rounded rectangle (see [`SeamSpec3::RoundedRectangle`]), its fields checked
+/// and named under `field`; `sizes` are the width, height and corner radius. A side of length 0
+/// (the radius half that side) has no line.
+fn rounded_rectangle(
+    field: &str,
+    center: [f64; 3],
+    normal: [f64; 3],
+    width_direction: [f64; 3],
+    sizes: [f64; 3],
+    direction: Direction,
+) -> Result<Vec<SeamPiece3>> {
+    let c = vector(&format!("{field}.center"), center)?;
+    let n = unit(&format!("{field}.normal"), normal)?;
+    let u = unit(&format!("{field}.width_direction"), width_direction)?;
+    let off = u.dot(&n);
+    if off.abs() > UNIT_TOLERANCE {
+        return Err(Error::invalid(
+            format!("{field}.width_direction"),
+            format!("{width_direction:?}"),
+            format!("must be perpendicular to the normal (their dot product is {off:.3e})"),
+        ));
+    }
+    let [width, height, radius] = sizes;
+    for (name, value) in [("width", width), ("height", height), ("corner_radius", radius)] {
+        if !value.is_finite() || value <= 0.0 {
+            return Err(Error::invalid(
+                format!("{field}.{name}"),
+                value,
+                if name == "corner_radius" {
+                    "must be a finite number greater than 0 (a sharp corner would make the tangent jump)"
+                } else {
+                    "must be a finite number greater than 0"
+                },
+            ));
+        }
+    }
+    crate::piecewise::check_radius(&format!("{field}.corner_radius"), radius)?;
+    if radius > width.min(height) / 2.0 {
+        return Err(Error::invalid(
+            format!("{field}.corner_radius"),
+            radius,
+            format!(
+                "must be at most half the shorter side ({} m)",
+                crate::error::compact(width.min(height) / 2.0)
+            ),
+        ));
+    }
+    let sense = direction.sign();
+    // In-plane axes: u along the width, v across it, (u, v) turning with the travel.
+    let v = n.cross(&u) * sense;
+    let (a, b) = (width / 2.0 - radius, height / 2.0 - radius);
+    let arr = |x: Vector3<f64>| [x.x, x.y, x.z];
+    // Each corner's centre and the direction from it to its first point.
+    let corners = [
+        (c + u * a - v * b, -v),
+        (c + u * a + v * b, u),
+        (c - u * a + v * b, v),
+        (c - u * a - v * b, -u),
+    ];
+    let mut pieces = Vec::with_capacity(9);
+    let mut at = c - v * (height / 2.0);
+    let push_line = |pieces: &mut Vec<SeamPiece3>, from: Vector3<f64>, to: Vector3<f64>| {
+        if (to - from).norm() > JOINT_GAP_TOLERANCE {
+            pieces.push(SeamPiece3::Line {
+                start: arr(from),
+                end: arr(to),
+            });
+        }
+    };
+    for (centre, start) in corners {
+        push_line(&mut pieces, at, centre + start * radius);
+        pieces.push(SeamPiece3::Arc {
+            center: arr(centre),
+            normal: arr(n),
+            radius,
+            start_direction: arr(start),
+            sweep: sense * std::f64::consts::FRAC_PI_2,
+        });
+        // A quarter turn about the normal takes x (in the plane) to +-n x x.
+        at = centre + n.cross(&start) * (sense * radius);
+    }
+    push_line(&mut pieces, at, c - v * (height / 2.0));
+    Ok(pieces)
+}
+
 impl Seam3 {
     /// Builds the seam, naming the field under `field` (e.g. `seam`) when something is wrong.
     pub fn from_spec(spec: &SeamSpec3, field: &str) -> Result<Seam3> {
@@ -285,6 +391,25 @@ impl Seam3 {
                 radius,
                 start_direction,
             } => vec![arc(field, *center, *normal, *radius, *start_direction, 2.0 * PI)?],
+            SeamSpec3::RoundedRectangle {
+                center,
+                normal,
+                width_direction,
+                width,
+                height,
+                corner_radius,
+                direction,
+            } => {
+                let pieces = rounded_rectangle(
+                    field,
+                    *center,
+                    *normal,
+                    *width_direction,
+                    [*width, *height, *corner_radius],
+                    *direction,
+                )?;
+                return Seam3::from_spec(&SeamSpec3::Chain { pieces }, field);
+            }
             SeamSpec3::Chain { pieces } => {
                 if pieces.is_empty() {
                     return Err(Error::invalid(

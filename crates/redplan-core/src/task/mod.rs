@@ -236,6 +236,16 @@ impl PreparedTask {
     pub fn dof(&self) -> usize {
         with_task!(self, t => t.limits().len())
     }
+
+    /// The seed configuration a spatial task's branch starts from (the scenario's, or the one
+    /// it found when the scenario gives none); `None` for a planar task.
+    pub fn seed(&self) -> Option<&[f64]> {
+        match self {
+            PreparedTask::Spatial6(t) => Some(t.seed()),
+            PreparedTask::Spatial7(t) => Some(t.seed()),
+            _ => None,
+        }
+    }
 }
 
 /// Validates the scenario and builds its task: the arm, the path and the task section must fit
@@ -293,13 +303,21 @@ fn build_spatial(
         crate::scenario::TaskSpec::ToolAxis { .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = ToolAxisTask::with_axis(arm, seam.clone(), axis)?;
-            let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            let task = if urdf.seed.is_empty() {
+                ToolAxisSeamTask::with_found_seed(task, gravity, urdf.velocity_limits)?
+            } else {
+                ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?
+            };
             PreparedTask::Spatial6(Box::new(task)).with_torque_settings(scenario)
         }
         crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = FullPoseTask::with_axis(arm, seam.clone(), axis, roll, eta_joint.saturating_sub(1))?;
-            let task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            let task = if urdf.seed.is_empty() {
+                FullPoseSeamTask::with_found_seed(task, gravity, urdf.velocity_limits)?
+            } else {
+                FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?
+            };
             PreparedTask::Spatial7(Box::new(task)).with_torque_settings(scenario)
         }
         _ => Err(Error::invalid(

@@ -105,6 +105,7 @@ pub struct SpatialSeamTask<T, const N: usize> {
     gravity: Vector3<f64>,
     limits: Vec<JointLimits>,
     atlas: Atlas<N>,
+    seed: Vec<f64>,
 }
 
 impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
@@ -156,7 +157,49 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
             gravity,
             limits,
             atlas,
+            seed: seed.to_vec(),
         })
+    }
+
+    /// [`SpatialSeamTask::new`] from a seed the task finds itself ([`seed_candidates`]): the
+    /// first candidate, best first, whose branch reaches the whole seam. A seam whose start no
+    /// candidate holds is refused naming `path.seam`; when every candidate's branch fails, the
+    /// best candidate's error is returned.
+    pub fn with_found_seed(task: T, gravity: Vector3<f64>, velocity_limits: bool) -> Result<Self>
+    where
+        T: Clone,
+    {
+        let limits = task.arm().joint_limits(velocity_limits);
+        let candidates = seed_candidates(&task, &limits);
+        let mut first_failure = None;
+        for seed in candidates.iter().take(SEED_TRIES) {
+            match SpatialSeamTask::new(task.clone(), seed, gravity, velocity_limits) {
+                Ok(t) => return Ok(t),
+                Err(e) => {
+                    first_failure.get_or_insert(e);
+                }
+            }
+        }
+        Err(first_failure.unwrap_or_else(|| {
+            let p = task.seam().at(0.0).position;
+            let compact = crate::error::compact;
+            Error::invalid(
+                "path.seam",
+                "s = 0 m",
+                format!(
+                    "no configuration within the joints' position limits holds the tool as the task asks at the seam's start ({}, {}, {}) m (searched from {} starting configurations; out of reach, or give arm.urdf.seed)",
+                    compact(p.x),
+                    compact(p.y),
+                    compact(p.z),
+                    seed_starts(&limits).len()
+                ),
+            )
+        }))
+    }
+
+    /// The seed configuration the branch starts from (given, or found).
+    pub fn seed(&self) -> &[f64] {
+        &self.seed
     }
 
     /// The underlying task.
@@ -168,6 +211,89 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
     pub fn atlas(&self) -> &Atlas<N> {
         &self.atlas
     }
+}
+
+/// Angles per joint the seed search starts from, as fractions of the joint's range within one
+/// turn ([-pi, pi] cut to its limits).
+const SEED_FRACTIONS: [f64; 3] = [1.0 / 6.0, 0.5, 5.0 / 6.0];
+/// Candidates whose branch [`SpatialSeamTask::with_found_seed`] tries, best first.
+const SEED_TRIES: usize = 6;
+/// A joint closer to a limit than this fraction of its range lowers a candidate's score.
+const SEED_LIMIT_FRACTION: f64 = 0.1;
+/// Two solutions closer than this (rad, largest joint difference) are one.
+const SEED_SAME: f64 = 1e-6;
+
+/// The grid of starting configurations of the seed search: every combination of
+/// [`SEED_FRACTIONS`] of each joint's range, in a fixed order.
+fn seed_starts(limits: &[JointLimits]) -> Vec<Vec<f64>> {
+    let pi = std::f64::consts::PI;
+    let mut starts = vec![Vec::with_capacity(limits.len())];
+    for l in limits {
+        let (lo, hi) = (l.position_min.max(-pi), l.position_max.min(pi));
+        starts = starts
+            .into_iter()
+            .flat_map(|start| {
+                SEED_FRACTIONS.iter().map(move |f| {
+                    let mut next = start.clone();
+                    next.push(lo + f * (hi - lo));
+                    next
+                })
+            })
+            .collect();
+    }
+    starts
+}
+
+/// Seeds for a task whose scenario gives none, best first: damped Newton onto the seam's first
+/// pose (at the redundancy each start already has) from every start of [`seed_starts`], keeping
+/// the solutions [`POSITION_MARGIN`] inside the position limits and off singularities, ranked by
+/// manipulability sqrt(det(J J^T)), lowered where a joint is within [`SEED_LIMIT_FRACTION`] of
+/// its range from a limit. Serial and from fixed starts: the same scenario gets the same seed.
+pub fn seed_candidates<T: SeamSolver<N>, const N: usize>(task: &T, limits: &[JointLimits]) -> Vec<Vec<f64>> {
+    let mut found: Vec<(f64, Vec<f64>)> = Vec::new();
+    for start in seed_starts(limits) {
+        let Ok(eta) = task.seed_eta(&start) else {
+            continue;
+        };
+        let Some(q) = task.solve(0.0, eta, &Joints::<N>::from_column_slice(&start)) else {
+            continue;
+        };
+        let q: Vec<f64> = q.iter().copied().collect();
+        if !limits
+            .iter()
+            .zip(&q)
+            .all(|(l, &qi)| l.admits_position_inside(qi, POSITION_MARGIN))
+        {
+            continue;
+        }
+        let Ok(j) = task.arm().jacobian(&q) else {
+            continue;
+        };
+        let manipulability = (&j * j.transpose()).determinant().max(0.0).sqrt();
+        if !(manipulability.is_finite() && manipulability > 0.0) {
+            continue;
+        }
+        let clearance = limits
+            .iter()
+            .zip(&q)
+            .map(|(l, &qi)| {
+                let range = l.position_max - l.position_min;
+                if range.is_finite() {
+                    (qi - l.position_min).min(l.position_max - qi) / range
+                } else {
+                    0.5
+                }
+            })
+            .fold(f64::INFINITY, f64::min);
+        let score = manipulability * (clearance / SEED_LIMIT_FRACTION).min(1.0);
+        let same = |other: &Vec<f64>| other.iter().zip(&q).all(|(a, b)| (a - b).abs() < SEED_SAME);
+        if !found.iter().any(|(_, other)| same(other)) {
+            found.push((score, q));
+        }
+    }
+    // A stable sort: equal scores keep the starts' order.
+    found.sort_by(|a, b| b.0.total_cmp(&a.0));
+    found.into_iter().map(|(_, q)| q).collect()
 }
 
 /// Refuses a seed with a joint outside its position limits: the branch must start where the arm
