@@ -42,7 +42,8 @@ fn scenario(text: &str) -> Scenario {
 fn hand_acceleration(scenario: &Scenario, sample: &redplan_core::Sample) -> nalgebra::Vector3<f64> {
     let arm = scenario.arm.urdf().unwrap().load().unwrap();
     let j = arm.jacobian(&sample.q).unwrap();
-    let a = &j * nalgebra::DVector::from_column_slice(&sample.qdd) + arm.jdot_qd(&sample.q, &sample.qd).unwrap();
+    let a =
+        &j * nalgebra::DVector::from_column_slice(&sample.qdd) + arm.jdot_qd(&sample.q, &sample.qd).unwrap();
     nalgebra::Vector3::new(a[0], a[1], a[2])
 }
 
@@ -58,7 +59,11 @@ fn a_chain_of_a_line_and_an_arc_is_certified_by_every_planner() {
             .iter()
             .find(|c| c.planner == planner)
             .unwrap_or_else(|| panic!("no certified {planner} plan: {:?}", plan.stats.contenders));
-        assert!(c.speed > 0.5 && c.speed <= plan.speed * (1.0 + 1e-9), "{planner}: {}", c.speed);
+        assert!(
+            c.speed > 0.5 && c.speed <= plan.speed * (1.0 + 1e-9),
+            "{planner}: {}",
+            c.speed
+        );
     }
     // At the joint (s = 0.15 m) the two rows at one instant carry the two sides' curvatures: the
     // hand's acceleration is 0 on the line's side and v^2 / r towards the centre on the arc's.
@@ -73,7 +78,10 @@ fn a_chain_of_a_line_and_an_arc_is_certified_by_every_planner() {
     let a_right = hand_acceleration(&s, right);
     assert!(a_left.norm() < 1e-6 * v * v / 0.1, "{a_left}");
     let expected = nalgebra::Vector3::new(-v * v / 0.1, 0.0, 0.0);
-    assert!((a_right - expected).norm() < 1e-6 * v * v / 0.1, "{a_right} vs {expected}");
+    assert!(
+        (a_right - expected).norm() < 1e-6 * v * v / 0.1,
+        "{a_right} vs {expected}"
+    );
 }
 
 #[test]
@@ -138,9 +146,18 @@ fn a_rounded_rectangle_with_bad_sizes_is_refused_naming_the_field() {
     assert_eq!(seam.pieces().len(), 7);
     // Clockwise: the same start, travelling the other way round.
     let spec: SeamSpec3 = toml::from_str(&format!("{RECTANGLE}\ndirection = \"cw\"")).unwrap();
-    let seam = Seam3::from_spec(&spec, "path.seam").unwrap();
-    assert!((seam.at(0.0).tangent - nalgebra::Vector3::y()).norm() < 1e-12);
-    assert!(seam.at(0.09).curvature.y < 0.0 || seam.at(0.09).curvature.x > 0.0);
+    let cw = Seam3::from_spec(&spec, "path.seam").unwrap();
+    let spec: SeamSpec3 = toml::from_str(RECTANGLE).unwrap();
+    let ccw = Seam3::from_spec(&spec, "path.seam").unwrap();
+    assert!(cw.is_closed());
+    assert!((cw.length() - ccw.length()).abs() < 1e-12);
+    assert!((cw.at(0.0).position - ccw.at(0.0).position).norm() < 1e-12);
+    assert!((cw.at(0.0).tangent + ccw.at(0.0).tangent).norm() < 1e-12);
+    for k in 0..=100 {
+        let s = ccw.length() * f64::from(k) / 100.0;
+        let mirrored = cw.at(cw.length() - s).position;
+        assert!((mirrored - ccw.at(s).position).norm() < 1e-9, "s = {s}");
+    }
 }
 
 #[test]
@@ -221,7 +238,11 @@ fn a_urdf_scenario_from_scratch_gets_the_spatial_defaults_and_given_settings_are
     let short = from_scratch(Scenario::example_file("ur5-weld-line").unwrap())
         .replace("end = [0.45, 0.15, 0.2]", "end = [0.45, -0.13, 0.2]");
     let s = scenario(&short);
-    assert!((s.planner.paper.dt - 0.02 / (100.0 * 0.5)).abs() < 1e-15, "{}", s.planner.paper.dt);
+    assert!(
+        (s.planner.paper.dt - 0.02 / (100.0 * 0.5)).abs() < 1e-15,
+        "{}",
+        s.planner.paper.dt
+    );
     // The same from JSON.
     let json = scenario(&from_scratch(Scenario::example_file("ur5-weld-line").unwrap())).to_json_string();
     let mut doc: serde_json::Value = serde_json::from_str(&json).unwrap();

@@ -87,8 +87,8 @@ pub enum SeamSpec3 {
     },
     /// A rectangle with rounded corners in the plane through `center` with unit `normal`: a
     /// closed chain of four lines and four quarter arcs. It starts in the middle of the side at
-    /// -height/2 along normal x width_direction and travels along `width_direction` first, so
-    /// counter-clockwise about the normal (clockwise with `direction = "cw"`).
+    /// -height/2 along normal x width_direction and travels counter-clockwise about the normal,
+    /// along `width_direction` first (against it, clockwise, with `direction = "cw"`).
     RoundedRectangle {
         /// Centre (m).
         center: [f64; 3],
@@ -336,8 +336,9 @@ fn rounded_rectangle(
         ));
     }
     let sense = direction.sign();
-    // In-plane axes: u along the width, v across it, (u, v) turning with the travel.
-    let v = n.cross(&u) * sense;
+    // In-plane axes: v = n x width_direction across the width, u along the first side's travel.
+    let v = n.cross(&u);
+    let u = u * sense;
     let (a, b) = (width / 2.0 - radius, height / 2.0 - radius);
     let arr = |x: Vector3<f64>| [x.x, x.y, x.z];
     // Each corner's centre and the direction from it to its first point.
