@@ -360,3 +360,60 @@ fn joint_limits_no_motion_can_keep_exit_1_and_a_seed_outside_them_exits_2() {
         ],
     );
 }
+
+/// The `ur5-weld-line` example without its seed and planner tables, and with `seam` (the body
+/// of a `[path.seam]` table) for its seam: a scenario written from scratch.
+fn from_scratch(seam: &str) -> String {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/ur5-weld-line.toml"
+    ))
+    .unwrap();
+    let head = text.split("[planner.paper]").next().unwrap();
+    let (before, rest) = head.split_once("[path.seam]\n").unwrap();
+    let (_, after) = rest.split_once("\n\n").unwrap();
+    let body: String = format!("{before}[path.seam]\n{seam}\n\n{after}")
+        .lines()
+        .filter(|l| !l.starts_with("seed"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    body
+}
+
+#[test]
+fn a_scenario_without_a_seed_plans_and_prints_the_seed_it_found() {
+    let f = fixture();
+    let scenario = f.dir.join("no-seed.toml");
+    std::fs::write(
+        &scenario,
+        from_scratch("kind = \"line\"\nstart = [0.45, -0.15, 0.2]\nend = [0.45, 0.15, 0.2]"),
+    )
+    .unwrap();
+    let plan = f.dir.join("no-seed.json");
+    let run = redplan(&["plan", &scenario, "--planner", "fixed", "-q", "--out", &plan]);
+    assert_eq!(run.code, 0, "{}{}", run.stdout, run.stderr);
+    assert!(run.stdout.contains("seed       ["), "{}", run.stdout);
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert_eq!(
+        written["scenario"]["arm"]["urdf"]["seed"]
+            .as_array()
+            .unwrap()
+            .len(),
+        6
+    );
+}
+
+#[test]
+fn a_rounded_rectangle_with_a_corner_radius_over_half_a_side_exits_2_naming_it() {
+    let f = fixture();
+    let scenario = f.dir.join("bad-rectangle.toml");
+    std::fs::write(
+        &scenario,
+        from_scratch(
+            "kind = \"rounded_rectangle\"\ncenter = [0.45, 0.0, 0.2]\nnormal = [0.0, 0.0, 1.0]\nwidth_direction = [0.0, 1.0, 0.0]\nwidth = 0.2\nheight = 0.1\ncorner_radius = 0.06",
+        ),
+    )
+    .unwrap();
+    redplan(&["scenario", "--check", &scenario])
+        .assert_exit(2, &["path.seam.corner_radius", "half the shorter side"]);
+}
