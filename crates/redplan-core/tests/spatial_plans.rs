@@ -249,12 +249,7 @@ fn a_urdf_scenario_from_scratch_gets_the_spatial_defaults_and_given_settings_are
     doc["planner"] = serde_json::json!({ "elbow": "positive" });
     let s = Scenario::from_json_str(&doc.to_string(), "test.json").unwrap();
     assert_eq!(s.planner, example.planner);
-    // A planar scenario keeps the planar defaults.
-    let planar = Scenario::from_toml_str(
-        "[arm]\nlinks = [{ length = 0.2, mass = 1.0, com = 0.1, inertia = 0.01 }, { length = 0.2, mass = 1.0, com = 0.1, inertia = 0.01 }, { length = 0.1, mass = 0.5, com = 0.05, inertia = 0.001 }]\n[path]\nkind = \"circle\"\ncenter = [0.25, 0.0]\nradius = 0.005\n",
-        "planar.toml",
-    );
-    if let Ok(p) = planar {
-        assert_eq!(p.planner, redplan_core::scenario::PlannerSettings::default());
-    }
+    // A planar scenario (the paper example writes no [planner]) keeps the planar defaults.
+    let planar = Scenario::example("paper").unwrap();
+    assert_eq!(planar.planner, redplan_core::scenario::PlannerSettings::default());
 }
