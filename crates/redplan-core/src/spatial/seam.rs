@@ -1,6 +1,6 @@
 //! 3D seams parametrised by arc length s in [0, L]: the point f(s), the unit tangent f'(s) and
-//! the curvature vector f''(s). Lines, arcs and full circles in any plane, and tangent-continuous
-//! chains of them.
+//! the curvature vector f''(s). Lines, arcs and full circles in any plane, tangent-continuous
+//! chains of them, and rounded rectangles (a closed chain of four lines and four quarter arcs).
 
 use std::f64::consts::PI;
 
