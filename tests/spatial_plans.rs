@@ -47,7 +47,7 @@ fn the_ur5_weld_line_plans_certified_with_the_tool_on_the_seam() {
     }
     let csv = p.to_csv_string();
     assert!(
-        csv.starts_with("t,s,x,y,z,eta,rv,ra,ra_min,ra_max,q1,"),
+        csv.starts_with("t,s,x,y,z,qx,qy,qz,qw,eta,rv,ra,ra_min,ra_max,q1,"),
         "{}",
         &csv[..80]
     );

@@ -16,6 +16,7 @@ use clap::{Parser, Subcommand};
 
 pub use commands::bound::BoundArgs;
 pub use commands::compare::CompareArgs;
+pub use commands::export::ExportArgs;
 pub use commands::map::MapArgs;
 pub use commands::plan::PlanArgs;
 pub use commands::plot::PlotArgs;
@@ -52,6 +53,9 @@ pub enum Command {
     Map(MapArgs),
     /// Prove an upper bound on the constant hand speed of any motion (and the gap to a plan).
     Bound(BoundArgs),
+    /// Write a plan file as a controller takes it: a ROS 2 JointTrajectory (YAML or JSON) or a
+    /// fixed-rate CSV at a given period, certified again at the exported instants.
+    Export(ExportArgs),
 }
 
 /// How a command ended.
@@ -191,6 +195,7 @@ fn execute(cli: Cli) -> anyhow::Result<Outcome> {
         Some(Command::Compare(args)) => commands::compare::run(&args),
         Some(Command::Map(args)) => commands::map::run(&args),
         Some(Command::Bound(args)) => commands::bound::run(&args),
+        Some(Command::Export(args)) => commands::export::run(&args),
         None => commands::plan::run(&default_plan_args()?),
     }
 }

@@ -69,9 +69,11 @@ fn the_csv_of_a_spatial_plan_has_the_tool_point_then_the_joints() {
     let text = std::fs::read_to_string(f.csv()).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let mut expected: Vec<String> = ["t", "s", "x", "y", "z", "eta", "rv", "ra", "ra_min", "ra_max"]
-        .map(String::from)
-        .to_vec();
+    let mut expected: Vec<String> = [
+        "t", "s", "x", "y", "z", "qx", "qy", "qz", "qw", "eta", "rv", "ra", "ra_min", "ra_max",
+    ]
+    .map(String::from)
+    .to_vec();
     for prefix in ["q", "qd", "qdd", "tau"] {
         expected.extend(columns(prefix, 6));
     }
@@ -84,6 +86,15 @@ fn the_csv_of_a_spatial_plan_has_the_tool_point_then_the_joints() {
         let (s, x, y, z) = (row[1], row[2], row[3], row[4]);
         assert!((x - 0.45).abs() < 1e-9 && (z - 0.2).abs() < 1e-9, "{row:?}");
         assert!((y - (-0.15 + s)).abs() < 1e-9, "{row:?}");
+        // The torch points down: the tool frame's z axis is -z, so the rotation is a half turn
+        // about a horizontal axis (w = 0, qz = 0), a unit quaternion.
+        let quaternion = &row[5..9];
+        let norm = quaternion.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-12, "{row:?}");
+        assert!(
+            quaternion[2].abs() < 1e-9 && quaternion[3].abs() < 1e-9,
+            "{row:?}"
+        );
     }
 }
 

@@ -283,6 +283,71 @@ impl PyPlan {
         self.inner.to_csv_string()
     }
 
+    /// The joints' names, base to tool: a URDF arm's own, `joint1..n` for a planar arm.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.inner.joint_names.clone()
+    }
+
+    /// The tool frame's orientation per sample, unit quaternions [x, y, z, w] of shape (N, 4),
+    /// for a spatial arm; None for a planar arm.
+    #[getter]
+    fn orientation<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        if !self.inner.scenario.is_spatial() {
+            return Ok(None);
+        }
+        let rows: Vec<[f64; 4]> = self
+            .inner
+            .samples
+            .iter()
+            .map(|s| s.orientation.unwrap_or([f64::NAN; 4]))
+            .collect();
+        let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+        let array = Array2::from_shape_vec((rows.len(), 4), flat)
+            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+        Ok(Some(array.into_pyarray(py)))
+    }
+
+    /// The plan as a controller takes it, sampled every `period` seconds from t = 0 and
+    /// certified again at those instants, as `redplan export` writes it: `format` "ros2-yaml",
+    /// "ros2-json" or "csv". Returns the text, or writes it to `path` and returns None. Raises
+    /// `ScenarioError` for a bad format or period, `InfeasibleError` when the plan or the
+    /// exported instants fail their certificate, or the plan does not start and end at rest
+    /// (unless `allow_moving_ends`).
+    #[pyo3(signature = (format, period, path = None, allow_moving_ends = false))]
+    fn export(
+        &self,
+        py: Python<'_>,
+        format: &str,
+        period: f64,
+        path: Option<std::path::PathBuf>,
+        allow_moving_ends: bool,
+    ) -> PyResult<Option<String>> {
+        use redplan_core::motion::export::{ExportFormat, export};
+        let format: ExportFormat = format.parse().py_err(py)?;
+        let refused = |reason: String| -> PyResult<Option<String>> {
+            Err(PyErr::from_type(
+                infeasible_error(py)?,
+                format!("not exported: {reason}"),
+            ))
+        };
+        if !self.inner.certificate.ok {
+            return refused(format!(
+                "the plan fails its certificate ({})",
+                redplan_core::motion::plan_file::first_failures(&self.inner.certificate.failures)
+            ));
+        }
+        let exported = export(&self.inner, period, allow_moving_ends).py_err(py)?;
+        if !exported.ok() {
+            return refused(exported.failure_text());
+        }
+        let text = exported.to_format(format);
+        match path {
+            Some(path) => write(&path, &text).map(|()| None),
+            None => Ok(Some(text)),
+        }
+    }
+
     fn __len__(&self) -> usize {
         self.inner.samples.len()
     }

@@ -27,7 +27,7 @@ def test_the_torch_circle_plans_certified_with_the_tool_on_the_seam(tmp_path: Pa
     plan.to_csv(tmp_path / "plan.csv")
     with open(tmp_path / "plan.csv", newline="") as f:
         rows = list(csv.reader(f))
-    assert rows[0][:6] == ["t", "s", "x", "y", "z", "eta"]
+    assert rows[0][:10] == ["t", "s", "x", "y", "z", "qx", "qy", "qz", "qw", "eta"]
     assert rows[0][-1] == "tau6"
     table = np.array(rows[1:], dtype=np.float64)
     np.testing.assert_allclose(table[:, 4], plan.z, rtol=1e-15)

@@ -2,6 +2,7 @@
 
 pub mod bound;
 pub mod compare;
+pub mod export;
 pub mod map;
 pub mod plan;
 pub mod plot;

@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::limits::JointLimits;
-use crate::motion::sample::Sample;
+use crate::motion::sample::{JointInstant, Sample};
 use crate::planar::dynamics::inverse_dynamics;
 use crate::planar::kinematics::{forward_kinematics, jacobian, jdot_qd};
 use crate::planar::path::PathPoint;
@@ -81,6 +81,8 @@ const TORQUE_RESIDUAL_TOLERANCE: f64 = 1e-9;
 const INTEGRATION_TOLERANCE: f64 = 1e-3;
 /// End and start of a periodic motion agree to this (rad, rad/s relative).
 const PERIODIC_TOLERANCE: f64 = 1e-6;
+/// A written tool orientation is the forward kinematics' to this angle (rad).
+const ORIENTATION_TOLERANCE: f64 = 1e-9;
 
 /// The arm as the certificate models it, written from the scenario alone: the planar chain and
 /// its path, or the spatial chain from URDF and its 3D seam with the held tool axis.
@@ -237,6 +239,43 @@ impl CheckedArm {
         }
     }
 
+    /// The hand point of q (a planar arm's in its plane, z = 0); `None` where q has no tool frame.
+    fn hand(&self, q: &[f64]) -> Option<nalgebra::Vector3<f64>> {
+        match self {
+            CheckedArm::Planar { arm, .. } => {
+                let hand = forward_kinematics(arm, q);
+                Some(nalgebra::Vector3::new(hand[0], hand[1], 0.0))
+            }
+            CheckedArm::Spatial { arm, .. } => arm.tool_pose(q).ok().map(|p| p.translation.vector),
+        }
+    }
+
+    /// The path point at arc length s (a planar path's in its plane, z = 0).
+    fn path_point(&self, s: f64) -> nalgebra::Vector3<f64> {
+        match self {
+            CheckedArm::Planar { path, .. } => {
+                let p = path.at(s).position;
+                nalgebra::Vector3::new(p.x, p.y, 0.0)
+            }
+            CheckedArm::Spatial { seam, .. } => seam.at(s).position,
+        }
+    }
+
+    /// The angle (rad) between a written tool orientation and the tool frame of q: 0 when none
+    /// is written, infinite when a planar arm writes one or q has no tool frame.
+    fn orientation_error(&self, q: &[f64], written: Option<&[f64; 4]>) -> f64 {
+        let Some(written) = written else {
+            return 0.0;
+        };
+        match self {
+            CheckedArm::Planar { .. } => f64::INFINITY,
+            CheckedArm::Spatial { arm, .. } => match arm.tool_quaternion(q, None) {
+                Ok(fk) => crate::spatial::dynamics::quaternion_angle(&fk, written),
+                Err(_) => f64::INFINITY,
+            },
+        }
+    }
+
     /// The relative errors of the hand's velocity and acceleration against the path's at a
     /// sample (the left limit at a path joint when `left_limit`).
     fn rate_error(&self, task: &TaskSpec, sample: &Sample, left_limit: bool, speed: f64) -> f64 {
@@ -374,54 +413,68 @@ impl CheckedBox {
 
 /// Checks the samples of a plan at hand speed `speed`.
 pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
-    let model = CheckedArm::of(scenario);
-    let limits = match &model {
-        Ok(m) => m.limits(scenario),
-        Err(_) => Vec::new(),
+    let mut check = match Check::start(scenario, speed, samples.len()) {
+        Ok(check) => check,
+        Err(cert) => return *cert,
     };
-    let checked_box = match (&model, &scenario.planner.model_error) {
-        (Ok(CheckedArm::Planar { arm, .. }), Some(error)) => Some(CheckedBox::of(arm, error)),
-        _ => None,
-    };
-    let mut cert = Certificate::empty(scenario, &limits, checked_box.is_some());
-    let model = match model {
-        Ok(m) => m,
-        Err(e) => {
-            cert.failures.push(format!("scenario: {e}"));
-            return cert;
-        }
-    };
-    let checked_box = match checked_box.transpose() {
-        Ok(b) => b,
-        Err(e) => {
-            cert.failures.push(format!("planner.model_error: {e}"));
-            return cert;
-        }
-    };
-    if samples.len() < 2 || !(speed.is_finite() && speed > 0.0) {
-        cert.failures.push(format!(
-            "a plan needs a positive speed and 2 or more samples (speed {speed}, {} samples)",
-            samples.len()
-        ));
-        return cert;
-    }
-    let mut check = Check {
-        scenario,
-        speed,
-        model,
-        limits,
-        checked_box,
-        cert,
-        worst: 0.0,
-        tau: Vec::new(),
-    };
-    check.tau = vec![0.0; check.limits.len()];
     if check.samples(samples) {
         check.intervals(samples);
         check.verdicts(samples);
     }
     check.cert.ok = check.cert.failures.is_empty();
     check.cert
+}
+
+impl<'a> Check<'a> {
+    /// The model and limits of `scenario`, and a certificate with nothing checked yet; the
+    /// certificate with its failure when the scenario gives no model or there is nothing to check.
+    fn start(
+        scenario: &'a Scenario,
+        speed: f64,
+        count: usize,
+    ) -> std::result::Result<Check<'a>, Box<Certificate>> {
+        let model = CheckedArm::of(scenario);
+        let limits = match &model {
+            Ok(m) => m.limits(scenario),
+            Err(_) => Vec::new(),
+        };
+        let checked_box = match (&model, &scenario.planner.model_error) {
+            (Ok(CheckedArm::Planar { arm, .. }), Some(error)) => Some(CheckedBox::of(arm, error)),
+            _ => None,
+        };
+        let mut cert = Certificate::empty(scenario, &limits, checked_box.is_some());
+        let model = match model {
+            Ok(m) => m,
+            Err(e) => {
+                cert.failures.push(format!("scenario: {e}"));
+                return Err(Box::new(cert));
+            }
+        };
+        let checked_box = match checked_box.transpose() {
+            Ok(b) => b,
+            Err(e) => {
+                cert.failures.push(format!("planner.model_error: {e}"));
+                return Err(Box::new(cert));
+            }
+        };
+        if count < 2 || !(speed.is_finite() && speed > 0.0) {
+            cert.failures.push(format!(
+                "a plan needs a positive speed and 2 or more samples (speed {speed}, {count} samples)"
+            ));
+            return Err(Box::new(cert));
+        }
+        let tau = vec![0.0; limits.len()];
+        Ok(Check {
+            scenario,
+            speed,
+            model,
+            limits,
+            checked_box,
+            cert,
+            worst: 0.0,
+            tau,
+        })
+    }
 }
 
 impl Certificate {
@@ -481,6 +534,11 @@ impl Check<'_> {
 
     /// Torques, speeds and the pose at one instant of the motion.
     fn point(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        self.point_at(t, self.speed * t, q, qd, qdd);
+    }
+
+    /// [`Check::point`] with the hand at arc length `s`.
+    fn point_at(&mut self, t: f64, s: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
         let margin = self.scenario.planner.torque_margin;
         let cert = &mut self.cert;
         let tau = &mut self.tau;
@@ -528,7 +586,7 @@ impl Check<'_> {
         for (range, &qi) in cert.joint_range.iter_mut().zip(q) {
             *range = [range[0].min(qi), range[1].max(qi)];
         }
-        let err = self.model.pose_error(&self.scenario.task, self.speed * t, q);
+        let err = self.model.pose_error(&self.scenario.task, s, q);
         cert.max_path_error = cert
             .max_path_error
             .max(if err.is_finite() { err } else { f64::INFINITY });
@@ -558,21 +616,8 @@ impl Check<'_> {
                 ));
             }
             self.point(sample.t, &sample.q, &sample.qd, &sample.qdd);
+            self.torque_residuals(k, &sample.tau);
             let cert = &mut self.cert;
-            for (i, (limits, (computed, written))) in self
-                .limits
-                .iter()
-                .zip(self.tau.iter().zip(&sample.tau))
-                .enumerate()
-            {
-                let limit = limits.torque_max - limits.torque_min;
-                cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
-                if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
-                    cert.failures.push(format!(
-                        "samples[{k}].tau[{i}]: written {written} N m but RNEA of the written motion gives {computed} N m"
-                    ));
-                }
-            }
             // Hand velocity and acceleration of the written rates against the path's; the first
             // of two rows at one time is the left limit.
             let left_limit = samples.get(k + 1).is_some_and(|next| next.t == sample.t);
@@ -584,6 +629,7 @@ impl Check<'_> {
             } else {
                 rate_err
             });
+            self.orientation(k, &sample.q, sample.orientation.as_ref());
         }
         let first = &samples[0];
         let last = &samples[samples.len() - 1];
@@ -681,11 +727,59 @@ impl Check<'_> {
         }
     }
 
+    /// The written torques of sample `k` against RNEA of the last point checked.
+    fn torque_residuals(&mut self, k: usize, written: &[f64]) {
+        let cert = &mut self.cert;
+        for (i, (limits, (computed, written))) in
+            self.limits.iter().zip(self.tau.iter().zip(written)).enumerate()
+        {
+            let limit = limits.torque_max - limits.torque_min;
+            cert.max_torque_residual = cert.max_torque_residual.max((computed - written).abs());
+            if (computed - written).abs() > TORQUE_RESIDUAL_TOLERANCE * limit {
+                cert.failures.push(format!(
+                    "samples[{k}].tau[{i}]: written {written} N m but RNEA of the written motion gives {computed} N m"
+                ));
+            }
+        }
+    }
+
+    /// A written tool orientation against the forward kinematics of q.
+    fn orientation(&mut self, k: usize, q: &[f64], written: Option<&[f64; 4]>) {
+        let off = self.model.orientation_error(q, written);
+        if off.is_nan() || off > ORIENTATION_TOLERANCE {
+            self.cert.failures.push(format!(
+                "samples[{k}].orientation: {off:.3e} rad from the tool frame of the forward kinematics of q"
+            ));
+        }
+    }
+
     /// The failures the maxima found add up to.
     fn verdicts(&mut self, samples: &[Sample]) {
-        let settings = &self.scenario.planner.certificate;
-        let margin = self.scenario.planner.torque_margin;
+        self.motion_verdicts();
         let n = self.limits.len();
+        let cert = &mut self.cert;
+        if self.scenario.planner.periodic {
+            let (first, last) = (&samples[0], &samples[samples.len() - 1]);
+            let (qd_scale, _) = rate_scales(samples);
+            let gap = (0..n)
+                .map(|i| {
+                    let turns = ((last.q[i] - first.q[i]) / std::f64::consts::TAU).round();
+                    let dq = (last.q[i] - first.q[i] - turns * std::f64::consts::TAU).abs();
+                    dq.max((last.qd[i] - first.qd[i]).abs() / qd_scale)
+                })
+                .fold(0.0, f64::max);
+            cert.periodic_gap = Some(gap);
+            if gap > PERIODIC_TOLERANCE {
+                cert.failures.push(format!(
+                    "periodic: the end state misses the start state by {gap:.3e}"
+                ));
+            }
+        }
+        self.limit_verdicts();
+    }
+
+    /// The first failures of [`Check::verdicts`]: integration residual, path and rate errors.
+    fn motion_verdicts(&mut self) {
         let cert = &mut self.cert;
         if cert.max_integration_residual > INTEGRATION_TOLERANCE {
             cert.failures.push(format!(
@@ -705,23 +799,13 @@ impl Check<'_> {
                 cert.max_rate_error
             ));
         }
-        if self.scenario.planner.periodic {
-            let (first, last) = (&samples[0], &samples[samples.len() - 1]);
-            let (qd_scale, _) = rate_scales(samples);
-            let gap = (0..n)
-                .map(|i| {
-                    let turns = ((last.q[i] - first.q[i]) / std::f64::consts::TAU).round();
-                    let dq = (last.q[i] - first.q[i] - turns * std::f64::consts::TAU).abs();
-                    dq.max((last.qd[i] - first.qd[i]).abs() / qd_scale)
-                })
-                .fold(0.0, f64::max);
-            cert.periodic_gap = Some(gap);
-            if gap > PERIODIC_TOLERANCE {
-                cert.failures.push(format!(
-                    "periodic: the end state misses the start state by {gap:.3e}"
-                ));
-            }
-        }
+    }
+
+    /// The failures of the joint ranges, speeds, torque rates and torques found.
+    fn limit_verdicts(&mut self) {
+        let settings = &self.scenario.planner.certificate;
+        let margin = self.scenario.planner.torque_margin;
+        let cert = &mut self.cert;
         for (i, (&[lowest, highest], limits)) in cert.joint_range.iter().zip(&self.limits).enumerate() {
             if lowest < limits.position_min - POSITION_TOLERANCE
                 || highest > limits.position_max + POSITION_TOLERANCE
@@ -776,6 +860,124 @@ impl Check<'_> {
             }
         }
     }
+}
+
+/// The certificate's model of a scenario's arm, for writers that need the torques and tool frame
+/// of a joint state it will check (`redplan export`).
+pub struct CheckedModel(CheckedArm);
+
+impl std::fmt::Debug for CheckedModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self.0 {
+            CheckedArm::Planar { .. } => "CheckedModel(planar)",
+            CheckedArm::Spatial { .. } => "CheckedModel(spatial)",
+        })
+    }
+}
+
+impl CheckedModel {
+    /// The model of `scenario`'s arm.
+    pub fn of(scenario: &Scenario) -> crate::error::Result<CheckedModel> {
+        CheckedArm::of(scenario).map(CheckedModel)
+    }
+
+    /// Inverse dynamics (RNEA, with gravity) at (q, qd, qdd); NaN where q has no tool frame.
+    pub fn torques(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
+        let mut tau = vec![0.0; q.len()];
+        self.0.torques(q, qd, qdd, &mut tau);
+        tau
+    }
+
+    /// The tool frame's orientation at q, [x, y, z, w] with its sign nearest `previous`; `None`
+    /// for a planar arm.
+    pub fn tool_orientation(&self, q: &[f64], previous: Option<&[f64; 4]>) -> Option<[f64; 4]> {
+        match &self.0 {
+            CheckedArm::Planar { .. } => None,
+            CheckedArm::Spatial { arm, .. } => arm.tool_quaternion(q, previous).ok(),
+        }
+    }
+}
+
+/// Checks a motion at the given instants alone (a controller's fixed-period samples of a
+/// certified plan): at each, the torques by RNEA against the limits as [`certify`] takes them
+/// (less the margin, over the model-error box), the joint speeds and positions against theirs,
+/// the hand on the path at the instant's arc length, and the written torques and tool
+/// orientation against RNEA and the forward kinematics. Nothing is said of the motion between
+/// the instants (a controller's own interpolation), nor of torque rates.
+pub fn certify_instants(scenario: &Scenario, speed: f64, instants: &[JointInstant]) -> Certificate {
+    let mut check = match Check::start(scenario, speed, instants.len()) {
+        Ok(check) => check,
+        Err(cert) => return *cert,
+    };
+    let n = check.limits.len();
+    for (k, p) in instants.iter().enumerate() {
+        let values = [&p.q, &p.qd, &p.qdd, &p.tau];
+        if values
+            .iter()
+            .any(|c| c.len() != n || c.iter().any(|x| !x.is_finite()))
+        {
+            check.cert.failures.push(format!(
+                "samples[{k}]: needs {n} finite values in q, qd, qdd and tau"
+            ));
+            return check.cert;
+        }
+        check.point_at(p.t, p.s, &p.q, &p.qd, &p.qdd);
+        check.torque_residuals(k, &p.tau);
+        check.orientation(k, &p.q, p.orientation.as_ref());
+    }
+    check.motion_verdicts();
+    check.limit_verdicts();
+    check.cert.ok = check.cert.failures.is_empty();
+    check.cert
+}
+
+/// How far a controller that interpolates linearly in joint space between consecutive instants
+/// takes the hand from the path: the largest distance (m) of the hand from the nearest path point
+/// at `fractions` evenly spaced points inside every interval, and for a spatial arm the largest
+/// angle (rad) between the tool frame there and what the task holds (the axis, or the whole
+/// frame). `None` when the scenario gives no model.
+pub fn linear_deviation(
+    scenario: &Scenario,
+    instants: &[JointInstant],
+    fractions: usize,
+) -> Option<(f64, Option<f64>)> {
+    let model = CheckedArm::of(scenario).ok()?;
+    let length = model.length();
+    let mut distance = 0.0_f64;
+    let mut angle: Option<f64> = None;
+    for pair in instants.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        for m in 1..=fractions {
+            let u = m as f64 / (fractions + 1) as f64;
+            let q: Vec<f64> = a.q.iter().zip(&b.q).map(|(x, y)| x + u * (y - x)).collect();
+            let hand = model.hand(&q)?;
+            // The nearest point lies near the stretch the interval covers; the distance to the
+            // path is unimodal over so short a stretch.
+            let reach = (b.s - a.s).abs().max(1e-9 * (1.0 + length));
+            let (mut lo, mut hi) = (
+                (a.s.min(b.s) - reach).max(0.0),
+                (a.s.max(b.s) + reach).min(length),
+            );
+            let gap = |s: f64| (model.path_point(s) - hand).norm();
+            for _ in 0..60 {
+                let (l, r) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+                if gap(l) <= gap(r) {
+                    hi = r;
+                } else {
+                    lo = l;
+                }
+            }
+            let nearest = 0.5 * (lo + hi);
+            distance = distance.max(gap(nearest));
+            if let CheckedArm::Spatial { arm, hold, .. } = &model {
+                let off = arm
+                    .tool_pose(&q)
+                    .map_or(f64::INFINITY, |p| hold.error(&p.rotation, nearest));
+                angle = Some(angle.unwrap_or(0.0).max(off));
+            }
+        }
+    }
+    Some((distance, angle))
 }
 
 /// The largest |qd| and |qdd| of the samples (at least 1e-9): the scales of the residuals.

@@ -2,6 +2,7 @@
 //! their certificate and the plan files.
 
 pub mod certificate;
+pub mod export;
 pub mod plan_bound;
 pub mod plan_file;
 pub mod sample;
@@ -97,6 +98,10 @@ pub struct Plan {
     pub planner: String,
     /// Elbow branch.
     pub elbow: Elbow,
+    /// The joints' names, base to tool: a URDF arm's own, `joint1..n` for a planar arm. A file
+    /// without them gets them from its scenario when read.
+    #[serde(default)]
+    pub joint_names: Vec<String>,
     /// The full scenario used.
     pub scenario: Scenario,
     /// The independent check of the written samples.
@@ -197,12 +202,15 @@ impl Motion {
                 Some([x, y, z]) => (x, y, Some(z)),
                 None => (point.position.x, point.position.y, None),
             };
+            let orientation =
+                task.tool_orientation(q.as_slice(), out.last().and_then(|p| p.orientation.as_ref()));
             out.push(Sample {
                 t: state.t,
                 s: state.s,
                 x,
                 y,
                 z,
+                orientation,
                 eta: state.eta,
                 rv: js.rv(),
                 ra,
@@ -218,6 +226,20 @@ impl Motion {
     }
 }
 
+/// The names of a scenario's joints, base to tool: a URDF arm's own (the chain between its base
+/// and tool links), `joint1..n` for a planar arm.
+pub fn joint_names(scenario: &Scenario) -> Result<Vec<String>> {
+    match scenario.arm.urdf() {
+        Some(urdf) => Ok(urdf.load()?.joint_names()),
+        None => Ok(planar_joint_names(scenario.planar_arm("joint names")?.dof())),
+    }
+}
+
+/// A planar arm's joint names, `joint1..n` from the base.
+pub fn planar_joint_names(n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("joint{i}")).collect()
+}
+
 /// Shifts each angle by a multiple of 2 pi to lie within pi of `reference`.
 fn unwrap_towards<const N: usize>(q: &mut Joints<N>, reference: &[f64]) {
     for (qi, ri) in q.iter_mut().zip(reference) {
@@ -225,9 +247,14 @@ fn unwrap_towards<const N: usize>(q: &mut Joints<N>, reference: &[f64]) {
     }
 }
 
-/// The CSV header for an n-link plan; `spatial` adds the tool point's z after x and y.
+/// The CSV header for an n-link plan; `spatial` adds the tool point's z after x and y and the
+/// tool orientation's quaternion qx, qy, qz, qw after it.
 pub fn csv_header(n: usize, spatial: bool) -> Vec<String> {
-    let position: &[&str] = if spatial { &["x", "y", "z"] } else { &["x", "y"] };
+    let position: &[&str] = if spatial {
+        &["x", "y", "z", "qx", "qy", "qz", "qw"]
+    } else {
+        &["x", "y"]
+    };
     let mut h: Vec<String> = ["t", "s"]
         .iter()
         .chain(position)
@@ -253,8 +280,9 @@ impl Plan {
         let mut text = csv_header(n, spatial).join(",");
         text.push('\n');
         for s in &self.samples {
+            let [qx, qy, qz, qw] = s.orientation.unwrap_or([f64::NAN; 4]);
             let position: &[f64] = if spatial {
-                &[s.x, s.y, s.z.unwrap_or(f64::NAN)]
+                &[s.x, s.y, s.z.unwrap_or(f64::NAN), qx, qy, qz, qw]
             } else {
                 &[s.x, s.y]
             };

@@ -72,6 +72,16 @@ impl Plan {
         // The arm is loaded once, for the samples' size and the motion's check.
         let hand = WrittenHand::of(&self.scenario)?;
         check_samples(&self.samples, hand.dof())?;
+        let names = hand.joint_names();
+        if self.joint_names.is_empty() {
+            self.joint_names = names;
+        } else if self.joint_names != names {
+            return Err(Error::invalid(
+                "joint_names",
+                format!("{:?}", self.joint_names),
+                format!("must be the arm's joints, base to tool: {names:?}"),
+            ));
+        }
         self.check_motion(&hand)?;
         let claimed_ok = self.certificate.ok;
         let recomputed = certify(&self.scenario, self.speed, &self.samples);
@@ -198,6 +208,13 @@ impl<'a> WrittenHand<'a> {
         match self {
             WrittenHand::Planar { arm, .. } => arm.dof(),
             WrittenHand::Spatial(hand) => hand.arm.dof(),
+        }
+    }
+
+    fn joint_names(&self) -> Vec<String> {
+        match self {
+            WrittenHand::Planar { arm, .. } => crate::motion::planar_joint_names(arm.dof()),
+            WrittenHand::Spatial(hand) => hand.arm.joint_names(),
         }
     }
 

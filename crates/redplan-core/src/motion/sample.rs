@@ -19,6 +19,11 @@ pub struct Sample {
     /// Tool point z (m), for a spatial arm; absent for a planar one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub z: Option<f64>,
+    /// The tool frame's orientation from the forward kinematics of q, a unit quaternion
+    /// [x, y, z, w] (ROS's order), for a spatial arm; absent for a planar one. Its sign is the
+    /// first sample's with w >= 0 and then continuous along the motion.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[f64; 4]>,
     /// Hand orientation (rad).
     pub eta: f64,
     /// Redundant velocity U^T qd (rad/s).
@@ -37,4 +42,24 @@ pub struct Sample {
     pub qdd: Vec<f64>,
     /// Joint torques RNEA(q, qd, qdd) (N m).
     pub tau: Vec<f64>,
+}
+
+/// One instant of a motion as a controller is given it (`redplan export`): time, arc length,
+/// the joint state, the torques written for it and, for a spatial arm, the tool orientation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointInstant {
+    /// Time (s).
+    pub t: f64,
+    /// Arc length (m).
+    pub s: f64,
+    /// Joint angles (rad).
+    pub q: Vec<f64>,
+    /// Joint rates (rad/s).
+    pub qd: Vec<f64>,
+    /// Joint accelerations (rad/s^2).
+    pub qdd: Vec<f64>,
+    /// Joint torques (N m).
+    pub tau: Vec<f64>,
+    /// The tool frame's orientation [x, y, z, w], for a spatial arm.
+    pub orientation: Option<[f64; 4]>,
 }

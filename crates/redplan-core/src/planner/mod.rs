@@ -272,6 +272,7 @@ fn assemble_plan(
         speed: motion.speed,
         planner: kind.name().to_string(),
         elbow: motion.elbow,
+        joint_names: crate::motion::joint_names(scenario).unwrap_or_default(),
         scenario: scenario.clone(),
         certificate,
         stats: PlanStats {

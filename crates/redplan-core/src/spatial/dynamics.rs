@@ -59,6 +59,21 @@ impl SpatialArm {
         Ok(self.tool_pose_unchecked(q))
     }
 
+    /// The tool frame's orientation as a unit quaternion [x, y, z, w] (ROS's order), the sign
+    /// nearest `previous` (continuity along a motion), else with w >= 0.
+    pub fn tool_quaternion(&self, q: &[f64], previous: Option<&[f64; 4]>) -> Result<[f64; 4]> {
+        let c = self.tool_pose(q)?.rotation.coords;
+        let mut xyzw = [c.x, c.y, c.z, c.w];
+        let flip = match previous {
+            Some(p) => p.iter().zip(&xyzw).map(|(a, b)| a * b).sum::<f64>() < 0.0,
+            None => xyzw[3] < 0.0,
+        };
+        if flip {
+            xyzw.iter_mut().for_each(|v| *v = -*v);
+        }
+        Ok(xyzw)
+    }
+
     fn tool_pose_unchecked(&self, q: &[f64]) -> Isometry3<f64> {
         let last = self
             .world_frames(q)
@@ -189,4 +204,23 @@ impl SpatialArm {
         a += wd.cross(&r) + w.cross(&w.cross(&r));
         Ok(Vector6::new(a.x, a.y, a.z, wd.x, wd.y, wd.z))
     }
+}
+
+/// The angle (rad) of the rotation between two unit quaternions [x, y, z, w], whatever their
+/// signs: 4 atan2(|a - b|, |a + b|) with b on a's side, accurate near zero (unlike acos). NaN for
+/// non-finite input.
+pub fn quaternion_angle(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let side = if a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>() < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    let norm = |f: &dyn Fn(f64, f64) -> f64| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| f(*x, side * y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    4.0 * norm(&|x, y| x - y).atan2(norm(&|x, y| x + y))
 }

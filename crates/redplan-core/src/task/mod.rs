@@ -104,6 +104,12 @@ pub trait ArmTask<const N: usize>: Sync {
         true
     }
 
+    /// The tool frame's orientation at q as a unit quaternion [x, y, z, w], its sign nearest
+    /// `previous`; `None` for a planar arm, whose plans write none.
+    fn tool_orientation(&self, _q: &[f64], _previous: Option<&[f64; 4]>) -> Option<[f64; 4]> {
+        None
+    }
+
     /// The configuration at arc length `s` (whose path point, left or right limit at a path
     /// joint, is `point`) with redundancy eta on a branch; `None` out of reach, at a singularity
     /// or off the branch.

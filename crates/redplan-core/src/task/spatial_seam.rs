@@ -264,6 +264,10 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
         false
     }
 
+    fn tool_orientation(&self, q: &[f64], previous: Option<&[f64; 4]>) -> Option<[f64; 4]> {
+        self.task.arm().tool_quaternion(q, previous).ok()
+    }
+
     fn pose(&self, s: f64, _point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, T::Cache>> {
         if branch != Elbow::Positive {
             return None;
