@@ -168,12 +168,14 @@ fn verify_writes_the_spatial_replay_per_sample() {
     let replayed: Vec<Vec<f64>> = lines.map(numbers).collect();
     assert_eq!(replayed.len(), planned.len());
     let limits = [150.0, 150.0, 150.0, 28.0, 28.0, 28.0];
+    // The plan's q1 column: after t, s, the tool point, its orientation and the redundancy's five.
+    let q1 = 14;
     for (r, p) in replayed.iter().zip(&planned) {
         assert_eq!(r[0], p[0]);
         for j in 0..6 {
-            let tau_plan = p[10 + 18 + j];
+            let tau_plan = p[q1 + 18 + j];
             assert!((r[1 + j] - tau_plan).abs() <= 1e-6 * limits[j], "{r:?}\n{p:?}");
-            assert!((r[7 + j] - p[10 + j]).abs() <= 1e-3, "{r:?}\n{p:?}");
+            assert!((r[7 + j] - p[q1 + j]).abs() <= 1e-3, "{r:?}\n{p:?}");
         }
         let d = ((r[13] - p[2]).powi(2) + (r[14] - p[3]).powi(2) + (r[15] - p[4]).powi(2)).sqrt();
         assert!(d <= 1e-4, "tool {d} m from the plan at t = {}", r[0]);

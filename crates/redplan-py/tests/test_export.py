@@ -88,7 +88,7 @@ def test_the_500_hz_export_agrees_with_pinocchio(plan: redplan.Plan, model: Any)
     assert worst < 1e-9, f"the exported effort differs from Pinocchio's RNEA by {worst:.3e} of the limits"
 
 
-def test_the_samples_tool_orientation_is_pinocchios_forward_kinematics(plan: redplan.Plan, model: Any) -> None:
+def test_the_samples_tool_orientation_is_pinocchios_fk(plan: redplan.Plan, model: Any) -> None:
     orientation = plan.orientation
     assert orientation is not None and orientation.shape == (len(plan), 4)
     iq, _ = chain(model)
