@@ -422,3 +422,64 @@ fn yaml_float(x: f64) -> String {
         format!("{text}.0")
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+
+    fn row(t: f64, q: f64, qd: f64, qdd: f64) -> Sample {
+        Sample {
+            t,
+            s: t,
+            x: 0.0,
+            y: 0.0,
+            z: None,
+            orientation: None,
+            eta: 0.0,
+            rv: 0.0,
+            ra: 0.0,
+            ra_min: 0.0,
+            ra_max: 0.0,
+            q: vec![q],
+            qd: vec![qd],
+            qdd: vec![qdd],
+            tau: vec![0.0],
+        }
+    }
+
+    #[test]
+    fn an_instant_on_a_knot_takes_the_interval_it_begins_and_the_end_the_last_row() {
+        // q = t^2 / 2 with qdd = 1 up to t = 1, then qdd = -1: a knot at t = 1.
+        let samples = [
+            row(0.0, 0.0, 0.0, 1.0),
+            row(1.0, 0.5, 1.0, 1.0),
+            row(1.0, 0.5, 1.0, -1.0),
+            row(2.0, 1.0, 0.0, -1.0),
+        ];
+        let (_, _, _, qdd) = state_at(&samples, 1.0);
+        assert_eq!(qdd, [-1.0]);
+        let (s, q, qd, qdd) = state_at(&samples, 0.5);
+        assert!((q[0] - 0.125).abs() < 1e-15 && (qd[0] - 0.5).abs() < 1e-15 && (qdd[0] - 1.0).abs() < 1e-14);
+        assert_eq!(s, 0.5);
+        let (s, q, qd, qdd) = state_at(&samples, 2.0);
+        assert_eq!((s, q, qd, qdd), (2.0, vec![1.0], vec![0.0], vec![-1.0]));
+    }
+
+    #[test]
+    fn a_period_out_of_range_names_period() {
+        for bad in [0.0, -1e-3, f64::NAN, f64::INFINITY, 1e-7, 2.0, 1e-6] {
+            let e = check_period(bad, 1.5).unwrap_err();
+            assert!(e.to_string().starts_with("period: "), "{e}");
+        }
+        assert!(check_period(0.002, 1.5).is_ok() && check_period(1.5, 1.5).is_ok());
+    }
+
+    #[test]
+    fn yaml_floats_keep_a_point() {
+        assert_eq!(yaml_float(0.0), "0.0");
+        assert_eq!(yaml_float(-3.0), "-3.0");
+        assert_eq!(yaml_float(1e-7), "0.0000001");
+        assert_eq!(yaml_float(2.5), "2.5");
+    }
+}
