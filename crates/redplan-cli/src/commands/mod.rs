@@ -3,6 +3,7 @@
 pub mod animate;
 pub mod bound;
 pub mod compare;
+pub mod export;
 pub mod map;
 pub mod plan;
 pub mod plot;
