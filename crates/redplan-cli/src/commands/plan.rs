@@ -36,6 +36,10 @@ pub struct PlanArgs {
     /// and where it fails.
     #[arg(long, value_name = "V", allow_negative_numbers = true)]
     pub speed: Option<f64>,
+    /// `rest`: start and end at rest, with a run-in before the seam and a run-out after it
+    /// (the scenario's `[run]` table, `ends`); `seam`: the seam alone.
+    #[arg(long, value_name = "ENDS", value_parser = parse_ends)]
+    pub ends: Option<redplan_core::scenario::Ends>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -57,7 +61,14 @@ pub struct PlanArgs {
 /// Runs the subcommand.
 pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
     args.threads.apply();
-    let scenario = load_scenario(args.scenario.as_deref())?;
+    let mut scenario = load_scenario(args.scenario.as_deref())?;
+    if let Some(ends) = args.ends {
+        scenario.run.ends = ends;
+        scenario
+            .run
+            .validate(scenario.planner.periodic)
+            .map_err(|e| anyhow::Error::new(e).context("--ends"))?;
+    }
     let kind = args.planner.unwrap_or(PlannerKind::Paper);
     // Outputs that cannot be written are found now, not after the search.
     for file in [&args.out, &args.csv, &args.verify_csv].into_iter().flatten() {
@@ -116,6 +127,40 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         return verify_plan(&plan, &args.engine, args.verify_csv.as_ref());
     }
     Ok(Outcome::Success)
+}
+
+/// `--ends`: `rest` or `seam`.
+fn parse_ends(text: &str) -> Result<redplan_core::scenario::Ends, String> {
+    match text {
+        "rest" => Ok(redplan_core::scenario::Ends::Rest),
+        "seam" => Ok(redplan_core::scenario::Ends::Seam),
+        _ => Err(format!("`{text}`: expected `rest` or `seam`")),
+    }
+}
+
+/// The run-in and run-out of a plan from rest to rest, in a line; empty for the seam alone.
+fn run_line(plan: &Plan) -> String {
+    let Some(run) = &plan.run else {
+        return String::new();
+    };
+    let c = redplan_core::error::compact;
+    let lead = |l: f64, what: &str| {
+        if l > 0.0 {
+            format!("{what} {} m, ", c(l))
+        } else {
+            String::new()
+        }
+    };
+    format!(
+        "run        rest to rest in {:.6} s: run-in {} m, {}seam t = {:.6} to {:.6} s, {}run-out {} m\n",
+        run.duration,
+        c(run.run_in_length),
+        lead(run.lead_in, "lead-in"),
+        run.seam_interval[0],
+        run.seam_interval[1],
+        lead(run.lead_out, "lead-out"),
+        c(run.run_out_length),
+    )
 }
 
 /// The elbow branch in words.
@@ -188,7 +233,7 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
          torque     {} of {torque_reference} (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
-         velocity   {velocity}\n{torque_rate}{}\
+         velocity   {velocity}\n{torque_rate}{}{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,
@@ -202,6 +247,7 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         ratios.join(", "),
         cert.worst_joint,
         cert.worst_t,
+        run_line(plan),
         super::bound::bound_line(&plan.bound),
         cert.points_checked,
         cert.max_path_error,

@@ -4,7 +4,12 @@
 //! quintic Hermite interpolation of (q, qd, qdd) per joint, checks the motion at every sample and
 //! at points inside every interval, and computes the torques by RNEA of that motion.
 
+mod ends;
+
 use serde::{Deserialize, Serialize};
+
+use ends::RestTiming;
+pub(crate) use ends::planar_point;
 
 use crate::limits::JointLimits;
 use crate::motion::sample::Sample;
@@ -64,6 +69,10 @@ pub struct Certificate {
     pub max_integration_residual: f64,
     /// For a periodic scenario: the largest mismatch of (q, qd) between the end and the start.
     pub periodic_gap: Option<f64>,
+    /// For a motion from rest to rest: the interval [t0, t1] (s) in which the hand runs over the
+    /// seam at the constant speed, as the check found it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seam_interval: Option<[f64; 2]>,
     /// Why `ok` is false; empty when it is true.
     pub failures: Vec<String>,
 }
@@ -120,22 +129,29 @@ impl HeldTool {
         }
     }
 
-    /// How far the tool's angular velocity `w` and acceleration `wd` at hand speed `v` are from
-    /// what the task allows at s: the axis must turn as d(s) does (d/dt d = w x d = d' v, and
-    /// d''v^2 = wd x d + w x d' v), and a held orientation as R(s) (w = omega v, wd = omega' v^2).
+    /// How far the tool's angular velocity `w` and acceleration `wd` at path speed `v` and
+    /// acceleration `a` are from what the task allows at s: the axis must turn as d(s) does
+    /// (d/dt d = w x d = d' v, and d'' v^2 + d' a = wd x d + w x d' v), and a held orientation as
+    /// R(s) (w = omega v, wd = omega' v^2 + omega a).
     fn forbidden(
         &self,
         at: &crate::spatial::AxisAt,
         w: &nalgebra::Vector3<f64>,
         wd: &nalgebra::Vector3<f64>,
-        v: f64,
+        (v, a): (f64, f64),
     ) -> (f64, f64) {
         match self {
             HeldTool::Axis(_) => (
                 (w.cross(&at.axis) - at.axis_rate * v).norm(),
-                (wd.cross(&at.axis) + w.cross(&at.axis_rate) * v - at.axis_accel * (v * v)).norm(),
+                (wd.cross(&at.axis) + w.cross(&at.axis_rate) * v
+                    - at.axis_accel * (v * v)
+                    - at.axis_rate * a)
+                    .norm(),
             ),
-            HeldTool::Orientation(..) => ((w - at.omega * v).norm(), (wd - at.omega_rate * (v * v)).norm()),
+            HeldTool::Orientation(..) => (
+                (w - at.omega * v).norm(),
+                (wd - at.omega_rate * (v * v) - at.omega * a).norm(),
+            ),
         }
     }
 
@@ -214,7 +230,7 @@ impl CheckedArm {
     fn pose_error(&self, task: &TaskSpec, s: f64, q: &[f64]) -> f64 {
         match self {
             CheckedArm::Planar { arm, path } => {
-                let point = path.at(s);
+                let point = ends::planar_point(path, s);
                 let hand = forward_kinematics(arm, q);
                 let mut err =
                     ((hand[0] - point.position.x).powi(2) + (hand[1] - point.position.y).powi(2)).sqrt();
@@ -238,39 +254,44 @@ impl CheckedArm {
     }
 
     /// The relative errors of the hand's velocity and acceleration against the path's at a
-    /// sample (the left limit at a path joint when `left_limit`).
-    fn rate_error(&self, task: &TaskSpec, sample: &Sample, left_limit: bool, speed: f64) -> f64 {
+    /// sample (the left limit at a path joint when `left_limit`), at path speed `sd` and
+    /// acceleration `sdd`, relative to the seam speed `speed`.
+    fn rate_error(
+        &self,
+        task: &TaskSpec,
+        sample: &Sample,
+        left_limit: bool,
+        (sd, sdd): (f64, f64),
+        speed: f64,
+        rest: bool,
+    ) -> f64 {
         let length = self.length();
         match self {
             CheckedArm::Planar { arm, path } => {
-                let point = if left_limit {
-                    path.at_left(sample.s)
-                } else {
-                    path.at(sample.s)
-                };
+                let point = ends::planar_rate_point(path, sample.s, left_limit, rest);
                 let last_link = arm.links.last().map_or(0.0, |l| l.length);
                 let (jx, jy) = jacobian(arm, &sample.q);
                 let vel = [dot(&jx, &sample.qd), dot(&jy, &sample.qd)];
                 let jdqd = jdot_qd(arm, &sample.q, &sample.qd);
                 let acc = [dot(&jx, &sample.qdd) + jdqd[0], dot(&jy, &sample.qdd) + jdqd[1]];
-                let mut vel_err = ((vel[0] - point.tangent.x * speed).powi(2)
-                    + (vel[1] - point.tangent.y * speed).powi(2))
+                let mut vel_err = ((vel[0] - point.tangent.x * sd).powi(2)
+                    + (vel[1] - point.tangent.y * sd).powi(2))
                 .sqrt()
                     / speed;
+                let acc_scale = (speed * speed * (1.0 / length).max(point.curvature.norm())).max(sdd.abs());
                 if let Some((_, rate)) = held_angle(task, &point) {
-                    // The hand angle turns at its target's rate, and has no angular acceleration.
+                    // The hand angle turns at its target's rate; the rate is constant on every
+                    // piece, so the angle accelerates only with the path speed.
                     let turn = sample.qd.iter().sum::<f64>();
-                    vel_err = vel_err.max((turn - rate * speed).abs() * last_link / speed);
+                    vel_err = vel_err.max((turn - rate * sd).abs() * last_link / speed);
                     let spin = sample.qdd.iter().sum::<f64>();
-                    vel_err = vel_err.max(
-                        spin.abs() * last_link / (speed * speed * (1.0 / length).max(point.curvature.norm())),
-                    );
+                    vel_err = vel_err.max((spin - rate * sdd).abs() * last_link / acc_scale);
                 }
-                let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
-                let acc_err = ((acc[0] - point.curvature.x * speed * speed).powi(2)
-                    + (acc[1] - point.curvature.y * speed * speed).powi(2))
-                .sqrt()
-                    / acc_scale;
+                let (ax, ay) = (
+                    point.curvature.x * sd * sd + point.tangent.x * sdd,
+                    point.curvature.y * sd * sd + point.tangent.y * sdd,
+                );
+                let acc_err = ((acc[0] - ax).powi(2) + (acc[1] - ay).powi(2)).sqrt() / acc_scale;
                 vel_err.max(acc_err)
             }
             CheckedArm::Spatial { arm, seam, hold, .. } => {
@@ -297,10 +318,13 @@ impl CheckedArm {
                 // A held tool axis turns as d(s) does (a fixed one only about itself), a held
                 // orientation as R(s) (a fixed one not at all); a 1 m lever turns an angular
                 // error into a hand error.
-                let (turn_err, spin_err) = hold.forbidden(&held, &w, &wd, speed);
-                let vel_err = (v - point.tangent * speed).norm().max(turn_err) / speed;
-                let acc_scale = speed * speed * (1.0 / length).max(point.curvature.norm());
-                let acc_err = (a - point.curvature * (speed * speed)).norm().max(spin_err) / acc_scale;
+                let (turn_err, spin_err) = hold.forbidden(&held, &w, &wd, (sd, sdd));
+                let vel_err = (v - point.tangent * sd).norm().max(turn_err) / speed;
+                let acc_scale = (speed * speed * (1.0 / length).max(point.curvature.norm())).max(sdd.abs());
+                let acc_err = (a - point.curvature * (sd * sd) - point.tangent * sdd)
+                    .norm()
+                    .max(spin_err)
+                    / acc_scale;
                 vel_err.max(acc_err)
             }
         }
@@ -372,8 +396,20 @@ impl CheckedBox {
     }
 }
 
-/// Checks the samples of a plan at hand speed `speed`.
+/// Checks the samples of a plan at hand speed `speed`: the whole motion the scenario asks for,
+/// from rest to rest when its `run.ends` is `"rest"`.
 pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
+    certify_motion(scenario, speed, samples, scenario.run.at_rest())
+}
+
+/// Checks the samples of the seam alone at the constant speed `speed`, whatever the scenario's
+/// `run.ends` (the seam's part of a motion from rest to rest, before its run-in and run-out are
+/// added).
+pub fn certify_seam(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certificate {
+    certify_motion(scenario, speed, samples, false)
+}
+
+fn certify_motion(scenario: &Scenario, speed: f64, samples: &[Sample], at_rest: bool) -> Certificate {
     let model = CheckedArm::of(scenario);
     let limits = match &model {
         Ok(m) => m.limits(scenario),
@@ -405,9 +441,20 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
         ));
         return cert;
     }
+    let rest = if at_rest {
+        let timing = RestTiming::of(scenario, speed, model.length(), samples, &mut cert.failures);
+        if timing.is_none() {
+            return cert;
+        }
+        timing
+    } else {
+        None
+    };
+    cert.seam_interval = rest.map(|r| r.seam_interval());
     let mut check = Check {
         scenario,
         speed,
+        rest,
         model,
         limits,
         checked_box,
@@ -455,6 +502,7 @@ impl Certificate {
             max_torque_residual: 0.0,
             max_integration_residual: 0.0,
             periodic_gap: None,
+            seam_interval: None,
             failures: Vec::new(),
         }
     }
@@ -464,6 +512,8 @@ impl Certificate {
 struct Check<'a> {
     scenario: &'a Scenario,
     speed: f64,
+    /// How s runs in time for a motion from rest to rest; `None`: s = v t throughout.
+    rest: Option<RestTiming>,
     model: CheckedArm,
     limits: Vec<JointLimits>,
     checked_box: Option<CheckedBox>,
@@ -479,8 +529,8 @@ impl Check<'_> {
         self.limits.iter().any(|l| l.torque_rate_max.is_some())
     }
 
-    /// Torques, speeds and the pose at one instant of the motion.
-    fn point(&mut self, t: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
+    /// Torques, speeds and the pose at one instant of the motion, with the hand at arc length s.
+    fn point(&mut self, t: f64, s: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
         let margin = self.scenario.planner.torque_margin;
         let cert = &mut self.cert;
         let tau = &mut self.tau;
@@ -528,7 +578,7 @@ impl Check<'_> {
         for (range, &qi) in cert.joint_range.iter_mut().zip(q) {
             *range = [range[0].min(qi), range[1].max(qi)];
         }
-        let err = self.model.pose_error(&self.scenario.task, self.speed * t, q);
+        let err = self.model.pose_error(&self.scenario.task, s, q);
         cert.max_path_error = cert
             .max_path_error
             .max(if err.is_finite() { err } else { f64::INFINITY });
@@ -550,14 +600,20 @@ impl Check<'_> {
                 ));
                 return false;
             }
-            if (sample.s - speed * sample.t).abs() > 1e-9 * (1.0 + length) {
-                self.cert.failures.push(format!(
-                    "samples[{k}]: s = {} m is not v t = {} m: the hand speed is not constant",
-                    sample.s,
+            let s = match &self.rest {
+                Some(rest) => rest.sample_s(k, sample, &mut self.cert.failures),
+                None => {
+                    if (sample.s - speed * sample.t).abs() > 1e-9 * (1.0 + length) {
+                        self.cert.failures.push(format!(
+                            "samples[{k}]: s = {} m is not v t = {} m: the hand speed is not constant",
+                            sample.s,
+                            speed * sample.t
+                        ));
+                    }
                     speed * sample.t
-                ));
-            }
-            self.point(sample.t, &sample.q, &sample.qd, &sample.qdd);
+                }
+            };
+            self.point(sample.t, s, &sample.q, &sample.qd, &sample.qdd);
             let cert = &mut self.cert;
             for (i, (limits, (computed, written))) in self
                 .limits
@@ -576,9 +632,18 @@ impl Check<'_> {
             // Hand velocity and acceleration of the written rates against the path's; the first
             // of two rows at one time is the left limit.
             let left_limit = samples.get(k + 1).is_some_and(|next| next.t == sample.t);
-            let rate_err = self
-                .model
-                .rate_error(&self.scenario.task, sample, left_limit, speed);
+            let rates = match self.rest {
+                Some(_) => RestTiming::rates(sample),
+                None => (speed, 0.0),
+            };
+            let rate_err = self.model.rate_error(
+                &self.scenario.task,
+                sample,
+                left_limit,
+                rates,
+                speed,
+                self.rest.is_some(),
+            );
             cert.max_rate_error = cert.max_rate_error.max(if rate_err.is_nan() {
                 f64::INFINITY
             } else {
@@ -587,7 +652,9 @@ impl Check<'_> {
         }
         let first = &samples[0];
         let last = &samples[samples.len() - 1];
-        if first.s.abs() > 1e-9 * (1.0 + length) || (last.s - length).abs() > 1e-9 * (1.0 + length) {
+        if let Some(rest) = &self.rest {
+            rest.check_ends(samples, rate_scales(samples).0, &mut self.cert.failures);
+        } else if first.s.abs() > 1e-9 * (1.0 + length) || (last.s - length).abs() > 1e-9 * (1.0 + length) {
             self.cert.failures.push(format!(
                 "the samples cover s = {} to {} m, not the whole path 0 to {length} m",
                 first.s, last.s
@@ -603,6 +670,7 @@ impl Check<'_> {
         let subsamples = self.scenario.planner.certificate.subsamples;
         let rate_limited = self.rate_limited();
         let (qd_scale, qdd_scale) = rate_scales(samples);
+        let sdd_scale = ends::sdd_scale(samples);
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for (k, pair) in samples.windows(2).enumerate() {
             let (a, b) = (&pair[0], &pair[1]);
@@ -638,6 +706,10 @@ impl Check<'_> {
                 let residual = (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale));
                 self.cert.max_integration_residual = self.cert.max_integration_residual.max(residual);
             }
+            if let Some(rest) = &self.rest {
+                let residual = rest.interval_residual(k, (a, b), h, sdd_scale, &mut self.cert.failures);
+                self.cert.max_integration_residual = self.cert.max_integration_residual.max(residual);
+            }
             for m in 1..=subsamples {
                 let u = m as f64 / (subsamples + 1) as f64;
                 for i in 0..n {
@@ -647,7 +719,11 @@ impl Check<'_> {
                     qd[i] = v;
                     qdd[i] = acc;
                 }
-                self.point(a.t + u * h, &q, &qd, &qdd);
+                let s = match &self.rest {
+                    Some(rest) => rest.s_within(a, b, h, u),
+                    None => self.speed * (a.t + u * h),
+                };
+                self.point(a.t + u * h, s, &q, &qd, &qdd);
             }
             if rate_limited {
                 self.torque_rates(h, a, b);

@@ -108,9 +108,31 @@ pub struct Plan {
     /// skipped unless the caller computes it (its time is not in `stats`).
     #[serde(default)]
     pub bound: plan_bound::PlanBound,
+    /// A motion from rest to rest: where its run-in, seam and run-out lie; absent for the seam
+    /// alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<RunTimes>,
     /// The motion, one row per time sample; a knot where the acceleration jumps appears as two
     /// rows with the same t (left and right limits).
     pub samples: Vec<Sample>,
+}
+
+/// Where the parts of a motion from rest to rest lie (docs/outputs.md, "Run-in and run-out").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunTimes {
+    /// The interval [t0, t1] (s) in which the hand runs over the seam at the constant speed.
+    pub seam_interval: [f64; 2],
+    /// The length (m) on which the hand accelerates from rest, before the lead-in.
+    pub run_in_length: f64,
+    /// The length (m) on which the hand comes to rest, after the lead-out.
+    pub run_out_length: f64,
+    /// The stretch (m) at the seam speed just before the seam.
+    pub lead_in: f64,
+    /// The stretch (m) at the seam speed just after the seam.
+    pub lead_out: f64,
+    /// The whole motion's time (s), from rest to rest.
+    pub duration: f64,
 }
 
 impl Motion {
@@ -200,6 +222,8 @@ impl Motion {
             out.push(Sample {
                 t: state.t,
                 s: state.s,
+                sd: None,
+                sdd: None,
                 x,
                 y,
                 z,

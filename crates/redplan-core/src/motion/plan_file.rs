@@ -85,8 +85,42 @@ impl Plan {
                 ),
             ));
         }
+        self.check_run(&recomputed)?;
         self.certificate = recomputed;
         Ok(self)
+    }
+
+    /// A motion from rest to rest names where its seam lies, as the certificate finds it; the
+    /// seam alone names nothing.
+    fn check_run(&self, recomputed: &crate::motion::certificate::Certificate) -> Result<()> {
+        match (&self.run, recomputed.seam_interval) {
+            (None, None) => Ok(()),
+            (Some(run), Some(found)) => {
+                let slack = ARC_TOLERANCE * (1.0 + run.duration.abs());
+                if (0..2).all(|i| at_most((run.seam_interval[i] - found[i]).abs(), slack)) {
+                    Ok(())
+                } else {
+                    Err(Error::invalid(
+                        "run.seam_interval",
+                        format!("[{}, {}]", run.seam_interval[0], run.seam_interval[1]),
+                        format!(
+                            "the samples run over the seam from t = {} to {} s",
+                            found[0], found[1]
+                        ),
+                    ))
+                }
+            }
+            (Some(_), None) => Err(Error::invalid(
+                "run",
+                "present",
+                "a plan of the seam alone (scenario run.ends = \"seam\") has no run-in or run-out",
+            )),
+            (None, Some(_)) => Err(Error::invalid(
+                "run",
+                "absent",
+                "a plan from rest to rest (scenario run.ends = \"rest\") names its seam interval",
+            )),
+        }
     }
 
     /// s = v t, the whole path covered, and the written hand where the path and the written q
@@ -96,7 +130,14 @@ impl Plan {
         let length = hand.length();
         let v = self.speed;
         let slack = ARC_TOLERANCE * (1.0 + length);
+        // A motion from rest to rest runs at v only over the seam: the certificate checks its
+        // timing and its ends.
+        let at_rest = self.scenario.run.at_rest();
         for (k, sample) in self.samples.iter().enumerate() {
+            if at_rest {
+                hand.check(k, sample)?;
+                continue;
+            }
             if !at_most((sample.s - v * sample.t).abs(), slack) {
                 return Err(Error::invalid(
                     format!("samples[{k}].s"),
@@ -112,7 +153,7 @@ impl Plan {
             hand.check(k, sample)?;
         }
         let (first, last) = (&self.samples[0], &self.samples[self.samples.len() - 1]);
-        if !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
+        if !at_rest && !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
             return Err(Error::invalid(
                 "samples",
                 format!("s = {} to {} m", first.s, last.s),
@@ -218,7 +259,7 @@ impl<'a> WrittenHand<'a> {
 }
 
 fn check_planar(arm: &Arm, path: &Path, redundant: bool, k: usize, sample: &Sample) -> Result<()> {
-    let point = path.at(sample.s).position;
+    let point = crate::motion::certificate::planar_point(path, sample.s).position;
     let written = ((sample.x - point.x).powi(2) + (sample.y - point.y).powi(2)).sqrt();
     if !at_most(written, HAND_TOLERANCE) {
         return Err(Error::invalid(

@@ -10,8 +10,16 @@ use serde::{Deserialize, Serialize};
 pub struct Sample {
     /// Time (s).
     pub t: f64,
-    /// Arc length (m).
+    /// Arc length (m): below 0 on a run-in, above the path's length on a run-out.
     pub s: f64,
+    /// Path speed ds/dt (m/s) of a plan from rest to rest; absent where it is the constant seam
+    /// speed throughout.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sd: Option<f64>,
+    /// Path acceleration d2s/dt2 (m/s^2) of a plan from rest to rest; where it jumps, the first
+    /// of two rows at one time holds the left limit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sdd: Option<f64>,
     /// Hand x (m).
     pub x: f64,
     /// Hand y (m).

@@ -5,6 +5,7 @@ pub mod baseline;
 pub mod global;
 pub mod paper;
 pub mod profile;
+pub mod run;
 pub mod smooth;
 
 use std::time::Instant;
@@ -12,7 +13,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::motion::certificate::certify;
+use crate::motion::certificate::{certify, certify_seam};
 use crate::motion::{Contender, Motion, Plan, PlanStats};
 use crate::scenario::Scenario;
 use crate::task::path::{ArcLengthPath, ScenarioPath};
@@ -227,6 +228,7 @@ fn run<const N: usize, T: ArmTask<N>>(
 /// question "can this be planned?", asked by `plan` and `scenario --check` alike.
 pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, ScenarioPath)> {
     let (task, path) = crate::task::prepare(scenario)?;
+    run::check_supported(scenario)?;
     // The greedy path finding and the pseudo-inverse controller run forward from a start state
     // with no say over where they end, so they cannot promise a loop; a constant orientation on a
     // closed path always loops, and the global planner imposes the loop.
@@ -287,6 +289,7 @@ fn assemble_plan(
             ..PlanStats::default()
         },
         bound: crate::motion::plan_bound::PlanBound::default(),
+        run: None,
         samples,
     }
 }
@@ -315,7 +318,7 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
         for factor in BACKOFF {
             let retimed = motion.at_speed(motion.speed * factor);
             let samples = retimed.samples(task, path)?;
-            let certificate = certify(scenario, retimed.speed, &samples);
+            let certificate = certify_seam(scenario, retimed.speed, &samples);
             if certificate.ok {
                 let from = Provenance {
                     kind,
@@ -324,7 +327,10 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
                     resolution: &found.resolution,
                     start,
                 };
-                return Ok(assemble_plan(scenario, from, &retimed, samples, certificate));
+                let plan = assemble_plan(scenario, from, &retimed, samples, certificate);
+                // The run-in and run-out keep the seam's speed or the plan fails: a slower
+                // seam is never reported for them.
+                return with_ends(task, scenario, path, &retimed, plan);
             }
             last_failure = format!(
                 "the motion at {} m/s fails its certificate: {}",
@@ -334,6 +340,35 @@ pub(crate) fn certified_plan<const N: usize, T: ArmTask<N>>(
         }
     }
     Err(Error::NoMotionFound { reason: last_failure })
+}
+
+/// A certified seam's plan with its run-in and run-out when the scenario asks for a motion from
+/// rest to rest, certified as a whole; the plan unchanged otherwise.
+fn with_ends<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &dyn ArcLengthPath,
+    motion: &Motion,
+    mut plan: Plan,
+) -> Result<Plan> {
+    if !scenario.run.at_rest() {
+        return Ok(plan);
+    }
+    let (samples, times) = run::add_ends(task, scenario, path, motion, std::mem::take(&mut plan.samples))?;
+    let certificate = certify(scenario, plan.speed, &samples);
+    if !certificate.ok {
+        return Err(Error::NoMotionFound {
+            reason: format!(
+                "the motion from rest to rest at {} m/s fails its certificate: {}",
+                crate::error::compact(plan.speed),
+                certificate.failures.join("; ")
+            ),
+        });
+    }
+    plan.certificate = certificate;
+    plan.samples = samples;
+    plan.run = Some(times);
+    Ok(plan)
 }
 
 /// Joints counted from 1 as messages name them, sorted and each once: `joint 2`, `joints 1 and
@@ -442,7 +477,7 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         });
     };
     let samples = motion.samples(task, path)?;
-    let certificate = certify(scenario, speed, &samples);
+    let certificate = certify_seam(scenario, speed, &samples);
     let from = Provenance {
         kind,
         redundancy: task.redundancy(),
@@ -450,7 +485,10 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         resolution: &resolution,
         start,
     };
-    let written = assemble_plan(scenario, from, &motion, samples, certificate);
+    let mut written = assemble_plan(scenario, from, &motion, samples, certificate);
+    if written.certificate.ok && scenario.run.at_rest() {
+        written = with_ends(task, scenario, path, &motion, written)?;
+    }
     if written.certificate.ok {
         return Ok(SpeedVerdict {
             speed,

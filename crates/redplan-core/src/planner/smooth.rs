@@ -12,7 +12,7 @@
 use rayon::prelude::*;
 
 use crate::motion::Motion;
-use crate::motion::certificate::{Certificate, certify};
+use crate::motion::certificate::{Certificate, certify_seam};
 use crate::planner::PlannerKind;
 use crate::planner::profile::{Orientation, Profile};
 use crate::scenario::Scenario;
@@ -242,7 +242,7 @@ fn time_scaled<const N: usize, T: ArmTask<N>>(
     for _ in 0..SPEED_ROUNDS {
         let at = motion.at_speed(speed);
         let samples = at.samples(task, path).ok()?;
-        let cert = certify(scenario, speed, &samples);
+        let cert = certify_seam(scenario, speed, &samples);
         let factor = speed_factor(&cert);
         if std::env::var("REDPLAN_DEBUG_SMOOTH").is_ok() {
             eprintln!(
@@ -257,7 +257,7 @@ fn time_scaled<const N: usize, T: ArmTask<N>>(
     }
     let scaled = motion.at_speed(speed);
     let samples = scaled.samples(task, path).ok()?;
-    certify(scenario, speed, &samples).ok.then_some(scaled)
+    certify_seam(scenario, speed, &samples).ok.then_some(scaled)
 }
 
 /// The factor on the speed that brings the certificate's worst limit ratio to 1, by the scaling of

@@ -115,25 +115,28 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
 }
 
 /// Distance from `point` to the path, by Newton's method on the foot of the perpendicular,
-/// started from the planned arc length `s`.
+/// started from the planned arc length `s`; a run-in or run-out (s beyond [0, L]) lies on the
+/// path's tangent line there, and the foot stays on that side.
 fn distance_to_path(path: &Path, s: f64, point: [f64; 2]) -> f64 {
+    use crate::motion::certificate::planar_point;
     let p = Vector2::new(point[0], point[1]);
+    let (lowest, highest) = (s.min(0.0), s.max(path.length()));
     let mut s = s;
     for _ in 0..8 {
-        let f = path.at(s);
+        let f = planar_point(path, s);
         let r = f.position - p;
         let slope = 1.0 + r.dot(&f.curvature);
         if slope <= 0.0 {
             break;
         }
-        let next = (s - r.dot(&f.tangent) / slope).clamp(0.0, path.length());
+        let next = (s - r.dot(&f.tangent) / slope).clamp(lowest, highest);
         let done = (next - s).abs() < 1e-15;
         s = next;
         if done {
             break;
         }
     }
-    let d = (path.at(s).position - p).norm();
+    let d = (planar_point(path, s).position - p).norm();
     if d.is_finite() { d } else { f64::INFINITY }
 }
 

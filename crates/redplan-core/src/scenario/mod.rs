@@ -6,6 +6,7 @@ pub mod arm;
 pub mod budget;
 mod examples;
 pub mod path;
+pub mod run;
 pub mod settings;
 pub mod task;
 
@@ -15,6 +16,7 @@ use crate::planar::arm::Arm;
 pub use arm::ArmSpec;
 pub use budget::BudgetSettings;
 pub use path::PathSpec;
+pub use run::{Ends, RunSpec};
 pub use settings::{
     BaselineSettings, CertificateSettings, ElbowChoice, GlobalSettings, PaperSettings, PlannerKind,
     PlannerSettings, Propagation, orientation_grid,
@@ -41,6 +43,10 @@ pub struct Scenario {
     /// Planner settings; every field has a default.
     #[serde(default)]
     pub planner: PlannerSettings,
+    /// How the motion starts and ends: the seam alone (the default), or from rest to rest with a
+    /// run-in and a run-out.
+    #[serde(default, skip_serializing_if = "RunSpec::is_default")]
+    pub run: RunSpec,
 }
 
 fn default_name() -> String {
@@ -56,6 +62,7 @@ impl Scenario {
             path: PathSpec::paper_circle(),
             task: TaskSpec::Position,
             planner: PlannerSettings::default(),
+            run: RunSpec::default(),
         }
     }
 
@@ -173,6 +180,7 @@ impl Scenario {
             ));
         }
         self.planner.validate()?;
+        self.run.validate(self.planner.periodic)?;
         crate::scenario::budget::check_all(self, path.length())
     }
 }
@@ -228,6 +236,7 @@ impl Scenario {
             ));
         }
         self.planner.validate()?;
+        self.run.validate(self.planner.periodic)?;
         crate::scenario::budget::check_all(self, seam.length())
     }
 }

@@ -1,0 +1,602 @@
+//! Run-in and run-out (docs/design.md, "Run-in and run-out"): a motion that starts and ends at
+//! rest around a seam planned at its constant speed v. Before the seam the hand runs along the
+//! seam's tangent line at s = 0 extended backwards, after it along the tangent line at s = L;
+//! the redundancy continues from the seam's eta, d eta/ds and d2 eta/ds2 at its ends by a cubic
+//! that is flat at the far end; the speed along each line is timed optimally under the task's
+//! limits ([`topp`]), with an optional stretch at the seam speed next to the seam (the leads).
+//! The shortest run-in that reaches v is found by bisection on its length.
+
+pub mod topp;
+
+use crate::error::{Error, Result, compact};
+use crate::motion::{Motion, RunTimes, Sample};
+use crate::planar::kinematics::Elbow;
+use crate::planar::path::PathPoint;
+use crate::prohibited::ra_bounds;
+use crate::scenario::Scenario;
+use crate::scenario::run::MAX_RUN_LENGTH;
+use crate::task::path::ArcLengthPath;
+use crate::task::{ArmTask, Joints, Pose};
+use topp::{Shortfall, Stage, TorqueRow};
+
+/// Grid step (m) of the run-in's timing, and the fewest and most steps.
+const GRID_STEP: f64 = 1e-4;
+const MIN_STEPS: usize = 200;
+const MAX_STEPS: usize = 2000;
+/// The shortest run-in tried (m), and the bisection steps of the search for the shortest.
+const SHORTEST_TRIED: f64 = 1e-3;
+const LENGTH_BISECTIONS: usize = 12;
+/// The longest time between two rows of a run-in, in the seam's mean time between samples.
+const ROW_SPACING: f64 = 2.0;
+
+/// Refuses what a motion from rest to rest cannot be planned for; Ok for the seam alone.
+pub fn check_supported(scenario: &Scenario) -> Result<()> {
+    if !scenario.run.at_rest() {
+        return Ok(());
+    }
+    if scenario.is_spatial() {
+        return Err(Error::invalid(
+            "run.ends",
+            "rest",
+            "a run-in and run-out are implemented for planar arms; a spatial arm plans the seam alone (run.ends = \"seam\")",
+        ));
+    }
+    if scenario.arm.has_torque_rate_limits() {
+        return Err(Error::invalid(
+            "run.ends",
+            "rest",
+            "the run-in's path acceleration jumps, so its torques do: remove the torque_rate_max limits or plan the seam alone (run.ends = \"seam\")",
+        ));
+    }
+    Ok(())
+}
+
+/// One tangent line beyond an end of the seam, and the redundancy continued onto it.
+#[derive(Debug, Clone, Copy)]
+struct Side {
+    /// The seam's end (0 or L).
+    s_end: f64,
+    /// +1 on the run-out (s grows away from the seam), -1 on the run-in.
+    away: f64,
+    /// The seam's point at its end (position and tangent).
+    end: PathPoint,
+    /// eta at the seam's end and its derivatives with respect to the distance w from it.
+    eta: [f64; 3],
+    /// The stretch at the seam speed next to the seam (m).
+    lead: f64,
+}
+
+/// The joint path at one point of a side, and its derivatives with respect to s.
+#[derive(Debug, Clone, Copy)]
+struct Knot<const N: usize, C> {
+    /// Distance from the seam's end (m).
+    w: f64,
+    s: f64,
+    point: PathPoint,
+    eta: f64,
+    pose: Pose<N, C>,
+    /// dq/ds.
+    q1: Joints<N>,
+    /// d2q/ds2.
+    q2: Joints<N>,
+}
+
+impl Side {
+    /// The same line with d2 eta/dw2 = `g2` at the seam's end.
+    fn with_curvature(&self, g2: f64) -> Side {
+        Side {
+            eta: [self.eta[0], self.eta[1], g2],
+            ..*self
+        }
+    }
+
+    /// eta and its first two derivatives with respect to w, on a side of total length `total`:
+    /// the cubic with the seam's eta, eta', eta'' at w = 0 and eta' = 0 at w = total.
+    fn eta_at(&self, w: f64, total: f64) -> [f64; 3] {
+        let [e0, g1, g2] = self.eta;
+        let g3 = -2.0 * (g1 + g2 * total) / (total * total);
+        [
+            e0 + w * (g1 + w * (g2 / 2.0 + w * g3 / 6.0)),
+            g1 + w * (g2 + w * g3 / 2.0),
+            g2 + w * g3,
+        ]
+    }
+
+    fn knot<const N: usize, T: ArmTask<N>>(
+        &self,
+        task: &T,
+        elbow: Elbow,
+        w: f64,
+        total: f64,
+    ) -> Option<Knot<N, T::Cache>> {
+        let s = self.s_end + self.away * w;
+        let point = PathPoint::on_line(self.end.position, self.end.tangent, self.away * w);
+        let [eta, deta, ddeta] = self.eta_at(w, total);
+        let pose = task.pose(s, &point, eta, elbow)?;
+        // d/ds = away d/dw.
+        let q1 = task.joint_rates(&pose, &point, 1.0, self.away * deta);
+        let q2 = task.joint_accelerations(&pose, &point, 1.0, &q1, ddeta);
+        let finite = |v: &Joints<N>| v.iter().all(|x| x.is_finite());
+        (finite(&q1) && finite(&q2)).then_some(Knot {
+            w,
+            s,
+            point,
+            eta,
+            pose,
+            q1,
+            q2,
+        })
+    }
+}
+
+/// The limits at a knot in the timing's coordinate sigma, which runs from the rest end towards
+/// the seam (sigma = s on the run-in, -s on the run-out): dq/dsigma = -away dq/ds.
+fn stage<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    side: &Side,
+    knot: &Knot<N, T::Cache>,
+    reserve: f64,
+) -> Stage {
+    let zero = Joints::<N>::zeros();
+    let dq = knot.q1 * -side.away;
+    let pose = &knot.pose;
+    let (a, b, c) = (
+        task.torques(pose, &zero, &dq, false),
+        task.torques(pose, &dq, &knot.q2, false),
+        task.torques(pose, &zero, &zero, true),
+    );
+    let spreads = (
+        task.torque_spread(pose, &zero, &dq, false),
+        task.torque_spread(pose, &dq, &knot.q2, false),
+        task.torque_spread(pose, &zero, &zero, true),
+    );
+    let mut x_max = f64::INFINITY;
+    let rows = task
+        .limits()
+        .iter()
+        .enumerate()
+        .map(|(i, limit)| {
+            if let Some(vmax) = limit.velocity_max
+                && knot.q1[i] != 0.0
+            {
+                x_max = x_max.min((vmax * (1.0 - reserve) / knot.q1[i]).powi(2));
+            }
+            let limits = (
+                limit.torque_min * (1.0 - reserve),
+                limit.torque_max * (1.0 - reserve),
+            );
+            match &spreads {
+                (Some(sa), Some(sb), Some(sc)) => TorqueRow {
+                    a: sa.center[i],
+                    b: sb.center[i],
+                    c: sc.center[i],
+                    terms: (0..sa.count)
+                        .map(|k| [sa.weighted[i][k], sb.weighted[i][k], sc.weighted[i][k]])
+                        .collect(),
+                    limits,
+                },
+                _ => TorqueRow {
+                    a: a[i],
+                    b: b[i],
+                    c: c[i],
+                    terms: Vec::new(),
+                    limits,
+                },
+            }
+        })
+        .collect();
+    Stage { rows, x_max }
+}
+
+/// A side timed: its knots from the rest end to the seam's end, the profile, and the length
+/// on which the hand changes speed.
+struct Timed<const N: usize, C> {
+    /// The line and the continuation of eta that was timed.
+    side: Side,
+    knots: Vec<Knot<N, C>>,
+    profile: topp::Profile,
+    length: f64,
+}
+
+/// Why a side of a given length cannot be timed.
+#[derive(Debug, Clone)]
+enum SideFailure {
+    /// The fastest motion reaches only this speed (m/s) at the seam's speed point.
+    TooSlow(f64),
+    /// At s the limits leave no path acceleration.
+    Blocked(f64),
+    /// At s the arm does not reach the line (or is singular there).
+    OutOfReach(f64),
+}
+
+impl SideFailure {
+    fn text(&self, what: &str, length: f64) -> String {
+        match self {
+            SideFailure::TooSlow(v) => format!(
+                "the {what} of {} m reaches only {} m/s",
+                compact(length),
+                compact(*v)
+            ),
+            SideFailure::Blocked(s) => format!(
+                "on the {what} of {} m the limits leave no path acceleration at s = {} m",
+                compact(length),
+                compact(*s)
+            ),
+            SideFailure::OutOfReach(s) => format!(
+                "the {what} of {} m leaves the arm's reach (or meets a singularity) at s = {} m",
+                compact(length),
+                compact(*s)
+            ),
+        }
+    }
+}
+
+/// Times one side of length `length` (besides its lead) from rest to the seam speed.
+fn time_side<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    speed: f64,
+    length: f64,
+    reserve: f64,
+) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
+    let total = length + side.lead;
+    let steps = ((length / GRID_STEP).ceil() as usize).clamp(MIN_STEPS, MAX_STEPS);
+    let step = length / steps as f64;
+    let mut knots = Vec::with_capacity(steps + 1);
+    for j in 0..=steps {
+        // From the rest end (w = total) towards the lead (w = lead), the last exactly there.
+        let w = if j == steps {
+            side.lead
+        } else {
+            total - j as f64 * step
+        };
+        let knot = side
+            .knot(task, elbow, w, total)
+            .ok_or(SideFailure::OutOfReach(side.s_end + side.away * w))?;
+        knots.push(knot);
+    }
+    let stages: Vec<Stage> = knots.iter().map(|k| stage(task, side, k, reserve)).collect();
+    match topp::from_rest(&stages, step, speed * speed) {
+        Ok(profile) => Ok(Timed {
+            side: *side,
+            knots,
+            profile,
+            length,
+        }),
+        Err(Shortfall::TooShort(x)) => Err(SideFailure::TooSlow(x.sqrt())),
+        Err(Shortfall::Blocked(k)) => Err(SideFailure::Blocked(knots[k].s)),
+    }
+}
+
+/// [`time_side`] with each of `sides` in turn (the same line, other continuations of eta): the
+/// first that times, or the first one's failure.
+fn time_side_any<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    sides: &[Side],
+    speed: f64,
+    length: f64,
+    reserve: f64,
+) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
+    let mut first = None;
+    for side in sides {
+        match time_side(task, elbow, side, speed, length, reserve) {
+            Ok(timed) => return Ok(timed),
+            Err(f) => {
+                first.get_or_insert(f);
+            }
+        }
+    }
+    Err(first.unwrap_or(SideFailure::Blocked(sides.first().map_or(0.0, |s| s.s_end))))
+}
+
+/// Ternary-search steps of [`balanced_curvature`] and the ranges they search (rad/m^2, m/s^2).
+const BALANCE_STEPS: usize = 200;
+const BALANCE_RANGE: f64 = 1e7;
+
+/// The d2 eta/dw2 at the seam's end that leaves the most torque there at the seam speed, with
+/// the best path acceleration: the seam's curvature stops at its end, and with it the joint
+/// accelerations its eta'' was balanced for. Torques are linear in (path acceleration, eta''),
+/// so the worst torque ratio is convex in both: nested ternary searches find its minimum.
+fn balanced_curvature<const N: usize, T: ArmTask<N>>(task: &T, elbow: Elbow, side: &Side, speed: f64) -> f64 {
+    let at = |g2: f64| side.with_curvature(g2).knot(task, elbow, 0.0, 1.0);
+    let (Some(k0), Some(k1)) = (at(0.0), at(1.0)) else {
+        return side.eta[2];
+    };
+    let zero = Joints::<N>::zeros();
+    let dq = k0.q1 * -side.away;
+    let a = task.torques(&k0.pose, &zero, &dq, false);
+    let b0 = task.torques(&k0.pose, &dq, &k0.q2, false) * (speed * speed);
+    let bg = task.torques(&k0.pose, &dq, &k1.q2, false) * (speed * speed) - b0;
+    let c = task.torques(&k0.pose, &zero, &zero, true);
+    let limits = task.limits();
+    let worst = |u: f64, g2: f64| {
+        (0..N)
+            .map(|i| {
+                let tau = a[i] * u + b0[i] + bg[i] * g2 + c[i];
+                if tau >= 0.0 {
+                    tau / limits[i].torque_max
+                } else {
+                    tau / limits[i].torque_min
+                }
+            })
+            .fold(0.0, f64::max)
+    };
+    let minimise = |f: &dyn Fn(f64) -> f64| {
+        let (mut lo, mut hi) = (-BALANCE_RANGE, BALANCE_RANGE);
+        for _ in 0..BALANCE_STEPS {
+            let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+            if f(m1) <= f(m2) {
+                hi = m2;
+            } else {
+                lo = m1;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let best_over_u = |g2: f64| {
+        let u = minimise(&|u| worst(u, g2));
+        worst(u, g2)
+    };
+    minimise(&best_over_u)
+}
+
+/// The side of the given length, or the shortest that reaches the speed: doubling from
+/// [`SHORTEST_TRIED`] until one does (a failure other than a shortfall of speed ends the
+/// doubling: a longer line reaches farther out), then bisection.
+fn shortest_side<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    speed: f64,
+    given: Option<f64>,
+    reserve: f64,
+    what: &str,
+) -> Result<Timed<N, T::Cache>> {
+    let fail = |failure: SideFailure, length: f64, field: &str| Error::NoMotionFound {
+        reason: format!(
+            "no {what} reaches the seam speed {} m/s: {} ({field})",
+            compact(speed),
+            failure.text(what, length)
+        ),
+    };
+    let field = if side.away < 0.0 {
+        "set run.run_in_length, run.lead_in, or plan the seam alone"
+    } else {
+        "set run.run_out_length, run.lead_out, or plan the seam alone"
+    };
+    // The seam's own eta'' first (the smoothest continuation), then the one that leaves the
+    // most torque at the seam's end.
+    let sides = &[
+        *side,
+        side.with_curvature(balanced_curvature(task, elbow, side, speed)),
+    ];
+    if let Some(length) = given {
+        return time_side_any(task, elbow, sides, speed, length, reserve).map_err(|f| fail(f, length, field));
+    }
+    let mut short = 0.0;
+    let mut length = SHORTEST_TRIED;
+    let mut found = loop {
+        match time_side_any(task, elbow, sides, speed, length, reserve) {
+            Ok(timed) => break timed,
+            Err(f @ SideFailure::OutOfReach(_)) => return Err(fail(f, length, field)),
+            Err(f) if 2.0 * length > MAX_RUN_LENGTH => return Err(fail(f, length, field)),
+            Err(_) => {
+                short = length;
+                length *= 2.0;
+            }
+        }
+    };
+    let mut long = length;
+    for _ in 0..LENGTH_BISECTIONS {
+        if short == 0.0 {
+            break;
+        }
+        let mid = 0.5 * (short + long);
+        match time_side_any(task, elbow, sides, speed, mid, reserve) {
+            Ok(timed) => {
+                found = timed;
+                long = mid;
+            }
+            Err(_) => short = mid,
+        }
+    }
+    Ok(found)
+}
+
+/// The written rows of a timed side in the order of sigma (from the rest end to the seam) and
+/// their times from the rest end: the timed knots (two rows where the path acceleration
+/// changes), rows inside every step longer than `longest` s (where the hand is slow, near
+/// rest: s(t) is known exactly inside a step), then the lead at the seam speed, the last row at
+/// the seam's end.
+fn side_rows<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    timed: &Timed<N, T::Cache>,
+    speed: f64,
+    longest: f64,
+) -> Result<Vec<(f64, Sample)>> {
+    let Timed {
+        side, knots, profile, ..
+    } = timed;
+    let total = timed.length + side.lead;
+    let at = |w: f64| {
+        side.knot(task, elbow, w, total)
+            .ok_or_else(|| Error::NoMotionFound {
+                reason: format!(
+                    "the line beyond the seam leaves the arm's reach at s = {} m",
+                    compact(side.s_end + side.away * w)
+                ),
+            })
+    };
+    let mut rows: Vec<(f64, Sample)> = Vec::new();
+    let mut t = 0.0;
+    let n = knots.len();
+    for (j, knot) in knots.iter().enumerate() {
+        let sd = profile.x[j].sqrt();
+        // The path acceleration before and after the knot (in sigma): 0 on the lead.
+        let before = j.checked_sub(1).map(|k| profile.u[k]);
+        let after = profile.u.get(j).copied().or((side.lead > 0.0).then_some(0.0));
+        for u in [before, after].into_iter().flatten() {
+            let sdd = -side.away * u;
+            if rows.last().is_some_and(|(tl, r)| *tl == t && r.sdd == Some(sdd)) {
+                continue;
+            }
+            rows.push((t, row(task, knot, sd, sdd)));
+        }
+        let Some(next) = knots.get(j + 1) else { break };
+        let u = profile.u[j];
+        let h = 2.0 * (knot.w - next.w) / (sd + profile.x[j + 1].sqrt());
+        let inside = (h / longest).ceil().max(1.0) as usize;
+        for i in 1..inside {
+            let tau = h * i as f64 / inside as f64;
+            let w = knot.w - (sd * tau + u * tau * tau / 2.0);
+            rows.push((t + tau, row(task, &at(w)?, sd + u * tau, -side.away * u)));
+        }
+        t += h;
+    }
+    if side.lead == 0.0 || n == 0 {
+        return Ok(rows);
+    }
+    // The lead at the seam speed, in steps no longer than the grid's.
+    let steps = ((side.lead / GRID_STEP).ceil() as usize).max(2);
+    let h = side.lead / steps as f64;
+    for m in 1..=steps {
+        let w = if m == steps { 0.0 } else { side.lead - m as f64 * h };
+        t += h / speed;
+        rows.push((t, row(task, &at(w)?, speed, 0.0)));
+    }
+    Ok(rows)
+}
+
+/// The written sample at a knot at path speed `sd` and acceleration `sdd` (along s, in time).
+fn row<const N: usize, T: ArmTask<N>>(task: &T, knot: &Knot<N, T::Cache>, sd: f64, sdd: f64) -> Sample {
+    let pose = &knot.pose;
+    let qd = knot.q1 * sd;
+    let qdd = knot.q1 * sdd + knot.q2 * (sd * sd);
+    let tau = task.torques(pose, &qd, &qdd, true);
+    let ra = pose.null.dot(&qdd);
+    let (ra_min, ra_max) = if task.redundancy() == 0 {
+        (0.0, 0.0)
+    } else {
+        let bounds = ra_bounds(task, pose, &qd, &(qdd - pose.null * ra));
+        (bounds.lower, bounds.upper)
+    };
+    Sample {
+        t: 0.0,
+        s: knot.s,
+        sd: Some(sd),
+        sdd: Some(sdd),
+        x: knot.point.position.x,
+        y: knot.point.position.y,
+        z: None,
+        eta: knot.eta,
+        rv: pose.null.dot(&qd),
+        ra,
+        ra_min,
+        ra_max,
+        q: pose.q.iter().copied().collect(),
+        qd: qd.iter().copied().collect(),
+        qdd: qdd.iter().copied().collect(),
+        tau: tau.iter().copied().collect(),
+    }
+}
+
+/// Shifts each angle by whole turns to lie within pi of the reference.
+fn unwrap_towards(q: &mut [f64], reference: &[f64]) {
+    for (qi, ri) in q.iter_mut().zip(reference) {
+        *qi = ri + crate::angle::wrap_angle(*qi - ri);
+    }
+}
+
+/// The motion from rest to rest around the seam's written samples: the run-in, the seam
+/// shifted in time, the run-out; and where each part lies.
+pub fn add_ends<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &dyn ArcLengthPath,
+    motion: &Motion,
+    seam: Vec<Sample>,
+) -> Result<(Vec<Sample>, RunTimes)> {
+    let v = motion.speed;
+    let length = path.length();
+    let (Some(first), Some(last)) = (
+        motion.pieces.first().and_then(|p| p.first()),
+        motion.pieces.last().and_then(|p| p.last()),
+    ) else {
+        return Err(Error::NoMotionFound {
+            reason: "the seam's motion has no states".to_string(),
+        });
+    };
+    let (Some(seam_first), Some(seam_last)) = (seam.first().cloned(), seam.last().cloned()) else {
+        return Err(Error::NoMotionFound {
+            reason: "the seam's motion has no samples".to_string(),
+        });
+    };
+    let run = &scenario.run;
+    let reserve = 0.25 * scenario.planner.certificate.tolerance;
+    // d eta/dw = -d eta/ds on the run-in (w = -s), +d eta/ds on the run-out.
+    let run_in = Side {
+        s_end: 0.0,
+        away: -1.0,
+        end: path.at(0.0),
+        eta: [first.eta, -first.eta_dot / v, first.eta_ddot / (v * v)],
+        lead: run.lead_in,
+    };
+    let run_out = Side {
+        s_end: length,
+        away: 1.0,
+        end: path.at_left(length),
+        eta: [last.eta, last.eta_dot / v, last.eta_ddot / (v * v)],
+        lead: run.lead_out,
+    };
+    let elbow = motion.elbow;
+    let timed_in = shortest_side(task, elbow, &run_in, v, run.run_in_length, reserve, "run-in")?;
+    let timed_out = shortest_side(task, elbow, &run_out, v, run.run_out_length, reserve, "run-out")?;
+    // Rows near rest no farther apart in time than a few of the seam's.
+    let longest = ROW_SPACING * seam_last.t / seam.len().max(1) as f64;
+    let rows_in = side_rows(task, elbow, &timed_in, v, longest)?;
+    let rows_out = side_rows(task, elbow, &timed_out, v, longest)?;
+    let t_in = rows_in.last().map_or(0.0, |(t, _)| *t);
+    let t_out = rows_out.last().map_or(0.0, |(t, _)| *t);
+    let mut out: Vec<Sample> = Vec::with_capacity(rows_in.len() + seam.len() + rows_out.len());
+    // The run-in in time order, its angles continuous into the seam's.
+    let mut reference = seam_first.q.clone();
+    let mut before: Vec<Sample> = rows_in
+        .into_iter()
+        .rev()
+        .map(|(t, mut r)| {
+            unwrap_towards(&mut r.q, &reference);
+            reference = r.q.clone();
+            r.t = t;
+            r
+        })
+        .collect();
+    before.reverse();
+    out.extend(before);
+    out.extend(seam.into_iter().map(|mut r| {
+        r.t += t_in;
+        r.sd = Some(v);
+        r.sdd = Some(0.0);
+        r
+    }));
+    let t1 = t_in + seam_last.t;
+    let mut reference = seam_last.q.clone();
+    out.extend(rows_out.into_iter().rev().map(|(t, mut r)| {
+        unwrap_towards(&mut r.q, &reference);
+        reference = r.q.clone();
+        r.t = t1 + (t_out - t);
+        r
+    }));
+    let duration = t1 + t_out;
+    let times = RunTimes {
+        seam_interval: [t_in + seam_first.t, t1],
+        run_in_length: timed_in.length,
+        run_out_length: timed_out.length,
+        lead_in: run.lead_in,
+        lead_out: run.lead_out,
+        duration,
+    };
+    Ok((out, times))
+}
