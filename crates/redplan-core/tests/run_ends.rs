@@ -103,8 +103,8 @@ fn assert_rest_to_rest(plan: &Plan) {
         .certificate
         .seam_interval
         .expect("the certificate finds the seam");
-    for i in 0..2 {
-        assert!((interval[i] - run.seam_interval[i]).abs() < 1e-12);
+    for (found, named) in interval.iter().zip(&run.seam_interval) {
+        assert!((found - named).abs() < 1e-12);
     }
     let v = plan.speed;
     let (lead_in, lead_out) = (run.lead_in / v, run.lead_out / v);

@@ -152,8 +152,11 @@ impl Plan {
             }
             hand.check(k, sample)?;
         }
+        if at_rest {
+            return Ok(());
+        }
         let (first, last) = (&self.samples[0], &self.samples[self.samples.len() - 1]);
-        if !at_rest && !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
+        if !(first.s.abs() <= slack && (last.s - length).abs() <= slack) {
             return Err(Error::invalid(
                 "samples",
                 format!("s = {} to {} m", first.s, last.s),

@@ -41,6 +41,21 @@ pub fn check_supported(scenario: &Scenario) -> Result<()> {
             "a run-in and run-out are implemented for planar arms; a spatial arm plans the seam alone (run.ends = \"seam\")",
         ));
     }
+    if let crate::scenario::TaskSpec::PositionAndAngle {
+        relative_to: crate::scenario::AngleReference::Tangent,
+        ..
+    } = scenario.task
+    {
+        let path = scenario.build_path()?;
+        let bends = |p: PathPoint| p.curvature.norm() > 0.0;
+        if bends(path.at(0.0)) || bends(path.at_left(path.length())) {
+            return Err(Error::invalid(
+                "run.ends",
+                "rest",
+                "a hand angle held to the tangent turns with the seam's curvature at its ends but not on the straight run-in and run-out, so the joint rates would jump there: hold the angle relative to the world, or plan the seam alone (run.ends = \"seam\")",
+            ));
+        }
+    }
     if scenario.arm.has_torque_rate_limits() {
         return Err(Error::invalid(
             "run.ends",
@@ -377,12 +392,18 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
     }
     let mut short = 0.0;
     let mut length = SHORTEST_TRIED;
+    let mut shortfall: Option<(SideFailure, f64)> = None;
     let mut found = loop {
         match time_side_any(task, elbow, sides, speed, length, reserve) {
             Ok(timed) => break timed,
-            Err(f @ SideFailure::OutOfReach(_)) => return Err(fail(f, length, field)),
+            Err(f @ SideFailure::OutOfReach(_)) => {
+                // What the longest line within reach did says more than where reach ends.
+                let (f, length) = shortfall.unwrap_or((f, length));
+                return Err(fail(f, length, field));
+            }
             Err(f) if 2.0 * length > MAX_RUN_LENGTH => return Err(fail(f, length, field)),
-            Err(_) => {
+            Err(f) => {
+                shortfall = Some((f, length));
                 short = length;
                 length *= 2.0;
             }
