@@ -5,6 +5,7 @@ pub mod baseline;
 pub mod global;
 pub mod paper;
 pub mod profile;
+pub mod run;
 pub mod smooth;
 
 use std::time::Instant;
@@ -12,7 +13,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::motion::certificate::certify;
+use crate::motion::certificate::{certify, certify_seam};
 use crate::motion::{Contender, Motion, Plan, PlanStats};
 use crate::scenario::Scenario;
 use crate::task::path::{ArcLengthPath, ScenarioPath};
@@ -242,6 +243,7 @@ fn run<const N: usize, T: ArmTask<N>>(
 /// question "can this be planned?", asked by `plan` and `scenario --check` alike.
 pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, ScenarioPath)> {
     let (task, path) = crate::task::prepare(scenario)?;
+    run::check_supported(scenario)?;
     // The greedy path finding and the pseudo-inverse controller run forward from a start state
     // with no say over where they end, so they cannot promise a loop; a constant orientation on a
     // closed path always loops, and the global planner imposes the loop.
@@ -303,6 +305,7 @@ fn assemble_plan(
             ..PlanStats::default()
         },
         bound: crate::motion::plan_bound::PlanBound::default(),
+        run: None,
         samples,
     }
 }
@@ -343,7 +346,7 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
         for factor in BACKOFF {
             let retimed = motion.at_speed(motion.speed * factor);
             let samples = retimed.samples(task, path)?;
-            let certificate = certify(scenario, retimed.speed, &samples);
+            let certificate = certify_seam(scenario, retimed.speed, &samples);
             if certificate.ok {
                 let from = Provenance {
                     kind,
@@ -353,7 +356,9 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
                     start,
                 };
                 let plan = assemble_plan(scenario, from, &retimed, samples, certificate);
-                return Ok((plan, retimed));
+                // The run-in and run-out keep the seam's speed or the plan fails: a slower
+                // seam is never reported for them.
+                return with_ends(task, scenario, path, &retimed, plan).map(|plan| (plan, retimed));
             }
             last_failure = format!(
                 "the motion at {} m/s fails its certificate: {}",
@@ -363,6 +368,35 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
         }
     }
     Err(Error::NoMotionFound { reason: last_failure })
+}
+
+/// A certified seam's plan with its run-in and run-out when the scenario asks for a motion from
+/// rest to rest, certified as a whole; the plan unchanged otherwise.
+fn with_ends<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    scenario: &Scenario,
+    path: &dyn ArcLengthPath,
+    motion: &Motion,
+    mut plan: Plan,
+) -> Result<Plan> {
+    if !scenario.run.at_rest() {
+        return Ok(plan);
+    }
+    let (samples, times) = run::add_ends(task, scenario, path, motion, std::mem::take(&mut plan.samples))?;
+    let certificate = certify(scenario, plan.speed, &samples);
+    if !certificate.ok {
+        return Err(Error::NoMotionFound {
+            reason: format!(
+                "the motion from rest to rest at {} m/s fails its certificate: {}",
+                crate::error::compact(plan.speed),
+                certificate.failures.join("; ")
+            ),
+        });
+    }
+    plan.certificate = certificate;
+    plan.samples = samples;
+    plan.run = Some(times);
+    Ok(plan)
 }
 
 /// Joints counted from 1 as messages name them, sorted and each once: `joint 2`, `joints 1 and
@@ -473,7 +507,7 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         });
     };
     let samples = motion.samples(task, path)?;
-    let certificate = certify(scenario, speed, &samples);
+    let certificate = certify_seam(scenario, speed, &samples);
     let from = Provenance {
         kind,
         redundancy: task.redundancy(),
@@ -481,7 +515,10 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
         resolution: &resolution,
         start,
     };
-    let written = assemble_plan(scenario, from, &motion, samples, certificate);
+    let mut written = assemble_plan(scenario, from, &motion, samples, certificate);
+    if written.certificate.ok && scenario.run.at_rest() {
+        written = with_ends(task, scenario, path, &motion, written)?;
+    }
     if written.certificate.ok {
         return Ok(SpeedVerdict {
             speed,
@@ -573,7 +610,7 @@ pub fn most_headroom_at_speed(
                 rollouts += fast.stats.rollouts;
                 let slowed = motion.at_speed(speed);
                 let samples = with_task!(&task, t => slowed.samples(t, &path))?;
-                let certificate = certify(scenario, speed, &samples);
+                let certificate = certify_seam(scenario, speed, &samples);
                 if certificate.ok {
                     let from = Provenance {
                         kind,
@@ -583,13 +620,16 @@ pub fn most_headroom_at_speed(
                         start,
                     };
                     let plan = assemble_plan(scenario, from, &slowed, samples, certificate);
+                    let with_run = with_task!(&task, t => with_ends(t, scenario, &path, &slowed, plan));
                     how = format!(
                         "{how}, so it is the fastest motion ({} m/s, largest torque ratio {:.4}) slowed to this speed: (speed / fastest)^2 = {:.4} of its torques",
                         crate::error::compact(fast.speed),
                         max_torque_ratio(&fast),
                         (speed / fast.speed).powi(2)
                     );
-                    if max_torque_ratio(&plan) < max_torque_ratio(&best) {
+                    if let Ok(plan) = with_run
+                        && max_torque_ratio(&plan) < max_torque_ratio(&best)
+                    {
                         best = plan;
                     }
                 }
