@@ -14,6 +14,7 @@ const LAYERS: &[&[&str]] = &[
     &["angle", "limits", "progress", "piecewise"],
     &["planar", "spatial"],
     &["scenario"],
+    &["collision"],
     &["task"],
     &["prohibited"],
     &["motion"],

@@ -64,6 +64,18 @@ pub struct Certificate {
     pub max_integration_residual: f64,
     /// For a periodic scenario: the largest mismatch of (q, qd) between the end and the start.
     pub periodic_gap: Option<f64>,
+    /// With a `[collision]` section: the smallest distance (m) measured between the arm and an
+    /// obstacle or between two non-adjacent links, at the samples and the points between them
+    /// the clearance check looked at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_clearance: Option<f64>,
+    /// With a `[collision]` section: the smallest distance (m) proven over the whole motion,
+    /// between the samples too; at least `collision.clearance` when `ok`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proven_clearance: Option<f64>,
+    /// The pair of `min_clearance`: a link's name and an obstacle's or another link's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closest_pair: Option<[String; 2]>,
     /// Why `ok` is false; empty when it is true.
     pub failures: Vec<String>,
 }
@@ -419,6 +431,12 @@ pub fn certify(scenario: &Scenario, speed: f64, samples: &[Sample]) -> Certifica
     if check.samples(samples) {
         check.intervals(samples);
         check.verdicts(samples);
+        if let Some(report) = crate::motion::clearance::check_clearance(scenario, samples) {
+            check.cert.min_clearance = Some(report.min_clearance);
+            check.cert.proven_clearance = Some(report.proven_clearance);
+            check.cert.closest_pair = Some(report.closest_pair);
+            check.cert.failures.extend(report.failures);
+        }
     }
     check.cert.ok = check.cert.failures.is_empty();
     check.cert
@@ -455,6 +473,9 @@ impl Certificate {
             max_torque_residual: 0.0,
             max_integration_residual: 0.0,
             periodic_gap: None,
+            min_clearance: None,
+            proven_clearance: None,
+            closest_pair: None,
             failures: Vec::new(),
         }
     }

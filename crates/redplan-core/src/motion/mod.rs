@@ -2,6 +2,7 @@
 //! their certificate and the plan files.
 
 pub mod certificate;
+pub mod clearance;
 pub mod plan_bound;
 pub mod plan_file;
 pub mod sample;

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 pub mod arm;
 pub mod budget;
+pub mod collision;
 mod examples;
 pub mod path;
 pub mod settings;
@@ -14,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::planar::arm::Arm;
 pub use arm::ArmSpec;
 pub use budget::BudgetSettings;
+pub use collision::{CollisionSpec, ObstacleSpec, ShapeKind};
 pub use path::PathSpec;
 pub use settings::{
     BaselineSettings, CertificateSettings, ElbowChoice, GlobalSettings, PaperSettings, PlannerKind,
@@ -41,6 +43,10 @@ pub struct Scenario {
     /// Planner settings; every field has a default.
     #[serde(default)]
     pub planner: PlannerSettings,
+    /// Obstacles and the clearance every planner keeps from them and between the arm's links;
+    /// none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision: Option<CollisionSpec>,
 }
 
 fn default_name() -> String {
@@ -56,6 +62,7 @@ impl Scenario {
             path: PathSpec::paper_circle(),
             task: TaskSpec::Position,
             planner: PlannerSettings::default(),
+            collision: None,
         }
     }
 
@@ -117,6 +124,9 @@ impl Scenario {
         if let Some(urdf) = scenario.arm.urdf_mut() {
             urdf.resolve_file(path.parent().unwrap_or(std::path::Path::new(".")));
         }
+        if let Some(collision) = &mut scenario.collision {
+            collision.resolve_files(path.parent().unwrap_or(std::path::Path::new(".")));
+        }
         scenario.validate()?;
         Ok(scenario)
     }
@@ -160,6 +170,9 @@ impl Scenario {
             ));
         }
         arm.validate("arm")?;
+        if let Some(collision) = &self.collision {
+            collision.validate(2, &crate::scenario::collision::planar_link_names(arm.dof()))?;
+        }
         if let TaskSpec::PositionAndAngle { angle, .. } = self.task {
             finite("task.angle", angle)?;
         }
@@ -187,6 +200,13 @@ impl Scenario {
                 "planner.model_error",
                 "a spatial arm",
                 "robust planning against model error is implemented for planar arms only; remove [planner.model_error] (planner.torque_margin works for spatial arms)",
+            ));
+        }
+        if self.collision.is_some() {
+            return Err(Error::invalid(
+                "collision",
+                "a spatial arm",
+                "collision is implemented for planar arms; remove [collision]",
             ));
         }
         let arm = urdf.load()?;

@@ -327,14 +327,26 @@ fn build(scenario: &Scenario, path: &Path) -> Result<PreparedTask> {
             ),
         ));
     }
-    let branches = scenario.planner.elbow.branches();
+    let collision = crate::collision::PlanarModel::of(scenario)?;
     let task = match n {
-        2 => PreparedTask::Planar2(PlanarTask::new(arm, &scenario.task, path, branches)?),
-        3 => PreparedTask::Planar3(PlanarTask::new(arm, &scenario.task, path, branches)?),
-        4 => PreparedTask::Planar4(PlanarTask::new(arm, &scenario.task, path, branches)?),
+        2 => PreparedTask::Planar2(planar_task(arm, scenario, path, collision)?),
+        3 => PreparedTask::Planar3(planar_task(arm, scenario, path, collision)?),
+        4 => PreparedTask::Planar4(planar_task(arm, scenario, path, collision)?),
         _ => unreachable_arm(n)?,
     };
     task.with_torque_settings(scenario)
+}
+
+/// A planar task on the scenario's branches, keeping its clearance from the obstacles.
+fn planar_task<const N: usize>(
+    arm: &crate::planar::arm::Arm,
+    scenario: &Scenario,
+    path: &Path,
+    collision: Option<crate::collision::PlanarModel>,
+) -> Result<PlanarTask<N>> {
+    let mut task = PlanarTask::new(arm, &scenario.task, path, scenario.planner.elbow.branches())?;
+    task.apply_collision(collision, path)?;
+    Ok(task)
 }
 
 fn unreachable_arm(n: usize) -> Result<PreparedTask> {

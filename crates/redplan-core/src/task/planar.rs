@@ -18,6 +18,7 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::SMatrix;
 
 use crate::angle::wrap_angle;
+use crate::collision::PlanarModel;
 use crate::error::{Error, Result};
 use crate::planar::arm::Arm;
 use crate::planar::dynamics::inverse_dynamics_from_directions;
@@ -86,6 +87,8 @@ pub struct PlanarTask<const N: usize> {
     ik: Ik<N>,
     /// The box of base parameters a robust plan holds against (`planner.model_error`).
     parameter_box: Option<ParameterBox>,
+    /// The obstacles and link pairs a pose keeps its clearance from (`[collision]`).
+    collision: Option<PlanarModel>,
 }
 
 /// Link whose absolute angle is eta (0-based).
@@ -152,6 +155,7 @@ impl<const N: usize> PlanarTask<N> {
             redundant,
             ik: Ik::Newton([None, None]),
             parameter_box: None,
+            collision: None,
         };
         task.ik = match Arm3::new(arm) {
             Some(arm3) if closed_form && held.is_none() && N == 3 => Ik::ClosedForm(arm3),
@@ -168,6 +172,42 @@ impl<const N: usize> PlanarTask<N> {
             .map(|e| ParameterBox::of_arm(&self.arm, e))
             .transpose()?;
         Ok(())
+    }
+
+    /// Prohibits every pose closer to an obstacle, or between two links, than the model's
+    /// clearance; refuses a path along which some point leaves no pose clear.
+    pub fn apply_collision(&mut self, model: Option<PlanarModel>, path: &Path) -> Result<()> {
+        self.collision = model.filter(|m| !m.is_empty());
+        match &self.collision {
+            Some(m) => check_collision_leaves_a_way(self, m, path),
+            None => Ok(()),
+        }
+    }
+
+    /// True when the pose at the links' `directions` keeps its clearance (with a little to
+    /// spare for the motion between the planner's states).
+    #[inline]
+    fn clear(&self, directions: &[[f64; 2]; N]) -> bool {
+        self.collision
+            .as_ref()
+            .is_none_or(|m| m.clear(directions, planner_clearance(m.clearance())))
+    }
+
+    /// The pose at (s, eta) on a branch, whether or not it keeps its clearance.
+    fn reached_pose(
+        &self,
+        s: f64,
+        point: &PathPoint,
+        eta: f64,
+        branch: Elbow,
+    ) -> Option<Pose<N, PlanarCache<N>>> {
+        match &self.ik {
+            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, true),
+            Ik::Newton(atlases) => atlases[usize::from(branch == Elbow::Negative)]
+                .as_ref()?
+                .seeds(s, eta)
+                .find_map(|seed| self.newton(point, eta, branch, &seed)),
+        }
     }
 
     /// The arm.
@@ -550,13 +590,8 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
     }
 
     fn pose(&self, s: f64, point: &PathPoint, eta: f64, branch: Elbow) -> Option<Pose<N, PlanarCache<N>>> {
-        match &self.ik {
-            Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, true),
-            Ik::Newton(atlases) => atlases[usize::from(branch == Elbow::Negative)]
-                .as_ref()?
-                .seeds(s, eta)
-                .find_map(|seed| self.newton(point, eta, branch, &seed)),
-        }
+        self.reached_pose(s, point, eta, branch)
+            .filter(|p| self.clear(&p.cache.directions))
     }
 
     #[inline]
@@ -567,10 +602,11 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
         eta: f64,
         branch: Elbow,
     ) -> Option<Pose<N, PlanarCache<N>>> {
-        match &self.ik {
+        let pose = match &self.ik {
             Ik::ClosedForm(arm3) => self.closed_form_pose(arm3, point, eta, branch, false),
-            Ik::Newton(_) => self.pose(s, point, eta, branch),
-        }
+            Ik::Newton(_) => self.reached_pose(s, point, eta, branch),
+        };
+        pose.filter(|p| self.clear(&p.cache.directions))
     }
 
     #[inline]
@@ -669,4 +705,71 @@ impl<const N: usize> ArmTask<N> for PlanarTask<N> {
     fn is_robust(&self) -> bool {
         self.parameter_box.is_some()
     }
+}
+
+/// The clearance the planners keep: the scenario's and a little more, so that the motion between
+/// the states a planner checks keeps the scenario's (the certificate proves it does).
+pub fn planner_clearance(clearance: f64) -> f64 {
+    clearance + (1e-3 * clearance).max(1e-5)
+}
+
+/// Stations along the path and redundancy values per branch at which the collision check looks
+/// for a pose that keeps its clearance.
+const WAY_STATIONS: usize = 512;
+const WAY_ETAS: usize = 256;
+
+/// Refuses a path with a point where no pose on any branch the task plans on keeps its clearance,
+/// naming the pair that comes closest to keeping it there.
+fn check_collision_leaves_a_way<const N: usize>(
+    task: &PlanarTask<N>,
+    model: &PlanarModel,
+    path: &Path,
+) -> Result<()> {
+    let etas = if task.redundant { WAY_ETAS } else { 1 };
+    let mut stations: Vec<f64> = (0..=WAY_STATIONS)
+        .map(|k| path.length() * k as f64 / WAY_STATIONS as f64)
+        .collect();
+    stations.extend_from_slice(path.joints());
+    for s in stations {
+        let point = path.at(s);
+        // The pose that comes closest to clear: the largest of its smallest distances.
+        let mut best: Option<crate::collision::Closest> = None;
+        let mut clear = false;
+        'search: for &branch in &task.branches {
+            for j in 0..etas {
+                let eta = -PI + TAU * j as f64 / etas as f64;
+                let Some(pose) = task.reached_pose(s, &point, eta, branch) else {
+                    continue;
+                };
+                if task.clear(&pose.cache.directions) {
+                    clear = true;
+                    break 'search;
+                }
+                let (a, b) = model.closest(&pose.cache.directions);
+                let worst = match (a, b) {
+                    (Some(a), Some(b)) => a.min(b),
+                    (Some(c), None) | (None, Some(c)) => c,
+                    (None, None) => continue,
+                };
+                if best.is_none_or(|b| worst.distance > b.distance) {
+                    best = Some(worst);
+                }
+            }
+        }
+        if let (false, Some(best)) = (clear, best) {
+            let every = if task.redundant {
+                "every orientation brings"
+            } else {
+                "the arm brings"
+            };
+            return Err(Error::NoMotionFound {
+                reason: format!(
+                    "collision leaves no way along the path: at s = {:.4} m {every} {}",
+                    s,
+                    model.describe(&best.pair)
+                ),
+            });
+        }
+    }
+    Ok(())
 }
