@@ -160,6 +160,26 @@ fn torque_reference(plan: &Plan) -> String {
     text
 }
 
+/// With a `[collision]` section, the clearance line: the smallest distance, its pair and the
+/// distance proven between the samples.
+fn clearance_line(plan: &Plan) -> String {
+    let cert = &plan.certificate;
+    match (
+        cert.min_clearance,
+        cert.proven_clearance,
+        &cert.closest_pair,
+        &plan.scenario.collision,
+    ) {
+        (Some(min), Some(proven), Some([link, other]), Some(spec)) => format!(
+            "clearance  {} m closest ('{link}' to '{other}'), {} m proven between samples (asked {} m)\n",
+            redplan_core::error::compact(min),
+            redplan_core::error::compact(proven),
+            redplan_core::error::compact(spec.clearance)
+        ),
+        _ => String::new(),
+    }
+}
+
 /// The short summary on stdout.
 pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> {
     let cert = &plan.certificate;
@@ -185,10 +205,11 @@ pub fn print_summary(plan: &Plan, asked: bool, wall: f64) -> anyhow::Result<()> 
         format!("torque rate {} of limit\n", rates.join(", "))
     };
     let torque_reference = torque_reference(plan);
+    let clearance = clearance_line(plan);
     let text = format!(
         "scenario   {}\nplanner    {}, {}\nspeed      {:.4} m/s ({what}, certified)\n\
          torque     {} of {torque_reference} (worst: joint {} at t = {:.6} s; joints count from 1 at the base)\n\
-         velocity   {velocity}\n{torque_rate}{}\
+         velocity   {velocity}\n{torque_rate}{clearance}{}\
          checked    {} points; path error {:.1e} m; samples {}\nrollouts   {}\n\
          time       {wall:.3} s on {} threads\n",
         plan.scenario.name,

@@ -1,0 +1,155 @@
+//! Collision as a prohibited set: every planner goes around an obstacle through the redundancy,
+//! the certificate proves the clearance between the samples, and an obstacle on the path
+//! leaves no way (docs/scenario.md, "Collision").
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use redplan_core::Error;
+use redplan_core::motion::clearance::check_clearance;
+use redplan_core::progress::NoProgress;
+use redplan_core::scenario::{CollisionSpec, ObstacleSpec, PlannerKind, Scenario, ShapeKind};
+use redplan_core::{certify, planner};
+
+/// The paper's arm with a post where its wrist sweeps in the default plan.
+fn with_post() -> Scenario {
+    let mut s = Scenario::paper();
+    s.collision = Some(CollisionSpec {
+        clearance: 0.002,
+        self_collision: true,
+        link_radius: 0.004,
+        exclude: Vec::new(),
+        obstacles: vec![circle("post", [0.295, 0.03], 0.008)],
+    });
+    s
+}
+
+fn circle(name: &str, position: [f64; 2], radius: f64) -> ObstacleSpec {
+    ObstacleSpec {
+        name: name.into(),
+        shape: ShapeKind::Circle,
+        position: position.to_vec(),
+        angle: None,
+        rpy: None,
+        radius: Some(radius),
+        size: None,
+        length: None,
+        normal: None,
+        file: None,
+        scale: None,
+    }
+}
+
+/// The wrist (the joint before the last link) of the paper's arm at joint angles `q`.
+fn wrist(q: &[f64]) -> [f64; 2] {
+    let lengths = [0.2, 0.15];
+    let (mut th, mut x, mut y) = (0.0, 0.0, 0.0);
+    for (l, qi) in lengths.iter().zip(q) {
+        th += qi;
+        x += l * th.cos();
+        y += l * th.sin();
+    }
+    [x, y]
+}
+
+#[test]
+fn every_planner_goes_around_a_post_in_the_way_of_its_default_motion() {
+    for kind in [PlannerKind::Paper, PlannerKind::Fixed, PlannerKind::Pinv] {
+        let free = planner::plan(&Scenario::paper(), kind, &NoProgress).expect("a plan without the post");
+        // A post where this planner's wrist is a third of the way round.
+        let mut obstructed = with_post();
+        let at = wrist(&free.samples[free.samples.len() / 3].q);
+        obstructed.collision.as_mut().unwrap().obstacles = vec![circle("post", at, 0.006)];
+        // The motion planned without the post cuts through its clearance...
+        let against_post = certify(&obstructed, free.speed, &free.samples);
+        assert!(
+            !against_post.ok,
+            "{kind:?}: the free motion keeps clear of the post"
+        );
+        assert!(
+            against_post.failures.iter().any(|f| f.contains("'post'")),
+            "{kind:?}: {:?}",
+            against_post.failures
+        );
+        assert!(against_post.min_clearance.unwrap() < 0.002);
+        // ... and the plan with it goes around, certified between the samples too.
+        let plan = planner::plan(&obstructed, kind, &NoProgress).expect("a plan around the post");
+        let c = &plan.certificate;
+        assert!(c.ok, "{kind:?}: {:?}", c.failures);
+        assert!(
+            c.min_clearance.unwrap() >= 0.002,
+            "{kind:?}: {:?}",
+            c.min_clearance
+        );
+        assert!(
+            c.proven_clearance.unwrap() >= 0.002,
+            "{kind:?}: {:?}",
+            c.proven_clearance
+        );
+        assert!(c.proven_clearance.unwrap() <= c.min_clearance.unwrap());
+        assert_eq!(c.closest_pair.as_ref().unwrap()[1], "post");
+        // Going around is never faster than the free plan, whose motion the post forbids.
+        assert!(plan.speed <= free.speed * (1.0 + 1e-9), "{kind:?}");
+        eprintln!(
+            "{kind:?}: {:.4} m/s free, {:.4} m/s around the post",
+            free.speed, plan.speed
+        );
+    }
+}
+
+#[test]
+fn a_plan_without_a_collision_section_has_no_clearance_entries() {
+    let plan = planner::plan(&Scenario::paper(), PlannerKind::Fixed, &NoProgress).unwrap();
+    assert!(plan.certificate.min_clearance.is_none());
+    assert!(check_clearance(&plan.scenario, &plan.samples).is_none());
+    let json = serde_json::to_value(&plan.certificate).unwrap();
+    assert!(json.get("min_clearance").is_none());
+}
+
+#[test]
+fn the_certificate_finds_a_dip_between_samples() {
+    // A post that the samples of the free plan keep clear of but the motion between two of them
+    // does not: placed at a point the wrist passes between samples 0 and 1 of a thinned plan.
+    let free = planner::plan(&Scenario::paper(), PlannerKind::Fixed, &NoProgress).unwrap();
+    let samples = &free.samples;
+    // The interval whose wrist moves farthest.
+    let (k, _) = samples
+        .windows(2)
+        .enumerate()
+        .map(|(k, w)| {
+            let (a, b) = (wrist(&w[0].q), wrist(&w[1].q));
+            (k, (a[0] - b[0]).hypot(a[1] - b[1]))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let (a, b) = (wrist(&samples[k].q), wrist(&samples[k + 1].q));
+    let gap = (a[0] - b[0]).hypot(a[1] - b[1]);
+    let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+    // A post of radius gap/4 at the middle: both samples are at least gap/4 from it.
+    let mut s = Scenario::paper();
+    s.collision = Some(CollisionSpec {
+        clearance: 0.0,
+        self_collision: false,
+        link_radius: 0.0,
+        exclude: Vec::new(),
+        obstacles: vec![circle("pin", mid, gap / 4.0)],
+    });
+    let report = check_clearance(&s, samples).unwrap();
+    assert!(!report.failures.is_empty(), "{report:?}");
+    assert!(report.min_clearance <= 0.0, "{report:?}");
+    assert_eq!(report.closest_pair[1], "pin");
+}
+
+#[test]
+fn an_obstacle_on_the_path_leaves_no_way_and_is_named() {
+    let mut s = with_post();
+    s.collision.as_mut().unwrap().obstacles = vec![circle("clamp", [0.25, 0.005], 0.001)];
+    for kind in [PlannerKind::Paper, PlannerKind::Global] {
+        match planner::plan(&s, kind, &NoProgress) {
+            Err(Error::NoMotionFound { reason }) => {
+                for w in ["'clamp'", "s = ", "every orientation", "link '"] {
+                    assert!(reason.contains(w), "`{w}` missing from {reason}");
+                }
+            }
+            other => panic!("{kind:?}: {:?}", other.map(|p| p.speed)),
+        }
+    }
+}
