@@ -8,8 +8,8 @@
 //! 1. basics: [`angle`], [`limits`], [`piecewise`], [`progress`]
 //! 2. models: [`planar`] (arm, kinematics, dynamics, paths) and [`spatial`] (URDF arms, seams)
 //! 3. [`scenario`]: what a user writes (arm, path, task, settings, examples), checked
-//! 3b. [`collision`]: the distances of the arm to the scenario's obstacles and between its links
-//! 4. [`task`]: the arm seam the planners search (planar and spatial tasks), built from a scenario
+//! 4. [`collision`] (the arm's distances to the obstacles and between its links), then
+//!    [`task`]: the arm seam the planners search (planar and spatial tasks), built from a scenario
 //! 5. [`prohibited`]: the prohibited area F <= Ra <= G of the redundant acceleration
 //! 6. [`motion`]: samples, the certificate, motions, plans, their bound block and plan files
 //! 7. [`planner`]: the paper's planner, the global planner and the baselines

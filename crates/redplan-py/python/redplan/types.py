@@ -55,11 +55,18 @@ class Certificate(_CertificateKeys, total=False):
     ``max_torque_rate_ratio`` gives |d tau_i / dt| / limit per joint (None for a joint without a
     rate limit, or for a torque that jumps). For an arm with position limits (URDF),
     ``joint_range`` gives the lowest and highest angle (rad) of each joint over the motion.
+    With a ``[collision]`` section, ``min_clearance`` (m) is the smallest distance measured
+    between the arm and an obstacle or two non-adjacent links, ``closest_pair`` its pair (a
+    link's name, an obstacle's or link's name) and ``proven_clearance`` (m) the distance proven
+    over the whole motion, between the samples too.
     """
 
     max_nominal_torque_ratio: List[Optional[float]]
     max_torque_rate_ratio: List[Optional[float]]
     joint_range: List[List[float]]
+    min_clearance: float
+    proven_clearance: float
+    closest_pair: List[str]
 
 
 class Contender(TypedDict):
