@@ -153,3 +153,87 @@ fn an_obstacle_on_the_path_leaves_no_way_and_is_named() {
         }
     }
 }
+
+/// The UR5 weld-line example with a `[collision]` section.
+fn ur5(obstacles: Vec<ObstacleSpec>) -> Scenario {
+    let mut s = Scenario::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/ur5-weld-line.toml"
+    ))
+    .unwrap();
+    s.collision = Some(CollisionSpec {
+        clearance: 0.01,
+        self_collision: true,
+        link_radius: 0.01,
+        exclude: Vec::new(),
+        obstacles,
+    });
+    s
+}
+
+fn sphere(name: &str, position: [f64; 3], radius: f64) -> ObstacleSpec {
+    ObstacleSpec {
+        shape: ShapeKind::Sphere,
+        position: position.to_vec(),
+        ..circle(name, [0.0, 0.0], radius)
+    }
+}
+
+#[test]
+fn a_ur5_goes_around_a_ball_on_its_forearm_or_names_it() {
+    let free = planner::plan(&ur5(Vec::new()), PlannerKind::Fixed, &NoProgress).unwrap();
+    let model = match redplan_core::collision::Model::of(&ur5(Vec::new()))
+        .unwrap()
+        .unwrap()
+    {
+        redplan_core::collision::Model::Spatial(m) => m,
+        _ => panic!("a spatial model"),
+    };
+    // A ball on the forearm a third of the way along the seam.
+    let k = model
+        .link_names()
+        .iter()
+        .position(|l| l == "forearm_link")
+        .unwrap();
+    let p = model.points(&free.samples[free.samples.len() / 3].q);
+    let at = (p[k] + p[k + 1]) / 2.0;
+    let obstructed = ur5(vec![sphere("ball", [at.x, at.y, at.z], 0.005)]);
+    let against = certify(&obstructed, free.speed, &free.samples);
+    assert!(
+        !against.ok && against.failures.iter().any(|f| f.contains("'ball'")),
+        "{:?}",
+        against.failures
+    );
+    match planner::plan(&obstructed, PlannerKind::Fixed, &NoProgress) {
+        Ok(plan) => {
+            let c = &plan.certificate;
+            assert!(c.ok, "{:?}", c.failures);
+            assert!(c.proven_clearance.unwrap() >= 0.01, "{c:?}");
+            eprintln!(
+                "UR5: {:.4} m/s free, {:.4} m/s around the ball",
+                free.speed, plan.speed
+            );
+        }
+        Err(Error::NoMotionFound { reason }) => {
+            eprintln!("UR5: {reason}");
+            assert!(reason.contains("'ball'"), "{reason}")
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[test]
+fn a_box_on_the_ur5_seam_exits_naming_it() {
+    let mut block = sphere("fixture", [0.45, 0.0, 0.2], 0.0);
+    block.shape = ShapeKind::Box;
+    block.radius = None;
+    block.size = Some(vec![0.05, 0.05, 0.05]);
+    match planner::plan(&ur5(vec![block]), PlannerKind::Fixed, &NoProgress) {
+        Err(Error::NoMotionFound { reason }) => {
+            for w in ["'fixture'", "s = ", "every orientation"] {
+                assert!(reason.contains(w), "`{w}` missing from {reason}");
+            }
+        }
+        other => panic!("{:?}", other.map(|p| p.speed)),
+    }
+}

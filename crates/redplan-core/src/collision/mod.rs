@@ -6,8 +6,91 @@
 //! segment and an obstacle's shape, less the link's radius.
 
 pub mod planar;
+pub mod spatial;
 
 pub use planar::PlanarModel;
+pub use spatial::SpatialModel;
+
+use crate::error::Result;
+use crate::scenario::Scenario;
+
+/// The collision model of a scenario's arm, planar or spatial.
+#[derive(Clone, Debug)]
+pub enum Model {
+    /// A planar arm's.
+    Planar(PlanarModel),
+    /// A spatial arm's.
+    Spatial(Box<SpatialModel>),
+}
+
+impl Model {
+    /// The model of the scenario's `[collision]` section; `None` without one.
+    pub fn of(scenario: &Scenario) -> Result<Option<Model>> {
+        let Some(spec) = &scenario.collision else {
+            return Ok(None);
+        };
+        match scenario.arm.urdf() {
+            Some(urdf) => Ok(Some(Model::Spatial(Box::new(SpatialModel::new(
+                &urdf.load()?,
+                spec,
+            )?)))),
+            None => Ok(PlanarModel::of(scenario)?.map(Model::Planar)),
+        }
+    }
+
+    /// The clearance (m).
+    pub fn clearance(&self) -> f64 {
+        match self {
+            Model::Planar(m) => m.clearance(),
+            Model::Spatial(m) => m.clearance(),
+        }
+    }
+
+    /// True when there is nothing to check.
+    pub fn is_empty(&self) -> bool {
+        match self {
+            Model::Planar(m) => m.is_empty(),
+            Model::Spatial(m) => m.is_empty(),
+        }
+    }
+
+    /// The smallest distances at joint angles `q`: to the obstacles and between links.
+    pub fn closest_of_angles(&self, q: &[f64]) -> (Option<Closest>, Option<Closest>) {
+        match self {
+            Model::Planar(m) => m.closest_of_angles(q),
+            Model::Spatial(m) => m.closest_of_angles(q),
+        }
+    }
+
+    /// Per joint, the farthest any point after it is from its axis (m).
+    pub fn reaches(&self) -> Vec<f64> {
+        match self {
+            Model::Planar(m) => m.reaches(),
+            Model::Spatial(m) => m.reaches(),
+        }
+    }
+
+    /// The names of a pair.
+    pub fn names(&self, pair: &Pair) -> [String; 2] {
+        match self {
+            Model::Planar(m) => m.names(pair),
+            Model::Spatial(m) => m.names(pair),
+        }
+    }
+}
+
+/// "link 'link 3' within 0.005 m of obstacle 'post'" (or "of link 'link 1'").
+pub fn describe(names: [String; 2], pair: &Pair, clearance: f64) -> String {
+    let [link, other] = names;
+    let what = match pair.other {
+        Other::Obstacle(_) => "obstacle",
+        Other::Link(_) => "link",
+    };
+    format!(
+        "link '{link}' within {} m of {what} '{other}'",
+        crate::error::compact(clearance)
+    )
+}
 
 /// The two things a distance is measured between: a link (0-based) and an obstacle or another
 /// link.
@@ -46,4 +129,79 @@ impl Closest {
             self
         }
     }
+}
+
+/// What the search for the closest pair needs of a model at one configuration.
+pub(crate) trait Measure {
+    /// The number of links and of obstacles.
+    fn counts(&self) -> (usize, usize);
+    /// The pairs of links checked against each other.
+    fn self_pairs(&self) -> &[(usize, usize)];
+    /// Distance of link k to obstacle m.
+    fn to_obstacle(&self, k: usize, m: usize) -> f64;
+    /// A lower bound on it from bounding volumes (cheap).
+    fn far_bound(&self, k: usize, m: usize) -> f64;
+    /// Distance between links i and j.
+    fn between(&self, i: usize, j: usize) -> f64;
+}
+
+/// The smallest distances to the obstacles and between links.
+pub(crate) fn closest_of(at: &impl Measure) -> (Option<Closest>, Option<Closest>) {
+    let (links, obstacles) = at.counts();
+    let mut obstacle: Option<Closest> = None;
+    for m in 0..obstacles {
+        for k in 0..links {
+            let c = Closest {
+                distance: at.to_obstacle(k, m),
+                pair: Pair {
+                    link: k,
+                    other: Other::Obstacle(m),
+                },
+            };
+            obstacle = Some(obstacle.map_or(c, |b| b.min(c)));
+        }
+    }
+    let mut between: Option<Closest> = None;
+    for &(i, j) in at.self_pairs() {
+        let c = Closest {
+            distance: at.between(i, j),
+            pair: Pair {
+                link: i,
+                other: Other::Link(j),
+            },
+        };
+        between = Some(between.map_or(c, |b| b.min(c)));
+    }
+    (obstacle, between)
+}
+
+/// True when every distance is at least `margin`; pairs whose bounding volumes are farther
+/// apart are not measured.
+pub(crate) fn clear_of(at: &impl Measure, margin: f64) -> bool {
+    let (links, obstacles) = at.counts();
+    for m in 0..obstacles {
+        for k in 0..links {
+            if at.far_bound(k, m) < margin && at.to_obstacle(k, m) < margin {
+                return false;
+            }
+        }
+    }
+    at.self_pairs().iter().all(|&(i, j)| at.between(i, j) >= margin)
+}
+
+/// The smaller of the two distances [`Model::closest_of_angles`] gives.
+pub fn smallest((a, b): (Option<Closest>, Option<Closest>)) -> Option<Closest> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
+/// The names of a pair: `links[pair.link]` and the obstacle's (`obstacle(m)`) or link's.
+pub(crate) fn pair_names(links: &[String], obstacle: impl Fn(usize) -> String, pair: &Pair) -> [String; 2] {
+    let other = match pair.other {
+        Other::Obstacle(m) => obstacle(m),
+        Other::Link(j) => links[j].clone(),
+    };
+    [links[pair.link].clone(), other]
 }

@@ -5,7 +5,7 @@ use parry2d_f64::math::{Pose, Vector};
 use parry2d_f64::query;
 use parry2d_f64::shape::{Ball, Cuboid, HalfSpace, Segment, SharedShape};
 
-use crate::collision::{Closest, Other, Pair};
+use crate::collision::{Closest, Pair};
 use crate::error::{Error, Result};
 use crate::scenario::collision::planar_link_names;
 use crate::scenario::{Scenario, ShapeKind};
@@ -184,47 +184,14 @@ impl PlanarModel {
     }
 
     fn closest_at(&self, p: &[Vector]) -> (Option<Closest>, Option<Closest>) {
-        let mut obstacle: Option<Closest> = None;
-        for (m, o) in self.obstacles.iter().enumerate() {
-            for k in 0..self.lengths.len() {
-                let c = Closest {
-                    distance: self.to_obstacle(p, k, o),
-                    pair: Pair {
-                        link: k,
-                        other: Other::Obstacle(m),
-                    },
-                };
-                obstacle = Some(obstacle.map_or(c, |b| b.min(c)));
-            }
-        }
-        let mut links: Option<Closest> = None;
-        for &(i, j) in &self.self_pairs {
-            let c = Closest {
-                distance: self.between(p, i, j),
-                pair: Pair {
-                    link: i,
-                    other: Other::Link(j),
-                },
-            };
-            links = Some(links.map_or(c, |b| b.min(c)));
-        }
-        (obstacle, links)
+        crate::collision::closest_of(&At { model: self, p })
     }
 
     /// True when every distance at the links' unit `directions` is at least `margin` (m); the
     /// pairs whose bounding circles are farther apart than that are not measured.
     pub fn clear(&self, directions: &[[f64; 2]], margin: f64) -> bool {
         let p = self.joints(directions);
-        for o in &self.obstacles {
-            for k in 0..self.lengths.len() {
-                if self.far_bound(&p, k, o) < margin && self.to_obstacle(&p, k, o) < margin {
-                    return false;
-                }
-            }
-        }
-        self.self_pairs
-            .iter()
-            .all(|&(i, j)| self.between(&p, i, j) >= margin)
+        crate::collision::clear_of(&At { model: self, p: &p }, margin)
     }
 
     /// Per joint, the farthest any point of the links after it can be from its axis (m): a
@@ -245,23 +212,39 @@ impl PlanarModel {
 
     /// The names of a pair: the link's and the obstacle's or other link's.
     pub fn names(&self, pair: &Pair) -> [String; 2] {
-        let other = match pair.other {
-            Other::Obstacle(m) => self.obstacles[m].name.clone(),
-            Other::Link(j) => self.links[j].clone(),
-        };
-        [self.links[pair.link].clone(), other]
+        crate::collision::pair_names(&self.links, |m| self.obstacles[m].name.clone(), pair)
     }
 
-    /// "link 'link 3' within 0.005 m of obstacle 'post'" (or "of link 'link 1'").
+    /// "link 'link 3' within 0.005 m of obstacle 'post'".
     pub fn describe(&self, pair: &Pair) -> String {
-        let [link, other] = self.names(pair);
-        let what = match pair.other {
-            Other::Obstacle(_) => "obstacle",
-            Other::Link(_) => "link",
-        };
-        format!(
-            "link '{link}' within {} m of {what} '{other}'",
-            crate::error::compact(self.clearance)
-        )
+        crate::collision::describe(self.names(pair), pair, self.clearance)
+    }
+}
+
+/// A model at one configuration (its joint points `p`).
+struct At<'a> {
+    model: &'a PlanarModel,
+    p: &'a [Vector],
+}
+
+impl crate::collision::Measure for At<'_> {
+    fn counts(&self) -> (usize, usize) {
+        (self.model.links.len(), self.model.obstacles.len())
+    }
+
+    fn self_pairs(&self) -> &[(usize, usize)] {
+        &self.model.self_pairs
+    }
+
+    fn to_obstacle(&self, k: usize, m: usize) -> f64 {
+        self.model.to_obstacle(self.p, k, &self.model.obstacles[m])
+    }
+
+    fn far_bound(&self, k: usize, m: usize) -> f64 {
+        self.model.far_bound(self.p, k, &self.model.obstacles[m])
+    }
+
+    fn between(&self, i: usize, j: usize) -> f64 {
+        self.model.between(self.p, i, j)
     }
 }

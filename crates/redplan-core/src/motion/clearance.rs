@@ -15,7 +15,7 @@
 //! The model is built here from the scenario, independently of the planners' task; only the
 //! geometry ([`crate::collision`]) is shared.
 
-use crate::collision::{Closest, PlanarModel};
+use crate::collision::{Closest, Model};
 use crate::motion::certificate::quintic_hermite;
 use crate::motion::sample::Sample;
 use crate::scenario::Scenario;
@@ -54,7 +54,7 @@ struct End {
 /// without one (or for an arm it does not model).
 pub fn check_clearance(scenario: &Scenario, samples: &[Sample]) -> Option<ClearanceReport> {
     scenario.collision.as_ref()?;
-    let model = match PlanarModel::of(scenario) {
+    let model = match Model::of(scenario) {
         Ok(Some(m)) => m,
         Ok(None) => return None,
         Err(e) => {
@@ -123,7 +123,7 @@ pub fn check_clearance(scenario: &Scenario, samples: &[Sample]) -> Option<Cleara
 }
 
 /// "link 'link 3' to obstacle 'post'".
-fn pair_text(model: &PlanarModel, closest: &Closest) -> String {
+fn pair_text(model: &Model, closest: &Closest) -> String {
     let [a, b] = model.names(&closest.pair);
     let what = match closest.pair.other {
         crate::collision::Other::Obstacle(_) => "obstacle",
@@ -133,7 +133,7 @@ fn pair_text(model: &PlanarModel, closest: &Closest) -> String {
 }
 
 struct Check<'a> {
-    model: &'a PlanarModel,
+    model: &'a Model,
     reaches: Vec<f64>,
     min: Option<Closest>,
     min_t: f64,

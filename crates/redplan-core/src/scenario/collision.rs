@@ -76,9 +76,13 @@ impl ShapeKind {
         }
     }
 
-    /// True for the shapes of a planar scenario.
-    pub fn planar(self) -> bool {
-        matches!(self, ShapeKind::Circle | ShapeKind::Box | ShapeKind::HalfPlane)
+    /// True for a shape a planar (`dim` 2) or spatial (3) arm's scenario takes.
+    pub fn fits(self, dim: usize) -> bool {
+        match self {
+            ShapeKind::Box => true,
+            ShapeKind::Circle | ShapeKind::HalfPlane => dim == 2,
+            _ => dim == 3,
+        }
     }
 }
 
@@ -191,7 +195,7 @@ impl ObstacleSpec {
                 ));
             }
         }
-        if kind.planar() != (dim == 2) {
+        if !kind.fits(dim) {
             return Err(Error::invalid(
                 format!("{field}.shape"),
                 kind.name(),

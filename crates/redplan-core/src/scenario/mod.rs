@@ -202,14 +202,11 @@ impl Scenario {
                 "robust planning against model error is implemented for planar arms only; remove [planner.model_error] (planner.torque_margin works for spatial arms)",
             ));
         }
-        if self.collision.is_some() {
-            return Err(Error::invalid(
-                "collision",
-                "a spatial arm",
-                "collision is implemented for planar arms; remove [collision]",
-            ));
-        }
         let arm = urdf.load()?;
+        if let Some(collision) = &self.collision {
+            let links: Vec<String> = arm.joints().iter().map(|j| j.child_link.clone()).collect();
+            collision.validate(3, &links)?;
+        }
         let seam = self.build_seam()?;
         check_seam_reach(&arm, &seam)?;
         if let Some(crate::spatial::ToolAxisSpec {

@@ -281,6 +281,7 @@ fn build_spatial(
     seam: &crate::spatial::Seam3,
 ) -> Result<PreparedTask> {
     let arm = urdf.load()?;
+    let arm_for_collision = arm.clone();
     if scenario.planner.elbow != crate::scenario::ElbowChoice::Positive {
         return Err(Error::invalid(
             "planner.elbow",
@@ -293,13 +294,15 @@ fn build_spatial(
         crate::scenario::TaskSpec::ToolAxis { .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = ToolAxisTask::with_axis(arm, seam.clone(), axis)?;
-            let task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            let mut task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            task.apply_collision(spatial_collision(scenario, &arm_for_collision)?)?;
             PreparedTask::Spatial6(Box::new(task)).with_torque_settings(scenario)
         }
         crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = FullPoseTask::with_axis(arm, seam.clone(), axis, roll, eta_joint.saturating_sub(1))?;
-            let task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            let mut task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+            task.apply_collision(spatial_collision(scenario, &arm_for_collision)?)?;
             PreparedTask::Spatial7(Box::new(task)).with_torque_settings(scenario)
         }
         _ => Err(Error::invalid(
@@ -308,6 +311,18 @@ fn build_spatial(
             "a spatial arm holds kind = \"tool_axis\" or \"full_pose\"",
         )),
     }
+}
+
+/// The spatial arm's collision model of the scenario's `[collision]` section.
+fn spatial_collision(
+    scenario: &Scenario,
+    arm: &crate::spatial::SpatialArm,
+) -> Result<Option<crate::collision::SpatialModel>> {
+    scenario
+        .collision
+        .as_ref()
+        .map(|spec| crate::collision::SpatialModel::new(arm, spec))
+        .transpose()
 }
 
 /// Builds the task of an already validated scenario.

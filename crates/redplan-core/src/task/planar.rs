@@ -746,10 +746,8 @@ fn check_collision_leaves_a_way<const N: usize>(
                     break 'search;
                 }
                 let (a, b) = model.closest(&pose.cache.directions);
-                let worst = match (a, b) {
-                    (Some(a), Some(b)) => a.min(b),
-                    (Some(c), None) | (None, Some(c)) => c,
-                    (None, None) => continue,
+                let Some(worst) = crate::collision::smallest((a, b)) else {
+                    continue;
                 };
                 if best.is_none_or(|b| worst.distance > b.distance) {
                     best = Some(worst);

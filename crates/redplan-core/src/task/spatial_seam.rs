@@ -14,6 +14,7 @@
 
 use nalgebra::{Vector3, Vector6};
 
+use crate::collision::SpatialModel;
 use crate::error::{Error, Result};
 use crate::planar::kinematics::Elbow;
 use crate::planar::path::PathPoint;
@@ -98,6 +99,8 @@ pub struct SpatialSeamTask<T, const N: usize> {
     gravity: Vector3<f64>,
     limits: Vec<JointLimits>,
     atlas: Atlas<N>,
+    /// The obstacles and link pairs a pose keeps its clearance from (`[collision]`).
+    collision: Option<SpatialModel>,
 }
 
 impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
@@ -149,7 +152,46 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
             gravity,
             limits,
             atlas,
+            collision: None,
         })
+    }
+
+    /// Prohibits every pose closer to an obstacle, or between two links, than the model's
+    /// clearance; refuses a seam along which some atlas station leaves no pose clear.
+    pub fn apply_collision(&mut self, model: Option<SpatialModel>) -> Result<()> {
+        self.collision = model.filter(|m| !m.is_empty());
+        let Some(m) = &self.collision else {
+            return Ok(());
+        };
+        let grid = self.atlas.grid();
+        let margin = crate::task::planar::planner_clearance(m.clearance());
+        for i in 0..grid.s_nodes {
+            let mut best: Option<crate::collision::Closest> = None;
+            let mut clear = false;
+            for q in (0..grid.eta_nodes).filter_map(|j| self.atlas.node(i, j)) {
+                if m.clear(q.as_slice(), margin) {
+                    clear = true;
+                    break;
+                }
+                let (a, b) = m.closest_of_angles(q.as_slice());
+                let Some(worst) = crate::collision::smallest((a, b)) else {
+                    continue;
+                };
+                if best.is_none_or(|b| worst.distance > b.distance) {
+                    best = Some(worst);
+                }
+            }
+            if let (false, Some(best)) = (clear, best) {
+                return Err(Error::NoMotionFound {
+                    reason: format!(
+                        "collision leaves no way along the seam: at s = {:.4} m every orientation brings {}",
+                        grid.s_of(i),
+                        crate::collision::describe(m.names(&best.pair), &best.pair, m.clearance())
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The underlying task.
@@ -275,6 +317,14 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
             .zip(q.iter())
             .all(|(l, &qi)| l.admits_position_inside(qi, POSITION_MARGIN));
         if !within {
+            return None;
+        }
+        if let Some(m) = &self.collision
+            && !m.clear(
+                q.as_slice(),
+                crate::task::planar::planner_clearance(m.clearance()),
+            )
+        {
             return None;
         }
         self.task.pose_from(s, q)
