@@ -73,6 +73,18 @@ pub struct Certificate {
     /// seam at the constant speed, as the check found it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seam_interval: Option<[f64; 2]>,
+    /// With a `[collision]` section: the smallest distance (m) measured between the arm and an
+    /// obstacle or between two non-adjacent links, at the samples and the points between them
+    /// the clearance check looked at.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_clearance: Option<f64>,
+    /// With a `[collision]` section: the smallest distance (m) proven over the whole motion,
+    /// between the samples too; at least `collision.clearance` when `ok`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proven_clearance: Option<f64>,
+    /// The pair of `min_clearance`: a link's name and an obstacle's or another link's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closest_pair: Option<[String; 2]>,
     /// Why `ok` is false; empty when it is true.
     pub failures: Vec<String>,
 }
@@ -464,6 +476,12 @@ fn certify_motion(scenario: &Scenario, speed: f64, samples: &[Sample], at_rest: 
     if check.samples(samples) {
         check.intervals(samples);
         check.verdicts(samples);
+        if let Some(report) = crate::motion::clearance::check_clearance(scenario, samples) {
+            check.cert.min_clearance = Some(report.min_clearance);
+            check.cert.proven_clearance = Some(report.proven_clearance);
+            check.cert.closest_pair = Some(report.closest_pair);
+            check.cert.failures.extend(report.failures);
+        }
     }
     check.cert.ok = check.cert.failures.is_empty();
     check.cert
@@ -554,6 +572,9 @@ impl Certificate {
             max_integration_residual: 0.0,
             periodic_gap: None,
             seam_interval: None,
+            min_clearance: None,
+            proven_clearance: None,
+            closest_pair: None,
             failures: Vec::new(),
         }
     }

@@ -3,6 +3,7 @@
 
 pub mod certificate;
 pub mod export;
+pub mod clearance;
 pub mod plan_bound;
 pub mod plan_file;
 pub mod sample;

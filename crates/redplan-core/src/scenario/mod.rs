@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 pub mod arm;
 pub mod budget;
+pub mod collision;
 mod examples;
 pub mod path;
 pub mod run;
@@ -15,6 +16,7 @@ use crate::error::{Error, Result};
 use crate::planar::arm::Arm;
 pub use arm::ArmSpec;
 pub use budget::BudgetSettings;
+pub use collision::{CollisionSpec, ObstacleSpec, ShapeKind};
 pub use path::PathSpec;
 pub use run::{Ends, RunSpec};
 pub use settings::{
@@ -47,6 +49,10 @@ pub struct Scenario {
     /// run-in and a run-out.
     #[serde(default, skip_serializing_if = "RunSpec::is_default")]
     pub run: RunSpec,
+    /// Obstacles and the clearance every planner keeps from them and between the arm's links;
+    /// none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub collision: Option<CollisionSpec>,
 }
 
 fn default_name() -> String {
@@ -63,6 +69,7 @@ impl Scenario {
             task: TaskSpec::Position,
             planner: PlannerSettings::default(),
             run: RunSpec::default(),
+            collision: None,
         }
     }
 
@@ -165,6 +172,9 @@ impl Scenario {
         if let Some(urdf) = scenario.arm.urdf_mut() {
             urdf.resolve_file(path.parent().unwrap_or(std::path::Path::new(".")));
         }
+        if let Some(collision) = &mut scenario.collision {
+            collision.resolve_files(path.parent().unwrap_or(std::path::Path::new(".")));
+        }
         scenario.validate()?;
         Ok(scenario)
     }
@@ -208,6 +218,9 @@ impl Scenario {
             ));
         }
         arm.validate("arm")?;
+        if let Some(collision) = &self.collision {
+            collision.validate(2, &crate::scenario::collision::planar_link_names(arm.dof()))?;
+        }
         if let TaskSpec::PositionAndAngle { angle, .. } = self.task {
             finite("task.angle", angle)?;
         }
@@ -239,6 +252,10 @@ impl Scenario {
             ));
         }
         let arm = urdf.load()?;
+        if let Some(collision) = &self.collision {
+            let links: Vec<String> = arm.joints().iter().map(|j| j.child_link.clone()).collect();
+            collision.validate(3, &links)?;
+        }
         let seam = self.build_seam()?;
         check_seam_reach(&arm, &seam)?;
         if let Some(crate::spatial::ToolAxisSpec {

@@ -312,6 +312,7 @@ fn build_spatial(
     seam: &crate::spatial::Seam3,
 ) -> Result<PreparedTask> {
     let arm = urdf.load()?;
+    let arm_for_collision = arm.clone();
     if scenario.planner.elbow != crate::scenario::ElbowChoice::Positive {
         return Err(Error::invalid(
             "planner.elbow",
@@ -324,21 +325,23 @@ fn build_spatial(
         crate::scenario::TaskSpec::ToolAxis { .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = ToolAxisTask::with_axis(arm, seam.clone(), axis)?;
-            let task = if urdf.seed.is_empty() {
+            let mut task = if urdf.seed.is_empty() {
                 ToolAxisSeamTask::with_found_seed(task, gravity, urdf.velocity_limits)?
             } else {
                 ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?
             };
+            task.apply_collision(spatial_collision(scenario, &arm_for_collision)?)?;
             PreparedTask::Spatial6(Box::new(task)).with_torque_settings(scenario)
         }
         crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = FullPoseTask::with_axis(arm, seam.clone(), axis, roll, eta_joint.saturating_sub(1))?;
-            let task = if urdf.seed.is_empty() {
+            let mut task = if urdf.seed.is_empty() {
                 FullPoseSeamTask::with_found_seed(task, gravity, urdf.velocity_limits)?
             } else {
                 FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?
             };
+            task.apply_collision(spatial_collision(scenario, &arm_for_collision)?)?;
             PreparedTask::Spatial7(Box::new(task)).with_torque_settings(scenario)
         }
         _ => Err(Error::invalid(
@@ -347,6 +350,18 @@ fn build_spatial(
             "a spatial arm holds kind = \"tool_axis\" or \"full_pose\"",
         )),
     }
+}
+
+/// The spatial arm's collision model of the scenario's `[collision]` section.
+fn spatial_collision(
+    scenario: &Scenario,
+    arm: &crate::spatial::SpatialArm,
+) -> Result<Option<crate::collision::SpatialModel>> {
+    scenario
+        .collision
+        .as_ref()
+        .map(|spec| crate::collision::SpatialModel::new(arm, spec))
+        .transpose()
 }
 
 /// Builds the task of an already validated scenario.
@@ -366,14 +381,26 @@ fn build(scenario: &Scenario, path: &Path) -> Result<PreparedTask> {
             ),
         ));
     }
-    let branches = scenario.planner.elbow.branches();
+    let collision = crate::collision::PlanarModel::of(scenario)?;
     let task = match n {
-        2 => PreparedTask::Planar2(PlanarTask::new(arm, &scenario.task, path, branches)?),
-        3 => PreparedTask::Planar3(PlanarTask::new(arm, &scenario.task, path, branches)?),
-        4 => PreparedTask::Planar4(PlanarTask::new(arm, &scenario.task, path, branches)?),
+        2 => PreparedTask::Planar2(planar_task(arm, scenario, path, collision)?),
+        3 => PreparedTask::Planar3(planar_task(arm, scenario, path, collision)?),
+        4 => PreparedTask::Planar4(planar_task(arm, scenario, path, collision)?),
         _ => unreachable_arm(n)?,
     };
     task.with_torque_settings(scenario)
+}
+
+/// A planar task on the scenario's branches, keeping its clearance from the obstacles.
+fn planar_task<const N: usize>(
+    arm: &crate::planar::arm::Arm,
+    scenario: &Scenario,
+    path: &Path,
+    collision: Option<crate::collision::PlanarModel>,
+) -> Result<PlanarTask<N>> {
+    let mut task = PlanarTask::new(arm, &scenario.task, path, scenario.planner.elbow.branches())?;
+    task.apply_collision(collision, path)?;
+    Ok(task)
 }
 
 fn unreachable_arm(n: usize) -> Result<PreparedTask> {

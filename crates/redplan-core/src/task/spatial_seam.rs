@@ -16,6 +16,7 @@
 
 use nalgebra::{Vector3, Vector6};
 
+use crate::collision::SpatialModel;
 use crate::error::{Error, Result};
 use crate::planar::kinematics::Elbow;
 use crate::planar::path::PathPoint;
@@ -103,6 +104,8 @@ pub struct SpatialSeamTask<T, const N: usize> {
     limits: Vec<JointLimits>,
     atlas: Atlas<N>,
     seed: Vec<f64>,
+    /// The obstacles and link pairs a pose keeps its clearance from (`[collision]`).
+    collision: Option<SpatialModel>,
 }
 
 impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
@@ -155,7 +158,46 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
             limits,
             atlas,
             seed: seed.to_vec(),
+            collision: None,
         })
+    }
+
+    /// Prohibits every pose closer to an obstacle, or between two links, than the model's
+    /// clearance; refuses a seam along which some atlas station leaves no pose clear.
+    pub fn apply_collision(&mut self, model: Option<SpatialModel>) -> Result<()> {
+        self.collision = model.filter(|m| !m.is_empty());
+        let Some(m) = &self.collision else {
+            return Ok(());
+        };
+        let grid = self.atlas.grid();
+        let margin = crate::task::planar::planner_clearance(m.clearance());
+        for i in 0..grid.s_nodes {
+            let mut best: Option<crate::collision::Closest> = None;
+            let mut clear = false;
+            for q in (0..grid.eta_nodes).filter_map(|j| self.atlas.node(i, j)) {
+                if m.clear(q.as_slice(), margin) {
+                    clear = true;
+                    break;
+                }
+                let (a, b) = m.closest_of_angles(q.as_slice());
+                let Some(worst) = crate::collision::smallest((a, b)) else {
+                    continue;
+                };
+                if best.is_none_or(|b| worst.distance > b.distance) {
+                    best = Some(worst);
+                }
+            }
+            if let (false, Some(best)) = (clear, best) {
+                return Err(Error::NoMotionFound {
+                    reason: format!(
+                        "collision leaves no way along the seam: at s = {:.4} m every orientation brings {}",
+                        grid.s_of(i),
+                        crate::collision::describe(m.names(&best.pair), &best.pair, m.clearance())
+                    ),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// [`SpatialSeamTask::new`] from a seed the task finds itself ([`seed_candidates`]): the
@@ -381,6 +423,14 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
             .zip(q.iter())
             .all(|(l, &qi)| l.admits_planned(qi, false));
         if !within {
+            return None;
+        }
+        if let Some(m) = &self.collision
+            && !m.clear(
+                q.as_slice(),
+                crate::task::planar::planner_clearance(m.clearance()),
+            )
+        {
             return None;
         }
         self.task.pose_from(s, q)
