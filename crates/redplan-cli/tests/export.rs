@@ -3,8 +3,8 @@
 //! inverse dynamics of the exported state, which lies on the plan's motion; plans that do not
 //! start at rest are refused without `--allow-moving-ends`; bad input exits 2 naming the flag.
 //!
-//! Today's plans start and end at the seam speed, so every export here uses
-//! `--allow-moving-ends`; no plan at rest is made up by editing samples.
+//! The seam-only plans start and end at the seam speed, so their exports use
+//! `--allow-moving-ends`; a plan from rest to rest (`--ends rest`) is exported without it.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -27,6 +27,9 @@ impl Fixture {
     fn ur5_plan(&self) -> String {
         self.dir.join("ur5.json")
     }
+    fn rest_plan(&self) -> String {
+        self.dir.join("rest.json")
+    }
 }
 
 fn fixture() -> &'static Fixture {
@@ -36,6 +39,8 @@ fn fixture() -> &'static Fixture {
             dir: TempDir::new("export"),
         };
         let run = redplan(&["plan", "-q", "--out", &f.default_plan()]);
+        assert_eq!(run.code, 0, "{}{}", run.stdout, run.stderr);
+        let run = redplan(&["plan", "-q", "--ends", "rest", "--out", &f.rest_plan()]);
         assert_eq!(run.code, 0, "{}{}", run.stdout, run.stderr);
         let run = redplan(&["scenario", "--example", "ur5-weld-line"]);
         assert_eq!(run.code, 0, "{}", run.stderr);
@@ -323,6 +328,42 @@ fn the_exported_effort_is_rnea_of_the_exported_state_on_the_plans_motion() {
         let off = near_the_plan(&plan, p.ns as f64 * 1e-9, &p.positions);
         assert!(off < 1e-4, "{off} rad from the plan at {} ns", p.ns);
     }
+}
+
+#[test]
+fn a_plan_from_rest_to_rest_exports_without_the_flag_and_ends_held_at_rest() {
+    let f = fixture();
+    let file = f.rest_plan();
+    let plan = Plan::from_file(&file).unwrap();
+    let run = redplan(&["export", &file, "--format", "ros2-json", "--period", "0.002"]);
+    run.assert_exit(0, &["re-certified at the exported instants (ok)"]);
+    let message = from_json(&run.stdout);
+    let (first, last) = (&message.points[0], message.points.last().unwrap());
+    assert_eq!(first.ns, 0);
+    assert!(
+        first.velocities.iter().all(|&v| v == 0.0),
+        "{:?}",
+        first.velocities
+    );
+    assert!(last.velocities.iter().all(|&v| v == 0.0), "{:?}", last.velocities);
+    assert!(
+        last.accelerations.iter().all(|&a| a == 0.0),
+        "{:?}",
+        last.accelerations
+    );
+    let end = plan.samples.last().unwrap();
+    for (a, b) in last.positions.iter().zip(&end.q) {
+        assert!(
+            (a - b).abs() < 1e-12,
+            "the last point holds the plan's last position: {a} vs {b}"
+        );
+    }
+    // Every point on the grid, the held one at the first grid instant past the plan's end.
+    for (k, p) in message.points.iter().enumerate() {
+        assert_eq!(p.ns, k as u64 * 2_000_000, "point {k}");
+    }
+    let duration = end.t;
+    assert!(last.ns as f64 * 1e-9 >= duration && (last.ns as f64 * 1e-9) < duration + 0.002);
 }
 
 #[test]

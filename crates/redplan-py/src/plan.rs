@@ -285,6 +285,22 @@ impl PyPlan {
         self.inner.to_csv_string()
     }
 
+    /// For a motion from rest to rest (`run.ends = "rest"`): seam_interval [t0, t1] (s), the
+    /// run-in, run-out, lead-in and lead-out lengths (m) and the duration (s); None for the seam
+    /// alone.
+    #[getter]
+    fn run<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.inner.run.as_ref().map(|r| to_py(py, r)).transpose()
+    }
+
+    /// The hand's path speed ds/dt per sample (m/s): the plan's speed throughout for the seam
+    /// alone, from 0 up to it and back on a run-in and run-out.
+    #[getter]
+    fn sd<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let speed = self.inner.speed;
+        self.column(py, |s| s.sd.unwrap_or(speed))
+    }
+
     /// The joints' names, base to tool: a URDF arm's own, `joint1..n` for a planar arm.
     #[getter]
     fn joint_names(&self) -> Vec<String> {

@@ -35,6 +35,27 @@ def results(conforms: Conforms) -> Conforms:
     check_plan(redplan.plan(boxed, "fixed"))
     # A URDF arm: its joints' position limits give the certificate's joint ranges.
     check_plan(redplan.plan(redplan.Scenario.example("ur5-torch-circle"), "fixed"))
+    # At a given speed: the headroom. From rest to rest: the seam's interval and the run block.
+    check_plan(redplan.plan(default, "pinv", speed=0.5))
+    rest = redplan.Scenario.default()
+    rest.update({"run": {"ends": "rest"}})
+    from_rest = redplan.plan(rest, "pinv")
+    check_plan(from_rest)
+    check(from_rest.run, types.RunTimes, "run")
+    # Obstacles: the certificate's clearance.
+    post = redplan.Scenario.default()
+    post.update(
+        {
+            "collision": {
+                "clearance": 0.002,
+                "link_radius": 0.004,
+                "obstacles": [
+                    {"name": "post", "shape": "circle", "position": [0.295, 0.03], "radius": 0.008}
+                ],
+            }
+        }
+    )
+    check_plan(redplan.plan(post, "pinv"))
     # A speed too fast: the failure, and the failing motion's certificate.
     verdict = redplan.evaluate(default, "pinv", 1.5 * pinv.speed)
     assert verdict.failure is not None and verdict.motion is not None
@@ -75,6 +96,7 @@ def results(conforms: Conforms) -> Conforms:
     [
         types.Certificate,
         types.PlanStats,
+        types.RunTimes,
         types.Contender,
         types.PlanBound,
         types.Resolution,

@@ -16,7 +16,7 @@ use std::fmt::Write;
 use redplan_core::scenario::ArmSpec;
 use redplan_core::{Plan, Sample};
 
-pub use shapes::{Obstacle, Shape};
+pub use shapes::{Obstacle, Shape, obstacles_of};
 
 /// Frames per second of playback.
 const FRAME_RATE: f64 = 60.0;

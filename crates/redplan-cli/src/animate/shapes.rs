@@ -65,6 +65,64 @@ impl Shape {
     }
 }
 
+/// The scenario's `[collision]` obstacles as the animation draws them (none without the
+/// section). Poses follow the collision model's conventions (docs/scenario.md, "Collision"): a
+/// planar shape turned by `angle` about z, a spatial one by `rpy` as in URDF, cylinders and
+/// capsules along their local z axis, a half-plane's or plane's normal out of the solid.
+pub fn obstacles_of(scenario: &redplan_core::Scenario) -> Vec<Obstacle> {
+    use redplan_core::scenario::ShapeKind;
+    let Some(collision) = &scenario.collision else {
+        return Vec::new();
+    };
+    collision
+        .obstacles
+        .iter()
+        .filter_map(|o| {
+            let at = |i: usize| o.position.get(i).copied().unwrap_or(0.0);
+            let center = [at(0), at(1), at(2)];
+            let rotation = match o.rpy {
+                Some([roll, pitch, yaw]) => nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw),
+                None => nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), o.planar_angle()),
+            };
+            let columns: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| rotation[(i, j)]));
+            let r = o.radius.unwrap_or(0.0);
+            let half_length = o.length.unwrap_or(0.0) / 2.0;
+            let along_z = |d: f64| {
+                let axis = rotation * nalgebra::Vector3::new(0.0, 0.0, d);
+                [center[0] + axis.x, center[1] + axis.y, center[2] + axis.z]
+            };
+            let shape = match o.shape {
+                ShapeKind::Circle | ShapeKind::Sphere => Shape::Ball { center, radius: r },
+                ShapeKind::Box => {
+                    let size = o.size.as_deref().unwrap_or(&[]);
+                    let half = |i: usize| size.get(i).copied().unwrap_or(0.0) / 2.0;
+                    Shape::cuboid(center, [half(0), half(1), half(2)], columns)
+                }
+                ShapeKind::Capsule => Shape::Capsule {
+                    a: along_z(-half_length),
+                    b: along_z(half_length),
+                    radius: r,
+                },
+                ShapeKind::Cylinder => Shape::cylinder(along_z(-half_length), along_z(half_length), r),
+                ShapeKind::HalfPlane | ShapeKind::Plane => {
+                    let n = o.normal.as_deref().unwrap_or(&[]);
+                    let component = |i: usize| n.get(i).copied().unwrap_or(0.0);
+                    Shape::HalfSpace {
+                        point: center,
+                        normal: [component(0), component(1), component(2)],
+                    }
+                }
+                // A mesh is not planned with; nothing to draw for it.
+                ShapeKind::Mesh => return None,
+            };
+            Some(Obstacle {
+                name: o.name.clone(),
+                shape,
+            })
+        })
+        .collect()
+}
+
 impl Shape {
     /// Points whose bounding box holds the shape, or `None` for an unbounded one.
     pub(super) fn extent(&self) -> Option<Vec<[f64; 3]>> {

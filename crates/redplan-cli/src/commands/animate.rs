@@ -25,7 +25,8 @@ pub struct AnimateArgs {
 pub fn run(args: &AnimateArgs) -> anyhow::Result<Outcome> {
     super::check_output_file(&args.out)?;
     let plan = Plan::from_file(&args.plan)?;
-    let page = animate::page(&plan, &[], args.at)?;
+    let obstacles = animate::obstacles_of(&plan.scenario);
+    let page = animate::page(&plan, &obstacles, args.at)?;
     super::write_file(&args.out, &page)?;
     super::print_stdout(&format!("animation  {}\n", args.out.display()))?;
     Ok(Outcome::Success)

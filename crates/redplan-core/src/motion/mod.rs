@@ -2,8 +2,8 @@
 //! their certificate and the plan files.
 
 pub mod certificate;
-pub mod export;
 pub mod clearance;
+pub mod export;
 pub mod plan_bound;
 pub mod plan_file;
 pub mod sample;

@@ -15,6 +15,7 @@ from redplan.types import (
     PlanBound,
     PlannerName,
     PlanStats,
+    RunTimes,
     SpeedFailure,
     SweepRecord,
 )
@@ -246,6 +247,10 @@ class Plan:
     def joint_names(self) -> list[str]: ...
     @property
     def orientation(self) -> _FloatArray | None: ...
+    @property
+    def run(self) -> RunTimes | None: ...
+    @property
+    def sd(self) -> _FloatArray: ...
     def export(
         self,
         format: Literal["ros2-yaml", "ros2-json", "csv"],

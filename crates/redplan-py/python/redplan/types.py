@@ -58,7 +58,9 @@ class Certificate(_CertificateKeys, total=False):
     With a ``[collision]`` section, ``min_clearance`` (m) is the smallest distance measured
     between the arm and an obstacle or two non-adjacent links, ``closest_pair`` its pair (a
     link's name, an obstacle's or link's name) and ``proven_clearance`` (m) the distance proven
-    over the whole motion, between the samples too.
+    over the whole motion, between the samples too. For a motion from rest to rest
+    (``run.ends = "rest"``), ``seam_interval`` is the [t0, t1] (s) in which the hand runs over the
+    seam at the constant speed, as the check found it.
     """
 
     max_nominal_torque_ratio: List[Optional[float]]
@@ -67,6 +69,20 @@ class Certificate(_CertificateKeys, total=False):
     min_clearance: float
     proven_clearance: float
     closest_pair: List[str]
+    seam_interval: List[float]
+
+
+class RunTimes(TypedDict):
+    """``Plan.run``, for a motion from rest to rest: where the seam lies in time
+    (``seam_interval`` [t0, t1], s), the lengths (m) of the run-in, run-out, lead-in and
+    lead-out, and the whole motion's ``duration`` (s)."""
+
+    seam_interval: List[float]
+    run_in_length: float
+    run_out_length: float
+    lead_in: float
+    lead_out: float
+    duration: float
 
 
 class Contender(TypedDict):
@@ -198,6 +214,7 @@ __all__ = [
     "ElbowName",
     "PlanBound",
     "PlanStats",
+    "RunTimes",
     "PlannerName",
     "Resolution",
     "SpeedFailure",
