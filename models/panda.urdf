@@ -10,6 +10,7 @@
             <mass value="0.629769"/>
             <inertia ixx="0.00315" ixy="8.2904e-07" ixz="0.00015" iyy="0.00388" iyz="8.2299e-06" izz="0.004285"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 0.07"/><geometry><cylinder length="0.14" radius="0.08"/></geometry></collision>
     </link>
     <link name="panda_link1">
         <inertial>
@@ -17,6 +18,8 @@
             <mass value="4.970684"/>
             <inertia ixx="0.70337" ixy="-0.000139" ixz="0.006772" iyy="0.70661" iyz="0.019169" izz="0.009117"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 -0.125"/><geometry><cylinder length="0.13" radius="0.06"/></geometry></collision>
+        <collision><origin rpy="1.5707963267948966 0 0" xyz="0 0 0"/><geometry><cylinder length="0.12" radius="0.06"/></geometry></collision>
     </link>
     <joint name="panda_joint1" type="revolute">
         <origin rpy="0 0 0" xyz="0 0 0.333"/>
@@ -33,6 +36,7 @@
             <mass value="0.646926"/>
             <inertia ixx="0.007962" ixy="-0.003925" ixz="0.010254" iyy="0.02811" iyz="0.000704" izz="0.025995"/>
         </inertial>
+        <collision><origin rpy="1.5707963267948966 0 0" xyz="0 -0.145 0"/><geometry><cylinder length="0.15" radius="0.06"/></geometry></collision>
     </link>
     <joint name="panda_joint2" type="revolute">
         <origin rpy="-1.5707963267948966 0 0" xyz="0 0 0"/>
@@ -49,6 +53,7 @@
             <mass value="3.228604"/>
             <inertia ixx="0.037242" ixy="-0.004761" ixz="-0.011396" iyy="0.036155" iyz="-0.012805" izz="0.01083"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 -0.075"/><geometry><cylinder length="0.15" radius="0.06"/></geometry></collision>
     </link>
     <joint name="panda_joint3" type="revolute">
         <origin rpy="1.5707963267948966 0 0" xyz="0 -0.316 0"/>
@@ -65,6 +70,7 @@
             <mass value="3.587895"/>
             <inertia ixx="0.025853" ixy="0.007796" ixz="-0.001332" iyy="0.019552" iyz="0.008641" izz="0.028323"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 0"/><geometry><cylinder length="0.12" radius="0.06"/></geometry></collision>
     </link>
     <joint name="panda_joint4" type="revolute">
         <origin rpy="1.5707963267948966 0 0" xyz="0.0825 0 0"/>
@@ -81,6 +87,8 @@
             <mass value="1.225946"/>
             <inertia ixx="0.035549" ixy="-0.002117" ixz="-0.004037" iyy="0.029474" iyz="0.000229" izz="0.008627"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 -0.26"/><geometry><cylinder length="0.1" radius="0.06"/></geometry></collision>
+        <collision><origin rpy="0 0 0" xyz="0 0.08 -0.13"/><geometry><cylinder length="0.14" radius="0.025"/></geometry></collision>
     </link>
     <joint name="panda_joint5" type="revolute">
         <origin rpy="-1.5707963267948966 0 0" xyz="-0.0825 0.384 0"/>
@@ -97,6 +105,7 @@
             <mass value="1.666555"/>
             <inertia ixx="0.001964" ixy="0.000109" ixz="-0.001158" iyy="0.004354" iyz="0.000341" izz="0.005433"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 -0.03"/><geometry><cylinder length="0.08" radius="0.05"/></geometry></collision>
     </link>
     <joint name="panda_joint6" type="revolute">
         <origin rpy="1.5707963267948966 0 0" xyz="0 0 0"/>
@@ -113,6 +122,7 @@
             <mass value="0.735522"/>
             <inertia ixx="0.012516" ixy="-0.000428" ixz="-0.001196" iyy="0.010027" iyz="-0.000741" izz="0.004815"/>
         </inertial>
+        <collision><origin rpy="0 0 0" xyz="0 0 0.01"/><geometry><cylinder length="0.14" radius="0.04"/></geometry></collision>
     </link>
     <joint name="panda_joint7" type="revolute">
         <origin rpy="1.5707963267948966 0 0" xyz="0.088 0 0"/>
@@ -146,6 +156,9 @@
             <mass value="0.73"/>
             <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.0025" iyz="0" izz="0.0017"/>
         </inertial>
+        <collision><origin rpy="1.5707963267948966 0 0" xyz="0 0 0.04"/><geometry><cylinder length="0.1" radius="0.04"/></geometry></collision>
+        <collision><origin rpy="0 0 0" xyz="0 0.05 0.04"/><geometry><sphere radius="0.04"/></geometry></collision>
+        <collision><origin rpy="0 0 0" xyz="0 -0.05 0.04"/><geometry><sphere radius="0.04"/></geometry></collision>
     </link>
     <!-- Define the hand_tcp frame -->
     <link name="panda_hand_tcp">

@@ -24,6 +24,7 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.0"/>
       <inertia ixx="0.00443333156" ixy="0.0" ixz="0.0" iyy="0.00443333156" iyz="0.0" izz="0.0072"/>
     </inertial>
+    <collision><origin rpy="0 0 0" xyz="0 0 0.035"/><geometry><cylinder length="0.07" radius="0.075"/></geometry></collision>
   </link>
   <joint name="shoulder_pan_joint" type="revolute">
     <parent link="base_link"/>
@@ -39,6 +40,8 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.0"/>
       <inertia ixx="0.010267495893" ixy="0.0" ixz="0.0" iyy="0.010267495893" iyz="0.0" izz="0.00666"/>
     </inertial>
+    <collision><origin rpy="0 0 0" xyz="0 0 0"/><geometry><cylinder length="0.12" radius="0.06"/></geometry></collision>
+    <collision><origin rpy="1.5707963267948966 0 0" xyz="0 0.13585 0"/><geometry><cylinder length="0.12" radius="0.06"/></geometry></collision>
   </link>
   <joint name="shoulder_lift_joint" type="revolute">
     <parent link="shoulder_link"/>
@@ -54,6 +57,8 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.28"/>
       <inertia ixx="0.22689067591" ixy="0.0" ixz="0.0" iyy="0.22689067591" iyz="0.0" izz="0.0151074"/>
     </inertial>
+    <collision><origin rpy="0 0 0" xyz="0 0 0.2125"/><geometry><cylinder length="0.305" radius="0.05"/></geometry></collision>
+    <collision><origin rpy="1.5707963267948966 0 0" xyz="0 -0.06 0.425"/><geometry><cylinder length="0.12" radius="0.06"/></geometry></collision>
   </link>
   <joint name="elbow_joint" type="revolute">
     <parent link="upper_arm_link"/>
@@ -69,6 +74,7 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.25"/>
       <inertia ixx="0.049443313556" ixy="0.0" ixz="0.0" iyy="0.049443313556" iyz="0.0" izz="0.004095"/>
     </inertial>
+    <collision><origin rpy="0 0 0" xyz="0 0 0.196125"/><geometry><cylinder length="0.39225" radius="0.035"/></geometry></collision>
   </link>
   <joint name="wrist_1_joint" type="revolute">
     <parent link="forearm_link"/>
@@ -84,6 +90,7 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.0"/>
       <inertia ixx="0.111172755531" ixy="0.0" ixz="0.0" iyy="0.111172755531" iyz="0.0" izz="0.21942"/>
     </inertial>
+    <collision><origin rpy="1.5707963267948966 0 0" xyz="0 0 0"/><geometry><cylinder length="0.1" radius="0.0375"/></geometry></collision>
   </link>
   <joint name="wrist_2_joint" type="revolute">
     <parent link="wrist_1_link"/>
@@ -99,6 +106,7 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.0"/>
       <inertia ixx="0.111172755531" ixy="0.0" ixz="0.0" iyy="0.111172755531" iyz="0.0" izz="0.21942"/>
     </inertial>
+    <collision><origin rpy="0 0 0" xyz="0 0 0"/><geometry><cylinder length="0.1" radius="0.0375"/></geometry></collision>
   </link>
   <joint name="wrist_3_joint" type="revolute">
     <parent link="wrist_2_link"/>
@@ -114,6 +122,7 @@
       <origin rpy="0 0 0" xyz="0.0 0.0 0.0"/>
       <inertia ixx="0.0171364731454" ixy="0.0" ixz="0.0" iyy="0.0171364731454" iyz="0.0" izz="0.033822"/>
     </inertial>
+    <collision><origin rpy="1.5707963267948966 0 0" xyz="0 0.02 0"/><geometry><cylinder length="0.12" radius="0.0375"/></geometry></collision>
   </link>
   <joint name="ee_fixed_joint" type="fixed">
     <parent link="wrist_3_link"/>

@@ -8,8 +8,10 @@ use nalgebra::Vector3;
 use numpy::ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLike1};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use redplan_core::Error;
-use redplan_core::spatial::{ChainSpec, SpatialArm, ToolOffset};
+use redplan_core::spatial::urdf::urdf_transform;
+use redplan_core::spatial::{ArmGeometry, ChainSpec, Obstacles, Shape, SpatialArm, ToolOffset, WorldShape};
 
 use crate::errors::{IntoPyResult, to_py_err};
 
@@ -81,6 +83,56 @@ impl PySpatialArm {
     fn joints(&self, py: Python<'_>, field: &str, values: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
         vector(py, field, values)
     }
+}
+
+/// An obstacle given as a dict: `name`, `shape` (sphere, box, cylinder, capsule, plane),
+/// `position`, optional `rpy`, and the shape's `radius`, `size`, `length` or `normal`.
+fn obstacle(py: Python<'_>, i: usize, item: &Bound<'_, PyAny>) -> PyResult<WorldShape> {
+    let field = format!("obstacles[{i}]");
+    let bad =
+        |what: &str, reason: &str| to_py_err(py, &Error::invalid(format!("{field}.{what}"), item, reason));
+    let dict = item
+        .cast::<PyDict>()
+        .map_err(|_| to_py_err(py, &Error::invalid(&field, item, "must be a dict")))?;
+    let get = |key: &str| dict.get_item(key).ok().flatten();
+    let number = |key: &str| -> PyResult<f64> {
+        get(key)
+            .and_then(|v| v.extract::<f64>().ok())
+            .ok_or_else(|| bad(key, "must be a number"))
+    };
+    let three = |key: &str| -> PyResult<[f64; 3]> {
+        let f = format!("{field}.{key}");
+        get(key).map_or(Ok([0.0; 3]), |v| triple(py, &f, Some(&v)))
+    };
+    let name: String = get("name")
+        .and_then(|v| v.extract().ok())
+        .unwrap_or_else(|| format!("obstacle {}", i + 1));
+    let kind: String = get("shape")
+        .and_then(|v| v.extract().ok())
+        .ok_or_else(|| bad("shape", "must be a shape name"))?;
+    let shape = match kind.as_str() {
+        "sphere" => Shape::Sphere {
+            radius: number("radius")?,
+        },
+        "box" => Shape::Box { size: three("size")? },
+        "cylinder" => Shape::Cylinder {
+            radius: number("radius")?,
+            length: number("length")?,
+        },
+        "capsule" => Shape::Capsule {
+            radius: number("radius")?,
+            length: number("length")?,
+        },
+        "plane" => Shape::HalfSpace {
+            normal: three("normal")?,
+        },
+        _ => return Err(bad("shape", "must be sphere, box, cylinder, capsule or plane")),
+    };
+    Ok(WorldShape {
+        name,
+        shape,
+        pose: urdf_transform(three("position")?, three("rpy")?),
+    })
 }
 
 #[pymethods]
@@ -253,6 +305,42 @@ impl PySpatialArm {
             .jdot_qd(&self.joints(py, "q", q)?, &self.joints(py, "qd", qd)?)
             .py_err(py)?;
         Ok(Array1::from_iter(a.iter().copied()).into_pyarray(py))
+    }
+
+    /// The distances (m) at `q` from every body with URDF collision geometry to every obstacle,
+    /// and between every two bodies checked for self-collision (not parent and child, not in
+    /// `exclude`, pairs of link names): a list of (link, obstacle or link, distance), the links
+    /// named by their chain link (the base link for what is fixed in the world).
+    #[pyo3(signature = (q, obstacles = None, exclude = None))]
+    fn distances(
+        &self,
+        py: Python<'_>,
+        q: &Bound<'_, PyAny>,
+        obstacles: Option<Vec<Bound<'_, PyAny>>>,
+        exclude: Option<Vec<(String, String)>>,
+    ) -> PyResult<Vec<(String, String, f64)>> {
+        let exclude: Vec<[String; 2]> = exclude
+            .unwrap_or_default()
+            .into_iter()
+            .map(|(a, b)| [a, b])
+            .collect();
+        let geometry = ArmGeometry::new(&self.inner, &exclude, "exclude").py_err(py)?;
+        let shapes = obstacles
+            .unwrap_or_default()
+            .iter()
+            .enumerate()
+            .map(|(i, o)| obstacle(py, i, o))
+            .collect::<PyResult<Vec<_>>>()?;
+        let obstacles = Obstacles::new(&shapes, "obstacles").py_err(py)?;
+        let frames = ArmGeometry::frames(&self.inner, &self.joints(py, "q", q)?).py_err(py)?;
+        Ok(geometry
+            .all_distances(&frames, &obstacles)
+            .iter()
+            .map(|c| {
+                let [a, b] = geometry.pair_names(c, &obstacles);
+                (a, b, c.distance)
+            })
+            .collect())
     }
 
     fn __repr__(&self) -> String {

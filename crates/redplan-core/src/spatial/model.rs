@@ -7,6 +7,7 @@
 
 use std::collections::BTreeMap;
 
+use super::urdf::CollisionSource;
 use crate::limits::JointLimits;
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
@@ -121,6 +122,9 @@ pub struct SpatialArm {
     pub(crate) tool: Isometry3<f64>,
     pub(crate) lumped: Vec<String>,
     pub(crate) locked: BTreeMap<String, f64>,
+    /// The `<collision>` elements per body, unread until a collision model is built; no part of
+    /// the dynamics.
+    pub(crate) collision: CollisionSource,
 }
 
 impl SpatialArm {
@@ -177,6 +181,12 @@ impl SpatialArm {
     /// Links not on the chain whose mass was lumped onto a link of the chain (fingers, grippers).
     pub fn lumped_links(&self) -> &[String] {
         &self.lumped
+    }
+
+    /// The URDF's `<collision>` elements per body (0 the base, k the body of joint k), as
+    /// written; [`crate::spatial::ArmGeometry::new`] reads and checks them.
+    pub fn collision_source(&self) -> &CollisionSource {
+        &self.collision
     }
 
     /// Torque limits (N m), base to tool.

@@ -20,6 +20,10 @@
 //! a negative mass or an inertia tensor no rigid body has (a negative principal moment, or one
 //! above the sum of the other two) on any link the arm uses, a zero axis, non-finite numbers, and
 //! a joint without positive effort and velocity limits.
+//!
+//! The links' `<collision>` elements are gathered onto the same bodies (with the same fixed and
+//! locked transforms) but not read further: a URDF whose collision geometry is unusable still
+//! gives the arm's dynamics, and only a collision check ([`crate::spatial::geometry`]) refuses it.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::Path;
@@ -30,8 +34,12 @@ use serde::{Deserialize, Serialize};
 use super::model::{BodyInertia, JointKind, SpatialArm, SpatialJoint};
 use crate::error::{Error, Result, read_text_file};
 
+mod collision;
 mod locks;
 mod text;
+
+use collision::collect_collision;
+pub use collision::{CollisionElement, CollisionGeometry, CollisionSource};
 
 pub use text::MAX_URDF_DEPTH;
 pub(crate) use text::parse_urdf;
@@ -301,8 +309,10 @@ impl<'a> Loader<'a> {
         skip: Option<&str>,
         body: &mut BodyInertia,
         lumped: &mut Vec<String>,
+        collision: &mut Vec<CollisionElement>,
     ) -> Result<()> {
         *body = body.combined(&self.link_inertia(link)?.transformed(&body_from_link));
+        collect_collision(link, &body_from_link, collision);
         // The joints still to follow, each with its parent link's frame in the body's frame;
         // pushed in reverse so that they are taken in the file's order, depth first.
         let mut stack: Vec<(&urdf_rs::Joint, Isometry3<f64>)> = Vec::new();
@@ -324,6 +334,7 @@ impl<'a> Loader<'a> {
             let frame = parent_frame * self.pose(&element, &joint.origin)? * self.locked_motion(joint)?;
             lumped.push(child.name.clone());
             *body = body.combined(&self.link_inertia(child)?.transformed(&frame));
+            collect_collision(child, &frame, collision);
             stack.extend(below(child).map(|&j| (j, frame)));
         }
         Ok(())
@@ -343,7 +354,13 @@ impl SpatialArm {
     /// Loads the chain `spec` from a URDF file.
     pub fn from_urdf_file(path: &Path, spec: &ChainSpec) -> Result<SpatialArm> {
         let text = read_text_file(path)?;
-        SpatialArm::from_urdf_str(&text, &path.display().to_string(), spec)
+        let mut arm = SpatialArm::from_urdf_str(&text, &path.display().to_string(), spec)?;
+        // Mesh files are found relative to the URDF's directory.
+        arm.collision.dir = Some(match path.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir.to_path_buf(),
+            _ => std::path::PathBuf::from("."),
+        });
+        Ok(arm)
     }
 
     /// Loads the chain `spec` from URDF text; `source_name` names it in errors.
@@ -371,7 +388,8 @@ fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<Spati
     let chain = loader.chain(base, tool_link, spec)?;
     loader.locked = loader.check_locked(robot, spec, &chain)?;
     let (mut joints, placement, tool_in_body) = loader.chain_joints(base, &chain, spec)?;
-    let lumped = loader.lump_bodies(&mut joints, placement)?;
+    let mut bodies = vec![Vec::new(); joints.len() + 1];
+    let lumped = loader.lump_bodies(&mut joints, placement, &mut bodies)?;
     let tool = tool_frame(spec, tool_in_body)?;
     if let Some(payload) = &spec.payload {
         payload.validate("chain.payload")?;
@@ -388,6 +406,11 @@ fn build(robot: &urdf_rs::Robot, source: &str, spec: &ChainSpec) -> Result<Spati
         tool,
         lumped,
         locked: loader.locked,
+        collision: CollisionSource {
+            source: source.to_string(),
+            dir: None,
+            bodies,
+        },
     })
 }
 
@@ -669,19 +692,39 @@ impl<'a> Loader<'a> {
 
     /// Lumps every chain link, with what hangs from it, onto its body (the base's only checked),
     /// and refuses a moving body without mass; the names of the links lumped off the chain.
-    fn lump_bodies(&self, joints: &mut [SpatialJoint], placement: Vec<Placement<'a>>) -> Result<Vec<String>> {
+    fn lump_bodies(
+        &self,
+        joints: &mut [SpatialJoint],
+        placement: Vec<Placement<'a>>,
+        collision: &mut [Vec<CollisionElement>],
+    ) -> Result<Vec<String>> {
         let mut lumped = Vec::new();
         for (link, body, frame, skip) in placement {
             match body {
                 Some(k) => {
                     let mut inertia = joints[k].body;
-                    self.lump(link, frame, skip, &mut inertia, &mut lumped)?;
+                    self.lump(
+                        link,
+                        frame,
+                        skip,
+                        &mut inertia,
+                        &mut lumped,
+                        &mut collision[k + 1],
+                    )?;
                     joints[k].body = inertia;
                 }
                 None => {
-                    // Fixed in the world: only checked, not used.
+                    // Fixed in the world: its inertia only checked, not used; its collision
+                    // geometry is the base's.
                     let mut ignored = BodyInertia::zero();
-                    self.lump(link, frame, skip, &mut ignored, &mut Vec::new())?;
+                    self.lump(
+                        link,
+                        frame,
+                        skip,
+                        &mut ignored,
+                        &mut Vec::new(),
+                        &mut collision[0],
+                    )?;
                 }
             }
         }
