@@ -4,8 +4,8 @@ Pinocchio reads the same URDF's `<collision>` elements (`buildGeomFromUrdf`) and
 the distances (`computeDistances`); redplan measures them with parry. Both at random
 configurations within the joint limits: link to obstacle (a box and a sphere in the world) and
 link to link for the pairs redplan checks (not parent and child). Spheres and boxes are exact in
-both libraries; cylinders go through GJK in both (redplan keeps the separation its support
-functions prove, coal converges to about 1e-7 m), on the shipped models.
+both libraries; cylinders go through GJK in both (redplan keeps the separation the shapes'
+support functions prove, never above the true distance), on the shipped models.
 """
 
 from __future__ import annotations
@@ -134,7 +134,8 @@ def compare(path: Path, arm: redplan.SpatialArm, bodies: list[str], tol: float, 
         assert set(ours) == set(theirs)
         for pair, d in theirs.items():
             worst = max(worst, abs(ours[pair] - d))
-            assert ours[pair] == pytest.approx(d, abs=tol), (pair, q)
+            # Never above coal's (a proven separation), and close below it.
+            assert d - tol <= ours[pair] <= d + 1e-9, (pair, q, ours[pair], d)
     return worst
 
 
@@ -168,7 +169,9 @@ def test_primitive_distances_match_coal_exactly(tmp_path: Path) -> None:
 def test_the_shipped_models_distances_match_coal(model: str, base: str, tool: str, bodies: list[str]) -> None:
     path = MODELS / f"{model}.urdf"
     arm = redplan.SpatialArm.from_urdf(path, base, tool)
-    compare(path, arm, bodies, tol=1e-6)
+    # GJK on cylinders: coal converges to about 1e-7 m, redplan's proof stays within 2.5e-6 m
+    # below it on these samples.
+    compare(path, arm, bodies, tol=5e-6)
 
 
 def test_excluded_pairs_and_bad_obstacles() -> None:

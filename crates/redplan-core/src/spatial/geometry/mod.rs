@@ -20,9 +20,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::math::{Pose, Rotation, Vector};
 use parry3d_f64::query::{self, ClosestPoints};
-use parry3d_f64::shape::{
-    Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, HalfSpace, Shape as _, SharedShape, SupportMap as _,
-};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, HalfSpace, SharedShape};
 
 use super::model::SpatialArm;
 use super::urdf::{CollisionElement, CollisionGeometry};
@@ -722,6 +720,9 @@ fn min_distance(
     best
 }
 
+/// Rounds of alternate projections that refine GJK's closest points.
+const REFINEMENTS: usize = 4;
+
 /// The distance between two placed shapes, never above the true one. parry's GJK (cylinders,
 /// hulls) may stop with its estimate up to some 1e-5 m high, so between two convex shapes the
 /// answer is the separation its closest points' direction n proves: min over B of n.x minus max
@@ -733,7 +734,13 @@ fn certified_distance(pose_a: &Pose, a: &SharedShape, pose_b: &Pose, b: &SharedS
         return query::distance(pose_a, a.as_ref(), pose_b, b.as_ref()).map_or(0.0, |d| d.distance.max(0.0));
     };
     match query::closest_points(pose_a, a.as_ref(), pose_b, b.as_ref(), f64::INFINITY) {
-        Ok(ClosestPoints::WithinMargin(pa, pb)) => {
+        Ok(ClosestPoints::WithinMargin(mut pa, mut pb)) => {
+            // Alternate projections from GJK's witnesses (exact for the primitives) turn its
+            // direction into the closest pair's, so that the proof is tight.
+            for _ in 0..REFINEMENTS {
+                pb = b.project_point(pose_b, pa, true).point;
+                pa = a.project_point(pose_a, pb, true).point;
+            }
             let (n, length) = (pb - pa).normalize_and_length();
             if !(length > 0.0 && n.is_finite()) {
                 return 0.0;

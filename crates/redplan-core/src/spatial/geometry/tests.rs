@@ -123,7 +123,7 @@ fn self_distance_skips_parent_and_child_and_the_excluded_pairs() {
     // Excluded by a lumped link's name or a chain link's.
     for pair in [["a_tip", "b"], ["b", "base"]] {
         let pair = [pair[0].to_string(), pair[1].to_string()];
-        let g = ArmGeometry::new(&arm, &[pair.clone()], "collision.exclude").unwrap();
+        let g = ArmGeometry::new(&arm, std::slice::from_ref(&pair), "collision.exclude").unwrap();
         assert_eq!(g.self_pairs().len(), usize::from(pair[0] == "a_tip"), "{pair:?}");
     }
     let err = ArmGeometry::new(&arm, &[["base".into(), "nope".into()]], "collision.exclude").unwrap_err();
@@ -275,15 +275,9 @@ fn the_shipped_models_keep_their_links_apart_at_the_example_seeds() {
         -std::f64::consts::FRAC_PI_2,
         -2.1247,
     ];
-    let panda_seed = [
-        0.0,
-        -0.7853981633974483,
-        0.0,
-        -2.356194490192345,
-        0.0,
-        1.5707963267948966,
-        0.7853981633974483,
-    ];
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    // As the examples write them (-3 pi / 4 for joint 4).
+    let panda_seed = [0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4];
     for (model, seed) in [("ur5", &ur5_seed[..]), ("panda", &panda_seed[..])] {
         let arm = shipped(model);
         let geometry = ArmGeometry::new(&arm, &[], "x").unwrap();
