@@ -30,6 +30,10 @@ pub mod mesh;
 
 pub use mesh::read_mesh_vertices;
 
+/// Largest size and distance from the origin (m) of a shape: far beyond any cell, below where
+/// parry's arithmetic overflows.
+pub const MAX_SIZE: f64 = 1e6;
+
 /// A shape in its own frame (lengths in m).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
@@ -76,11 +80,11 @@ impl Shape {
     /// points.
     pub fn check(&self) -> std::result::Result<(), String> {
         let positive = |what: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+            if v.is_finite() && v > 0.0 && v <= MAX_SIZE {
                 Ok(())
             } else {
                 Err(format!(
-                    "{what} must be a finite length greater than 0 m (got {v})"
+                    "{what} must be a finite length greater than 0 and at most {MAX_SIZE:e} m (got {v})"
                 ))
             }
         };
@@ -106,8 +110,13 @@ impl Shape {
                 }
             }
             Shape::Convex { points } => {
-                if points.iter().any(|p| !p.iter().all(|v| v.is_finite())) {
-                    Err("the mesh has a non-finite vertex".to_string())
+                if points
+                    .iter()
+                    .any(|p| !p.iter().all(|v| v.is_finite() && v.abs() <= MAX_SIZE))
+                {
+                    Err(format!(
+                        "the mesh has a vertex not finite or beyond {MAX_SIZE:e} m"
+                    ))
                 } else if points.len() < 4 {
                     Err(format!(
                         "a convex hull needs at least 4 points (got {})",
@@ -251,10 +260,16 @@ struct Placed {
 
 impl Placed {
     fn new(label: String, shape: &Shape, pose: &Isometry3<f64>) -> std::result::Result<Placed, String> {
-        let finite = pose.translation.vector.iter().all(|v| v.is_finite())
+        let finite = pose
+            .translation
+            .vector
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_SIZE)
             && pose.rotation.coords.iter().all(|v| v.is_finite());
         if !finite {
-            return Err("its position and rotation must be finite numbers".to_string());
+            return Err(format!(
+                "its position and rotation must be finite numbers, the position within {MAX_SIZE:e} m"
+            ));
         }
         let (parry, correction) = shape.parry()?;
         let (centre, radius) = shape

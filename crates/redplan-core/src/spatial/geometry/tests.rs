@@ -145,6 +145,7 @@ fn bad_collision_geometry_is_refused_naming_the_link_and_the_attribute() {
             "<cylinder> radius must be a finite length",
         ),
         (r#"<box size="1 0 1"/>"#, "<box> size must be"),
+        (r#"<sphere radius="1e300"/>"#, "at most 1e6 m"),
         (
             r#"<mesh filename="missing.stl"/>"#,
             "a relative mesh file is read from the URDF file's directory",
