@@ -11,6 +11,7 @@ use crate::collision::{Closest, Pair};
 use crate::error::{Error, Result};
 use crate::scenario::{CollisionSpec, ShapeKind};
 use crate::spatial::SpatialArm;
+use crate::spatial::geometry::certified_distance;
 
 #[derive(Clone, Debug)]
 struct Obstacle {
@@ -144,9 +145,9 @@ impl SpatialModel {
     }
 
     fn to_obstacle(&self, p: &[Vector], k: usize, o: &Obstacle) -> f64 {
-        let segment = Segment::new(p[k], p[k + 1]);
-        query::distance(&Pose::IDENTITY, &segment, &o.pose, o.shape.as_ref()).map_or(0.0, |d| d.distance)
-            - self.radius
+        // Never above the true distance (parry's GJK may stop high on curved shapes).
+        let segment = SharedShape::new(Segment::new(p[k], p[k + 1]));
+        certified_distance(&Pose::IDENTITY, &segment, &o.pose, &o.shape) - self.radius
     }
 
     fn between(&self, p: &[Vector], i: usize, j: usize) -> f64 {

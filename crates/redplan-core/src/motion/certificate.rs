@@ -281,8 +281,9 @@ impl CheckedArm {
     /// The path point at arc length s (a planar path's in its plane, z = 0).
     fn path_point(&self, s: f64) -> nalgebra::Vector3<f64> {
         match self {
+            // Beyond the seam's ends: the run-in's and run-out's tangent lines.
             CheckedArm::Planar { path, .. } => {
-                let p = path.at(s).position;
+                let p = planar_point(path, s).position;
                 nalgebra::Vector3::new(p.x, p.y, 0.0)
             }
             CheckedArm::Spatial { seam, .. } => seam.at(s).position,
@@ -1044,9 +1045,15 @@ pub fn linear_deviation(
             // The nearest point lies near the stretch the interval covers; the distance to the
             // path is unimodal over so short a stretch.
             let reach = (b.s - a.s).abs().max(1e-9 * (1.0 + length));
+            // A motion from rest to rest runs on the tangent lines beyond the seam's ends too.
+            let (first, last) = if scenario.run.at_rest() {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (0.0, length)
+            };
             let (mut lo, mut hi) = (
-                (a.s.min(b.s) - reach).max(0.0),
-                (a.s.max(b.s) + reach).min(length),
+                (a.s.min(b.s) - reach).max(first),
+                (a.s.max(b.s) + reach).min(last),
             );
             let gap = |s: f64| (model.path_point(s) - hand).norm();
             for _ in 0..60 {

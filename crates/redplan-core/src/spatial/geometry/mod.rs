@@ -744,7 +744,7 @@ const REFINEMENTS: usize = 4;
 /// over A of n.x (support functions), which no pair of points beats. A half-space's distance
 /// is parry's closed form. 0 when the shapes touch or overlap, and for a pair parry does not
 /// measure (none of these shapes).
-fn certified_distance(pose_a: &Pose, a: &SharedShape, pose_b: &Pose, b: &SharedShape) -> f64 {
+pub fn certified_distance(pose_a: &Pose, a: &SharedShape, pose_b: &Pose, b: &SharedShape) -> f64 {
     let (Some(sa), Some(sb)) = (a.as_support_map(), b.as_support_map()) else {
         return query::distance(pose_a, a.as_ref(), pose_b, b.as_ref()).map_or(0.0, |d| d.distance.max(0.0));
     };
