@@ -336,6 +336,7 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
     start: Instant,
 ) -> Result<(Plan, Motion)> {
     let mut last_failure = String::from("the search produced no candidate motion");
+    let mut ends_failure: Option<String> = None;
     for candidate in &found.candidates {
         // A smooth profile or a torque-rate limit reshapes or retimes the motion first.
         let Some(motion) = smooth::candidate_motion(task, scenario, path, kind, candidate) else {
@@ -356,9 +357,27 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
                     start,
                 };
                 let plan = assemble_plan(scenario, from, &retimed, samples, certificate);
-                // The run-in and run-out keep the seam's speed or the plan fails: a slower
-                // seam is never reported for them.
-                return with_ends(task, scenario, path, &retimed, plan).map(|plan| (plan, retimed));
+                // A seam speed no run-in or run-out reaches gives way to the next slower one,
+                // certified as a whole like any.
+                match with_ends(task, scenario, path, &retimed, plan) {
+                    Ok(mut plan) => {
+                        if let Some(first) = &ends_failure {
+                            plan.stats.method = format!(
+                                "the run-in and run-out set the seam speed: {first}; {} m/s is the fastest that has them",
+                                crate::error::compact(retimed.speed)
+                            );
+                        }
+                        return Ok((plan, retimed));
+                    }
+                    Err(e) => {
+                        last_failure = match e {
+                            Error::NoMotionFound { reason } => reason,
+                            other => other.to_string(),
+                        };
+                        ends_failure.get_or_insert_with(|| last_failure.clone());
+                        continue;
+                    }
+                }
             }
             last_failure = format!(
                 "the motion at {} m/s fails its certificate: {}",
