@@ -278,11 +278,12 @@ impl CheckedArm {
         }
     }
 
-    /// The path point at arc length s (a planar path's in its plane, z = 0).
+    /// The path point at arc length s (a planar path's in its plane, z = 0; beyond the ends on
+    /// the tangent lines).
     fn path_point(&self, s: f64) -> nalgebra::Vector3<f64> {
         match self {
             CheckedArm::Planar { path, .. } => {
-                let p = path.at(s).position;
+                let p = ends::planar_point(path, s).position;
                 nalgebra::Vector3::new(p.x, p.y, 0.0)
             }
             CheckedArm::Spatial { seam, .. } => seam.at(s).position,
@@ -349,7 +350,15 @@ impl CheckedArm {
                 // A 3D seam is tangent-continuous and its tool axis turns at one rate along it,
                 // so only the curvature can differ at a joint: the left limit is the previous
                 // piece's end.
-                let point = if left_limit {
+                // In a motion from rest to rest the seam's ends are joints too: the row before
+                // the seam's first is on the run-in's line, the row after its last on the
+                // run-out's (a continued seam is on them beyond its ends already).
+                let tol = 1e-9 * (1.0 + length);
+                let point = if rest
+                    && ((left_limit && sample.s <= tol) || (!left_limit && sample.s >= length - tol))
+                {
+                    seam.tangent_line(sample.s)
+                } else if left_limit {
                     seam.at_left(sample.s)
                 } else {
                     seam.at(sample.s)
@@ -1044,9 +1053,15 @@ pub fn linear_deviation(
             // The nearest point lies near the stretch the interval covers; the distance to the
             // path is unimodal over so short a stretch.
             let reach = (b.s - a.s).abs().max(1e-9 * (1.0 + length));
+            // A motion from rest to rest runs on beyond the seam's ends, on its tangent lines.
+            let (first, last) = if scenario.run.at_rest() {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                (0.0, length)
+            };
             let (mut lo, mut hi) = (
-                (a.s.min(b.s) - reach).max(0.0),
-                (a.s.max(b.s) + reach).min(length),
+                (a.s.min(b.s) - reach).max(first),
+                (a.s.max(b.s) + reach).min(last),
             );
             let gap = |s: f64| (model.path_point(s) - hand).norm();
             for _ in 0..60 {

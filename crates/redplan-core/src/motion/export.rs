@@ -225,7 +225,15 @@ fn state_at(samples: &[Sample], t: f64) -> (f64, Vec<f64>, Vec<f64>, Vec<f64>) {
         (q[i], qd[i], qdd[i]) =
             quintic_hermite(h, u, [a.q[i], a.qd[i], a.qdd[i]], [b.q[i], b.qd[i], b.qdd[i]]);
     }
-    (a.s + u * (b.s - a.s), q, qd, qdd)
+    // s as the certificate takes it between samples: the quintic of the written (s, sd, sdd)
+    // where the path speed changes (a run-in or run-out), linear at a constant speed.
+    let s = match (a.sd, a.sdd, b.sd, b.sdd) {
+        (Some(sda), Some(sdda), Some(sdb), Some(sddb)) => {
+            quintic_hermite(h, u, [a.s, sda, sdda], [b.s, sdb, sddb]).0
+        }
+        _ => a.s + u * (b.s - a.s),
+    };
+    (s, q, qd, qdd)
 }
 
 impl Export {

@@ -85,10 +85,14 @@ impl Scenario {
         self.arm.urdf().is_some()
     }
 
-    /// The 3D seam of a spatial scenario, built and checked.
+    /// The 3D seam of a spatial scenario, built and checked; continued along its tangent lines
+    /// beyond its ends for a motion from rest to rest (the run-in and run-out).
     pub fn build_seam(&self) -> Result<crate::spatial::Seam3> {
         match &self.path {
-            PathSpec::Spatial { seam } => crate::spatial::Seam3::from_spec(seam, "path.seam"),
+            PathSpec::Spatial { seam } => {
+                let seam = crate::spatial::Seam3::from_spec(seam, "path.seam")?;
+                Ok(if self.run.at_rest() { seam.continued() } else { seam })
+            }
             _ => Err(Error::invalid(
                 "path.kind",
                 "a planar path",

@@ -174,6 +174,9 @@ pub struct PiecePlane {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Seam3 {
     pieces: Piecewise<Piece>,
+    /// Beyond [0, L] the seam runs on along its tangent lines (a run-in and run-out) instead of
+    /// stopping at its ends.
+    continued: bool,
 }
 
 fn vector(field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
@@ -462,7 +465,10 @@ impl Seam3 {
         };
         let pieces = Piecewise::new(parts);
         crate::piecewise::check_length(field, pieces.length())?;
-        Ok(Seam3 { pieces })
+        Ok(Seam3 {
+            pieces,
+            continued: false,
+        })
     }
 
     /// Total arc length L (m).
@@ -475,9 +481,22 @@ impl Seam3 {
         self.pieces.joints()
     }
 
-    /// The seam at s, clamped to [0, L]; at a joint (within [`JOINT_SNAP`] of the length: the
-    /// rounding of s = v t) the piece that starts there.
+    /// The same seam continued beyond its ends along its tangent lines ([`Seam3::at`]).
+    pub fn continued(self) -> Seam3 {
+        Seam3 {
+            continued: true,
+            ..self
+        }
+    }
+
+    /// The seam at s, clamped to [0, L] (on a continued seam, beyond [0, L] by more than
+    /// rounding: on the tangent line at the nearer end, [`Seam3::tangent_line`]); at a joint
+    /// (within [`JOINT_SNAP`] of the length: the rounding of s = v t) the piece that starts
+    /// there.
     pub fn at(&self, s: f64) -> SeamPoint3 {
+        if let Some(p) = self.beyond(s) {
+            return p;
+        }
         let (piece, u) = self.pieces.locate(s, JOINT_SNAP * self.length());
         piece.at(u)
     }
@@ -485,8 +504,29 @@ impl Seam3 {
     /// Like [`Seam3::at`], but at a joint the piece that ends there (the left limit: the
     /// position and tangent are the same, the curvature may jump).
     pub fn at_left(&self, s: f64) -> SeamPoint3 {
+        if let Some(p) = self.beyond(s) {
+            return p;
+        }
         let (piece, u) = self.pieces.locate_left(s, JOINT_SNAP * self.length());
         piece.at(u)
+    }
+
+    /// The point at s on the tangent line at the seam's nearer end (s < L / 2: the start's, s
+    /// measured from it; else the end's, from L), curvature 0.
+    pub fn tangent_line(&self, s: f64) -> SeamPoint3 {
+        let length = self.length();
+        let (end, u) = if s < 0.5 * length {
+            (self.pieces.locate(0.0, 0.0), s)
+        } else {
+            (self.pieces.locate_left(length, 0.0), s - length)
+        };
+        let p = end.0.at(end.1);
+        SeamPoint3::on_line(p.position, p.tangent, u)
+    }
+
+    fn beyond(&self, s: f64) -> Option<SeamPoint3> {
+        let tol = JOINT_SNAP * self.length();
+        (self.continued && (s < -tol || s > self.length() + tol)).then(|| self.tangent_line(s))
     }
 
     /// The pieces as (start s, end s, radius): radius `None` on a line.

@@ -154,3 +154,10 @@ fn no_planar_point(left: bool) -> PathPoint {
 pub(crate) fn left_limit(point: &PathPoint) -> bool {
     point.position.x.is_nan() && point.tangent.x == -1.0
 }
+
+/// True when a 3D seam's point was moved onto a tangent line beyond the seam's end (a run-in
+/// or run-out, [`PathPoint::on_line`]: curvature 0 where the seam's point has NaN): a spatial
+/// task then takes the curvature as 0, also at the seam's end itself.
+pub(crate) fn on_tangent_line(point: &PathPoint) -> bool {
+    point.position.x.is_nan() && point.curvature == nalgebra::Vector2::zeros()
+}

@@ -455,7 +455,9 @@ impl<T: SeamSolver<N>, const N: usize> ArmTask<N> for SpatialSeamTask<T, N> {
             .unwrap_or_else(|_| Vector6::repeat(f64::NAN));
         let seam = self.task.seam();
         let s = self.task.arc_length(pose);
-        let curvature = if crate::task::path::left_limit(point) {
+        let curvature = if crate::task::path::on_tangent_line(point) {
+            Vector3::zeros()
+        } else if crate::task::path::left_limit(point) {
             seam.at_left(s).curvature
         } else {
             seam.at(s).curvature

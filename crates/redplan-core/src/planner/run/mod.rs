@@ -35,11 +35,16 @@ pub fn check_supported(scenario: &Scenario) -> Result<()> {
         return Ok(());
     }
     if scenario.is_spatial() {
-        return Err(Error::invalid(
-            "run.ends",
-            "rest",
-            "a run-in and run-out are implemented for planar arms; a spatial arm plans the seam alone (run.ends = \"seam\")",
-        ));
+        let seam = scenario.build_seam()?;
+        let field = scenario.task.axis_field(&seam)?;
+        let turns = |s: f64| field.at(s).omega.norm() > 0.0;
+        if turns(0.0) || turns(seam.length()) {
+            return Err(Error::invalid(
+                "run.ends",
+                "rest",
+                "the held tool axis turns with the seam at its ends but is held still on the straight run-in and run-out, so the joint rates would jump there: lean the axis on a seam that starts and ends straight, hold it fixed, or plan the seam alone (run.ends = \"seam\")",
+            ));
+        }
     }
     if let crate::scenario::TaskSpec::PositionAndAngle {
         relative_to: crate::scenario::AngleReference::Tangent,
@@ -433,6 +438,7 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
 /// the seam's end.
 fn side_rows<const N: usize, T: ArmTask<N>>(
     task: &T,
+    path: &dyn ArcLengthPath,
     elbow: Elbow,
     timed: &Timed<N, T::Cache>,
     speed: f64,
@@ -464,7 +470,7 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
             if rows.last().is_some_and(|(tl, r)| *tl == t && r.sdd == Some(sdd)) {
                 continue;
             }
-            rows.push((t, row(task, knot, sd, sdd)));
+            rows.push((t, row(task, path, knot, sd, sdd)));
         }
         let Some(next) = knots.get(j + 1) else { break };
         let u = profile.u[j];
@@ -473,7 +479,7 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
         for i in 1..inside {
             let tau = h * i as f64 / inside as f64;
             let w = knot.w - (sd * tau + u * tau * tau / 2.0);
-            rows.push((t + tau, row(task, &at(w)?, sd + u * tau, -side.away * u)));
+            rows.push((t + tau, row(task, path, &at(w)?, sd + u * tau, -side.away * u)));
         }
         t += h;
     }
@@ -486,13 +492,19 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
     for m in 1..=steps {
         let w = if m == steps { 0.0 } else { side.lead - m as f64 * h };
         t += h / speed;
-        rows.push((t, row(task, &at(w)?, speed, 0.0)));
+        rows.push((t, row(task, path, &at(w)?, speed, 0.0)));
     }
     Ok(rows)
 }
 
 /// The written sample at a knot at path speed `sd` and acceleration `sdd` (along s, in time).
-fn row<const N: usize, T: ArmTask<N>>(task: &T, knot: &Knot<N, T::Cache>, sd: f64, sdd: f64) -> Sample {
+fn row<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    path: &dyn ArcLengthPath,
+    knot: &Knot<N, T::Cache>,
+    sd: f64,
+    sdd: f64,
+) -> Sample {
     let pose = &knot.pose;
     let qd = knot.q1 * sd;
     let qdd = knot.q1 * sdd + knot.q2 * (sd * sd);
@@ -504,14 +516,19 @@ fn row<const N: usize, T: ArmTask<N>>(task: &T, knot: &Knot<N, T::Cache>, sd: f6
         let bounds = ra_bounds(task, pose, &qd, &(qdd - pose.null * ra));
         (bounds.lower, bounds.upper)
     };
+    // A 3D seam writes its own point (continued beyond its ends), a planar path the line's.
+    let (x, y, z) = match path.position3(knot.s) {
+        Some([x, y, z]) => (x, y, Some(z)),
+        None => (knot.point.position.x, knot.point.position.y, None),
+    };
     Sample {
         t: 0.0,
         s: knot.s,
         sd: Some(sd),
         sdd: Some(sdd),
-        x: knot.point.position.x,
-        y: knot.point.position.y,
-        z: None,
+        x,
+        y,
+        z,
         orientation: task.tool_orientation(pose.q.as_slice(), None),
         eta: knot.eta,
         rv: pose.null.dot(&qd),
@@ -578,8 +595,8 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
     let timed_out = shortest_side(task, elbow, &run_out, v, run.run_out_length, reserve, "run-out")?;
     // Rows near rest no farther apart in time than a few of the seam's.
     let longest = ROW_SPACING * seam_last.t / seam.len().max(1) as f64;
-    let rows_in = side_rows(task, elbow, &timed_in, v, longest)?;
-    let rows_out = side_rows(task, elbow, &timed_out, v, longest)?;
+    let rows_in = side_rows(task, path, elbow, &timed_in, v, longest)?;
+    let rows_out = side_rows(task, path, elbow, &timed_out, v, longest)?;
     let t_in = rows_in.last().map_or(0.0, |(t, _)| *t);
     let t_out = rows_out.last().map_or(0.0, |(t, _)| *t);
     let mut out: Vec<Sample> = Vec::with_capacity(rows_in.len() + seam.len() + rows_out.len());
