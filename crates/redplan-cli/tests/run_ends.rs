@@ -37,7 +37,10 @@ fn a_bad_run_length_exits_2_naming_the_field() {
 }
 
 fn example(name: &str) -> String {
-    format!("{}/../../examples/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+    format!(
+        "{}/../../examples/scenarios/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )
 }
 
 #[test]

@@ -69,13 +69,30 @@ run_out_length = 0.03
 /// The hand's speed between consecutive samples of different times, from the forward
 /// kinematics of the written q: (mid time, speed).
 fn hand_speeds(plan: &Plan) -> Vec<(f64, f64)> {
-    let arm = plan.scenario.arm.planar().expect("a planar arm");
+    let Some(arm) = plan.scenario.arm.planar() else {
+        return written_hand_speeds(plan);
+    };
     plan.samples
         .windows(2)
         .filter(|w| w[1].t > w[0].t)
         .map(|w| {
             let (a, b) = (forward_kinematics(arm, &w[0].q), forward_kinematics(arm, &w[1].q));
             let d = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            (0.5 * (w[0].t + w[1].t), d / (w[1].t - w[0].t))
+        })
+        .collect()
+}
+
+/// The hand's speed between consecutive samples of different times, from the written x, y, z
+/// (a spatial arm's; the certificate holds the forward kinematics of q to them).
+fn written_hand_speeds(plan: &Plan) -> Vec<(f64, f64)> {
+    plan.samples
+        .windows(2)
+        .filter(|w| w[1].t > w[0].t)
+        .map(|w| {
+            let p = |x: &redplan_core::Sample| [x.x, x.y, x.z.expect("a spatial sample writes z")];
+            let (a, b) = (p(&w[0]), p(&w[1]));
+            let d = a.iter().zip(&b).map(|(u, v)| (v - u).powi(2)).sum::<f64>().sqrt();
             (0.5 * (w[0].t + w[1].t), d / (w[1].t - w[0].t))
         })
         .collect()
@@ -204,4 +221,34 @@ fn a_run_in_that_cannot_reach_the_speed_is_refused() {
     assert!(!err.is_bad_input());
     let text = err.to_string();
     assert!(text.contains("run-in") && text.contains("reaches only"), "{text}");
+}
+
+fn ur5_weld_line() -> Scenario {
+    Scenario::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/ur5-weld-line.toml"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn the_ur5_weld_line_from_rest_to_rest_keeps_the_seam_speed_and_certifies() {
+    let mut at_rest = ur5_weld_line();
+    at_rest.run.ends = Ends::Rest;
+    for planner in [PlannerKind::Fixed, PlannerKind::Global] {
+        let seam = plan(&ur5_weld_line(), planner, &NoProgress).expect("the seam plans");
+        let rest = plan(&at_rest, planner, &NoProgress).expect("rest to rest plans");
+        assert_rest_to_rest(&rest);
+        // The run-in reaches the seam's speed: the same speed as the seam alone.
+        assert_eq!(rest.speed, seam.speed);
+        // The run-in and run-out are straight on the line's tangent: x = 0.45 m, z = 0.2 m,
+        // before y = -0.15 m and after y = 0.15 m, the torch still pointing down.
+        let (first, last) = (&rest.samples[0], rest.samples.last().unwrap());
+        for (sample, beyond) in [(first, first.y < -0.15), (last, last.y > 0.15)] {
+            assert!(beyond, "{sample:?}");
+            assert!((sample.x - 0.45).abs() < 1e-12 && (sample.z.unwrap() - 0.2).abs() < 1e-12);
+        }
+        // The held axis is checked on the whole motion: a recertification of the samples holds.
+        assert!(certify(&at_rest, rest.speed, &rest.samples).ok);
+    }
 }

@@ -440,6 +440,8 @@ mod tests {
         Sample {
             t,
             s: t,
+            sd: None,
+            sdd: None,
             x: 0.0,
             y: 0.0,
             z: None,

@@ -91,7 +91,11 @@ impl Scenario {
         match &self.path {
             PathSpec::Spatial { seam } => {
                 let seam = crate::spatial::Seam3::from_spec(seam, "path.seam")?;
-                Ok(if self.run.at_rest() { seam.continued() } else { seam })
+                Ok(if self.run.at_rest() {
+                    seam.continued()
+                } else {
+                    seam
+                })
             }
             _ => Err(Error::invalid(
                 "path.kind",

@@ -170,6 +170,10 @@ pub struct PiecePlane {
     pub tangent: Vector3<f64>,
 }
 
+/// How far (m, per metre of 1 + L) s must lie beyond [0, L] for a continued seam to be on its
+/// tangent lines.
+const BEYOND_TOLERANCE: f64 = 1e-9;
+
 /// An arc-length parametrised 3D seam.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Seam3 {
@@ -490,7 +494,7 @@ impl Seam3 {
     }
 
     /// The seam at s, clamped to [0, L] (on a continued seam, beyond [0, L] by more than
-    /// rounding: on the tangent line at the nearer end, [`Seam3::tangent_line`]); at a joint
+    /// rounding, [`BEYOND_TOLERANCE`]: on the tangent line at the nearer end, [`Seam3::tangent_line`]); at a joint
     /// (within [`JOINT_SNAP`] of the length: the rounding of s = v t) the piece that starts
     /// there.
     pub fn at(&self, s: f64) -> SeamPoint3 {
@@ -525,7 +529,8 @@ impl Seam3 {
     }
 
     fn beyond(&self, s: f64) -> Option<SeamPoint3> {
-        let tol = JOINT_SNAP * self.length();
+        // The rounding of s = v t at the seam's ends stays on the seam, as the certificate's.
+        let tol = BEYOND_TOLERANCE * (1.0 + self.length());
         (self.continued && (s < -tol || s > self.length() + tol)).then(|| self.tangent_line(s))
     }
 

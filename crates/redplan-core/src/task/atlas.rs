@@ -221,6 +221,9 @@ pub struct Atlas<const N: usize> {
     nodes: Vec<Option<Joints<N>>>,
 }
 
+/// Largest joint motion (rad) of one continuation step beyond the atlas's ends.
+const MAX_STEP_OUT: f64 = 0.5;
+
 /// The node offsets a query tries, nearest first.
 const NEIGHBOURS: [(i64, i64); 9] = [
     (0, 0),
@@ -373,6 +376,13 @@ impl<const N: usize> Atlas<N> {
     /// turns of a joint).
     pub fn solve(&self, solver: &impl Solve<N>, s: f64, eta: f64) -> Option<Joints<N>> {
         let eta = self.grid.wrap(eta);
+        // Beyond the nodes (a run-in or run-out on a continued seam): the solution at the
+        // nearer end, continued out to s, so the branch is kept however far s lies.
+        let end = s.clamp(0.0, self.grid.length);
+        if end != s {
+            let q = self.solve(solver, end, eta)?;
+            return continue_to(solver, (end, eta), &q, (s, eta), self.max_jump.min(MAX_STEP_OUT));
+        }
         self.seeds(s, eta).find_map(|seed| {
             let q = solver.solve(s, eta, &seed)?;
             ((q - seed).amax() <= self.max_jump).then_some(q)
