@@ -252,3 +252,22 @@ fn the_ur5_weld_line_from_rest_to_rest_keeps_the_seam_speed_and_certifies() {
         assert!(certify(&at_rest, rest.speed, &rest.samples).ok);
     }
 }
+
+#[test]
+fn the_panda_circle_holding_the_whole_tool_frame_plans_from_rest_to_rest() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/panda-circle.toml"
+    );
+    let mut at_rest = Scenario::from_file(path).unwrap();
+    at_rest.run.ends = Ends::Rest;
+    let seam = plan(
+        &Scenario::from_file(path).unwrap(),
+        PlannerKind::Fixed,
+        &NoProgress,
+    )
+    .expect("the seam plans");
+    let rest = plan(&at_rest, PlannerKind::Fixed, &NoProgress).expect("rest to rest plans");
+    assert_rest_to_rest(&rest);
+    assert_eq!(rest.speed, seam.speed);
+}

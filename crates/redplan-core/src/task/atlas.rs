@@ -223,6 +223,9 @@ pub struct Atlas<const N: usize> {
 
 /// Largest joint motion (rad) of one continuation step beyond the atlas's ends.
 const MAX_STEP_OUT: f64 = 0.5;
+/// How far (m, per metre of 1 + L) a query must lie beyond the nodes to be continued out to:
+/// nearer, the rounding of s = v t at the seam's ends, solved from the end nodes as always.
+const BEYOND_ROUNDING: f64 = 1e-9;
 
 /// The node offsets a query tries, nearest first.
 const NEIGHBOURS: [(i64, i64); 9] = [
@@ -379,7 +382,7 @@ impl<const N: usize> Atlas<N> {
         // Beyond the nodes (a run-in or run-out on a continued seam): the solution at the
         // nearer end, continued out to s, so the branch is kept however far s lies.
         let end = s.clamp(0.0, self.grid.length);
-        if end != s {
+        if (s - end).abs() > BEYOND_ROUNDING * (1.0 + self.grid.length) {
             let q = self.solve(solver, end, eta)?;
             return continue_to(solver, (end, eta), &q, (s, eta), self.max_jump.min(MAX_STEP_OUT));
         }
