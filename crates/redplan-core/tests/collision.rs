@@ -227,7 +227,9 @@ fn a_box_on_the_ur5_seam_exits_naming_it() {
     let mut block = sphere("fixture", [0.45, 0.0, 0.2], 0.0);
     block.shape = ShapeKind::Box;
     block.radius = None;
-    block.size = Some(vec![0.05, 0.05, 0.05]);
+    // Tall enough to reach the wrist 0.15 m above the seam: the torch beyond the URDF's links
+    // has no collision shape of its own.
+    block.size = Some(vec![0.05, 0.05, 0.35]);
     match planner::plan(&ur5(vec![block]), PlannerKind::Fixed, &NoProgress) {
         Err(Error::NoMotionFound { reason }) => {
             for w in ["'fixture'", "s = ", "every orientation"] {
@@ -235,5 +237,80 @@ fn a_box_on_the_ur5_seam_exits_naming_it() {
             }
         }
         other => panic!("{:?}", other.map(|p| p.speed)),
+    }
+}
+
+/// The UR5 checked with its URDF's `<collision>` shapes: a box where the free plan's forearm
+/// passes gets a certified plan around it or a refusal naming it.
+#[test]
+fn a_ur5_with_its_urdf_geometry_goes_around_a_box_at_its_forearm_or_names_it() {
+    let free = planner::plan(&ur5(Vec::new()), PlannerKind::Fixed, &NoProgress).unwrap();
+    let model = match redplan_core::collision::Model::of(&ur5(Vec::new()))
+        .unwrap()
+        .unwrap()
+    {
+        redplan_core::collision::Model::Spatial(m) => m,
+        _ => panic!("a spatial model"),
+    };
+    assert!(model.uses_urdf_geometry());
+    let k = model
+        .link_names()
+        .iter()
+        .position(|l| l == "forearm_link")
+        .unwrap();
+    let p = model.points(&free.samples[free.samples.len() / 3].q);
+    let at = p[k] * 0.25 + p[k + 1] * 0.75;
+    // Raised above the forearm until the free plan passes 5 mm from it (within the clearance).
+    let boxed = |lift: f64| {
+        let mut block = sphere("fixture", [at.x, at.y, at.z + lift], 0.0);
+        block.shape = ShapeKind::Box;
+        block.radius = None;
+        block.size = Some(vec![0.06, 0.06, 0.06]);
+        ur5(vec![block])
+    };
+    let gap = |lift: f64| {
+        certify(&boxed(lift), free.speed, &free.samples)
+            .min_clearance
+            .unwrap()
+    };
+    let (mut low, mut high) = (0.0, 0.2);
+    for _ in 0..20 {
+        let mid = (low + high) / 2.0;
+        if gap(mid) < 0.005 { low = mid } else { high = mid }
+    }
+    eprintln!("box at {:.4} {:.4} {:.4}", at.x, at.y, at.z + high);
+    let obstructed = boxed(high);
+    let against = certify(&obstructed, free.speed, &free.samples);
+    eprintln!(
+        "free plan against the box: {:?} {:?}",
+        against.min_clearance, against.closest_pair
+    );
+    assert!(
+        !against.ok && against.failures.iter().any(|f| f.contains("'fixture'")),
+        "{:?}",
+        against.failures
+    );
+    let started = std::time::Instant::now();
+    let planned = planner::plan(&obstructed, PlannerKind::Fixed, &NoProgress);
+    eprintln!("planned in {:.2} s", started.elapsed().as_secs_f64());
+    match planned {
+        Ok(plan) => {
+            let c = &plan.certificate;
+            assert!(c.ok, "{:?}", c.failures);
+            assert!(c.min_clearance.unwrap() >= 0.01, "{c:?}");
+            assert!(c.proven_clearance.unwrap() >= 0.01, "{c:?}");
+            eprintln!(
+                "UR5 URDF geometry: {:.4} m/s free, {:.4} m/s around the box, min clearance {:.5} m ({:?})",
+                free.speed,
+                plan.speed,
+                c.min_clearance.unwrap(),
+                c.closest_pair
+            );
+        }
+        Err(Error::NoMotionFound { reason }) => {
+            eprintln!("UR5: {reason}");
+            assert!(reason.contains("'fixture'"), "{reason}")
+        }
+        Err(e) => panic!("{e}"),
     }
 }

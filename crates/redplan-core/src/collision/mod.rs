@@ -70,6 +70,18 @@ impl Model {
         }
     }
 
+    /// For joints turning by at most `dq` (rad, per joint), whatever the path: how far a
+    /// distance to an obstacle and one between two links can change at most (m).
+    pub fn motion_bounds(&self, dq: &[f64]) -> (f64, f64) {
+        match self {
+            Model::Planar(m) => {
+                let moved: f64 = m.reaches().iter().zip(dq).map(|(r, d)| r * d.abs()).sum();
+                (moved, 2.0 * moved)
+            }
+            Model::Spatial(m) => m.motion_bounds(dq),
+        }
+    }
+
     /// The names of a pair.
     pub fn names(&self, pair: &Pair) -> [String; 2] {
         match self {

@@ -1,17 +1,22 @@
-//! A spatial arm's collision model: every moving link a capsule of `collision.link_radius`
-//! around the segment from its joint's origin to the next joint's (the last to the tool point),
-//! the obstacles planes, boxes, spheres, cylinders and capsules.
+//! A spatial arm's collision model. When the URDF has `<collision>` geometry, its bodies are
+//! those shapes ([`ArmGeometry`]); otherwise every moving link is a capsule of
+//! `collision.link_radius` around the segment from its joint's origin to the next joint's (the
+//! last to the tool point). The obstacles are planes, boxes, spheres, cylinders, capsules and
+//! meshes (the convex hull of their vertices).
 
 use nalgebra::{Isometry3, UnitQuaternion};
 use parry3d_f64::math::{Pose, Rot3, Vector};
 use parry3d_f64::query;
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, HalfSpace, Segment, SharedShape};
+use parry3d_f64::shape::{
+    Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, HalfSpace, Segment, SharedShape,
+};
 
-use crate::collision::{Closest, Pair};
+use crate::collision::{Closest, Other, Pair};
 use crate::error::{Error, Result};
-use crate::scenario::{CollisionSpec, ShapeKind};
+use crate::scenario::{CollisionSpec, ObstacleSpec, ShapeKind};
 use crate::spatial::SpatialArm;
-use crate::spatial::geometry::certified_distance;
+use crate::spatial::geometry::{self, ArmGeometry, Obstacles, Shape, WorldShape, certified_distance};
+use crate::spatial::urdf::urdf_transform;
 
 #[derive(Clone, Debug)]
 struct Obstacle {
@@ -31,6 +36,17 @@ pub struct SpatialModel {
     obstacles: Vec<Obstacle>,
     self_pairs: Vec<(usize, usize)>,
     links: Vec<String>,
+    /// The URDF's collision geometry and the obstacles for it; the capsules above stand aside.
+    urdf: Option<Box<UrdfShapes>>,
+}
+
+/// The URDF's `<collision>` shapes per body (0 the base, k the body of joint k) and the
+/// obstacles ready for them.
+#[derive(Clone, Debug)]
+struct UrdfShapes {
+    geometry: ArmGeometry,
+    obstacles: Obstacles,
+    self_collision: bool,
 }
 
 fn vector(v: &nalgebra::Vector3<f64>) -> Vector {
@@ -96,11 +112,26 @@ impl SpatialModel {
                         None,
                     )
                 }
-                _ => {
+                ShapeKind::Mesh => {
+                    let points: Vec<Vector> = mesh_points(o, k)?
+                        .iter()
+                        .map(|p| Vector::new(p.x, p.y, p.z))
+                        .collect();
+                    let hull = ConvexPolyhedron::from_convex_hull(&points).ok_or_else(|| {
+                        Error::invalid(
+                            format!("collision.obstacles[{k}].file"),
+                            o.file.as_deref().unwrap_or(""),
+                            "its convex hull is flat or degenerate (no volume)",
+                        )
+                    })?;
+                    let radius = points.iter().map(|p| p.length()).fold(0.0, f64::max);
+                    (SharedShape::new(hull), pose, Some(radius))
+                }
+                ShapeKind::Circle | ShapeKind::HalfPlane => {
                     return Err(Error::invalid(
                         format!("collision.obstacles[{k}].shape"),
                         o.shape.name(),
-                        "mesh obstacles are not planned with yet; use plane, box, sphere, cylinder or capsule",
+                        "a spatial arm takes plane, box, sphere, cylinder, capsule or mesh",
                     ));
                 }
             };
@@ -111,6 +142,22 @@ impl SpatialModel {
                 bound: bound.map(|r| (position, r)),
             });
         }
+        let geometry = ArmGeometry::new(arm, &spec.exclude, "collision.exclude")?;
+        let urdf = if geometry.is_empty() {
+            None
+        } else {
+            let shapes = spec
+                .obstacles
+                .iter()
+                .enumerate()
+                .map(|(k, o)| world_shape(o, k))
+                .collect::<Result<Vec<_>>>()?;
+            Some(Box::new(UrdfShapes {
+                geometry,
+                obstacles: Obstacles::new(&shapes, "collision.obstacles")?,
+                self_collision: spec.self_collision,
+            }))
+        };
         Ok(SpatialModel {
             arm: arm.clone(),
             radius: spec.link_radius,
@@ -118,7 +165,25 @@ impl SpatialModel {
             obstacles,
             self_pairs,
             links,
+            urdf,
         })
+    }
+
+    /// True when the URDF's `<collision>` geometry is checked (not the capsules).
+    pub fn uses_urdf_geometry(&self) -> bool {
+        self.urdf.is_some()
+    }
+
+    /// The bodies' frames at q: the base's, then each joint's.
+    fn frames(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        let mut t = Isometry3::identity();
+        let mut frames = Vec::with_capacity(q.len() + 1);
+        frames.push(t);
+        for (joint, &qi) in self.arm.joints().iter().zip(q) {
+            t *= joint.transform(qi);
+            frames.push(t);
+        }
+        frames
     }
 
     /// The clearance the arm keeps (m).
@@ -128,7 +193,10 @@ impl SpatialModel {
 
     /// True when there is nothing to check.
     pub fn is_empty(&self) -> bool {
-        self.obstacles.is_empty() && self.self_pairs.is_empty()
+        match &self.urdf {
+            Some(u) => u.obstacles.is_empty() && (!u.self_collision || u.geometry.self_pairs().is_empty()),
+            None => self.obstacles.is_empty() && self.self_pairs.is_empty(),
+        }
     }
 
     /// The joint origins and the tool point in the base frame at q: link k's segment runs
@@ -168,12 +236,19 @@ impl SpatialModel {
 
     /// The smallest distances at joint angles `q`: to the obstacles and between links.
     pub fn closest_of_angles(&self, q: &[f64]) -> (Option<Closest>, Option<Closest>) {
+        if let Some(u) = &self.urdf {
+            return u.closest(&self.frames(q), f64::INFINITY);
+        }
         let p = self.points(q);
         crate::collision::closest_of(&At { model: self, p: &p })
     }
 
     /// True when every distance at `q` is at least `margin` (m).
     pub fn clear(&self, q: &[f64], margin: f64) -> bool {
+        if let Some(u) = &self.urdf {
+            let (a, b) = u.closest(&self.frames(q), margin);
+            return [a, b].into_iter().flatten().all(|c| c.distance >= margin);
+        }
         let p = self.points(q);
         crate::collision::clear_of(&At { model: self, p: &p }, margin)
     }
@@ -191,6 +266,28 @@ impl SpatialModel {
         (0..joints.len()).map(|i| offsets[i..].iter().sum()).collect()
     }
 
+    /// For joints turning by at most `dq` (rad, per joint), whatever the path: how far a
+    /// distance to an obstacle and one between two links can change at most (m).
+    pub fn motion_bounds(&self, dq: &[f64]) -> (f64, f64) {
+        match &self.urdf {
+            Some(u) => {
+                let g = &u.geometry;
+                let moved: Vec<f64> = (0..g.bodies()).map(|b| g.motion_bound(b, dq)).collect();
+                let obstacle = moved.iter().copied().fold(0.0, f64::max);
+                let between = g
+                    .self_pairs()
+                    .iter()
+                    .map(|&(a, b)| moved[a] + moved[b])
+                    .fold(0.0, f64::max);
+                (obstacle, between)
+            }
+            None => {
+                let moved: f64 = self.reaches().iter().zip(dq).map(|(r, d)| r * d.abs()).sum();
+                (moved, 2.0 * moved)
+            }
+        }
+    }
+
     /// The moving links' names (each joint's child link).
     pub fn link_names(&self) -> &[String] {
         &self.links
@@ -198,8 +295,94 @@ impl SpatialModel {
 
     /// The names of a pair: the link's and the obstacle's or other link's.
     pub fn names(&self, pair: &Pair) -> [String; 2] {
+        if let Some(u) = &self.urdf {
+            let body = |b: usize| u.geometry.body_name(b).to_string();
+            let other = match pair.other {
+                Other::Obstacle(m) => u.obstacles.name(m).to_string(),
+                Other::Link(b) => body(b),
+            };
+            return [body(pair.link), other];
+        }
         crate::collision::pair_names(&self.links, |m| self.obstacles[m].name.clone(), pair)
     }
+}
+
+impl UrdfShapes {
+    /// The smallest distances to the obstacles and between bodies at `frames`, exact below
+    /// `cutoff` (pairs: [`Pair::link`] a body, 0 the base).
+    fn closest(&self, frames: &[Isometry3<f64>], cutoff: f64) -> (Option<Closest>, Option<Closest>) {
+        let pair = |c: geometry::Closest| Closest {
+            distance: c.distance,
+            pair: Pair {
+                link: c.body,
+                other: match c.other {
+                    geometry::Other::Obstacle(m) => Other::Obstacle(m),
+                    geometry::Other::Body(b) => Other::Link(b),
+                },
+            },
+        };
+        let obstacle = self
+            .geometry
+            .closest_obstacle(frames, &self.obstacles, cutoff)
+            .map(pair);
+        let between = if self.self_collision {
+            self.geometry.closest_self(frames, cutoff).map(pair)
+        } else {
+            None
+        };
+        (obstacle, between)
+    }
+}
+
+/// The vertices of mesh obstacle `k` (scaled), refused as its `file`.
+fn mesh_points(o: &ObstacleSpec, k: usize) -> Result<Vec<nalgebra::Point3<f64>>> {
+    let file = o.file.as_deref().unwrap_or("");
+    let scale = o.scale.unwrap_or(1.0);
+    let points = geometry::read_mesh_vertices(std::path::Path::new(file))
+        .map_err(|reason| Error::invalid(format!("collision.obstacles[{k}].file"), file, reason))?;
+    Ok(points.into_iter().map(|p| p * scale).collect())
+}
+
+/// Obstacle `k` as the URDF geometry takes it: rpy as in URDF, cylinders and capsules along
+/// their local z, a plane's normal outward.
+fn world_shape(o: &ObstacleSpec, k: usize) -> Result<WorldShape> {
+    let position = [o.position[0], o.position[1], o.position[2]];
+    let r = o.radius.unwrap_or(0.0);
+    let length = o.length.unwrap_or(0.0);
+    let mut pose = urdf_transform(position, o.rpy.unwrap_or([0.0; 3]));
+    let shape = match o.shape {
+        ShapeKind::Sphere => Shape::Sphere { radius: r },
+        ShapeKind::Box => {
+            let s = o.size.as_deref().unwrap_or(&[0.0; 3]);
+            Shape::Box {
+                size: [s[0], s[1], s[2]],
+            }
+        }
+        ShapeKind::Cylinder => Shape::Cylinder { radius: r, length },
+        ShapeKind::Capsule => Shape::Capsule { radius: r, length },
+        ShapeKind::Plane => {
+            let n = o.normal.as_deref().unwrap_or(&[0.0, 0.0, 1.0]);
+            pose = urdf_transform(position, [0.0; 3]);
+            Shape::HalfSpace {
+                normal: [n[0], n[1], n[2]],
+            }
+        }
+        ShapeKind::Mesh => Shape::Convex {
+            points: mesh_points(o, k)?,
+        },
+        ShapeKind::Circle | ShapeKind::HalfPlane => {
+            return Err(Error::invalid(
+                format!("collision.obstacles[{k}].shape"),
+                o.shape.name(),
+                "a spatial arm takes plane, box, sphere, cylinder, capsule or mesh",
+            ));
+        }
+    };
+    Ok(WorldShape {
+        name: o.name.clone(),
+        shape,
+        pose,
+    })
 }
 
 /// A model at one configuration (its joint points `p`).

@@ -4,9 +4,10 @@
 //!
 //! Between two samples the motion is the quintic Hermite interpolant of (q, qd, qdd); its Bernstein
 //! control points bound how far each joint turns from either end (|q_i(t) - q_i(t_k)|) and how
-//! fast (|qd_i|). No point of the arm then moves more than D = sum reach_i |dq_i| (reach_i: the
-//! farthest point after joint i), and a distance to an obstacle changes no faster than the
-//! points move (a distance between two links twice as fast). So on an interval of h seconds with
+//! fast (|qd_i|). No point of a link then moves more than D = sum reach_i |dq_i| (reach_i: the
+//! farthest point of that link from joint i's axis; with the URDF's geometry per body, else
+//! one for the whole arm), and a distance to an obstacle changes no more than the farthest
+//! moving link moves (a distance between two links no more than the sum of both). So on an interval of h seconds with
 //! distances d_a, d_b at its ends the distance is at least
 //! max(d_a - D_a, d_b - D_b, (d_a + d_b - L h) / 2), L the bound on the points' speed. Where that
 //! does not reach the clearance the interval is halved (its halves are the same quintic's) and
@@ -72,7 +73,6 @@ pub fn check_clearance(scenario: &Scenario, samples: &[Sample]) -> Option<Cleara
     }
     let mut check = Check {
         model: &model,
-        reaches: model.reaches(),
         min: None,
         min_t: 0.0,
         proven: f64::INFINITY,
@@ -134,7 +134,6 @@ fn pair_text(model: &Model, closest: &Closest) -> String {
 
 struct Check<'a> {
     model: &'a Model,
-    reaches: Vec<f64>,
     min: Option<Closest>,
     min_t: f64,
     /// The smallest distance proven so far.
@@ -166,20 +165,23 @@ impl Check<'_> {
     fn interval(&mut self, a: &End, b: &End, depth: usize) {
         let clearance = self.model.clearance();
         let h = b.t - a.t;
-        let (mut from_a, mut from_b, mut speed) = (0.0, 0.0, 0.0);
-        for (i, r) in self.reaches.iter().enumerate() {
-            let (da, db, w) = bernstein_bounds(h, [a.q[i], a.qd[i], a.qdd[i]], [b.q[i], b.qd[i], b.qdd[i]]);
-            from_a += r * da;
-            from_b += r * db;
-            speed += r * w;
+        let n = a.q.len();
+        let (mut da, mut db, mut w) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for i in 0..n {
+            (da[i], db[i], w[i]) =
+                bernstein_bounds(h, [a.q[i], a.qd[i], a.qdd[i]], [b.q[i], b.qd[i], b.qdd[i]]);
         }
-        // An obstacle's distance moves with the points; two links' with both of them.
-        let bound = |da: f64, db: f64, k: f64| {
-            (da - k * from_a)
-                .max(db - k * from_b)
-                .max((da + db - k * speed * h) / 2.0)
+        // How far a distance to an obstacle, and one between two links, can change from either
+        // end, and how fast.
+        let from_a = self.model.motion_bounds(&da);
+        let from_b = self.model.motion_bounds(&db);
+        let speed = self.model.motion_bounds(&w);
+        let bound = |dist_a: f64, dist_b: f64, pick: fn((f64, f64)) -> f64| {
+            (dist_a - pick(from_a))
+                .max(dist_b - pick(from_b))
+                .max((dist_a + dist_b - pick(speed) * h) / 2.0)
         };
-        let lower = bound(a.obstacle, b.obstacle, 1.0).min(bound(a.links, b.links, 2.0));
+        let lower = bound(a.obstacle, b.obstacle, |m| m.0).min(bound(a.links, b.links, |m| m.1));
         if lower >= clearance || a.obstacle.min(a.links) < clearance || b.obstacle.min(b.links) < clearance {
             // Proven, or already failed at an end (named there).
             self.proven = self
@@ -201,7 +203,6 @@ impl Check<'_> {
             }
             return;
         }
-        let n = a.q.len();
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for i in 0..n {
             (q[i], qd[i], qdd[i]) =
