@@ -314,3 +314,56 @@ fn a_ur5_with_its_urdf_geometry_goes_around_a_box_at_its_forearm_or_names_it() {
         Err(e) => panic!("{e}"),
     }
 }
+
+/// A mesh obstacle (a 100 mm cube written in mm, an OBJ beside the scenario) is planned with as
+/// its convex hull; a missing mesh file is refused naming the field.
+#[test]
+fn a_mesh_obstacle_is_planned_with_and_a_missing_one_is_named() {
+    let dir = std::env::temp_dir().join(format!("redplan-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut obj = String::new();
+    for x in [-50, 50] {
+        for y in [-50, 50] {
+            for z in [-50, 50] {
+                obj.push_str(&format!("v {x} {y} {z}\n"));
+            }
+        }
+    }
+    obj.push_str("f 1 2 4 3\nf 5 6 8 7\nf 1 2 6 5\nf 3 4 8 7\nf 1 3 7 5\nf 2 4 8 6\n");
+    std::fs::write(dir.join("cube.obj"), obj).unwrap();
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/ur5-weld-line.toml"
+    ))
+    .unwrap();
+    let with = |file: &str, z: f64| {
+        format!(
+            "{base}\n[collision]\nclearance = 0.01\n\n[[collision.obstacles]]\nname = \"crate\"\nshape = \"mesh\"\nfile = \"{file}\"\nscale = 0.001\nposition = [0.45, 0.0, {z}]\n"
+        )
+    };
+    let path = dir.join("mesh.toml");
+    // Up to the torch's tip: the wrist, 0.15 m above the seam, is within the clearance.
+    std::fs::write(&path, with("cube.obj", 0.3)).unwrap();
+    match planner::plan(
+        &Scenario::from_file(&path).unwrap(),
+        PlannerKind::Fixed,
+        &NoProgress,
+    ) {
+        Err(Error::NoMotionFound { reason }) => assert!(reason.contains("'crate'"), "{reason}"),
+        other => panic!("{:?}", other.map(|p| p.speed)),
+    }
+    std::fs::write(&path, with("cube.obj", 0.0)).unwrap();
+    let scenario = Scenario::from_file(&path).unwrap();
+    let plan = planner::plan(&scenario, PlannerKind::Fixed, &NoProgress).unwrap();
+    let c = &plan.certificate;
+    assert!(c.ok, "{:?}", c.failures);
+    assert!(c.proven_clearance.unwrap() >= 0.01, "{c:?}");
+    assert!(c.min_clearance.unwrap() >= 0.01, "{c:?}");
+    std::fs::write(&path, with("nowhere.stl", 0.0)).unwrap();
+    let e = Scenario::from_file(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("collision.obstacles[0].file") && e.contains("nowhere.stl"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
