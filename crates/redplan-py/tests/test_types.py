@@ -39,7 +39,7 @@ def results(conforms: Conforms) -> Conforms:
     check_plan(redplan.plan(default, "pinv", speed=0.5))
     rest = redplan.Scenario.default()
     rest.update({"run": {"ends": "rest"}})
-    from_rest = redplan.plan(rest, "pinv")
+    from_rest = redplan.plan(rest, "fixed")
     check_plan(from_rest)
     check(from_rest.run, types.RunTimes, "run")
     # Obstacles: the certificate's clearance.

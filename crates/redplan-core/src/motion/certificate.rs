@@ -282,7 +282,6 @@ impl CheckedArm {
     /// the tangent lines).
     fn path_point(&self, s: f64) -> nalgebra::Vector3<f64> {
         match self {
-            // Beyond the seam's ends: the run-in's and run-out's tangent lines.
             CheckedArm::Planar { path, .. } => {
                 let p = ends::planar_point(path, s).position;
                 nalgebra::Vector3::new(p.x, p.y, 0.0)

@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use super::Scenario;
 
 /// Each example's name and its scenario file.
-const FILES: [(&str, &str); 10] = [
+const FILES: [(&str, &str); 12] = [
     ("paper", include_str!("../../../../examples/scenarios/paper.toml")),
     (
         "paper-margin",
@@ -43,6 +43,14 @@ const FILES: [(&str, &str); 10] = [
     (
         "panda-dispense",
         include_str!("../../../../examples/scenarios/panda-dispense.toml"),
+    ),
+    (
+        "paper-cell",
+        include_str!("../../../../examples/scenarios/paper-cell.toml"),
+    ),
+    (
+        "ur5-weld-cell",
+        include_str!("../../../../examples/scenarios/ur5-weld-cell.toml"),
     ),
 ];
 
