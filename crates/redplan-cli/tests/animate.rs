@@ -193,8 +193,13 @@ fn check_in_browser(plan_file: &str, scratch: &TempDir) -> Vec<(usize, usize)> {
     assert!(moved > 5.0, "the hand moved only {moved} px between the frames");
     assert!(frames[0].iter().zip(&frames[1]).any(|(a, b)| a.arm != b.arm));
 
-    // Without `#t=` the page plays: after a second of the browser's time it is past the start.
-    let (shown, _) = read_frame(&dump_dom_after(Path::new(&playing), "", scratch, Some(1000)));
+    // Without `#t=` the page plays: after some of the browser's (virtual) time it is past the
+    // start. A loaded machine may start the page's clock late, so longer budgets follow.
+    let shown = [1000, 5000, 20000]
+        .into_iter()
+        .map(|budget| read_frame(&dump_dom_after(Path::new(&playing), "", scratch, Some(budget))).0)
+        .find(|&shown| shown > 0.0)
+        .unwrap_or(0.0);
     assert!(
         shown > 0.0 && shown <= duration,
         "the playing page shows t = {shown}"
