@@ -111,15 +111,43 @@ def test_the_exported_500_hz_trajectory_keeps_every_limit_pinocchio_and_coal_com
     np.testing.assert_allclose(seam_speeds, plan.speed, rtol=1e-6)
 
 
+def spatial_model(arm: dict[str, Any]) -> tuple[pin.Model, int, np.ndarray]:
+    """Pinocchio's own reading of the URDF (mimic joints followed), the payload joined to the body
+    carrying the tool, the tool point's frame id, and the neutral configuration with the locked
+    joints at their values."""
+    urdf = str(ROOT / "models" / f"{arm['model']}.urdf")
+    model = pin.buildModelFromUrdf(urdf, mimic=True)
+    tool = model.frames[model.getFrameId(arm["tool_link"])]
+    offset = np.array(arm.get("tool_offset", {}).get("xyz", [0.0, 0.0, 0.0]), dtype=float)
+    assert not any(arm.get("tool_offset", {}).get("rpy", [])), "a rotated tool offset is not read here"
+    tcp_placement = tool.placement * pin.SE3(np.eye(3), offset)
+    tcp = model.addFrame(pin.Frame("tcp", tool.parentJoint, tcp_placement, pin.FrameType.OP_FRAME))
+    if payload := arm.get("payload"):
+        i = payload.get("inertia", {})
+        tensor = np.array(
+            [
+                [i.get("ixx", 0.0), i.get("ixy", 0.0), i.get("ixz", 0.0)],
+                [i.get("ixy", 0.0), i.get("iyy", 0.0), i.get("iyz", 0.0)],
+                [i.get("ixz", 0.0), i.get("iyz", 0.0), i.get("izz", 0.0)],
+            ]
+        )
+        com = np.array(payload.get("com", [0.0, 0.0, 0.0]), dtype=float)
+        body = pin.Inertia(payload["mass"], com, tensor)
+        model.appendBodyToJoint(tool.parentJoint, body, tcp_placement)
+    neutral = pin.neutral(model)
+    for name, value in arm.get("locked", {}).items():
+        neutral[model.joints[model.getJointId(name)].idx_q] = value
+    return model, tcp, neutral
+
+
 def spatial_checks(plan: redplan.Plan, spec: dict[str, Any]) -> list[float]:
-    """The exported UR5 trajectory against Pinocchio (RNEA, limits, the tool point's speed) and
-    coal (every URDF collision shape to every obstacle); the seam's speeds at its instants."""
-    urdf = str(ROOT / "models" / f"{spec['arm']['urdf']['model']}.urdf")
-    model = pin.buildModelFromUrdf(urdf)
+    """The exported trajectory of a URDF arm against Pinocchio (RNEA, limits, the tool point's
+    speed) and coal (every URDF collision shape to every obstacle); the seam's speeds at its
+    instants."""
+    arm = spec["arm"]["urdf"]
+    model, tcp, neutral = spatial_model(arm)
+    urdf = str(ROOT / "models" / f"{arm['model']}.urdf")
     geom = pin.buildGeomFromUrdf(model, urdf, pin.GeometryType.COLLISION)
-    tool = model.frames[model.getFrameId(spec["arm"]["urdf"]["tool_link"])]
-    offset = pin.SE3(np.eye(3), np.array(spec["arm"]["urdf"]["tool_offset"]["xyz"], dtype=float))
-    tcp = model.addFrame(pin.Frame("tcp", tool.parentJoint, tool.placement * offset, pin.FrameType.OP_FRAME))
     robots = len(geom.geometryObjects)
     collision = spec["collision"]
     for o in collision["obstacles"]:
@@ -137,20 +165,21 @@ def spatial_checks(plan: redplan.Plan, spec: dict[str, Any]) -> list[float]:
             geom.addCollisionPair(pin.CollisionPair(i, j))
     data, gdata = model.createData(), pin.GeometryData(geom)
     names = plan.joint_names
-    index = [model.joints[model.getJointId(n)].idx_q for n in names]
+    index_q = [model.joints[model.getJointId(n)].idx_q for n in names]
+    index_v = [model.joints[model.getJointId(n)].idx_v for n in names]
     t, q, qd, qdd, effort = exported_points(plan)
     t0, t1 = plan.run["seam_interval"]
     tolerance = spec["planner"]["certificate"]["tolerance"]
     speeds = []
     for k in range(len(t)):
-        full = [pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)]
-        for col, values in zip(full, (q[k], qd[k], qdd[k])):
+        full = [neutral.copy(), np.zeros(model.nv), np.zeros(model.nv)]
+        for col, index, values in zip(full, (index_q, index_v, index_v), (q[k], qd[k], qdd[k])):
             col[index] = values
-        tau = pin.rnea(model, data, *full)[index]
-        limit = model.effortLimit[index]
+        tau = pin.rnea(model, data, *full)[index_v]
+        limit = model.effortLimit[index_v]
         np.testing.assert_allclose(effort[k], tau, atol=1e-9 * limit.max())
         assert np.all(np.abs(tau) <= limit * (1 + tolerance)), k
-        lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
+        lower, upper = model.lowerPositionLimit[index_q], model.upperPositionLimit[index_q]
         assert np.all(q[k] >= lower - 1e-9) and np.all(q[k] <= upper + 1e-9), k
         pin.computeDistances(model, data, geom, gdata, full[0])
         nearest = min(r.min_distance for r in gdata.distanceResults)
@@ -163,8 +192,9 @@ def spatial_checks(plan: redplan.Plan, spec: dict[str, Any]) -> list[float]:
     return speeds
 
 
-def test_the_ur5_weld_cell_s_500_hz_export_keeps_every_limit_pinocchio_and_coal_compute() -> None:
-    scenario = redplan.Scenario.example("ur5-weld-cell")
+@pytest.mark.parametrize("example", ["ur5-weld-cell", "panda-dispense-cell"])
+def test_a_urdf_cell_s_500_hz_export_keeps_every_limit_pinocchio_and_coal_compute(example: str) -> None:
+    scenario = redplan.Scenario.example(example)
     plan = redplan.plan(scenario, "fixed")
     assert plan.feasible and plan.run is not None
     speeds = spatial_checks(plan, scenario.to_dict())

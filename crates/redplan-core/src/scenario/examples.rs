@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use super::Scenario;
 
 /// Each example's name and its scenario file.
-const FILES: [(&str, &str); 12] = [
+const FILES: [(&str, &str); 13] = [
     ("paper", include_str!("../../../../examples/scenarios/paper.toml")),
     (
         "paper-margin",
@@ -51,6 +51,10 @@ const FILES: [(&str, &str); 12] = [
     (
         "ur5-weld-cell",
         include_str!("../../../../examples/scenarios/ur5-weld-cell.toml"),
+    ),
+    (
+        "panda-dispense-cell",
+        include_str!("../../../../examples/scenarios/panda-dispense-cell.toml"),
     ),
 ];
 
