@@ -367,3 +367,23 @@ fn a_mesh_obstacle_is_planned_with_and_a_missing_one_is_named() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A found seed keeps clear of the obstacles: in the weld cell the best-ranked configuration at
+/// the seam's start has its upper arm in the part, and the search goes on to one that is clear.
+#[test]
+fn a_seed_the_planner_finds_keeps_clear_of_the_obstacles() {
+    let mut cell = Scenario::example("ur5-weld-cell").unwrap();
+    let mut blind = cell.clone();
+    cell.arm.urdf_mut().unwrap().seed.clear();
+    let plan = planner::plan(&cell, PlannerKind::Fixed, &NoProgress).expect("a plan from a found seed");
+    let certificate = certify(&plan.scenario, plan.speed, &plan.samples);
+    assert!(certificate.ok, "{:?}", certificate.failures);
+    assert!(certificate.proven_clearance.unwrap() >= 0.01);
+    // The same seed search without the obstacles starts where they are.
+    blind.collision = None;
+    blind.arm.urdf_mut().unwrap().seed.clear();
+    let free = planner::plan(&blind, PlannerKind::Fixed, &NoProgress).unwrap();
+    let model = redplan_core::collision::Model::of(&cell).unwrap().unwrap();
+    let start = redplan_core::collision::smallest(model.closest_of_angles(&free.samples[0].q)).unwrap();
+    assert!(start.distance < 0.01, "{start:?}");
+}

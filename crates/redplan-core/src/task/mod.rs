@@ -325,23 +325,27 @@ fn build_spatial(
         crate::scenario::TaskSpec::ToolAxis { .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = ToolAxisTask::with_axis(arm, seam.clone(), axis)?;
-            let mut task = if urdf.seed.is_empty() {
-                ToolAxisSeamTask::with_found_seed(task, gravity, urdf.velocity_limits)?
+            let collision = spatial_collision(scenario, &arm_for_collision)?;
+            let task = if urdf.seed.is_empty() {
+                ToolAxisSeamTask::with_found_seed(task, gravity, urdf.velocity_limits, collision)?
             } else {
-                ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?
+                let mut task = ToolAxisSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+                task.apply_collision(collision)?;
+                task
             };
-            task.apply_collision(spatial_collision(scenario, &arm_for_collision)?)?;
             PreparedTask::Spatial6(Box::new(task)).with_torque_settings(scenario)
         }
         crate::scenario::TaskSpec::FullPose { roll, eta_joint, .. } => {
             let axis = scenario.task.axis_field(seam)?;
             let task = FullPoseTask::with_axis(arm, seam.clone(), axis, roll, eta_joint.saturating_sub(1))?;
-            let mut task = if urdf.seed.is_empty() {
-                FullPoseSeamTask::with_found_seed(task, gravity, urdf.velocity_limits)?
+            let collision = spatial_collision(scenario, &arm_for_collision)?;
+            let task = if urdf.seed.is_empty() {
+                FullPoseSeamTask::with_found_seed(task, gravity, urdf.velocity_limits, collision)?
             } else {
-                FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?
+                let mut task = FullPoseSeamTask::new(task, &urdf.seed, gravity, urdf.velocity_limits)?;
+                task.apply_collision(collision)?;
+                task
             };
-            task.apply_collision(spatial_collision(scenario, &arm_for_collision)?)?;
             PreparedTask::Spatial7(Box::new(task)).with_torque_settings(scenario)
         }
         _ => Err(Error::invalid(

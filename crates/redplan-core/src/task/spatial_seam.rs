@@ -200,11 +200,17 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
         Ok(())
     }
 
-    /// [`SpatialSeamTask::new`] from a seed the task finds itself ([`seed_candidates`]): the
-    /// first candidate, best first, whose branch reaches the whole seam. A seam whose start no
-    /// candidate holds is refused naming `path.seam`; when every candidate's branch fails, the
-    /// best candidate's error is returned.
-    pub fn with_found_seed(task: T, gravity: Vector3<f64>, velocity_limits: bool) -> Result<Self>
+    /// [`SpatialSeamTask::new`] and [`SpatialSeamTask::apply_collision`] from a seed the task
+    /// finds itself ([`seed_candidates`]): the first candidate, best first, whose branch reaches
+    /// the whole seam and leaves a pose clear of the obstacles at every station. A seam whose
+    /// start no candidate holds is refused naming `path.seam`; when every candidate's branch
+    /// fails, the best candidate's error is returned.
+    pub fn with_found_seed(
+        task: T,
+        gravity: Vector3<f64>,
+        velocity_limits: bool,
+        collision: Option<SpatialModel>,
+    ) -> Result<Self>
     where
         T: Clone,
     {
@@ -212,7 +218,12 @@ impl<T: SeamSolver<N>, const N: usize> SpatialSeamTask<T, N> {
         let candidates = seed_candidates(&task, &limits);
         let mut first_failure = None;
         for seed in candidates.iter().take(SEED_TRIES) {
-            match SpatialSeamTask::new(task.clone(), seed, gravity, velocity_limits) {
+            let found =
+                SpatialSeamTask::new(task.clone(), seed, gravity, velocity_limits).and_then(|mut t| {
+                    t.apply_collision(collision.clone())?;
+                    Ok(t)
+                });
+            match found {
                 Ok(t) => return Ok(t),
                 Err(e) => {
                     first_failure.get_or_insert(e);
