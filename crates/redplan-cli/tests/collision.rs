@@ -120,6 +120,13 @@ fn bad_collision_input_exits_2_naming_the_field() {
             "[collision]\nexclude = [[\"link 1\", \"link 9\"]]\n".to_string(),
             "collision.exclude[0]",
         ),
+        (
+            format!(
+                "{POST}\n[[collision.obstacles]]\nname = \"wall\"\nshape = \"half_plane\"\nposition = [0.0, -0.3]\nnormal = [0.0, 1.0]\n"
+            )
+            .replace("link_radius = 0.004", "link_radius = 0.004\nexclude = [[\"post\", \"wall\"]]"),
+            "collision.exclude[0]",
+        ),
     ];
     for (collision, field) in cases {
         let file = TempFile::new("bad.toml", &scenario(&collision));

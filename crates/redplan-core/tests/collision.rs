@@ -387,3 +387,45 @@ fn a_seed_the_planner_finds_keeps_clear_of_the_obstacles() {
     let start = redplan_core::collision::smallest(model.closest_of_angles(&free.samples[0].q)).unwrap();
     assert!(start.distance < 0.01, "{start:?}");
 }
+
+/// An `exclude` entry naming a link and an obstacle takes that pair out of every distance (a
+/// base standing on the table, a torch at the part it welds), and no other pair.
+#[test]
+fn excluding_a_link_and_an_obstacle_leaves_every_other_pair_checked() {
+    use redplan_core::collision::{Model, Other};
+    let cell = Scenario::example("ur5-weld-cell").unwrap();
+    let q = cell.arm.urdf().unwrap().seed.clone();
+    let model = Model::of(&cell).unwrap().unwrap();
+    let (obstacle, _) = model.closest_of_angles(&q);
+    let closest = obstacle.unwrap();
+    assert_eq!(model.names(&closest.pair), ["base_link", "table"]);
+    let mut excluded = cell.clone();
+    let spec = excluded.collision.as_mut().unwrap();
+    spec.exclude.push(["table".into(), "base_link".into()]);
+    let without = Model::of(&excluded).unwrap().unwrap();
+    let (next, between) = without.closest_of_angles(&q);
+    let next = next.unwrap();
+    assert_ne!(without.names(&next.pair), ["base_link", "table"]);
+    assert!(next.distance > closest.distance, "{next:?}");
+    // Self-collision and the other obstacles are untouched.
+    assert_eq!(between, model.closest_of_angles(&q).1);
+    assert!(matches!(next.pair.other, Other::Obstacle(_)));
+
+    // A planar arm: the post of the paper cell out of the check for link 2 alone.
+    let mut paper = Scenario::example("paper-cell").unwrap();
+    let q = [0.0, -1.0, 1.5];
+    let before = Model::of(&paper).unwrap().unwrap();
+    paper
+        .collision
+        .as_mut()
+        .unwrap()
+        .exclude
+        .push(["link 2".into(), "post".into()]);
+    let after = Model::of(&paper).unwrap().unwrap();
+    let names = |m: &Model| {
+        let (o, _) = m.closest_of_angles(&q);
+        m.names(&o.unwrap().pair)
+    };
+    assert_eq!(names(&before)[1], "post");
+    assert_ne!(names(&after), ["link 2", "post"]);
+}

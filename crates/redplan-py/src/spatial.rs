@@ -309,7 +309,8 @@ impl PySpatialArm {
 
     /// The distances (m) at `q` from every body with URDF collision geometry to every obstacle,
     /// and between every two bodies checked for self-collision (not parent and child, not in
-    /// `exclude`, pairs of link names): a list of (link, obstacle or link, distance), the links
+    /// `exclude`, pairs of link names; a link and an obstacle's name in `exclude` leave that pair
+    /// out too): a list of (link, obstacle or link, distance), the links
     /// named by their chain link (the base link for what is fixed in the world).
     #[pyo3(signature = (q, obstacles = None, exclude = None))]
     fn distances(
@@ -324,13 +325,14 @@ impl PySpatialArm {
             .into_iter()
             .map(|(a, b)| [a, b])
             .collect();
-        let geometry = ArmGeometry::new(&self.inner, &exclude, "exclude").py_err(py)?;
         let shapes = obstacles
             .unwrap_or_default()
             .iter()
             .enumerate()
             .map(|(i, o)| obstacle(py, i, o))
             .collect::<PyResult<Vec<_>>>()?;
+        let names: Vec<String> = shapes.iter().map(|o| o.name.clone()).collect();
+        let geometry = ArmGeometry::new(&self.inner, &exclude, &names, "exclude").py_err(py)?;
         let obstacles = Obstacles::new(&shapes, "obstacles").py_err(py)?;
         let frames = ArmGeometry::frames(&self.inner, &self.joints(py, "q", q)?).py_err(py)?;
         Ok(geometry

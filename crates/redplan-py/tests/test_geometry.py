@@ -182,5 +182,9 @@ def test_excluded_pairs_and_bad_obstacles() -> None:
     assert ("wrist_1_link", "wrist_2_link") not in pairs
     fewer = {(a, b) for a, b, _ in arm.distances(q, exclude=[("wrist_3_link", "wrist_1_link")])}
     assert pairs - fewer == {("wrist_1_link", "wrist_3_link")}
+    # A link and an obstacle: that pair alone leaves the list.
+    with_ball = {(a, b) for a, b, _ in arm.distances(q, OBSTACLES)}
+    no_base_ball = {(a, b) for a, b, _ in arm.distances(q, OBSTACLES, exclude=[("ball", "base_link")])}
+    assert with_ball - no_base_ball == {("base_link", "ball")}
     with pytest.raises(redplan.ScenarioError, match=r"obstacles\[0\]"):
         arm.distances(q, [{"name": "x", "shape": "sphere", "position": [0, 0, 0], "radius": float("nan")}])

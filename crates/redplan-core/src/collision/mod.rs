@@ -12,7 +12,7 @@ pub use planar::PlanarModel;
 pub use spatial::SpatialModel;
 
 use crate::error::Result;
-use crate::scenario::Scenario;
+use crate::scenario::{CollisionSpec, Scenario};
 
 /// The collision model of a scenario's arm, planar or spatial.
 #[derive(Clone, Debug)]
@@ -143,10 +143,32 @@ impl Closest {
     }
 }
 
+/// The pairs of links (i, j), j >= i + 2, checked against each other: none without
+/// `self_collision`, and none `exclude` names.
+pub(crate) fn self_pairs(spec: &CollisionSpec, links: &[String]) -> Vec<(usize, usize)> {
+    let n = links.len();
+    if !spec.self_collision {
+        return Vec::new();
+    }
+    (0..n)
+        .flat_map(|i| (i + 2..n).map(move |j| (i, j)))
+        .filter(|&(i, j)| !spec.excludes(&links[i], &links[j]))
+        .collect()
+}
+
+/// The (link, obstacle) pairs checked, obstacle by obstacle: all but those `exclude` names.
+pub(crate) fn obstacle_pairs(spec: &CollisionSpec, links: &[String]) -> Vec<(usize, usize)> {
+    let obstacles = &spec.obstacles;
+    (0..obstacles.len())
+        .flat_map(|m| (0..links.len()).map(move |k| (k, m)))
+        .filter(|&(k, m)| !spec.excludes(&links[k], &obstacles[m].name))
+        .collect()
+}
+
 /// What the search for the closest pair needs of a model at one configuration.
 pub(crate) trait Measure {
-    /// The number of links and of obstacles.
-    fn counts(&self) -> (usize, usize);
+    /// The (link, obstacle) pairs checked.
+    fn obstacle_pairs(&self) -> &[(usize, usize)];
     /// The pairs of links checked against each other.
     fn self_pairs(&self) -> &[(usize, usize)];
     /// Distance of link k to obstacle m.
@@ -159,19 +181,16 @@ pub(crate) trait Measure {
 
 /// The smallest distances to the obstacles and between links.
 pub(crate) fn closest_of(at: &impl Measure) -> (Option<Closest>, Option<Closest>) {
-    let (links, obstacles) = at.counts();
     let mut obstacle: Option<Closest> = None;
-    for m in 0..obstacles {
-        for k in 0..links {
-            let c = Closest {
-                distance: at.to_obstacle(k, m),
-                pair: Pair {
-                    link: k,
-                    other: Other::Obstacle(m),
-                },
-            };
-            obstacle = Some(obstacle.map_or(c, |b| b.min(c)));
-        }
+    for &(k, m) in at.obstacle_pairs() {
+        let c = Closest {
+            distance: at.to_obstacle(k, m),
+            pair: Pair {
+                link: k,
+                other: Other::Obstacle(m),
+            },
+        };
+        obstacle = Some(obstacle.map_or(c, |b| b.min(c)));
     }
     let mut between: Option<Closest> = None;
     for &(i, j) in at.self_pairs() {
@@ -190,12 +209,9 @@ pub(crate) fn closest_of(at: &impl Measure) -> (Option<Closest>, Option<Closest>
 /// True when every distance is at least `margin`; pairs whose bounding volumes are farther
 /// apart are not measured.
 pub(crate) fn clear_of(at: &impl Measure, margin: f64) -> bool {
-    let (links, obstacles) = at.counts();
-    for m in 0..obstacles {
-        for k in 0..links {
-            if at.far_bound(k, m) < margin && at.to_obstacle(k, m) < margin {
-                return false;
-            }
+    for &(k, m) in at.obstacle_pairs() {
+        if at.far_bound(k, m) < margin && at.to_obstacle(k, m) < margin {
+            return false;
         }
     }
     at.self_pairs().iter().all(|&(i, j)| at.between(i, j) >= margin)

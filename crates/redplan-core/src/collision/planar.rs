@@ -29,6 +29,7 @@ pub struct PlanarModel {
     obstacles: Vec<Obstacle>,
     /// Pairs of non-adjacent links checked against each other.
     self_pairs: Vec<(usize, usize)>,
+    obstacle_pairs: Vec<(usize, usize)>,
     links: Vec<String>,
 }
 
@@ -51,21 +52,8 @@ impl PlanarModel {
             ));
         }
         let links = planar_link_names(n);
-        let excluded = |i: usize, j: usize| {
-            spec.exclude
-                .iter()
-                .any(|[a, b]| (a == &links[i] && b == &links[j]) || (a == &links[j] && b == &links[i]))
-        };
-        let mut self_pairs = Vec::new();
-        if spec.self_collision {
-            for i in 0..n {
-                for j in i + 2..n {
-                    if !excluded(i, j) {
-                        self_pairs.push((i, j));
-                    }
-                }
-            }
-        }
+        let self_pairs = crate::collision::self_pairs(spec, &links);
+        let obstacle_pairs = crate::collision::obstacle_pairs(spec, &links);
         let obstacles = spec
             .obstacles
             .iter()
@@ -111,6 +99,7 @@ impl PlanarModel {
             clearance: spec.clearance,
             obstacles,
             self_pairs,
+            obstacle_pairs,
             links,
         }))
     }
@@ -127,7 +116,7 @@ impl PlanarModel {
 
     /// True when there is nothing to check (no obstacle, no pair of links).
     pub fn is_empty(&self) -> bool {
-        self.obstacles.is_empty() && self.self_pairs.is_empty()
+        self.obstacle_pairs.is_empty() && self.self_pairs.is_empty()
     }
 
     /// The joint positions (base first, hand last) from the links' unit directions.
@@ -228,8 +217,8 @@ struct At<'a> {
 }
 
 impl crate::collision::Measure for At<'_> {
-    fn counts(&self) -> (usize, usize) {
-        (self.model.links.len(), self.model.obstacles.len())
+    fn obstacle_pairs(&self) -> &[(usize, usize)] {
+        &self.model.obstacle_pairs
     }
 
     fn self_pairs(&self) -> &[(usize, usize)] {

@@ -35,6 +35,7 @@ pub struct SpatialModel {
     clearance: f64,
     obstacles: Vec<Obstacle>,
     self_pairs: Vec<(usize, usize)>,
+    obstacle_pairs: Vec<(usize, usize)>,
     links: Vec<String>,
     /// The URDF's collision geometry and the obstacles for it; the capsules above stand aside.
     urdf: Option<Box<UrdfShapes>>,
@@ -57,22 +58,8 @@ impl SpatialModel {
     /// The model of `spec` for `arm`.
     pub fn new(arm: &SpatialArm, spec: &CollisionSpec) -> Result<SpatialModel> {
         let links: Vec<String> = arm.joints().iter().map(|j| j.child_link.clone()).collect();
-        let n = links.len();
-        let excluded = |i: usize, j: usize| {
-            spec.exclude
-                .iter()
-                .any(|[a, b]| (a == &links[i] && b == &links[j]) || (a == &links[j] && b == &links[i]))
-        };
-        let mut self_pairs = Vec::new();
-        if spec.self_collision {
-            for i in 0..n {
-                for j in i + 2..n {
-                    if !excluded(i, j) {
-                        self_pairs.push((i, j));
-                    }
-                }
-            }
-        }
+        let self_pairs = crate::collision::self_pairs(spec, &links);
+        let obstacle_pairs = crate::collision::obstacle_pairs(spec, &links);
         let mut obstacles = Vec::new();
         for (k, o) in spec.obstacles.iter().enumerate() {
             let position = Vector::new(o.position[0], o.position[1], o.position[2]);
@@ -142,7 +129,7 @@ impl SpatialModel {
                 bound: bound.map(|r| (position, r)),
             });
         }
-        let geometry = ArmGeometry::new(arm, &spec.exclude, "collision.exclude")?;
+        let geometry = ArmGeometry::new(arm, &spec.exclude, &spec.obstacle_names(), "collision.exclude")?;
         let urdf = if geometry.is_empty() {
             None
         } else {
@@ -164,6 +151,7 @@ impl SpatialModel {
             clearance: spec.clearance,
             obstacles,
             self_pairs,
+            obstacle_pairs,
             links,
             urdf,
         })
@@ -195,7 +183,7 @@ impl SpatialModel {
     pub fn is_empty(&self) -> bool {
         match &self.urdf {
             Some(u) => u.obstacles.is_empty() && (!u.self_collision || u.geometry.self_pairs().is_empty()),
-            None => self.obstacles.is_empty() && self.self_pairs.is_empty(),
+            None => self.obstacle_pairs.is_empty() && self.self_pairs.is_empty(),
         }
     }
 
@@ -392,8 +380,8 @@ struct At<'a> {
 }
 
 impl crate::collision::Measure for At<'_> {
-    fn counts(&self) -> (usize, usize) {
-        (self.model.links.len(), self.model.obstacles.len())
+    fn obstacle_pairs(&self) -> &[(usize, usize)] {
+        &self.model.obstacle_pairs
     }
 
     fn self_pairs(&self) -> &[(usize, usize)] {

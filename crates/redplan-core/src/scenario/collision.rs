@@ -18,8 +18,8 @@ pub struct CollisionSpec {
     /// A planar arm's links are capsules of this radius (m) around the segments between joints.
     #[serde(default)]
     pub link_radius: f64,
-    /// Pairs of links (names as in outputs: "link 1" .. for a planar arm) never checked
-    /// against each other.
+    /// Pairs never checked against each other: two links (names as in outputs: "link 1" .. for
+    /// a planar arm), or a link and an obstacle (by its name).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub exclude: Vec<[String; 2]>,
     /// The obstacles.
@@ -124,6 +124,18 @@ pub struct ObstacleSpec {
 }
 
 impl CollisionSpec {
+    /// True when `exclude` names the pair `a`, `b` (in either order).
+    pub fn excludes(&self, a: &str, b: &str) -> bool {
+        self.exclude
+            .iter()
+            .any(|[x, y]| (x == a && y == b) || (x == b && y == a))
+    }
+
+    /// The obstacles' names, in their order.
+    pub fn obstacle_names(&self) -> Vec<String> {
+        self.obstacles.iter().map(|o| o.name.clone()).collect()
+    }
+
     /// Names a mesh file relative to `base` (the scenario file's directory).
     pub fn resolve_files(&mut self, base: &std::path::Path) {
         for o in &mut self.obstacles {
@@ -140,15 +152,27 @@ impl CollisionSpec {
     pub fn validate(&self, dim: usize, links: &[String]) -> Result<()> {
         nonnegative("collision.clearance", self.clearance)?;
         nonnegative("collision.link_radius", self.link_radius)?;
+        let is_obstacle = |name: &String| self.obstacles.iter().any(|o| &o.name == name);
         for (k, [a, b]) in self.exclude.iter().enumerate() {
+            let field = format!("collision.exclude[{k}]");
             for name in [a, b] {
-                if !links.contains(name) {
+                if !links.contains(name) && !is_obstacle(name) {
                     return Err(Error::invalid(
-                        format!("collision.exclude[{k}]"),
+                        &field,
                         name,
-                        format!("names no link of the arm (its links: {})", links.join(", ")),
+                        format!(
+                            "names no link of the arm and no obstacle (its links: {})",
+                            links.join(", ")
+                        ),
                     ));
                 }
+            }
+            if is_obstacle(a) && is_obstacle(b) {
+                return Err(Error::invalid(
+                    &field,
+                    format!("[{a}, {b}]"),
+                    "names two obstacles: obstacles are never checked against each other; a pair names a link and a link or an obstacle",
+                ));
             }
         }
         for (k, o) in self.obstacles.iter().enumerate() {

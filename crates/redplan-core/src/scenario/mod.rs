@@ -261,7 +261,14 @@ impl Scenario {
         }
         let arm = urdf.load()?;
         if let Some(collision) = &self.collision {
-            let links: Vec<String> = arm.joints().iter().map(|j| j.child_link.clone()).collect();
+            // The base link and the links lumped onto a body carry shapes too.
+            let mut links = vec![arm.base_link().to_string()];
+            links.extend(arm.joints().iter().map(|j| j.child_link.clone()));
+            for e in arm.collision_source().bodies.iter().flatten() {
+                if !links.contains(&e.link) {
+                    links.push(e.link.clone());
+                }
+            }
             collision.validate(3, &links)?;
         }
         let seam = self.build_seam()?;

@@ -353,12 +353,17 @@ pub struct PlacedShape {
     pub pose: Isometry3<f64>,
 }
 
+/// The `exclude` pairs, the obstacles' names and the field that names the pairs in errors.
+type Exclusions<'a> = (&'a [[String; 2]], &'a [String], &'a str);
+
 /// An arm's collision model: its bodies' shapes, the pairs of bodies checked against each other
 /// and how far each body's points can move per joint.
 #[derive(Debug, Clone)]
 pub struct ArmGeometry {
     bodies: Vec<Body>,
     pairs: Vec<(usize, usize)>,
+    /// (body, obstacle) pairs never measured.
+    skipped: Vec<(usize, usize)>,
     /// `reach[b][j]`: the farthest any point of body b's shapes is from joint j's axis (j from
     /// 0, below b), in every configuration.
     reach: Vec<Vec<f64>>,
@@ -368,7 +373,10 @@ impl ArmGeometry {
     /// The collision model of `arm` from its URDF's `<collision>` elements, the meshes read from
     /// their files. Self-collision is checked between every two bodies that are not parent and
     /// child on the chain, both with shapes, except the pairs in `exclude` (link names: a chain
-    /// link or any link lumped onto a body; `exclude_field` names the list in errors).
+    /// link or any link lumped onto a body; `exclude_field` names the list in errors). An
+    /// `exclude` entry naming one of `obstacles` (the obstacles' names, in their order) takes
+    /// that body and obstacle out of [`ArmGeometry::closest_obstacle`] and
+    /// [`ArmGeometry::all_distances`].
     ///
     /// Refused ([`Error::Urdf`], naming the URDF, the link and the element): a size that is not a
     /// finite length above 0, a non-finite origin, a mesh file that cannot be found or read
@@ -376,9 +384,14 @@ impl ArmGeometry {
     /// or one of its parents, or a directory NAME beside one of them; other schemes are
     /// refused), a mesh scale of 0 or non-finite, a mesh without volume. An exclude entry naming
     /// no link of the arm is refused as `exclude_field[i]`.
-    pub fn new(arm: &SpatialArm, exclude: &[[String; 2]], exclude_field: &str) -> Result<ArmGeometry> {
+    pub fn new(
+        arm: &SpatialArm,
+        exclude: &[[String; 2]],
+        obstacles: &[String],
+        exclude_field: &str,
+    ) -> Result<ArmGeometry> {
         let source = arm.collision_source();
-        ArmGeometry::assemble(arm, exclude, exclude_field, |b, _| {
+        ArmGeometry::assemble(arm, (exclude, obstacles, exclude_field), |b, _| {
             let elements = source.bodies.get(b).map_or(&[][..], Vec::as_slice);
             elements
                 .iter()
@@ -406,7 +419,7 @@ impl ArmGeometry {
         exclude: &[[String; 2]],
         exclude_field: &str,
     ) -> Result<ArmGeometry> {
-        ArmGeometry::assemble(arm, exclude, exclude_field, |b, name| {
+        ArmGeometry::assemble(arm, (exclude, &[], exclude_field), |b, name| {
             let given = shapes.get(b).map_or(&[][..], Vec::as_slice);
             given
                 .iter()
@@ -422,8 +435,7 @@ impl ArmGeometry {
     /// The model whose body b (named `name`) has the shapes `parts_of(b, name)`.
     fn assemble(
         arm: &SpatialArm,
-        exclude: &[[String; 2]],
-        exclude_field: &str,
+        exclude: Exclusions<'_>,
         parts_of: impl Fn(usize, &str) -> Result<Vec<Placed>>,
     ) -> Result<ArmGeometry> {
         let bodies = body_names(arm)
@@ -434,12 +446,17 @@ impl ArmGeometry {
         let geometry = ArmGeometry {
             reach: reaches(arm, &bodies),
             pairs: Vec::new(),
+            skipped: Vec::new(),
             bodies,
         };
-        geometry.with_pairs(arm, exclude, exclude_field)
+        geometry.with_pairs(arm, exclude)
     }
 
-    fn with_pairs(mut self, arm: &SpatialArm, exclude: &[[String; 2]], field: &str) -> Result<ArmGeometry> {
+    fn with_pairs(
+        mut self,
+        arm: &SpatialArm,
+        (exclude, obstacles, field): Exclusions<'_>,
+    ) -> Result<ArmGeometry> {
         // Every link name a user may write, with the body it is on.
         let mut body_of: HashMap<&str, usize> = HashMap::new();
         for (b, body) in self.bodies.iter().enumerate() {
@@ -452,8 +469,14 @@ impl ArmGeometry {
         }
         let mut excluded = Vec::with_capacity(exclude.len());
         for (i, pair) in exclude.iter().enumerate() {
+            let obstacle = pair
+                .iter()
+                .find_map(|name| obstacles.iter().position(|o| o == name));
             let mut ends = [0; 2];
             for (end, name) in ends.iter_mut().zip(pair) {
+                if obstacles.contains(name) {
+                    continue;
+                }
                 *end = *body_of.get(name.as_str()).ok_or_else(|| {
                     Error::invalid(
                         format!("{field}[{i}]"),
@@ -469,7 +492,17 @@ impl ArmGeometry {
                     )
                 })?;
             }
-            excluded.push((ends[0].min(ends[1]), ends[0].max(ends[1])));
+            match obstacle {
+                // A link and an obstacle (scenario validation refuses two obstacles).
+                Some(o) => {
+                    let named = pair
+                        .iter()
+                        .position(|name| !obstacles.contains(name))
+                        .unwrap_or(0);
+                    self.skipped.push((ends[named], o));
+                }
+                None => excluded.push((ends[0].min(ends[1]), ends[0].max(ends[1]))),
+            }
         }
         let n = self.bodies.len();
         self.pairs = (0..n)
@@ -552,6 +585,9 @@ impl ArmGeometry {
             }
             let centre = (frames[b] * Point3::from(body.centre)).coords;
             for (o, obstacle) in obstacles.items.iter().enumerate() {
+                if self.skipped.contains(&(b, o)) {
+                    continue;
+                }
                 let other = Other::Obstacle(o);
                 let gap = obstacle.gap(&centre, body.radius, &obstacle.centre);
                 if let Some(d) = self.pair_distance(
@@ -605,6 +641,9 @@ impl ArmGeometry {
                 continue;
             }
             for (o, obstacle) in obstacles.items.iter().enumerate() {
+                if self.skipped.contains(&(b, o)) {
+                    continue;
+                }
                 let d = min_distance(&body.parts, &frames[b], &[obstacle], &Isometry3::identity());
                 out.push(Closest {
                     distance: d,

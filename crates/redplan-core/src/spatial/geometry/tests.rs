@@ -67,7 +67,7 @@ const B_CYLINDER: &str = r#"<collision><origin xyz="0.1 0 0"/><geometry><cylinde
 #[test]
 fn the_distance_from_a_link_capsule_to_a_sphere_is_the_hand_computed_one() {
     let arm = arm_of(&two_link(B_CYLINDER));
-    let geometry = ArmGeometry::new(&arm, &[], "collision.exclude").unwrap();
+    let geometry = ArmGeometry::new(&arm, &[], &[], "collision.exclude").unwrap();
     // At q1 = pi/2 the capsule's segment runs from the origin to (0, 0.5, 0). The ball of
     // radius 0.1 at (0.3, 0.6, 0.2) is nearest to its end (0, 0.5, 0): sqrt(0.14) - 0.05 - 0.1.
     // Body 1 (a) also carries a_tip's ball (radius 0.04 at (0, 0.5, 0)), farther; body 2 (b)
@@ -113,7 +113,7 @@ fn self_distance_skips_parent_and_child_and_the_excluded_pairs() {
     let ball =
         r#"<collision><origin xyz="-0.5 0 -0.25"/><geometry><sphere radius="0.05"/></geometry></collision>"#;
     let arm = arm_of(&two_link(ball));
-    let geometry = ArmGeometry::new(&arm, &[], "collision.exclude").unwrap();
+    let geometry = ArmGeometry::new(&arm, &[], &[], "collision.exclude").unwrap();
     assert_eq!(geometry.self_pairs(), &[(0, 2)]);
     let frames = ArmGeometry::frames(&arm, &[0.0, 0.0]).unwrap();
     let closest = geometry.closest_self(&frames, f64::INFINITY).unwrap();
@@ -123,10 +123,11 @@ fn self_distance_skips_parent_and_child_and_the_excluded_pairs() {
     // Excluded by a lumped link's name or a chain link's.
     for pair in [["a_tip", "b"], ["b", "base"]] {
         let pair = [pair[0].to_string(), pair[1].to_string()];
-        let g = ArmGeometry::new(&arm, std::slice::from_ref(&pair), "collision.exclude").unwrap();
+        let g = ArmGeometry::new(&arm, std::slice::from_ref(&pair), &[], "collision.exclude").unwrap();
         assert_eq!(g.self_pairs().len(), usize::from(pair[0] == "a_tip"), "{pair:?}");
     }
-    let err = ArmGeometry::new(&arm, &[["base".into(), "nope".into()]], "collision.exclude").unwrap_err();
+    let err =
+        ArmGeometry::new(&arm, &[["base".into(), "nope".into()]], &[], "collision.exclude").unwrap_err();
     assert!(
         err.to_string().starts_with("collision.exclude[0]: names no link"),
         "{err}"
@@ -162,7 +163,7 @@ fn bad_collision_geometry_is_refused_naming_the_link_and_the_attribute() {
         let text = two_link(&format!("<collision><geometry>{geometry}</geometry></collision>"));
         // The dynamics ignore the collision geometry.
         let arm = arm_of(&text);
-        match ArmGeometry::new(&arm, &[], "collision.exclude") {
+        match ArmGeometry::new(&arm, &[], &[], "collision.exclude") {
             Err(Error::Urdf {
                 source_name,
                 element,
@@ -209,7 +210,7 @@ fn a_mesh_is_read_from_beside_the_urdf_as_its_convex_hull() {
             let path = package.join("urdf/r.urdf");
             std::fs::write(&path, two_link(&mesh)).unwrap();
             let arm = SpatialArm::from_urdf_file(&path, &ChainSpec::new("base", "b")).unwrap();
-            let geometry = ArmGeometry::new(&arm, &[], "x").unwrap();
+            let geometry = ArmGeometry::new(&arm, &[], &[], "x").unwrap();
             // b's frame at (0.5, 0, 0) (q = 0): the cube's centre at x = 0.7, its face at 0.75.
             let obstacles = Obstacles::new(&[sphere_at("ball", 0.1, [1.0, 0.0, 0.0])], "o").unwrap();
             let frames = ArmGeometry::frames(&arm, &[0.0, 0.0]).unwrap();
@@ -224,7 +225,7 @@ fn a_mesh_is_read_from_beside_the_urdf_as_its_convex_hull() {
     let missing = r#"<collision><geometry><mesh filename="../meshes/gone.stl"/></geometry></collision>"#;
     std::fs::write(&path, two_link(missing)).unwrap();
     let arm = SpatialArm::from_urdf_file(&path, &ChainSpec::new("base", "b")).unwrap();
-    let err = ArmGeometry::new(&arm, &[], "x").unwrap_err().to_string();
+    let err = ArmGeometry::new(&arm, &[], &[], "x").unwrap_err().to_string();
     assert!(
         err.contains("link 'b' <collision> 1") && err.contains("gone.stl") && err.contains("cannot be read"),
         "{err}"
@@ -238,7 +239,7 @@ fn a_mesh_is_read_from_beside_the_urdf_as_its_convex_hull() {
 fn no_point_moves_farther_than_the_motion_bound() {
     for name in ["ur5", "panda"] {
         let arm = shipped(name);
-        let geometry = ArmGeometry::new(&arm, &[], "x").unwrap();
+        let geometry = ArmGeometry::new(&arm, &[], &[], "x").unwrap();
         assert!(!geometry.is_empty(), "{name}");
         let n = arm.dof();
         let mut rng = Lcg(7);
@@ -281,7 +282,7 @@ fn the_shipped_models_keep_their_links_apart_at_the_example_seeds() {
     let panda_seed = [0.0, -FRAC_PI_4, 0.0, -3.0 * FRAC_PI_4, 0.0, FRAC_PI_2, FRAC_PI_4];
     for (model, seed) in [("ur5", &ur5_seed[..]), ("panda", &panda_seed[..])] {
         let arm = shipped(model);
-        let geometry = ArmGeometry::new(&arm, &[], "x").unwrap();
+        let geometry = ArmGeometry::new(&arm, &[], &[], "x").unwrap();
         let frames = ArmGeometry::frames(&arm, seed).unwrap();
         let closest = geometry.closest_self(&frames, f64::INFINITY).unwrap();
         let names = geometry.pair_names(&closest, &Obstacles::new(&[], "o").unwrap());
@@ -298,7 +299,7 @@ fn the_shipped_models_keep_their_links_apart_at_the_example_seeds() {
 fn survey_of_self_distances_at_random_configurations() {
     for name in ["ur5", "panda"] {
         let arm = shipped(name);
-        let geometry = ArmGeometry::new(&arm, &[], "x").unwrap();
+        let geometry = ArmGeometry::new(&arm, &[], &[], "x").unwrap();
         let none = Obstacles::new(&[], "o").unwrap();
         let mut rng = Lcg(11);
         let mut random = move || rng.next();
