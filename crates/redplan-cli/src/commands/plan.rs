@@ -166,15 +166,23 @@ fn run_line(plan: &Plan) -> String {
             String::new()
         }
     };
+    let before = run.transfer_in.map_or(String::new(), |[t0, t1]| {
+        format!("transfer from run.start t = {t0:.6} to {t1:.6} s, ")
+    });
+    let after = run.transfer_out.map_or(String::new(), |[t0, t1]| {
+        format!(", transfer to run.end t = {t0:.6} to {t1:.6} s")
+    });
     format!(
-        "run        rest to rest in {:.6} s: run-in {} m, {}seam t = {:.6} to {:.6} s, {}run-out {} m\n",
+        "run        rest to rest in {:.6} s: {}run-in {} m, {}seam t = {:.6} to {:.6} s, {}run-out {} m{}\n",
         run.duration,
+        before,
         c(run.run_in_length),
         lead(run.lead_in, "lead-in"),
         run.seam_interval[0],
         run.seam_interval[1],
         lead(run.lead_out, "lead-out"),
         c(run.run_out_length),
+        after,
     )
 }
 

@@ -5,11 +5,13 @@
 //! at points inside every interval, and computes the torques by RNEA of that motion.
 
 mod ends;
+mod transfer;
 
 use serde::{Deserialize, Serialize};
 
 use ends::RestTiming;
 pub(crate) use ends::planar_point;
+pub(crate) use transfer::on_path;
 
 use crate::limits::JointLimits;
 use crate::motion::sample::{JointInstant, Sample};
@@ -480,6 +482,8 @@ fn certify_motion(scenario: &Scenario, speed: f64, samples: &[Sample], at_rest: 
         if check.rest.is_none() {
             return check.cert;
         }
+        check.on_path = transfer::on_path(scenario, samples);
+        transfer::check_ends(scenario, samples, &mut check.cert.failures);
     }
     check.cert.seam_interval = check.rest.as_ref().map(|r| r.seam_interval());
     if check.samples(samples) {
@@ -545,6 +549,7 @@ impl<'a> Check<'a> {
             worst: 0.0,
             tau,
             rest: None,
+            on_path: 0..count,
         })
     }
 }
@@ -595,6 +600,8 @@ struct Check<'a> {
     speed: f64,
     /// How s runs in time for a motion from rest to rest; `None`: s = v t throughout.
     rest: Option<RestTiming>,
+    /// The samples on the path: all but a transfer's.
+    on_path: std::ops::Range<usize>,
     model: CheckedArm,
     limits: Vec<JointLimits>,
     checked_box: Option<CheckedBox>,
@@ -610,8 +617,9 @@ impl Check<'_> {
         self.limits.iter().any(|l| l.torque_rate_max.is_some())
     }
 
-    /// Torques, speeds and the pose at one instant of the motion, with the hand at arc length s.
-    fn point(&mut self, t: f64, s: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
+    /// Torques, speeds and the pose at one instant of the motion, with the hand at arc length s
+    /// (`None` in a transfer, which has no path).
+    fn point(&mut self, t: f64, s: Option<f64>, q: &[f64], qd: &[f64], qdd: &[f64]) {
         let margin = self.scenario.planner.torque_margin;
         let cert = &mut self.cert;
         let tau = &mut self.tau;
@@ -659,10 +667,12 @@ impl Check<'_> {
         for (range, &qi) in cert.joint_range.iter_mut().zip(q) {
             *range = [range[0].min(qi), range[1].max(qi)];
         }
-        let err = self.model.pose_error(&self.scenario.task, s, q);
-        cert.max_path_error = cert
-            .max_path_error
-            .max(if err.is_finite() { err } else { f64::INFINITY });
+        if let Some(s) = s {
+            let err = self.model.pose_error(&self.scenario.task, s, q);
+            cert.max_path_error = cert
+                .max_path_error
+                .max(if err.is_finite() { err } else { f64::INFINITY });
+        }
         cert.points_checked += 1;
     }
 
@@ -694,8 +704,13 @@ impl Check<'_> {
                     speed * sample.t
                 }
             };
-            self.point(sample.t, s, &sample.q, &sample.qd, &sample.qdd);
+            let on_path = self.on_path.contains(&k);
+            self.point(sample.t, on_path.then_some(s), &sample.q, &sample.qd, &sample.qdd);
             self.torque_residuals(k, &sample.tau);
+            self.orientation(k, &sample.q, sample.orientation.as_ref());
+            if !on_path {
+                continue;
+            }
             let cert = &mut self.cert;
             // Hand velocity and acceleration of the written rates against the path's; the first
             // of two rows at one time is the left limit.
@@ -717,7 +732,6 @@ impl Check<'_> {
             } else {
                 rate_err
             });
-            self.orientation(k, &sample.q, sample.orientation.as_ref());
         }
         let first = &samples[0];
         let last = &samples[samples.len() - 1];
@@ -792,7 +806,8 @@ impl Check<'_> {
                     Some(rest) => rest.s_within(a, b, h, u),
                     None => self.speed * (a.t + u * h),
                 };
-                self.point(a.t + u * h, s, &q, &qd, &qdd);
+                let on_path = self.on_path.contains(&k) || self.on_path.contains(&(k + 1));
+                self.point(a.t + u * h, on_path.then_some(s), &q, &qd, &qdd);
             }
             if rate_limited {
                 self.torque_rates(h, a, b);
@@ -987,6 +1002,11 @@ impl CheckedModel {
         tau
     }
 
+    /// The hand (tool) point at q, z = 0 for a planar arm; `None` where q has no tool frame.
+    pub fn hand(&self, q: &[f64]) -> Option<[f64; 3]> {
+        self.0.hand(q).map(|p| [p.x, p.y, p.z])
+    }
+
     /// The tool frame's orientation at q, [x, y, z, w] with its sign nearest `previous`; `None`
     /// for a planar arm.
     pub fn tool_orientation(&self, q: &[f64], previous: Option<&[f64; 4]>) -> Option<[f64; 4]> {
@@ -1020,7 +1040,7 @@ pub fn certify_instants(scenario: &Scenario, speed: f64, instants: &[JointInstan
             ));
             return check.cert;
         }
-        check.point(p.t, p.s, &p.q, &p.qd, &p.qdd);
+        check.point(p.t, p.on_path.then_some(p.s), &p.q, &p.qd, &p.qdd);
         check.torque_residuals(k, &p.tau);
         check.orientation(k, &p.q, p.orientation.as_ref());
     }
@@ -1046,6 +1066,10 @@ pub fn linear_deviation(
     let mut angle: Option<f64> = None;
     for pair in instants.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
+        // A transfer has no path to deviate from.
+        if !(a.on_path && b.on_path) {
+            continue;
+        }
         for m in 1..=fractions {
             let u = m as f64 / (fractions + 1) as f64;
             let q: Vec<f64> = a.q.iter().zip(&b.q).map(|(x, y)| x + u * (y - x)).collect();

@@ -125,6 +125,15 @@ pub fn export(plan: &Plan, period: f64, allow_moving_ends: bool) -> Result<Expor
     let short = duration - steps * period > 1e-9 * period;
     let holds_end = short && ends_at_rest;
     let count = steps as usize + 1 + usize::from(holds_end);
+    // The instants of a transfer follow no path: before the first sample on it or after the last.
+    let path = crate::motion::certificate::on_path(&plan.scenario, samples);
+    let (on_from, on_to) = match (
+        samples.get(path.start),
+        path.end.checked_sub(1).and_then(|k| samples.get(k)),
+    ) {
+        (Some(a), Some(b)) => (a.t, b.t),
+        _ => (f64::INFINITY, f64::NEG_INFINITY),
+    };
     let mut points: Vec<JointInstant> = Vec::with_capacity(count);
     for k in 0..count {
         let t = k as f64 * period;
@@ -144,6 +153,7 @@ pub fn export(plan: &Plan, period: f64, allow_moving_ends: bool) -> Result<Expor
             qdd,
             tau,
             orientation,
+            on_path: (on_from..=on_to).contains(&(first.t + t.min(duration))),
         });
     }
     let certificate = certify_instants(&plan.scenario, plan.speed, &points);

@@ -143,6 +143,14 @@ pub struct RunTimes {
     pub lead_out: f64,
     /// The whole motion's time (s), from rest to rest.
     pub duration: f64,
+    /// The interval [0, t] (s) of the transfer from `run.start` to the run-in's start; absent
+    /// without `run.start` (or when the run-in starts there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transfer_in: Option<[f64; 2]>,
+    /// The interval (s) of the transfer from the run-out's end to `run.end`; absent without
+    /// `run.end`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transfer_out: Option<[f64; 2]>,
 }
 
 impl Motion {

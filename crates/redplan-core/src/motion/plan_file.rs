@@ -143,9 +143,13 @@ impl Plan {
         // A motion from rest to rest runs at v only over the seam: the certificate checks its
         // timing and its ends.
         let at_rest = self.scenario.run.at_rest();
+        // A transfer's samples follow no path: the certificate checks their motion.
+        let on_path = crate::motion::certificate::on_path(&self.scenario, &self.samples);
         for (k, sample) in self.samples.iter().enumerate() {
             if at_rest {
-                hand.check(k, sample)?;
+                if on_path.contains(&k) {
+                    hand.check(k, sample)?;
+                }
                 continue;
             }
             if !at_most((sample.s - v * sample.t).abs(), slack) {

@@ -70,4 +70,6 @@ pub struct JointInstant {
     pub tau: Vec<f64>,
     /// The tool frame's orientation [x, y, z, w], for a spatial arm.
     pub orientation: Option<[f64; 4]>,
+    /// False in a transfer (from `run.start`, to `run.end`), where the hand follows no path.
+    pub on_path: bool,
 }

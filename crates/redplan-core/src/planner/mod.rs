@@ -244,6 +244,7 @@ fn run<const N: usize, T: ArmTask<N>>(
 pub fn prepare(scenario: &Scenario, kind: PlannerKind) -> Result<(PreparedTask, ScenarioPath)> {
     let (task, path) = crate::task::prepare(scenario)?;
     run::check_supported(scenario)?;
+    run::transfer::check_supported(scenario)?;
     // The greedy path finding and the pseudo-inverse controller run forward from a start state
     // with no say over where they end, so they cannot promise a loop; a constant orientation on a
     // closed path always loops, and the global planner imposes the loop.
@@ -402,6 +403,7 @@ fn with_ends<const N: usize, T: ArmTask<N>>(
         return Ok(plan);
     }
     let (samples, times) = run::add_ends(task, scenario, path, motion, std::mem::take(&mut plan.samples))?;
+    let (samples, times) = run::transfer::add_transfers(task, scenario, samples, times)?;
     let certificate = certify(scenario, plan.speed, &samples);
     if !certificate.ok {
         return Err(Error::NoMotionFound {

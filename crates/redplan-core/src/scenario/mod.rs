@@ -243,6 +243,7 @@ impl Scenario {
         }
         self.planner.validate()?;
         self.run.validate(self.planner.periodic)?;
+        self.run.validate_configurations(&arm.joint_limits())?;
         crate::scenario::budget::check_all(self, path.length())
     }
 }
@@ -303,6 +304,8 @@ impl Scenario {
         }
         self.planner.validate()?;
         self.run.validate(self.planner.periodic)?;
+        self.run
+            .validate_configurations(&arm.joint_limits(urdf.velocity_limits))?;
         crate::scenario::budget::check_all(self, seam.length())
     }
 }

@@ -4,7 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result, finite};
+use crate::error::{Error, Result, compact, finite};
+use crate::limits::JointLimits;
 
 /// Where the motion starts and ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -19,7 +20,7 @@ pub enum Ends {
 }
 
 /// The `[run]` table.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunSpec {
     /// `"seam"` (the default) or `"rest"`.
@@ -38,6 +39,20 @@ pub struct RunSpec {
     /// Length (m) travelled at the seam speed on the tangent line just after the seam.
     #[serde(skip_serializing_if = "is_zero")]
     pub lead_out: f64,
+    /// The joint configuration (rad, m for a prismatic joint) the arm starts from at rest: a
+    /// transfer in joint space takes it to the run-in's start; none: the motion starts there.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub start: Option<Vec<f64>>,
+    /// The joint configuration the arm comes to rest at after the run-out, by a transfer from
+    /// the run-out's end; none: the motion ends there.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub end: Option<Vec<f64>>,
+}
+
+/// A configuration as written in a message: `[0, -1.57, 1.57]`.
+pub fn list_text(q: &[f64]) -> String {
+    let values: Vec<String> = q.iter().map(|x| crate::error::compact_exact(*x)).collect();
+    format!("[{}]", values.join(", "))
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -56,6 +71,57 @@ impl RunSpec {
     /// True when the motion starts and ends at rest.
     pub fn at_rest(&self) -> bool {
         self.ends == Ends::Rest
+    }
+
+    /// The given configurations, each with its field name: `run.start`, `run.end`.
+    pub fn configurations(&self) -> impl Iterator<Item = (&'static str, &[f64])> {
+        [("run.start", &self.start), ("run.end", &self.end)]
+            .into_iter()
+            .filter_map(|(field, q)| q.as_deref().map(|q| (field, q)))
+    }
+
+    /// Checks `run.start` and `run.end` against the arm's joints: one finite value per joint,
+    /// within its position limits, and only for a motion from rest to rest. (Whether they keep
+    /// the collision clearance is asked where the collision model is built.)
+    pub fn validate_configurations(&self, limits: &[JointLimits]) -> Result<()> {
+        for (field, q) in self.configurations() {
+            let text = || list_text(q);
+            if !self.at_rest() {
+                return Err(Error::invalid(
+                    field,
+                    text(),
+                    "means something only for a motion from rest to rest: set run.ends = \"rest\"",
+                ));
+            }
+            if q.len() != limits.len() {
+                return Err(Error::invalid(
+                    field,
+                    text(),
+                    format!(
+                        "needs one value per joint of the arm: {} values, not {}",
+                        limits.len(),
+                        q.len()
+                    ),
+                ));
+            }
+            for (i, (&qi, limit)) in q.iter().zip(limits).enumerate() {
+                finite(&format!("{field}[{i}]"), qi)?;
+                if !limit.admits_position(qi) {
+                    return Err(Error::invalid(
+                        field,
+                        text(),
+                        format!(
+                            "joint {} at {} is outside its position limits [{}, {}]",
+                            i + 1,
+                            compact(qi),
+                            compact(limit.position_min),
+                            compact(limit.position_max)
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Checks every length; lengths and leads only mean something with `ends = "rest"`.

@@ -7,6 +7,7 @@
 //! The shortest run-in that reaches v is found by bisection on its length.
 
 pub mod topp;
+pub mod transfer;
 
 use crate::error::{Error, Result, compact};
 use crate::motion::{Motion, RunTimes, Sample};
@@ -636,6 +637,8 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         lead_in: run.lead_in,
         lead_out: run.lead_out,
         duration,
+        transfer_in: None,
+        transfer_out: None,
     };
     Ok((out, times))
 }

@@ -119,8 +119,8 @@ const BISECTIONS: usize = 60;
 /// Doublings of the bracket when searching for the largest x.
 const DOUBLINGS: usize = 80;
 
-/// From rest at the first grid point to x = `target` at the last, on a grid of step `step`:
-/// the time-optimal profile, or why none exists.
+/// From rest at the first grid point to x = `target` at the last (0: rest again), on a grid of
+/// step `step`: the time-optimal profile, or why none exists.
 pub fn from_rest(stages: &[Stage], step: f64, target: f64) -> Result<Profile, Shortfall> {
     let n = stages.len();
     if n < 2 {
@@ -160,8 +160,9 @@ pub fn from_rest(stages: &[Stage], step: f64, target: f64) -> Result<Profile, Sh
         if uk < lo - 1e-9 * lo.abs().max(1.0) || next < 0.0 {
             return Err(Shortfall::Blocked(k));
         }
-        if next <= 0.0 {
-            // Stuck at rest: the limits let the hand not move off.
+        if next <= 0.0 && !(target == 0.0 && k + 2 == n) {
+            // Stuck at rest: the limits let the hand not move off (a target of rest is
+            // reached on the last step only).
             return Err(Shortfall::Blocked(k));
         }
         x[k + 1] = next;
