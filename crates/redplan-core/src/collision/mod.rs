@@ -62,6 +62,15 @@ impl Model {
         }
     }
 
+    /// The closest pair at joint angles `q` when it is closer than the clearance.
+    pub fn too_close(&self, q: &[f64]) -> Option<Closest> {
+        let closest = match self.closest_of_angles(q) {
+            (Some(a), Some(b)) => a.min(b),
+            (a, b) => a.or(b)?,
+        };
+        (closest.distance < self.clearance()).then_some(closest)
+    }
+
     /// Per joint, the farthest any point after it is from its axis (m).
     pub fn reaches(&self) -> Vec<f64> {
         match self {

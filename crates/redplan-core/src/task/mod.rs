@@ -273,6 +273,7 @@ impl PreparedTask {
 /// together, leaving 0 or 1 redundant degrees of freedom.
 pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, ScenarioPath)> {
     scenario.validate()?;
+    clear_configurations(scenario)?;
     if let Some(urdf) = scenario.arm.urdf() {
         let seam = scenario.build_seam()?;
         let task = build_spatial(scenario, urdf, &seam)?;
@@ -281,6 +282,31 @@ pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, ScenarioPath)> {
     let path = scenario.build_path()?;
     let task = build(scenario, &path)?;
     Ok((task, ScenarioPath::Planar(path)))
+}
+
+/// Refuses a `run.start` or `run.end` closer to an obstacle, or its links closer to each other,
+/// than the collision clearance.
+fn clear_configurations(scenario: &Scenario) -> Result<()> {
+    if scenario.run.configurations().next().is_none() {
+        return Ok(());
+    }
+    let Some(model) = crate::collision::Model::of(scenario)? else {
+        return Ok(());
+    };
+    for (field, q) in scenario.run.configurations() {
+        if let Some(c) = model.too_close(q) {
+            return Err(Error::invalid(
+                field,
+                crate::scenario::run::list_text(q),
+                format!(
+                    "puts {} ({} m away)",
+                    crate::collision::describe(model.names(&c.pair), &c.pair, model.clearance()),
+                    crate::error::compact(c.distance)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl PreparedTask {

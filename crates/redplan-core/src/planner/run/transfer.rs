@@ -8,7 +8,7 @@
 //! clearance is measured on the timing's grid and proven between the samples by the certificate.
 
 use super::topp::{self, Shortfall, Stage, TorqueRow};
-use crate::collision::{Closest, Model};
+use crate::collision::Model;
 use crate::error::{Error, Result, compact};
 use crate::motion::certificate::CheckedModel;
 use crate::motion::{RunTimes, Sample};
@@ -23,9 +23,8 @@ const MIN_STEPS: usize = 200;
 const MAX_STEPS: usize = 4000;
 
 /// Refuses what a transfer cannot be planned for: torque-rate limits (the transfer's path
-/// acceleration jumps, so its torques do), a model-error box (it is timed against the nominal
-/// model), and a given configuration closer to an obstacle or to the arm itself than the
-/// clearance. Ok without `run.start` and `run.end`.
+/// acceleration jumps, so its torques do) and a model-error box (it is timed against the
+/// nominal model). Ok without `run.start` and `run.end`.
 pub fn check_supported(scenario: &Scenario) -> Result<()> {
     let run = &scenario.run;
     let Some((field, q)) = run.configurations().next() else {
@@ -45,33 +44,13 @@ pub fn check_supported(scenario: &Scenario) -> Result<()> {
             "a transfer is timed against the nominal model: remove [planner.model_error] or leave out run.start and run.end",
         ));
     }
-    let Some(model) = Model::of(scenario)? else {
-        return Ok(());
-    };
-    for (field, q) in run.configurations() {
-        if let Some(c) = too_close(&model, q) {
-            return Err(Error::invalid(
-                field,
-                list_text(q),
-                format!(
-                    "puts {} ({} m away)",
-                    crate::collision::describe(model.names(&c.pair), &c.pair, model.clearance()),
-                    compact(c.distance)
-                ),
-            ));
-        }
-    }
     Ok(())
 }
 
-/// The closest pair at q when it is closer than the clearance.
-fn too_close(model: &Model, q: &[f64]) -> Option<Closest> {
-    let (obstacle, links) = model.closest_of_angles(q);
-    let closest = match (obstacle, links) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, b) => a.or(b),
-    }?;
-    (closest.distance < model.clearance()).then_some(closest)
+/// A configuration in a message about a place along a transfer: `[0.1235, -1.6423]`.
+fn rounded(q: &[f64]) -> String {
+    let values: Vec<String> = q.iter().map(|x| compact(*x)).collect();
+    format!("[{}]", values.join(", "))
 }
 
 /// One written row of a transfer: time from its start and the joint state.
@@ -121,7 +100,7 @@ fn transfer(
     for j in 0..=steps {
         let q = at(j);
         if let Some(model) = collision
-            && let Some(c) = too_close(model, &q)
+            && let Some(c) = model.too_close(&q)
         {
             return Err(Error::NoMotionFound {
                 reason: format!(
@@ -129,7 +108,7 @@ fn transfer(
                     crate::collision::describe(model.names(&c.pair), &c.pair, model.clearance()),
                     compact(c.distance),
                     compact(100.0 * j as f64 * step),
-                    list_text(&q),
+                    rounded(&q),
                     if what.contains("run.start") {
                         "run.start"
                     } else {
@@ -167,7 +146,7 @@ fn transfer(
             reason: format!(
                 "the straight {what} cannot keep the torque limits at {} % of the way, q = {} (the arm cannot be held or moved on there)",
                 compact(100.0 * k as f64 * step),
-                list_text(&at(k))
+                rounded(&at(k))
             ),
         }
     })?;
