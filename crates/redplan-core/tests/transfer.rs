@@ -75,6 +75,14 @@ fn assert_transfers(with: &Plan, without: &Plan, home: &[f64]) {
     assert_eq!(matched, without.samples.len());
 }
 
+/// The example planned from `home` and back, checked against its plan without.
+fn planned_from_home(name: &str, planner: PlannerKind, home: &[f64]) -> Plan {
+    let without = plan(&example(name), planner, &NoProgress).unwrap();
+    let with = plan(&with_home(example(name), home), planner, &NoProgress).unwrap();
+    assert_transfers(&with, &without, home);
+    with
+}
+
 /// rapier's inverse dynamics of the written motion: its torques agree with the plan's and stay
 /// within the limits, the transfers included.
 fn assert_engine_torques(plan: &Plan, settings: &ReplaySettings) {
@@ -91,18 +99,11 @@ fn assert_engine_torques(plan: &Plan, settings: &ReplaySettings) {
 #[test]
 fn the_paper_cell_from_a_home_configuration_and_back_certifies() {
     let home = [0.0, -1.2, 2.0];
-    let without = plan(&example("paper-cell"), PlannerKind::Paper, &NoProgress).unwrap();
-    let with = plan(
-        &with_home(example("paper-cell"), &home),
-        PlannerKind::Paper,
-        &NoProgress,
-    )
-    .unwrap();
-    assert_transfers(&with, &without, &home);
+    let with = planned_from_home("paper-cell", PlannerKind::Paper, &home);
     // The hand written where q puts it in the transfers too.
+    let arm = with.scenario.planar_arm("test").unwrap();
     for x in &with.samples {
-        let arm = with.scenario.planar_arm("test").unwrap();
-        let hand = forward_kinematics(&arm, &x.q);
+        let hand = forward_kinematics(arm, &x.q);
         assert!((hand[0] - x.x).abs() < 1e-12 && (hand[1] - x.y).abs() < 1e-12);
     }
     assert_engine_torques(&with, &ReplaySettings::default());
@@ -112,14 +113,7 @@ fn the_paper_cell_from_a_home_configuration_and_back_certifies() {
 #[test]
 fn the_ur5_weld_cell_from_its_home_configuration_and_back_certifies() {
     let home = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0];
-    let without = plan(&example("ur5-weld-cell"), PlannerKind::Fixed, &NoProgress).unwrap();
-    let with = plan(
-        &with_home(example("ur5-weld-cell"), &home),
-        PlannerKind::Fixed,
-        &NoProgress,
-    )
-    .unwrap();
-    assert_transfers(&with, &without, &home);
+    let with = planned_from_home("ur5-weld-cell", PlannerKind::Fixed, &home);
     let clearance = with.scenario.collision.as_ref().unwrap().clearance;
     assert!(with.certificate.proven_clearance.unwrap() >= clearance);
     assert_engine_torques(&with, &ReplaySettings::quick());

@@ -170,3 +170,20 @@ def test_the_ur5_weld_cell_s_500_hz_export_keeps_every_limit_pinocchio_and_coal_
     speeds = spatial_checks(plan, scenario.to_dict())
     assert len(speeds) >= 50
     np.testing.assert_allclose(speeds, plan.speed, rtol=1e-6)
+
+
+def test_the_ur5_weld_cell_from_home_and_back_keeps_every_limit_pinocchio_and_coal_compute() -> None:
+    home = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
+    scenario = redplan.Scenario.example("ur5-weld-cell")
+    scenario.update({"run": {"ends": "rest", "start": home, "end": home}})
+    plan = redplan.plan(scenario, "fixed")
+    assert plan.feasible and plan.run is not None
+    assert plan.run["transfer_in"][0] == 0.0
+    assert plan.run["transfer_out"][1] == plan.run["duration"]
+    speeds = spatial_checks(plan, scenario.to_dict())
+    assert len(speeds) >= 50
+    np.testing.assert_allclose(speeds, plan.speed, rtol=1e-6)
+    # The export starts at home and ends there, at rest (spatial_checks asserts the rest).
+    _, q, _, _, _ = exported_points(plan)
+    np.testing.assert_allclose(q[0], home, atol=1e-12)
+    np.testing.assert_allclose(q[-1], home, atol=1e-12)

@@ -108,7 +108,7 @@ impl Plan {
             (Some(run), Some(found)) => {
                 let slack = ARC_TOLERANCE * (1.0 + run.duration.abs());
                 if (0..2).all(|i| at_most((run.seam_interval[i] - found[i]).abs(), slack)) {
-                    Ok(())
+                    self.check_transfers(run, slack)
                 } else {
                     Err(Error::invalid(
                         "run.seam_interval",
@@ -131,6 +131,43 @@ impl Plan {
                 "a plan from rest to rest (scenario run.ends = \"rest\") names its seam interval",
             )),
         }
+    }
+
+    /// The transfers the plan names lie where its samples leave the path (docs/outputs.md).
+    fn check_transfers(&self, run: &crate::motion::RunTimes, slack: f64) -> Result<()> {
+        let on = crate::motion::certificate::on_path(&self.scenario, &self.samples);
+        let (Some(first), Some(last)) = (self.samples.first(), self.samples.last()) else {
+            return Ok(());
+        };
+        let t = |k: usize| self.samples.get(k).map_or(f64::NAN, |x| x.t);
+        let found = [
+            (
+                "run.transfer_in",
+                run.transfer_in,
+                (on.start > 0).then(|| [first.t, t(on.start)]),
+            ),
+            (
+                "run.transfer_out",
+                run.transfer_out,
+                (on.end < self.samples.len()).then(|| [t(on.end.wrapping_sub(1)), last.t]),
+            ),
+        ];
+        for (field, named, found) in found {
+            let agree = match (named, found) {
+                (None, None) => true,
+                (Some(a), Some(b)) => (0..2).all(|i| at_most((a[i] - b[i]).abs(), slack)),
+                _ => false,
+            };
+            if !agree {
+                let text = |x: Option<[f64; 2]>| x.map_or("none".to_string(), |[a, b]| format!("[{a}, {b}]"));
+                return Err(Error::invalid(
+                    field,
+                    text(named),
+                    format!("the samples hold the hand off the path over {}", text(found)),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// s = v t, the whole path covered, and the written hand where the path and the written q

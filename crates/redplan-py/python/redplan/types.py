@@ -72,17 +72,24 @@ class Certificate(_CertificateKeys, total=False):
     seam_interval: List[float]
 
 
-class RunTimes(TypedDict):
-    """``Plan.run``, for a motion from rest to rest: where the seam lies in time
-    (``seam_interval`` [t0, t1], s), the lengths (m) of the run-in, run-out, lead-in and
-    lead-out, and the whole motion's ``duration`` (s)."""
-
+class _RunTimesKeys(TypedDict):
     seam_interval: List[float]
     run_in_length: float
     run_out_length: float
     lead_in: float
     lead_out: float
     duration: float
+
+
+class RunTimes(_RunTimesKeys, total=False):
+    """``Plan.run``, for a motion from rest to rest: where the seam lies in time
+    (``seam_interval`` [t0, t1], s), the lengths (m) of the run-in, run-out, lead-in and
+    lead-out, and the whole motion's ``duration`` (s); with ``run.start`` / ``run.end`` the
+    intervals [t0, t1] (s) of the transfers from and to them (``transfer_in``,
+    ``transfer_out``)."""
+
+    transfer_in: List[float]
+    transfer_out: List[float]
 
 
 class Contender(TypedDict):

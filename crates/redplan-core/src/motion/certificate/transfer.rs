@@ -50,7 +50,7 @@ pub(super) fn check_ends(scenario: &Scenario, samples: &[Sample], failures: &mut
         } else {
             f64::INFINITY
         };
-        if !(gap <= CONFIGURATION_TOLERANCE) {
+        if gap.is_nan() || gap > CONFIGURATION_TOLERANCE {
             failures.push(format!("the {which} sample's q is {gap:.3e} from {field}"));
         }
     }
