@@ -48,6 +48,10 @@ fn a_bad_start_or_end_exits_2_naming_the_field() {
         redplan(&["scenario", "--check", file.arg()]).assert_exit(2, &[field, words]);
         redplan(&["plan", file.arg(), "-q"]).assert_exit(2, &[field, words]);
     }
+    // The flags name themselves.
+    let cell = TempFile::new("cell.toml", &example("paper-cell"));
+    redplan(&["plan", cell.arg(), "-q", "--start", "0,1"]).assert_exit(2, &["--start", "3 values"]);
+    redplan(&["plan", cell.arg(), "-q", "--end=-0.3,nan,1"]).assert_exit(2, &["--end", "finite"]);
     // Only from rest to rest.
     let seam = example("ur5-weld-cell").replace("ends = \"rest\"", &format!("ends = \"seam\"\nend = {home}"));
     let file = TempFile::new("transfer.toml", &seam);
@@ -68,17 +72,16 @@ fn a_transfer_through_an_obstacle_exits_1_naming_it() {
 
 #[test]
 fn a_plan_from_home_exports_from_home_at_rest() {
-    let file = TempFile::new(
-        "home.toml",
-        &with_run("paper-cell", "start = [0.0, -1.2, 2.0]\nend = [-0.3, -1.4, 2.2]"),
-    );
+    let file = TempFile::new("home.toml", &with_run("paper-cell", "start = [0.0, -1.2, 2.0]"));
     let out = TempFile::new("home.json", "");
+    // The scenario's start, the flag's end.
     let run = redplan(&[
         "plan",
         file.arg(),
         "-q",
         "--bound-budget",
         "0",
+        "--end=-0.3,-1.4,2.2",
         "--out",
         out.arg(),
     ]);

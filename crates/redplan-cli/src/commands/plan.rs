@@ -40,6 +40,24 @@ pub struct PlanArgs {
     /// (the scenario's `[run]` table, `ends`); `seam`: the seam alone.
     #[arg(long, value_name = "ENDS", value_parser = parse_ends)]
     pub ends: Option<redplan_core::scenario::Ends>,
+    /// Start at rest from this joint configuration, one value per joint (rad; m for a prismatic
+    /// joint), comma-separated (`--start=-0.5,1.2,0`): the scenario's `[run] start`, reached by a
+    /// transfer in joint space; needs a motion from rest to rest.
+    #[arg(
+        long,
+        value_name = "Q,..",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    pub start: Option<Vec<f64>>,
+    /// Come to rest at this joint configuration after the run-out (the scenario's `[run] end`).
+    #[arg(
+        long,
+        value_name = "Q,..",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    pub end: Option<Vec<f64>>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -69,6 +87,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
             .validate(scenario.planner.periodic)
             .map_err(|e| anyhow::Error::new(e).context("--ends"))?;
     }
+    if let Some(q) = &args.start {
+        scenario.run.start = Some(q.clone());
+    }
+    if let Some(q) = &args.end {
+        scenario.run.end = Some(q.clone());
+    }
+    check_configuration_flags(args, &scenario)?;
     let kind = args.planner.unwrap_or(PlannerKind::Paper);
     // Outputs that cannot be written are found now, not after the search.
     for file in [&args.out, &args.csv, &args.verify_csv].into_iter().flatten() {
@@ -142,6 +167,29 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<Outcome> {
         return verify_plan(&plan, &args.engine, args.verify_csv.as_ref());
     }
     Ok(Outcome::Success)
+}
+
+/// `--start` and `--end` against the arm's joints, each named by its flag.
+fn check_configuration_flags(args: &PlanArgs, scenario: &redplan_core::Scenario) -> anyhow::Result<()> {
+    if args.start.is_none() && args.end.is_none() {
+        return Ok(());
+    }
+    let limits = match &scenario.arm {
+        redplan_core::scenario::ArmSpec::Planar(arm) => arm.joint_limits(),
+        redplan_core::scenario::ArmSpec::Urdf(urdf) => urdf.load()?.joint_limits(urdf.velocity_limits),
+    };
+    for (flag, given) in [("--start", &args.start), ("--end", &args.end)] {
+        let Some(q) = given else { continue };
+        let alone = redplan_core::scenario::RunSpec {
+            start: (flag == "--start").then(|| q.clone()),
+            end: (flag == "--end").then(|| q.clone()),
+            ..scenario.run.clone()
+        };
+        alone
+            .validate_configurations(&limits)
+            .map_err(|e| anyhow::Error::new(e).context(flag))?;
+    }
+    Ok(())
 }
 
 /// `--ends`: `rest` or `seam`.

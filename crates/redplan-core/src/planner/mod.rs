@@ -370,6 +370,7 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
                         }
                         return Ok((plan, retimed));
                     }
+                    Err(e) if run::transfer::is_failure(&e) => return Err(e),
                     Err(e) => {
                         last_failure = match e {
                             Error::NoMotionFound { reason } => reason,

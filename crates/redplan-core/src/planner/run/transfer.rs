@@ -22,6 +22,15 @@ const GRID_TRAVEL: f64 = 1e-3;
 const MIN_STEPS: usize = 200;
 const MAX_STEPS: usize = 4000;
 
+/// How the failure of a transfer begins.
+const FAILURE: &str = "the straight";
+
+/// True for the failure of a transfer: a slower seam moves the run-in's start too little to
+/// change it, so the planner does not try one.
+pub fn is_failure(error: &Error) -> bool {
+    matches!(error, Error::NoMotionFound { reason } if reason.starts_with(FAILURE))
+}
+
 /// Refuses what a transfer cannot be planned for: torque-rate limits (the transfer's path
 /// acceleration jumps, so its torques do) and a model-error box (it is timed against the
 /// nominal model). Ok without `run.start` and `run.end`.
@@ -104,7 +113,7 @@ fn transfer(
         {
             return Err(Error::NoMotionFound {
                 reason: format!(
-                    "the straight {what} passes {} ({} m away) at {} % of the way, q = {}: choose another {}",
+                    "{FAILURE} {what} passes {} ({} m away) at {} % of the way, q = {}: choose another {}",
                     crate::collision::describe(model.names(&c.pair), &c.pair, model.clearance()),
                     compact(c.distance),
                     compact(100.0 * j as f64 * step),
@@ -144,7 +153,7 @@ fn transfer(
         };
         Error::NoMotionFound {
             reason: format!(
-                "the straight {what} cannot keep the torque limits at {} % of the way, q = {} (the arm cannot be held or moved on there)",
+                "{FAILURE} {what} cannot keep the torque limits at {} % of the way, q = {} (the arm cannot be held or moved on there)",
                 compact(100.0 * k as f64 * step),
                 rounded(&at(k))
             ),
