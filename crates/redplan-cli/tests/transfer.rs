@@ -48,6 +48,11 @@ fn a_bad_start_or_end_exits_2_naming_the_field() {
         redplan(&["scenario", "--check", file.arg()]).assert_exit(2, &[field, words]);
         redplan(&["plan", file.arg(), "-q"]).assert_exit(2, &[field, words]);
     }
+    // A transfer is timed against the nominal model.
+    let boxed = with_run("paper-cell", "start = [0.0, -1.2, 2.0]")
+        + "\n[planner.model_error]\nmass = 0.05\ncom = 0.0\ninertia = 0.0\n";
+    let file = TempFile::new("boxed.toml", &boxed);
+    redplan(&["plan", file.arg(), "-q"]).assert_exit(2, &["run.start", "nominal model"]);
     // The flags name themselves.
     let cell = TempFile::new("cell.toml", &example("paper-cell"));
     redplan(&["plan", cell.arg(), "-q", "--start", "0,1"]).assert_exit(2, &["--start", "3 values"]);
