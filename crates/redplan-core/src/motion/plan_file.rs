@@ -108,7 +108,7 @@ impl Plan {
             (Some(run), Some(found)) => {
                 let slack = ARC_TOLERANCE * (1.0 + run.duration.abs());
                 if (0..2).all(|i| at_most((run.seam_interval[i] - found[i]).abs(), slack)) {
-                    Ok(())
+                    self.check_transfers(run, slack)
                 } else {
                     Err(Error::invalid(
                         "run.seam_interval",
@@ -133,6 +133,43 @@ impl Plan {
         }
     }
 
+    /// The transfers the plan names lie where its samples leave the path (docs/outputs.md).
+    fn check_transfers(&self, run: &crate::motion::RunTimes, slack: f64) -> Result<()> {
+        let on = crate::motion::certificate::on_path(&self.scenario, &self.samples);
+        let (Some(first), Some(last)) = (self.samples.first(), self.samples.last()) else {
+            return Ok(());
+        };
+        let t = |k: usize| self.samples.get(k).map_or(f64::NAN, |x| x.t);
+        let found = [
+            (
+                "run.transfer_in",
+                run.transfer_in,
+                (on.start > 0).then(|| [first.t, t(on.start)]),
+            ),
+            (
+                "run.transfer_out",
+                run.transfer_out,
+                (on.end < self.samples.len()).then(|| [t(on.end.wrapping_sub(1)), last.t]),
+            ),
+        ];
+        for (field, named, found) in found {
+            let agree = match (named, found) {
+                (None, None) => true,
+                (Some(a), Some(b)) => (0..2).all(|i| at_most((a[i] - b[i]).abs(), slack)),
+                _ => false,
+            };
+            if !agree {
+                let text = |x: Option<[f64; 2]>| x.map_or("none".to_string(), |[a, b]| format!("[{a}, {b}]"));
+                return Err(Error::invalid(
+                    field,
+                    text(named),
+                    format!("the samples hold the hand off the path over {}", text(found)),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// s = v t, the whole path covered, and the written hand where the path and the written q
     /// put it, with the written eta the redundancy of q: one check for a planar arm and a spatial
     /// one, which differ only in [`WrittenHand`].
@@ -143,9 +180,13 @@ impl Plan {
         // A motion from rest to rest runs at v only over the seam: the certificate checks its
         // timing and its ends.
         let at_rest = self.scenario.run.at_rest();
+        // A transfer's samples follow no path: the certificate checks their motion.
+        let on_path = crate::motion::certificate::on_path(&self.scenario, &self.samples);
         for (k, sample) in self.samples.iter().enumerate() {
             if at_rest {
-                hand.check(k, sample)?;
+                if on_path.contains(&k) {
+                    hand.check(k, sample)?;
+                }
                 continue;
             }
             if !at_most((sample.s - v * sample.t).abs(), slack) {

@@ -386,6 +386,11 @@ impl CheckedModel {
         tau
     }
 
+    /// The hand (tool) point at q, z = 0 for a planar arm; `None` where q has no tool frame.
+    pub fn hand(&self, q: &[f64]) -> Option<[f64; 3]> {
+        self.0.hand(q).map(|p| [p.x, p.y, p.z])
+    }
+
     /// The tool frame's orientation at q, [x, y, z, w] with its sign nearest `previous`; `None`
     /// for a planar arm.
     pub fn tool_orientation(&self, q: &[f64], previous: Option<&[f64; 4]>) -> Option<[f64; 4]> {

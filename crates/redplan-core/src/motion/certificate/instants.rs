@@ -29,7 +29,7 @@ pub fn certify_instants(scenario: &Scenario, speed: f64, instants: &[JointInstan
             ));
             return check.cert;
         }
-        check.point(p.t, p.s, &p.q, &p.qd, &p.qdd);
+        check.point(p.t, p.on_path.then_some(p.s), &p.q, &p.qd, &p.qdd);
         check.torque_residuals(k, &p.tau);
         check.orientation(k, &p.q, p.orientation.as_ref());
     }
@@ -55,6 +55,10 @@ pub fn linear_deviation(
     let mut angle: Option<f64> = None;
     for pair in instants.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
+        // A transfer has no path to deviate from.
+        if !(a.on_path && b.on_path) {
+            continue;
+        }
         for m in 1..=fractions {
             let u = m as f64 / (fractions + 1) as f64;
             let q: Vec<f64> = a.q.iter().zip(&b.q).map(|(x, y)| x + u * (y - x)).collect();

@@ -8,6 +8,7 @@ mod arm;
 mod ends;
 mod instants;
 mod rates;
+mod transfer;
 
 use serde::{Deserialize, Serialize};
 
@@ -17,6 +18,7 @@ use ends::RestTiming;
 pub(crate) use ends::planar_point;
 pub use instants::{certify_instants, linear_deviation};
 use rates::{TorqueRates, rate_scales, torque_jumps};
+pub(crate) use transfer::on_path;
 
 use crate::limits::JointLimits;
 use crate::motion::sample::Sample;
@@ -134,6 +136,8 @@ fn certify_motion(scenario: &Scenario, speed: f64, samples: &[Sample], at_rest: 
         if check.rest.is_none() {
             return check.cert;
         }
+        check.on_path = transfer::on_path(scenario, samples);
+        transfer::check_ends(scenario, samples, &mut check.cert.failures);
     }
     check.cert.seam_interval = check.rest.as_ref().map(|r| r.seam_interval());
     if check.samples(samples) {
@@ -199,6 +203,7 @@ impl<'a> Check<'a> {
             worst: 0.0,
             tau,
             rest: None,
+            on_path: 0..count,
         })
     }
 }
@@ -249,6 +254,8 @@ struct Check<'a> {
     speed: f64,
     /// How s runs in time for a motion from rest to rest; `None`: s = v t throughout.
     rest: Option<RestTiming>,
+    /// The samples on the path: all but a transfer's.
+    on_path: std::ops::Range<usize>,
     model: CheckedArm,
     limits: Vec<JointLimits>,
     checked_box: Option<CheckedBox>,
@@ -264,8 +271,9 @@ impl Check<'_> {
         self.limits.iter().any(|l| l.torque_rate_max.is_some())
     }
 
-    /// Torques, speeds and the pose at one instant of the motion, with the hand at arc length s.
-    fn point(&mut self, t: f64, s: f64, q: &[f64], qd: &[f64], qdd: &[f64]) {
+    /// Torques, speeds and the pose at one instant of the motion, with the hand at arc length s
+    /// (`None` in a transfer, which has no path).
+    fn point(&mut self, t: f64, s: Option<f64>, q: &[f64], qd: &[f64], qdd: &[f64]) {
         let margin = self.scenario.planner.torque_margin;
         let cert = &mut self.cert;
         let tau = &mut self.tau;
@@ -313,10 +321,12 @@ impl Check<'_> {
         for (range, &qi) in cert.joint_range.iter_mut().zip(q) {
             *range = [range[0].min(qi), range[1].max(qi)];
         }
-        let err = self.model.pose_error(&self.scenario.task, s, q);
-        cert.max_path_error = cert
-            .max_path_error
-            .max(if err.is_finite() { err } else { f64::INFINITY });
+        if let Some(s) = s {
+            let err = self.model.pose_error(&self.scenario.task, s, q);
+            cert.max_path_error = cert
+                .max_path_error
+                .max(if err.is_finite() { err } else { f64::INFINITY });
+        }
         cert.points_checked += 1;
     }
 
@@ -348,8 +358,13 @@ impl Check<'_> {
                     speed * sample.t
                 }
             };
-            self.point(sample.t, s, &sample.q, &sample.qd, &sample.qdd);
+            let on_path = self.on_path.contains(&k);
+            self.point(sample.t, on_path.then_some(s), &sample.q, &sample.qd, &sample.qdd);
             self.torque_residuals(k, &sample.tau);
+            self.orientation(k, &sample.q, sample.orientation.as_ref());
+            if !on_path {
+                continue;
+            }
             let cert = &mut self.cert;
             // Hand velocity and acceleration of the written rates against the path's; the first
             // of two rows at one time is the left limit.
@@ -371,7 +386,6 @@ impl Check<'_> {
             } else {
                 rate_err
             });
-            self.orientation(k, &sample.q, sample.orientation.as_ref());
         }
         let first = &samples[0];
         let last = &samples[samples.len() - 1];
@@ -446,7 +460,8 @@ impl Check<'_> {
                     Some(rest) => rest.s_within(a, b, h, u),
                     None => self.speed * (a.t + u * h),
                 };
-                self.point(a.t + u * h, s, &q, &qd, &qdd);
+                let on_path = self.on_path.contains(&k) || self.on_path.contains(&(k + 1));
+                self.point(a.t + u * h, on_path.then_some(s), &q, &qd, &qdd);
             }
             if rate_limited {
                 self.torque_rates(h, a, b);
