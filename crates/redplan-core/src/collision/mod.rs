@@ -64,11 +64,7 @@ impl Model {
 
     /// The closest pair at joint angles `q` when it is closer than the clearance.
     pub fn too_close(&self, q: &[f64]) -> Option<Closest> {
-        let closest = match self.closest_of_angles(q) {
-            (Some(a), Some(b)) => a.min(b),
-            (a, b) => a.or(b)?,
-        };
-        (closest.distance < self.clearance()).then_some(closest)
+        smallest(self.closest_of_angles(q)).filter(|c| c.distance < self.clearance())
     }
 
     /// Per joint, the farthest any point after it is from its axis (m).
