@@ -76,6 +76,14 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
     crate::motion::plan_file::check_samples(samples, n)?;
     settings.check_work(samples[samples.len() - 1].t - samples[0].t, samples.len())?;
     let path = plan.scenario.build_path()?;
+    // A transfer from or to a given configuration has no path to keep.
+    let transfers: Vec<[f64; 2]> = plan
+        .run
+        .iter()
+        .flat_map(|r| [r.transfer_in, r.transfer_out])
+        .flatten()
+        .collect();
+    let off_path = |t: f64| transfers.iter().any(|[a, b]| *a <= t && t <= *b);
 
     let mut engine = EngineArm::new(arm)?;
     let joints = arm.joint_limits();
@@ -107,7 +115,11 @@ pub fn replay_with_arm(plan: &Plan, arm: &Arm, settings: &ReplaySettings) -> Res
                 q,
                 hand: hand.to_vec(),
                 hand_error,
-                path_error: Some(distance_to_path(&path, planned.s, hand)),
+                path_error: Some(if off_path(planned.t) {
+                    0.0
+                } else {
+                    distance_to_path(&path, planned.s, hand)
+                }),
                 rotation_error: None,
             })
         },
