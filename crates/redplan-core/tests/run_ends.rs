@@ -271,3 +271,42 @@ fn the_panda_circle_holding_the_whole_tool_frame_plans_from_rest_to_rest() {
     assert_rest_to_rest(&rest);
     assert_eq!(rest.speed, seam.speed);
 }
+
+#[test]
+fn the_pseudo_inverse_motion_from_rest_to_rest_certifies_at_its_seam_speed() {
+    // Its redundancy still turns fast at the seam's ends, so the joint path bends sharply on the
+    // short run-in and run-out: their rows must be dense enough near rest for the integration
+    // check, whatever the seam's own sample spacing.
+    let seam = plan(&Scenario::paper(), PlannerKind::Pinv, &NoProgress).expect("the seam plans");
+    let rest = plan(&paper_at_rest(), PlannerKind::Pinv, &NoProgress).expect("rest to rest plans");
+    assert_rest_to_rest(&rest);
+    assert_eq!(rest.speed, seam.speed);
+    assert!(certify(&rest.scenario, rest.speed, &rest.samples).ok);
+}
+
+#[test]
+fn a_run_out_that_would_pass_a_position_limit_is_searched_within_it_and_named() {
+    // paper-cell with joint 3 kept in [2.0, 3.3] rad: the fastest seam ends with joint 3 about
+    // 0.14 rad above its lower limit and turning towards it at ~39 rad/s, faster than its torque
+    // can stop it there; the search tries the lengths below the one that passes the limit and
+    // the next slower seam gets its run-out, every sample inside the limits.
+    let mut scenario = Scenario::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/paper-cell.toml"
+    ))
+    .unwrap();
+    let arm = scenario.arm.planar_mut().expect("paper-cell is planar");
+    arm.links[2].position_min = Some(2.0);
+    arm.links[2].position_max = Some(3.3);
+    let rest = plan(&scenario, PlannerKind::Paper, &NoProgress).expect("rest to rest plans");
+    assert_rest_to_rest(&rest);
+    assert!(
+        rest.samples.iter().all(|s| (2.0..=3.3).contains(&s.q[2])),
+        "joint 3 leaves [2.0, 3.3]"
+    );
+    let method = &rest.stats.method;
+    assert!(
+        method.contains("run-out") && method.contains("joint 3 past its position limit"),
+        "{method}"
+    );
+}

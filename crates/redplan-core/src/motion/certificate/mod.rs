@@ -17,7 +17,8 @@ use arm::{CheckedArm, CheckedBox};
 use ends::RestTiming;
 pub(crate) use ends::planar_point;
 pub use instants::{certify_instants, linear_deviation};
-use rates::{TorqueRates, rate_scales, torque_jumps};
+use rates::{TorqueRates, torque_jumps};
+pub(crate) use rates::{integration_residual, rate_scales};
 pub(crate) use transfer::on_path;
 
 use crate::limits::JointLimits;
@@ -106,7 +107,7 @@ const RATE_TOLERANCE: f64 = 1e-6;
 /// Written torque equals RNEA to this fraction of the limit.
 const TORQUE_RESIDUAL_TOLERANCE: f64 = 1e-9;
 /// Integrating qd and qdd between samples reproduces q and qd to this relative error.
-const INTEGRATION_TOLERANCE: f64 = 1e-3;
+pub(crate) const INTEGRATION_TOLERANCE: f64 = 1e-3;
 /// End and start of a periodic motion agree to this (rad, rad/s relative).
 const PERIODIC_TOLERANCE: f64 = 1e-6;
 /// A written tool orientation is the forward kinematics' to this angle (rad).
@@ -435,14 +436,8 @@ impl Check<'_> {
                 }
                 continue;
             }
-            for i in 0..n {
-                // Trapezoid rules with their end corrections; exact for quintics up to O(h^5).
-                let dq =
-                    a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i]) - b.q[i];
-                let dqd = a.qd[i] + h / 2.0 * (a.qdd[i] + b.qdd[i]) - b.qd[i];
-                let residual = (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale));
-                self.cert.max_integration_residual = self.cert.max_integration_residual.max(residual);
-            }
+            let residual = integration_residual(a, b, (qd_scale, qdd_scale));
+            self.cert.max_integration_residual = self.cert.max_integration_residual.max(residual);
             if let Some(rest) = &self.rest {
                 let residual = rest.interval_residual(k, (a, b), h, sdd_scale, &mut self.cert.failures);
                 self.cert.max_integration_residual = self.cert.max_integration_residual.max(residual);

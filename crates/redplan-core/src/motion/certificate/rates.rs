@@ -1,13 +1,27 @@
 //! Torque rates along the interpolant and torque jumps at knots, and the scales the residuals
-//! are measured against.
+//! are measured against, and the integration residual between two samples.
 
 use super::arm::CheckedArm;
 use super::{Certificate, TORQUE_RESIDUAL_TOLERANCE, quintic_hermite};
 use crate::limits::JointLimits;
 use crate::motion::sample::Sample;
 
+/// How far integrating the written qd and qdd from sample `a` misses q and qd at the next sample
+/// `b` (h > 0 s later), relative to h and the (qd, qdd) `scales` of the motion, over the joints.
+pub(crate) fn integration_residual(a: &Sample, b: &Sample, (qd_scale, qdd_scale): (f64, f64)) -> f64 {
+    let h = b.t - a.t;
+    (0..a.q.len())
+        .map(|i| {
+            // Trapezoid rules with their end corrections; exact for quintics up to O(h^5).
+            let dq = a.q[i] + h / 2.0 * (a.qd[i] + b.qd[i]) + h * h / 12.0 * (a.qdd[i] - b.qdd[i]) - b.q[i];
+            let dqd = a.qd[i] + h / 2.0 * (a.qdd[i] + b.qdd[i]) - b.qd[i];
+            (dq.abs() / (h * qd_scale)).max(dqd.abs() / (h * qdd_scale))
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The largest |qd| and |qdd| of the samples (at least 1e-9): the scales of the residuals.
-pub(super) fn rate_scales(samples: &[Sample]) -> (f64, f64) {
+pub(crate) fn rate_scales(samples: &[Sample]) -> (f64, f64) {
     let largest = |rows: &dyn Fn(&Sample) -> &[f64]| {
         samples
             .iter()

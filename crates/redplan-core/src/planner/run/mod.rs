@@ -10,6 +10,7 @@ pub mod topp;
 pub mod transfer;
 
 use crate::error::{Error, Result, compact};
+use crate::motion::certificate::{INTEGRATION_TOLERANCE, integration_residual, rate_scales};
 use crate::motion::{Motion, RunTimes, Sample};
 use crate::planar::kinematics::Elbow;
 use crate::planar::path::PathPoint;
@@ -85,6 +86,11 @@ struct Side {
     eta: [f64; 3],
     /// The stretch at the seam speed next to the seam (m).
     lead: f64,
+    /// Where the redundancy settles, as a fraction of the side's length, and the slope d eta/dw
+    /// it settles to: `None`, the cubic that is flat at the rest end; `Some((f, slope))`, the
+    /// quartic that brings d eta/dw to `slope` and d2 eta/dw2 to 0 at f of the length, eta
+    /// straight beyond.
+    hold: Option<(f64, f64)>,
 }
 
 /// The joint path at one point of a side, and its derivatives with respect to s.
@@ -111,10 +117,31 @@ impl Side {
         }
     }
 
+    /// The same line with the redundancy settled to `slope` at `fraction` of its length.
+    fn held(&self, fraction: f64, slope: f64) -> Side {
+        Side {
+            hold: Some((fraction, slope)),
+            ..*self
+        }
+    }
+
     /// eta and its first two derivatives with respect to w, on a side of total length `total`:
-    /// the cubic with the seam's eta, eta', eta'' at w = 0 and eta' = 0 at w = total.
+    /// with the seam's eta, eta', eta'' at w = 0, the cubic with eta' = 0 at w = total, or the
+    /// quartic with eta' = eta'' = 0 where the redundancy stops (eta held beyond).
     fn eta_at(&self, w: f64, total: f64) -> [f64; 3] {
         let [e0, g1, g2] = self.eta;
+        if let Some((fraction, slope)) = self.hold {
+            // eta - slope w settles: its slope g1 - slope goes to 0 with its curvature.
+            let d = fraction * total;
+            let (r, g1) = (w.min(d), g1 - slope);
+            let c2 = -(2.0 * g2 * d + 3.0 * g1) / (d * d);
+            let c3 = (2.0 * g1 + g2 * d) / (d * d * d);
+            return [
+                e0 + slope * w + r * (g1 + r * (g2 / 2.0 + r * (c2 / 3.0 + r * c3 / 4.0))),
+                slope + g1 + r * (g2 + r * (c2 + r * c3)),
+                g2 + r * (2.0 * c2 + r * 3.0 * c3),
+            ];
+        }
         let g3 = -2.0 * (g1 + g2 * total) / (total * total);
         [
             e0 + w * (g1 + w * (g2 / 2.0 + w * g3 / 6.0)),
@@ -226,8 +253,9 @@ enum SideFailure {
     TooSlow(f64),
     /// At s the limits leave no path acceleration.
     Blocked(f64),
-    /// At s the arm does not reach the line (or is singular there).
-    OutOfReach(f64),
+    /// At s the arm does not reach the line (or is singular there, or too close to an
+    /// obstacle); the joint (from 0) that passes its position limit there, when one does.
+    OutOfReach(f64, Option<usize>),
 }
 
 impl SideFailure {
@@ -243,8 +271,14 @@ impl SideFailure {
                 compact(length),
                 compact(*s)
             ),
-            SideFailure::OutOfReach(s) => format!(
-                "the {what} of {} m leaves the arm's reach (or meets a singularity) at s = {} m",
+            SideFailure::OutOfReach(s, Some(joint)) => format!(
+                "the {what} of {} m takes joint {} past its position limit at s = {} m",
+                compact(length),
+                joint + 1,
+                compact(*s)
+            ),
+            SideFailure::OutOfReach(s, None) => format!(
+                "the {what} of {} m leaves the arm's reach (or meets a singularity or an obstacle's clearance) at s = {} m",
                 compact(length),
                 compact(*s)
             ),
@@ -272,9 +306,9 @@ fn time_side<const N: usize, T: ArmTask<N>>(
         } else {
             total - j as f64 * step
         };
-        let knot = side
-            .knot(task, elbow, w, total)
-            .ok_or(SideFailure::OutOfReach(side.s_end + side.away * w))?;
+        let Some(knot) = side.knot(task, elbow, w, total) else {
+            return Err(out_of_reach(task, elbow, side, total, step));
+        };
         knots.push(knot);
     }
     let stages: Vec<Stage> = knots.iter().map(|k| stage(task, side, k, reserve)).collect();
@@ -290,6 +324,38 @@ fn time_side<const N: usize, T: ArmTask<N>>(
     }
 }
 
+/// Where a side of total length `total` first leaves the arm's reach going out from the seam
+/// (in steps of `step`), and the joint whose position limit it passes there, when the last pose
+/// within reach, moved on at its rates, passes one.
+fn out_of_reach<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    total: f64,
+    step: f64,
+) -> SideFailure {
+    let mut last: Option<Knot<N, T::Cache>> = None;
+    let mut w = 0.0;
+    while w <= total + 0.5 * step {
+        let at = w.min(total);
+        let s = side.s_end + side.away * at;
+        match side.knot(task, elbow, at, total) {
+            Some(knot) => last = Some(knot),
+            None => {
+                let joint = last.and_then(|k| {
+                    task.limits().iter().enumerate().position(|(i, limit)| {
+                        let q = k.pose.q[i] + k.q1[i] * (s - k.s);
+                        limit.has_position_limits() && !limit.admits_planned(q, task.angles_up_to_turns())
+                    })
+                });
+                return SideFailure::OutOfReach(s, joint);
+            }
+        }
+        w += step;
+    }
+    SideFailure::OutOfReach(side.s_end + side.away * total, None)
+}
+
 /// [`time_side`] with each of `sides` in turn (the same line, other continuations of eta): the
 /// first that times, or the first one's failure.
 fn time_side_any<const N: usize, T: ArmTask<N>>(
@@ -301,15 +367,70 @@ fn time_side_any<const N: usize, T: ArmTask<N>>(
     reserve: f64,
 ) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
     let mut first = None;
+    let mut past_limit = None;
     for side in sides {
         match time_side(task, elbow, side, speed, length, reserve) {
             Ok(timed) => return Ok(timed),
             Err(f) => {
+                if let SideFailure::OutOfReach(_, joint) = f {
+                    past_limit = Some(joint);
+                }
                 first.get_or_insert(f);
             }
         }
     }
+    // Continued on, the redundancy carries the arm out of its limits or into an obstacle: let
+    // it settle sooner, held or steering the joint off its limit. One that only falls short of
+    // the speed says a longer line may do.
+    if let Some(joint) = past_limit {
+        let mut slow: Option<SideFailure> = None;
+        for fraction in HOLD_FRACTIONS {
+            for slope in settling_slopes(task, elbow, &sides[0], joint) {
+                for side in sides {
+                    match time_side(task, elbow, &side.held(fraction, slope), speed, length, reserve) {
+                        Ok(timed) => return Ok(timed),
+                        Err(SideFailure::TooSlow(v)) => {
+                            if !matches!(slow, Some(SideFailure::TooSlow(best)) if best >= v) {
+                                slow = Some(SideFailure::TooSlow(v));
+                            }
+                        }
+                        Err(_) => {}
+                    }
+                }
+            }
+        }
+        if let Some(slow) = slow {
+            return Err(slow);
+        }
+    }
     Err(first.unwrap_or(SideFailure::Blocked(sides.first().map_or(0.0, |s| s.s_end))))
+}
+
+/// Where the redundancy settles on a side whose smooth continuation leaves the arm's reach, as
+/// fractions of its length, tried in order (the latest is the gentlest).
+const HOLD_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.125];
+
+/// The slopes d eta/dw the redundancy may settle to on a side: 0 (eta held), then, for the
+/// joint that passes its position limit, the slope that holds it still at the seam's end as the
+/// hand runs on along the line (the redundancy steering it off its limit).
+fn settling_slopes<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    joint: Option<usize>,
+) -> Vec<f64> {
+    let mut slopes = vec![0.0];
+    let (Some(i), Some(knot)) = (joint, side.knot(task, elbow, 0.0, 1.0)) else {
+        return slopes;
+    };
+    // dq/dw = away dq/ds at fixed eta + dq/deta d eta/dw.
+    let along = task.joint_rates(&knot.pose, &knot.point, 1.0, 0.0)[i] * side.away;
+    let per_eta = task.joint_rates(&knot.pose, &knot.point, 0.0, 1.0)[i];
+    let slope = -along / per_eta;
+    if slope.is_finite() && slope != 0.0 {
+        slopes.push(slope);
+    }
+    slopes
 }
 
 /// Ternary-search steps of [`balanced_curvature`] and the ranges they search (rad/m^2, m/s^2).
@@ -364,8 +485,9 @@ fn balanced_curvature<const N: usize, T: ArmTask<N>>(task: &T, elbow: Elbow, sid
 }
 
 /// The side of the given length, or the shortest that reaches the speed: doubling from
-/// [`SHORTEST_TRIED`] until one does (a failure other than a shortfall of speed ends the
-/// doubling: a longer line reaches farther out), then bisection.
+/// [`SHORTEST_TRIED`] until one does, then bisection. A line that leaves the arm's reach ends
+/// the doubling (a longer one reaches farther out): the lengths between it and the longest that
+/// fell short are searched for one that reaches the speed within reach.
 fn shortest_side<const N: usize, T: ArmTask<N>>(
     task: &T,
     elbow: Elbow,
@@ -402,10 +524,38 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
     let mut found = loop {
         match time_side_any(task, elbow, sides, speed, length, reserve) {
             Ok(timed) => break timed,
-            Err(f @ SideFailure::OutOfReach(_)) => {
-                // What the longest line within reach did says more than where reach ends.
-                let (f, length) = shortfall.unwrap_or((f, length));
-                return Err(fail(f, length, field));
+            Err(f @ SideFailure::OutOfReach(..)) => {
+                let Some((mut slow, short_length)) = shortfall else {
+                    return Err(fail(f, length, field));
+                };
+                // A line between the longest that fell short and this one may reach the speed
+                // before it leaves the arm's reach.
+                let (mut lo, mut hi) = (short_length, length);
+                let mut within = None;
+                for _ in 0..LENGTH_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    match time_side_any(task, elbow, sides, speed, mid, reserve) {
+                        Ok(timed) => {
+                            within = Some(timed);
+                            break;
+                        }
+                        Err(SideFailure::OutOfReach(..)) => hi = mid,
+                        Err(other) => (slow, lo) = (other, mid),
+                    }
+                }
+                match within {
+                    Some(timed) => break timed,
+                    None => {
+                        return Err(Error::NoMotionFound {
+                            reason: format!(
+                                "no {what} reaches the seam speed {} m/s: {}, and {} ({field})",
+                                compact(speed),
+                                slow.text(what, lo),
+                                f.text(what, length)
+                            ),
+                        });
+                    }
+                }
             }
             Err(f) if 2.0 * length > MAX_RUN_LENGTH => return Err(fail(f, length, field)),
             Err(f) => {
@@ -415,7 +565,7 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
             }
         }
     };
-    let mut long = length;
+    let mut long = found.length;
     for _ in 0..LENGTH_BISECTIONS {
         if short == 0.0 {
             break;
@@ -443,11 +593,15 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
     elbow: Elbow,
     timed: &Timed<N, T::Cache>,
     speed: f64,
-    longest: f64,
+    (longest, rates): (f64, (f64, f64)),
 ) -> Result<Vec<(f64, Sample)>> {
     let Timed {
         side, knots, profile, ..
     } = timed;
+    let scales = Scales {
+        rates,
+        reversed: side.away > 0.0,
+    };
     let total = timed.length + side.lead;
     let at = |w: f64| {
         side.knot(task, elbow, w, total)
@@ -477,10 +631,24 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
         let u = profile.u[j];
         let h = 2.0 * (knot.w - next.w) / (sd + profile.x[j + 1].sqrt());
         let inside = (h / longest).ceil().max(1.0) as usize;
-        for i in 1..inside {
-            let tau = h * i as f64 / inside as f64;
+        let t0 = t;
+        let at_tau = |tau: f64| -> Result<(f64, Sample)> {
             let w = knot.w - (sd * tau + u * tau * tau / 2.0);
-            rows.push((t + tau, row(task, path, &at(w)?, sd + u * tau, -side.away * u)));
+            Ok((t0 + tau, row(task, path, &at(w)?, sd + u * tau, -side.away * u)))
+        };
+        for i in 1..=inside {
+            let end = if i == inside {
+                (
+                    t0 + h,
+                    row(task, path, next, profile.x[j + 1].sqrt(), -side.away * u),
+                )
+            } else {
+                at_tau(h * i as f64 / inside as f64)?
+            };
+            refine(&mut rows, &end, scales, &|t: f64| at_tau(t - t0))?;
+            if i < inside {
+                rows.push(end);
+            }
         }
         t += h;
     }
@@ -490,12 +658,72 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
     // The lead at the seam speed, in steps no longer than the grid's.
     let steps = ((side.lead / GRID_STEP).ceil() as usize).max(2);
     let h = side.lead / steps as f64;
+    let t_lead = t;
+    let at_t = |t: f64| -> Result<(f64, Sample)> {
+        let w = (side.lead - speed * (t - t_lead)).max(0.0);
+        Ok((t, row(task, path, &at(w)?, speed, 0.0)))
+    };
     for m in 1..=steps {
         let w = if m == steps { 0.0 } else { side.lead - m as f64 * h };
         t += h / speed;
-        rows.push((t, row(task, path, &at(w)?, speed, 0.0)));
+        let end = (t, row(task, path, &at(w)?, speed, 0.0));
+        refine(&mut rows, &end, scales, &at_t)?;
+        rows.push(end);
     }
     Ok(rows)
+}
+
+/// The motion's (qd, qdd) scales of the integration residual, and whether a side's rows run
+/// against time (the run-out's, from its rest end towards the seam).
+#[derive(Debug, Clone, Copy)]
+struct Scales {
+    rates: (f64, f64),
+    reversed: bool,
+}
+
+/// The share of the certificate's integration tolerance the rows of a run-in keep between them
+/// (the certificate's scales, over the whole motion, are at least the seam's used here).
+const REFINED_RESIDUAL: f64 = 0.25;
+/// The most halvings of an interval between two rows.
+const MOST_HALVINGS: usize = 16;
+
+/// Rows between the last of `rows` and `end` (not pushed) where integrating the written rates
+/// between them misses by more than [`REFINED_RESIDUAL`] of the certificate's tolerance: near
+/// rest a joint path that bends fast in s makes qdd vary faster in time than a few of the
+/// seam's sample spacings resolve. `at` writes the row at a time inside.
+fn refine(
+    rows: &mut Vec<(f64, Sample)>,
+    end: &(f64, Sample),
+    scales: Scales,
+    at: &dyn Fn(f64) -> Result<(f64, Sample)>,
+) -> Result<()> {
+    fn fill(
+        rows: &mut Vec<(f64, Sample)>,
+        (a, b): (&(f64, Sample), &(f64, Sample)),
+        scales: Scales,
+        at: &dyn Fn(f64) -> Result<(f64, Sample)>,
+        depth: usize,
+    ) -> Result<()> {
+        let (mut sa, mut sb) = (a.1.clone(), b.1.clone());
+        (sa.t, sb.t) = (a.0, b.0);
+        if scales.reversed {
+            // The run-out's rows run against time.
+            std::mem::swap(&mut sa, &mut sb);
+            (sa.t, sb.t) = (-b.0, -a.0);
+        }
+        let residual = integration_residual(&sa, &sb, scales.rates);
+        if depth == 0 || b.0 <= a.0 || residual <= REFINED_RESIDUAL * INTEGRATION_TOLERANCE {
+            return Ok(());
+        }
+        let mid = at(0.5 * (a.0 + b.0))?;
+        fill(rows, (a, &mid), scales, at, depth - 1)?;
+        rows.push(mid.clone());
+        fill(rows, (&mid, b), scales, at, depth - 1)
+    }
+    let Some(start) = rows.last().cloned() else {
+        return Ok(());
+    };
+    fill(rows, (&start, end), scales, at, MOST_HALVINGS)
 }
 
 /// The written sample at a knot at path speed `sd` and acceleration `sdd` (along s, in time).
@@ -583,6 +811,7 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         end: path.at(0.0),
         eta: [first.eta, -first.eta_dot / v, first.eta_ddot / (v * v)],
         lead: run.lead_in,
+        hold: None,
     };
     let run_out = Side {
         s_end: length,
@@ -590,14 +819,16 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         end: path.at_left(length),
         eta: [last.eta, last.eta_dot / v, last.eta_ddot / (v * v)],
         lead: run.lead_out,
+        hold: None,
     };
     let elbow = motion.elbow;
     let timed_in = shortest_side(task, elbow, &run_in, v, run.run_in_length, reserve, "run-in")?;
     let timed_out = shortest_side(task, elbow, &run_out, v, run.run_out_length, reserve, "run-out")?;
     // Rows near rest no farther apart in time than a few of the seam's.
     let longest = ROW_SPACING * seam_last.t / seam.len().max(1) as f64;
-    let rows_in = side_rows(task, path, elbow, &timed_in, v, longest)?;
-    let rows_out = side_rows(task, path, elbow, &timed_out, v, longest)?;
+    let spacing = (longest, rate_scales(&seam));
+    let rows_in = side_rows(task, path, elbow, &timed_in, v, spacing)?;
+    let rows_out = side_rows(task, path, elbow, &timed_out, v, spacing)?;
     let t_in = rows_in.last().map_or(0.0, |(t, _)| *t);
     let t_out = rows_out.last().map_or(0.0, |(t, _)| *t);
     let mut out: Vec<Sample> = Vec::with_capacity(rows_in.len() + seam.len() + rows_out.len());
