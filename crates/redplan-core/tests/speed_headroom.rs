@@ -66,3 +66,41 @@ fn with_gravity_the_bisection_finds_more_headroom_than_the_first_motion() {
     assert!(worst(&best) < 0.5, "{}", worst(&best));
     assert!(best.stats.method.contains("bisection"), "{}", best.stats.method);
 }
+
+#[test]
+fn from_rest_to_rest_the_run_in_and_run_out_keep_the_seams_headroom() {
+    // Timed optimally against the whole torque limits, the run-in would saturate a torque and
+    // leave the whole motion no headroom, whatever the seam's; at a process speed it uses no
+    // more of the limits than the seam does, so the motions compare by the seam's headroom.
+    let v = 0.8;
+    let seam = most_headroom(&Scenario::paper(), v);
+    let mut scenario = Scenario::paper();
+    scenario.run.ends = redplan_core::scenario::Ends::Rest;
+    let rest = most_headroom(&scenario, v);
+    let run = rest.run.as_ref().expect("from rest to rest");
+    let headroom = rest.stats.headroom.unwrap();
+    assert!(headroom > 0.4, "{headroom}");
+    assert!((worst(&rest) - worst(&seam)).abs() < 1e-6 * worst(&seam) + 1e-9);
+    let limits: Vec<_> = rest
+        .scenario
+        .arm
+        .planar()
+        .unwrap()
+        .links
+        .iter()
+        .map(|l| (l.torque_min, l.torque_max))
+        .collect();
+    let ratio = |tau: &[f64]| {
+        tau.iter()
+            .zip(&limits)
+            .map(|(t, (lo, hi))| if *t >= 0.0 { t / hi } else { t / lo })
+            .fold(0.0, f64::max)
+    };
+    let outside: Vec<_> = rest
+        .samples
+        .iter()
+        .filter(|s| s.t < run.seam_interval[0] || s.t > run.seam_interval[1])
+        .collect();
+    assert!(outside.len() > 10);
+    assert!(outside.iter().all(|s| ratio(&s.tau) <= 1.0 - headroom + 1e-9));
+}

@@ -360,7 +360,7 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
                 let plan = assemble_plan(scenario, from, &retimed, samples, certificate);
                 // A seam speed no run-in or run-out reaches gives way to the next slower one,
                 // certified as a whole like any.
-                match with_ends(task, scenario, path, &retimed, plan) {
+                match with_ends(task, scenario, path, &retimed, plan, false) {
                     Ok(mut plan) => {
                         if let Some(first) = &ends_failure {
                             plan.stats.method = format!(
@@ -392,18 +392,21 @@ fn certified_motion<const N: usize, T: ArmTask<N>>(
 }
 
 /// A certified seam's plan with its run-in and run-out when the scenario asks for a motion from
-/// rest to rest, certified as a whole; the plan unchanged otherwise.
+/// rest to rest, certified as a whole; the plan unchanged otherwise. `keep_headroom`: see
+/// [`run::add_ends`].
 fn with_ends<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
     path: &dyn ArcLengthPath,
     motion: &Motion,
     mut plan: Plan,
+    keep_headroom: bool,
 ) -> Result<Plan> {
     if !scenario.run.at_rest() {
         return Ok(plan);
     }
-    let (samples, times) = run::add_ends(task, scenario, path, motion, std::mem::take(&mut plan.samples))?;
+    let seam = std::mem::take(&mut plan.samples);
+    let (samples, times) = run::add_ends(task, scenario, path, motion, seam, keep_headroom)?;
     let (samples, times) = run::transfer::add_transfers(task, scenario, samples, times)?;
     let certificate = certify(scenario, plan.speed, &samples);
     if !certificate.ok {
@@ -539,7 +542,8 @@ fn verdict_at_speed<const N: usize, T: ArmTask<N>>(
     };
     let mut written = assemble_plan(scenario, from, &motion, samples, certificate);
     if written.certificate.ok && scenario.run.at_rest() {
-        written = with_ends(task, scenario, path, &motion, written)?;
+        // At a given speed the run-in and run-out keep the seam's torque headroom.
+        written = with_ends(task, scenario, path, &motion, written, true)?;
     }
     if written.certificate.ok {
         return Ok(SpeedVerdict {
@@ -642,7 +646,7 @@ pub fn most_headroom_at_speed(
                         start,
                     };
                     let plan = assemble_plan(scenario, from, &slowed, samples, certificate);
-                    let with_run = with_task!(&task, t => with_ends(t, scenario, &path, &slowed, plan));
+                    let with_run = with_task!(&task, t => with_ends(t, scenario, &path, &slowed, plan, true));
                     how = format!(
                         "{how}, so it is the fastest motion ({} m/s, largest torque ratio {:.4}) slowed to this speed: (speed / fastest)^2 = {:.4} of its torques",
                         crate::error::compact(fast.speed),

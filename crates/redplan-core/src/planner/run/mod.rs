@@ -177,13 +177,21 @@ impl Side {
     }
 }
 
+/// What the timing of a side keeps of the limits: the share of every limit held back for the
+/// certificate's tolerance, and the fraction of the torque limits it may use.
+#[derive(Debug, Clone, Copy)]
+struct Reserve {
+    share: f64,
+    torques: f64,
+}
+
 /// The limits at a knot in the timing's coordinate sigma, which runs from the rest end towards
 /// the seam (sigma = s on the run-in, -s on the run-out): dq/dsigma = -away dq/ds.
 fn stage<const N: usize, T: ArmTask<N>>(
     task: &T,
     side: &Side,
     knot: &Knot<N, T::Cache>,
-    reserve: f64,
+    reserve: Reserve,
 ) -> Stage {
     let zero = Joints::<N>::zeros();
     let dq = knot.q1 * -side.away;
@@ -207,12 +215,10 @@ fn stage<const N: usize, T: ArmTask<N>>(
             if let Some(vmax) = limit.velocity_max
                 && knot.q1[i] != 0.0
             {
-                x_max = x_max.min((vmax * (1.0 - reserve) / knot.q1[i]).powi(2));
+                x_max = x_max.min((vmax * (1.0 - reserve.share) / knot.q1[i]).powi(2));
             }
-            let limits = (
-                limit.torque_min * (1.0 - reserve),
-                limit.torque_max * (1.0 - reserve),
-            );
+            let scale = reserve.torques * (1.0 - reserve.share);
+            let limits = (limit.torque_min * scale, limit.torque_max * scale);
             match &spreads {
                 (Some(sa), Some(sb), Some(sc)) => TorqueRow {
                     a: sa.center[i],
@@ -293,7 +299,7 @@ fn time_side<const N: usize, T: ArmTask<N>>(
     side: &Side,
     speed: f64,
     length: f64,
-    reserve: f64,
+    reserve: Reserve,
 ) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
     let total = length + side.lead;
     let steps = ((length / GRID_STEP).ceil() as usize).clamp(MIN_STEPS, MAX_STEPS);
@@ -364,7 +370,7 @@ fn time_side_any<const N: usize, T: ArmTask<N>>(
     sides: &[Side],
     speed: f64,
     length: f64,
-    reserve: f64,
+    reserve: Reserve,
 ) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
     let mut first = None;
     let mut past_limit = None;
@@ -494,7 +500,7 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
     side: &Side,
     speed: f64,
     given: Option<f64>,
-    reserve: f64,
+    reserve: Reserve,
     what: &str,
 ) -> Result<Timed<N, T::Cache>> {
     let fail = |failure: SideFailure, length: f64, field: &str| Error::NoMotionFound {
@@ -778,14 +784,33 @@ fn unwrap_towards(q: &mut [f64], reference: &[f64]) {
     }
 }
 
+/// The largest ratio of a written torque of the seam to the task's limit on its side.
+fn seam_torque_ratio<const N: usize, T: ArmTask<N>>(task: &T, seam: &[Sample]) -> f64 {
+    let limits = task.limits();
+    seam.iter()
+        .flat_map(|sample| {
+            sample.tau.iter().zip(limits).map(|(tau, limit)| {
+                if *tau >= 0.0 {
+                    tau / limit.torque_max
+                } else {
+                    tau / limit.torque_min
+                }
+            })
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The motion from rest to rest around the seam's written samples: the run-in, the seam
-/// shifted in time, the run-out; and where each part lies.
+/// shifted in time, the run-out; and where each part lies. With `keep_headroom` (a motion at a
+/// process speed) the run-in and run-out use no more of the torque limits than the seam does,
+/// so the whole motion keeps the seam's torque headroom.
 pub fn add_ends<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
     path: &dyn ArcLengthPath,
     motion: &Motion,
     seam: Vec<Sample>,
+    keep_headroom: bool,
 ) -> Result<(Vec<Sample>, RunTimes)> {
     let v = motion.speed;
     let length = path.length();
@@ -803,7 +828,14 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         });
     };
     let run = &scenario.run;
-    let reserve = 0.25 * scenario.planner.certificate.tolerance;
+    let reserve = Reserve {
+        share: 0.25 * scenario.planner.certificate.tolerance,
+        torques: if keep_headroom {
+            seam_torque_ratio(task, &seam).clamp(f64::MIN_POSITIVE, 1.0)
+        } else {
+            1.0
+        },
+    };
     // d eta/dw = -d eta/ds on the run-in (w = -s), +d eta/ds on the run-out.
     let run_in = Side {
         s_end: 0.0,
