@@ -310,3 +310,55 @@ fn a_run_out_that_would_pass_a_position_limit_is_searched_within_it_and_named() 
         "{method}"
     );
 }
+
+/// [`LINE`] with torque-rate limits on every joint (paper-rate-limited's).
+fn rate_limited_line() -> Scenario {
+    let mut scenario = Scenario::from_toml_str(LINE, "line").unwrap();
+    let arm = scenario.arm.planar_mut().unwrap();
+    for (link, rate) in arm.links.iter_mut().zip([1920.0, 810.0, 30.0]) {
+        link.torque_rate_max = Some(rate);
+    }
+    scenario
+}
+
+#[test]
+fn with_torque_rate_limits_the_run_in_and_run_out_accelerate_smoothly_and_certify() {
+    let scenario = rate_limited_line();
+    let rest = plan(&scenario, PlannerKind::Fixed, &NoProgress).expect("rest to rest plans");
+    assert_rest_to_rest(&rest);
+    // The certificate proves the torque rates over the whole motion, the run-in's too.
+    let rates = &rest.certificate.max_torque_rate_ratio;
+    assert!(rates.iter().all(|r| r.is_some_and(|r| r <= 1.0)), "{rates:?}");
+    // No instant on the run-in or run-out where the path acceleration, and with it a torque,
+    // jumps: one row per time there.
+    let run = rest.run.as_ref().unwrap();
+    let [t0, t1] = run.seam_interval;
+    assert!(
+        rest.samples
+            .windows(2)
+            .filter(|w| w[1].t < t0 || w[0].t > t1)
+            .all(|w| w[1].t > w[0].t)
+    );
+    assert!(
+        rest.samples
+            .iter()
+            .any(|s| s.t < run.seam_interval[0] && s.sdd.unwrap() > 0.0)
+    );
+}
+
+#[test]
+fn with_torque_rate_limits_a_seam_curved_at_its_ends_is_refused_naming_the_field() {
+    let mut scenario = Scenario::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/scenarios/paper-rate-limited.toml"
+    ))
+    .unwrap();
+    scenario.run.ends = Ends::Rest;
+    let err = plan(&scenario, PlannerKind::Fixed, &NoProgress)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("run.ends") && err.contains("curved at its ends"),
+        "{err}"
+    );
+}

@@ -6,6 +6,7 @@
 //! limits ([`topp`]), with an optional stretch at the seam speed next to the seam (the leads).
 //! The shortest run-in that reaches v is found by bisection on its length.
 
+mod smooth;
 pub mod topp;
 pub mod transfer;
 
@@ -52,25 +53,47 @@ pub fn check_supported(scenario: &Scenario) -> Result<()> {
         relative_to: crate::scenario::AngleReference::Tangent,
         ..
     } = scenario.task
+        && curved_at_ends(scenario)?
     {
-        let path = scenario.build_path()?;
-        let bends = |p: PathPoint| p.curvature.norm() > 0.0;
-        if bends(path.at(0.0)) || bends(path.at_left(path.length())) {
-            return Err(Error::invalid(
-                "run.ends",
-                "rest",
-                "a hand angle held to the tangent turns with the seam's curvature at its ends but not on the straight run-in and run-out, so the joint rates would jump there: hold the angle relative to the world, or plan the seam alone (run.ends = \"seam\")",
-            ));
-        }
-    }
-    if scenario.arm.has_torque_rate_limits() {
         return Err(Error::invalid(
             "run.ends",
             "rest",
-            "the run-in's path acceleration jumps, so its torques do: remove the torque_rate_max limits or plan the seam alone (run.ends = \"seam\")",
+            "a hand angle held to the tangent turns with the seam's curvature at its ends but not on the straight run-in and run-out, so the joint rates would jump there: hold the angle relative to the world, or plan the seam alone (run.ends = \"seam\")",
+        ));
+    }
+    if scenario.arm.has_torque_rate_limits() && curved_at_ends(scenario)? {
+        return Err(Error::invalid(
+            "run.ends",
+            "rest",
+            "the seam is curved at its ends and the run-in and run-out are straight, so the hand's acceleration and the torques jump there, which the torque_rate_max limits forbid: start and end the seam with a line, remove the torque_rate_max limits, or plan the seam alone (run.ends = \"seam\")",
         ));
     }
     Ok(())
+}
+
+/// True when the planar path bends at its start or end.
+fn curved_at_ends(scenario: &Scenario) -> Result<bool> {
+    let path = scenario.build_path()?;
+    let bends = |p: PathPoint| p.curvature.norm() > 0.0;
+    Ok(bends(path.at(0.0)) || bends(path.at_left(path.length())))
+}
+
+/// The joint path at distance `w` from the seam's end on a side of total length `total`, or
+/// the failure that names where the line leaves the arm's reach.
+fn knot_or_fail<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    w: f64,
+    total: f64,
+) -> Result<Knot<N, T::Cache>> {
+    side.knot(task, elbow, w, total)
+        .ok_or_else(|| Error::NoMotionFound {
+            reason: format!(
+                "the line beyond the seam leaves the arm's reach at s = {} m",
+                compact(side.s_end + side.away * w)
+            ),
+        })
 }
 
 /// One tangent line beyond an end of the seam, and the redundancy continued onto it.
@@ -609,15 +632,7 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
         reversed: side.away > 0.0,
     };
     let total = timed.length + side.lead;
-    let at = |w: f64| {
-        side.knot(task, elbow, w, total)
-            .ok_or_else(|| Error::NoMotionFound {
-                reason: format!(
-                    "the line beyond the seam leaves the arm's reach at s = {} m",
-                    compact(side.s_end + side.away * w)
-                ),
-            })
-    };
+    let at = |w: f64| knot_or_fail(task, elbow, side, w, total);
     let mut rows: Vec<(f64, Sample)> = Vec::new();
     let mut t = 0.0;
     let n = knots.len();
@@ -658,13 +673,30 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
         }
         t += h;
     }
-    if side.lead == 0.0 || n == 0 {
-        return Ok(rows);
+    if n > 0 {
+        lead_rows(task, path, side, speed, scales, &at, &mut rows)?;
     }
-    // The lead at the seam speed, in steps no longer than the grid's.
+    Ok(rows)
+}
+
+/// The rows of a side's lead at the seam speed after `rows` (the last at the lead's far end), in
+/// steps no longer than the grid's; `at` gives the joint path at a distance from the seam.
+fn lead_rows<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    path: &dyn ArcLengthPath,
+    side: &Side,
+    speed: f64,
+    scales: Scales,
+    at: &dyn Fn(f64) -> Result<Knot<N, T::Cache>>,
+    rows: &mut Vec<(f64, Sample)>,
+) -> Result<()> {
+    if side.lead == 0.0 {
+        return Ok(());
+    }
     let steps = ((side.lead / GRID_STEP).ceil() as usize).max(2);
     let h = side.lead / steps as f64;
-    let t_lead = t;
+    let t_lead = rows.last().map_or(0.0, |(t, _)| *t);
+    let mut t = t_lead;
     let at_t = |t: f64| -> Result<(f64, Sample)> {
         let w = (side.lead - speed * (t - t_lead)).max(0.0);
         Ok((t, row(task, path, &at(w)?, speed, 0.0)))
@@ -673,10 +705,10 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
         let w = if m == steps { 0.0 } else { side.lead - m as f64 * h };
         t += h / speed;
         let end = (t, row(task, path, &at(w)?, speed, 0.0));
-        refine(&mut rows, &end, scales, &at_t)?;
+        refine(rows, &end, scales, &at_t)?;
         rows.push(end);
     }
-    Ok(rows)
+    Ok(())
 }
 
 /// The motion's (qd, qdd) scales of the integration residual, and whether a side's rows run
@@ -854,13 +886,22 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         hold: None,
     };
     let elbow = motion.elbow;
-    let timed_in = shortest_side(task, elbow, &run_in, v, run.run_in_length, reserve, "run-in")?;
-    let timed_out = shortest_side(task, elbow, &run_out, v, run.run_out_length, reserve, "run-out")?;
     // Rows near rest no farther apart in time than a few of the seam's.
     let longest = ROW_SPACING * seam_last.t / seam.len().max(1) as f64;
     let spacing = (longest, rate_scales(&seam));
-    let rows_in = side_rows(task, path, elbow, &timed_in, v, spacing)?;
-    let rows_out = side_rows(task, path, elbow, &timed_out, v, spacing)?;
+    let rows_of = |side: &Side, given: Option<f64>, what: &str| -> Result<(Vec<(f64, Sample)>, f64)> {
+        if task.limits().iter().any(|l| l.torque_rate_max.is_some()) {
+            let scales = Scales {
+                rates: spacing.1,
+                reversed: side.away > 0.0,
+            };
+            return smooth::side_rows(task, path, elbow, side, v, given, reserve, (scales, what));
+        }
+        let timed = shortest_side(task, elbow, side, v, given, reserve, what)?;
+        Ok((side_rows(task, path, elbow, &timed, v, spacing)?, timed.length))
+    };
+    let (rows_in, run_in_length) = rows_of(&run_in, run.run_in_length, "run-in")?;
+    let (rows_out, run_out_length) = rows_of(&run_out, run.run_out_length, "run-out")?;
     let t_in = rows_in.last().map_or(0.0, |(t, _)| *t);
     let t_out = rows_out.last().map_or(0.0, |(t, _)| *t);
     let mut out: Vec<Sample> = Vec::with_capacity(rows_in.len() + seam.len() + rows_out.len());
@@ -895,8 +936,8 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
     let duration = t1 + t_out;
     let times = RunTimes {
         seam_interval: [t_in + seam_first.t, t1],
-        run_in_length: timed_in.length,
-        run_out_length: timed_out.length,
+        run_in_length,
+        run_out_length,
         lead_in: run.lead_in,
         lead_out: run.lead_out,
         duration,
