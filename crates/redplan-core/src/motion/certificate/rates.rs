@@ -1,5 +1,5 @@
-//! Torque rates along the interpolant and torque jumps at knots, and the scales the residuals
-//! are measured against, and the integration residual between two samples.
+//! Torque rates along the interpolant and torque jumps at knots, the integration residual
+//! between two samples, and the scales the residuals are measured against.
 
 use super::arm::CheckedArm;
 use super::{Certificate, TORQUE_RESIDUAL_TOLERANCE, quintic_hermite};
