@@ -6,10 +6,12 @@
 //! limits ([`topp`]), with an optional stretch at the seam speed next to the seam (the leads).
 //! The shortest run-in that reaches v is found by bisection on its length.
 
+mod smooth;
 pub mod topp;
 pub mod transfer;
 
 use crate::error::{Error, Result, compact};
+use crate::motion::certificate::{INTEGRATION_TOLERANCE, integration_residual, rate_scales};
 use crate::motion::{Motion, RunTimes, Sample};
 use crate::planar::kinematics::Elbow;
 use crate::planar::path::PathPoint;
@@ -51,25 +53,47 @@ pub fn check_supported(scenario: &Scenario) -> Result<()> {
         relative_to: crate::scenario::AngleReference::Tangent,
         ..
     } = scenario.task
+        && curved_at_ends(scenario)?
     {
-        let path = scenario.build_path()?;
-        let bends = |p: PathPoint| p.curvature.norm() > 0.0;
-        if bends(path.at(0.0)) || bends(path.at_left(path.length())) {
-            return Err(Error::invalid(
-                "run.ends",
-                "rest",
-                "a hand angle held to the tangent turns with the seam's curvature at its ends but not on the straight run-in and run-out, so the joint rates would jump there: hold the angle relative to the world, or plan the seam alone (run.ends = \"seam\")",
-            ));
-        }
-    }
-    if scenario.arm.has_torque_rate_limits() {
         return Err(Error::invalid(
             "run.ends",
             "rest",
-            "the run-in's path acceleration jumps, so its torques do: remove the torque_rate_max limits or plan the seam alone (run.ends = \"seam\")",
+            "a hand angle held to the tangent turns with the seam's curvature at its ends but not on the straight run-in and run-out, so the joint rates would jump there: hold the angle relative to the world, or plan the seam alone (run.ends = \"seam\")",
+        ));
+    }
+    if scenario.arm.has_torque_rate_limits() && curved_at_ends(scenario)? {
+        return Err(Error::invalid(
+            "run.ends",
+            "rest",
+            "the seam is curved at its ends and the run-in and run-out are straight, so the hand's acceleration and the torques jump there, which the torque_rate_max limits forbid: start and end the seam with a line, remove the torque_rate_max limits, or plan the seam alone (run.ends = \"seam\")",
         ));
     }
     Ok(())
+}
+
+/// True when the planar path bends at its start or end.
+fn curved_at_ends(scenario: &Scenario) -> Result<bool> {
+    let path = scenario.build_path()?;
+    let bends = |p: PathPoint| p.curvature.norm() > 0.0;
+    Ok(bends(path.at(0.0)) || bends(path.at_left(path.length())))
+}
+
+/// The joint path at distance `w` from the seam's end on a side of total length `total`, or
+/// the failure that names where the line leaves the arm's reach.
+fn knot_or_fail<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    w: f64,
+    total: f64,
+) -> Result<Knot<N, T::Cache>> {
+    side.knot(task, elbow, w, total)
+        .ok_or_else(|| Error::NoMotionFound {
+            reason: format!(
+                "the line beyond the seam leaves the arm's reach at s = {} m",
+                compact(side.s_end + side.away * w)
+            ),
+        })
 }
 
 /// One tangent line beyond an end of the seam, and the redundancy continued onto it.
@@ -85,6 +109,11 @@ struct Side {
     eta: [f64; 3],
     /// The stretch at the seam speed next to the seam (m).
     lead: f64,
+    /// Where the redundancy settles, as a fraction of the side's length, and the slope d eta/dw
+    /// it settles to: `None`, the cubic that is flat at the rest end; `Some((f, slope))`, the
+    /// quartic that brings d eta/dw to `slope` and d2 eta/dw2 to 0 at f of the length, eta
+    /// straight beyond.
+    hold: Option<(f64, f64)>,
 }
 
 /// The joint path at one point of a side, and its derivatives with respect to s.
@@ -111,10 +140,31 @@ impl Side {
         }
     }
 
+    /// The same line with the redundancy settled to `slope` at `fraction` of its length.
+    fn held(&self, fraction: f64, slope: f64) -> Side {
+        Side {
+            hold: Some((fraction, slope)),
+            ..*self
+        }
+    }
+
     /// eta and its first two derivatives with respect to w, on a side of total length `total`:
-    /// the cubic with the seam's eta, eta', eta'' at w = 0 and eta' = 0 at w = total.
+    /// with the seam's eta, eta', eta'' at w = 0, the cubic with eta' = 0 at w = total, or the
+    /// quartic with eta' = eta'' = 0 where the redundancy stops (eta held beyond).
     fn eta_at(&self, w: f64, total: f64) -> [f64; 3] {
         let [e0, g1, g2] = self.eta;
+        if let Some((fraction, slope)) = self.hold {
+            // eta - slope w settles: its slope g1 - slope goes to 0 with its curvature.
+            let d = fraction * total;
+            let (r, g1) = (w.min(d), g1 - slope);
+            let c2 = -(2.0 * g2 * d + 3.0 * g1) / (d * d);
+            let c3 = (2.0 * g1 + g2 * d) / (d * d * d);
+            return [
+                e0 + slope * w + r * (g1 + r * (g2 / 2.0 + r * (c2 / 3.0 + r * c3 / 4.0))),
+                slope + g1 + r * (g2 + r * (c2 + r * c3)),
+                g2 + r * (2.0 * c2 + r * 3.0 * c3),
+            ];
+        }
         let g3 = -2.0 * (g1 + g2 * total) / (total * total);
         [
             e0 + w * (g1 + w * (g2 / 2.0 + w * g3 / 6.0)),
@@ -150,13 +200,21 @@ impl Side {
     }
 }
 
+/// What the timing of a side keeps of the limits: the share of every limit held back for the
+/// certificate's tolerance, and the fraction of the torque limits it may use.
+#[derive(Debug, Clone, Copy)]
+struct Reserve {
+    share: f64,
+    torques: f64,
+}
+
 /// The limits at a knot in the timing's coordinate sigma, which runs from the rest end towards
 /// the seam (sigma = s on the run-in, -s on the run-out): dq/dsigma = -away dq/ds.
 fn stage<const N: usize, T: ArmTask<N>>(
     task: &T,
     side: &Side,
     knot: &Knot<N, T::Cache>,
-    reserve: f64,
+    reserve: Reserve,
 ) -> Stage {
     let zero = Joints::<N>::zeros();
     let dq = knot.q1 * -side.away;
@@ -180,12 +238,10 @@ fn stage<const N: usize, T: ArmTask<N>>(
             if let Some(vmax) = limit.velocity_max
                 && knot.q1[i] != 0.0
             {
-                x_max = x_max.min((vmax * (1.0 - reserve) / knot.q1[i]).powi(2));
+                x_max = x_max.min((vmax * (1.0 - reserve.share) / knot.q1[i]).powi(2));
             }
-            let limits = (
-                limit.torque_min * (1.0 - reserve),
-                limit.torque_max * (1.0 - reserve),
-            );
+            let scale = reserve.torques * (1.0 - reserve.share);
+            let limits = (limit.torque_min * scale, limit.torque_max * scale);
             match &spreads {
                 (Some(sa), Some(sb), Some(sc)) => TorqueRow {
                     a: sa.center[i],
@@ -226,8 +282,9 @@ enum SideFailure {
     TooSlow(f64),
     /// At s the limits leave no path acceleration.
     Blocked(f64),
-    /// At s the arm does not reach the line (or is singular there).
-    OutOfReach(f64),
+    /// At s the arm does not reach the line (or is singular there, or too close to an
+    /// obstacle); the joint (from 0) that passes its position limit there, when one does.
+    OutOfReach(f64, Option<usize>),
 }
 
 impl SideFailure {
@@ -243,8 +300,14 @@ impl SideFailure {
                 compact(length),
                 compact(*s)
             ),
-            SideFailure::OutOfReach(s) => format!(
-                "the {what} of {} m leaves the arm's reach (or meets a singularity) at s = {} m",
+            SideFailure::OutOfReach(s, Some(joint)) => format!(
+                "the {what} of {} m takes joint {} past its position limit at s = {} m",
+                compact(length),
+                joint + 1,
+                compact(*s)
+            ),
+            SideFailure::OutOfReach(s, None) => format!(
+                "the {what} of {} m leaves the arm's reach (or meets a singularity or an obstacle's clearance) at s = {} m",
                 compact(length),
                 compact(*s)
             ),
@@ -259,7 +322,7 @@ fn time_side<const N: usize, T: ArmTask<N>>(
     side: &Side,
     speed: f64,
     length: f64,
-    reserve: f64,
+    reserve: Reserve,
 ) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
     let total = length + side.lead;
     let steps = ((length / GRID_STEP).ceil() as usize).clamp(MIN_STEPS, MAX_STEPS);
@@ -272,9 +335,9 @@ fn time_side<const N: usize, T: ArmTask<N>>(
         } else {
             total - j as f64 * step
         };
-        let knot = side
-            .knot(task, elbow, w, total)
-            .ok_or(SideFailure::OutOfReach(side.s_end + side.away * w))?;
+        let Some(knot) = side.knot(task, elbow, w, total) else {
+            return Err(out_of_reach(task, elbow, side, total, step));
+        };
         knots.push(knot);
     }
     let stages: Vec<Stage> = knots.iter().map(|k| stage(task, side, k, reserve)).collect();
@@ -290,6 +353,38 @@ fn time_side<const N: usize, T: ArmTask<N>>(
     }
 }
 
+/// Where a side of total length `total` first leaves the arm's reach going out from the seam
+/// (in steps of `step`), and the joint whose position limit it passes there, when the last pose
+/// within reach, moved on at its rates, passes one.
+fn out_of_reach<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    total: f64,
+    step: f64,
+) -> SideFailure {
+    let mut last: Option<Knot<N, T::Cache>> = None;
+    let mut w = 0.0;
+    while w <= total + 0.5 * step {
+        let at = w.min(total);
+        let s = side.s_end + side.away * at;
+        match side.knot(task, elbow, at, total) {
+            Some(knot) => last = Some(knot),
+            None => {
+                let joint = last.and_then(|k| {
+                    task.limits().iter().enumerate().position(|(i, limit)| {
+                        let q = k.pose.q[i] + k.q1[i] * (s - k.s);
+                        limit.has_position_limits() && !limit.admits_planned(q, task.angles_up_to_turns())
+                    })
+                });
+                return SideFailure::OutOfReach(s, joint);
+            }
+        }
+        w += step;
+    }
+    SideFailure::OutOfReach(side.s_end + side.away * total, None)
+}
+
 /// [`time_side`] with each of `sides` in turn (the same line, other continuations of eta): the
 /// first that times, or the first one's failure.
 fn time_side_any<const N: usize, T: ArmTask<N>>(
@@ -298,18 +393,73 @@ fn time_side_any<const N: usize, T: ArmTask<N>>(
     sides: &[Side],
     speed: f64,
     length: f64,
-    reserve: f64,
+    reserve: Reserve,
 ) -> std::result::Result<Timed<N, T::Cache>, SideFailure> {
     let mut first = None;
+    let mut past_limit = None;
     for side in sides {
         match time_side(task, elbow, side, speed, length, reserve) {
             Ok(timed) => return Ok(timed),
             Err(f) => {
+                if let SideFailure::OutOfReach(_, joint) = f {
+                    past_limit = Some(joint);
+                }
                 first.get_or_insert(f);
             }
         }
     }
+    // Continued on, the redundancy carries the arm out of its limits or into an obstacle: let
+    // it settle sooner, held or steering the joint off its limit. One that only falls short of
+    // the speed says a longer line may do.
+    if let Some(joint) = past_limit {
+        let mut slow: Option<SideFailure> = None;
+        for fraction in HOLD_FRACTIONS {
+            for slope in settling_slopes(task, elbow, &sides[0], joint) {
+                for side in sides {
+                    match time_side(task, elbow, &side.held(fraction, slope), speed, length, reserve) {
+                        Ok(timed) => return Ok(timed),
+                        Err(SideFailure::TooSlow(v)) => {
+                            if !matches!(slow, Some(SideFailure::TooSlow(best)) if best >= v) {
+                                slow = Some(SideFailure::TooSlow(v));
+                            }
+                        }
+                        Err(_) => {}
+                    }
+                }
+            }
+        }
+        if let Some(slow) = slow {
+            return Err(slow);
+        }
+    }
     Err(first.unwrap_or(SideFailure::Blocked(sides.first().map_or(0.0, |s| s.s_end))))
+}
+
+/// Where the redundancy settles on a side whose smooth continuation leaves the arm's reach, as
+/// fractions of its length, tried in order (the latest is the gentlest).
+const HOLD_FRACTIONS: [f64; 4] = [1.0, 0.5, 0.25, 0.125];
+
+/// The slopes d eta/dw the redundancy may settle to on a side: 0 (eta held), then, for the
+/// joint that passes its position limit, the slope that holds it still at the seam's end as the
+/// hand runs on along the line (the redundancy steering it off its limit).
+fn settling_slopes<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    elbow: Elbow,
+    side: &Side,
+    joint: Option<usize>,
+) -> Vec<f64> {
+    let mut slopes = vec![0.0];
+    let (Some(i), Some(knot)) = (joint, side.knot(task, elbow, 0.0, 1.0)) else {
+        return slopes;
+    };
+    // dq/dw = away dq/ds at fixed eta + dq/deta d eta/dw.
+    let along = task.joint_rates(&knot.pose, &knot.point, 1.0, 0.0)[i] * side.away;
+    let per_eta = task.joint_rates(&knot.pose, &knot.point, 0.0, 1.0)[i];
+    let slope = -along / per_eta;
+    if slope.is_finite() && slope != 0.0 {
+        slopes.push(slope);
+    }
+    slopes
 }
 
 /// Ternary-search steps of [`balanced_curvature`] and the ranges they search (rad/m^2, m/s^2).
@@ -364,15 +514,16 @@ fn balanced_curvature<const N: usize, T: ArmTask<N>>(task: &T, elbow: Elbow, sid
 }
 
 /// The side of the given length, or the shortest that reaches the speed: doubling from
-/// [`SHORTEST_TRIED`] until one does (a failure other than a shortfall of speed ends the
-/// doubling: a longer line reaches farther out), then bisection.
+/// [`SHORTEST_TRIED`] until one does, then bisection. A line that leaves the arm's reach ends
+/// the doubling (a longer one reaches farther out): the lengths between it and the longest that
+/// fell short are searched for one that reaches the speed within reach.
 fn shortest_side<const N: usize, T: ArmTask<N>>(
     task: &T,
     elbow: Elbow,
     side: &Side,
     speed: f64,
     given: Option<f64>,
-    reserve: f64,
+    reserve: Reserve,
     what: &str,
 ) -> Result<Timed<N, T::Cache>> {
     let fail = |failure: SideFailure, length: f64, field: &str| Error::NoMotionFound {
@@ -402,10 +553,38 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
     let mut found = loop {
         match time_side_any(task, elbow, sides, speed, length, reserve) {
             Ok(timed) => break timed,
-            Err(f @ SideFailure::OutOfReach(_)) => {
-                // What the longest line within reach did says more than where reach ends.
-                let (f, length) = shortfall.unwrap_or((f, length));
-                return Err(fail(f, length, field));
+            Err(f @ SideFailure::OutOfReach(..)) => {
+                let Some((mut slow, short_length)) = shortfall else {
+                    return Err(fail(f, length, field));
+                };
+                // A line between the longest that fell short and this one may reach the speed
+                // before it leaves the arm's reach.
+                let (mut lo, mut hi) = (short_length, length);
+                let mut within = None;
+                for _ in 0..LENGTH_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    match time_side_any(task, elbow, sides, speed, mid, reserve) {
+                        Ok(timed) => {
+                            within = Some(timed);
+                            break;
+                        }
+                        Err(SideFailure::OutOfReach(..)) => hi = mid,
+                        Err(other) => (slow, lo) = (other, mid),
+                    }
+                }
+                match within {
+                    Some(timed) => break timed,
+                    None => {
+                        return Err(Error::NoMotionFound {
+                            reason: format!(
+                                "no {what} reaches the seam speed {} m/s: {}, and {} ({field})",
+                                compact(speed),
+                                slow.text(what, lo),
+                                f.text(what, length)
+                            ),
+                        });
+                    }
+                }
             }
             Err(f) if 2.0 * length > MAX_RUN_LENGTH => return Err(fail(f, length, field)),
             Err(f) => {
@@ -415,7 +594,7 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
             }
         }
     };
-    let mut long = length;
+    let mut long = found.length;
     for _ in 0..LENGTH_BISECTIONS {
         if short == 0.0 {
             break;
@@ -443,21 +622,17 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
     elbow: Elbow,
     timed: &Timed<N, T::Cache>,
     speed: f64,
-    longest: f64,
+    (longest, rates): (f64, (f64, f64)),
 ) -> Result<Vec<(f64, Sample)>> {
     let Timed {
         side, knots, profile, ..
     } = timed;
-    let total = timed.length + side.lead;
-    let at = |w: f64| {
-        side.knot(task, elbow, w, total)
-            .ok_or_else(|| Error::NoMotionFound {
-                reason: format!(
-                    "the line beyond the seam leaves the arm's reach at s = {} m",
-                    compact(side.s_end + side.away * w)
-                ),
-            })
+    let scales = Scales {
+        rates,
+        reversed: side.away > 0.0,
     };
+    let total = timed.length + side.lead;
+    let at = |w: f64| knot_or_fail(task, elbow, side, w, total);
     let mut rows: Vec<(f64, Sample)> = Vec::new();
     let mut t = 0.0;
     let n = knots.len();
@@ -477,25 +652,116 @@ fn side_rows<const N: usize, T: ArmTask<N>>(
         let u = profile.u[j];
         let h = 2.0 * (knot.w - next.w) / (sd + profile.x[j + 1].sqrt());
         let inside = (h / longest).ceil().max(1.0) as usize;
-        for i in 1..inside {
-            let tau = h * i as f64 / inside as f64;
+        let t0 = t;
+        let at_tau = |tau: f64| -> Result<(f64, Sample)> {
             let w = knot.w - (sd * tau + u * tau * tau / 2.0);
-            rows.push((t + tau, row(task, path, &at(w)?, sd + u * tau, -side.away * u)));
+            Ok((t0 + tau, row(task, path, &at(w)?, sd + u * tau, -side.away * u)))
+        };
+        for i in 1..=inside {
+            let end = if i == inside {
+                (
+                    t0 + h,
+                    row(task, path, next, profile.x[j + 1].sqrt(), -side.away * u),
+                )
+            } else {
+                at_tau(h * i as f64 / inside as f64)?
+            };
+            refine(&mut rows, &end, scales, &|t: f64| at_tau(t - t0))?;
+            if i < inside {
+                rows.push(end);
+            }
         }
         t += h;
     }
-    if side.lead == 0.0 || n == 0 {
-        return Ok(rows);
+    if n > 0 {
+        lead_rows(task, path, side, speed, scales, &at, &mut rows)?;
     }
-    // The lead at the seam speed, in steps no longer than the grid's.
+    Ok(rows)
+}
+
+/// The rows of a side's lead at the seam speed after `rows` (the last at the lead's far end), in
+/// steps no longer than the grid's; `at` gives the joint path at a distance from the seam.
+fn lead_rows<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    path: &dyn ArcLengthPath,
+    side: &Side,
+    speed: f64,
+    scales: Scales,
+    at: &dyn Fn(f64) -> Result<Knot<N, T::Cache>>,
+    rows: &mut Vec<(f64, Sample)>,
+) -> Result<()> {
+    if side.lead == 0.0 {
+        return Ok(());
+    }
     let steps = ((side.lead / GRID_STEP).ceil() as usize).max(2);
     let h = side.lead / steps as f64;
+    let t_lead = rows.last().map_or(0.0, |(t, _)| *t);
+    let mut t = t_lead;
+    let at_t = |t: f64| -> Result<(f64, Sample)> {
+        let w = (side.lead - speed * (t - t_lead)).max(0.0);
+        Ok((t, row(task, path, &at(w)?, speed, 0.0)))
+    };
     for m in 1..=steps {
         let w = if m == steps { 0.0 } else { side.lead - m as f64 * h };
         t += h / speed;
-        rows.push((t, row(task, path, &at(w)?, speed, 0.0)));
+        let end = (t, row(task, path, &at(w)?, speed, 0.0));
+        refine(rows, &end, scales, &at_t)?;
+        rows.push(end);
     }
-    Ok(rows)
+    Ok(())
+}
+
+/// The motion's (qd, qdd) scales of the integration residual, and whether a side's rows run
+/// against time (the run-out's, from its rest end towards the seam).
+#[derive(Debug, Clone, Copy)]
+struct Scales {
+    rates: (f64, f64),
+    reversed: bool,
+}
+
+/// The share of the certificate's integration tolerance the rows of a run-in keep between them
+/// (the certificate's scales, over the whole motion, are at least the seam's used here).
+const REFINED_RESIDUAL: f64 = 0.25;
+/// The most halvings of an interval between two rows.
+const MOST_HALVINGS: usize = 16;
+
+/// Rows between the last of `rows` and `end` (not pushed) where integrating the written rates
+/// between them misses by more than [`REFINED_RESIDUAL`] of the certificate's tolerance: near
+/// rest a joint path that bends fast in s makes qdd vary faster in time than a few of the
+/// seam's sample spacings resolve. `at` writes the row at a time inside.
+fn refine(
+    rows: &mut Vec<(f64, Sample)>,
+    end: &(f64, Sample),
+    scales: Scales,
+    at: &dyn Fn(f64) -> Result<(f64, Sample)>,
+) -> Result<()> {
+    fn fill(
+        rows: &mut Vec<(f64, Sample)>,
+        (a, b): (&(f64, Sample), &(f64, Sample)),
+        scales: Scales,
+        at: &dyn Fn(f64) -> Result<(f64, Sample)>,
+        depth: usize,
+    ) -> Result<()> {
+        let (mut sa, mut sb) = (a.1.clone(), b.1.clone());
+        (sa.t, sb.t) = (a.0, b.0);
+        if scales.reversed {
+            // The run-out's rows run against time.
+            std::mem::swap(&mut sa, &mut sb);
+            (sa.t, sb.t) = (-b.0, -a.0);
+        }
+        let residual = integration_residual(&sa, &sb, scales.rates);
+        if depth == 0 || b.0 <= a.0 || residual <= REFINED_RESIDUAL * INTEGRATION_TOLERANCE {
+            return Ok(());
+        }
+        let mid = at(0.5 * (a.0 + b.0))?;
+        fill(rows, (a, &mid), scales, at, depth - 1)?;
+        rows.push(mid.clone());
+        fill(rows, (&mid, b), scales, at, depth - 1)
+    }
+    let Some(start) = rows.last().cloned() else {
+        return Ok(());
+    };
+    fill(rows, (&start, end), scales, at, MOST_HALVINGS)
 }
 
 /// The written sample at a knot at path speed `sd` and acceleration `sdd` (along s, in time).
@@ -550,14 +816,33 @@ fn unwrap_towards(q: &mut [f64], reference: &[f64]) {
     }
 }
 
+/// The largest ratio of a written torque of the seam to the task's limit on its side.
+fn seam_torque_ratio<const N: usize, T: ArmTask<N>>(task: &T, seam: &[Sample]) -> f64 {
+    let limits = task.limits();
+    seam.iter()
+        .flat_map(|sample| {
+            sample.tau.iter().zip(limits).map(|(tau, limit)| {
+                if *tau >= 0.0 {
+                    tau / limit.torque_max
+                } else {
+                    tau / limit.torque_min
+                }
+            })
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The motion from rest to rest around the seam's written samples: the run-in, the seam
-/// shifted in time, the run-out; and where each part lies.
+/// shifted in time, the run-out; and where each part lies. With `keep_headroom` (a motion at a
+/// process speed) the run-in and run-out use no more of the torque limits than the seam does,
+/// so the whole motion keeps the seam's torque headroom.
 pub fn add_ends<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
     path: &dyn ArcLengthPath,
     motion: &Motion,
     seam: Vec<Sample>,
+    keep_headroom: bool,
 ) -> Result<(Vec<Sample>, RunTimes)> {
     let v = motion.speed;
     let length = path.length();
@@ -575,7 +860,14 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         });
     };
     let run = &scenario.run;
-    let reserve = 0.25 * scenario.planner.certificate.tolerance;
+    let reserve = Reserve {
+        share: 0.25 * scenario.planner.certificate.tolerance,
+        torques: if keep_headroom {
+            seam_torque_ratio(task, &seam).clamp(f64::MIN_POSITIVE, 1.0)
+        } else {
+            1.0
+        },
+    };
     // d eta/dw = -d eta/ds on the run-in (w = -s), +d eta/ds on the run-out.
     let run_in = Side {
         s_end: 0.0,
@@ -583,6 +875,7 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         end: path.at(0.0),
         eta: [first.eta, -first.eta_dot / v, first.eta_ddot / (v * v)],
         lead: run.lead_in,
+        hold: None,
     };
     let run_out = Side {
         s_end: length,
@@ -590,14 +883,25 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
         end: path.at_left(length),
         eta: [last.eta, last.eta_dot / v, last.eta_ddot / (v * v)],
         lead: run.lead_out,
+        hold: None,
     };
     let elbow = motion.elbow;
-    let timed_in = shortest_side(task, elbow, &run_in, v, run.run_in_length, reserve, "run-in")?;
-    let timed_out = shortest_side(task, elbow, &run_out, v, run.run_out_length, reserve, "run-out")?;
     // Rows near rest no farther apart in time than a few of the seam's.
     let longest = ROW_SPACING * seam_last.t / seam.len().max(1) as f64;
-    let rows_in = side_rows(task, path, elbow, &timed_in, v, longest)?;
-    let rows_out = side_rows(task, path, elbow, &timed_out, v, longest)?;
+    let spacing = (longest, rate_scales(&seam));
+    let rows_of = |side: &Side, given: Option<f64>, what: &str| -> Result<(Vec<(f64, Sample)>, f64)> {
+        if task.limits().iter().any(|l| l.torque_rate_max.is_some()) {
+            let scales = Scales {
+                rates: spacing.1,
+                reversed: side.away > 0.0,
+            };
+            return smooth::side_rows(task, path, elbow, side, v, given, reserve, (scales, what));
+        }
+        let timed = shortest_side(task, elbow, side, v, given, reserve, what)?;
+        Ok((side_rows(task, path, elbow, &timed, v, spacing)?, timed.length))
+    };
+    let (rows_in, run_in_length) = rows_of(&run_in, run.run_in_length, "run-in")?;
+    let (rows_out, run_out_length) = rows_of(&run_out, run.run_out_length, "run-out")?;
     let t_in = rows_in.last().map_or(0.0, |(t, _)| *t);
     let t_out = rows_out.last().map_or(0.0, |(t, _)| *t);
     let mut out: Vec<Sample> = Vec::with_capacity(rows_in.len() + seam.len() + rows_out.len());
@@ -632,8 +936,8 @@ pub fn add_ends<const N: usize, T: ArmTask<N>>(
     let duration = t1 + t_out;
     let times = RunTimes {
         seam_interval: [t_in + seam_first.t, t1],
-        run_in_length: timed_in.length,
-        run_out_length: timed_out.length,
+        run_in_length,
+        run_out_length,
         lead_in: run.lead_in,
         lead_out: run.lead_out,
         duration,
