@@ -6,7 +6,7 @@
 
 use redplan_core::planar::kinematics::forward_kinematics;
 use redplan_core::planner::PlannerKind;
-use redplan_core::replay::{ReplaySettings, replay};
+use redplan_core::replay::{HAND_DRIFT_LIMIT, ReplaySettings, replay};
 use redplan_core::{NoProgress, Plan, Scenario, certify, plan};
 
 fn example(name: &str) -> Scenario {
@@ -117,6 +117,45 @@ fn the_ur5_weld_cell_from_its_home_configuration_and_back_certifies() {
     let clearance = with.scenario.collision.as_ref().unwrap().clearance;
     assert!(with.certificate.proven_clearance.unwrap() >= clearance);
     assert_engine_torques(&with, &ReplaySettings::quick());
+    assert_replay_passes_and_a_perturbed_plan_fails(&with, 1.01);
+}
+
+/// The open-loop replay of `plan` (its torques, and between samples the torque of the quintic
+/// through them) keeps the hand on the plan; with every torque `factor` times the plan's (within
+/// what the engine's inverse dynamics allows of a planar arm, 1 %) the hand drifts off.
+fn assert_replay_passes_and_a_perturbed_plan_fails(plan: &Plan, factor: f64) {
+    let settings = ReplaySettings::default();
+    let report = replay(plan, &settings).unwrap();
+    assert!(report.ok(), "{:?}", report.failures());
+    assert!(
+        report.hand_drift < 0.5 * HAND_DRIFT_LIMIT,
+        "{:e}",
+        report.hand_drift
+    );
+    let mut perturbed = plan.clone();
+    for x in &mut perturbed.samples {
+        x.tau.iter_mut().for_each(|t| *t *= factor);
+    }
+    let report = replay(&perturbed, &settings).unwrap();
+    assert!(!report.ok());
+    assert!(
+        report.hand_drift > HAND_DRIFT_LIMIT,
+        "torques x {factor}: the hand drifts {:e} m",
+        report.hand_drift
+    );
+}
+
+/// A long transfer from one configuration to another (the motion of the plan's quintics, whose
+/// torque is not linear between samples) passes the open-loop replay.
+#[test]
+fn the_paper_cell_from_one_configuration_to_another_passes_the_replay() {
+    let mut scenario = example("paper-cell");
+    scenario.run.start = Some(vec![0.0, -1.2, 2.0]);
+    scenario.run.end = Some(vec![-0.3, -1.4, 2.2]);
+    let with = plan(&scenario, PlannerKind::Paper, &NoProgress).unwrap();
+    assert!(with.certificate.ok, "{:?}", with.certificate.failures);
+    assert!(with.run.as_ref().unwrap().transfer_out.is_some());
+    assert_replay_passes_and_a_perturbed_plan_fails(&with, 1.005);
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! The replay both engines share, over any rapier multibody ([`Engine`]): the engine's inverse
-//! dynamics from unit-torque probes, the open-loop drive with torques linear between samples,
+//! dynamics from unit-torque probes, the open-loop drive with the torques of the plan's motion
+//! between samples,
 //! its repetition at shorter steps while the drift exceeds its limits, and the report made of
 //! them ([`judge`]).
 
@@ -10,6 +11,7 @@ use super::report::{ReplayKind, ReplayLimits, ReplayReport, ReplaySample};
 use super::settings::ReplaySettings;
 use crate::error::{Error, Result};
 use crate::limits::JointLimits;
+use crate::motion::certificate::quintic_hermite;
 use crate::motion::sample::Sample;
 
 /// One planned row as the engines replay it (a plan's [`Sample`] or a spatial
@@ -106,12 +108,63 @@ pub(crate) fn engine_inverse_dynamics(
     Ok(tau.iter().copied().collect())
 }
 
-/// Drives the multibody open loop with the plan's torques (linear between samples, in steps of
-/// at most `step`) from its first state; `record(engine, k)` reads the state at sample `k`, the
-/// first and after every interval. Returns the records and the pipeline steps taken.
+/// How far the torque of the plan's motion bows away from its chord over each interval: the
+/// motion between two samples is the quintic that matches (q, qd, qdd) at both (the certificate's
+/// interpolant, [`quintic_hermite`]), and its torque is not linear in time. A linear torque would
+/// err by about h^2 tau'' / 8 per interval whatever the replay's step, and open loop that error
+/// accumulates. rapier's own inverse dynamics at the interpolant's midpoint, less the mean of its
+/// torques at the two samples (`tau_engine`), gives the bow; the replay adds it to the plan's
+/// torques as a parabola through the samples' torques, so the samples' torques still drive the
+/// arm (a plan with wrong torques drifts as before). One entry per interval, zero for an
+/// interval of no duration.
+pub(crate) fn interval_bows(
+    engine: &mut impl Engine,
+    samples: &[impl PlannedRow],
+    tau_engine: &[Vec<f64>],
+    probe_step: f64,
+) -> Result<Vec<Vec<f64>>> {
+    samples
+        .windows(2)
+        .zip(tau_engine.windows(2))
+        .map(|(pair, tau)| {
+            let (a, b) = (&pair[0], &pair[1]);
+            let span = b.time() - a.time();
+            let n = a.angles().len();
+            if span <= 0.0 {
+                return Ok(vec![0.0; n]);
+            }
+            let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            for j in 0..n {
+                let end = |s: &dyn PlannedRow| [s.angles()[j], s.rates()[j], s.accelerations()[j]];
+                (q[j], qd[j], qdd[j]) = quintic_hermite(span, 0.5, end(a), end(b));
+            }
+            let mid = engine_inverse_dynamics(engine, &q, &qd, &qdd, probe_step)?;
+            Ok(mid
+                .iter()
+                .zip(&tau[0])
+                .zip(&tau[1])
+                .map(|((m, ta), tb)| m - 0.5 * (ta + tb))
+                .collect())
+        })
+        .collect()
+}
+
+/// The mean over [u0, u1] of the parabola 4 u (1 - u), which is 1 at an interval's middle and 0
+/// at its ends.
+fn mean_bow(u0: f64, u1: f64) -> f64 {
+    let integral = |u: f64| u * u * (2.0 - 4.0 * u / 3.0);
+    (integral(u1) - integral(u0)) / (u1 - u0)
+}
+
+/// Drives the multibody open loop with the plan's torques from its first state, in steps of at
+/// most `step`: over each interval the torque is linear between the samples' torques plus the
+/// interval's bow (`bows`, from [`interval_bows`]) as a parabola; `record(engine, k)` reads the
+/// state at sample `k`, the first and after every interval. Returns the records and the pipeline
+/// steps taken.
 pub(crate) fn drive_open_loop<E: Engine, R: PlannedRow, S>(
     engine: &mut E,
     samples: &[R],
+    bows: &[Vec<f64>],
     step: f64,
     substeps: usize,
     mut record: impl FnMut(&mut E, usize) -> Result<S>,
@@ -122,18 +175,19 @@ pub(crate) fn drive_open_loop<E: Engine, R: PlannedRow, S>(
     states.push(record(engine, 0)?);
     let mut steps = 0;
     let mut tau = vec![0.0; first.torques().len()];
-    for (k, pair) in samples.windows(2).enumerate() {
+    for (k, (pair, bow)) in samples.windows(2).zip(bows).enumerate() {
         let (a, b) = (&pair[0], &pair[1]);
         let span = b.time() - a.time();
         if span > 0.0 {
             let count = (span / step).ceil().max(1.0) as usize;
             let dt = span / count as f64;
             for i in 0..count {
-                // The torque is linear over the interval: its mean over a step is its value
-                // at the step's midpoint.
-                let u = (i as f64 + 0.5) / count as f64;
-                for ((t, ta), tb) in tau.iter_mut().zip(a.torques()).zip(b.torques()) {
-                    *t = ta + u * (tb - ta);
+                // The torque's mean over the step: the chord's is its value at the step's
+                // midpoint, the bow's is the parabola's mean.
+                let (u0, u1) = (i as f64 / count as f64, (i + 1) as f64 / count as f64);
+                let (u, w) = (0.5 * (u0 + u1), mean_bow(u0, u1));
+                for (((t, ta), tb), c) in tau.iter_mut().zip(a.torques()).zip(b.torques()).zip(bow) {
+                    *t = ta + u * (tb - ta) + w * c;
                 }
                 engine.put_torques(&tau);
                 engine.advance(dt, substeps);
@@ -280,6 +334,7 @@ pub(crate) fn judge<E: Engine, R: PlannedRow, T>(
         }
         tau_engine.push(tau);
     }
+    let bows = interval_bows(engine, samples, &tau_engine, settings.probe_step)?;
     let limits = case.limits;
     let within_limits = limits
         .torque_tolerance
@@ -297,9 +352,10 @@ pub(crate) fn judge<E: Engine, R: PlannedRow, T>(
                 .is_ok()
         },
         |step| {
-            let (states, steps) = drive_open_loop(engine, samples, step, settings.substeps, |e, k| {
-                observe(e, &targets, k)
-            })?;
+            let (states, steps) =
+                drive_open_loop(engine, samples, &bows, step, settings.substeps, |e, k| {
+                    observe(e, &targets, k)
+                })?;
             let drift = Drift::of(samples, &states);
             joint_drift_by_step.push(drift.joints.clone());
             let (hand, settled) = (drift.hand, drift.settled(&limits));

@@ -7,7 +7,9 @@
 //!    torques it needs for the planned qdd solve `B tau = qdd - a0`. They are compared with the
 //!    plan's torques and with the limits (the paper's Fig. 11 check, done there in ODE).
 //! 2. **Open-loop forward replay.** From the first planned state the plan's torques alone drive
-//!    the multibody (linear in time between samples, jumping where two samples share a time);
+//!    the multibody (between samples, their chord plus the bow of the torque that the quintic
+//!    through the samples' (q, qd, qdd) needs, by rapier's inverse dynamics at its midpoint;
+//!    jumping where two samples share a time);
 //!    the joints and the hand (a spatial arm's tool point) are compared with the plan over the
 //!    whole path. The drift is rapier's integration error (first order in its step) plus
 //!    anything wrong in the plan: while it exceeds its limit the replay is repeated with shorter
