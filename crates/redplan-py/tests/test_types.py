@@ -42,6 +42,10 @@ def results(conforms: Conforms) -> Conforms:
     from_rest = redplan.plan(rest, "fixed")
     check_plan(from_rest)
     check(from_rest.run, types.RunTimes, "run")
+    # From a given configuration and back: the transfers' intervals.
+    home = redplan.Scenario.default()
+    home.update({"run": {"ends": "rest", "start": [0.0, -1.2, 2.0], "end": [0.0, -1.2, 2.0]}})
+    check(redplan.plan(home, "fixed").run, types.RunTimes, "run")
     # Obstacles: the certificate's clearance.
     post = redplan.Scenario.default()
     post.update(
