@@ -3,7 +3,8 @@
 //! seam's tangent line at s = 0 extended backwards, after it along the tangent line at s = L;
 //! the redundancy continues from the seam's eta, d eta/ds and d2 eta/ds2 at its ends by a cubic
 //! that is flat at the far end; the speed along each line is timed optimally under the task's
-//! limits ([`topp`]), with an optional stretch at the seam speed next to the seam (the leads).
+//! limits ([`topp`]), with an optional stretch at the seam speed next to the seam (`run.lead_in`,
+//! `run.lead_out`).
 //! The shortest run-in that reaches v is found by bisection on its length.
 
 mod smooth;
@@ -329,7 +330,8 @@ fn time_side<const N: usize, T: ArmTask<N>>(
     let step = length / steps as f64;
     let mut knots = Vec::with_capacity(steps + 1);
     for j in 0..=steps {
-        // From the rest end (w = total) towards the lead (w = lead), the last exactly there.
+        // From the rest end (w = total) towards the lead-in/out's end (w = side.lead), the last
+        // exactly there.
         let w = if j == steps {
             side.lead
         } else {
@@ -614,8 +616,8 @@ fn shortest_side<const N: usize, T: ArmTask<N>>(
 /// The written rows of a timed side in the order of sigma (from the rest end to the seam) and
 /// their times from the rest end: the timed knots (two rows where the path acceleration
 /// changes), rows inside every step longer than `longest` s (where the hand is slow, near
-/// rest: s(t) is known exactly inside a step), then the lead at the seam speed, the last row at
-/// the seam's end.
+/// rest: s(t) is known exactly inside a step), then the lead-in/out stretch at the seam speed,
+/// the last row at the seam's end.
 fn side_rows<const N: usize, T: ArmTask<N>>(
     task: &T,
     path: &dyn ArcLengthPath,
