@@ -466,6 +466,22 @@ pub struct SpeedVerdict {
     pub motion: Option<Plan>,
 }
 
+/// The task of a plan at one given `speed`, checked (a finite speed above 0, within the work
+/// budget), and the scenario with the seed the task found when the scenario gives none.
+fn prepare_at_speed(
+    scenario: &Scenario,
+    kind: PlannerKind,
+    speed: f64,
+) -> Result<(PreparedTask, ScenarioPath, Option<Scenario>)> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
+    }
+    let (task, path) = prepare(scenario, kind)?;
+    let filled = found_seed(scenario, &task);
+    crate::scenario::budget::check_speed(filled.as_ref().unwrap_or(scenario), kind, speed)?;
+    Ok((task, path, filled))
+}
+
 /// Plans at one given hand speed: the paper planner runs its path finding at that speed; the
 /// others find their best profile and run it at that speed.
 pub fn evaluate_speed(
@@ -474,14 +490,9 @@ pub fn evaluate_speed(
     speed: f64,
     progress: &dyn Progress,
 ) -> Result<SpeedVerdict> {
-    if !(speed.is_finite() && speed > 0.0) {
-        return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
-    }
     let start = Instant::now();
-    let (task, path) = prepare(scenario, kind)?;
-    let filled = found_seed(scenario, &task);
+    let (task, path, filled) = prepare_at_speed(scenario, kind, speed)?;
     let scenario = filled.as_ref().unwrap_or(scenario);
-    crate::scenario::budget::check_speed(scenario, kind, speed)?;
     with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))
 }
 
@@ -605,14 +616,9 @@ pub fn most_headroom_at_speed(
     speed: f64,
     progress: &dyn Progress,
 ) -> Result<SpeedVerdict> {
-    if !(speed.is_finite() && speed > 0.0) {
-        return Err(Error::invalid("speed", speed, "must be a finite number above 0"));
-    }
     let start = Instant::now();
-    let (task, path) = prepare(scenario, kind)?;
-    let filled = found_seed(scenario, &task);
+    let (task, path, filled) = prepare_at_speed(scenario, kind, speed)?;
     let scenario = filled.as_ref().unwrap_or(scenario);
-    crate::scenario::budget::check_speed(scenario, kind, speed)?;
     let first = with_task!(&task, t => verdict_at_speed(t, scenario, &path, kind, speed, start, progress))?;
     let Some(first_plan) = first.plan.clone() else {
         return Ok(first);
