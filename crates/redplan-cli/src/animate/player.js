@@ -109,9 +109,15 @@
 
   let playing = false;
   let last = null;
+  let timer = null;
 
-  function tick(now) {
+  // A timer, not requestAnimationFrame, drives the clock: headless and hidden browsers may never
+  // paint a frame, and the page must still play there.
+  const FRAME_MS = 1000 / 60;
+
+  function tick() {
     if (!playing) return;
+    const now = performance.now();
     if (last !== null) {
       let next = t + (now - last) / 1000 / slowdown * Number(rate.value);
       // Loop, starting again from rest at the beginning.
@@ -119,14 +125,16 @@
       render(next);
     }
     last = now;
-    requestAnimationFrame(tick);
+    timer = setTimeout(tick, FRAME_MS);
   }
 
   function setPlaying(on) {
     playing = on;
     play.textContent = on ? "Pause" : "Play";
     last = null;
-    if (on) requestAnimationFrame(tick);
+    // One clock at a time: a pause and a play within a frame must not start a second one.
+    clearTimeout(timer);
+    if (on) timer = setTimeout(tick, 0);
   }
 
   // The instant asked for in the address (#t=SECONDS), or null.
