@@ -288,7 +288,12 @@ fn a_tiny_speed_for_the_paper_planner_is_refused_by_the_budget() {
         "--speed 1e-6",
     );
     for bad in ["0", "-1", "nan", "inf"] {
-        assert_exit(&run(&["plan", "-q", "--speed", bad]), 2, &["speed"], bad);
+        assert_exit(
+            &run(&["plan", "-q", "--speed", bad]),
+            2,
+            &["--speed", "above 0"],
+            bad,
+        );
     }
 }
 

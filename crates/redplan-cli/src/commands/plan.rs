@@ -34,7 +34,7 @@ pub struct PlanArgs {
     pub plot: Option<PathBuf>,
     /// Plan at this one hand speed (m/s) instead of searching for the fastest: among the
     /// planner's motions at it, the one with the most torque headroom; where it fails otherwise.
-    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    #[arg(long, value_name = "V", allow_negative_numbers = true, value_parser = parse_speed)]
     pub speed: Option<f64>,
     /// `rest`: start and end at rest, with a run-in before the seam and a run-out after it
     /// (the scenario's `[run]` table, `ends`); `seam`: the seam alone.
@@ -193,6 +193,14 @@ fn check_configuration_flags(args: &PlanArgs, scenario: &redplan_core::Scenario)
 }
 
 /// `--ends`: `rest` or `seam`.
+/// A hand speed above 0 (m/s): checked here so that the message names the flag.
+fn parse_speed(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("must be a finite hand speed above 0 (m/s), got {text}")),
+    }
+}
+
 fn parse_ends(text: &str) -> Result<redplan_core::scenario::Ends, String> {
     match text {
         "rest" => Ok(redplan_core::scenario::Ends::Rest),

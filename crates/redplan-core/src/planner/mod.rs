@@ -698,10 +698,12 @@ pub fn most_headroom_at_speed(
         )
     };
     let headroom = 1.0 - max_torque_ratio(&best);
+    // A motion at its limits, within the certificate's rounding, leaves no headroom: "0.0000",
+    // not "-0.0000".
+    let first_headroom = format!("{:.4}", 1.0 - first_ratio).replace("-0.0000", "0.0000");
     best.stats.method = format!(
-        "the most torque headroom the {kind} planner finds at {} m/s: {how}; the first motion found at this speed leaves {:.4}",
+        "the most torque headroom the {kind} planner finds at {} m/s: {how}; the first motion found at this speed leaves {first_headroom}",
         crate::error::compact(speed),
-        1.0 - first_ratio
     );
     best.stats.headroom = Some(headroom);
     best.stats.rollouts = rollouts;
