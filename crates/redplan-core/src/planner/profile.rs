@@ -153,6 +153,22 @@ impl Profile {
     }
 }
 
+/// Geometric states evaluated so far in this process while tracing (a measure of work that does
+/// not depend on the machine's load).
+static EVALUATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// `REDPLAN_TRACE_GLOBAL` is set: the global planner prints the work of every phase to stderr
+/// (docs/benchmarks.md, "Where the global planner's time goes").
+pub(crate) fn tracing() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("REDPLAN_TRACE_GLOBAL").is_some())
+}
+
+/// The geometric states evaluated so far in this process while tracing.
+pub fn evaluations() -> u64 {
+    EVALUATIONS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Stage boundaries: `stages` equal stages, with the path's own joints (where its curvature jumps)
 /// added so that no stage straddles one.
 pub fn stage_knots(path: &dyn ArcLengthPath, stages: usize) -> Vec<f64> {
@@ -295,6 +311,9 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
         o: &Orientation,
         elbow: Elbow,
     ) -> Option<GeometricState<N, T::Cache>> {
+        if tracing() {
+            EVALUATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
         let pose = self.task.pose(s, point, o.eta, elbow)?;
         let js = self.task.joint_state(&pose, point, 1.0, o.deta, o.ddeta);
         Some(GeometricState {

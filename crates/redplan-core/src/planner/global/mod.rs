@@ -44,7 +44,7 @@ use crate::error::{Error, Result, seconds};
 use crate::motion::Motion;
 use crate::planar::kinematics::Elbow;
 use crate::planner::profile::{
-    Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
+    Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots, tracing,
 };
 use crate::planner::{Found, Progress};
 use crate::scenario::{GlobalSettings, Scenario};
@@ -60,6 +60,18 @@ const SPEED_ROUNDS: usize = GlobalSettings::SPEED_ROUNDS;
 /// Most stages the refinement works on (its LP has three variables per stage).
 const REFINED_STAGES: usize = 1024;
 const WIDENINGS: usize = GlobalSettings::WIDENINGS;
+
+/// Prints one phase's work: its name, the time since `since`, the model evaluations since
+/// `evaluations` and what else it says.
+fn trace(phase: &str, since: Instant, evaluations: u64, what: std::fmt::Arguments) {
+    if tracing() {
+        eprintln!(
+            "trace {phase}: {:.3} s, {} evaluations, {what}",
+            since.elapsed().as_secs_f64(),
+            crate::planner::profile::evaluations() - evaluations
+        );
+    }
+}
 
 /// What every part of one global search shares: the torque model, the settings, whether the
 /// motion must loop, where progress goes, and when the time budget runs out.
@@ -167,7 +179,17 @@ pub fn refine_motion<const N: usize, T: ArmTask<N>>(
     } else {
         motion.speed
     };
+    let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
     let polished = polish(&search, &levels, vec![profile], v)?;
+    trace(
+        "refine other motion",
+        t0,
+        e0,
+        format_args!(
+            "{} LPs, {:.6} m/s -> {:.6} m/s",
+            polished.lps, motion.speed, polished.speed
+        ),
+    );
     (polished.speed > 0.0).then(|| polished.profile.to_motion(polished.speed, OUTPUT_POINTS))
 }
 
@@ -233,6 +255,7 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
 ) -> Result<GlobalOutcome> {
     let settings = &scenario.planner.global;
     let search = Search::new(task, scenario, path, progress)?;
+    let (t_all, e_all) = (Instant::now(), crate::planner::profile::evaluations());
     // Stages that follow the path (its turns and lengths), at least `stages` of them, and the
     // refinement levels on them; each level starts from the previous one's optimum.
     let (coarse_knots, levels) = refinement_levels(path, settings);
@@ -245,16 +268,29 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
     let mut work = 0;
     let mut ranges = Ranges::new(settings);
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
+    let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
     let mut v = if search.model.homogeneous {
         1.0
     } else {
         rounds.constant_speed(ranges)
     };
+    trace("constant speed", t0, e0, format_args!("v = {v:.6} m/s"));
     let mut best: Option<Best> = None;
     let mut widened: Vec<&str> = Vec::new();
     let (mut round, mut widenings) = (0, 0);
     while round < SPEED_ROUNDS {
+        let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
         let outcome = rounds.round(ranges, v);
+        trace(
+            "round",
+            t0,
+            e0,
+            format_args!(
+                "round {round}, widenings {widenings}, v = {v:.6} m/s, work {}, reached {:.6} m/s",
+                outcome.work,
+                outcome.incumbent.as_ref().map_or(0.0, |p| p.speed)
+            ),
+        );
         work += outcome.work;
         Best::keep_better(&mut best, outcome.incumbent, outcome.dp_speed);
         if search.out_of_time() {
@@ -287,6 +323,12 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         return Err(rounds.no_motion());
     };
     let resolution = rounds.resolution(&best, &widened, ranges);
+    trace(
+        "own search",
+        t_all,
+        e_all,
+        format_args!("work {work}, {:.6} m/s, {resolution}", best.speed),
+    );
     Ok(GlobalOutcome {
         profile: best.profile,
         speed: best.speed,
@@ -347,7 +389,17 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             let cutoff = outcome.incumbent.as_ref().map_or(f64::INFINITY, |p| {
                 levels[p.level].ratio(&search.model, &p.profile, v)
             });
+            let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
             let (winners, expansions) = self.winners(&grid, v, cutoff);
+            trace(
+                "dp",
+                t0,
+                e0,
+                format_args!(
+                    "{pass:?} pass, cutoff {cutoff:.6}, {expansions} expansions, {} winners",
+                    winners.len()
+                ),
+            );
             outcome.work += expansions;
             // The cheapest winner tells whether the grid's rate ranges held it in.
             if let Some((_, cheapest)) = winners.iter().fold(None::<&(f64, Profile)>, |m, w| match m {
@@ -360,7 +412,20 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             }
             let winners: Vec<Profile> = winners.into_iter().map(|(_, p)| p).collect();
             // The winners race through the first refinement level; the fastest goes on.
-            if let Some(polished) = polish(search, levels, winners, v) {
+            let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
+            let polished = polish(search, levels, winners, v);
+            if let Some(p) = &polished {
+                trace(
+                    "polish",
+                    t0,
+                    e0,
+                    format_args!(
+                        "{pass:?} pass, {} LPs, unrefined {:.6} m/s, refined {:.6} m/s on {} stages",
+                        p.lps, p.unrefined_speed, p.speed, p.stages
+                    ),
+                );
+            }
+            if let Some(polished) = polished {
                 outcome.work += polished.lps;
                 outcome.dp_speed = outcome.dp_speed.max(polished.unrefined_speed);
                 if outcome
@@ -485,6 +550,7 @@ fn polish<const N: usize, T: ArmTask<N>>(
         (settings.refine_iterations * (levels.len() + winners.len() - 1)) as u64,
     );
     let mut lps = 0;
+    let polish_start = Instant::now();
     let mut unrefined_best: Option<(f64, Profile)> = None;
     let mut leader: Option<(f64, Profile, usize)> = None;
     let mut stop = Stop::Finest;
@@ -533,6 +599,13 @@ fn polish<const N: usize, T: ArmTask<N>>(
         let Some((speed, profile)) = level_leader else {
             break;
         };
+        if tracing() {
+            eprintln!(
+                "trace   level {i} ({} stages): {lps} LPs so far, {speed:.6} m/s, {:.3} s so far",
+                level.stages(),
+                polish_start.elapsed().as_secs_f64()
+            );
+        }
         // A finer level checks more points, so it may come out slower: keep the faster.
         if leader.as_ref().is_none_or(|(s, _, _)| speed >= *s) {
             leader = Some((speed, profile, i));
@@ -581,6 +654,12 @@ fn refine_speed<const N: usize, T: ArmTask<N>>(
         let (refined, solved) = refine(search, fine, profile.clone(), at);
         lps += solved;
         let refined_speed = fine.speed(model, &refined);
+        if tracing() {
+            eprintln!(
+                "trace     refine at {at:.6} m/s on {} stages: {solved} LPs, {speed:.6} -> {refined_speed:.6} m/s",
+                fine.stages()
+            );
+        }
         if refined_speed <= speed {
             break;
         }
