@@ -347,15 +347,18 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
 
     /// Joint torques of a geometric state run at hand speed `v`: `v^2 b + gravity`.
     pub fn torques(&self, g: &GeometricState<N, T::Cache>, v: f64) -> Joints<N> {
+        let (b, grav) = self.torque_parts(g);
+        at_speed(&b, grav.as_ref(), v)
+    }
+
+    /// The unit-speed torques b of a geometric state and gravity's (`None` without gravity).
+    fn torque_parts(&self, g: &GeometricState<N, T::Cache>) -> (Joints<N>, Option<Joints<N>>) {
         let b = self.task.torques(&g.pose, &g.dq, &g.ddq, false);
-        let v2 = v * v;
-        if self.task.has_gravity() {
+        let grav = self.task.has_gravity().then(|| {
             let zero = Joints::<N>::zeros();
-            let grav = self.task.torques(&g.pose, &zero, &zero, true);
-            b * v2 + grav
-        } else {
-            b * v2
-        }
+            self.task.torques(&g.pose, &zero, &zero, true)
+        });
+        (b, grav)
     }
 
     /// The torques of a geometric state run at hand speed `v` over the task's model-error box
@@ -413,8 +416,9 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
             }
             return Some(v2_max);
         }
-        let rest = self.torques(g, 0.0);
-        let unit = self.torques(g, 1.0);
+        // One pair of inverse-dynamics calls serves both speeds.
+        let (b, grav) = self.torque_parts(g);
+        let (rest, unit) = (at_speed(&b, grav.as_ref(), 0.0), at_speed(&b, grav.as_ref(), 1.0));
         for (i, link) in self.limits().iter().enumerate() {
             let b = unit[i] - rest[i];
             if rest[i] > link.torque_max || rest[i] < link.torque_min {
@@ -464,6 +468,15 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
             };
         }
         fastest_by_bisection(ratio)
+    }
+}
+
+/// The torques at hand speed `v` from the unit-speed torques `b` and gravity's.
+fn at_speed<const N: usize>(b: &Joints<N>, grav: Option<&Joints<N>>, v: f64) -> Joints<N> {
+    let v2 = v * v;
+    match grav {
+        Some(grav) => b * v2 + grav,
+        None => b * v2,
     }
 }
 

@@ -138,6 +138,8 @@ enum Stop {
     Finest,
     /// `time_budget_s` ran out.
     TimeBudget,
+    /// It was no faster than an earlier winner refined to the same level.
+    Behind,
 }
 
 /// The global planner: the dynamic programme and its refinement, as a candidate for the
@@ -180,7 +182,7 @@ pub fn refine_motion<const N: usize, T: ArmTask<N>>(
         motion.speed
     };
     let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
-    let polished = polish(&search, &levels, vec![profile], v)?;
+    let polished = polish(&search, &levels, vec![profile], v, &[])?;
     trace(
         "refine other motion",
         t0,
@@ -223,12 +225,15 @@ struct Best {
     /// Stages of the level it was refined on, and why its refinement stopped there.
     stages: usize,
     stop: Stop,
+    /// The hand speed its round ran at and its speeds after each refinement level.
+    v: f64,
+    level_speeds: Vec<f64>,
 }
 
 impl Best {
     /// Takes a round's incumbent as the best when it is faster (the best unrefined speed of the
     /// rounds so far going with it).
-    fn keep_better(best: &mut Option<Best>, incumbent: Option<Polished>, dp_speed: f64) {
+    fn keep_better(best: &mut Option<Best>, incumbent: Option<Polished>, dp_speed: f64, v: f64) {
         if let Some(polished) = incumbent
             && best.as_ref().is_none_or(|b| polished.speed > b.speed)
         {
@@ -239,6 +244,8 @@ impl Best {
                 profile: polished.profile,
                 stages: polished.stages,
                 stop: polished.stop,
+                v,
+                level_speeds: polished.level_speeds,
             });
         }
     }
@@ -280,7 +287,19 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
     let (mut round, mut widenings) = (0, 0);
     while round < SPEED_ROUNDS {
         let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
-        let outcome = rounds.round(ranges, v);
+        // The first speed of a search without v^2 scaling is a constant orientation's, far below
+        // what the search reaches: the screening pass alone finds where the next round runs.
+        let passes: &[Pass] = if search.model.homogeneous || round > 0 {
+            &[Pass::Screen, Pass::Full]
+        } else {
+            &[Pass::Screen]
+        };
+        // A round again at the speed of the best so far (wider ranges) races against it.
+        let rival = best
+            .as_ref()
+            .filter(|b| b.v == v)
+            .map_or(&[][..], |b| &b.level_speeds[..]);
+        let outcome = rounds.round(ranges, v, passes, rival);
         trace(
             "round",
             t0,
@@ -292,14 +311,15 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
             ),
         );
         work += outcome.work;
-        Best::keep_better(&mut best, outcome.incumbent, outcome.dp_speed);
+        Best::keep_better(&mut best, outcome.incumbent, outcome.dp_speed, v);
         if search.out_of_time() {
             break;
         }
         // A winner against the edge of the rates the grid allows may be held back by it: search
-        // again (at the same speed) with that range twice as wide, the same number of cells.
+        // again with that range twice as wide, the same number of cells.
         let edges = outcome.edges;
-        if (edges.deta || edges.ddeta) && widenings < WIDENINGS {
+        let widen = (edges.deta || edges.ddeta) && widenings < WIDENINGS;
+        if widen {
             widenings += 1;
             if edges.deta {
                 ranges = ranges.wider_deta();
@@ -309,13 +329,20 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
                 ranges = ranges.wider_ddeta();
                 widened.push("eta''");
             }
-            continue;
         }
         // Torques that scale with v^2 need one round; otherwise search again near the new speed.
         let reached = best.as_ref().map_or(0.0, |b| b.speed);
-        if search.model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
+        let settled =
+            search.model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached;
+        if settled {
+            if widen {
+                // Again at the same speed, with the wider ranges.
+                continue;
+            }
             break;
         }
+        // The wider ranges go with the new speed: a search at the speed just left behind would
+        // mostly find again what that round found.
         v = reached;
         round += 1;
     }
@@ -372,10 +399,11 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
         fastest
     }
 
-    /// One round at hand speed `v`: a screening pass on a grid half as fine finds basins and,
-    /// refined, an incumbent; the full grid then searches for anything better, pruned by the
-    /// incumbent's worst ratio.
-    fn round(&self, ranges: Ranges, v: f64) -> RoundOutcome {
+    /// One round at hand speed `v` of `passes`: a screening pass on a grid half as fine finds
+    /// basins and, refined, an incumbent; the full grid then searches for anything better, pruned
+    /// by the incumbent's worst ratio. The winners go to finer refinement levels only while they
+    /// lead the incumbent, or else `rival` (an earlier round's best at this speed), on each.
+    fn round(&self, ranges: Ranges, v: f64, passes: &[Pass], rival: &[f64]) -> RoundOutcome {
         let (search, levels) = (self.search, &self.levels);
         let mut outcome = RoundOutcome {
             incumbent: None,
@@ -383,7 +411,7 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             edges: Edges::default(),
             work: 0,
         };
-        for pass in [Pass::Screen, Pass::Full] {
+        for &pass in passes {
             let grid = Grid::new(search.settings, ranges, pass);
             // Paths no better than the incumbent at this speed are not worth finishing.
             let cutoff = outcome.incumbent.as_ref().map_or(f64::INFINITY, |p| {
@@ -413,7 +441,8 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             let winners: Vec<Profile> = winners.into_iter().map(|(_, p)| p).collect();
             // The winners race through the first refinement level; the fastest goes on.
             let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
-            let polished = polish(search, levels, winners, v);
+            let rival = outcome.incumbent.as_ref().map_or(rival, |p| &p.level_speeds[..]);
+            let polished = polish(search, levels, winners, v, rival);
             if let Some(p) = &polished {
                 trace(
                     "polish",
@@ -490,6 +519,7 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             }
             Stop::Finest => format!("finest level ({finest} subdivisions per stage)"),
             Stop::TimeBudget => format!("time budget {} s", settings.time_budget_s),
+            Stop::Behind => "no faster than an earlier winner on the same level".to_string(),
         };
         let longest = self
             .coarse
@@ -525,6 +555,8 @@ struct Polished {
     /// The winner's own speed on the finest check points.
     unrefined_speed: f64,
     lps: u64,
+    /// The speed of the fastest refined profile after each level it went through.
+    level_speeds: Vec<f64>,
     /// The level whose knots the profile is on (the last one for an unrefined winner).
     level: usize,
     /// Its stages.
@@ -533,13 +565,15 @@ struct Polished {
 }
 
 /// Refines the winners on the first level, then the fastest of them level by level while a level
-/// gains more than `refine_tolerance` (and the time budget lasts); never slower than the fastest
-/// winner itself on the finest checks. `None` without winners.
+/// gains more than `refine_tolerance` (and the time budget lasts) and it is faster than `rival`
+/// (an earlier winner's speeds after each level; empty: none) was on the same level; never
+/// slower than the fastest winner itself on the finest checks. `None` without winners.
 fn polish<const N: usize, T: ArmTask<N>>(
     search: &Search<N, T>,
     levels: &[Checks],
     winners: Vec<Profile>,
     v: f64,
+    rival: &[f64],
 ) -> Option<Polished> {
     let (model, periodic, settings, progress) =
         (&search.model, search.periodic, search.settings, search.progress);
@@ -553,6 +587,7 @@ fn polish<const N: usize, T: ArmTask<N>>(
     let polish_start = Instant::now();
     let mut unrefined_best: Option<(f64, Profile)> = None;
     let mut leader: Option<(f64, Profile, usize)> = None;
+    let mut level_speeds = Vec::with_capacity(levels.len());
     let mut stop = Stop::Finest;
     for (i, level) in levels.iter().enumerate() {
         if i > 0 && search.out_of_time() {
@@ -610,6 +645,17 @@ fn polish<const N: usize, T: ArmTask<N>>(
         if leader.as_ref().is_none_or(|(s, _, _)| speed >= *s) {
             leader = Some((speed, profile, i));
         }
+        let leading = leader.as_ref().map_or(0.0, |(s, _, _)| *s);
+        level_speeds.push(leading);
+        // Behind the rival at the same level: the finer levels would polish a slower basin.
+        if i < last
+            && rival
+                .get(i)
+                .is_some_and(|&r| leading <= r * (1.0 + settings.refine_tolerance))
+        {
+            stop = Stop::Behind;
+            break;
+        }
         if let Some(before) = before {
             let gain = speed / before.max(1e-300) - 1.0;
             if gain < settings.refine_tolerance && i < last {
@@ -632,6 +678,7 @@ fn polish<const N: usize, T: ArmTask<N>>(
         speed,
         unrefined_speed,
         lps,
+        level_speeds,
         level,
         stop,
     })
