@@ -2,8 +2,8 @@
 """Where the global planner's time goes: per-phase work and time of `redplan plan --planner global`.
 
 Runs each scenario with REDPLAN_TRACE_GLOBAL set and sums the trace's phases: speed rounds, the
-dynamic programme's stage expansions, the refinement's linear programmes (LPs), the geometric
-states evaluated (the work that does not depend on the machine's load) and their wall times.
+dynamic programme's stage expansions, the refinement's linear programmes (LPs) and the poses
+(inverse kinematics) solved, work that does not depend on the machine's load, and wall times.
 Prints a markdown table (docs/benchmarks.md, "Where the global planner's time goes").
 
     python3 scripts/global-phases.py [--redplan target/release/redplan] FILE...
@@ -64,7 +64,7 @@ def main():
     parser.add_argument("files", nargs="+")
     a = parser.parse_args()
     print(
-        "| scenario | speed rounds | DP expansions | LPs | states evaluated (own search) "
+        "| scenario | speed rounds | DP expansions | LPs | poses solved (own search) "
         "| DP s | refinement s | own search s | plan s | own speed (m/s) | speed (m/s) |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")

@@ -153,8 +153,8 @@ impl Profile {
     }
 }
 
-/// Geometric states evaluated so far in this process while tracing (a measure of work that does
-/// not depend on the machine's load).
+/// Poses solved so far in this process while tracing (a measure of work that does not depend on
+/// the machine's load).
 static EVALUATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// `REDPLAN_TRACE_GLOBAL` is set: the global planner prints the work of every phase to stderr
@@ -164,7 +164,7 @@ pub(crate) fn tracing() -> bool {
     *ON.get_or_init(|| std::env::var_os("REDPLAN_TRACE_GLOBAL").is_some())
 }
 
-/// The geometric states evaluated so far in this process while tracing.
+/// The poses solved so far in this process while tracing.
 pub fn evaluations() -> u64 {
     EVALUATIONS.load(std::sync::atomic::Ordering::Relaxed)
 }
@@ -321,6 +321,23 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
             dq: js.qd,
             ddq: js.qdd,
         })
+    }
+
+    /// The state at the pose of `g` (at path point `point`) with other rates eta' and eta'': the
+    /// pose depends on eta alone, so it need not be solved again.
+    pub fn with_rates(
+        &self,
+        g: &GeometricState<N, T::Cache>,
+        point: &PathPoint,
+        deta: f64,
+        ddeta: f64,
+    ) -> GeometricState<N, T::Cache> {
+        let js = self.task.joint_state(&g.pose, point, 1.0, deta, ddeta);
+        GeometricState {
+            pose: g.pose,
+            dq: js.qd,
+            ddq: js.qdd,
+        }
     }
 
     /// The worst torque (or joint speed) ratio at hand speed `v`; with a homogeneous model,

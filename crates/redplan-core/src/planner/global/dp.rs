@@ -268,6 +268,8 @@ impl<const N: usize, T: ArmTask<N>> Expansion<'_, '_, N, T> {
     fn successors(&self, k: usize, h: f64, src: u32, node: Node) -> Vec<(u32, Node)> {
         let checks = self.checks;
         let mut out = Vec::with_capacity(self.grid.controls.len());
+        // Every control starts the stage at the node's orientation: one pose serves them all.
+        let mut start_pose = None;
         for (c, &a) in self.grid.controls.iter().enumerate() {
             let end = advance((node.eta, node.deta), a, h);
             let Some(target) = self.grid.bin(end.eta, end.deta) else {
@@ -275,9 +277,20 @@ impl<const N: usize, T: ArmTask<N>> Expansion<'_, '_, N, T> {
             };
             let mut worst = node.cost;
             // The stage end first: where the state has moved most.
-            for (u, (s, point)) in checks.fractions.iter().zip(&checks.points[k]).rev() {
+            for (m, (u, (s, point))) in checks.fractions.iter().zip(&checks.points[k]).enumerate().rev() {
                 let o = advance((node.eta, node.deta), a, u * h);
-                worst = worst.max(point_ratio(self.model, *s, point, &o, self.elbow, self.v));
+                let ratio = if m == 0 {
+                    start_pose
+                        .get_or_insert_with(|| self.model.geometric_state_at(*s, point, &o, self.elbow))
+                        .as_ref()
+                        .map_or(f64::INFINITY, |g| {
+                            self.model
+                                .ratio(&self.model.with_rates(g, point, o.deta, o.ddeta), self.v)
+                        })
+                } else {
+                    point_ratio(self.model, *s, point, &o, self.elbow, self.v)
+                };
+                worst = worst.max(ratio);
                 if worst >= self.cutoff {
                     break;
                 }

@@ -66,30 +66,31 @@ fn linearise<const N: usize, T: ArmTask<N>>(
     site: &Site,
     v: f64,
 ) -> Option<Linearisation<N>> {
-    let (tau, rate) = loads(model, site, v)?;
     let o = &site.orientation;
     let g = model.geometric_state_at(site.s, site.point, o, site.elbow)?;
+    let (tau, rate) = (model.torques(&g, v), g.dq * v);
     let ratio = model.ratio(&g, v);
     let de = 1e-6;
     let dd = 1e-3 * (1.0 + o.deta.abs());
     let da = 1.0 + 1e-3 * o.ddeta.abs();
-    let shifted = |e: f64, d: f64, a: f64| {
+    let turned = |e: f64| {
         let moved = Site {
-            orientation: Orientation {
-                eta: o.eta + e,
-                deta: o.deta + d,
-                ddeta: o.ddeta + a,
-            },
+            orientation: Orientation { eta: o.eta + e, ..*o },
             ..*site
         };
         loads(model, &moved, v)
     };
-    let (tep, rep) = shifted(de, 0.0, 0.0)?;
-    let (tem, rem) = shifted(-de, 0.0, 0.0)?;
+    // Other rates at the same eta keep the pose.
+    let rates = |d: f64, a: f64| {
+        let moved = model.with_rates(&g, site.point, o.deta + d, o.ddeta + a);
+        (model.torques(&moved, v), moved.dq * v)
+    };
+    let (tep, rep) = turned(de)?;
+    let (tem, rem) = turned(-de)?;
     // Torques are quadratic in eta' and linear in eta'': these differences are exact.
-    let (tdp, rdp) = shifted(0.0, dd, 0.0)?;
-    let (tdm, rdm) = shifted(0.0, -dd, 0.0)?;
-    let (tap, _) = shifted(0.0, 0.0, da)?;
+    let (tdp, rdp) = rates(dd, 0.0);
+    let (tdm, rdm) = rates(-dd, 0.0);
+    let (tap, _) = rates(0.0, da);
     let mut dtau = [[0.0; 3]; N];
     let mut drate = [[0.0; 2]; N];
     for i in 0..N {
