@@ -25,7 +25,10 @@
 //!    All candidates are refined on the first level; the fastest goes on to the finer ones.
 //! 3. Without v^2 scaling (gravity, joint speed limits) the search runs at a fixed speed, the
 //!    refinement follows the profile's fastest speed, and the search is repeated near the speed
-//!    reached until it stops moving.
+//!    reached until it stops moving; the first round, at a constant orientation's speed far
+//!    below the answer, only screens. A wider rate range goes with the next speed round. Winners
+//!    of a later pass (or of a round repeated at the same speed) go to a finer level only while
+//!    they lead the incumbent there: otherwise they climb the same basin.
 //!
 //! Periodic motions close the loop: eta(L) = eta(0) + 2 pi n and eta'(L) = eta'(0), imposed by a
 //! least-norm correction of the winner and then as equality constraints of every LP.
