@@ -153,6 +153,22 @@ impl Profile {
     }
 }
 
+/// Poses solved so far in this process while tracing (a measure of work that does not depend on
+/// the machine's load).
+static EVALUATIONS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// `REDPLAN_TRACE_GLOBAL` is set: the global planner prints the work of every phase to stderr
+/// (docs/benchmarks.md, "Where the global planner's time goes").
+pub(crate) fn tracing() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("REDPLAN_TRACE_GLOBAL").is_some())
+}
+
+/// The poses solved so far in this process while tracing.
+pub fn evaluations() -> u64 {
+    EVALUATIONS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Stage boundaries: `stages` equal stages, with the path's own joints (where its curvature jumps)
 /// added so that no stage straddles one.
 pub fn stage_knots(path: &dyn ArcLengthPath, stages: usize) -> Vec<f64> {
@@ -295,6 +311,9 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
         o: &Orientation,
         elbow: Elbow,
     ) -> Option<GeometricState<N, T::Cache>> {
+        if tracing() {
+            EVALUATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
         let pose = self.task.pose(s, point, o.eta, elbow)?;
         let js = self.task.joint_state(&pose, point, 1.0, o.deta, o.ddeta);
         Some(GeometricState {
@@ -302,6 +321,23 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
             dq: js.qd,
             ddq: js.qdd,
         })
+    }
+
+    /// The state at the pose of `g` (at path point `point`) with other rates eta' and eta'': the
+    /// pose depends on eta alone, so it need not be solved again.
+    pub fn with_rates(
+        &self,
+        g: &GeometricState<N, T::Cache>,
+        point: &PathPoint,
+        deta: f64,
+        ddeta: f64,
+    ) -> GeometricState<N, T::Cache> {
+        let js = self.task.joint_state(&g.pose, point, 1.0, deta, ddeta);
+        GeometricState {
+            pose: g.pose,
+            dq: js.qd,
+            ddq: js.qdd,
+        }
     }
 
     /// The worst torque (or joint speed) ratio at hand speed `v`; with a homogeneous model,
@@ -328,15 +364,18 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
 
     /// Joint torques of a geometric state run at hand speed `v`: `v^2 b + gravity`.
     pub fn torques(&self, g: &GeometricState<N, T::Cache>, v: f64) -> Joints<N> {
+        let (b, grav) = self.torque_parts(g);
+        at_speed(&b, grav.as_ref(), v)
+    }
+
+    /// The unit-speed torques b of a geometric state and gravity's (`None` without gravity).
+    fn torque_parts(&self, g: &GeometricState<N, T::Cache>) -> (Joints<N>, Option<Joints<N>>) {
         let b = self.task.torques(&g.pose, &g.dq, &g.ddq, false);
-        let v2 = v * v;
-        if self.task.has_gravity() {
+        let grav = self.task.has_gravity().then(|| {
             let zero = Joints::<N>::zeros();
-            let grav = self.task.torques(&g.pose, &zero, &zero, true);
-            b * v2 + grav
-        } else {
-            b * v2
-        }
+            self.task.torques(&g.pose, &zero, &zero, true)
+        });
+        (b, grav)
     }
 
     /// The torques of a geometric state run at hand speed `v` over the task's model-error box
@@ -394,8 +433,9 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
             }
             return Some(v2_max);
         }
-        let rest = self.torques(g, 0.0);
-        let unit = self.torques(g, 1.0);
+        // One pair of inverse-dynamics calls serves both speeds.
+        let (b, grav) = self.torque_parts(g);
+        let (rest, unit) = (at_speed(&b, grav.as_ref(), 0.0), at_speed(&b, grav.as_ref(), 1.0));
         for (i, link) in self.limits().iter().enumerate() {
             let b = unit[i] - rest[i];
             if rest[i] > link.torque_max || rest[i] < link.torque_min {
@@ -445,6 +485,15 @@ impl<'a, const N: usize, T: ArmTask<N>> TorqueModel<'a, N, T> {
             };
         }
         fastest_by_bisection(ratio)
+    }
+}
+
+/// The torques at hand speed `v` from the unit-speed torques `b` and gravity's.
+fn at_speed<const N: usize>(b: &Joints<N>, grav: Option<&Joints<N>>, v: f64) -> Joints<N> {
+    let v2 = v * v;
+    match grav {
+        Some(grav) => b * v2 + grav,
+        None => b * v2,
     }
 }
 

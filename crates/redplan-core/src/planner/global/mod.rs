@@ -25,7 +25,10 @@
 //!    All candidates are refined on the first level; the fastest goes on to the finer ones.
 //! 3. Without v^2 scaling (gravity, joint speed limits) the search runs at a fixed speed, the
 //!    refinement follows the profile's fastest speed, and the search is repeated near the speed
-//!    reached until it stops moving.
+//!    reached until it stops moving; the first round, at a constant orientation's speed far
+//!    below the answer, only screens. A wider rate range goes with the next speed round. Winners
+//!    of a later pass (or of a round repeated at the same speed) go to a finer level only while
+//!    they lead the incumbent there: otherwise they climb the same basin.
 //!
 //! Periodic motions close the loop: eta(L) = eta(0) + 2 pi n and eta'(L) = eta'(0), imposed by a
 //! least-norm correction of the winner and then as equality constraints of every LP.
@@ -44,7 +47,7 @@ use crate::error::{Error, Result, seconds};
 use crate::motion::Motion;
 use crate::planar::kinematics::Elbow;
 use crate::planner::profile::{
-    Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots,
+    Checks, Profile, STAGE_TURN, TorqueModel, close_loop, path_knots, subdivide, subdivide_knots, tracing,
 };
 use crate::planner::{Found, Progress};
 use crate::scenario::{GlobalSettings, Scenario};
@@ -60,6 +63,18 @@ const SPEED_ROUNDS: usize = GlobalSettings::SPEED_ROUNDS;
 /// Most stages the refinement works on (its LP has three variables per stage).
 const REFINED_STAGES: usize = 1024;
 const WIDENINGS: usize = GlobalSettings::WIDENINGS;
+
+/// Prints one phase's work: its name, the time since `since`, the model evaluations since
+/// `evaluations` and what else it says.
+fn trace(phase: &str, since: Instant, evaluations: u64, what: std::fmt::Arguments) {
+    if tracing() {
+        eprintln!(
+            "trace {phase}: {:.3} s, {} evaluations, {what}",
+            since.elapsed().as_secs_f64(),
+            crate::planner::profile::evaluations() - evaluations
+        );
+    }
+}
 
 /// What every part of one global search shares: the torque model, the settings, whether the
 /// motion must loop, where progress goes, and when the time budget runs out.
@@ -126,6 +141,8 @@ enum Stop {
     Finest,
     /// `time_budget_s` ran out.
     TimeBudget,
+    /// It was no faster than an earlier winner refined to the same level.
+    Behind,
 }
 
 /// The global planner: the dynamic programme and its refinement, as a candidate for the
@@ -167,7 +184,17 @@ pub fn refine_motion<const N: usize, T: ArmTask<N>>(
     } else {
         motion.speed
     };
-    let polished = polish(&search, &levels, vec![profile], v)?;
+    let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
+    let polished = polish(&search, &levels, vec![profile], v, &[])?;
+    trace(
+        "refine other motion",
+        t0,
+        e0,
+        format_args!(
+            "{} LPs, {:.6} m/s -> {:.6} m/s",
+            polished.lps, motion.speed, polished.speed
+        ),
+    );
     (polished.speed > 0.0).then(|| polished.profile.to_motion(polished.speed, OUTPUT_POINTS))
 }
 
@@ -201,12 +228,15 @@ struct Best {
     /// Stages of the level it was refined on, and why its refinement stopped there.
     stages: usize,
     stop: Stop,
+    /// The hand speed its round ran at and its speeds after each refinement level.
+    v: f64,
+    level_speeds: Vec<f64>,
 }
 
 impl Best {
     /// Takes a round's incumbent as the best when it is faster (the best unrefined speed of the
     /// rounds so far going with it).
-    fn keep_better(best: &mut Option<Best>, incumbent: Option<Polished>, dp_speed: f64) {
+    fn keep_better(best: &mut Option<Best>, incumbent: Option<Polished>, dp_speed: f64, v: f64) {
         if let Some(polished) = incumbent
             && best.as_ref().is_none_or(|b| polished.speed > b.speed)
         {
@@ -217,6 +247,8 @@ impl Best {
                 profile: polished.profile,
                 stages: polished.stages,
                 stop: polished.stop,
+                v,
+                level_speeds: polished.level_speeds,
             });
         }
     }
@@ -233,6 +265,7 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
 ) -> Result<GlobalOutcome> {
     let settings = &scenario.planner.global;
     let search = Search::new(task, scenario, path, progress)?;
+    let (t_all, e_all) = (Instant::now(), crate::planner::profile::evaluations());
     // Stages that follow the path (its turns and lengths), at least `stages` of them, and the
     // refinement levels on them; each level starts from the previous one's optimum.
     let (coarse_knots, levels) = refinement_levels(path, settings);
@@ -245,25 +278,51 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
     let mut work = 0;
     let mut ranges = Ranges::new(settings);
     // The hand speed at which ratios are compared: any speed when torques scale with v^2.
+    let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
     let mut v = if search.model.homogeneous {
         1.0
     } else {
         rounds.constant_speed(ranges)
     };
+    trace("constant speed", t0, e0, format_args!("v = {v:.6} m/s"));
     let mut best: Option<Best> = None;
     let mut widened: Vec<&str> = Vec::new();
     let (mut round, mut widenings) = (0, 0);
     while round < SPEED_ROUNDS {
-        let outcome = rounds.round(ranges, v);
+        let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
+        // The first speed of a search without v^2 scaling is a constant orientation's, far below
+        // what the search reaches: the screening pass alone finds where the next round runs.
+        let passes: &[Pass] = if search.model.homogeneous || round > 0 {
+            &[Pass::Screen, Pass::Full]
+        } else {
+            &[Pass::Screen]
+        };
+        // A round again at the speed of the best so far (wider ranges) races against it.
+        let rival = best
+            .as_ref()
+            .filter(|b| b.v == v)
+            .map_or(&[][..], |b| &b.level_speeds[..]);
+        let outcome = rounds.round(ranges, v, passes, rival);
+        trace(
+            "round",
+            t0,
+            e0,
+            format_args!(
+                "round {round}, widenings {widenings}, v = {v:.6} m/s, work {}, reached {:.6} m/s",
+                outcome.work,
+                outcome.incumbent.as_ref().map_or(0.0, |p| p.speed)
+            ),
+        );
         work += outcome.work;
-        Best::keep_better(&mut best, outcome.incumbent, outcome.dp_speed);
+        Best::keep_better(&mut best, outcome.incumbent, outcome.dp_speed, v);
         if search.out_of_time() {
             break;
         }
         // A winner against the edge of the rates the grid allows may be held back by it: search
-        // again (at the same speed) with that range twice as wide, the same number of cells.
+        // again with that range twice as wide, the same number of cells.
         let edges = outcome.edges;
-        if (edges.deta || edges.ddeta) && widenings < WIDENINGS {
+        let widen = (edges.deta || edges.ddeta) && widenings < WIDENINGS;
+        if widen {
             widenings += 1;
             if edges.deta {
                 ranges = ranges.wider_deta();
@@ -273,13 +332,20 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
                 ranges = ranges.wider_ddeta();
                 widened.push("eta''");
             }
-            continue;
         }
         // Torques that scale with v^2 need one round; otherwise search again near the new speed.
         let reached = best.as_ref().map_or(0.0, |b| b.speed);
-        if search.model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached {
+        let settled =
+            search.model.homogeneous || reached <= 0.0 || round > 0 && (reached - v).abs() < 0.02 * reached;
+        if settled {
+            if widen {
+                // Again at the same speed, with the wider ranges.
+                continue;
+            }
             break;
         }
+        // The wider ranges go with the new speed: a search at the speed just left behind would
+        // mostly find again what that round found.
         v = reached;
         round += 1;
     }
@@ -287,6 +353,12 @@ pub fn optimise<const N: usize, T: ArmTask<N>>(
         return Err(rounds.no_motion());
     };
     let resolution = rounds.resolution(&best, &widened, ranges);
+    trace(
+        "own search",
+        t_all,
+        e_all,
+        format_args!("work {work}, {:.6} m/s, {resolution}", best.speed),
+    );
     Ok(GlobalOutcome {
         profile: best.profile,
         speed: best.speed,
@@ -330,10 +402,11 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
         fastest
     }
 
-    /// One round at hand speed `v`: a screening pass on a grid half as fine finds basins and,
-    /// refined, an incumbent; the full grid then searches for anything better, pruned by the
-    /// incumbent's worst ratio.
-    fn round(&self, ranges: Ranges, v: f64) -> RoundOutcome {
+    /// One round at hand speed `v` of `passes`: a screening pass on a grid half as fine finds
+    /// basins and, refined, an incumbent; the full grid then searches for anything better, pruned
+    /// by the incumbent's worst ratio. The winners go to finer refinement levels only while they
+    /// lead the incumbent, or else `rival` (an earlier round's best at this speed), on each.
+    fn round(&self, ranges: Ranges, v: f64, passes: &[Pass], rival: &[f64]) -> RoundOutcome {
         let (search, levels) = (self.search, &self.levels);
         let mut outcome = RoundOutcome {
             incumbent: None,
@@ -341,13 +414,23 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             edges: Edges::default(),
             work: 0,
         };
-        for pass in [Pass::Screen, Pass::Full] {
+        for &pass in passes {
             let grid = Grid::new(search.settings, ranges, pass);
             // Paths no better than the incumbent at this speed are not worth finishing.
             let cutoff = outcome.incumbent.as_ref().map_or(f64::INFINITY, |p| {
                 levels[p.level].ratio(&search.model, &p.profile, v)
             });
+            let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
             let (winners, expansions) = self.winners(&grid, v, cutoff);
+            trace(
+                "dp",
+                t0,
+                e0,
+                format_args!(
+                    "{pass:?} pass, cutoff {cutoff:.6}, {expansions} expansions, {} winners",
+                    winners.len()
+                ),
+            );
             outcome.work += expansions;
             // The cheapest winner tells whether the grid's rate ranges held it in.
             if let Some((_, cheapest)) = winners.iter().fold(None::<&(f64, Profile)>, |m, w| match m {
@@ -360,7 +443,21 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             }
             let winners: Vec<Profile> = winners.into_iter().map(|(_, p)| p).collect();
             // The winners race through the first refinement level; the fastest goes on.
-            if let Some(polished) = polish(search, levels, winners, v) {
+            let (t0, e0) = (Instant::now(), crate::planner::profile::evaluations());
+            let rival = outcome.incumbent.as_ref().map_or(rival, |p| &p.level_speeds[..]);
+            let polished = polish(search, levels, winners, v, rival);
+            if let Some(p) = &polished {
+                trace(
+                    "polish",
+                    t0,
+                    e0,
+                    format_args!(
+                        "{pass:?} pass, {} LPs, unrefined {:.6} m/s, refined {:.6} m/s on {} stages",
+                        p.lps, p.unrefined_speed, p.speed, p.stages
+                    ),
+                );
+            }
+            if let Some(polished) = polished {
                 outcome.work += polished.lps;
                 outcome.dp_speed = outcome.dp_speed.max(polished.unrefined_speed);
                 if outcome
@@ -425,6 +522,7 @@ impl<const N: usize, T: ArmTask<N>> Rounds<'_, '_, N, T> {
             }
             Stop::Finest => format!("finest level ({finest} subdivisions per stage)"),
             Stop::TimeBudget => format!("time budget {} s", settings.time_budget_s),
+            Stop::Behind => "no faster than an earlier winner on the same level".to_string(),
         };
         let longest = self
             .coarse
@@ -460,6 +558,8 @@ struct Polished {
     /// The winner's own speed on the finest check points.
     unrefined_speed: f64,
     lps: u64,
+    /// The speed of the fastest refined profile after each level it went through.
+    level_speeds: Vec<f64>,
     /// The level whose knots the profile is on (the last one for an unrefined winner).
     level: usize,
     /// Its stages.
@@ -468,13 +568,15 @@ struct Polished {
 }
 
 /// Refines the winners on the first level, then the fastest of them level by level while a level
-/// gains more than `refine_tolerance` (and the time budget lasts); never slower than the fastest
-/// winner itself on the finest checks. `None` without winners.
+/// gains more than `refine_tolerance` (and the time budget lasts) and it is faster than `rival`
+/// (an earlier winner's speeds after each level; empty: none) was on the same level; never
+/// slower than the fastest winner itself on the finest checks. `None` without winners.
 fn polish<const N: usize, T: ArmTask<N>>(
     search: &Search<N, T>,
     levels: &[Checks],
     winners: Vec<Profile>,
     v: f64,
+    rival: &[f64],
 ) -> Option<Polished> {
     let (model, periodic, settings, progress) =
         (&search.model, search.periodic, search.settings, search.progress);
@@ -485,8 +587,10 @@ fn polish<const N: usize, T: ArmTask<N>>(
         (settings.refine_iterations * (levels.len() + winners.len() - 1)) as u64,
     );
     let mut lps = 0;
+    let polish_start = Instant::now();
     let mut unrefined_best: Option<(f64, Profile)> = None;
     let mut leader: Option<(f64, Profile, usize)> = None;
+    let mut level_speeds = Vec::with_capacity(levels.len());
     let mut stop = Stop::Finest;
     for (i, level) in levels.iter().enumerate() {
         if i > 0 && search.out_of_time() {
@@ -533,9 +637,27 @@ fn polish<const N: usize, T: ArmTask<N>>(
         let Some((speed, profile)) = level_leader else {
             break;
         };
+        if tracing() {
+            eprintln!(
+                "trace   level {i} ({} stages): {lps} LPs so far, {speed:.6} m/s, {:.3} s so far",
+                level.stages(),
+                polish_start.elapsed().as_secs_f64()
+            );
+        }
         // A finer level checks more points, so it may come out slower: keep the faster.
         if leader.as_ref().is_none_or(|(s, _, _)| speed >= *s) {
             leader = Some((speed, profile, i));
+        }
+        let leading = leader.as_ref().map_or(0.0, |(s, _, _)| *s);
+        level_speeds.push(leading);
+        // Behind the rival at the same level: the finer levels would polish a slower basin.
+        if i < last
+            && rival
+                .get(i)
+                .is_some_and(|&r| leading <= r * (1.0 + settings.refine_tolerance))
+        {
+            stop = Stop::Behind;
+            break;
         }
         if let Some(before) = before {
             let gain = speed / before.max(1e-300) - 1.0;
@@ -559,6 +681,7 @@ fn polish<const N: usize, T: ArmTask<N>>(
         speed,
         unrefined_speed,
         lps,
+        level_speeds,
         level,
         stop,
     })
@@ -581,6 +704,12 @@ fn refine_speed<const N: usize, T: ArmTask<N>>(
         let (refined, solved) = refine(search, fine, profile.clone(), at);
         lps += solved;
         let refined_speed = fine.speed(model, &refined);
+        if tracing() {
+            eprintln!(
+                "trace     refine at {at:.6} m/s on {} stages: {solved} LPs, {speed:.6} -> {refined_speed:.6} m/s",
+                fine.stages()
+            );
+        }
         if refined_speed <= speed {
             break;
         }
