@@ -9,14 +9,15 @@ use rayon::prelude::*;
 use super::cascade::{Cascade, Memory};
 use super::guess::speed_guess;
 use super::model::ArmModel;
-use super::problem::{Limits, Problem};
-use super::rates::{RATE_RANGES, RateRange, rate_range};
+use super::problem::{Limits, Problem, SpeedRange};
+use super::rates::{RATE_RANGES, RateRange, range_holds, rate_range};
 use super::reach;
 use super::report::{BoundPoint, BoundReport, relaxations};
 use super::settings::BoundSettings;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, compact};
 use crate::motion::plan_bound::Resolution;
 use crate::planar::kinematics::Elbow;
+use crate::planar::path::Path;
 use crate::planner::Progress;
 use crate::scenario::Scenario;
 
@@ -117,26 +118,171 @@ pub(super) fn bound_with_model(
     start: Instant,
 ) -> Result<BoundReport> {
     let path = scenario.build_path()?;
-    let reversed = path.reversed();
-    let backward = Problem {
-        arm,
-        limits,
-        path: &reversed,
-        columns: Default::default(),
-    };
-    let problem = Problem {
-        arm,
-        limits,
-        path: &path,
-        columns: Default::default(),
-    };
     let elbows: Vec<Elbow> = scenario.planner.elbow.branches().to_vec();
     let deadline = start + settings.time_budget()?;
+    let run = |problem: &Problem, relaxed, ymax| {
+        bound_on_path(
+            scenario,
+            problem,
+            relaxed,
+            &elbows,
+            ymax,
+            settings,
+            feasible,
+            progress,
+            (start, deadline),
+        )
+    };
     progress.phase("bound: eta' range", 0);
+    let problem = Problem::new(arm, limits, &path);
+    // Where the elbow can straighten or fold on the path, a box of the proof holds that point
+    // and is never refuted, so the proof over the whole path is not tried.
+    let range = if singular_within_reach(&arm, &path) {
+        RateRange::Unproven
+    } else {
+        rate_range(&problem, &elbows, floor(&problem, &elbows), deadline)
+    };
+    let ymax = match range {
+        RateRange::Proven(y) => Some(y),
+        RateRange::OutOfTime => None,
+        RateRange::Unproven => {
+            // Prove the bound on a stretch kept clear of the elbow singularities, which every
+            // motion of the path also travels (docs/bound.md, "Near the reach"). From the widest
+            // margin (the shortest stretch, the likeliest proven), the range proven there, then
+            // each longer stretch while that range holds on it too.
+            let mut stretches: Vec<(f64, f64)> = CLEAR_Q2
+                .iter()
+                .rev()
+                .filter_map(|&m| clear_stretch(&arm, &path, m))
+                .collect();
+            stretches.dedup();
+            let mut best: Option<(f64, (f64, f64))> = None;
+            for &(a, b) in &stretches {
+                let part = path.stretch(a, b);
+                let problem = Problem::new(arm, limits, &part);
+                let floor = floor(&problem, &elbows);
+                match best {
+                    None => match rate_range(&problem, &elbows, floor, deadline) {
+                        RateRange::Proven(y) => best = Some((y, (a, b))),
+                        RateRange::Unproven => {}
+                        RateRange::OutOfTime => break,
+                    },
+                    Some((y, _)) => {
+                        match range_holds(&problem, &elbows, y, &SpeedRange::from(floor), deadline) {
+                            Some(true) => best = Some((y, (a, b))),
+                            _ => break,
+                        }
+                    }
+                }
+            }
+            let Some((y, (a, b))) = best else {
+                if Instant::now() > deadline {
+                    return Ok(run(&problem, relaxations(scenario), None));
+                }
+                return Err(Error::Unsupported {
+                    what: format!(
+                        "a bound on this scenario: no eta' range up to {} rad/m is proven out of reach ({})",
+                        RATE_RANGES[RATE_RANGES.len() - 1],
+                        if stretches.is_empty() {
+                            "at every point of the path some hand orientation straightens or folds the elbow, q2 = 0 or pi, where the enclosures of the joint rates are unbounded"
+                        } else {
+                            "the path may come too near an elbow singularity"
+                        }
+                    ),
+                });
+            };
+            let mut relaxed = relaxations(scenario);
+            relaxed.push(format!(
+                "the path outside s in [{}, {}] m, where the elbow can come near straight or folded (the bound covers that stretch alone)",
+                compact(a),
+                compact(b)
+            ));
+            let part = path.stretch(a, b);
+            return Ok(run(&Problem::new(arm, limits, &part), relaxed, Some(y)));
+        }
+    };
+    Ok(run(&problem, relaxations(scenario), ymax))
+}
+
+/// The lowest speed the eta' range is proven for: half a quick feasible-speed guess. The
+/// bisection never looks lower unless a proof reaches down there, and then the range is proven
+/// again.
+fn floor(problem: &Problem, elbows: &[Elbow]) -> f64 {
+    let guess = speed_guess(problem, elbows);
+    if guess > 0.0 { 0.5 * guess } else { 0.05 }
+}
+
+/// Least distances (rad) of q2 from 0 and from pi, at every hand orientation, of the stretches
+/// [`clear_stretch`] gives (near the singular configurations the proof of the eta' range fails),
+/// ascending: each leaves a stretch no longer than the one before.
+const CLEAR_Q2: [f64; 5] = [0.3, 0.45, 0.6, 0.75, 0.9];
+/// Points of the path [`clear_stretch`] looks at.
+const CLEAR_SAMPLES: usize = 1024;
+
+/// Whether at some sampled point of the path a hand orientation straightens or folds the elbow
+/// (q2 = 0 or pi), strictly: the wrist's distance from the base takes every value from
+/// ||f| - l3| to |f| + l3 as the orientation turns.
+fn singular_within_reach(arm: &ArmModel, path: &Path) -> bool {
+    let [l1, l2, l3] = arm.l;
+    (0..=CLEAR_SAMPLES).any(|i| {
+        let d = path
+            .at(path.length() * i as f64 / CLEAR_SAMPLES as f64)
+            .position
+            .norm();
+        d + l3 > l1 + l2 || (d - l3).abs() < (l1 - l2).abs()
+    })
+}
+
+/// The longest stretch [a, b] of the path (a < b) on whose sampled points no hand orientation
+/// brings q2 within `margin` of 0 or pi: the wrist, l3 from the hand, is between
+/// ||f| - l3| and |f| + l3 from the base, and q2 follows from that distance. `None` when no two
+/// neighbouring samples are clear. A choice of where to prove, not part of the proof: the bound on
+/// any stretch holds for the whole path.
+fn clear_stretch(arm: &ArmModel, path: &Path, margin: f64) -> Option<(f64, f64)> {
+    let [l1, l2, l3] = arm.l;
+    let reach = |q2: f64| (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * q2.cos()).sqrt();
+    let (far, near) = (reach(margin), reach(std::f64::consts::PI - margin));
+    let length = path.length();
+    let at = |i: usize| length * i as f64 / CLEAR_SAMPLES as f64;
+    let clear = |i: usize| {
+        let d = path.at(at(i)).position.norm();
+        d + l3 <= far && (d - l3).abs() >= near
+    };
+    let (mut best, mut run): (Option<(usize, usize)>, Option<usize>) = (None, None);
+    for i in 0..=CLEAR_SAMPLES {
+        if clear(i) {
+            let first = *run.get_or_insert(i);
+            if i > first && best.is_none_or(|(a, b)| i - first > b - a) {
+                best = Some((first, i));
+            }
+        } else {
+            run = None;
+        }
+    }
+    best.map(|(a, b)| (at(a), at(b)))
+}
+
+/// The bound along the problem's path (the scenario's, or a stretch of it) in the proven eta'
+/// range `ymax` (`None`: the budget ran out before it was proven, and nothing is), with `relaxed`
+/// as the report's relaxations.
+#[allow(clippy::too_many_arguments)]
+fn bound_on_path(
+    scenario: &Scenario,
+    problem: &Problem,
+    relaxed: Vec<String>,
+    elbows: &[Elbow],
+    ymax: Option<f64>,
+    settings: &BoundSettings,
+    feasible: Option<f64>,
+    progress: &dyn Progress,
+    (start, deadline): (Instant, Instant),
+) -> BoundReport {
+    let reversed = problem.path.reversed();
+    let backward = Problem::new(problem.arm, problem.limits, &reversed);
+    let problem = Problem::new(problem.arm, problem.limits, problem.path);
+    let elbows = elbows.to_vec();
     let guess = speed_guess(&problem, &elbows);
-    // The eta' range is proven for every speed from half the guess up; the bisection never
-    // looks lower unless a proof reaches down there, and then the range is proven again.
-    let floor = if guess > 0.0 { 0.5 * guess } else { 0.05 };
+    let floor = floor(&problem, &elbows);
     let mut report = BoundReport {
         upper_bound: None,
         unresolved_below: None,
@@ -149,22 +295,11 @@ pub(super) fn bound_with_model(
         periodic_relaxed: scenario.planner.periodic,
         elbows: elbows.clone(),
         known_feasible: feasible,
-        relaxed: relaxations(scenario),
+        relaxed,
     };
-    let ymax = match rate_range(&problem, &elbows, floor, deadline) {
-        RateRange::Proven(y) => y,
-        RateRange::Unproven => {
-            return Err(Error::Unsupported {
-                what: format!(
-                    "a bound on this scenario: no eta' range up to {} rad/m is proven out of reach (the path may come too near an elbow singularity)",
-                    RATE_RANGES[RATE_RANGES.len() - 1]
-                ),
-            });
-        }
-        RateRange::OutOfTime => {
-            report.time_s = start.elapsed().as_secs_f64();
-            return Ok(report);
-        }
+    let Some(ymax) = ymax else {
+        report.time_s = start.elapsed().as_secs_f64();
+        return report;
     };
     report.eta_rate_range = Some(ymax);
     let search = Search {
@@ -197,7 +332,7 @@ pub(super) fn bound_with_model(
         floor,
         report,
     };
-    Ok(search.levels())
+    search.levels()
 }
 
 /// The search over the refinement levels: what it tests with, and where it stands.
@@ -704,6 +839,65 @@ mod tests {
         assert!(b <= a);
         // Bisection stops at a relative width of `tolerance`, so allow that much.
         assert!(c <= a * (1.0 + coarse(1).tolerance), "fine {c} above coarse {a}");
+    }
+
+    /// The paper's arm on a circle of `radius` around `center` (m).
+    fn circle(center: [f64; 2], radius: f64) -> Scenario {
+        let mut s = Scenario::paper();
+        s.path = PathSpec::Circle {
+            center,
+            radius,
+            start_angle: 0.0,
+            direction: crate::planar::path::Direction::Ccw,
+            turns: 1.0,
+        };
+        s
+    }
+
+    /// A circle whose outer part lets the elbow straighten: no eta' range is proven over the
+    /// whole path, so the bound is proven on the stretch kept clear of the singularity, names
+    /// that relaxation, and still lies above the speed the global planner certifies on the
+    /// whole circle (unaimed, so a wrong bound could show here).
+    #[test]
+    fn a_circle_near_the_reach_is_bounded_on_its_clear_stretch() {
+        let scenario = circle([0.292, 0.0], 0.01);
+        let speed = certified(&scenario);
+        // One coarse level, finished whatever the machine's load: the same bound every run.
+        let settings = BoundSettings {
+            time_budget_s: 600.0,
+            eta_cells: 256,
+            deta_cells: 128,
+            stages: 32,
+            levels: 1,
+            ..BoundSettings::default()
+        };
+        let report = upper_bound(&scenario, &settings, &NoProgress).unwrap();
+        println!("certified {speed:.4} m/s, {report:?}");
+        assert_eq!(report.levels_completed, 1);
+        let bound = report.upper_bound.expect("a bound on the clear stretch");
+        assert!(bound >= speed, "bound {bound} below the certified speed {speed}");
+        assert!(
+            report
+                .relaxed
+                .iter()
+                .any(|r| r.starts_with("the path outside s in [")),
+            "{:?}",
+            report.relaxed
+        );
+    }
+
+    /// Where every point of the path lets the elbow straighten, the bound refuses and says why.
+    #[test]
+    fn circles_at_the_reach_are_refused_naming_the_singularity() {
+        for center in [[0.35, 0.0], [0.3, 0.1]] {
+            let settings = BoundSettings::default();
+            match upper_bound(&circle(center, 0.005), &settings, &NoProgress) {
+                Err(Error::Unsupported { what }) => {
+                    assert!(what.contains("straightens or folds the elbow"), "{what}")
+                }
+                other => panic!("{center:?}: {other:?}"),
+            }
+        }
     }
 
     #[test]

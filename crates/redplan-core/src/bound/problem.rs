@@ -41,6 +41,18 @@ pub struct Problem<'a> {
     pub columns: column::Cache,
 }
 
+impl<'a> Problem<'a> {
+    /// The problem of `arm` within `limits` along `path`, with no column forms found yet.
+    pub fn new(arm: ArmModel, limits: Limits, path: &'a Path) -> Self {
+        Problem {
+            arm,
+            limits,
+            path,
+            columns: Default::default(),
+        }
+    }
+}
+
 /// The speeds one proof covers: every v >= `speed`.
 #[derive(Debug, Clone, Copy)]
 pub struct SpeedRange {

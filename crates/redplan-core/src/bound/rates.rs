@@ -161,26 +161,37 @@ pub fn rate_range(problem: &Problem, elbows: &[Elbow], speed: f64, deadline: Ins
         |proven: usize, none: RateRange| RATE_RANGES.get(proven).map_or(none, |&y| RateRange::Proven(y));
     while failed < proven {
         let i = failed + (proven - failed) / 2;
-        let y = RATE_RANGES[i];
-        // The branches in parallel (each its own budget, so the outcome does not depend on the
-        // thread count); the range holds when it holds on all.
-        let outcomes: Vec<(bool, bool)> = elbows
-            .par_iter()
-            .map(|&e| {
-                let mut budget = Spend::new(RATE_BUDGET, deadline);
-                let ok = prove_rate_range(problem, e, y, &range, &mut budget);
-                (ok, budget.out_of_time)
-            })
-            .collect();
-        if outcomes.iter().any(|o| o.1) {
+        match range_holds(problem, elbows, RATE_RANGES[i], &range, deadline) {
             // A smaller range already proven still holds; none proven yet means no bound at all.
-            return smallest_proven(proven, RateRange::OutOfTime);
-        }
-        if outcomes.iter().all(|o| o.0) {
-            proven = i;
-        } else {
-            failed = i + 1;
+            None => return smallest_proven(proven, RateRange::OutOfTime),
+            Some(true) => proven = i,
+            Some(false) => failed = i + 1,
         }
     }
     smallest_proven(proven, RateRange::Unproven)
+}
+
+/// Whether |eta'| >= `y` is proven out of reach on every elbow branch at the speeds of `range`,
+/// each with a budget of [`RATE_BUDGET`] evaluations; `None` when the deadline passed first.
+pub fn range_holds(
+    problem: &Problem,
+    elbows: &[Elbow],
+    y: f64,
+    range: &SpeedRange,
+    deadline: Instant,
+) -> Option<bool> {
+    // The branches in parallel (each its own budget, so the outcome does not depend on the
+    // thread count); the range holds when it holds on all.
+    let outcomes: Vec<(bool, bool)> = elbows
+        .par_iter()
+        .map(|&e| {
+            let mut budget = Spend::new(RATE_BUDGET, deadline);
+            let ok = prove_rate_range(problem, e, y, range, &mut budget);
+            (ok, budget.out_of_time)
+        })
+        .collect();
+    if outcomes.iter().any(|o| o.1) {
+        return None;
+    }
+    Some(outcomes.iter().all(|o| o.0))
 }

@@ -303,6 +303,43 @@ impl Path {
         }
     }
 
+    /// The part of the path from arc length `a` to `b` (0 <= a < b <= L), as a path of its own:
+    /// `stretch(a, b).at(u)` is at `at(a + u)`. A motion along this path restricted to [a, b] is
+    /// a motion along the stretch (with its start free), which is what the bound uses where the
+    /// rest of the path comes too near an elbow singularity (docs/bound.md, "Near the reach").
+    pub fn stretch(&self, a: f64, b: f64) -> Path {
+        let mut pieces = Vec::new();
+        let mut breaks = vec![0.0];
+        for (piece, w) in self.pieces.pieces().iter().zip(self.pieces.breaks().windows(2)) {
+            let (lo, hi) = (w[0].max(a), w[1].min(b));
+            if hi <= lo {
+                continue;
+            }
+            let skip = lo - w[0];
+            pieces.push(match *piece {
+                Piece::Line { start, direction } => Piece::Line {
+                    start: start + direction * skip,
+                    direction,
+                },
+                Piece::Arc {
+                    center,
+                    radius,
+                    start_angle,
+                    sense,
+                } => Piece::Arc {
+                    center,
+                    radius,
+                    start_angle: start_angle + sense * skip / radius,
+                    sense,
+                },
+            });
+            breaks.push(hi - a);
+        }
+        Path {
+            pieces: Piecewise::from_parts(pieces, breaks),
+        }
+    }
+
     /// True when the end point and tangent equal the start's (a loop).
     pub fn is_closed(&self) -> bool {
         let a = self.at(0.0);
@@ -469,4 +506,49 @@ pub(crate) fn rounded_rectangle(
             })
             .collect(),
     })
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// A stretch of a chain (a line, then an arc) is at, tangent to and curved like the chain at
+    /// the same arc length, its ends and joints included.
+    #[test]
+    fn a_stretch_follows_the_path() {
+        let chain = [
+            Segment::Line {
+                start: [0.2, -0.01],
+                end: [0.25, -0.01],
+            },
+            Segment::Arc {
+                center: [0.25, 0.0],
+                radius: 0.01,
+                start_angle: -PI / 2.0,
+                sweep: 2.0,
+            },
+        ];
+        let path = Path::from_segments(&chain, "path", true).unwrap();
+        for (a, b) in [
+            (0.0, path.length()),
+            (0.01, 0.06),
+            (0.05, 0.055),
+            (0.06, path.length()),
+        ] {
+            let part = path.stretch(a, b);
+            assert!((part.length() - (b - a)).abs() < 1e-15);
+            for k in 0..=20 {
+                let u = (b - a) * k as f64 / 20.0;
+                let (p, q) = (part.at(u), path.at(a + u));
+                for (x, y) in [
+                    (p.position, q.position),
+                    (p.tangent, q.tangent),
+                    (p.curvature, q.curvature),
+                ] {
+                    assert!((x - y).norm() < 1e-12, "{x:?} vs {y:?} at {u} of [{a}, {b}]");
+                }
+            }
+        }
+    }
 }
