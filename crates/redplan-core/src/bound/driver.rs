@@ -156,6 +156,9 @@ pub(super) fn bound_with_model(
                 .filter_map(|&m| clear_stretch(&arm, &path, m))
                 .collect();
             stretches.dedup();
+            let none_clear = stretches.is_empty();
+            // The whole path has been tried (or must fail).
+            stretches.retain(|&(a, b)| a > 0.0 || b < path.length());
             let mut best: Option<(f64, (f64, f64))> = None;
             for &(a, b) in &stretches {
                 let part = path.stretch(a, b);
@@ -183,10 +186,13 @@ pub(super) fn bound_with_model(
                     what: format!(
                         "a bound on this scenario: no eta' range up to {} rad/m is proven out of reach ({})",
                         RATE_RANGES[RATE_RANGES.len() - 1],
-                        if stretches.is_empty() {
-                            "at every point of the path some hand orientation straightens or folds the elbow, q2 = 0 or pi, where the enclosures of the joint rates are unbounded"
+                        if none_clear {
+                            format!(
+                                "no stretch of the path keeps every hand orientation from straightening or folding the elbow by {} rad or more: near q2 = 0 or pi the enclosures of the joint rates are unbounded",
+                                CLEAR_Q2[0]
+                            )
                         } else {
-                            "the path may come too near an elbow singularity"
+                            "the path may come too near an elbow singularity".to_string()
                         }
                     ),
                 });
@@ -893,7 +899,7 @@ mod tests {
             let settings = BoundSettings::default();
             match upper_bound(&circle(center, 0.005), &settings, &NoProgress) {
                 Err(Error::Unsupported { what }) => {
-                    assert!(what.contains("straightens or folds the elbow"), "{what}")
+                    assert!(what.contains("straightening or folding the elbow"), "{what}")
                 }
                 other => panic!("{center:?}: {other:?}"),
             }
