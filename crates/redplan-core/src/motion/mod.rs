@@ -181,6 +181,38 @@ impl Motion {
         }
     }
 
+    /// The time reversal of a motion along the reversed path of arc length `length`
+    /// ([`crate::planar::path::Path::reversed`]) as a motion along the path itself: s -> L - s,
+    /// t -> T - t, eta kept, eta_dot negated, eta_ddot kept, the pieces in reverse order. Where the
+    /// torques are even in the joint rates (planar arms, with or without gravity) it has the
+    /// same torques at the same speed, so the certificate of the forward path can judge it.
+    pub fn reversed(&self, length: f64) -> Motion {
+        let end = self.pieces.last().and_then(|p| p.last()).map_or(0.0, |st| st.t);
+        let pieces = self
+            .pieces
+            .iter()
+            .rev()
+            .map(|piece| {
+                piece
+                    .iter()
+                    .rev()
+                    .map(|st| RedundancyState {
+                        t: (end - st.t).max(0.0),
+                        s: (length - st.s).clamp(0.0, length),
+                        eta: st.eta,
+                        eta_dot: -st.eta_dot,
+                        eta_ddot: st.eta_ddot,
+                    })
+                    .collect()
+            })
+            .collect();
+        Motion {
+            speed: self.speed,
+            elbow: self.elbow,
+            pieces,
+        }
+    }
+
     /// Writes the motion out as samples: joint states from the task, torques by its inverse
     /// dynamics, and the prohibited-area bounds F and G at each sample (both 0 for a task without
     /// redundancy, where Ra is identically 0).

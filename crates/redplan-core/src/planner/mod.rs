@@ -2,6 +2,7 @@
 //! every plan (write the samples, certify them, report only a certified speed).
 
 pub mod baseline;
+mod contenders;
 pub mod global;
 pub mod paper;
 pub mod profile;
@@ -41,17 +42,46 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
     // A seed the task found goes into the plan's scenario, so that re-planning it is the same.
     let filled = found_seed(scenario, &task);
     let scenario = filled.as_ref().unwrap_or(scenario);
+    let competing = kind == PlannerKind::Global
+        && task.redundancy() == 1
+        && scenario.planner.global.include_other_planners;
+    // The task on the path travelled the other way, for the reversed contenders; none when the
+    // reversed path cannot be planned or is the path's mirror image.
+    let limits = with_task!(&task, t => t.limits().to_vec());
+    let reversed = path
+        .planar()
+        .filter(|&p| competing && !contenders::reversal_is_a_mirror(scenario, p, &limits))
+        .and_then(|p| crate::task::prepare_reversed(scenario, p).ok().flatten());
     with_task!(&task, t => {
         let own = || {
             run(t, scenario, &path, kind, progress)
                 .and_then(|found| certified_plan(t, scenario, &path, kind, found, start))
         };
-        if kind == PlannerKind::Global && t.redundancy() == 1 && scenario.planner.global.include_other_planners {
+        if competing {
+            let back = reversed
+                .as_ref()
+                .and_then(|(r, p)| r.as_task().map(|r| contenders::Reversed { task: r, path: p }));
             // The global search's refinement is serial: the other planners (parallel rollouts)
             // run beside it on the cores it leaves idle. Each result depends only on the
             // scenario, so the winner is the same whatever the scheduling.
-            let (own, others) = rayon::join(own, || other_planners(t, scenario, &path, start, progress));
-            best_of_all(t, scenario, &path, own, others, start, progress)
+            // Along the reversed path the own search runs beside the forward one (both serial
+            // at heart), the greedy after the other planners.
+            let own_reversed = || {
+                back.as_ref()
+                    .map(|b| b.planned(t, PlannerKind::Global, scenario, &path, start, progress))
+            };
+            let (own, (own_reversed, mut others)) = rayon::join(own, || {
+                rayon::join(own_reversed, || {
+                    let mut others = other_planners(t, scenario, &path, start, progress);
+                    if let Some(back) = back.as_ref().filter(|_| paper_competes(scenario)) {
+                        others.push(back.planned(t, PlannerKind::Paper, scenario, &path, start, progress));
+                    }
+                    others
+                })
+            });
+            // The reversed contenders come after the forward ones: a tie keeps a forward motion.
+            others.extend(own_reversed);
+            best_of_all(t, back.as_ref(), scenario, &path, own, others, start, progress)
         } else {
             own()
         }
@@ -70,8 +100,24 @@ pub fn found_seed(scenario: &Scenario, task: &PreparedTask) -> Option<Scenario> 
     Some(filled)
 }
 
-/// A competing planner's certified plan and the motion it came from.
+/// A competing planner's certified plan and the motion it came from (along the path it was
+/// planned on: the reversed path for a reversed contender).
 type Certified = Result<(Plan, Option<Motion>)>;
+
+/// One competing planner's result in the global planner's competition.
+struct Entry {
+    /// Its name in the plan's stats (`paper`, `paper, reversed`, `paper (exact)`, ...).
+    name: String,
+    /// True when it was planned along the reversed path (its motion is along that path).
+    reversed: bool,
+    certified: Certified,
+}
+
+/// True when the greedy competes in the global planner's competition: it cannot promise a loop,
+/// and without a torque-rate limit its Ra jumps where a smooth profile is asked for.
+fn paper_competes(scenario: &Scenario) -> bool {
+    !scenario.planner.periodic && (!scenario.planner.global.smooth || scenario.arm.has_torque_rate_limits())
+}
 
 /// The planners whose certified motions compete with the global search's own, and their
 /// results in a fixed order.
@@ -83,117 +129,151 @@ fn other_planners<const N: usize, T: ArmTask<N>>(
     path: &dyn ArcLengthPath,
     start: Instant,
     progress: &dyn Progress,
-) -> Vec<(PlannerKind, Certified)> {
+) -> Vec<Entry> {
     OTHER_PLANNERS
         .into_iter()
         // The greedy and the pseudo-inverse controller cannot promise a loop.
         .filter(|&other| !scenario.planner.periodic || other == PlannerKind::Fixed)
-        // A smooth profile asked for without a torque-rate limit: the greedy's Ra jumps.
-        .filter(|&other| {
-            other != PlannerKind::Paper
-                || !scenario.planner.global.smooth
-                || scenario.arm.has_torque_rate_limits()
-        })
+        .filter(|&other| other != PlannerKind::Paper || paper_competes(scenario))
         .map(|other| {
-            let certified = run(task, scenario, path, other, progress).and_then(|found| {
-                let motion = found.candidates.first().cloned();
-                certified_plan(task, scenario, path, other, found, start).map(|p| (p, motion))
-            });
-            (other, certified)
+            let certified = run(task, scenario, path, other, progress)
+                .and_then(|found| certified_with_motion(task, scenario, path, other, found, None, start));
+            Entry {
+                name: other.name().to_string(),
+                reversed: false,
+                certified,
+            }
         })
         .collect()
 }
 
-/// The global planner's answer: the fastest certified motion among its own and the other
-/// planners', so that it is never below any of them; its own speed and every contender's stay in
-/// the plan's stats. The fastest other motion, converted into a profile, is refined by the global
-/// planner and competes too.
-fn best_of_all<const N: usize, T: ArmTask<N>>(
+/// Certifies a search's candidates along the scenario's path, keeping its first (fastest)
+/// motion along the path it was planned on. `reversed_length`: the candidates are along the
+/// reversed path of that length and are reversed in time first.
+fn certified_with_motion<const N: usize, T: ArmTask<N>>(
     task: &T,
     scenario: &Scenario,
     path: &dyn ArcLengthPath,
+    kind: PlannerKind,
+    mut found: Found,
+    reversed_length: Option<f64>,
+    start: Instant,
+) -> Certified {
+    let motion = found.candidates.first().cloned();
+    if let Some(length) = reversed_length {
+        found.candidates = found.candidates.iter().map(|m| m.reversed(length)).collect();
+    }
+    certified_plan(task, scenario, path, kind, found, start).map(|p| (p, motion))
+}
+
+/// The global planner's answer: the fastest certified motion among its own and the other
+/// planners', so that it is never below any of them; its own speed and every contender's stay in
+/// the plan's stats. Where the best speed so far leaves the paper's exact procedure room, it
+/// competes too; and the fastest other motion, converted into a profile, is refined by the global
+/// planner and competes (docs/design.md, "The global planner").
+#[allow(clippy::too_many_arguments)]
+fn best_of_all<const N: usize, T: ArmTask<N>>(
+    task: &T,
+    back: Option<&contenders::Reversed<T>>,
+    scenario: &Scenario,
+    path: &dyn ArcLengthPath,
     own: Result<Plan>,
-    others: Vec<(PlannerKind, Certified)>,
+    others: Vec<Entry>,
     start: Instant,
     progress: &dyn Progress,
 ) -> Result<Plan> {
-    let mut contenders = Vec::new();
-    let (mut best, own_failure) = match own {
+    let (best, own_failure) = match own {
         Ok(p) => (Some(p), None),
         Err(e) if e.is_bad_input() => return Err(e),
         Err(e) => (None, Some(e)),
     };
     let own_speed = best.as_ref().map(|p| p.speed);
-    let mut rollouts = best.as_ref().map_or(0, |p| p.stats.rollouts);
     // The resolution the own search reached stays in the stats whoever wins.
     let own_resolution = best
         .as_ref()
         .map(|p| p.stats.resolution.clone())
         .unwrap_or_default();
-    if let Some(speed) = own_speed {
-        contenders.push(Contender {
-            planner: PlannerKind::Global.name().to_string(),
-            speed,
-        });
+    let mut tally = Tally {
+        rollouts: best.as_ref().map_or(0, |p| p.stats.rollouts),
+        contenders: own_speed
+            .map(|speed| Contender {
+                planner: PlannerKind::Global.name().to_string(),
+                speed,
+            })
+            .into_iter()
+            .collect(),
+        best,
+        best_name: String::new(),
+    };
+    let mut rivals = Vec::new();
+    for entry in others {
+        rivals.extend(tally.take(entry)?);
     }
-    // The fastest other planner's certified plan and its motion.
-    let mut fastest_other: Option<(f64, PlannerKind, Motion)> = None;
-    for (other, certified) in others {
-        match certified {
-            Ok((p, motion)) => {
-                contenders.push(Contender {
-                    planner: other.name().to_string(),
-                    speed: p.speed,
-                });
-                if let Some(motion) = motion
-                    && fastest_other.as_ref().is_none_or(|(s, _, _)| p.speed > *s)
-                {
-                    fastest_other = Some((p.speed, other, motion));
-                }
-                rollouts += p.stats.rollouts;
-                if beats(&p, best.as_ref()) {
-                    best = Some(p);
-                }
-            }
-            Err(e) if e.is_bad_input() => return Err(e),
-            Err(_) => {}
-        }
+    // The fastest forward motion of the cheap planners is refined where it is competitive.
+    let fastest_forward = rivals
+        .iter()
+        .filter(|r| !r.reversed)
+        .fold(None::<&Rival>, |best, r| match best {
+            Some(b) if b.speed >= r.speed => Some(b),
+            _ => Some(r),
+        })
+        .cloned();
+    let (exact, unclaimed) = contenders::exact(task, back, scenario, path, tally.speed(), progress, start);
+    tally.rollouts += unclaimed;
+    if let Some(entry) = exact {
+        rivals.extend(tally.take(entry)?);
     }
-    // The fastest other motion as a profile, refined by the global planner: that planner's basin
-    // climbed to its top. Only when it is competitive: a motion well below the own search's
-    // lies in a worse basin, and refining it would cost as much CPU as the search itself.
-    let mut refined_winner = None;
-    if let Some((speed, other, motion)) = fastest_other
-        && own_speed.is_none_or(|own| speed >= own * (1.0 - REFINE_WITHIN))
-        && let Some(refined) = global::refine_motion(task, scenario, path, &motion, progress)
+    // Refining a motion well below the own search's climbs a worse basin and costs as much CPU
+    // as the search itself: only competitive ones are refined, the fastest forward one (against
+    // the own search along the path) and the fastest of all when it is faster still (against the
+    // own searches along both directions, so that a seam and its reversal refine alike).
+    let within = |own: Option<f64>, r: &Rival| own.is_none_or(|own| r.speed >= own * (1.0 - REFINE_WITHIN));
+    let own_best = tally
+        .contenders
+        .iter()
+        .filter(|c| c.planner == PlannerKind::Global.name() || c.planner == contenders::GLOBAL_REVERSED)
+        .map(|c| c.speed)
+        .reduce(f64::max);
+    let fastest = rivals.iter().fold(None::<&Rival>, |best, r| match best {
+        Some(b) if b.speed * (1.0 + SPEED_TIE) >= r.speed => Some(b),
+        _ => Some(r),
+    });
+    let mut refine: Vec<Rival> = fastest_forward
+        .into_iter()
+        .filter(|r| within(own_speed, r))
+        .collect();
+    if let Some(f) = fastest
+        && within(own_best, f)
+        && refine
+            .first()
+            .is_none_or(|r| f.speed > r.speed * (1.0 + SPEED_TIE))
     {
-        let found = Found {
-            candidates: vec![refined],
-            rollouts: 0,
-            resolution: String::new(),
-        };
-        if let Ok(p) = certified_plan(task, scenario, path, PlannerKind::Global, found, start) {
-            let name = format!("{other}, refined");
-            contenders.push(Contender {
-                planner: name.clone(),
-                speed: p.speed,
-            });
-            if beats(&p, best.as_ref()) {
-                best = Some(p);
-                refined_winner = Some(name);
-            }
-        }
+        refine.push(f.clone());
     }
+    let refine_one = |r: &Rival| contenders::refined(task, back, scenario, path, r, start, progress);
+    // The refinements are serial: two run side by side.
+    let refined = match refine.as_slice() {
+        [a, b] => {
+            let (a, b) = rayon::join(|| refine_one(a), || refine_one(b));
+            vec![a, b]
+        }
+        rest => rest.iter().map(refine_one).collect(),
+    };
+    for entry in refined.into_iter().flatten() {
+        tally.take(entry)?;
+    }
+    let Tally {
+        best,
+        best_name,
+        contenders,
+        rollouts,
+    } = tally;
     let Some(mut plan) = best else {
         return Err(own_failure.unwrap_or_else(|| Error::NoMotionFound {
             reason: "no planner found a certified motion".to_string(),
         }));
     };
-    plan.stats.source = match refined_winner {
-        Some(name) => name,
-        None if plan.planner == PlannerKind::Global.name() => String::new(),
-        None => plan.planner.clone(),
-    };
+    plan.stats.source = best_name;
     plan.planner = PlannerKind::Global.name().to_string();
     plan.stats.own_speed = own_speed;
     plan.stats.resolution = own_resolution;
@@ -203,10 +283,63 @@ fn best_of_all<const N: usize, T: ArmTask<N>>(
     Ok(plan)
 }
 
+/// A competing motion that may be refined: its certified speed, its name and the motion along
+/// the path it was planned on.
+#[derive(Debug, Clone)]
+struct Rival {
+    speed: f64,
+    name: String,
+    reversed: bool,
+    motion: Motion,
+}
+
+/// The competition so far: the best plan and its contender's name (empty for the own search),
+/// every contender's speed and the rollouts of all.
+struct Tally {
+    best: Option<Plan>,
+    best_name: String,
+    contenders: Vec<Contender>,
+    rollouts: u64,
+}
+
+impl Tally {
+    /// The best certified speed so far.
+    fn speed(&self) -> Option<f64> {
+        self.best.as_ref().map(|p| p.speed)
+    }
+
+    /// Enters a contender's result; its motion when it certified. A bad input is the answer.
+    fn take(&mut self, entry: Entry) -> Result<Option<Rival>> {
+        let (plan, motion) = match entry.certified {
+            Ok(certified) => certified,
+            Err(e) if e.is_bad_input() => return Err(e),
+            Err(_) => return Ok(None),
+        };
+        self.contenders.push(Contender {
+            planner: entry.name.clone(),
+            speed: plan.speed,
+        });
+        self.rollouts += plan.stats.rollouts;
+        let rival = motion.map(|motion| Rival {
+            speed: plan.speed,
+            name: entry.name.clone(),
+            reversed: entry.reversed,
+            motion,
+        });
+        if beats(&plan, self.best.as_ref(), entry.reversed) {
+            self.best = Some(plan);
+            self.best_name = entry.name;
+        }
+        Ok(rival)
+    }
+}
+
 /// True when `plan` is faster than the best so far by more than rounding: a tie (the refined
-/// greedy climbing to the own search's optimum, say) keeps the earlier contender.
-fn beats(plan: &Plan, best: Option<&Plan>) -> bool {
-    best.is_none_or(|b| plan.speed > b.speed * (1.0 + SPEED_TIE))
+/// greedy climbing to the own search's optimum, say) keeps the earlier contender. Time reversal
+/// keeps the speed, so a `reversed` motion's rounding does not displace a forward one.
+fn beats(plan: &Plan, best: Option<&Plan>, reversed: bool) -> bool {
+    let tie = if reversed { REVERSED_TIE } else { SPEED_TIE };
+    best.is_none_or(|b| plan.speed > b.speed * (1.0 + tie))
 }
 
 /// The fastest other planner's motion is refined when it is at most this fraction slower than the
@@ -215,6 +348,10 @@ const REFINE_WITHIN: f64 = 0.01;
 
 /// Relative speed difference below which two contenders tie.
 const SPEED_TIE: f64 = 1e-9;
+
+/// Relative speed difference below which a reversed contender ties with a forward one: the same
+/// motion reversed in time certifies within about 1e-6 (its samples fall elsewhere).
+const REVERSED_TIE: f64 = 1e-5;
 
 /// How a task without redundancy is planned, whatever planner was asked.
 const TIME_SCALING: &str = "time scaling of the joint path the task fixes (it leaves no redundancy)";

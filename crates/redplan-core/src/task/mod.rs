@@ -258,6 +258,19 @@ impl PreparedTask {
         scaled
     }
 
+    /// The task inside, when it is of type `T` (the planners, generic over the task, pair it
+    /// with another task of the same scenario this way).
+    pub fn as_task<T: 'static>(&self) -> Option<&T> {
+        let inner: &dyn std::any::Any = match self {
+            PreparedTask::Planar2(t) => t,
+            PreparedTask::Planar3(t) => t,
+            PreparedTask::Planar4(t) => t,
+            PreparedTask::Spatial6(t) => &**t,
+            PreparedTask::Spatial7(t) => &**t,
+        };
+        inner.downcast_ref()
+    }
+
     /// The seed configuration a spatial task's branch starts from (the scenario's, or the one
     /// it found when the scenario gives none); `None` for a planar task.
     pub fn seed(&self) -> Option<&[f64]> {
@@ -282,6 +295,28 @@ pub fn prepare(scenario: &Scenario) -> Result<(PreparedTask, ScenarioPath)> {
     let path = scenario.build_path()?;
     let task = build(scenario, &path)?;
     Ok((task, ScenarioPath::Planar(path)))
+}
+
+/// The task of a planar scenario on its path travelled the other way ([`Path::reversed`], built
+/// from the scenario's `path`), with eta meaning the same configuration at the same point: the
+/// absolute angle of link 3, a hand angle held to the world kept, one held to the tangent turned
+/// by pi (the reversed tangent points the other way). So the time reversal of a motion of the
+/// reversed task ([`crate::motion::Motion::reversed`]) is one of the scenario's task with the same
+/// joint path. `None` for a spatial arm, whose tool frame and redundancy follow the seam's sense.
+pub fn prepare_reversed(scenario: &Scenario, path: &Path) -> Result<Option<(PreparedTask, Path)>> {
+    if scenario.arm.urdf().is_some() {
+        return Ok(None);
+    }
+    let reversed = path.reversed();
+    let mut turned = scenario.clone();
+    if let crate::scenario::TaskSpec::PositionAndAngle {
+        angle,
+        relative_to: crate::scenario::AngleReference::Tangent,
+    } = &mut turned.task
+    {
+        *angle = crate::angle::wrap_angle(*angle + std::f64::consts::PI);
+    }
+    Ok(Some((build(&turned, &reversed)?, reversed)))
 }
 
 /// Refuses a `run.start` or `run.end` closer to an obstacle, or its links closer to each other,
