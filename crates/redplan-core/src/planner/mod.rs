@@ -62,10 +62,9 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
                 .as_ref()
                 .and_then(|(r, p)| r.as_task().map(|r| contenders::Reversed { task: r, path: p }));
             // The global search's refinement is serial: the other planners (parallel rollouts)
-            // run beside it on the cores it leaves idle. Each result depends only on the
-            // scenario, so the winner is the same whatever the scheduling.
-            // Along the reversed path the own search runs beside the forward one (both serial
-            // at heart), the greedy after the other planners.
+            // and the own search along the reversed path run beside it on the cores it leaves
+            // idle. Each result depends only on the scenario, so the winner is the same whatever
+            // the scheduling.
             let own_reversed = || {
                 back.as_ref()
                     .map(|b| b.planned(t, PlannerKind::Global, scenario, &path, start, progress))
