@@ -50,7 +50,11 @@ pub fn plan(scenario: &Scenario, kind: PlannerKind, progress: &dyn Progress) -> 
     let limits = with_task!(&task, t => t.limits().to_vec());
     let reversed = path
         .planar()
-        .filter(|&p| competing && !contenders::reversal_is_a_mirror(scenario, p, &limits))
+        .filter(|&p| {
+            competing
+                && !scenario.planner.global.forward_only
+                && !contenders::reversal_is_a_mirror(scenario, p, &limits)
+        })
         .and_then(|p| crate::task::prepare_reversed(scenario, p).ok().flatten());
     with_task!(&task, t => {
         let own = || {

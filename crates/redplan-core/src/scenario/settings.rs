@@ -185,6 +185,12 @@ pub struct GlobalSettings {
     /// Let the other planners' certified motions compete, so that the global planner's answer is
     /// never below theirs (its own search's speed stays in the plan's stats).
     pub include_other_planners: bool,
+    /// With `include_other_planners`: no contenders along the path travelled the other way (the
+    /// own search and the greedy there, reversed in time; docs/design.md "The global planner").
+    /// Cheaper where the reversal is not the path's mirror image, but a seam and its reversal may
+    /// then get different speeds.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub forward_only: bool,
     /// Write a C2 profile (eta'' continuous, docs/design.md "Smooth motion"): the search's C1
     /// winner averaged over a window, at its fastest speed again. Always on when a joint has a
     /// torque-rate limit.
@@ -218,6 +224,7 @@ impl Default for GlobalSettings {
             refine_tolerance: 1e-4,
             time_budget_s: 60.0,
             include_other_planners: true,
+            forward_only: false,
             smooth: false,
         }
     }
