@@ -83,6 +83,50 @@ impl Piece {
 }
 
 impl Piece {
+    /// The same curve starting `d` (m) further along it.
+    fn advanced(&self, d: f64) -> Piece {
+        match *self {
+            Piece::Line { start, direction } => Piece::Line {
+                start: start + direction * d,
+                direction,
+            },
+            Piece::Arc {
+                center,
+                radius,
+                start_angle,
+                sense,
+            } => Piece::Arc {
+                center,
+                radius,
+                start_angle: start_angle + sense * d / radius,
+                sense,
+            },
+        }
+    }
+
+    /// The same curve travelled the other way from its start point.
+    fn turned_back(&self) -> Piece {
+        match *self {
+            Piece::Line { start, direction } => Piece::Line {
+                start,
+                direction: -direction,
+            },
+            Piece::Arc {
+                center,
+                radius,
+                start_angle,
+                sense,
+            } => Piece::Arc {
+                center,
+                radius,
+                start_angle,
+                sense: -sense,
+            },
+        }
+    }
+}
+
+impl Piece {
     /// Arc lengths in [0, length] where the distance from the origin may be extreme: the ends,
     /// the foot of the perpendicular on a line, the points of a circle on the line through its
     /// centre and the origin when the arc sweeps over them.
@@ -272,26 +316,8 @@ impl Path {
             .iter()
             .zip(self.pieces.breaks().windows(2))
             .rev()
-            .map(|(piece, b)| {
-                let l = b[1] - b[0];
-                match *piece {
-                    Piece::Line { start, direction } => Piece::Line {
-                        start: start + direction * l,
-                        direction: -direction,
-                    },
-                    Piece::Arc {
-                        center,
-                        radius,
-                        start_angle,
-                        sense,
-                    } => Piece::Arc {
-                        center,
-                        radius,
-                        start_angle: start_angle + sense * l / radius,
-                        sense: -sense,
-                    },
-                }
-            })
+            // The piece's last point is the reversed piece's first.
+            .map(|(piece, b)| piece.advanced(b[1] - b[0]).turned_back())
             .collect();
         let mut breaks: Vec<f64> = self.pieces.breaks().iter().rev().map(|&b| length - b).collect();
         // Exactly 0 and L at the ends, whatever the rounding of L - b.
@@ -315,24 +341,7 @@ impl Path {
             if hi <= lo {
                 continue;
             }
-            let skip = lo - w[0];
-            pieces.push(match *piece {
-                Piece::Line { start, direction } => Piece::Line {
-                    start: start + direction * skip,
-                    direction,
-                },
-                Piece::Arc {
-                    center,
-                    radius,
-                    start_angle,
-                    sense,
-                } => Piece::Arc {
-                    center,
-                    radius,
-                    start_angle: start_angle + sense * skip / radius,
-                    sense,
-                },
-            });
+            pieces.push(piece.advanced(lo - w[0]));
             breaks.push(hi - a);
         }
         Path {
